@@ -1,0 +1,325 @@
+"""The figures of DESIGN.md section 4 at every speed x curve, and whether each spec holds.
+
+All figures come from the one symbolic loop of :mod:`tuner.loop`, evaluated
+numerically: the run under the track's ``beta`` (lateral peak, stroke, stroke rate),
+a unit step of the reference (overshoot), the frequency responses on the unit circle
+(bandwidths, Ms, noise gain) and the polynomial steady state under the unbounded
+quadratic disturbance (the final value theorem of eqs. 11, 14 and 19, on the
+discrete loop).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq, minimize_scalar
+
+from tuner.loop import LoopModel, loop_model, plant_vector
+from tuner.spec import Curve, Spec
+from tuner.track import Scenario, build_scenario, kmh_to_m_s
+
+__all__ = [
+    "FIGURE_KEYS",
+    "PointFigures",
+    "SpeedFigures",
+    "Evaluation",
+    "gain_vector",
+    "scenario_inputs",
+    "run_outputs",
+    "speed_figures",
+    "steady_state_error_m",
+    "evaluate",
+    "spec_checks",
+]
+
+FIGURE_KEYS = (
+    "lateral_peak_mm",
+    "overshoot_pct",
+    "inner_bandwidth_rad_s",
+    "outer_bandwidth_rad_s",
+    "bandwidth_ratio",
+    "max_sensitivity",
+    "noise_gain",
+    "steady_state_error_mm",
+    "stroke_peak_mm",
+    "stroke_rate_peak_mm_s",
+)
+_LOWEST_FREQUENCY_RAD_S = 1e-3
+_FIGURE_FREQUENCY_POINTS = 3000
+
+
+def gain_vector(model: LoopModel, gains: dict[str, float]) -> np.ndarray:
+    """Gains in the loop's order."""
+    return np.array([float(gains[key]) for key in model.gain_keys])
+
+
+def scenario_inputs(scenario: Scenario, reference_m: float = 0.0) -> np.ndarray:
+    """The loop's ``W`` input, ``3 x N``: reference, ``beta_k`` and ``beta_k+1``."""
+    beta = scenario.beta_rad
+    return np.vstack([np.full(scenario.steps, reference_m), beta[:-1], beta[1:]])
+
+
+def run_outputs(model: LoopModel, gains: np.ndarray, plant: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+    """Outputs ``3 x N`` of the loop from rest: y (m), stroke (m), stroke rate (m/s)."""
+    return np.array(model.simulator(inputs.shape[1])(gains, plant, inputs))
+
+
+def spectral_radius(model: LoopModel, gains: np.ndarray, plant: np.ndarray) -> float:
+    """Largest closed-loop eigenvalue modulus; below 1 is stable."""
+    matrices = model.matrices(gains, plant)
+    return float(np.max(np.abs(np.linalg.eigvals(np.array(matrices[0])))))
+
+
+def steady_state_error_m(
+    model: LoopModel, gains: np.ndarray, plant: np.ndarray, wheelbase_m: float, radius_m: float
+) -> float:
+    """Final error ``e = -y`` (m) under ``beta = V^2 t^2 / (2 P R)`` on the discrete loop.
+
+    A stable loop driven by ``beta_k = c Ts^2 k^2`` settles onto ``x_k = X0 + X1 k +
+    X2 k^2``; matching powers of ``k`` in ``x_k+1 = A x_k + B w_k`` gives three
+    linear solves with ``I - A``. The error is finite when the ``k`` and ``k^2``
+    terms of ``y`` vanish (the loop has enough integrators) and infinite otherwise.
+    """
+    a, b, c, d = (np.array(m) for m in model.matrices(gains, plant))
+    identity = np.eye(a.shape[0])
+    ts = model.sample_time_s
+    scale = plant[3] ** 2 / (2 * wheelbase_m * radius_m) * ts**2
+    w2 = np.array([0.0, scale, scale])
+    w1 = np.array([0.0, 0.0, 2 * scale])
+    w0 = np.array([0.0, 0.0, scale])
+    x2 = np.linalg.solve(identity - a, b @ w2)
+    x1 = np.linalg.solve(identity - a, b @ w1 - 2 * x2)
+    x0 = np.linalg.solve(identity - a, b @ w0 - x1 - x2)
+    q2, q1, q0 = (c[0] @ x + d[0] @ w for x, w in ((x2, w2), (x1, w1), (x0, w0)))
+    growth_m_s = abs(q1) / ts + abs(q2) / ts**2
+    if growth_m_s > 1e-9 * max(1.0, scale / ts**2):
+        return -math.copysign(math.inf, q2 if abs(q2) > 0 else q1)
+    return -float(q0)
+
+
+@dataclass(frozen=True)
+class SpeedFigures:
+    """Figures that depend on the speed only (not on the curve)."""
+
+    overshoot_pct: float
+    inner_bandwidth_rad_s: float | None
+    outer_bandwidth_rad_s: float
+    max_sensitivity: float
+    noise_gain: float
+    spectral_radius: float
+
+    @property
+    def bandwidth_ratio(self) -> float | None:
+        if self.inner_bandwidth_rad_s is None:
+            return None
+        return self.inner_bandwidth_rad_s / self.outer_bandwidth_rad_s
+
+
+def _frequency_grid(model: LoopModel, points: int) -> np.ndarray:
+    nyquist = math.pi / model.sample_time_s
+    return np.logspace(math.log10(_LOWEST_FREQUENCY_RAD_S), math.log10(nyquist), points)
+
+
+def _frequency_responses(model: LoopModel, gains, plant, omegas: np.ndarray) -> np.ndarray:
+    mapped = model.frequency.map(omegas.size)
+    return np.vstack([np.array(r).ravel() for r in mapped(gains, plant, omegas[None, :])])
+
+
+def _refined_peak(model: LoopModel, gains, plant, omegas, values, row: int) -> float:
+    index = int(np.argmax(values))
+    low = omegas[max(index - 1, 0)]
+    high = omegas[min(index + 1, omegas.size - 1)]
+    if high <= low:
+        return float(values[index])
+
+    def negative(omega: float) -> float:
+        return -float(model.frequency(gains, plant, omega)[row])
+
+    found = minimize_scalar(negative, bounds=(low, high), method="bounded", options={"xatol": 1e-10})
+    return max(float(values[index]), -found.fun)
+
+
+def _bandwidth(model: LoopModel, gains, plant, omegas, values, row: int) -> float:
+    """First frequency where ``|T|`` falls to ``1/sqrt(2)`` of its low-frequency value."""
+    level = values[0] / 2  # values are squared magnitudes
+    below = np.nonzero(values < level)[0]
+    if below.size == 0:
+        return math.inf
+    index = int(below[0])
+    if index == 0:
+        return float(omegas[0])
+
+    def excess(omega: float) -> float:
+        return float(model.frequency(gains, plant, omega)[row]) - level
+
+    return float(brentq(excess, omegas[index - 1], omegas[index], xtol=1e-12, rtol=1e-12))
+
+
+def speed_figures(spec: Spec, model: LoopModel, gains: np.ndarray, plant: np.ndarray) -> SpeedFigures:
+    """Overshoot, bandwidths, Ms and noise gain at one speed (``plant`` holds it)."""
+    radius = spectral_radius(model, gains, plant)
+    if radius >= 1:
+        return SpeedFigures(math.inf, math.inf if model.has_inner_loop else None, 0.0, math.inf, math.inf, radius)
+    omegas = _frequency_grid(model, _FIGURE_FREQUENCY_POINTS)
+    sensitivity2, noise2, inner2, outer2 = _frequency_responses(model, gains, plant, omegas)
+    steps = math.ceil(spec.specs.step_duration_s / model.sample_time_s)
+    step_inputs = np.vstack([np.ones(steps), np.zeros(steps), np.zeros(steps)])
+    lateral = run_outputs(model, gains, plant, step_inputs)[0]
+    return SpeedFigures(
+        overshoot_pct=100 * max(0.0, float(lateral.max()) - 1.0),
+        inner_bandwidth_rad_s=_bandwidth(model, gains, plant, omegas, inner2, 2) if model.has_inner_loop else None,
+        outer_bandwidth_rad_s=_bandwidth(model, gains, plant, omegas, outer2, 3),
+        max_sensitivity=math.sqrt(_refined_peak(model, gains, plant, omegas, sensitivity2, 0)),
+        noise_gain=math.sqrt(_refined_peak(model, gains, plant, omegas, noise2, 1)),
+        spectral_radius=radius,
+    )
+
+
+@dataclass(frozen=True)
+class PointFigures:
+    """Every figure at one speed and curve, and which spec holds there."""
+
+    speed_kmh: float
+    radius_m: float
+    angle_deg: float
+    lateral_peak_mm: float
+    overshoot_pct: float
+    inner_bandwidth_rad_s: float | None
+    outer_bandwidth_rad_s: float
+    bandwidth_ratio: float | None
+    max_sensitivity: float
+    noise_gain: float
+    steady_state_error_mm: float
+    stroke_peak_mm: float
+    stroke_rate_peak_mm_s: float
+    spectral_radius: float
+    checks: dict[str, bool] = field(default_factory=dict)
+
+    @property
+    def passed(self) -> bool:
+        """All gating specs hold (the lateral target is reported, not gating)."""
+        return all(ok for name, ok in self.checks.items() if name != "lateral_target")
+
+    def as_dict(self) -> dict[str, object]:
+        data = asdict(self)
+        data["pass"] = data.pop("checks")
+        return data
+
+
+def spec_checks(spec: Spec, figures: dict[str, float | None]) -> dict[str, bool]:
+    """Which of the spec's requirements the figures meet (only those the spec sets)."""
+    limits = spec.specs
+    checks = {"stable": figures["spectral_radius"] < 1, "lateral_peak": figures["lateral_peak_mm"] <= limits.lateral_peak_mm}
+    if limits.lateral_target_mm is not None:
+        checks["lateral_target"] = figures["lateral_peak_mm"] <= limits.lateral_target_mm
+    if limits.bandwidth_ratio is not None:
+        ratio = figures["bandwidth_ratio"]
+        checks["bandwidth_ratio"] = ratio is not None and limits.bandwidth_ratio[0] <= ratio <= limits.bandwidth_ratio[1]
+    if limits.overshoot_pct is not None:
+        checks["overshoot"] = figures["overshoot_pct"] <= limits.overshoot_pct
+    if limits.max_sensitivity is not None:
+        checks["max_sensitivity"] = figures["max_sensitivity"] <= limits.max_sensitivity
+    if limits.max_noise_gain is not None:
+        checks["noise_gain"] = figures["noise_gain"] <= limits.max_noise_gain
+    if spec.actuator.stroke_limit_mm is not None:
+        checks["stroke"] = figures["stroke_peak_mm"] <= spec.actuator.stroke_limit_mm
+    if spec.actuator.stroke_rate_limit_mm_s is not None:
+        checks["stroke_rate"] = figures["stroke_rate_peak_mm_s"] <= spec.actuator.stroke_rate_limit_mm_s
+    return checks
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """The figures at every grid point, the worst case over the grid, and the verdict."""
+
+    points: tuple[PointFigures, ...]
+
+    @property
+    def passed(self) -> bool:
+        return all(point.passed for point in self.points)
+
+    @property
+    def worst_point(self) -> PointFigures:
+        """The point with the largest lateral peak."""
+        return max(self.points, key=lambda point: point.lateral_peak_mm)
+
+    def worst(self) -> dict[str, float | None]:
+        """Per figure, its worst value over the grid (largest, or for the bandwidth
+        ratio the one farthest from the middle of the window)."""
+        result: dict[str, float | None] = {}
+        for key in FIGURE_KEYS:
+            values = [getattr(point, key) for point in self.points if getattr(point, key) is not None]
+            if not values:
+                result[key] = None
+            elif key in ("inner_bandwidth_rad_s", "outer_bandwidth_rad_s"):
+                result[key] = min(values)
+            elif key == "bandwidth_ratio":
+                result["bandwidth_ratio_min"], result["bandwidth_ratio_max"] = min(values), max(values)
+            elif key == "steady_state_error_mm":
+                result[key] = max(values, key=abs)
+            else:
+                result[key] = max(values)
+        result.pop("bandwidth_ratio", None)
+        worst = self.worst_point
+        result["speed_kmh"], result["radius_m"] = worst.speed_kmh, worst.radius_m
+        return result
+
+    def as_dict(self) -> dict[str, object]:
+        """The JSON document of DESIGN.md section 5."""
+        return {"points": [p.as_dict() for p in self.points], "worst": self.worst(), "pass": self.passed}
+
+
+def point_figures(
+    spec: Spec, model: LoopModel, gains: np.ndarray, plant: np.ndarray, scenario: Scenario, at_speed: SpeedFigures
+) -> PointFigures:
+    """Every figure at one grid point, given the speed's figures."""
+    curve: Curve = scenario.curve
+    if at_speed.spectral_radius >= 1:
+        peak = stroke = rate = math.inf
+        steady = math.inf
+    else:
+        outputs = run_outputs(model, gains, plant, scenario_inputs(scenario))
+        peak, stroke, rate = (1e3 * float(np.max(np.abs(row))) for row in outputs)
+        steady = 1e3 * steady_state_error_m(model, gains, plant, spec.vehicle.wheelbase_m, curve.radius_m)
+    values = {
+        "lateral_peak_mm": peak,
+        "overshoot_pct": at_speed.overshoot_pct,
+        "inner_bandwidth_rad_s": at_speed.inner_bandwidth_rad_s,
+        "outer_bandwidth_rad_s": at_speed.outer_bandwidth_rad_s,
+        "bandwidth_ratio": at_speed.bandwidth_ratio,
+        "max_sensitivity": at_speed.max_sensitivity,
+        "noise_gain": at_speed.noise_gain,
+        "steady_state_error_mm": steady,
+        "stroke_peak_mm": stroke,
+        "stroke_rate_peak_mm_s": rate,
+        "spectral_radius": at_speed.spectral_radius,
+    }
+    return PointFigures(
+        speed_kmh=scenario.speed_kmh,
+        radius_m=curve.radius_m,
+        angle_deg=curve.angle_deg,
+        checks=spec_checks(spec, values),
+        **values,
+    )
+
+
+def design_plant(spec: Spec, speed_kmh: float) -> np.ndarray:
+    """The loop's ``plant`` input of the spec's nominal design model at a speed."""
+    return plant_vector(
+        spec.actuator.time_constant_s, spec.vehicle.sensor_offset_m, spec.vehicle.lever_m, kmh_to_m_s(speed_kmh)
+    )
+
+
+def evaluate(spec: Spec, gains: dict[str, float], speeds_kmh: list[float] | None = None) -> Evaluation:
+    """The figures of ``gains`` at every speed x curve of the spec (or of ``speeds_kmh``)."""
+    model = loop_model(spec.controller)
+    vector = gain_vector(model, gains)
+    points = []
+    for speed in speeds_kmh or spec.operating.speeds_kmh:
+        plant = design_plant(spec, speed)
+        at_speed = speed_figures(spec, model, vector, plant)
+        for curve in spec.track.curves:
+            points.append(point_figures(spec, model, vector, plant, build_scenario(spec, speed, curve), at_speed))
+    return Evaluation(tuple(points))
