@@ -18,7 +18,7 @@ from scipy.optimize import brentq, minimize_scalar
 
 from tuner.loop import LoopModel, loop_model, plant_vector
 from tuner.spec import Curve, Spec
-from tuner.track import Scenario, build_scenario, kmh_to_m_s
+from tuner.track import STEP_BLOCK, Scenario, build_scenario, kmh_to_m_s
 
 __all__ = [
     "FIGURE_KEYS",
@@ -109,6 +109,7 @@ class SpeedFigures:
     max_sensitivity: float
     noise_gain: float
     spectral_radius: float
+    step_peak: float = math.inf
 
     @property
     def bandwidth_ratio(self) -> float | None:
@@ -161,10 +162,10 @@ def speed_figures(spec: Spec, model: LoopModel, gains: np.ndarray, plant: np.nda
     """Overshoot, bandwidths, Ms and noise gain at one speed (``plant`` holds it)."""
     radius = spectral_radius(model, gains, plant)
     if radius >= 1:
-        return SpeedFigures(math.inf, math.inf if model.has_inner_loop else None, 0.0, math.inf, math.inf, radius)
+        return SpeedFigures(math.inf, math.inf if model.has_inner_loop else None, 0.0, math.inf, math.inf, radius, math.inf)
     omegas = _frequency_grid(model, _FIGURE_FREQUENCY_POINTS)
     sensitivity2, noise2, inner2, outer2 = _frequency_responses(model, gains, plant, omegas)
-    steps = math.ceil(spec.specs.step_duration_s / model.sample_time_s)
+    steps = STEP_BLOCK * math.ceil(spec.specs.step_duration_s / model.sample_time_s / STEP_BLOCK)
     step_inputs = np.vstack([np.ones(steps), np.zeros(steps), np.zeros(steps)])
     lateral = run_outputs(model, gains, plant, step_inputs)[0]
     return SpeedFigures(
@@ -174,6 +175,7 @@ def speed_figures(spec: Spec, model: LoopModel, gains: np.ndarray, plant: np.nda
         max_sensitivity=math.sqrt(_refined_peak(model, gains, plant, omegas, sensitivity2, 0)),
         noise_gain=math.sqrt(_refined_peak(model, gains, plant, omegas, noise2, 1)),
         spectral_radius=radius,
+        step_peak=float(lateral.max()),
     )
 
 

@@ -29,6 +29,7 @@ import casadi as ca
 import numpy as np
 
 from tuner.spec import Controller, Discretization, Structure, Topology
+from tuner.track import STEP_BLOCK
 
 __all__ = ["PLANT_KEYS", "OUTPUT_KEYS", "LoopModel", "plant_vector", "loop_model"]
 
@@ -199,10 +200,30 @@ class LoopModel:
         )
         self._blocks_built = blocks
 
+    @cached_property
+    def block_step(self) -> ca.Function:
+        """:data:`~tuner.track.STEP_BLOCK` periods unrolled into one SX function.
+
+        Simulating block by block keeps the symbolic graph small (one block) while
+        cutting the per-call overhead of ``mapaccum`` and of its derivatives.
+        """
+        x = ca.SX.sym("x", self.state_size)
+        inputs = ca.SX.sym("W", 3, STEP_BLOCK)
+        state, outputs = x, []
+        for k in range(STEP_BLOCK):
+            state, out = self.step(state, inputs[:, k], self.gains, self.plant)
+            outputs.append(out)
+        return ca.Function("loop_block", [x, inputs, self.gains, self.plant], [state, ca.horzcat(*outputs)])
+
     @lru_cache(maxsize=64)
     def simulator(self, steps: int) -> ca.Function:
-        """``(gains, plant, W[3 x steps]) -> out[3 x steps]`` from rest, one column a period."""
-        accumulate = self.step.mapaccum("loop_run", steps, [0], [0], {})
+        """``(gains, plant, W[3 x steps]) -> out[3 x steps]`` from rest, one column a period.
+
+        ``steps`` must be a multiple of :data:`~tuner.track.STEP_BLOCK`.
+        """
+        if steps % STEP_BLOCK:
+            raise ValueError(f"steps: expected a multiple of {STEP_BLOCK}, got {steps}")
+        accumulate = self.block_step.mapaccum("loop_run", steps // STEP_BLOCK, [0], [0], {})
         gains = ca.MX.sym("gains", len(self.gain_keys))
         plant = ca.MX.sym("plant", len(PLANT_KEYS))
         inputs = ca.MX.sym("W", 3, steps)

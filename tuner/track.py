@@ -30,7 +30,11 @@ __all__ = [
     "run_duration_s",
     "build_scenario",
     "kmh_to_m_s",
+    "STEP_BLOCK",
 ]
+
+STEP_BLOCK = 25
+"""Periods a run is rounded up to a multiple of; the loop simulates this many at a time."""
 
 _NODES, _WEIGHTS = np.polynomial.legendre.leggauss(24)
 
@@ -219,9 +223,14 @@ class Scenario:
 
 
 def build_scenario(spec: Spec, speed_kmh: float, curve: Curve, **overrides: object) -> Scenario:
-    """Sample ``beta`` at the controller's instants over one run."""
+    """Sample ``beta`` at the controller's instants over one run.
+
+    The run is rounded up to whole blocks of :data:`STEP_BLOCK` periods (a fraction of
+    a second more settling), the unit in which the loop is simulated.
+    """
     sample_time = spec.controller.sample_time_s
-    steps = math.ceil(run_duration_s(spec, speed_kmh, curve) / sample_time)
+    periods = math.ceil(run_duration_s(spec, speed_kmh, curve) / sample_time)
+    steps = STEP_BLOCK * math.ceil(periods / STEP_BLOCK)
     times = np.arange(steps + 1) * sample_time
     beta = beta_of_time(spec, speed_kmh, curve, times, **overrides)
     return Scenario(speed_kmh, curve, sample_time, beta)
