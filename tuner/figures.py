@@ -115,6 +115,8 @@ class SpeedFigures:
     def bandwidth_ratio(self) -> float | None:
         if self.inner_bandwidth_rad_s is None:
             return None
+        if self.spectral_radius >= 1 or self.outer_bandwidth_rad_s <= 0:
+            return math.inf
         return self.inner_bandwidth_rad_s / self.outer_bandwidth_rad_s
 
 
@@ -143,8 +145,9 @@ def _refined_peak(model: LoopModel, gains, plant, omegas, values, row: int) -> f
 
 
 def _bandwidth(model: LoopModel, gains, plant, omegas, values, row: int) -> float:
-    """First frequency where ``|T|`` falls to ``1/sqrt(2)`` of its low-frequency value."""
-    level = values[0] / 2  # values are squared magnitudes
+    """First frequency where ``|T|`` falls to ``1/sqrt(2)``: -3 dB of ``T(1) = 1``,
+    which integral action guarantees."""
+    level = 0.5  # values are squared magnitudes
     below = np.nonzero(values < level)[0]
     if below.size == 0:
         return math.inf
@@ -197,6 +200,7 @@ class PointFigures:
     stroke_peak_mm: float
     stroke_rate_peak_mm_s: float
     spectral_radius: float
+    step_peak: float = math.inf
     checks: dict[str, bool] = field(default_factory=dict)
 
     @property
@@ -207,6 +211,7 @@ class PointFigures:
     def as_dict(self) -> dict[str, object]:
         data = asdict(self)
         data["pass"] = data.pop("checks")
+        data.pop("step_peak")
         return data
 
 
@@ -298,11 +303,13 @@ def point_figures(
         "stroke_rate_peak_mm_s": rate,
         "spectral_radius": at_speed.spectral_radius,
     }
+    checks = spec_checks(spec, values)
     return PointFigures(
         speed_kmh=scenario.speed_kmh,
         radius_m=curve.radius_m,
         angle_deg=curve.angle_deg,
-        checks=spec_checks(spec, values),
+        checks=checks,
+        step_peak=at_speed.step_peak,
         **values,
     )
 

@@ -28,11 +28,11 @@ from tuner.track import beta_of_time, kmh_to_m_s, run_duration_s
 
 __all__ = [
     "Simulation",
+    "continuous_bandwidths",
+    "frequency_figures",
     "simulate_run",
     "simulate_step",
     "step_overshoot_pct",
-    "frequency_figures",
-    "continuous_bandwidths",
 ]
 
 _HALF_POWER = 1 / math.sqrt(2)
@@ -83,11 +83,9 @@ class _Section:
             c = 2.0 / sample_time_s
             now_in, before_in = c * b1 + b0, b0 - c * b1
             now_out, before_out = c * a1 + a0, a0 - c * a1
-        self.input_now = now_in / now_out
-        self.input_before = before_in / now_out
+        self.input_now, self.input_before = now_in / now_out, before_in / now_out
         self.output_before = before_out / now_out
-        self.last_input = 0.0
-        self.last_output = 0.0
+        self.last_input = self.last_output = 0.0
 
     def update(self, signal: float) -> float:
         output = self.input_now * signal + self.input_before * self.last_input - self.output_before * self.last_output
@@ -142,29 +140,28 @@ def _run(
     gains: dict[str, float],
     speed_m_s: float,
     half_step_beta_rad: np.ndarray,
-    periods: int,
-    substeps: int,
     reference_m: float,
-    *,
-    plant_tau_s: float | None,
-    nonlinear_sensor: bool,
-    saturate: bool,
     noise_m: np.ndarray,
+    plant_tau_s: float | None,
+    nonlinear_sensor: bool = False,
+    saturate: bool = False,
 ) -> Simulation:
-    """The sampled-data loop over ``periods`` controller periods from rest.
+    """The sampled-data loop from rest over as many periods as ``noise_m`` has values.
 
-    ``half_step_beta_rad`` holds ``beta`` at every half fine step (the Runge-Kutta
-    stages), ``2 * periods * substeps + 1`` values from ``t = 0``.
+    ``half_step_beta_rad`` holds ``beta`` (rad) at every half Runge-Kutta step from
+    ``t = 0``, ``2 * periods * substeps + 1`` values; ``noise_m`` is added to the
+    sampled readings (m).
     """
+    periods = noise_m.size
+    substeps = (half_step_beta_rad.size - 1) // (2 * periods)
     sample_time = spec.controller.sample_time_s
     delay = spec.controller.delay_samples
     step = sample_time / substeps
     tau = spec.actuator.time_constant_s if plant_tau_s is None else plant_tau_s
     lever, offset, gauge = spec.vehicle.lever_m, spec.vehicle.sensor_offset_m, spec.vehicle.gauge_m
-    stroke_limit = spec.actuator.stroke_limit_mm if saturate else None
-    rate_limit = spec.actuator.stroke_rate_limit_mm_s if saturate else None
-    stroke_limit_m = None if stroke_limit is None else stroke_limit / 1e3
-    angle_rate_limit = None if rate_limit is None else rate_limit / 1e3 / lever
+    stroke_limit, rate_limit = spec.actuator.stroke_limit_mm, spec.actuator.stroke_rate_limit_mm_s
+    stroke_limit_m = stroke_limit / 1e3 if saturate and stroke_limit is not None else None
+    angle_rate_limit = rate_limit / 1e3 / lever if saturate and rate_limit is not None else None
     beta = half_step_beta_rad.tolist()
     controller = _Controller(spec, gains)
 
@@ -225,12 +222,6 @@ def _run(
     )
 
 
-def _noise(spec: Spec, periods: int, sensor_noise_mm: float, seed: int | None) -> np.ndarray:
-    if sensor_noise_mm <= 0:
-        return np.zeros(periods)
-    return np.random.default_rng(seed).normal(0.0, sensor_noise_mm / 1e3, periods)
-
-
 def simulate_run(
     spec: Spec,
     gains: dict[str, float],
@@ -283,19 +274,10 @@ def simulate_run(
     periods = math.ceil(run_duration_s(spec, actual_kmh, curve) / sample_time)
     half_times = np.arange(2 * periods * substeps + 1) * (sample_time / (2 * substeps))
     beta = beta_of_time(spec, actual_kmh, curve, half_times)
-    return _run(
-        spec,
-        gains,
-        kmh_to_m_s(actual_kmh),
-        beta,
-        periods,
-        substeps,
-        0.0,
-        plant_tau_s=plant_tau_s,
-        nonlinear_sensor=nonlinear_sensor,
-        saturate=saturate,
-        noise_m=_noise(spec, periods, sensor_noise_mm, seed),
-    )
+    noise = np.zeros(periods)
+    if sensor_noise_mm > 0:
+        noise = np.random.default_rng(seed).normal(0.0, sensor_noise_mm / 1e3, periods)
+    return _run(spec, gains, kmh_to_m_s(actual_kmh), beta, 0.0, noise, plant_tau_s, nonlinear_sensor, saturate)
 
 
 def simulate_step(
@@ -315,19 +297,8 @@ def simulate_step(
     """
     sample_time = spec.controller.sample_time_s
     periods = math.ceil(spec.specs.step_duration_s / sample_time)
-    return _run(
-        spec,
-        gains,
-        kmh_to_m_s(speed_kmh * speed_scale),
-        np.zeros(2 * periods * substeps + 1),
-        periods,
-        substeps,
-        reference_m,
-        plant_tau_s=plant_tau_s,
-        nonlinear_sensor=False,
-        saturate=False,
-        noise_m=np.zeros(periods),
-    )
+    beta = np.zeros(2 * periods * substeps + 1)
+    return _run(spec, gains, kmh_to_m_s(speed_kmh * speed_scale), beta, reference_m, np.zeros(periods), plant_tau_s)
 
 
 def step_overshoot_pct(spec: Spec, gains: dict[str, float], speed_kmh: float, **options: object) -> float:
@@ -339,8 +310,9 @@ def step_overshoot_pct(spec: Spec, gains: dict[str, float], speed_kmh: float, **
 # -- frequency domain --------------------------------------------------------------
 
 
-def _pi_block(proportional: float, integral: float) -> control.TransferFunction:
-    return control.tf([proportional, integral], [1.0, 0.0])
+def _pi_block(gains: dict[str, float], suffix: str) -> control.TransferFunction:
+    """``kp + ki / s`` from the gains ``kp<suffix>`` and ``ki<suffix>``."""
+    return control.tf([gains["kp" + suffix], gains["ki" + suffix]], [1.0, 0.0])
 
 
 def _loop_responses(spec: Spec, gains: dict[str, float], speed_kmh: float, plant_tau_s: float | None):
@@ -354,12 +326,9 @@ def _loop_responses(spec: Spec, gains: dict[str, float], speed_kmh: float, plant
     lateral_plant = control.sample_system(control.tf([offset, speed], [lever * tau, lever, 0.0]), ts, method="zoh")
     delay = control.tf([1.0], [1.0] + [0.0] * spec.controller.delay_samples, ts)
     structure, cascade = spec.controller.structure, spec.controller.topology is Topology.CASCADE
-    if structure is Structure.F_PI:
-        outer = control.sample_system(_pi_block(gains["kp"], gains["ki"]), ts, method=method)
-        inner = None
-    else:
-        outer = control.sample_system(_pi_block(gains["kp1"], gains["ki1"]), ts, method=method)
-        inner = control.sample_system(_pi_block(gains["kp2"], gains["ki2"]), ts, method=method)
+    single = structure is Structure.F_PI
+    outer = control.sample_system(_pi_block(gains, "" if single else "1"), ts, method=method)
+    inner = None if single else control.sample_system(_pi_block(gains, "2"), ts, method=method)
 
     def responses(omega_rad_s: np.ndarray):
         z = np.exp(1j * np.atleast_1d(np.asarray(omega_rad_s, float)) * ts)
@@ -422,24 +391,15 @@ def frequency_figures(
     blocks by backward differences or Tustin, as the spec says; the delay is
     ``z^-d``. The loop is broken at the plant input.
 
-    Parameters
-    ----------
-    spec : Spec
-        Vehicle, actuator and controller.
-    gains : dict
-        The structure's gains.
-    speed_kmh : float
-        Speed (km/h).
-    plant_tau_s : float, optional
-        Actual actuator time constant (s), if not the spec's.
+    Parameters are those of :func:`simulate_run`, ``speed_kmh`` the actual speed.
 
     Returns
     -------
     dict
-        ``max_sensitivity`` and ``noise_gain`` (peaks over ``0 < omega <= pi/Ts``,
-        noise gain in m of stroke per m of reading), ``inner_bandwidth_rad_s``
-        (None for F-PI) and ``outer_bandwidth_rad_s`` (rad/s, where the
-        complementary sensitivity first falls below ``1/sqrt(2)``).
+        ``max_sensitivity`` and ``noise_gain`` (peaks over ``0 < omega <= pi/Ts``;
+        the noise gain in m of stroke per m of reading), ``inner_bandwidth_rad_s``
+        (None for F-PI) and ``outer_bandwidth_rad_s``: rad/s where the
+        complementary sensitivity first falls below ``1/sqrt(2)``.
     """
     responses = _loop_responses(spec, gains, speed_kmh, plant_tau_s)
     low, nyquist = 1e-4, math.pi / spec.controller.sample_time_s
@@ -470,10 +430,10 @@ def continuous_bandwidths(spec: Spec, gains: dict[str, float], speed_kmh: float)
     kinematics = control.tf([spec.vehicle.sensor_offset_m, kmh_to_m_s(speed_kmh)], [1.0, 0.0])
     if spec.controller.structure is Structure.F_PI:
         inner_closed = None
-        outer_closed = control.feedback(_pi_block(gains["kp"], gains["ki"]) * kinematics * actuator, 1)
+        outer_closed = control.feedback(_pi_block(gains, "") * kinematics * actuator, 1)
     else:
-        inner_closed = control.feedback(_pi_block(gains["kp2"], gains["ki2"]) * actuator, 1)
-        outer_closed = control.feedback(_pi_block(gains["kp1"], gains["ki1"]) * inner_closed * kinematics, 1)
+        inner_closed = control.feedback(_pi_block(gains, "2") * actuator, 1)
+        outer_closed = control.feedback(_pi_block(gains, "1") * inner_closed * kinematics, 1)
 
     def magnitude(system):
         return lambda omegas: np.abs(system(1j * omegas))

@@ -208,6 +208,8 @@ class Solver(_Frozen):
     tolerance: Positive = 1e-6
     sharpness: Positive = 40.0  # of the smooth maximum, in units of 1/(figure scale)
     frequency_points: Annotated[int, Field(ge=20, le=5000)] = 160
+    hessian: Literal["exact", "limited-memory"] = "exact"
+    seed: int = 0
 
 
 class Robustness(_Frozen):

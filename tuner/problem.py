@@ -1,0 +1,283 @@
+"""The tuning problem: one CasADi NLP over the log-gains, solved by IPOPT.
+
+Every spec becomes rows of the form ``value - offset <= limit`` at the grid points
+(or speeds) where it applies, with ``value`` a smooth maximum (log-sum-exp) of the
+figure's samples: over the run for the lateral peak, stroke and stroke rate, over
+the step response for the overshoot, over a frequency grid for Ms and the noise gain.
+A log-sum-exp is smooth but exceeds the true maximum; ``offset`` (an NLP parameter)
+is that excess measured by the figures code at the last solution, so at convergence
+the rows bound the true figures. The bandwidth ratio uses the bandwidths themselves
+as variables, tied by ``|T(omega)|^2 = 1/2``.
+
+Two programs are built once and solved many times from several starts:
+
+* phase 1 minimises the largest normalised violation ``s`` (negative when every
+  spec holds with margin): it finds a feasible point, or the least-violating gains;
+* phase 2 minimises the objective (an epigraph variable) with every spec a constraint.
+
+Variables are scaled: gains as logarithms, figures normalised by their limits.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from tuner.figures import Evaluation, design_plant, scenario_inputs
+from tuner.loop import loop_model
+from tuner.spec import Curve, Objective, Spec
+from tuner.track import STEP_BLOCK, build_scenario
+
+__all__ = ["Row", "Solution", "TuningProblem", "row_truth"]
+
+_MARGIN = 1e-5  # relative margin kept below each limit so rounding cannot flip a verdict
+
+
+@dataclass(frozen=True)
+class Row:
+    """One constraint row: a spec at a speed (and curve); ``limit`` in the row's units.
+
+    Units: ``lateral_peak`` mm, ``stroke`` mm, ``stroke_rate`` mm/s, ``overshoot`` the
+    step response's peak (1 = no overshoot), ``max_sensitivity`` and ``noise_gain``
+    their squares.
+    """
+
+    spec: str
+    speed_kmh: float
+    radius_m: float | None
+    limit: float
+
+
+@dataclass(frozen=True)
+class Solution:
+    """What one IPOPT run returned."""
+
+    gains: dict[str, float]
+    variables: np.ndarray
+    auxiliary: float
+    status: str
+    success: bool
+    iterations: int
+
+
+def row_truth(row: Row, evaluation: Evaluation) -> float:
+    """The true value of ``row`` (its units) from the figures code's evaluation."""
+    for point in evaluation.points:
+        if point.speed_kmh != row.speed_kmh or (row.radius_m is not None and point.radius_m != row.radius_m):
+            continue
+        if row.spec == "lateral_peak":
+            return point.lateral_peak_mm
+        if row.spec == "stroke":
+            return point.stroke_peak_mm
+        if row.spec == "stroke_rate":
+            return point.stroke_rate_peak_mm_s
+        if row.spec == "overshoot":
+            return point.step_peak
+        if row.spec == "max_sensitivity":
+            return point.max_sensitivity**2
+        if row.spec == "noise_gain":
+            return point.noise_gain**2
+    raise KeyError(f"no point of the evaluation matches {row}")
+
+
+def _smooth_max(values: ca.MX, scale: float, sharpness: float) -> ca.MX:
+    """``scale * LSE(sharpness * values / scale) / sharpness``: smooth, at most
+    ``scale * log(n) / sharpness`` above ``max(values)``."""
+    scaled = sharpness * values / scale
+    top = ca.mmax(scaled)
+    return scale * (top + ca.log(ca.sum2(ca.exp(scaled - top)))) / sharpness
+
+
+class TuningProblem:
+    """The NLP of one spec over a set of speeds and curves, built once."""
+
+    def __init__(
+        self,
+        spec: Spec,
+        speeds_kmh: list[float] | None = None,
+        curves: list[Curve] | None = None,
+        objective: Objective | None = None,
+    ):
+        self.spec = spec
+        self.speeds_kmh = list(speeds_kmh or spec.operating.speeds_kmh)
+        self.curves = list(curves or spec.track.curves)
+        self.objective = spec.objective if objective is None else objective
+        self.model = loop_model(spec.controller)
+        self.gain_keys = self.model.gain_keys
+        bounds = spec.gain_bounds()
+        self.log_lower = np.log([bounds[key][0] for key in self.gain_keys])
+        self.log_upper = np.log([bounds[key][1] for key in self.gain_keys])
+        self._build()
+
+    # -- expressions ----------------------------------------------------------
+    def _lateral_limit(self) -> float:
+        target = self.spec.specs.lateral_target_mm
+        if self.objective is not Objective.LATERAL_PEAK and target is not None:
+            return target
+        return self.spec.specs.lateral_peak_mm
+
+    def _build(self) -> None:
+        spec, model = self.spec, self.model
+        sharpness = spec.solver.sharpness
+        log_gains = ca.MX.sym("log_gains", len(self.gain_keys))
+        gains = ca.exp(log_gains)
+        rows: list[Row] = []
+        values: list[ca.MX] = []
+        equalities: list[ca.MX] = []
+        ratio_terms: list[ca.MX] = []
+        ratio_window = spec.specs.bandwidth_ratio
+        bandwidth_count = (1 + len(self.speeds_kmh)) if ratio_window is not None else 0
+        log_bandwidths = ca.MX.sym("log_bandwidths", bandwidth_count)
+        nyquist = math.pi / spec.controller.sample_time_s
+        omegas = np.logspace(-3, math.log10(nyquist), spec.solver.frequency_points)[None, :]
+        frequency = model.frequency.map(omegas.shape[1])
+        step_periods = STEP_BLOCK * math.ceil(spec.specs.step_duration_s / model.sample_time_s / STEP_BLOCK)
+        step_inputs = np.vstack([np.ones(step_periods), np.zeros(step_periods), np.zeros(step_periods)])
+
+        def add(row: Row, value: ca.MX) -> None:
+            rows.append(row)
+            values.append(value)
+
+        for index, speed in enumerate(self.speeds_kmh):
+            plant = design_plant(spec, speed)
+            for curve in self.curves:
+                scenario = build_scenario(spec, speed, curve)
+                outputs = model.simulator(scenario.steps)(gains, plant, scenario_inputs(scenario)) * 1e3
+                lateral = self._lateral_limit()
+                add(Row("lateral_peak", speed, curve.radius_m, lateral),
+                    _smooth_max(ca.horzcat(outputs[0, :], -outputs[0, :]), lateral, sharpness))
+                if spec.actuator.stroke_limit_mm is not None:
+                    limit = spec.actuator.stroke_limit_mm
+                    add(Row("stroke", speed, curve.radius_m, limit),
+                        _smooth_max(ca.horzcat(outputs[1, :], -outputs[1, :]), limit, sharpness))
+                if spec.actuator.stroke_rate_limit_mm_s is not None:
+                    limit = spec.actuator.stroke_rate_limit_mm_s
+                    add(Row("stroke_rate", speed, curve.radius_m, limit),
+                        _smooth_max(ca.horzcat(outputs[2, :], -outputs[2, :]), limit, sharpness))
+            if spec.specs.overshoot_pct is not None:
+                step = model.simulator(step_periods)(gains, plant, step_inputs)[0, :]
+                add(Row("overshoot", speed, None, 1 + spec.specs.overshoot_pct / 100), _smooth_max(step, 1.0, sharpness))
+            sensitivity2, noise2, _, _ = frequency(gains, plant, omegas)
+            if spec.specs.max_sensitivity is not None:
+                limit = spec.specs.max_sensitivity**2
+                add(Row("max_sensitivity", speed, None, limit), _smooth_max(sensitivity2, limit, sharpness))
+            if spec.specs.max_noise_gain is not None:
+                limit = spec.specs.max_noise_gain**2
+                add(Row("noise_gain", speed, None, limit), _smooth_max(noise2, limit, sharpness))
+            if ratio_window is not None:
+                if index == 0:
+                    inner2 = model.frequency(gains, plant, ca.exp(log_bandwidths[0]))[2]
+                    equalities.append(inner2 - 0.5)
+                outer2 = model.frequency(gains, plant, ca.exp(log_bandwidths[1 + index]))[3]
+                equalities.append(outer2 - 0.5)
+                ratio_terms.append(log_bandwidths[0] - log_bandwidths[1 + index])
+
+        self.rows = tuple(rows)
+        self.limits = np.array([row.limit for row in rows])
+        self.log_nyquist = math.log(nyquist)
+        self.bandwidth_count = bandwidth_count
+        value_vector = ca.vertcat(*values)
+        self.values = ca.Function("row_values", [log_gains], [value_vector])
+        offsets = ca.MX.sym("offsets", len(rows))
+        normalised = (value_vector - offsets) / self.limits - 1
+        ratio = ca.vertcat(*ratio_terms)
+        self._phase_one(log_gains, log_bandwidths, normalised, ratio, equalities, offsets)
+        self._phase_two(log_gains, log_bandwidths, value_vector - offsets, normalised, ratio, equalities, offsets)
+
+    def _ipopt_options(self) -> dict[str, object]:
+        solver = self.spec.solver
+        return {
+            "print_time": False,
+            "ipopt": {
+                "print_level": 0,
+                "sb": "yes",
+                "max_iter": solver.max_iter,
+                "tol": solver.tolerance,
+                "acceptable_tol": 1e3 * solver.tolerance,
+                "mu_strategy": "adaptive",
+                "hessian_approximation": solver.hessian,
+            },
+        }
+
+    def _ratio_rows(self, ratio: ca.MX, slack: ca.MX | float) -> list[ca.MX]:
+        if self.bandwidth_count == 0:
+            return []
+        low, high = (math.log(v) for v in self.spec.specs.bandwidth_ratio)
+        return [ratio - high - slack, low - ratio - slack]
+
+    def _phase_one(self, log_gains, log_bandwidths, normalised, ratio, equalities, offsets) -> None:
+        slack = ca.MX.sym("violation")
+        constraints = [normalised - slack, *self._ratio_rows(ratio, slack), *equalities]
+        self._one = self._nlp("tune_feasibility", log_gains, log_bandwidths, slack, slack, constraints, offsets, len(equalities))
+
+    def _phase_two(self, log_gains, log_bandwidths, excess, normalised, ratio, equalities, offsets) -> None:
+        epigraph = ca.MX.sym("objective")
+        objective_rows = [index for index, row in enumerate(self.rows) if row.spec == self.objective.value]
+        self.objective_rows = objective_rows
+        scale = self.limits[objective_rows]
+        objective_constraints = excess[objective_rows] / scale - epigraph
+        constraints = [normalised + _MARGIN, *self._ratio_rows(ratio, 0.0), objective_constraints, *equalities]
+        self._two = self._nlp("tune_objective", log_gains, log_bandwidths, epigraph, epigraph, constraints, offsets, len(equalities))
+
+    def _nlp(self, name, log_gains, log_bandwidths, auxiliary, objective, constraints, offsets, equality_count):
+        variables = ca.vertcat(log_gains, log_bandwidths, auxiliary)
+        g = ca.vertcat(*constraints)
+        solver = ca.nlpsol(name, "ipopt", {"x": variables, "f": objective, "g": g, "p": offsets}, self._ipopt_options())
+        inequality_count = g.shape[0] - equality_count
+        upper = np.concatenate([np.zeros(inequality_count), np.zeros(equality_count)])
+        lower = np.concatenate([np.full(inequality_count, -np.inf), np.zeros(equality_count)])
+        return solver, lower, upper
+
+    # -- solving ----------------------------------------------------------------
+    def start_vector(self, gains: dict[str, float], evaluation: Evaluation | None, auxiliary: float) -> np.ndarray:
+        """Variables for a start: the gains' logarithms and (when needed) their bandwidths."""
+        log_gains = np.clip(np.log([gains[key] for key in self.gain_keys]), self.log_lower, self.log_upper)
+        bandwidths = []
+        if self.bandwidth_count:
+            by_speed = {p.speed_kmh: p for p in evaluation.points} if evaluation else {}
+            first = by_speed.get(self.speeds_kmh[0])
+            inner = first.inner_bandwidth_rad_s if first and first.inner_bandwidth_rad_s else 5.0
+            bandwidths.append(math.log(min(max(inner, 1e-3), math.exp(self.log_nyquist))))
+            for speed in self.speeds_kmh:
+                point = by_speed.get(speed)
+                outer = point.outer_bandwidth_rad_s if point and point.outer_bandwidth_rad_s else 1.0
+                bandwidths.append(math.log(min(max(outer, 1e-3), math.exp(self.log_nyquist))))
+        return np.concatenate([log_gains, bandwidths, [auxiliary]])
+
+    def _bounds(self, auxiliary_lower: float) -> tuple[np.ndarray, np.ndarray]:
+        lower = np.concatenate([self.log_lower, np.full(self.bandwidth_count, -3 * math.log(10)), [auxiliary_lower]])
+        upper = np.concatenate([self.log_upper, np.full(self.bandwidth_count, self.log_nyquist), [np.inf]])
+        return lower, upper
+
+    def solve(self, phase: int, start: np.ndarray, offsets: np.ndarray) -> Solution:
+        """Run IPOPT on phase 1 (least violation) or phase 2 (objective) from ``start``."""
+        solver, g_lower, g_upper = self._one if phase == 1 else self._two
+        lower, upper = self._bounds(-0.5 if phase == 1 else 0.0)
+        start = np.clip(start, lower, upper)
+        if phase == 2:
+            excess = (np.array(self.values(start[: len(self.gain_keys)])).ravel() - offsets) / self.limits
+            start[-1] = max(float(np.max(excess[self.objective_rows])), 0.0)
+        else:
+            normalised = (np.array(self.values(start[: len(self.gain_keys)])).ravel() - offsets) / self.limits - 1
+            start[-1] = max(float(np.max(normalised)), -0.5)
+        result = solver(x0=start, p=offsets, lbx=lower, ubx=upper, lbg=g_lower, ubg=g_upper)
+        stats = solver.stats()
+        variables = np.array(result["x"]).ravel()
+        gains = dict(zip(self.gain_keys, np.exp(variables[: len(self.gain_keys)]).tolist(), strict=True))
+        return Solution(
+            gains=gains,
+            variables=variables,
+            auxiliary=float(variables[-1]),
+            status=str(stats.get("return_status", "unknown")),
+            success=bool(stats.get("success", False)),
+            iterations=int(stats.get("iter_count", 0)),
+        )
+
+    def offsets(self, log_gains: np.ndarray, evaluation: Evaluation) -> np.ndarray:
+        """Excess of each smooth maximum over the true figure, at ``log_gains``."""
+        smooth = np.array(self.values(log_gains)).ravel()
+        truth = np.array([row_truth(row, evaluation) for row in self.rows])
+        return np.where(np.isfinite(truth), smooth - truth, 0.0)
