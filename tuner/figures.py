@@ -32,6 +32,9 @@ __all__ = [
     "steady_state_error_m",
     "evaluate",
     "spec_checks",
+    "spec_margins",
+    "design_plant",
+    "point_figures",
 ]
 
 FIGURE_KEYS = (
@@ -235,6 +238,31 @@ def spec_checks(spec: Spec, figures: dict[str, float | None]) -> dict[str, bool]
     if spec.actuator.stroke_rate_limit_mm_s is not None:
         checks["stroke_rate"] = figures["stroke_rate_peak_mm_s"] <= spec.actuator.stroke_rate_limit_mm_s
     return checks
+
+
+def spec_margins(spec: Spec, point: PointFigures) -> dict[str, float]:
+    """Relative margin of each spec the point is checked against: ``(limit - value) /
+    limit``, positive when the spec holds; for the ratio window the nearer edge."""
+    limits = spec.specs
+    pairs = {
+        "lateral_peak": (point.lateral_peak_mm, limits.lateral_peak_mm),
+        "overshoot": (point.overshoot_pct, limits.overshoot_pct),
+        "max_sensitivity": (point.max_sensitivity, limits.max_sensitivity),
+        "noise_gain": (point.noise_gain, limits.max_noise_gain),
+        "stroke": (point.stroke_peak_mm, spec.actuator.stroke_limit_mm),
+        "stroke_rate": (point.stroke_rate_peak_mm_s, spec.actuator.stroke_rate_limit_mm_s),
+    }
+    margins = {}
+    for name, (value, limit) in pairs.items():
+        if limit is not None:
+            scale = limit if limit > 0 else 1.0
+            margins[name] = (limit - value) / scale if math.isfinite(value) else -math.inf
+    if limits.bandwidth_ratio is not None:
+        low, high = limits.bandwidth_ratio
+        ratio = point.bandwidth_ratio
+        finite = ratio is not None and math.isfinite(ratio)
+        margins["bandwidth_ratio"] = min((ratio - low) / low, (high - ratio) / high) if finite else -math.inf
+    return margins
 
 
 @dataclass(frozen=True)

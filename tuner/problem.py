@@ -137,6 +137,8 @@ class TuningProblem:
         step_periods = STEP_BLOCK * math.ceil(spec.specs.step_duration_s / model.sample_time_s / STEP_BLOCK)
         step_inputs = np.vstack([np.ones(step_periods), np.zeros(step_periods), np.zeros(step_periods)])
 
+        guards: list[ca.MX] = []
+
         def add(row: Row, value: ca.MX) -> None:
             rows.append(row)
             values.append(value)
@@ -169,13 +171,12 @@ class TuningProblem:
                 add(Row("noise_gain", speed, None, limit), _smooth_max(noise2, limit, sharpness))
             if ratio_window is not None:
                 if index == 0:
-                    inner2 = model.frequency(gains, plant, ca.exp(log_bandwidths[0]))[2]
-                    equalities.append(inner2 - 0.5)
-                outer2 = model.frequency(gains, plant, ca.exp(log_bandwidths[1 + index]))[3]
-                equalities.append(outer2 - 0.5)
+                    equalities.append(self._crossing(gains, plant, log_bandwidths[0], 2, guards))
+                equalities.append(self._crossing(gains, plant, log_bandwidths[1 + index], 3, guards))
                 ratio_terms.append(log_bandwidths[0] - log_bandwidths[1 + index])
 
         self.rows = tuple(rows)
+        self._guard_rows = guards
         self.limits = np.array([row.limit for row in rows])
         self.log_nyquist = math.log(nyquist)
         self.bandwidth_count = bandwidth_count
@@ -187,10 +188,34 @@ class TuningProblem:
         self._phase_one(log_gains, log_bandwidths, normalised, ratio, equalities, offsets)
         self._phase_two(log_gains, log_bandwidths, value_vector - offsets, normalised, ratio, equalities, offsets)
 
+    def _log_slope(self, output: int) -> ca.Function:
+        """``d|T|^2 / d log(omega)`` of frequency output ``output``, symbolically."""
+        gains = ca.SX.sym("gains", len(self.gain_keys))
+        plant = ca.SX.sym("plant", self.model.plant.shape[0])
+        omega = ca.SX.sym("omega")
+        value = self.model.frequency(gains, plant, omega)[output]
+        return ca.Function("log_slope", [gains, plant, omega], [omega * ca.jacobian(value, omega)])
+
+    def _crossing(self, gains, plant, log_bandwidth, output: int, guards: list[ca.MX]) -> ca.MX:
+        """``|T(omega_b)|^2 - 1/2`` (an equality), with guards that make ``omega_b`` the
+        *first*, downward -3 dB crossing the figures code reports: ``|T|^2 >= 1/2`` on
+        a grid from 1e-3 rad/s to 0.99 ``omega_b``, and a negative slope at ``omega_b``."""
+        fractions = np.linspace(0.0, 1.0, 24)[None, :]
+        log_low = -3 * math.log(10)
+        grid = ca.exp(log_low + fractions * (log_bandwidth + math.log(0.99) - log_low))
+        below = self.model.frequency.map(fractions.shape[1])(gains, plant, grid)[output]
+        bandwidth = ca.exp(log_bandwidth)
+        at_crossing = self.model.frequency(gains, plant, bandwidth)[output]
+        slope = self._log_slope(output)(gains, plant, bandwidth)
+        guards.append(0.5 - below.T)
+        guards.append(slope + 1e-3)
+        return at_crossing - 0.5
+
     def _ipopt_options(self) -> dict[str, object]:
         solver = self.spec.solver
         return {
             "print_time": False,
+            "show_eval_warnings": False,
             "ipopt": {
                 "print_level": 0,
                 "sb": "yes",
@@ -210,7 +235,7 @@ class TuningProblem:
 
     def _phase_one(self, log_gains, log_bandwidths, normalised, ratio, equalities, offsets) -> None:
         slack = ca.MX.sym("violation")
-        constraints = [normalised - slack, *self._ratio_rows(ratio, slack), *equalities]
+        constraints = [normalised - slack, *self._ratio_rows(ratio, slack), *self._guard_rows, *equalities]
         self._one = self._nlp("tune_feasibility", log_gains, log_bandwidths, slack, slack, constraints, offsets, len(equalities))
 
     def _phase_two(self, log_gains, log_bandwidths, excess, normalised, ratio, equalities, offsets) -> None:
@@ -219,7 +244,13 @@ class TuningProblem:
         self.objective_rows = objective_rows
         scale = self.limits[objective_rows]
         objective_constraints = excess[objective_rows] / scale - epigraph
-        constraints = [normalised + _MARGIN, *self._ratio_rows(ratio, 0.0), objective_constraints, *equalities]
+        constraints = [
+            normalised + _MARGIN,
+            *self._ratio_rows(ratio, 0.0),
+            objective_constraints,
+            *self._guard_rows,
+            *equalities,
+        ]
         self._two = self._nlp("tune_objective", log_gains, log_bandwidths, epigraph, epigraph, constraints, offsets, len(equalities))
 
     def _nlp(self, name, log_gains, log_bandwidths, auxiliary, objective, constraints, offsets, equality_count):
@@ -266,7 +297,9 @@ class TuningProblem:
         result = solver(x0=start, p=offsets, lbx=lower, ubx=upper, lbg=g_lower, ubg=g_upper)
         stats = solver.stats()
         variables = np.array(result["x"]).ravel()
-        gains = dict(zip(self.gain_keys, np.exp(variables[: len(self.gain_keys)]).tolist(), strict=True))
+        count = len(self.gain_keys)
+        variables[:count] = np.clip(variables[:count], self.log_lower, self.log_upper)
+        gains = dict(zip(self.gain_keys, np.exp(variables[:count]).tolist(), strict=True))
         return Solution(
             gains=gains,
             variables=variables,

@@ -40,7 +40,10 @@ def format_figure(value: float | None) -> str:
 
 
 def _cell(point: PointFigures, key: str, check: str | None) -> str:
-    text = format_figure(getattr(point, key))
+    value = getattr(point, key)
+    if key == "steady_state_error_mm" and value is not None and abs(value) < 1e-6:
+        value = 0.0  # rounding of the linear solves; the loop's own final value is zero
+    text = format_figure(value)
     if check is not None and point.checks.get(check) is False:
         return f"[bold red]{text}✗[/]"
     if key == "lateral_peak_mm" and point.checks.get("lateral_target") is False:

@@ -206,9 +206,9 @@ class Solver(_Frozen):
     starts: Annotated[int, Field(ge=1, le=64)] = 4
     max_iter: Annotated[int, Field(ge=1)] = 200
     tolerance: Positive = 1e-6
-    sharpness: Positive = 40.0  # of the smooth maximum, in units of 1/(figure scale)
+    sharpness: Positive = 200.0  # of the smooth maximum, per unit of the spec's limit
     frequency_points: Annotated[int, Field(ge=20, le=5000)] = 160
-    hessian: Literal["exact", "limited-memory"] = "exact"
+    hessian: Literal["exact", "limited-memory"] = "limited-memory"
     seed: int = 0
 
 

@@ -1,0 +1,72 @@
+"""Writers of ``gains.yaml`` (gains with provenance) and ``diagnosis.md`` (infeasible runs)."""
+
+from __future__ import annotations
+
+import math
+
+import yaml
+
+from tuner.figures import spec_margins
+from tuner.solve import TuneResult
+from tuner.spec import Spec
+
+__all__ = ["gains_yaml", "diagnosis_markdown"]
+
+
+def _number(value: float) -> float | str:
+    return float(f"{value:.10g}") if math.isfinite(value) else ("inf" if value > 0 else "-inf")
+
+
+def gains_yaml(spec: Spec, digest: str, result: TuneResult, version: str) -> str:
+    """``gains.yaml`` of DESIGN.md section 5, with the solver's record."""
+    document = {
+        "gains": {key: _number(value) for key, value in result.gains.items()},
+        "spec_sha256": digest,
+        "spec_name": spec.name,
+        "tool_version": version,
+        "structure": spec.controller.structure.value,
+        "topology": spec.controller.topology.value,
+        "solver": {
+            "name": "ipopt (casadi)",
+            "status": result.status.value,
+            "iterations": result.iterations,
+            "time_s": round(result.solve_time_s, 3),
+            "objective": spec.objective.value,
+            "objective_value": _number(result.objective),
+            "starts": [
+                {
+                    "name": start.name,
+                    "passed": start.passed,
+                    "objective_value": _number(start.objective),
+                    "ipopt_status": start.ipopt_status,
+                    "iterations": start.iterations,
+                }
+                for start in result.starts
+            ],
+        },
+    }
+    if result.highest_speeds_kmh:
+        document["highest_feasible_speed_kmh"] = {
+            float(radius): (None if speed is None else float(speed)) for radius, speed in result.highest_speeds_kmh.items()
+        }
+    return yaml.safe_dump(document, sort_keys=False)
+
+
+def diagnosis_markdown(spec: Spec, result: TuneResult) -> str:
+    """Which spec fails where and by how much, for the least-violating gains."""
+    lines = [
+        f"# {spec.name}: specs not met",
+        "",
+        "Least-violating gains: " + ", ".join(f"{k} = {v:.6g}" for k, v in result.gains.items()),
+        "",
+        "| speed km/h | radius m | spec | margin |",
+        "|---:|---:|---|---:|",
+    ]
+    for point in result.evaluation.points:
+        for name, margin in spec_margins(spec, point).items():
+            if margin < 0:
+                lines.append(f"| {point.speed_kmh:g} | {point.radius_m:g} | {name} | {100 * margin:.2f} % |")
+    lines += ["", "Highest speed at which every spec can be met, per curve:", ""]
+    for radius, speed in result.highest_speeds_kmh.items():
+        lines.append(f"- R = {radius:g} m: " + ("none" if speed is None else f"{speed:g} km/h"))
+    return "\n".join(lines) + "\n"
