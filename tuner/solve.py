@@ -61,7 +61,7 @@ class TuneResult:
     iterations: int
     solve_time_s: float
     starts: tuple[StartRecord, ...]
-    highest_speeds_kmh: dict[float, float | None] = field(default_factory=dict)
+    highest_speeds_kmh: dict[float, tuple[float, dict[str, float]] | None] = field(default_factory=dict)
 
 
 def worst_margin(spec: Spec, evaluation: Evaluation) -> float:
@@ -138,31 +138,40 @@ def _restricted_margin(spec: Spec, problem: TuningProblem, evaluation: Evaluatio
     return min(margins)
 
 
-def _feasible_at(spec: Spec, speed_kmh: float, curve: Curve, start: dict[str, float]) -> bool:
+def _feasible_at(spec: Spec, speed_kmh: float, curve: Curve, start: dict[str, float]) -> dict[str, float] | None:
+    """Gains meeting every spec at one speed and curve (verified), or None if not found."""
     problem = TuningProblem(spec, [speed_kmh], [curve])
     record, _ = _run_start(spec, problem, "speed-search", start)
-    return record.passed
+    return record.gains if record.passed else None
 
 
-def _highest_speeds(spec: Spec, start: dict[str, float], progress: Callable[[str], None]) -> dict[float, float | None]:
-    """Per curve, the highest speed (km/h, to 0.25) at which some gains meet every spec."""
+def _highest_speeds(
+    spec: Spec, start: dict[str, float], progress: Callable[[str], None]
+) -> dict[float, tuple[float, dict[str, float]] | None]:
+    """Per curve, the highest speed (km/h, to 0.25) at which gains were found that meet
+    every spec there, with those gains as the proof; None when none was found."""
     top = max(spec.operating.speeds_kmh)
-    highest: dict[float, float | None] = {}
+    highest: dict[float, tuple[float, dict[str, float]] | None] = {}
     for curve in spec.track.curves:
         progress(f"searching the highest feasible speed on R = {curve.radius_m:g} m")
-        low, high = 0.0, top
-        if _feasible_at(spec, top, curve, start):
-            highest[curve.radius_m] = top
+        found = _feasible_at(spec, top, curve, start)
+        if found is not None:
+            highest[curve.radius_m] = (top, found)
             continue
-        floor = min(spec.operating.speeds_kmh) / 4
-        if not _feasible_at(spec, floor, curve, start):
+        low = min(spec.operating.speeds_kmh) / 4
+        found = _feasible_at(spec, low, curve, start)
+        if found is None:
             highest[curve.radius_m] = None
             continue
-        low = floor
+        high, proof = top, found
         while high - low > 0.25:
             middle = (low + high) / 2
-            low, high = (middle, high) if _feasible_at(spec, middle, curve, start) else (low, middle)
-        highest[curve.radius_m] = low
+            found = _feasible_at(spec, middle, curve, proof)
+            if found is not None:
+                low, proof = middle, found
+            else:
+                high = middle
+        highest[curve.radius_m] = (low, proof)
     return highest
 
 

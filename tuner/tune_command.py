@@ -25,8 +25,8 @@ def _summary(console: Console, spec: Spec, result: TuneResult) -> None:
     )
     console.print(f"gains: {gains}")
     if result.status is Status.INFEASIBLE:
-        for radius, speed in result.highest_speeds_kmh.items():
-            text = "none" if speed is None else f"{speed:g} km/h"
+        for radius, found in result.highest_speeds_kmh.items():
+            text = "none found" if found is None else f"{found[0]:g} km/h"
             console.print(f"highest speed meeting every spec on R = {radius:g} m: {text}")
 
 

@@ -46,9 +46,14 @@ def gains_yaml(spec: Spec, digest: str, result: TuneResult, version: str) -> str
         },
     }
     if result.highest_speeds_kmh:
-        document["highest_feasible_speed_kmh"] = {
-            float(radius): (None if speed is None else float(speed)) for radius, speed in result.highest_speeds_kmh.items()
-        }
+        document["highest_feasible_speed"] = [
+            {
+                "radius_m": float(radius),
+                "speed_kmh": None if found is None else float(found[0]),
+                "gains": None if found is None else {key: _number(value) for key, value in found[1].items()},
+            }
+            for radius, found in result.highest_speeds_kmh.items()
+        ]
     return yaml.safe_dump(document, sort_keys=False)
 
 
@@ -67,6 +72,6 @@ def diagnosis_markdown(spec: Spec, result: TuneResult) -> str:
             if margin < 0:
                 lines.append(f"| {point.speed_kmh:g} | {point.radius_m:g} | {name} | {100 * margin:.2f} % |")
     lines += ["", "Highest speed at which every spec can be met, per curve:", ""]
-    for radius, speed in result.highest_speeds_kmh.items():
-        lines.append(f"- R = {radius:g} m: " + ("none" if speed is None else f"{speed:g} km/h"))
+    for radius, found in result.highest_speeds_kmh.items():
+        lines.append(f"- R = {radius:g} m: " + ("none found" if found is None else f"{found[0]:g} km/h"))
     return "\n".join(lines) + "\n"

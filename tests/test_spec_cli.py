@@ -1,0 +1,258 @@
+"""Every rejection rule of the spec loader, through the real command line.
+
+DESIGN.md section 5: any command exits 2 with a one-line message naming the field (or
+file) at fault, and writes nothing, for bad input. STYLE.md habits 3 and 8: the
+message names the field and the remedy; CLI tests run the real command in a
+subprocess on ``tmp_path``. Each case starts from ``specs/t2000.yaml``, changes one
+thing, and runs ``python -m tuner analyze`` on the result.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import json
+import os
+import re
+import subprocess
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_SPEC = ROOT / "specs" / "t2000.yaml"
+# DESIGN.md section 4: the figures every grid point carries in the JSON document
+FIGURE_KEYS = (
+    "lateral_peak_mm",
+    "overshoot_pct",
+    "inner_bandwidth_rad_s",
+    "outer_bandwidth_rad_s",
+    "bandwidth_ratio",
+    "max_sensitivity",
+    "noise_gain",
+    "steady_state_error_mm",
+    "stroke_peak_mm",
+    "stroke_rate_peak_mm_s",
+)
+EQ20_GAINS = {"kp1": 0.38, "ki1": 0.15873, "kp2": 0.5, "ki2": 7.0, "tau_f_s": 3.0}  # paper eq. 20, tau_f section 4
+
+
+def run_tuner(*arguments: str, cwd: Path) -> subprocess.CompletedProcess[str]:
+    """``python -m tuner ARGUMENTS`` with the repository on the path, run in ``cwd``."""
+    environment = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.run(
+        [sys.executable, "-m", "tuner", *arguments], cwd=cwd, env=environment, capture_output=True, text=True, timeout=120
+    )
+
+
+def default_data() -> dict:
+    return yaml.safe_load(DEFAULT_SPEC.read_text(encoding="utf-8"))
+
+
+_TOKEN = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
+
+
+def _walk(data: dict, path: str) -> tuple[object, str | int]:
+    """The container holding the last part of a dotted path like ``track.curves[1].radius_m``."""
+    parts = [name if name else int(index) for name, index in _TOKEN.findall(path)]
+    node = data
+    for part in parts[:-1]:
+        node = node[part]
+    return node, parts[-1]
+
+
+def set_at(path: str, value: object) -> Callable[[dict], None]:
+    def change(data: dict) -> None:
+        node, last = _walk(data, path)
+        node[last] = value
+
+    return change
+
+
+def delete_at(path: str) -> Callable[[dict], None]:
+    def change(data: dict) -> None:
+        node, last = _walk(data, path)
+        del node[last]
+
+    return change
+
+
+def rename_gain(old: str, new: str) -> Callable[[dict], None]:
+    def change(data: dict) -> None:
+        gains = data["controller"]["gains"]
+        gains[new] = gains.pop(old)
+
+    return change
+
+
+def combine(*changes: Callable[[dict], None]) -> Callable[[dict], None]:
+    def change(data: dict) -> None:
+        for each in changes:
+            each(data)
+
+    return change
+
+
+def f_pi_cascade(data: dict) -> None:
+    # paper Fig. 11's F-PI, C = 0.5 + 7/s, asked for the cascade topology it cannot have
+    data["controller"].update(structure="F-PI", topology="cascade", gains={"kp": 0.5, "ki": 7.0, "tau_f_s": 3.0})
+    del data["specs"]["bandwidth_ratio"]
+    del data["bounds"]
+
+
+# (case id, change to the default spec, the field the one-line message must name)
+SPEC_CASES = [
+    ("unknown-top-level-key", set_at("colour", "red"), "colour"),
+    ("unknown-nested-key", set_at("controller.ki_max", 5.0), "controller.ki_max"),
+    ("misspelled-gain-key", rename_gain("ki1", "ki_1"), "controller.gains"),
+    ("string-for-number", set_at("vehicle.wheelbase_m", "six"), "vehicle.wheelbase_m"),
+    # a quoted number is a string all the same: "6.5" must not pass for 6.5
+    ("quoted-number-for-number", set_at("vehicle.wheelbase_m", "6.5"), "vehicle.wheelbase_m"),
+    # YAML reads `lever_m: yes` as true; it must not pass for a lever of 1 m
+    ("boolean-for-number", set_at("vehicle.lever_m", True), "vehicle.lever_m"),
+    ("list-for-mapping", set_at("vehicle", [6.5, 0.36, 0.78]), "vehicle"),
+    ("list-for-gains-mapping", set_at("controller.gains", [0.38, 0.15873, 0.5, 7.0, 3.0]), "controller.gains"),
+    ("missing-lever", delete_at("vehicle.lever_m"), "vehicle.lever_m"),
+    ("missing-lateral-peak", delete_at("specs.lateral_peak_mm"), "specs.lateral_peak_mm"),
+    ("negative-radius", set_at("track.curves[1].radius_m", -50), "track.curves[1].radius_m"),
+    ("zero-wheelbase", set_at("vehicle.wheelbase_m", 0), "vehicle.wheelbase_m"),
+    ("zero-sample-time", set_at("controller.sample_time_s", 0), "controller.sample_time_s"),
+    ("negative-sample-time", set_at("controller.sample_time_s", -0.01), "controller.sample_time_s"),
+    ("negative-delay", set_at("controller.delay_samples", -1), "controller.delay_samples"),
+    ("bounds-reversed", set_at("bounds.kp1", [10.0, 1.0]), "bounds.kp1"),
+    ("bounds-empty", set_at("bounds.ki2", [7.0, 7.0]), "bounds.ki2"),
+    ("bandwidth-ratio-reversed", set_at("specs.bandwidth_ratio", [10, 5]), "specs.bandwidth_ratio"),
+    ("cascade-with-F-PI", f_pi_cascade, "controller.topology"),
+    # two 15 m clothoids on R = 20 m turn 15/20 rad = 43 deg, more than the curve's 37
+    ("transition-too-long", set_at("track.transition_m", 15.0), "track.curves[0].angle_deg"),
+    (
+        "transition-with-quadratic",
+        combine(set_at("track.transition_m", 5.0), set_at("track.disturbance", "quadratic")),
+        "track.transition_m",
+    ),
+    (
+        "transition-with-quadratic-unbounded",
+        combine(set_at("track.transition_m", 5.0), set_at("track.disturbance", "quadratic_unbounded")),
+        "track.transition_m",
+    ),
+    ("structure-unknown", set_at("controller.structure", "PID"), "controller.structure"),
+    ("negative-gain-in-spec", set_at("controller.gains.kp2", -0.5), "controller.gains.kp2"),
+]
+
+
+def names_field(line: str, field: str) -> bool:
+    """The message labels ``field`` as a whole dotted path (followed by ':', '.' or '[')."""
+    return re.search(r"(^|[\s:])" + re.escape(field) + r"[.:\[]", line) is not None
+
+
+def assert_rejected(result: subprocess.CompletedProcess[str], field: str, directory: Path, before: set[Path]) -> None:
+    lines = result.stderr.splitlines()
+    assert result.returncode == 2, (result.returncode, result.stderr)
+    assert len(lines) == 1 and result.stderr.endswith("\n"), result.stderr
+    assert names_field(lines[0], field), f"message does not name {field!r}: {lines[0]}"
+    assert result.stdout == ""
+    assert set(directory.rglob("*")) == before  # nothing written
+
+
+@pytest.mark.parametrize(("change", "field"), [case[1:] for case in SPEC_CASES], ids=[case[0] for case in SPEC_CASES])
+def test_bad_spec_exits_2_naming_the_field(tmp_path, change, field):
+    data = copy.deepcopy(default_data())
+    change(data)
+    path = tmp_path / "spec.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+    before = set(tmp_path.rglob("*"))
+    assert_rejected(run_tuner("analyze", str(path), cwd=tmp_path), field, tmp_path, before)
+
+
+def test_unknown_structure_lists_the_accepted_spellings(tmp_path):
+    # STYLE.md habit 3: the message gives the remedy. The accepted values are spelled
+    # PII, F-PI and F-PII (DESIGN.md section 6); `structure: pii` is itself rejected.
+    data = default_data()
+    data["controller"]["structure"] = "PID"
+    path = tmp_path / "spec.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+    result = run_tuner("analyze", str(path), cwd=tmp_path)
+    assert result.returncode == 2
+    for spelling in ("'PII'", "'F-PI'", "'F-PII'"):
+        assert spelling in result.stderr, result.stderr
+
+
+@pytest.mark.parametrize(
+    "contents",
+    ["name: [t2000\nvehicle: {wheelbase_m: 6.5\n", "", "just a string\n"],
+    ids=["not-yaml", "empty-file", "not-a-mapping"],
+)
+def test_unreadable_spec_exits_2_naming_the_file(tmp_path, contents):
+    path = tmp_path / "spec.yaml"
+    path.write_text(contents, encoding="utf-8")
+    before = set(tmp_path.rglob("*"))
+    assert_rejected(run_tuner("analyze", str(path), cwd=tmp_path), str(path), tmp_path, before)
+
+
+def test_missing_spec_file_exits_2_naming_the_file(tmp_path):
+    path = tmp_path / "absent.yaml"
+    assert_rejected(run_tuner("analyze", str(path), cwd=tmp_path), str(path), tmp_path, set())
+
+
+@pytest.mark.parametrize(
+    ("gains", "field"),
+    [
+        ({key: value for key, value in EQ20_GAINS.items() if key != "ki2"}, "gains.ki2"),
+        (dict(EQ20_GAINS, kp1=-0.38), "gains.kp1"),
+    ],
+    ids=["missing-gain", "negative-gain"],
+)
+def test_bad_gains_file_exits_2_naming_the_gain(tmp_path, gains, field):
+    gains_path = tmp_path / "gains.yaml"
+    gains_path.write_text(yaml.safe_dump({"gains": gains}), encoding="utf-8")
+    before = set(tmp_path.rglob("*"))
+    result = run_tuner("analyze", str(DEFAULT_SPEC), "--gains", str(gains_path), cwd=tmp_path)
+    assert_rejected(result, field, tmp_path, before)
+    assert str(gains_path) in result.stderr
+
+
+def test_no_gains_anywhere_exits_2_naming_controller_gains(tmp_path):
+    data = default_data()
+    del data["controller"]["gains"]
+    path = tmp_path / "spec.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+    before = set(tmp_path.rglob("*"))
+    assert_rejected(run_tuner("analyze", str(path), cwd=tmp_path), "controller.gains", tmp_path, before)
+
+
+# -- the passing case -------------------------------------------------------------------
+
+
+def test_default_spec_prints_a_table(tmp_path):
+    result = run_tuner("analyze", str(DEFAULT_SPEC), cwd=tmp_path)
+    assert result.returncode == 0, result.stderr  # DESIGN.md section 5: analyze exits 0
+    assert result.stderr == ""
+    assert "lateral mm" in result.stdout and "e_ss mm" in result.stdout
+    # one row per grid point: 3 speeds x 3 radii (specs/t2000.yaml, the paper's section 4)
+    rows = [line for line in result.stdout.splitlines() if re.match(r"^│\s*(▶\s*)?(6|12|18)\s*│", line)]
+    assert len(rows) == 9
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_default_spec_json_document(tmp_path):
+    result = run_tuner("analyze", str(DEFAULT_SPEC), "--json", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    document = json.loads(result.stdout)  # one JSON document, nothing else on stdout
+    assert {"points", "worst", "pass"} <= set(document)  # DESIGN.md section 5
+    assert isinstance(document["pass"], bool) and isinstance(document["worst"], dict)
+    points = document["points"]
+    assert len(points) == 9
+    # the paper's grid, section 4: speeds {6, 12, 18} km/h x radii {20, 50, 129} m
+    assert {(p["speed_kmh"], p["radius_m"]) for p in points} == set(itertools.product([6, 12, 18], [20, 50, 129]))
+    for point in points:
+        for key in FIGURE_KEYS:
+            assert key in point, key
+        assert isinstance(point["pass"], dict) and point["pass"]
+        assert all(isinstance(ok, bool) for ok in point["pass"].values())
+    # DESIGN.md section 4: untuned, the paper's gains miss the 8 mm allowance at 18 km/h on 20 m
+    (sharpest,) = [p for p in points if p["speed_kmh"] == 18 and p["radius_m"] == 20]
+    assert sharpest["pass"]["lateral_peak"] is False and document["pass"] is False
+    assert (document["worst"]["speed_kmh"], document["worst"]["radius_m"]) == (18, 20)

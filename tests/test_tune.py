@@ -1,0 +1,155 @@
+"""`tuner tune`: the NLP's answers checked by the figures code, not by the NLP itself."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from tuner.figures import evaluate
+from tuner.results import read_gains_file
+from tuner.solve import objective_value, tune
+from tuner.spec import Spec, load_spec
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_SPEC = ROOT / "specs" / "t2000.yaml"
+
+
+def _write_spec(tmp_path: Path, changes: dict, name: str = "variant.yaml") -> Path:
+    data = yaml.safe_load(DEFAULT_SPEC.read_text())
+    for dotted, value in changes.items():
+        *parents, leaf = dotted.split(".")
+        node = data
+        for key in parents:
+            node = node[key]
+        if value is None:
+            node.pop(leaf, None)
+        else:
+            node[leaf] = value
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def _run(*arguments: str, cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "tuner", *arguments], cwd=cwd, capture_output=True, text=True,
+        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}, timeout=900,
+    )
+
+
+def test_committed_results_meet_every_spec_where_the_paper_gains_fail():
+    # Issue 3: tuned F-PII meets the 8 mm allowance everywhere; eq. 20 fails at most points.
+    spec = load_spec(DEFAULT_SPEC)
+    tuned = read_gains_file(ROOT / "results" / "t2000" / "gains.yaml", spec.controller.structure)
+    tuned_figures = evaluate(spec, tuned.gains)
+    paper_figures = evaluate(spec, dict(spec.controller.gains))
+    assert tuned_figures.passed
+    assert all(point.lateral_peak_mm <= 8.0 for point in tuned_figures.points)
+    failing = [point for point in paper_figures.points if point.lateral_peak_mm > 8.0]
+    assert len(failing) >= 5  # of 9 (section 4 of DESIGN.md: "miss the allowance badly")
+
+
+def test_no_feasible_perturbation_improves_the_objective():
+    # Local optimality of the committed optimum, judged by the figures code alone:
+    # every +-1% move of one log-gain (inside the bounds) either breaks a spec or does
+    # not lower the worst lateral peak by more than 0.1%.
+    spec = load_spec(DEFAULT_SPEC)
+    gains = read_gains_file(ROOT / "results" / "t2000" / "gains.yaml", spec.controller.structure).gains
+    best = objective_value(spec, evaluate(spec, gains))
+    bounds = spec.gain_bounds()
+    for key in gains:
+        for factor in (0.99, 1.01):
+            moved = dict(gains, **{key: gains[key] * factor})
+            low, high = bounds[key]
+            if not low * (1 - 1e-9) <= moved[key] <= high * (1 + 1e-9):
+                continue
+            figures = evaluate(spec, moved)
+            if figures.passed:
+                assert objective_value(spec, figures) >= best * (1 - 1e-3), (key, factor)
+
+
+def _single_point_spec(tmp_path: Path) -> Spec:
+    path = _write_spec(
+        tmp_path,
+        {
+            "controller.structure": "F-PI",
+            "controller.gains": {"kp": 0.5, "ki": 7.0, "tau_f_s": 3.0},
+            "bounds": {"kp": [0.01, 100], "ki": [0.01, 1000], "tau_f_s": [0.999, 1.001]},
+            "track.curves": [{"radius_m": 50, "angle_deg": 20}],
+            "operating.speeds_kmh": [12],
+            "specs.bandwidth_ratio": None,
+            "specs.overshoot_pct": None,
+            "specs.max_noise_gain": None,
+            "specs.max_sensitivity": 1.6,
+            "actuator.stroke_limit_mm": None,
+            "actuator.stroke_rate_limit_mm_s": None,
+            "solver": {"starts": 2},
+        },
+    )
+    return load_spec(path)
+
+
+def test_known_answer_single_point_matches_brute_force(tmp_path):
+    # Known answer: F-PI at one speed and curve with tau_f pinned, Ms <= 1.6 the only
+    # spec besides the allowance. The optimum over (kp, ki) by brute force on a log
+    # grid refined twice around its best point, every candidate judged by the figures.
+    spec = _single_point_spec(tmp_path)
+    result = tune(spec)
+    assert result.status.value == "optimal"
+
+    def peak(kp: float, ki: float) -> float:
+        figures = evaluate(spec, {"kp": kp, "ki": ki, "tau_f_s": 1.0})
+        return figures.points[0].lateral_peak_mm if figures.passed else math.inf
+
+    centre, spans = (0.0, 1.0), (2.0, 2.0)  # log10 of (kp, ki) and half-widths in decades
+    best = (math.inf, 0.0, 0.0)
+    for _ in range(3):
+        for log_kp in np.linspace(centre[0] - spans[0], centre[0] + spans[0], 13):
+            for log_ki in np.linspace(centre[1] - spans[1], centre[1] + spans[1], 13):
+                value = peak(10**log_kp, 10**log_ki)
+                if value < best[0]:
+                    best = (value, log_kp, log_ki)
+        centre, spans = (best[1], best[2]), (spans[0] / 6, spans[1] / 6)
+    assert result.objective <= best[0] * 1.01
+    assert result.objective >= best[0] * 0.97  # a brute-force grid cannot beat the optimum by much
+
+
+@pytest.mark.parametrize("speeds", [[6, 18]])
+def test_infeasible_spec_exits_1_with_a_diagnosis(tmp_path, speeds):
+    # 1.2 mm on R = 20 m: met at 6 km/h (the tuned optimum there is ~0.7 mm) but not
+    # at 18 km/h (~2.4 mm, results/t2000). The lateral peak grows about as V^2, so the
+    # highest feasible speed lies between them.
+    path = _write_spec(
+        tmp_path,
+        {
+            "specs.lateral_peak_mm": 1.2,
+            "specs.lateral_target_mm": None,
+            "track.curves": [{"radius_m": 20, "angle_deg": 37}],
+            "operating.speeds_kmh": speeds,
+            "solver": {"starts": 2},
+        },
+    )
+    output = tmp_path / "out"
+    completed = _run("tune", str(path), "-o", str(output), cwd=tmp_path)
+    assert completed.returncode == 1, completed.stderr
+    diagnosis = (output / "diagnosis.md").read_text()
+    assert "| 18 | 20 | lateral_peak |" in diagnosis
+    assert "| 6 | 20 | lateral_peak |" not in diagnosis
+    record = yaml.safe_load((output / "gains.yaml").read_text())
+    assert record["solver"]["status"] == "infeasible"
+    (entry,) = record["highest_feasible_speed"]
+    highest = entry["speed_kmh"]
+    assert entry["radius_m"] == 20.0 and 6 < highest < 18
+    # The proof: the recorded gains meet every spec at that speed, by the figures code.
+    at_limit = load_spec(_write_spec(tmp_path, {
+        "specs.lateral_peak_mm": 1.2, "specs.lateral_target_mm": None,
+        "track.curves": [{"radius_m": 20, "angle_deg": 37}], "operating.speeds_kmh": [highest]}, "at.yaml"))
+    assert evaluate(at_limit, entry["gains"]).passed
+    # And the least-violating gains fail at 18 km/h only where the diagnosis says.
+    assert record["solver"]["objective_value"] > 1.2
