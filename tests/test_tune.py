@@ -38,8 +38,12 @@ def _write_spec(tmp_path: Path, changes: dict, name: str = "variant.yaml") -> Pa
 
 def _run(*arguments: str, cwd: Path) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "tuner", *arguments], cwd=cwd, capture_output=True, text=True,
-        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}, timeout=900,
+        [sys.executable, "-m", "tuner", *arguments],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"},
+        timeout=900,
     )
 
 
@@ -147,9 +151,18 @@ def test_infeasible_spec_exits_1_with_a_diagnosis(tmp_path, speeds):
     highest = entry["speed_kmh"]
     assert entry["radius_m"] == 20.0 and 6 < highest < 18
     # The proof: the recorded gains meet every spec at that speed, by the figures code.
-    at_limit = load_spec(_write_spec(tmp_path, {
-        "specs.lateral_peak_mm": 1.2, "specs.lateral_target_mm": None,
-        "track.curves": [{"radius_m": 20, "angle_deg": 37}], "operating.speeds_kmh": [highest]}, "at.yaml"))
+    at_limit = load_spec(
+        _write_spec(
+            tmp_path,
+            {
+                "specs.lateral_peak_mm": 1.2,
+                "specs.lateral_target_mm": None,
+                "track.curves": [{"radius_m": 20, "angle_deg": 37}],
+                "operating.speeds_kmh": [highest],
+            },
+            "at.yaml",
+        )
+    )
     assert evaluate(at_limit, entry["gains"]).passed
     # And the least-violating gains fail at 18 km/h only where the diagnosis says.
     assert record["solver"]["objective_value"] > 1.2

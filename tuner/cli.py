@@ -36,7 +36,8 @@ def _analyze(arguments: argparse.Namespace) -> int:
         print(evaluation_json(evaluation, {"gains": gains}))
     else:
         gain_text = ", ".join(f"{key} = {value:.6g}" for key, value in gains.items())
-        print_evaluation(evaluation, f"{spec.name}: {spec.controller.structure.value} {spec.controller.topology.value}, gains from {source}: {gain_text}")
+        controller = f"{spec.controller.structure.value} {spec.controller.topology.value}"
+        print_evaluation(evaluation, f"{spec.name}: {controller}, gains from {source}: {gain_text}")
     return 0
 
 
@@ -60,7 +61,9 @@ def _export(arguments: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``tuner`` command."""
-    parser = argparse.ArgumentParser(prog="tuner", description="Tune and verify the feed-forward cascade PI steering controller of a tram.")
+    parser = argparse.ArgumentParser(
+        prog="tuner", description="Tune and verify the feed-forward cascade PI steering controller of a tram."
+    )
     parser.add_argument("--version", action="version", version=f"tuner {__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
 

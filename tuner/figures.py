@@ -168,7 +168,9 @@ def speed_figures(spec: Spec, model: LoopModel, gains: np.ndarray, plant: np.nda
     """Overshoot, bandwidths, Ms and noise gain at one speed (``plant`` holds it)."""
     radius = spectral_radius(model, gains, plant)
     if radius >= 1:
-        return SpeedFigures(math.inf, math.inf if model.has_inner_loop else None, 0.0, math.inf, math.inf, radius, math.inf)
+        return SpeedFigures(
+            math.inf, math.inf if model.has_inner_loop else None, 0.0, math.inf, math.inf, radius, math.inf
+        )
     omegas = _frequency_grid(model, _FIGURE_FREQUENCY_POINTS)
     sensitivity2, noise2, inner2, outer2 = _frequency_responses(model, gains, plant, omegas)
     steps = STEP_BLOCK * math.ceil(spec.specs.step_duration_s / model.sample_time_s / STEP_BLOCK)
@@ -221,12 +223,17 @@ class PointFigures:
 def spec_checks(spec: Spec, figures: dict[str, float | None]) -> dict[str, bool]:
     """Which of the spec's requirements the figures meet (only those the spec sets)."""
     limits = spec.specs
-    checks = {"stable": figures["spectral_radius"] < 1, "lateral_peak": figures["lateral_peak_mm"] <= limits.lateral_peak_mm}
+    checks = {
+        "stable": figures["spectral_radius"] < 1,
+        "lateral_peak": figures["lateral_peak_mm"] <= limits.lateral_peak_mm,
+    }
     if limits.lateral_target_mm is not None:
         checks["lateral_target"] = figures["lateral_peak_mm"] <= limits.lateral_target_mm
     if limits.bandwidth_ratio is not None:
         ratio = figures["bandwidth_ratio"]
-        checks["bandwidth_ratio"] = ratio is not None and limits.bandwidth_ratio[0] <= ratio <= limits.bandwidth_ratio[1]
+        checks["bandwidth_ratio"] = (
+            ratio is not None and limits.bandwidth_ratio[0] <= ratio <= limits.bandwidth_ratio[1]
+        )
     if limits.overshoot_pct is not None:
         checks["overshoot"] = figures["overshoot_pct"] <= limits.overshoot_pct
     if limits.max_sensitivity is not None:

@@ -67,7 +67,9 @@ def convex_initial_design(spec: Spec) -> dict[str, float]:
     slopes = [cp.Parameter((omegas.size, basis.shape[0])) for _ in plants]
     controller_real = cp.Constant(np.real(basis).T)
     controller_imag = cp.Constant(np.imag(basis).T)
-    controller_abs = cp.norm(cp.vstack([(controller_real @ coefficients).T, (controller_imag @ coefficients).T]), axis=0)
+    controller_abs = cp.norm(
+        cp.vstack([(controller_real @ coefficients).T, (controller_imag @ coefficients).T]), axis=0
+    )
     for index in range(len(plants)):
         projection = bases[index] + slopes[index] @ coefficients
         constraints.append(projection >= 1 / limit_ms)

@@ -175,7 +175,7 @@ class LoopModel:
             next_states["feedforward"], feedforward = blocks["feedforward"].step(states["feedforward"], beta_now)
             command = command + feedforward
         applied = buffer[0] if buffer else command
-        next_buffer = buffer[1:] + [command] if buffer else []
+        next_buffer = [*buffer[1:], command] if buffer else []
 
         decay = ca.exp(-ts / tau)
         theta_next = decay * theta + (1 - decay) * applied / lever
@@ -189,7 +189,11 @@ class LoopModel:
         x_next = ca.vertcat(theta_next, integral_next, *[next_states[n] for n in states], *next_buffer)
         outputs = ca.vertcat(y, applied, rate)
         self.step = ca.Function(
-            "loop_step", [x, w, self.gains, self.plant], [x_next, outputs], ["x", "w", "gains", "plant"], ["x_next", "out"]
+            "loop_step",
+            [x, w, self.gains, self.plant],
+            [x_next, outputs],
+            ["x", "w", "gains", "plant"],
+            ["x_next", "out"],
         )
         self.matrices = ca.Function(
             "loop_matrices",
@@ -215,7 +219,7 @@ class LoopModel:
             outputs.append(out)
         return ca.Function("loop_block", [x, inputs, self.gains, self.plant], [state, ca.horzcat(*outputs)])
 
-    @lru_cache(maxsize=64)
+    @lru_cache(maxsize=64)  # noqa: B019 - models live as long as the process (see loop_model)
     def simulator(self, steps: int) -> ca.Function:
         """``(gains, plant, W[3 x steps]) -> out[3 x steps]`` from rest, one column a period.
 
@@ -292,10 +296,12 @@ def loop_model(controller: Controller) -> LoopModel:
 
 @lru_cache(maxsize=16)
 def _cached_model(structure, topology, sample_time_s, delay_samples, discretization) -> LoopModel:
-    return LoopModel(Controller(
-        structure=structure,
-        topology=topology,
-        sample_time_s=sample_time_s,
-        delay_samples=delay_samples,
-        discretization=discretization,
-    ))
+    return LoopModel(
+        Controller(
+            structure=structure,
+            topology=topology,
+            sample_time_s=sample_time_s,
+            delay_samples=delay_samples,
+            discretization=discretization,
+        )
+    )

@@ -149,19 +149,27 @@ class TuningProblem:
                 scenario = build_scenario(spec, speed, curve)
                 outputs = model.simulator(scenario.steps)(gains, plant, scenario_inputs(scenario)) * 1e3
                 lateral = self._lateral_limit()
-                add(Row("lateral_peak", speed, curve.radius_m, lateral),
-                    _smooth_max(ca.horzcat(outputs[0, :], -outputs[0, :]), lateral, sharpness))
+                add(
+                    Row("lateral_peak", speed, curve.radius_m, lateral),
+                    _smooth_max(ca.horzcat(outputs[0, :], -outputs[0, :]), lateral, sharpness),
+                )
                 if spec.actuator.stroke_limit_mm is not None:
                     limit = spec.actuator.stroke_limit_mm
-                    add(Row("stroke", speed, curve.radius_m, limit),
-                        _smooth_max(ca.horzcat(outputs[1, :], -outputs[1, :]), limit, sharpness))
+                    add(
+                        Row("stroke", speed, curve.radius_m, limit),
+                        _smooth_max(ca.horzcat(outputs[1, :], -outputs[1, :]), limit, sharpness),
+                    )
                 if spec.actuator.stroke_rate_limit_mm_s is not None:
                     limit = spec.actuator.stroke_rate_limit_mm_s
-                    add(Row("stroke_rate", speed, curve.radius_m, limit),
-                        _smooth_max(ca.horzcat(outputs[2, :], -outputs[2, :]), limit, sharpness))
+                    add(
+                        Row("stroke_rate", speed, curve.radius_m, limit),
+                        _smooth_max(ca.horzcat(outputs[2, :], -outputs[2, :]), limit, sharpness),
+                    )
             if spec.specs.overshoot_pct is not None:
                 step = model.simulator(step_periods)(gains, plant, step_inputs)[0, :]
-                add(Row("overshoot", speed, None, 1 + spec.specs.overshoot_pct / 100), _smooth_max(step, 1.0, sharpness))
+                add(
+                    Row("overshoot", speed, None, 1 + spec.specs.overshoot_pct / 100), _smooth_max(step, 1.0, sharpness)
+                )
             sensitivity2, noise2, _, _ = frequency(gains, plant, omegas)
             if spec.specs.max_sensitivity is not None:
                 limit = spec.specs.max_sensitivity**2
@@ -236,7 +244,9 @@ class TuningProblem:
     def _phase_one(self, log_gains, log_bandwidths, normalised, ratio, equalities, offsets) -> None:
         slack = ca.MX.sym("violation")
         constraints = [normalised - slack, *self._ratio_rows(ratio, slack), *self._guard_rows, *equalities]
-        self._one = self._nlp("tune_feasibility", log_gains, log_bandwidths, slack, slack, constraints, offsets, len(equalities))
+        self._one = self._nlp(
+            "tune_feasibility", log_gains, log_bandwidths, slack, slack, constraints, offsets, len(equalities)
+        )
 
     def _phase_two(self, log_gains, log_bandwidths, excess, normalised, ratio, equalities, offsets) -> None:
         epigraph = ca.MX.sym("objective")
@@ -251,7 +261,9 @@ class TuningProblem:
             *self._guard_rows,
             *equalities,
         ]
-        self._two = self._nlp("tune_objective", log_gains, log_bandwidths, epigraph, epigraph, constraints, offsets, len(equalities))
+        self._two = self._nlp(
+            "tune_objective", log_gains, log_bandwidths, epigraph, epigraph, constraints, offsets, len(equalities)
+        )
 
     def _nlp(self, name, log_gains, log_bandwidths, auxiliary, objective, constraints, offsets, equality_count):
         variables = ca.vertcat(log_gains, log_bandwidths, auxiliary)

@@ -76,7 +76,9 @@ def print_evaluation(evaluation: Evaluation, title: str, console: Console | None
         f"worst case (▶): {format_figure(worst.lateral_peak_mm)} mm at {format_figure(worst.speed_kmh)} km/h "
         f"on R = {format_figure(worst.radius_m)} m; yellow: above the lateral target"
     )
-    failures = sorted({name for point in evaluation.points for name, ok in point.checks.items() if not ok} - {"lateral_target"})
+    failures = sorted(
+        {name for point in evaluation.points for name, ok in point.checks.items() if not ok} - {"lateral_target"}
+    )
     if evaluation.passed:
         console.print("[green]all specs hold at every grid point[/]")
     else:

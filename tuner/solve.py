@@ -14,7 +14,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 
 import numpy as np
 
@@ -29,7 +29,7 @@ _ROUNDS = 6
 _SETTLED = 1e-4
 
 
-class Status(str, Enum):
+class Status(StrEnum):
     """How a tuning run ended."""
 
     OPTIMAL = "optimal"
@@ -96,7 +96,9 @@ def _starts(spec: Spec) -> list[tuple[str, dict[str, float]]]:
     return starts[: max(spec.solver.starts, 1)]
 
 
-def _run_start(spec: Spec, problem: TuningProblem, name: str, gains: dict[str, float]) -> tuple[StartRecord, Evaluation]:
+def _run_start(
+    spec: Spec, problem: TuningProblem, name: str, gains: dict[str, float]
+) -> tuple[StartRecord, Evaluation]:
     count = len(problem.gain_keys)
     evaluation = evaluate(spec, gains, problem.speeds_kmh)
     variables = problem.start_vector(gains, evaluation, 0.0)

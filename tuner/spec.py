@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import math
-from enum import Enum
+from enum import StrEnum
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -44,7 +44,7 @@ Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 
 
-class Structure(str, Enum):
+class Structure(StrEnum):
     """Controller structure of the paper's section 4."""
 
     PII = "PII"
@@ -52,21 +52,21 @@ class Structure(str, Enum):
     F_PII = "F-PII"
 
 
-class Topology(str, Enum):
+class Topology(StrEnum):
     """``series``: u = C2(C1(e)); ``cascade``: an inner loop on the sampled angle."""
 
     SERIES = "series"
     CASCADE = "cascade"
 
 
-class Discretization(str, Enum):
+class Discretization(StrEnum):
     """How the PI integrators and the feed-forward filter are discretised."""
 
     BACKWARD_EULER = "backward_euler"
     TUSTIN = "tustin"
 
 
-class Disturbance(str, Enum):
+class Disturbance(StrEnum):
     """``exact`` chord geometry, the paper's ``quadratic`` eqs. 4-6, or eq. 8 unbounded."""
 
     EXACT = "exact"
@@ -74,7 +74,7 @@ class Disturbance(str, Enum):
     QUADRATIC_UNBOUNDED = "quadratic_unbounded"
 
 
-class Objective(str, Enum):
+class Objective(StrEnum):
     """What ``tuner tune`` minimises; the other specs are constraints."""
 
     LATERAL_PEAK = "lateral_peak"
