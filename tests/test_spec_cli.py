@@ -44,7 +44,12 @@ def run_tuner(*arguments: str, cwd: Path) -> subprocess.CompletedProcess[str]:
     """``python -m tuner ARGUMENTS`` with the repository on the path, run in ``cwd``."""
     environment = dict(os.environ, PYTHONPATH=str(ROOT))
     return subprocess.run(
-        [sys.executable, "-m", "tuner", *arguments], cwd=cwd, env=environment, capture_output=True, text=True, timeout=120
+        [sys.executable, "-m", "tuner", *arguments],
+        cwd=cwd,
+        env=environment,
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
 
 

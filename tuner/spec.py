@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import re
 from enum import StrEnum
 from pathlib import Path
 from typing import Annotated, Literal
@@ -40,8 +41,9 @@ __all__ = [
     "validation_message",
 ]
 
-Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+# strict: a quoted number or a YAML boolean is a wrong type, not a number
+Positive = Annotated[float, Field(gt=0, allow_inf_nan=False, strict=True)]
+NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False, strict=True)]
 
 
 class Structure(StrEnum):
@@ -116,7 +118,7 @@ class Controller(_Frozen):
     structure: Structure
     topology: Topology = Topology.SERIES
     sample_time_s: Positive
-    delay_samples: Annotated[int, Field(ge=0, le=100)] = 1
+    delay_samples: Annotated[int, Field(ge=0, le=100, strict=True)] = 1
     discretization: Discretization = Discretization.BACKWARD_EULER
     gains: dict[str, Positive] | None = None
 
@@ -150,7 +152,7 @@ class Curve(_Frozen):
     """One curve: radius (m) and total deflection, tangent to tangent (degrees)."""
 
     radius_m: Positive
-    angle_deg: Annotated[float, Field(gt=0, lt=180)]
+    angle_deg: Annotated[float, Field(gt=0, lt=180, strict=True)]
 
 
 class Track(_Frozen):
@@ -292,8 +294,12 @@ def validation_message(error: ValidationError, source: str) -> str:
     if first["type"] == "missing":
         return f"{field}: missing required field"
     if first["type"].startswith("value_error") or "input" not in first:
-        return f"{field}: {message}" if not message.startswith(field) else message
-    return f"{field}: {message.lower()}, got {first['input']!r}"
+        # a model's own validator names its sub-field first: "gains: ..." in controller
+        named = re.match(r"^([A-Za-z_][\w.\[\]]*): ", message)
+        if named and location:
+            return f"{field}.{message}"
+        return message if named else f"{field}: {message}"
+    return f"{field}: {message[:1].lower()}{message[1:]}, got {first['input']!r}"
 
 
 def spec_sha256(path: Path) -> str:
