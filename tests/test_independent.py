@@ -15,11 +15,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import variant
 
 from tuner.figures import evaluate, gain_vector, run_outputs, scenario_inputs, speed_figures
 from tuner.loop import loop_model
 from tuner.simulate import continuous_bandwidths, frequency_figures, simulate_run, simulate_step, step_overshoot_pct
-from tuner.spec import Spec, load_spec
+from tuner.spec import Spec
 from tuner.track import build_scenario, kmh_to_m_s
 
 SPEC_PATH = Path(__file__).resolve().parents[1] / "specs" / "t2000.yaml"
@@ -32,18 +33,6 @@ PAPER_PII_GAINS = {"kp1": 0.38, "ki1": 0.15873, "kp2": 0.5, "ki2": 7.0}  # eq. 2
 F_PI_GAINS = {"kp": 0.5, "ki": 0.2, "tau_f_s": 3.0}  # by hand; stable per tuner.figures (radius 0.9967)
 
 
-@pytest.fixture(scope="module")
-def spec() -> Spec:
-    return load_spec(SPEC_PATH)
-
-
-def variant(spec: Spec, *, controller=None, specs=None, track=None) -> Spec:
-    """The spec with some fields of its sections replaced, validated again."""
-    data = spec.model_dump()
-    for section, changes in (("controller", controller), ("specs", specs), ("track", track)):
-        data[section].update(changes or {})
-    data["bounds"] = None  # the default box of whatever structure the variant has
-    return Spec.model_validate(data)
 
 
 def relative(value: float, reference: float) -> float:

@@ -15,6 +15,7 @@ from pathlib import Path
 import control
 import numpy as np
 import pytest
+from conftest import variant
 from scipy.optimize import brentq
 
 from tuner.figures import (
@@ -28,7 +29,7 @@ from tuner.figures import (
 )
 from tuner.loop import loop_model
 from tuner.simulate import continuous_bandwidths, simulate_run
-from tuner.spec import Spec, load_spec
+from tuner.spec import Spec
 from tuner.track import build_scenario, kmh_to_m_s
 
 SPEC_PATH = Path(__file__).resolve().parents[1] / "specs" / "t2000.yaml"
@@ -39,18 +40,6 @@ FIG11_F_PI = {"kp": 0.5, "ki": 7.0, "tau_f_s": 3.0}  # Fig. 11: C = 0.5 + 7/s; t
 HALF_POWER = 1 / math.sqrt(2)  # DESIGN.md section 1: -3 dB of |T|, T(0) = 1
 
 
-@pytest.fixture(scope="module")
-def spec() -> Spec:
-    return load_spec(SPEC_PATH)
-
-
-def variant(spec: Spec, *, controller=None, specs=None, track=None) -> Spec:
-    """The spec with some fields of its sections replaced, validated again."""
-    data = spec.model_dump()
-    for section, changes in (("controller", controller), ("specs", specs), ("track", track)):
-        data[section].update(changes or {})
-    data["bounds"] = None  # the default box of whatever structure the variant has
-    return Spec.model_validate(data)
 
 
 STRUCTURES = {

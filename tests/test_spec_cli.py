@@ -22,21 +22,10 @@ from pathlib import Path
 import pytest
 import yaml
 
+from tuner.figures import FIGURE_KEYS  # DESIGN.md section 4: the figures of every point
+
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SPEC = ROOT / "specs" / "t2000.yaml"
-# DESIGN.md section 4: the figures every grid point carries in the JSON document
-FIGURE_KEYS = (
-    "lateral_peak_mm",
-    "overshoot_pct",
-    "inner_bandwidth_rad_s",
-    "outer_bandwidth_rad_s",
-    "bandwidth_ratio",
-    "max_sensitivity",
-    "noise_gain",
-    "steady_state_error_mm",
-    "stroke_peak_mm",
-    "stroke_rate_peak_mm_s",
-)
 EQ20_GAINS = {"kp1": 0.38, "ki1": 0.15873, "kp2": 0.5, "ki2": 7.0, "tau_f_s": 3.0}  # paper eq. 20, tau_f section 4
 
 
