@@ -19,23 +19,20 @@ import math
 import cvxpy as cp
 import numpy as np
 
+from tuner.figures import design_plant
+from tuner.loop import loop_model
 from tuner.spec import Discretization, Spec, Structure
-from tuner.track import kmh_to_m_s
 
 __all__ = ["convex_initial_design"]
 
 _STEPS = 12
 
 
-def _plant_response(spec: Spec, speed_m_s: float, omegas: np.ndarray) -> np.ndarray:
-    """Sampled plant u -> y (ZOH, exact) on the unit circle, the delay included."""
-    ts, tau = spec.controller.sample_time_s, spec.actuator.time_constant_s
-    lever, sensor = spec.vehicle.lever_m, spec.vehicle.sensor_offset_m
-    z = np.exp(1j * omegas * ts)
-    decay = math.exp(-ts / tau)
-    angle = (1 - decay) / lever / (z - decay)
-    integral = (tau * (1 - decay) * angle + (ts - tau * (1 - decay)) / lever) / (z - 1)
-    return (sensor * angle + speed_m_s * integral) * z ** (-spec.controller.delay_samples)
+def _plant_response(spec: Spec, speed_kmh: float, omegas: np.ndarray) -> np.ndarray:
+    """Sampled plant u -> y on the unit circle, the delay included, from the loop model."""
+    mapped = loop_model(spec.controller).plant_response.map(omegas.size)
+    real, imaginary = mapped(design_plant(spec, speed_kmh), omegas[None, :])
+    return np.array(real).ravel() + 1j * np.array(imaginary).ravel()
 
 
 def _integrator(spec: Spec, omegas: np.ndarray) -> np.ndarray:
@@ -53,7 +50,7 @@ def convex_initial_design(spec: Spec) -> dict[str, float]:
     integrator = _integrator(spec, omegas)
     two_loops = structure is not Structure.F_PI
     basis = np.stack([np.ones_like(integrator), integrator] + ([integrator**2] if two_loops else []))
-    plants = [_plant_response(spec, kmh_to_m_s(v), omegas) for v in spec.operating.speeds_kmh]
+    plants = [_plant_response(spec, speed, omegas) for speed in spec.operating.speeds_kmh]
     limit_ms = spec.specs.max_sensitivity or 2.0
     limit_noise = spec.specs.max_noise_gain or 1e3
 

@@ -235,6 +235,28 @@ class LoopModel:
         return ca.Function("loop_simulate", [gains, plant, inputs], [outputs], ["gains", "plant", "W"], ["out"])
 
     # -- frequency domain ----------------------------------------------------
+    def _plant_on_circle(self, omega: ca.SX) -> tuple[_Complex, _Complex, _Complex, _Complex]:
+        """``z``, the delay ``z^-d`` and the sampled plant ``u -> theta``, ``u -> y``
+        (exact ZOH of eq. 7) at ``z = exp(j omega Ts)``."""
+        ts = self.sample_time_s
+        tau, sensor, lever, speed = (self.plant[i] for i in range(4))
+        z = _Complex(ca.cos(omega * ts), ca.sin(omega * ts))
+        delay = _Complex(ca.cos(omega * ts * self.delay_samples), -ca.sin(omega * ts * self.delay_samples))
+        decay = ca.exp(-ts / tau)
+        angle = _Complex((1 - decay) / lever, 0) / (z + (-decay))
+        integral = (_Complex(tau * (1 - decay), 0) * angle + (ts - tau * (1 - decay)) / lever) / (z + (-1))
+        lateral = _Complex(sensor, 0) * angle + _Complex(speed, 0) * integral
+        return z, delay, angle, lateral
+
+    @cached_property
+    def plant_response(self) -> ca.Function:
+        """``(plant, omega_rad_s) -> (real, imaginary)`` of ``z^-d P_y``: the sampled
+        plant from stroke to lateral reading, the delay included (no gains)."""
+        omega = ca.SX.sym("omega")
+        _, delay, _, lateral = self._plant_on_circle(omega)
+        delayed = delay * lateral
+        return ca.Function("plant_response", [self.plant, omega], [delayed.real, delayed.imag])
+
     @cached_property
     def frequency(self) -> ca.Function:
         """``(gains, plant, omega_rad_s) -> |S|^2, |C S|^2, |T_inner|^2, |T_outer|^2``.
@@ -245,15 +267,8 @@ class LoopModel:
         closes the outer loop around it (DESIGN.md section 1); for F-PI ``T_inner``
         is 0 and ``T_outer`` is the one loop's complementary sensitivity.
         """
-        ts = self.sample_time_s
         omega = ca.SX.sym("omega")
-        tau, sensor, lever, speed = (self.plant[i] for i in range(4))
-        z = _Complex(ca.cos(omega * ts), ca.sin(omega * ts))
-        delay = _Complex(ca.cos(omega * ts * self.delay_samples), -ca.sin(omega * ts * self.delay_samples))
-        decay = ca.exp(-ts / tau)
-        angle = _Complex((1 - decay) / lever, 0) / (z + (-decay))
-        integral = (_Complex(tau * (1 - decay), 0) * angle + (ts - tau * (1 - decay)) / lever) / (z + (-1))
-        lateral = _Complex(sensor, 0) * angle + _Complex(speed, 0) * integral
+        z, delay, angle, lateral = self._plant_on_circle(omega)
         blocks = self._blocks_built
         outer = blocks["outer"].response(z)
         if self.has_inner_loop:

@@ -23,7 +23,7 @@ from tuner.initial import convex_initial_design
 from tuner.problem import TuningProblem
 from tuner.spec import Curve, Objective, Spec
 
-__all__ = ["Status", "StartRecord", "TuneResult", "tune", "objective_value", "worst_margin"]
+__all__ = ["Status", "StartRecord", "TuneResult", "tune", "objective_value"]
 
 _ROUNDS = 6
 _SETTLED = 1e-4
@@ -62,11 +62,6 @@ class TuneResult:
     solve_time_s: float
     starts: tuple[StartRecord, ...]
     highest_speeds_kmh: dict[float, tuple[float, dict[str, float]] | None] = field(default_factory=dict)
-
-
-def worst_margin(spec: Spec, evaluation: Evaluation) -> float:
-    """Smallest relative margin of any spec at any point (negative: violated)."""
-    return min(min(spec_margins(spec, point).values()) for point in evaluation.points)
 
 
 def objective_value(spec: Spec, evaluation: Evaluation, objective: Objective | None = None) -> float:
