@@ -187,6 +187,7 @@ def test_discrete_bandwidth_tends_to_the_continuous_one(spec):
 
 def test_step_response_settles_on_the_reference(spec):
     # both PI blocks integrate, so a step of r is followed without error (eq. 14 logic)
-    response = simulate_step(spec, spec.controller.gains, 18, substeps=4)
+    long_step = variant(spec, specs={"step_duration_s": 20.0})  # the eq. 20 loop settles slowly
+    response = simulate_step(long_step, spec.controller.gains, 18, substeps=4)
     assert response.y_m[-1] == pytest.approx(1.0, abs=1e-3)
     assert math.isclose(response.times_s[-1], math.ceil(20.0 / 0.01) * 0.01)

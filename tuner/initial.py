@@ -19,7 +19,7 @@ import math
 import cvxpy as cp
 import numpy as np
 
-from tuner.figures import design_plant
+from tuner.figures import design_plant, gain_vector, speed_figures
 from tuner.loop import loop_model
 from tuner.spec import Discretization, Spec, Structure
 
@@ -96,6 +96,8 @@ def convex_initial_design(spec: Spec) -> dict[str, float]:
 
 
 def _factor(spec: Spec, coefficients: np.ndarray) -> dict[str, float]:
+    """Gains from the coefficients: the zeros split between the loops (the slower to
+    the outer), and the proportional split chosen to centre the bandwidth ratio."""
     bounds = spec.gain_bounds()
     tau_f = {"tau_f_s": float(np.clip(1.0, *bounds["tau_f_s"]))} if "tau_f_s" in bounds else {}
     if spec.controller.structure is Structure.F_PI:
@@ -103,7 +105,31 @@ def _factor(spec: Spec, coefficients: np.ndarray) -> dict[str, float]:
     a0, a1, a2 = coefficients
     root = math.sqrt(max(a1**2 - 4 * a0 * a2, 0.0))
     slow, fast = (a1 - root) / (2 * a0), (a1 + root) / (2 * a0)
-    kp2 = 2 * math.sqrt(a0)
-    kp1 = a0 / kp2
-    gains = {"kp1": kp1, "ki1": max(slow, 1e-6) * kp1, "kp2": kp2, "ki2": fast * kp2, **tau_f}
-    return {key: float(np.clip(value, *bounds[key])) for key, value in gains.items()}
+
+    def split(kp2: float) -> dict[str, float]:
+        kp1 = a0 / kp2
+        gains = {"kp1": kp1, "ki1": max(slow, 1e-6) * kp1, "kp2": kp2, "ki2": fast * kp2, **tau_f}
+        return {key: float(np.clip(value, *bounds[key])) for key, value in gains.items()}
+
+    candidates = [split(math.sqrt(a0) * 2.0**k) for k in range(-4, 5)]
+    if spec.specs.bandwidth_ratio is None:
+        return candidates[len(candidates) // 2]
+    return min(candidates, key=lambda gains: _ratio_miss(spec, gains))
+
+
+def _ratio_miss(spec: Spec, gains: dict[str, float]) -> float:
+    """How far (in log) the ratio at the lowest and highest speeds lies outside the
+    window, then from its centre; unstable splits rank last."""
+    low, high = (math.log(edge) for edge in spec.specs.bandwidth_ratio)
+    model = loop_model(spec.controller)
+    vector = gain_vector(model, gains)
+    miss, spread = 0.0, 0.0
+    for speed in (min(spec.operating.speeds_kmh), max(spec.operating.speeds_kmh)):
+        figures = speed_figures(spec, model, vector, design_plant(spec, speed))
+        ratio = figures.bandwidth_ratio
+        if figures.spectral_radius >= 1 or ratio is None or not math.isfinite(ratio) or ratio <= 0:
+            return math.inf
+        value = math.log(ratio)
+        miss += max(0.0, low - value, value - high)
+        spread += abs(value - (low + high) / 2)
+    return miss + 1e-3 * spread

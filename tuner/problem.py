@@ -34,6 +34,7 @@ from tuner.track import STEP_BLOCK, build_scenario
 __all__ = ["Row", "Solution", "TuningProblem", "row_truth"]
 
 _MARGIN = 1e-5  # relative margin kept below each limit so rounding cannot flip a verdict
+_CROSSING_WEIGHT = 10.0  # phase 1: weight of the bandwidth-crossing violation against the specs' slack
 
 
 @dataclass(frozen=True)
@@ -61,6 +62,7 @@ class Solution:
     status: str
     success: bool
     iterations: int
+    multipliers: tuple[np.ndarray, np.ndarray] | None = None
 
 
 def row_truth(row: Row, evaluation: Evaluation) -> float:
@@ -100,8 +102,15 @@ class TuningProblem:
         speeds_kmh: list[float] | None = None,
         curves: list[Curve] | None = None,
         objective: Objective | None = None,
+        *,
+        scenarios: frozenset[tuple[float, float]] | None = None,
+        step_speeds: frozenset[float] | None = None,
+        objective_scale: float | None = None,
     ):
         self.spec = spec
+        self.scenarios = scenarios
+        self.step_speeds = step_speeds
+        self.objective_scale = objective_scale
         self.speeds_kmh = list(speeds_kmh or spec.operating.speeds_kmh)
         self.curves = list(curves or spec.track.curves)
         self.objective = spec.objective if objective is None else objective
@@ -110,6 +119,9 @@ class TuningProblem:
         bounds = spec.gain_bounds()
         self.log_lower = np.log([bounds[key][0] for key in self.gain_keys])
         self.log_upper = np.log([bounds[key][1] for key in self.gain_keys])
+        self._expressions: dict[str, dict[str, ca.MX]] = {}
+        self._solvers: dict[str, ca.Function] = {}
+        self._warm_solver: ca.Function | None = None
         self._build()
 
     # -- expressions ----------------------------------------------------------
@@ -146,12 +158,17 @@ class TuningProblem:
         for index, speed in enumerate(self.speeds_kmh):
             plant = design_plant(spec, speed)
             for curve in self.curves:
+                if self.scenarios is not None and (speed, curve.radius_m) not in self.scenarios:
+                    continue
                 scenario = build_scenario(spec, speed, curve)
                 outputs = model.simulator(scenario.steps)(gains, plant, scenario_inputs(scenario)) * 1e3
                 lateral = self._lateral_limit()
+                smoothing = lateral
+                if self.objective is Objective.LATERAL_PEAK and self.objective_scale is not None:
+                    smoothing = min(lateral, self.objective_scale)
                 add(
                     Row("lateral_peak", speed, curve.radius_m, lateral),
-                    _smooth_max(ca.horzcat(outputs[0, :], -outputs[0, :]), lateral, sharpness),
+                    _smooth_max(ca.horzcat(outputs[0, :], -outputs[0, :]), smoothing, sharpness),
                 )
                 if spec.actuator.stroke_limit_mm is not None:
                     limit = spec.actuator.stroke_limit_mm
@@ -165,7 +182,7 @@ class TuningProblem:
                         Row("stroke_rate", speed, curve.radius_m, limit),
                         _smooth_max(ca.horzcat(outputs[2, :], -outputs[2, :]), limit, sharpness),
                     )
-            if spec.specs.overshoot_pct is not None:
+            if spec.specs.overshoot_pct is not None and (self.step_speeds is None or speed in self.step_speeds):
                 step = model.simulator(step_periods)(gains, plant, step_inputs)[0, :]
                 add(
                     Row("overshoot", speed, None, 1 + spec.specs.overshoot_pct / 100), _smooth_max(step, 1.0, sharpness)
@@ -243,9 +260,22 @@ class TuningProblem:
 
     def _phase_one(self, log_gains, log_bandwidths, normalised, ratio, equalities, offsets) -> None:
         slack = ca.MX.sym("violation")
-        constraints = [normalised - slack, *self._ratio_rows(ratio, slack), *self._guard_rows, *equalities]
+        # The bandwidth crossings and their guards get a violation of their own, weighted
+        # heavily, so phase 1 is feasible from any start while the specs' slack can still
+        # go negative (a margin) once the crossings hold.
+        crossing_violation = ca.MX.sym("crossing_violation")
+        crossings = ca.vertcat(*equalities) if equalities else ca.MX(0, 1)
+        constraints = [
+            normalised - slack,
+            *self._ratio_rows(ratio, slack),
+            *(guard - crossing_violation for guard in self._guard_rows),
+            crossings - crossing_violation,
+            -crossings - crossing_violation,
+        ]
+        auxiliary = ca.vertcat(slack, crossing_violation)
+        objective = slack + _CROSSING_WEIGHT * crossing_violation
         self._one = self._nlp(
-            "tune_feasibility", log_gains, log_bandwidths, slack, slack, constraints, offsets, len(equalities)
+            "tune_feasibility", log_gains, log_bandwidths, auxiliary, objective, constraints, offsets, 0
         )
 
     def _phase_two(self, log_gains, log_bandwidths, excess, normalised, ratio, equalities, offsets) -> None:
@@ -268,11 +298,17 @@ class TuningProblem:
     def _nlp(self, name, log_gains, log_bandwidths, auxiliary, objective, constraints, offsets, equality_count):
         variables = ca.vertcat(log_gains, log_bandwidths, auxiliary)
         g = ca.vertcat(*constraints)
-        solver = ca.nlpsol(name, "ipopt", {"x": variables, "f": objective, "g": g, "p": offsets}, self._ipopt_options())
+        self._expressions[name] = {"x": variables, "f": objective, "g": g, "p": offsets}
         inequality_count = g.shape[0] - equality_count
         upper = np.concatenate([np.zeros(inequality_count), np.zeros(equality_count)])
         lower = np.concatenate([np.full(inequality_count, -np.inf), np.zeros(equality_count)])
-        return solver, lower, upper
+        return name, lower, upper
+
+    def _solver(self, name: str) -> ca.Function:
+        """The IPOPT instance of a program, created on first use (a phase may never run)."""
+        if name not in self._solvers:
+            self._solvers[name] = ca.nlpsol(name, "ipopt", self._expressions[name], self._ipopt_options())
+        return self._solvers[name]
 
     # -- solving ----------------------------------------------------------------
     def start_vector(self, gains: dict[str, float], evaluation: Evaluation | None, auxiliary: float) -> np.ndarray:
@@ -295,21 +331,45 @@ class TuningProblem:
         upper = np.concatenate([self.log_upper, np.full(self.bandwidth_count, self.log_nyquist), [np.inf]])
         return lower, upper
 
-    def solve(self, phase: int, start: np.ndarray, offsets: np.ndarray) -> Solution:
-        """Run IPOPT on phase 1 (least violation) or phase 2 (objective) from ``start``."""
-        solver, g_lower, g_upper = self._one if phase == 1 else self._two
+    def _warm(self) -> ca.Function:
+        """Phase 2 again, started from a previous solution's point and multipliers."""
+        if self._warm_solver is None:
+            options = self._ipopt_options()
+            options["ipopt"].update(
+                {
+                    "warm_start_init_point": "yes",
+                    "mu_init": 1e-6,
+                    "warm_start_bound_push": 1e-9,
+                    "warm_start_slack_bound_push": 1e-9,
+                    "warm_start_mult_bound_push": 1e-9,
+                }
+            )
+            self._warm_solver = ca.nlpsol("tune_objective_warm", "ipopt", self._expressions["tune_objective"], options)
+        return self._warm_solver
+
+    def solve(self, phase: int, start: np.ndarray, offsets: np.ndarray, warm: Solution | None = None) -> Solution:
+        """Run IPOPT on phase 1 (least violation) or phase 2 (objective) from ``start``;
+        a phase-2 ``warm`` solution of this problem also lends its multipliers."""
+        name, g_lower, g_upper = self._one if phase == 1 else self._two
+        solver = self._solver(name)
         lower, upper = self._bounds(-0.5 if phase == 1 else 0.0)
         start = np.clip(start, lower, upper)
+        count = len(self.gain_keys)
+        values = np.array(self.values(start[:count])).ravel() - offsets
         if phase == 2:
-            excess = (np.array(self.values(start[: len(self.gain_keys)])).ravel() - offsets) / self.limits
-            start[-1] = max(float(np.max(excess[self.objective_rows])), 0.0)
+            start[-1] = max(float(np.max(values[self.objective_rows] / self.limits[self.objective_rows])), 0.0)
         else:
-            normalised = (np.array(self.values(start[: len(self.gain_keys)])).ravel() - offsets) / self.limits - 1
-            start[-1] = max(float(np.max(normalised)), -0.5)
-        result = solver(x0=start, p=offsets, lbx=lower, ubx=upper, lbg=g_lower, ubg=g_upper)
+            start[-1] = max(float(np.max(values / self.limits - 1)), -0.5)
+            start, lower, upper = (np.append(v, extra) for v, extra in ((start, 1.0), (lower, 0.0), (upper, np.inf)))
+        arguments = {"x0": start, "p": offsets, "lbx": lower, "ubx": upper, "lbg": g_lower, "ubg": g_upper}
+        if phase == 2 and warm is not None and warm.multipliers is not None:
+            solver = self._warm()
+            arguments["lam_x0"], arguments["lam_g0"] = warm.multipliers
+        result = solver(**arguments)
         stats = solver.stats()
         variables = np.array(result["x"]).ravel()
-        count = len(self.gain_keys)
+        if phase == 1:
+            variables = variables[:-1]  # back to [log-gains, log-bandwidths, slack]
         variables[:count] = np.clip(variables[:count], self.log_lower, self.log_upper)
         gains = dict(zip(self.gain_keys, np.exp(variables[:count]).tolist(), strict=True))
         return Solution(
@@ -319,6 +379,7 @@ class TuningProblem:
             status=str(stats.get("return_status", "unknown")),
             success=bool(stats.get("success", False)),
             iterations=int(stats.get("iter_count", 0)),
+            multipliers=(np.array(result["lam_x"]).ravel(), np.array(result["lam_g"]).ravel()) if phase == 2 else None,
         )
 
     def offsets(self, log_gains: np.ndarray, evaluation: Evaluation) -> np.ndarray:

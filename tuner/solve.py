@@ -11,15 +11,18 @@ the specs can still be met.
 from __future__ import annotations
 
 import math
+import multiprocessing
 import time
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from enum import StrEnum
 
 import numpy as np
 
-from tuner.figures import Evaluation, evaluate, spec_margins
+from tuner.figures import Evaluation, design_plant, evaluate, gain_vector, spec_margins, spectral_radius
 from tuner.initial import convex_initial_design
+from tuner.loop import loop_model
 from tuner.problem import TuningProblem
 from tuner.spec import Curve, Objective, Spec
 
@@ -27,6 +30,8 @@ __all__ = ["Status", "StartRecord", "TuneResult", "tune", "objective_value"]
 
 _ROUNDS = 6
 _SETTLED = 1e-4
+_SCREEN = 0.7
+_SPREAD_DECADES = 1.5  # random starts: log-uniform this many decades either side of the convex design
 
 
 class Status(StrEnum):
@@ -82,44 +87,111 @@ def _starts(spec: Spec) -> list[tuple[str, dict[str, float]]]:
     bounds = spec.gain_bounds()
     rng = np.random.default_rng(spec.solver.seed)
     anchor = starts[0][1]
-    while len(starts) < spec.solver.starts:
+    model = loop_model(spec.controller)
+    plants = [design_plant(spec, speed) for speed in spec.operating.speeds_kmh]
+    draws = 0
+    while len(starts) < spec.solver.starts and draws < 100 * spec.solver.starts:
+        draws += 1
         gains = {}
         for key, value in anchor.items():
             low, high = bounds[key]
-            gains[key] = float(np.clip(value * math.exp(rng.normal(0.0, 1.0)), low, high))
-        starts.append((f"random-{len(starts) - 1}", gains))
+            gains[key] = float(np.clip(value * 10.0 ** rng.uniform(-_SPREAD_DECADES, _SPREAD_DECADES), low, high))
+        vector = gain_vector(model, gains)
+        if all(spectral_radius(model, vector, plant) < 1 for plant in plants):  # an unstable start is wasted
+            starts.append((f"random-{len(starts) - 1}", gains))
     return starts[: max(spec.solver.starts, 1)]
 
 
-def _run_start(
-    spec: Spec, problem: TuningProblem, name: str, gains: dict[str, float]
-) -> tuple[StartRecord, Evaluation]:
+def _screened(spec: Spec, objective: Objective, evaluation: Evaluation) -> tuple[frozenset, frozenset]:
+    """The grid points whose runs, and the speeds whose step responses, the NLP needs:
+    those with a figure past :data:`_SCREEN` of its limit (for the objective, of the
+    worst value), the worst point always. The rest are verified, not optimised."""
+    points = evaluation.points
+    lateral_limit = spec.specs.lateral_peak_mm
+    if objective is not Objective.LATERAL_PEAK and spec.specs.lateral_target_mm is not None:
+        lateral_limit = spec.specs.lateral_target_mm
+    worst = max(point.lateral_peak_mm for point in points)
+    limits = (
+        (spec.actuator.stroke_limit_mm, "stroke_peak_mm"),
+        (spec.actuator.stroke_rate_limit_mm_s, "stroke_rate_peak_mm_s"),
+    )
+    scenarios, steps = set(), set()
+    for point in points:
+        near = point.lateral_peak_mm >= _SCREEN * lateral_limit or not math.isfinite(point.lateral_peak_mm)
+        near |= objective is Objective.LATERAL_PEAK and point.lateral_peak_mm >= _SCREEN * worst
+        near |= any(limit is not None and getattr(point, key) >= _SCREEN * limit for limit, key in limits)
+        if near:
+            scenarios.add((point.speed_kmh, point.radius_m))
+        overshoot = spec.specs.overshoot_pct
+        if overshoot is not None and not point.overshoot_pct < _SCREEN * overshoot:
+            steps.add(point.speed_kmh)
+    top = max(points, key=lambda point: point.lateral_peak_mm)
+    scenarios.add((top.speed_kmh, top.radius_m))
+    return frozenset(scenarios), frozenset(steps)
+
+
+class _Problems:
+    """The NLPs of one grid, built once per set of screened rows and smoothing scale."""
+
+    def __init__(self, spec: Spec, speeds_kmh: list[float], curves: list[Curve]):
+        self.spec, self.speeds_kmh, self.curves = spec, speeds_kmh, curves
+        self._built: dict[tuple, TuningProblem] = {}
+
+    def get(self, scenarios: frozenset, steps: frozenset, scale: float | None) -> TuningProblem:
+        key = (scenarios, steps, scale)
+        if key not in self._built:
+            self._built[key] = TuningProblem(
+                self.spec, self.speeds_kmh, self.curves, scenarios=scenarios, step_speeds=steps, objective_scale=scale
+            )
+        return self._built[key]
+
+
+def _smoothing_scale(spec: Spec, evaluation: Evaluation) -> float | None:
+    """Scale of the objective's smooth maximum: the worst lateral peak rounded up to a
+    power of two, so the smoothing stays sharp relative to the value being minimised."""
+    if spec.objective is not Objective.LATERAL_PEAK:
+        return None
+    worst = max(point.lateral_peak_mm for point in evaluation.points)
+    if not math.isfinite(worst) or worst <= 0:
+        return None
+    return min(spec.specs.lateral_peak_mm, 2.0 ** math.ceil(math.log2(worst)))
+
+
+def _run_start(spec: Spec, problems: _Problems, name: str, gains: dict[str, float]) -> tuple[StartRecord, Evaluation]:
+    speeds = problems.speeds_kmh
+    evaluation = evaluate(spec, gains, speeds)
+    scenarios, steps = _screened(spec, spec.objective, evaluation)
+    problem = problems.get(scenarios, steps, None)
     count = len(problem.gain_keys)
-    evaluation = evaluate(spec, gains, problem.speeds_kmh)
     variables = problem.start_vector(gains, evaluation, 0.0)
     offsets = problem.offsets(variables[:count], evaluation)
-    iterations, status, phase = 0, "not run", 1
+    iterations, status, phase, warm = 0, "not run", 1, None
     best: tuple[float, dict[str, float], Evaluation] | None = None
-    for _ in range(2 * _ROUNDS):
-        solution = problem.solve(phase, variables, offsets)
+    for _ in range(3 * _ROUNDS):
+        solution = problem.solve(phase, variables, offsets, warm)
         iterations += solution.iterations
         status = solution.status
-        candidate = evaluate(spec, solution.gains, problem.speeds_kmh)
+        candidate = evaluate(spec, solution.gains, speeds)
         new_offsets = problem.offsets(solution.variables[:count], candidate)
         settled = np.max(np.abs(new_offsets - offsets) / problem.limits) < _SETTLED
-        variables, offsets = solution.variables, new_offsets
+        variables, offsets, warm = solution.variables, new_offsets, solution if phase == 2 else None
         margin = _restricted_margin(spec, problem, candidate)
         value = objective_value(spec, candidate, problem.objective)
         if margin >= 0 and (best is None or value < best[0]):
             best = (value, solution.gains, candidate)
-        if phase == 1 and margin >= 0:
-            phase = 2
+        more_scenarios, more_steps = _screened(spec, spec.objective, candidate)
+        scale = _smoothing_scale(spec, candidate) if (phase == 2 or margin >= 0) else None
+        widened = not (more_scenarios <= scenarios and more_steps <= steps)
+        if widened or (margin >= 0 and phase == 1) or (phase == 2 and scale != problem.objective_scale):
+            scenarios, steps = scenarios | more_scenarios, steps | more_steps
+            phase = 2 if (phase == 2 or margin >= 0) else 1
+            problem = problems.get(scenarios, steps, scale if phase == 2 else None)
+            offsets, warm = problem.offsets(variables[:count], candidate), None
             continue
         if settled:
             break
     if best is None:
-        record = StartRecord(name, solution.gains, value, -margin, False, iterations, status)
-        return record, candidate
+        return StartRecord(name, solution.gains, value, -margin, False, iterations, status), candidate
     value, tuned, verified = best
     margin = _restricted_margin(spec, problem, verified)
     return StartRecord(name, tuned, value, -margin, True, iterations, status), verified
@@ -137,8 +209,7 @@ def _restricted_margin(spec: Spec, problem: TuningProblem, evaluation: Evaluatio
 
 def _feasible_at(spec: Spec, speed_kmh: float, curve: Curve, start: dict[str, float]) -> dict[str, float] | None:
     """Gains meeting every spec at one speed and curve (verified), or None if not found."""
-    problem = TuningProblem(spec, [speed_kmh], [curve])
-    record, _ = _run_start(spec, problem, "speed-search", start)
+    record, _ = _run_start(spec, _Problems(spec, [speed_kmh], [curve]), "speed-search", start)
     return record.gains if record.passed else None
 
 
@@ -172,19 +243,34 @@ def _highest_speeds(
     return highest
 
 
+_PROCESS_PROBLEMS: dict[int, _Problems] = {}
+
+
+def _start_in_process(spec: Spec, start: tuple[str, dict[str, float]]) -> tuple[StartRecord, Evaluation]:
+    """One start in a worker process, reusing that process's NLPs across its starts."""
+    problems = _PROCESS_PROBLEMS.setdefault(
+        id(spec), _Problems(spec, list(spec.operating.speeds_kmh), list(spec.track.curves))
+    )
+    return _run_start(spec, problems, *start)
+
+
 def tune(spec: Spec, progress: Callable[[str], None] | None = None) -> TuneResult:
     """Tune the spec's controller over its grid; the answer is verified by the figures."""
     progress = progress or (lambda message: None)
     clock = time.perf_counter()
-    progress("building the NLP")
-    problem = TuningProblem(spec)
     progress("convex initial design")
-    records, evaluations = [], []
-    for name, gains in _starts(spec):
-        progress(f"start {name}: IPOPT")
-        record, evaluation = _run_start(spec, problem, name, gains)
-        records.append(record)
-        evaluations.append(evaluation)
+    starts = _starts(spec)
+    workers = min(spec.solver.workers, len(starts))
+    progress(f"{len(starts)} starts on {workers} process{'es' if workers > 1 else ''}: IPOPT")
+    if workers > 1:
+        # fork: the children inherit the loaded libraries; each builds its own NLPs
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
+            outcomes = list(pool.map(_start_in_process, [spec] * len(starts), starts))
+    else:
+        problems = _Problems(spec, list(spec.operating.speeds_kmh), list(spec.track.curves))
+        outcomes = [_run_start(spec, problems, name, gains) for name, gains in starts]
+    records = [record for record, _ in outcomes]
+    evaluations = [evaluation for _, evaluation in outcomes]
     passed = [i for i, r in enumerate(records) if r.passed]
     if passed:
         best = min(passed, key=lambda i: records[i].objective)

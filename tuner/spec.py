@@ -192,7 +192,7 @@ class Specs(_Frozen):
     overshoot_pct: NonNegative | None = None
     max_sensitivity: Annotated[float, Field(gt=1, allow_inf_nan=False)] | None = None
     max_noise_gain: Positive | None = None
-    step_duration_s: Positive = 20.0
+    step_duration_s: Positive = 10.0
 
     @field_validator("bandwidth_ratio")
     @classmethod
@@ -205,7 +205,8 @@ class Specs(_Frozen):
 class Solver(_Frozen):
     """Options of the tuning run."""
 
-    starts: Annotated[int, Field(ge=1, le=64)] = 4
+    starts: Annotated[int, Field(ge=1, le=64)] = 3
+    workers: Annotated[int, Field(ge=1, le=64, strict=True)] = 2  # processes running the starts
     max_iter: Annotated[int, Field(ge=1)] = 200
     tolerance: Positive = 1e-6
     sharpness: Positive = 200.0  # of the smooth maximum, per unit of the spec's limit

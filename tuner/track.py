@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -170,10 +171,13 @@ def beta_quadratic_unbounded(tau_s: np.ndarray, speed_m_s: float, radius_m: floa
 
 def run_duration_s(spec: Spec, speed_kmh: float, curve: Curve) -> float:
     """Length of one run (s): lead, front pivot through the curve, rear pivot out, settle."""
-    speed = kmh_to_m_s(speed_kmh)
-    centerline = Centerline(curve.radius_m, math.radians(curve.angle_deg), spec.track.transition_m)
-    travel = (centerline.length_m + spec.vehicle.wheelbase_m) / speed
-    return spec.track.lead_s + travel + spec.track.settle_s
+    track = spec.track
+    return _duration_s(track.lead_s, track.settle_s, track.transition_m, spec.vehicle.wheelbase_m, speed_kmh, curve)
+
+
+def _duration_s(lead_s, settle_s, transition_m, wheelbase_m, speed_kmh, curve: Curve) -> float:
+    centerline = Centerline(curve.radius_m, math.radians(curve.angle_deg), transition_m)
+    return lead_s + (centerline.length_m + wheelbase_m) / kmh_to_m_s(speed_kmh) + settle_s
 
 
 def beta_of_time(
@@ -189,17 +193,21 @@ def beta_of_time(
 
     ``wheelbase_m`` and ``disturbance`` override the spec's, for sensitivities and tests.
     """
-    speed = kmh_to_m_s(speed_kmh)
     wheelbase = spec.vehicle.wheelbase_m if wheelbase_m is None else wheelbase_m
     mode = spec.track.disturbance if disturbance is None else disturbance
-    since_entry = np.asarray(times_s, float) - spec.track.lead_s
+    return _beta(times_s, spec.track.lead_s, spec.track.transition_m, mode, wheelbase, speed_kmh, curve)
+
+
+def _beta(times_s, lead_s, transition_m, disturbance, wheelbase_m, speed_kmh, curve: Curve) -> np.ndarray:
+    speed = kmh_to_m_s(speed_kmh)
+    since_entry = np.asarray(times_s, float) - lead_s
     angle = math.radians(curve.angle_deg)
-    if mode is Disturbance.QUADRATIC_UNBOUNDED:
-        return beta_quadratic_unbounded(since_entry, speed, curve.radius_m, wheelbase)
-    if mode is Disturbance.QUADRATIC:
-        return beta_quadratic(since_entry, speed, curve.radius_m, angle, wheelbase)
-    centerline = Centerline(curve.radius_m, angle, spec.track.transition_m)
-    return beta_exact(centerline, speed * since_entry, wheelbase)
+    if disturbance is Disturbance.QUADRATIC_UNBOUNDED:
+        return beta_quadratic_unbounded(since_entry, speed, curve.radius_m, wheelbase_m)
+    if disturbance is Disturbance.QUADRATIC:
+        return beta_quadratic(since_entry, speed, curve.radius_m, angle, wheelbase_m)
+    centerline = Centerline(curve.radius_m, angle, transition_m)
+    return beta_exact(centerline, speed * since_entry, wheelbase_m)
 
 
 @dataclass(frozen=True)
@@ -226,11 +234,27 @@ def build_scenario(spec: Spec, speed_kmh: float, curve: Curve, **overrides: obje
     """Sample ``beta`` at the controller's instants over one run.
 
     The run is rounded up to whole blocks of :data:`STEP_BLOCK` periods (a fraction of
-    a second more settling), the unit in which the loop is simulated.
+    a second more settling), the unit in which the loop is simulated. ``beta`` does
+    not depend on the gains, so each distinct run is computed once per process.
     """
-    sample_time = spec.controller.sample_time_s
-    periods = math.ceil(run_duration_s(spec, speed_kmh, curve) / sample_time)
-    steps = STEP_BLOCK * math.ceil(periods / STEP_BLOCK)
-    times = np.arange(steps + 1) * sample_time
-    beta = beta_of_time(spec, speed_kmh, curve, times, **overrides)
-    return Scenario(speed_kmh, curve, sample_time, beta)
+    track, vehicle = spec.track, spec.vehicle
+    return _sampled_run(
+        spec.controller.sample_time_s,
+        track.lead_s,
+        track.settle_s,
+        track.transition_m,
+        overrides.get("disturbance", track.disturbance),
+        overrides.get("wheelbase_m", vehicle.wheelbase_m),
+        float(speed_kmh),
+        curve,
+    )
+
+
+@lru_cache(maxsize=256)
+def _sampled_run(sample_time_s, lead_s, settle_s, transition_m, disturbance, wheelbase_m, speed_kmh, curve) -> Scenario:
+    duration = _duration_s(lead_s, settle_s, transition_m, wheelbase_m, speed_kmh, curve)
+    steps = STEP_BLOCK * math.ceil(math.ceil(duration / sample_time_s) / STEP_BLOCK)
+    times = np.arange(steps + 1) * sample_time_s
+    beta = _beta(times, lead_s, transition_m, disturbance, wheelbase_m, speed_kmh, curve)
+    beta.setflags(write=False)  # shared between callers
+    return Scenario(speed_kmh, curve, sample_time_s, beta)

@@ -1,8 +1,8 @@
 gains:
-  kp1: 2.166700781
-  ki1: 0.001
-  kp2: 1.048543066
-  ki2: 10.94249397
+  kp1: 2.140543435
+  ki1: 0.001000000297
+  kp2: 1.064490617
+  ki2: 10.77773574
   tau_f_s: 0.05
 spec_sha256: 446ea51f7ae2e2a8330834adbdf1d5708c033a6bde9515e0a60c568705e91e15
 spec_name: t2000
@@ -12,28 +12,23 @@ topology: series
 solver:
   name: ipopt (casadi)
   status: optimal
-  iterations: 307
-  time_s: 15.99
+  iterations: 250
+  time_s: 6.379
   objective: lateral_peak
-  objective_value: 2.406332607
+  objective_value: 2.397192201
   starts:
   - name: convex
     passed: true
-    objective_value: 2.406387418
+    objective_value: 2.397194216
     ipopt_status: Solve_Succeeded
-    iterations: 95
+    iterations: 96
   - name: spec
     passed: true
-    objective_value: 2.406405498
+    objective_value: 2.397194006
     ipopt_status: Solve_Succeeded
-    iterations: 83
+    iterations: 73
   - name: random-1
     passed: true
-    objective_value: 2.406332607
+    objective_value: 2.397192201
     ipopt_status: Solve_Succeeded
-    iterations: 129
-  - name: random-2
-    passed: false
-    objective_value: inf
-    ipopt_status: Diverging_Iterates
-    iterations: 0
+    iterations: 81
