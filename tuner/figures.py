@@ -33,6 +33,8 @@ __all__ = [
     "evaluate",
     "spec_checks",
     "spec_margins",
+    "peak_frequency",
+    "spectral_radius",
     "design_plant",
     "point_figures",
 ]
@@ -133,18 +135,29 @@ def _frequency_responses(model: LoopModel, gains, plant, omegas: np.ndarray) -> 
     return np.vstack([np.array(r).ravel() for r in mapped(gains, plant, omegas[None, :])])
 
 
-def _refined_peak(model: LoopModel, gains, plant, omegas, values, row: int) -> float:
+def _refined_peak(model: LoopModel, gains, plant, omegas, values, row: int) -> tuple[float, float]:
+    """``(omega, value)`` of the largest ``values``, refined between its grid neighbours."""
     index = int(np.argmax(values))
     low = omegas[max(index - 1, 0)]
     high = omegas[min(index + 1, omegas.size - 1)]
     if high <= low:
-        return float(values[index])
+        return float(omegas[index]), float(values[index])
 
     def negative(omega: float) -> float:
         return -float(model.frequency(gains, plant, omega)[row])
 
     found = minimize_scalar(negative, bounds=(low, high), method="bounded", options={"xatol": 1e-10})
-    return max(float(values[index]), -found.fun)
+    if -found.fun >= values[index]:
+        return float(found.x), float(-found.fun)
+    return float(omegas[index]), float(values[index])
+
+
+def peak_frequency(model: LoopModel, gains: np.ndarray, plant: np.ndarray, output: int) -> tuple[float, float]:
+    """Where (rad/s) and how high the squared frequency output ``output`` of
+    :attr:`LoopModel.frequency` peaks (0: ``|S|^2``, 1: ``|C S|^2``)."""
+    omegas = _frequency_grid(model, _FIGURE_FREQUENCY_POINTS)
+    values = _frequency_responses(model, gains, plant, omegas)[output]
+    return _refined_peak(model, gains, plant, omegas, values, output)
 
 
 def _bandwidth(model: LoopModel, gains, plant, omegas, values, row: int) -> float:
@@ -180,8 +193,8 @@ def speed_figures(spec: Spec, model: LoopModel, gains: np.ndarray, plant: np.nda
         overshoot_pct=100 * max(0.0, float(lateral.max()) - 1.0),
         inner_bandwidth_rad_s=_bandwidth(model, gains, plant, omegas, inner2, 2) if model.has_inner_loop else None,
         outer_bandwidth_rad_s=_bandwidth(model, gains, plant, omegas, outer2, 3),
-        max_sensitivity=math.sqrt(_refined_peak(model, gains, plant, omegas, sensitivity2, 0)),
-        noise_gain=math.sqrt(_refined_peak(model, gains, plant, omegas, noise2, 1)),
+        max_sensitivity=math.sqrt(_refined_peak(model, gains, plant, omegas, sensitivity2, 0)[1]),
+        noise_gain=math.sqrt(_refined_peak(model, gains, plant, omegas, noise2, 1)[1]),
         spectral_radius=radius,
         step_peak=float(lateral.max()),
     )
