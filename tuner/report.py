@@ -10,7 +10,7 @@ from rich.table import Table
 
 from tuner.figures import Evaluation, PointFigures
 
-__all__ = ["evaluation_table", "print_evaluation", "evaluation_json", "format_figure", "wide_console"]
+__all__ = ["evaluation_table", "print_evaluation", "evaluation_json", "format_figure", "wide_console", "json_safe"]
 
 _COLUMNS = (
     ("speed_kmh", "V km/h", None),
@@ -91,13 +91,14 @@ def wide_console() -> Console:
     return console if console.is_terminal else Console(width=170)
 
 
-def _clean(value: object) -> object:
+def json_safe(value: object) -> object:
+    """JSON-safe: infinities as the strings 'inf' and '-inf', NaN as null."""
     if isinstance(value, float) and not math.isfinite(value):
         return None if math.isnan(value) else ("inf" if value > 0 else "-inf")
     if isinstance(value, dict):
-        return {key: _clean(item) for key, item in value.items()}
+        return {key: json_safe(item) for key, item in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_clean(item) for item in value]
+        return [json_safe(item) for item in value]
     return value
 
 
@@ -106,4 +107,4 @@ def evaluation_json(evaluation: Evaluation, extra: dict[str, object] | None = No
     document = evaluation.as_dict()
     if extra:
         document.update(extra)
-    return json.dumps(_clean(document), indent=2)
+    return json.dumps(json_safe(document), indent=2)

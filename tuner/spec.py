@@ -215,6 +215,11 @@ class Solver(_Frozen):
     seed: int = 0
 
 
+GatedSpec = Literal[
+    "stable", "lateral_peak", "stroke", "stroke_rate", "overshoot", "max_sensitivity", "noise_gain", "bandwidth_ratio"
+]
+
+
 class Robustness(_Frozen):
     """Perturbations the independent check applies on top of the design model."""
 
@@ -222,6 +227,10 @@ class Robustness(_Frozen):
     speed_scale: Annotated[list[Positive], Field(min_length=1)] = [0.9, 1.1]
     sensor_noise_mm: NonNegative = 0.0
     noise_seed: int = 1
+    # Under a perturbed plant the specs that keep the flange off the rail decide the
+    # verdict; the design-model specs (Ms, noise gain, bandwidth ratio, overshoot) are
+    # reported with their margins. Any spec name may be listed to gate it as well.
+    gated_specs: tuple[GatedSpec, ...] = ("stable", "lateral_peak", "stroke", "stroke_rate")
 
 
 class Spec(_Frozen):

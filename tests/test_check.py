@@ -1,0 +1,250 @@
+"""`tuner check SPEC DIR`: the independent re-verification of a results directory (issue 5).
+
+DESIGN.md section 5: check re-verifies DIR's gains independently, and that they were
+tuned from this spec; exit 0 when they hold, 1 when they fall short, 2 on bad input.
+Every CLI test runs the real command in a subprocess on copies in ``tmp_path``
+(STYLE.md habit 8). Reference numbers come from ``tuner analyze`` (tuner.figures, the
+CasADi design model) on the committed optimum of ``results/t2000/gains.yaml``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from tuner.check import check_model, check_models, gains_at, schedule_speeds
+from tuner.figures import evaluate, spec_margins
+from tuner.results import GainsRecord, read_gains_file
+from tuner.spec import load_spec
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_SPEC = ROOT / "specs" / "t2000.yaml"
+COMMITTED_GAINS = ROOT / "results" / "t2000" / "gains.yaml"
+
+
+def run_tuner(*arguments: str, cwd: Path) -> subprocess.CompletedProcess[str]:
+    """``python -m tuner ARGUMENTS`` with the repository on the path, run in ``cwd``."""
+    environment = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.run(
+        [sys.executable, "-m", "tuner", *arguments],
+        cwd=cwd,
+        env=environment,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+
+
+def results_copy(
+    tmp_path: Path, *, spec_text: str | None = None, gain_factors: dict[str, float] | None = None, rehash: bool = True
+) -> tuple[Path, Path]:
+    """A spec file and a results directory in ``tmp_path``, copied from the committed ones.
+
+    ``spec_text`` replaces the spec's bytes; with ``rehash`` the gains file records
+    the copy's sha256 (as if tuned from it), otherwise it keeps the committed one.
+    ``gain_factors`` multiplies gains of the committed optimum.
+    """
+    spec_path = tmp_path / "t2000.yaml"
+    spec_path.write_text(DEFAULT_SPEC.read_text(encoding="utf-8") if spec_text is None else spec_text)
+    record = yaml.safe_load(COMMITTED_GAINS.read_text(encoding="utf-8"))
+    for key, factor in (gain_factors or {}).items():
+        record["gains"][key] *= factor
+    if rehash:
+        record["spec_sha256"] = hashlib.sha256(spec_path.read_bytes()).hexdigest()
+    directory = tmp_path / "results"
+    directory.mkdir()
+    (directory / "gains.yaml").write_text(yaml.safe_dump(record, sort_keys=False))
+    return spec_path, directory
+
+
+def without_robustness() -> str:
+    """specs/t2000.yaml without its robustness section: nominal and harsh (noise-free) models only."""
+    text = DEFAULT_SPEC.read_text(encoding="utf-8")
+    stripped = re.sub(r"^robustness:\n(?:[ #].*\n?)*", "", text, flags=re.MULTILINE)
+    assert "robustness" not in stripped and stripped != text
+    return stripped
+
+
+def flat(text: str) -> str:
+    """Output with rich's line wrapping undone."""
+    return " ".join(text.split())
+
+
+def test_committed_optimum_passes(tmp_path):
+    # Issue 5: check passes on the committed results/t2000 with specs/t2000.yaml, in all
+    # six models: nominal, harsh, and tau x [0.7, 1.3] x speed x [0.9, 1.1].
+    spec_path, directory = results_copy(tmp_path)
+    completed = run_tuner("check", str(spec_path), str(directory), cwd=tmp_path)
+    assert completed.returncode == 0, completed.stdout + completed.stderr
+    output = flat(completed.stdout)
+    assert "nominal: every gating spec holds at 9 points" in output
+    assert "harsh: every gating spec holds at 9 points" in output
+    assert "check passed" in output
+    as_json = run_tuner("check", str(spec_path), str(directory), "--json", cwd=tmp_path)
+    assert as_json.returncode == 0, as_json.stderr
+    document = json.loads(as_json.stdout)
+    assert document["pass"] is True
+    assert [model["name"] for model in document["models"]] == ["nominal", "harsh"] + ["perturbed"] * 4
+    assert document["spec_sha256"] == hashlib.sha256(spec_path.read_bytes()).hexdigest()
+    # the nominal margins are those of tuner analyze (tuner.figures.spec_margins) on the
+    # same gains; README: Ms = 1.8 and the ratio's lower edge are active at 18 km/h,
+    # so the margins there are near zero and must come out on the right side
+    spec = load_spec(spec_path)
+    tool = evaluate(spec, read_gains_file(directory / "gains.yaml", spec.controller.structure).gains)
+    for point, reference in zip(document["models"][0]["points"], tool.points, strict=True):
+        for name, margin in spec_margins(spec, reference).items():
+            assert point["margins"][name] == pytest.approx(margin, abs=1e-3), (name, point["speed_kmh"])
+
+
+def test_perturbed_models_gate_the_flange_specs_and_report_the_rest(tmp_path):
+    # specs/t2000.yaml robustness: tau x [0.7, 1.3], speed x [0.9, 1.1], gated_specs the
+    # default (stable, lateral_peak, stroke, stroke_rate). Measured on the committed
+    # optimum (Ms = 1.8 and ratio = 2.5 active at 18 km/h): tau x0.7 gives Ms above 2
+    # and ratios below 2.5; tau x1.3 ratios above 10. Those are reported, not gating.
+    spec_path, directory = results_copy(tmp_path)
+    document = json.loads(run_tuner("check", str(spec_path), str(directory), "--json", cwd=tmp_path).stdout)
+    gated = {"stable", "lateral_peak", "stroke", "stroke_rate"}
+    reported = set()
+    for model in document["models"]:
+        failing = {spec for point in model["points"] for spec, ok in point["pass"].items() if not ok}
+        if model["name"] == "perturbed":
+            assert not failing & gated, (model["tau_scale"], model["speed_scale"], failing)
+            reported |= failing
+        else:
+            assert failing <= {"lateral_target"}, (model["name"], failing)
+        assert model["pass"] is True
+    assert {"max_sensitivity", "bandwidth_ratio"} <= reported
+    # Gating Ms under the perturbed plants too makes the same results fail.
+    strict = spec_path.read_text().replace(
+        "robustness:\n", "robustness:\n  gated_specs: [stable, lateral_peak, stroke, stroke_rate, max_sensitivity]\n"
+    )
+    (tmp_path / "strict").mkdir()
+    strict_spec, strict_directory = results_copy(tmp_path / "strict", spec_text=strict)
+    completed = run_tuner("check", str(strict_spec), str(strict_directory), cwd=tmp_path)
+    assert completed.returncode == 1, completed.stdout
+    assert "max_sensitivity" in flat(completed.stdout)
+
+
+@pytest.mark.parametrize(
+    ("key", "factor", "failing"),
+    [
+        # tuner analyze: kp1 x1.2 raises Ms at 18 km/h from 1.8 to about 2.12 (-17.8%)
+        ("kp1", 1.2, "max_sensitivity"),
+        # tuner analyze: kp2 x0.8 lowers the ratio at 18 km/h from 2.5 to about 1.79 (-28%)
+        ("kp2", 0.8, "bandwidth_ratio"),
+    ],
+)
+def test_a_gain_moved_off_the_optimum_breaks_its_active_constraint(tmp_path, key, factor, failing):
+    # Issue 5: moving one gain 20% across an active constraint makes check fail; the
+    # worst margin it reports is the one tuner analyze (tuner.figures) finds.
+    spec_path, directory = results_copy(tmp_path, spec_text=without_robustness(), gain_factors={key: factor})
+    completed = run_tuner("check", str(spec_path), str(directory), cwd=tmp_path)
+    assert completed.returncode == 1, completed.stdout + completed.stderr
+    output = flat(completed.stdout)
+    verdict = re.search(r"nominal: specs not met at \d+ of 9 points: (.*?) harsh:", output)
+    assert verdict is not None, output
+    worst = re.search(rf"{failing} \(worst ([-+\d.e]+)% at 18 km/h", verdict.group(1))
+    assert worst is not None, verdict.group(1)
+    spec = load_spec(spec_path)
+    tool = evaluate(spec, read_gains_file(directory / "gains.yaml", spec.controller.structure).gains)
+    expected = min(spec_margins(spec, point)[failing] for point in tool.points)
+    assert expected < -0.1  # 20% moves it well across
+    assert float(worst.group(1)) / 100 == pytest.approx(expected, abs=1e-3)  # 3 digits printed
+    assert "check failed" in output
+
+
+def test_stale_spec_fails_naming_both_hashes(tmp_path):
+    # DESIGN.md section 5: check verifies the gains were tuned from this spec; a
+    # comment added to the spec changes its bytes, so the recorded sha256 is stale.
+    text = DEFAULT_SPEC.read_text(encoding="utf-8") + "# edited after tuning\n"
+    spec_path, directory = results_copy(tmp_path, spec_text=text, rehash=False)
+    recorded = yaml.safe_load(COMMITTED_GAINS.read_text())["spec_sha256"]
+    current = hashlib.sha256(spec_path.read_bytes()).hexdigest()
+    completed = run_tuner("check", str(spec_path), str(directory), cwd=tmp_path)
+    assert completed.returncode == 1
+    lines = completed.stderr.strip().splitlines()
+    assert len(lines) == 1
+    assert recorded in lines[0] and current in lines[0] and "re-run tuner tune" in lines[0]
+
+
+def test_hand_edited_gains_fail_with_the_spec_named(tmp_path):
+    # Issue 5: numbers edited by hand (the spec's hash still matches). ki2 x5 leaves the
+    # loop stable but oscillatory: tuner analyze on the committed optimum gives overshoot
+    # of about 45-67% (limit 20%) and Ms 2.6-3.1 (limit 1.8) at 6-18 km/h.
+    spec_path, directory = results_copy(tmp_path, spec_text=without_robustness(), gain_factors={"ki2": 5.0})
+    completed = run_tuner("check", str(spec_path), str(directory), cwd=tmp_path)
+    assert completed.returncode == 1, completed.stdout + completed.stderr
+    output = flat(completed.stdout)
+    verdict = re.search(r"nominal: specs not met at 9 of 9 points: (.*?) harsh:", output)
+    assert verdict is not None, output
+    assert "overshoot (worst" in verdict.group(1) and "max_sensitivity (worst" in verdict.group(1)
+
+
+def test_missing_gains_file_is_bad_input(tmp_path):
+    # DESIGN.md section 5: bad input exits 2 with one line naming the file.
+    spec_path = tmp_path / "t2000.yaml"
+    spec_path.write_text(DEFAULT_SPEC.read_text(encoding="utf-8"))
+    (tmp_path / "empty").mkdir()
+    completed = run_tuner("check", str(spec_path), str(tmp_path / "empty"), cwd=tmp_path)
+    assert completed.returncode == 2
+    lines = completed.stderr.strip().splitlines()
+    assert len(lines) == 1 and "gains.yaml" in lines[0] and lines[0].startswith("tuner: error:")
+    assert completed.stdout == ""
+
+
+def relative(value: float, reference: float) -> float:
+    return abs(value - reference) / abs(reference)
+
+
+def test_nominal_model_agrees_with_the_tuner_figures():
+    # DESIGN.md section 3: the tool's figures (tuner.figures on the CasADi loop) agree
+    # within 1% with a fine-step continuous simulation of the same sampled-data loop;
+    # here the nominal model of tuner.check at every grid point of the committed optimum.
+    spec = load_spec(DEFAULT_SPEC)
+    record = read_gains_file(COMMITTED_GAINS, spec.controller.structure)
+    nominal = check_models(spec)[0]
+    assert nominal.name == "nominal"
+    ours = check_model(spec, nominal, record)
+    tool = evaluate(spec, record.gains)
+    assert len(ours.points) == len(tool.points) == 9
+    for point, reference in zip(ours.points, tool.points, strict=True):
+        figures = point.figures
+        assert (figures.speed_kmh, figures.radius_m) == (reference.speed_kmh, reference.radius_m)
+        for key in (
+            "lateral_peak_mm",
+            "stroke_peak_mm",
+            "stroke_rate_peak_mm_s",
+            "max_sensitivity",
+            "noise_gain",
+            "inner_bandwidth_rad_s",
+            "outer_bandwidth_rad_s",
+        ):
+            assert relative(getattr(figures, key), getattr(reference, key)) < 0.01, (key, figures.speed_kmh)
+        assert relative(figures.overshoot_pct, reference.overshoot_pct) < 0.01
+        assert figures.spectral_radius == pytest.approx(reference.spectral_radius, abs=1e-9)
+        assert point.passed == reference.passed
+
+
+def test_schedule_dense_speeds_and_interpolated_gains():
+    # Issue 5: every breakpoint plus four evenly spaced speeds between each pair; gains
+    # linear per key between breakpoints and clamped beyond (closed form).
+    speeds = schedule_speeds([6.0, 11.0, 16.0], [6.0, 12.0, 18.0])
+    assert speeds == [6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 12.0, 13.0, 14.0, 15.0, 16.0, 18.0]
+    schedule = (
+        {"speed_kmh": 6.0, "kp": 1.0, "ki": 2.0, "tau_f_s": 0.5},
+        {"speed_kmh": 16.0, "kp": 3.0, "ki": 2.0, "tau_f_s": 1.5},
+    )
+    record = GainsRecord({"kp": 9.0, "ki": 9.0, "tau_f_s": 9.0}, "0" * 64, schedule)
+    assert gains_at(record, 8.5) == pytest.approx({"kp": 1.5, "ki": 2.0, "tau_f_s": 0.75})
+    assert gains_at(record, 3.0) == pytest.approx({"kp": 1.0, "ki": 2.0, "tau_f_s": 0.5})
+    assert gains_at(record, 18.0) == pytest.approx({"kp": 3.0, "ki": 2.0, "tau_f_s": 1.5})
+    unscheduled = GainsRecord({"kp": 9.0, "ki": 9.0, "tau_f_s": 9.0})
+    assert gains_at(unscheduled, 12.0) == {"kp": 9.0, "ki": 9.0, "tau_f_s": 9.0}
