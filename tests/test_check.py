@@ -15,6 +15,7 @@ import os
 import re
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -44,17 +45,26 @@ def run_tuner(*arguments: str, cwd: Path) -> subprocess.CompletedProcess[str]:
 
 
 def results_copy(
-    tmp_path: Path, *, spec_text: str | None = None, gain_factors: dict[str, float] | None = None, rehash: bool = True
+    tmp_path: Path,
+    *,
+    spec_text: str | None = None,
+    gain_factors: dict[str, float] | None = None,
+    rehash: bool = True,
+    keep_schedule: bool = False,
 ) -> tuple[Path, Path]:
     """A spec file and a results directory in ``tmp_path``, copied from the committed ones.
 
     ``spec_text`` replaces the spec's bytes; with ``rehash`` the gains file records
     the copy's sha256 (as if tuned from it), otherwise it keeps the committed one.
-    ``gain_factors`` multiplies gains of the committed optimum.
+    ``gain_factors`` multiplies gains of the committed optimum. Unless
+    ``keep_schedule``, the copy holds the grid's gains only (no ``schedule:``), so the
+    check runs on the grid and not also on the schedule's dense speeds.
     """
     spec_path = tmp_path / "t2000.yaml"
     spec_path.write_text(DEFAULT_SPEC.read_text(encoding="utf-8") if spec_text is None else spec_text)
     record = yaml.safe_load(COMMITTED_GAINS.read_text(encoding="utf-8"))
+    if not keep_schedule:
+        record.pop("schedule", None)
     for key, factor in (gain_factors or {}).items():
         record["gains"][key] *= factor
     if rehash:
@@ -80,20 +90,25 @@ def flat(text: str) -> str:
 
 def test_committed_optimum_passes(tmp_path):
     # Issue 5: check passes on the committed results/t2000 with specs/t2000.yaml, in all
-    # six models: nominal, harsh, and tau x [0.7, 1.3] x speed x [0.9, 1.1].
-    spec_path, directory = results_copy(tmp_path)
+    # six models: nominal, harsh, and tau x [0.7, 1.3] x speed x [0.9, 1.1]; the text
+    # run includes the committed schedule's dense speeds.
+    spec_path, directory = results_copy(tmp_path, keep_schedule=True)
     completed = run_tuner("check", str(spec_path), str(directory), cwd=tmp_path)
     assert completed.returncode == 0, completed.stdout + completed.stderr
     output = flat(completed.stdout)
-    assert "nominal: every gating spec holds at 9 points" in output
-    assert "harsh: every gating spec holds at 9 points" in output
+    # 46 schedule speeds (10 breakpoints, 4 between each pair) x 3 curves
+    assert re.search(r"nominal: every gating spec holds at \d+ points", output), output
+    assert re.search(r"harsh: every gating spec holds at \d+ points", output), output
+    assert "schedule of" in output
     assert "check passed" in output
-    as_json = run_tuner("check", str(spec_path), str(directory), "--json", cwd=tmp_path)
+    (tmp_path / "grid").mkdir()
+    grid_spec, grid_directory = results_copy(tmp_path / "grid")
+    as_json = run_tuner("check", str(grid_spec), str(grid_directory), "--json", cwd=tmp_path)
     assert as_json.returncode == 0, as_json.stderr
     document = json.loads(as_json.stdout)
     assert document["pass"] is True
     assert [model["name"] for model in document["models"]] == ["nominal", "harsh"] + ["perturbed"] * 4
-    assert document["spec_sha256"] == hashlib.sha256(spec_path.read_bytes()).hexdigest()
+    assert document["spec_sha256"] == hashlib.sha256(grid_spec.read_bytes()).hexdigest()
     # the nominal margins are those of tuner analyze (tuner.figures.spec_margins) on the
     # same gains; README: Ms = 1.8 and the ratio's lower edge are active at 18 km/h,
     # so the margins there are near zero and must come out on the right side
@@ -209,7 +224,7 @@ def test_nominal_model_agrees_with_the_tuner_figures():
     # within 1% with a fine-step continuous simulation of the same sampled-data loop;
     # here the nominal model of tuner.check at every grid point of the committed optimum.
     spec = load_spec(DEFAULT_SPEC)
-    record = read_gains_file(COMMITTED_GAINS, spec.controller.structure)
+    record = replace(read_gains_file(COMMITTED_GAINS, spec.controller.structure), schedule=())  # the grid only
     nominal = check_models(spec)[0]
     assert nominal.name == "nominal"
     ours = check_model(spec, nominal, record)

@@ -33,8 +33,6 @@ PAPER_PII_GAINS = {"kp1": 0.38, "ki1": 0.15873, "kp2": 0.5, "ki2": 7.0}  # eq. 2
 F_PI_GAINS = {"kp": 0.5, "ki": 0.2, "tau_f_s": 3.0}  # by hand; stable per tuner.figures (radius 0.9967)
 
 
-
-
 def relative(value: float, reference: float) -> float:
     return abs(value - reference) / abs(reference)
 

@@ -40,8 +40,6 @@ FIG11_F_PI = {"kp": 0.5, "ki": 7.0, "tau_f_s": 3.0}  # Fig. 11: C = 0.5 + 7/s; t
 HALF_POWER = 1 / math.sqrt(2)  # DESIGN.md section 1: -3 dB of |T|, T(0) = 1
 
 
-
-
 STRUCTURES = {
     "PII": ({"structure": "PII", "gains": EQ20_PII}, None),
     "F-PI": ({"structure": "F-PI", "gains": FIG11_F_PI}, {"bandwidth_ratio": None}),

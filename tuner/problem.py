@@ -144,6 +144,7 @@ class TuningProblem:
         bandwidth_count = (1 + len(self.speeds_kmh)) if ratio_window is not None else 0
         log_bandwidths = ca.MX.sym("log_bandwidths", bandwidth_count)
         nyquist = math.pi / spec.controller.sample_time_s
+        self.log_nyquist = math.log(nyquist)
         omegas = np.logspace(-3, math.log10(nyquist), spec.solver.frequency_points)[None, :]
         frequency = model.frequency.map(omegas.shape[1])
         step_periods = STEP_BLOCK * math.ceil(spec.specs.step_duration_s / model.sample_time_s / STEP_BLOCK)
@@ -203,7 +204,6 @@ class TuningProblem:
         self.rows = tuple(rows)
         self._guard_rows = guards
         self.limits = np.array([row.limit for row in rows])
-        self.log_nyquist = math.log(nyquist)
         self.bandwidth_count = bandwidth_count
         value_vector = ca.vertcat(*values)
         self.values = ca.Function("row_values", [log_gains], [value_vector])
@@ -223,17 +223,30 @@ class TuningProblem:
 
     def _crossing(self, gains, plant, log_bandwidth, output: int, guards: list[ca.MX]) -> ca.MX:
         """``|T(omega_b)|^2 - 1/2`` (an equality), with guards that make ``omega_b`` the
-        *first*, downward -3 dB crossing the figures code reports: ``|T|^2 >= 1/2`` on
-        a grid from 1e-3 rad/s to 0.99 ``omega_b``, and a negative slope at ``omega_b``."""
+        *first*, downward -3 dB crossing the figures code reports, and a clean one:
+        ``|T|^2 >= 1/2`` on a grid from 1e-3 rad/s to 0.99 ``omega_b``, a negative slope
+        at ``omega_b``, and with the relative room ``g = solver.crossing_guard``,
+        ``|T|^2 >= (1 + g)/2`` up to 0.8 ``omega_b`` and ``|T|^2 <= (1 - g)/2`` from
+        1.25 ``omega_b`` to Nyquist. Without that room an optimum can sit where ``|T|``
+        merely touches -3 dB, and the bandwidth jumps under any perturbation."""
+        room = self.spec.solver.crossing_guard
         fractions = np.linspace(0.0, 1.0, 24)[None, :]
-        log_low = -3 * math.log(10)
-        grid = ca.exp(log_low + fractions * (log_bandwidth + math.log(0.99) - log_low))
-        below = self.model.frequency.map(fractions.shape[1])(gains, plant, grid)[output]
+        log_low, log_nyquist = -3 * math.log(10), self.log_nyquist
+        frequency = self.model.frequency.map(fractions.shape[1])
+
+        def grid(start, stop):
+            return ca.exp(start + fractions * (stop - start))
+
+        below = frequency(gains, plant, grid(log_low, log_bandwidth + math.log(0.99)))[output]
+        guards.append(0.5 - below.T)
+        if room > 0:
+            clean_below = frequency(gains, plant, grid(log_low, log_bandwidth + math.log(0.8)))[output]
+            above = frequency(gains, plant, grid(log_bandwidth + math.log(1.25), log_nyquist))[output]
+            guards.append(0.5 * (1 + room) - clean_below.T)
+            guards.append(above.T - 0.5 * (1 - room))
         bandwidth = ca.exp(log_bandwidth)
         at_crossing = self.model.frequency(gains, plant, bandwidth)[output]
-        slope = self._log_slope(output)(gains, plant, bandwidth)
-        guards.append(0.5 - below.T)
-        guards.append(slope + 1e-3)
+        guards.append(self._log_slope(output)(gains, plant, bandwidth) + 1e-3)
         return at_crossing - 0.5
 
     def _ipopt_options(self) -> dict[str, object]:

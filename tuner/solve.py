@@ -26,7 +26,7 @@ from tuner.loop import loop_model
 from tuner.problem import TuningProblem
 from tuner.spec import Curve, Objective, Spec
 
-__all__ = ["Status", "StartRecord", "TuneResult", "tune", "objective_value"]
+__all__ = ["Status", "StartRecord", "TuneResult", "tune", "objective_value", "solve_at"]
 
 _ROUNDS = 6
 _SETTLED = 1e-4
@@ -102,11 +102,13 @@ def _starts(spec: Spec) -> list[tuple[str, dict[str, float]]]:
     return starts[: max(spec.solver.starts, 1)]
 
 
-def _screened(spec: Spec, objective: Objective, evaluation: Evaluation) -> tuple[frozenset, frozenset]:
+def _screened(
+    spec: Spec, objective: Objective, evaluation: Evaluation, radii: set[float]
+) -> tuple[frozenset, frozenset]:
     """The grid points whose runs, and the speeds whose step responses, the NLP needs:
     those with a figure past :data:`_SCREEN` of its limit (for the objective, of the
     worst value), the worst point always. The rest are verified, not optimised."""
-    points = evaluation.points
+    points = [point for point in evaluation.points if point.radius_m in radii]
     lateral_limit = spec.specs.lateral_peak_mm
     if objective is not Objective.LATERAL_PEAK and spec.specs.lateral_target_mm is not None:
         lateral_limit = spec.specs.lateral_target_mm
@@ -160,12 +162,19 @@ def _smoothing_scale(spec: Spec, evaluation: Evaluation) -> float | None:
 def _run_start(spec: Spec, problems: _Problems, name: str, gains: dict[str, float]) -> tuple[StartRecord, Evaluation]:
     speeds = problems.speeds_kmh
     evaluation = evaluate(spec, gains, speeds)
-    scenarios, steps = _screened(spec, spec.objective, evaluation)
+    radii = {curve.radius_m for curve in problems.curves}
+    scenarios, steps = _screened(spec, spec.objective, evaluation, radii)
     problem = problems.get(scenarios, steps, None)
     count = len(problem.gain_keys)
     variables = problem.start_vector(gains, evaluation, 0.0)
     offsets = problem.offsets(variables[:count], evaluation)
-    iterations, status, phase, warm = 0, "not run", 1, None
+    # a start that already meets every spec goes straight to the objective, so a
+    # warm start (a neighbouring breakpoint) stays in its basin
+    phase = 2 if _restricted_margin(spec, problem, evaluation) >= 0 else 1
+    if phase == 2:
+        problem = problems.get(scenarios, steps, _smoothing_scale(spec, evaluation))
+        offsets = problem.offsets(variables[:count], evaluation)
+    iterations, status, warm = 0, "not run", None
     best: tuple[float, dict[str, float], Evaluation] | None = None
     for _ in range(3 * _ROUNDS):
         solution = problem.solve(phase, variables, offsets, warm)
@@ -179,7 +188,7 @@ def _run_start(spec: Spec, problems: _Problems, name: str, gains: dict[str, floa
         value = objective_value(spec, candidate, problem.objective)
         if margin >= 0 and (best is None or value < best[0]):
             best = (value, solution.gains, candidate)
-        more_scenarios, more_steps = _screened(spec, spec.objective, candidate)
+        more_scenarios, more_steps = _screened(spec, spec.objective, candidate, radii)
         scale = _smoothing_scale(spec, candidate) if (phase == 2 or margin >= 0) else None
         widened = not (more_scenarios <= scenarios and more_steps <= steps)
         if widened or (margin >= 0 and phase == 1) or (phase == 2 and scale != problem.objective_scale):
@@ -241,6 +250,13 @@ def _highest_speeds(
                 high = middle
         highest[curve.radius_m] = (low, proof)
     return highest
+
+
+def solve_at(
+    spec: Spec, speeds_kmh: list[float], start: dict[str, float], name: str = "start"
+) -> tuple[StartRecord, Evaluation]:
+    """One start of the NLP restricted to ``speeds_kmh`` (every curve), verified."""
+    return _run_start(spec, _Problems(spec, list(speeds_kmh), list(spec.track.curves)), name, start)
 
 
 _PROCESS_PROBLEMS: dict[int, _Problems] = {}

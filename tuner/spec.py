@@ -170,6 +170,7 @@ class Operating(_Frozen):
 
     speeds_kmh: Annotated[list[Positive], Field(min_length=1)]
     schedule_step_kmh: Positive | None = None
+    schedule_smoothing: NonNegative = 1.0  # weight of the schedule's curvature against fidelity
 
     @field_validator("speeds_kmh")
     @classmethod
@@ -212,6 +213,7 @@ class Solver(_Frozen):
     sharpness: Positive = 200.0  # of the smooth maximum, per unit of the spec's limit
     frequency_points: Annotated[int, Field(ge=20, le=5000)] = 160
     hessian: Literal["exact", "limited-memory"] = "limited-memory"
+    crossing_guard: NonNegative = 0.0  # room around -3 dB on either side of each bandwidth (0: none)
     seed: int = 0
 
 

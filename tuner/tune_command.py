@@ -6,13 +6,17 @@ import math
 from pathlib import Path
 
 from rich.console import Console
+from rich.table import Table
 
 from tuner import __version__
 from tuner.report import evaluation_json, format_figure, print_evaluation, wide_console
+from tuner.schedule import Schedule, build_schedule
+from tuner.sensitivity import sensitivity_table
 from tuner.solve import Status, TuneResult, tune
 from tuner.spec import Spec, load_spec, spec_sha256
 from tuner.writers import stage_directory
-from tuner.writers.gains import diagnosis_markdown, gains_yaml
+from tuner.writers.gains import diagnosis_markdown, gains_yaml, schedule_verification_csv
+from tuner.writers.sensitivity import sensitivity_csv, sensitivity_markdown
 
 __all__ = ["run_tune"]
 
@@ -30,19 +34,57 @@ def _summary(console: Console, spec: Spec, result: TuneResult) -> None:
             console.print(f"highest speed meeting every spec on R = {radius:g} m: {text}")
 
 
+def print_schedule(console: Console, schedule: Schedule) -> None:
+    """The breakpoints' gains and the dense verification's worst figures."""
+    table = Table(title="gain schedule (linear between breakpoints, clamped at the ends)", title_justify="left")
+    keys = [key for key in schedule.rows[0] if key != "speed_kmh"]
+    table.add_column("V km/h", justify="right")
+    for key in keys:
+        table.add_column(key, justify="right")
+    table.add_column("note")
+    for row in schedule.rows:
+        speed = row["speed_kmh"]
+        note = "added" if speed in schedule.added_kmh else ("grid gains" if speed in schedule.anchored_kmh else "")
+        table.add_row(format_figure(speed), *(f"{row[key]:.5g}" for key in keys), note)
+    console.print(table)
+    worst = max(schedule.verdicts, key=lambda verdict: verdict.lateral_peak_mm)
+    tightest = min(schedule.verdicts, key=lambda verdict: verdict.worst_margin)
+    verdict = "[green]every spec holds[/]" if schedule.passed else "[bold red]specs not met[/]"
+    console.print(
+        f"schedule verified at {len(schedule.verdicts)} speeds: {verdict}; worst lateral peak "
+        f"{format_figure(worst.lateral_peak_mm)} mm at {format_figure(worst.speed_kmh)} km/h; smallest margin "
+        f"{100 * tightest.worst_margin:.3g}% ({tightest.worst_spec} at {format_figure(tightest.speed_kmh)} km/h)"
+    )
+    for failing in (v for v in schedule.verdicts if not v.passed):
+        console.print(f"[bold red]  {format_figure(failing.speed_kmh)} km/h: {', '.join(failing.failing)}[/]")
+
+
 def run_tune(spec_path: Path, output: Path | None) -> int:
     """Tune, write ``output`` (default ``results/<name>/``) atomically; 0 met, 1 not."""
     spec = load_spec(spec_path)
     digest = spec_sha256(spec_path)
     directory = output if output is not None else Path("results") / spec.name
     console = wide_console()
+    schedule, table = None, None
     with console.status("tuning", spinner="dots") as status:
         result = tune(spec, progress=lambda message: status.update(f"tuning: {message}"))
+        if result.status is Status.OPTIMAL and spec.operating.schedule_step_kmh is not None:
+            schedule = build_schedule(spec, result.gains, progress=lambda message: status.update(message))
+        if result.status is Status.OPTIMAL:
+            status.update("sensitivities")
+            table = sensitivity_table(spec, result.gains)
     title = f"{spec.name}: tuned {spec.controller.structure.value} {spec.controller.topology.value}"
     print_evaluation(result.evaluation, title, console)
     _summary(console, spec, result)
+    if schedule is not None:
+        print_schedule(console, schedule)
     with stage_directory(directory) as staging:
-        (staging / "gains.yaml").write_text(gains_yaml(spec, digest, result, __version__), encoding="utf-8")
+        (staging / "gains.yaml").write_text(gains_yaml(spec, digest, result, __version__, schedule), encoding="utf-8")
+        if schedule is not None:
+            (staging / "schedule_verification.csv").write_text(schedule_verification_csv(schedule), encoding="utf-8")
+        if table is not None:
+            (staging / "sensitivity.csv").write_text(sensitivity_csv(table), encoding="utf-8")
+            (staging / "sensitivity.md").write_text(sensitivity_markdown(table, spec), encoding="utf-8")
         extra = {"gains": result.gains, "status": result.status.value, "objective": result.objective}
         (staging / "figures.json").write_text(evaluation_json(result.evaluation, extra) + "\n", encoding="utf-8")
         diagnosis = staging / "diagnosis.md"
@@ -51,4 +93,5 @@ def run_tune(spec_path: Path, output: Path | None) -> int:
         elif diagnosis.exists():
             diagnosis.unlink()
     console.print(f"wrote {directory}/")
-    return 0 if result.status is Status.OPTIMAL and math.isfinite(result.objective) else 1
+    met = result.status is Status.OPTIMAL and math.isfinite(result.objective)
+    return 0 if met and (schedule is None or schedule.passed) else 1

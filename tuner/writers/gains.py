@@ -7,18 +7,19 @@ import math
 import yaml
 
 from tuner.figures import spec_margins
+from tuner.schedule import Schedule
 from tuner.solve import TuneResult
 from tuner.spec import Spec
 
-__all__ = ["gains_yaml", "diagnosis_markdown"]
+__all__ = ["gains_yaml", "diagnosis_markdown", "schedule_verification_csv"]
 
 
 def _number(value: float) -> float | str:
     return float(f"{value:.10g}") if math.isfinite(value) else ("inf" if value > 0 else "-inf")
 
 
-def gains_yaml(spec: Spec, digest: str, result: TuneResult, version: str) -> str:
-    """``gains.yaml`` of DESIGN.md section 5, with the solver's record."""
+def gains_yaml(spec: Spec, digest: str, result: TuneResult, version: str, schedule: Schedule | None = None) -> str:
+    """``gains.yaml`` of DESIGN.md section 5, with the solver's record and the schedule."""
     document = {
         "gains": {key: _number(value) for key, value in result.gains.items()},
         "spec_sha256": digest,
@@ -45,6 +46,16 @@ def gains_yaml(spec: Spec, digest: str, result: TuneResult, version: str) -> str
             ],
         },
     }
+    if schedule is not None:
+        document["schedule"] = [{key: _number(value) for key, value in row.items()} for row in schedule.rows]
+        document["schedule_record"] = {
+            "verified_speeds": len(schedule.verdicts),
+            "passed": schedule.passed,
+            "added_breakpoints_kmh": [float(speed) for speed in schedule.added_kmh],
+            "anchored_breakpoints_kmh": [float(speed) for speed in schedule.anchored_kmh],
+            "worst_lateral_peak_mm": _number(max(v.lateral_peak_mm for v in schedule.verdicts)),
+            "smallest_margin": _number(min(v.worst_margin for v in schedule.verdicts)),
+        }
     if result.highest_speeds_kmh:
         document["highest_feasible_speed"] = [
             {
@@ -74,4 +85,15 @@ def diagnosis_markdown(spec: Spec, result: TuneResult) -> str:
     lines += ["", "Highest speed at which every spec can be met, per curve:", ""]
     for radius, found in result.highest_speeds_kmh.items():
         lines.append(f"- R = {radius:g} m: " + ("none found" if found is None else f"{found[0]:g} km/h"))
+    return "\n".join(lines) + "\n"
+
+
+def schedule_verification_csv(schedule: Schedule) -> str:
+    """The dense verification of the schedule: one row per speed checked."""
+    lines = ["speed_kmh,breakpoint,lateral_peak_mm,smallest_margin,smallest_margin_spec,failing,pass"]
+    for verdict in schedule.verdicts:
+        lines.append(
+            f"{verdict.speed_kmh:.6g},{int(verdict.breakpoint)},{verdict.lateral_peak_mm:.6g},"
+            f"{verdict.worst_margin:.6g},{verdict.worst_spec},{' '.join(verdict.failing)},{int(verdict.passed)}"
+        )
     return "\n".join(lines) + "\n"
