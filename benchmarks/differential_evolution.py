@@ -20,14 +20,12 @@ from __future__ import annotations
 
 import math
 import time
-from collections import Counter
 
 import numpy as np
 from scipy.optimize import differential_evolution
 
 import tuner.solve
 from tuner.figures import evaluate
-from tuner.problem import TuningProblem
 from tuner.spec import Discretization, Spec, Structure, Topology, load_spec
 from tuner.track import STEP_BLOCK, build_scenario, kmh_to_m_s
 
@@ -184,30 +182,12 @@ class NumpyLoop:
         return float(peaks[:, 0, :-1].max() + PENALTY * violation)
 
 
-def tuner_run(spec: Spec) -> tuple[dict[str, float], float, Counter]:
-    """:func:`tuner.solve.tune`, timed, counting IPOPT's NLP calls and the figures code's evaluations."""
-    counts: Counter = Counter()
-    original_solve, original_evaluate = TuningProblem.solve, tuner.solve.evaluate
-
-    def counting_solve(problem, phase, start, offsets):
-        solution = original_solve(problem, phase, start, offsets)
-        stats = (problem._one if phase == 1 else problem._two)[0].stats()
-        counts.update(constraints=stats.get("n_call_nlp_g", 0), jacobians=stats.get("n_call_nlp_jac_g", 0),
-                      iterations=solution.iterations)
-        return solution
-
-    def counting_evaluate(*arguments, **options):
-        counts["evaluate"] += 1
-        return original_evaluate(*arguments, **options)
-
-    TuningProblem.solve, tuner.solve.evaluate = counting_solve, counting_evaluate
-    try:
-        clock = time.perf_counter()
-        result = tuner.solve.tune(spec)
-        elapsed = time.perf_counter() - clock
-    finally:  # restore tuner's own functions
-        TuningProblem.solve, tuner.solve.evaluate = original_solve, original_evaluate
-    return result.gains, elapsed, counts
+def tuner_run(spec: Spec) -> tuple[dict[str, float], float, int]:
+    """:func:`tuner.solve.tune` as ``tuner tune`` runs it (its starts on 2 processes),
+    timed; gains, wall time and IPOPT iterations over all starts."""
+    clock = time.perf_counter()
+    result = tuner.solve.tune(spec)
+    return result.gains, time.perf_counter() - clock, result.iterations
 
 
 def evolution_run(spec: Spec) -> tuple[dict[str, float], float, int, float]:
@@ -232,24 +212,23 @@ def main() -> None:
     """Run both tuners, judge both answers with :func:`tuner.figures.evaluate`, print the table."""
     spec = load_spec(SPEC_PATH)
     print("tuner.solve.tune (IPOPT) ...", flush=True)
-    tuned_gains, tuned_time, counts = tuner_run(spec)
+    tuned_gains, tuned_time, iterations = tuner_run(spec)
     print(f"  done in {tuned_time:.1f} s\nscipy differential_evolution ...", flush=True)
     evolved_gains, evolved_time, evolved_count, evolved_objective = evolution_run(spec)
-    rows, tuned_count = [], counts["constraints"] + counts["jacobians"] + counts["evaluate"]
-    for name, gains, elapsed, count in (("tuner IPOPT", tuned_gains, tuned_time, tuned_count),
+    rows = []
+    for name, gains, elapsed, count in (("tuner IPOPT", tuned_gains, tuned_time, iterations),
                                         ("scipy differential_evolution", evolved_gains, evolved_time, evolved_count)):
         judged = evaluate(spec, gains)
         failing = sorted({k for p in judged.points for k, ok in p.checks.items() if not ok and k != "lateral_target"})
         rows.append((name, elapsed, judged.worst_point.lateral_peak_mm, judged.passed, count, failing, gains))
     header = (f"{'method':<30} {'wall s':>8} {'worst lateral mm':>17} {'all specs pass':>15} "
-              f"{'grid evaluations':>17} {'speed-up':>9}")
+              f"{'iterations':>17} {'speed-up':>9}")
     print("\n" + header + "\n" + "-" * len(header))
     for name, elapsed, lateral, passed, count, _, _ in rows:
         print(f"{name:<30} {elapsed:8.1f} {lateral:17.4g} {'yes' if passed else 'no':>15} {count:17d} "
               f"{evolved_time / elapsed:8.1f}x")
-    print("-" * len(header) + f"\ntuner: {counts['iterations']} IPOPT iterations; {counts['constraints']} constraint"
-          f" and {counts['jacobians']} Jacobian evaluations of the NLP, {counts['evaluate']} figures.evaluate calls\n"
-          f"DE: {evolved_count} objective evaluations, penalised objective {evolved_objective:.4g} on the numpy model")
+    print("-" * len(header) + f"\niterations: IPOPT iterations over the tuner's starts; DE's objective evaluations"
+          f" (each a simulation of the whole grid)\nDE: penalised objective {evolved_objective:.4g} on the numpy model")
     for name, *_, failing, gains in rows:
         print(f"{name}: gains " + ", ".join(f"{k} = {v:.6g}" for k, v in gains.items())
               + (f"; fails per tuner.figures: {', '.join(failing)}" if failing else "; every spec holds"))

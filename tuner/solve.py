@@ -149,14 +149,16 @@ class _Problems:
 
 
 def _smoothing_scale(spec: Spec, evaluation: Evaluation) -> float | None:
-    """Scale of the objective's smooth maximum: the worst lateral peak rounded up to a
-    power of two, so the smoothing stays sharp relative to the value being minimised."""
+    """Scale of the objective's smooth maximum: a quarter of the worst lateral peak,
+    rounded up to a power of two, so the smoothing stays sharp relative to the value
+    being minimised (the minimax optimum sits where peaks tie; blunt smoothing misses it
+    by about 1%, measured on specs/t2000.yaml)."""
     if spec.objective is not Objective.LATERAL_PEAK:
         return None
     worst = max(point.lateral_peak_mm for point in evaluation.points)
     if not math.isfinite(worst) or worst <= 0:
         return None
-    return min(spec.specs.lateral_peak_mm, 2.0 ** math.ceil(math.log2(worst)))
+    return min(spec.specs.lateral_peak_mm, 2.0 ** math.ceil(math.log2(worst / 4)))
 
 
 def _run_start(spec: Spec, problems: _Problems, name: str, gains: dict[str, float]) -> tuple[StartRecord, Evaluation]:
