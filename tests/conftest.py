@@ -2,13 +2,30 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
 from tuner.spec import Spec, load_spec
 
-SPEC_PATH = Path(__file__).resolve().parents[1] / "specs" / "t2000.yaml"
+ROOT = Path(__file__).resolve().parents[1]
+SPEC_PATH = ROOT / "specs" / "t2000.yaml"
+
+
+def run_tuner(*arguments: str, cwd: Path | None = None, timeout: float = 900) -> subprocess.CompletedProcess[str]:
+    """``python -m tuner ARGUMENTS`` in a subprocess, with the repository on the path."""
+    environment = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.run(
+        [sys.executable, "-m", "tuner", *arguments],
+        cwd=cwd,
+        env=environment,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 @pytest.fixture(scope="module")

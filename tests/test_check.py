@@ -11,15 +11,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import re
-import subprocess
-import sys
 from dataclasses import replace
 from pathlib import Path
 
 import pytest
 import yaml
+from conftest import run_tuner
 
 from tuner.check import check_model, check_models, gains_at, schedule_speeds
 from tuner.figures import evaluate, spec_margins
@@ -29,19 +27,6 @@ from tuner.spec import load_spec
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SPEC = ROOT / "specs" / "t2000.yaml"
 COMMITTED_GAINS = ROOT / "results" / "t2000" / "gains.yaml"
-
-
-def run_tuner(*arguments: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    """``python -m tuner ARGUMENTS`` with the repository on the path, run in ``cwd``."""
-    environment = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.run(
-        [sys.executable, "-m", "tuner", *arguments],
-        cwd=cwd,
-        env=environment,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
 
 
 def results_copy(

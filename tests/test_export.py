@@ -17,15 +17,14 @@ from __future__ import annotations
 import csv
 import json
 import math
-import os
 import re
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
+from conftest import run_tuner
 
 from tuner.export import interpolate_gains
 from tuner.spec import GAIN_KEYS, Structure
@@ -85,14 +84,6 @@ def write_gains(directory: Path, structure: Structure | str | None, schedule: bo
     directory.mkdir(parents=True, exist_ok=True)
     (directory / "gains.yaml").write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
     return directory
-
-
-def run_tuner(*arguments: str) -> subprocess.CompletedProcess[str]:
-    """``python -m tuner ARGUMENTS`` with the repository on the path."""
-    environment = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.run(
-        [sys.executable, "-m", "tuner", *arguments], env=environment, capture_output=True, text=True, timeout=60
-    )
 
 
 def export(directory: Path, formats: str = ALL_FORMATS) -> subprocess.CompletedProcess[str]:

@@ -12,34 +12,20 @@ from __future__ import annotations
 import copy
 import itertools
 import json
-import os
 import re
 import subprocess
-import sys
 from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 import yaml
+from conftest import run_tuner
 
 from tuner.figures import FIGURE_KEYS  # DESIGN.md section 4: the figures of every point
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SPEC = ROOT / "specs" / "t2000.yaml"
 EQ20_GAINS = {"kp1": 0.38, "ki1": 0.15873, "kp2": 0.5, "ki2": 7.0, "tau_f_s": 3.0}  # paper eq. 20, tau_f section 4
-
-
-def run_tuner(*arguments: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    """``python -m tuner ARGUMENTS`` with the repository on the path, run in ``cwd``."""
-    environment = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.run(
-        [sys.executable, "-m", "tuner", *arguments],
-        cwd=cwd,
-        env=environment,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
 
 
 def default_data() -> dict:

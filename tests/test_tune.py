@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
+from conftest import run_tuner
 
 from tuner.figures import evaluate
 from tuner.results import read_gains_file
@@ -34,17 +33,6 @@ def _write_spec(tmp_path: Path, changes: dict, name: str = "variant.yaml") -> Pa
     path = tmp_path / name
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path
-
-
-def _run(*arguments: str, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "tuner", *arguments],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"},
-        timeout=900,
-    )
 
 
 def test_committed_results_meet_every_spec_where_the_paper_gains_fail():
@@ -140,7 +128,7 @@ def test_infeasible_spec_exits_1_with_a_diagnosis(tmp_path, speeds):
         },
     )
     output = tmp_path / "out"
-    completed = _run("tune", str(path), "-o", str(output), cwd=tmp_path)
+    completed = run_tuner("tune", str(path), "-o", str(output), cwd=tmp_path)
     assert completed.returncode == 1, completed.stderr
     diagnosis = (output / "diagnosis.md").read_text()
     assert "| 18 | 20 | lateral_peak |" in diagnosis

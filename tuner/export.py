@@ -14,10 +14,8 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
-import yaml
-
 from tuner.errors import GainsError, TunerError
-from tuner.results import GainsRecord, read_gains_file
+from tuner.results import GainsRecord, read_gains_document, read_gains_file
 from tuner.spec import GAIN_KEYS, Structure
 from tuner.writers.atomic import write_atomic
 from tuner.writers.schedule import (
@@ -56,12 +54,7 @@ def parse_formats(formats: str) -> tuple[str, ...]:
 
 def _structure(path: Path) -> Structure:
     """The ``structure:`` of a gains file, read before the gains it decides."""
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise GainsError(f"{path}: cannot read gains file ({exc.strerror})") from None
-    except yaml.YAMLError as exc:
-        raise GainsError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    data = read_gains_document(path)
     accepted = ", ".join(structure.value for structure in Structure)
     if not isinstance(data, dict) or "structure" not in data:
         raise GainsError(f"{path}: structure: missing; expected one of {accepted}")

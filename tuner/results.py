@@ -11,7 +11,7 @@ import yaml
 from tuner.errors import GainsError
 from tuner.spec import GAIN_KEYS, Structure
 
-__all__ = ["GainsRecord", "read_gains_file"]
+__all__ = ["GainsRecord", "read_gains_document", "read_gains_file"]
 
 
 @dataclass(frozen=True)
@@ -42,6 +42,16 @@ def _positive_gains(entry: object, structure: Structure, where: str) -> dict[str
     return gains
 
 
+def read_gains_document(path: Path) -> object:
+    """The parsed YAML of a gains file, unvalidated; ``GainsError`` if unreadable."""
+    try:
+        return yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise GainsError(f"{path}: cannot read gains file ({exc.strerror})") from None
+    except yaml.YAMLError as exc:
+        raise GainsError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+
+
 def read_gains_file(path: str | Path, structure: Structure) -> GainsRecord:
     """Read and validate a gains file for a controller of ``structure``.
 
@@ -51,12 +61,7 @@ def read_gains_file(path: str | Path, structure: Structure) -> GainsRecord:
         The file is missing, not YAML, or a gain is absent, unknown or not positive.
     """
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise GainsError(f"{path}: cannot read gains file ({exc.strerror})") from None
-    except yaml.YAMLError as exc:
-        raise GainsError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    data = read_gains_document(path)
     if not isinstance(data, dict) or "gains" not in data:
         raise GainsError(f"{path}: expected a mapping with a 'gains' entry")
     gains = _positive_gains(data["gains"], structure, f"{path}: gains")
