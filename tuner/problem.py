@@ -34,6 +34,7 @@ from tuner.track import STEP_BLOCK, build_scenario
 __all__ = ["Row", "Solution", "TuningProblem", "row_truth"]
 
 _MARGIN = 1e-5  # relative margin kept below each limit so rounding cannot flip a verdict
+_WINDOW_HOLDS = 0.9  # a shortened run stands while what follows its window stays below this share of its peak
 _CROSSING_WEIGHT = 10.0  # phase 1: weight of the bandwidth-crossing violation against the specs' slack
 
 
@@ -85,6 +86,12 @@ def row_truth(row: Row, evaluation: Evaluation) -> float:
     raise KeyError(f"no point of the evaluation matches {row}")
 
 
+def _last_change(beta: np.ndarray) -> int:
+    """Index of the last period over which ``beta`` still changes (0 if never)."""
+    moving = np.nonzero(np.abs(np.diff(beta)) > 1e-12 * max(float(np.max(np.abs(beta))), 1e-300))[0]
+    return int(moving[-1]) + 1 if moving.size else 0
+
+
 def _smooth_max(values: ca.MX, scale: float, sharpness: float) -> ca.MX:
     """``scale * LSE(sharpness * values / scale) / sharpness``: smooth, at most
     ``scale * log(n) / sharpness`` above ``max(values)``."""
@@ -93,135 +100,65 @@ def _smooth_max(values: ca.MX, scale: float, sharpness: float) -> ca.MX:
     return scale * (top + ca.log(ca.sum2(ca.exp(scaled - top)))) / sharpness
 
 
-class TuningProblem:
-    """The NLP of one spec over a set of speeds and curves, built once."""
+class FrequencyRows:
+    """The frequency-domain rows over a grid of speeds: Ms and the noise gain (smooth
+    maxima over a frequency grid) and the bandwidth crossings with their guards.
 
-    def __init__(
-        self,
-        spec: Spec,
-        speeds_kmh: list[float] | None = None,
-        curves: list[Curve] | None = None,
-        objective: Objective | None = None,
-        *,
-        scenarios: frozenset[tuple[float, float]] | None = None,
-        step_speeds: frozenset[float] | None = None,
-        objective_scale: float | None = None,
-    ):
+    They depend on the gains and bandwidths alone, so they are built once per spec and
+    speeds and shared by every program over them, in SX: one flat graph, whose
+    derivatives cost about a fifth of those of the mapped MX call (measured).
+    """
+
+    def __init__(self, spec: Spec, speeds_kmh: list[float]):
         self.spec = spec
-        self.scenarios = scenarios
-        self.step_speeds = step_speeds
-        self.objective_scale = objective_scale
-        self.speeds_kmh = list(speeds_kmh or spec.operating.speeds_kmh)
-        self.curves = list(curves or spec.track.curves)
-        self.objective = spec.objective if objective is None else objective
-        self.model = loop_model(spec.controller)
-        self.gain_keys = self.model.gain_keys
-        bounds = spec.gain_bounds()
-        self.log_lower = np.log([bounds[key][0] for key in self.gain_keys])
-        self.log_upper = np.log([bounds[key][1] for key in self.gain_keys])
-        self._expressions: dict[str, dict[str, ca.MX]] = {}
-        self._solvers: dict[str, ca.Function] = {}
-        self._warm_solver: ca.Function | None = None
-        self._build()
-
-    # -- expressions ----------------------------------------------------------
-    def _lateral_limit(self) -> float:
-        target = self.spec.specs.lateral_target_mm
-        if self.objective is not Objective.LATERAL_PEAK and target is not None:
-            return target
-        return self.spec.specs.lateral_peak_mm
-
-    def _build(self) -> None:
-        spec, model = self.spec, self.model
+        self.speeds_kmh = list(speeds_kmh)
+        self.model = model = loop_model(spec.controller)
         sharpness = spec.solver.sharpness
-        log_gains = ca.MX.sym("log_gains", len(self.gain_keys))
-        gains = ca.exp(log_gains)
-        rows: list[Row] = []
-        values: list[ca.MX] = []
-        equalities: list[ca.MX] = []
-        ratio_terms: list[ca.MX] = []
-        ratio_window = spec.specs.bandwidth_ratio
-        bandwidth_count = (1 + len(self.speeds_kmh)) if ratio_window is not None else 0
-        log_bandwidths = ca.MX.sym("log_bandwidths", bandwidth_count)
         nyquist = math.pi / spec.controller.sample_time_s
         self.log_nyquist = math.log(nyquist)
+        ratio_window = spec.specs.bandwidth_ratio
+        self.bandwidth_count = (1 + len(self.speeds_kmh)) if ratio_window is not None else 0
+        log_gains = ca.SX.sym("log_gains", len(model.gain_keys))
+        log_bandwidths = ca.SX.sym("log_bandwidths", self.bandwidth_count)
+        gains = ca.exp(log_gains)
         omegas = np.logspace(-3, math.log10(nyquist), spec.solver.frequency_points)[None, :]
         frequency = model.frequency.map(omegas.shape[1])
-        step_periods = STEP_BLOCK * math.ceil(spec.specs.step_duration_s / model.sample_time_s / STEP_BLOCK)
-        step_inputs = np.vstack([np.ones(step_periods), np.zeros(step_periods), np.zeros(step_periods)])
-
-        guards: list[ca.MX] = []
-
-        def add(row: Row, value: ca.MX) -> None:
-            rows.append(row)
-            values.append(value)
-
+        rows: list[Row] = []
+        values: list[ca.SX] = []
+        equalities: list[ca.SX] = []
+        guards: list[ca.SX] = []
         for index, speed in enumerate(self.speeds_kmh):
             plant = design_plant(spec, speed)
-            for curve in self.curves:
-                if self.scenarios is not None and (speed, curve.radius_m) not in self.scenarios:
-                    continue
-                scenario = build_scenario(spec, speed, curve)
-                outputs = model.simulator(scenario.steps)(gains, plant, scenario_inputs(scenario)) * 1e3
-                lateral = self._lateral_limit()
-                smoothing = lateral
-                if self.objective is Objective.LATERAL_PEAK and self.objective_scale is not None:
-                    smoothing = min(lateral, self.objective_scale)
-                add(
-                    Row("lateral_peak", speed, curve.radius_m, lateral),
-                    _smooth_max(ca.horzcat(outputs[0, :], -outputs[0, :]), smoothing, sharpness),
-                )
-                if spec.actuator.stroke_limit_mm is not None:
-                    limit = spec.actuator.stroke_limit_mm
-                    add(
-                        Row("stroke", speed, curve.radius_m, limit),
-                        _smooth_max(ca.horzcat(outputs[1, :], -outputs[1, :]), limit, sharpness),
-                    )
-                if spec.actuator.stroke_rate_limit_mm_s is not None:
-                    limit = spec.actuator.stroke_rate_limit_mm_s
-                    add(
-                        Row("stroke_rate", speed, curve.radius_m, limit),
-                        _smooth_max(ca.horzcat(outputs[2, :], -outputs[2, :]), limit, sharpness),
-                    )
-            if spec.specs.overshoot_pct is not None and (self.step_speeds is None or speed in self.step_speeds):
-                step = model.simulator(step_periods)(gains, plant, step_inputs)[0, :]
-                add(
-                    Row("overshoot", speed, None, 1 + spec.specs.overshoot_pct / 100), _smooth_max(step, 1.0, sharpness)
-                )
             sensitivity2, noise2, _, _ = frequency(gains, plant, omegas)
             if spec.specs.max_sensitivity is not None:
                 limit = spec.specs.max_sensitivity**2
-                add(Row("max_sensitivity", speed, None, limit), _smooth_max(sensitivity2, limit, sharpness))
+                rows.append(Row("max_sensitivity", speed, None, limit))
+                values.append(_smooth_max(sensitivity2, limit, sharpness))
             if spec.specs.max_noise_gain is not None:
                 limit = spec.specs.max_noise_gain**2
-                add(Row("noise_gain", speed, None, limit), _smooth_max(noise2, limit, sharpness))
+                rows.append(Row("noise_gain", speed, None, limit))
+                values.append(_smooth_max(noise2, limit, sharpness))
             if ratio_window is not None:
                 if index == 0:
                     equalities.append(self._crossing(gains, plant, log_bandwidths[0], 2, guards))
                 equalities.append(self._crossing(gains, plant, log_bandwidths[1 + index], 3, guards))
-                ratio_terms.append(log_bandwidths[0] - log_bandwidths[1 + index])
-
         self.rows = tuple(rows)
-        self._guard_rows = guards
-        self.limits = np.array([row.limit for row in rows])
-        self.bandwidth_count = bandwidth_count
-        value_vector = ca.vertcat(*values)
-        self.values = ca.Function("row_values", [log_gains], [value_vector])
-        offsets = ca.MX.sym("offsets", len(rows))
-        normalised = (value_vector - offsets) / self.limits - 1
-        ratio = ca.vertcat(*ratio_terms)
-        self._phase_one(log_gains, log_bandwidths, normalised, ratio, equalities, offsets)
-        self._phase_two(log_gains, log_bandwidths, value_vector - offsets, normalised, ratio, equalities, offsets)
+        self.values = ca.Function("frequency_rows", [log_gains], [ca.vertcat(*values)])
+        self.crossings = ca.Function(
+            "bandwidth_crossings",
+            [log_gains, log_bandwidths],
+            [ca.vertcat(*equalities), ca.vertcat(*(guard.reshape((-1, 1)) for guard in guards))],
+        )
 
     def _log_slope(self, output: int) -> ca.Function:
         """``d|T|^2 / d log(omega)`` of frequency output ``output``, symbolically."""
-        gains = ca.SX.sym("gains", len(self.gain_keys))
+        gains = ca.SX.sym("gains", len(self.model.gain_keys))
         plant = ca.SX.sym("plant", self.model.plant.shape[0])
         omega = ca.SX.sym("omega")
         value = self.model.frequency(gains, plant, omega)[output]
         return ca.Function("log_slope", [gains, plant, omega], [omega * ca.jacobian(value, omega)])
 
-    def _crossing(self, gains, plant, log_bandwidth, output: int, guards: list[ca.MX]) -> ca.MX:
+    def _crossing(self, gains, plant, log_bandwidth, output: int, guards: list[ca.SX]) -> ca.SX:
         """``|T(omega_b)|^2 - 1/2`` (an equality), with guards that make ``omega_b`` the
         *first*, downward -3 dB crossing the figures code reports, and a clean one:
         ``|T|^2 >= 1/2`` on a grid from 1e-3 rad/s to 0.99 ``omega_b``, a negative slope
@@ -249,6 +186,164 @@ class TuningProblem:
         guards.append(self._log_slope(output)(gains, plant, bandwidth) + 1e-3)
         return at_crossing - 0.5
 
+
+class TuningProblem:
+    """The NLP of one spec over a set of speeds and curves, built once."""
+
+    def __init__(
+        self,
+        spec: Spec,
+        speeds_kmh: list[float] | None = None,
+        curves: list[Curve] | None = None,
+        objective: Objective | None = None,
+        *,
+        scenarios: frozenset[tuple[float, float]] | None = None,
+        step_speeds: frozenset[float] | None = None,
+        tail_s: float | None = None,
+        frequency: FrequencyRows | None = None,
+    ):
+        self.spec = spec
+        self.scenarios = scenarios
+        self.step_speeds = step_speeds
+        self.tail_s = tail_s
+        self._windows: list[tuple[int, np.ndarray, np.ndarray, bool]] = []
+        self.speeds_kmh = list(speeds_kmh or spec.operating.speeds_kmh)
+        self.curves = list(curves or spec.track.curves)
+        self.objective = spec.objective if objective is None else objective
+        self.model = loop_model(spec.controller)
+        self.gain_keys = self.model.gain_keys
+        self.frequency = frequency if frequency is not None else FrequencyRows(spec, self.speeds_kmh)
+        if self.frequency.speeds_kmh != self.speeds_kmh:
+            raise ValueError("frequency rows built for other speeds")
+        self.log_nyquist = self.frequency.log_nyquist
+        self.bandwidth_count = self.frequency.bandwidth_count
+        bounds = spec.gain_bounds()
+        self.log_lower = np.log([bounds[key][0] for key in self.gain_keys])
+        self.log_upper = np.log([bounds[key][1] for key in self.gain_keys])
+        self._expressions: dict[str, dict[str, ca.MX]] = {}
+        self._solvers: dict[str, ca.Function] = {}
+        self._warm_solver: ca.Function | None = None
+        self._build()
+
+    # -- expressions ----------------------------------------------------------
+    def _lateral_limit(self) -> float:
+        target = self.spec.specs.lateral_target_mm
+        if self.objective is not Objective.LATERAL_PEAK and target is not None:
+            return target
+        return self.spec.specs.lateral_peak_mm
+
+    def smoothing(self, scale: float | None) -> float:
+        """The smooth maximum's scale (mm) on the lateral rows: the lateral limit, or
+        ``scale`` below it when the objective is the lateral peak (phase 2)."""
+        lateral = self._lateral_limit()
+        if self.objective is Objective.LATERAL_PEAK and scale is not None:
+            return min(lateral, scale)
+        return lateral
+
+    def _build(self) -> None:
+        spec, model = self.spec, self.model
+        sharpness = spec.solver.sharpness
+        log_gains = ca.MX.sym("log_gains", len(self.gain_keys))
+        gains = ca.exp(log_gains)
+        # the lateral rows' smoothing scale is a parameter, so one build serves both phases
+        smoothing = ca.MX.sym("smoothing")
+        rows: list[Row] = []
+        values: list[ca.MX] = []
+        step_periods = STEP_BLOCK * math.ceil(spec.specs.step_duration_s / model.sample_time_s / STEP_BLOCK)
+        step_inputs = np.vstack([np.ones(step_periods), np.zeros(step_periods), np.zeros(step_periods)])
+
+        def add(row: Row, value: ca.MX) -> None:
+            rows.append(row)
+            values.append(value)
+
+        for speed in self.speeds_kmh:
+            plant = design_plant(spec, speed)
+            for curve in self.curves:
+                if self.scenarios is not None and (speed, curve.radius_m) not in self.scenarios:
+                    continue
+                scenario = build_scenario(spec, speed, curve)
+                inputs = scenario_inputs(scenario)
+                horizon = self._horizon(scenario.steps, _last_change(scenario.beta_rad))
+                self._windows.append((horizon, plant, inputs, False))
+                outputs = model.simulator(horizon)(gains, plant, inputs[:, :horizon]) * 1e3
+                add(
+                    Row("lateral_peak", speed, curve.radius_m, self._lateral_limit()),
+                    _smooth_max(ca.horzcat(outputs[0, :], -outputs[0, :]), smoothing, sharpness),
+                )
+                if spec.actuator.stroke_limit_mm is not None:
+                    limit = spec.actuator.stroke_limit_mm
+                    add(
+                        Row("stroke", speed, curve.radius_m, limit),
+                        _smooth_max(ca.horzcat(outputs[1, :], -outputs[1, :]), limit, sharpness),
+                    )
+                if spec.actuator.stroke_rate_limit_mm_s is not None:
+                    limit = spec.actuator.stroke_rate_limit_mm_s
+                    add(
+                        Row("stroke_rate", speed, curve.radius_m, limit),
+                        _smooth_max(ca.horzcat(outputs[2, :], -outputs[2, :]), limit, sharpness),
+                    )
+            if spec.specs.overshoot_pct is not None and (self.step_speeds is None or speed in self.step_speeds):
+                horizon = self._horizon(step_periods, 0)
+                self._windows.append((horizon, plant, step_inputs, True))
+                step = model.simulator(horizon)(gains, plant, step_inputs[:, :horizon])[0, :]
+                add(
+                    Row("overshoot", speed, None, 1 + spec.specs.overshoot_pct / 100), _smooth_max(step, 1.0, sharpness)
+                )
+        frequency = self.frequency
+        log_bandwidths = ca.MX.sym("log_bandwidths", frequency.bandwidth_count)
+        if frequency.rows:
+            rows.extend(frequency.rows)
+            values.append(frequency.values(log_gains))
+        self.rows = tuple(rows)
+        self.limits = np.array([row.limit for row in rows])
+        value_vector = ca.vertcat(*values)
+        self.values = ca.Function("row_values", [log_gains, smoothing], [value_vector])
+        offsets = ca.MX.sym("offsets", len(rows))
+        parameters = ca.vertcat(offsets, smoothing)
+        normalised = (value_vector - offsets) / self.limits - 1
+        ratio, equalities, guards = [], [], []
+        if frequency.bandwidth_count:
+            crossing_values, guard_values = frequency.crossings(log_gains, log_bandwidths)
+            equalities, guards = [crossing_values], [guard_values]
+            ratio = [log_bandwidths[0] - log_bandwidths[1:]]
+        self._guard_rows = guards
+        self._phase_one(log_gains, log_bandwidths, normalised, ratio, equalities, parameters)
+        self._phase_two(log_gains, log_bandwidths, value_vector - offsets, normalised, ratio, equalities, parameters)
+
+    def _horizon(self, periods: int, last_change: int) -> int:
+        """Periods the NLP simulates of a run of ``periods`` whose input last changes at
+        ``last_change``: ``tail_s`` beyond that, in whole blocks (all of it when
+        ``tail_s`` is None). Peaks come while the input changes or shortly after; the
+        settling that follows only costs time. :meth:`windows_hold` checks the cut."""
+        if self.tail_s is None:
+            return periods
+        tail = math.ceil(self.tail_s / self.model.sample_time_s)
+        return min(periods, STEP_BLOCK * math.ceil((last_change + tail) / STEP_BLOCK))
+
+    def windows_hold(self, log_gains: np.ndarray) -> bool:
+        """Whether every shortened run keeps its peaks inside its window at these gains.
+
+        The whole run is simulated: a track run stands while no output after the
+        window reaches :data:`_WINDOW_HOLDS` of its peak inside; a step response while
+        its overshoot after the window stays below that share of the overshoot inside.
+        """
+        gains = np.exp(np.asarray(log_gains, float))
+        for horizon, plant, inputs, is_step in self._windows:
+            if horizon >= inputs.shape[1]:
+                continue
+            outputs = np.array(self.model.simulator(inputs.shape[1])(gains, plant, inputs))
+            if not np.all(np.isfinite(outputs)):
+                return False
+            if is_step:
+                inside, beyond = outputs[0, :horizon].max() - 1, outputs[0, horizon:].max() - 1
+                if beyond >= _WINDOW_HOLDS * max(inside, 0.0):
+                    return False
+            else:
+                values = np.abs(outputs)
+                if np.any(values[:, horizon:].max(axis=1) >= _WINDOW_HOLDS * values[:, :horizon].max(axis=1)):
+                    return False
+        return True
+
     def _ipopt_options(self) -> dict[str, object]:
         solver = self.spec.solver
         return {
@@ -262,16 +357,21 @@ class TuningProblem:
                 "acceptable_tol": 1e3 * solver.tolerance,
                 "mu_strategy": "adaptive",
                 "hessian_approximation": solver.hessian,
+                # a few dozen variables: a longer L-BFGS memory pays (t2000: 151 -> 108
+                # iterations from the convex start, 70 -> 57 from the paper's gains)
+                "limited_memory_max_history": 20,
             },
         }
 
-    def _ratio_rows(self, ratio: ca.MX, slack: ca.MX | float) -> list[ca.MX]:
-        if self.bandwidth_count == 0:
+    def _ratio_rows(self, ratio: list[ca.MX], slack: ca.MX | float) -> list[ca.MX]:
+        """``log(inner / outer)`` inside the window, less ``slack``; ``ratio`` holds the
+        log-ratios at every speed as one vector, or nothing without a window."""
+        if not ratio:
             return []
         low, high = (math.log(v) for v in self.spec.specs.bandwidth_ratio)
-        return [ratio - high - slack, low - ratio - slack]
+        return [ratio[0] - high - slack, low - ratio[0] - slack]
 
-    def _phase_one(self, log_gains, log_bandwidths, normalised, ratio, equalities, offsets) -> None:
+    def _phase_one(self, log_gains, log_bandwidths, normalised, ratio, equalities, parameters) -> None:
         slack = ca.MX.sym("violation")
         # The bandwidth crossings and their guards get a violation of their own, weighted
         # heavily, so phase 1 is feasible from any start while the specs' slack can still
@@ -288,10 +388,10 @@ class TuningProblem:
         auxiliary = ca.vertcat(slack, crossing_violation)
         objective = slack + _CROSSING_WEIGHT * crossing_violation
         self._one = self._nlp(
-            "tune_feasibility", log_gains, log_bandwidths, auxiliary, objective, constraints, offsets, 0
+            "tune_feasibility", log_gains, log_bandwidths, auxiliary, objective, constraints, parameters, 0
         )
 
-    def _phase_two(self, log_gains, log_bandwidths, excess, normalised, ratio, equalities, offsets) -> None:
+    def _phase_two(self, log_gains, log_bandwidths, excess, normalised, ratio, equalities, parameters) -> None:
         epigraph = ca.MX.sym("objective")
         objective_rows = [index for index, row in enumerate(self.rows) if row.spec == self.objective.value]
         self.objective_rows = objective_rows
@@ -305,13 +405,20 @@ class TuningProblem:
             *equalities,
         ]
         self._two = self._nlp(
-            "tune_objective", log_gains, log_bandwidths, epigraph, epigraph, constraints, offsets, len(equalities)
+            "tune_objective",
+            log_gains,
+            log_bandwidths,
+            epigraph,
+            epigraph,
+            constraints,
+            parameters,
+            sum(equality.shape[0] for equality in equalities),
         )
 
-    def _nlp(self, name, log_gains, log_bandwidths, auxiliary, objective, constraints, offsets, equality_count):
+    def _nlp(self, name, log_gains, log_bandwidths, auxiliary, objective, constraints, parameters, equality_count):
         variables = ca.vertcat(log_gains, log_bandwidths, auxiliary)
         g = ca.vertcat(*constraints)
-        self._expressions[name] = {"x": variables, "f": objective, "g": g, "p": offsets}
+        self._expressions[name] = {"x": variables, "f": objective, "g": g, "p": parameters}
         inequality_count = g.shape[0] - equality_count
         upper = np.concatenate([np.zeros(inequality_count), np.zeros(equality_count)])
         lower = np.concatenate([np.full(inequality_count, -np.inf), np.zeros(equality_count)])
@@ -360,21 +467,26 @@ class TuningProblem:
             self._warm_solver = ca.nlpsol("tune_objective_warm", "ipopt", self._expressions["tune_objective"], options)
         return self._warm_solver
 
-    def solve(self, phase: int, start: np.ndarray, offsets: np.ndarray, warm: Solution | None = None) -> Solution:
-        """Run IPOPT on phase 1 (least violation) or phase 2 (objective) from ``start``;
-        a phase-2 ``warm`` solution of this problem also lends its multipliers."""
+    def solve(
+        self, phase: int, start: np.ndarray, offsets: np.ndarray, scale: float | None, warm: Solution | None = None
+    ) -> Solution:
+        """Run IPOPT on phase 1 (least violation) or phase 2 (objective) from ``start``,
+        the lateral rows smoothed at :meth:`smoothing` of ``scale`` (``offsets`` measured
+        with the same); a phase-2 ``warm`` solution also lends its multipliers."""
         name, g_lower, g_upper = self._one if phase == 1 else self._two
         solver = self._solver(name)
         lower, upper = self._bounds(-0.5 if phase == 1 else 0.0)
         start = np.clip(start, lower, upper)
         count = len(self.gain_keys)
-        values = np.array(self.values(start[:count])).ravel() - offsets
+        smoothing = self.smoothing(scale)
+        values = np.array(self.values(start[:count], smoothing)).ravel() - offsets
         if phase == 2:
             start[-1] = max(float(np.max(values[self.objective_rows] / self.limits[self.objective_rows])), 0.0)
         else:
             start[-1] = max(float(np.max(values / self.limits - 1)), -0.5)
             start, lower, upper = (np.append(v, extra) for v, extra in ((start, 1.0), (lower, 0.0), (upper, np.inf)))
-        arguments = {"x0": start, "p": offsets, "lbx": lower, "ubx": upper, "lbg": g_lower, "ubg": g_upper}
+        parameters = np.append(offsets, smoothing)
+        arguments = {"x0": start, "p": parameters, "lbx": lower, "ubx": upper, "lbg": g_lower, "ubg": g_upper}
         if phase == 2 and warm is not None and warm.multipliers is not None:
             solver = self._warm()
             arguments["lam_x0"], arguments["lam_g0"] = warm.multipliers
@@ -395,8 +507,9 @@ class TuningProblem:
             multipliers=(np.array(result["lam_x"]).ravel(), np.array(result["lam_g"]).ravel()) if phase == 2 else None,
         )
 
-    def offsets(self, log_gains: np.ndarray, evaluation: Evaluation) -> np.ndarray:
-        """Excess of each smooth maximum over the true figure, at ``log_gains``."""
-        smooth = np.array(self.values(log_gains)).ravel()
+    def offsets(self, log_gains: np.ndarray, evaluation: Evaluation, scale: float | None) -> np.ndarray:
+        """Excess of each smooth maximum (lateral rows at :meth:`smoothing` of ``scale``)
+        over the true figure, at ``log_gains``."""
+        smooth = np.array(self.values(log_gains, self.smoothing(scale))).ravel()
         truth = np.array([row_truth(row, evaluation) for row in self.rows])
         return np.where(np.isfinite(truth), smooth - truth, 0.0)

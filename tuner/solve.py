@@ -23,7 +23,7 @@ import numpy as np
 from tuner.figures import Evaluation, design_plant, evaluate, gain_vector, spec_margins, spectral_radius
 from tuner.initial import convex_initial_design
 from tuner.loop import loop_model
-from tuner.problem import TuningProblem
+from tuner.problem import FrequencyRows, TuningProblem
 from tuner.spec import Curve, Objective, Spec
 
 __all__ = ["Status", "StartRecord", "TuneResult", "tune", "objective_value", "solve_at"]
@@ -32,6 +32,7 @@ _ROUNDS = 6
 _SETTLED = 1e-4
 _SCREEN = 0.7
 _SPREAD_DECADES = 1.5  # random starts: log-uniform this many decades either side of the convex design
+_TAIL_S = 2.0  # the NLP simulates each run to this long after its input last changes (whole runs if that fails)
 
 
 class Status(StrEnum):
@@ -133,17 +134,27 @@ def _screened(
 
 
 class _Problems:
-    """The NLPs of one grid, built once per set of screened rows and smoothing scale."""
+    """The NLPs of one grid, built once per set of screened rows and run length; their
+    frequency-domain rows are built once for all of them."""
 
     def __init__(self, spec: Spec, speeds_kmh: list[float], curves: list[Curve]):
         self.spec, self.speeds_kmh, self.curves = spec, speeds_kmh, curves
         self._built: dict[tuple, TuningProblem] = {}
+        self._frequency: FrequencyRows | None = None
 
-    def get(self, scenarios: frozenset, steps: frozenset, scale: float | None) -> TuningProblem:
-        key = (scenarios, steps, scale)
+    def get(self, scenarios: frozenset, steps: frozenset, tail_s: float | None) -> TuningProblem:
+        key = (scenarios, steps, tail_s)
         if key not in self._built:
+            if self._frequency is None:
+                self._frequency = FrequencyRows(self.spec, self.speeds_kmh)
             self._built[key] = TuningProblem(
-                self.spec, self.speeds_kmh, self.curves, scenarios=scenarios, step_speeds=steps, objective_scale=scale
+                self.spec,
+                self.speeds_kmh,
+                self.curves,
+                scenarios=scenarios,
+                step_speeds=steps,
+                tail_s=tail_s,
+                frequency=self._frequency,
             )
         return self._built[key]
 
@@ -166,38 +177,46 @@ def _run_start(spec: Spec, problems: _Problems, name: str, gains: dict[str, floa
     evaluation = evaluate(spec, gains, speeds)
     radii = {curve.radius_m for curve in problems.curves}
     scenarios, steps = _screened(spec, spec.objective, evaluation, radii)
-    problem = problems.get(scenarios, steps, None)
+    tail = _TAIL_S
+    problem = problems.get(scenarios, steps, tail)
     count = len(problem.gain_keys)
-    variables = problem.start_vector(gains, evaluation, 0.0)
-    offsets = problem.offsets(variables[:count], evaluation)
-    # a start that already meets every spec goes straight to the objective, so a
-    # warm start (a neighbouring breakpoint) stays in its basin
-    phase = 2 if _restricted_margin(spec, problem, evaluation) >= 0 else 1
-    if phase == 2:
-        problem = problems.get(scenarios, steps, _smoothing_scale(spec, evaluation))
-        offsets = problem.offsets(variables[:count], evaluation)
+    variables = initial = problem.start_vector(gains, evaluation, 0.0)
+    # Every start goes to the objective first: IPOPT reaches the feasible set from
+    # where the start is, so the optimum found is the one of the start's own basin.
+    # Phase 1 (least violation) runs only when that fails; minimising the violation
+    # first would push every start to the most robust design and its basin.
+    phase, fallen_back = 2, False
+    scale = _smoothing_scale(spec, evaluation)
+    offsets = problem.offsets(variables[:count], evaluation, scale)
     iterations, status, warm = 0, "not run", None
     best: tuple[float, dict[str, float], Evaluation] | None = None
     for _ in range(3 * _ROUNDS):
-        solution = problem.solve(phase, variables, offsets, warm)
+        solution = problem.solve(phase, variables, offsets, scale, warm)
         iterations += solution.iterations
         status = solution.status
         candidate = evaluate(spec, solution.gains, speeds)
-        new_offsets = problem.offsets(solution.variables[:count], candidate)
+        new_offsets = problem.offsets(solution.variables[:count], candidate, scale)
         settled = np.max(np.abs(new_offsets - offsets) / problem.limits) < _SETTLED
         variables, offsets, warm = solution.variables, new_offsets, solution if phase == 2 else None
         margin = _restricted_margin(spec, problem, candidate)
         value = objective_value(spec, candidate, problem.objective)
         if margin >= 0 and (best is None or value < best[0]):
             best = (value, solution.gains, candidate)
+        if phase == 2 and margin < 0 and not solution.success and not fallen_back:
+            phase, scale, fallen_back, warm, variables = 1, None, True, None, initial
+            offsets = problem.offsets(variables[:count], evaluation, scale)
+            continue
         more_scenarios, more_steps = _screened(spec, spec.objective, candidate, radii)
-        scale = _smoothing_scale(spec, candidate) if (phase == 2 or margin >= 0) else None
+        new_scale = _smoothing_scale(spec, candidate) if (phase == 2 or margin >= 0) else None
         widened = not (more_scenarios <= scenarios and more_steps <= steps)
-        if widened or (margin >= 0 and phase == 1) or (phase == 2 and scale != problem.objective_scale):
+        if tail is not None and not problem.windows_hold(solution.variables[:count]):
+            tail, widened = None, True  # a peak moved past the shortened runs: simulate them whole
+        if widened or (margin >= 0 and phase == 1) or (phase == 2 and new_scale != scale):
             scenarios, steps = scenarios | more_scenarios, steps | more_steps
             phase = 2 if (phase == 2 or margin >= 0) else 1
-            problem = problems.get(scenarios, steps, scale if phase == 2 else None)
-            offsets, warm = problem.offsets(variables[:count], candidate), None
+            scale = new_scale if phase == 2 else None
+            problem = problems.get(scenarios, steps, tail)
+            offsets, warm = problem.offsets(variables[:count], candidate, scale), None
             continue
         if settled:
             break
