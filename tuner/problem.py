@@ -31,9 +31,12 @@ from tuner.loop import loop_model
 from tuner.spec import Curve, Objective, Spec
 from tuner.track import STEP_BLOCK, build_scenario
 
-__all__ = ["Row", "Solution", "TuningProblem", "row_truth"]
+__all__ = ["RUN_ROWS", "Row", "Solution", "FrequencyRows", "TuningProblem", "row_truth"]
+
+RUN_ROWS = ("lateral_peak", "stroke", "stroke_rate")  # the rows of a track run, in the loop's output order
 
 _MARGIN = 1e-5  # relative margin kept below each limit so rounding cannot flip a verdict
+_REVERSE_JACOBIAN = {"jac_penalty": 0, "ad_weight": 1, "ad_weight_sp": 1}
 _WINDOW_HOLDS = 0.9  # a shortened run stands while what follows its window stays below this share of its peak
 _CROSSING_WEIGHT = 10.0  # phase 1: weight of the bandwidth-crossing violation against the specs' slack
 
@@ -197,13 +200,13 @@ class TuningProblem:
         curves: list[Curve] | None = None,
         objective: Objective | None = None,
         *,
-        scenarios: frozenset[tuple[float, float]] | None = None,
+        run_rows: frozenset[tuple[str, float, float]] | None = None,
         step_speeds: frozenset[float] | None = None,
         tail_s: float | None = None,
         frequency: FrequencyRows | None = None,
     ):
         self.spec = spec
-        self.scenarios = scenarios
+        self.run_rows = run_rows
         self.step_speeds = step_speeds
         self.tail_s = tail_s
         self._windows: list[tuple[int, np.ndarray, np.ndarray, bool]] = []
@@ -220,7 +223,7 @@ class TuningProblem:
         bounds = spec.gain_bounds()
         self.log_lower = np.log([bounds[key][0] for key in self.gain_keys])
         self.log_upper = np.log([bounds[key][1] for key in self.gain_keys])
-        self._expressions: dict[str, dict[str, ca.MX]] = {}
+        self._expressions: dict[str, ca.Function] = {}
         self._solvers: dict[str, ca.Function] = {}
         self._warm_solver: ca.Function | None = None
         self._build()
@@ -252,43 +255,46 @@ class TuningProblem:
         step_periods = STEP_BLOCK * math.ceil(spec.specs.step_duration_s / model.sample_time_s / STEP_BLOCK)
         step_inputs = np.vstack([np.ones(step_periods), np.zeros(step_periods), np.zeros(step_periods)])
 
-        def add(row: Row, value: ca.MX) -> None:
-            rows.append(row)
-            values.append(value)
-
+        limits = {
+            "lateral_peak": self._lateral_limit(),
+            "stroke": spec.actuator.stroke_limit_mm,
+            "stroke_rate": spec.actuator.stroke_rate_limit_mm_s,
+        }
         for speed in self.speeds_kmh:
             plant = design_plant(spec, speed)
             for curve in self.curves:
-                if self.scenarios is not None and (speed, curve.radius_m) not in self.scenarios:
+                kinds = [
+                    kind
+                    for kind, limit in limits.items()
+                    if limit is not None
+                    and (self.run_rows is None or (kind, speed, curve.radius_m) in self.run_rows)
+                ]
+                if not kinds:
                     continue
                 scenario = build_scenario(spec, speed, curve)
                 inputs = scenario_inputs(scenario)
                 horizon = self._horizon(scenario.steps, _last_change(scenario.beta_rad))
                 self._windows.append((horizon, plant, inputs, False))
                 outputs = model.simulator(horizon)(gains, plant, inputs[:, :horizon]) * 1e3
-                add(
-                    Row("lateral_peak", speed, curve.radius_m, self._lateral_limit()),
-                    _smooth_max(ca.horzcat(outputs[0, :], -outputs[0, :]), smoothing, sharpness),
+                run_values = []
+                for kind in kinds:
+                    output = outputs[RUN_ROWS.index(kind), :]
+                    scale = smoothing if kind == "lateral_peak" else limits[kind]
+                    rows.append(Row(kind, speed, curve.radius_m, limits[kind]))
+                    run_values.append(_smooth_max(ca.horzcat(output, -output), scale, sharpness))
+                # few rows over many periods: their Jacobian by reverse sweeps, one a row,
+                # costs a third to a half of forward sweeps over all the gains (measured)
+                run = ca.Function(
+                    "run_rows", [log_gains, smoothing], [ca.vertcat(*run_values)], _REVERSE_JACOBIAN
                 )
-                if spec.actuator.stroke_limit_mm is not None:
-                    limit = spec.actuator.stroke_limit_mm
-                    add(
-                        Row("stroke", speed, curve.radius_m, limit),
-                        _smooth_max(ca.horzcat(outputs[1, :], -outputs[1, :]), limit, sharpness),
-                    )
-                if spec.actuator.stroke_rate_limit_mm_s is not None:
-                    limit = spec.actuator.stroke_rate_limit_mm_s
-                    add(
-                        Row("stroke_rate", speed, curve.radius_m, limit),
-                        _smooth_max(ca.horzcat(outputs[2, :], -outputs[2, :]), limit, sharpness),
-                    )
+                values.append(run(log_gains, smoothing))
             if spec.specs.overshoot_pct is not None and (self.step_speeds is None or speed in self.step_speeds):
                 horizon = self._horizon(step_periods, 0)
                 self._windows.append((horizon, plant, step_inputs, True))
                 step = model.simulator(horizon)(gains, plant, step_inputs[:, :horizon])[0, :]
-                add(
-                    Row("overshoot", speed, None, 1 + spec.specs.overshoot_pct / 100), _smooth_max(step, 1.0, sharpness)
-                )
+                rows.append(Row("overshoot", speed, None, 1 + spec.specs.overshoot_pct / 100))
+                peak = ca.Function("step_row", [log_gains], [_smooth_max(step, 1.0, sharpness)], _REVERSE_JACOBIAN)
+                values.append(peak(log_gains))
         frequency = self.frequency
         log_bandwidths = ca.MX.sym("log_bandwidths", frequency.bandwidth_count)
         if frequency.rows:
@@ -399,7 +405,7 @@ class TuningProblem:
         objective_constraints = excess[objective_rows] / scale - epigraph
         constraints = [
             normalised + _MARGIN,
-            *self._ratio_rows(ratio, 0.0),
+            *self._ratio_rows(ratio, -_MARGIN),  # the same relative room as the other rows
             objective_constraints,
             *self._guard_rows,
             *equalities,
@@ -418,7 +424,10 @@ class TuningProblem:
     def _nlp(self, name, log_gains, log_bandwidths, auxiliary, objective, constraints, parameters, equality_count):
         variables = ca.vertcat(log_gains, log_bandwidths, auxiliary)
         g = ca.vertcat(*constraints)
-        self._expressions[name] = {"x": variables, "f": objective, "g": g, "p": parameters}
+        # one Function per program: its cold and warm IPOPT instances share the derivatives
+        self._expressions[name] = ca.Function(
+            name, [variables, parameters], [objective, g], ["x", "p"], ["f", "g"]
+        )
         inequality_count = g.shape[0] - equality_count
         upper = np.concatenate([np.zeros(inequality_count), np.zeros(equality_count)])
         lower = np.concatenate([np.full(inequality_count, -np.inf), np.zeros(equality_count)])

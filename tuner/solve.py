@@ -15,6 +15,7 @@ import multiprocessing
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -106,31 +107,36 @@ def _starts(spec: Spec) -> list[tuple[str, dict[str, float]]]:
 def _screened(
     spec: Spec, objective: Objective, evaluation: Evaluation, radii: set[float]
 ) -> tuple[frozenset, frozenset]:
-    """The grid points whose runs, and the speeds whose step responses, the NLP needs:
-    those with a figure past :data:`_SCREEN` of its limit (for the objective, of the
-    worst value), the worst point always. The rest are verified, not optimised."""
+    """The rows of the track runs and the speeds of the step responses the NLP needs:
+    each figure past :data:`_SCREEN` of its limit (the lateral peak, for the lateral
+    objective, also past that share of the worst one), the worst lateral peak always.
+    The rest are verified, not optimised."""
     points = [point for point in evaluation.points if point.radius_m in radii]
     lateral_limit = spec.specs.lateral_peak_mm
     if objective is not Objective.LATERAL_PEAK and spec.specs.lateral_target_mm is not None:
         lateral_limit = spec.specs.lateral_target_mm
     worst = max(point.lateral_peak_mm for point in points)
     limits = (
-        (spec.actuator.stroke_limit_mm, "stroke_peak_mm"),
-        (spec.actuator.stroke_rate_limit_mm_s, "stroke_rate_peak_mm_s"),
+        ("stroke", spec.actuator.stroke_limit_mm, "stroke_peak_mm"),
+        ("stroke_rate", spec.actuator.stroke_rate_limit_mm_s, "stroke_rate_peak_mm_s"),
     )
-    scenarios, steps = set(), set()
+    rows, steps = set(), set()
     for point in points:
-        near = point.lateral_peak_mm >= _SCREEN * lateral_limit or not math.isfinite(point.lateral_peak_mm)
-        near |= objective is Objective.LATERAL_PEAK and point.lateral_peak_mm >= _SCREEN * worst
-        near |= any(limit is not None and getattr(point, key) >= _SCREEN * limit for limit, key in limits)
+        lateral = point.lateral_peak_mm
+        near = lateral >= _SCREEN * lateral_limit or not math.isfinite(lateral)
+        near |= objective is Objective.LATERAL_PEAK and lateral >= _SCREEN * worst
         if near:
-            scenarios.add((point.speed_kmh, point.radius_m))
+            rows.add(("lateral_peak", point.speed_kmh, point.radius_m))
+        for kind, limit, key in limits:
+            value = getattr(point, key)
+            if limit is not None and not value < _SCREEN * limit:
+                rows.add((kind, point.speed_kmh, point.radius_m))
         overshoot = spec.specs.overshoot_pct
         if overshoot is not None and not point.overshoot_pct < _SCREEN * overshoot:
             steps.add(point.speed_kmh)
     top = max(points, key=lambda point: point.lateral_peak_mm)
-    scenarios.add((top.speed_kmh, top.radius_m))
-    return frozenset(scenarios), frozenset(steps)
+    rows.add(("lateral_peak", top.speed_kmh, top.radius_m))
+    return frozenset(rows), frozenset(steps)
 
 
 class _Problems:
@@ -151,7 +157,7 @@ class _Problems:
                 self.spec,
                 self.speeds_kmh,
                 self.curves,
-                scenarios=scenarios,
+                run_rows=scenarios,
                 step_speeds=steps,
                 tail_s=tail_s,
                 frequency=self._frequency,
@@ -218,8 +224,8 @@ def _run_start(spec: Spec, problems: _Problems, name: str, gains: dict[str, floa
             problem = problems.get(scenarios, steps, tail)
             offsets, warm = problem.offsets(variables[:count], candidate, scale), None
             continue
-        if settled:
-            break
+        if settled and margin >= 0:
+            break  # settled offsets can still leave a hair's breadth violation: one more round then
     if best is None:
         return StartRecord(name, solution.gains, value, -margin, False, iterations, status), candidate
     value, tuned, verified = best
@@ -281,6 +287,8 @@ def solve_at(
 
 
 _PROCESS_PROBLEMS: dict[int, _Problems] = {}
+_BOUND_STEP_DECADES = 1.0  # a bound restart moves the gain this far inside its bounds
+_ON_BOUND = 1e-6  # relative distance (in log) from a bound at which a gain counts as on it
 
 
 def _start_in_process(spec: Spec, start: tuple[str, dict[str, float]]) -> tuple[StartRecord, Evaluation]:
@@ -291,35 +299,60 @@ def _start_in_process(spec: Spec, start: tuple[str, dict[str, float]]) -> tuple[
     return _run_start(spec, problems, *start)
 
 
+def _bound_restarts(spec: Spec, gains: dict[str, float]) -> list[tuple[str, dict[str, float]]]:
+    """One start per gain of ``gains`` on a bound: ``gains`` with that one moved
+    :data:`_BOUND_STEP_DECADES` inside, the others kept."""
+    restarts = []
+    for key, (low, high) in spec.gain_bounds().items():
+        value = gains[key]
+        span = math.log(high / low)
+        if math.log(value / low) <= _ON_BOUND * span:
+            moved = min(low * 10**_BOUND_STEP_DECADES, high)
+        elif math.log(high / value) <= _ON_BOUND * span:
+            moved = max(high / 10**_BOUND_STEP_DECADES, low)
+        else:
+            continue
+        restarts.append((f"off-bound-{key}", {**gains, key: moved}))
+    return restarts
+
+
+def _best(records: list[StartRecord]) -> int:
+    """Index of the best verified record, or of the least violating when none passed."""
+    passed = [i for i, record in enumerate(records) if record.passed]
+    if passed:
+        return min(passed, key=lambda i: records[i].objective)
+    return min(range(len(records)), key=lambda i: records[i].violation)
+
+
 def tune(spec: Spec, progress: Callable[[str], None] | None = None) -> TuneResult:
-    """Tune the spec's controller over its grid; the answer is verified by the figures."""
+    """Tune the spec's controller over its grid; the answer is verified by the figures.
+
+    The starts run on ``solver.workers`` processes; then, when the best answer has
+    gains on their bounds, a second round restarts from it once per such gain
+    (``solver.bound_restarts``). The best verified answer of all is returned.
+    """
     progress = progress or (lambda message: None)
     clock = time.perf_counter()
     progress("convex initial design")
     starts = _starts(spec)
-    workers = min(spec.solver.workers, len(starts))
+    workers = min(spec.solver.workers, max(len(starts), len(spec.gain_bounds())))
     progress(f"{len(starts)} starts on {workers} process{'es' if workers > 1 else ''}: IPOPT")
-    if workers > 1:
-        # fork: the children inherit the loaded libraries; each builds its own NLPs
-        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
-            outcomes = list(pool.map(_start_in_process, [spec] * len(starts), starts))
-    else:
-        problems = _Problems(spec, list(spec.operating.speeds_kmh), list(spec.track.curves))
-        outcomes = [_run_start(spec, problems, name, gains) for name, gains in starts]
+    with _runner(spec, workers) as run:
+        outcomes = run(starts)
+        best = _best([record for record, _ in outcomes])
+        if spec.solver.bound_restarts and outcomes[best][0].passed:
+            restarts = _bound_restarts(spec, outcomes[best][0].gains)
+            if restarts:
+                progress(f"{len(restarts)} restarts off the bounds of the best answer: IPOPT")
+                outcomes += run(restarts)
     records = [record for record, _ in outcomes]
-    evaluations = [evaluation for _, evaluation in outcomes]
-    passed = [i for i, r in enumerate(records) if r.passed]
-    if passed:
-        best = min(passed, key=lambda i: records[i].objective)
-        status = Status.OPTIMAL
-    else:
-        best = min(range(len(records)), key=lambda i: records[i].violation)
-        status = Status.INFEASIBLE
+    best = _best(records)
+    status = Status.OPTIMAL if records[best].passed else Status.INFEASIBLE
     chosen = records[best]
-    highest = {} if passed else _highest_speeds(spec, chosen.gains, progress)
+    highest = {} if chosen.passed else _highest_speeds(spec, chosen.gains, progress)
     return TuneResult(
         gains=chosen.gains,
-        evaluation=evaluations[best],
+        evaluation=outcomes[best][1],
         status=status,
         objective=chosen.objective,
         violation=chosen.violation,
@@ -328,3 +361,16 @@ def tune(spec: Spec, progress: Callable[[str], None] | None = None) -> TuneResul
         starts=tuple(records),
         highest_speeds_kmh=highest,
     )
+
+
+@contextmanager
+def _runner(spec: Spec, workers: int):
+    """A function running a list of starts, on a pool of ``workers`` forked processes
+    kept for the whole tuning run (each keeps its NLPs from one round to the next)."""
+    if workers <= 1:
+        problems = _Problems(spec, list(spec.operating.speeds_kmh), list(spec.track.curves))
+        yield lambda starts: [_run_start(spec, problems, name, gains) for name, gains in starts]
+        return
+    # fork: the children inherit the loaded libraries; each builds its own NLPs
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
+        yield lambda starts: list(pool.map(_start_in_process, [spec] * len(starts), starts))

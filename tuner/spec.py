@@ -206,8 +206,11 @@ class Specs(_Frozen):
 class Solver(_Frozen):
     """Options of the tuning run."""
 
-    starts: Annotated[int, Field(ge=1, le=64)] = 3
+    starts: Annotated[int, Field(ge=1, le=64)] = 2
     workers: Annotated[int, Field(ge=1, le=64, strict=True)] = 2  # processes running the starts
+    # restart from the best answer once per gain that ended on a bound, that gain moved
+    # a decade inside: a bound often marks the edge of a basin, not the optimum
+    bound_restarts: bool = True
     max_iter: Annotated[int, Field(ge=1)] = 200
     tolerance: Positive = 1e-6
     sharpness: Positive = 200.0  # of the smooth maximum, per unit of the spec's limit
