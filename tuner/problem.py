@@ -31,7 +31,7 @@ from tuner.loop import loop_model
 from tuner.spec import Curve, Objective, Spec
 from tuner.track import STEP_BLOCK, build_scenario
 
-__all__ = ["RUN_ROWS", "Row", "Solution", "FrequencyRows", "TuningProblem", "row_truth"]
+__all__ = ["RUN_ROWS", "Row", "Solution", "GridRows", "TuningProblem", "row_truth"]
 
 RUN_ROWS = ("lateral_peak", "stroke", "stroke_rate")  # the rows of a track run, in the loop's output order
 
@@ -103,16 +103,20 @@ def _smooth_max(values: ca.MX, scale: float, sharpness: float) -> ca.MX:
     return scale * (top + ca.log(ca.sum2(ca.exp(scaled - top)))) / sharpness
 
 
-class FrequencyRows:
-    """The frequency-domain rows over a grid of speeds: Ms and the noise gain (smooth
-    maxima over a frequency grid) and the bandwidth crossings with their guards.
+class GridRows:
+    """What every program over one spec and grid of speeds shares, built once with its
+    derivatives: the frequency-domain rows and the functions of the time-domain rows.
 
-    They depend on the gains and bandwidths alone, so they are built once per spec and
-    speeds and shared by every program over them, in SX: one flat graph, whose
-    derivatives cost about a fifth of those of the mapped MX call (measured).
+    The frequency-domain rows (Ms and the noise gain as smooth maxima over a frequency
+    grid, the bandwidth crossings with their guards) are one SX graph: its derivatives
+    cost about a fifth of those of the mapped MX call (measured). Each time-domain row
+    (a figure of one run, or a step response's peak) is a function of its own, whose
+    Jacobian comes from one reverse sweep: a third to a half of forward sweeps over all
+    the gains (measured), and built once however many programs use the row.
     """
 
     def __init__(self, spec: Spec, speeds_kmh: list[float]):
+        self._run_rows: dict[tuple, ca.Function] = {}
         self.spec = spec
         self.speeds_kmh = list(speeds_kmh)
         self.model = model = loop_model(spec.controller)
@@ -152,6 +156,35 @@ class FrequencyRows:
             [log_gains, log_bandwidths],
             [ca.vertcat(*equalities), ca.vertcat(*(guard.reshape((-1, 1)) for guard in guards))],
         )
+
+    def run_row(self, kind: str, speed_kmh: float, curve: Curve, horizon: int, limit: float) -> ca.Function:
+        """``(log_gains, smoothing) -> value``: the smooth maximum of ``|kind|`` over the
+        first ``horizon`` periods of the run at ``speed_kmh`` on ``curve``, at scale
+        ``smoothing`` for the lateral peak and ``limit`` otherwise."""
+        key = ("run", kind, speed_kmh, curve.radius_m, horizon, limit)
+        if key not in self._run_rows:
+            model, sharpness = self.model, self.spec.solver.sharpness
+            log_gains, smoothing = ca.MX.sym("log_gains", len(model.gain_keys)), ca.MX.sym("smoothing")
+            inputs = scenario_inputs(build_scenario(self.spec, speed_kmh, curve))[:, :horizon]
+            plant = design_plant(self.spec, speed_kmh)
+            output = model.simulator(horizon)(ca.exp(log_gains), plant, inputs)[RUN_ROWS.index(kind), :] * 1e3
+            scale = smoothing if kind == "lateral_peak" else limit
+            value = _smooth_max(ca.horzcat(output, -output), scale, sharpness)
+            self._run_rows[key] = ca.Function("run_row", [log_gains, smoothing], [value], _REVERSE_JACOBIAN)
+        return self._run_rows[key]
+
+    def step_row(self, speed_kmh: float, horizon: int) -> ca.Function:
+        """``(log_gains) -> value``: the smooth maximum of the unit step response over its
+        first ``horizon`` periods at ``speed_kmh``."""
+        key = ("step", speed_kmh, horizon)
+        if key not in self._run_rows:
+            model = self.model
+            log_gains = ca.MX.sym("log_gains", len(model.gain_keys))
+            inputs = np.vstack([np.ones(horizon), np.zeros(horizon), np.zeros(horizon)])
+            step = model.simulator(horizon)(ca.exp(log_gains), design_plant(self.spec, speed_kmh), inputs)[0, :]
+            value = _smooth_max(step, 1.0, self.spec.solver.sharpness)
+            self._run_rows[key] = ca.Function("step_row", [log_gains], [value], _REVERSE_JACOBIAN)
+        return self._run_rows[key]
 
     def _log_slope(self, output: int) -> ca.Function:
         """``d|T|^2 / d log(omega)`` of frequency output ``output``, symbolically."""
@@ -203,7 +236,7 @@ class TuningProblem:
         run_rows: frozenset[tuple[str, float, float]] | None = None,
         step_speeds: frozenset[float] | None = None,
         tail_s: float | None = None,
-        frequency: FrequencyRows | None = None,
+        shared: GridRows | None = None,
     ):
         self.spec = spec
         self.run_rows = run_rows
@@ -215,11 +248,11 @@ class TuningProblem:
         self.objective = spec.objective if objective is None else objective
         self.model = loop_model(spec.controller)
         self.gain_keys = self.model.gain_keys
-        self.frequency = frequency if frequency is not None else FrequencyRows(spec, self.speeds_kmh)
-        if self.frequency.speeds_kmh != self.speeds_kmh:
-            raise ValueError("frequency rows built for other speeds")
-        self.log_nyquist = self.frequency.log_nyquist
-        self.bandwidth_count = self.frequency.bandwidth_count
+        self.shared = shared if shared is not None else GridRows(spec, self.speeds_kmh)
+        if self.shared.speeds_kmh != self.speeds_kmh:
+            raise ValueError("shared rows built for other speeds")
+        self.log_nyquist = self.shared.log_nyquist
+        self.bandwidth_count = self.shared.bandwidth_count
         bounds = spec.gain_bounds()
         self.log_lower = np.log([bounds[key][0] for key in self.gain_keys])
         self.log_upper = np.log([bounds[key][1] for key in self.gain_keys])
@@ -244,10 +277,8 @@ class TuningProblem:
         return lateral
 
     def _build(self) -> None:
-        spec, model = self.spec, self.model
-        sharpness = spec.solver.sharpness
+        spec, model, shared = self.spec, self.model, self.shared
         log_gains = ca.MX.sym("log_gains", len(self.gain_keys))
-        gains = ca.exp(log_gains)
         # the lateral rows' smoothing scale is a parameter, so one build serves both phases
         smoothing = ca.MX.sym("smoothing")
         rows: list[Row] = []
@@ -275,31 +306,19 @@ class TuningProblem:
                 inputs = scenario_inputs(scenario)
                 horizon = self._horizon(scenario.steps, _last_change(scenario.beta_rad))
                 self._windows.append((horizon, plant, inputs, False))
-                outputs = model.simulator(horizon)(gains, plant, inputs[:, :horizon]) * 1e3
-                run_values = []
                 for kind in kinds:
-                    output = outputs[RUN_ROWS.index(kind), :]
-                    scale = smoothing if kind == "lateral_peak" else limits[kind]
                     rows.append(Row(kind, speed, curve.radius_m, limits[kind]))
-                    run_values.append(_smooth_max(ca.horzcat(output, -output), scale, sharpness))
-                # few rows over many periods: their Jacobian by reverse sweeps, one a row,
-                # costs a third to a half of forward sweeps over all the gains (measured)
-                run = ca.Function(
-                    "run_rows", [log_gains, smoothing], [ca.vertcat(*run_values)], _REVERSE_JACOBIAN
-                )
-                values.append(run(log_gains, smoothing))
+                    run = shared.run_row(kind, speed, curve, horizon, limits[kind])
+                    values.append(run(log_gains, smoothing))
             if spec.specs.overshoot_pct is not None and (self.step_speeds is None or speed in self.step_speeds):
                 horizon = self._horizon(step_periods, 0)
                 self._windows.append((horizon, plant, step_inputs, True))
-                step = model.simulator(horizon)(gains, plant, step_inputs[:, :horizon])[0, :]
                 rows.append(Row("overshoot", speed, None, 1 + spec.specs.overshoot_pct / 100))
-                peak = ca.Function("step_row", [log_gains], [_smooth_max(step, 1.0, sharpness)], _REVERSE_JACOBIAN)
-                values.append(peak(log_gains))
-        frequency = self.frequency
-        log_bandwidths = ca.MX.sym("log_bandwidths", frequency.bandwidth_count)
-        if frequency.rows:
-            rows.extend(frequency.rows)
-            values.append(frequency.values(log_gains))
+                values.append(shared.step_row(speed, horizon)(log_gains))
+        log_bandwidths = ca.MX.sym("log_bandwidths", shared.bandwidth_count)
+        if shared.rows:
+            rows.extend(shared.rows)
+            values.append(shared.values(log_gains))
         self.rows = tuple(rows)
         self.limits = np.array([row.limit for row in rows])
         value_vector = ca.vertcat(*values)
@@ -308,11 +327,12 @@ class TuningProblem:
         parameters = ca.vertcat(offsets, smoothing)
         normalised = (value_vector - offsets) / self.limits - 1
         ratio, equalities, guards = [], [], []
-        if frequency.bandwidth_count:
-            crossing_values, guard_values = frequency.crossings(log_gains, log_bandwidths)
+        if shared.bandwidth_count:
+            crossing_values, guard_values = shared.crossings(log_gains, log_bandwidths)
             equalities, guards = [crossing_values], [guard_values]
             ratio = [log_bandwidths[0] - log_bandwidths[1:]]
         self._guard_rows = guards
+        self._ratio_rows_present = bool(ratio)
         self._phase_one(log_gains, log_bandwidths, normalised, ratio, equalities, parameters)
         self._phase_two(log_gains, log_bandwidths, value_vector - offsets, normalised, ratio, equalities, parameters)
 
@@ -515,6 +535,28 @@ class TuningProblem:
             iterations=int(stats.get("iter_count", 0)),
             multipliers=(np.array(result["lam_x"]).ravel(), np.array(result["lam_g"]).ravel()) if phase == 2 else None,
         )
+
+    def carried(self, solution: Solution, source: TuningProblem) -> Solution:
+        """A phase-2 ``solution`` of ``source`` with its multipliers carried over to this
+        program's constraints, to warm-start it: a row both programs have keeps its
+        multiplier, a row new here starts at 0; the ratio rows, guards and crossings,
+        which every program over the grid shares, keep theirs."""
+        if solution.multipliers is None:
+            return solution
+        lam_x, lam_g = solution.multipliers
+        ratio_count = 2 * max(self.bandwidth_count - 1, 0) if self._ratio_rows_present else 0
+        old_rows, old_objective = len(source.rows), len(source.objective_rows)
+        position = {row: i for i, row in enumerate(source.rows)}
+        objective_position = {source.rows[j]: i for i, j in enumerate(source.objective_rows)}
+        spec_rows = [lam_g[position[row]] if row in position else 0.0 for row in self.rows]
+        after_rows = old_rows + ratio_count
+        objective = [
+            lam_g[after_rows + objective_position[self.rows[j]]] if self.rows[j] in objective_position else 0.0
+            for j in self.objective_rows
+        ]
+        shared = lam_g[after_rows + old_objective :]
+        multipliers = np.concatenate([spec_rows, lam_g[old_rows:after_rows], objective, shared])
+        return Solution(**{**solution.__dict__, "multipliers": (lam_x, multipliers)})
 
     def offsets(self, log_gains: np.ndarray, evaluation: Evaluation, scale: float | None) -> np.ndarray:
         """Excess of each smooth maximum (lateral rows at :meth:`smoothing` of ``scale``)

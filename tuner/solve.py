@@ -24,7 +24,7 @@ import numpy as np
 from tuner.figures import Evaluation, design_plant, evaluate, gain_vector, spec_margins, spectral_radius
 from tuner.initial import convex_initial_design
 from tuner.loop import loop_model
-from tuner.problem import FrequencyRows, TuningProblem
+from tuner.problem import GridRows, TuningProblem
 from tuner.spec import Curve, Objective, Spec
 
 __all__ = ["Status", "StartRecord", "TuneResult", "tune", "objective_value", "solve_at"]
@@ -82,13 +82,18 @@ def objective_value(spec: Spec, evaluation: Evaluation, objective: Objective | N
     return max(getattr(point, key) for point in evaluation.points)
 
 
-def _starts(spec: Spec) -> list[tuple[str, dict[str, float]]]:
-    starts = [("convex", convex_initial_design(spec))]
+def _starts(spec: Spec) -> list[tuple[str, dict[str, float] | None]]:
+    """The starts: the convex design (``None``: computed where the start runs, so it
+    overlaps the other starts), the spec's gains, then random draws around the convex
+    design up to ``solver.starts``."""
+    starts: list[tuple[str, dict[str, float] | None]] = [("convex", None)]
     if spec.controller.gains is not None:
         starts.append(("spec", dict(spec.controller.gains)))
+    if len(starts) >= spec.solver.starts:
+        return starts[: spec.solver.starts]
     bounds = spec.gain_bounds()
     rng = np.random.default_rng(spec.solver.seed)
-    anchor = starts[0][1]
+    anchor = convex_initial_design(spec)
     model = loop_model(spec.controller)
     plants = [design_plant(spec, speed) for speed in spec.operating.speeds_kmh]
     draws = 0
@@ -101,7 +106,7 @@ def _starts(spec: Spec) -> list[tuple[str, dict[str, float]]]:
         vector = gain_vector(model, gains)
         if all(spectral_radius(model, vector, plant) < 1 for plant in plants):  # an unstable start is wasted
             starts.append((f"random-{len(starts) - 1}", gains))
-    return starts[: max(spec.solver.starts, 1)]
+    return starts
 
 
 def _screened(
@@ -140,19 +145,19 @@ def _screened(
 
 
 class _Problems:
-    """The NLPs of one grid, built once per set of screened rows and run length; their
-    frequency-domain rows are built once for all of them."""
+    """The NLPs of one grid, built once per set of screened rows and run length, all
+    over one :class:`GridRows`."""
 
     def __init__(self, spec: Spec, speeds_kmh: list[float], curves: list[Curve]):
         self.spec, self.speeds_kmh, self.curves = spec, speeds_kmh, curves
         self._built: dict[tuple, TuningProblem] = {}
-        self._frequency: FrequencyRows | None = None
+        self._shared: GridRows | None = None
 
     def get(self, scenarios: frozenset, steps: frozenset, tail_s: float | None) -> TuningProblem:
         key = (scenarios, steps, tail_s)
         if key not in self._built:
-            if self._frequency is None:
-                self._frequency = FrequencyRows(self.spec, self.speeds_kmh)
+            if self._shared is None:
+                self._shared = GridRows(self.spec, self.speeds_kmh)
             self._built[key] = TuningProblem(
                 self.spec,
                 self.speeds_kmh,
@@ -160,7 +165,7 @@ class _Problems:
                 run_rows=scenarios,
                 step_speeds=steps,
                 tail_s=tail_s,
-                frequency=self._frequency,
+                shared=self._shared,
             )
         return self._built[key]
 
@@ -178,7 +183,11 @@ def _smoothing_scale(spec: Spec, evaluation: Evaluation) -> float | None:
     return min(spec.specs.lateral_peak_mm, 2.0 ** math.ceil(math.log2(worst / 4)))
 
 
-def _run_start(spec: Spec, problems: _Problems, name: str, gains: dict[str, float]) -> tuple[StartRecord, Evaluation]:
+def _run_start(
+    spec: Spec, problems: _Problems, name: str, gains: dict[str, float] | None
+) -> tuple[StartRecord, Evaluation]:
+    """One start (``gains``, or the convex design when None) through the two phases."""
+    gains = convex_initial_design(spec) if gains is None else gains
     speeds = problems.speeds_kmh
     evaluation = evaluate(spec, gains, speeds)
     radii = {curve.radius_m for curve in problems.curves}
@@ -219,10 +228,14 @@ def _run_start(spec: Spec, problems: _Problems, name: str, gains: dict[str, floa
             tail, widened = None, True  # a peak moved past the shortened runs: simulate them whole
         if widened or (margin >= 0 and phase == 1) or (phase == 2 and new_scale != scale):
             scenarios, steps = scenarios | more_scenarios, steps | more_steps
+            # phase 2 going on at the same smoothing: the multipliers carry over (a new
+            # smoothing moves them too far: a cold start converges sooner then)
+            carry = phase == 2 and warm is not None and new_scale == scale
             phase = 2 if (phase == 2 or margin >= 0) else 1
             scale = new_scale if phase == 2 else None
-            problem = problems.get(scenarios, steps, tail)
-            offsets, warm = problem.offsets(variables[:count], candidate, scale), None
+            source, problem = problem, problems.get(scenarios, steps, tail)
+            offsets = problem.offsets(variables[:count], candidate, scale)
+            warm = problem.carried(warm, source) if carry else None
             continue
         if settled and margin >= 0:
             break  # settled offsets can still leave a hair's breadth violation: one more round then
@@ -291,7 +304,7 @@ _BOUND_STEP_DECADES = 1.0  # a bound restart moves the gain this far inside its 
 _ON_BOUND = 1e-6  # relative distance (in log) from a bound at which a gain counts as on it
 
 
-def _start_in_process(spec: Spec, start: tuple[str, dict[str, float]]) -> tuple[StartRecord, Evaluation]:
+def _start_in_process(spec: Spec, start: tuple[str, dict[str, float] | None]) -> tuple[StartRecord, Evaluation]:
     """One start in a worker process, reusing that process's NLPs across its starts."""
     problems = _PROCESS_PROBLEMS.setdefault(
         id(spec), _Problems(spec, list(spec.operating.speeds_kmh), list(spec.track.curves))
@@ -333,10 +346,9 @@ def tune(spec: Spec, progress: Callable[[str], None] | None = None) -> TuneResul
     """
     progress = progress or (lambda message: None)
     clock = time.perf_counter()
-    progress("convex initial design")
     starts = _starts(spec)
     workers = min(spec.solver.workers, max(len(starts), len(spec.gain_bounds())))
-    progress(f"{len(starts)} starts on {workers} process{'es' if workers > 1 else ''}: IPOPT")
+    progress(f"convex design and {len(starts)} starts on {workers} process{'es' if workers > 1 else ''}: IPOPT")
     with _runner(spec, workers) as run:
         outcomes = run(starts)
         best = _best([record for record, _ in outcomes])
