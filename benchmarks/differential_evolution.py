@@ -11,6 +11,10 @@ PI blocks and feed-forward discretised as the spec says, delay buffer; ``beta`` 
 times the summed relative spec violations (1e5 times the spectral radius if unstable).
 Both answers are judged by one code, :func:`tuner.figures.evaluate`.
 
+DE runs with scipy's defaults (population 15 per dimension, up to 1000 generations
+until the spread of the population falls below 1% of its mean, then an L-BFGS-B
+polish), in one process; the tuner runs its starts on ``solver.workers`` processes.
+
 Run (a few minutes on two cores)::
 
     cd /work/main && PYTHONPATH=. /work/venv/bin/python benchmarks/differential_evolution.py
@@ -31,8 +35,6 @@ from tuner.track import STEP_BLOCK, build_scenario, kmh_to_m_s
 
 SPEC_PATH = "specs/t2000.yaml"
 SEED = 1
-POPULATION_SIZE = 15  # per dimension, scipy's default
-MAXIMUM_GENERATIONS = 100
 PENALTY = 1e3
 FREQUENCY_POINTS = 600
 PROGRESS_EVERY = 10
@@ -201,8 +203,10 @@ def evolution_run(spec: Spec) -> tuple[dict[str, float], float, int, float]:
             print(f"  DE generation {intermediate_result.nit:3d}: best {intermediate_result.fun:10.4g} after "
                   f"{intermediate_result.nfev} evaluations, {time.perf_counter() - clock:6.1f} s", flush=True)
 
-    result = differential_evolution(loop.objective, bounds, maxiter=MAXIMUM_GENERATIONS, popsize=POPULATION_SIZE,
-                                    rng=SEED, polish=False, workers=1, callback=report)
+    # scipy's defaults, as a user would call it: population 15 per dimension, up to 1000
+    # generations until the population's spread falls below 1% of its mean, then an
+    # L-BFGS-B polish of the best member; one process
+    result = differential_evolution(loop.objective, bounds, rng=SEED, callback=report)
     elapsed = time.perf_counter() - clock
     print(f"  DE stopped: {result.message} ({result.nit} generations, best {result.fun:.4g})")
     return dict(zip(loop.keys, np.exp(result.x).tolist(), strict=True)), elapsed, loop.evaluations, float(result.fun)

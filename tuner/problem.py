@@ -282,6 +282,7 @@ class TuningProblem:
         # the lateral rows' smoothing scale is a parameter, so one build serves both phases
         smoothing = ca.MX.sym("smoothing")
         rows: list[Row] = []
+        horizons: list[int | None] = []  # periods simulated for a row (None: a frequency-domain row)
         values: list[ca.MX] = []
         step_periods = STEP_BLOCK * math.ceil(spec.specs.step_duration_s / model.sample_time_s / STEP_BLOCK)
         step_inputs = np.vstack([np.ones(step_periods), np.zeros(step_periods), np.zeros(step_periods)])
@@ -308,18 +309,21 @@ class TuningProblem:
                 self._windows.append((horizon, plant, inputs, False))
                 for kind in kinds:
                     rows.append(Row(kind, speed, curve.radius_m, limits[kind]))
+                    horizons.append(horizon)
                     run = shared.run_row(kind, speed, curve, horizon, limits[kind])
                     values.append(run(log_gains, smoothing))
             if spec.specs.overshoot_pct is not None and (self.step_speeds is None or speed in self.step_speeds):
                 horizon = self._horizon(step_periods, 0)
                 self._windows.append((horizon, plant, step_inputs, True))
                 rows.append(Row("overshoot", speed, None, 1 + spec.specs.overshoot_pct / 100))
+                horizons.append(horizon)
                 values.append(shared.step_row(speed, horizon)(log_gains))
         log_bandwidths = ca.MX.sym("log_bandwidths", shared.bandwidth_count)
         if shared.rows:
             rows.extend(shared.rows)
             values.append(shared.values(log_gains))
         self.rows = tuple(rows)
+        self.horizons = tuple(horizons + [None] * len(shared.rows))
         self.limits = np.array([row.limit for row in rows])
         value_vector = ca.vertcat(*values)
         self.values = ca.Function("row_values", [log_gains, smoothing], [value_vector])

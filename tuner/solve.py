@@ -14,7 +14,7 @@ import math
 import multiprocessing
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -337,26 +337,51 @@ def _best(records: list[StartRecord]) -> int:
     return min(range(len(records)), key=lambda i: records[i].violation)
 
 
+_SAME_OBJECTIVE = 1e-4  # an answer must beat the best so far by this much to be restarted from
+
+
+def _run_all(spec: Spec, workers: int, progress: Callable[[str], None]) -> list[tuple[StartRecord, Evaluation]]:
+    """Every start, then the bound restarts (``solver.bound_restarts``) of each verified
+    answer better than those of the starts before it. A start's restarts are queued as
+    soon as it and the starts before it are done, so they overlap the starts still
+    running; the set of runs, and so the answer, does not depend on which process
+    finishes first."""
+    starts = _starts(spec)
+    progress(f"convex design and {len(starts)} starts on {workers} process{'es' if workers > 1 else ''}: IPOPT")
+    with _pool(spec, workers) as submit:
+        first_round = [submit(start) for start in starts]
+        restarts: list[Future] = []
+        pending, examined, best = set(first_round), 0, math.inf
+        while pending:
+            _, pending = wait(pending, return_when=FIRST_COMPLETED)
+            while examined < len(first_round) and first_round[examined].done():
+                record, _ = first_round[examined].result()
+                examined += 1
+                if not (spec.solver.bound_restarts and record.passed):
+                    continue
+                if record.objective >= best * (1 - _SAME_OBJECTIVE):
+                    continue  # no better than an answer already restarted from
+                best = record.objective
+                more = _bound_restarts(spec, record.gains)
+                if more:
+                    progress(f"{len(more)} restarts off the bounds of the {record.name} answer: IPOPT")
+                queued = [submit(start) for start in more]
+                restarts += queued
+                pending |= set(queued)
+        return [future.result() for future in first_round + restarts]
+
+
 def tune(spec: Spec, progress: Callable[[str], None] | None = None) -> TuneResult:
     """Tune the spec's controller over its grid; the answer is verified by the figures.
 
-    The starts run on ``solver.workers`` processes; then, when the best answer has
-    gains on their bounds, a second round restarts from it once per such gain
-    (``solver.bound_restarts``). The best verified answer of all is returned.
+    The starts run on ``solver.workers`` processes, with a restart from each distinct
+    answer once per gain it has on a bound (``solver.bound_restarts``). The best
+    verified answer of all is returned.
     """
     progress = progress or (lambda message: None)
     clock = time.perf_counter()
-    starts = _starts(spec)
-    workers = min(spec.solver.workers, max(len(starts), len(spec.gain_bounds())))
-    progress(f"convex design and {len(starts)} starts on {workers} process{'es' if workers > 1 else ''}: IPOPT")
-    with _runner(spec, workers) as run:
-        outcomes = run(starts)
-        best = _best([record for record, _ in outcomes])
-        if spec.solver.bound_restarts and outcomes[best][0].passed:
-            restarts = _bound_restarts(spec, outcomes[best][0].gains)
-            if restarts:
-                progress(f"{len(restarts)} restarts off the bounds of the best answer: IPOPT")
-                outcomes += run(restarts)
+    workers = min(spec.solver.workers, max(spec.solver.starts, len(spec.gain_bounds())))
+    outcomes = _run_all(spec, workers, progress)
     records = [record for record, _ in outcomes]
     best = _best(records)
     status = Status.OPTIMAL if records[best].passed else Status.INFEASIBLE
@@ -376,13 +401,20 @@ def tune(spec: Spec, progress: Callable[[str], None] | None = None) -> TuneResul
 
 
 @contextmanager
-def _runner(spec: Spec, workers: int):
-    """A function running a list of starts, on a pool of ``workers`` forked processes
-    kept for the whole tuning run (each keeps its NLPs from one round to the next)."""
+def _pool(spec: Spec, workers: int):
+    """``submit(start) -> Future`` of the start's outcome: on a pool of ``workers``
+    forked processes kept for the whole run (each keeps its NLPs from start to start),
+    or at once in this process when ``workers`` is 1."""
     if workers <= 1:
         problems = _Problems(spec, list(spec.operating.speeds_kmh), list(spec.track.curves))
-        yield lambda starts: [_run_start(spec, problems, name, gains) for name, gains in starts]
+
+        def run_here(start: tuple[str, dict[str, float] | None]) -> Future:
+            future: Future = Future()
+            future.set_result(_run_start(spec, problems, *start))
+            return future
+
+        yield run_here
         return
     # fork: the children inherit the loaded libraries; each builds its own NLPs
     with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
-        yield lambda starts: list(pool.map(_start_in_process, [spec] * len(starts), starts))
+        yield lambda start: pool.submit(_start_in_process, spec, start)
