@@ -176,10 +176,10 @@ def test_stale_spec_fails_naming_both_hashes(tmp_path):
 
 
 def test_hand_edited_gains_fail_with_the_spec_named(tmp_path):
-    # Issue 5: numbers edited by hand (the spec's hash still matches). ki2 x5 leaves the
+    # Issue 5: numbers edited by hand (the spec's hash still matches). ki2 x2 leaves the
     # loop stable but oscillatory: tuner analyze on the committed optimum gives overshoot
-    # of about 45-67% (limit 20%) and Ms 2.6-3.1 (limit 1.8) at 6-18 km/h.
-    spec_path, directory = results_copy(tmp_path, spec_text=without_robustness(), gain_factors={"ki2": 5.0})
+    # of about 37-61% (limit 20%) and Ms 2.2-2.6 (limit 1.8) at 6-18 km/h.
+    spec_path, directory = results_copy(tmp_path, spec_text=without_robustness(), gain_factors={"ki2": 2.0})
     completed = run_tuner("check", str(spec_path), str(directory), cwd=tmp_path)
     assert completed.returncode == 1, completed.stdout + completed.stderr
     output = flat(completed.stdout)
