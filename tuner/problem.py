@@ -15,7 +15,13 @@ Two programs are built once and solved many times from several starts:
   spec holds with margin): it finds a feasible point, or the least-violating gains;
 * phase 2 minimises the objective (an epigraph variable) with every spec a constraint.
 
-Variables are scaled: gains as logarithms, figures normalised by their limits.
+Variables are scaled: gains as logarithms, figures normalised by their limits. The
+smoothing scale of the lateral rows is a parameter, so both phases and every round
+share one build. What does not depend on which rows a program carries (the
+frequency-domain rows, each time-domain row's function and its derivatives) lives in
+:class:`GridRows`, built once per grid. A run is simulated to ``tail_s`` after its
+input last changes; :meth:`TuningProblem.windows_hold` checks on the whole run that
+no peak comes later.
 """
 
 from __future__ import annotations

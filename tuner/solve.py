@@ -1,11 +1,14 @@
-"""Solving: several starts, two phases, offset refinement, verification by the figures.
+"""Solving: several starts, restarts off the bounds, verification by the figures.
 
-Each start runs phase 1 (least violation) and, once the specs hold, phase 2 (the
-objective), re-measuring the smooth maxima's offsets with the figures code after each
-IPOPT run until they settle. A start's answer counts only as the figures code
-evaluates it; the best verified answer is returned. When no start meets the specs
-the least-violating gains are returned with the highest speed per curve at which
-the specs can still be met.
+Each start runs phase 2 (the objective, every spec a constraint) and falls back on
+phase 1 (least violation) only when IPOPT fails there, re-measuring the smooth
+maxima's offsets with the figures code after each IPOPT run until they settle and the
+figures hold. The rows the NLP carries are those near their limits; a row that comes
+near later is added and the run goes on from the multipliers it had. A start's answer
+counts only as the figures code evaluates it. A verified answer with gains on their
+bounds gets one restart per such gain, moved a decade inside; the best verified
+answer of all is returned. When none meets the specs the least-violating gains are
+returned with the highest speed per curve at which the specs can still be met.
 """
 
 from __future__ import annotations
@@ -153,8 +156,8 @@ class _Problems:
         self._built: dict[tuple, TuningProblem] = {}
         self._shared: GridRows | None = None
 
-    def get(self, scenarios: frozenset, steps: frozenset, tail_s: float | None) -> TuningProblem:
-        key = (scenarios, steps, tail_s)
+    def get(self, run_rows: frozenset, steps: frozenset, tail_s: float | None) -> TuningProblem:
+        key = (run_rows, steps, tail_s)
         if key not in self._built:
             if self._shared is None:
                 self._shared = GridRows(self.spec, self.speeds_kmh)
@@ -162,7 +165,7 @@ class _Problems:
                 self.spec,
                 self.speeds_kmh,
                 self.curves,
-                run_rows=scenarios,
+                run_rows=run_rows,
                 step_speeds=steps,
                 tail_s=tail_s,
                 shared=self._shared,
@@ -191,9 +194,9 @@ def _run_start(
     speeds = problems.speeds_kmh
     evaluation = evaluate(spec, gains, speeds)
     radii = {curve.radius_m for curve in problems.curves}
-    scenarios, steps = _screened(spec, spec.objective, evaluation, radii)
+    run_rows, steps = _screened(spec, spec.objective, evaluation, radii)
     tail = _TAIL_S
-    problem = problems.get(scenarios, steps, tail)
+    problem = problems.get(run_rows, steps, tail)
     count = len(problem.gain_keys)
     variables = initial = problem.start_vector(gains, evaluation, 0.0)
     # Every start goes to the objective first: IPOPT reaches the feasible set from
@@ -221,19 +224,19 @@ def _run_start(
             phase, scale, fallen_back, warm, variables = 1, None, True, None, initial
             offsets = problem.offsets(variables[:count], evaluation, scale)
             continue
-        more_scenarios, more_steps = _screened(spec, spec.objective, candidate, radii)
+        more_rows, more_steps = _screened(spec, spec.objective, candidate, radii)
         new_scale = _smoothing_scale(spec, candidate) if (phase == 2 or margin >= 0) else None
-        widened = not (more_scenarios <= scenarios and more_steps <= steps)
+        widened = not (more_rows <= run_rows and more_steps <= steps)
         if tail is not None and not problem.windows_hold(solution.variables[:count]):
             tail, widened = None, True  # a peak moved past the shortened runs: simulate them whole
         if widened or (margin >= 0 and phase == 1) or (phase == 2 and new_scale != scale):
-            scenarios, steps = scenarios | more_scenarios, steps | more_steps
+            run_rows, steps = run_rows | more_rows, steps | more_steps
             # phase 2 going on at the same smoothing: the multipliers carry over (a new
             # smoothing moves them too far: a cold start converges sooner then)
             carry = phase == 2 and warm is not None and new_scale == scale
             phase = 2 if (phase == 2 or margin >= 0) else 1
             scale = new_scale if phase == 2 else None
-            source, problem = problem, problems.get(scenarios, steps, tail)
+            source, problem = problem, problems.get(run_rows, steps, tail)
             offsets = problem.offsets(variables[:count], candidate, scale)
             warm = problem.carried(warm, source) if carry else None
             continue
