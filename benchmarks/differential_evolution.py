@@ -92,14 +92,20 @@ class NumpyLoop:
         """Outer PI, inner PI and feed-forward (eq. 17) blocks of ``[kp1, ki1, kp2, ki2, tau_f]``."""
         kp1, ki1, kp2, ki2, filter_s = gains
         ts, method, lever = self.sample_time_s, self.method, self.lever
-        return (first_order(kp1, ki1, 1.0, 0.0, ts, method), first_order(kp2, ki2, 1.0, 0.0, ts, method),
-                first_order(-lever * self.tau, -lever, filter_s, 1.0, ts, method))
+        return (
+            first_order(kp1, ki1, 1.0, 0.0, ts, method),
+            first_order(kp2, ki2, 1.0, 0.0, ts, method),
+            first_order(-lever * self.tau, -lever, filter_s, 1.0, ts, method),
+        )
 
     def step(self, gains: np.ndarray, speed_m_s: float, state: np.ndarray, inputs: np.ndarray) -> tuple:
         """One period of the loop (``tuner.loop``) on columns of ``state`` (``n x m``) and
         ``inputs`` ``[r, beta_k, beta_k+1]`` (``3 x m``): next state and ``[y, u, rate]``."""
-        (outer_pole, outer_gain, outer_through), (inner_pole, inner_gain, inner_through), (
-            filter_pole, filter_gain, filter_through) = self.blocks(gains)
+        (
+            (outer_pole, outer_gain, outer_through),
+            (inner_pole, inner_gain, inner_through),
+            (filter_pole, filter_gain, filter_through),
+        ) = self.blocks(gains)
         theta, integral, outer, inner, feedforward, *buffer = state
         reference, beta_now, beta_next = inputs
         lateral = self.sensor * (theta + beta_now) + speed_m_s * integral
@@ -113,8 +119,16 @@ class NumpyLoop:
         theta_next = decay * theta + (1 - decay) * applied / self.lever
         integral_next = integral + hold * theta + (self.sample_time_s - hold) * applied / self.lever
         integral_next = integral_next + self.sample_time_s * (beta_now + beta_next) / 2
-        next_state = np.vstack([theta_next, integral_next, -outer_pole * outer + error,
-                                -inner_pole * inner + outer_output, -filter_pole * feedforward + beta_now, *buffer])
+        next_state = np.vstack(
+            [
+                theta_next,
+                integral_next,
+                -outer_pole * outer + error,
+                -inner_pole * inner + outer_output,
+                -filter_pole * feedforward + beta_now,
+                *buffer,
+            ]
+        )
         return next_state, np.vstack([lateral, applied, (applied - self.lever * theta) / self.tau])
 
     def matrices(self, gains: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -122,8 +136,10 @@ class NumpyLoop:
         n = self.state_size  # the step is linear: stepping identity columns gives the matrices
         zero_inputs = [self.step(gains, v, np.eye(n), np.zeros((3, n))) for v in self.speeds_m_s]
         zero_state = [self.step(gains, v, np.zeros((n, 3)), np.eye(3)) for v in self.speeds_m_s]
-        return tuple(np.array([pair[i] for pair in pairs]) for pairs, i in
-                     ((zero_inputs, 0), (zero_state, 0), (zero_inputs, 1), (zero_state, 1)))
+        return tuple(
+            np.array([pair[i] for pair in pairs])
+            for pairs, i in ((zero_inputs, 0), (zero_state, 0), (zero_inputs, 1), (zero_state, 1))
+        )
 
     def frequency(self, gains: np.ndarray) -> tuple[np.ndarray, ...]:
         """``|S|, |C S|, |T_inner|^2, |T_outer|^2`` on the frequency grid, one row a speed."""
@@ -140,8 +156,12 @@ class NumpyLoop:
         outer_open = outer * delay * inner * lateral / (1 + inner_open)
         loop = delay * outer * inner * lateral
         inner_closed = np.broadcast_to(inner_open / (1 + inner_open), loop.shape)
-        return (np.abs(1 / (1 + loop)), np.abs(delay * outer * inner / (1 + loop)),
-                np.abs(inner_closed) ** 2, np.abs(outer_open / (1 + outer_open)) ** 2)
+        return (
+            np.abs(1 / (1 + loop)),
+            np.abs(delay * outer * inner / (1 + loop)),
+            np.abs(inner_closed) ** 2,
+            np.abs(outer_open / (1 + outer_open)) ** 2,
+        )
 
     def bandwidths(self, magnitudes2: np.ndarray) -> np.ndarray:
         """First -3 dB crossing (rad/s) of each row, interpolated in log frequency; Nyquist if none."""
@@ -175,10 +195,15 @@ class NumpyLoop:
         sensitivity, noise, inner2, outer2 = self.frequency(gains)
         ratio = self.bandwidths(inner2) / self.bandwidths(outer2)
         limits, actuator, (low, high) = self.spec.specs, self.spec.actuator, self.spec.specs.bandwidth_ratio
-        pairs = [(peaks[:, 0, :-1], limits.lateral_peak_mm), (peaks[:, 1, :-1], actuator.stroke_limit_mm),
-                 (peaks[:, 2, :-1], actuator.stroke_rate_limit_mm_s), (ratio, high),
-                 (100 * np.maximum(step_peak - 1, 0), limits.overshoot_pct),
-                 (sensitivity.max(axis=1), limits.max_sensitivity), (noise.max(axis=1), limits.max_noise_gain)]
+        pairs = [
+            (peaks[:, 0, :-1], limits.lateral_peak_mm),
+            (peaks[:, 1, :-1], actuator.stroke_limit_mm),
+            (peaks[:, 2, :-1], actuator.stroke_rate_limit_mm_s),
+            (ratio, high),
+            (100 * np.maximum(step_peak - 1, 0), limits.overshoot_pct),
+            (sensitivity.max(axis=1), limits.max_sensitivity),
+            (noise.max(axis=1), limits.max_noise_gain),
+        ]
         violation = sum(np.maximum(value / limit - 1, 0).sum() for value, limit in pairs)
         violation += np.maximum(1 - ratio / low, 0).sum()
         return float(peaks[:, 0, :-1].max() + PENALTY * violation)
@@ -200,8 +225,11 @@ def evolution_run(spec: Spec) -> tuple[dict[str, float], float, int, float]:
 
     def report(intermediate_result) -> None:
         if intermediate_result.nit % PROGRESS_EVERY == 0:
-            print(f"  DE generation {intermediate_result.nit:3d}: best {intermediate_result.fun:10.4g} after "
-                  f"{intermediate_result.nfev} evaluations, {time.perf_counter() - clock:6.1f} s", flush=True)
+            print(
+                f"  DE generation {intermediate_result.nit:3d}: best {intermediate_result.fun:10.4g} after "
+                f"{intermediate_result.nfev} evaluations, {time.perf_counter() - clock:6.1f} s",
+                flush=True,
+            )
 
     # scipy's defaults, as a user would call it: population 15 per dimension, up to 1000
     # generations until the population's spread falls below 1% of its mean, then an
@@ -220,22 +248,33 @@ def main() -> None:
     print(f"  done in {tuned_time:.1f} s\nscipy differential_evolution ...", flush=True)
     evolved_gains, evolved_time, evolved_count, evolved_objective = evolution_run(spec)
     rows = []
-    for name, gains, elapsed, count in (("tuner IPOPT", tuned_gains, tuned_time, iterations),
-                                        ("scipy differential_evolution", evolved_gains, evolved_time, evolved_count)):
+    for name, gains, elapsed, count in (
+        ("tuner IPOPT", tuned_gains, tuned_time, iterations),
+        ("scipy differential_evolution", evolved_gains, evolved_time, evolved_count),
+    ):
         judged = evaluate(spec, gains)
         failing = sorted({k for p in judged.points for k, ok in p.checks.items() if not ok and k != "lateral_target"})
         rows.append((name, elapsed, judged.worst_point.lateral_peak_mm, judged.passed, count, failing, gains))
-    header = (f"{'method':<30} {'wall s':>8} {'worst lateral mm':>17} {'all specs pass':>15} "
-              f"{'iterations':>17} {'speed-up':>9}")
+    header = (
+        f"{'method':<30} {'wall s':>8} {'worst lateral mm':>17} {'all specs pass':>15} "
+        f"{'iterations':>17} {'speed-up':>9}"
+    )
     print("\n" + header + "\n" + "-" * len(header))
     for name, elapsed, lateral, passed, count, _, _ in rows:
-        print(f"{name:<30} {elapsed:8.1f} {lateral:17.4g} {'yes' if passed else 'no':>15} {count:17d} "
-              f"{evolved_time / elapsed:8.1f}x")
-    print("-" * len(header) + f"\niterations: IPOPT iterations over the tuner's starts; DE's objective evaluations"
-          f" (each a simulation of the whole grid)\nDE: penalised objective {evolved_objective:.4g} on the numpy model")
+        print(
+            f"{name:<30} {elapsed:8.1f} {lateral:17.4g} {'yes' if passed else 'no':>15} {count:17d} "
+            f"{evolved_time / elapsed:8.1f}x"
+        )
+    print(
+        "-" * len(header) + f"\niterations: IPOPT iterations over the tuner's starts; DE's objective evaluations"
+        f" (each a simulation of the whole grid)\nDE: penalised objective {evolved_objective:.4g} on the numpy model"
+    )
     for name, *_, failing, gains in rows:
-        print(f"{name}: gains " + ", ".join(f"{k} = {v:.6g}" for k, v in gains.items())
-              + (f"; fails per tuner.figures: {', '.join(failing)}" if failing else "; every spec holds"))
+        print(
+            f"{name}: gains "
+            + ", ".join(f"{k} = {v:.6g}" for k, v in gains.items())
+            + (f"; fails per tuner.figures: {', '.join(failing)}" if failing else "; every spec holds")
+        )
 
 
 if __name__ == "__main__":

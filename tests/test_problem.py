@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from tuner.figures import evaluate
-from tuner.problem import GridRows, Solution, TuningProblem
+from tuner.problem import Solution, TuningProblem
+from tuner.rows import GridRows
 from tuner.solve import _bound_restarts
 from tuner.spec import load_spec
 

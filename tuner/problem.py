@@ -34,32 +34,15 @@ import numpy as np
 
 from tuner.figures import Evaluation, design_plant, scenario_inputs
 from tuner.loop import loop_model
+from tuner.rows import GridRows, Row, row_truth
 from tuner.spec import Curve, Objective, Spec
 from tuner.track import STEP_BLOCK, build_scenario
 
-__all__ = ["RUN_ROWS", "Row", "Solution", "GridRows", "TuningProblem", "row_truth"]
-
-RUN_ROWS = ("lateral_peak", "stroke", "stroke_rate")  # the rows of a track run, in the loop's output order
+__all__ = ["Solution", "TuningProblem"]
 
 _MARGIN = 1e-5  # relative margin kept below each limit so rounding cannot flip a verdict
-_REVERSE_JACOBIAN = {"jac_penalty": 0, "ad_weight": 1, "ad_weight_sp": 1}
 _WINDOW_HOLDS = 0.9  # a shortened run stands while what follows its window stays below this share of its peak
 _CROSSING_WEIGHT = 10.0  # phase 1: weight of the bandwidth-crossing violation against the specs' slack
-
-
-@dataclass(frozen=True)
-class Row:
-    """One constraint row: a spec at a speed (and curve); ``limit`` in the row's units.
-
-    Units: ``lateral_peak`` mm, ``stroke`` mm, ``stroke_rate`` mm/s, ``overshoot`` the
-    step response's peak (1 = no overshoot), ``max_sensitivity`` and ``noise_gain``
-    their squares.
-    """
-
-    spec: str
-    speed_kmh: float
-    radius_m: float | None
-    limit: float
 
 
 @dataclass(frozen=True)
@@ -75,158 +58,10 @@ class Solution:
     multipliers: tuple[np.ndarray, np.ndarray] | None = None
 
 
-def row_truth(row: Row, evaluation: Evaluation) -> float:
-    """The true value of ``row`` (its units) from the figures code's evaluation."""
-    for point in evaluation.points:
-        if point.speed_kmh != row.speed_kmh or (row.radius_m is not None and point.radius_m != row.radius_m):
-            continue
-        if row.spec == "lateral_peak":
-            return point.lateral_peak_mm
-        if row.spec == "stroke":
-            return point.stroke_peak_mm
-        if row.spec == "stroke_rate":
-            return point.stroke_rate_peak_mm_s
-        if row.spec == "overshoot":
-            return point.step_peak
-        if row.spec == "max_sensitivity":
-            return point.max_sensitivity**2
-        if row.spec == "noise_gain":
-            return point.noise_gain**2
-    raise KeyError(f"no point of the evaluation matches {row}")
-
-
 def _last_change(beta: np.ndarray) -> int:
     """Index of the last period over which ``beta`` still changes (0 if never)."""
     moving = np.nonzero(np.abs(np.diff(beta)) > 1e-12 * max(float(np.max(np.abs(beta))), 1e-300))[0]
     return int(moving[-1]) + 1 if moving.size else 0
-
-
-def _smooth_max(values: ca.MX, scale: float, sharpness: float) -> ca.MX:
-    """``scale * LSE(sharpness * values / scale) / sharpness``: smooth, at most
-    ``scale * log(n) / sharpness`` above ``max(values)``."""
-    scaled = sharpness * values / scale
-    top = ca.mmax(scaled)
-    return scale * (top + ca.log(ca.sum2(ca.exp(scaled - top)))) / sharpness
-
-
-class GridRows:
-    """What every program over one spec and grid of speeds shares, built once with its
-    derivatives: the frequency-domain rows and the functions of the time-domain rows.
-
-    The frequency-domain rows (Ms and the noise gain as smooth maxima over a frequency
-    grid, the bandwidth crossings with their guards) are one SX graph: its derivatives
-    cost about a fifth of those of the mapped MX call (measured). Each time-domain row
-    (a figure of one run, or a step response's peak) is a function of its own, whose
-    Jacobian comes from one reverse sweep: a third to a half of forward sweeps over all
-    the gains (measured), and built once however many programs use the row.
-    """
-
-    def __init__(self, spec: Spec, speeds_kmh: list[float]):
-        self._run_rows: dict[tuple, ca.Function] = {}
-        self.spec = spec
-        self.speeds_kmh = list(speeds_kmh)
-        self.model = model = loop_model(spec.controller)
-        sharpness = spec.solver.sharpness
-        nyquist = math.pi / spec.controller.sample_time_s
-        self.log_nyquist = math.log(nyquist)
-        ratio_window = spec.specs.bandwidth_ratio
-        self.bandwidth_count = (1 + len(self.speeds_kmh)) if ratio_window is not None else 0
-        log_gains = ca.SX.sym("log_gains", len(model.gain_keys))
-        log_bandwidths = ca.SX.sym("log_bandwidths", self.bandwidth_count)
-        gains = ca.exp(log_gains)
-        omegas = np.logspace(-3, math.log10(nyquist), spec.solver.frequency_points)[None, :]
-        frequency = model.frequency.map(omegas.shape[1])
-        rows: list[Row] = []
-        values: list[ca.SX] = []
-        equalities: list[ca.SX] = []
-        guards: list[ca.SX] = []
-        for index, speed in enumerate(self.speeds_kmh):
-            plant = design_plant(spec, speed)
-            sensitivity2, noise2, _, _ = frequency(gains, plant, omegas)
-            if spec.specs.max_sensitivity is not None:
-                limit = spec.specs.max_sensitivity**2
-                rows.append(Row("max_sensitivity", speed, None, limit))
-                values.append(_smooth_max(sensitivity2, limit, sharpness))
-            if spec.specs.max_noise_gain is not None:
-                limit = spec.specs.max_noise_gain**2
-                rows.append(Row("noise_gain", speed, None, limit))
-                values.append(_smooth_max(noise2, limit, sharpness))
-            if ratio_window is not None:
-                if index == 0:
-                    equalities.append(self._crossing(gains, plant, log_bandwidths[0], 2, guards))
-                equalities.append(self._crossing(gains, plant, log_bandwidths[1 + index], 3, guards))
-        self.rows = tuple(rows)
-        self.values = ca.Function("frequency_rows", [log_gains], [ca.vertcat(*values)])
-        self.crossings = ca.Function(
-            "bandwidth_crossings",
-            [log_gains, log_bandwidths],
-            [ca.vertcat(*equalities), ca.vertcat(*(guard.reshape((-1, 1)) for guard in guards))],
-        )
-
-    def run_row(self, kind: str, speed_kmh: float, curve: Curve, horizon: int, limit: float) -> ca.Function:
-        """``(log_gains, smoothing) -> value``: the smooth maximum of ``|kind|`` over the
-        first ``horizon`` periods of the run at ``speed_kmh`` on ``curve``, at scale
-        ``smoothing`` for the lateral peak and ``limit`` otherwise."""
-        key = ("run", kind, speed_kmh, curve.radius_m, horizon, limit)
-        if key not in self._run_rows:
-            model, sharpness = self.model, self.spec.solver.sharpness
-            log_gains, smoothing = ca.MX.sym("log_gains", len(model.gain_keys)), ca.MX.sym("smoothing")
-            inputs = scenario_inputs(build_scenario(self.spec, speed_kmh, curve))[:, :horizon]
-            plant = design_plant(self.spec, speed_kmh)
-            output = model.simulator(horizon)(ca.exp(log_gains), plant, inputs)[RUN_ROWS.index(kind), :] * 1e3
-            scale = smoothing if kind == "lateral_peak" else limit
-            value = _smooth_max(ca.horzcat(output, -output), scale, sharpness)
-            self._run_rows[key] = ca.Function("run_row", [log_gains, smoothing], [value], _REVERSE_JACOBIAN)
-        return self._run_rows[key]
-
-    def step_row(self, speed_kmh: float, horizon: int) -> ca.Function:
-        """``(log_gains) -> value``: the smooth maximum of the unit step response over its
-        first ``horizon`` periods at ``speed_kmh``."""
-        key = ("step", speed_kmh, horizon)
-        if key not in self._run_rows:
-            model = self.model
-            log_gains = ca.MX.sym("log_gains", len(model.gain_keys))
-            inputs = np.vstack([np.ones(horizon), np.zeros(horizon), np.zeros(horizon)])
-            step = model.simulator(horizon)(ca.exp(log_gains), design_plant(self.spec, speed_kmh), inputs)[0, :]
-            value = _smooth_max(step, 1.0, self.spec.solver.sharpness)
-            self._run_rows[key] = ca.Function("step_row", [log_gains], [value], _REVERSE_JACOBIAN)
-        return self._run_rows[key]
-
-    def _log_slope(self, output: int) -> ca.Function:
-        """``d|T|^2 / d log(omega)`` of frequency output ``output``, symbolically."""
-        gains = ca.SX.sym("gains", len(self.model.gain_keys))
-        plant = ca.SX.sym("plant", self.model.plant.shape[0])
-        omega = ca.SX.sym("omega")
-        value = self.model.frequency(gains, plant, omega)[output]
-        return ca.Function("log_slope", [gains, plant, omega], [omega * ca.jacobian(value, omega)])
-
-    def _crossing(self, gains, plant, log_bandwidth, output: int, guards: list[ca.SX]) -> ca.SX:
-        """``|T(omega_b)|^2 - 1/2`` (an equality), with guards that make ``omega_b`` the
-        *first*, downward -3 dB crossing the figures code reports, and a clean one:
-        ``|T|^2 >= 1/2`` on a grid from 1e-3 rad/s to 0.99 ``omega_b``, a negative slope
-        at ``omega_b``, and with the relative room ``g = solver.crossing_guard``,
-        ``|T|^2 >= (1 + g)/2`` up to 0.8 ``omega_b`` and ``|T|^2 <= (1 - g)/2`` from
-        1.25 ``omega_b`` to Nyquist. Without that room an optimum can sit where ``|T|``
-        merely touches -3 dB, and the bandwidth jumps under any perturbation."""
-        room = self.spec.solver.crossing_guard
-        fractions = np.linspace(0.0, 1.0, 24)[None, :]
-        log_low, log_nyquist = -3 * math.log(10), self.log_nyquist
-        frequency = self.model.frequency.map(fractions.shape[1])
-
-        def grid(start, stop):
-            return ca.exp(start + fractions * (stop - start))
-
-        below = frequency(gains, plant, grid(log_low, log_bandwidth + math.log(0.99)))[output]
-        guards.append(0.5 - below.T)
-        if room > 0:
-            clean_below = frequency(gains, plant, grid(log_low, log_bandwidth + math.log(0.8)))[output]
-            above = frequency(gains, plant, grid(log_bandwidth + math.log(1.25), log_nyquist))[output]
-            guards.append(0.5 * (1 + room) - clean_below.T)
-            guards.append(above.T - 0.5 * (1 - room))
-        bandwidth = ca.exp(log_bandwidth)
-        at_crossing = self.model.frequency(gains, plant, bandwidth)[output]
-        guards.append(self._log_slope(output)(gains, plant, bandwidth) + 1e-3)
-        return at_crossing - 0.5
 
 
 class TuningProblem:
@@ -304,8 +139,7 @@ class TuningProblem:
                 kinds = [
                     kind
                     for kind, limit in limits.items()
-                    if limit is not None
-                    and (self.run_rows is None or (kind, speed, curve.radius_m) in self.run_rows)
+                    if limit is not None and (self.run_rows is None or (kind, speed, curve.radius_m) in self.run_rows)
                 ]
                 if not kinds:
                     continue
@@ -455,9 +289,7 @@ class TuningProblem:
         variables = ca.vertcat(log_gains, log_bandwidths, auxiliary)
         g = ca.vertcat(*constraints)
         # one Function per program: its cold and warm IPOPT instances share the derivatives
-        self._expressions[name] = ca.Function(
-            name, [variables, parameters], [objective, g], ["x", "p"], ["f", "g"]
-        )
+        self._expressions[name] = ca.Function(name, [variables, parameters], [objective, g], ["x", "p"], ["f", "g"])
         inequality_count = g.shape[0] - equality_count
         upper = np.concatenate([np.zeros(inequality_count), np.zeros(equality_count)])
         lower = np.concatenate([np.full(inequality_count, -np.inf), np.zeros(equality_count)])

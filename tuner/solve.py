@@ -27,7 +27,8 @@ import numpy as np
 from tuner.figures import Evaluation, design_plant, evaluate, gain_vector, spec_margins, spectral_radius
 from tuner.initial import convex_initial_design
 from tuner.loop import loop_model
-from tuner.problem import GridRows, TuningProblem
+from tuner.problem import TuningProblem
+from tuner.rows import GridRows
 from tuner.spec import Curve, Objective, Spec
 
 __all__ = ["Status", "StartRecord", "TuneResult", "tune", "objective_value", "solve_at"]
