@@ -131,7 +131,7 @@ def _frequency_grid(model: LoopModel, points: int) -> np.ndarray:
 
 
 def _frequency_responses(model: LoopModel, gains, plant, omegas: np.ndarray) -> np.ndarray:
-    mapped = model.frequency.map(omegas.size)
+    mapped = model.frequency_map(omegas.size)
     return np.vstack([np.array(r).ravel() for r in mapped(gains, plant, omegas[None, :])])
 
 

@@ -219,6 +219,11 @@ class LoopModel:
             outputs.append(out)
         return ca.Function("loop_block", [x, inputs, self.gains, self.plant], [state, ca.horzcat(*outputs)])
 
+    @lru_cache(maxsize=16)  # noqa: B019 - models live as long as the process (see loop_model)
+    def frequency_map(self, points: int) -> ca.Function:
+        """:attr:`frequency` mapped over ``points`` frequencies (a ``1 x points`` row)."""
+        return self.frequency.map(points)
+
     @lru_cache(maxsize=64)  # noqa: B019 - models live as long as the process (see loop_model)
     def simulator(self, steps: int) -> ca.Function:
         """``(gains, plant, W[3 x steps]) -> out[3 x steps]`` from rest, one column a period.

@@ -99,7 +99,7 @@ class GridRows:
         log_bandwidths = ca.SX.sym("log_bandwidths", self.bandwidth_count)
         gains = ca.exp(log_gains)
         omegas = np.logspace(-3, math.log10(nyquist), spec.solver.frequency_points)[None, :]
-        frequency = model.frequency.map(omegas.shape[1])
+        frequency = model.frequency_map(omegas.shape[1])
         rows: list[Row] = []
         values: list[ca.SX] = []
         equalities: list[ca.SX] = []
@@ -175,7 +175,7 @@ class GridRows:
         room = self.spec.solver.crossing_guard
         fractions = np.linspace(0.0, 1.0, 24)[None, :]
         log_low, log_nyquist = -3 * math.log(10), self.log_nyquist
-        frequency = self.model.frequency.map(fractions.shape[1])
+        frequency = self.model.frequency_map(fractions.shape[1])
 
         def grid(start, stop):
             return ca.exp(start + fractions * (stop - start))

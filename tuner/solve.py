@@ -303,17 +303,17 @@ def solve_at(
     return _run_start(spec, _Problems(spec, list(speeds_kmh), list(spec.track.curves)), name, start)
 
 
-_PROCESS_PROBLEMS: dict[int, _Problems] = {}
+_PROCESS_PROBLEMS: dict[str, _Problems] = {}  # a worker's NLPs, by the spec's content
 _BOUND_STEP_DECADES = 1.0  # a bound restart moves the gain this far inside its bounds
 _ON_BOUND = 1e-6  # relative distance (in log) from a bound at which a gain counts as on it
 
 
 def _start_in_process(spec: Spec, start: tuple[str, dict[str, float] | None]) -> tuple[StartRecord, Evaluation]:
     """One start in a worker process, reusing that process's NLPs across its starts."""
-    problems = _PROCESS_PROBLEMS.setdefault(
-        id(spec), _Problems(spec, list(spec.operating.speeds_kmh), list(spec.track.curves))
-    )
-    return _run_start(spec, problems, *start)
+    key = spec.model_dump_json()  # each task unpickles its own copy of the spec: key by content
+    if key not in _PROCESS_PROBLEMS:
+        _PROCESS_PROBLEMS[key] = _Problems(spec, list(spec.operating.speeds_kmh), list(spec.track.curves))
+    return _run_start(spec, _PROCESS_PROBLEMS[key], *start)
 
 
 def _bound_restarts(spec: Spec, gains: dict[str, float]) -> list[tuple[str, dict[str, float]]]:
