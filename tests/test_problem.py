@@ -12,11 +12,14 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from tuner.figures import evaluate
+from tuner.figures import design_plant, evaluate, scenario_inputs
+from tuner.kernels import compiled_block
+from tuner.loop import loop_model
 from tuner.problem import Solution, TuningProblem
 from tuner.rows import GridRows
 from tuner.solve import _bound_restarts
 from tuner.spec import load_spec
+from tuner.track import build_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 TUNED = {"kp1": 3.286, "ki1": 0.001, "kp2": 0.5748, "ki2": 16.126, "tau_f_s": 0.8865}
@@ -135,3 +138,35 @@ def test_bound_restarts_move_exactly_the_gains_on_a_bound(t2000):
     assert restarts["off-bound-kp2"] == dict(gains, kp2=bounds["kp2"][1] / 10)
     assert _bound_restarts(spec, dict(TUNED, ki1=0.01)) == []  # every gain inside: nothing to restart
     assert math.isclose(TUNED["tau_f_s"], restarts["off-bound-ki1"]["tau_f_s"])
+
+
+def test_the_compiled_block_computes_what_casadi_computes(t2000, tmp_path, monkeypatch):
+    # tuner.kernels: the NLP's rows run on CasADi-generated C; the figures code keeps
+    # CasADi's own evaluation. Both must give the same runs and the same derivatives.
+    spec, _ = t2000
+    model = loop_model(spec.controller)
+    monkeypatch.setenv("TUNER_CACHE", str(tmp_path))
+    compiled = compiled_block.__wrapped__(model)
+    if compiled is None:
+        pytest.skip("no C compiler here: the NLP runs on CasADi's virtual machine")
+    assert list(tmp_path.glob("block-*.so"))  # compiled once into the cache
+    steps = 700
+    inputs = scenario_inputs(build_scenario(spec, 18.0, spec.track.curves[0]))[:, :steps]
+    plant = design_plant(spec, 18.0)
+    symbol = ca.MX.sym("log_gains", 5)
+    log_gains = np.log([TUNED[key] for key in model.gain_keys])
+    results = []
+    for simulator in (model.simulator(steps), model.simulator_of(compiled, steps)):
+        lateral = simulator(ca.exp(symbol), plant, inputs)[0, :]
+        peak = ca.sumsqr(lateral)
+        function = ca.Function("run", [symbol], [lateral, ca.gradient(peak, symbol)])
+        results.append([np.array(value) for value in function(log_gains)])
+    (run_vm, gradient_vm), (run_c, gradient_c) = results
+    np.testing.assert_allclose(run_c, run_vm, rtol=1e-12, atol=1e-18)
+    np.testing.assert_allclose(gradient_c, gradient_vm, rtol=1e-10, atol=1e-20)
+
+
+def test_without_a_compiler_the_block_stays_in_casadi(t2000, monkeypatch):
+    spec, _ = t2000
+    monkeypatch.setenv("TUNER_COMPILE", "0")
+    assert compiled_block.__wrapped__(loop_model(spec.controller)) is None

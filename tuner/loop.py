@@ -230,9 +230,14 @@ class LoopModel:
 
         ``steps`` must be a multiple of :data:`~tuner.track.STEP_BLOCK`.
         """
+        return self.simulator_of(self.block_step, steps)
+
+    def simulator_of(self, block: ca.Function, steps: int) -> ca.Function:
+        """:meth:`simulator` with ``block`` (an evaluation of :attr:`block_step`, such as
+        a compiled one) in place of :attr:`block_step`."""
         if steps % STEP_BLOCK:
             raise ValueError(f"steps: expected a multiple of {STEP_BLOCK}, got {steps}")
-        accumulate = self.block_step.mapaccum("loop_run", steps // STEP_BLOCK, [0], [0], {})
+        accumulate = block.mapaccum("loop_run", steps // STEP_BLOCK, [0], [0], {})
         gains = ca.MX.sym("gains", len(self.gain_keys))
         plant = ca.MX.sym("plant", len(PLANT_KEYS))
         inputs = ca.MX.sym("W", 3, steps)

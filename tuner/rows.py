@@ -17,6 +17,7 @@ import casadi as ca
 import numpy as np
 
 from tuner.figures import Evaluation, design_plant, scenario_inputs
+from tuner.kernels import nlp_simulator
 from tuner.loop import loop_model
 from tuner.spec import Curve, Spec
 from tuner.track import build_scenario
@@ -28,6 +29,7 @@ RUN_ROWS = ("lateral_peak", "stroke", "stroke_rate")  # the rows of a track run,
 # Few rows over many periods: a row's Jacobian by one reverse sweep costs a third to a
 # half of forward sweeps over all the gains (measured on specs/t2000.yaml).
 _REVERSE_JACOBIAN = {"jac_penalty": 0, "ad_weight": 1, "ad_weight_sp": 1}
+_GUARD_POINTS = 12  # frequencies on each side-guard of a bandwidth crossing
 
 
 @dataclass(frozen=True)
@@ -137,7 +139,7 @@ class GridRows:
             log_gains, smoothing = ca.MX.sym("log_gains", len(model.gain_keys)), ca.MX.sym("smoothing")
             inputs = scenario_inputs(build_scenario(self.spec, speed_kmh, curve))[:, :horizon]
             plant = design_plant(self.spec, speed_kmh)
-            output = model.simulator(horizon)(ca.exp(log_gains), plant, inputs)[RUN_ROWS.index(kind), :] * 1e3
+            output = nlp_simulator(model, horizon)(ca.exp(log_gains), plant, inputs)[RUN_ROWS.index(kind), :] * 1e3
             scale = smoothing if kind == "lateral_peak" else limit
             value = smooth_max(ca.horzcat(output, -output), scale, sharpness)
             self._run_rows[key] = ca.Function("run_row", [log_gains, smoothing], [value], _REVERSE_JACOBIAN)
@@ -151,7 +153,7 @@ class GridRows:
             model = self.model
             log_gains = ca.MX.sym("log_gains", len(model.gain_keys))
             inputs = np.vstack([np.ones(horizon), np.zeros(horizon), np.zeros(horizon)])
-            step = model.simulator(horizon)(ca.exp(log_gains), design_plant(self.spec, speed_kmh), inputs)[0, :]
+            step = nlp_simulator(model, horizon)(ca.exp(log_gains), design_plant(self.spec, speed_kmh), inputs)[0, :]
             value = smooth_max(step, 1.0, self.spec.solver.sharpness)
             self._run_rows[key] = ca.Function("step_row", [log_gains], [value], _REVERSE_JACOBIAN)
         return self._run_rows[key]
@@ -167,24 +169,28 @@ class GridRows:
     def _crossing(self, gains, plant, log_bandwidth, output: int, guards: list[ca.SX]) -> ca.SX:
         """``|T(omega_b)|^2 - 1/2`` (an equality), with guards that make ``omega_b`` the
         *first*, downward -3 dB crossing the figures code reports, and a clean one:
-        ``|T|^2 >= 1/2`` on a grid from 1e-3 rad/s to 0.99 ``omega_b``, a negative slope
+        ``|T|^2 >= 1/2`` at :data:`_GUARD_POINTS` frequencies from 1e-3 rad/s to
+        0.99 ``omega_b`` (closer together toward ``omega_b``), a negative slope
         at ``omega_b``, and with the relative room ``g = solver.crossing_guard``,
         ``|T|^2 >= (1 + g)/2`` up to 0.8 ``omega_b`` and ``|T|^2 <= (1 - g)/2`` from
         1.25 ``omega_b`` to Nyquist. Without that room an optimum can sit where ``|T|``
         merely touches -3 dB, and the bandwidth jumps under any perturbation."""
         room = self.spec.solver.crossing_guard
-        fractions = np.linspace(0.0, 1.0, 24)[None, :]
+        # positions in log frequency between a guard's ends, closer together toward the
+        # crossing, where a dip below -3 dB would come (12 such points cost IPOPT half
+        # the time per iteration of 24 evenly spread ones, measured on specs/t2000.yaml)
+        fractions = (1 - (1 - np.linspace(0.0, 1.0, _GUARD_POINTS)) ** 2)[None, :]
         log_low, log_nyquist = -3 * math.log(10), self.log_nyquist
         frequency = self.model.frequency_map(fractions.shape[1])
 
-        def grid(start, stop):
-            return ca.exp(start + fractions * (stop - start))
+        def grid(far, near):  # log-frequency ends: the points crowd toward ``near``
+            return ca.exp(far + fractions * (near - far))
 
         below = frequency(gains, plant, grid(log_low, log_bandwidth + math.log(0.99)))[output]
         guards.append(0.5 - below.T)
         if room > 0:
             clean_below = frequency(gains, plant, grid(log_low, log_bandwidth + math.log(0.8)))[output]
-            above = frequency(gains, plant, grid(log_bandwidth + math.log(1.25), log_nyquist))[output]
+            above = frequency(gains, plant, grid(log_nyquist, log_bandwidth + math.log(1.25)))[output]
             guards.append(0.5 * (1 + room) - clean_below.T)
             guards.append(above.T - 0.5 * (1 - room))
         bandwidth = ca.exp(log_bandwidth)
