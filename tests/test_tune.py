@@ -112,11 +112,23 @@ def test_known_answer_single_point_matches_brute_force(tmp_path):
     assert result.objective >= best[0] * 0.97  # a brute-force grid cannot beat the optimum by much
 
 
+def test_the_answer_does_not_depend_on_which_process_finishes_first():
+    # tuner.solve: the starts and their restarts are the same runs, with the same
+    # answers, on two processes as on one (where nothing runs concurrently).
+    spec = load_spec(DEFAULT_SPEC)
+    parallel = tune(spec)
+    serial = tune(spec.model_copy(update={"solver": spec.solver.model_copy(update={"workers": 1})}))
+    assert [(r.name, r.objective, r.iterations) for r in parallel.starts] == [
+        (r.name, r.objective, r.iterations) for r in serial.starts
+    ]
+    assert parallel.gains == serial.gains
+    assert any(r.name.startswith("off-bound-") for r in parallel.starts)  # ki1 ends on its bound
+
+
 @pytest.mark.parametrize("speeds", [[6, 18]])
 def test_infeasible_spec_exits_1_with_a_diagnosis(tmp_path, speeds):
-    # 1.2 mm on R = 20 m: met at 6 km/h (the tuned optimum there is ~0.7 mm) but not
-    # at 18 km/h (~2.4 mm, results/t2000). The lateral peak grows about as V^2, so the
-    # highest feasible speed lies between them.
+    # 1.2 mm on R = 20 m: met at 6 km/h (0.92 mm at the grid optimum of results/t2000)
+    # but not at 18 km/h (2.05 mm there), so the highest feasible speed lies between.
     path = _write_spec(
         tmp_path,
         {
