@@ -260,34 +260,48 @@ def _restricted_margin(spec: Spec, problem: TuningProblem, evaluation: Evaluatio
     return min(margins)
 
 
-def _feasible_at(spec: Spec, speed_kmh: float, curve: Curve, start: dict[str, float]) -> dict[str, float] | None:
-    """Gains meeting every spec at one speed and curve (verified), or None if not found."""
+def _feasible_at(
+    spec: Spec, speed_kmh: float, curve: Curve, start: dict[str, float], proofs: list[dict[str, float]]
+) -> dict[str, float] | None:
+    """Gains meeting every spec at one speed and curve (verified), or None if not found:
+    a design of ``proofs`` (found before, elsewhere) when one holds here too, else the
+    NLP from ``start``, whose answer then joins ``proofs``."""
+    for gains in proofs:
+        points = [p for p in evaluate(spec, gains, [speed_kmh]).points if p.radius_m == curve.radius_m]
+        if points and all(point.passed for point in points):
+            return gains
     record, _ = _run_start(spec, _Problems(spec, [speed_kmh], [curve]), "speed-search", start)
-    return record.gains if record.passed else None
+    if not record.passed:
+        return None
+    proofs.append(record.gains)
+    return record.gains
 
 
 def _highest_speeds(
     spec: Spec, start: dict[str, float], progress: Callable[[str], None]
 ) -> dict[float, tuple[float, dict[str, float]] | None]:
     """Per curve, the highest speed (km/h, to 0.25) at which gains were found that meet
-    every spec there, with those gains as the proof; None when none was found."""
+    every spec there, with those gains as the proof; None when none was found. A proof
+    found on one curve is tried on the others first: the NLP from the least-violating
+    gains can miss designs that another curve's search has already found."""
     top = max(spec.operating.speeds_kmh)
     highest: dict[float, tuple[float, dict[str, float]] | None] = {}
+    proofs: list[dict[str, float]] = []
     for curve in spec.track.curves:
         progress(f"searching the highest feasible speed on R = {curve.radius_m:g} m")
-        found = _feasible_at(spec, top, curve, start)
+        found = _feasible_at(spec, top, curve, start, proofs)
         if found is not None:
             highest[curve.radius_m] = (top, found)
             continue
         low = min(spec.operating.speeds_kmh) / 4
-        found = _feasible_at(spec, low, curve, start)
+        found = _feasible_at(spec, low, curve, start, proofs)
         if found is None:
             highest[curve.radius_m] = None
             continue
         high, proof = top, found
         while high - low > 0.25:
             middle = (low + high) / 2
-            found = _feasible_at(spec, middle, curve, proof)
+            found = _feasible_at(spec, middle, curve, proof, proofs)
             if found is not None:
                 low, proof = middle, found
             else:
