@@ -48,8 +48,9 @@ specs:
   # inner / outer bandwidth. The paper's 5 to 10 (section 4) is stated at 6 km/h. With
   # one gain set the outer bandwidth grows with V (eq. 20: 0.95 -> 2.38 rad/s from 6 to
   # 18 km/h, x2.5) while the inner one does not, so a 2:1 window cannot hold over this
-  # 3:1 speed range: `tuner tune` with [5, 10] ends infeasible (least violation 9%).
-  # The lower edge is relaxed to 2.5 for one gain set over the whole grid.
+  # 3:1 speed range: `tuner tune` with [5, 10] ends infeasible (exit 1), though each
+  # speed alone can meet it. The lower edge is relaxed to 2.5 for one gain set over
+  # the whole grid.
   bandwidth_ratio: [2.5, 10]
   overshoot_pct: 20
   max_sensitivity: 1.8

@@ -4,7 +4,7 @@ gains:
   kp2: 0.5748146799
   ki2: 16.12641846
   tau_f_s: 0.8864987714
-spec_sha256: 446ea51f7ae2e2a8330834adbdf1d5708c033a6bde9515e0a60c568705e91e15
+spec_sha256: 13a26e904401bf84f9f9bd9882952d9e1141a56397e1c4afc7ba2dbb891d18c6
 spec_name: t2000
 tool_version: 0.1.0
 structure: F-PII
@@ -13,7 +13,7 @@ solver:
   name: ipopt (casadi)
   status: optimal
   iterations: 205
-  time_s: 1.513
+  time_s: 1.433
   objective: lateral_peak
   objective_value: 2.051022879
   starts:

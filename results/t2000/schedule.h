@@ -1,6 +1,6 @@
 /* schedule.h: gain schedule of the tram active-steering controller, written by `tuner export`.
  * spec: t2000
- * spec_sha256: 446ea51f7ae2e2a8330834adbdf1d5708c033a6bde9515e0a60c568705e91e15
+ * spec_sha256: 13a26e904401bf84f9f9bd9882952d9e1141a56397e1c4afc7ba2dbb891d18c6
  * tuned by tuner 0.1.0, exported by tuner 0.1.0
  * structure: F-PII, topology: series
  * 8 breakpoints (km/h), interpolation: linear, clamped at the ends
