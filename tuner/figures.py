@@ -35,6 +35,7 @@ __all__ = [
     "spec_margins",
     "peak_frequency",
     "spectral_radius",
+    "bandwidths",
     "design_plant",
     "point_figures",
 ]
@@ -175,6 +176,18 @@ def _bandwidth(model: LoopModel, gains, plant, omegas, values, row: int) -> floa
         return float(model.frequency(gains, plant, omega)[row]) - level
 
     return float(brentq(excess, omegas[index - 1], omegas[index], xtol=1e-12, rtol=1e-12))
+
+
+def bandwidths(model: LoopModel, gains: np.ndarray, plant: np.ndarray) -> tuple[float | None, float, float]:
+    """``(inner, outer, spectral_radius)``: the two bandwidths (rad/s; inner None for
+    F-PI) exactly as :func:`speed_figures` reports them, without its other figures."""
+    radius = spectral_radius(model, gains, plant)
+    if radius >= 1:
+        return (math.inf if model.has_inner_loop else None), 0.0, radius
+    omegas = _frequency_grid(model, _FIGURE_FREQUENCY_POINTS)
+    _, _, inner2, outer2 = _frequency_responses(model, gains, plant, omegas)
+    inner = _bandwidth(model, gains, plant, omegas, inner2, 2) if model.has_inner_loop else None
+    return inner, _bandwidth(model, gains, plant, omegas, outer2, 3), radius
 
 
 def speed_figures(spec: Spec, model: LoopModel, gains: np.ndarray, plant: np.ndarray) -> SpeedFigures:

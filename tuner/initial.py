@@ -19,7 +19,7 @@ import math
 import cvxpy as cp
 import numpy as np
 
-from tuner.figures import design_plant, gain_vector, speed_figures
+from tuner.figures import bandwidths, design_plant, gain_vector
 from tuner.loop import loop_model
 from tuner.spec import Discretization, Spec, Structure
 
@@ -125,9 +125,9 @@ def _ratio_miss(spec: Spec, gains: dict[str, float]) -> float:
     vector = gain_vector(model, gains)
     miss, spread = 0.0, 0.0
     for speed in (min(spec.operating.speeds_kmh), max(spec.operating.speeds_kmh)):
-        figures = speed_figures(spec, model, vector, design_plant(spec, speed))
-        ratio = figures.bandwidth_ratio
-        if figures.spectral_radius >= 1 or ratio is None or not math.isfinite(ratio) or ratio <= 0:
+        inner, outer, radius = bandwidths(model, vector, design_plant(spec, speed))
+        ratio = inner / outer if inner is not None and outer > 0 else None
+        if radius >= 1 or ratio is None or not math.isfinite(ratio) or ratio <= 0:
             return math.inf
         value = math.log(ratio)
         miss += max(0.0, low - value, value - high)
