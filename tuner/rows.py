@@ -122,13 +122,13 @@ class GridRows:
                     equalities.append(self._crossing(gains, plant, log_bandwidths[0], 2, guards))
                 equalities.append(self._crossing(gains, plant, log_bandwidths[1 + index], 3, guards))
         self.rows = tuple(rows)
-        # common subexpressions merged: 40 178 -> 23 552 instructions for t2000's rows
-        self.values = ca.Function("frequency_rows", [log_gains], [ca.vertcat(*values)], {"cse": True})
+        # (CasADi's "cse" option merges 40 178 instructions into 23 552 for t2000, but costs
+        # more to build, 0.14 s, than it saves over a whole tuning run: not used)
+        self.values = ca.Function("frequency_rows", [log_gains], [ca.vertcat(*values)])
         self.crossings = ca.Function(
             "bandwidth_crossings",
             [log_gains, log_bandwidths],
             [ca.vertcat(*equalities), ca.vertcat(*(guard.reshape((-1, 1)) for guard in guards))],
-            {"cse": True},
         )
 
     def run_row(self, kind: str, speed_kmh: float, curve: Curve, horizon: int, limit: float) -> ca.Function:
