@@ -176,7 +176,6 @@ class TuningProblem:
             equalities, guards = [crossing_values], [guard_values]
             ratio = [log_bandwidths[0] - log_bandwidths[1:]]
         self._guard_rows = guards
-        self._ratio_rows_present = bool(ratio)
         self._phase_one(log_gains, log_bandwidths, normalised, ratio, equalities, parameters)
         self._phase_two(log_gains, log_bandwidths, value_vector - offsets, normalised, ratio, equalities, parameters)
 
@@ -386,7 +385,7 @@ class TuningProblem:
         if solution.multipliers is None:
             return solution
         lam_x, lam_g = solution.multipliers
-        ratio_count = 2 * max(self.bandwidth_count - 1, 0) if self._ratio_rows_present else 0
+        ratio_count = 2 * max(self.bandwidth_count - 1, 0)  # two rows a speed with a ratio window
         old_rows, old_objective = len(source.rows), len(source.objective_rows)
         position = {row: i for i, row in enumerate(source.rows)}
         objective_position = {source.rows[j]: i for i, j in enumerate(source.objective_rows)}

@@ -5,10 +5,11 @@ phase 1 (least violation) only when IPOPT fails there, re-measuring the smooth
 maxima's offsets with the figures code after each IPOPT run until they settle and the
 figures hold. The rows the NLP carries are those near their limits; a row that comes
 near later is added and the run goes on from the multipliers it had. A start's answer
-counts only as the figures code evaluates it. A verified answer with gains on their
-bounds gets one restart per such gain, moved a decade inside; the best verified
-answer of all is returned. When none meets the specs the least-violating gains are
-returned with the highest speed per curve at which the specs can still be met.
+counts only as the figures code evaluates it. A verified answer better than those of
+the starts before it, with gains on their bounds, gets one restart per such gain,
+moved a decade inside; the best verified answer of all is returned. When none meets
+the specs the least-violating gains are returned with the highest speed per curve at
+which the specs can still be met.
 """
 
 from __future__ import annotations
@@ -392,9 +393,9 @@ def _run_all(spec: Spec, workers: int, progress: Callable[[str], None]) -> list[
 def tune(spec: Spec, progress: Callable[[str], None] | None = None) -> TuneResult:
     """Tune the spec's controller over its grid; the answer is verified by the figures.
 
-    The starts run on ``solver.workers`` processes, with a restart from each distinct
-    answer once per gain it has on a bound (``solver.bound_restarts``). The best
-    verified answer of all is returned.
+    The starts run on ``solver.workers`` processes; a verified answer better than
+    those of the starts before it is restarted from once per gain it has on a bound
+    (``solver.bound_restarts``). The best verified answer of all is returned.
     """
     progress = progress or (lambda message: None)
     clock = time.perf_counter()
