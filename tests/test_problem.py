@@ -12,11 +12,12 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from tuner.figures import design_plant, evaluate, scenario_inputs
+from tuner.figures import design_plant, evaluate_set, scenario_inputs
 from tuner.kernels import compiled_block
 from tuner.loop import loop_model
 from tuner.problem import Solution, TuningProblem
 from tuner.rows import GridRows
+from tuner.scenarios import ScenarioSet
 from tuner.solve import _bound_restarts
 from tuner.spec import load_spec
 from tuner.track import build_scenario
@@ -29,7 +30,8 @@ PAPER = {"kp1": 0.38, "ki1": 0.15873, "kp2": 0.5, "ki2": 7.0, "tau_f_s": 3.0}
 @pytest.fixture(scope="module")
 def t2000():
     spec = load_spec(ROOT / "specs" / "t2000.yaml")
-    return spec, GridRows(spec, list(spec.operating.speeds_kmh))
+    scenarios = ScenarioSet.of_spec(spec)
+    return spec, GridRows(spec, scenarios)
 
 
 def _log(gains: dict[str, float], problem: TuningProblem) -> np.ndarray:
@@ -38,8 +40,8 @@ def _log(gains: dict[str, float], problem: TuningProblem) -> np.ndarray:
 
 def test_shortened_runs_give_the_whole_runs_rows_when_their_peaks_lie_inside(t2000):
     spec, shared = t2000
-    short = TuningProblem(spec, tail_s=2.0, shared=shared)
-    whole = TuningProblem(spec, tail_s=None, shared=shared)
+    short = TuningProblem(spec, shared.scenarios, tail_s=2.0, shared=shared)
+    whole = TuningProblem(spec, shared.scenarios, tail_s=None, shared=shared)
     assert short.rows == whole.rows
     assert sum(h for h, *_ in short._windows) < 0.7 * sum(h for h, *_ in whole._windows)  # the point of it
     for gains in (TUNED, PAPER):
@@ -59,13 +61,13 @@ def test_a_window_that_ends_before_a_peak_is_caught(t2000):
     # The paper's slow gains peak about 0.9 s after the rear wheelset leaves the curve
     # (6 km/h, R = 129 m): a quarter-second tail cuts that peak off.
     spec, shared = t2000
-    problem = TuningProblem(spec, tail_s=0.25, shared=shared)
+    problem = TuningProblem(spec, shared.scenarios, tail_s=0.25, shared=shared)
     assert not problem.windows_hold(_log(PAPER, problem))
 
 
 def test_reverse_mode_row_derivatives_match_central_differences(t2000):
     spec, shared = t2000
-    problem = TuningProblem(spec, tail_s=2.0, shared=shared)
+    problem = TuningProblem(spec, shared.scenarios, tail_s=2.0, shared=shared)
     log_gains = _log(TUNED, problem)
     symbol = ca.MX.sym("log_gains", log_gains.size)
     jacobian = ca.Function("jacobian", [symbol], [ca.jacobian(problem.values(symbol, 1.0), symbol)])
@@ -85,9 +87,9 @@ def test_smooth_time_rows_lie_just_above_the_true_peaks(t2000):
     # A log-sum-exp over the samples exceeds their maximum by at most
     # scale * log(n) / sharpness; the true peak comes from the figures code's whole runs.
     spec, shared = t2000
-    problem = TuningProblem(spec, tail_s=2.0, shared=shared)
+    problem = TuningProblem(spec, shared.scenarios, tail_s=2.0, shared=shared)
     log_gains = _log(TUNED, problem)
-    excess = problem.offsets(log_gains, evaluate(spec, TUNED), 1.0)
+    excess = problem.offsets(log_gains, evaluate_set(spec, shared.scenarios, [TUNED]), 1.0)
     sharpness = spec.solver.sharpness
     for row, horizon, value in zip(problem.rows, problem.horizons, excess, strict=True):
         if horizon is None:
@@ -100,15 +102,17 @@ def test_smooth_time_rows_lie_just_above_the_true_peaks(t2000):
 
 def test_carried_multipliers_follow_their_rows(t2000):
     spec, shared = t2000
-    narrow_rows = frozenset({("lateral_peak", 18.0, 20.0), ("stroke", 18.0, 20.0)})
-    wide_rows = narrow_rows | {("lateral_peak", 12.0, 20.0)}
-    steps = frozenset({18.0})
-    narrow = TuningProblem(spec, run_rows=narrow_rows, step_speeds=steps, tail_s=2.0, shared=shared)
-    wide = TuningProblem(spec, run_rows=wide_rows, step_speeds=steps, tail_s=2.0, shared=shared)
+    # the points of the grid are 6, 12 and 18 km/h, in that order
+    narrow_rows = frozenset({("lateral_peak", 2, 20.0), ("stroke", 2, 20.0)})
+    wide_rows = narrow_rows | {("lateral_peak", 1, 20.0)}
+    steps = frozenset({2})
+    scenarios = shared.scenarios
+    narrow = TuningProblem(spec, scenarios, run_rows=narrow_rows, step_points=steps, tail_s=2.0, shared=shared)
+    wide = TuningProblem(spec, scenarios, run_rows=wide_rows, step_points=steps, tail_s=2.0, shared=shared)
     constraint_count = narrow._expressions["tune_objective"].size1_out(1)
     lam_g = np.arange(1.0, constraint_count + 1.0)
     lam_x = np.full(10, 7.0)
-    solution = Solution({}, np.zeros(10), 0.0, "Solve_Succeeded", True, 1, (lam_x, lam_g))
+    solution = Solution(({},), np.zeros(10), 0.0, "Solve_Succeeded", True, 1, (lam_x, lam_g))
     carried_x, carried_g = wide.carried(solution, narrow).multipliers
     assert carried_g.size == wide._expressions["tune_objective"].size1_out(1)
     np.testing.assert_array_equal(carried_x, lam_x)
@@ -116,7 +120,7 @@ def test_carried_multipliers_follow_their_rows(t2000):
     for i, row in enumerate(wide.rows):
         assert carried_g[i] == old.get(row, 0.0)
     # the objective rows (the lateral peaks) likewise, after the two ratio blocks
-    ratio = 2 * (shared.bandwidth_count - 1)
+    ratio = shared.bandwidth_count  # two rows (upper and lower edge) per point with a ratio
     old_objective = {narrow.rows[j]: lam_g[len(narrow.rows) + ratio + i] for i, j in enumerate(narrow.objective_rows)}
     for i, j in enumerate(wide.objective_rows):
         assert carried_g[len(wide.rows) + ratio + i] == old_objective.get(wide.rows[j], 0.0)
@@ -132,12 +136,16 @@ def test_bound_restarts_move_exactly_the_gains_on_a_bound(t2000):
     spec, _ = t2000
     bounds = spec.gain_bounds()
     gains = dict(TUNED, ki1=bounds["ki1"][0], kp2=bounds["kp2"][1])
-    restarts = dict(_bound_restarts(spec, gains))
+    restarts = dict(_bound_restarts(spec, (gains,)))
     assert set(restarts) == {"off-bound-ki1", "off-bound-kp2"}
-    assert restarts["off-bound-ki1"] == dict(gains, ki1=10 * bounds["ki1"][0])
-    assert restarts["off-bound-kp2"] == dict(gains, kp2=bounds["kp2"][1] / 10)
-    assert _bound_restarts(spec, dict(TUNED, ki1=0.01)) == []  # every gain inside: nothing to restart
-    assert math.isclose(TUNED["tau_f_s"], restarts["off-bound-ki1"]["tau_f_s"])
+    assert restarts["off-bound-ki1"] == (dict(gains, ki1=10 * bounds["ki1"][0]),)
+    assert restarts["off-bound-kp2"] == (dict(gains, kp2=bounds["kp2"][1] / 10),)
+    assert _bound_restarts(spec, (dict(TUNED, ki1=0.01),)) == []  # every gain inside: nothing to restart
+    assert math.isclose(TUNED["tau_f_s"], restarts["off-bound-ki1"][0]["tau_f_s"])
+    # a schedule: the gain moves at the breakpoints where it is on its bound, only there
+    schedule = (dict(TUNED, ki1=bounds["ki1"][0]), dict(TUNED, ki1=0.01))
+    moved = dict(_bound_restarts(spec, schedule))["off-bound-ki1"]
+    assert moved == (dict(TUNED, ki1=10 * bounds["ki1"][0]), dict(TUNED, ki1=0.01))
 
 
 def test_the_compiled_block_computes_what_casadi_computes(t2000, tmp_path, monkeypatch):

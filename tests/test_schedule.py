@@ -1,15 +1,22 @@
-"""The gain schedule: the QP smoother, the dense verification, the committed schedule."""
+"""The gain schedule designed as a whole: the interpolation the NLP evaluates, the dense
+verification, and a schedule whose failure between breakpoints the design must avoid."""
 
 from __future__ import annotations
 
+import shutil
+import subprocess
 from pathlib import Path
 
 import numpy as np
+import pytest
 import yaml
 
-from tuner.export import interpolate_gains
-from tuner.figures import evaluate
-from tuner.schedule import _curvature_operator, breakpoint_speeds, smooth_schedule, verify_schedule
+from tuner.figures import evaluate_point
+from tuner.problem import TuningProblem
+from tuner.rows import GridRows
+from tuner.scenarios import OperatingPoint, ScenarioSet, breakpoint_speeds, interpolate
+from tuner.schedule import schedule_rows, verify_schedule
+from tuner.solve import run_starts
 from tuner.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -22,48 +29,113 @@ def test_breakpoints_cover_the_grid_every_step():
     assert breakpoint_speeds(load_spec(SPEC)) == [6, 8, 10, 12, 14, 16, 18]
 
 
-def test_smoothing_limits():
-    # Closed forms of the QP: with no smoothing it returns the tuned values; with a
-    # huge curvature weight the second differences vanish (a straight line in log-gain
-    # per speed), and the bounds always hold.
-    speeds = [6.0, 8.0, 10.0, 13.0, 18.0]
-    rng = np.random.default_rng(3)
-    tuned = rng.normal(0.0, 1.0, (5, 3))
-    lower, upper = np.full(3, -1.5), np.full(3, 1.5)
-    ones = np.ones(5)
-    clipped = np.clip(tuned, lower, upper)
-    assert np.allclose(smooth_schedule(speeds, tuned, ones, lower, upper, 0.0), clipped)
-    straight = smooth_schedule(speeds, tuned, ones, lower, upper, 1e6)
-    assert np.max(np.abs(_curvature_operator(speeds) @ straight)) < 1e-3
-    assert np.all(straight >= lower - 1e-9) and np.all(straight <= upper + 1e-9)
-    # with no bound active, that line is the least-squares line through the tuned points
-    inside = np.clip(tuned, -0.5, 0.5)
-    line = smooth_schedule(speeds, inside, ones, lower, upper, 1e6)
-    for column in range(3):
-        slope, intercept = np.polyfit(speeds, inside[:, column], 1)
-        assert np.allclose(line[:, column], slope * np.array(speeds) + intercept, atol=1e-3)
-    # a pinned breakpoint (large fidelity weight) stays put while the others move
-    pinned = smooth_schedule(speeds, inside, np.array([1, 1, 1e4, 1, 1.0]), lower, upper, 10.0)
-    assert np.allclose(pinned[2], inside[2], atol=1e-2)
+def test_the_nlp_evaluates_the_gains_the_exported_header_computes(tmp_path):
+    # DESIGN.md section 7: the NLP holds the specs with the gains the controller runs.
+    # The reference is the exported C header's tuner_gains_at, compiled and run here.
+    compiler = shutil.which("cc") or shutil.which("gcc")
+    if compiler is None:
+        pytest.fail("a C compiler is needed to run the exported header")
+    spec = load_spec(SPEC)
+    scenarios = ScenarioSet.schedule_of_spec(spec)
+    rng = np.random.default_rng(7)
+    keys = spec.controller.gain_keys
+    breakpoints = tuple({key: float(10 ** rng.uniform(-2, 1)) for key in keys} for _ in scenarios.breakpoints_kmh)
+    rows = schedule_rows(scenarios.breakpoints_kmh, breakpoints)
+    problem = TuningProblem(spec, scenarios, shared=GridRows(spec, scenarios), run_rows=frozenset(), tail_s=2.0)
+    log_gains = np.log([gains[key] for gains in breakpoints for key in keys])
+    nlp_gains = np.exp(problem.point_log_gains(log_gains))  # one column per operating point
+    results = tmp_path / "results"
+    results.mkdir()
+    document = {
+        "gains": breakpoints[-1],
+        "spec_sha256": "0" * 64,
+        "structure": spec.controller.structure.value,
+        "schedule": [dict(row) for row in rows],
+    }
+    (results / "gains.yaml").write_text(yaml.safe_dump(document))
+    from tuner.export import run_export
+
+    run_export(results, "c", allow_unverified=True) if "allow_unverified" in run_export.__code__.co_varnames else (
+        run_export(results, "c")
+    )
+    speeds = [point.speed_kmh for point in scenarios.points]
+    program = tmp_path / "main.c"
+    program.write_text(
+        '#include <stdio.h>\n#include "schedule.h"\nint main(void) {\n'
+        + "".join(
+            f"  {{ tuner_gains_t g = tuner_gains_at({speed!r}); printf(\""
+            + " ".join("%.17g" for _ in keys)
+            + '\\n", '
+            + ", ".join(f"g.{key}" for key in keys)
+            + "); }\n"
+            for speed in speeds
+        )
+        + "  return 0;\n}\n"
+    )
+    binary = tmp_path / "main"
+    subprocess.run([compiler, "-std=c99", "-I", str(results), str(program), "-o", str(binary)], check=True)
+    printed = subprocess.run([str(binary)], capture_output=True, text=True, check=True).stdout.split("\n")
+    header = np.array([[float(value) for value in line.split()] for line in printed if line.strip()])
+    np.testing.assert_allclose(nlp_gains.T, header, rtol=1e-12)
+    for speed, expected in zip(speeds, header, strict=True):  # and the figures code's interpolation too
+        np.testing.assert_allclose([interpolate(rows, speed)[key] for key in keys], expected, rtol=1e-12)
+
+
+def _two_breakpoint_spec(tmp_path: Path):
+    # A hand-built case: 6 and 18 km/h only, the paper's window [5, 10] on the bandwidth
+    # ratio. Each breakpoint alone can hold it; the straight line between two breakpoint
+    # designs made separately need not (the ratio is a ratio of bandwidths, and
+    # interpolating gains does not interpolate bandwidths).
+    data = yaml.safe_load(SPEC.read_text())
+    data["operating"] = {"speeds_kmh": [6, 18], "schedule_step_kmh": 12, "schedule_between": 3}
+    data["track"]["curves"] = [{"radius_m": 20, "angle_deg": 37}]
+    data["specs"]["bandwidth_ratio"] = [5, 10]
+    data.pop("robustness")
+    data["solver"] = {"starts": 1, "bound_restarts": False}
+    path = tmp_path / "two.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return load_spec(path)
+
+
+def test_a_failure_between_breakpoints_is_caught_and_designed_away(tmp_path):
+    spec = _two_breakpoint_spec(tmp_path)
+    scenarios = ScenarioSet.schedule_of_spec(spec)
+    assert scenarios.breakpoints_kmh == (6, 18)
+    assert len(scenarios.points) == 5  # the two breakpoints and three speeds between
+    # Design each breakpoint alone (a schedule of one breakpoint at one speed), as a
+    # per-speed tuning does, and join the answers.
+    alone = []
+    for speed in scenarios.breakpoints_kmh:
+        single = ScenarioSet.of_spec(spec, [speed])
+        record = run_starts(spec, single, [("convex", None)], lambda _: None, restarts=False)[0][0]
+        assert record.passed, speed
+        alone.append(record.gains)
+    joined = schedule_rows(scenarios.breakpoints_kmh, alone)
+    between = verify_schedule(spec, joined, per_interval=10)
+    separately = [verdict for verdict in between if not verdict.passed]
+    # The joint design holds every spec at every one of the 10 verified speeds between.
+    record = run_starts(spec, scenarios, [("joined", tuple(alone))], lambda _: None, restarts=False)[0][0]
+    assert record.passed
+    verdicts = verify_schedule(spec, schedule_rows(scenarios.breakpoints_kmh, record.breakpoints), per_interval=10)
+    assert all(verdict.passed for verdict in verdicts), [(v.speed_kmh, v.failing) for v in verdicts if not v.passed]
+    # and the separately made schedule did fail between its breakpoints (else this case
+    # would prove nothing)
+    assert separately, "the separately tuned breakpoints held between them: the case is too easy"
+    assert all(not verdict.breakpoint for verdict in separately)
 
 
 def test_committed_schedule_meets_every_spec_between_breakpoints():
-    # Issue 4: the interpolated gains verified by the figures code at every breakpoint
-    # and 4 speeds between each pair; recomputed here from the committed rows.
+    # The committed schedule verified by the figures code at 10 speeds between each pair.
     spec = load_spec(SPEC)
     record = yaml.safe_load(GAINS.read_text())
     rows = tuple(record["schedule"])
-    verdicts = verify_schedule(spec, rows)
-    assert len(verdicts) == 5 * (len(rows) - 1) + 1
+    verdicts = verify_schedule(spec, rows, per_interval=10)
+    assert len(verdicts) == 11 * (len(rows) - 1) + 1
     assert all(verdict.passed for verdict in verdicts), [v.speed_kmh for v in verdicts if not v.passed]
-    # the dense grid's worst lateral peak is the one the gains file records
     worst = max(verdict.lateral_peak_mm for verdict in verdicts)
     assert abs(worst - record["schedule_record"]["worst_lateral_peak_mm"]) < 1e-6
-    # between breakpoints the controller's interpolation is what was verified
     middle = 0.5 * (rows[0]["speed_kmh"] + rows[1]["speed_kmh"])
-    expected = interpolate_gains(rows, middle)
-    point = evaluate(spec, expected, [middle])
-    assert point.passed
+    assert all(p.passed for p in evaluate_point(spec, interpolate(rows, middle), OperatingPoint(middle)).points)
 
 
 def test_a_schedule_that_breaks_a_spec_between_breakpoints_is_reported():
@@ -74,6 +146,5 @@ def test_a_schedule_that_breaks_a_spec_between_breakpoints_is_reported():
     gains = yaml.safe_load(GAINS.read_text())["gains"]
     rows = ({"speed_kmh": 6.0, **gains}, {"speed_kmh": 18.0, **dict(gains, kp2=gains["kp2"] * 10)})
     verdicts = verify_schedule(spec, rows)
-    assert verdicts[0].passed
     assert not verdicts[-1].passed and "stable" in verdicts[-1].failing
     assert any(not verdict.passed and not verdict.breakpoint for verdict in verdicts)

@@ -11,12 +11,14 @@ discrete loop).
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
 from tuner.loop import LoopModel, loop_model, plant_vector
+from tuner.scenarios import OperatingPoint, ScenarioSet, interpolate, model_plant
 from tuner.spec import Curve, Spec
 from tuner.track import STEP_BLOCK, Scenario, build_scenario, kmh_to_m_s
 
@@ -38,6 +40,8 @@ __all__ = [
     "bandwidths",
     "design_plant",
     "point_figures",
+    "evaluate_point",
+    "evaluate_set",
 ]
 
 FIGURE_KEYS = (
@@ -380,6 +384,34 @@ def design_plant(spec: Spec, speed_kmh: float) -> np.ndarray:
     return plant_vector(
         spec.actuator.time_constant_s, spec.vehicle.sensor_offset_m, spec.vehicle.lever_m, kmh_to_m_s(speed_kmh)
     )
+
+
+def evaluate_point(
+    spec: Spec, gains: dict[str, float], point: OperatingPoint, curves: list[Curve] | None = None
+) -> Evaluation:
+    """The figures of ``gains`` at one operating point (scheduled speed, plant model) on
+    every curve (or ``curves``): the run at the true speed, the plant scaled, the
+    controller's feed-forward model nominal; points are labelled with the scheduled speed."""
+    model = loop_model(spec.controller)
+    vector = gain_vector(model, gains)
+    plant = model_plant(spec, point.speed_kmh, point.model)
+    at_speed = speed_figures(spec, model, vector, plant)
+    points = []
+    for curve in curves or spec.track.curves:
+        scenario = build_scenario(spec, point.true_speed_kmh, curve)
+        figures = point_figures(spec, model, vector, plant, scenario, at_speed)
+        points.append(replace(figures, speed_kmh=point.speed_kmh))
+    return Evaluation(tuple(points))
+
+
+def evaluate_set(spec: Spec, scenarios: ScenarioSet, breakpoints: Sequence[dict[str, float]]) -> list[Evaluation]:
+    """The figures at every operating point of ``scenarios`` (one evaluation each), with
+    the gains the controller runs there: ``breakpoints`` interpolated at its speed."""
+    rows = [{"speed_kmh": speed, **gains} for speed, gains in zip(scenarios.breakpoints_kmh, breakpoints, strict=True)]
+    return [
+        evaluate_point(spec, interpolate(rows, point.speed_kmh), point, list(scenarios.curves))
+        for point in scenarios.points
+    ]
 
 
 def evaluate(spec: Spec, gains: dict[str, float], speeds_kmh: list[float] | None = None) -> Evaluation:

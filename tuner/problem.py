@@ -1,5 +1,12 @@
 """The tuning problem: one CasADi NLP over the log-gains, solved by IPOPT.
 
+The variables are the log-gains at every breakpoint of the scenario set
+(:mod:`tuner.scenarios`; one gain set is a schedule of one breakpoint). At each
+operating point the rows see the gains the controller will run there: those the
+exported table's linear interpolation gives at the point's scheduled speed. So a
+schedule's specs hold between its breakpoints by construction, at the points the
+set holds there, and the same program holds them under perturbed plant models.
+
 Every spec becomes rows of the form ``value - offset <= limit`` at the grid points
 (or speeds) where it applies, with ``value`` a smooth maximum (log-sum-exp) of the
 figure's samples: over the run for the lateral peak, stroke and stroke rate, over
@@ -27,15 +34,17 @@ no peak comes later.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
-from tuner.figures import Evaluation, design_plant, scenario_inputs
+from tuner.figures import Evaluation, scenario_inputs
 from tuner.loop import loop_model
 from tuner.rows import GridRows, Row, row_truth
-from tuner.spec import Curve, Objective, Spec
+from tuner.scenarios import ScenarioSet, model_plant
+from tuner.spec import Objective, Spec
 from tuner.track import STEP_BLOCK, build_scenario
 
 __all__ = ["Solution", "TuningProblem"]
@@ -47,9 +56,9 @@ _CROSSING_WEIGHT = 10.0  # phase 1: weight of the bandwidth-crossing violation a
 
 @dataclass(frozen=True)
 class Solution:
-    """What one IPOPT run returned."""
+    """What one IPOPT run returned: the gains of each breakpoint, the variables."""
 
-    gains: dict[str, float]
+    breakpoints: tuple[dict[str, float], ...]
     variables: np.ndarray
     auxiliary: float
     status: str
@@ -65,38 +74,39 @@ def _last_change(beta: np.ndarray) -> int:
 
 
 class TuningProblem:
-    """The NLP of one spec over a set of speeds and curves, built once."""
+    """The NLP of one spec over a scenario set, built once."""
 
     def __init__(
         self,
         spec: Spec,
-        speeds_kmh: list[float] | None = None,
-        curves: list[Curve] | None = None,
+        scenarios: ScenarioSet,
         objective: Objective | None = None,
         *,
-        run_rows: frozenset[tuple[str, float, float]] | None = None,
-        step_speeds: frozenset[float] | None = None,
+        run_rows: frozenset[tuple[str, int, float]] | None = None,
+        step_points: frozenset[int] | None = None,
         tail_s: float | None = None,
         shared: GridRows | None = None,
     ):
         self.spec = spec
+        self.scenarios = scenarios
         self.run_rows = run_rows
-        self.step_speeds = step_speeds
+        self.step_points = step_points
         self.tail_s = tail_s
-        self._windows: list[tuple[int, np.ndarray, np.ndarray, bool]] = []
-        self.speeds_kmh = list(speeds_kmh or spec.operating.speeds_kmh)
-        self.curves = list(curves or spec.track.curves)
+        self._windows: list[tuple[int, int, np.ndarray, bool]] = []
+        self.curves = list(scenarios.curves)
         self.objective = spec.objective if objective is None else objective
         self.model = loop_model(spec.controller)
         self.gain_keys = self.model.gain_keys
-        self.shared = shared if shared is not None else GridRows(spec, self.speeds_kmh)
-        if self.shared.speeds_kmh != self.speeds_kmh:
-            raise ValueError("shared rows built for other speeds")
+        self.breakpoint_count = len(scenarios.breakpoints_kmh)
+        self.variable_count = len(self.gain_keys) * self.breakpoint_count
+        self.shared = shared if shared is not None else GridRows(spec, scenarios)
+        if self.shared.scenarios != scenarios:
+            raise ValueError("shared rows built for another scenario set")
         self.log_nyquist = self.shared.log_nyquist
         self.bandwidth_count = self.shared.bandwidth_count
         bounds = spec.gain_bounds()
-        self.log_lower = np.log([bounds[key][0] for key in self.gain_keys])
-        self.log_upper = np.log([bounds[key][1] for key in self.gain_keys])
+        self.log_lower = np.tile(np.log([bounds[key][0] for key in self.gain_keys]), self.breakpoint_count)
+        self.log_upper = np.tile(np.log([bounds[key][1] for key in self.gain_keys]), self.breakpoint_count)
         self._expressions: dict[str, ca.Function] = {}
         self._solvers: dict[str, ca.Function] = {}
         self._warm_solver: ca.Function | None = None
@@ -117,9 +127,47 @@ class TuningProblem:
             return min(lateral, scale)
         return lateral
 
+    def point_log_gains(self, log_gains):
+        """The log-gains at every operating point (a column each) from the breakpoints'
+        (``n x B`` in one vector): the controller's interpolation of the gains."""
+        count = len(self.gain_keys)
+        columns = []
+        for point in self.scenarios.points:
+            lower, upper, fraction = self.scenarios.weights(point.speed_kmh)
+            below = log_gains[lower * count : (lower + 1) * count]
+            if fraction == 0.0:
+                columns.append(below)
+            else:
+                above = log_gains[upper * count : (upper + 1) * count]
+                gains = np.exp(below) if isinstance(below, np.ndarray) else ca.exp(below)
+                higher = np.exp(above) if isinstance(above, np.ndarray) else ca.exp(above)
+                mixed = gains + fraction * (higher - gains)
+                columns.append(np.log(mixed) if isinstance(mixed, np.ndarray) else ca.log(mixed))
+        if isinstance(log_gains, np.ndarray):
+            return np.stack(columns, axis=1)
+        return ca.horzcat(*columns)
+
+    def roughness(self, log_gains):
+        """The schedule's roughness: the squared second differences of each log-gain over
+        the breakpoints, scaled to the mean spacing (0 with fewer than three)."""
+        speeds = list(self.scenarios.breakpoints_kmh)
+        if len(speeds) < 3:
+            return 0
+        count = len(self.gain_keys)
+        spacing = np.diff(speeds)
+        mean = float(np.mean(spacing))
+        total = 0
+        for row in range(len(speeds) - 2):
+            left, right = spacing[row], spacing[row + 1]
+            weights = np.array([1 / left, -1 / left - 1 / right, 1 / right]) * mean
+            second = sum(weights[j] * log_gains[(row + j) * count : (row + j + 1) * count] for j in range(3))
+            total = total + ca.sumsqr(second)
+        return total
+
     def _build(self) -> None:
         spec, model, shared = self.spec, self.model, self.shared
-        log_gains = ca.MX.sym("log_gains", len(self.gain_keys))
+        log_gains = ca.MX.sym("log_gains", self.variable_count)
+        columns = self.point_log_gains(log_gains)
         # the lateral rows' smoothing scale is a parameter, so one build serves both phases
         smoothing = ca.MX.sym("smoothing")
         rows: list[Row] = []
@@ -133,35 +181,38 @@ class TuningProblem:
             "stroke": spec.actuator.stroke_limit_mm,
             "stroke_rate": spec.actuator.stroke_rate_limit_mm_s,
         }
-        for speed in self.speeds_kmh:
-            plant = design_plant(spec, speed)
+        for index, point in enumerate(self.scenarios.points):
+            point_gains = columns[:, index]
             for curve in self.curves:
                 kinds = [
                     kind
                     for kind, limit in limits.items()
-                    if limit is not None and (self.run_rows is None or (kind, speed, curve.radius_m) in self.run_rows)
+                    if limit is not None
+                    and shared.holds(kind, point.model)
+                    and (self.run_rows is None or (kind, index, curve.radius_m) in self.run_rows)
                 ]
                 if not kinds:
                     continue
-                scenario = build_scenario(spec, speed, curve)
+                scenario = build_scenario(spec, point.true_speed_kmh, curve)
                 inputs = scenario_inputs(scenario)
                 horizon = self._horizon(scenario.steps, _last_change(scenario.beta_rad))
-                self._windows.append((horizon, plant, inputs, False))
+                self._windows.append((horizon, index, inputs, False))
                 for kind in kinds:
-                    rows.append(Row(kind, speed, curve.radius_m, limits[kind]))
+                    rows.append(Row(kind, index, point.speed_kmh, curve.radius_m, limits[kind]))
                     horizons.append(horizon)
-                    run = shared.run_row(kind, speed, curve, horizon, limits[kind])
-                    values.append(run(log_gains, smoothing))
-            if spec.specs.overshoot_pct is not None and (self.step_speeds is None or speed in self.step_speeds):
+                    run = shared.run_row(kind, index, curve, horizon, limits[kind])
+                    values.append(run(point_gains, smoothing))
+            overshoot = spec.specs.overshoot_pct is not None and shared.holds("overshoot", point.model)
+            if overshoot and (self.step_points is None or index in self.step_points):
                 horizon = self._horizon(step_periods, 0)
-                self._windows.append((horizon, plant, step_inputs, True))
-                rows.append(Row("overshoot", speed, None, 1 + spec.specs.overshoot_pct / 100))
+                self._windows.append((horizon, index, step_inputs, True))
+                rows.append(Row("overshoot", index, point.speed_kmh, None, 1 + spec.specs.overshoot_pct / 100))
                 horizons.append(horizon)
-                values.append(shared.step_row(speed, horizon)(log_gains))
+                values.append(shared.step_row(index, horizon)(point_gains))
         log_bandwidths = ca.MX.sym("log_bandwidths", shared.bandwidth_count)
         if shared.rows:
             rows.extend(shared.rows)
-            values.append(shared.values(log_gains))
+            values.append(shared.values(columns))
         self.rows = tuple(rows)
         self.horizons = tuple(horizons + [None] * len(shared.rows))
         self.limits = np.array([row.limit for row in rows])
@@ -172,12 +223,15 @@ class TuningProblem:
         normalised = (value_vector - offsets) / self.limits - 1
         ratio, equalities, guards = [], [], []
         if shared.bandwidth_count:
-            crossing_values, guard_values = shared.crossings(log_gains, log_bandwidths)
+            crossing_values, guard_values = shared.crossings(columns, log_bandwidths)
             equalities, guards = [crossing_values], [guard_values]
-            ratio = [log_bandwidths[0] - log_bandwidths[1:]]
+            ratio = [log_bandwidths[0::2] - log_bandwidths[1::2]]
         self._guard_rows = guards
+        penalty = spec.operating.schedule_smoothing * self.roughness(log_gains)
         self._phase_one(log_gains, log_bandwidths, normalised, ratio, equalities, parameters)
-        self._phase_two(log_gains, log_bandwidths, value_vector - offsets, normalised, ratio, equalities, parameters)
+        self._phase_two(
+            log_gains, log_bandwidths, value_vector - offsets, normalised, ratio, equalities, parameters, penalty
+        )
 
     def _horizon(self, periods: int, last_change: int) -> int:
         """Periods the NLP simulates of a run of ``periods`` whose input last changes at
@@ -196,11 +250,13 @@ class TuningProblem:
         window reaches :data:`_WINDOW_HOLDS` of its peak inside; a step response while
         its overshoot after the window stays below that share of the overshoot inside.
         """
-        gains = np.exp(np.asarray(log_gains, float))
-        for horizon, plant, inputs, is_step in self._windows:
+        columns = np.exp(self.point_log_gains(np.asarray(log_gains, float)))
+        for horizon, index, inputs, is_step in self._windows:
             if horizon >= inputs.shape[1]:
                 continue
-            outputs = np.array(self.model.simulator(inputs.shape[1])(gains, plant, inputs))
+            point = self.scenarios.points[index]
+            plant = model_plant(self.spec, point.speed_kmh, point.model)
+            outputs = np.array(self.model.simulator(inputs.shape[1])(columns[:, index], plant, inputs))
             if not np.all(np.isfinite(outputs)):
                 return False
             if is_step:
@@ -260,7 +316,7 @@ class TuningProblem:
             "tune_feasibility", log_gains, log_bandwidths, auxiliary, objective, constraints, parameters, 0
         )
 
-    def _phase_two(self, log_gains, log_bandwidths, excess, normalised, ratio, equalities, parameters) -> None:
+    def _phase_two(self, log_gains, log_bandwidths, excess, normalised, ratio, equalities, parameters, penalty):
         epigraph = ca.MX.sym("objective")
         objective_rows = [index for index, row in enumerate(self.rows) if row.spec == self.objective.value]
         self.objective_rows = objective_rows
@@ -278,7 +334,7 @@ class TuningProblem:
             log_gains,
             log_bandwidths,
             epigraph,
-            epigraph,
+            epigraph + penalty,
             constraints,
             parameters,
             sum(equality.shape[0] for equality in equalities),
@@ -301,20 +357,32 @@ class TuningProblem:
         return self._solvers[name]
 
     # -- solving ----------------------------------------------------------------
-    def start_vector(self, gains: dict[str, float], evaluation: Evaluation | None, auxiliary: float) -> np.ndarray:
-        """Variables for a start: the gains' logarithms and (when needed) their bandwidths."""
-        log_gains = np.clip(np.log([gains[key] for key in self.gain_keys]), self.log_lower, self.log_upper)
+    def start_vector(
+        self, breakpoints: Sequence[dict[str, float]], evaluations: Sequence[Evaluation] | None, auxiliary: float
+    ) -> np.ndarray:
+        """Variables for a start: the breakpoints' log-gains (one gain set is repeated at
+        every breakpoint) and, with a ratio window, each point's two bandwidths."""
+        if len(breakpoints) == 1:
+            breakpoints = list(breakpoints) * self.breakpoint_count
+        log_gains = np.log([gains[key] for gains in breakpoints for key in self.gain_keys])
+        log_gains = np.clip(log_gains, self.log_lower, self.log_upper)
         bandwidths = []
-        if self.bandwidth_count:
-            by_speed = {p.speed_kmh: p for p in evaluation.points} if evaluation else {}
-            first = by_speed.get(self.speeds_kmh[0])
-            inner = first.inner_bandwidth_rad_s if first and first.inner_bandwidth_rad_s else 5.0
-            bandwidths.append(math.log(min(max(inner, 1e-3), math.exp(self.log_nyquist))))
-            for speed in self.speeds_kmh:
-                point = by_speed.get(speed)
-                outer = point.outer_bandwidth_rad_s if point and point.outer_bandwidth_rad_s else 1.0
-                bandwidths.append(math.log(min(max(outer, 1e-3), math.exp(self.log_nyquist))))
+        for index in self.shared.ratio_points:
+            figures = evaluations[index].points[0] if evaluations else None
+            inner = figures.inner_bandwidth_rad_s if figures and figures.inner_bandwidth_rad_s else 5.0
+            outer = figures.outer_bandwidth_rad_s if figures and figures.outer_bandwidth_rad_s else 1.0
+            for value in (inner, outer):
+                bandwidths.append(math.log(min(max(value, 1e-3), math.exp(self.log_nyquist))))
         return np.concatenate([log_gains, bandwidths, [auxiliary]])
+
+    def breakpoint_gains(self, log_gains: np.ndarray) -> tuple[dict[str, float], ...]:
+        """The gains of each breakpoint from the log-gains vector."""
+        count = len(self.gain_keys)
+        values = np.exp(np.asarray(log_gains, float)[: self.variable_count]).tolist()
+        return tuple(
+            dict(zip(self.gain_keys, values[b * count : (b + 1) * count], strict=True))
+            for b in range(self.breakpoint_count)
+        )
 
     def _bounds(self, auxiliary_lower: float) -> tuple[np.ndarray, np.ndarray]:
         lower = np.concatenate([self.log_lower, np.full(self.bandwidth_count, -3 * math.log(10)), [auxiliary_lower]])
@@ -347,7 +415,7 @@ class TuningProblem:
         solver = self._solver(name)
         lower, upper = self._bounds(-0.5 if phase == 1 else 0.0)
         start = np.clip(start, lower, upper)
-        count = len(self.gain_keys)
+        count = self.variable_count
         smoothing = self.smoothing(scale)
         values = np.array(self.values(start[:count], smoothing)).ravel() - offsets
         if phase == 2:
@@ -366,9 +434,8 @@ class TuningProblem:
         if phase == 1:
             variables = variables[:-1]  # back to [log-gains, log-bandwidths, slack]
         variables[:count] = np.clip(variables[:count], self.log_lower, self.log_upper)
-        gains = dict(zip(self.gain_keys, np.exp(variables[:count]).tolist(), strict=True))
         return Solution(
-            gains=gains,
+            breakpoints=self.breakpoint_gains(variables[:count]),
             variables=variables,
             auxiliary=float(variables[-1]),
             status=str(stats.get("return_status", "unknown")),
@@ -385,7 +452,7 @@ class TuningProblem:
         if solution.multipliers is None:
             return solution
         lam_x, lam_g = solution.multipliers
-        ratio_count = 2 * max(self.bandwidth_count - 1, 0)  # two rows a speed with a ratio window
+        ratio_count = self.bandwidth_count  # two rows a point with a ratio window, as its bandwidths
         old_rows, old_objective = len(source.rows), len(source.objective_rows)
         position = {row: i for i, row in enumerate(source.rows)}
         objective_position = {source.rows[j]: i for i, j in enumerate(source.objective_rows)}
@@ -399,9 +466,9 @@ class TuningProblem:
         multipliers = np.concatenate([spec_rows, lam_g[old_rows:after_rows], objective, shared])
         return Solution(**{**solution.__dict__, "multipliers": (lam_x, multipliers)})
 
-    def offsets(self, log_gains: np.ndarray, evaluation: Evaluation, scale: float | None) -> np.ndarray:
+    def offsets(self, log_gains: np.ndarray, evaluations: Sequence[Evaluation], scale: float | None) -> np.ndarray:
         """Excess of each smooth maximum (lateral rows at :meth:`smoothing` of ``scale``)
         over the true figure, at ``log_gains``."""
         smooth = np.array(self.values(log_gains, self.smoothing(scale))).ravel()
-        truth = np.array([row_truth(row, evaluation) for row in self.rows])
+        truth = np.array([row_truth(row, evaluations) for row in self.rows])
         return np.where(np.isfinite(truth), smooth - truth, 0.0)

@@ -1,24 +1,26 @@
 """The rows of the tuning problem that do not depend on which rows a program carries.
 
-A row is one spec at one speed (and curve) with its limit. :class:`GridRows` holds,
-for one spec and grid of speeds, the frequency-domain rows (Ms and the noise gain as
+A row is one spec at one operating point (and curve) with its limit. :class:`GridRows`
+holds, for one spec and scenario set (:mod:`tuner.scenarios`), the frequency-domain rows (Ms and the noise gain as
 smooth maxima over a frequency grid, the bandwidth crossings with their guards) and
 the function of every time-domain row (a figure of one run, or a step response's
 peak), each built once with its derivatives and shared by every program of
-:mod:`tuner.problem` over that grid.
+:mod:`tuner.problem` over that set.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
-from tuner.figures import Evaluation, design_plant, scenario_inputs
+from tuner.figures import Evaluation, scenario_inputs
 from tuner.kernels import nlp_simulator
 from tuner.loop import loop_model
+from tuner.scenarios import PlantModel, ScenarioSet, gated_specs, model_plant
 from tuner.spec import Curve, Spec
 from tuner.track import build_scenario
 
@@ -34,7 +36,9 @@ _GUARD_POINTS = 12  # frequencies on each side-guard of a bandwidth crossing
 
 @dataclass(frozen=True)
 class Row:
-    """One constraint row: a spec at a speed (and curve); ``limit`` in the row's units.
+    """One constraint row: a spec at an operating point (and curve); ``limit`` in the
+    row's units. ``point`` indexes the scenario set's points; ``speed_kmh`` is its
+    scheduled speed.
 
     Units: ``lateral_peak`` mm, ``stroke`` mm, ``stroke_rate`` mm/s, ``overshoot`` the
     step response's peak (1 = no overshoot), ``max_sensitivity`` and ``noise_gain``
@@ -42,15 +46,17 @@ class Row:
     """
 
     spec: str
+    point: int
     speed_kmh: float
     radius_m: float | None
     limit: float
 
 
-def row_truth(row: Row, evaluation: Evaluation) -> float:
-    """The true value of ``row`` (its units) from the figures code's evaluation."""
-    for point in evaluation.points:
-        if point.speed_kmh != row.speed_kmh or (row.radius_m is not None and point.radius_m != row.radius_m):
+def row_truth(row: Row, evaluations: Sequence[Evaluation]) -> float:
+    """The true value of ``row`` (its units) from the figures code's evaluation of each
+    operating point."""
+    for point in evaluations[row.point].points:
+        if row.radius_m is not None and point.radius_m != row.radius_m:
             continue
         if row.spec == "lateral_peak":
             return point.lateral_peak_mm
@@ -76,51 +82,61 @@ def smooth_max(values: ca.MX, scale: float, sharpness: float) -> ca.MX:
 
 
 class GridRows:
-    """What every program over one spec and grid of speeds shares, built once with its
+    """What every program over one scenario set shares, built once with its
     derivatives: the frequency-domain rows and the functions of the time-domain rows.
 
     The frequency-domain rows (Ms and the noise gain as smooth maxima over a frequency
-    grid, the bandwidth crossings with their guards) are one SX graph: its derivatives
-    cost about a fifth of those of the mapped MX call (measured). Each time-domain row
-    (a figure of one run, or a step response's peak) is a function of its own, whose
-    Jacobian comes from one reverse sweep: a third to a half of forward sweeps over all
-    the gains (measured), and built once however many programs use the row.
+    grid, the bandwidth crossings with their guards) are one SX graph of the log-gains
+    at every operating point (a column each): its derivatives cost about a fifth of
+    those of the mapped MX call (measured). Each time-domain row (a figure of one run,
+    or a step response's peak) is a function of its own, whose Jacobian comes from one
+    reverse sweep: a third to a half of forward sweeps over all the gains (measured),
+    and built once however many programs use the row.
+
+    Under a perturbed plant model only the spec's ``robustness.gated_specs`` get rows;
+    the bandwidth ratio, with two bandwidth variables per point, is a row only where
+    it applies.
     """
 
-    def __init__(self, spec: Spec, speeds_kmh: list[float]):
+    def __init__(self, spec: Spec, scenarios: ScenarioSet):
         self._run_rows: dict[tuple, ca.Function] = {}
         self.spec = spec
-        self.speeds_kmh = list(speeds_kmh)
+        self.scenarios = scenarios
         self.model = model = loop_model(spec.controller)
         sharpness = spec.solver.sharpness
         nyquist = math.pi / spec.controller.sample_time_s
         self.log_nyquist = math.log(nyquist)
         ratio_window = spec.specs.bandwidth_ratio
-        self.bandwidth_count = (1 + len(self.speeds_kmh)) if ratio_window is not None else 0
-        log_gains = ca.SX.sym("log_gains", len(model.gain_keys))
+        count = len(scenarios.points)
+        self.ratio_points = tuple(
+            index for index, point in enumerate(scenarios.points) if ratio_window is not None and self.holds(
+                "bandwidth_ratio", point.model)
+        )
+        self.bandwidth_count = 2 * len(self.ratio_points)
+        log_gains = ca.SX.sym("log_gains", len(model.gain_keys), count)
         log_bandwidths = ca.SX.sym("log_bandwidths", self.bandwidth_count)
-        gains = ca.exp(log_gains)
         omegas = np.logspace(-3, math.log10(nyquist), spec.solver.frequency_points)[None, :]
         frequency = model.frequency_map(omegas.shape[1])
         rows: list[Row] = []
         values: list[ca.SX] = []
         equalities: list[ca.SX] = []
         guards: list[ca.SX] = []
-        for index, speed in enumerate(self.speeds_kmh):
-            plant = design_plant(spec, speed)
+        for index, point in enumerate(scenarios.points):
+            gains = ca.exp(log_gains[:, index])
+            plant = model_plant(spec, point.speed_kmh, point.model)
             sensitivity2, noise2, _, _ = frequency(gains, plant, omegas)
-            if spec.specs.max_sensitivity is not None:
+            if spec.specs.max_sensitivity is not None and self.holds("max_sensitivity", point.model):
                 limit = spec.specs.max_sensitivity**2
-                rows.append(Row("max_sensitivity", speed, None, limit))
+                rows.append(Row("max_sensitivity", index, point.speed_kmh, None, limit))
                 values.append(smooth_max(sensitivity2, limit, sharpness))
-            if spec.specs.max_noise_gain is not None:
+            if spec.specs.max_noise_gain is not None and self.holds("noise_gain", point.model):
                 limit = spec.specs.max_noise_gain**2
-                rows.append(Row("noise_gain", speed, None, limit))
+                rows.append(Row("noise_gain", index, point.speed_kmh, None, limit))
                 values.append(smooth_max(noise2, limit, sharpness))
-            if ratio_window is not None:
-                if index == 0:
-                    equalities.append(self._crossing(gains, plant, log_bandwidths[0], 2, guards))
-                equalities.append(self._crossing(gains, plant, log_bandwidths[1 + index], 3, guards))
+            if index in self.ratio_points:
+                slot = 2 * self.ratio_points.index(index)
+                equalities.append(self._crossing(gains, plant, log_bandwidths[slot], 2, guards))
+                equalities.append(self._crossing(gains, plant, log_bandwidths[slot + 1], 3, guards))
         self.rows = tuple(rows)
         # (CasADi's "cse" option merges 40 178 instructions into 23 552 for t2000, but costs
         # more to build, 0.14 s, than it saves over a whole tuning run: not used)
@@ -131,31 +147,39 @@ class GridRows:
             [ca.vertcat(*equalities), ca.vertcat(*(guard.reshape((-1, 1)) for guard in guards))],
         )
 
-    def run_row(self, kind: str, speed_kmh: float, curve: Curve, horizon: int, limit: float) -> ca.Function:
+    def holds(self, name: str, model: PlantModel) -> bool:
+        """Whether spec ``name`` is held under plant ``model``."""
+        gated = gated_specs(self.spec, model)
+        return gated is None or name in gated
+
+    def run_row(self, kind: str, index: int, curve: Curve, horizon: int, limit: float) -> ca.Function:
         """``(log_gains, smoothing) -> value``: the smooth maximum of ``|kind|`` over the
-        first ``horizon`` periods of the run at ``speed_kmh`` on ``curve``, at scale
-        ``smoothing`` for the lateral peak and ``limit`` otherwise."""
-        key = ("run", kind, speed_kmh, curve.radius_m, horizon, limit)
+        first ``horizon`` periods of the run at operating point ``index`` on ``curve``, at
+        scale ``smoothing`` for the lateral peak and ``limit`` otherwise."""
+        point = self.scenarios.points[index]
+        key = ("run", kind, point, curve.radius_m, horizon, limit)
         if key not in self._run_rows:
             model, sharpness = self.model, self.spec.solver.sharpness
             log_gains, smoothing = ca.MX.sym("log_gains", len(model.gain_keys)), ca.MX.sym("smoothing")
-            inputs = scenario_inputs(build_scenario(self.spec, speed_kmh, curve))[:, :horizon]
-            plant = design_plant(self.spec, speed_kmh)
+            inputs = scenario_inputs(build_scenario(self.spec, point.true_speed_kmh, curve))[:, :horizon]
+            plant = model_plant(self.spec, point.speed_kmh, point.model)
             output = nlp_simulator(model, horizon)(ca.exp(log_gains), plant, inputs)[RUN_ROWS.index(kind), :] * 1e3
             scale = smoothing if kind == "lateral_peak" else limit
             value = smooth_max(ca.horzcat(output, -output), scale, sharpness)
             self._run_rows[key] = ca.Function("run_row", [log_gains, smoothing], [value], _REVERSE_JACOBIAN)
         return self._run_rows[key]
 
-    def step_row(self, speed_kmh: float, horizon: int) -> ca.Function:
+    def step_row(self, index: int, horizon: int) -> ca.Function:
         """``(log_gains) -> value``: the smooth maximum of the unit step response over its
-        first ``horizon`` periods at ``speed_kmh``."""
-        key = ("step", speed_kmh, horizon)
+        first ``horizon`` periods at operating point ``index``."""
+        point = self.scenarios.points[index]
+        key = ("step", point, horizon)
         if key not in self._run_rows:
             model = self.model
             log_gains = ca.MX.sym("log_gains", len(model.gain_keys))
             inputs = np.vstack([np.ones(horizon), np.zeros(horizon), np.zeros(horizon)])
-            step = nlp_simulator(model, horizon)(ca.exp(log_gains), design_plant(self.spec, speed_kmh), inputs)[0, :]
+            plant = model_plant(self.spec, point.speed_kmh, point.model)
+            step = nlp_simulator(model, horizon)(ca.exp(log_gains), plant, inputs)[0, :]
             value = smooth_max(step, 1.0, self.spec.solver.sharpness)
             self._run_rows[key] = ca.Function("step_row", [log_gains], [value], _REVERSE_JACOBIAN)
         return self._run_rows[key]

@@ -1,5 +1,9 @@
 """Solving: several starts, restarts off the bounds, verification by the figures.
 
+Everything here works on a scenario set (:mod:`tuner.scenarios`): one gain set over
+the grid, or a schedule's breakpoints with the speeds between them, under one or
+several plant models. A start is a set of breakpoint gains (one set is repeated).
+
 Each start runs phase 2 (the objective, every spec a constraint) and falls back on
 phase 1 (least violation) only when IPOPT fails there, re-measuring the smooth
 maxima's offsets with the figures code after each IPOPT run until they settle and the
@@ -17,7 +21,7 @@ from __future__ import annotations
 import math
 import multiprocessing
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -25,14 +29,35 @@ from enum import StrEnum
 
 import numpy as np
 
-from tuner.figures import Evaluation, design_plant, evaluate, gain_vector, spec_margins, spectral_radius
+from tuner.figures import (
+    Evaluation,
+    design_plant,
+    evaluate,
+    evaluate_set,
+    gain_vector,
+    spec_margins,
+    spectral_radius,
+)
 from tuner.initial import convex_initial_design
 from tuner.loop import loop_model
 from tuner.problem import TuningProblem
 from tuner.rows import GridRows
+from tuner.scenarios import ScenarioSet, gated_specs
 from tuner.spec import Curve, Objective, Spec
 
-__all__ = ["Status", "StartRecord", "TuneResult", "tune", "objective_value", "solve_at"]
+__all__ = [
+    "Outcome",
+    "Status",
+    "StartRecord",
+    "TuneResult",
+    "ipopt_outcome",
+    "objective_value",
+    "spec_starts",
+    "run_starts",
+    "best_record",
+    "highest_speeds",
+    "speed_alone",
+]
 
 _ROUNDS = 6
 _SETTLED = 1e-4
@@ -41,11 +66,48 @@ _SPREAD_DECADES = 1.5  # random starts: log-uniform this many decades either sid
 _TAIL_S = 2.0  # the NLP simulates each run to this long after its input last changes (whole runs if that fails)
 
 
-class Status(StrEnum):
-    """How a tuning run ended."""
+class Outcome(StrEnum):
+    """How the solver's run ended, whatever the figures say of its answer."""
 
-    OPTIMAL = "optimal"
+    CONVERGED = "converged"
+    ITERATION_LIMIT = "iteration_limit"
     INFEASIBLE = "infeasible"
+    FAILED = "failed"
+
+
+_IPOPT_OUTCOMES = {
+    "Solve_Succeeded": Outcome.CONVERGED,
+    "Solved_To_Acceptable_Level": Outcome.CONVERGED,
+    "Feasible_Point_Found": Outcome.CONVERGED,
+    "Maximum_Iterations_Exceeded": Outcome.ITERATION_LIMIT,
+    "Maximum_CpuTime_Exceeded": Outcome.ITERATION_LIMIT,
+    "Maximum_WallTime_Exceeded": Outcome.ITERATION_LIMIT,
+    "Infeasible_Problem_Detected": Outcome.INFEASIBLE,
+    "Restoration_Failed": Outcome.INFEASIBLE,
+    "Search_Direction_Becomes_Too_Small": Outcome.INFEASIBLE,
+}
+
+
+def ipopt_outcome(return_status: str) -> Outcome:
+    """IPOPT's ``return_status`` mapped onto :class:`Outcome` (anything else: failed)."""
+    return _IPOPT_OUTCOMES.get(return_status, Outcome.FAILED)
+
+
+@dataclass(frozen=True)
+class Status:
+    """The run's verdict: the solver's outcome, and whether the figures code verified
+    that the answer meets every spec (``met``)."""
+
+    outcome: Outcome
+    verified: bool
+
+    @property
+    def met(self) -> bool:
+        return self.verified
+
+    @property
+    def value(self) -> str:
+        return f"{self.outcome.value}, {'verified' if self.verified else 'not verified'}"
 
 
 @dataclass(frozen=True)
@@ -53,17 +115,28 @@ class StartRecord:
     """One start: where it began, what it reached, and the IPOPT effort."""
 
     name: str
-    gains: dict[str, float]
+    breakpoints: tuple[dict[str, float], ...]
     objective: float
     violation: float
     passed: bool
     iterations: int
     ipopt_status: str
 
+    @property
+    def gains(self) -> dict[str, float]:
+        """The gains of the last breakpoint (the only one of a single gain set)."""
+        return self.breakpoints[-1]
+
 
 @dataclass(frozen=True)
 class TuneResult:
-    """The tuned gains with their verified figures and the run's provenance."""
+    """The tuned gains with their verified figures and the run's provenance.
+
+    ``gains`` is the gain set of a single-set design, or the schedule's gains at its
+    highest breakpoint; ``schedule`` holds the breakpoint rows when there is one.
+    ``evaluation`` is the figures at the grid's points with the gains the controller
+    runs there (nominal plant).
+    """
 
     gains: dict[str, float]
     evaluation: Evaluation
@@ -74,26 +147,45 @@ class TuneResult:
     solve_time_s: float
     starts: tuple[StartRecord, ...]
     highest_speeds_kmh: dict[float, tuple[float, dict[str, float]] | None] = field(default_factory=dict)
+    schedule: object | None = None  # tuner.schedule.Schedule
+    robustness: object | None = None  # tuner.robust.BoxRecord
+    warnings: tuple[str, ...] = ()
 
 
-def objective_value(spec: Spec, evaluation: Evaluation, objective: Objective | None = None) -> float:
-    """The objective as the figures code measures it: a worst case over the grid."""
+def objective_value(
+    spec: Spec,
+    evaluations: Sequence[Evaluation] | Evaluation,
+    objective: Objective | None = None,
+    scenarios: ScenarioSet | None = None,
+) -> float:
+    """The objective as the figures code measures it: a worst case over the nominal
+    points (every evaluation given when ``scenarios`` is None)."""
     objective = spec.objective if objective is None else objective
     key = {
         Objective.LATERAL_PEAK: "lateral_peak_mm",
         Objective.MAX_SENSITIVITY: "max_sensitivity",
         Objective.NOISE_GAIN: "noise_gain",
     }[objective]
-    return max(getattr(point, key) for point in evaluation.points)
+    if isinstance(evaluations, Evaluation):
+        evaluations = [evaluations]
+    chosen = [
+        evaluation
+        for index, evaluation in enumerate(evaluations)
+        if scenarios is None or scenarios.points[index].model.nominal
+    ]
+    return max(getattr(point, key) for evaluation in chosen for point in evaluation.points)
 
 
-def _starts(spec: Spec) -> list[tuple[str, dict[str, float] | None]]:
+Breakpoints = tuple[dict[str, float], ...]
+
+
+def spec_starts(spec: Spec) -> list[tuple[str, Breakpoints | None]]:
     """The starts: the convex design (``None``: computed where the start runs, so it
     overlaps the other starts), the spec's gains, then random draws around the convex
-    design up to ``solver.starts``."""
-    starts: list[tuple[str, dict[str, float] | None]] = [("convex", None)]
+    design up to ``solver.starts``; each a single gain set."""
+    starts: list[tuple[str, Breakpoints | None]] = [("convex", None)]
     if spec.controller.gains is not None:
-        starts.append(("spec", dict(spec.controller.gains)))
+        starts.append(("spec", (dict(spec.controller.gains),)))
     if len(starts) >= spec.solver.starts:
         return starts[: spec.solver.starts]
     bounds = spec.gain_bounds()
@@ -110,51 +202,64 @@ def _starts(spec: Spec) -> list[tuple[str, dict[str, float] | None]]:
             gains[key] = float(np.clip(value * 10.0 ** rng.uniform(-_SPREAD_DECADES, _SPREAD_DECADES), low, high))
         vector = gain_vector(model, gains)
         if all(spectral_radius(model, vector, plant) < 1 for plant in plants):  # an unstable start is wasted
-            starts.append((f"random-{len(starts) - 1}", gains))
+            starts.append((f"random-{len(starts) - 1}", (gains,)))
     return starts
 
 
+def _holds(spec: Spec, name: str, model) -> bool:
+    gated = gated_specs(spec, model)
+    return gated is None or name in gated
+
+
 def _screened(
-    spec: Spec, objective: Objective, evaluation: Evaluation, radii: set[float]
+    spec: Spec, objective: Objective, evaluations: Sequence[Evaluation], scenarios: ScenarioSet
 ) -> tuple[frozenset, frozenset]:
-    """The rows of the track runs and the speeds of the step responses the NLP needs:
-    each figure past :data:`_SCREEN` of its limit (the lateral peak, for the lateral
-    objective, also past that share of the worst one), the worst lateral peak always.
-    The rest are verified, not optimised."""
-    points = [point for point in evaluation.points if point.radius_m in radii]
+    """The rows of the track runs ``(kind, point, radius)`` and the points of the step
+    responses the NLP needs: each figure past :data:`_SCREEN` of its limit (the lateral
+    peak, for the lateral objective, also past that share of the worst nominal one),
+    the worst lateral peak always. The rest are verified, not optimised."""
+    radii = {curve.radius_m for curve in scenarios.curves}
     lateral_limit = spec.specs.lateral_peak_mm
     if objective is not Objective.LATERAL_PEAK and spec.specs.lateral_target_mm is not None:
         lateral_limit = spec.specs.lateral_target_mm
-    worst = max(point.lateral_peak_mm for point in points)
+    indexed = [
+        (index, figures)
+        for index, evaluation in enumerate(evaluations)
+        for figures in evaluation.points
+        if figures.radius_m in radii
+    ]
+    nominal = [(i, f) for i, f in indexed if scenarios.points[i].model.nominal]
+    worst = max(figures.lateral_peak_mm for _, figures in nominal)
     limits = (
         ("stroke", spec.actuator.stroke_limit_mm, "stroke_peak_mm"),
         ("stroke_rate", spec.actuator.stroke_rate_limit_mm_s, "stroke_rate_peak_mm_s"),
     )
     rows, steps = set(), set()
-    for point in points:
-        lateral = point.lateral_peak_mm
+    for index, figures in indexed:
+        model = scenarios.points[index].model
+        lateral = figures.lateral_peak_mm
         near = lateral >= _SCREEN * lateral_limit or not math.isfinite(lateral)
-        near |= objective is Objective.LATERAL_PEAK and lateral >= _SCREEN * worst
-        if near:
-            rows.add(("lateral_peak", point.speed_kmh, point.radius_m))
+        near |= objective is Objective.LATERAL_PEAK and model.nominal and lateral >= _SCREEN * worst
+        if near and _holds(spec, "lateral_peak", model):
+            rows.add(("lateral_peak", index, figures.radius_m))
         for kind, limit, key in limits:
-            value = getattr(point, key)
-            if limit is not None and not value < _SCREEN * limit:
-                rows.add((kind, point.speed_kmh, point.radius_m))
+            value = getattr(figures, key)
+            if limit is not None and not value < _SCREEN * limit and _holds(spec, kind, model):
+                rows.add((kind, index, figures.radius_m))
         overshoot = spec.specs.overshoot_pct
-        if overshoot is not None and not point.overshoot_pct < _SCREEN * overshoot:
-            steps.add(point.speed_kmh)
-    top = max(points, key=lambda point: point.lateral_peak_mm)
-    rows.add(("lateral_peak", top.speed_kmh, top.radius_m))
+        if overshoot is not None and not figures.overshoot_pct < _SCREEN * overshoot and _holds(spec, "overshoot", model):
+            steps.add(index)
+    top_index, top = max(nominal, key=lambda pair: pair[1].lateral_peak_mm)
+    rows.add(("lateral_peak", top_index, top.radius_m))
     return frozenset(rows), frozenset(steps)
 
 
 class _Problems:
-    """The NLPs of one grid, built once per set of screened rows and run length, all
-    over one :class:`GridRows`."""
+    """The NLPs of one scenario set, built once per set of screened rows and run
+    length, all over one :class:`GridRows`."""
 
-    def __init__(self, spec: Spec, speeds_kmh: list[float], curves: list[Curve]):
-        self.spec, self.speeds_kmh, self.curves = spec, speeds_kmh, curves
+    def __init__(self, spec: Spec, scenarios: ScenarioSet):
+        self.spec, self.scenarios = spec, scenarios
         self._built: dict[tuple, TuningProblem] = {}
         self._shared: GridRows | None = None
 
@@ -162,72 +267,72 @@ class _Problems:
         key = (run_rows, steps, tail_s)
         if key not in self._built:
             if self._shared is None:
-                self._shared = GridRows(self.spec, self.speeds_kmh)
+                self._shared = GridRows(self.spec, self.scenarios)
             self._built[key] = TuningProblem(
-                self.spec,
-                self.speeds_kmh,
-                self.curves,
-                run_rows=run_rows,
-                step_speeds=steps,
-                tail_s=tail_s,
-                shared=self._shared,
+                self.spec, self.scenarios, run_rows=run_rows, step_points=steps, tail_s=tail_s, shared=self._shared
             )
         return self._built[key]
 
 
-def _smoothing_scale(spec: Spec, evaluation: Evaluation) -> float | None:
+def _smoothing_scale(spec: Spec, evaluations: Sequence[Evaluation], scenarios: ScenarioSet) -> float | None:
     """Scale of the objective's smooth maximum: a quarter of the worst lateral peak,
     rounded up to a power of two, so the smoothing stays sharp relative to the value
     being minimised (the minimax optimum sits where peaks tie; blunt smoothing misses it
     by about 1%, measured on specs/t2000.yaml)."""
     if spec.objective is not Objective.LATERAL_PEAK:
         return None
-    worst = max(point.lateral_peak_mm for point in evaluation.points)
+    worst = objective_value(spec, evaluations, Objective.LATERAL_PEAK, scenarios)
     if not math.isfinite(worst) or worst <= 0:
         return None
     return min(spec.specs.lateral_peak_mm, 2.0 ** math.ceil(math.log2(worst / 4)))
 
 
 def _run_start(
-    spec: Spec, problems: _Problems, name: str, gains: dict[str, float] | None
-) -> tuple[StartRecord, Evaluation]:
-    """One start (``gains``, or the convex design when None) through the two phases."""
-    gains = convex_initial_design(spec) if gains is None else gains
-    speeds = problems.speeds_kmh
-    evaluation = evaluate(spec, gains, speeds)
-    radii = {curve.radius_m for curve in problems.curves}
-    run_rows, steps = _screened(spec, spec.objective, evaluation, radii)
+    spec: Spec, problems: _Problems, name: str, breakpoints: Breakpoints | None
+) -> tuple[StartRecord, list[Evaluation]]:
+    """One start (``breakpoints``, or the convex design when None) through the two phases."""
+    scenarios = problems.scenarios
+    breakpoints = (convex_initial_design(spec),) if breakpoints is None else tuple(breakpoints)
+    if len(breakpoints) == 1:
+        breakpoints = breakpoints * len(scenarios.breakpoints_kmh)
+    evaluations = evaluate_set(spec, scenarios, breakpoints)
+    run_rows, steps = _screened(spec, spec.objective, evaluations, scenarios)
     tail = _TAIL_S
     problem = problems.get(run_rows, steps, tail)
-    count = len(problem.gain_keys)
-    variables = initial = problem.start_vector(gains, evaluation, 0.0)
+    count = problem.variable_count
+    variables = initial = problem.start_vector(breakpoints, evaluations, 0.0)
     # Every start goes to the objective first: IPOPT reaches the feasible set from
     # where the start is, so the optimum found is the one of the start's own basin.
     # Phase 1 (least violation) runs only when that fails; minimising the violation
     # first would push every start to the most robust design and its basin.
     phase, fallen_back = 2, False
-    scale = _smoothing_scale(spec, evaluation)
-    offsets = problem.offsets(variables[:count], evaluation, scale)
+    scale = _smoothing_scale(spec, evaluations, scenarios)
+    offsets = problem.offsets(variables[:count], evaluations, scale)
     iterations, status, warm = 0, "not run", None
-    best: tuple[float, dict[str, float], Evaluation] | None = None
+    best: tuple[float, Breakpoints, list[Evaluation]] | None = None
+    least: tuple[float, Breakpoints, list[Evaluation]] = (
+        -_restricted_margin(spec, problem, evaluations), breakpoints, evaluations
+    )
     for _ in range(3 * _ROUNDS):
         solution = problem.solve(phase, variables, offsets, scale, warm)
         iterations += solution.iterations
         status = solution.status
-        candidate = evaluate(spec, solution.gains, speeds)
+        candidate = evaluate_set(spec, scenarios, solution.breakpoints)
         new_offsets = problem.offsets(solution.variables[:count], candidate, scale)
         settled = np.max(np.abs(new_offsets - offsets) / problem.limits) < _SETTLED
         variables, offsets, warm = solution.variables, new_offsets, solution if phase == 2 else None
         margin = _restricted_margin(spec, problem, candidate)
-        value = objective_value(spec, candidate, problem.objective)
+        value = objective_value(spec, candidate, problem.objective, scenarios)
         if margin >= 0 and (best is None or value < best[0]):
-            best = (value, solution.gains, candidate)
+            best = (value, solution.breakpoints, candidate)
+        if -margin < least[0]:
+            least = (-margin, solution.breakpoints, candidate)
         if phase == 2 and margin < 0 and not solution.success and not fallen_back:
             phase, scale, fallen_back, warm, variables = 1, None, True, None, initial
-            offsets = problem.offsets(variables[:count], evaluation, scale)
+            offsets = problem.offsets(variables[:count], evaluations, scale)
             continue
-        more_rows, more_steps = _screened(spec, spec.objective, candidate, radii)
-        new_scale = _smoothing_scale(spec, candidate) if (phase == 2 or margin >= 0) else None
+        more_rows, more_steps = _screened(spec, spec.objective, candidate, scenarios)
+        new_scale = _smoothing_scale(spec, candidate, scenarios) if (phase == 2 or margin >= 0) else None
         widened = not (more_rows <= run_rows and more_steps <= steps)
         if tail is not None and not problem.windows_hold(solution.variables[:count]):
             tail, widened = None, True  # a peak moved past the shortened runs: simulate them whole
@@ -245,19 +350,32 @@ def _run_start(
         if settled and margin >= 0:
             break  # settled offsets can still leave a hair's breadth violation: one more round then
     if best is None:
-        return StartRecord(name, solution.gains, value, -margin, False, iterations, status), candidate
+        violation, answer, verified = least  # never worse than the start itself
+        value = objective_value(spec, verified, problem.objective, scenarios)
+        return StartRecord(name, answer, value, violation, False, iterations, status), verified
     value, tuned, verified = best
     margin = _restricted_margin(spec, problem, verified)
     return StartRecord(name, tuned, value, -margin, True, iterations, status), verified
 
 
-def _restricted_margin(spec: Spec, problem: TuningProblem, evaluation: Evaluation) -> float:
-    radii = {curve.radius_m for curve in problem.curves}
-    points = [p for p in evaluation.points if p.radius_m in radii]
-    margins = [min(spec_margins(spec, p).values()) for p in points]
-    if problem.objective is not Objective.LATERAL_PEAK and spec.specs.lateral_target_mm is not None:
-        target = spec.specs.lateral_target_mm
-        margins += [(target - p.lateral_peak_mm) / target for p in points]
+def _restricted_margin(spec: Spec, problem: TuningProblem, evaluations: Sequence[Evaluation]) -> float:
+    """The smallest relative margin of every spec held at every point of the problem's
+    scenario set (under a perturbed model only the gated specs)."""
+    scenarios = problem.scenarios
+    radii = {curve.radius_m for curve in scenarios.curves}
+    margins = []
+    for index, evaluation in enumerate(evaluations):
+        model = scenarios.points[index].model
+        for figures in evaluation.points:
+            if figures.radius_m not in radii:
+                continue
+            if not figures.checks["stable"]:
+                margins.append(-math.inf)
+            margins += [m for name, m in spec_margins(spec, figures).items() if _holds(spec, name, model)]
+            if problem.objective is not Objective.LATERAL_PEAK and spec.specs.lateral_target_mm is not None:
+                if model.nominal:
+                    target = spec.specs.lateral_target_mm
+                    margins.append((target - figures.lateral_peak_mm) / target)
     return min(margins)
 
 
@@ -271,14 +389,15 @@ def _feasible_at(
         points = [p for p in evaluate(spec, gains, [speed_kmh]).points if p.radius_m == curve.radius_m]
         if points and all(point.passed for point in points):
             return gains
-    record, _ = _run_start(spec, _Problems(spec, [speed_kmh], [curve]), "speed-search", start)
+    scenarios = ScenarioSet.of_spec(spec, [speed_kmh], [curve])
+    record, _ = _run_start(spec, _Problems(spec, scenarios), "speed-search", (start,))
     if not record.passed:
         return None
     proofs.append(record.gains)
     return record.gains
 
 
-def _highest_speeds(
+def highest_speeds(
     spec: Spec, start: dict[str, float], progress: Callable[[str], None]
 ) -> dict[float, tuple[float, dict[str, float]] | None]:
     """Per curve, the highest speed (km/h, to 0.25) at which gains were found that meet
@@ -311,44 +430,68 @@ def _highest_speeds(
     return highest
 
 
-def solve_at(
-    spec: Spec, speeds_kmh: list[float], start: dict[str, float], name: str = "start"
-) -> tuple[StartRecord, Evaluation]:
-    """One start of the NLP restricted to ``speeds_kmh`` (every curve), verified."""
-    return _run_start(spec, _Problems(spec, list(speeds_kmh), list(spec.track.curves)), name, start)
+def speed_alone(
+    spec: Spec, speed_kmh: float, starts: Sequence[dict[str, float]]
+) -> tuple[bool, dict[str, float], float]:
+    """Whether one speed alone (every curve) can meet every spec: ``(feasible, gains,
+    violation)``, the proving gains or the least-violating ones found from ``starts``
+    (never worse than the best start itself)."""
+    scenarios = ScenarioSet.of_spec(spec, [speed_kmh])
+    problems = _Problems(spec, scenarios)
+    best: tuple[bool, dict[str, float], float] | None = None
+    for index, gains in enumerate(starts):
+        record, _ = _run_start(spec, problems, f"speed-{index}", (gains,))
+        if record.passed:
+            return True, record.gains, record.violation
+        if best is None or record.violation < best[2]:
+            best = (False, record.gains, record.violation)
+    return best
 
 
-_PROCESS_PROBLEMS: dict[str, _Problems] = {}  # a worker's NLPs, by the spec's content
+_PROCESS_PROBLEMS: dict[str, _Problems] = {}  # a worker's NLPs, by the spec's and the set's content
 _BOUND_STEP_DECADES = 1.0  # a bound restart moves the gain this far inside its bounds
 _ON_BOUND = 1e-6  # relative distance (in log) from a bound at which a gain counts as on it
 
 
-def _start_in_process(spec: Spec, start: tuple[str, dict[str, float] | None]) -> tuple[StartRecord, Evaluation]:
-    """One start in a worker process, reusing that process's NLPs across its starts."""
-    key = spec.model_dump_json()  # each task unpickles its own copy of the spec: key by content
+def _problems_of(spec: Spec, scenarios: ScenarioSet) -> _Problems:
+    """This process's NLPs of a spec and scenario set (each task unpickles its own copy
+    of both: keyed by content)."""
+    key = spec.model_dump_json() + repr(scenarios)
     if key not in _PROCESS_PROBLEMS:
-        _PROCESS_PROBLEMS[key] = _Problems(spec, list(spec.operating.speeds_kmh), list(spec.track.curves))
-    return _run_start(spec, _PROCESS_PROBLEMS[key], *start)
+        _PROCESS_PROBLEMS[key] = _Problems(spec, scenarios)
+    return _PROCESS_PROBLEMS[key]
 
 
-def _bound_restarts(spec: Spec, gains: dict[str, float]) -> list[tuple[str, dict[str, float]]]:
-    """One start per gain of ``gains`` on a bound: ``gains`` with that one moved
-    :data:`_BOUND_STEP_DECADES` inside, the others kept."""
+def _start_in_process(
+    spec: Spec, scenarios: ScenarioSet, start: tuple[str, Breakpoints | None]
+) -> tuple[StartRecord, list[Evaluation]]:
+    """One start in a worker process, reusing that process's NLPs across its starts."""
+    return _run_start(spec, _problems_of(spec, scenarios), *start)
+
+
+def _bound_restarts(spec: Spec, breakpoints: Breakpoints) -> list[tuple[str, Breakpoints]]:
+    """One start per gain on a bound at some breakpoint: ``breakpoints`` with that gain
+    moved :data:`_BOUND_STEP_DECADES` inside wherever it is on the bound, the rest kept."""
     restarts = []
     for key, (low, high) in spec.gain_bounds().items():
-        value = gains[key]
         span = math.log(high / low)
-        if math.log(value / low) <= _ON_BOUND * span:
-            moved = min(low * 10**_BOUND_STEP_DECADES, high)
-        elif math.log(high / value) <= _ON_BOUND * span:
-            moved = max(high / 10**_BOUND_STEP_DECADES, low)
-        else:
-            continue
-        restarts.append((f"off-bound-{key}", {**gains, key: moved}))
+        moved_any, moved = False, []
+        for gains in breakpoints:
+            value = gains[key]
+            if math.log(value / low) <= _ON_BOUND * span:
+                moved.append({**gains, key: min(low * 10**_BOUND_STEP_DECADES, high)})
+                moved_any = True
+            elif math.log(high / value) <= _ON_BOUND * span:
+                moved.append({**gains, key: max(high / 10**_BOUND_STEP_DECADES, low)})
+                moved_any = True
+            else:
+                moved.append(dict(gains))
+        if moved_any:
+            restarts.append((f"off-bound-{key}", tuple(moved)))
     return restarts
 
 
-def _best(records: list[StartRecord]) -> int:
+def best_record(records: Sequence[StartRecord]) -> int:
     """Index of the best verified record, or of the least violating when none passed."""
     passed = [i for i, record in enumerate(records) if record.passed]
     if passed:
@@ -359,75 +502,54 @@ def _best(records: list[StartRecord]) -> int:
 _SAME_OBJECTIVE = 1e-4  # an answer must beat the best so far by this much to be restarted from
 
 
-def _run_all(spec: Spec, workers: int, progress: Callable[[str], None]) -> list[tuple[StartRecord, Evaluation]]:
+def run_starts(
+    spec: Spec,
+    scenarios: ScenarioSet,
+    starts: Sequence[tuple[str, Breakpoints | None]],
+    progress: Callable[[str], None],
+    *,
+    restarts: bool = True,
+) -> list[tuple[StartRecord, list[Evaluation]]]:
     """Every start, then the bound restarts (``solver.bound_restarts``) of each verified
     answer better than those of the starts before it. A start's restarts are queued as
     soon as it and the starts before it are done, so they overlap the starts still
     running; the set of runs, and so the answer, does not depend on which process
     finishes first."""
-    starts = _starts(spec)
-    progress(f"convex design and {len(starts)} starts on {workers} process{'es' if workers > 1 else ''}: IPOPT")
-    with _pool(spec, workers) as submit:
+    workers = min(spec.solver.workers, max(len(starts), len(spec.gain_bounds())))
+    plural = "es" if workers > 1 else ""
+    progress(f"{len(starts)} starts over {len(scenarios.points)} operating points on {workers} process{plural}")
+    with _pool(spec, scenarios, workers) as submit:
         first_round = [submit(start) for start in starts]
-        restarts: list[Future] = []
+        queued_restarts: list[Future] = []
         pending, examined, best = set(first_round), 0, math.inf
         while pending:
             _, pending = wait(pending, return_when=FIRST_COMPLETED)
             while examined < len(first_round) and first_round[examined].done():
                 record, _ = first_round[examined].result()
                 examined += 1
-                if not (spec.solver.bound_restarts and record.passed):
+                if not (restarts and spec.solver.bound_restarts and record.passed):
                     continue
                 if record.objective >= best * (1 - _SAME_OBJECTIVE):
                     continue  # no better than an answer already restarted from
                 best = record.objective
-                more = _bound_restarts(spec, record.gains)
+                more = _bound_restarts(spec, record.breakpoints)
                 if more:
-                    progress(f"{len(more)} restarts off the bounds of the {record.name} answer: IPOPT")
+                    progress(f"{len(more)} restarts off the bounds of the {record.name} answer")
                 queued = [submit(start) for start in more]
-                restarts += queued
+                queued_restarts += queued
                 pending |= set(queued)
-        return [future.result() for future in first_round + restarts]
-
-
-def tune(spec: Spec, progress: Callable[[str], None] | None = None) -> TuneResult:
-    """Tune the spec's controller over its grid; the answer is verified by the figures.
-
-    The starts run on ``solver.workers`` processes; a verified answer better than
-    those of the starts before it is restarted from once per gain it has on a bound
-    (``solver.bound_restarts``). The best verified answer of all is returned.
-    """
-    progress = progress or (lambda message: None)
-    clock = time.perf_counter()
-    workers = min(spec.solver.workers, max(spec.solver.starts, len(spec.gain_bounds())))
-    outcomes = _run_all(spec, workers, progress)
-    records = [record for record, _ in outcomes]
-    best = _best(records)
-    status = Status.OPTIMAL if records[best].passed else Status.INFEASIBLE
-    chosen = records[best]
-    highest = {} if chosen.passed else _highest_speeds(spec, chosen.gains, progress)
-    return TuneResult(
-        gains=chosen.gains,
-        evaluation=outcomes[best][1],
-        status=status,
-        objective=chosen.objective,
-        violation=chosen.violation,
-        iterations=sum(r.iterations for r in records),
-        solve_time_s=time.perf_counter() - clock,
-        starts=tuple(records),
-        highest_speeds_kmh=highest,
-    )
+        return [future.result() for future in first_round + queued_restarts]
 
 
 @contextmanager
-def _pool(spec: Spec, workers: int):
+def _pool(spec: Spec, scenarios: ScenarioSet, workers: int):
     """``submit(start) -> Future`` of the start's outcome: on a pool of ``workers``
     forked processes kept for the whole run (each keeps its NLPs from start to start),
     or at once in this process when ``workers`` is 1."""
     if workers <= 1:
-        problems = _Problems(spec, list(spec.operating.speeds_kmh), list(spec.track.curves))
+        problems = _problems_of(spec, scenarios)
 
-        def run_here(start: tuple[str, dict[str, float] | None]) -> Future:
+        def run_here(start: tuple[str, Breakpoints | None]) -> Future:
             future: Future = Future()
             future.set_result(_run_start(spec, problems, *start))
             return future
@@ -436,4 +558,4 @@ def _pool(spec: Spec, workers: int):
         return
     # fork: the children inherit the loaded libraries; each builds its own NLPs
     with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
-        yield lambda start: pool.submit(_start_in_process, spec, start)
+        yield lambda start: pool.submit(_start_in_process, spec, scenarios, start)

@@ -170,7 +170,13 @@ class Operating(_Frozen):
 
     speeds_kmh: Annotated[list[Positive], Field(min_length=1)]
     schedule_step_kmh: Positive | None = None
-    schedule_smoothing: NonNegative = 1.0  # weight of the schedule's curvature against fidelity
+    # weight of the squared second differences of the breakpoints' log-gains in the
+    # schedule NLP's objective (the objective is the worst lateral peak over its limit)
+    schedule_smoothing: NonNegative = 1e-3
+    # speeds inside each interval between breakpoints where the NLP holds every spec
+    schedule_between: Annotated[int, Field(ge=0, le=20, strict=True)] = 4
+    # speeds inside each interval where the figures code verifies the tuned schedule
+    schedule_verify: Annotated[int, Field(ge=10, le=100, strict=True)] = 10
 
     @field_validator("speeds_kmh")
     @classmethod
@@ -225,17 +231,41 @@ GatedSpec = Literal[
 ]
 
 
-class Robustness(_Frozen):
-    """Perturbations the independent check applies on top of the design model."""
+Interval = tuple[Positive, Positive]
 
-    tau_scale: Annotated[list[Positive], Field(min_length=1)] = [0.7, 1.3]
-    speed_scale: Annotated[list[Positive], Field(min_length=1)] = [0.9, 1.1]
+
+class Robustness(_Frozen):
+    """The uncertainty box of the plant, [min, max] scales of its nominal values, and
+    how the tuner and the independent check treat it (DESIGN.md section 7)."""
+
+    tau_scale: Interval = (0.7, 1.3)  # actuator time constant (fitted, not in the paper)
+    speed_scale: Interval = (0.9, 1.1)  # true speed over the scheduled one
+    lever_scale: Interval = (1.0, 1.0)  # plant lever L (vehicle tolerance)
+    sensor_offset_scale: Interval = (1.0, 1.0)  # plant sensor offset D (vehicle tolerance)
+    # worst_case: the gated specs are held over the whole box by the tuner; nominal:
+    # tuned on the nominal plant only, the box is checked
+    tune: Literal["worst_case", "nominal"] = "worst_case"
+    samples: Annotated[int, Field(ge=0, le=5000, strict=True)] = 200  # Monte Carlo samples of `tuner check`
     sensor_noise_mm: NonNegative = 0.0
     noise_seed: int = 1
-    # Under a perturbed plant the specs that keep the flange off the rail decide the
-    # verdict; the design-model specs (Ms, noise gain, bandwidth ratio, overshoot) are
-    # reported with their margins. Any spec name may be listed to gate it as well.
-    gated_specs: tuple[GatedSpec, ...] = ("stable", "lateral_peak", "stroke", "stroke_rate")
+    # The specs that must hold over the whole box. Ms is the robust-stability margin;
+    # the bandwidth ratio and the overshoot are design-model specs, nominal only unless
+    # listed here.
+    gated_specs: tuple[GatedSpec, ...] = (
+        "stable",
+        "lateral_peak",
+        "stroke",
+        "stroke_rate",
+        "max_sensitivity",
+        "noise_gain",
+    )
+
+    @field_validator("tau_scale", "speed_scale", "lever_scale", "sensor_offset_scale")
+    @classmethod
+    def _interval(cls, interval: tuple[float, float]) -> tuple[float, float]:
+        if interval[0] > interval[1]:
+            raise ValueError(f"expected [min, max] with min <= max, got {list(interval)}")
+        return interval
 
 
 class Spec(_Frozen):

@@ -10,9 +10,10 @@ from rich.table import Table
 
 from tuner import __version__
 from tuner.report import evaluation_json, format_figure, print_evaluation, wide_console
-from tuner.schedule import Schedule, build_schedule
+from tuner.design import diagnose, tune
+from tuner.schedule import Schedule
 from tuner.sensitivity import sensitivity_table
-from tuner.solve import Status, TuneResult, tune
+from tuner.solve import TuneResult
 from tuner.spec import Spec, load_spec, spec_sha256
 from tuner.writers import stage_directory
 from tuner.writers.gains import diagnosis_markdown, gains_yaml, schedule_verification_csv
@@ -25,10 +26,12 @@ def _summary(console: Console, spec: Spec, result: TuneResult) -> None:
     gains = ", ".join(f"{key} = {value:.6g}" for key, value in result.gains.items())
     console.print(
         f"{result.status.value}: {spec.objective.value} = {format_figure(result.objective)} "
-        f"in {result.solve_time_s:.2f} s, {result.iterations} IPOPT iterations over {len(result.starts)} starts"
+        f"in {result.solve_time_s:.2f} s, {result.iterations} IPOPT iterations over {len(result.starts)} runs"
     )
-    console.print(f"gains: {gains}")
-    if result.status is Status.INFEASIBLE:
+    console.print(f"gains{' at the highest grid speed' if result.schedule is not None else ''}: {gains}")
+    if result.robustness is not None:
+        console.print(result.robustness.summary())
+    if not result.status.met:
         for radius, found in result.highest_speeds_kmh.items():
             text = "none found" if found is None else f"{found[0]:g} km/h"
             console.print(f"highest speed meeting every spec on R = {radius:g} m: {text}")
@@ -43,20 +46,25 @@ def print_schedule(console: Console, schedule: Schedule) -> None:
         table.add_column(key, justify="right")
     table.add_column("note")
     for row in schedule.rows:
-        speed = row["speed_kmh"]
-        note = "added" if speed in schedule.added_kmh else ("grid gains" if speed in schedule.anchored_kmh else "")
-        table.add_row(format_figure(speed), *(f"{row[key]:.5g}" for key in keys), note)
+        note = "added" if row["speed_kmh"] in schedule.added_kmh else ""
+        table.add_row(format_figure(row["speed_kmh"]), *(f"{row[key]:.5g}" for key in keys), note)
     console.print(table)
-    worst = max(schedule.verdicts, key=lambda verdict: verdict.lateral_peak_mm)
+    nominal = [verdict for verdict in schedule.verdicts if verdict.model.nominal]
+    worst = max(nominal, key=lambda verdict: verdict.lateral_peak_mm)
     tightest = min(schedule.verdicts, key=lambda verdict: verdict.worst_margin)
     verdict = "[green]every spec holds[/]" if schedule.passed else "[bold red]specs not met[/]"
+    models = len({verdict.model for verdict in schedule.verdicts})
     console.print(
-        f"schedule verified at {len(schedule.verdicts)} speeds: {verdict}; worst lateral peak "
-        f"{format_figure(worst.lateral_peak_mm)} mm at {format_figure(worst.speed_kmh)} km/h; smallest margin "
-        f"{100 * tightest.worst_margin:.3g}% ({tightest.worst_spec} at {format_figure(tightest.speed_kmh)} km/h)"
+        f"schedule verified at {len(nominal)} speeds x {models} plant model{'s' if models > 1 else ''}: {verdict}; "
+        f"worst lateral peak {format_figure(worst.lateral_peak_mm)} mm at {format_figure(worst.speed_kmh)} km/h; "
+        f"smallest margin {100 * tightest.worst_margin:.3g}% ({tightest.worst_spec} at "
+        f"{format_figure(tightest.speed_kmh)} km/h, {tightest.model.label()})"
     )
     for failing in (v for v in schedule.verdicts if not v.passed):
-        console.print(f"[bold red]  {format_figure(failing.speed_kmh)} km/h: {', '.join(failing.failing)}[/]")
+        console.print(
+            f"[bold red]  {format_figure(failing.speed_kmh)} km/h ({failing.model.label()}): "
+            f"{', '.join(failing.failing)}[/]"
+        )
 
 
 def run_tune(spec_path: Path, output: Path | None) -> int:
@@ -65,21 +73,22 @@ def run_tune(spec_path: Path, output: Path | None) -> int:
     digest = spec_sha256(spec_path)
     directory = output if output is not None else Path("results") / spec.name
     console = wide_console()
-    schedule, table = None, None
+    table, speeds = None, []
     with console.status("tuning", spinner="dots") as status:
         result = tune(spec, progress=lambda message: status.update(f"tuning: {message}"))
-        if result.status is Status.OPTIMAL and spec.operating.schedule_step_kmh is not None:
-            schedule = build_schedule(spec, result.gains, progress=lambda message: status.update(message))
-        if result.status is Status.OPTIMAL:
+        schedule = result.schedule
+        if result.status.met:
             status.update("sensitivities")
             table = sensitivity_table(spec, result.gains)
+        else:
+            speeds = diagnose(spec, result, progress=lambda message: status.update(message))
     title = f"{spec.name}: tuned {spec.controller.structure.value} {spec.controller.topology.value}"
     print_evaluation(result.evaluation, title, console)
     _summary(console, spec, result)
     if schedule is not None:
         print_schedule(console, schedule)
     with stage_directory(directory) as staging:
-        (staging / "gains.yaml").write_text(gains_yaml(spec, digest, result, __version__, schedule), encoding="utf-8")
+        (staging / "gains.yaml").write_text(gains_yaml(spec, digest, result, __version__), encoding="utf-8")
         if schedule is not None:
             (staging / "schedule_verification.csv").write_text(schedule_verification_csv(schedule), encoding="utf-8")
         if table is not None:
@@ -88,10 +97,10 @@ def run_tune(spec_path: Path, output: Path | None) -> int:
         extra = {"gains": result.gains, "status": result.status.value, "objective": result.objective}
         (staging / "figures.json").write_text(evaluation_json(result.evaluation, extra) + "\n", encoding="utf-8")
         diagnosis = staging / "diagnosis.md"
-        if result.status is Status.INFEASIBLE:
-            diagnosis.write_text(diagnosis_markdown(spec, result), encoding="utf-8")
+        if not result.status.met:
+            diagnosis.write_text(diagnosis_markdown(spec, result, speeds), encoding="utf-8")
         elif diagnosis.exists():
             diagnosis.unlink()
     console.print(f"wrote {directory}/")
-    met = result.status is Status.OPTIMAL and math.isfinite(result.objective)
-    return 0 if met and (schedule is None or schedule.passed) else 1
+    met = result.status.met and math.isfinite(result.objective)
+    return 0 if met else 1

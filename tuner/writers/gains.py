@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import yaml
 
+from tuner.design import SpeedDiagnosis
 from tuner.figures import spec_margins
 from tuner.schedule import Schedule
 from tuner.solve import TuneResult
@@ -18,8 +20,11 @@ def _number(value: float) -> float | str:
     return float(f"{value:.10g}") if math.isfinite(value) else ("inf" if value > 0 else "-inf")
 
 
-def gains_yaml(spec: Spec, digest: str, result: TuneResult, version: str, schedule: Schedule | None = None) -> str:
-    """``gains.yaml`` of DESIGN.md section 5, with the solver's record and the schedule."""
+def gains_yaml(spec: Spec, digest: str, result: TuneResult, version: str) -> str:
+    """``gains.yaml`` of DESIGN.md section 5, with the solver's record, the schedule and
+    the robustness box's record. ``verdict`` is ``met`` only when the figures code
+    verified every spec at every verified speed and plant."""
+    schedule: Schedule | None = result.schedule
     document = {
         "gains": {key: _number(value) for key, value in result.gains.items()},
         "spec_sha256": digest,
@@ -27,16 +32,18 @@ def gains_yaml(spec: Spec, digest: str, result: TuneResult, version: str, schedu
         "tool_version": version,
         "structure": spec.controller.structure.value,
         "topology": spec.controller.topology.value,
+        "verdict": "met" if result.status.met else "not_met",
         "solver": {
             "name": "ipopt (casadi)",
-            "status": result.status.value,
+            "status": result.status.outcome.value,
+            "verified": result.status.verified,
             "iterations": result.iterations,
-            "time_s": round(result.solve_time_s, 3),
             "objective": spec.objective.value,
             "objective_value": _number(result.objective),
             "starts": [
                 {
                     "name": start.name,
+                    "breakpoints": len(start.breakpoints),
                     "passed": start.passed,
                     "objective_value": _number(start.objective),
                     "ipopt_status": start.ipopt_status,
@@ -46,16 +53,22 @@ def gains_yaml(spec: Spec, digest: str, result: TuneResult, version: str, schedu
             ],
         },
     }
+    if result.warnings:
+        document["warnings"] = list(result.warnings)
     if schedule is not None:
         document["schedule"] = [{key: _number(value) for key, value in row.items()} for row in schedule.rows]
+        nominal = [v for v in schedule.verdicts if v.model.nominal]
         document["schedule_record"] = {
-            "verified_speeds": len(schedule.verdicts),
+            "design_speeds_between_breakpoints": schedule.design_between,
+            "verified_speeds": len(nominal),
+            "verified_plant_models": len({v.model for v in schedule.verdicts}),
             "passed": schedule.passed,
             "added_breakpoints_kmh": [float(speed) for speed in schedule.added_kmh],
-            "anchored_breakpoints_kmh": [float(speed) for speed in schedule.anchored_kmh],
-            "worst_lateral_peak_mm": _number(max(v.lateral_peak_mm for v in schedule.verdicts)),
+            "worst_lateral_peak_mm": _number(max(v.lateral_peak_mm for v in nominal)),
             "smallest_margin": _number(min(v.worst_margin for v in schedule.verdicts)),
         }
+    if result.robustness is not None:
+        document["robustness"] = result.robustness.as_dict()
     if result.highest_speeds_kmh:
         document["highest_feasible_speed"] = [
             {
@@ -68,12 +81,16 @@ def gains_yaml(spec: Spec, digest: str, result: TuneResult, version: str, schedu
     return yaml.safe_dump(document, sort_keys=False)
 
 
-def diagnosis_markdown(spec: Spec, result: TuneResult) -> str:
-    """Which spec fails where and by how much, for the least-violating gains."""
+def diagnosis_markdown(spec: Spec, result: TuneResult, speeds: Sequence[SpeedDiagnosis] = ()) -> str:
+    """Which spec fails where and by how much for the least-violating design; per speed,
+    whether that speed alone can meet every spec; and the remedy when it can."""
+    kind = "schedule" if result.schedule is not None else "gains"
     lines = [
         f"# {spec.name}: specs not met",
         "",
-        "Least-violating gains: " + ", ".join(f"{k} = {v:.6g}" for k, v in result.gains.items()),
+        f"Least-violating {kind} (never worse than the spec's own gains or any start): "
+        + ", ".join(f"{k} = {v:.6g}" for k, v in result.gains.items())
+        + (" at the highest grid speed" if result.schedule is not None else ""),
         "",
         "| speed km/h | radius m | spec | margin |",
         "|---:|---:|---|---:|",
@@ -82,18 +99,50 @@ def diagnosis_markdown(spec: Spec, result: TuneResult) -> str:
         for name, margin in spec_margins(spec, point).items():
             if margin < 0:
                 lines.append(f"| {point.speed_kmh:g} | {point.radius_m:g} | {name} | {100 * margin:.2f} % |")
-    lines += ["", "Highest speed at which every spec can be met, per curve:", ""]
-    for radius, found in result.highest_speeds_kmh.items():
-        lines.append(f"- R = {radius:g} m: " + ("none found" if found is None else f"{found[0]:g} km/h"))
+    if result.schedule is not None:
+        for verdict in result.schedule.verdicts:
+            if not verdict.passed:
+                lines.append(
+                    f"| {verdict.speed_kmh:.4g} ({verdict.model.label()}) | all | {', '.join(verdict.failing)} "
+                    f"| {100 * verdict.worst_margin:.2f} % |"
+                )
+    if result.robustness is not None and not result.robustness.held:
+        lines += ["", "Robustness box: " + result.robustness.summary()]
+    if speeds:
+        lines += ["", "Each speed alone (every curve, one gain set):", ""]
+        lines += ["| speed km/h | alone | gains | least violation |", "|---:|---|---|---:|"]
+        for found in speeds:
+            gains = ", ".join(f"{k} = {v:.6g}" for k, v in found.gains.items())
+            verdict = "feasible" if found.feasible else "infeasible"
+            violation = "" if found.feasible else f"{100 * found.violation:.2f} %"
+            lines.append(f"| {found.speed_kmh:g} | {verdict} | {gains} | {violation} |")
+        if all(found.feasible for found in speeds):
+            if result.schedule is None:
+                lines += [
+                    "",
+                    "Every speed alone meets every spec, but one gain set cannot hold them all: "
+                    "set `operating.schedule_step_kmh` to design a gain schedule over speed.",
+                ]
+            else:
+                lines += [
+                    "",
+                    "Every breakpoint alone meets every spec; the schedule fails between them: "
+                    "a smaller `operating.schedule_step_kmh` gives it more breakpoints.",
+                ]
+    if result.highest_speeds_kmh:
+        lines += ["", "Highest speed at which every spec can be met, per curve:", ""]
+        for radius, found in result.highest_speeds_kmh.items():
+            lines.append(f"- R = {radius:g} m: " + ("none found" if found is None else f"{found[0]:g} km/h"))
     return "\n".join(lines) + "\n"
 
 
 def schedule_verification_csv(schedule: Schedule) -> str:
-    """The dense verification of the schedule: one row per speed checked."""
-    lines = ["speed_kmh,breakpoint,lateral_peak_mm,smallest_margin,smallest_margin_spec,failing,pass"]
+    """The dense verification of the schedule: one row per speed and plant model checked."""
+    lines = ["speed_kmh,breakpoint,plant,lateral_peak_mm,smallest_margin,smallest_margin_spec,failing,pass"]
     for verdict in schedule.verdicts:
         lines.append(
-            f"{verdict.speed_kmh:.6g},{int(verdict.breakpoint)},{verdict.lateral_peak_mm:.6g},"
-            f"{verdict.worst_margin:.6g},{verdict.worst_spec},{' '.join(verdict.failing)},{int(verdict.passed)}"
+            f"{verdict.speed_kmh:.6g},{int(verdict.breakpoint)},{verdict.model.label().replace(',', ';')},"
+            f"{verdict.lateral_peak_mm:.6g},{verdict.worst_margin:.6g},{verdict.worst_spec},"
+            f"{' '.join(verdict.failing)},{int(verdict.passed)}"
         )
     return "\n".join(lines) + "\n"

@@ -1,0 +1,134 @@
+"""``tune``: the whole design of a spec, stage by stage.
+
+1. One gain set over the grid (several starts, restarts off the bounds).
+2. With ``operating.schedule_step_kmh``: the schedule itself, its breakpoints' gains
+   the NLP's variables, started from the constant schedule of stage 1's answer (so
+   it can only improve on it) and from the convex design, then verified densely and
+   refined (:mod:`tuner.schedule`).
+3. With a ``robustness`` box and ``robustness.tune: worst_case``: the plant models of
+   the box's corners join the scenario set from the start; afterwards a worst-case
+   search over the box adds the worst plant found and re-solves, until none violates
+   a gated spec (:mod:`tuner.robust`).
+
+The answer counts only as the figures code evaluates it. When no design meets the
+specs, :func:`diagnose` says per speed whether that speed alone can.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+
+from tuner.figures import Evaluation, evaluate_set
+from tuner.scenarios import NOMINAL, OperatingPoint, ScenarioSet, box_corners, interpolate
+from tuner.schedule import Schedule, refine_schedule, schedule_rows
+from tuner.solve import (
+    Outcome,
+    StartRecord,
+    Status,
+    TuneResult,
+    best_record,
+    highest_speeds,
+    ipopt_outcome,
+    run_starts,
+    spec_starts,
+    speed_alone,
+)
+from tuner.spec import Spec
+
+__all__ = ["tune", "grid_evaluation", "design_models", "SpeedDiagnosis", "diagnose"]
+
+
+def design_models(spec: Spec) -> list:
+    """The plant models the design starts from: the nominal plant, and the corners of
+    the robustness box when the spec tunes for its worst case."""
+    box = spec.robustness
+    if box is None or box.tune != "worst_case":
+        return [NOMINAL]
+    return [NOMINAL, *box_corners(spec)]
+
+
+def grid_evaluation(spec: Spec, breakpoints_kmh: Sequence[float], gains: Sequence[dict[str, float]]) -> Evaluation:
+    """The figures at the grid's points (nominal plant) with the gains the controller
+    runs there."""
+    points = tuple(OperatingPoint(speed) for speed in spec.operating.speeds_kmh)
+    scenarios = ScenarioSet(tuple(breakpoints_kmh), points, tuple(spec.track.curves))
+    evaluations = evaluate_set(spec, scenarios, gains)
+    return Evaluation(tuple(point for evaluation in evaluations for point in evaluation.points))
+
+
+def tune(spec: Spec, progress: Callable[[str], None] | None = None) -> TuneResult:
+    """Design the spec's controller (stages in the module's docstring), verified by the figures."""
+    from tuner.robust import hold_box
+
+    progress = progress or (lambda message: None)
+    clock = time.perf_counter()
+    models = design_models(spec)
+    grid = ScenarioSet.of_spec(spec).with_models(models)
+    outcomes = run_starts(spec, grid, spec_starts(spec), progress)
+    records = [record for record, _ in outcomes]
+    scenarios, chosen = grid, records[best_record(records)]
+    schedule: Schedule | None = None
+    if spec.operating.schedule_step_kmh is not None:
+        scenarios = ScenarioSet.schedule_of_spec(spec).with_models(models)
+        starts = [("grid-answer", (chosen.gains,)), ("convex", None)]
+        progress(f"schedule: {len(scenarios.breakpoints_kmh)} breakpoints as NLP variables")
+        more = [record for record, _ in run_starts(spec, scenarios, starts, progress)]
+        records += more
+        chosen = more[best_record(more)]
+    box = None
+    if spec.robustness is not None and spec.robustness.tune == "worst_case":
+        scenarios, chosen, box, extra = hold_box(spec, scenarios, chosen, progress)
+        records += extra
+    if spec.operating.schedule_step_kmh is not None:
+        scenarios, chosen, schedule, extra = refine_schedule(spec, scenarios, chosen, progress)
+        records += extra
+    evaluation = grid_evaluation(spec, scenarios.breakpoints_kmh, chosen.breakpoints)
+    verified = chosen.passed and (schedule is None or schedule.passed) and (box is None or box.held)
+    outcome = ipopt_outcome(chosen.ipopt_status) if chosen.ipopt_status != "not run" else Outcome.FAILED
+    gains = chosen.gains if schedule is None else interpolate(schedule.rows, max(spec.operating.speeds_kmh))
+    highest = {}
+    if not verified and spec.operating.schedule_step_kmh is None:
+        highest = highest_speeds(spec, chosen.gains, progress)
+    return TuneResult(
+        gains=gains,
+        evaluation=evaluation,
+        status=Status(outcome, verified),
+        objective=chosen.objective,
+        violation=chosen.violation,
+        iterations=sum(record.iterations for record in records),
+        solve_time_s=time.perf_counter() - clock,
+        starts=tuple(records),
+        highest_speeds_kmh=highest,
+        schedule=schedule,
+        robustness=box,
+    )
+
+
+class SpeedDiagnosis:
+    """Whether one speed alone can meet every spec, with the proving (or least-violating) gains."""
+
+    def __init__(self, speed_kmh: float, feasible: bool, gains: dict[str, float], violation: float):
+        self.speed_kmh, self.feasible, self.gains, self.violation = speed_kmh, feasible, gains, violation
+
+
+def diagnose(spec: Spec, result: TuneResult, progress: Callable[[str], None] | None = None) -> list[SpeedDiagnosis]:
+    """Per speed (the schedule's breakpoints, else the grid's): whether that speed alone
+    can meet every spec, from the design's gains there, the spec's gains and the
+    convex design; the least violation otherwise."""
+    progress = progress or (lambda message: None)
+    rows = result.schedule.rows if result.schedule is not None else schedule_rows([0.0], [result.gains])
+    speeds = [row["speed_kmh"] for row in rows] if result.schedule is not None else spec.operating.speeds_kmh
+    found = []
+    for speed in speeds:
+        progress(f"diagnosis: can {speed:g} km/h alone meet every spec?")
+        starts = [interpolate(rows, speed)]
+        if spec.controller.gains is not None:
+            starts.append(dict(spec.controller.gains))
+        feasible, gains, violation = speed_alone(spec, speed, starts)
+        found.append(SpeedDiagnosis(speed, feasible, gains, violation if math.isfinite(violation) else math.inf))
+    return found
+
+
+
