@@ -1,4 +1,4 @@
-"""Elasticities of the lateral peak and Ms (tuner.sensitivity) and their writers."""
+"""Elasticities of the lateral peak and Ms (tuner.sensitivity) and their writers (issues 4, 14)."""
 
 from __future__ import annotations
 
@@ -11,34 +11,40 @@ import numpy as np
 import pytest
 import yaml
 
-from tuner.figures import FIGURE_KEYS, design_plant, gain_vector, peak_frequency, run_outputs, scenario_inputs
+from tuner.branches import PHASES
+from tuner.export import interpolate_gains
+from tuner.figures import FIGURE_KEYS, design_plant, evaluate, gain_vector, peak_frequency, run_outputs
 from tuner.loop import PLANT_KEYS, loop_model
-from tuner.sensitivity import parameter_keys, sensitivity_table
-from tuner.track import build_scenario
+from tuner.sensitivity import SCHEDULED_SPEED_KEY, parameter_keys, sensitivity_table
+from tuner.track import beta_of_time, build_scenario
 from tuner.writers.sensitivity import sensitivity_csv, sensitivity_markdown
 
 GAINS_PATH = Path(__file__).resolve().parents[1] / "results" / "t2000" / "gains.yaml"
-# Tolerance of the issue 4 acceptance: 2% relative, or 0.02 absolute for |e| < 0.05.
-RELATIVE_TOLERANCE = 0.02
-ABSOLUTE_TOLERANCE = 0.02
-SMALL_ELASTICITY = 0.05
-# The worst case of results/t2000 (its figures.json) and a mild point of the same grid,
-# each with the relative step h of its finite differences. At 6 km/h on R = 129 m |y|
-# has two local maxima 0.1% apart (rear pivot entering the arc at 4.94 s, and 19.8 s),
-# so a step of P above ~3e-5 swaps the maximising sample and differences the kink
-# between them, not the derivative; 1e-5 stays on one branch.
-POINTS = [(18.0, 20.0, 1e-4), (6.0, 129.0, 1e-5)]
+# Tolerance of issue 14: 10% relative or 0.05 absolute, at steps of 1% and 0.3%.
+RELATIVE_TOLERANCE = 0.10
+ABSOLUTE_TOLERANCE = 0.05
+STEPS = (0.01, 0.003)
+# Points checked against differences (the whole grid would take ~1 min): the three
+# speeds and curves of specs/t2000.yaml, each at least once.
+FIXED_POINTS = [(6.0, 129.0), (12.0, 50.0), (18.0, 20.0)]
+SCHEDULED_POINTS = [(6.0, 20.0), (18.0, 129.0)]
+FIGURES = ("lateral_peak_mm", "max_sensitivity")
 
 
 @pytest.fixture(scope="module")
-def gains() -> dict[str, float]:
-    """The tuned gains of results/t2000/gains.yaml."""
-    return yaml.safe_load(GAINS_PATH.read_text())["gains"]
+def document() -> dict:
+    """results/t2000/gains.yaml: the tuned gains and the schedule."""
+    return yaml.safe_load(GAINS_PATH.read_text())
 
 
 @pytest.fixture(scope="module")
-def table(spec, gains):
-    return sensitivity_table(spec, gains)
+def table(spec, document):
+    return sensitivity_table(spec, document["gains"])
+
+
+@pytest.fixture(scope="module")
+def scheduled_table(spec, document):
+    return sensitivity_table(spec, schedule=document["schedule"])
 
 
 def _row(table, speed_kmh, radius_m):
@@ -46,90 +52,186 @@ def _row(table, speed_kmh, radius_m):
     return row
 
 
-def _figures(spec, gains, plant, speed_kmh, curve, wheelbase_m=None):
-    """Lateral peak (mm) and Ms by the figures code: a run and the peak search, and
-    the sample where ``|y|`` peaks."""
+def _figures(spec, gains, plant, speed_kmh, curve, wheelbase_m):
+    """Both figures by the figures code, independently of tuner.branches: the lateral peak
+    (mm) as the mean over the sampling phases of whole runs whose entry is delayed by
+    j / PHASES of a period (``beta_of_time`` at the delayed instants, ``run_outputs``),
+    and Ms by ``peak_frequency``."""
     model = loop_model(spec.controller)
-    overrides = {} if wheelbase_m is None else {"wheelbase_m": wheelbase_m}
-    scenario = build_scenario(spec, speed_kmh, curve, **overrides)
-    lateral = run_outputs(model, gains, plant, scenario_inputs(scenario))[0]
+    scenario = build_scenario(spec, speed_kmh, curve, wheelbase_m=wheelbase_m)
+    ts = scenario.sample_time_s
+    peaks = []
+    for j in range(PHASES):
+        times = np.arange(scenario.steps + 1) * ts - j / PHASES * ts
+        beta = beta_of_time(spec, speed_kmh, curve, times, wheelbase_m=wheelbase_m)
+        inputs = np.vstack([np.zeros(scenario.steps), beta[:-1], beta[1:]])
+        peaks.append(np.max(np.abs(run_outputs(model, gains, plant, inputs)[0])))
     _, sensitivity2 = peak_frequency(model, gains, plant, 0)
-    figures = {"lateral_peak_mm": 1e3 * float(np.max(np.abs(lateral))), "max_sensitivity": math.sqrt(sensitivity2)}
-    return figures, int(np.argmax(np.abs(lateral)))
+    return {"lateral_peak_mm": 1e3 * float(np.mean(peaks)), "max_sensitivity": math.sqrt(sensitivity2)}
 
 
-def _finite_difference_elasticities(spec, gains, speed_kmh, radius_m, step):
-    """Central differences of the figures in ln p, one parameter at a time.
+def _differences(spec, gains_at, speed_kmh, radius_m, keys, step):
+    """Central differences in ln p of both figures, one parameter at a time.
 
-    Gains are scaled by (1 +- h); tau, D and L move plant entries 0..2 only, so the
-    feed-forward model (tau_ff, L_ff) stays at the spec's values; the wheelbase
-    rebuilds the scenario with wheelbase_m = P (1 +- h).
+    ``gains_at(V)`` gives the gains at a speed (fixed, or the schedule's). Gains are
+    scaled by (1 +- h); tau, D and L move plant entries 0..2 only (the feed-forward's
+    tau_ff, L_ff stay); the wheelbase rebuilds the track with P (1 +- h); the speed
+    moves the plant's V and the track's timing at fixed gains, and the scheduled speed
+    moves the gains with it.
     """
     model = loop_model(spec.controller)
     (curve,) = [c for c in spec.track.curves if c.radius_m == radius_m]
-    base_gains, base_plant = gain_vector(model, gains), design_plant(spec, speed_kmh)
-    elasticities = {figure: {} for figure in ("lateral_peak_mm", "max_sensitivity")}
-    nominal, peak_sample = _figures(spec, base_gains, base_plant, speed_kmh, curve)
-    for key in parameter_keys(model):
+    wheelbase = spec.vehicle.wheelbase_m
+    base_gains = gain_vector(model, gains_at(speed_kmh))
+    nominal = _figures(spec, base_gains, design_plant(spec, speed_kmh), speed_kmh, curve, wheelbase)
+    result = {figure: {} for figure in FIGURES}
+    for key in keys:
         sides = []
         for sign in (1, -1):
             factor = 1 + sign * step
-            gains_vector, plant, wheelbase = base_gains.copy(), base_plant.copy(), None
+            speed, moved_wheelbase, gains = speed_kmh, wheelbase, base_gains.copy()
+            if key in ("speed_kmh", SCHEDULED_SPEED_KEY):
+                speed = speed_kmh * factor
+            if key == SCHEDULED_SPEED_KEY:
+                gains = gain_vector(model, gains_at(speed))
+            plant = design_plant(spec, speed)
             if key in model.gain_keys:
-                gains_vector[model.gain_keys.index(key)] *= factor
+                gains[model.gain_keys.index(key)] *= factor
             elif key == "wheelbase_m":
-                wheelbase = spec.vehicle.wheelbase_m * factor
-            else:
-                plant[PLANT_KEYS.index(key)] *= factor  # entries 0..2: tau, D, L
-            figures, sample = _figures(spec, gains_vector, plant, speed_kmh, curve, wheelbase)
-            assert sample == peak_sample, key  # the peak is differentiable only on one branch
-            sides.append(figures)
-        for figure, values in elasticities.items():
-            difference = sides[0][figure] - sides[1][figure]
-            values[key] = difference / (2 * step * nominal[figure])
-    return elasticities
+                moved_wheelbase = wheelbase * factor
+            elif key in PLANT_KEYS[:3]:
+                plant[PLANT_KEYS.index(key)] *= factor
+            sides.append(_figures(spec, gains, plant, speed, curve, moved_wheelbase))
+        for figure in FIGURES:
+            result[figure][key] = (sides[0][figure] - sides[1][figure]) / (2 * step * nominal[figure])
+    return result
 
 
-@pytest.mark.parametrize(("speed_kmh", "radius_m", "step"), POINTS)
-def test_elasticities_match_finite_differences(spec, gains, table, speed_kmh, radius_m, step):
-    # Source: issue 4 acceptance; reference = central finite differences of the
-    # figures code (tuner.figures run_outputs / peak_frequency), independent of the
-    # CasADi derivatives under test.
+def _check_against_differences(spec, row, gains_at, keys):
+    checked = 0
+    for step in STEPS:
+        reference = _differences(spec, gains_at, row.speed_kmh, row.radius_m, keys, step)
+        for figure in FIGURES:
+            for key in keys:
+                if not row.smooth(figure, key):
+                    continue
+                expected, computed = reference[figure][key], row.elasticities(figure)[key]
+                tolerance = max(RELATIVE_TOLERANCE * abs(expected), ABSOLUTE_TOLERANCE)
+                assert abs(computed - expected) <= tolerance, (figure, key, step, computed, expected)
+                checked += 1
+    return checked
+
+
+@pytest.mark.parametrize(("speed_kmh", "radius_m"), FIXED_POINTS)
+def test_fixed_gain_elasticities_match_differences(spec, document, table, speed_kmh, radius_m):
+    # Source: issue 14 acceptance; reference = central differences, at 1% and 0.3%, of
+    # the figures code (run_outputs on beta_of_time, peak_frequency), independent of
+    # the CasADi derivatives and of the differences in tuner.branches.
     row = _row(table, speed_kmh, radius_m)
-    reference = _finite_difference_elasticities(spec, gains, speed_kmh, radius_m, step)
-    for figure, expected in reference.items():
-        computed = row.elasticities(figure)
-        assert set(computed) == set(expected)
-        for key, value in expected.items():
-            if abs(value) < SMALL_ELASTICITY:
-                assert computed[key] == pytest.approx(value, abs=ABSOLUTE_TOLERANCE), (figure, key)
-            else:
-                assert computed[key] == pytest.approx(value, rel=RELATIVE_TOLERANCE), (figure, key)
+    keys = parameter_keys(loop_model(spec.controller))
+    assert tuple(row.lateral_peak) == keys
+    checked = _check_against_differences(spec, row, lambda speed: document["gains"], keys)
+    assert checked >= len(keys)  # at most one figure's entries may all be non-smooth
 
 
-def test_figures_are_those_of_evaluate(spec, gains, table):
-    # Source: DESIGN.md section 4 via tuner.figures.evaluate; the table carries them unchanged.
-    from tuner.figures import evaluate
+@pytest.mark.parametrize(("speed_kmh", "radius_m"), SCHEDULED_POINTS)
+def test_scheduled_elasticities_match_differences(spec, document, scheduled_table, speed_kmh, radius_m):
+    # Source: issue 14 (speed column with the schedule's gains): the reference
+    # interpolates the schedule of results/t2000/gains.yaml at the moved speed with
+    # tuner.export.interpolate_gains, as the controller does.
+    row = _row(scheduled_table, speed_kmh, radius_m)
+    keys = parameter_keys(loop_model(spec.controller), scheduled=True)
+    assert row.gains == pytest.approx(interpolate_gains(document["schedule"], speed_kmh))
+    _check_against_differences(spec, row, lambda speed: interpolate_gains(document["schedule"], speed), keys)
+    # 6, 12 and 18 km/h are breakpoints of the schedule: its slope changes there
+    assert not row.smooth("lateral_peak_mm", SCHEDULED_SPEED_KEY)
+    assert "for a higher speed" in row.non_smooth["lateral_peak_mm"][SCHEDULED_SPEED_KEY]
 
-    evaluation = evaluate(spec, gains)
+
+def test_wheelbase_elasticity_has_one_sign(table):
+    # Source: issue 14: results/t2000/sensitivity.md printed +0.645 (6 km/h, 20 m) and
+    # -0.385 (6 km/h, 50 m) from the sampled maximum; differences of the same loop are
+    # positive everywhere (+0.24 to +0.44 with a 1% step). Over the whole grid every
+    # entry is positive or marked, and a marked one says which peak takes over.
+    signs = set()
+    for row in table:
+        if row.smooth("lateral_peak_mm", "wheelbase_m"):
+            signs.add(math.copysign(1.0, row.lateral_peak["wheelbase_m"]))
+        else:
+            assert "the maximum moves from the peak" in row.non_smooth["lateral_peak_mm"]["wheelbase_m"]
+    assert signs == {1.0}
+    assert sum(row.smooth("lateral_peak_mm", "wheelbase_m") for row in table) >= len(table) - 1
+
+
+def test_scheduled_wheelbase_elasticity_sign(scheduled_table):
+    # Source: the scheduled table of results/t2000 (each speed its breakpoint's gains):
+    # at 6 km/h the 6 km/h gains make the peak almost indifferent to P (-0.012, and
+    # -0.046 by differences at 0.3%: zero within the 0.05 tolerance); every entry that
+    # the tolerance resolves is positive, as with the fixed gains.
+    resolved = [
+        row.lateral_peak["wheelbase_m"]
+        for row in scheduled_table
+        if row.smooth("lateral_peak_mm", "wheelbase_m") and abs(row.lateral_peak["wheelbase_m"]) >= ABSOLUTE_TOLERANCE
+    ]
+    assert len(resolved) >= 5 and all(value > 0 for value in resolved)
+
+
+def test_elasticities_do_not_depend_on_the_phase_set(spec, document, table):
+    # Source: issue 14 ("done means"): no number changes sign when the sampling phases
+    # change. Twice the phases (the entry delayed by j/8 of a period) give the same
+    # slopes within the acceptance tolerance, and the same entries are marked.
+    finer = sensitivity_table(spec, document["gains"], phases=2 * PHASES)
+    for row, other in zip(table, finer, strict=True):
+        assert row.non_smooth.keys() == other.non_smooth.keys()
+        for figure in FIGURES:
+            for key, value in row.elasticities(figure).items():
+                if row.smooth(figure, key) and other.smooth(figure, key):
+                    assert abs(value - other.elasticities(figure)[key]) <= ABSOLUTE_TOLERANCE, (figure, key)
+                    if abs(value) >= ABSOLUTE_TOLERANCE:
+                        assert math.copysign(1, value) == math.copysign(1, other.elasticities(figure)[key])
+
+
+def test_figures_are_those_of_evaluate(spec, document, table):
+    # Source: DESIGN.md section 4 via tuner.figures.evaluate; the table carries them
+    # unchanged, and the phase mean lies within 0.1% of the one-phase peak.
+    evaluation = evaluate(spec, document["gains"])
     assert [row.figures for row in table] == list(evaluation.points)
-    assert all(row.max_sensitivity["wheelbase_m"] == 0.0 for row in table)  # P does not enter S
+    for row in table:
+        assert row.max_sensitivity["wheelbase_m"] == 0.0  # P does not enter S
+        assert row.lateral_peak_phase_mean_mm == pytest.approx(row.figures.lateral_peak_mm, rel=1e-3)
 
 
-def test_csv_and_markdown_writers(spec, gains, table):
-    # Source: issue 4 (writers): 3 speeds x 3 curves of specs/t2000.yaml = 9 rows.
-    document = list(csv.DictReader(io.StringIO(sensitivity_csv(table))))
-    assert len(document) == 9
+def test_gains_or_schedule(spec, document):
+    # Source: tuner.sensitivity.sensitivity_table's contract: exactly one of the two.
+    with pytest.raises(ValueError, match="gains, schedule"):
+        sensitivity_table(spec)
+    with pytest.raises(ValueError, match="gains, schedule"):
+        sensitivity_table(spec, document["gains"], document["schedule"])
+
+
+def test_csv_and_markdown_writers(spec, document, table, scheduled_table):
+    # Source: issue 4 (writers): 3 speeds x 3 curves of specs/t2000.yaml = 9 rows;
+    # issue 14: non-smooth entries are empty in CSV with their reason, "n.s." in Markdown.
+    document_rows = list(csv.DictReader(io.StringIO(sensitivity_csv(table))))
+    assert len(document_rows) == 9
     model = loop_model(spec.controller)
-    for figure in ("lateral_peak_mm", "max_sensitivity"):
+    for figure in FIGURES:
         for key in parameter_keys(model):
-            assert f"{figure}:{key}" in document[0]
-    for key in ("speed_kmh", "radius_m", *FIGURE_KEYS):
-        assert key in document[0]
-    worst = max(document, key=lambda r: float(r["lateral_peak_mm"]))
+            assert f"{figure}:{key}" in document_rows[0]
+    for key in ("speed_kmh", "radius_m", *FIGURE_KEYS, "lateral_peak_phase_mean_mm", "non_smooth"):
+        assert key in document_rows[0]
+    worst = max(document_rows, key=lambda r: float(r["lateral_peak_mm"]))
     assert (float(worst["speed_kmh"]), float(worst["radius_m"])) == (18.0, 20.0)
+    for csv_row, row in zip(document_rows, table, strict=True):
+        for key, reason in row.non_smooth.get("lateral_peak_mm", {}).items():
+            assert csv_row[f"lateral_peak_mm:{key}"] == ""
+            assert f"lateral_peak_mm:{key}: {reason}" in csv_row["non_smooth"]
 
     markdown = sensitivity_markdown(table, spec)
     marked = [line for line in markdown.splitlines() if "▶" in line and line.startswith("|")]
     assert any(line.startswith("| **▶ 18") and "| **20**" in line for line in marked)
-    assert "1%" in markdown and "feed-forward" in markdown
+    assert "1%" in markdown and "feed-forward" in markdown and f"{PHASES} sampling phases" in markdown
+    notes = sum(len(found) for row in table for found in row.non_smooth.values())
+    assert markdown.count("n.s. (") == notes
+    scheduled = sensitivity_markdown(scheduled_table, spec)
+    assert SCHEDULED_SPEED_KEY in scheduled and "interpolated at each row's speed" in scheduled

@@ -1,69 +1,82 @@
-"""Elasticities of the lateral peak and of Ms at every grid point (issue 4).
+"""Elasticities of the lateral peak and of Ms at every grid point (issues 4 and 14).
 
 The elasticity of a figure ``f`` with respect to a parameter ``p`` is
 ``e = (p / f) df/dp = d ln f / d ln p``: a 1% change of ``p`` changes ``f`` by about
 ``e`` %. Parameters are the structure's gains (:attr:`tuner.loop.LoopModel.gain_keys`,
-``tau_f_s`` included) and the physical plant: actuator time constant ``tau_s``,
-sensor offset ``sensor_offset_m`` (D), lever ``lever_m`` (L) and wheelbase
-``wheelbase_m`` (P).
+``tau_f_s`` included), the physical plant: actuator time constant ``tau_s``, sensor
+offset ``sensor_offset_m`` (D), lever ``lever_m`` (L), wheelbase ``wheelbase_m`` (P),
+and the tram's speed ``speed_kmh`` (V: the plant's speed and the time the track takes
+to traverse). With a gain schedule a further column, ``speed_kmh_scheduled``, moves
+the speed with the gains interpolated at it as the controller does
+(:func:`tuner.export.interpolate_gains`): ``d ln f(V, gains(V)) / d ln V``.
 
 A plant-parameter elasticity moves the physical plant only: the controller, its
-feed-forward model (the ``tau_ff_s`` and ``lever_ff_m`` entries of the plant vector)
-included, stays at the spec's values, so the derivative is taken with respect to
-plant entries 0..2 alone.
+feed-forward model (``tau_ff_s``, ``lever_ff_m``) included, stays at the spec's values.
 
-Derivatives come from CasADi on the one symbolic loop of :mod:`tuner.loop`:
+The lateral peak is differentiated as the mean over :data:`tuner.branches.PHASES`
+sampling phases of the run's peak (:func:`tuner.branches.lateral_branches`), which
+does not jump when a parameter moves the curve against the sampling instants; Ms by
+the envelope theorem. Both are exact CasADi derivatives through the loop.
 
-* lateral peak ``max_k |y_k|``: at its (unique) maximising sample ``k*`` the
-  derivative is ``sign(y_k*) dy_k*/dp``, one reverse-mode gradient of
-  ``weights . y`` (``weights`` one-hot at ``k*``) with respect to the gains, the
-  plant and the input ``W`` together. The wheelbase enters only through ``beta``:
-  ``dy_k*/dP = sum (dy_k*/dW) (dW/dP)``, with ``dW/dP`` of the numpy track geometry
-  by a central difference (relative step 1e-6); the chain through the loop is exact;
-* Ms ``= max_w |S(w)|``: by the envelope theorem its derivative is ``d|S(w*)|/dp``
-  at the peak frequency ``w*`` held fixed, from the jacobian of ``|S|^2``. The
-  wheelbase does not enter ``S``: its elasticity is 0.
+A maximum is not differentiable where it changes which local maximum it is. Each
+local maximum within :data:`tuner.branches.BRANCH_GAP` of the largest is followed
+with its own elasticities; where, to first order, another one overtakes the largest
+within :data:`SMOOTH_RANGE` of a parameter, the entry is marked non-smooth with the
+reason (both slopes and the change at which the maximum switches). A schedule's
+interpolation has a kink at each breakpoint: where the slope for a higher speed and
+the one for a lower speed differ by more than :data:`KINK_TOLERANCE`, the scheduled
+speed entry is marked with both. The design model is linear: no saturation.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from functools import lru_cache
 
-import casadi as ca
 import numpy as np
 
-from tuner.figures import PointFigures, design_plant, evaluate, gain_vector, peak_frequency, scenario_inputs
-from tuner.loop import PLANT_KEYS, LoopModel, loop_model
+from tuner.branches import PHASES, Branch, lateral_branches, sensitivity_branches
+from tuner.export import interpolate_gains
+from tuner.figures import PointFigures, design_plant, evaluate, gain_vector, run_outputs, scenario_inputs
+from tuner.loop import LoopModel, loop_model
 from tuner.spec import Spec, check_gain_keys
-from tuner.track import Scenario, beta_of_time, build_scenario
+from tuner.track import build_scenario
 
 __all__ = [
+    "KINK_TOLERANCE",
     "PLANT_PARAMETER_KEYS",
+    "SCHEDULED_SPEED_KEY",
     "SENSITIVITY_FIGURES",
+    "SMOOTH_RANGE",
     "PointSensitivity",
     "parameter_keys",
-    "peak_gradient_function",
-    "sensitivity_gradient_function",
-    "wheelbase_input_derivative",
     "sensitivity_table",
 ]
 
-PLANT_PARAMETER_KEYS = ("tau_s", "sensor_offset_m", "lever_m", "wheelbase_m")
-"""Physical parameters the figures are differentiated by; the first three are plant
-entries 0..2 of :data:`tuner.loop.PLANT_KEYS`, the wheelbase acts through ``beta``."""
+PLANT_PARAMETER_KEYS = ("tau_s", "sensor_offset_m", "lever_m", "wheelbase_m", "speed_kmh")
+"""Physical parameters the figures are differentiated by, after the gains."""
+
+SCHEDULED_SPEED_KEY = "speed_kmh_scheduled"
+"""The speed with the schedule's gains following it (only with a schedule)."""
 
 SENSITIVITY_FIGURES = ("lateral_peak_mm", "max_sensitivity")
 """The figures whose elasticities are tabulated."""
 
-_PLANT_ENTRIES = tuple(PLANT_KEYS.index(key) for key in PLANT_PARAMETER_KEYS[:3])
-_WHEELBASE_RELATIVE_STEP = 1e-6
+SMOOTH_RANGE = 0.015
+"""Relative change of a parameter over which a printed slope holds (1.5%)."""
+
+KINK_TOLERANCE = 0.01
+"""Largest difference of two slopes printed as one: of the scheduled speed's slopes for a
+higher and a lower speed, and of two branches of a maximum that trade places."""
+
+_SCHEDULE_STEP = 1e-7  # relative speed step of the schedule's one-sided slopes (exact: it is linear)
 
 
-def parameter_keys(model: LoopModel) -> tuple[str, ...]:
-    """The parameters of the elasticities: the model's gain keys, then :data:`PLANT_PARAMETER_KEYS`."""
-    return (*model.gain_keys, *PLANT_PARAMETER_KEYS)
+def parameter_keys(model: LoopModel, scheduled: bool = False) -> tuple[str, ...]:
+    """The parameters of the elasticities: the model's gain keys, :data:`PLANT_PARAMETER_KEYS`,
+    and with ``scheduled`` :data:`SCHEDULED_SPEED_KEY`."""
+    return (*model.gain_keys, *PLANT_PARAMETER_KEYS, *((SCHEDULED_SPEED_KEY,) if scheduled else ()))
 
 
 @dataclass(frozen=True)
@@ -75,16 +88,22 @@ class PointSensitivity:
     figures
         Every figure of DESIGN.md section 4 at the point (:func:`tuner.figures.evaluate`).
     gains
-        The gains the point was evaluated with (their provenance), in the loop's order.
+        The gains the point was evaluated with (the schedule's at this speed, if any).
     lateral_peak
-        Elasticity (dimensionless) of ``lateral_peak_mm`` with respect to each key of
-        :func:`parameter_keys`; NaN where the loop is unstable.
+        Elasticity (dimensionless) of the lateral peak (phase mean) with respect to each
+        key of :func:`parameter_keys`; NaN where the loop is unstable. Where the entry
+        is in ``non_smooth`` this is the slope of the branch holding the maximum.
     max_sensitivity
         The same for Ms (``max_sensitivity``); 0 for the wheelbase.
     peak_time_s
         Time (s from the run's start) of the sample where ``|y|`` peaks.
     peak_frequency_rad_s
         Frequency (rad/s) where ``|S|`` peaks.
+    lateral_peak_phase_mean_mm
+        The lateral peak (mm) averaged over the sampling phases: the figure whose
+        elasticities ``lateral_peak`` holds.
+    non_smooth
+        Per figure, the keys whose elasticity is not a slope, each with its reason.
     """
 
     figures: PointFigures
@@ -93,6 +112,8 @@ class PointSensitivity:
     max_sensitivity: dict[str, float] = field(default_factory=dict)
     peak_time_s: float = math.nan
     peak_frequency_rad_s: float = math.nan
+    lateral_peak_phase_mean_mm: float = math.nan
+    non_smooth: dict[str, dict[str, str]] = field(default_factory=dict)
 
     @property
     def speed_kmh(self) -> float:
@@ -112,124 +133,123 @@ class PointSensitivity:
             return self.max_sensitivity
         raise ValueError(f"figure: expected one of {', '.join(SENSITIVITY_FIGURES)}, got {figure!r}")
 
-
-@lru_cache(maxsize=32)
-def peak_gradient_function(model: LoopModel, steps: int) -> ca.Function:
-    """``(gains, plant, W[3 x steps], weights[steps]) -> (weights . y, d/dgains, d/dplant, d/dW)``.
-
-    ``y`` (m) is the lateral reading of :meth:`LoopModel.simulator`; the three
-    derivatives come from one reverse-mode sweep. Built once per model and run length.
-    """
-    gains = ca.MX.sym("gains", len(model.gain_keys))
-    plant = ca.MX.sym("plant", len(PLANT_KEYS))
-    inputs = ca.MX.sym("W", 3, steps)
-    weights = ca.MX.sym("weights", steps)
-    lateral = model.simulator(steps)(gains, plant, inputs)[0, :]
-    value = ca.mtimes(lateral, weights)
-    variables = ca.vertcat(gains, plant, ca.vec(inputs))
-    gradient = ca.gradient(value, variables)
-    gain_count, plant_count = len(model.gain_keys), len(PLANT_KEYS)
-    return ca.Function(
-        "lateral_peak_gradient",
-        [gains, plant, inputs, weights],
-        [
-            value,
-            gradient[:gain_count],
-            gradient[gain_count : gain_count + plant_count],
-            ca.reshape(gradient[gain_count + plant_count :], 3, steps),
-        ],
-        ["gains", "plant", "W", "weights"],
-        ["value", "d_gains", "d_plant", "d_W"],
-    )
+    def smooth(self, figure: str, key: str) -> bool:
+        """Whether the elasticity of ``figure`` to ``key`` is a slope (not marked non-smooth)."""
+        return key not in self.non_smooth.get(figure, {})
 
 
-@lru_cache(maxsize=16)
-def sensitivity_gradient_function(model: LoopModel) -> ca.Function:
-    """``(gains, plant, omega_rad_s) -> (|S|^2, d|S|^2/dgains, d|S|^2/dplant)`` at fixed ``omega``."""
-    gains = ca.SX.sym("gains", len(model.gain_keys))
-    plant = ca.SX.sym("plant", len(PLANT_KEYS))
-    omega = ca.SX.sym("omega")
-    sensitivity2 = model.frequency(gains, plant, omega)[0]
-    return ca.Function(
-        "sensitivity_gradient",
-        [gains, plant, omega],
-        [sensitivity2, ca.jacobian(sensitivity2, gains).T, ca.jacobian(sensitivity2, plant).T],
-        ["gains", "plant", "omega"],
-        ["sensitivity2", "d_gains", "d_plant"],
-    )
+def _one_sided(branch: Branch, gains: np.ndarray, keys: tuple[str, ...], slopes) -> dict[str, tuple[float, float]]:
+    """Elasticities ``(for an increase, for a decrease)`` of a branch; they differ only for the
+    scheduled speed, whose gains follow ``slopes`` (``d gains / d ln V`` up and down)."""
+    result = {}
+    for i, key in enumerate(keys[: gains.size]):
+        result[key] = (gains[i] * branch.d_gains[i] / branch.value,) * 2
+    for key in PLANT_PARAMETER_KEYS:
+        result[key] = (branch.d_log[key],) * 2
+    if slopes is not None:
+        result[SCHEDULED_SPEED_KEY] = tuple(
+            branch.d_log["speed_kmh"] + float(branch.d_gains @ slope) / branch.value for slope in slopes
+        )
+    return result
 
 
-def wheelbase_input_derivative(spec: Spec, scenario: Scenario) -> np.ndarray:
-    """``dW/dP`` (1/m in ``beta``), ``3 x N``: the derivative of the loop's input with
-    respect to the wheelbase at the scenario's sample instants.
-
-    ``beta`` is plain numpy geometry (Newton's method on the chord), so this one
-    derivative is a central difference with relative step 1e-6 of the wheelbase, at
-    fixed sample times; the chain through the loop stays exact.
-    """
-    wheelbase = spec.vehicle.wheelbase_m
-    step = _WHEELBASE_RELATIVE_STEP * wheelbase
-    times = np.arange(scenario.steps + 1) * scenario.sample_time_s
-    upper, lower = (
-        beta_of_time(spec, scenario.speed_kmh, scenario.curve, times, wheelbase_m=wheelbase + sign * step)
-        for sign in (1, -1)
-    )
-    derivative = (upper - lower) / (2 * step)
-    return np.vstack([np.zeros(scenario.steps), derivative[:-1], derivative[1:]])
+def _switch(active: tuple[float, float], other: tuple[float, float], gap: float) -> float:
+    """Relative change of the parameter (signed) at which, to first order, a branch ``gap``
+    (in ln) below the active one overtakes it; inf when it does not."""
+    found = math.inf
+    for direction, (mine, theirs) in zip((1, -1), zip(active, other, strict=True), strict=True):
+        closing = (theirs - mine) * direction
+        if closing > 0 and gap / closing < abs(found):
+            found = direction * gap / closing
+    return found
 
 
-def _lateral_peak_elasticities(
-    spec: Spec, model: LoopModel, gains: np.ndarray, plant: np.ndarray, scenario: Scenario
-) -> tuple[dict[str, float], float]:
-    inputs = scenario_inputs(scenario)
-    lateral = np.array(model.simulator(scenario.steps)(gains, plant, inputs))[0]
-    peak_index = int(np.argmax(np.abs(lateral)))
-    weights = np.zeros(scenario.steps)
-    weights[peak_index] = math.copysign(1.0, lateral[peak_index])
-    value, d_gains, d_plant, d_inputs = peak_gradient_function(model, scenario.steps)(gains, plant, inputs, weights)
-    peak = float(value)
-    d_gains, d_plant = np.array(d_gains).ravel(), np.array(d_plant).ravel()
-    d_wheelbase = float(np.sum(np.array(d_inputs) * wheelbase_input_derivative(spec, scenario)))
-    elasticities = {key: float(gains[i] * d_gains[i] / peak) for i, key in enumerate(model.gain_keys)}
-    for key, entry in zip(PLANT_PARAMETER_KEYS[:3], _PLANT_ENTRIES, strict=True):
-        elasticities[key] = float(plant[entry] * d_plant[entry] / peak)
-    elasticities["wheelbase_m"] = float(spec.vehicle.wheelbase_m * d_wheelbase / peak)
-    return elasticities, float(peak_index * scenario.sample_time_s)
+def _elasticities(
+    branches: list[Branch],
+    active: int,
+    gains: np.ndarray,
+    keys: tuple[str, ...],
+    slopes,
+    speed_kmh: float,
+    unit: str,
+    where: str,
+) -> tuple[dict[str, float], dict[str, str]]:
+    """The active branch's elasticities and, per key, why it is not a slope (if so)."""
+    sides = [_one_sided(branch, gains, keys, slopes) for branch in branches]
+    mine, lead = sides[active], branches[active]
+    elasticities, reasons = {}, {}
+    for key in keys:
+        up, down = mine[key]
+        elasticities[key] = up
+        notes = []
+        if abs(up - down) > KINK_TOLERANCE:
+            notes.append(
+                f"the schedule's slope changes at {speed_kmh:g} km/h: {up:+.3f} for a higher speed, "
+                f"{down:+.3f} for a lower one"
+            )
+        nearest, rival = math.inf, None
+        for index, branch in enumerate(branches):
+            if (
+                index != active
+                and max(abs(a - b) for a, b in zip(mine[key], sides[index][key], strict=True)) > KINK_TOLERANCE
+            ):
+                change = _switch(mine[key], sides[index][key], math.log(lead.value / branch.value))
+                if abs(change) < abs(nearest):
+                    nearest, rival = change, index
+        if abs(nearest) <= SMOOTH_RANGE:
+            side = 0 if nearest > 0 else 1
+            notes.append(
+                f"the maximum moves from the {where} at {lead.where:.3g} {unit} (e = {mine[key][side]:+.3f}) "
+                f"to the one at {branches[rival].where:.3g} {unit} (e = {sides[rival][key][side]:+.3f}) "
+                f"when {key} is {100 * abs(nearest):.2g}% {'higher' if nearest > 0 else 'lower'}"
+            )
+        if notes:
+            reasons[key] = "; ".join(notes)
+    return elasticities, reasons
 
 
-def _max_sensitivity_elasticities(
-    model: LoopModel, gains: np.ndarray, plant: np.ndarray
-) -> tuple[dict[str, float], float]:
-    omega, _ = peak_frequency(model, gains, plant, 0)
-    value, d_gains, d_plant = sensitivity_gradient_function(model)(gains, plant, omega)
-    # d ln|S| = d|S|^2 / (2 |S|^2)
-    scale = 1.0 / (2.0 * float(value))
-    d_gains, d_plant = np.array(d_gains).ravel(), np.array(d_plant).ravel()
-    elasticities = {key: float(gains[i] * d_gains[i] * scale) for i, key in enumerate(model.gain_keys)}
-    for key, entry in zip(PLANT_PARAMETER_KEYS[:3], _PLANT_ENTRIES, strict=True):
-        elasticities[key] = float(plant[entry] * d_plant[entry] * scale)
-    elasticities["wheelbase_m"] = 0.0
-    return elasticities, omega
+def _unknown(keys: tuple[str, ...]) -> dict[str, float]:
+    return dict.fromkeys(keys, math.nan)
 
 
-def _unknown(model: LoopModel) -> dict[str, float]:
-    return dict.fromkeys(parameter_keys(model), math.nan)
+def _schedule_slopes(schedule, speed_kmh: float, keys: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """``d gains / d ln V`` of the schedule's interpolation for a higher and a lower speed."""
+    here = interpolate_gains(schedule, speed_kmh)
+    result = []
+    for sign in (1, -1):
+        moved = interpolate_gains(schedule, speed_kmh * (1 + sign * _SCHEDULE_STEP))
+        result.append(np.array([(moved[key] - here[key]) / (sign * _SCHEDULE_STEP) for key in keys]))
+    return result[0], result[1]
 
 
-def sensitivity_table(spec: Spec, gains: dict[str, float]) -> list[PointSensitivity]:
-    """Figures and elasticities of ``gains`` at every speed x curve of the spec.
+def sensitivity_table(
+    spec: Spec,
+    gains: Mapping[str, float] | None = None,
+    schedule: Sequence[Mapping[str, float]] | None = None,
+    *,
+    phases: int = PHASES,
+) -> list[PointSensitivity]:
+    """Figures and elasticities at every speed x curve of the spec.
 
     Parameters
     ----------
     spec
         The spec: plant, controller configuration, grid and track.
     gains
-        The structure's gains (``controller.gains`` keys; ``tau_f_s`` in s).
+        Fixed gains (``controller.gains`` keys; ``tau_f_s`` in s). Give this or ``schedule``.
+    schedule
+        A gain schedule: breakpoints ``{speed_kmh, <gain keys>}`` with increasing speeds
+        (km/h), interpolated as :func:`tuner.export.interpolate_gains` does. Each grid
+        speed is evaluated with the schedule's gains there, and the table gains the
+        ``speed_kmh_scheduled`` column.
+    phases
+        Sampling phases the lateral peak is averaged over.
 
     Raises
     ------
     ValueError
-        When ``gains`` lacks a key of the structure or has one it does not use.
+        When both or neither of ``gains`` and ``schedule`` are given, or the gains lack a
+        key of the structure or have one it does not use.
 
     Returns
     -------
@@ -238,24 +258,42 @@ def sensitivity_table(spec: Spec, gains: dict[str, float]) -> list[PointSensitiv
         :func:`tuner.figures.evaluate`. Elasticities are dimensionless; where the
         loop is unstable they are NaN.
     """
-    check_gain_keys(gains, spec.controller.structure, "gains")
+    if (gains is None) == (schedule is None):
+        raise ValueError("gains, schedule: expected exactly one of them")
     model = loop_model(spec.controller)
-    vector = gain_vector(model, gains)
-    used = {key: float(value) for key, value in zip(model.gain_keys, vector, strict=True)}
-    evaluation = evaluate(spec, gains)
-    grid = [(speed, curve) for speed in spec.operating.speeds_kmh for curve in spec.track.curves]
-    at_speed: dict[float, tuple[dict[str, float], float]] = {}
+    keys = parameter_keys(model, scheduled=schedule is not None)
+    offsets = np.arange(phases) / phases
     rows = []
-    for point, (speed, curve) in zip(evaluation.points, grid, strict=True):
-        if point.spectral_radius >= 1:
-            rows.append(PointSensitivity(point, used, _unknown(model), _unknown(model)))
-            continue
+    for speed in spec.operating.speeds_kmh:
+        used = dict(gains) if schedule is None else interpolate_gains(schedule, speed)
+        check_gain_keys(used, spec.controller.structure, "schedule" if gains is None else "gains")
+        vector = gain_vector(model, used)
+        used = {key: float(value) for key, value in zip(model.gain_keys, vector, strict=True)}
+        slopes = None if schedule is None else _schedule_slopes(schedule, speed, model.gain_keys)
+        points = evaluate(spec, used, speeds_kmh=[speed]).points
         plant = design_plant(spec, speed)
-        if speed not in at_speed:  # Ms depends on the speed only
-            at_speed[speed] = _max_sensitivity_elasticities(model, vector, plant)
-        ms_elasticities, omega = at_speed[speed]
-        peak_elasticities, peak_time = _lateral_peak_elasticities(
-            spec, model, vector, plant, build_scenario(spec, speed, curve)
-        )
-        rows.append(PointSensitivity(point, used, peak_elasticities, dict(ms_elasticities), peak_time, omega))
+        if points[0].spectral_radius >= 1:
+            rows += [PointSensitivity(point, used, _unknown(keys), _unknown(keys)) for point in points]
+            continue
+        ms_branches, ms_active = sensitivity_branches(model, vector, plant)
+        ms, ms_reasons = _elasticities(ms_branches, ms_active, vector, keys, slopes, speed, "rad/s", "peak of |S|")
+        for point, curve in zip(points, spec.track.curves, strict=True):
+            scenario = build_scenario(spec, speed, curve)
+            lateral = run_outputs(model, vector, plant, scenario_inputs(scenario))[0]
+            figure, branches, active = lateral_branches(spec, model, vector, lateral, scenario, offsets)
+            peak, reasons = _elasticities(branches, active, vector, keys, slopes, speed, "s", "peak")
+            marked = (("lateral_peak_mm", reasons), ("max_sensitivity", ms_reasons))
+            non_smooth = {name: dict(found) for name, found in marked if found}
+            rows.append(
+                PointSensitivity(
+                    point,
+                    used,
+                    peak,
+                    dict(ms),
+                    float(np.argmax(np.abs(lateral)) * scenario.sample_time_s),
+                    ms_branches[ms_active].where,
+                    figure,
+                    non_smooth,
+                )
+            )
     return rows
