@@ -9,9 +9,12 @@ turns them into elasticities and decides where the maximum switches branch.
 
 The lateral peak is taken over :data:`PHASES` sampling phases: the run is repeated
 with the curve's entry delayed by ``j / PHASES`` of a controller period (``j = 0 ..
-PHASES - 1``) and the figure is the mean of the runs' peaks. The peak of one run
-jumps against a parameter that moves the curve against the sampling instants (the
-wheelbase, the speed); the mean over phases does not.
+PHASES - 1``) and the figure is the mean of the runs' peaks. The slope of one run's
+peak jumps at every sample boundary that a parameter moving the curve against the
+sampling instants (the wheelbase, the speed) carries the peak across; the mean over
+phases keeps a small ripple only. The maximum over phases was measured too and is not
+as good: over 0.05% steps of the wheelbase at 12 km/h on R = 50 m its slope with 8
+phases ranges over 0.30 to 0.63, the mean's over 0.39 to 0.43.
 
 Parameters that leave ``beta`` alone (the gains, ``tau``, ``D``, ``L``) are
 differentiated exactly: CasADi reverse sweeps through the loop, one per phase and
