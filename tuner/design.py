@@ -37,7 +37,7 @@ from tuner.solve import (
 )
 from tuner.spec import Spec
 
-__all__ = ["tune", "grid_evaluation", "design_models", "SpeedDiagnosis", "diagnose"]
+__all__ = ["tune", "breakpoint_chain", "grid_evaluation", "design_models", "SpeedDiagnosis", "diagnose"]
 
 
 def design_models(spec: Spec) -> list:
@@ -58,6 +58,22 @@ def grid_evaluation(spec: Spec, breakpoints_kmh: Sequence[float], gains: Sequenc
     return Evaluation(tuple(point for evaluation in evaluations for point in evaluation.points))
 
 
+def breakpoint_chain(
+    spec: Spec, scenarios: ScenarioSet, start: dict[str, float], progress: Callable[[str], None]
+) -> tuple[tuple[dict[str, float], ...], list[StartRecord]]:
+    """A start for the schedule: each breakpoint tuned alone (every curve and plant model
+    of the set at that one speed), from the highest speed down, each from the answer
+    above it (the first from ``start``), so neighbours share a basin."""
+    gains, found, records = start, {}, []
+    for speed in sorted(scenarios.breakpoints_kmh, reverse=True):
+        progress(f"schedule: the breakpoint at {speed:g} km/h alone")
+        alone = ScenarioSet.of_spec(spec, [speed]).with_models(scenarios.models())
+        record = run_starts(spec, alone, [(f"{speed:g} km/h alone", (gains,))], progress, restarts=False)[0][0]
+        records.append(record)
+        gains = found[speed] = record.gains
+    return tuple(found[speed] for speed in scenarios.breakpoints_kmh), records
+
+
 def tune(spec: Spec, progress: Callable[[str], None] | None = None) -> TuneResult:
     """Design the spec's controller (stages in the module's docstring), verified by the figures."""
     from tuner.robust import hold_box
@@ -72,7 +88,11 @@ def tune(spec: Spec, progress: Callable[[str], None] | None = None) -> TuneResul
     schedule: Schedule | None = None
     if spec.operating.schedule_step_kmh is not None:
         scenarios = ScenarioSet.schedule_of_spec(spec).with_models(models)
-        starts = [("grid-answer", (chosen.gains,)), ("convex", None)]
+        chain, chained = breakpoint_chain(spec, scenarios, chosen.gains, progress)
+        records += chained
+        starts = [("breakpoints", chain)]
+        if chosen.passed:  # the grid's answer as a constant schedule: the schedule contains it
+            starts.append(("grid-answer", (chosen.gains,)))
         progress(f"schedule: {len(scenarios.breakpoints_kmh)} breakpoints as NLP variables")
         more = [record for record, _ in run_starts(spec, scenarios, starts, progress)]
         records += more

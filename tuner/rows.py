@@ -32,6 +32,13 @@ RUN_ROWS = ("lateral_peak", "stroke", "stroke_rate")  # the rows of a track run,
 # half of forward sweeps over all the gains (measured on specs/t2000.yaml).
 _REVERSE_JACOBIAN = {"jac_penalty": 0, "ad_weight": 1, "ad_weight_sp": 1}
 _GUARD_POINTS = 12  # frequencies on each side-guard of a bandwidth crossing
+_NEAR_FRACTIONS = np.exp(np.linspace(math.log(0.6), math.log(0.985), 17))[None, :]  # of omega_b
+_NEAR_ROOM = 2e-3  # relative room above -3 dB kept just below each bandwidth
+
+
+def bandwidth_grid(log_bandwidth):
+    """Frequencies (rad/s) from 0.6 to 0.985 of ``exp(log_bandwidth)``, 3% apart."""
+    return ca.exp(log_bandwidth) * _NEAR_FRACTIONS
 
 
 @dataclass(frozen=True)
@@ -214,6 +221,11 @@ class GridRows:
 
         below = frequency(gains, plant, grid(log_low, log_bandwidth + math.log(0.99)))[output]
         guards.append(0.5 - below.T)
+        # a dip of |T| to -3 dB just below omega_b (a near-tangent touch) would be the
+        # first crossing the figures code reports: points every 3% from 0.6 omega_b,
+        # kept a hair above -3 dB
+        near = self.model.frequency_map(_NEAR_FRACTIONS.shape[1])(gains, plant, bandwidth_grid(log_bandwidth))[output]
+        guards.append(0.5 * (1 + _NEAR_ROOM) - near.T)
         if room > 0:
             clean_below = frequency(gains, plant, grid(log_low, log_bandwidth + math.log(0.8)))[output]
             above = frequency(gains, plant, grid(log_nyquist, log_bandwidth + math.log(1.25)))[output]

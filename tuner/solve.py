@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import math
 import multiprocessing
+import os
+import sys
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -60,6 +62,7 @@ __all__ = [
 ]
 
 _ROUNDS = 6
+_DEBUG = bool(os.environ.get("TUNER_DEBUG"))
 _SETTLED = 1e-4
 _SCREEN = 0.7
 _SPREAD_DECADES = 1.5  # random starts: log-uniform this many decades either side of the convex design
@@ -308,7 +311,7 @@ def _run_start(
     phase, fallen_back = 2, False
     scale = _smoothing_scale(spec, evaluations, scenarios)
     offsets = problem.offsets(variables[:count], evaluations, scale)
-    iterations, status, warm = 0, "not run", None
+    iterations, status, warm, stuck = 0, "not run", None, 0
     best: tuple[float, Breakpoints, list[Evaluation]] | None = None
     least: tuple[float, Breakpoints, list[Evaluation]] = (
         -_restricted_margin(spec, problem, evaluations), breakpoints, evaluations
@@ -316,6 +319,9 @@ def _run_start(
     for _ in range(3 * _ROUNDS):
         solution = problem.solve(phase, variables, offsets, scale, warm)
         iterations += solution.iterations
+        if _DEBUG:
+            print(f"[{name}] phase {phase} rows {len(problem.rows)} {solution.status} it {solution.iterations} "
+                  f"aux {solution.auxiliary:.4g} t {time.perf_counter():.1f}", file=sys.stderr, flush=True)
         status = solution.status
         candidate = evaluate_set(spec, scenarios, solution.breakpoints)
         new_offsets = problem.offsets(solution.variables[:count], candidate, scale)
@@ -349,6 +355,9 @@ def _run_start(
             continue
         if settled and margin >= 0:
             break  # settled offsets can still leave a hair's breadth violation: one more round then
+        stuck = stuck + 1 if settled else 0
+        if stuck >= 2:
+            break  # the rows settled twice and the figures still fail: nothing more to learn here
     if best is None:
         violation, answer, verified = least  # never worse than the start itself
         value = objective_value(spec, verified, problem.objective, scenarios)

@@ -79,7 +79,10 @@ def run_tune(spec_path: Path, output: Path | None) -> int:
         schedule = result.schedule
         if result.status.met:
             status.update("sensitivities")
-            table = sensitivity_table(spec, result.gains)
+            if schedule is not None:
+                table = sensitivity_table(spec, schedule=schedule.rows)
+            else:
+                table = sensitivity_table(spec, result.gains)
         else:
             speeds = diagnose(spec, result, progress=lambda message: status.update(message))
     title = f"{spec.name}: tuned {spec.controller.structure.value} {spec.controller.topology.value}"
