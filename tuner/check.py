@@ -67,7 +67,9 @@ import numpy as np
 
 from tuner.check_report import check_json, print_check
 from tuner.errors import StaleResultError, TunerError
+from tuner.export import export_problems
 from tuner.figures import PointFigures, spec_checks, spec_margins
+from tuner.limits import applied_limits
 from tuner.results import GainsRecord, read_gains_file
 from tuner.simulate import frequency_figures, simulate_run, step_overshoot_pct
 from tuner.spec import Curve, Discretization, Disturbance, Spec, Structure, Topology, load_spec, spec_sha256
@@ -429,10 +431,16 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool) -> int:
         if as_json:
             print(json.dumps({"models": [], "pass": False, "spec_sha256": spec_sha256(spec_path), "stale": str(stale)}))
         return 1
+    exports = export_problems(Path(directory))  # the files that go to the controller match gains.yaml
+    for problem in exports:
+        print(f"tuner: check failed: {problem}", file=sys.stderr)
+    if not as_json:
+        print("limits applied: " + "; ".join(applied_limits(spec)))
     results = check_all(spec, record)
-    passed = all(result.passed for result in results)
+    passed = all(result.passed for result in results) and not exports
     if as_json:
-        print(check_json(results, digest, {"gains_file": str(gains_path), "substeps": SUBSTEPS}))
+        extra = {"gains_file": str(gains_path), "substeps": SUBSTEPS, "limits": applied_limits(spec)}
+        print(check_json(results, digest, {**extra, "export_problems": exports}))
     else:
         speeds = _speeds(spec, record)
         source = f"schedule of {len(record.schedule)} breakpoints" if record.schedule else "gains"
@@ -443,4 +451,6 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool) -> int:
             f"{len(speeds)} speeds x {len(spec.track.curves)} curves, RK4 {SUBSTEPS} substeps a period, python-control",
             bool(record.schedule),
         )
+        if exports:
+            print(f"check failed: {len(exports)} exported file(s) in {directory} do not match its gains.yaml")
     return 0 if passed else 1

@@ -1,7 +1,8 @@
 """The command line: parse, load, call, write. Only here do errors become exit codes.
 
-Exit codes: 0 every spec holds (or the command did its job), 1 a spec is not met,
-2 bad input (one line on stderr naming the field or file, nothing written).
+Exit codes: 0 every spec holds (or the command did its job), 1 a spec is not met
+(or export refused unverified gains), 2 bad input (one line on stderr naming the
+field or file, nothing written).
 """
 
 from __future__ import annotations
@@ -13,14 +14,39 @@ from pathlib import Path
 from tuner import __version__
 from tuner.errors import TunerError
 
-__all__ = ["main", "build_parser"]
+__all__ = ["EPILOG", "main", "build_parser"]
+
+EPILOG = """\
+exit codes:
+  0  every spec holds, or the command did its job
+  1  a spec is not met (tune, check), a results directory is stale or its exports do
+     not match its gains.yaml (check), or export refused gains that were not verified
+  2  bad input: one line on stderr naming the field or file; nothing written
+
+examples:
+  tuner analyze specs/t2000.yaml                 figures of the spec's own gains
+  tuner tune specs/t2000.yaml                    tune; writes results/t2000/
+  tuner check specs/t2000.yaml results/t2000     the independent gate (CI)
+  tuner export results/t2000 --format c,st       schedule.h and schedule.st for the controller
+
+environment:
+  TUNER_CACHE            directory of the compiled simulation blocks
+                         (default: $XDG_CACHE_HOME/tuner)
+  XDG_CACHE_HOME         base of the default cache directory (default: ~/.cache)
+  TUNER_COMPILE          0: run the simulation block in CasADi's virtual machine, compile nothing
+  CC                     the C compiler for the simulation blocks (default: cc, else gcc)
+  DASK_SCHEDULER_ADDRESS a Dask distributed scheduler to fan out on, as --scheduler ADDRESS
+                         (where a command offers --scheduler)
+"""
 
 
 def _analyze(arguments: argparse.Namespace) -> int:
     from tuner.figures import evaluate
+    from tuner.limits import applied_limits
     from tuner.report import evaluation_json, print_evaluation
     from tuner.results import read_gains_file
     from tuner.spec import load_spec
+    from tuner.stability import robust_stability
 
     spec = load_spec(arguments.spec)
     if arguments.gains is not None:
@@ -32,12 +58,21 @@ def _analyze(arguments: argparse.Namespace) -> int:
     else:
         raise TunerError("controller.gains: missing; give gains in the spec or pass --gains FILE")
     evaluation = evaluate(spec, gains)
+    screen = robust_stability(spec, gains)
+    limits = applied_limits(spec)
     if arguments.json:
-        print(evaluation_json(evaluation, {"gains": gains}))
+        extra = {
+            "gains": gains,
+            "limits": limits,
+            "robust_stability": {"stable": screen.stable, "line": screen.describe()},
+        }
+        print(evaluation_json(evaluation, extra))
     else:
+        print("limits applied: " + "; ".join(limits))
         gain_text = ", ".join(f"{key} = {value:.6g}" for key, value in gains.items())
         controller = f"{spec.controller.structure.value} {spec.controller.topology.value}"
         print_evaluation(evaluation, f"{spec.name}: {controller}, gains from {source}: {gain_text}")
+        print(screen.describe())
     return 0
 
 
@@ -56,13 +91,16 @@ def _check(arguments: argparse.Namespace) -> int:
 def _export(arguments: argparse.Namespace) -> int:
     from tuner.export import run_export
 
-    return run_export(Path(arguments.directory), arguments.format)
+    return run_export(Path(arguments.directory), arguments.format, allow_unverified=arguments.allow_unverified)
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``tuner`` command."""
     parser = argparse.ArgumentParser(
-        prog="tuner", description="Tune and verify the feed-forward cascade PI steering controller of a tram."
+        prog="tuner",
+        description="Tune and verify the feed-forward cascade PI steering controller of a tram.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"tuner {__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
@@ -87,6 +125,11 @@ def build_parser() -> argparse.ArgumentParser:
     export = commands.add_parser("export", help="write the gain schedule for the controller")
     export.add_argument("directory", help="results directory holding gains.yaml")
     export.add_argument("--format", default="json,csv,c,st", help="comma-separated: json, csv, c, st")
+    export.add_argument(
+        "--allow-unverified",
+        action="store_true",
+        help="export gains whose verdict is not met, with that verdict written into every file",
+    )
     export.set_defaults(handler=_export)
     return parser
 

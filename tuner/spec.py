@@ -191,7 +191,8 @@ class Specs(_Frozen):
     lateral_target_mm: Positive | None = None
     bandwidth_ratio: tuple[Positive, Positive] | None = None
     overshoot_pct: NonNegative | None = None
-    max_sensitivity: Annotated[float, Field(gt=1, allow_inf_nan=False)] | None = None
+    # the usual robustness limit when the spec sets none (gain margin >= 2, phase margin >= 29 deg)
+    max_sensitivity: Annotated[float, Field(gt=1, allow_inf_nan=False)] | None = 2.0
     max_noise_gain: Positive | None = None
     step_duration_s: Positive = 10.0
 

@@ -9,13 +9,15 @@ from rich.console import Console
 from rich.table import Table
 
 from tuner import __version__
+from tuner.limits import applied_limits
 from tuner.report import evaluation_json, format_figure, print_evaluation, wide_console
 from tuner.schedule import Schedule, build_schedule
 from tuner.sensitivity import sensitivity_table
 from tuner.solve import Status, TuneResult, tune
 from tuner.spec import Spec, load_spec, spec_sha256
+from tuner.stability import robust_stability, tune_verdict
 from tuner.writers import stage_directory
-from tuner.writers.gains import diagnosis_markdown, gains_yaml, schedule_verification_csv
+from tuner.writers.gains import diagnosis_markdown, gains_yaml, run_json, schedule_verification_csv
 from tuner.writers.sensitivity import sensitivity_csv, sensitivity_markdown
 
 __all__ = ["run_tune"]
@@ -65,6 +67,7 @@ def run_tune(spec_path: Path, output: Path | None) -> int:
     digest = spec_sha256(spec_path)
     directory = output if output is not None else Path("results") / spec.name
     console = wide_console()
+    console.print("limits applied: " + "; ".join(applied_limits(spec)), highlight=False)
     schedule, table = None, None
     with console.status("tuning", spinner="dots") as status:
         result = tune(spec, progress=lambda message: status.update(f"tuning: {message}"))
@@ -78,8 +81,16 @@ def run_tune(spec_path: Path, output: Path | None) -> int:
     _summary(console, spec, result)
     if schedule is not None:
         print_schedule(console, schedule)
+    screen = robust_stability(spec, result.gains, schedule.rows if schedule is not None else None)
+    console.print(screen.describe(), style=None if screen.stable else "bold red", highlight=False)
+    solver_met = result.status is Status.OPTIMAL and math.isfinite(result.objective)
+    met, reasons = tune_verdict(solver_met, None if schedule is None else schedule.passed, screen)
+    if not met and solver_met:
+        console.print("[bold red]not met:[/] " + "; ".join(reasons), highlight=False)
     with stage_directory(directory) as staging:
-        (staging / "gains.yaml").write_text(gains_yaml(spec, digest, result, __version__, schedule), encoding="utf-8")
+        gains_text = gains_yaml(spec, digest, result, __version__, schedule, (met, reasons))
+        (staging / "gains.yaml").write_text(gains_text, encoding="utf-8")
+        (staging / "run.json").write_text(run_json(result, __version__), encoding="utf-8")
         if schedule is not None:
             (staging / "schedule_verification.csv").write_text(schedule_verification_csv(schedule), encoding="utf-8")
         if table is not None:
@@ -90,8 +101,10 @@ def run_tune(spec_path: Path, output: Path | None) -> int:
         diagnosis = staging / "diagnosis.md"
         if result.status is Status.INFEASIBLE:
             diagnosis.write_text(diagnosis_markdown(spec, result), encoding="utf-8")
+        elif not met:
+            lines = [f"# {spec.name}: not met", "", *(f"- {reason}" for reason in reasons)]
+            diagnosis.write_text("\n".join(lines) + "\n", encoding="utf-8")
         elif diagnosis.exists():
             diagnosis.unlink()
     console.print(f"wrote {directory}/")
-    met = result.status is Status.OPTIMAL and math.isfinite(result.objective)
-    return 0 if met and (schedule is None or schedule.passed) else 1
+    return 0 if met else 1

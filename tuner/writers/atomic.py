@@ -9,7 +9,15 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["write_atomic", "stage_directory"]
+__all__ = ["write_atomic", "stage_directory", "created_mode"]
+
+
+def created_mode(directory: bool = False) -> int:
+    """The mode ``open`` or ``mkdir`` would give a new file (0666) or directory (0777)
+    under the process's umask; ``tempfile`` makes 0600 and 0700, which ignore it."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return (0o777 if directory else 0o666) & ~mask
 
 
 def write_atomic(path: Path, content: str | bytes) -> None:
@@ -20,6 +28,7 @@ def write_atomic(path: Path, content: str | bytes) -> None:
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(handle, "wb") as stream:
+            os.fchmod(stream.fileno(), created_mode())
             stream.write(data)
         os.replace(temporary, path)
     except BaseException:
@@ -38,6 +47,7 @@ def stage_directory(target: Path) -> Iterator[Path]:
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.staging."))
+    staging.chmod(created_mode(directory=True))  # the results directory it becomes honours the umask
     try:
         if target.is_dir():
             shutil.copytree(target, staging, dirs_exist_ok=True)

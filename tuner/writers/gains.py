@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import yaml
@@ -11,15 +12,27 @@ from tuner.schedule import Schedule
 from tuner.solve import TuneResult
 from tuner.spec import Spec
 
-__all__ = ["gains_yaml", "diagnosis_markdown", "schedule_verification_csv"]
+__all__ = ["gains_yaml", "run_json", "diagnosis_markdown", "schedule_verification_csv"]
 
 
 def _number(value: float) -> float | str:
     return float(f"{value:.10g}") if math.isfinite(value) else ("inf" if value > 0 else "-inf")
 
 
-def gains_yaml(spec: Spec, digest: str, result: TuneResult, version: str, schedule: Schedule | None = None) -> str:
-    """``gains.yaml`` of DESIGN.md section 5, with the solver's record and the schedule."""
+def gains_yaml(
+    spec: Spec,
+    digest: str,
+    result: TuneResult,
+    version: str,
+    schedule: Schedule | None = None,
+    verdict: tuple[bool, list[str]] | None = None,
+) -> str:
+    """``gains.yaml`` of DESIGN.md section 5, with the solver's record, the schedule, the
+    verdict (met or not, and why not) and the controller ``export`` needs besides the
+    gains. Nothing in it changes from run to run of the same spec: the solve time goes
+    to :func:`run_json`."""
+    controller = spec.controller
+    met, reasons = verdict if verdict is not None else (False, ["no verdict given"])
     document = {
         "gains": {key: _number(value) for key, value in result.gains.items()},
         "spec_sha256": digest,
@@ -27,11 +40,20 @@ def gains_yaml(spec: Spec, digest: str, result: TuneResult, version: str, schedu
         "tool_version": version,
         "structure": spec.controller.structure.value,
         "topology": spec.controller.topology.value,
+        "verdict": {"status": "met" if met else "not met", "reasons": list(reasons)},
+        "controller": {
+            "structure": controller.structure.value,
+            "topology": controller.topology.value,
+            "sample_time_s": controller.sample_time_s,
+            "delay_samples": controller.delay_samples,
+            "discretization": controller.discretization.value,
+            "tau_ff_s": spec.actuator.time_constant_s,  # the feed-forward's actuator model: the nominal one
+            "lever_ff_m": spec.vehicle.lever_m,
+        },
         "solver": {
             "name": "ipopt (casadi)",
             "status": result.status.value,
             "iterations": result.iterations,
-            "time_s": round(result.solve_time_s, 3),
             "objective": spec.objective.value,
             "objective_value": _number(result.objective),
             "starts": [
@@ -66,6 +88,11 @@ def gains_yaml(spec: Spec, digest: str, result: TuneResult, version: str, schedu
             for radius, found in result.highest_speeds_kmh.items()
         ]
     return yaml.safe_dump(document, sort_keys=False)
+
+
+def run_json(result: TuneResult, version: str) -> str:
+    """``run.json``: what differs from run to run (the solve time, s); not meant to be tracked."""
+    return json.dumps({"tool_version": version, "solve_time_s": round(result.solve_time_s, 3)}, indent=2) + "\n"
 
 
 def diagnosis_markdown(spec: Spec, result: TuneResult) -> str:

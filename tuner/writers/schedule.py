@@ -10,8 +10,15 @@ C and structured-text writers emit the same clamped linear interpolation as
   ``upper = lower + 1``, ``fraction = (v - v[lower]) / (v[upper] - v[lower])`` and
   ``gain = gain[lower] + fraction * (gain[upper] - gain[lower])``.
 
+With the controller's design (:class:`~tuner.writers.controller.ControllerDesign`)
+the header and the structured text also define its constants and a reference step
+function (:mod:`tuner.writers.controller`). Every file names the sha256 of the
+``gains.yaml`` it was made from and the verdict of those gains.
+
 Numbers are written so that they read back to the same double: ``repr`` in JSON and
-CSV, ``%.17g`` (with a decimal point, as C and IEC literals want) in C and ST.
+CSV, ``%.17g`` (with a decimal point, as C and IEC literals want) in C and ST. Text
+that comes from a file (the spec's name, versions, statuses) reaches a comment only
+through :func:`safe_text`, which keeps letters, digits and ``_.+-``.
 """
 
 from __future__ import annotations
@@ -21,13 +28,16 @@ import io
 import itertools
 import json
 import math
+import re
 from dataclasses import dataclass
 
 from tuner.spec import GAIN_KEYS, Structure
+from tuner.writers.controller import SIGNALS, ControllerDesign, controller_c, controller_structured_text
 
 __all__ = [
     "INTERPOLATION",
     "GainSchedule",
+    "safe_text",
     "schedule_json",
     "schedule_csv",
     "schedule_c_header",
@@ -35,6 +45,23 @@ __all__ = [
 ]
 
 INTERPOLATION = "linear, clamped at the ends"
+_UNSAFE = re.compile(r"[^A-Za-z0-9_.+-]")
+_COMMENT_UNSAFE = re.compile(r"[^A-Za-z0-9_.+\-,:;=()<>% ]")  # no '*', '/', '\\' or '?': no comment ends
+_SHA256 = re.compile(r"^[0-9a-f]{64}$")
+
+
+def safe_text(value: object, limit: int = 64) -> str:
+    """``value`` as text fit for a C or ST comment or string: other characters become ``_``.
+
+    ``None`` is ``unknown``; longer text is cut to ``limit`` characters.
+    """
+    if value is None:
+        return "unknown"
+    return _UNSAFE.sub("_", str(value))[:limit] or "unknown"
+
+
+def _digest(value: str | None) -> str:
+    return value if value is not None and _SHA256.match(value) else "unknown"
 
 
 @dataclass(frozen=True)
@@ -51,6 +78,14 @@ class GainSchedule:
         For each gain key of ``structure``, one finite value per breakpoint.
     spec_sha256, tool_version, spec_name, topology
         Provenance from ``gains.yaml``; ``None`` where the file does not say.
+    gains_sha256
+        sha256 of the ``gains.yaml`` bytes the schedule was read from.
+    verdict, verified
+        The gains' verdict in words and whether it is a met one; an unverified export
+        says so in every file.
+    design
+        The controller besides its gains; without it the C and ST files hold the
+        schedule only.
     """
 
     structure: Structure
@@ -60,6 +95,10 @@ class GainSchedule:
     tool_version: str | None = None
     spec_name: str | None = None
     topology: str | None = None
+    gains_sha256: str | None = None
+    verdict: str = "met"
+    verified: bool = True
+    design: ControllerDesign | None = None
 
     def __post_init__(self) -> None:
         speeds = self.breakpoints_kmh
@@ -102,30 +141,45 @@ def _provenance(schedule: GainSchedule) -> list[str]:
         points = "1 breakpoint (fixed gains: the same at every speed)"
     else:
         points = f"{schedule.points} breakpoints (km/h)"
+    topology = schedule.design.topology.value if schedule.design is not None else safe_text(schedule.topology)
     return [
-        f"spec: {schedule.spec_name or 'unknown'}",
-        f"spec_sha256: {schedule.spec_sha256 or 'unknown'}",
-        f"tuned by tuner {schedule.tool_version or 'unknown'}, exported by tuner {__version__}",
-        f"structure: {schedule.structure.value}, topology: {schedule.topology or 'unknown'}",
+        f"spec: {safe_text(schedule.spec_name)}",
+        f"spec_sha256: {_digest(schedule.spec_sha256)}",
+        f"gains_sha256: {_digest(schedule.gains_sha256)}",
+        f"verdict: {_verdict(schedule)}",
+        f"tuned by tuner {safe_text(schedule.tool_version)}, exported by tuner {safe_text(__version__)}",
+        f"structure: {schedule.structure.value}, topology: {topology}",
         f"{points}, interpolation: {INTERPOLATION}",
     ]
 
 
+def _verdict(schedule: GainSchedule) -> str:
+    verdict = _COMMENT_UNSAFE.sub("_", schedule.verdict)[:300]
+    return verdict if schedule.verified else f"NOT VERIFIED ({verdict}), exported with --allow-unverified"
+
+
 def schedule_json(schedule: GainSchedule) -> str:
     """``schedule.json``: breakpoints (km/h) and one list of values per gain key."""
-    document = {
+    document: dict[str, object] = {
         "structure": schedule.structure.value,
         "spec_sha256": schedule.spec_sha256,
+        "gains_sha256": schedule.gains_sha256,
+        "verdict": _verdict(schedule),
+        "verified": schedule.verified,
         "breakpoints_kmh": list(schedule.breakpoints_kmh),
         "gains": {key: list(values) for key, values in schedule.gains.items()},
         "interpolation": INTERPOLATION,
     }
+    if schedule.design is not None:
+        document["controller"] = {name.lower(): value for name, value, _ in _constants(schedule.design)}
     return json.dumps(document, indent=2) + "\n"
 
 
 def schedule_csv(schedule: GainSchedule) -> str:
-    """``schedule.csv``: header ``speed_kmh,<gain keys>``, one row per breakpoint, full precision."""
+    """``schedule.csv``: ``#`` provenance lines, then ``speed_kmh,<gain keys>`` and one row per
+    breakpoint, full precision (read it with a CSV reader that skips ``#`` comments)."""
     stream = io.StringIO()
+    stream.write("".join(f"# {line}\n" for line in _provenance(schedule)))
     writer = csv.writer(stream, lineterminator="\n")
     writer.writerow(["speed_kmh", *schedule.keys])
     for index, speed in enumerate(schedule.breakpoints_kmh):
@@ -133,18 +187,78 @@ def schedule_csv(schedule: GainSchedule) -> str:
     return stream.getvalue()
 
 
+def _constants(design: ControllerDesign) -> list[tuple[str, object, str]]:
+    """The controller's named constants: name (``TUNER_`` dropped), value, comment."""
+    constants: list[tuple[str, object, str]] = [
+        ("SAMPLE_TIME_S", design.sample_time_s, "controller period Ts, s: call tuner_step this often"),
+        ("DELAY_SAMPLES", design.delay_samples, "computational delay d, periods (inside tuner_step)"),
+        ("DISCRETIZATION", design.discretization.value, "of the PI blocks and the feed-forward filter"),
+        ("DISCRETIZATION_TUSTIN", int(design.discretization.value == "tustin"), "1 Tustin, 0 backward Euler"),
+        ("STRUCTURE", design.structure.value, "PII, F-PI or F-PII (the paper's section 4)"),
+        ("TOPOLOGY", design.topology.value, "series: u = C2(C1(e)); cascade: inner loop on theta"),
+        ("CASCADE", int(design.cascade), "1: tuner_step takes theta_rad, the inner loop closes on it"),
+        ("HAS_INNER_LOOP", int(design.has_inner_loop), "1: two PI blocks (kp1, ki1 outer; kp2, ki2 inner)"),
+        ("HAS_FEEDFORWARD", int(design.has_feedforward), "1: beta through the feed-forward filter"),
+        ("TAU_FF_S", design.tau_ff_s, "actuator time constant inside the feed-forward, s"),
+        ("LEVER_FF_M", design.lever_ff_m, "actuator lever inside the feed-forward, m"),
+        ("REFERENCE_M", 0.0, "lateral reference r, m: the error is e = r - y"),
+    ]
+    for signal, unit, meaning in SIGNALS:
+        constants.append((f"{signal}_UNIT", unit, meaning))
+    constants.append(("Y_POSITIVE", "left", "sign of y: positive to the left"))
+    return constants
+
+
+def _c_value(value: object) -> str:
+    if isinstance(value, str):
+        return f'"{safe_text(value)}"'
+    return _literal(value) if isinstance(value, float) else str(value)
+
+
+def _c_constants(schedule: GainSchedule) -> list[str]:
+    lines = [
+        f'#define TUNER_GAINS_SHA256 "{_digest(schedule.gains_sha256)}" /* of the gains.yaml exported */',
+        f'#define TUNER_SPEC_SHA256 "{_digest(schedule.spec_sha256)}" /* of the spec tuned */',
+        f"#define TUNER_VERIFIED {int(schedule.verified)} /* 0: exported with --allow-unverified */",
+    ]
+    if schedule.design is None:
+        return lines
+    lines += ["", "/* the controller, signals in SI units: y m (positive to the left), beta rad, u m of stroke */"]
+    lines += [
+        f"#define TUNER_{name} {_c_value(value)} /* {comment} */"
+        for name, value, comment in _constants(schedule.design)
+    ]
+    return lines
+
+
+def _st_constants(design: ControllerDesign) -> list[str]:
+    lines = []
+    for name, value, comment in _constants(design):
+        if isinstance(value, str):
+            kind, text = "STRING", f"'{safe_text(value)}'"
+        elif isinstance(value, float):
+            kind, text = "LREAL", _literal(value)
+        else:
+            kind, text = "INT", str(value)
+        lines.append(f"    TUNER_{name} : {kind} := {text}; (* {comment} *)")
+    return lines
+
+
 def _c_array(name: str, values: tuple[float, ...]) -> str:
     return f"static const double {name}[TUNER_SCHEDULE_POINTS] = {{{', '.join(map(_literal, values))}}};"
 
 
 def schedule_c_header(schedule: GainSchedule) -> str:
-    """``schedule.h``: C99, no dynamic memory, no libm; ``tuner_gains_at(speed_kmh)`` interpolates."""
+    """``schedule.h``: C99, no dynamic memory, no libm; ``tuner_gains_at(speed_kmh)`` interpolates,
+    and with the design ``tuner_init`` and ``tuner_step`` run the controller."""
     lines = ["/* schedule.h: gain schedule of the tram active-steering controller, written by `tuner export`."]
     lines += [f" * {line}" for line in _provenance(schedule)]
     lines += [
         " * Regenerate rather than edit. */",
         "#ifndef TUNER_SCHEDULE_H",
         "#define TUNER_SCHEDULE_H",
+        "",
+        *_c_constants(schedule),
         "",
         f"#define TUNER_SCHEDULE_POINTS {schedule.points}",
         "",
@@ -181,6 +295,7 @@ def schedule_c_header(schedule: GainSchedule) -> str:
         "    return gains;",
         "}",
         "",
+        *([*controller_c(schedule.design), ""] if schedule.design is not None else []),
         "#endif /* TUNER_SCHEDULE_H */",
     ]
     return "\n".join(lines) + "\n"
@@ -252,4 +367,6 @@ def schedule_structured_text(schedule: GainSchedule) -> str:
         *(f"gains.{key} := {key};" for key in schedule.keys),
         "END_FUNCTION_BLOCK",
     ]
+    if schedule.design is not None:
+        lines += ["", *controller_structured_text(schedule.design, _st_constants(schedule.design))]
     return "\n".join(lines) + "\n"
