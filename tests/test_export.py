@@ -15,6 +15,7 @@ clamped linear interpolation, written out in ``_closed_form`` below, and
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import math
 import re
@@ -76,6 +77,16 @@ def write_gains(directory: Path, structure: Structure | str | None, schedule: bo
         "spec_name": "synthetic",
         "tool_version": "0.1.0",
         "topology": "series",
+        "verdict": {"status": "met", "reasons": []},
+        # what tuner tune records of specs/t2000.yaml's controller and actuator
+        "controller": {
+            "topology": "series",
+            "sample_time_s": 0.01,
+            "delay_samples": 1,
+            "discretization": "backward_euler",
+            "tau_ff_s": 0.023,
+            "lever_ff_m": 0.78,
+        },
     }
     if structure is not None:
         document["structure"] = str(structure)
@@ -132,16 +143,25 @@ def test_writes_every_format_and_they_round_trip(tmp_path: Path, structure: Stru
     keys = GAIN_KEYS[structure]
 
     document = json.loads((directory / "schedule.json").read_text(encoding="utf-8"))
+    gains_digest = hashlib.sha256((directory / "gains.yaml").read_bytes()).hexdigest()
+    controller = document.pop("controller")
     assert document == {
         "structure": structure.value,
         "spec_sha256": DIGEST,
+        "gains_sha256": gains_digest,
+        "verdict": "status met",
+        "verified": True,
         "breakpoints_kmh": list(SPEEDS_KMH),
         "gains": {key: list(SCHEDULES[structure][key]) for key in keys},
         "interpolation": "linear, clamped at the ends",
     }
+    assert controller["sample_time_s"] == 0.01 and controller["structure"] == structure.value
 
     with (directory / "schedule.csv").open(encoding="utf-8", newline="") as stream:
-        reader = csv.DictReader(stream)
+        comments = [line for line in stream if line.startswith("#")]
+        assert f"# gains_sha256: {gains_digest}\n" in comments
+        stream.seek(0)
+        reader = csv.DictReader(line for line in stream if not line.startswith("#"))
         assert reader.fieldnames == ["speed_kmh", *keys]
         assert [{key: float(value) for key, value in row.items()} for row in reader] == rows
 

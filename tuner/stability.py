@@ -75,9 +75,9 @@ class StabilityScreen:
         where = ", ".join(f"{name.removesuffix('_scale')} x{value:.3g}" for name, value in self.scales.items())
         head = f"robust stability ({self.source}, {self.plants} plants): "
         if self.stable:
-            return head + f"stable, largest spectral radius {self.radius:.4f} ({where} at {self.speed_kmh:g} km/h)"
+            return head + f"stable, largest spectral radius {self.radius:.6f} ({where} at {self.speed_kmh:g} km/h)"
         unset = f"; the spec sets no {', '.join(self.missing)}" if self.missing else ""
-        return head + f"UNSTABLE, spectral radius {self.radius:.4f} at {self.speed_kmh:g} km/h with {where}{unset}"
+        return head + f"UNSTABLE, spectral radius {self.radius:.6f} at {self.speed_kmh:g} km/h with {where}{unset}"
 
 
 def _intervals(spec: Spec) -> tuple[str, dict[str, tuple[float, ...]]]:

@@ -67,7 +67,7 @@ def run_tune(spec_path: Path, output: Path | None) -> int:
     digest = spec_sha256(spec_path)
     directory = output if output is not None else Path("results") / spec.name
     console = wide_console()
-    console.print("limits applied: " + "; ".join(applied_limits(spec)), highlight=False)
+    console.print("limits applied: " + "; ".join(applied_limits(spec)), markup=False, highlight=False)
     schedule, table = None, None
     with console.status("tuning", spinner="dots") as status:
         result = tune(spec, progress=lambda message: status.update(f"tuning: {message}"))
@@ -82,7 +82,7 @@ def run_tune(spec_path: Path, output: Path | None) -> int:
     if schedule is not None:
         print_schedule(console, schedule)
     screen = robust_stability(spec, result.gains, schedule.rows if schedule is not None else None)
-    console.print(screen.describe(), style=None if screen.stable else "bold red", highlight=False)
+    console.print(screen.describe(), style=None if screen.stable else "bold red", markup=False, highlight=False)
     solver_met = result.status is Status.OPTIMAL and math.isfinite(result.objective)
     met, reasons = tune_verdict(solver_met, None if schedule is None else schedule.passed, screen)
     if not met and solver_met:

@@ -1,0 +1,184 @@
+"""Export only what was verified, all or nothing, honouring the umask; check finds stale exports.
+
+Issues 11 and 15. The gains files are synthetic (``write_gains`` of test_export.py,
+the fields ``tuner tune`` writes); CLI behaviour runs the real command in a subprocess.
+"""
+
+from __future__ import annotations
+
+import os
+import stat
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+from conftest import ROOT, SPEC_PATH, run_tuner
+from test_export import OUTPUTS, write_gains
+
+from tuner import export as export_module
+from tuner.errors import TunerError
+from tuner.export import export_problems, run_export
+from tuner.spec import Structure, spec_sha256
+from tuner.writers.atomic import stage_directory, write_atomic
+
+
+def set_verdict(directory: Path, verdict: dict | None, solver: dict | None = None) -> None:
+    path = directory / "gains.yaml"
+    document = yaml.safe_load(path.read_text(encoding="utf-8"))
+    document.pop("verdict")
+    if verdict is not None:
+        document["verdict"] = verdict
+    if solver is not None:
+        document["solver"] = solver
+    path.write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
+
+
+@pytest.mark.parametrize(
+    ("verdict", "solver", "named"),
+    [
+        ({"status": "not met", "reasons": ["unstable at tau x0.7"]}, None, "status not met; unstable at tau x0.7"),
+        (None, {"status": "infeasible"}, "solver status infeasible"),
+        (None, None, "no status recorded"),
+    ],
+)
+def test_unverified_gains_are_refused_then_exported_with_their_verdict(tmp_path, verdict, solver, named) -> None:
+    directory = write_gains(tmp_path / "results", Structure.F_PII)
+    set_verdict(directory, verdict, solver)
+    refused = run_tuner("export", str(directory))
+    assert refused.returncode == 1
+    assert named in refused.stderr and "--allow-unverified" in refused.stderr
+    assert not any((directory / name).exists() for name in OUTPUTS)
+
+    allowed = run_tuner("export", str(directory), "--allow-unverified")
+    assert allowed.returncode == 0, allowed.stderr
+    for name in OUTPUTS:
+        text = (directory / name).read_text(encoding="utf-8")
+        assert "NOT VERIFIED (status not met" in text and named in text, name
+    assert "#define TUNER_VERIFIED 0 " in (directory / "schedule.h").read_text(encoding="utf-8")
+
+
+def test_legacy_optimal_gains_without_a_verdict_are_exported(tmp_path) -> None:
+    directory = write_gains(tmp_path / "results", Structure.F_PII)
+    set_verdict(directory, None, {"status": "optimal"})
+    assert run_export(directory, "json") == 0
+    assert '"verified": true' in (directory / "schedule.json").read_text(encoding="utf-8")
+
+
+def test_a_directory_in_the_way_leaves_nothing_half_written(tmp_path) -> None:
+    directory = write_gains(tmp_path / "results", Structure.F_PII)
+    (directory / "schedule.csv").mkdir()
+    result = run_tuner("export", str(directory))
+    assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1
+    assert "schedule.csv" in result.stderr
+    assert not (directory / "schedule.json").exists()
+    assert sorted(path.name for path in directory.iterdir()) == ["gains.yaml", "schedule.csv"]
+
+
+def test_a_failing_move_puts_the_previous_files_back(tmp_path, monkeypatch) -> None:
+    directory = write_gains(tmp_path / "results", Structure.F_PII)
+    assert run_export(directory, "json,csv,c,st") == 0
+    before = {name: (directory / name).read_bytes() for name in OUTPUTS}
+    document = yaml.safe_load((directory / "gains.yaml").read_text(encoding="utf-8"))
+    document["gains"]["kp1"] = 9.5  # new gains: every file would change
+    document["schedule"][0]["kp1"] = 9.5
+    (directory / "gains.yaml").write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
+    moves = []
+    real_replace = os.replace
+
+    def failing_third(source, target):
+        moves.append(target)
+        if len(moves) == 3:
+            raise OSError(28, "No space left on device")
+        real_replace(source, target)
+
+    monkeypatch.setattr(export_module.os, "replace", failing_third)
+    with pytest.raises(TunerError, match=r"schedule\.h: cannot write .*nothing written"):
+        run_export(directory, "json,csv,c,st")
+    monkeypatch.undo()
+    assert {name: (directory / name).read_bytes() for name in OUTPUTS} == before
+    assert sorted(path.name for path in directory.iterdir()) == sorted(["gains.yaml", *OUTPUTS])  # no leftovers
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only directories")
+def test_a_read_only_directory_is_exit_2_with_nothing_written(tmp_path) -> None:
+    directory = write_gains(tmp_path / "results", Structure.F_PII)
+    directory.chmod(0o555)
+    try:
+        result = run_tuner("export", str(directory))
+    finally:
+        directory.chmod(0o755)
+    assert result.returncode == 2 and "nothing written" in result.stderr
+    assert not any((directory / name).exists() for name in OUTPUTS)
+
+
+@pytest.mark.parametrize(("umask", "file_mode", "directory_mode"), [(0o022, 0o644, 0o755), (0o077, 0o600, 0o700)])
+def test_written_files_and_directories_honour_the_umask(tmp_path, umask, file_mode, directory_mode) -> None:
+    directory = write_gains(tmp_path / "results", Structure.F_PII)
+    exported = subprocess.run(
+        [sys.executable, "-m", "tuner", "export", str(directory)],
+        env=dict(os.environ, PYTHONPATH=str(ROOT)),
+        preexec_fn=lambda: os.umask(umask),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert exported.returncode == 0, exported.stderr
+    for name in OUTPUTS:
+        assert stat.S_IMODE((directory / name).stat().st_mode) == file_mode, name
+    previous = os.umask(umask)
+    try:
+        with stage_directory(tmp_path / "fresh") as staging:
+            (staging / "gains.yaml").write_text("gains: {}\n", encoding="utf-8")
+        write_atomic(tmp_path / "fresh" / "more.txt", "x\n")
+    finally:
+        os.umask(previous)
+    assert stat.S_IMODE((tmp_path / "fresh").stat().st_mode) == directory_mode
+    assert stat.S_IMODE((tmp_path / "fresh" / "gains.yaml").stat().st_mode) == file_mode
+    assert stat.S_IMODE((tmp_path / "fresh" / "more.txt").stat().st_mode) == file_mode
+
+
+def test_export_problems_find_stale_and_edited_exports(tmp_path) -> None:
+    directory = write_gains(tmp_path / "results", Structure.F_PII)
+    assert run_export(directory, "json,csv,c,st") == 0
+    assert export_problems(directory) == []
+    header = directory / "schedule.h"
+    header.write_text(header.read_text(encoding="utf-8").replace("TUNER_SCHEDULE_POINTS 4", "TUNER_SCHEDULE_POINTS 3"))
+    assert export_problems(directory) == [
+        f"{header}: differs from what tuner export writes from {directory / 'gains.yaml'}; re-run tuner export"
+    ]
+    gains = directory / "gains.yaml"
+    gains.write_text(gains.read_text(encoding="utf-8").replace("kp1: 0.3333333333333333", "kp1: 0.34"))
+    problems = export_problems(directory)
+    assert len(problems) == 4 and all("made from a gains.yaml of sha256" in line for line in problems)
+    assert run_export(directory, "json,csv,c,st") == 0
+    assert export_problems(directory) == []
+
+
+def test_check_fails_naming_a_stale_export(tmp_path) -> None:
+    # a small spec (one speed, one curve, fixed gains) keeps the independent check short
+    spec_path = tmp_path / "small.yaml"
+    text = SPEC_PATH.read_text(encoding="utf-8")
+    text = text.replace("speeds_kmh: [6, 12, 18]\n  schedule_step_kmh: 2", "speeds_kmh: [6]")
+    text = text.replace("    - {radius_m: 50, angle_deg: 20}\n    - {radius_m: 129, angle_deg: 11}\n", "")
+    spec_path.write_text(text, encoding="utf-8")
+    directory = write_gains(tmp_path / "results", Structure.F_PII, schedule=False)
+    document = yaml.safe_load((directory / "gains.yaml").read_text(encoding="utf-8"))
+    document["spec_sha256"] = spec_sha256(spec_path)
+    (directory / "gains.yaml").write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
+    assert run_export(directory, "c") == 0
+    document["gains"]["kp1"] = 0.4  # re-tuned after the export: schedule.h is stale
+    (directory / "gains.yaml").write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
+    result = run_tuner("check", str(spec_path), str(directory), timeout=300)
+    assert result.returncode == 1
+    assert f"tuner: check failed: {directory / 'schedule.h'}: made from a gains.yaml of sha256" in result.stderr
+    assert "exported file(s)" in result.stdout
+
+
+def test_help_lists_exit_codes_examples_and_environment() -> None:
+    result = run_tuner("--help")
+    assert result.returncode == 0
+    for text in ("exit codes:", "examples:", "environment:", "TUNER_CACHE", "TUNER_COMPILE", "XDG_CACHE_HOME"):
+        assert text in result.stdout, text
+    assert "  CC " in result.stdout and "DASK_SCHEDULER_ADDRESS" in result.stdout and "--scheduler" in result.stdout

@@ -1,0 +1,75 @@
+"""Safe defaults (issue 15): a newcomer's minimal spec gets a safe controller or a clear refusal.
+
+The spec of the issue sets only ``specs.lateral_peak_mm``; here it is tuned on one
+speed and one curve (18 km/h on R = 20 m, the paper's hardest point, section 4) to stay
+fast. Before issue 15 such a spec tuned to Ms 12.9-33.8 and was called met although
+its loop was unstable with tau 30% shorter. Now Ms <= 2.0 applies by default, every
+run says which limits it applied, and ``tune`` does not call a design met whose loop is
+unstable under tau x0.7..1.3.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from conftest import run_tuner
+
+from tuner.limits import margins_of
+
+MINIMAL = """\
+name: {name}
+vehicle: {{wheelbase_m: 6.5, sensor_offset_m: 0.36, lever_m: 0.78}}
+actuator: {{time_constant_s: 0.023}}
+controller: {{structure: F-PII, sample_time_s: 0.01}}
+track:
+  curves: [{{radius_m: 20, angle_deg: 37}}]
+operating: {{speeds_kmh: [18]}}
+specs: {{lateral_peak_mm: 8.0{extra}}}
+"""
+
+
+def test_margins_of_the_default_ms() -> None:
+    # closed forms: GM >= Ms / (Ms - 1) = 2, PM >= 2 asin(1 / (2 Ms)) = 2 asin(0.25) = 28.955 deg
+    gain_margin, phase_margin = margins_of(2.0)
+    assert gain_margin == pytest.approx(2.0)
+    assert phase_margin == pytest.approx(28.955, abs=1e-3)
+
+
+def test_lateral_only_spec_is_tuned_with_ms_at_most_2_and_says_so(tmp_path: Path) -> None:
+    spec = tmp_path / "lateral.yaml"
+    spec.write_text(MINIMAL.format(name="lateral_only", extra=""), encoding="utf-8")
+    result = run_tuner("tune", str(spec), "-o", str(tmp_path / "out"), timeout=300)
+    output = " ".join(result.stdout.split())  # the console wraps long lines
+    assert (
+        "Ms <= 2 (gain margin >= 2, phase margin >= 29 deg) [default: the spec sets no specs.max_sensitivity]" in output
+    )
+    assert "stroke: none (actuator.stroke_limit_mm not set; none assumed)" in output
+    assert "robust stability: tau x0.7..1.3 [default: the spec has no robustness section]" in output
+    figures = json.loads((tmp_path / "out" / "figures.json").read_text(encoding="utf-8"))
+    assert all(point["max_sensitivity"] <= 2.0 * (1 + 1e-6) for point in figures["points"])
+    assert result.returncode in (0, 1), result.stderr
+    stable = "robust stability (default tau x0.7..1.3, no robustness section, 15 plants): stable" in output
+    assert (result.returncode == 0) == (stable and figures["status"] == "optimal"), output
+
+
+def test_a_design_unstable_at_a_shorter_tau_is_not_met(tmp_path: Path) -> None:
+    # With the default Ms switched off, the same spec tunes to gains whose loop is
+    # unstable at tau x0.7 (found when this test was written: spectral radius 1.097
+    # at 18 km/h); the design meets the lateral spec at the nominal plant yet must not
+    # be called met, and the message names the limits the spec left out.
+    spec = tmp_path / "no_ms.yaml"
+    spec.write_text(MINIMAL.format(name="no_ms", extra=", max_sensitivity: null"), encoding="utf-8")
+    directory = tmp_path / "out"
+    result = run_tuner("tune", str(spec), "-o", str(directory), timeout=300)
+    output = " ".join(result.stdout.split())
+    assert "Ms: no limit (specs.max_sensitivity: null in the spec)" in output
+    assert result.returncode == 1, output
+    assert "UNSTABLE" in output and "the spec sets no robustness section, specs.max_sensitivity" in output
+    assert "not met" in (directory / "diagnosis.md").read_text(encoding="utf-8")
+    # and its export is refused, naming the status
+    exported = run_tuner("export", str(directory))
+    assert exported.returncode == 1
+    assert "status not met" in exported.stderr and "--allow-unverified" in exported.stderr
+    assert not list(directory.glob("schedule.*"))
