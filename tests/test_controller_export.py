@@ -18,6 +18,7 @@ import itertools
 import re
 import shutil
 import subprocess
+import types
 from pathlib import Path
 
 import numpy as np
@@ -223,3 +224,90 @@ def test_header_names_the_controller_constants(tmp_path) -> None:
     text = (tmp_path / "schedule.st").read_text(encoding="utf-8")
     assert "FUNCTION_BLOCK FB_TunerController" in text and "theta_rad : LREAL;" in text
     assert "TUNER_SAMPLE_TIME_S : LREAL := 0.01;" in text
+
+
+# --- the structured text: run by a small interpreter of the ST it uses -----------------
+
+
+class StructuredTextBlock:
+    """One instance of a function block of ``schedule.st``, executed by translating its
+    statements (assignments, IF/ELSIF/ELSE, FOR, EXIT, calls of block instances) into
+    Python, whose floats are IEEE doubles as LREAL is."""
+
+    def __init__(self, text: str, name: str):
+        code = re.sub(r"\(\*.*?\*\)", "", text, flags=re.DOTALL)
+        block = re.search(rf"^FUNCTION_BLOCK {name}$(.*?)^END_FUNCTION_BLOCK$", code, flags=re.MULTILINE | re.DOTALL)
+        assert block is not None, name
+        declarations, _, body = block.group(1).rpartition("END_VAR")
+        self.__dict__["variables"] = {"TRUE": True, "FALSE": False}
+        for variable, kind, initial in re.findall(
+            r"^\s*(\w+) : ([^:;]+?)(?: := (.+?))?;\s*$", declarations, re.MULTILINE
+        ):
+            self.variables[variable] = self._initial(text, kind.strip(), initial)
+        self.__dict__["program"] = compile(self._python(body), name, "exec")
+
+    @staticmethod
+    def _initial(text: str, kind: str, initial: str):
+        if initial:
+            return eval(initial.replace("'", '"'))  # a literal: number, string or [list]
+        array = re.fullmatch(r"ARRAY\[0\.\.(\d+)\] OF \w+", kind)
+        if array:
+            return [0.0] * (int(array.group(1)) + 1)
+        if kind.startswith("FB_"):
+            return StructuredTextBlock(text, kind)
+        if kind.startswith("ST_"):
+            return types.SimpleNamespace()
+        return {"BOOL": False, "INT": 0, "LREAL": 0.0}[kind]
+
+    @staticmethod
+    def _python(body: str) -> str:
+        lines, depth = [], 0
+        for raw in filter(None, (line.strip() for line in body.splitlines())):
+            if raw in ("END_IF;", "END_FOR;"):
+                depth -= 1
+                continue
+            if raw.startswith("ELSIF ") or raw == "ELSE":
+                depth -= 1
+            if match := re.fullmatch(r"(?:IF|ELSIF) (.+) THEN", raw):
+                statement = ("if " if raw.startswith("IF") else "elif ") + match.group(1) + ":"
+            elif raw == "ELSE":
+                statement = "else:"
+            elif match := re.fullmatch(r"FOR (\w+) := (.+) TO (.+) DO", raw):
+                statement = f"for {match.group(1)} in range({match.group(2)}, ({match.group(3)}) + 1):"
+            elif raw == "EXIT;":
+                statement = "break"
+            elif match := re.fullmatch(r"(\w+)\((\w+) := (.+)\);", raw):
+                statement = f"{match.group(1)}({match.group(2)}={match.group(3)})"
+            else:
+                match = re.fullmatch(r"([\w.\[\]]+) := (.+);", raw)
+                assert match is not None, raw
+                statement = f"{match.group(1)} = {match.group(2)}"
+            lines.append("    " * depth + statement)
+            depth += statement.endswith(":")
+        return "\n".join(lines) + "\n"
+
+    def __call__(self, **inputs) -> None:
+        self.variables.update(inputs)
+        exec(self.program, {}, self.variables)
+
+    def __getattr__(self, name: str):
+        return self.variables[name]
+
+
+@pytest.mark.parametrize(("structure", "topology", "method", "delay"), COMBINATIONS, ids=str)
+def test_structured_text_controller_is_the_design_model(tmp_path, structure, topology, method, delay) -> None:
+    document = gains_document(structure, topology, method, delay)
+    (tmp_path / "gains.yaml").write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
+    assert run_export(tmp_path, "st") == 0
+    controller = StructuredTextBlock((tmp_path / "schedule.st").read_text(encoding="utf-8"), "FB_TunerController")
+    expected, readings = design_model_strokes(document)
+    beta, theta, speed, _ = signals(SAMPLES)
+    actual = []
+    for k in range(SAMPLES):
+        inputs = {"reset": k == 0, "y_m": readings[k], "beta_rad": beta[k], "speed_kmh": speed[k]}
+        if topology is Topology.CASCADE:
+            inputs["theta_rad"] = theta[k]
+        controller(**{key: value if isinstance(value, bool) else float(value) for key, value in inputs.items()})
+        actual.append(controller.u_m)
+    assert np.max(np.abs(expected)) > 1e-3
+    assert float(np.max(np.abs(np.array(actual) - expected))) <= 1e-12

@@ -1,0 +1,25 @@
+"""The README's spec reference is the one the spec model renders (issue 15)."""
+
+from __future__ import annotations
+
+from conftest import ROOT
+
+from tuner.spec import Spec
+from tuner.spec_reference import readme_table, reference_rows, render_table
+
+
+def test_readme_spec_reference_is_current() -> None:
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert readme_table(readme) == render_table(), "run: python -m tuner.spec_reference --write README.md"
+
+
+def test_rows_follow_the_model() -> None:
+    rows = {row[0].strip("`"): row for row in reference_rows()}
+    # spec.py: lateral_peak_mm is required and positive; max_sensitivity defaults to 2.0, above 1
+    assert rows["specs.lateral_peak_mm"][1:5] == ("yes", "", "> 0", "mm")
+    assert rows["specs.max_sensitivity"][1:4] == ("no", "`2`", "> 1")
+    assert rows["controller.delay_samples"][3] == ">= 0, <= 100"
+    assert rows["actuator.stroke_rate_limit_mm_s"][4] == "mm/s"
+    # every leaf field of every section has a row
+    assert {"vehicle.wheelbase_m", "track.curves[].angle_deg", "solver.seed"} <= set(rows)
+    assert all(any(key.split(".")[0] == name for key in rows) for name in Spec.model_fields)
