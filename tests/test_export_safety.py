@@ -174,6 +174,7 @@ def test_check_fails_naming_a_stale_export(tmp_path) -> None:
     assert result.returncode == 1
     assert f"tuner: check failed: {directory / 'schedule.h'}: made from a gains.yaml of sha256" in result.stderr
     assert "exported file(s)" in result.stdout
+    assert "limits applied: lateral peak <= 8 mm; Ms <= 1.8" in result.stdout  # the spec's own limits
 
 
 def test_help_lists_exit_codes_examples_and_environment() -> None:

@@ -22,7 +22,7 @@ MINIMAL = """\
 name: {name}
 vehicle: {{wheelbase_m: 6.5, sensor_offset_m: 0.36, lever_m: 0.78}}
 actuator: {{time_constant_s: 0.023}}
-controller: {{structure: F-PII, sample_time_s: 0.01}}
+controller: {{structure: F-PII, sample_time_s: 0.01{gains}}}
 track:
   curves: [{{radius_m: 20, angle_deg: 37}}]
 operating: {{speeds_kmh: [18]}}
@@ -39,7 +39,7 @@ def test_margins_of_the_default_ms() -> None:
 
 def test_lateral_only_spec_is_tuned_with_ms_at_most_2_and_says_so(tmp_path: Path) -> None:
     spec = tmp_path / "lateral.yaml"
-    spec.write_text(MINIMAL.format(name="lateral_only", extra=""), encoding="utf-8")
+    spec.write_text(MINIMAL.format(name="lateral_only", extra="", gains=""), encoding="utf-8")
     result = run_tuner("tune", str(spec), "-o", str(tmp_path / "out"), timeout=300)
     output = " ".join(result.stdout.split())  # the console wraps long lines
     assert (
@@ -60,7 +60,7 @@ def test_a_design_unstable_at_a_shorter_tau_is_not_met(tmp_path: Path) -> None:
     # at 18 km/h); the design meets the lateral spec at the nominal plant yet must not
     # be called met, and the message names the limits the spec left out.
     spec = tmp_path / "no_ms.yaml"
-    spec.write_text(MINIMAL.format(name="no_ms", extra=", max_sensitivity: null"), encoding="utf-8")
+    spec.write_text(MINIMAL.format(name="no_ms", extra=", max_sensitivity: null", gains=""), encoding="utf-8")
     directory = tmp_path / "out"
     result = run_tuner("tune", str(spec), "-o", str(directory), timeout=300)
     output = " ".join(result.stdout.split())
@@ -73,3 +73,21 @@ def test_a_design_unstable_at_a_shorter_tau_is_not_met(tmp_path: Path) -> None:
     assert exported.returncode == 1
     assert "status not met" in exported.stderr and "--allow-unverified" in exported.stderr
     assert not list(directory.glob("schedule.*"))
+
+
+def test_analyze_prints_the_limits_and_the_robust_stability(tmp_path: Path) -> None:
+    spec = tmp_path / "lateral.yaml"
+    # the paper's gains (eq. 20) on the minimal spec
+    gains = ", gains: {kp1: 0.38, ki1: 0.15873, kp2: 0.5, ki2: 7.0, tau_f_s: 3.0}"
+    text = MINIMAL.format(name="lateral_only", extra="", gains=gains)
+    spec.write_text(text, encoding="utf-8")
+    result = run_tuner("analyze", str(spec))
+    assert result.returncode == 0, result.stderr
+    assert (
+        "Ms <= 2 (gain margin >= 2, phase margin >= 29 deg) [default: the spec sets no specs.max_sensitivity]"
+        in result.stdout
+    )
+    assert "robust stability (default tau x0.7..1.3, no robustness section, 15 plants): stable" in result.stdout
+    document = json.loads(run_tuner("analyze", str(spec), "--json").stdout)
+    assert document["robust_stability"]["stable"] is True
+    assert any("[default" in line for line in document["limits"])
