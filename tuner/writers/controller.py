@@ -20,6 +20,7 @@ its controller gets the stroke the design model applies, to rounding:
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 from tuner.spec import Discretization, Structure, Topology
@@ -116,6 +117,38 @@ def _coefficients(design: ControllerDesign, indent: str, assign: str, end: str) 
     ]
 
 
+def _law(design: ControllerDesign) -> list[tuple[str, str]]:
+    """The control law once, as ``(target, value)`` assignments in order, written over
+    ``{x:block}`` (a block's state), ``{block.coefficient}`` and plain local names;
+    :func:`_in_c` and :func:`_in_st` spell them in each language."""
+
+    def block(name: str, signal: str, output: str) -> list[tuple[str, str]]:
+        return [
+            (output, f"{{{name}.state_gain}} * {{x:{name}}} + {{{name}.feedthrough}} * {signal}"),
+            (f"{{x:{name}}}", f"-{{{name}.pole}} * {{x:{name}}} + {signal}"),
+        ]
+
+    law = [("error", "0.0 - y_m"), *block("outer", "error", "command")]
+    feedforward = []
+    if design.has_feedforward:
+        feedforward = [*block("feedforward", "beta_rad", "shift"), ("command", "command + shift")]
+    if design.has_inner_loop:
+        inner = [("inner_in", "command - theta_rad" if design.cascade else "command")]
+        inner += block("inner", "inner_in", "command")
+        return law + (feedforward + inner if design.cascade else inner + feedforward)
+    return law + feedforward
+
+
+def _in_c(text: str) -> str:
+    text = re.sub(r"\{x:(\w+)\}", r"state->\1", text)
+    return re.sub(r"\{(\w+)\.(\w+)\}", r"\1.\2", text)
+
+
+def _in_st(text: str) -> str:
+    text = re.sub(r"\{x:(\w+)\}", r"\1_state", text)
+    return re.sub(r"\{(\w+)\.(\w+)\}", r"\1_\2", text)
+
+
 def controller_c(design: ControllerDesign) -> list[str]:
     """The C99 lines of ``tuner_state_t``, ``tuner_init`` and ``tuner_step`` (after ``tuner_gains_at``)."""
     delay = design.delay_samples
@@ -170,7 +203,7 @@ def controller_c(design: ControllerDesign) -> list[str]:
         "{",
         "    const tuner_gains_t g = tuner_gains_at(speed_kmh);",
         *(f"    const tuner_block_t {name} = tuner_block({', '.join(args)});" for name, args in design.blocks()),
-        "    const double error = 0.0 - y_m; /* reference r = 0 */",
+        "    double error; /* e = r - y with the reference r = 0 */",
         "    double command;",
         "    double applied;",
         *(["    double inner_in;"] if design.has_inner_loop else []),
@@ -181,27 +214,8 @@ def controller_c(design: ControllerDesign) -> list[str]:
             if design.has_feedforward
             else ["    (void)beta_rad; /* PII has no feed-forward: taken for one signature */"]
         ),
-        "    command = outer.state_gain * state->outer + outer.feedthrough * error;",
-        "    state->outer = -outer.pole * state->outer + error;",
     ]
-    feedforward = [
-        "    shift = feedforward.state_gain * state->feedforward + feedforward.feedthrough * beta_rad;",
-        "    state->feedforward = -feedforward.pole * state->feedforward + beta_rad;",
-        "    command = command + shift;",
-    ]
-    if design.has_inner_loop:
-        inner_input = "command - theta_rad" if design.cascade else "command"
-        if design.cascade and design.has_feedforward:
-            lines += feedforward
-        lines += [
-            f"    inner_in = {inner_input};",
-            "    command = inner.state_gain * state->inner + inner.feedthrough * inner_in;",
-            "    state->inner = -inner.pole * state->inner + inner_in;",
-        ]
-        if not design.cascade and design.has_feedforward:
-            lines += feedforward
-    elif design.has_feedforward:
-        lines += feedforward
+    lines += [f"    {_in_c(target)} = {_in_c(value)};" for target, value in _law(design)]
     if delay > 0:
         lines += [
             "    applied = state->delayed_m[0];",
@@ -292,28 +306,8 @@ def controller_structured_text(design: ControllerDesign, constants: list[str]) -
             f"{name}_state_gain := n0 / m1 - c1 * {name}_pole;",
             f"{name}_feedthrough := c1;",
         ]
-    lines += [
-        "error := 0.0 - y_m; (* reference r = 0 *)",
-        "command := outer_state_gain * outer_state + outer_feedthrough * error;",
-        "outer_state := -outer_pole * outer_state + error;",
-    ]
-    feedforward = [
-        "shift := feedforward_state_gain * feedforward_state + feedforward_feedthrough * beta_rad;",
-        "feedforward_state := -feedforward_pole * feedforward_state + beta_rad;",
-        "command := command + shift;",
-    ]
-    if design.has_inner_loop:
-        if design.cascade and design.has_feedforward:
-            lines += feedforward
-        lines += [
-            f"inner_in := {'command - theta_rad' if design.cascade else 'command'};",
-            "command := inner_state_gain * inner_state + inner_feedthrough * inner_in;",
-            "inner_state := -inner_pole * inner_state + inner_in;",
-        ]
-        if not design.cascade and design.has_feedforward:
-            lines += feedforward
-    elif design.has_feedforward:
-        lines += feedforward
+    lines += []
+    lines += [f"{_in_st(target)} := {_in_st(value)};" for target, value in _law(design)]
     if delay > 0:
         lines += [
             "u_m := delayed_m[0];",
