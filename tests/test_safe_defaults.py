@@ -14,6 +14,7 @@ import json
 from pathlib import Path
 
 import pytest
+import yaml
 from conftest import run_tuner
 
 from tuner.limits import margins_of
@@ -47,6 +48,9 @@ def test_lateral_only_spec_is_tuned_with_ms_at_most_2_and_says_so(tmp_path: Path
     )
     assert "stroke: none (actuator.stroke_limit_mm not set; none assumed)" in output
     assert "robust stability: tau x0.7..1.3 [default: the spec has no robustness section]" in output
+    gains_text = (tmp_path / "out" / "gains.yaml").read_text(encoding="utf-8")
+    assert "time_s" not in yaml.safe_load(gains_text)["solver"]  # run-to-run values go to run.json, untracked
+    assert json.loads((tmp_path / "out" / "run.json").read_text(encoding="utf-8"))["solve_time_s"] > 0
     figures = json.loads((tmp_path / "out" / "figures.json").read_text(encoding="utf-8"))
     assert all(point["max_sensitivity"] <= 2.0 * (1 + 1e-6) for point in figures["points"])
     assert result.returncode in (0, 1), result.stderr

@@ -32,7 +32,7 @@ SIGNALS = (
     ("Y", "m", "lateral sensor reading y, positive to the left"),
     ("BETA", "rad", "ideal rear-axle angle beta set by the track, the measured disturbance"),
     ("THETA", "rad", "wheelset angle theta (cascade only: the inner loop closes on it)"),
-    ("U", "m", "actuator stroke command u (wheelset angle L theta at rest)"),
+    ("U", "m", "actuator stroke command u (at rest the wheelset angle is u / L)"),
 )
 
 
