@@ -101,6 +101,24 @@ def test_a_failing_move_puts_the_previous_files_back(tmp_path, monkeypatch) -> N
     assert sorted(path.name for path in directory.iterdir()) == sorted(["gains.yaml", *OUTPUTS])  # no leftovers
 
 
+def test_a_file_that_cannot_be_staged_leaves_nothing_written(tmp_path, monkeypatch) -> None:
+    # what a read-only target does to a user who is not root: the second file cannot be created
+    directory = write_gains(tmp_path / "results", Structure.F_PII)
+    real_mkstemp = export_module.tempfile.mkstemp
+    calls = []
+
+    def refusing_second(*arguments, **keywords):
+        calls.append(keywords.get("prefix"))
+        if len(calls) == 2:
+            raise PermissionError(13, "Permission denied")
+        return real_mkstemp(*arguments, **keywords)
+
+    monkeypatch.setattr(export_module.tempfile, "mkstemp", refusing_second)
+    with pytest.raises(TunerError, match=r"schedule\.csv: cannot write \(Permission denied\); nothing written"):
+        run_export(directory, "json,csv,c,st")
+    assert sorted(path.name for path in directory.iterdir()) == ["gains.yaml"]
+
+
 @pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only directories")
 def test_a_read_only_directory_is_exit_2_with_nothing_written(tmp_path) -> None:
     directory = write_gains(tmp_path / "results", Structure.F_PII)
@@ -162,6 +180,7 @@ def test_check_fails_naming_a_stale_export(tmp_path) -> None:
     text = SPEC_PATH.read_text(encoding="utf-8")
     text = text.replace("speeds_kmh: [6, 12, 18]\n  schedule_step_kmh: 2", "speeds_kmh: [6]")
     text = text.replace("    - {radius_m: 50, angle_deg: 20}\n    - {radius_m: 129, angle_deg: 11}\n", "")
+    text = text.split("\nrobustness:")[0] + "\n"  # the nominal and harsh models only
     spec_path.write_text(text, encoding="utf-8")
     directory = write_gains(tmp_path / "results", Structure.F_PII, schedule=False)
     document = yaml.safe_load((directory / "gains.yaml").read_text(encoding="utf-8"))
