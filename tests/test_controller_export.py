@@ -84,7 +84,7 @@ def gains_document(structure: Structure, topology: Topology, method: Discretizat
         "tool_version": "0.1.0",
         "structure": structure.value,
         "topology": topology.value,
-        "verdict": {"status": "met", "reasons": []},
+        "verdict": "met",
         "controller": {
             "structure": structure.value,
             "topology": topology.value,

@@ -77,7 +77,7 @@ def write_gains(directory: Path, structure: Structure | str | None, schedule: bo
         "spec_name": "synthetic",
         "tool_version": "0.1.0",
         "topology": "series",
-        "verdict": {"status": "met", "reasons": []},
+        "verdict": "met",
         # what tuner tune records of specs/t2000.yaml's controller and actuator
         "controller": {
             "topology": "series",
@@ -149,7 +149,7 @@ def test_writes_every_format_and_they_round_trip(tmp_path: Path, structure: Stru
         "structure": structure.value,
         "spec_sha256": DIGEST,
         "gains_sha256": gains_digest,
-        "verdict": "status met",
+        "verdict": "verdict met",
         "verified": True,
         "breakpoints_kmh": list(SPEEDS_KMH),
         "gains": {key: list(SCHEDULES[structure][key]) for key in keys},

@@ -24,28 +24,27 @@ from tuner.spec import Structure, spec_sha256
 from tuner.writers.atomic import stage_directory, write_atomic
 
 
-def set_verdict(directory: Path, verdict: dict | None, solver: dict | None = None) -> None:
+def set_verdict(directory: Path, changes: dict) -> None:
+    """Replace the ``verdict`` of a synthetic ``gains.yaml`` by ``changes`` (none when empty)."""
     path = directory / "gains.yaml"
     document = yaml.safe_load(path.read_text(encoding="utf-8"))
     document.pop("verdict")
-    if verdict is not None:
-        document["verdict"] = verdict
-    if solver is not None:
-        document["solver"] = solver
+    document.update(changes)
     path.write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
 
 
 @pytest.mark.parametrize(
-    ("verdict", "solver", "named"),
+    ("changes", "named"),
     [
-        ({"status": "not met", "reasons": ["unstable at tau x0.7"]}, None, "status not met; unstable at tau x0.7"),
-        (None, {"status": "infeasible"}, "solver status infeasible"),
-        (None, None, "no status recorded"),
+        ({"verdict": "not_met", "verdict_reasons": ["unstable at tau x0.7"]}, "verdict not_met; unstable at tau x0.7"),
+        ({"verdict": {"status": "not met", "reasons": ["Ms 2.4"]}}, "verdict not met; Ms 2.4"),
+        ({"solver": {"status": "infeasible"}}, "solver status infeasible"),
+        ({}, "no status recorded"),
     ],
 )
-def test_unverified_gains_are_refused_then_exported_with_their_verdict(tmp_path, verdict, solver, named) -> None:
+def test_unverified_gains_are_refused_then_exported_with_their_verdict(tmp_path, changes, named) -> None:
     directory = write_gains(tmp_path / "results", Structure.F_PII)
-    set_verdict(directory, verdict, solver)
+    set_verdict(directory, changes)
     refused = run_tuner("export", str(directory))
     assert refused.returncode == 1
     assert named in refused.stderr and "--allow-unverified" in refused.stderr
@@ -55,13 +54,13 @@ def test_unverified_gains_are_refused_then_exported_with_their_verdict(tmp_path,
     assert allowed.returncode == 0, allowed.stderr
     for name in OUTPUTS:
         text = (directory / name).read_text(encoding="utf-8")
-        assert "NOT VERIFIED (status not met" in text and named in text, name
+        assert "NOT VERIFIED (verdict not" in text and named in text, name
     assert "#define TUNER_VERIFIED 0 " in (directory / "schedule.h").read_text(encoding="utf-8")
 
 
 def test_legacy_optimal_gains_without_a_verdict_are_exported(tmp_path) -> None:
     directory = write_gains(tmp_path / "results", Structure.F_PII)
-    set_verdict(directory, None, {"status": "optimal"})
+    set_verdict(directory, {"solver": {"status": "optimal"}})
     assert run_export(directory, "json") == 0
     assert '"verified": true' in (directory / "schedule.json").read_text(encoding="utf-8")
 

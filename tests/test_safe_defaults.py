@@ -75,7 +75,7 @@ def test_a_design_unstable_at_a_shorter_tau_is_not_met(tmp_path: Path) -> None:
     # and its export is refused, naming the status
     exported = run_tuner("export", str(directory))
     assert exported.returncode == 1
-    assert "status not met" in exported.stderr and "--allow-unverified" in exported.stderr
+    assert "verdict not_met" in exported.stderr and "--allow-unverified" in exported.stderr
     assert not list(directory.glob("schedule.*"))
 
 

@@ -92,24 +92,25 @@ def _text(value: object) -> str | None:
 def gains_verdict(record: GainsRecord) -> tuple[bool, str]:
     """Whether a gains record met its spec, and its verdict in words.
 
-    ``verdict.status: met`` (written by ``tuner tune``) is met; a file without a
-    ``verdict:`` (written before it existed) is met when its solver status is
-    ``optimal`` and its schedule, if any, passed its verification.
+    ``verdict: met`` (written by ``tuner tune``, with ``verdict_reasons`` when not met)
+    is met; a file without a ``verdict:`` (written before it existed) is met when its
+    solver status is ``optimal`` and its schedule, if any, passed its verification.
     """
     verdict = record.metadata.get("verdict")
-    if isinstance(verdict, dict) and "status" in verdict:
-        status = str(verdict["status"])
-        reasons = verdict.get("reasons")
+    reasons = record.metadata.get("verdict_reasons")
+    if isinstance(verdict, dict):  # {status, reasons}
+        verdict, reasons = verdict.get("status"), verdict.get("reasons")
+    if isinstance(verdict, str):
         reasons = [str(reason) for reason in reasons] if isinstance(reasons, list) else []
-        return status == "met", "; ".join([f"status {status}", *reasons])
+        return verdict == "met", "; ".join([f"verdict {verdict}", *reasons])
     solver = record.metadata.get("solver")
     status = solver.get("status") if isinstance(solver, dict) else None
     schedule_record = record.metadata.get("schedule_record")
     passed = schedule_record.get("passed", True) if isinstance(schedule_record, dict) else True
     if status == "optimal" and passed is True:
-        return True, "status met (solver status optimal" + (", schedule verified)" if record.schedule else ")")
+        return True, "verdict met (solver status optimal" + (", schedule verified)" if record.schedule else ")")
     words = f"solver status {status}" if status is not None else "no status recorded"
-    return False, "status not met (" + words + ("; schedule verification failed)" if passed is not True else ")")
+    return False, "verdict not_met (" + words + ("; schedule verification failed)" if passed is not True else ")")
 
 
 def _positive(section: dict, key: str, path: Path) -> float:

@@ -40,7 +40,8 @@ def gains_yaml(
         "tool_version": version,
         "structure": spec.controller.structure.value,
         "topology": spec.controller.topology.value,
-        "verdict": {"status": "met" if met else "not met", "reasons": list(reasons)},
+        "verdict": "met" if met else "not_met",
+        "verdict_reasons": list(reasons),
         "controller": {
             "structure": controller.structure.value,
             "topology": controller.topology.value,
