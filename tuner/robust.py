@@ -34,7 +34,7 @@ from scipy.optimize import minimize
 from tuner.figures import evaluate_point, evaluate_set, scenario_inputs, spec_margins
 from tuner.loop import loop_model
 from tuner.rows import smooth_max
-from tuner.scenarios import NOMINAL, OperatingPoint, PlantModel, ScenarioSet, gated_specs, interpolate
+from tuner.scenarios import NOMINAL, OperatingPoint, PlantModel, ScenarioSet, interpolate
 from tuner.solve import StartRecord, run_starts
 from tuner.spec import Curve, Spec
 from tuner.track import STEP_BLOCK, build_scenario

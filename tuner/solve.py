@@ -250,7 +250,8 @@ def _screened(
             if limit is not None and not value < _SCREEN * limit and _holds(spec, kind, model):
                 rows.add((kind, index, figures.radius_m))
         overshoot = spec.specs.overshoot_pct
-        if overshoot is not None and not figures.overshoot_pct < _SCREEN * overshoot and _holds(spec, "overshoot", model):
+        near_overshoot = overshoot is not None and not figures.overshoot_pct < _SCREEN * overshoot
+        if near_overshoot and _holds(spec, "overshoot", model):
             steps.add(index)
     top_index, top = max(nominal, key=lambda pair: pair[1].lateral_peak_mm)
     rows.add(("lateral_peak", top_index, top.radius_m))
@@ -381,10 +382,9 @@ def _restricted_margin(spec: Spec, problem: TuningProblem, evaluations: Sequence
             if not figures.checks["stable"]:
                 margins.append(-math.inf)
             margins += [m for name, m in spec_margins(spec, figures).items() if _holds(spec, name, model)]
-            if problem.objective is not Objective.LATERAL_PEAK and spec.specs.lateral_target_mm is not None:
-                if model.nominal:
-                    target = spec.specs.lateral_target_mm
-                    margins.append((target - figures.lateral_peak_mm) / target)
+            target = spec.specs.lateral_target_mm
+            if problem.objective is not Objective.LATERAL_PEAK and target is not None and model.nominal:
+                margins.append((target - figures.lateral_peak_mm) / target)
     return min(margins)
 
 

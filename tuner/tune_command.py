@@ -9,14 +9,16 @@ from rich.console import Console
 from rich.table import Table
 
 from tuner import __version__
-from tuner.report import evaluation_json, format_figure, print_evaluation, wide_console
 from tuner.design import diagnose, tune
+from tuner.limits import applied_limits
+from tuner.report import evaluation_json, format_figure, print_evaluation, wide_console
 from tuner.schedule import Schedule
 from tuner.sensitivity import sensitivity_table
 from tuner.solve import TuneResult
 from tuner.spec import Spec, load_spec, spec_sha256
+from tuner.stability import robust_stability, tune_verdict
 from tuner.writers import stage_directory
-from tuner.writers.gains import diagnosis_markdown, gains_yaml, schedule_verification_csv
+from tuner.writers.gains import diagnosis_markdown, gains_yaml, run_json, schedule_verification_csv
 from tuner.writers.sensitivity import sensitivity_csv, sensitivity_markdown
 
 __all__ = ["run_tune"]
@@ -73,25 +75,34 @@ def run_tune(spec_path: Path, output: Path | None) -> int:
     digest = spec_sha256(spec_path)
     directory = output if output is not None else Path("results") / spec.name
     console = wide_console()
+    console.print("limits applied: " + "; ".join(applied_limits(spec)), markup=False, highlight=False)
     table, speeds = None, []
     with console.status("tuning", spinner="dots") as status:
         result = tune(spec, progress=lambda message: status.update(f"tuning: {message}"))
         schedule = result.schedule
-        if result.status.met:
+        screen = robust_stability(spec, result.gains, schedule.rows if schedule is not None else None)
+        solver_met = result.status.met and math.isfinite(result.objective)
+        met, reasons = tune_verdict(solver_met, None if schedule is None else schedule.passed, screen)
+        if met:
             status.update("sensitivities")
             if schedule is not None:
                 table = sensitivity_table(spec, schedule=schedule.rows)
             else:
                 table = sensitivity_table(spec, result.gains)
-        else:
+        elif not solver_met:
             speeds = diagnose(spec, result, progress=lambda message: status.update(message))
     title = f"{spec.name}: tuned {spec.controller.structure.value} {spec.controller.topology.value}"
     print_evaluation(result.evaluation, title, console)
     _summary(console, spec, result)
     if schedule is not None:
         print_schedule(console, schedule)
+    console.print(screen.describe(), style=None if screen.stable else "bold red", markup=False, highlight=False)
+    if not met and solver_met:
+        console.print("[bold red]not met:[/] " + "; ".join(reasons), highlight=False)
     with stage_directory(directory) as staging:
-        (staging / "gains.yaml").write_text(gains_yaml(spec, digest, result, __version__), encoding="utf-8")
+        gains_text = gains_yaml(spec, digest, result, __version__, (met, reasons))
+        (staging / "gains.yaml").write_text(gains_text, encoding="utf-8")
+        (staging / "run.json").write_text(run_json(result, __version__), encoding="utf-8")
         if schedule is not None:
             (staging / "schedule_verification.csv").write_text(schedule_verification_csv(schedule), encoding="utf-8")
         if table is not None:
@@ -100,10 +111,9 @@ def run_tune(spec_path: Path, output: Path | None) -> int:
         extra = {"gains": result.gains, "status": result.status.value, "objective": result.objective}
         (staging / "figures.json").write_text(evaluation_json(result.evaluation, extra) + "\n", encoding="utf-8")
         diagnosis = staging / "diagnosis.md"
-        if not result.status.met:
-            diagnosis.write_text(diagnosis_markdown(spec, result, speeds), encoding="utf-8")
+        if not met:
+            diagnosis.write_text(diagnosis_markdown(spec, result, speeds, reasons), encoding="utf-8")
         elif diagnosis.exists():
             diagnosis.unlink()
     console.print(f"wrote {directory}/")
-    met = result.status.met and math.isfinite(result.objective)
     return 0 if met else 1

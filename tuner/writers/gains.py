@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Sequence
 
@@ -13,18 +14,28 @@ from tuner.schedule import Schedule
 from tuner.solve import TuneResult
 from tuner.spec import Spec
 
-__all__ = ["gains_yaml", "diagnosis_markdown", "schedule_verification_csv"]
+__all__ = ["gains_yaml", "run_json", "diagnosis_markdown", "schedule_verification_csv"]
 
 
 def _number(value: float) -> float | str:
     return float(f"{value:.10g}") if math.isfinite(value) else ("inf" if value > 0 else "-inf")
 
 
-def gains_yaml(spec: Spec, digest: str, result: TuneResult, version: str) -> str:
-    """``gains.yaml`` of DESIGN.md section 5, with the solver's record, the schedule and
-    the robustness box's record. ``verdict`` is ``met`` only when the figures code
-    verified every spec at every verified speed and plant."""
+def gains_yaml(
+    spec: Spec,
+    digest: str,
+    result: TuneResult,
+    version: str,
+    verdict: tuple[bool, list[str]] | None = None,
+) -> str:
+    """``gains.yaml`` of DESIGN.md section 5, with the solver's record, the schedule, the
+    robustness box's record, the verdict (met or not, and why not) and the controller
+    ``export`` needs besides the gains. ``met`` only when the figures code verified every
+    spec at every verified speed and plant. Nothing in it changes from run to run of the
+    same spec: the solve time goes to :func:`run_json`."""
     schedule: Schedule | None = result.schedule
+    controller = spec.controller
+    met, reasons = verdict if verdict is not None else (result.status.met, [])
     document = {
         "gains": {key: _number(value) for key, value in result.gains.items()},
         "spec_sha256": digest,
@@ -32,7 +43,17 @@ def gains_yaml(spec: Spec, digest: str, result: TuneResult, version: str) -> str
         "tool_version": version,
         "structure": spec.controller.structure.value,
         "topology": spec.controller.topology.value,
-        "verdict": "met" if result.status.met else "not_met",
+        "verdict": "met" if met else "not_met",
+        "verdict_reasons": list(reasons),
+        "controller": {
+            "structure": controller.structure.value,
+            "topology": controller.topology.value,
+            "sample_time_s": controller.sample_time_s,
+            "delay_samples": controller.delay_samples,
+            "discretization": controller.discretization.value,
+            "tau_ff_s": spec.actuator.time_constant_s,  # the feed-forward's actuator model: the nominal one
+            "lever_ff_m": spec.vehicle.lever_m,
+        },
         "solver": {
             "name": "ipopt (casadi)",
             "status": result.status.outcome.value,
@@ -81,12 +102,22 @@ def gains_yaml(spec: Spec, digest: str, result: TuneResult, version: str) -> str
     return yaml.safe_dump(document, sort_keys=False)
 
 
-def diagnosis_markdown(spec: Spec, result: TuneResult, speeds: Sequence[SpeedDiagnosis] = ()) -> str:
-    """Which spec fails where and by how much for the least-violating design; per speed,
-    whether that speed alone can meet every spec; and the remedy when it can."""
+def run_json(result: TuneResult, version: str) -> str:
+    """``run.json``: what differs from run to run (the solve time, s); not meant to be tracked."""
+    return json.dumps({"tool_version": version, "solve_time_s": round(result.solve_time_s, 3)}, indent=2) + "\n"
+
+
+def diagnosis_markdown(
+    spec: Spec, result: TuneResult, speeds: Sequence[SpeedDiagnosis] = (), reasons: Sequence[str] = ()
+) -> str:
+    """Why the design is not met; which spec fails where and by how much for the
+    least-violating design; per speed, whether that speed alone can meet every spec;
+    and the remedy when it can."""
     kind = "schedule" if result.schedule is not None else "gains"
     lines = [
         f"# {spec.name}: specs not met",
+        "",
+        *(f"- {reason}" for reason in reasons),
         "",
         f"Least-violating {kind} (never worse than the spec's own gains or any start): "
         + ", ".join(f"{k} = {v:.6g}" for k, v in result.gains.items())
