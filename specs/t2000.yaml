@@ -45,13 +45,12 @@ operating:
 specs:
   lateral_peak_mm: 8.0      # lateral allowance, section 4
   lateral_target_mm: 5.5    # design target, section 4
-  # inner / outer bandwidth. The paper's 5 to 10 (section 4) is stated at 6 km/h. With
-  # one gain set the outer bandwidth grows with V (eq. 20: 0.95 -> 2.38 rad/s from 6 to
-  # 18 km/h, x2.5) while the inner one does not, so a 2:1 window cannot hold over this
-  # 3:1 speed range: `tuner tune` with [5, 10] ends infeasible (exit 1), though each
-  # speed alone can meet it. The lower edge is relaxed to 2.5 for one gain set over
-  # the whole grid.
-  bandwidth_ratio: [2.5, 10]
+  # inner / outer bandwidth, 5 to 10 as the paper states it (section 4), held at every
+  # speed the controller runs at. The outer bandwidth grows with V (eq. 20: 0.95 ->
+  # 2.38 rad/s from 6 to 18 km/h) and the inner one does not, so no single gain set
+  # holds this window over a 3:1 speed range: the gain schedule (schedule_step_kmh)
+  # is the design.
+  bandwidth_ratio: [5, 10]
   overshoot_pct: 20
   max_sensitivity: 1.8
   max_noise_gain: 20
@@ -63,6 +62,8 @@ bounds:
   tau_f_s: [0.05, 10]
 objective: lateral_peak
 robustness:
+  # tau is fitted, not measured (see actuator above): +-30%; the on-board speed is
+  # known to +-10%. The gated specs hold over this whole box (tune: worst_case).
   tau_scale: [0.7, 1.3]
   speed_scale: [0.9, 1.1]
   sensor_noise_mm: 0.2

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import yaml
 
+from tuner.export import run_export
 from tuner.figures import evaluate_point
 from tuner.problem import TuningProblem
 from tuner.rows import GridRows
@@ -51,13 +52,18 @@ def test_the_nlp_evaluates_the_gains_the_exported_header_computes(tmp_path):
         "spec_sha256": "0" * 64,
         "structure": spec.controller.structure.value,
         "schedule": [dict(row) for row in rows],
+        "controller": {
+            "structure": spec.controller.structure.value,
+            "topology": spec.controller.topology.value,
+            "sample_time_s": spec.controller.sample_time_s,
+            "delay_samples": spec.controller.delay_samples,
+            "discretization": spec.controller.discretization.value,
+            "tau_ff_s": spec.actuator.time_constant_s,
+            "lever_ff_m": spec.vehicle.lever_m,
+        },
     }
     (results / "gains.yaml").write_text(yaml.safe_dump(document))
-    from tuner.export import run_export
-
-    run_export(results, "c", allow_unverified=True) if "allow_unverified" in run_export.__code__.co_varnames else (
-        run_export(results, "c")
-    )
+    assert run_export(results, "c", allow_unverified=True) == 0
     speeds = [point.speed_kmh for point in scenarios.points]
     program = tmp_path / "main.c"
     program.write_text(

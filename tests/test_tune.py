@@ -10,9 +10,10 @@ import pytest
 import yaml
 from conftest import run_tuner
 
+from tuner.design import grid_evaluation, tune
 from tuner.figures import evaluate
 from tuner.results import read_gains_file
-from tuner.solve import objective_value, tune
+from tuner.solve import objective_value
 from tuner.spec import Spec, load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -35,11 +36,18 @@ def _write_spec(tmp_path: Path, changes: dict, name: str = "variant.yaml") -> Pa
     return path
 
 
+def _committed_figures(spec: Spec, scale: dict[str, float] | None = None):
+    """The figures at the grid of the committed schedule (each gain times ``scale``)."""
+    record = read_gains_file(ROOT / "results" / "t2000" / "gains.yaml", spec.controller.structure)
+    rows = [{key: value * (scale or {}).get(key, 1.0) for key, value in row.items()} for row in record.schedule]
+    speeds = [row["speed_kmh"] for row in rows]
+    return grid_evaluation(spec, speeds, [{k: v for k, v in row.items() if k != "speed_kmh"} for row in rows])
+
+
 def test_committed_results_meet_every_spec_where_the_paper_gains_fail():
     # Issue 3: tuned F-PII meets the 8 mm allowance everywhere; eq. 20 fails at most points.
     spec = load_spec(DEFAULT_SPEC)
-    tuned = read_gains_file(ROOT / "results" / "t2000" / "gains.yaml", spec.controller.structure)
-    tuned_figures = evaluate(spec, tuned.gains)
+    tuned_figures = _committed_figures(spec)
     paper_figures = evaluate(spec, dict(spec.controller.gains))
     assert tuned_figures.passed
     assert all(point.lateral_peak_mm <= 8.0 for point in tuned_figures.points)
@@ -48,21 +56,15 @@ def test_committed_results_meet_every_spec_where_the_paper_gains_fail():
 
 
 def test_no_feasible_perturbation_improves_the_objective():
-    # Local optimality of the committed optimum, judged by the figures code alone:
-    # every +-1% move of one log-gain (inside the bounds) either breaks a spec or does
-    # not lower the worst lateral peak by more than 0.1%.
+    # Local optimality of the committed schedule, judged by the figures code alone:
+    # every +-1% move of one gain at every breakpoint (inside the bounds) either breaks
+    # a spec at the grid or does not lower the worst lateral peak by more than 0.1%.
     spec = load_spec(DEFAULT_SPEC)
-    gains = read_gains_file(ROOT / "results" / "t2000" / "gains.yaml", spec.controller.structure).gains
-    best = objective_value(spec, evaluate(spec, gains))
-    bounds = spec.gain_bounds()
-    for key in gains:
+    best = objective_value(spec, _committed_figures(spec))
+    for key in spec.controller.gain_keys:
         for factor in (0.99, 1.01):
-            moved = dict(gains, **{key: gains[key] * factor})
-            low, high = bounds[key]
-            if not low * (1 - 1e-9) <= moved[key] <= high * (1 + 1e-9):
-                continue
-            figures = evaluate(spec, moved)
-            if figures.passed:
+            figures = _committed_figures(spec, {key: factor})
+            if figures.passed and all(p.checks.get("stable") for p in figures.points):
                 assert objective_value(spec, figures) >= best * (1 - 1e-3), (key, factor)
 
 
@@ -75,6 +77,8 @@ def _single_point_spec(tmp_path: Path) -> Spec:
             "bounds": {"kp": [0.01, 100], "ki": [0.01, 1000], "tau_f_s": [0.999, 1.001]},
             "track.curves": [{"radius_m": 50, "angle_deg": 20}],
             "operating.speeds_kmh": [12],
+            "operating.schedule_step_kmh": None,
+            "robustness": None,
             "specs.bandwidth_ratio": None,
             "specs.overshoot_pct": None,
             "specs.max_noise_gain": None,
@@ -93,7 +97,7 @@ def test_known_answer_single_point_matches_brute_force(tmp_path):
     # grid refined twice around its best point, every candidate judged by the figures.
     spec = _single_point_spec(tmp_path)
     result = tune(spec)
-    assert result.status.value == "optimal"
+    assert result.status.met
 
     def peak(kp: float, ki: float) -> float:
         figures = evaluate(spec, {"kp": kp, "ki": ki, "tau_f_s": 1.0})
@@ -112,10 +116,15 @@ def test_known_answer_single_point_matches_brute_force(tmp_path):
     assert result.objective >= best[0] * 0.97  # a brute-force grid cannot beat the optimum by much
 
 
-def test_the_answer_does_not_depend_on_which_process_finishes_first():
+def test_the_answer_does_not_depend_on_which_process_finishes_first(tmp_path):
     # tuner.solve: the starts and their restarts are the same runs, with the same
-    # answers, on two processes as on one (where nothing runs concurrently).
-    spec = load_spec(DEFAULT_SPEC)
+    # answers, on two processes as on one (where nothing runs concurrently). One gain
+    # set on the nominal plant (the paper's window relaxed to [2.5, 10] so one set holds).
+    spec = load_spec(
+        _write_spec(
+            tmp_path, {"operating.schedule_step_kmh": None, "robustness": None, "specs.bandwidth_ratio": [2.5, 10]}
+        )
+    )
     parallel = tune(spec)
     serial = tune(spec.model_copy(update={"solver": spec.solver.model_copy(update={"workers": 1})}))
     assert [(r.name, r.objective, r.iterations) for r in parallel.starts] == [
@@ -136,6 +145,9 @@ def test_infeasible_spec_exits_1_with_a_diagnosis(tmp_path, speeds):
             "specs.lateral_target_mm": None,
             "track.curves": [{"radius_m": 20, "angle_deg": 37}],
             "operating.speeds_kmh": speeds,
+            "operating.schedule_step_kmh": None,
+            "robustness": None,
+            "specs.bandwidth_ratio": [2.5, 10],
             "solver": {"starts": 2},
         },
     )
@@ -146,7 +158,7 @@ def test_infeasible_spec_exits_1_with_a_diagnosis(tmp_path, speeds):
     assert "| 18 | 20 | lateral_peak |" in diagnosis
     assert "| 6 | 20 | lateral_peak |" not in diagnosis
     record = yaml.safe_load((output / "gains.yaml").read_text())
-    assert record["solver"]["status"] == "infeasible"
+    assert record["verdict"] == "not_met"
     (entry,) = record["highest_feasible_speed"]
     highest = entry["speed_kmh"]
     assert entry["radius_m"] == 20.0 and 6 < highest < 18
@@ -159,6 +171,9 @@ def test_infeasible_spec_exits_1_with_a_diagnosis(tmp_path, speeds):
                 "specs.lateral_target_mm": None,
                 "track.curves": [{"radius_m": 20, "angle_deg": 37}],
                 "operating.speeds_kmh": [highest],
+                "operating.schedule_step_kmh": None,
+                "robustness": None,
+                "specs.bandwidth_ratio": [2.5, 10],
             },
             "at.yaml",
         )

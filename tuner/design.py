@@ -1,6 +1,7 @@
 """``tune``: the whole design of a spec, stage by stage.
 
-1. One gain set over the grid (several starts, restarts off the bounds).
+1. One gain set over the grid (several starts, restarts off the bounds); with a
+   schedule, on the nominal plant and without restarts, as a start of stage 2.
 2. With ``operating.schedule_step_kmh``: the schedule itself, its breakpoints' gains
    the NLP's variables, started from the constant schedule of stage 1's answer (so
    it can only improve on it) and from the convex design, then verified densely and
@@ -19,6 +20,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 
 from tuner.figures import Evaluation, evaluate_set
 from tuner.scenarios import NOMINAL, OperatingPoint, ScenarioSet, box_corners, interpolate
@@ -62,16 +64,37 @@ def breakpoint_chain(
     spec: Spec, scenarios: ScenarioSet, start: dict[str, float], progress: Callable[[str], None]
 ) -> tuple[tuple[dict[str, float], ...], list[StartRecord]]:
     """A start for the schedule: each breakpoint tuned alone (every curve and plant model
-    of the set at that one speed), from the highest speed down, each from the answer
-    above it (the first from ``start``), so neighbours share a basin."""
-    gains, found, records = start, {}, []
+    of the set at that one speed), from the highest speed down.
+
+    The highest starts from ``start``, the spec's gains and the convex design, and keeps
+    the best verified answer. Each lower one starts from the answer above it, so
+    neighbours share a basin (the interpolation between two basins can leave every
+    spec); where that fails, the other starts are tried and the verified answer nearest
+    in log-gains to the neighbour is kept (else the least violating)."""
+    others: list[tuple[str, tuple | None]] = [("grid-answer", (start,)), ("convex", None)]
+    if spec.controller.gains is not None:
+        others.append(("spec", (dict(spec.controller.gains),)))
+    neighbour, found, records = None, {}, []
     for speed in sorted(scenarios.breakpoints_kmh, reverse=True):
         progress(f"schedule: the breakpoint at {speed:g} km/h alone")
-        alone = ScenarioSet.of_spec(spec, [speed]).with_models(scenarios.models())
-        record = run_starts(spec, alone, [(f"{speed:g} km/h alone", (gains,))], progress, restarts=False)[0][0]
-        records.append(record)
-        gains = found[speed] = record.gains
+        alone = ScenarioSet.of_spec(spec, [speed]).with_models(scenarios.models()[1:], [speed])
+        tried: list[StartRecord] = []
+        if neighbour is not None:
+            tried = [r for r, _ in run_starts(spec, alone, [("neighbour", (neighbour,))], progress, restarts=False)]
+        if not (tried and tried[0].passed):
+            tried += [r for r, _ in run_starts(spec, alone, others, progress, restarts=False)]
+        passed = [record for record in tried if record.passed]
+        if passed and neighbour is not None:
+            best = min(passed, key=lambda record: _log_distance(record.gains, neighbour))
+        else:
+            best = tried[best_record(tried)]
+        records += [replace(record, name=f"{speed:g} km/h alone from {record.name}") for record in tried]
+        neighbour = found[speed] = best.gains
     return tuple(found[speed] for speed in scenarios.breakpoints_kmh), records
+
+
+def _log_distance(gains: dict[str, float], other: dict[str, float]) -> float:
+    return math.fsum(math.log(gains[key] / other[key]) ** 2 for key in gains)
 
 
 def tune(spec: Spec, progress: Callable[[str], None] | None = None) -> TuneResult:
@@ -81,13 +104,16 @@ def tune(spec: Spec, progress: Callable[[str], None] | None = None) -> TuneResul
     progress = progress or (lambda message: None)
     clock = time.perf_counter()
     models = design_models(spec)
-    grid = ScenarioSet.of_spec(spec).with_models(models)
-    outcomes = run_starts(spec, grid, spec_starts(spec), progress)
+    scheduled = spec.operating.schedule_step_kmh is not None
+    grid = ScenarioSet.of_spec(spec)
+    if not scheduled:  # with a schedule, the one gain set is a start: the nominal plant serves
+        grid = grid.with_models(models[1:], grid.speeds_kmh())
+    outcomes = run_starts(spec, grid, spec_starts(spec), progress, restarts=not scheduled)
     records = [record for record, _ in outcomes]
     scenarios, chosen = grid, records[best_record(records)]
     schedule: Schedule | None = None
     if spec.operating.schedule_step_kmh is not None:
-        scenarios = ScenarioSet.schedule_of_spec(spec).with_models(models)
+        scenarios = ScenarioSet.schedule_of_spec(spec).with_models(models[1:])
         chain, chained = breakpoint_chain(spec, scenarios, chosen.gains, progress)
         records += chained
         starts = [("breakpoints", chain)]
@@ -104,6 +130,12 @@ def tune(spec: Spec, progress: Callable[[str], None] | None = None) -> TuneResul
     if spec.operating.schedule_step_kmh is not None:
         scenarios, chosen, schedule, extra = refine_schedule(spec, scenarios, chosen, progress)
         records += extra
+        if box is not None and schedule.added_kmh:  # the box search again, on the final breakpoints
+            scenarios, chosen, box, extra = hold_box(spec, scenarios, chosen, progress)
+            records += extra
+            if extra:
+                scenarios, chosen, schedule, extra = refine_schedule(spec, scenarios, chosen, progress)
+                records += extra
     evaluation = grid_evaluation(spec, scenarios.breakpoints_kmh, chosen.breakpoints)
     verified = chosen.passed and (schedule is None or schedule.passed) and (box is None or box.held)
     outcome = ipopt_outcome(chosen.ipopt_status) if chosen.ipopt_status != "not run" else Outcome.FAILED

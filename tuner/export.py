@@ -27,6 +27,7 @@ from pathlib import Path
 
 from tuner.errors import GainsError, TunerError
 from tuner.results import GainsRecord, read_gains_document, read_gains_file
+from tuner.scenarios import interpolate
 from tuner.spec import GAIN_KEYS, Discretization, Structure, Topology
 from tuner.writers.atomic import created_mode
 from tuner.writers.controller import ControllerDesign
@@ -212,18 +213,7 @@ def interpolate_gains(schedule: Sequence[Mapping[str, float]], speed_kmh: float)
     """
     if not schedule:
         raise GainsError("schedule: expected at least one breakpoint, got none")
-    speeds = [row["speed_kmh"] for row in schedule]
-    lower = upper = 0
-    fraction = 0.0
-    if speed_kmh >= speeds[-1]:
-        lower = upper = len(speeds) - 1
-    elif speed_kmh > speeds[0]:
-        while speed_kmh >= speeds[lower + 1]:
-            lower += 1
-        upper = lower + 1
-        fraction = (speed_kmh - speeds[lower]) / (speeds[upper] - speeds[lower])
-    below, above = schedule[lower], schedule[upper]
-    return {key: below[key] + fraction * (above[key] - below[key]) for key in below if key != "speed_kmh"}
+    return interpolate(schedule, speed_kmh)
 
 
 def _read(directory: Path) -> GainSchedule:

@@ -299,12 +299,13 @@ def hold_box(
         progress(f"robustness: searching the box for the worst plant (round {rounds})")
         worst = worst_case(spec, rows, _tightest(spec, scenarios, evaluations))
         violating = [point for point in worst if point.margin < -TOLERANCE]
-        models = set(scenarios.models())
-        new = {point.model for point in violating} - models
+        new = {OperatingPoint(point.speed_kmh, point.model) for point in violating} - set(scenarios.points)
         if not violating or not new:
             break
-        refined = scenarios.with_models([*models, *new])
-        progress(f"robustness: {len(new)} plant model{'s' if len(new) > 1 else ''} added; re-solving")
+        # the worst plant joins where it was found, and at every breakpoint
+        refined = scenarios.with_points(sorted(new, key=lambda p: (p.speed_kmh, p.model)))
+        refined = refined.with_models([point.model for point in sorted(new, key=lambda p: p.model)])
+        progress(f"robustness: {len(new)} worst plant{'s' if len(new) > 1 else ''} added; re-solving")
         candidate = run_starts(spec, refined, [("robust", chosen.breakpoints)], progress, restarts=False)[0][0]
         extra.append(candidate)
         if not candidate.passed and chosen.passed:

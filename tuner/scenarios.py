@@ -187,27 +187,40 @@ class ScenarioSet:
         return sorted({point.speed_kmh for point in self.points})
 
     def models(self) -> list[PlantModel]:
-        return sorted({point.model for point in self.points})
+        """The distinct plant models of the points, nominal first."""
+        return sorted({point.model for point in self.points}, key=lambda model: (not model.nominal, model))
 
-    def with_models(self, models: Sequence[PlantModel]) -> ScenarioSet:
-        """The same speeds under ``models`` (nominal first)."""
-        ordered = [NOMINAL, *sorted(set(models) - {NOMINAL})]
-        points = tuple(OperatingPoint(speed, model) for model in ordered for speed in self.speeds_kmh())
-        return ScenarioSet(self.breakpoints_kmh, points, self.curves)
+    def with_points(self, points: Sequence[OperatingPoint]) -> ScenarioSet:
+        """The set with ``points`` added (those it has already are kept once)."""
+        known = set(self.points)
+        added = tuple(point for point in dict.fromkeys(points) if point not in known)
+        return ScenarioSet(self.breakpoints_kmh, self.points + added, self.curves)
+
+    def with_models(self, models: Sequence[PlantModel], speeds_kmh: Sequence[float] | None = None) -> ScenarioSet:
+        """The set with every model of ``models`` added at ``speeds_kmh`` (the breakpoints
+        by default: a perturbed plant is held where the gains are designed, and between
+        breakpoints where the worst-case search finds it binding)."""
+        speeds = self.breakpoints_kmh if speeds_kmh is None else speeds_kmh
+        return self.with_points([OperatingPoint(speed, model) for model in models for speed in speeds])
 
     def with_breakpoints(self, breakpoints_kmh: Sequence[float], between: int) -> ScenarioSet:
-        """New breakpoints, the points at them and ``between`` speeds inside each interval."""
-        speeds = between_speeds(sorted(breakpoints_kmh), between) if len(breakpoints_kmh) > 1 else self.speeds_kmh()
-        models = self.models()
-        points = tuple(OperatingPoint(speed, model) for model in models for speed in speeds)
-        return ScenarioSet(tuple(sorted(breakpoints_kmh)), points, self.curves)
+        """New breakpoints: the nominal points at them and ``between`` speeds inside each
+        interval, the perturbed points kept and the set's plant models added at the new
+        breakpoints."""
+        breakpoints = tuple(sorted(breakpoints_kmh))
+        speeds = between_speeds(breakpoints, between) if len(breakpoints) > 1 else list(breakpoints)
+        nominal = tuple(OperatingPoint(speed) for speed in speeds)
+        perturbed = [point for point in self.points if not point.model.nominal]
+        refined = ScenarioSet(breakpoints, nominal, self.curves).with_points(perturbed)
+        models = [model for model in self.models() if not model.nominal]
+        return refined.with_models(models)
 
     @classmethod
     def of_spec(cls, spec: Spec, speeds_kmh: Sequence[float] | None = None, curves=None) -> ScenarioSet:
         """One gain set over ``speeds_kmh`` (the grid's by default), nominal plant."""
         speeds = sorted(speeds_kmh or spec.operating.speeds_kmh)
         points = tuple(OperatingPoint(speed) for speed in speeds)
-        return cls((speeds[-1],), points, tuple(curves or spec.track.curves))
+        return cls((speeds[-1],), points, tuple(curves or spec.track.curves))  # one breakpoint: any speed
 
     @classmethod
     def schedule_of_spec(cls, spec: Spec) -> ScenarioSet:

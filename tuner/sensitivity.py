@@ -37,9 +37,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tuner.branches import PHASES, Branch, lateral_branches, sensitivity_branches
-from tuner.export import interpolate_gains
 from tuner.figures import PointFigures, design_plant, evaluate, gain_vector, run_outputs, scenario_inputs
 from tuner.loop import LoopModel, loop_model
+from tuner.scenarios import interpolate as interpolate_gains
 from tuner.spec import Spec, check_gain_keys
 from tuner.track import build_scenario
 

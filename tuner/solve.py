@@ -64,6 +64,7 @@ __all__ = [
 _ROUNDS = 6
 _DEBUG = bool(os.environ.get("TUNER_DEBUG"))
 _SETTLED = 1e-4
+_SAME_VALUE = 1e-6  # relative change of a verified objective that counts as none
 _SCREEN = 0.7
 _SPREAD_DECADES = 1.5  # random starts: log-uniform this many decades either side of the convex design
 _TAIL_S = 2.0  # the NLP simulates each run to this long after its input last changes (whole runs if that fails)
@@ -329,6 +330,7 @@ def _run_start(
         settled = np.max(np.abs(new_offsets - offsets) / problem.limits) < _SETTLED
         variables, offsets, warm = solution.variables, new_offsets, solution if phase == 2 else None
         margin = _restricted_margin(spec, problem, candidate)
+        previous = best[0] if best is not None else math.inf
         value = objective_value(spec, candidate, problem.objective, scenarios)
         if margin >= 0 and (best is None or value < best[0]):
             best = (value, solution.breakpoints, candidate)
@@ -356,6 +358,8 @@ def _run_start(
             continue
         if settled and margin >= 0:
             break  # settled offsets can still leave a hair's breadth violation: one more round then
+        if margin >= 0 and phase == 2 and abs(value - previous) <= _SAME_VALUE * abs(value):
+            break  # verified twice running with the same objective: the offsets' jitter changes nothing
         stuck = stuck + 1 if settled else 0
         if stuck >= 2:
             break  # the rows settled twice and the figures still fail: nothing more to learn here

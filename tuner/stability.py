@@ -18,9 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tuner.export import interpolate_gains
 from tuner.figures import design_plant, gain_vector, spectral_radius
 from tuner.loop import loop_model
+from tuner.scenarios import interpolate as interpolate_gains
 from tuner.spec import Spec
 from tuner.track import kmh_to_m_s
 

@@ -1,0 +1,129 @@
+"""The design as a whole (tuner.design): the schedule against one gain set, every
+objective through the schedule path, the infeasible spec's diagnosis, and the whole
+`tuner tune` through the real CLI."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import pytest
+import yaml
+from conftest import run_tuner
+
+from tuner.design import diagnose, tune
+from tuner.scenarios import ScenarioSet
+from tuner.schedule import verify_schedule
+from tuner.solve import objective_value, run_starts, spec_starts
+from tuner.spec import load_spec
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_SPEC = ROOT / "specs" / "t2000.yaml"
+
+
+def _small_spec(tmp_path: Path, name: str = "small", **changes) -> Path:
+    """t2000 on two speeds and one curve, a breakpoint every 6 km/h, the nominal plant:
+    the schedule path in a few seconds."""
+    data = yaml.safe_load(DEFAULT_SPEC.read_text())
+    data["name"] = name
+    data["operating"] = {"speeds_kmh": [6, 18], "schedule_step_kmh": 6, "schedule_between": 2}
+    data["track"]["curves"] = [{"radius_m": 20, "angle_deg": 37}]
+    data.pop("robustness")
+    data["solver"] = {"starts": 2}
+    for dotted, value in changes.items():
+        *parents, leaf = dotted.split(".")
+        node = data
+        for key in parents:
+            node = node[key]
+        if value is None:
+            node.pop(leaf, None)
+        else:
+            node[leaf] = value
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def test_a_schedule_is_no_worse_than_the_one_gain_set_it_contains(tmp_path):
+    # DESIGN.md section 7: one gain set is a schedule of one breakpoint. With the ratio
+    # window relaxed to [2.5, 10] one set is feasible; the schedule, started from that
+    # set as a constant schedule among its starts, cannot end worse.
+    spec = load_spec(_small_spec(tmp_path, **{"specs.bandwidth_ratio": [2.5, 10]}))
+    grid = ScenarioSet.of_spec(spec)
+    single = [record for record, _ in run_starts(spec, grid, spec_starts(spec), lambda _: None)]
+    best_single = min(record.objective for record in single if record.passed)
+    result = tune(spec)
+    assert result.status.met
+    assert result.schedule is not None and len(result.schedule.rows) == 3  # 6, 12, 18 km/h
+    assert result.objective <= best_single * (1 + 1e-6)
+    assert objective_value(spec, result.evaluation) <= best_single * (1 + 1e-6)
+
+
+@pytest.mark.parametrize("objective", ["max_sensitivity", "noise_gain"])
+def test_every_objective_goes_through_the_schedule_path(tmp_path, objective):
+    # The review's defect: the schedule compared Ms (or the noise gain) with a lateral
+    # peak. Here each objective is the design's own: the answer's objective is the
+    # worst Ms (noise gain) over the verified speeds, and the lateral target holds.
+    path = _small_spec(tmp_path, objective, objective=objective, **{"specs.bandwidth_ratio": [2.5, 10]})
+    spec = load_spec(path)
+    result = tune(spec)
+    assert result.status.met, result.status.value
+    verdicts = verify_schedule(spec, result.schedule.rows, per_interval=10)
+    figure = {"max_sensitivity": "max_sensitivity", "noise_gain": "noise_gain"}[objective]
+    worst_grid = max(getattr(point, figure) for point in result.evaluation.points)
+    assert abs(result.objective - worst_grid) <= 1e-9 * worst_grid
+    assert all(verdict.passed for verdict in verdicts)
+    assert max(point.lateral_peak_mm for point in result.evaluation.points) <= spec.specs.lateral_target_mm
+
+
+def test_one_gain_set_cannot_hold_the_papers_window_and_the_diagnosis_names_the_remedy(tmp_path):
+    # The paper's window [5, 10] (section 4) over 6..18 km/h with one gain set: the
+    # outer bandwidth grows with V (eq. 7: G1 = D + V/s) and the inner one does not.
+    # Each speed alone can hold it; the diagnosis says so and names the schedule.
+    path = _small_spec(tmp_path, "one_set", **{"operating.schedule_step_kmh": None})
+    spec = load_spec(path)
+    result = tune(spec)
+    assert not result.status.met
+    speeds = diagnose(spec, result)
+    assert [found.speed_kmh for found in speeds] == [6, 18]
+    assert all(found.feasible for found in speeds)
+    for found in speeds:  # the proving gains hold at that speed, by the figures code
+        single = ScenarioSet.of_spec(spec, [found.speed_kmh])
+        from tuner.figures import evaluate_set
+
+        assert all(point.passed for point in evaluate_set(spec, single, [found.gains])[0].points)
+    output = tmp_path / "out"
+    completed = run_tuner("tune", str(path), "-o", str(output), cwd=tmp_path)
+    assert completed.returncode == 1, completed.stderr
+    diagnosis = (output / "diagnosis.md").read_text()
+    assert "operating.schedule_step_kmh" in diagnosis
+    assert "| 6 | feasible |" in diagnosis and "| 18 | feasible |" in diagnosis
+
+
+def test_tune_with_a_schedule_through_the_cli(tmp_path):
+    # The successful path of `tuner tune` in a subprocess: exit 0, and every file read
+    # back agrees with the others.
+    path = _small_spec(tmp_path, "cli")
+    output = tmp_path / "results"
+    completed = run_tuner("tune", str(path), "-o", str(output), cwd=tmp_path)
+    assert completed.returncode == 0, completed.stdout + completed.stderr
+    record = yaml.safe_load((output / "gains.yaml").read_text())
+    assert record["verdict"] == "met"
+    assert record["solver"]["verified"] is True
+    assert record["solver"]["status"] in ("converged", "iteration_limit")
+    speeds = [row["speed_kmh"] for row in record["schedule"]]
+    assert speeds == [6.0, 12.0, 18.0]
+    assert record["schedule_record"]["verified_speeds"] == 2 * 11 + 1  # 10 speeds inside each interval
+    with (output / "schedule_verification.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) == 23 and all(row["pass"] == "1" for row in rows)
+    worst = max(float(row["lateral_peak_mm"]) for row in rows)
+    assert abs(worst - record["schedule_record"]["worst_lateral_peak_mm"]) <= 1e-5 * worst
+    figures = json.loads((output / "figures.json").read_text())
+    assert figures["pass"] is True
+    assert {point["speed_kmh"] for point in figures["points"]} == {6.0, 18.0}
+    assert max(point["lateral_peak_mm"] for point in figures["points"]) <= worst * (1 + 1e-9)
+    assert (output / "sensitivity.md").read_text().strip()
+    assert len((output / "sensitivity.csv").read_text().splitlines()) == 1 + 2  # a header, two grid points
+    assert not (output / "diagnosis.md").exists()
