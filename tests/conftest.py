@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 import subprocess
 import sys
@@ -26,6 +28,23 @@ def run_tuner(*arguments: str, cwd: Path | None = None, timeout: float = 900) ->
         text=True,
         timeout=timeout,
     )
+
+
+def run_main(*arguments: str) -> tuple[int, str, str]:
+    """``tuner.cli.main(ARGUMENTS)`` in this process: (exit code, stdout, stderr).
+
+    The fast way to run many hostile inputs; exceptions other than ``SystemExit``
+    propagate, so a traceback the CLI would print fails the test.
+    """
+    out, err = io.StringIO(), io.StringIO()
+    from tuner.cli import main
+
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(list(arguments))
+        except SystemExit as exit_:
+            code = exit_.code if isinstance(exit_.code, int) else 2
+    return code, out.getvalue(), err.getvalue()
 
 
 @pytest.fixture(scope="module")

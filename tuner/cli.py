@@ -2,16 +2,22 @@
 
 Exit codes: 0 every spec holds (or the command did its job), 1 a spec is not met,
 2 bad input (one line on stderr naming the field or file, nothing written).
+
+Only :class:`~tuner.errors.TunerError` becomes exit 2: the readers turn every fault of
+a user's file into one, so any other exception is a fault of the tool and keeps its
+traceback.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import typing
 from pathlib import Path
 
 from tuner import __version__
 from tuner.errors import TunerError
+from tuner.reader import clean
 
 __all__ = ["main", "build_parser"]
 
@@ -24,7 +30,7 @@ def _analyze(arguments: argparse.Namespace) -> int:
 
     spec = load_spec(arguments.spec)
     if arguments.gains is not None:
-        gains = read_gains_file(arguments.gains, spec.controller.structure).gains
+        gains = read_gains_file(arguments.gains, spec.controller.structure, plausible=True).gains
         source = str(arguments.gains)
     elif spec.controller.gains is not None:
         gains = dict(spec.controller.gains)
@@ -59,9 +65,25 @@ def _export(arguments: argparse.Namespace) -> int:
     return run_export(Path(arguments.directory), arguments.format)
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser, with its usage errors on one line like every other input error."""
+
+    def error(self, message: str) -> typing.NoReturn:
+        _print_error(f"{message} (see {self.prog} --help)")
+        raise SystemExit(2)
+
+
+def _print_error(message: str) -> None:
+    """``tuner: error: MESSAGE`` on one line of stderr, whatever the message holds."""
+    line = clean(message, 2000)
+    encoding = getattr(sys.stderr, "encoding", None) or "utf-8"
+    sys.stderr.write(f"tuner: error: {line}\n".encode(encoding, "backslashreplace").decode(encoding))
+    sys.stderr.flush()
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``tuner`` command."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="tuner", description="Tune and verify the feed-forward cascade PI steering controller of a tram."
     )
     parser.add_argument("--version", action="version", version=f"tuner {__version__}")
@@ -97,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return arguments.handler(arguments)
     except TunerError as error:
-        print(f"tuner: error: {error}", file=sys.stderr)
+        _print_error(str(error))
         return 2
 
 

@@ -15,7 +15,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 from tuner.errors import GainsError, TunerError
-from tuner.results import GainsRecord, read_gains_document, read_gains_file
+from tuner.results import GainsRecord, read_gains_file
 from tuner.spec import GAIN_KEYS, Structure
 from tuner.writers.atomic import write_atomic
 from tuner.writers.schedule import (
@@ -54,14 +54,7 @@ def parse_formats(formats: str) -> tuple[str, ...]:
 
 def _structure(path: Path) -> Structure:
     """The ``structure:`` of a gains file, read before the gains it decides."""
-    data = read_gains_document(path)
-    accepted = ", ".join(structure.value for structure in Structure)
-    if not isinstance(data, dict) or "structure" not in data:
-        raise GainsError(f"{path}: structure: missing; expected one of {accepted}")
-    try:
-        return Structure(data["structure"])
-    except ValueError:
-        raise GainsError(f"{path}: structure: expected one of {accepted}, got {data['structure']!r}") from None
+    return read_gains_file(path).structure
 
 
 def _text(value: object) -> str | None:

@@ -1,17 +1,35 @@
-"""The gains file ``DIR/gains.yaml``: reading it back, with its provenance."""
+"""The gains file ``DIR/gains.yaml``: reading it back, with its provenance.
+
+Read through :func:`tuner.reader.read_yaml` (size, encoding, plain YAML), then
+validated here: every gain finite and positive (and, for the commands that compute
+with it, inside the spec's plausible range), the schedule a list of breakpoints at
+strictly increasing finite speeds, and the provenance fields that reach generated
+files (``spec_name``, ``tool_version``, ``structure``, ``topology``, ``spec_sha256``)
+of the shape ``tuner tune`` writes. Keys the tool does not read are kept in
+``metadata`` untouched.
+"""
 
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
-
 from tuner.errors import GainsError
-from tuner.spec import GAIN_KEYS, Structure
+from tuner.reader import clean, quote, read_yaml
+from tuner.spec import GAIN_KEYS, MAX_BREAKPOINTS, Structure, Topology, check_gain_values
 
-__all__ = ["GainsRecord", "read_gains_document", "read_gains_file"]
+__all__ = ["GainsRecord", "MAX_SCHEDULE_ROWS", "read_gains_document", "read_gains_file"]
+
+# a tuned schedule has at most MAX_BREAKPOINTS rows; a hand-made one gets room for more
+MAX_SCHEDULE_ROWS = 4 * MAX_BREAKPOINTS
+_TEXT_FIELDS = {
+    # the spec's own name rule (tuner.spec.Spec.name)
+    "spec_name": (re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}"), "a spec name (letters, digits, _ . -)"),
+    "tool_version": (re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,39}"), "a version such as 0.1.0"),
+    "spec_sha256": (re.compile(r"[0-9a-f]{64}"), "64 lowercase hex digits"),
+}
 
 
 @dataclass(frozen=True)
@@ -22,6 +40,19 @@ class GainsRecord:
     spec_sha256: str | None = None
     schedule: tuple[dict[str, float], ...] = ()
     metadata: dict[str, object] = field(default_factory=dict)
+    structure: Structure | None = None  # the file's own ``structure:``, if it has one
+
+
+def _number(value: object, where: str, expected: str = "a positive number") -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise GainsError(f"{where}: expected {expected}, got {quote(value)}")
+    try:
+        number = float(value)
+    except OverflowError:  # an integer past the largest double
+        raise GainsError(f"{where}: expected {expected}, got {quote(value)}") from None
+    if not math.isfinite(number) or number <= 0:
+        raise GainsError(f"{where}: expected {expected}, got {quote(value)}")
+    return number
 
 
 def _positive_gains(entry: object, structure: Structure, where: str) -> dict[str, float]:
@@ -30,52 +61,117 @@ def _positive_gains(entry: object, structure: Structure, where: str) -> dict[str
     expected = GAIN_KEYS[structure]
     for key in entry:
         if key not in expected and key != "speed_kmh":
-            raise GainsError(f"{where}.{key}: unknown gain for {structure.value} (expected {', '.join(expected)})")
+            name = clean(str(key), 40)
+            raise GainsError(f"{where}.{name}: unknown gain for {structure.value} (expected {', '.join(expected)})")
     gains = {}
     for key in expected:
         if key not in entry:
             raise GainsError(f"{where}.{key}: missing gain for {structure.value}")
-        value = entry[key]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-            raise GainsError(f"{where}.{key}: expected a positive number, got {value!r}")
-        gains[key] = float(value)
+        gains[key] = _number(entry[key], f"{where}.{key}")
     return gains
 
 
-def read_gains_document(path: Path) -> object:
-    """The parsed YAML of a gains file, unvalidated; ``GainsError`` if unreadable."""
+def _plausible(gains: dict[str, float], where: str) -> None:
     try:
-        return yaml.safe_load(Path(path).read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise GainsError(f"{path}: cannot read gains file ({exc.strerror})") from None
-    except yaml.YAMLError as exc:
-        raise GainsError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+        check_gain_values(gains, where)
+    except ValueError as error:
+        raise GainsError(str(error)) from None
 
 
-def read_gains_file(path: str | Path, structure: Structure) -> GainsRecord:
-    """Read and validate a gains file for a controller of ``structure``.
+def _schedule(value: object, structure: Structure, name: str, plausible: bool) -> tuple[dict[str, float], ...]:
+    if value is None:
+        return ()
+    if not isinstance(value, list):
+        raise GainsError(f"{name}: schedule: expected a list of breakpoints, got {quote(value)}")
+    if len(value) > MAX_SCHEDULE_ROWS:
+        raise GainsError(f"{name}: schedule: {len(value)} breakpoints, more than the {MAX_SCHEDULE_ROWS} accepted")
+    rows: list[dict[str, float]] = []
+    for index, row in enumerate(value):
+        where = f"{name}: schedule[{index}]"
+        entry = _positive_gains(row, structure, where)
+        if plausible:
+            _plausible(entry, where)
+        speed = _number(row.get("speed_kmh"), f"{where}.speed_kmh", "a positive, finite speed (km/h)")
+        if rows and speed <= rows[-1]["speed_kmh"]:
+            raise GainsError(
+                f"{where}.speed_kmh: expected strictly increasing speeds, got {speed:g} after "
+                f"{rows[-1]['speed_kmh']:g} km/h in schedule[{index - 1}]"
+            )
+        rows.append({"speed_kmh": speed, **entry})
+    return tuple(rows)
+
+
+def _checked_metadata(data: dict, name: str) -> None:
+    for key, (pattern, expected) in _TEXT_FIELDS.items():
+        value = data.get(key)
+        if value is not None and not (isinstance(value, str) and pattern.fullmatch(value)):
+            raise GainsError(f"{name}: {key}: expected {expected}, got {quote(value)}")
+    topology = data.get("topology")
+    accepted = ", ".join(topology.value for topology in Topology)
+    if topology is not None and topology not in {item.value for item in Topology}:
+        raise GainsError(f"{name}: topology: expected one of {accepted}, got {quote(topology)}")
+
+
+def _file_structure(data: dict, name: str) -> Structure | None:
+    value = data.get("structure")
+    if value is None:
+        return None
+    accepted = ", ".join(structure.value for structure in Structure)
+    if not isinstance(value, str) or value not in {structure.value for structure in Structure}:
+        raise GainsError(f"{name}: structure: expected one of {accepted}, got {quote(value)}")
+    return Structure(value)
+
+
+def read_gains_document(path: str | Path) -> object:
+    """The parsed plain YAML of a gains file, not yet validated as gains.
 
     Raises
     ------
     GainsError
-        The file is missing, not YAML, or a gain is absent, unknown or not positive.
+        Anything :func:`tuner.reader.read_yaml` refuses, naming the file.
+    """
+    return read_yaml(path, "gains file", GainsError)
+
+
+def read_gains_file(path: str | Path, structure: Structure | None = None, *, plausible: bool = False) -> GainsRecord:
+    """Read and validate a gains file for a controller of ``structure``.
+
+    Parameters
+    ----------
+    path
+        The gains file.
+    structure
+        The controller's structure, which decides the gain keys; ``None``: the file's
+        own ``structure:`` entry, which must then be present.
+    plausible
+        Also hold every gain to the spec's plausible range
+        (:func:`tuner.spec.check_gain_values`), as the commands that compute with the
+        gains need; ``export`` only transcribes them.
+
+    Raises
+    ------
+    GainsError
+        The file is unreadable; a gain is absent, unknown, not a finite positive number
+        (or, with ``plausible``, outside its range); the schedule is not a list of at most
+        :data:`MAX_SCHEDULE_ROWS` breakpoints at strictly increasing finite speeds; or a
+        provenance field is not of the shape ``tuner tune`` writes.
     """
     path = Path(path)
+    name = clean(str(path), 200)
     data = read_gains_document(path)
     if not isinstance(data, dict) or "gains" not in data:
-        raise GainsError(f"{path}: expected a mapping with a 'gains' entry")
-    gains = _positive_gains(data["gains"], structure, f"{path}: gains")
-    schedule = []
-    for index, row in enumerate(data.get("schedule") or []):
-        where = f"{path}: schedule[{index}]"
-        entry = _positive_gains(row, structure, where)
-        speed = row.get("speed_kmh") if isinstance(row, dict) else None
-        if isinstance(speed, bool) or not isinstance(speed, (int, float)) or speed <= 0:
-            raise GainsError(f"{where}.speed_kmh: expected a positive number, got {speed!r}")
-        schedule.append({"speed_kmh": float(speed), **entry})
-    speeds = [row["speed_kmh"] for row in schedule]
-    if speeds != sorted(set(speeds)):
-        raise GainsError(f"{path}: schedule: expected strictly increasing speed_kmh, got {speeds}")
-    digest = data.get("spec_sha256")
+        kind = type(data).__name__ if not isinstance(data, dict) else "a mapping without one"
+        raise GainsError(f"{name}: expected a mapping with a 'gains' entry, got {kind}")
+    own = _file_structure(data, name)
+    if structure is None:
+        if own is None:
+            accepted = ", ".join(structure.value for structure in Structure)
+            raise GainsError(f"{name}: structure: missing; expected one of {accepted}")
+        structure = own
+    _checked_metadata(data, name)
+    gains = _positive_gains(data["gains"], structure, f"{name}: gains")
+    if plausible:
+        _plausible(gains, f"{name}: gains")
+    schedule = _schedule(data.get("schedule"), structure, name, plausible)
     metadata = {key: value for key, value in data.items() if key not in ("gains", "spec_sha256", "schedule")}
-    return GainsRecord(gains, digest if isinstance(digest, str) else None, tuple(schedule), metadata)
+    return GainsRecord(gains, data.get("spec_sha256"), schedule, metadata, own)

@@ -1,23 +1,36 @@
 """The spec file: YAML in, frozen and validated objects out (DESIGN.md section 6).
 
-Every model forbids unknown keys and checks physical sense on construction, so code
-downstream never re-checks a spec. :func:`load_spec` is the one way in; it turns any
-failure into a :class:`~tuner.errors.SpecError` whose message names the field.
+Every model forbids unknown keys, takes numbers strictly (a quoted number or a YAML
+boolean is a wrong type) within a plausible range stated with its reason
+(:func:`~tuner.validation.ranged`; :func:`~tuner.validation.field_reference` lists
+them), and checks physical sense and a work budget on construction, so code
+downstream never re-checks a spec. :func:`load_spec` is the one way in: it reads the
+file with :func:`~tuner.reader.read_yaml` and turns any failure into a
+:class:`~tuner.errors.SpecError` whose one-line message names the file and the field.
 """
 
 from __future__ import annotations
 
 import hashlib
 import math
-import re
 from enum import StrEnum
 from pathlib import Path
 from typing import Annotated, Literal
 
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    StrictBool,
+    StrictStr,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from tuner.errors import SpecError
+from tuner.reader import clean, quote, read_bytes, read_yaml
+from tuner.validation import Plausible, field_reference, ranged, validation_message
 
 __all__ = [
     "Structure",
@@ -36,14 +49,20 @@ __all__ = [
     "Solver",
     "Robustness",
     "Spec",
+    "GAIN_RANGE",
+    "FILTER_RANGE",
+    "MAX_RUN_SAMPLES",
+    "MAX_STEP_SAMPLES",
+    "MAX_GRID_POINTS",
+    "MAX_GRID_SAMPLES",
+    "MAX_BREAKPOINTS",
+    "check_gain_keys",
+    "check_gain_values",
     "load_spec",
+    "spec_reference",
     "spec_sha256",
     "validation_message",
 ]
-
-# strict: a quoted number or a YAML boolean is a wrong type, not a number
-Positive = Annotated[float, Field(gt=0, allow_inf_nan=False, strict=True)]
-NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False, strict=True)]
 
 
 class Structure(StrEnum):
@@ -91,6 +110,29 @@ GAIN_KEYS: dict[Structure, tuple[str, ...]] = {
 }
 
 
+# The gains' own range: six decades either side of the paper's (0.16 to 7, eq. 20)
+# reach well past any design; beyond them the discrete loop's matrices lose every
+# digit (kp1 = 1e308 overflows to inf).
+GAIN_RANGE = Plausible(1e-6, 1e6, "", "a PI gain within six decades of the paper's 0.16 to 7")
+# tau_f_s is a time constant of the feed-forward filter, 3 s in the paper's experiment
+FILTER_RANGE = Plausible(1e-3, 1e3, "s", "the feed-forward filter's time constant, 3 s in the paper")
+Gain = ranged(
+    min(GAIN_RANGE.low, FILTER_RANGE.low),
+    max(GAIN_RANGE.high, FILTER_RANGE.high),
+    "",
+    "kp and ki within six decades of the paper's 0.16 to 7; tau_f_s from 1 ms to 1000 s",
+)
+
+# Work budget, checked before any work starts: the simulation block, the check's
+# fine grid (20 half-steps a period) and the schedule all grow with these counts.
+MAX_RUN_SAMPLES = 100_000  # controller periods in one run (t2000: 3130 at 6 km/h on R = 129 m)
+MAX_STEP_SAMPLES = 100_000  # periods of the step response
+MAX_GRID_POINTS = 400  # speeds x curves (t2000: 9)
+MAX_GRID_SAMPLES = 4_000_000  # periods summed over every run of the grid (t2000: about 17,000)
+MAX_BREAKPOINTS = 200  # breakpoints of a gain schedule (t2000: 7)
+_REFERENCE_SAMPLE_TIME_S = 0.01  # the paper's sample time, section 4
+
+
 class _Frozen(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, strict=False)
 
@@ -98,18 +140,23 @@ class _Frozen(BaseModel):
 class Vehicle(_Frozen):
     """Geometry of the wagon (metres): wheelbase P, sensor offset D, lever L."""
 
-    wheelbase_m: Positive
-    sensor_offset_m: NonNegative
-    lever_m: Positive
-    gauge_m: Positive = 1.0  # VBZ Zurich runs on metre gauge; used by eq. 1 only
+    wheelbase_m: ranged(1.0, 30.0, "m", "pivot to pivot of a tram wagon: 6.5 m in the paper, 30 m is a whole tram")
+    sensor_offset_m: ranged(0.0, 5.0, "m", "the lateral sensor sits near the wheel axis: 0.36 m in the paper")
+    lever_m: ranged(0.05, 5.0, "m", "the steering lever is tens of centimetres: 0.78 m in the paper")
+    # VBZ Zurich runs on metre gauge; used by eq. 1 only
+    gauge_m: ranged(0.6, 1.8, "m", "tram gauges run from 600 mm to the 1668 mm Iberian gauge") = 1.0
 
 
 class Actuator(_Frozen):
     """First-order actuator (eq. 7) and its optional stroke and rate limits."""
 
-    time_constant_s: Positive
-    stroke_limit_mm: Positive | None = None
-    stroke_rate_limit_mm_s: Positive | None = None
+    time_constant_s: ranged(
+        0.001, 1.0, "s", "a steering actuator answers in 1 ms to 1 s, 23 ms here; a larger value is probably ms"
+    )
+    stroke_limit_mm: ranged(1.0, 1000.0, "mm", "a stroke of more than 1 m does not fit under a tram") | None = None
+    stroke_rate_limit_mm_s: (
+        ranged(1.0, 10_000.0, "mm/s", "steering needs about L V / R, 195 mm/s at 18 km/h on 20 m") | None
+    ) = None
 
 
 class Controller(_Frozen):
@@ -117,10 +164,12 @@ class Controller(_Frozen):
 
     structure: Structure
     topology: Topology = Topology.SERIES
-    sample_time_s: Positive
-    delay_samples: Annotated[int, Field(ge=0, le=100, strict=True)] = 1
+    sample_time_s: ranged(
+        1e-4, 0.1, "s", "a steering controller samples at 10 Hz to 10 kHz, 10 ms in the paper; 10 is probably ms"
+    )
+    delay_samples: ranged(0, 10, "periods", "a computational delay of a few periods", integer=True) = 1
     discretization: Discretization = Discretization.BACKWARD_EULER
-    gains: dict[str, Positive] | None = None
+    gains: dict[StrictStr, Gain] | None = None
 
     @model_validator(mode="after")
     def _gains_fit_structure(self) -> Controller:
@@ -128,6 +177,7 @@ class Controller(_Frozen):
             raise ValueError("topology: cascade needs two loops; F-PI has one, use series")
         if self.gains is not None:
             check_gain_keys(self.gains, self.structure, "gains")
+            check_gain_values(self.gains, "gains")
         return self
 
     @property
@@ -144,40 +194,62 @@ def check_gain_keys(gains: dict[str, float], structure: Structure, where: str) -
     if missing or unknown:
         raise ValueError(
             f"{where}: {structure.value} takes {', '.join(expected)}; "
-            f"missing {missing or 'none'}, unknown {unknown or 'none'}"
+            f"missing {quote(missing) if missing else 'none'}, unknown {quote(unknown) if unknown else 'none'}"
         )
+
+
+def check_gain_values(gains: dict[str, float], where: str) -> None:
+    """Raise ``ValueError`` naming ``where.key`` for a gain outside its plausible range.
+
+    ``tau_f_s`` takes :data:`FILTER_RANGE`, every other gain :data:`GAIN_RANGE`.
+    """
+    for key, value in gains.items():
+        _check_gain(key, value, f"{where}.{clean(str(key), 40)}")
+
+
+def _check_gain(key: str, value: object, field: str) -> None:
+    plausible = FILTER_RANGE if key == "tau_f_s" else GAIN_RANGE
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not plausible.contains(value):
+        raise ValueError(plausible.refusal(field, value))
 
 
 class Curve(_Frozen):
     """One curve: radius (m) and total deflection, tangent to tangent (degrees)."""
 
-    radius_m: Positive
-    angle_deg: Annotated[float, Field(gt=0, lt=180, strict=True)]
+    radius_m: ranged(10.0, 10_000.0, "m", "tram curves start near 15 m (depot loops); past 10 km a curve is straight")
+    angle_deg: ranged(0.0, 179.0, "deg", "one curve turns less than a U-turn; split a loop into curves", low_open=True)
 
 
 class Track(_Frozen):
     """The curves to drive, their transitions and the disturbance model."""
 
-    curves: Annotated[list[Curve], Field(min_length=1)]
-    transition_m: NonNegative = 0.0
+    curves: Annotated[list[Curve], Field(min_length=1, max_length=50)]
+    transition_m: ranged(0.0, 200.0, "m", "clothoid transitions on tram track are 0 to tens of metres") = 0.0
     disturbance: Disturbance = Disturbance.EXACT
-    lead_s: Positive = 1.0
-    settle_s: Positive = 8.0
+    lead_s: ranged(0.0, 60.0, "s", "straight driven before the curve; the loop is at rest", low_open=True) = 1.0
+    settle_s: ranged(0.0, 60.0, "s", "the loop settles within seconds; a minute is plenty", low_open=True) = 8.0
 
 
 class Operating(_Frozen):
     """Speeds of the grid (km/h) and, for a schedule, its breakpoint step (km/h)."""
 
-    speeds_kmh: Annotated[list[Positive], Field(min_length=1)]
-    schedule_step_kmh: Positive | None = None
-    schedule_smoothing: NonNegative = 1.0  # weight of the schedule's curvature against fidelity
+    speeds_kmh: Annotated[
+        list[ranged(0.5, 100.0, "km/h", "trams run from walking pace to 80 km/h on their own track")],
+        Field(min_length=1, max_length=50),
+    ]
+    schedule_step_kmh: ranged(0.1, 50.0, "km/h", "breakpoints a tenth of a km/h to 50 km/h apart") | None = None
+    # weight of the schedule's curvature against fidelity
+    schedule_smoothing: ranged(0.0, 1e6, "", "a weight; 1 balances curvature and fidelity") = 1.0
 
     @field_validator("speeds_kmh")
     @classmethod
     def _sorted_unique(cls, speeds: list[float]) -> list[float]:
         if len(set(speeds)) != len(speeds):
-            raise ValueError(f"expected distinct speeds, got {speeds}")
+            raise ValueError(f"expected distinct speeds, got {quote(speeds)}")
         return sorted(speeds)
+
+
+_Ratio = ranged(1.0, 1000.0, "", "inner over outer bandwidth: a cascade's inner loop is the faster one")
 
 
 class Specs(_Frozen):
@@ -187,13 +259,15 @@ class Specs(_Frozen):
     target, reported but not gating. Each other limit is optional.
     """
 
-    lateral_peak_mm: Positive
-    lateral_target_mm: Positive | None = None
-    bandwidth_ratio: tuple[Positive, Positive] | None = None
-    overshoot_pct: NonNegative | None = None
-    max_sensitivity: Annotated[float, Field(gt=1, allow_inf_nan=False)] | None = None
-    max_noise_gain: Positive | None = None
-    step_duration_s: Positive = 10.0
+    lateral_peak_mm: ranged(0.1, 100.0, "mm", "the wheelset's lateral play in the track is millimetres, 8 mm here")
+    lateral_target_mm: ranged(0.1, 100.0, "mm", "a design target below the lateral allowance") | None = None
+    bandwidth_ratio: tuple[_Ratio, _Ratio] | None = None
+    overshoot_pct: ranged(0.0, 100.0, "%", "overshoot of the step response in percent") | None = None
+    max_sensitivity: (
+        ranged(1.0, 10.0, "", "Ms is above 1; 1.2 to 2 is usual, past 10 nothing is robust", low_open=True) | None
+    ) = None
+    max_noise_gain: ranged(1e-3, 1e6, "", "peak of abs(C S), stroke per unit of sensor noise: 20 here") | None = None
+    step_duration_s: ranged(0.1, 120.0, "s", "a step response settles in seconds") = 10.0
 
     @field_validator("bandwidth_ratio")
     @classmethod
@@ -202,22 +276,37 @@ class Specs(_Frozen):
             raise ValueError(f"expected [low, high] with low < high, got {list(window)}")
         return window
 
+    @model_validator(mode="after")
+    def _target_inside_allowance(self) -> Specs:
+        if self.lateral_target_mm is not None and self.lateral_target_mm > self.lateral_peak_mm:
+            raise ValueError(
+                f"lateral_target_mm: expected at most lateral_peak_mm ({self.lateral_peak_mm:g} mm), "
+                f"got {self.lateral_target_mm:g}"
+            )
+        return self
+
+
+_Seed = ranged(0, 2**32 - 1, "", "numpy seeds are non-negative", integer=True)
+
 
 class Solver(_Frozen):
     """Options of the tuning run."""
 
-    starts: Annotated[int, Field(ge=1, le=64)] = 2
-    workers: Annotated[int, Field(ge=1, le=64, strict=True)] = 2  # processes running the starts
+    starts: ranged(1, 64, "", "IPOPT runs from different starts", integer=True) = 2
+    # processes running the starts
+    workers: ranged(1, 64, "", "processes; more than the machine's cores only queue", integer=True) = 2
     # restart from the best answer once per gain that ended on a bound, that gain moved
     # a decade inside: a bound often marks the edge of a basin, not the optimum
-    bound_restarts: bool = True
-    max_iter: Annotated[int, Field(ge=1)] = 200
-    tolerance: Positive = 1e-6
-    sharpness: Positive = 200.0  # of the smooth maximum, per unit of the spec's limit
-    frequency_points: Annotated[int, Field(ge=20, le=5000)] = 160
+    bound_restarts: StrictBool = True
+    max_iter: ranged(1, 10_000, "", "IPOPT iterations per run; 200 by default", integer=True) = 200
+    tolerance: ranged(1e-12, 0.1, "", "IPOPT's relative tolerance", low_open=False) = 1e-6
+    # of the smooth maximum, per unit of the spec's limit
+    sharpness: ranged(1.0, 1e5, "", "of the smooth maximum, per unit of the limit: 200 by default") = 200.0
+    frequency_points: ranged(20, 5000, "", "frequencies of the Ms and noise rows", integer=True) = 160
     hessian: Literal["exact", "limited-memory"] = "limited-memory"
-    crossing_guard: NonNegative = 0.0  # room around -3 dB on either side of each bandwidth (0: none)
-    seed: int = 0
+    # room around -3 dB on either side of each bandwidth (0: none)
+    crossing_guard: ranged(0.0, 0.5, "", "relative room around -3 dB; 1 would leave no band") = 0.0
+    seed: _Seed = 0
 
 
 GatedSpec = Literal[
@@ -228,10 +317,16 @@ GatedSpec = Literal[
 class Robustness(_Frozen):
     """Perturbations the independent check applies on top of the design model."""
 
-    tau_scale: Annotated[list[Positive], Field(min_length=1)] = [0.7, 1.3]
-    speed_scale: Annotated[list[Positive], Field(min_length=1)] = [0.9, 1.1]
-    sensor_noise_mm: NonNegative = 0.0
-    noise_seed: int = 1
+    tau_scale: Annotated[
+        list[ranged(0.1, 10.0, "", "the true actuator tau, a tenth to ten times the nominal one")],
+        Field(min_length=1, max_length=5),
+    ] = [0.7, 1.3]
+    speed_scale: Annotated[
+        list[ranged(0.5, 2.0, "", "the true speed, half to twice the one the controller is told")],
+        Field(min_length=1, max_length=5),
+    ] = [0.9, 1.1]
+    sensor_noise_mm: ranged(0.0, 10.0, "mm", "standard deviation of the lateral sensor's noise") = 0.0
+    noise_seed: _Seed = 1
     # Under a perturbed plant the specs that keep the flange off the rail decide the
     # verdict; the design-model specs (Ms, noise gain, bandwidth ratio, overshoot) are
     # reported with their margins. Any spec name may be listed to gate it as well.
@@ -241,14 +336,15 @@ class Robustness(_Frozen):
 class Spec(_Frozen):
     """A whole spec file, validated."""
 
-    name: Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")]
+    # a directory name under results/: never "." or "..", never hidden, never too long
+    name: Annotated[StrictStr, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")]
     vehicle: Vehicle
     actuator: Actuator
     controller: Controller
     track: Track
     operating: Operating
     specs: Specs
-    bounds: dict[str, tuple[Positive, Positive]] | None = None
+    bounds: dict[StrictStr, tuple[Gain, Gain]] | None = None
     objective: Objective = Objective.LATERAL_PEAK
     solver: Solver = Solver()
     robustness: Robustness | None = None
@@ -258,6 +354,8 @@ class Spec(_Frozen):
         if self.bounds is not None:
             check_gain_keys(self.bounds, self.controller.structure, "bounds")
             for key, (low, high) in self.bounds.items():
+                _check_gain(key, low, f"bounds.{key}[0]")
+                _check_gain(key, high, f"bounds.{key}[1]")
                 if low >= high:
                     raise ValueError(f"bounds.{key}: expected [low, high] with low < high, got {[low, high]}")
         if self.track.disturbance is not Disturbance.EXACT and self.track.transition_m > 0:
@@ -278,6 +376,17 @@ class Spec(_Frozen):
                 )
         if self.specs.bandwidth_ratio is not None and self.controller.structure is Structure.F_PI:
             raise ValueError("specs.bandwidth_ratio: F-PI has one loop, so no inner/outer ratio")
+        noise_figures = (self.specs.lateral_target_mm, self.specs.max_noise_gain)
+        if self.objective is Objective.NOISE_GAIN and noise_figures == (None, None):
+            raise ValueError(
+                "objective: noise_gain needs specs.lateral_target_mm (the lateral constraint it is "
+                "minimised under) or specs.max_noise_gain (its scale); give one"
+            )
+        return self
+
+    @model_validator(mode="after")
+    def _within_budget(self) -> Spec:
+        check_work_budget(self)
         return self
 
     def gain_bounds(self) -> dict[str, tuple[float, float]]:
@@ -288,38 +397,83 @@ class Spec(_Frozen):
         return dict(self.bounds) if self.bounds is not None else default
 
 
-def _format_location(location: tuple[object, ...]) -> str:
-    text = ""
-    for part in location:
-        if isinstance(part, int):
-            text += f"[{part}]"
-        else:
-            text += ("." if text else "") + str(part)
-    return text
+def _run_length_m(curve: Curve, transition_m: float, wheelbase_m: float) -> float:
+    """Track the front pivot drives from curve entry until the rear pivot leaves (m), as
+    :func:`tuner.track.run_duration_s` takes it: the centreline plus one wheelbase."""
+    return curve.radius_m * math.radians(curve.angle_deg) + transition_m + wheelbase_m
 
 
-def validation_message(error: ValidationError, source: str) -> str:
-    """One line naming the first field at fault, what was expected, and what came."""
-    first = error.errors()[0]
-    location = tuple(part for part in first["loc"] if not str(part).startswith(("function-", "constrained-")))
-    field = _format_location(location) or source
-    message = first["msg"].removeprefix("Value error, ")
-    if first["type"] == "extra_forbidden":
-        return f"{field}: unknown key (check its spelling against the spec reference)"
-    if first["type"] == "missing":
-        return f"{field}: missing required field"
-    if first["type"].startswith("value_error") or "input" not in first:
-        # a model's own validator names its sub-field first: "gains: ..." in controller
-        named = re.match(r"^([A-Za-z_][\w.\[\]]*): ", message)
-        if named and location:
-            return f"{field}.{message}"
-        return message if named else f"{field}: {message}"
-    return f"{field}: {message[:1].lower()}{message[1:]}, got {first['input']!r}"
+def check_work_budget(spec: Spec) -> None:
+    """Raise ``ValueError`` naming the field that sets a count past its budget.
+
+    Counts, before any work: periods per run (at the slowest speed the check drives,
+    the robustness speed scales included) against :data:`MAX_RUN_SAMPLES`, periods of
+    the step response, grid points, periods over the whole grid, and the schedule's
+    breakpoints. A count that would fit at the paper's 10 ms sample time names
+    ``controller.sample_time_s``; otherwise the longest part of the run (or the
+    longer of the grid's lists) is named.
+    """
+    track, ts = spec.track, spec.controller.sample_time_s
+    speeds = spec.operating.speeds_kmh
+    scale = min([1.0, *(spec.robustness.speed_scale if spec.robustness is not None else [])])
+    slowest_m_s = min(speeds) * scale / 3.6
+    lengths = [_run_length_m(curve, track.transition_m, spec.vehicle.wheelbase_m) for curve in track.curves]
+    longest = max(range(len(lengths)), key=lengths.__getitem__)
+    travel_s = lengths[longest] / slowest_m_s
+    run_s = track.lead_s + travel_s + track.settle_s
+    if run_s / ts > MAX_RUN_SAMPLES:
+        parts = {"track.lead_s": track.lead_s, "track.settle_s": track.settle_s, f"track.curves[{longest}]": travel_s}
+        field = "controller.sample_time_s" if run_s / _REFERENCE_SAMPLE_TIME_S <= MAX_RUN_SAMPLES else None
+        field = field or max(parts, key=parts.__getitem__)
+        raise ValueError(
+            f"{field}: a run of {run_s:.4g} s (lead, {travel_s:.4g} s through track.curves[{longest}] at "
+            f"{slowest_m_s * 3.6:.3g} km/h, settle) sampled every {ts:g} s is {run_s / ts:.3g} periods, more than "
+            f"the {MAX_RUN_SAMPLES} a run may have"
+        )
+    step_periods = spec.specs.step_duration_s / ts
+    if step_periods > MAX_STEP_SAMPLES:
+        fits = spec.specs.step_duration_s / _REFERENCE_SAMPLE_TIME_S <= MAX_STEP_SAMPLES
+        field = "controller.sample_time_s" if fits else "specs.step_duration_s"
+        raise ValueError(
+            f"{field}: a step response of {spec.specs.step_duration_s:g} s sampled every {ts:g} s is "
+            f"{step_periods:.3g} periods, more than the {MAX_STEP_SAMPLES} it may have"
+        )
+    longer = "operating.speeds_kmh" if len(speeds) >= len(track.curves) else "track.curves"
+    points = len(speeds) * len(track.curves)
+    if points > MAX_GRID_POINTS:
+        raise ValueError(
+            f"{longer}: {len(speeds)} speeds x {len(track.curves)} curves is {points} grid points, "
+            f"more than the {MAX_GRID_POINTS} a grid may have"
+        )
+    grid_s = sum(len(lengths) * (track.lead_s + track.settle_s) + sum(lengths) / (speed / 3.6) for speed in speeds)
+    if grid_s / ts > MAX_GRID_SAMPLES:
+        field = "controller.sample_time_s" if grid_s / _REFERENCE_SAMPLE_TIME_S <= MAX_GRID_SAMPLES else longer
+        raise ValueError(
+            f"{field}: the grid's runs last {grid_s:.4g} s in all, {grid_s / ts:.3g} periods at {ts:g} s, "
+            f"more than the {MAX_GRID_SAMPLES} a grid may have"
+        )
+    step = spec.operating.schedule_step_kmh
+    if step is not None:
+        breakpoints = math.floor((max(speeds) - min(speeds)) / step) + 1 + len(speeds)
+        if breakpoints > MAX_BREAKPOINTS:
+            raise ValueError(
+                f"operating.schedule_step_kmh: {step:g} km/h over {min(speeds):g} to {max(speeds):g} km/h gives "
+                f"about {breakpoints} breakpoints, more than the {MAX_BREAKPOINTS} a schedule may have"
+            )
+
+
+def spec_reference():
+    """Every field of a spec with its unit, plausible range, reason and default.
+
+    A list of :class:`~tuner.validation.FieldReference`, in the order of the spec
+    file; the README's spec reference is generated from it.
+    """
+    return field_reference(Spec)
 
 
 def spec_sha256(path: Path) -> str:
     """Hex sha256 of the spec file's bytes, as recorded in ``gains.yaml``."""
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    return hashlib.sha256(read_bytes(path, "spec file", SpecError)).hexdigest()
 
 
 def load_spec(path: str | Path) -> Spec:
@@ -328,20 +482,15 @@ def load_spec(path: str | Path) -> Spec:
     Raises
     ------
     SpecError
-        The file is missing, not YAML, or a field is not valid; the message names it.
+        The file is missing, unreadable, not plain one-document YAML, or a field is not
+        valid; the one-line message names the file and the field.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise SpecError(f"{path}: cannot read spec file ({exc.strerror})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise SpecError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    data = read_yaml(path, "spec file", SpecError)
+    name = clean(str(path), 200)
     if not isinstance(data, dict):
-        raise SpecError(f"{path}: expected a mapping of spec sections, got {type(data).__name__}")
+        raise SpecError(f"{name}: expected a mapping of spec sections, got {type(data).__name__}")
     try:
         return Spec.model_validate(data)
     except ValidationError as exc:
-        raise SpecError(validation_message(exc, str(path))) from None
+        raise SpecError(f"{name}: {validation_message(exc, Spec)}") from None
