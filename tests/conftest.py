@@ -47,6 +47,18 @@ def run_main(*arguments: str) -> tuple[int, str, str]:
     return code, out.getvalue(), err.getvalue()
 
 
+def refused(arguments: list[str], *fields: str) -> str:
+    """Run the CLI; assert exit 2 with one stderr line naming each of ``fields``; return it."""
+    code, out, err = run_main(*arguments)
+    lines = err.splitlines()
+    assert code == 2, (code, err)
+    assert len(lines) == 1 and err.endswith("\n") and lines[0].startswith("tuner: error: "), err
+    for field in fields:
+        assert field in lines[0], f"{field!r} not named in: {lines[0]}"
+    assert out == ""
+    return lines[0]
+
+
 @pytest.fixture(scope="module")
 def spec() -> Spec:
     """The default spec, specs/t2000.yaml (the paper's test tram)."""

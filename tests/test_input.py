@@ -9,21 +9,19 @@ under ``tmp_path``; ``test_spec_cli.py`` runs the same contract through a subpro
 
 from __future__ import annotations
 
-import hashlib
 import io
-import math
 import re
-import shutil
 from pathlib import Path
 
 import pytest
 import yaml
-from conftest import run_main
+from conftest import refused, run_main
 
 from tuner import cli, reader
+from tuner.budget import MAX_BREAKPOINTS, MAX_RUN_SAMPLES
 from tuner.errors import SpecError
 from tuner.reader import MAX_DEPTH, MAX_FILE_BYTES, read_yaml
-from tuner.spec import MAX_BREAKPOINTS, MAX_RUN_SAMPLES, Spec, load_spec, spec_reference
+from tuner.spec import Spec, load_spec, spec_reference
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SPEC = ROOT / "specs" / "t2000.yaml"
@@ -41,18 +39,6 @@ def edited(old: str, new: str) -> str:
     """The default spec's text with one exact line edited."""
     assert old in DEFAULT_TEXT, old
     return DEFAULT_TEXT.replace(old, new, 1)
-
-
-def refused(arguments: list[str], *fields: str) -> str:
-    """Run the CLI; assert exit 2 with one stderr line naming each of ``fields``; return it."""
-    code, out, err = run_main(*arguments)
-    lines = err.splitlines()
-    assert code == 2, (code, err)
-    assert len(lines) == 1 and err.endswith("\n") and lines[0].startswith("tuner: error: "), err
-    for field in fields:
-        assert field in lines[0], f"{field!r} not named in: {lines[0]}"
-    assert out == ""
-    return lines[0]
 
 
 def refused_spec(tmp_path: Path, content: str | bytes, *fields: str) -> str:
@@ -384,107 +370,6 @@ def test_tune_refuses_before_any_solving(tmp_path, monkeypatch):
         path = write(tmp_path, edited(old, new))
         refused(["tune", str(path), "-o", str(tmp_path / "out")], field)
         assert sorted(path.name for path in tmp_path.iterdir()) == ["spec.yaml"]
-
-
-# -- gains.yaml, in analyze, check and export alike --------------------------------------
-
-
-def gains_directory(tmp_path: Path, change) -> tuple[Path, Path]:
-    """A results directory whose gains.yaml is the committed one changed by ``change``."""
-    directory = tmp_path / "results"
-    directory.mkdir(exist_ok=True)
-    spec_path = tmp_path / "spec.yaml"
-    shutil.copyfile(DEFAULT_SPEC, spec_path)
-    document = yaml.safe_load(COMMITTED_GAINS.read_text(encoding="utf-8"))
-    document["spec_sha256"] = hashlib.sha256(spec_path.read_bytes()).hexdigest()
-    text = change(document)
-    if text is None:
-        text = yaml.safe_dump(document, sort_keys=False)
-    (directory / "gains.yaml").write_bytes(text.encode("utf-8") if isinstance(text, str) else text)
-    return spec_path, directory
-
-
-def _set(key, value):
-    def change(document):
-        document[key] = value
-
-    return change
-
-
-def _row(index, key, value):
-    def change(document):
-        document["schedule"][index][key] = value
-
-    return change
-
-
-def _gain(key, value):
-    def change(document):
-        document["gains"][key] = value
-
-    return change
-
-
-def _swap_rows(document):
-    document["schedule"][1], document["schedule"][2] = document["schedule"][2], document["schedule"][1]
-
-
-def _repeat_row(document):
-    document["schedule"][2]["speed_kmh"] = document["schedule"][1]["speed_kmh"]
-
-
-def _oversize(document):
-    return yaml.safe_dump(document) + "#" * MAX_FILE_BYTES + "\n"
-
-
-def _bad_byte(document):
-    return yaml.safe_dump(document).encode("utf-8").replace(b"spec_name: t2000", b"spec_name: t2\xff00")
-
-
-GAINS_CASES = [
-    ("schedule-5", _set("schedule", 5), "schedule: expected a list of breakpoints"),
-    ("speed-inf", _row(1, "speed_kmh", math.inf), "schedule[1].speed_kmh"),
-    ("speed-missing", _row(0, "speed_kmh", None), "schedule[0].speed_kmh"),
-    ("gain-nan", _gain("kp1", math.nan), "gains.kp1"),
-    ("gain-zero", _gain("ki2", 0), "gains.ki2"),
-    ("gain-negative", _gain("kp2", -0.5), "gains.kp2"),
-    ("gain-string", _gain("kp2", "0.5"), "gains.kp2"),
-    ("gain-bool", _gain("kp2", True), "gains.kp2"),
-    ("row-gain-inf", _row(3, "ki1", -math.inf), "schedule[3].ki1"),
-    ("unsorted", _swap_rows, "schedule[2].speed_kmh: expected strictly increasing"),
-    ("duplicate-speed", _repeat_row, "schedule[2].speed_kmh: expected strictly increasing"),
-    ("oversize", _oversize, "more than the"),
-    ("bad-byte", _bad_byte, "not UTF-8"),
-    ("structure-list", _set("structure", ["F-PII"]), "structure: expected one of"),
-    ("name-injection", _set("spec_name", "x */ #error injected /*"), "spec_name: expected a spec name"),
-    ("sha-not-hex", _set("spec_sha256", "z" * 64), "spec_sha256: expected 64"),
-    ("gains-list", _set("gains", [1, 2]), "gains: expected a mapping"),
-]
-
-
-@pytest.mark.parametrize("command", ["analyze", "check", "export"])
-@pytest.mark.parametrize(("change", "named"), [case[1:] for case in GAINS_CASES], ids=[case[0] for case in GAINS_CASES])
-def test_bad_gains_file_exits_2_in_every_command(tmp_path, command, change, named):
-    spec_path, directory = gains_directory(tmp_path, change)
-    gains_path = directory / "gains.yaml"
-    arguments = {
-        "analyze": ["analyze", str(spec_path), "--gains", str(gains_path)],
-        "check": ["check", str(spec_path), str(directory)],
-        "export": ["export", str(directory)],
-    }[command]
-    before = sorted(tmp_path.rglob("*"))
-    refused(arguments, str(gains_path), named)
-    assert sorted(tmp_path.rglob("*")) == before
-
-
-@pytest.mark.parametrize("command", ["analyze", "check"])
-def test_gains_that_computations_cannot_take_are_refused_by_range(tmp_path, command):
-    # kp1 = 1e308 gave a LinAlgError; export transcribes any finite positive gain
-    spec_path, directory = gains_directory(tmp_path, _gain("kp1", 1e308))
-    arguments = ["analyze", str(spec_path), "--gains", str(directory / "gains.yaml")]
-    if command == "check":
-        arguments = ["check", str(spec_path), str(directory)]
-    refused(arguments, "gains.kp1", "six decades")
 
 
 # -- the CLI -------------------------------------------------------------------------------

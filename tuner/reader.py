@@ -42,6 +42,7 @@ MAX_DEPTH = 32  # nested mappings and lists; a spec nests 4 deep (track.curves[0
 MAX_NODES = 200_000  # mappings, lists and scalars in one file
 QUOTE_CHARS = 80  # characters of a value an error message quotes
 
+
 class _Loader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):
     """PyYAML's safe loader (libyaml's parser when present), plus YAML 1.2's floats."""
 
@@ -173,10 +174,58 @@ def _mark(node_or_event: object) -> str:
     return f"line {mark.line + 1}, column {mark.column + 1}" if mark is not None else "unknown position"
 
 
+class _Position:
+    """Where the event stream is in the document, as a field path (``track.curves[0]``)."""
+
+    def __init__(self) -> None:
+        self._stack: list[list] = []  # [is_mapping, expecting_key, key or index]
+
+    def path(self) -> str:
+        text = ""
+        for is_mapping, _expecting, part in self._stack:
+            if is_mapping:
+                text += ("." if text else "") + clean(str(part), 40) if part is not None else ""
+            else:
+                text += f"[{part}]"
+        return clean(text, QUOTE_CHARS)
+
+    def scalar(self, value: str) -> None:
+        top = self._stack[-1] if self._stack else None
+        if top is not None and top[0] and top[1]:
+            top[1], top[2] = False, value
+        else:
+            self._value_done()
+
+    def start(self, is_mapping: bool) -> None:
+        top = self._stack[-1] if self._stack else None
+        if top is not None and top[0] and top[1]:
+            top[1], top[2] = False, "?"  # a complex key; refused when the document is built
+        self._stack.append([is_mapping, True, None] if is_mapping else [False, False, 0])
+
+    def end(self) -> None:
+        self._stack.pop()
+        self._value_done()
+
+    def _value_done(self) -> None:
+        top = self._stack[-1] if self._stack else None
+        if top is None:
+            return
+        if top[0]:
+            top[1] = True
+        else:
+            top[2] += 1
+
+
 def _screen(text: str, fail) -> None:
     """Walk the event stream once: refuse aliases, anchors, tags, depth and size past the limits."""
     loader = _LOADER(text)
-    depth = nodes = documents = 0
+    nodes = documents = 0
+    position = _Position()
+
+    def where(event) -> str:
+        path = position.path()
+        return f"{path}: {_mark(event)}" if path else _mark(event)
+
     try:
         while loader.check_event():
             event = loader.get_event()
@@ -185,21 +234,23 @@ def _screen(text: str, fail) -> None:
                 if documents > 1:
                     fail(f"{_mark(event)}: a second YAML document; expected one")
             elif isinstance(event, yaml.AliasEvent):
-                fail(f"{_mark(event)}: alias *{clean(str(event.anchor), 40)} not accepted; write the value out")
+                fail(f"{where(event)}: alias *{clean(str(event.anchor), 40)} not accepted; write the value out")
             elif isinstance(event, (yaml.ScalarEvent, *_STARTS)):
                 nodes += 1
                 if event.anchor is not None:
-                    fail(f"{_mark(event)}: anchor &{clean(str(event.anchor), 40)} not accepted; plain YAML only")
+                    fail(f"{where(event)}: anchor &{clean(str(event.anchor), 40)} not accepted; plain YAML only")
                 if event.tag is not None:
-                    fail(f"{_mark(event)}: tag {_tag(event.tag)} not accepted; plain YAML only")
+                    fail(f"{where(event)}: tag {_tag(event.tag)} not accepted; plain YAML only")
                 if nodes > MAX_NODES:
-                    fail(f"{_mark(event)}: more than {MAX_NODES} values in one file")
+                    fail(f"{where(event)}: more than {MAX_NODES} values in one file")
                 if isinstance(event, _STARTS):
-                    depth += 1
-                    if depth > MAX_DEPTH:
-                        fail(f"{_mark(event)}: nested more than {MAX_DEPTH} deep")
+                    if len(position._stack) >= MAX_DEPTH:
+                        fail(f"{where(event)}: nested more than {MAX_DEPTH} deep")
+                    position.start(isinstance(event, yaml.MappingStartEvent))
+                else:
+                    position.scalar(event.value)
             elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
-                depth -= 1
+                position.end()
     finally:
         loader.dispose()
 

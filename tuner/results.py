@@ -16,9 +16,10 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from tuner.budget import MAX_BREAKPOINTS
 from tuner.errors import GainsError
 from tuner.reader import clean, quote, read_yaml
-from tuner.spec import GAIN_KEYS, MAX_BREAKPOINTS, Structure, Topology, check_gain_values
+from tuner.spec import GAIN_KEYS, Structure, Topology, check_gain_values
 
 __all__ = ["GainsRecord", "MAX_SCHEDULE_ROWS", "read_gains_document", "read_gains_file"]
 
@@ -108,7 +109,7 @@ def _checked_metadata(data: dict, name: str) -> None:
             raise GainsError(f"{name}: {key}: expected {expected}, got {quote(value)}")
     topology = data.get("topology")
     accepted = ", ".join(topology.value for topology in Topology)
-    if topology is not None and topology not in {item.value for item in Topology}:
+    if topology is not None and not (isinstance(topology, str) and topology in {item.value for item in Topology}):
         raise GainsError(f"{name}: topology: expected one of {accepted}, got {quote(topology)}")
 
 

@@ -61,8 +61,10 @@ def ranged(low: float, high: float, unit: str, reason: str, *, low_open: bool = 
     """The annotated type of a strict number in ``[low, high]`` (``(low, high]`` if ``low_open``).
 
     Strict: a quoted number, a boolean or (for a float) NaN or infinity is refused.
-    The range, unit and reason travel in the field's ``json_schema_extra`` as
-    ``{"plausible": Plausible}``-shaped data (``unit``, ``range``, ``low_open``, ``reason``).
+    The range, unit and reason travel twice: as a :class:`Plausible` in the
+    annotation's metadata (read by :func:`plausible_of`, :func:`field_reference` and
+    the messages) and in the JSON schema (``json_schema_extra``: ``unit``, ``range``,
+    ``low_open``, ``reason``), so ``Spec.model_json_schema()`` carries them too.
     """
     plausible = Plausible(low, high, unit, reason, low_open, integer)
     extra = {"unit": unit, "range": [low, high], "low_open": low_open, "reason": reason}
