@@ -117,9 +117,11 @@ def violation(
     directory the command may write in; ``must_refuse``: only exit 2 keeps the contract.
     """
     before, repository = _snapshot(workdir), _repository_snapshot()
+    LAST_EXIT[0] = None
     try:
         with time_limit(CASE_LIMIT_S):
             code, _out, err = run_main(*arguments)
+        LAST_EXIT[0] = code
     except Hang as hang:
         return f"hang: {hang}"
     except SolverReached:
@@ -153,15 +155,16 @@ def violation(
 
 
 JUDGE: Callable[..., str | None] = violation  # the benchmark swaps in a judge that runs each case in a child
-CASES: list[tuple] = []  # (command, recipe, violation) of every case run in this process
+CASES: list[tuple] = []  # (command, recipe, violation, exit code) of every case run in this process
 STOP_AT_FIRST = True  # the benchmark counts every violation instead
+LAST_EXIT: list[int | None] = [None]  # the exit code of the last case (None: it raised or hung)
 
 
 def judge(
     arguments: list[str], workdir: Path, inputs: list[Path], output: Path | None, recipe: tuple, must_refuse=False
 ) -> None:
     found = JUDGE(arguments, workdir, inputs, output, must_refuse)
-    CASES.append((arguments[0], recipe, found))
+    CASES.append((arguments[0], recipe, found, LAST_EXIT[0]))
     assert found is None or not STOP_AT_FIRST, f"{found}\n  command: tuner {' '.join(arguments)}\n  recipe: {recipe}"
 
 
@@ -302,7 +305,7 @@ def test_hostile_files_keep_the_contract(tmp_path, name):
     PROPERTIES[name](tmp_path)
     ran = CASES[start:]
     assert len(ran) >= EXAMPLES[name]  # every generated case was judged (hypothesis ran them all)
-    assert all(found is None for _command, _recipe, found in ran)
+    assert all(found is None for _command, _recipe, found, _code in ran)
 
 
 # -- a handful through a real process ---------------------------------------------------------

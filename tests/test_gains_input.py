@@ -74,7 +74,12 @@ def _bad_byte(document):
     return yaml.safe_dump(document).encode("utf-8").replace(b"spec_name: t2000", b"spec_name: t2\xff00")
 
 
+def _misspell(document):
+    document["gains"]["kp_1"] = document["gains"].pop("kp1")
+
+
 GAINS_CASES = [
+    ("misspelled-gain", _misspell, "gains.kp_1: unknown gain for F-PII; did you mean kp1?"),
     ("schedule-5", _set("schedule", 5), "schedule: expected a list of breakpoints"),
     ("speed-inf", _row(1, "speed_kmh", math.inf), "schedule[1].speed_kmh"),
     ("speed-missing", _row(0, "speed_kmh", None), "schedule[0].speed_kmh"),

@@ -220,6 +220,11 @@ def test_misspelled_key_suggests_the_nearest(tmp_path):
     assert line.endswith("controller.sample_tme_s: unknown key; did you mean sample_time_s?")
 
 
+def test_key_in_capitals_or_with_a_space_gets_its_spelling(tmp_path):
+    line = refused_spec(tmp_path, edited("  lead_s: 1.0", "  LEAD_S: 1.0"), "track.LEAD_S")
+    assert line.endswith("unknown key; did you mean lead_s?")
+
+
 def test_unknown_key_far_from_any_lists_the_valid_ones(tmp_path):
     line = refused_spec(tmp_path, edited("  lever_m: 0.78", "  lever_m: 0.78\n  zzz: 1"), "vehicle.zzz: unknown key")
     assert "expected one of wheelbase_m, sensor_offset_m, lever_m, gauge_m" in line

@@ -264,20 +264,20 @@ def _build(node: yaml.Node, path: str, loader, fail) -> object:
     """Plain Python data of a composed node; depth is bounded by :func:`_screen`."""
     if isinstance(node, yaml.ScalarNode):
         if node.tag not in _PLAIN_TAGS:
-            fail(f"{_mark(node)}: {path or 'value'}: tag {_tag(node.tag)} not accepted; plain YAML only")
+            fail(f"{path or 'value'}: {_mark(node)}: tag {_tag(node.tag)} not accepted; plain YAML only")
         try:
             return loader.construct_object(node, deep=True)
         except (ValueError, OverflowError, yaml.YAMLError):  # 2024-02-30, an integer of 5000 digits
-            fail(f"{_mark(node)}: {path or 'value'}: cannot read {quote(node.value)}")
+            fail(f"{path or 'value'}: {_mark(node)}: cannot read {quote(node.value)}")
     if isinstance(node, yaml.SequenceNode):
         return [_build(item, f"{path}[{index}]", loader, fail) for index, item in enumerate(node.value)]
     mapping: dict[object, object] = {}
     lines: dict[object, int] = {}
     for key_node, value_node in node.value:
         if not isinstance(key_node, yaml.ScalarNode):
-            fail(f"{_mark(key_node)}: {path or 'mapping'}: a key must be a plain value, not a list or mapping")
+            fail(f"{path or 'mapping'}: {_mark(key_node)}: a key must be a plain value, not a list or mapping")
         if key_node.tag == _MERGE_TAG:
-            fail(f"{_mark(key_node)}: {path or 'mapping'}: merge key << not accepted; write the keys out")
+            fail(f"{path or 'mapping'}: {_mark(key_node)}: merge key << not accepted; write the keys out")
         key = _build(key_node, path, loader, fail)
         where = _join(path, key)
         line = key_node.start_mark.line + 1

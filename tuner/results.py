@@ -20,6 +20,7 @@ from tuner.budget import MAX_BREAKPOINTS
 from tuner.errors import GainsError
 from tuner.reader import clean, quote, read_yaml
 from tuner.spec import GAIN_KEYS, Structure, Topology, check_gain_values
+from tuner.validation import nearest
 
 __all__ = ["GainsRecord", "MAX_SCHEDULE_ROWS", "read_gains_document", "read_gains_file"]
 
@@ -62,8 +63,9 @@ def _positive_gains(entry: object, structure: Structure, where: str) -> dict[str
     expected = GAIN_KEYS[structure]
     for key in entry:
         if key not in expected and key != "speed_kmh":
-            name = clean(str(key), 40)
-            raise GainsError(f"{where}.{name}: unknown gain for {structure.value} (expected {', '.join(expected)})")
+            name, close = clean(str(key), 40), nearest(str(key), list(expected))
+            hint = f"did you mean {close}?" if close else f"expected {', '.join(expected)}"
+            raise GainsError(f"{where}.{name}: unknown gain for {structure.value}; {hint}")
     gains = {}
     for key in expected:
         if key not in entry:

@@ -24,7 +24,7 @@ from pydantic_core import PydanticUndefined
 
 from tuner.reader import clean, quote
 
-__all__ = ["Plausible", "FieldReference", "ranged", "plausible_of", "field_reference", "validation_message"]
+__all__ = ["Plausible", "FieldReference", "ranged", "plausible_of", "field_reference", "nearest", "validation_message"]
 
 
 @dataclass(frozen=True)
@@ -217,12 +217,19 @@ def _annotation_at(root: type[BaseModel], location: tuple[object, ...]) -> Any |
     return annotation
 
 
+def nearest(key: str, keys: list[str]) -> str | None:
+    """The valid key ``key`` is most probably a misspelling of (case and spaces aside), if any."""
+    folded = {candidate.lower(): candidate for candidate in keys}
+    close = difflib.get_close_matches(key.strip().lower(), list(folded), n=1, cutoff=0.6)
+    return folded[close[0]] if close else None
+
+
 def _unknown_key(root: type[BaseModel], location: tuple[object, ...], field: str) -> str:
     parent = _model(_annotation_at(root, location[:-1]) or type(None))
     keys = list(parent.model_fields) if parent is not None else []
-    close = difflib.get_close_matches(str(location[-1]), keys, n=1, cutoff=0.6)
+    close = nearest(str(location[-1]), keys)
     if close:
-        return f"{field}: unknown key; did you mean {close[0]}?"
+        return f"{field}: unknown key; did you mean {close}?"
     return f"{field}: unknown key; expected one of {', '.join(keys)}" if keys else f"{field}: unknown key"
 
 
