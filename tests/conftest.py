@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 import subprocess
 import sys
@@ -26,6 +28,35 @@ def run_tuner(*arguments: str, cwd: Path | None = None, timeout: float = 900) ->
         text=True,
         timeout=timeout,
     )
+
+
+def run_main(*arguments: str) -> tuple[int, str, str]:
+    """``tuner.cli.main(ARGUMENTS)`` in this process: (exit code, stdout, stderr).
+
+    The fast way to run many hostile inputs; exceptions other than ``SystemExit``
+    propagate, so a traceback the CLI would print fails the test.
+    """
+    out, err = io.StringIO(), io.StringIO()
+    from tuner.cli import main
+
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(list(arguments))
+        except SystemExit as exit_:
+            code = exit_.code if isinstance(exit_.code, int) else 2
+    return code, out.getvalue(), err.getvalue()
+
+
+def refused(arguments: list[str], *fields: str) -> str:
+    """Run the CLI; assert exit 2 with one stderr line naming each of ``fields``; return it."""
+    code, out, err = run_main(*arguments)
+    lines = err.splitlines()
+    assert code == 2, (code, err)
+    assert len(lines) == 1 and err.endswith("\n") and lines[0].startswith("tuner: error: "), err
+    for field in fields:
+        assert field in lines[0], f"{field!r} not named in: {lines[0]}"
+    assert out == ""
+    return lines[0]
 
 
 @pytest.fixture(scope="module")

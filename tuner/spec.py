@@ -1,23 +1,44 @@
 """The spec file: YAML in, frozen and validated objects out (DESIGN.md section 6).
 
-Every model forbids unknown keys and checks physical sense on construction, so code
-downstream never re-checks a spec. :func:`load_spec` is the one way in; it turns any
-failure into a :class:`~tuner.errors.SpecError` whose message names the field.
+Every model forbids unknown keys, takes numbers strictly (a quoted number or a YAML
+boolean is a wrong type) within a plausible range stated with its reason
+(:func:`~tuner.validation.ranged`; :func:`~tuner.validation.field_reference` lists
+them), and checks physical sense and a work budget on construction, so code
+downstream never re-checks a spec. :func:`load_spec` is the one way in: it reads the
+file with :func:`~tuner.reader.read_yaml` and turns any failure into a
+:class:`~tuner.errors.SpecError` whose one-line message names the file and the field.
 """
 
 from __future__ import annotations
 
 import hashlib
 import math
-import re
 from enum import StrEnum
 from pathlib import Path
 from typing import Annotated, Literal
 
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    StrictBool,
+    StrictStr,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
+from tuner.budget import (
+    MAX_BREAKPOINTS,
+    MAX_GRID_POINTS,
+    MAX_GRID_SAMPLES,
+    MAX_RUN_SAMPLES,
+    MAX_STEP_SAMPLES,
+    check_work_budget,
+)
 from tuner.errors import SpecError
+from tuner.reader import clean, quote, read_bytes, read_yaml
+from tuner.validation import Plausible, field_reference, ranged, validation_message
 
 __all__ = [
     "Structure",
@@ -36,12 +57,25 @@ __all__ = [
     "Solver",
     "Robustness",
     "Spec",
+    "GAIN_RANGE",
+    "FILTER_RANGE",
+    "MAX_RUN_SAMPLES",
+    "MAX_STEP_SAMPLES",
+    "MAX_GRID_POINTS",
+    "MAX_GRID_SAMPLES",
+    "MAX_BREAKPOINTS",
+    "check_gain_keys",
+    "check_gain_values",
     "load_spec",
+    "spec_reference",
     "spec_sha256",
     "validation_message",
 ]
 
-# strict: a quoted number or a YAML boolean is a wrong type, not a number
+
+# Strict finite numbers without a range, for fields still to get one; every field of a
+# spec should say its plausible range with ranged(low, high, unit, reason) instead
+# (tests/test_input.py checks that each number of the default spec has one).
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False, strict=True)]
 NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False, strict=True)]
 
@@ -91,6 +125,20 @@ GAIN_KEYS: dict[Structure, tuple[str, ...]] = {
 }
 
 
+# The gains' own range: six decades either side of the paper's (0.16 to 7, eq. 20)
+# reach well past any design; beyond them the discrete loop's matrices lose every
+# digit (kp1 = 1e308 overflows to inf).
+GAIN_RANGE = Plausible(1e-6, 1e6, "", "a PI gain within six decades of the paper's 0.16 to 7")
+# tau_f_s is a time constant of the feed-forward filter, 3 s in the paper's experiment
+FILTER_RANGE = Plausible(1e-3, 1e3, "s", "the feed-forward filter's time constant, 3 s in the paper")
+Gain = ranged(
+    min(GAIN_RANGE.low, FILTER_RANGE.low),
+    max(GAIN_RANGE.high, FILTER_RANGE.high),
+    "",
+    "kp and ki within six decades of the paper's 0.16 to 7; tau_f_s from 1 ms to 1000 s",
+)
+
+
 class _Frozen(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, strict=False)
 
@@ -98,18 +146,23 @@ class _Frozen(BaseModel):
 class Vehicle(_Frozen):
     """Geometry of the wagon (metres): wheelbase P, sensor offset D, lever L."""
 
-    wheelbase_m: Positive
-    sensor_offset_m: NonNegative
-    lever_m: Positive
-    gauge_m: Positive = 1.0  # VBZ Zurich runs on metre gauge; used by eq. 1 only
+    wheelbase_m: ranged(1.0, 30.0, "m", "pivot to pivot of a tram wagon: 6.5 m in the paper, 30 m is a whole tram")
+    sensor_offset_m: ranged(0.0, 5.0, "m", "the lateral sensor sits near the wheel axis: 0.36 m in the paper")
+    lever_m: ranged(0.05, 5.0, "m", "the steering lever is tens of centimetres: 0.78 m in the paper")
+    # VBZ Zurich runs on metre gauge; used by eq. 1 only
+    gauge_m: ranged(0.6, 1.8, "m", "tram gauges run from 600 mm to the 1668 mm Iberian gauge") = 1.0
 
 
 class Actuator(_Frozen):
     """First-order actuator (eq. 7) and its optional stroke and rate limits."""
 
-    time_constant_s: Positive
-    stroke_limit_mm: Positive | None = None
-    stroke_rate_limit_mm_s: Positive | None = None
+    time_constant_s: ranged(
+        0.001, 1.0, "s", "a steering actuator answers in 1 ms to 1 s, 23 ms here; a larger value is probably ms"
+    )
+    stroke_limit_mm: ranged(1.0, 1000.0, "mm", "a stroke of more than 1 m does not fit under a tram") | None = None
+    stroke_rate_limit_mm_s: (
+        ranged(1.0, 10_000.0, "mm/s", "steering needs about L V / R, 195 mm/s at 18 km/h on 20 m") | None
+    ) = None
 
 
 class Controller(_Frozen):
@@ -117,10 +170,12 @@ class Controller(_Frozen):
 
     structure: Structure
     topology: Topology = Topology.SERIES
-    sample_time_s: Positive
-    delay_samples: Annotated[int, Field(ge=0, le=100, strict=True)] = 1
+    sample_time_s: ranged(
+        1e-4, 0.1, "s", "a steering controller samples at 10 Hz to 10 kHz, 10 ms in the paper; 10 is probably ms"
+    )
+    delay_samples: ranged(0, 10, "periods", "a computational delay of a few periods", integer=True) = 1
     discretization: Discretization = Discretization.BACKWARD_EULER
-    gains: dict[str, Positive] | None = None
+    gains: dict[StrictStr, Gain] | None = None
 
     @model_validator(mode="after")
     def _gains_fit_structure(self) -> Controller:
@@ -128,6 +183,7 @@ class Controller(_Frozen):
             raise ValueError("topology: cascade needs two loops; F-PI has one, use series")
         if self.gains is not None:
             check_gain_keys(self.gains, self.structure, "gains")
+            check_gain_values(self.gains, "gains")
         return self
 
     @property
@@ -144,46 +200,69 @@ def check_gain_keys(gains: dict[str, float], structure: Structure, where: str) -
     if missing or unknown:
         raise ValueError(
             f"{where}: {structure.value} takes {', '.join(expected)}; "
-            f"missing {missing or 'none'}, unknown {unknown or 'none'}"
+            f"missing {quote(missing) if missing else 'none'}, unknown {quote(unknown) if unknown else 'none'}"
         )
+
+
+def check_gain_values(gains: dict[str, float], where: str) -> None:
+    """Raise ``ValueError`` naming ``where.key`` for a gain outside its plausible range.
+
+    ``tau_f_s`` takes :data:`FILTER_RANGE`, every other gain :data:`GAIN_RANGE`.
+    """
+    for key, value in gains.items():
+        _check_gain(key, value, f"{where}.{clean(str(key), 40)}")
+
+
+def _check_gain(key: str, value: object, field: str) -> None:
+    plausible = FILTER_RANGE if key == "tau_f_s" else GAIN_RANGE
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not plausible.contains(value):
+        raise ValueError(plausible.refusal(field, value))
 
 
 class Curve(_Frozen):
     """One curve: radius (m) and total deflection, tangent to tangent (degrees)."""
 
-    radius_m: Positive
-    angle_deg: Annotated[float, Field(gt=0, lt=180, strict=True)]
+    radius_m: ranged(10.0, 10_000.0, "m", "tram curves start near 15 m in depot loops; past 10 km a curve is straight")
+    angle_deg: ranged(0.0, 179.0, "deg", "one curve turns less than a U-turn; split a loop into curves", low_open=True)
 
 
 class Track(_Frozen):
     """The curves to drive, their transitions and the disturbance model."""
 
-    curves: Annotated[list[Curve], Field(min_length=1)]
-    transition_m: NonNegative = 0.0
+    curves: Annotated[list[Curve], Field(min_length=1, max_length=50)]
+    transition_m: ranged(0.0, 200.0, "m", "clothoid transitions on tram track are 0 to tens of metres") = 0.0
     disturbance: Disturbance = Disturbance.EXACT
-    lead_s: Positive = 1.0
-    settle_s: Positive = 8.0
+    lead_s: ranged(0.0, 60.0, "s", "straight driven before the curve; the loop is at rest", low_open=True) = 1.0
+    settle_s: ranged(0.0, 60.0, "s", "the loop settles within seconds; a minute is plenty", low_open=True) = 8.0
 
 
 class Operating(_Frozen):
     """Speeds of the grid (km/h) and, for a schedule, its breakpoint step (km/h)."""
 
-    speeds_kmh: Annotated[list[Positive], Field(min_length=1)]
-    schedule_step_kmh: Positive | None = None
+    speeds_kmh: Annotated[
+        list[ranged(0.5, 100.0, "km/h", "trams run from walking pace to 80 km/h on their own track")],
+        Field(min_length=1, max_length=50),
+    ]
+    schedule_step_kmh: ranged(0.1, 50.0, "km/h", "breakpoints a tenth of a km/h to 50 km/h apart") | None = None
     # weight of the squared second differences of the breakpoints' log-gains in the
     # schedule NLP's objective (the objective is the worst lateral peak over its limit)
-    schedule_smoothing: NonNegative = 1e-3
-    # speeds inside each interval between breakpoints where the NLP holds every spec
-    schedule_between: Annotated[int, Field(ge=0, le=20, strict=True)] = 4
-    # speeds inside each interval where the figures code verifies the tuned schedule
-    schedule_verify: Annotated[int, Field(ge=10, le=100, strict=True)] = 10
+    schedule_smoothing: ranged(0.0, 10.0, "", "small: the worst lateral peak over its limit is about 0.3") = 1e-3
+    schedule_between: ranged(
+        0, 20, "", "speeds inside each interval where the NLP holds every spec", integer=True
+    ) = 4
+    schedule_verify: ranged(
+        10, 100, "", "speeds inside each interval where the figures code verifies the schedule", integer=True
+    ) = 10
 
     @field_validator("speeds_kmh")
     @classmethod
     def _sorted_unique(cls, speeds: list[float]) -> list[float]:
         if len(set(speeds)) != len(speeds):
-            raise ValueError(f"expected distinct speeds, got {speeds}")
+            raise ValueError(f"expected distinct speeds, got {quote(speeds)}")
         return sorted(speeds)
+
+
+_Ratio = ranged(1.0, 1000.0, "", "inner over outer bandwidth: a cascade's inner loop is the faster one")
 
 
 class Specs(_Frozen):
@@ -193,14 +272,16 @@ class Specs(_Frozen):
     target, reported but not gating. Each other limit is optional.
     """
 
-    lateral_peak_mm: Positive
-    lateral_target_mm: Positive | None = None
-    bandwidth_ratio: tuple[Positive, Positive] | None = None
-    overshoot_pct: NonNegative | None = None
+    lateral_peak_mm: ranged(0.1, 100.0, "mm", "the wheelset's lateral play in the track is millimetres, 8 mm here")
+    lateral_target_mm: ranged(0.1, 100.0, "mm", "a design target below the lateral allowance") | None = None
+    bandwidth_ratio: tuple[_Ratio, _Ratio] | None = None
+    overshoot_pct: ranged(0.0, 100.0, "%", "overshoot of the step response in percent") | None = None
     # the usual robustness limit when the spec sets none (gain margin >= 2, phase margin >= 29 deg)
-    max_sensitivity: Annotated[float, Field(gt=1, allow_inf_nan=False)] | None = 2.0
-    max_noise_gain: Positive | None = None
-    step_duration_s: Positive = 10.0
+    max_sensitivity: (
+        ranged(1.0, 10.0, "", "Ms is above 1; 1.2 to 2 is usual, past 10 nothing is robust", low_open=True) | None
+    ) = 2.0
+    max_noise_gain: ranged(1e-3, 1e6, "", "peak of abs(C S), stroke per unit of sensor noise: 20 here") | None = None
+    step_duration_s: ranged(0.1, 120.0, "s", "a step response settles in seconds") = 10.0
 
     @field_validator("bandwidth_ratio")
     @classmethod
@@ -209,22 +290,37 @@ class Specs(_Frozen):
             raise ValueError(f"expected [low, high] with low < high, got {list(window)}")
         return window
 
+    @model_validator(mode="after")
+    def _target_inside_allowance(self) -> Specs:
+        if self.lateral_target_mm is not None and self.lateral_target_mm > self.lateral_peak_mm:
+            raise ValueError(
+                f"lateral_target_mm: expected at most lateral_peak_mm ({self.lateral_peak_mm:g} mm), "
+                f"got {self.lateral_target_mm:g}"
+            )
+        return self
+
+
+_Seed = ranged(0, 2**32 - 1, "", "numpy seeds are non-negative", integer=True)
+
 
 class Solver(_Frozen):
     """Options of the tuning run."""
 
-    starts: Annotated[int, Field(ge=1, le=64)] = 2
-    workers: Annotated[int, Field(ge=1, le=64, strict=True)] = 2  # processes running the starts
+    starts: ranged(1, 64, "", "IPOPT runs from different starts", integer=True) = 2
+    # processes running the starts
+    workers: ranged(1, 64, "", "processes; more than the machine's cores only queue", integer=True) = 2
     # restart from the best answer once per gain that ended on a bound, that gain moved
     # a decade inside: a bound often marks the edge of a basin, not the optimum
-    bound_restarts: bool = True
-    max_iter: Annotated[int, Field(ge=1)] = 200
-    tolerance: Positive = 1e-6
-    sharpness: Positive = 200.0  # of the smooth maximum, per unit of the spec's limit
-    frequency_points: Annotated[int, Field(ge=20, le=5000)] = 160
+    bound_restarts: StrictBool = True
+    max_iter: ranged(1, 10_000, "", "IPOPT iterations per run; 200 by default", integer=True) = 200
+    tolerance: ranged(1e-12, 0.1, "", "IPOPT's relative tolerance", low_open=False) = 1e-6
+    # of the smooth maximum, per unit of the spec's limit
+    sharpness: ranged(1.0, 1e5, "", "of the smooth maximum, per unit of the limit: 200 by default") = 200.0
+    frequency_points: ranged(20, 5000, "", "frequencies of the Ms and noise rows", integer=True) = 160
     hessian: Literal["exact", "limited-memory"] = "limited-memory"
-    crossing_guard: NonNegative = 0.0  # room around -3 dB on either side of each bandwidth (0: none)
-    seed: int = 0
+    # room around -3 dB on either side of each bandwidth (0: none)
+    crossing_guard: ranged(0.0, 0.5, "", "relative room around -3 dB; 1 would leave no band") = 0.0
+    seed: _Seed = 0
 
 
 GatedSpec = Literal[
@@ -232,7 +328,9 @@ GatedSpec = Literal[
 ]
 
 
-Interval = tuple[Positive, Positive]
+_Scale = ranged(0.1, 10.0, "", "a tenth to ten times the nominal value")
+Interval = tuple[_Scale, _Scale]
+
 
 
 class Robustness(_Frozen):
@@ -246,9 +344,9 @@ class Robustness(_Frozen):
     # worst_case: the gated specs are held over the whole box by the tuner; nominal:
     # tuned on the nominal plant only, the box is checked
     tune: Literal["worst_case", "nominal"] = "worst_case"
-    samples: Annotated[int, Field(ge=0, le=5000, strict=True)] = 200  # Monte Carlo samples of `tuner check`
-    sensor_noise_mm: NonNegative = 0.0
-    noise_seed: int = 1
+    samples: ranged(0, 5000, "", "Monte Carlo samples of the box in `tuner check`", integer=True) = 200
+    sensor_noise_mm: ranged(0.0, 10.0, "mm", "standard deviation of the lateral sensor's noise") = 0.0
+    noise_seed: _Seed = 1
     # The specs that must hold over the whole box. Ms is the robust-stability margin;
     # the bandwidth ratio and the overshoot are design-model specs, nominal only unless
     # listed here.
@@ -272,14 +370,15 @@ class Robustness(_Frozen):
 class Spec(_Frozen):
     """A whole spec file, validated."""
 
-    name: Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")]
+    # a directory name under results/: never "." or "..", never hidden, never too long
+    name: Annotated[StrictStr, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")]
     vehicle: Vehicle
     actuator: Actuator
     controller: Controller
     track: Track
     operating: Operating
     specs: Specs
-    bounds: dict[str, tuple[Positive, Positive]] | None = None
+    bounds: dict[StrictStr, tuple[Gain, Gain]] | None = None
     objective: Objective = Objective.LATERAL_PEAK
     solver: Solver = Solver()
     robustness: Robustness | None = None
@@ -289,6 +388,8 @@ class Spec(_Frozen):
         if self.bounds is not None:
             check_gain_keys(self.bounds, self.controller.structure, "bounds")
             for key, (low, high) in self.bounds.items():
+                _check_gain(key, low, f"bounds.{key}[0]")
+                _check_gain(key, high, f"bounds.{key}[1]")
                 if low >= high:
                     raise ValueError(f"bounds.{key}: expected [low, high] with low < high, got {[low, high]}")
         if self.track.disturbance is not Disturbance.EXACT and self.track.transition_m > 0:
@@ -309,6 +410,17 @@ class Spec(_Frozen):
                 )
         if self.specs.bandwidth_ratio is not None and self.controller.structure is Structure.F_PI:
             raise ValueError("specs.bandwidth_ratio: F-PI has one loop, so no inner/outer ratio")
+        noise_figures = (self.specs.lateral_target_mm, self.specs.max_noise_gain)
+        if self.objective is Objective.NOISE_GAIN and noise_figures == (None, None):
+            raise ValueError(
+                "objective: noise_gain needs specs.lateral_target_mm (the lateral constraint it is "
+                "minimised under) or specs.max_noise_gain (its scale); give one"
+            )
+        return self
+
+    @model_validator(mode="after")
+    def _within_budget(self) -> Spec:
+        check_work_budget(self)
         return self
 
     def gain_bounds(self) -> dict[str, tuple[float, float]]:
@@ -319,38 +431,18 @@ class Spec(_Frozen):
         return dict(self.bounds) if self.bounds is not None else default
 
 
-def _format_location(location: tuple[object, ...]) -> str:
-    text = ""
-    for part in location:
-        if isinstance(part, int):
-            text += f"[{part}]"
-        else:
-            text += ("." if text else "") + str(part)
-    return text
+def spec_reference():
+    """Every field of a spec with its unit, plausible range, reason and default.
 
-
-def validation_message(error: ValidationError, source: str) -> str:
-    """One line naming the first field at fault, what was expected, and what came."""
-    first = error.errors()[0]
-    location = tuple(part for part in first["loc"] if not str(part).startswith(("function-", "constrained-")))
-    field = _format_location(location) or source
-    message = first["msg"].removeprefix("Value error, ")
-    if first["type"] == "extra_forbidden":
-        return f"{field}: unknown key (check its spelling against the spec reference)"
-    if first["type"] == "missing":
-        return f"{field}: missing required field"
-    if first["type"].startswith("value_error") or "input" not in first:
-        # a model's own validator names its sub-field first: "gains: ..." in controller
-        named = re.match(r"^([A-Za-z_][\w.\[\]]*): ", message)
-        if named and location:
-            return f"{field}.{message}"
-        return message if named else f"{field}: {message}"
-    return f"{field}: {message[:1].lower()}{message[1:]}, got {first['input']!r}"
+    A list of :class:`~tuner.validation.FieldReference`, in the order of the spec
+    file; the README's spec reference is generated from it.
+    """
+    return field_reference(Spec)
 
 
 def spec_sha256(path: Path) -> str:
     """Hex sha256 of the spec file's bytes, as recorded in ``gains.yaml``."""
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    return hashlib.sha256(read_bytes(path, "spec file", SpecError)).hexdigest()
 
 
 def load_spec(path: str | Path) -> Spec:
@@ -359,20 +451,15 @@ def load_spec(path: str | Path) -> Spec:
     Raises
     ------
     SpecError
-        The file is missing, not YAML, or a field is not valid; the message names it.
+        The file is missing, unreadable, not plain one-document YAML, or a field is not
+        valid; the one-line message names the file and the field.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise SpecError(f"{path}: cannot read spec file ({exc.strerror})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise SpecError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    data = read_yaml(path, "spec file", SpecError)
+    name = clean(str(path), 200)
     if not isinstance(data, dict):
-        raise SpecError(f"{path}: expected a mapping of spec sections, got {type(data).__name__}")
+        raise SpecError(f"{name}: expected a mapping of spec sections, got {type(data).__name__}")
     try:
         return Spec.model_validate(data)
     except ValidationError as exc:
-        raise SpecError(validation_message(exc, str(path))) from None
+        raise SpecError(f"{name}: {validation_message(exc, Spec)}") from None
