@@ -53,6 +53,12 @@ def _check(arguments: argparse.Namespace) -> int:
     return run_check(Path(arguments.spec), Path(arguments.directory), as_json=arguments.json)
 
 
+def _report(arguments: argparse.Namespace) -> int:
+    from tuner.report_command import run_report
+
+    return run_report(Path(arguments.directory), arguments.spec, arguments.figure)
+
+
 def _export(arguments: argparse.Namespace) -> int:
     from tuner.export import run_export
 
@@ -83,6 +89,12 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("directory", help="results directory holding gains.yaml")
     check.add_argument("--json", action="store_true", help="print one JSON document instead of the report")
     check.set_defaults(handler=_check)
+
+    report = commands.add_parser("report", help="write DIR/report/index.html: the tuning report with its figures")
+    report.add_argument("directory", help="results directory holding gains.yaml")
+    report.add_argument("--spec", type=Path, default=None, help="spec file (default: specs/<spec_name>.yaml)")
+    report.add_argument("--figure", default=None, help="redraw only this figure's PNG (its name on the page)")
+    report.set_defaults(handler=_report)
 
     export = commands.add_parser("export", help="write the gain schedule for the controller")
     export.add_argument("directory", help="results directory holding gains.yaml")

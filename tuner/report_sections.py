@@ -1,0 +1,102 @@
+"""The text sections of the report page: provenance, and the full table of figures."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from pathlib import Path
+
+from tuner import __version__
+from tuner.figures import FIGURE_KEYS
+from tuner.plotdata import GridCell
+from tuner.report import format_figure
+from tuner.report_inputs import ReportInputs
+from tuner.spec import Spec, spec_sha256
+from tuner.writers.page import PageSection
+
+__all__ = ["provenance_section", "table_section"]
+
+_FIGURE_CHECKS = {
+    "lateral_peak_mm": "lateral_peak",
+    "overshoot_pct": "overshoot",
+    "bandwidth_ratio": "bandwidth_ratio",
+    "max_sensitivity": "max_sensitivity",
+    "noise_gain": "noise_gain",
+    "stroke_peak_mm": "stroke",
+    "stroke_rate_peak_mm_s": "stroke_rate",
+}
+_NEAR = 0.01  # a cell within 1% of its limit is shaded
+
+
+def provenance_section(
+    spec: Spec, spec_path: Path, inputs: ReportInputs, command: str, elapsed_s: Callable[[], float]
+) -> PageSection:
+    """Where the gains came from and how every figure on the page is redrawn."""
+    metadata = inputs.record.metadata
+    solver = metadata.get("solver") if isinstance(metadata.get("solver"), dict) else {}
+    rows = [
+        ("spec", str(spec_path)),
+        ("spec sha256 (recorded in gains.yaml)", inputs.record.spec_sha256 or "-"),
+        ("spec sha256 (of the file now)", spec_sha256(spec_path)),
+        ("tool version of the tune", str(metadata.get("tool_version", "-"))),
+        ("tool version of this report", __version__),
+        (
+            "controller",
+            f"{spec.controller.structure.value} {spec.controller.topology.value}, "
+            f"Ts = {spec.controller.sample_time_s:g} s, {spec.controller.delay_samples} sample(s) delay, "
+            f"{spec.controller.discretization.value}",
+        ),
+        ("solver", str(solver.get("name", "-"))),
+        ("solver status", str(solver.get("status", "-"))),
+        ("solver time (s)", str(solver.get("time_s", "-"))),
+        ("solver iterations", str(solver.get("iterations", "-"))),
+        ("objective", f"{solver.get('objective', '-')} = {solver.get('objective_value', '-')}"),
+        ("schedule", f"{len(inputs.record.schedule)} breakpoints" if inputs.record.schedule else "one gain set"),
+    ]
+    paragraphs = (
+        "Every number drawn comes from the figures code (tuner.figures, the CasADi design model) that tune "
+        "verifies with; tuner check re-verifies the same gains on an independent simulation "
+        "(its full tables: tuner check --verbose or --json).",
+        f"Redraw the whole page: {command}. Each figure's own command is under it.",
+    )
+    table = ("provenance", ("item", "value"), tuple(((name, "text"), (value, "text")) for name, value in rows))
+    timing = f"Figures computed and drawn in {elapsed_s():.1f} s."
+    return PageSection("Provenance", (*paragraphs, timing), tables=(table,))
+
+
+def _figure_cell(cell: GridCell, key: str) -> object:
+    value = getattr(cell.figures, key)
+    text = format_figure(value)
+    check = _FIGURE_CHECKS.get(key)
+    if check is not None and cell.figures.checks.get(check) is False:
+        return (f"{text} ✗", "fail")
+    if key == "lateral_peak_mm" and cell.figures.checks.get("lateral_target") is False:
+        return (text, "near")
+    return text
+
+
+def table_section(cells: list[GridCell]) -> PageSection:
+    """Every speed x curve: the gains' figures, the smallest margin and the verdict."""
+    header = ("V km/h", "R m", *FIGURE_KEYS, "smallest margin", "spec", "pass")
+    rows = []
+    for cell in cells:
+        margin = f"{100 * cell.margin:+.3g}%" if math.isfinite(cell.margin) else "-inf"
+        shade = "fail" if cell.margin < 0 else ("near" if cell.margin < _NEAR else "")
+        rows.append(
+            (
+                format_figure(cell.figures.speed_kmh),
+                format_figure(cell.figures.radius_m),
+                *(_figure_cell(cell, key) for key in FIGURE_KEYS),
+                (margin, shade),
+                (cell.margin_spec, "text"),
+                ("yes", "") if cell.figures.passed else ("no", "fail"),
+            )
+        )
+    return PageSection(
+        "Full table",
+        (
+            "Figures at every speed x curve of the report's grid with the gains the controller runs there; "
+            "✗: spec not met; shaded yellow: within 1% of a limit (margin) or above the lateral target.",
+        ),
+        tables=(("figures at every grid point", header, tuple(rows)),),
+    )
