@@ -411,8 +411,9 @@ def verify_provenance(record: GainsRecord, gains_path: Path, spec_path: Path) ->
     return current
 
 
-def run_check(spec_path: Path, directory: Path, *, as_json: bool) -> int:
-    """``tuner check SPEC DIR [--json]``: 0 every spec holds in every model, 1 not (or stale).
+def run_check(spec_path: Path, directory: Path, *, as_json: bool, verbose: bool = False, wide: bool = False) -> int:
+    """``tuner check SPEC DIR [--json] [--verbose] [--wide]``: 0 every spec holds in every
+    model, 1 not (or stale). ``verbose``: every point's table; ``wide``: every column.
 
     Raises
     ------
@@ -442,5 +443,8 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool) -> int:
             f"sha256 {digest[:12]}...), "
             f"{len(speeds)} speeds x {len(spec.track.curves)} curves, RK4 {SUBSTEPS} substeps a period, python-control",
             bool(record.schedule),
+            spec,
+            verbose=verbose,
+            wide=wide,
         )
     return 0 if passed else 1

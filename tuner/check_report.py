@@ -1,4 +1,5 @@
-"""Rendering of ``tuner check``: a rich table and verdict per model, or one JSON document."""
+"""Rendering of ``tuner check``: per model a verdict line and the points at a limit, the
+full tables with ``--verbose``, or one JSON document."""
 
 from __future__ import annotations
 
@@ -6,42 +7,51 @@ import json
 import math
 from typing import TYPE_CHECKING
 
+from rich.console import Console
 from rich.table import Table
 
-from tuner.report import format_figure, json_safe, wide_console
+from tuner.report import format_figure, json_safe, print_table, wide_console
 
 if TYPE_CHECKING:
     from tuner.check import CheckedPoint, ModelResult
+    from tuner.spec import Spec
 
-__all__ = ["check_json", "print_check"]
+__all__ = ["NEAR", "check_json", "print_check"]
 
 _COLUMNS = (
-    ("lateral_peak_mm", "lateral mm", "lateral_peak"),
-    ("overshoot_pct", "overshoot %", "overshoot"),
-    ("inner_bandwidth_rad_s", "inner", None),
-    ("outer_bandwidth_rad_s", "outer", None),
-    ("bandwidth_ratio", "ratio", "bandwidth_ratio"),
-    ("max_sensitivity", "Ms", "max_sensitivity"),
-    ("noise_gain", "noise", "noise_gain"),
-    ("stroke_peak_mm", "stroke mm", "stroke"),
-    ("stroke_rate_peak_mm_s", "rate mm/s", "stroke_rate"),
-)
+    ("lateral_peak_mm", "lateral mm", "lateral_peak", True),
+    ("overshoot_pct", "overshoot %", "overshoot", False),
+    ("inner_bandwidth_rad_s", "inner", None, False),
+    ("outer_bandwidth_rad_s", "outer", None, False),
+    ("bandwidth_ratio", "ratio", "bandwidth_ratio", False),
+    ("max_sensitivity", "Ms", "max_sensitivity", True),
+    ("noise_gain", "noise", "noise_gain", False),
+    ("stroke_peak_mm", "stroke mm", "stroke", True),
+    ("stroke_rate_peak_mm_s", "rate mm/s", "stroke_rate", True),
+)  # (figure, header, spec, shown without --wide)
+NEAR = 0.01
+"""Relative margin within which a gating spec counts as at its limit: such points are tabled."""
+_MOST_ROWS = 12  # rows of the near-limit table; the rest are counted
+_TIGHTEST = 3  # specs named in a model's verdict line
+_FIGURE_OF = {check: key for key, _, check, _ in _COLUMNS if check is not None}
+_FIGURE_OF["stable"] = "spectral_radius"
 
 
 def _percent(margin: float) -> str:
     return f"{100 * margin:+.3g}%" if math.isfinite(margin) else f"{format_figure(margin)}%"
 
 
-def _cell(point: CheckedPoint, key: str, check: str | None) -> str:
+def _cell(point: CheckedPoint, key: str, check: str | None, colour: bool) -> str:
     text = format_figure(getattr(point.figures, key))
     if check is not None and point.figures.checks.get(check) is False:
         margin = point.margins.get(check)
-        colour = "bold red" if point.gating(check) else "yellow"  # yellow: reported, not gating here
-        if margin is None or not math.isfinite(margin):
-            return f"[{colour}]{text}✗[/]"
-        return f"[{colour}]{text}✗ {_percent(margin)}[/]"
-    if check in point.saturated or (key == "lateral_peak_mm" and point.figures.checks.get("lateral_target") is False):
-        return f"[yellow]{text}[/]"
+        style = "bold red" if point.gating(check) else "yellow"  # yellow: reported, not gating here
+        text = f"{text}✗" if margin is None or not math.isfinite(margin) else f"{text}✗ {_percent(margin)}"
+        return f"[{style}]{text}[/]"
+    if check in point.saturated:
+        return f"[yellow]{text}[/]" if colour else f"{text} (sat.)"
+    if key == "lateral_peak_mm" and point.figures.checks.get("lateral_target") is False:
+        return f"[yellow]{text}[/]" if colour else f"{text} (>target)"
     return text
 
 
@@ -56,22 +66,24 @@ def _margin_cell(point: CheckedPoint) -> str:
     return f"[bold red]{text}[/]" if margin < 0 else text
 
 
-def _model_table(result: ModelResult, scheduled: bool) -> Table:
+def _model_table(result: ModelResult, scheduled: bool, wide: bool, colour: bool) -> Table:
+    """Every point of one model (``--verbose``); without ``wide``, the columns that fit 80."""
     model = result.model
     table = Table(title=f"{model.label}: {model.description}", title_justify="left")
     table.add_column("V km/h", justify="right")
     table.add_column("R m", justify="right")
-    if scheduled:
-        table.add_column(" ".join(result.points[0].gains) if result.points else "gains", justify="right", no_wrap=True)
-    for _, header, _ in _COLUMNS:
+    columns = [column for column in _COLUMNS if wide or column[3]]
+    if scheduled and wide:
+        table.add_column(" ".join(result.points[0].gains) if result.points else "gains", justify="right")
+    for _, header, _, _ in columns:
         table.add_column(header, justify="right")
-    table.add_column("min margin", justify="left", no_wrap=True)
+    table.add_column("min margin", justify="left")
     for point in result.points:
         figures = point.figures
         cells = [format_figure(figures.speed_kmh), format_figure(figures.radius_m)]
-        if scheduled:
+        if scheduled and wide:
             cells.append(" ".join(f"{value:.3g}" for value in point.gains.values()))
-        cells += [_cell(point, key, check) for key, _, check in _COLUMNS]
+        cells += [_cell(point, key, check, colour) for key, _, check, _ in columns]
         cells.append(_margin_cell(point))
         table.add_row(*cells)
     return table
@@ -81,22 +93,105 @@ def _where(point: CheckedPoint) -> str:
     return f"{format_figure(point.figures.speed_kmh)} km/h on R = {format_figure(point.figures.radius_m)} m"
 
 
+def _limit_text(spec: Spec, name: str) -> str:
+    limits, actuator = spec.specs, spec.actuator
+    texts = {
+        "stable": "radius < 1",
+        "lateral_peak": f"{limits.lateral_peak_mm:g} mm",
+        "overshoot": f"{limits.overshoot_pct:g} %" if limits.overshoot_pct is not None else "-",
+        "bandwidth_ratio": "{:g}-{:g}".format(*limits.bandwidth_ratio) if limits.bandwidth_ratio else "-",
+        "max_sensitivity": f"{limits.max_sensitivity:g}" if limits.max_sensitivity is not None else "-",
+        "noise_gain": f"{limits.max_noise_gain:g}" if limits.max_noise_gain is not None else "-",
+        "stroke": f"{actuator.stroke_limit_mm:g} mm" if actuator.stroke_limit_mm is not None else "-",
+        "stroke_rate": f"{actuator.stroke_rate_limit_mm_s:g} mm/s" if actuator.stroke_rate_limit_mm_s else "-",
+    }
+    return texts.get(name, "-")
+
+
+def _near_rows(result: ModelResult) -> list[tuple[str, str, tuple[float, ...], str, float, bool]]:
+    """``(speeds, spec, radii, value, margin, saturated)`` of the gating specs that fail or
+    lie within :data:`NEAR` of their limit. Points with the same spec on the same curves
+    at consecutive speeds make one row (its tightest value and margin); so does a figure
+    of the speed alone (Ms, ratio, ...) that is the same on every curve."""
+    by_speed: dict[tuple, list[float]] = {}
+    for point in result.points:
+        names = {name for name, ok in point.figures.checks.items() if not ok} | set(point.margins)
+        for name in sorted(names):
+            margin = point.margins.get(name, -math.inf)
+            if not point.gating(name) or (point.figures.checks.get(name, True) and margin >= NEAR):
+                continue
+            value = getattr(point.figures, _FIGURE_OF.get(name, "spectral_radius"))
+            key = (point.figures.speed_kmh, name, value, margin, name in point.saturated)
+            by_speed.setdefault(key, []).append(point.figures.radius_m)
+    speeds = sorted({point.figures.speed_kmh for point in result.points})
+    runs: dict[tuple, list[list[tuple[float, float, float]]]] = {}
+    for (speed, name, value, margin, saturated), radii in sorted(by_speed.items(), key=lambda item: item[0][0]):
+        chains = runs.setdefault((name, tuple(radii), saturated), [])
+        if chains and speeds.index(chains[-1][-1][0]) == speeds.index(speed) - 1:
+            chains[-1].append((speed, value, margin))
+        else:
+            chains.append([(speed, value, margin)])
+    rows = []
+    for (name, radii, saturated), chains in runs.items():
+        for chain in chains:
+            _, value, margin = min(chain, key=lambda entry: entry[2])
+            span = format_figure(chain[0][0])
+            if len(chain) > 1:
+                span += f"-{format_figure(chain[-1][0])} ({len(chain)})"
+            rows.append((span, name, radii, format_figure(value), margin, saturated))
+    return sorted(rows, key=lambda row: row[4])
+
+
+def _near_table(result: ModelResult, spec: Spec, rows: list) -> Table:
+    curves = len(spec.track.curves)
+    table = Table(
+        title=f"{result.model.label}: points that fail or lie within {100 * NEAR:g}% of a limit "
+        "(V: a speed, or a range and its count)",
+        title_justify="left",
+    )
+    for header, justify in (
+        ("V km/h", "right"),
+        ("R m", "right"),
+        ("spec", "left"),
+        ("value", "right"),
+        ("limit", "right"),
+        ("margin", "right"),
+    ):
+        table.add_column(header, justify=justify)
+    for speeds, name, radii, value, margin, saturated in rows[:_MOST_ROWS]:
+        where = "all" if len(radii) == curves and curves > 1 else " ".join(format_figure(r) for r in radii)
+        text = "at limit" if saturated else _percent(margin)
+        if margin < 0:
+            text = f"[bold red]{text}[/]"
+        table.add_row(speeds, where, name, value, _limit_text(spec, name), text)
+    return table
+
+
+def _tightest(result: ModelResult) -> str:
+    """The tightest point of each of the :data:`_TIGHTEST` tightest gating specs."""
+    best: dict[str, tuple[float, CheckedPoint]] = {}
+    for point in result.points:
+        for name, margin in point.margins.items():
+            if point.gating(name) and (name not in best or margin < best[name][0]):
+                best[name] = (margin, point)
+    ranked = sorted(best.items(), key=lambda item: item[1][0])[:_TIGHTEST]
+    parts = []
+    for name, (margin, point) in ranked:
+        amount = "at the limit (saturated)" if name in point.saturated else _percent(margin)
+        parts.append(f"{name} {amount} at {_where(point)}")
+    return "; tightest: " + ", ".join(parts) if parts else ""
+
+
 def _model_verdict(result: ModelResult) -> str:
     label = result.model.label
     margins = [(margin, name, point) for point in result.points for name, margin in point.margins.items()]
     if result.passed:
         gating = [item for item in margins if item[2].gating(item[1])]
         reported = sorted({name for point in result.points for name in point.reported})
-        note = f"; short of the non-gating {', '.join(reported)} (yellow)" if reported else ""
+        note = f"; short of the non-gating {', '.join(reported)}" if reported else ""
         if not gating:
             return f"[green]{label}: every gating spec holds at {len(result.points)} points[/]{note}"
-        margin, name, point = min(gating, key=lambda item: item[0])
-        return (
-            f"[green]{label}: every gating spec holds at {len(result.points)} points[/]; "
-            f"smallest margin {_percent(margin)} ({name} at {_where(point)}"
-            + (", saturated)" if name in point.saturated else ")")
-            + note
-        )
+        return f"[green]{label}: every gating spec holds at {len(result.points)} points[/]{_tightest(result)}{note}"
     failing = [point for point in result.points if not point.passed]
     unstable = [point for point in failing if "stable" in point.failing]
     worst = []
@@ -113,13 +208,36 @@ def _model_verdict(result: ModelResult) -> str:
     return f"[bold red]{label}: specs not met at {len(failing)} of {len(result.points)} points:[/] " + "; ".join(worst)
 
 
-def print_check(results: list[ModelResult], header: str, scheduled: bool) -> None:
-    """A table and a verdict line per model, then the overall verdict."""
-    console = wide_console()
+def print_check(
+    results: list[ModelResult],
+    header: str,
+    scheduled: bool,
+    spec: Spec,
+    *,
+    verbose: bool = False,
+    wide: bool = False,
+    console: Console | None = None,
+) -> None:
+    """Per model a verdict line naming its tightest points and a table of the points
+    that fail or lie within :data:`NEAR` of a limit, then the overall verdict.
+
+    ``verbose``: every point of every model instead (the full tables); ``wide``: every
+    column (else the tables fit 80 columns).
+    """
+    console = console or wide_console()
+    colour = console.color_system is not None
     console.print(header)
     for result in results:
-        console.print(_model_table(result, scheduled))
+        if verbose:
+            print_table(console, _model_table(result, scheduled, wide, colour), wide)
+            console.print(_model_verdict(result))
+            continue
         console.print(_model_verdict(result))
+        rows = _near_rows(result)
+        if rows:
+            print_table(console, _near_table(result, spec, rows), wide)
+            if len(rows) > _MOST_ROWS:
+                console.print(f"  and {len(rows) - _MOST_ROWS} more rows within {100 * NEAR:g}% (--verbose, --json)")
     failing = [result.model.label for result in results if not result.passed]
     if failing:
         console.print(
@@ -127,10 +245,11 @@ def print_check(results: list[ModelResult], header: str, scheduled: bool) -> Non
         )
     else:
         console.print(f"[green]check passed: every spec holds in all {len(results)} models[/]")
-    console.print(
-        "inner, outer: bandwidths (rad/s); ✗: spec not met, with its margin; yellow: lateral peak above "
-        "the target (not gating), or stroke / rate at the actuator limit (saturated)"
-    )
+    if verbose:
+        legend = "inner, outer: bandwidths (rad/s); ✗: spec not met, with its margin"
+        if colour:
+            legend += "; yellow: lateral peak above the target (not gating), or stroke / rate at the actuator limit"
+        console.print(legend + ("" if wide else "; --wide for every column"))
 
 
 def _point_document(point: CheckedPoint) -> dict[str, object]:

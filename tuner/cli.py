@@ -15,6 +15,8 @@ from tuner.errors import TunerError
 
 __all__ = ["main", "build_parser"]
 
+_WIDE = "every column, however wide (default: the tables fit 80 columns)"
+
 
 def _analyze(arguments: argparse.Namespace) -> int:
     from tuner.figures import evaluate
@@ -37,20 +39,28 @@ def _analyze(arguments: argparse.Namespace) -> int:
     else:
         gain_text = ", ".join(f"{key} = {value:.6g}" for key, value in gains.items())
         controller = f"{spec.controller.structure.value} {spec.controller.topology.value}"
-        print_evaluation(evaluation, f"{spec.name}: {controller}, gains from {source}: {gain_text}")
+        print_evaluation(
+            evaluation, f"{spec.name}: {controller}, gains from {source}: {gain_text}", wide=arguments.wide
+        )
     return 0
 
 
 def _tune(arguments: argparse.Namespace) -> int:
     from tuner.tune_command import run_tune
 
-    return run_tune(Path(arguments.spec), arguments.output)
+    return run_tune(Path(arguments.spec), arguments.output, wide=arguments.wide)
 
 
 def _check(arguments: argparse.Namespace) -> int:
     from tuner.check import run_check
 
-    return run_check(Path(arguments.spec), Path(arguments.directory), as_json=arguments.json)
+    return run_check(
+        Path(arguments.spec),
+        Path(arguments.directory),
+        as_json=arguments.json,
+        verbose=arguments.verbose,
+        wide=arguments.wide,
+    )
 
 
 def _report(arguments: argparse.Namespace) -> int:
@@ -77,17 +87,21 @@ def build_parser() -> argparse.ArgumentParser:
     analyze.add_argument("spec", help="spec file (YAML)")
     analyze.add_argument("--gains", type=Path, help="gains file (gains.yaml); default: the spec's controller.gains")
     analyze.add_argument("--json", action="store_true", help="print one JSON document instead of the table")
+    analyze.add_argument("--wide", action="store_true", help=_WIDE)
     analyze.set_defaults(handler=_analyze)
 
     tune = commands.add_parser("tune", help="tune the gains; writes DIR (default results/<name>/)")
     tune.add_argument("spec", help="spec file (YAML)")
     tune.add_argument("-o", "--output", type=Path, default=None, help="results directory")
+    tune.add_argument("--wide", action="store_true", help=_WIDE)
     tune.set_defaults(handler=_tune)
 
     check = commands.add_parser("check", help="re-verify a results directory independently")
     check.add_argument("spec", help="spec file (YAML)")
     check.add_argument("directory", help="results directory holding gains.yaml")
     check.add_argument("--json", action="store_true", help="print one JSON document instead of the report")
+    check.add_argument("--verbose", action="store_true", help="every point of every model, not only those at a limit")
+    check.add_argument("--wide", action="store_true", help=_WIDE)
     check.set_defaults(handler=_check)
 
     report = commands.add_parser("report", help="write DIR/report/index.html: the tuning report with its figures")

@@ -4,28 +4,45 @@ from __future__ import annotations
 
 import json
 import math
+from typing import TYPE_CHECKING
 
 from rich.console import Console
+from rich.measure import Measurement
 from rich.table import Table
 
 from tuner.figures import Evaluation, PointFigures
 
-__all__ = ["evaluation_table", "print_evaluation", "evaluation_json", "format_figure", "wide_console", "json_safe"]
+if TYPE_CHECKING:
+    from tuner.schedule import Schedule
+
+__all__ = [
+    "evaluation_table",
+    "print_table",
+    "print_evaluation",
+    "schedule_notes",
+    "print_schedule",
+    "evaluation_json",
+    "format_figure",
+    "wide_console",
+    "json_safe",
+]
 
 _COLUMNS = (
-    ("speed_kmh", "V km/h", None),
-    ("radius_m", "R m", None),
-    ("lateral_peak_mm", "lateral mm", "lateral_peak"),
-    ("overshoot_pct", "overshoot %", "overshoot"),
-    ("inner_bandwidth_rad_s", "inner rad/s", None),
-    ("outer_bandwidth_rad_s", "outer rad/s", None),
-    ("bandwidth_ratio", "ratio", "bandwidth_ratio"),
-    ("max_sensitivity", "Ms", "max_sensitivity"),
-    ("noise_gain", "noise", "noise_gain"),
-    ("steady_state_error_mm", "e_ss mm", None),
-    ("stroke_peak_mm", "stroke mm", "stroke"),
-    ("stroke_rate_peak_mm_s", "rate mm/s", "stroke_rate"),
-)
+    ("speed_kmh", "V km/h", None, True),
+    ("radius_m", "R m", None, True),
+    ("lateral_peak_mm", "lateral mm", "lateral_peak", True),
+    ("overshoot_pct", "overshoot %", "overshoot", False),
+    ("inner_bandwidth_rad_s", "inner rad/s", None, False),
+    ("outer_bandwidth_rad_s", "outer rad/s", None, False),
+    ("bandwidth_ratio", "ratio", "bandwidth_ratio", False),
+    ("max_sensitivity", "Ms", "max_sensitivity", True),
+    ("noise_gain", "noise", "noise_gain", True),
+    ("steady_state_error_mm", "e_ss mm", None, False),
+    ("stroke_peak_mm", "stroke mm", "stroke", True),
+    ("stroke_rate_peak_mm_s", "rate mm/s", "stroke_rate", True),
+)  # (figure, header, spec, shown without --wide)
+_PRINTED = 1e-4  # relative: gains equal to the 5 significant digits the schedule table prints
+_SHORT = {"lateral_peak": "lateral", "bandwidth_ratio": "ratio", "max_sensitivity": "Ms", "noise_gain": "noise"}
 
 
 def format_figure(value: float | None) -> str:
@@ -39,7 +56,7 @@ def format_figure(value: float | None) -> str:
     return f"{value:.4g}"
 
 
-def _cell(point: PointFigures, key: str, check: str | None) -> str:
+def _cell(point: PointFigures, key: str, check: str | None, colour: bool) -> str:
     value = getattr(point, key)
     if key == "steady_state_error_mm" and value is not None and abs(value) < 1e-6:
         value = 0.0  # rounding of the linear solves; the loop's own final value is zero
@@ -47,35 +64,58 @@ def _cell(point: PointFigures, key: str, check: str | None) -> str:
     if check is not None and point.checks.get(check) is False:
         return f"[bold red]{text}✗[/]"
     if key == "lateral_peak_mm" and point.checks.get("lateral_target") is False:
-        return f"[yellow]{text}[/]"
+        return f"[yellow]{text}[/]" if colour else f"{text}*"
     return text
 
 
-def evaluation_table(evaluation: Evaluation, title: str) -> Table:
-    """One row per grid point; failing specs red with a cross, the worst case marked."""
+def _verdict_cell(point: PointFigures) -> str:
+    if point.passed:
+        return "[green]yes[/]"
+    failing = [_SHORT.get(name, name) for name, ok in point.checks.items() if not ok and name != "lateral_target"]
+    return f"[bold red]no: {', '.join(failing)}[/]"
+
+
+def evaluation_table(evaluation: Evaluation, title: str, *, wide: bool = False, colour: bool = True) -> Table:
+    """One row per grid point; failing specs red with a cross (and named in the pass
+    column), the worst case marked. Without ``wide`` only the columns that fit 80."""
     table = Table(title=title, title_justify="left")
-    for _, header, _ in _COLUMNS:
+    columns = [column for column in _COLUMNS if wide or column[3]]
+    for _, header, _, _ in columns:
         table.add_column(header, justify="right")
-    table.add_column("pass", justify="center")
+    table.add_column("pass", justify="left")
     worst = evaluation.worst_point
     for point in evaluation.points:
-        cells = [_cell(point, key, check) for key, _, check in _COLUMNS]
-        verdict = "[green]yes[/]" if point.passed else "[bold red]no[/]"
+        cells = [_cell(point, key, check, colour) for key, _, check, _ in columns]
         if point is worst:
             cells[0] = f"[bold]▶ {cells[0]}[/]"
-        table.add_row(*cells, verdict)
+        table.add_row(*cells, _verdict_cell(point))
     return table
 
 
-def print_evaluation(evaluation: Evaluation, title: str, console: Console | None = None) -> None:
+def print_table(console: Console, table: Table, wide: bool) -> None:
+    """Print a table; ``wide`` at the width it needs, even past the console's."""
+    if not wide:
+        console.print(table)
+        return
+    needed = Measurement.get(console, console.options, table).maximum
+    console.print(table, width=max(console.width, needed))
+
+
+def print_evaluation(evaluation: Evaluation, title: str, console: Console | None = None, *, wide: bool = False) -> None:
     """Print the table and a one-line verdict naming the worst case and the failures."""
     console = console or wide_console()
-    console.print(evaluation_table(evaluation, title))
+    colour = console.color_system is not None
+    print_table(console, evaluation_table(evaluation, title, wide=wide, colour=colour), wide)
     worst = evaluation.worst_point
-    console.print(
+    legend = [
         f"worst case (▶): {format_figure(worst.lateral_peak_mm)} mm at {format_figure(worst.speed_kmh)} km/h "
-        f"on R = {format_figure(worst.radius_m)} m; yellow: above the lateral target"
-    )
+        f"on R = {format_figure(worst.radius_m)} m"
+    ]
+    if any("lateral_target" in point.checks for point in evaluation.points):
+        legend.append("yellow: above the lateral target" if colour else "*: above the lateral target")
+    if not wide:
+        legend.append("--wide for every figure")
+    console.print("; ".join(legend))
     failures = sorted(
         {name for point in evaluation.points for name, ok in point.checks.items() if not ok} - {"lateral_target"}
     )
@@ -85,10 +125,59 @@ def print_evaluation(evaluation: Evaluation, title: str, console: Console | None
         console.print(f"[bold red]specs not met:[/] {', '.join(failures)}")
 
 
+def schedule_notes(schedule: Schedule, grid_kmh: list[float], anchor: dict[str, float]) -> list[str]:
+    """Per breakpoint of ``schedule``, what it is: a speed of the grid, added by the
+    verification, running the one gain set tuned over the whole grid (``anchor``, equal
+    to the 5 digits printed), or fallen back to that set and then moved by smoothing."""
+    notes = []
+    for row in schedule.rows:
+        speed = row["speed_kmh"]
+        parts = ["grid speed"] if any(math.isclose(speed, grid) for grid in grid_kmh) else []
+        if speed in schedule.added_kmh:
+            parts.append("added")
+        same = all(math.isclose(row[key], value, rel_tol=_PRINTED) for key, value in anchor.items())
+        if same:
+            parts.append("whole-grid gains")
+        elif speed in schedule.anchored_kmh:
+            parts.append("whole-grid gains, smoothed")
+        notes.append(", ".join(parts))
+    return notes
+
+
+def print_schedule(
+    console: Console, schedule: Schedule, grid_kmh: list[float], anchor: dict[str, float], *, wide: bool = False
+) -> None:
+    """The breakpoints' gains, a note on each (:func:`schedule_notes`), and the dense
+    verification's worst figures; ``anchor`` is the gain set tuned over the whole grid."""
+    table = Table(title="gain schedule (linear between breakpoints, clamped at the ends)", title_justify="left")
+    keys = [key for key in schedule.rows[0] if key != "speed_kmh"]
+    table.add_column("V km/h", justify="right")
+    for key in keys:
+        table.add_column(key, justify="right")
+    table.add_column("note")
+    for row, note in zip(schedule.rows, schedule_notes(schedule, grid_kmh, anchor), strict=True):
+        table.add_row(format_figure(row["speed_kmh"]), *(f"{row[key]:.5g}" for key in keys), note)
+    print_table(console, table, wide)
+    console.print(
+        "whole-grid gains: the one gain set tuned over every grid speed (to the digits shown); smoothed: fell "
+        "back to it, then moved by the schedule's smoothing"
+    )
+    worst = max(schedule.verdicts, key=lambda verdict: verdict.lateral_peak_mm)
+    tightest = min(schedule.verdicts, key=lambda verdict: verdict.worst_margin)
+    verdict = "[green]every spec holds[/]" if schedule.passed else "[bold red]specs not met[/]"
+    console.print(
+        f"schedule verified at {len(schedule.verdicts)} speeds: {verdict}; worst lateral peak "
+        f"{format_figure(worst.lateral_peak_mm)} mm at {format_figure(worst.speed_kmh)} km/h; smallest margin "
+        f"{100 * tightest.worst_margin:.3g}% ({tightest.worst_spec} at {format_figure(tightest.speed_kmh)} km/h)"
+    )
+    for failing in (v for v in schedule.verdicts if not v.passed):
+        console.print(f"[bold red]  {format_figure(failing.speed_kmh)} km/h: {', '.join(failing.failing)}[/]")
+
+
 def wide_console() -> Console:
-    """A console that keeps the table on one line a row when output is not a terminal."""
-    console = Console()
-    return console if console.is_terminal else Console(width=170)
+    """The console of the tables: the terminal's width, or 80 columns when not a terminal
+    (``COLUMNS`` overrides either); ``--wide`` tables take what they need."""
+    return Console()
 
 
 def json_safe(value: object) -> object:

@@ -11,13 +11,23 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from tuner.errors import GainsError
-from tuner.plots.schedule import VerifiedSpeed
 from tuner.results import GainsRecord, read_gains_document, read_gains_file
 from tuner.spec import Spec
 
-__all__ = ["ReportInputs", "require_results", "read_report_inputs", "monte_carlo_margins"]
+__all__ = ["VerifiedSpeed", "ReportInputs", "require_results", "read_report_inputs", "monte_carlo_margins"]
 
 _AGREE = 1e-8  # relative: gains.yaml prints 10 significant digits, figures.json all of them
+
+
+@dataclass(frozen=True)
+class VerifiedSpeed:
+    """One row of ``schedule_verification.csv``: speed (km/h), margin (relative)."""
+
+    speed_kmh: float
+    breakpoint: bool
+    smallest_margin: float
+    smallest_margin_spec: str
+    passed: bool
 
 
 @dataclass(frozen=True)

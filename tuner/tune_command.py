@@ -6,11 +6,11 @@ import math
 from pathlib import Path
 
 from rich.console import Console
-from rich.table import Table
 
 from tuner import __version__
-from tuner.report import evaluation_json, format_figure, print_evaluation, wide_console
-from tuner.schedule import Schedule, build_schedule
+from tuner.report import evaluation_json, format_figure, print_evaluation, print_schedule, wide_console
+from tuner.report_command import write_report
+from tuner.schedule import build_schedule
 from tuner.sensitivity import sensitivity_table
 from tuner.solve import Status, TuneResult, tune
 from tuner.spec import Spec, load_spec, spec_sha256
@@ -34,32 +34,7 @@ def _summary(console: Console, spec: Spec, result: TuneResult) -> None:
             console.print(f"highest speed meeting every spec on R = {radius:g} m: {text}")
 
 
-def print_schedule(console: Console, schedule: Schedule) -> None:
-    """The breakpoints' gains and the dense verification's worst figures."""
-    table = Table(title="gain schedule (linear between breakpoints, clamped at the ends)", title_justify="left")
-    keys = [key for key in schedule.rows[0] if key != "speed_kmh"]
-    table.add_column("V km/h", justify="right")
-    for key in keys:
-        table.add_column(key, justify="right")
-    table.add_column("note")
-    for row in schedule.rows:
-        speed = row["speed_kmh"]
-        note = "added" if speed in schedule.added_kmh else ("grid gains" if speed in schedule.anchored_kmh else "")
-        table.add_row(format_figure(speed), *(f"{row[key]:.5g}" for key in keys), note)
-    console.print(table)
-    worst = max(schedule.verdicts, key=lambda verdict: verdict.lateral_peak_mm)
-    tightest = min(schedule.verdicts, key=lambda verdict: verdict.worst_margin)
-    verdict = "[green]every spec holds[/]" if schedule.passed else "[bold red]specs not met[/]"
-    console.print(
-        f"schedule verified at {len(schedule.verdicts)} speeds: {verdict}; worst lateral peak "
-        f"{format_figure(worst.lateral_peak_mm)} mm at {format_figure(worst.speed_kmh)} km/h; smallest margin "
-        f"{100 * tightest.worst_margin:.3g}% ({tightest.worst_spec} at {format_figure(tightest.speed_kmh)} km/h)"
-    )
-    for failing in (v for v in schedule.verdicts if not v.passed):
-        console.print(f"[bold red]  {format_figure(failing.speed_kmh)} km/h: {', '.join(failing.failing)}[/]")
-
-
-def run_tune(spec_path: Path, output: Path | None) -> int:
+def run_tune(spec_path: Path, output: Path | None, wide: bool = False) -> int:
     """Tune, write ``output`` (default ``results/<name>/``) atomically; 0 met, 1 not."""
     spec = load_spec(spec_path)
     digest = spec_sha256(spec_path)
@@ -74,10 +49,10 @@ def run_tune(spec_path: Path, output: Path | None) -> int:
             status.update("sensitivities")
             table = sensitivity_table(spec, result.gains)
     title = f"{spec.name}: tuned {spec.controller.structure.value} {spec.controller.topology.value}"
-    print_evaluation(result.evaluation, title, console)
+    print_evaluation(result.evaluation, title, console, wide=wide)
     _summary(console, spec, result)
     if schedule is not None:
-        print_schedule(console, schedule)
+        print_schedule(console, schedule, spec.operating.speeds_kmh, result.gains, wide=wide)
     with stage_directory(directory) as staging:
         (staging / "gains.yaml").write_text(gains_yaml(spec, digest, result, __version__, schedule), encoding="utf-8")
         if schedule is not None:
@@ -92,6 +67,9 @@ def run_tune(spec_path: Path, output: Path | None) -> int:
             diagnosis.write_text(diagnosis_markdown(spec, result), encoding="utf-8")
         elif diagnosis.exists():
             diagnosis.unlink()
+        with console.status("report", spinner="dots"):
+            page = write_report(staging, spec, spec_path, shown_as=directory)
     console.print(f"wrote {directory}/")
+    console.print(f"report: {directory / page.relative_to(staging)}")
     met = result.status is Status.OPTIMAL and math.isfinite(result.objective)
     return 0 if met and (schedule is None or schedule.passed) else 1

@@ -4,28 +4,17 @@ the smallest margin along speed."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from matplotlib.figure import Figure
 
 from tuner.plotdata import GridCell, gains_at_speed
 from tuner.plots import LIMIT, TUNED, VIOLATED, new_figure
+from tuner.report_inputs import VerifiedSpeed
 from tuner.results import GainsRecord
 from tuner.spec import Spec
 
-__all__ = ["VerifiedSpeed", "schedule_figure"]
-
-
-@dataclass(frozen=True)
-class VerifiedSpeed:
-    """One row of ``schedule_verification.csv``: speed (km/h), margin (relative)."""
-
-    speed_kmh: float
-    breakpoint: bool
-    smallest_margin: float
-    smallest_margin_spec: str
-    passed: bool
+__all__ = ["schedule_figure"]
 
 
 def schedule_figure(
