@@ -210,7 +210,7 @@ def test_default_spec_prints_a_table(tmp_path):
     result = run_tuner("analyze", str(DEFAULT_SPEC), cwd=tmp_path)
     assert result.returncode == 0, result.stderr  # DESIGN.md section 5: analyze exits 0
     assert result.stderr == ""
-    assert "lateral mm" in result.stdout and "e_ss mm" in result.stdout
+    assert "lateral mm" in result.stdout and "Ms" in result.stdout  # e_ss mm and the rest with --wide
     # one row per grid point: 3 speeds x 3 radii (specs/t2000.yaml, the paper's section 4)
     rows = [line for line in result.stdout.splitlines() if re.match(r"^│\s*(▶\s*)?(6|12|18)\s*│", line)]
     assert len(rows) == 9

@@ -142,6 +142,9 @@ def test_infeasible_spec_exits_1_with_a_diagnosis(tmp_path, speeds):
     output = tmp_path / "out"
     completed = run_tuner("tune", str(path), "-o", str(output), cwd=tmp_path)
     assert completed.returncode == 1, completed.stderr
+    # issue 12: the tune ends by printing the path of its report, written in DIR
+    assert f"report: {output / 'report' / 'index.html'}" in completed.stdout
+    assert (output / "report" / "index.html").exists() and (output / "report" / "time_worst.png").exists()
     diagnosis = (output / "diagnosis.md").read_text()
     assert "| 18 | 20 | lateral_peak |" in diagnosis
     assert "| 6 | 20 | lateral_peak |" not in diagnosis

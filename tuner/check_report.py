@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 from rich.console import Console
 from rich.table import Table
 
-from tuner.report import format_figure, json_safe, print_table, wide_console
+from tuner.report import SHORT_NAMES, format_figure, json_safe, print_table, wide_console
 
 if TYPE_CHECKING:
     from tuner.check import CheckedPoint, ModelResult
@@ -41,12 +41,13 @@ def _percent(margin: float) -> str:
     return f"{100 * margin:+.3g}%" if math.isfinite(margin) else f"{format_figure(margin)}%"
 
 
-def _cell(point: CheckedPoint, key: str, check: str | None, colour: bool) -> str:
+def _cell(point: CheckedPoint, key: str, check: str | None, colour: bool, wide: bool) -> str:
     text = format_figure(getattr(point.figures, key))
     if check is not None and point.figures.checks.get(check) is False:
         margin = point.margins.get(check)
         style = "bold red" if point.gating(check) else "yellow"  # yellow: reported, not gating here
-        text = f"{text}✗" if margin is None or not math.isfinite(margin) else f"{text}✗ {_percent(margin)}"
+        finite = margin is not None and math.isfinite(margin)
+        text = f"{text}✗ {_percent(margin)}" if wide and finite else f"{text}✗"
         return f"[{style}]{text}[/]"
     if check in point.saturated:
         return f"[yellow]{text}[/]" if colour else f"{text} (sat.)"
@@ -55,14 +56,16 @@ def _cell(point: CheckedPoint, key: str, check: str | None, colour: bool) -> str
     return text
 
 
-def _margin_cell(point: CheckedPoint) -> str:
+def _margin_cell(point: CheckedPoint, wide: bool) -> str:
     if point.figures.checks.get("stable") is False:
         return "[bold red]unstable[/]"
     smallest = point.smallest_margin
     if smallest is None:
         return "-"
     name, margin = smallest
-    text = f"{_percent(margin)} {name}" + (" (saturated)" if name in point.saturated else "")
+    text = f"{_percent(margin)} {name if wide else SHORT_NAMES.get(name, name)}"
+    if name in point.saturated:
+        text += " (saturated)" if wide else " (sat.)"
     return f"[bold red]{text}[/]" if margin < 0 else text
 
 
@@ -83,8 +86,8 @@ def _model_table(result: ModelResult, scheduled: bool, wide: bool, colour: bool)
         cells = [format_figure(figures.speed_kmh), format_figure(figures.radius_m)]
         if scheduled and wide:
             cells.append(" ".join(f"{value:.3g}" for value in point.gains.values()))
-        cells += [_cell(point, key, check, colour) for key, _, check, _ in columns]
-        cells.append(_margin_cell(point))
+        cells += [_cell(point, key, check, colour, wide) for key, _, check, _ in columns]
+        cells.append(_margin_cell(point, wide))
         table.add_row(*cells)
     return table
 
@@ -246,7 +249,7 @@ def print_check(
     else:
         console.print(f"[green]check passed: every spec holds in all {len(results)} models[/]")
     if verbose:
-        legend = "inner, outer: bandwidths (rad/s); ✗: spec not met, with its margin"
+        legend = "inner, outer: bandwidths (rad/s); ✗: spec not met" + (", with its margin" if wide else "")
         if colour:
             legend += "; yellow: lateral peak above the target (not gating), or stroke / rate at the actuator limit"
         console.print(legend + ("" if wide else "; --wide for every column"))

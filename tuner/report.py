@@ -16,6 +16,7 @@ if TYPE_CHECKING:
     from tuner.schedule import Schedule
 
 __all__ = [
+    "SHORT_NAMES",
     "evaluation_table",
     "print_table",
     "print_evaluation",
@@ -36,13 +37,20 @@ _COLUMNS = (
     ("outer_bandwidth_rad_s", "outer rad/s", None, False),
     ("bandwidth_ratio", "ratio", "bandwidth_ratio", False),
     ("max_sensitivity", "Ms", "max_sensitivity", True),
-    ("noise_gain", "noise", "noise_gain", True),
+    ("noise_gain", "noise", "noise_gain", False),
     ("steady_state_error_mm", "e_ss mm", None, False),
     ("stroke_peak_mm", "stroke mm", "stroke", True),
     ("stroke_rate_peak_mm_s", "rate mm/s", "stroke_rate", True),
 )  # (figure, header, spec, shown without --wide)
 _PRINTED = 1e-4  # relative: gains equal to the 5 significant digits the schedule table prints
-_SHORT = {"lateral_peak": "lateral", "bandwidth_ratio": "ratio", "max_sensitivity": "Ms", "noise_gain": "noise"}
+SHORT_NAMES = {  # the pass column's names of failing specs: the column headers' words
+    "lateral_peak": "lateral",
+    "bandwidth_ratio": "ratio",
+    "max_sensitivity": "Ms",
+    "noise_gain": "noise",
+    "stroke_rate": "rate",
+}
+"""Spec names as the 80-column tables print them: the column headers' words."""
 
 
 def format_figure(value: float | None) -> str:
@@ -71,7 +79,7 @@ def _cell(point: PointFigures, key: str, check: str | None, colour: bool) -> str
 def _verdict_cell(point: PointFigures) -> str:
     if point.passed:
         return "[green]yes[/]"
-    failing = [_SHORT.get(name, name) for name, ok in point.checks.items() if not ok and name != "lateral_target"]
+    failing = [SHORT_NAMES.get(name, name) for name, ok in point.checks.items() if not ok and name != "lateral_target"]
     return f"[bold red]no: {', '.join(failing)}[/]"
 
 
@@ -97,8 +105,13 @@ def print_table(console: Console, table: Table, wide: bool) -> None:
     if not wide:
         console.print(table)
         return
-    needed = Measurement.get(console, console.options, table).maximum
-    console.print(table, width=max(console.width, needed))
+    needed = Measurement.get(console, console.options.update_width(1 << 14), table).maximum
+    width = console.width
+    console.width = max(width, needed)  # rich clamps print(width=...) to the console's
+    try:
+        console.print(table)
+    finally:
+        console.width = width
 
 
 def print_evaluation(evaluation: Evaluation, title: str, console: Console | None = None, *, wide: bool = False) -> None:

@@ -55,9 +55,15 @@ def time_history_figure(spec: Spec, tuned: TimeHistory, paper: TimeHistory | Non
             axis.axhspan(-target, target, color=TARGET, alpha=0.35, lw=0, label=f"target ±{target:g} mm")
         if paper is not None:
             axis.plot(
-                paper.time_s, getattr(paper, key), color=PAPER, lw=1.2, ls="--", label="eq. 20 gains", gid="paper"
+                paper.time_s,
+                getattr(paper, key),
+                color=PAPER,
+                lw=1.2,
+                ls="--",
+                label="eq. 20 gains",
+                gid=f"paper:{key}",
             )
-        axis.plot(tuned.time_s, getattr(tuned, key), color=TUNED, lw=1.5, label="tuned", gid="tuned")
+        axis.plot(tuned.time_s, getattr(tuned, key), color=TUNED, lw=1.5, label="tuned", gid=f"tuned:{key}")
         axis.set_ylabel(label)
         axis.grid(True, lw=0.3)
     peak = tuned.figures.lateral_peak_mm

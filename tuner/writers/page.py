@@ -19,7 +19,7 @@ h1 { font-size: 1.5rem; } h2 { font-size: 1.2rem; border-bottom: 1px solid #ccc;
 figure { margin: 1rem 0; } figure img { max-width: 100%; height: auto; border: 1px solid #ddd; }
 figcaption { font-size: 0.9rem; color: #333; }
 code { background: #f3f3f3; padding: 0 0.2rem; font-size: 0.85rem; }
-table { border-collapse: collapse; font-size: 0.8rem; margin: 0.5rem 0; }
+div.wide { overflow-x: auto; } table { border-collapse: collapse; font-size: 0.8rem; margin: 0.5rem 0; }
 th, td { border: 1px solid #ccc; padding: 0.15rem 0.4rem; text-align: right; }
 th { background: #f0f0f0; } td.text, th.text { text-align: left; }
 td.fail { background: #f4a582; font-weight: bold; } td.near { background: #fee08b; }
@@ -57,9 +57,12 @@ def _cell(tag: str, cell: object) -> str:
 
 
 def _table(caption: str, header: tuple[str, ...], rows: tuple[tuple[object, ...], ...]) -> str:
-    lines = [f"<table><caption>{html.escape(caption)}</caption>", "<tr>" + "".join(_cell("th", h) for h in header)]
+    lines = [
+        f'<div class="wide"><table><caption>{html.escape(caption)}</caption>',
+        "<tr>" + "".join(_cell("th", h) for h in header) + "</tr>",
+    ]
     lines += ["<tr>" + "".join(_cell("td", cell) for cell in row) + "</tr>" for row in rows]
-    return "\n".join([*lines, "</table>"])
+    return "\n".join([*lines, "</table></div>"])
 
 
 def _figure(figure: PageFigure) -> str:

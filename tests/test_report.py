@@ -1,0 +1,257 @@
+"""`tuner report DIR`: the plotted data are the figures code's numbers; the page is
+self-contained and opens in a real browser; a bad DIR exits 2, a stale spec 1 (issue 12).
+
+Reference numbers come from :func:`tuner.figures.evaluate` (what ``tune`` reports and
+``check`` gates on) on the committed ``results/t2000/gains.yaml``, at the gains its
+schedule gives each speed (:func:`tuner.export.interpolate_gains`).
+"""
+
+from __future__ import annotations
+
+import base64
+import hashlib
+import io
+import json
+import re
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from conftest import run_tuner
+from headless import INSTALL, chromium_path, open_page
+from PIL import Image
+
+from tuner.export import interpolate_gains
+from tuner.figures import evaluate
+from tuner.plotdata import box_cells, grid_cells, loop_shape, report_speeds, time_history
+from tuner.plots.heatmaps import heatmap_figure
+from tuner.plots.loop_shapes import loop_shapes_figure
+from tuner.plots.robustness import box_figure
+from tuner.plots.time_history import time_history_figure
+from tuner.results import read_gains_file
+from tuner.spec import load_spec
+
+ROOT = Path(__file__).resolve().parents[1]
+SPEC = ROOT / "specs" / "t2000.yaml"
+RESULTS = ROOT / "results" / "t2000"
+
+
+@pytest.fixture(scope="module")
+def record(spec):
+    return read_gains_file(RESULTS / "gains.yaml", spec.controller.structure)
+
+
+def _line(figure, gid: str):
+    (line,) = [line for axis in figure.axes for line in axis.get_lines() if line.get_gid() == gid]
+    return line
+
+
+def test_plotted_lateral_peak_is_the_reported_one(spec, record):
+    # The worst case of results/t2000 (18 km/h on R = 20 m, 2.051 mm in the README) and
+    # the other curves at 18 km/h: the peak of the drawn y(t) is tuner.figures' figure.
+    gains = interpolate_gains(record.schedule, 18.0)
+    reported = {point.radius_m: point for point in evaluate(spec, gains, [18.0]).points}
+    for curve in spec.track.curves:
+        figure = time_history_figure(spec, time_history(spec, gains, 18.0, curve), None, "test")
+        drawn = _line(figure, "tuned:lateral_mm").get_ydata()
+        assert np.max(np.abs(drawn)) == pytest.approx(reported[curve.radius_m].lateral_peak_mm, rel=1e-12)
+        stroke = _line(figure, "tuned:stroke_mm").get_ydata()
+        assert np.max(np.abs(stroke)) == pytest.approx(reported[curve.radius_m].stroke_peak_mm, rel=1e-12)
+    # the paper's eq. 20 gains (the spec's controller.gains) on the same axes: their peak too
+    paper = dict(spec.controller.gains)
+    worst = spec.track.curves[0]
+    figure = time_history_figure(
+        spec, time_history(spec, gains, 18.0, worst), time_history(spec, paper, 18.0, worst), "test"
+    )
+    paper_peak = evaluate(spec, paper, [18.0]).points[0].lateral_peak_mm
+    assert np.max(np.abs(_line(figure, "paper:lateral_mm").get_ydata())) == pytest.approx(paper_peak, rel=1e-12)
+    assert paper_peak > spec.specs.lateral_peak_mm  # DESIGN.md section 4: eq. 20 misses 8 mm at 18 km/h
+
+
+def test_plotted_ms_is_the_reported_one(spec, record):
+    # |S| drawn at each grid speed peaks at the Ms tuner.figures reports (1.8, active at
+    # 18 km/h in the README); the bandwidth crossings sit at the reported bandwidths.
+    for speed in spec.operating.speeds_kmh:
+        gains = interpolate_gains(record.schedule, speed)
+        point = evaluate(spec, gains, [speed]).points[0]
+        figure = loop_shapes_figure(spec, loop_shape(spec, gains, speed))
+        assert np.max(_line(figure, "sensitivity").get_ydata()) == pytest.approx(point.max_sensitivity, rel=1e-9)
+        assert _line(figure, "ms").get_ydata()[0] == pytest.approx(point.max_sensitivity, rel=1e-12)
+        assert np.max(_line(figure, "noise").get_ydata()) == pytest.approx(point.noise_gain, rel=1e-9)
+        assert _line(figure, "outer-crossing").get_xdata()[0] == pytest.approx(point.outer_bandwidth_rad_s, rel=1e-12)
+        assert _line(figure, "inner-crossing").get_xdata()[0] == pytest.approx(point.inner_bandwidth_rad_s, rel=1e-12)
+        omega = _line(figure, "outer").get_xdata()
+        outer = _line(figure, "outer").get_ydata()
+        crossing = np.interp(point.outer_bandwidth_rad_s, omega, outer)
+        assert crossing == pytest.approx(1 / np.sqrt(2), rel=1e-9)  # -3 dB at the reported bandwidth
+
+
+def test_heat_map_and_box_cells_are_the_figures_codes(spec, record):
+    # The heat map's lateral-peak image holds tuner.figures' peaks at every speed x curve.
+    speeds = report_speeds(spec, record)
+    cells = grid_cells(spec, record, speeds)
+    (image,) = [
+        image
+        for axis in heatmap_figure(spec, cells).axes
+        for image in axis.get_images()
+        if image.get_gid() == "lateral-peak"
+    ]
+    for row, speed in enumerate(speeds):
+        points = evaluate(spec, interpolate_gains(record.schedule, speed), [speed]).points
+        np.testing.assert_allclose(image.get_array()[row], [p.lateral_peak_mm for p in points], rtol=1e-12)
+    # The box map at tau x1, speed x1 is the nominal grid: its worst Ms and peak are those
+    # of tuner.figures over the grid speeds.
+    (cell,) = box_cells(spec, record, [1.0], [1.0])
+    nominal = [
+        p for s in spec.operating.speeds_kmh for p in evaluate(spec, interpolate_gains(record.schedule, s), [s]).points
+    ]
+    assert cell.max_sensitivity == pytest.approx(max(p.max_sensitivity for p in nominal), rel=1e-12)
+    assert cell.lateral_peak_mm == pytest.approx(max(p.lateral_peak_mm for p in nominal), rel=1e-12)
+    (drawn,) = [i for axis in box_figure(spec, [cell]).axes for i in axis.get_images() if i.get_gid() == "box-ms"]
+    assert drawn.get_array()[0, 0] == pytest.approx(cell.max_sensitivity, rel=1e-12)
+
+
+# -- the page ---------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    """``tuner report`` of a copy of results/t2000, run once for the page tests."""
+    base = tmp_path_factory.mktemp("report")
+    directory = base / "t2000"
+    shutil.copytree(RESULTS, directory, ignore=shutil.ignore_patterns("report"))
+    spec_path = base / "t2000.yaml"
+    shutil.copy(SPEC, spec_path)
+    completed = run_tuner("report", str(directory), "--spec", str(spec_path), cwd=base)
+    return directory, spec_path, completed
+
+
+def test_report_writes_one_self_contained_page_and_the_pngs(built):
+    directory, _, completed = built
+    assert completed.returncode == 0, completed.stderr
+    page = directory / "report" / "index.html"
+    assert re.search(rf"wrote {re.escape(str(page))} \(\d+ kB\)", completed.stdout), completed.stdout
+    html = page.read_text(encoding="utf-8")
+    sources = re.findall(r'<img[^>]*\ssrc="([^"]*)"', html)
+    # 3 time histories, 3 loop shapes (one per grid speed), heat map, schedule, the box map
+    assert len(sources) == 9
+    assert all(source.startswith("data:image/png;base64,") for source in sources)
+    assert not re.search(r"(src|href)=\"(https?:|//)", html) and "<script" not in html and "<link" not in html
+    embedded = {base64.b64decode(source.split(",", 1)[1]) for source in sources}
+    files = sorted(path.name for path in (directory / "report").glob("*.png"))
+    assert {path.read_bytes() for path in (directory / "report").glob("*.png")} == embedded
+    assert "time_worst.png" in files and "loop_18kmh.png" in files and "heatmap.png" in files
+    # provenance: the spec's sha256, the solver's status, the command behind every figure
+    recorded = yaml.safe_load((directory / "gains.yaml").read_text())
+    assert recorded["spec_sha256"] in html and "optimal" in html
+    for name in files:
+        assert f"--figure {name.removesuffix('.png')}" in html
+    # no certificate in results/t2000 yet: the Monte Carlo panel says so instead
+    assert "No Monte Carlo certificate" in html
+
+
+def test_report_opens_in_headless_chromium(built):
+    # Issue 12: the page loads from disk in a real browser, every image decodes, the
+    # console stays clean, nothing is fetched but the file and its data URIs, and the
+    # screenshot is a picture (a blank page has one or two colours).
+    directory, _, completed = built
+    assert completed.returncode == 0, completed.stderr
+    if chromium_path() is None:
+        pytest.fail(f"chromium is required for this test and is not installed: run `{INSTALL}`")
+    load = open_page(directory / "report" / "index.html")
+    assert load.errors == []
+    assert len(load.images) == 9
+    assert all(image["complete"] and image["naturalWidth"] > 0 for image in load.images), load.images
+    assert all(url.startswith(("file:", "data:")) for url in load.requests), load.requests
+    screenshot = Image.open(io.BytesIO(load.screenshot_png)).convert("RGB")
+    colours = screenshot.getcolors(maxcolors=1 << 20)
+    assert screenshot.width > 0 and len(colours) > 50
+
+
+def test_one_figure_is_redrawn_by_its_command(built, tmp_path):
+    directory, spec_path, _ = built
+    target = tmp_path / "copy"
+    shutil.copytree(directory, target)
+    (target / "report" / "heatmap.png").unlink()
+    before = (target / "report" / "index.html").read_bytes()
+    completed = run_tuner("report", str(target), "--spec", str(spec_path), "--figure", "heatmap", cwd=tmp_path)
+    assert completed.returncode == 0, completed.stderr
+    assert (target / "report" / "heatmap.png").read_bytes() == (directory / "report" / "heatmap.png").read_bytes()
+    assert (target / "report" / "index.html").read_bytes() == before
+
+
+# -- exit codes as tuner check ------------------------------------------------------------
+
+
+def _copy(tmp_path: Path) -> tuple[Path, Path]:
+    directory = tmp_path / "t2000"
+    shutil.copytree(RESULTS, directory, ignore=shutil.ignore_patterns("report"))
+    spec_path = tmp_path / "t2000.yaml"
+    shutil.copy(SPEC, spec_path)
+    return directory, spec_path
+
+
+def _rejected(completed, code: int, *named: str) -> None:
+    lines = completed.stderr.strip().splitlines()
+    assert completed.returncode == code, completed.stdout + completed.stderr
+    assert len(lines) == 1 and all(name in lines[0] for name in named), completed.stderr
+    assert completed.stdout == ""
+
+
+def test_missing_directory_or_gains_file_exits_2(tmp_path):
+    directory, spec_path = _copy(tmp_path)
+    _rejected(run_tuner("report", str(tmp_path / "nowhere"), "--spec", str(spec_path)), 2, "nowhere")
+    (directory / "gains.yaml").unlink()
+    _rejected(run_tuner("report", str(directory), "--spec", str(spec_path)), 2, "gains.yaml")
+    assert not (directory / "report").exists()
+
+
+@pytest.mark.parametrize("tamper", ["gains", "figures", "verification", "yaml"])
+def test_tampered_directory_exits_2_and_writes_nothing(tmp_path, tamper):
+    directory, spec_path = _copy(tmp_path)
+    gains_path = directory / "gains.yaml"
+    if tamper == "gains":  # a gain that is not a positive number
+        gains_path.write_text(gains_path.read_text().replace("kp1: 3.", "kp1: -3.", 1))
+        named = "kp1"
+    elif tamper == "figures":  # gains.yaml edited by hand: figures.json of the tune disagrees
+        gains_path.write_text(gains_path.read_text().replace("kp1: 3.", "kp1: 4.", 1))
+        named = "figures.json"
+    elif tamper == "verification":  # a breakpoint dropped from the schedule, not from its verification
+        record = yaml.safe_load(gains_path.read_text())
+        record["schedule"].pop(3)
+        gains_path.write_text(yaml.safe_dump(record, sort_keys=False))
+        named = "schedule_verification.csv"
+    else:
+        gains_path.write_text("gains: [unclosed\n")
+        named = "gains.yaml"
+    _rejected(run_tuner("report", str(directory), "--spec", str(spec_path)), 2, named)
+    assert not (directory / "report").exists()
+
+
+def test_stale_spec_exits_1_and_writes_nothing(tmp_path):
+    directory, spec_path = _copy(tmp_path)
+    spec_path.write_text(spec_path.read_text() + "# edited after tuning\n")
+    recorded = yaml.safe_load((directory / "gains.yaml").read_text())["spec_sha256"]
+    current = hashlib.sha256(spec_path.read_bytes()).hexdigest()
+    completed = run_tuner("report", str(directory), "--spec", str(spec_path))
+    assert completed.returncode == 1
+    lines = completed.stderr.strip().splitlines()
+    assert len(lines) == 1 and recorded in lines[0] and current in lines[0]
+    assert not (directory / "report").exists()
+
+
+def test_monte_carlo_certificate_is_drawn_when_present(spec, record, tmp_path):
+    # A certificate in DIR (robustness.json) adds the histogram; its margins are read as given.
+    from tuner.report_inputs import read_report_inputs
+
+    directory, _ = _copy(tmp_path)
+    margins = [0.05, -0.01, 0.2, 0.0, 0.11]
+    (directory / "robustness.json").write_text(json.dumps({"samples": [{"smallest_margin": m} for m in margins]}))
+    inputs = read_report_inputs(directory, load_spec(SPEC))
+    assert inputs.monte_carlo == tuple(margins) and inputs.monte_carlo_source == "robustness.json"
+    from tuner.plots.robustness import monte_carlo_figure
+
+    (axis,) = monte_carlo_figure(list(inputs.monte_carlo), inputs.monte_carlo_source).axes
+    assert sum(axis.containers[0].datavalues) == len(margins)
