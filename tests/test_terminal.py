@@ -80,8 +80,9 @@ def test_evaluation_table_fits(evaluations, width, gains):
     output = _text(console)
     assert table_width(output) <= width
     _assert_whole(output, evaluation_table(evaluation, "t2000", colour=False))
-    if gains == "paper":  # eq. 20 misses the allowance at 18 km/h: named in the pass column
-        assert re.search(r"no: .*lateral", output), output
+    if gains == "paper":  # eq. 20 overshoots by 55-60%: its column is hidden, so the pass column names it
+        assert re.search(r"│ no: overshoot", output), output
+        assert "67.15✗" in output  # and misses the allowance at 18 km/h on 20 m (DESIGN.md section 4)
 
 
 def test_wide_table_has_every_column_whole(evaluations):

@@ -76,18 +76,25 @@ def _cell(point: PointFigures, key: str, check: str | None, colour: bool) -> str
     return text
 
 
-def _verdict_cell(point: PointFigures) -> str:
+def _verdict_cell(point: PointFigures, shown: set[str]) -> str:
+    """``yes``, or ``no`` and the failing specs that no column of the table shows."""
     if point.passed:
         return "[green]yes[/]"
-    failing = [SHORT_NAMES.get(name, name) for name, ok in point.checks.items() if not ok and name != "lateral_target"]
-    return f"[bold red]no: {', '.join(failing)}[/]"
+    hidden = [
+        SHORT_NAMES.get(name, name)
+        for name, ok in point.checks.items()
+        if not ok and name != "lateral_target" and name not in shown
+    ]
+    return f"[bold red]no: {', '.join(hidden)}[/]" if hidden else "[bold red]no[/]"
 
 
 def evaluation_table(evaluation: Evaluation, title: str, *, wide: bool = False, colour: bool = True) -> Table:
-    """One row per grid point; failing specs red with a cross (and named in the pass
-    column), the worst case marked. Without ``wide`` only the columns that fit 80."""
+    """One row per grid point; failing specs red with a cross (those without a column
+    named in the pass column), the worst case marked. Without ``wide`` only the columns
+    that fit 80."""
     table = Table(title=title, title_justify="left")
     columns = [column for column in _COLUMNS if wide or column[3]]
+    shown = {check for _, _, check, _ in columns if check is not None}
     for _, header, _, _ in columns:
         table.add_column(header, justify="right")
     table.add_column("pass", justify="left")
@@ -96,7 +103,7 @@ def evaluation_table(evaluation: Evaluation, title: str, *, wide: bool = False, 
         cells = [_cell(point, key, check, colour) for key, _, check, _ in columns]
         if point is worst:
             cells[0] = f"[bold]▶ {cells[0]}[/]"
-        table.add_row(*cells, _verdict_cell(point))
+        table.add_row(*cells, _verdict_cell(point, shown))
     return table
 
 

@@ -206,7 +206,7 @@ def figure_names(spec: Spec, inputs: ReportInputs, cells) -> list[str]:
     return names
 
 
-def _build(context: _Context, cells, only: str | None, elapsed) -> tuple[list[PageSection], bool]:
+def _build(context: _Context, cells, only: str | None) -> tuple[list[PageSection], bool]:
     spec, inputs = context.spec, context.inputs
     sections = [
         _time_section(context, cells, only),
@@ -215,7 +215,7 @@ def _build(context: _Context, cells, only: str | None, elapsed) -> tuple[list[Pa
         _robustness_section(context, only),
     ]
     passed = all(cell.figures.passed for cell in cells)
-    sections.append(provenance_section(spec, context.spec_path, inputs, context.command(), elapsed))
+    sections.append(provenance_section(spec, context.spec_path, inputs, context.command()))
     sections.append(table_section(cells))
     return sections, passed
 
@@ -234,7 +234,6 @@ def write_report(
     GainsError
         The directory's files are missing, invalid or disagree with each other.
     """
-    started = time.perf_counter()
     directory = Path(directory)
     inputs = read_report_inputs(directory, spec)
     context = _Context(spec, Path(spec_path), inputs, Path(shown_as or directory))
@@ -243,7 +242,7 @@ def write_report(
     names = figure_names(spec, inputs, cells)
     if figure is not None and figure not in names:
         raise TunerError(f"--figure: expected one of {', '.join(names)}, got {figure!r}")
-    sections, passed = _build(context, cells, figure, lambda: time.perf_counter() - started)
+    sections, passed = _build(context, cells, figure)
     pictures = [f for section in sections for f in section.figures]
     target = directory / REPORT_FOLDER
     if figure is not None:

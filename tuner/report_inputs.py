@@ -38,6 +38,7 @@ class ReportInputs:
     verified: tuple[VerifiedSpeed, ...]
     monte_carlo: tuple[float, ...] | None  # smallest relative margin of every sample
     monte_carlo_source: str
+    run: dict  # DIR/run.json when the tune wrote one (what changes from run to run: the solve time)
 
 
 def _verification(path: Path, record: GainsRecord) -> tuple[VerifiedSpeed, ...]:
@@ -145,4 +146,14 @@ def read_report_inputs(directory: Path, spec: Spec) -> ReportInputs:
     _figures_gains(directory / "figures.json", record)
     verified = _verification(directory / "schedule_verification.csv", record)
     margins, source = _monte_carlo(directory, record)
-    return ReportInputs(record, verified, margins, source)
+    return ReportInputs(record, verified, margins, source, _run_record(directory / "run.json"))
+
+
+def _run_record(path: Path) -> dict:
+    if not path.exists():
+        return {}
+    try:
+        document = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as error:
+        raise GainsError(f"{path}: unreadable ({error})") from None
+    return document if isinstance(document, dict) else {}

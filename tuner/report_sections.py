@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from pathlib import Path
 
 from tuner import __version__
@@ -28,9 +27,7 @@ _FIGURE_CHECKS = {
 _NEAR = 0.01  # a cell within 1% of its limit is shaded
 
 
-def provenance_section(
-    spec: Spec, spec_path: Path, inputs: ReportInputs, command: str, elapsed_s: Callable[[], float]
-) -> PageSection:
+def provenance_section(spec: Spec, spec_path: Path, inputs: ReportInputs, command: str) -> PageSection:
     """Where the gains came from and how every figure on the page is redrawn."""
     metadata = inputs.record.metadata
     solver = metadata.get("solver") if isinstance(metadata.get("solver"), dict) else {}
@@ -48,11 +45,15 @@ def provenance_section(
         ),
         ("solver", str(solver.get("name", "-"))),
         ("solver status", str(solver.get("status", "-"))),
-        ("solver time (s)", str(solver.get("time_s", "-"))),
+        ("solver time (s)", str(solver.get("time_s", inputs.run.get("solve_time_s", "-")))),
         ("solver iterations", str(solver.get("iterations", "-"))),
         ("objective", f"{solver.get('objective', '-')} = {solver.get('objective_value', '-')}"),
         ("schedule", f"{len(inputs.record.schedule)} breakpoints" if inputs.record.schedule else "one gain set"),
     ]
+    verdict = metadata.get("verdict")
+    if isinstance(verdict, dict):
+        reasons = verdict.get("reasons") or []
+        rows.append(("verdict of the tune", "; ".join([str(verdict.get("status", "-")), *map(str, reasons)])))
     paragraphs = (
         "Every number drawn comes from the figures code (tuner.figures, the CasADi design model) that tune "
         "verifies with; tuner check re-verifies the same gains on an independent simulation "
@@ -60,8 +61,7 @@ def provenance_section(
         f"Redraw the whole page: {command}. Each figure's own command is under it.",
     )
     table = ("provenance", ("item", "value"), tuple(((name, "text"), (value, "text")) for name, value in rows))
-    timing = f"Figures computed and drawn in {elapsed_s():.1f} s."
-    return PageSection("Provenance", (*paragraphs, timing), tables=(table,))
+    return PageSection("Provenance", paragraphs, tables=(table,))
 
 
 def _figure_cell(cell: GridCell, key: str) -> object:
