@@ -78,7 +78,7 @@ def test_plotted_ms_is_the_reported_one(spec, record):
         point = evaluate(spec, gains, [speed]).points[0]
         figure = loop_shapes_figure(spec, loop_shape(spec, gains, speed))
         assert np.max(_line(figure, "sensitivity").get_ydata()) == pytest.approx(point.max_sensitivity, rel=1e-9)
-        assert _line(figure, "ms").get_ydata()[0] == pytest.approx(point.max_sensitivity, rel=1e-12)
+        assert _line(figure, "sensitivity-peak").get_ydata()[0] == pytest.approx(point.max_sensitivity, rel=1e-12)
         assert np.max(_line(figure, "noise").get_ydata()) == pytest.approx(point.noise_gain, rel=1e-9)
         assert _line(figure, "outer-crossing").get_xdata()[0] == pytest.approx(point.outer_bandwidth_rad_s, rel=1e-12)
         assert _line(figure, "inner-crossing").get_xdata()[0] == pytest.approx(point.inner_bandwidth_rad_s, rel=1e-12)

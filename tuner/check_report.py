@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 from rich.console import Console
 from rich.table import Table
 
-from tuner.report import SHORT_NAMES, format_figure, json_safe, print_table, wide_console
+from tuner.report import FIGURE_SPECS, SHORT_NAMES, format_figure, json_safe, print_table, wide_console
 
 if TYPE_CHECKING:
     from tuner.check import CheckedPoint, ModelResult
@@ -33,8 +33,7 @@ NEAR = 0.01
 """Relative margin within which a gating spec counts as at its limit: such points are tabled."""
 _MOST_ROWS = 12  # rows of the near-limit table; the rest are counted
 _TIGHTEST = 3  # specs named in a model's verdict line
-_FIGURE_OF = {check: key for key, _, check, _ in _COLUMNS if check is not None}
-_FIGURE_OF["stable"] = "spectral_radius"
+_FIGURE_OF = {check: key for key, check in FIGURE_SPECS.items()} | {"stable": "spectral_radius"}
 
 
 def _percent(margin: float) -> str:

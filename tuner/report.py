@@ -17,6 +17,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "SHORT_NAMES",
+    "FIGURE_SPECS",
     "evaluation_table",
     "print_table",
     "print_evaluation",
@@ -49,8 +50,13 @@ SHORT_NAMES = {  # the pass column's names of failing specs: the column headers'
     "max_sensitivity": "Ms",
     "noise_gain": "noise",
     "stroke_rate": "rate",
+    "stable": "unstable",
 }
 """Spec names as the 80-column tables print them: the column headers' words."""
+
+
+FIGURE_SPECS = {key: check for key, _, check, _ in _COLUMNS if check is not None}
+"""The spec each figure is checked against, by figure key (``lateral_peak_mm``: ``lateral_peak``)."""
 
 
 def format_figure(value: float | None) -> str:

@@ -8,22 +8,13 @@ from pathlib import Path
 from tuner import __version__
 from tuner.figures import FIGURE_KEYS
 from tuner.plotdata import GridCell
-from tuner.report import format_figure
+from tuner.report import FIGURE_SPECS, format_figure
 from tuner.report_inputs import ReportInputs
 from tuner.spec import Spec, spec_sha256
 from tuner.writers.page import PageSection
 
 __all__ = ["provenance_section", "table_section"]
 
-_FIGURE_CHECKS = {
-    "lateral_peak_mm": "lateral_peak",
-    "overshoot_pct": "overshoot",
-    "bandwidth_ratio": "bandwidth_ratio",
-    "max_sensitivity": "max_sensitivity",
-    "noise_gain": "noise_gain",
-    "stroke_peak_mm": "stroke",
-    "stroke_rate_peak_mm_s": "stroke_rate",
-}
 _NEAR = 0.01  # a cell within 1% of its limit is shaded
 
 
@@ -67,7 +58,7 @@ def provenance_section(spec: Spec, spec_path: Path, inputs: ReportInputs, comman
 def _figure_cell(cell: GridCell, key: str) -> object:
     value = getattr(cell.figures, key)
     text = format_figure(value)
-    check = _FIGURE_CHECKS.get(key)
+    check = FIGURE_SPECS.get(key)
     if check is not None and cell.figures.checks.get(check) is False:
         return (f"{text} ✗", "fail")
     if key == "lateral_peak_mm" and cell.figures.checks.get("lateral_target") is False:

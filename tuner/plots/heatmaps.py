@@ -10,20 +10,11 @@ from matplotlib.figure import Figure
 
 from tuner.plotdata import GridCell
 from tuner.plots import new_figure
+from tuner.report import SHORT_NAMES
 from tuner.spec import Spec
 
-__all__ = ["heatmap_figure", "SPEC_LABELS"]
+__all__ = ["heatmap_figure"]
 
-SPEC_LABELS = {
-    "stable": "unstable",
-    "lateral_peak": "lateral",
-    "overshoot": "overshoot",
-    "bandwidth_ratio": "ratio",
-    "max_sensitivity": "Ms",
-    "noise_gain": "noise",
-    "stroke": "stroke",
-    "stroke_rate": "rate",
-}
 _MARGIN_SPAN = 0.2  # colour scale of the margin: -20% (red) to +20% (green)
 
 
@@ -82,7 +73,7 @@ def heatmap_figure(spec: Spec, cells: list[GridCell]) -> Figure:
             right.text(
                 column,
                 row,
-                f"{margin} {SPEC_LABELS.get(cell.margin_spec, cell.margin_spec)}",
+                f"{margin} {SHORT_NAMES.get(cell.margin_spec, cell.margin_spec)}",
                 ha="center",
                 va="center",
                 fontsize=size,

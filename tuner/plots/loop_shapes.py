@@ -27,20 +27,21 @@ def _ceiling(axis, limit: float | None, values: np.ndarray, label: str) -> None:
     axis.set_ylim(bottom, top)
 
 
-def _sensitivity(axis, spec: Spec, shape: LoopShape) -> None:
-    limit = spec.specs.max_sensitivity
-    _ceiling(axis, limit, shape.sensitivity, f"Ms limit {limit:g}" if limit else "")
-    axis.loglog(shape.omega_rad_s, shape.sensitivity, color=TUNED, lw=1.5, gid="sensitivity", label="|S|")
+def _peaked(axis, limit: float | None, limit_label: str, shape: LoopShape, which: str, title: str) -> None:
+    """One magnitude (``which``: ``sensitivity`` or ``noise``) under its ceiling, its
+    peak (the reported figure) marked and labelled."""
+    values = getattr(shape, which)
+    peak_at, peak = (
+        (shape.sensitivity_peak_rad_s, shape.max_sensitivity)
+        if which == "sensitivity"
+        else (shape.noise_peak_rad_s, shape.noise_gain)
+    )
+    _ceiling(axis, limit, values, f"{limit_label} {limit:g}" if limit else "")
+    axis.loglog(shape.omega_rad_s, values, color=TUNED, lw=1.5, gid=which, label=title.split(":")[0])
     if shape.stable:
-        axis.plot([shape.sensitivity_peak_rad_s], [shape.max_sensitivity], "o", color=TUNED, ms=4, gid="ms")
-        axis.annotate(
-            f"Ms = {shape.max_sensitivity:.4g}",
-            (shape.sensitivity_peak_rad_s, shape.max_sensitivity),
-            textcoords="offset points",
-            xytext=(-70, 6),
-            fontsize=8,
-        )
-    axis.set_title("|S| at the plant input", fontsize=9, loc="left")
+        axis.plot([peak_at], [peak], "o", color=TUNED, ms=4, gid=f"{which}-peak")
+        axis.annotate(f"{peak:.4g}", (peak_at, peak), textcoords="offset points", xytext=(-30, 6), fontsize=8)
+    axis.set_title(title, fontsize=9, loc="left")
 
 
 def _bandwidths(axis, spec: Spec, shape: LoopShape) -> None:
@@ -70,22 +71,27 @@ def _bandwidths(axis, spec: Spec, shape: LoopShape) -> None:
     axis.set_title(f"|T_inner|, |T_outer| and their -3 dB crossings{ratio}{window_text}", fontsize=9, loc="left")
 
 
-def _noise(axis, spec: Spec, shape: LoopShape) -> None:
-    limit = spec.specs.max_noise_gain
-    _ceiling(axis, limit, shape.noise, f"noise limit {limit:g}" if limit else "")
-    axis.loglog(shape.omega_rad_s, shape.noise, color=TUNED, lw=1.5, gid="noise", label="|C S|")
-    if shape.stable:
-        axis.plot([shape.noise_peak_rad_s], [shape.noise_gain], "o", color=TUNED, ms=4, gid="noise-peak")
-    axis.set_title(f"|C S|: stroke per unit of sensor noise, peak {shape.noise_gain:.4g}", fontsize=9, loc="left")
-
-
 def loop_shapes_figure(spec: Spec, shape: LoopShape) -> Figure:
     """|S| with Ms, |T_inner| and |T_outer| with their -3 dB crossings, |C S| with the
     noise limit, against frequency (rad/s) up to Nyquist, at one speed."""
     figure, axes = new_figure(8.0, 7.2, 3, 1, {"top": 0.92, "hspace": 0.35}, sharex=True)
-    _sensitivity(axes[0], spec, shape)
+    _peaked(
+        axes[0],
+        spec.specs.max_sensitivity,
+        "Ms limit",
+        shape,
+        "sensitivity",
+        f"|S| at the plant input: Ms = {shape.max_sensitivity:.4g}",
+    )
     _bandwidths(axes[1], spec, shape)
-    _noise(axes[2], spec, shape)
+    _peaked(
+        axes[2],
+        spec.specs.max_noise_gain,
+        "noise limit",
+        shape,
+        "noise",
+        f"|C S|: stroke per unit of sensor noise, peak {shape.noise_gain:.4g}",
+    )
     for axis in axes:
         axis.grid(True, lw=0.3)
         axis.legend(loc="lower left", fontsize=8)
