@@ -255,3 +255,9 @@ def test_monte_carlo_certificate_is_drawn_when_present(spec, record, tmp_path):
 
     (axis,) = monte_carlo_figure(list(inputs.monte_carlo), inputs.monte_carlo_source).axes
     assert sum(axis.containers[0].datavalues) == len(margins)
+
+
+def test_without_spec_the_default_must_exist(tmp_path):
+    # --spec defaults to specs/<spec_name>.yaml in the working directory; absent: bad input
+    directory, _ = _copy(tmp_path)
+    _rejected(run_tuner("report", str(directory), cwd=tmp_path), 2, "--spec", "specs/t2000.yaml")

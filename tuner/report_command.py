@@ -148,8 +148,8 @@ def _robustness_section(context: _Context, only: str | None) -> PageSection:
     if box is None:
         notes.append("The spec has no robustness box: no map over tau x speed scale.")
     else:
-        taus = np.linspace(min(box.tau_scale), max(box.tau_scale), BOX_POINTS).tolist()
-        speeds = np.linspace(min(box.speed_scale), max(box.speed_scale), BOX_POINTS).tolist()
+        taus = sorted(set(np.linspace(min(box.tau_scale), max(box.tau_scale), BOX_POINTS).tolist()))
+        speeds = sorted(set(np.linspace(min(box.speed_scale), max(box.speed_scale), BOX_POINTS).tolist()))
         caption = (
             f"Worst Ms and lateral peak over the grid for a {BOX_POINTS} x {BOX_POINTS} grid of the spec's "
             "robustness box; the controller keeps its nominal model and schedules on the speed it reads."

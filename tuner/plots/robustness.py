@@ -14,7 +14,11 @@ __all__ = ["box_figure", "monte_carlo_figure"]
 
 
 def _map(figure, axis, grid: np.ndarray, tau_scales, speed_scales, limit: float | None, label: str, gid: str) -> None:
-    image = axis.imshow(grid, origin="lower", aspect="auto", cmap="magma_r")
+    """``grid`` (tau down, speed across) as colours, each cell labelled with its value
+    (``unstable`` for an infinite one), crossed where it exceeds ``limit``."""
+    finite = grid[np.isfinite(grid)]
+    ceiling = 2 * float(finite.max()) if finite.size else 1.0
+    image = axis.imshow(np.where(np.isfinite(grid), grid, ceiling), origin="lower", aspect="auto", cmap="magma_r")
     image.set_gid(gid)
     figure.colorbar(image, ax=axis, label=label)
     for row in range(grid.shape[0]):
@@ -24,11 +28,11 @@ def _map(figure, axis, grid: np.ndarray, tau_scales, speed_scales, limit: float 
             axis.text(
                 column,
                 row,
-                f"{value:.3g}" + (" ✗" if over else ""),
+                (f"{value:.3g}" if np.isfinite(value) else "unstable") + (" ✗" if over else ""),
                 ha="center",
                 va="center",
                 fontsize=8,
-                color="white" if value > np.nanmedian(grid) else "black",
+                color="white" if not np.isfinite(value) or value > np.nanmedian(grid) else "black",
                 fontweight="bold" if over else "normal",
             )
     axis.set_xticks(range(len(speed_scales)), [f"{s:.3g}" for s in speed_scales])
@@ -49,11 +53,11 @@ def box_figure(spec: Spec, cells: list[BoxCell]) -> Figure:
         ms[index], peaks[index] = cell.max_sensitivity, cell.lateral_peak_mm
     figure, (left, right) = new_figure(9.0, 4.0, 1, 2, {"left": 0.08, "right": 0.95, "bottom": 0.14, "top": 0.9})
     limit = spec.specs.max_sensitivity
-    _map(figure, left, np.minimum(ms, 99.0), tau_scales, speed_scales, limit, "worst Ms", "box-ms")
+    _map(figure, left, ms, tau_scales, speed_scales, limit, "worst Ms", "box-ms")
     _map(
         figure,
         right,
-        np.minimum(peaks, 999.0),
+        peaks,
         tau_scales,
         speed_scales,
         spec.specs.lateral_peak_mm,
