@@ -70,6 +70,6 @@ def run_tune(spec_path: Path, output: Path | None, wide: bool = False) -> int:
         with console.status("report", spinner="dots"):
             page = write_report(staging, spec, spec_path, shown_as=directory)
     console.print(f"wrote {directory}/")
-    console.print(f"report: {directory / page.relative_to(staging)}")
+    console.print(f"report: {directory / page.relative_to(staging)}", soft_wrap=True, highlight=False)
     met = result.status is Status.OPTIMAL and math.isfinite(result.objective)
     return 0 if met and (schedule is None or schedule.passed) else 1
