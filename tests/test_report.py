@@ -261,3 +261,35 @@ def test_without_spec_the_default_must_exist(tmp_path):
     # --spec defaults to specs/<spec_name>.yaml in the working directory; absent: bad input
     directory, _ = _copy(tmp_path)
     _rejected(run_tuner("report", str(directory), cwd=tmp_path), 2, "--spec", "specs/t2000.yaml")
+
+
+def test_the_tunes_box_search_is_tabled():
+    # gains.yaml's robustness: record of a robust tune (worst point per gated spec) becomes
+    # a table; a failing margin is shaded, an absent record gives none.
+    from tuner.report_sections import box_search_table
+
+    record = {
+        "held": False,
+        "worst": [
+            {
+                "spec": "lateral_peak",
+                "speed_kmh": 18.0,
+                "radius_m": 20.0,
+                "plant": {"tau_scale": 0.7},
+                "value": 2.3,
+                "margin": 0.7125,
+            },
+            {
+                "spec": "stroke_rate",
+                "speed_kmh": 16.0,
+                "radius_m": 20.0,
+                "plant": {"tau_scale": 1.3},
+                "value": 251.0,
+                "margin": -0.004,
+            },
+        ],
+    }
+    _, header, rows = box_search_table(record)
+    assert header[0] == "spec" and header[-1] == "margin"
+    assert rows[0][-1] == ("+71.2%", "") and rows[1][-1] == ("-0.4%", "fail")
+    assert box_search_table(None) is None and box_search_table({"worst": []}) is None

@@ -18,11 +18,9 @@ from rich.text import Text
 
 from tuner.check import CheckedPoint, CheckModel, ModelResult
 from tuner.check_report import print_check
-from tuner.export import interpolate_gains
 from tuner.figures import evaluate, spec_margins
-from tuner.report import evaluation_table, print_evaluation, print_schedule, schedule_notes
+from tuner.report import evaluation_table, print_evaluation, schedule_notes, schedule_table
 from tuner.results import read_gains_file
-from tuner.schedule import Schedule, SpeedVerdict
 from tuner.spec import Spec
 
 GAINS = ROOT / "results" / "t2000" / "gains.yaml"
@@ -149,20 +147,18 @@ def test_schedule_notes_are_true_at_every_grid_speed(spec):
     # smoothing then moved 12 km/h (kp1 3.754 against 3.286) but not 18 (to 5 digits).
     record = read_gains_file(GAINS, spec.controller.structure)
     rows = record.schedule
-    verdict = SpeedVerdict(18.0, True, dict(record.gains), 2.05, 0.001, "max_sensitivity", ())
-    schedule = Schedule(rows, rows, (verdict,), (17.6,), (12.0, 18.0))
-    notes = dict(
-        zip([row["speed_kmh"] for row in rows], schedule_notes(schedule, [6, 12, 18], record.gains), strict=True)
-    )
-    assert notes[6.0] == "grid speed"
-    assert notes[12.0] == "grid speed, whole-grid gains, smoothed"
-    assert notes[18.0] == "grid speed, whole-grid gains"
-    assert notes[17.6] == "added"
-    assert notes[8.0] == ""
-    assert interpolate_gains(rows, 18.0)["kp1"] == pytest.approx(record.gains["kp1"], rel=1e-4)
+    notes = schedule_notes(rows, [6, 12, 18], (17.6,), record.gains, (12.0, 18.0))
+    by_speed = dict(zip([row["speed_kmh"] for row in rows], notes, strict=True))
+    assert by_speed[6.0] == "grid speed"
+    assert by_speed[12.0] == "grid speed, whole-grid gains, smoothed"
+    assert by_speed[18.0] == "grid speed, whole-grid gains"
+    assert by_speed[17.6] == "added"
+    assert by_speed[8.0] == ""
+    # without a fallback record (a schedule designed whole) only what the speeds say
+    assert schedule_notes(rows, [6, 12, 18], (17.6,))[3] == "grid speed"
     for width in (80, 120):
         console = _console(width)
-        print_schedule(console, schedule, [6, 12, 18], record.gains)
+        console.print(schedule_table(rows, notes))
         output = _text(console)
         assert "…" not in output and table_width(output) <= width
-        assert "whole-grid" in output and "smoothed" in output
+        _assert_whole(output, schedule_table(rows, notes))

@@ -4,16 +4,13 @@ from __future__ import annotations
 
 import json
 import math
-from typing import TYPE_CHECKING
+from collections.abc import Mapping, Sequence
 
 from rich.console import Console
 from rich.measure import Measurement
 from rich.table import Table
 
 from tuner.figures import Evaluation, PointFigures
-
-if TYPE_CHECKING:
-    from tuner.schedule import Schedule
 
 __all__ = [
     "SHORT_NAMES",
@@ -22,7 +19,8 @@ __all__ = [
     "print_table",
     "print_evaluation",
     "schedule_notes",
-    "print_schedule",
+    "schedule_table",
+    "SCHEDULE_LEGEND",
     "evaluation_json",
     "format_figure",
     "wide_console",
@@ -151,53 +149,48 @@ def print_evaluation(evaluation: Evaluation, title: str, console: Console | None
         console.print(f"[bold red]specs not met:[/] {', '.join(failures)}")
 
 
-def schedule_notes(schedule: Schedule, grid_kmh: list[float], anchor: dict[str, float]) -> list[str]:
-    """Per breakpoint of ``schedule``, what it is: a speed of the grid, added by the
-    verification, running the one gain set tuned over the whole grid (``anchor``, equal
-    to the 5 digits printed), or fallen back to that set and then moved by smoothing."""
+def schedule_notes(
+    rows: Sequence[Mapping[str, float]],
+    grid_kmh: Sequence[float],
+    added_kmh: Sequence[float] = (),
+    anchor: Mapping[str, float] | None = None,
+    anchored_kmh: Sequence[float] = (),
+) -> list[str]:
+    """Per breakpoint row (``{speed_kmh, <gain keys>}``), what it is: a speed of the grid
+    (``grid_kmh``), added by the verification (``added_kmh``), running the gain set tuned
+    over the whole grid (``anchor``, equal to the 5 digits the table prints), or fallen
+    back to that set (``anchored_kmh``) and then moved by smoothing."""
     notes = []
-    for row in schedule.rows:
+    for row in rows:
         speed = row["speed_kmh"]
         parts = ["grid speed"] if any(math.isclose(speed, grid) for grid in grid_kmh) else []
-        if speed in schedule.added_kmh:
+        if any(math.isclose(speed, added) for added in added_kmh):
             parts.append("added")
-        same = all(math.isclose(row[key], value, rel_tol=_PRINTED) for key, value in anchor.items())
-        if same:
+        if anchor and all(math.isclose(row[key], value, rel_tol=_PRINTED) for key, value in anchor.items()):
             parts.append("whole-grid gains")
-        elif speed in schedule.anchored_kmh:
+        elif any(math.isclose(speed, anchored) for anchored in anchored_kmh):
             parts.append("whole-grid gains, smoothed")
         notes.append(", ".join(parts))
     return notes
 
 
-def print_schedule(
-    console: Console, schedule: Schedule, grid_kmh: list[float], anchor: dict[str, float], *, wide: bool = False
-) -> None:
-    """The breakpoints' gains, a note on each (:func:`schedule_notes`), and the dense
-    verification's worst figures; ``anchor`` is the gain set tuned over the whole grid."""
+SCHEDULE_LEGEND = (
+    "whole-grid gains: the one gain set tuned over every grid speed (to the digits shown); smoothed: fell "
+    "back to it, then moved by the schedule's smoothing"
+)
+
+
+def schedule_table(rows: Sequence[Mapping[str, float]], notes: Sequence[str]) -> Table:
+    """The breakpoints' gains (5 digits) and a note on each (:func:`schedule_notes`)."""
     table = Table(title="gain schedule (linear between breakpoints, clamped at the ends)", title_justify="left")
-    keys = [key for key in schedule.rows[0] if key != "speed_kmh"]
+    keys = [key for key in rows[0] if key != "speed_kmh"]
     table.add_column("V km/h", justify="right")
     for key in keys:
         table.add_column(key, justify="right")
     table.add_column("note")
-    for row, note in zip(schedule.rows, schedule_notes(schedule, grid_kmh, anchor), strict=True):
+    for row, note in zip(rows, notes, strict=True):
         table.add_row(format_figure(row["speed_kmh"]), *(f"{row[key]:.5g}" for key in keys), note)
-    print_table(console, table, wide)
-    console.print(
-        "whole-grid gains: the one gain set tuned over every grid speed (to the digits shown); smoothed: fell "
-        "back to it, then moved by the schedule's smoothing"
-    )
-    worst = max(schedule.verdicts, key=lambda verdict: verdict.lateral_peak_mm)
-    tightest = min(schedule.verdicts, key=lambda verdict: verdict.worst_margin)
-    verdict = "[green]every spec holds[/]" if schedule.passed else "[bold red]specs not met[/]"
-    console.print(
-        f"schedule verified at {len(schedule.verdicts)} speeds: {verdict}; worst lateral peak "
-        f"{format_figure(worst.lateral_peak_mm)} mm at {format_figure(worst.speed_kmh)} km/h; smallest margin "
-        f"{100 * tightest.worst_margin:.3g}% ({tightest.worst_spec} at {format_figure(tightest.speed_kmh)} km/h)"
-    )
-    for failing in (v for v in schedule.verdicts if not v.passed):
-        console.print(f"[bold red]  {format_figure(failing.speed_kmh)} km/h: {', '.join(failing.failing)}[/]")
+    return table
 
 
 def wide_console() -> Console:

@@ -24,7 +24,7 @@ import numpy as np
 from tuner.errors import StaleResultError, TunerError
 from tuner.plotdata import box_cells, gains_at_speed, grid_cells, loop_shape, report_speeds, time_history
 from tuner.report_inputs import ReportInputs, read_report_inputs, require_results
-from tuner.report_sections import provenance_section, table_section
+from tuner.report_sections import box_search_table, provenance_section, table_section
 from tuner.results import read_gains_document
 from tuner.spec import Spec, load_spec, spec_sha256
 from tuner.writers.atomic import stage_directory
@@ -179,7 +179,9 @@ def _robustness_section(context: _Context, only: str | None) -> PageSection:
                 only,
             )
         )
-    return PageSection("Robustness", (), tuple(f for f in figures if f is not None), notes=tuple(notes))
+    search = box_search_table(inputs.record.metadata.get("robustness"))
+    tables = (search,) if search is not None else ()
+    return PageSection("Robustness", (), tuple(f for f in figures if f is not None), tables, notes=tuple(notes))
 
 
 def _time_cases(spec: Spec, cells) -> list[tuple[str, float, float, str]]:

@@ -58,7 +58,7 @@ def _verification(path: Path, record: GainsRecord) -> tuple[VerifiedSpeed, ...]:
             ]
     except (OSError, KeyError, TypeError, ValueError) as error:
         raise GainsError(f"{path}: not a schedule verification table ({error})") from None
-    breakpoints = [round(row.speed_kmh, 6) for row in rows if row.breakpoint]
+    breakpoints = sorted({round(row.speed_kmh, 6) for row in rows if row.breakpoint})  # once per plant model
     expected = [round(row["speed_kmh"], 6) for row in record.schedule]
     if breakpoints != expected:
         raise GainsError(

@@ -13,7 +13,7 @@ from tuner.report_inputs import ReportInputs
 from tuner.spec import Spec, spec_sha256
 from tuner.writers.page import PageSection
 
-__all__ = ["provenance_section", "table_section"]
+__all__ = ["provenance_section", "table_section", "box_search_table"]
 
 _NEAR = 0.01  # a cell within 1% of its limit is shaded
 
@@ -42,9 +42,12 @@ def provenance_section(spec: Spec, spec_path: Path, inputs: ReportInputs, comman
         ("schedule", f"{len(inputs.record.schedule)} breakpoints" if inputs.record.schedule else "one gain set"),
     ]
     verdict = metadata.get("verdict")
-    if isinstance(verdict, dict):
-        reasons = verdict.get("reasons") or []
-        rows.append(("verdict of the tune", "; ".join([str(verdict.get("status", "-")), *map(str, reasons)])))
+    if isinstance(verdict, dict):  # {status, reasons}
+        verdict, reasons = verdict.get("status", "-"), verdict.get("reasons") or []
+    else:  # verdict: met | not_met, with verdict_reasons
+        reasons = metadata.get("verdict_reasons") or []
+    if verdict is not None:
+        rows.append(("verdict of the tune", "; ".join([str(verdict), *map(str, reasons)])))
     paragraphs = (
         "Every number drawn comes from the figures code (tuner.figures, the CasADi design model) that tune "
         "verifies with; tuner check re-verifies the same gains on an independent simulation "
@@ -91,3 +94,32 @@ def table_section(cells: list[GridCell]) -> PageSection:
         ),
         tables=(("figures at every grid point", header, tuple(rows)),),
     )
+
+
+def box_search_table(record: object) -> tuple[str, tuple[str, ...], tuple[tuple[object, ...], ...]] | None:
+    """The tune's search of the robustness box (``gains.yaml`` ``robustness: worst:``) as
+    a page table: per gated spec the worst point found and its margin; None without one."""
+    worst = record.get("worst") if isinstance(record, dict) else None
+    if not isinstance(worst, list) or not worst:
+        return None
+    rows = []
+    for point in worst:
+        if not isinstance(point, dict):
+            continue
+        plant = point.get("plant")
+        plant_text = ", ".join(f"{k} {v}" for k, v in plant.items()) if isinstance(plant, dict) else str(plant)
+        margin = point.get("margin")
+        margin_text = f"{100 * margin:+.3g}%" if isinstance(margin, (int, float)) else str(margin)
+        shade = "fail" if (isinstance(margin, (int, float)) and margin < 0) or margin == "-inf" else ""
+        rows.append(
+            (
+                (str(point.get("spec", "-")), "text"),
+                str(point.get("speed_kmh", "-")),
+                str(point.get("radius_m", "-")),
+                (plant_text, "text"),
+                str(point.get("value", "-")),
+                (margin_text, shade),
+            )
+        )
+    header = ("spec", "V km/h", "R m", "plant", "value", "margin")
+    return ("the tune's worst point of each gated spec over the robustness box", header, tuple(rows))

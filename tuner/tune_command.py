@@ -8,9 +8,17 @@ from pathlib import Path
 from rich.console import Console
 
 from tuner import __version__
-from tuner.report import evaluation_json, format_figure, print_evaluation, print_schedule, wide_console
+from tuner.report import (
+    SCHEDULE_LEGEND,
+    evaluation_json,
+    format_figure,
+    print_evaluation,
+    schedule_notes,
+    schedule_table,
+    wide_console,
+)
 from tuner.report_command import write_report
-from tuner.schedule import build_schedule
+from tuner.schedule import Schedule, build_schedule
 from tuner.sensitivity import sensitivity_table
 from tuner.solve import Status, TuneResult, tune
 from tuner.spec import Spec, load_spec, spec_sha256
@@ -34,6 +42,23 @@ def _summary(console: Console, spec: Spec, result: TuneResult) -> None:
             console.print(f"highest speed meeting every spec on R = {radius:g} m: {text}")
 
 
+def print_schedule(console: Console, schedule: Schedule, grid_kmh: list[float], anchor: dict[str, float]) -> None:
+    """The breakpoints' gains with a note on each, and the dense verification's worst figures."""
+    notes = schedule_notes(schedule.rows, grid_kmh, schedule.added_kmh, anchor, schedule.anchored_kmh)
+    console.print(schedule_table(schedule.rows, notes))
+    console.print(SCHEDULE_LEGEND)
+    worst = max(schedule.verdicts, key=lambda verdict: verdict.lateral_peak_mm)
+    tightest = min(schedule.verdicts, key=lambda verdict: verdict.worst_margin)
+    verdict = "[green]every spec holds[/]" if schedule.passed else "[bold red]specs not met[/]"
+    console.print(
+        f"schedule verified at {len(schedule.verdicts)} speeds: {verdict}; worst lateral peak "
+        f"{format_figure(worst.lateral_peak_mm)} mm at {format_figure(worst.speed_kmh)} km/h; smallest margin "
+        f"{100 * tightest.worst_margin:.3g}% ({tightest.worst_spec} at {format_figure(tightest.speed_kmh)} km/h)"
+    )
+    for failing in (v for v in schedule.verdicts if not v.passed):
+        console.print(f"[bold red]  {format_figure(failing.speed_kmh)} km/h: {', '.join(failing.failing)}[/]")
+
+
 def run_tune(spec_path: Path, output: Path | None, wide: bool = False) -> int:
     """Tune, write ``output`` (default ``results/<name>/``) atomically; 0 met, 1 not."""
     spec = load_spec(spec_path)
@@ -52,7 +77,7 @@ def run_tune(spec_path: Path, output: Path | None, wide: bool = False) -> int:
     print_evaluation(result.evaluation, title, console, wide=wide)
     _summary(console, spec, result)
     if schedule is not None:
-        print_schedule(console, schedule, spec.operating.speeds_kmh, result.gains, wide=wide)
+        print_schedule(console, schedule, spec.operating.speeds_kmh, result.gains)
     with stage_directory(directory) as staging:
         (staging / "gains.yaml").write_text(gains_yaml(spec, digest, result, __version__, schedule), encoding="utf-8")
         if schedule is not None:
