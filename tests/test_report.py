@@ -3,7 +3,8 @@ self-contained and opens in a real browser; a bad DIR exits 2, a stale spec 1 (i
 
 Reference numbers come from :func:`tuner.figures.evaluate` (what ``tune`` reports and
 ``check`` gates on) on the committed ``results/t2000/gains.yaml``, at the gains its
-schedule gives each speed (:func:`tuner.export.interpolate_gains`).
+schedule gives each speed (:func:`tuner.plotdata.gains_at_speed`, the controller's
+interpolation).
 """
 
 from __future__ import annotations
@@ -23,9 +24,8 @@ from conftest import run_tuner
 from headless import INSTALL, chromium_path, open_page
 from PIL import Image
 
-from tuner.export import interpolate_gains
 from tuner.figures import evaluate
-from tuner.plotdata import box_cells, grid_cells, loop_shape, report_speeds, time_history
+from tuner.plotdata import box_cells, gains_at_speed, grid_cells, loop_shape, report_speeds, time_history
 from tuner.plots.heatmaps import heatmap_figure
 from tuner.plots.loop_shapes import loop_shapes_figure
 from tuner.plots.robustness import box_figure
@@ -51,7 +51,7 @@ def _line(figure, gid: str):
 def test_plotted_lateral_peak_is_the_reported_one(spec, record):
     # The worst case of results/t2000 (18 km/h on R = 20 m, 2.051 mm in the README) and
     # the other curves at 18 km/h: the peak of the drawn y(t) is tuner.figures' figure.
-    gains = interpolate_gains(record.schedule, 18.0)
+    gains = gains_at_speed(record, 18.0)
     reported = {point.radius_m: point for point in evaluate(spec, gains, [18.0]).points}
     for curve in spec.track.curves:
         figure = time_history_figure(spec, time_history(spec, gains, 18.0, curve), None, "test")
@@ -74,7 +74,7 @@ def test_plotted_ms_is_the_reported_one(spec, record):
     # |S| drawn at each grid speed peaks at the Ms tuner.figures reports (1.8, active at
     # 18 km/h in the README); the bandwidth crossings sit at the reported bandwidths.
     for speed in spec.operating.speeds_kmh:
-        gains = interpolate_gains(record.schedule, speed)
+        gains = gains_at_speed(record, speed)
         point = evaluate(spec, gains, [speed]).points[0]
         figure = loop_shapes_figure(spec, loop_shape(spec, gains, speed))
         assert np.max(_line(figure, "sensitivity").get_ydata()) == pytest.approx(point.max_sensitivity, rel=1e-9)
@@ -99,14 +99,12 @@ def test_heat_map_and_box_cells_are_the_figures_codes(spec, record):
         if image.get_gid() == "lateral-peak"
     ]
     for row, speed in enumerate(speeds):
-        points = evaluate(spec, interpolate_gains(record.schedule, speed), [speed]).points
+        points = evaluate(spec, gains_at_speed(record, speed), [speed]).points
         np.testing.assert_allclose(image.get_array()[row], [p.lateral_peak_mm for p in points], rtol=1e-12)
     # The box map at tau x1, speed x1 is the nominal grid: its worst Ms and peak are those
     # of tuner.figures over the grid speeds.
     (cell,) = box_cells(spec, record, [1.0], [1.0])
-    nominal = [
-        p for s in spec.operating.speeds_kmh for p in evaluate(spec, interpolate_gains(record.schedule, s), [s]).points
-    ]
+    nominal = [p for s in spec.operating.speeds_kmh for p in evaluate(spec, gains_at_speed(record, s), [s]).points]
     assert cell.max_sensitivity == pytest.approx(max(p.max_sensitivity for p in nominal), rel=1e-12)
     assert cell.lateral_peak_mm == pytest.approx(max(p.lateral_peak_mm for p in nominal), rel=1e-12)
     (drawn,) = [i for axis in box_figure(spec, [cell]).axes for i in axis.get_images() if i.get_gid() == "box-ms"]
@@ -135,8 +133,10 @@ def test_report_writes_one_self_contained_page_and_the_pngs(built):
     assert re.search(rf"wrote {re.escape(str(page))} \(\d+ kB\)", completed.stdout), completed.stdout
     html = page.read_text(encoding="utf-8")
     sources = re.findall(r'<img[^>]*\ssrc="([^"]*)"', html)
-    # 3 time histories, 3 loop shapes (one per grid speed), heat map, schedule, the box map
-    assert len(sources) == 9
+    # 3 time histories, 3 loop shapes (one per grid speed), heat map, schedule, the box map,
+    # and the Monte Carlo histogram when the directory holds a certificate
+    certificate = (directory / "robustness.json").exists()
+    assert len(sources) == 9 + certificate
     assert all(source.startswith("data:image/png;base64,") for source in sources)
     assert not re.search(r"(src|href)=\"(https?:|//)", html) and "<script" not in html and "<link" not in html
     embedded = {base64.b64decode(source.split(",", 1)[1]) for source in sources}
@@ -148,8 +148,8 @@ def test_report_writes_one_self_contained_page_and_the_pngs(built):
     assert recorded["spec_sha256"] in html and "optimal" in html
     for name in files:
         assert f"--figure {name.removesuffix('.png')}" in html
-    # no certificate in results/t2000 yet: the Monte Carlo panel says so instead
-    assert "No Monte Carlo certificate" in html
+    # without a certificate the Monte Carlo panel says so instead
+    assert ("robustness_monte_carlo.png" in files) if certificate else ("No Monte Carlo certificate" in html)
 
 
 def test_report_opens_in_headless_chromium(built):
@@ -162,7 +162,7 @@ def test_report_opens_in_headless_chromium(built):
         pytest.fail(f"chromium is required for this test and is not installed: run `{INSTALL}`")
     load = open_page(directory / "report" / "index.html")
     assert load.errors == []
-    assert len(load.images) == 9
+    assert len(load.images) == len(list((directory / "report").glob("*.png"))) >= 9
     assert all(image["complete"] and image["naturalWidth"] > 0 for image in load.images), load.images
     assert all(url.startswith(("file:", "data:")) for url in load.requests), load.requests
     screenshot = Image.open(io.BytesIO(load.screenshot_png)).convert("RGB")
@@ -212,15 +212,17 @@ def test_missing_directory_or_gains_file_exits_2(tmp_path):
 def test_tampered_directory_exits_2_and_writes_nothing(tmp_path, tamper):
     directory, spec_path = _copy(tmp_path)
     gains_path = directory / "gains.yaml"
+    record = yaml.safe_load(gains_path.read_text())
     if tamper == "gains":  # a gain that is not a positive number
-        gains_path.write_text(gains_path.read_text().replace("kp1: 3.", "kp1: -3.", 1))
+        record["gains"]["kp1"] = -record["gains"]["kp1"]
+        gains_path.write_text(yaml.safe_dump(record, sort_keys=False))
         named = "kp1"
     elif tamper == "figures":  # gains.yaml edited by hand: figures.json of the tune disagrees
-        gains_path.write_text(gains_path.read_text().replace("kp1: 3.", "kp1: 4.", 1))
+        record["gains"]["kp1"] *= 1.5
+        gains_path.write_text(yaml.safe_dump(record, sort_keys=False))
         named = "figures.json"
     elif tamper == "verification":  # a breakpoint dropped from the schedule, not from its verification
-        record = yaml.safe_load(gains_path.read_text())
-        record["schedule"].pop(3)
+        record["schedule"].pop(1)
         gains_path.write_text(yaml.safe_dump(record, sort_keys=False))
         named = "schedule_verification.csv"
     else:

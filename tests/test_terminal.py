@@ -141,21 +141,28 @@ def test_check_output_fits(spec, width, verbose, gains):
         assert len(rows) < 2 * 9  # only the points at a limit
 
 
-def test_schedule_notes_are_true_at_every_grid_speed(spec):
-    # Issue 15: "grid gains" appeared at 18 km/h but not at 12. The committed schedule fell
-    # back to the grid's gains at 12 and 18 km/h (schedule_record.anchored_breakpoints_kmh);
-    # smoothing then moved 12 km/h (kp1 3.754 against 3.286) but not 18 (to 5 digits).
-    record = read_gains_file(GAINS, spec.controller.structure)
-    rows = record.schedule
-    notes = schedule_notes(rows, [6, 12, 18], (17.6,), record.gains, (12.0, 18.0))
-    by_speed = dict(zip([row["speed_kmh"] for row in rows], notes, strict=True))
-    assert by_speed[6.0] == "grid speed"
-    assert by_speed[12.0] == "grid speed, whole-grid gains, smoothed"
-    assert by_speed[18.0] == "grid speed, whole-grid gains"
-    assert by_speed[17.6] == "added"
-    assert by_speed[8.0] == ""
-    # without a fallback record (a schedule designed whole) only what the speeds say
-    assert schedule_notes(rows, [6, 12, 18], (17.6,))[3] == "grid speed"
+def test_schedule_notes_are_true_at_every_grid_speed():
+    # Issue 15: "grid gains" appeared at 18 km/h but not at 12, though both had fallen back
+    # to the grid's gains; smoothing had moved 12 km/h off them (kp1 3.754 against 3.286 in
+    # the results/t2000 of that issue) and left 18 km/h on them to 5 digits. The same here:
+    anchor = {"kp1": 3.286, "ki1": 0.001, "kp2": 0.5748, "ki2": 16.13, "tau_f_s": 0.8865}
+    rows = (
+        {"speed_kmh": 6.0, "kp1": 2.483, "ki1": 2.532, "kp2": 0.8274, "ki2": 11.9, "tau_f_s": 0.1122},
+        {"speed_kmh": 8.0, "kp1": 3.534, "ki1": 0.01527, "kp2": 0.5203, "ki2": 14.58, "tau_f_s": 0.6796},
+        {"speed_kmh": 12.0, "kp1": 3.754, "ki1": 0.001, "kp2": 0.4789, "ki2": 16.66, "tau_f_s": 1.339},
+        {"speed_kmh": 17.6, "kp1": 3.298, "ki1": 0.001, "kp2": 0.5676, "ki2": 16.2, "tau_f_s": 0.9117},
+        {"speed_kmh": 18.0, "kp1": 3.286004, "ki1": 0.001, "kp2": 0.5748, "ki2": 16.13, "tau_f_s": 0.8865},
+    )
+    notes = schedule_notes(rows, [6, 12, 18], (17.6,), anchor, (12.0, 18.0))
+    assert notes == [
+        "grid speed",
+        "",
+        "grid speed, whole-grid gains, smoothed",
+        "added",
+        "grid speed, whole-grid gains",
+    ]
+    # a schedule designed whole (no fallback record): only what the speeds are
+    assert schedule_notes(rows, [6, 12, 18], (17.6,)) == ["grid speed", "", "grid speed", "added", "grid speed"]
     for width in (80, 120):
         console = _console(width)
         console.print(schedule_table(rows, notes))
