@@ -6,10 +6,11 @@
    the NLP's variables, started from the constant schedule of stage 1's answer (so
    it can only improve on it) and from the convex design, then verified densely and
    refined (:mod:`tuner.schedule`).
-3. With a ``robustness`` box and ``robustness.tune: worst_case``: the plant models of
-   the box's corners join the scenario set from the start; afterwards a worst-case
-   search over the box adds the worst plant found and re-solves, until none violates
-   a gated spec (:mod:`tuner.robust`).
+3. With a ``robustness`` box and ``robustness.tune: worst_case``: the box's corners
+   join the scenario set (from the start for one gain set; at the breakpoints, from
+   the nominal schedule, for a schedule), then a worst-case search over the box adds
+   the worst plant found and re-solves, until none violates a gated spec
+   (:mod:`tuner.robust`).
 
 The answer counts only as the figures code evaluates it. When no design meets the
 specs, :func:`diagnose` says per speed whether that speed alone can.
@@ -113,7 +114,7 @@ def tune(spec: Spec, progress: Callable[[str], None] | None = None) -> TuneResul
     scenarios, chosen = grid, records[best_record(records)]
     schedule: Schedule | None = None
     if spec.operating.schedule_step_kmh is not None:
-        scenarios = ScenarioSet.schedule_of_spec(spec).with_models(models[1:])
+        scenarios = ScenarioSet.schedule_of_spec(spec)  # nominal: the box's corners join in hold_box
         chain, chained = breakpoint_chain(spec, scenarios, chosen.gains, progress)
         records += chained
         starts = [("breakpoints", chain)]

@@ -4,28 +4,57 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Mapping, Sequence
 
 from rich.console import Console
+from rich.measure import Measurement
 from rich.table import Table
 
 from tuner.figures import Evaluation, PointFigures
 
-__all__ = ["evaluation_table", "print_evaluation", "evaluation_json", "format_figure", "wide_console", "json_safe"]
+__all__ = [
+    "SHORT_NAMES",
+    "FIGURE_SPECS",
+    "evaluation_table",
+    "print_table",
+    "print_evaluation",
+    "schedule_notes",
+    "schedule_table",
+    "SCHEDULE_LEGEND",
+    "evaluation_json",
+    "format_figure",
+    "wide_console",
+    "json_safe",
+]
 
 _COLUMNS = (
-    ("speed_kmh", "V km/h", None),
-    ("radius_m", "R m", None),
-    ("lateral_peak_mm", "lateral mm", "lateral_peak"),
-    ("overshoot_pct", "overshoot %", "overshoot"),
-    ("inner_bandwidth_rad_s", "inner rad/s", None),
-    ("outer_bandwidth_rad_s", "outer rad/s", None),
-    ("bandwidth_ratio", "ratio", "bandwidth_ratio"),
-    ("max_sensitivity", "Ms", "max_sensitivity"),
-    ("noise_gain", "noise", "noise_gain"),
-    ("steady_state_error_mm", "e_ss mm", None),
-    ("stroke_peak_mm", "stroke mm", "stroke"),
-    ("stroke_rate_peak_mm_s", "rate mm/s", "stroke_rate"),
-)
+    ("speed_kmh", "V km/h", None, True),
+    ("radius_m", "R m", None, True),
+    ("lateral_peak_mm", "lateral mm", "lateral_peak", True),
+    ("overshoot_pct", "overshoot %", "overshoot", False),
+    ("inner_bandwidth_rad_s", "inner rad/s", None, False),
+    ("outer_bandwidth_rad_s", "outer rad/s", None, False),
+    ("bandwidth_ratio", "ratio", "bandwidth_ratio", False),
+    ("max_sensitivity", "Ms", "max_sensitivity", True),
+    ("noise_gain", "noise", "noise_gain", False),
+    ("steady_state_error_mm", "e_ss mm", None, False),
+    ("stroke_peak_mm", "stroke mm", "stroke", True),
+    ("stroke_rate_peak_mm_s", "rate mm/s", "stroke_rate", True),
+)  # (figure, header, spec, shown without --wide)
+_PRINTED = 1e-4  # relative: gains equal to the 5 significant digits the schedule table prints
+SHORT_NAMES = {  # the pass column's names of failing specs: the column headers' words
+    "lateral_peak": "lateral",
+    "bandwidth_ratio": "ratio",
+    "max_sensitivity": "Ms",
+    "noise_gain": "noise",
+    "stroke_rate": "rate",
+    "stable": "unstable",
+}
+"""Spec names as the 80-column tables print them: the column headers' words."""
+
+
+FIGURE_SPECS = {key: check for key, _, check, _ in _COLUMNS if check is not None}
+"""The spec each figure is checked against, by figure key (``lateral_peak_mm``: ``lateral_peak``)."""
 
 
 def format_figure(value: float | None) -> str:
@@ -39,7 +68,7 @@ def format_figure(value: float | None) -> str:
     return f"{value:.4g}"
 
 
-def _cell(point: PointFigures, key: str, check: str | None) -> str:
+def _cell(point: PointFigures, key: str, check: str | None, colour: bool) -> str:
     value = getattr(point, key)
     if key == "steady_state_error_mm" and value is not None and abs(value) < 1e-6:
         value = 0.0  # rounding of the linear solves; the loop's own final value is zero
@@ -47,35 +76,70 @@ def _cell(point: PointFigures, key: str, check: str | None) -> str:
     if check is not None and point.checks.get(check) is False:
         return f"[bold red]{text}✗[/]"
     if key == "lateral_peak_mm" and point.checks.get("lateral_target") is False:
-        return f"[yellow]{text}[/]"
+        return f"[yellow]{text}[/]" if colour else f"{text}*"
     return text
 
 
-def evaluation_table(evaluation: Evaluation, title: str) -> Table:
-    """One row per grid point; failing specs red with a cross, the worst case marked."""
+def _verdict_cell(point: PointFigures, shown: set[str]) -> str:
+    """``yes``, or ``no`` and the failing specs that no column of the table shows."""
+    if point.passed:
+        return "[green]yes[/]"
+    hidden = [
+        SHORT_NAMES.get(name, name)
+        for name, ok in point.checks.items()
+        if not ok and name != "lateral_target" and name not in shown
+    ]
+    return f"[bold red]no: {', '.join(hidden)}[/]" if hidden else "[bold red]no[/]"
+
+
+def evaluation_table(evaluation: Evaluation, title: str, *, wide: bool = False, colour: bool = True) -> Table:
+    """One row per grid point; failing specs red with a cross (those without a column
+    named in the pass column), the worst case marked. Without ``wide`` only the columns
+    that fit 80."""
     table = Table(title=title, title_justify="left")
-    for _, header, _ in _COLUMNS:
+    columns = [column for column in _COLUMNS if wide or column[3]]
+    shown = {check for _, _, check, _ in columns if check is not None}
+    for _, header, _, _ in columns:
         table.add_column(header, justify="right")
-    table.add_column("pass", justify="center")
+    table.add_column("pass", justify="left")
     worst = evaluation.worst_point
     for point in evaluation.points:
-        cells = [_cell(point, key, check) for key, _, check in _COLUMNS]
-        verdict = "[green]yes[/]" if point.passed else "[bold red]no[/]"
+        cells = [_cell(point, key, check, colour) for key, _, check, _ in columns]
         if point is worst:
             cells[0] = f"[bold]▶ {cells[0]}[/]"
-        table.add_row(*cells, verdict)
+        table.add_row(*cells, _verdict_cell(point, shown))
     return table
 
 
-def print_evaluation(evaluation: Evaluation, title: str, console: Console | None = None) -> None:
+def print_table(console: Console, table: Table, wide: bool) -> None:
+    """Print a table; ``wide`` at the width it needs, even past the console's."""
+    if not wide:
+        console.print(table)
+        return
+    needed = Measurement.get(console, console.options.update_width(1 << 14), table).maximum
+    width = console.width
+    console.width = max(width, needed)  # rich clamps print(width=...) to the console's
+    try:
+        console.print(table)
+    finally:
+        console.width = width
+
+
+def print_evaluation(evaluation: Evaluation, title: str, console: Console | None = None, *, wide: bool = False) -> None:
     """Print the table and a one-line verdict naming the worst case and the failures."""
     console = console or wide_console()
-    console.print(evaluation_table(evaluation, title))
+    colour = console.color_system is not None
+    print_table(console, evaluation_table(evaluation, title, wide=wide, colour=colour), wide)
     worst = evaluation.worst_point
-    console.print(
+    legend = [
         f"worst case (▶): {format_figure(worst.lateral_peak_mm)} mm at {format_figure(worst.speed_kmh)} km/h "
-        f"on R = {format_figure(worst.radius_m)} m; yellow: above the lateral target"
-    )
+        f"on R = {format_figure(worst.radius_m)} m"
+    ]
+    if any("lateral_target" in point.checks for point in evaluation.points):
+        legend.append("yellow: above the lateral target" if colour else "*: above the lateral target")
+    if not wide:
+        legend.append("--wide for every figure")
+    console.print("; ".join(legend))
     failures = sorted(
         {name for point in evaluation.points for name, ok in point.checks.items() if not ok} - {"lateral_target"}
     )
@@ -85,10 +149,54 @@ def print_evaluation(evaluation: Evaluation, title: str, console: Console | None
         console.print(f"[bold red]specs not met:[/] {', '.join(failures)}")
 
 
+def schedule_notes(
+    rows: Sequence[Mapping[str, float]],
+    grid_kmh: Sequence[float],
+    added_kmh: Sequence[float] = (),
+    anchor: Mapping[str, float] | None = None,
+    anchored_kmh: Sequence[float] = (),
+) -> list[str]:
+    """Per breakpoint row (``{speed_kmh, <gain keys>}``), what it is: a speed of the grid
+    (``grid_kmh``), added by the verification (``added_kmh``), running the gain set tuned
+    over the whole grid (``anchor``, equal to the 5 digits the table prints), or fallen
+    back to that set (``anchored_kmh``) and then moved by smoothing."""
+    notes = []
+    for row in rows:
+        speed = row["speed_kmh"]
+        parts = ["grid speed"] if any(math.isclose(speed, grid) for grid in grid_kmh) else []
+        if any(math.isclose(speed, added) for added in added_kmh):
+            parts.append("added")
+        if anchor and all(math.isclose(row[key], value, rel_tol=_PRINTED) for key, value in anchor.items()):
+            parts.append("whole-grid gains")
+        elif any(math.isclose(speed, anchored) for anchored in anchored_kmh):
+            parts.append("whole-grid gains, smoothed")
+        notes.append(", ".join(parts))
+    return notes
+
+
+SCHEDULE_LEGEND = (
+    "whole-grid gains: the one gain set tuned over every grid speed (to the digits shown); smoothed: fell "
+    "back to it, then moved by the schedule's smoothing"
+)
+
+
+def schedule_table(rows: Sequence[Mapping[str, float]], notes: Sequence[str]) -> Table:
+    """The breakpoints' gains (5 digits) and a note on each (:func:`schedule_notes`)."""
+    table = Table(title="gain schedule (linear between breakpoints, clamped at the ends)", title_justify="left")
+    keys = [key for key in rows[0] if key != "speed_kmh"]
+    table.add_column("V km/h", justify="right")
+    for key in keys:
+        table.add_column(key, justify="right")
+    table.add_column("note")
+    for row, note in zip(rows, notes, strict=True):
+        table.add_row(format_figure(row["speed_kmh"]), *(f"{row[key]:.5g}" for key in keys), note)
+    return table
+
+
 def wide_console() -> Console:
-    """A console that keeps the table on one line a row when output is not a terminal."""
-    console = Console()
-    return console if console.is_terminal else Console(width=170)
+    """The console of the tables: the terminal's width, or 80 columns when not a terminal
+    (``COLUMNS`` overrides either); ``--wide`` tables take what they need."""
+    return Console()
 
 
 def json_safe(value: object) -> object:

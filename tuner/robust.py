@@ -292,6 +292,14 @@ def hold_box(
     violates a gated spec by more than :data:`TOLERANCE`."""
     extra: list[StartRecord] = []
     worst: list[WorstPoint] = []
+    corners = [model for model in _corner_models(spec) if not model.nominal]
+    missing = set(corners) - set(scenarios.models())
+    if missing:  # the nominal design first; now the box's corners at every breakpoint
+        progress(f"robustness: the box's {len(corners)} corners at every breakpoint; re-solving")
+        with_corners = scenarios.with_models(sorted(missing))
+        candidate = run_starts(spec, with_corners, [("corners", chosen.breakpoints)], progress, restarts=False)[0][0]
+        extra.append(candidate)
+        scenarios, chosen = with_corners, candidate
     rounds = 0
     for rounds in range(1, _ROUNDS + 1):
         rows = [{"speed_kmh": s, **g} for s, g in zip(scenarios.breakpoints_kmh, chosen.breakpoints, strict=True)]

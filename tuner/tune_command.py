@@ -6,12 +6,12 @@ import math
 from pathlib import Path
 
 from rich.console import Console
-from rich.table import Table
 
 from tuner import __version__
 from tuner.design import diagnose, tune
 from tuner.limits import applied_limits
-from tuner.report import evaluation_json, format_figure, print_evaluation, wide_console
+from tuner.report import evaluation_json, format_figure, print_evaluation, schedule_notes, schedule_table, wide_console
+from tuner.report_command import write_report
 from tuner.schedule import Schedule
 from tuner.sensitivity import sensitivity_table
 from tuner.solve import TuneResult
@@ -39,18 +39,9 @@ def _summary(console: Console, spec: Spec, result: TuneResult) -> None:
             console.print(f"highest speed meeting every spec on R = {radius:g} m: {text}")
 
 
-def print_schedule(console: Console, schedule: Schedule) -> None:
-    """The breakpoints' gains and the dense verification's worst figures."""
-    table = Table(title="gain schedule (linear between breakpoints, clamped at the ends)", title_justify="left")
-    keys = [key for key in schedule.rows[0] if key != "speed_kmh"]
-    table.add_column("V km/h", justify="right")
-    for key in keys:
-        table.add_column(key, justify="right")
-    table.add_column("note")
-    for row in schedule.rows:
-        note = "added" if row["speed_kmh"] in schedule.added_kmh else ""
-        table.add_row(format_figure(row["speed_kmh"]), *(f"{row[key]:.5g}" for key in keys), note)
-    console.print(table)
+def print_schedule(console: Console, schedule: Schedule, grid_kmh: list[float]) -> None:
+    """The breakpoints' gains with a note on each, and the dense verification's worst figures."""
+    console.print(schedule_table(schedule.rows, schedule_notes(schedule.rows, grid_kmh, schedule.added_kmh)))
     nominal = [verdict for verdict in schedule.verdicts if verdict.model.nominal]
     worst = max(nominal, key=lambda verdict: verdict.lateral_peak_mm)
     tightest = min(schedule.verdicts, key=lambda verdict: verdict.worst_margin)
@@ -69,7 +60,7 @@ def print_schedule(console: Console, schedule: Schedule) -> None:
         )
 
 
-def run_tune(spec_path: Path, output: Path | None) -> int:
+def run_tune(spec_path: Path, output: Path | None, wide: bool = False) -> int:
     """Tune, write ``output`` (default ``results/<name>/``) atomically; 0 met, 1 not."""
     spec = load_spec(spec_path)
     digest = spec_sha256(spec_path)
@@ -92,10 +83,10 @@ def run_tune(spec_path: Path, output: Path | None) -> int:
         elif not solver_met:
             speeds = diagnose(spec, result, progress=lambda message: status.update(message))
     title = f"{spec.name}: tuned {spec.controller.structure.value} {spec.controller.topology.value}"
-    print_evaluation(result.evaluation, title, console)
+    print_evaluation(result.evaluation, title, console, wide=wide)
     _summary(console, spec, result)
     if schedule is not None:
-        print_schedule(console, schedule)
+        print_schedule(console, schedule, spec.operating.speeds_kmh)
     console.print(screen.describe(), style=None if screen.stable else "bold red", markup=False, highlight=False)
     if not met and solver_met:
         console.print("[bold red]not met:[/] " + "; ".join(reasons), highlight=False)
@@ -115,5 +106,8 @@ def run_tune(spec_path: Path, output: Path | None) -> int:
             diagnosis.write_text(diagnosis_markdown(spec, result, speeds, reasons), encoding="utf-8")
         elif diagnosis.exists():
             diagnosis.unlink()
+        with console.status("report", spinner="dots"):
+            page = write_report(staging, spec, spec_path, shown_as=directory)
     console.print(f"wrote {directory}/")
+    console.print(f"report: {directory / page.relative_to(staging)}", soft_wrap=True, highlight=False)
     return 0 if met else 1

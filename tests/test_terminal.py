@@ -1,0 +1,171 @@
+"""The terminal's tables fit 80 columns, and say only what is true (issue 15, terminal part).
+
+Rendered with rich into a string at a fixed width and inspected: no cell or header is
+cut (rich marks a cut with "…"), every cell's text is printed whole. The figures are
+those of :func:`tuner.figures.evaluate` on the committed ``results/t2000`` gains and on
+the paper's eq. 20 gains (the spec's ``controller.gains``, which fail several specs).
+"""
+
+from __future__ import annotations
+
+import io
+import re
+
+import pytest
+from conftest import ROOT, variant
+from rich.console import Console
+from rich.text import Text
+
+from tuner.check import CheckedPoint, CheckModel, ModelResult
+from tuner.check_report import print_check
+from tuner.figures import evaluate, spec_margins
+from tuner.report import evaluation_table, print_evaluation, schedule_notes, schedule_table
+from tuner.results import read_gains_file
+from tuner.spec import Spec
+
+GAINS = ROOT / "results" / "t2000" / "gains.yaml"
+
+
+def _console(width: int, colour: bool = False) -> Console:
+    if colour:
+        return Console(file=io.StringIO(), width=width, force_terminal=True, color_system="standard")
+    return Console(file=io.StringIO(), width=width, color_system=None)
+
+
+def _text(console: Console) -> str:
+    return Text.from_ansi(console.file.getvalue()).plain
+
+
+def _flat(console: Console) -> str:
+    """The output with rich's line wrapping undone."""
+    return " ".join(_text(console).split())
+
+
+def _plain(cell: str) -> str:
+    return Text.from_markup(cell).plain
+
+
+def _assert_whole(output: str, table) -> None:
+    """No cut: no ellipsis, every header word and every cell printed whole on one line."""
+    assert "…" not in output, output
+    lines = output.splitlines()
+    for column in table.columns:
+        for word in str(column.header).split():
+            assert any(word in line for line in lines), (word, output)
+        for cell in column.cells:
+            text = _plain(cell)
+            for word in text.split():
+                assert any(word in line for line in lines), (text, output)
+
+
+def table_width(output: str) -> int:
+    return max(len(line) for line in output.splitlines())
+
+
+@pytest.fixture(scope="module")
+def evaluations(spec):
+    record = read_gains_file(GAINS, spec.controller.structure)
+    return {"tuned": evaluate(spec, record.gains), "paper": evaluate(spec, dict(spec.controller.gains))}
+
+
+@pytest.mark.parametrize("width", [80, 120])
+@pytest.mark.parametrize("gains", ["tuned", "paper"])
+def test_evaluation_table_fits(evaluations, width, gains):
+    # tune / analyze: the default table fits 80 and 120 columns, with --wide's columns left out
+    evaluation = evaluations[gains]
+    console = _console(width)
+    print_evaluation(evaluation, "t2000", console)
+    output = _text(console)
+    assert table_width(output) <= width
+    _assert_whole(output, evaluation_table(evaluation, "t2000", colour=False))
+    if gains == "paper":  # eq. 20 overshoots by 55-60%: its column is hidden, so the pass column names it
+        assert re.search(r"│ no: overshoot", output), output
+        assert "67.15✗" in output  # and misses the allowance at 18 km/h on 20 m (DESIGN.md section 4)
+
+
+def test_wide_table_has_every_column_whole(evaluations):
+    evaluation = evaluations["paper"]
+    console = _console(120)
+    print_evaluation(evaluation, "t2000", console, wide=True)
+    output = _text(console)
+    _assert_whole(output, evaluation_table(evaluation, "t2000", wide=True, colour=False))
+    for header in ("overshoot", "inner", "outer", "ratio", "e_ss"):
+        assert header in output
+
+
+def test_lateral_target_legend_only_with_a_target_and_colour(spec, evaluations):
+    # Issue 15: "yellow: above the lateral target" was printed with no target and no colour.
+    evaluation = evaluations["tuned"]
+    coloured = _console(80, colour=True)
+    print_evaluation(evaluation, "t2000", coloured)
+    assert "yellow: above the lateral target" in _flat(coloured)
+    plain = _console(80)
+    print_evaluation(evaluation, "t2000", plain)
+    assert "yellow" not in _flat(plain) and "*: above the lateral target" in _flat(plain)
+    untargeted = variant(spec, specs={"lateral_target_mm": None})
+    record = read_gains_file(GAINS, spec.controller.structure)
+    without = _console(80, colour=True)
+    print_evaluation(evaluate(untargeted, record.gains), "t2000", without)
+    assert "lateral target" not in _flat(without)
+
+
+def _results(spec: Spec, gains: dict[str, float]) -> list[ModelResult]:
+    """ModelResults made of tuner.figures' points (the renderer takes any figures)."""
+    points = [CheckedPoint(point, spec_margins(spec, point), dict(gains)) for point in evaluate(spec, gains).points]
+    return [ModelResult(CheckModel("nominal"), tuple(points)), ModelResult(CheckModel("harsh"), tuple(points))]
+
+
+@pytest.mark.parametrize("width", [80, 120])
+@pytest.mark.parametrize("verbose", [False, True])
+@pytest.mark.parametrize("gains", ["tuned", "paper"])
+def test_check_output_fits(spec, width, verbose, gains):
+    record = read_gains_file(GAINS, spec.controller.structure)
+    chosen = record.gains if gains == "tuned" else dict(spec.controller.gains)
+    console = _console(width)
+    print_check(_results(spec, chosen), "t2000: check", False, spec, verbose=verbose, console=console)
+    output = _text(console)
+    assert "…" not in output and table_width(output) <= width, output
+    flat = " ".join(output.split())
+    if gains == "tuned":
+        # README: Ms = 1.8 is active at 18 km/h (margin +0.0013%): the tightest point is named
+        assert re.search(r"nominal: every gating spec holds at 9 points; tightest: max_sensitivity", flat), flat
+        if not verbose:
+            assert "points that fail or lie within 1% of a limit" in flat
+            assert re.search(r"18 │ all │ max_sensitivity", output), output
+    else:
+        assert "nominal: specs not met at" in flat and "lateral_peak (worst" in flat
+    rows = [line for line in output.splitlines() if re.match(r"^│\s*\d", line)]
+    if verbose:
+        assert len(rows) == 2 * 9  # every point of both models
+    else:
+        assert len(rows) < 2 * 9  # only the points at a limit
+
+
+def test_schedule_notes_are_true_at_every_grid_speed():
+    # Issue 15: "grid gains" appeared at 18 km/h but not at 12, though both had fallen back
+    # to the grid's gains; smoothing had moved 12 km/h off them (kp1 3.754 against 3.286 in
+    # the results/t2000 of that issue) and left 18 km/h on them to 5 digits. The same here:
+    anchor = {"kp1": 3.286, "ki1": 0.001, "kp2": 0.5748, "ki2": 16.13, "tau_f_s": 0.8865}
+    rows = (
+        {"speed_kmh": 6.0, "kp1": 2.483, "ki1": 2.532, "kp2": 0.8274, "ki2": 11.9, "tau_f_s": 0.1122},
+        {"speed_kmh": 8.0, "kp1": 3.534, "ki1": 0.01527, "kp2": 0.5203, "ki2": 14.58, "tau_f_s": 0.6796},
+        {"speed_kmh": 12.0, "kp1": 3.754, "ki1": 0.001, "kp2": 0.4789, "ki2": 16.66, "tau_f_s": 1.339},
+        {"speed_kmh": 17.6, "kp1": 3.298, "ki1": 0.001, "kp2": 0.5676, "ki2": 16.2, "tau_f_s": 0.9117},
+        {"speed_kmh": 18.0, "kp1": 3.286004, "ki1": 0.001, "kp2": 0.5748, "ki2": 16.13, "tau_f_s": 0.8865},
+    )
+    notes = schedule_notes(rows, [6, 12, 18], (17.6,), anchor, (12.0, 18.0))
+    assert notes == [
+        "grid speed",
+        "",
+        "grid speed, whole-grid gains, smoothed",
+        "added",
+        "grid speed, whole-grid gains",
+    ]
+    # a schedule designed whole (no fallback record): only what the speeds are
+    assert schedule_notes(rows, [6, 12, 18], (17.6,)) == ["grid speed", "", "grid speed", "added", "grid speed"]
+    for width in (80, 120):
+        console = _console(width)
+        console.print(schedule_table(rows, notes))
+        output = _text(console)
+        assert "…" not in output and table_width(output) <= width
+        _assert_whole(output, schedule_table(rows, notes))
