@@ -18,8 +18,9 @@ import pytest
 from conftest import variant
 
 from tuner.figures import evaluate, gain_vector, run_outputs, scenario_inputs, speed_figures
+from tuner.linear_check import continuous_bandwidths, frequency_figures
 from tuner.loop import loop_model
-from tuner.simulate import continuous_bandwidths, frequency_figures, simulate_run, simulate_step, step_overshoot_pct
+from tuner.simulate import simulate_run, simulate_step, step_overshoot_pct
 from tuner.spec import Spec
 from tuner.track import build_scenario, kmh_to_m_s
 

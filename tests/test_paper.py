@@ -27,8 +27,9 @@ from tuner.figures import (
     spectral_radius,
     steady_state_error_m,
 )
+from tuner.linear_check import continuous_bandwidths
 from tuner.loop import loop_model
-from tuner.simulate import continuous_bandwidths, simulate_run
+from tuner.simulate import simulate_run
 from tuner.spec import Spec
 from tuner.track import build_scenario, kmh_to_m_s
 

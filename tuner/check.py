@@ -5,11 +5,22 @@ implementation of the loop that shares no code with :mod:`tuner.loop` and no Cas
 time-domain figures from :func:`tuner.simulate.simulate_run` (continuous plant,
 fixed-step Runge-Kutta, controller as difference equations), overshoot from
 :func:`tuner.simulate.step_overshoot_pct`, frequency figures from
-:func:`tuner.simulate.frequency_figures` (python-control), stability from the
-eigenvalues of the closed loop assembled here with python-control. Only the
+:func:`tuner.linear_check.frequency_figures` (python-control), stability from the
+eigenvalues of the closed loop assembled here with python-control. The controller's
+blocks are the continuous PI blocks and feed-forward filter sampled by python-control
+(:func:`tuner.simulate.sampled_block`), not the design model's mapping. Only the
 pass/fail rules and margins are shared with ``tuner analyze``:
-:func:`tuner.figures.spec_checks` and :func:`tuner.figures.spec_margins`, which
-compare numbers with the spec's limits and compute nothing else.
+:func:`tuner.verdicts.spec_checks` and :func:`tuner.verdicts.spec_margins`, which
+compare numbers with the spec's limits and compute nothing else. Importing this
+module loads neither CasADi nor :mod:`tuner.loop`, :mod:`tuner.figures` or
+:mod:`tuner.problem` (tests/test_gate.py asserts it).
+
+A run is reported unstable only when instability is detected: a closed-loop
+eigenvalue on or outside the unit circle, or a simulation stopped because its
+reading or stroke grew beyond 1 m or a state stopped being finite. Any other error
+propagates as the error it is.
+
+Gains outside the spec's ``bounds`` fail the check, each named on its own line.
 
 Models, each checked at every grid point and reported separately:
 
@@ -62,16 +73,16 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-import control
 import numpy as np
 
 from tuner.check_report import check_json, print_check
-from tuner.errors import StaleResultError, TunerError
-from tuner.figures import PointFigures, spec_checks, spec_margins
+from tuner.errors import StaleResultError
+from tuner.linear_check import closed_loop_radius, frequency_figures
+from tuner.processes import end_with_parent
 from tuner.results import GainsRecord, read_gains_file
-from tuner.simulate import frequency_figures, simulate_run, step_overshoot_pct
-from tuner.spec import Curve, Discretization, Disturbance, Spec, Structure, Topology, load_spec, spec_sha256
-from tuner.track import kmh_to_m_s
+from tuner.simulate import simulate_run, step_overshoot_pct
+from tuner.spec import Curve, Disturbance, Spec, Structure, load_spec, spec_sha256
+from tuner.verdicts import PointFigures, spec_checks, spec_margins
 
 __all__ = [
     "SUBSTEPS",
@@ -83,6 +94,7 @@ __all__ = [
     "schedule_speeds",
     "gains_at",
     "verify_provenance",
+    "bounds_findings",
     "check_model",
     "check_all",
     "run_check",
@@ -94,7 +106,7 @@ _BLOWN_UP_M = 1.0  # a lateral reading or stroke beyond 1 m is a loop that has d
 _CLIP_ROUNDING = 1e-9  # relative: a saturated figure within this of its limit is at it
 _BETWEEN_BREAKPOINTS = 4
 _NOT_GATING = frozenset({"lateral_target"})
-_CONTROL_METHODS = {Discretization.BACKWARD_EULER: "backward_diff", Discretization.TUSTIN: "tustin"}
+_BOUND_ROUNDING = 1e-9  # relative: gains.yaml keeps 10 significant digits
 
 
 @dataclass(frozen=True)
@@ -205,41 +217,6 @@ class ModelResult:
         return all(point.passed for point in self.points)
 
 
-def _pi_block(gains: dict[str, float], suffix: str, spec: Spec) -> control.StateSpace:
-    pi = control.tf([gains["kp" + suffix], gains["ki" + suffix]], [1.0, 0.0])
-    method = _CONTROL_METHODS[spec.controller.discretization]
-    return control.ss(control.sample_system(pi, spec.controller.sample_time_s, method=method))
-
-
-def closed_loop_radius(spec: Spec, gains: dict[str, float], speed_kmh: float, plant_tau_s: float) -> float:
-    """Largest eigenvalue modulus of the discrete closed loop (below 1: stable).
-
-    Assembled in state space with python-control: the plant sampled by zero-order
-    hold at ``plant_tau_s`` (s) and ``speed_kmh`` (the actual speed), the PI blocks
-    discretised as the spec says, ``z^-d``, the loop closed at the plant input; the
-    feed-forward filter's pole (open loop, but part of the controller) is included.
-    """
-    ts = spec.controller.sample_time_s
-    lever, offset, speed = spec.vehicle.lever_m, spec.vehicle.sensor_offset_m, kmh_to_m_s(speed_kmh)
-    lateral = control.ss(control.sample_system(control.tf([offset, speed], [lever * plant_tau_s, lever, 0]), ts))
-    angle = control.ss(control.sample_system(control.tf([1.0], [lever * plant_tau_s, lever]), ts))
-    delay = control.ss(control.tf([1.0], [1.0] + [0.0] * spec.controller.delay_samples, ts))
-    structure = spec.controller.structure
-    if structure is Structure.F_PI:
-        loop = lateral * _pi_block(gains, "", spec) * delay
-    elif spec.controller.topology is Topology.CASCADE:
-        loop = (lateral * _pi_block(gains, "1", spec) + angle) * _pi_block(gains, "2", spec) * delay
-    else:
-        loop = lateral * _pi_block(gains, "1", spec) * _pi_block(gains, "2", spec) * delay
-    closed = control.feedback(loop, 1)
-    radius = float(np.max(np.abs(np.linalg.eigvals(closed.A)))) if closed.nstates else 0.0
-    if structure is not Structure.PII:
-        method = _CONTROL_METHODS[spec.controller.discretization]
-        shaping = control.sample_system(control.tf([1.0], [gains["tau_f_s"], 1.0]), ts, method=method)
-        radius = max(radius, float(np.max(np.abs(shaping.poles()))))
-    return radius
-
-
 def schedule_speeds(breakpoints_kmh: list[float], grid_kmh: list[float]) -> list[float]:
     """The grid's speeds, every breakpoint and four evenly spaced speeds between each pair (km/h)."""
     speeds = {round(float(speed), 9) for speed in [*grid_kmh, *breakpoints_kmh]}
@@ -269,29 +246,23 @@ def _time_figures(
     spec: Spec, model: CheckModel, gains: dict[str, float], speed_kmh: float, curve: Curve
 ) -> tuple[float, float, float] | None:
     """Lateral peak, stroke and stroke-rate peaks (mm, mm/s) of one run; None if it blew up."""
-    try:
-        with np.errstate(all="ignore"):
-            run = simulate_run(
-                _run_spec(spec, model),
-                gains,
-                speed_kmh,
-                curve,
-                substeps=SUBSTEPS,
-                plant_tau_s=spec.actuator.time_constant_s * model.tau_scale,
-                speed_scale=model.speed_scale,
-                nonlinear_sensor=model.nonlinear_sensor,
-                saturate=model.saturate,
-                sensor_noise_mm=model.sensor_noise_mm,
-                seed=model.seed,
-            )
-    except (ValueError, OverflowError) as error:  # math.sin(inf) and the like
-        if isinstance(error, TunerError):
-            raise
+    run = simulate_run(
+        _run_spec(spec, model),
+        gains,
+        speed_kmh,
+        curve,
+        substeps=SUBSTEPS,
+        plant_tau_s=spec.actuator.time_constant_s * model.tau_scale,
+        speed_scale=model.speed_scale,
+        nonlinear_sensor=model.nonlinear_sensor,
+        saturate=model.saturate,
+        sensor_noise_mm=model.sensor_noise_mm,
+        seed=model.seed,
+        divergence_m=_BLOWN_UP_M,
+    )
+    if run.diverged:
         return None
-    peaks = (run.lateral_peak_mm, run.stroke_peak_mm, run.stroke_rate_peak_mm_s)
-    if not all(math.isfinite(value) for value in peaks) or max(peaks[:2]) > 1e3 * _BLOWN_UP_M:
-        return None
-    return peaks
+    return run.lateral_peak_mm, run.stroke_peak_mm, run.stroke_rate_peak_mm_s
 
 
 def _at_limit(value: float, limit: float | None) -> tuple[float, bool]:
@@ -383,7 +354,7 @@ def check_all(spec: Spec, record: GainsRecord, models: tuple[CheckModel, ...] | 
     tasks = [(spec, model, gains_at(record, speed), speed) for model in models for speed in speeds]
     workers = min(_workers(), len(tasks))
     if workers > 1:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        with ProcessPoolExecutor(max_workers=workers, initializer=end_with_parent) as pool:
             answers = list(pool.map(_check_speed, *zip(*tasks, strict=True)))
     else:
         answers = [_check_speed(*task) for task in tasks]
@@ -411,8 +382,29 @@ def verify_provenance(record: GainsRecord, gains_path: Path, spec_path: Path) ->
     return current
 
 
+def bounds_findings(spec: Spec, record: GainsRecord) -> list[str]:
+    """One line per gain, of ``gains:`` or of a schedule row, outside the spec's ``bounds``.
+
+    The box is :meth:`Spec.gain_bounds` (the defaults when the spec gives none), widened
+    by :data:`_BOUND_ROUNDING` for the 10 significant digits gains.yaml keeps.
+    """
+    rows = [("gains", dict(record.gains))]
+    rows += [(f"schedule[{index}]", row) for index, row in enumerate(record.schedule)]
+    findings = []
+    for where, row in rows:
+        for key, (low, high) in spec.gain_bounds().items():
+            value = row[key]
+            if not low * (1 - _BOUND_ROUNDING) <= value <= high * (1 + _BOUND_ROUNDING):
+                findings.append(f"{where}.{key} = {value:.10g} is outside the spec's bounds [{low:g}, {high:g}]")
+    return findings
+
+
 def run_check(spec_path: Path, directory: Path, *, as_json: bool) -> int:
     """``tuner check SPEC DIR [--json]``: 0 every spec holds in every model, 1 not (or stale).
+
+    Besides the models, every finding about DIR itself fails the check: gains outside
+    the spec's bounds (:func:`bounds_findings`). Each is printed on stderr as one
+    ``tuner: check failed:`` line and listed under ``findings`` in the JSON document.
 
     Raises
     ------
@@ -429,10 +421,14 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool) -> int:
         if as_json:
             print(json.dumps({"models": [], "pass": False, "spec_sha256": spec_sha256(spec_path), "stale": str(stale)}))
         return 1
+    findings = [f"{gains_path}: {finding}" for finding in bounds_findings(spec, record)]
     results = check_all(spec, record)
-    passed = all(result.passed for result in results)
+    passed = all(result.passed for result in results) and not findings
     if as_json:
-        print(check_json(results, digest, {"gains_file": str(gains_path), "substeps": SUBSTEPS}))
+        extra = {"gains_file": str(gains_path), "substeps": SUBSTEPS, "findings": findings}
+        document = json.loads(check_json(results, digest, extra))
+        document["pass"] = passed
+        print(json.dumps(document, indent=2))
     else:
         speeds = _speeds(spec, record)
         source = f"schedule of {len(record.schedule)} breakpoints" if record.schedule else "gains"
@@ -443,4 +439,6 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool) -> int:
             f"{len(speeds)} speeds x {len(spec.track.curves)} curves, RK4 {SUBSTEPS} substeps a period, python-control",
             bool(record.schedule),
         )
+    for finding in findings:
+        print(f"tuner: check failed: {finding}", file=sys.stderr)
     return 0 if passed else 1

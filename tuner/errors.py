@@ -4,7 +4,7 @@ Each message names the field (or file) at fault, what was expected and what came
 Only the command-line interface turns these into exit codes.
 """
 
-__all__ = ["TunerError", "SpecError", "GainsError", "StaleResultError"]
+__all__ = ["TunerError", "SpecError", "GainsError", "StaleResultError", "OutputError"]
 
 
 class TunerError(ValueError):
@@ -21,3 +21,7 @@ class GainsError(TunerError):
 
 class StaleResultError(TunerError):
     """A results directory was tuned from a spec whose bytes have changed since."""
+
+
+class OutputError(TunerError):
+    """An output path cannot be used or written (a file where a directory goes, no room, no permission)."""

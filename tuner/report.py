@@ -8,7 +8,7 @@ import math
 from rich.console import Console
 from rich.table import Table
 
-from tuner.figures import Evaluation, PointFigures
+from tuner.verdicts import Evaluation, PointFigures
 
 __all__ = ["evaluation_table", "print_evaluation", "evaluation_json", "format_figure", "wide_console", "json_safe"]
 

@@ -27,16 +27,20 @@ from tuner.spec import GAIN_KEYS, Curve, Discretization, Spec, Structure, Topolo
 from tuner.track import beta_of_time, kmh_to_m_s, run_duration_s
 
 __all__ = [
+    "CONTROL_METHODS",
+    "DIVERGENCE_M",
     "Simulation",
-    "continuous_bandwidths",
-    "frequency_figures",
+    "require_gains",
+    "sampled_block",
     "simulate_run",
     "simulate_step",
     "step_overshoot_pct",
 ]
 
-_HALF_POWER = 1 / math.sqrt(2)
-_CONTROL_METHODS = {Discretization.BACKWARD_EULER: "backward_diff", Discretization.TUSTIN: "tustin"}
+DIVERGENCE_M = 1e6
+"""Default divergence limit (m): a reading or stroke of 1000 km is growth, not a response."""
+CONTROL_METHODS = {Discretization.BACKWARD_EULER: "backward_diff", Discretization.TUSTIN: "tustin"}
+"""python-control's name of each discretisation method."""
 
 
 @dataclass(frozen=True)
@@ -54,7 +58,10 @@ class Simulation:
     stroke_rate_m_s : numpy.ndarray
         Actuator stroke velocity ``L dtheta/dt`` (m/s) just after each grid time.
     lateral_peak_mm, stroke_peak_mm, stroke_rate_peak_mm_s : float
-        Largest absolute value of each array, in mm and mm/s.
+        Largest absolute value of each array, in mm and mm/s; infinite if diverged.
+    diverged : bool
+        The run was stopped because a reading, a stroke or a state grew beyond the
+        divergence limit or stopped being finite; the arrays end where it stopped.
     """
 
     times_s: np.ndarray
@@ -64,36 +71,53 @@ class Simulation:
     lateral_peak_mm: float
     stroke_peak_mm: float
     stroke_rate_peak_mm_s: float
+    diverged: bool = False
 
 
-class _Section:
-    """A first-order block ``(b1 s + b0) / (a1 s + a0)`` as a difference equation.
+class _DiscreteBlock:
+    """A discrete single-input single-output block in state-space form, run from rest.
 
-    The substitution for ``s`` (backward Euler or Tustin) turns it into
-    ``y_k = n0 x_k + n1 x_k-1 - m1 y_k-1``, which :meth:`update` runs from rest.
+    ``x[k+1] = A x[k] + B u[k]``, ``y[k] = C x[k] + D u[k]``, with the matrices of a
+    python-control state-space system (kept as Python floats: the blocks are tiny
+    and run once a period).
     """
 
-    def __init__(self, b1: float, b0: float, a1: float, a0: float, sample_time_s: float, method: Discretization):
-        if method is Discretization.BACKWARD_EULER:
-            # s = (1 - q) / Ts with q = z^-1, multiplied through by Ts
-            now_in, before_in = b1 + b0 * sample_time_s, -b1
-            now_out, before_out = a1 + a0 * sample_time_s, -a1
-        else:
-            # s = c (1 - q) / (1 + q), c = 2 / Ts, multiplied through by (1 + q)
-            c = 2.0 / sample_time_s
-            now_in, before_in = c * b1 + b0, b0 - c * b1
-            now_out, before_out = c * a1 + a0, a0 - c * a1
-        self.input_now, self.input_before = now_in / now_out, before_in / now_out
-        self.output_before = before_out / now_out
-        self.last_input = self.last_output = 0.0
+    def __init__(self, system: control.StateSpace):
+        if system.ninputs != 1 or system.noutputs != 1:
+            raise ValueError(f"expected a single-input single-output block, got {system.ninputs}x{system.noutputs}")
+        self.a = np.asarray(system.A, float).tolist()
+        self.b = np.asarray(system.B, float)[:, 0].tolist()
+        self.c = np.asarray(system.C, float)[0].tolist()
+        self.d = float(np.asarray(system.D, float)[0, 0])
+        self.state = [0.0] * len(self.b)
 
     def update(self, signal: float) -> float:
-        output = self.input_now * signal + self.input_before * self.last_input - self.output_before * self.last_output
-        self.last_input, self.last_output = signal, output
+        state = self.state
+        output = sum(gain * value for gain, value in zip(self.c, state, strict=True)) + self.d * signal
+        self.state = [
+            sum(entry * value for entry, value in zip(row, state, strict=True)) + gain * signal
+            for row, gain in zip(self.a, self.b, strict=True)
+        ]
         return output
 
+    @property
+    def finite(self) -> bool:
+        return all(math.isfinite(value) for value in self.state)
 
-def _check_gains(spec: Spec, gains: dict[str, float]) -> None:
+
+def sampled_block(
+    numerator: list[float], denominator: list[float], sample_time_s: float, method: Discretization
+) -> _DiscreteBlock:
+    """The continuous ``numerator(s) / denominator(s)`` (coefficients, highest power
+    first, s in 1/s) sampled by python-control's :func:`control.sample_system` with the
+    spec's method (``backward_diff`` or ``tustin``), as a state-space block."""
+    continuous = control.tf(numerator, denominator)
+    discrete = control.sample_system(continuous, sample_time_s, method=CONTROL_METHODS[method])
+    return _DiscreteBlock(control.ss(discrete))
+
+
+def require_gains(spec: Spec, gains: dict[str, float]) -> None:
+    """Raise ``GainsError`` unless ``gains`` has exactly the keys of the spec's structure."""
     expected = GAIN_KEYS[spec.controller.structure]
     if set(gains) != set(expected):
         raise GainsError(
@@ -102,28 +126,34 @@ def _check_gains(spec: Spec, gains: dict[str, float]) -> None:
 
 
 class _Controller:
-    """The spec's controller, from rest: ``update(e_k, beta_k, theta_k) -> u_k`` (m)."""
+    """The spec's controller, from rest: ``update(e_k, beta_k, theta_k) -> u_k`` (m).
+
+    Each block is the continuous one of DESIGN.md section 1 (``kp + ki/s``; the
+    feed-forward filter of eq. 17, or ``-1/(tau_f s + 1)`` on the angle reference in
+    the cascade) sampled by python-control, connected as the topology says.
+    """
 
     def __init__(self, spec: Spec, gains: dict[str, float]):
-        _check_gains(spec, gains)
+        require_gains(spec, gains)
         control_spec = spec.controller
         ts, method = control_spec.sample_time_s, control_spec.discretization
         self.structure, self.topology = control_spec.structure, control_spec.topology
         if self.structure is Structure.F_PI:
-            self.outer = _Section(gains["kp"], gains["ki"], 1.0, 0.0, ts, method)
+            self.outer = sampled_block([gains["kp"], gains["ki"]], [1.0, 0.0], ts, method)
+            self.blocks = [self.outer]
         else:
-            self.outer = _Section(gains["kp1"], gains["ki1"], 1.0, 0.0, ts, method)
-            self.inner = _Section(gains["kp2"], gains["ki2"], 1.0, 0.0, ts, method)
+            self.outer = sampled_block([gains["kp1"], gains["ki1"]], [1.0, 0.0], ts, method)
+            self.inner = sampled_block([gains["kp2"], gains["ki2"]], [1.0, 0.0], ts, method)
+            self.blocks = [self.outer, self.inner]
         self.feedforward = None
         if self.structure is not Structure.PII:
             filter_s = gains["tau_f_s"]
             if self.topology is Topology.CASCADE:
-                # F(s) = -1 / (tau_f s + 1) on the angle reference
-                self.feedforward = _Section(0.0, -1.0, filter_s, 1.0, ts, method)
-            else:
-                # eq. 17: Gf(s) = -L (tau s + 1) / (tau_f s + 1), with the spec's actuator model
+                self.feedforward = sampled_block([-1.0], [filter_s, 1.0], ts, method)
+            else:  # eq. 17 with the spec's actuator model
                 lever, tau = spec.vehicle.lever_m, spec.actuator.time_constant_s
-                self.feedforward = _Section(-lever * tau, -lever, filter_s, 1.0, ts, method)
+                self.feedforward = sampled_block([-lever * tau, -lever], [filter_s, 1.0], ts, method)
+            self.blocks.append(self.feedforward)
 
     def update(self, error_m: float, beta_rad: float, theta_rad: float) -> float:
         shaped = self.feedforward.update(beta_rad) if self.feedforward is not None else 0.0
@@ -133,6 +163,10 @@ class _Controller:
             angle_reference = self.outer.update(error_m) + shaped
             return self.inner.update(angle_reference - theta_rad)
         return self.inner.update(self.outer.update(error_m)) + shaped
+
+    @property
+    def finite(self) -> bool:
+        return all(block.finite for block in self.blocks)
 
 
 def _run(
@@ -145,12 +179,14 @@ def _run(
     plant_tau_s: float | None,
     nonlinear_sensor: bool = False,
     saturate: bool = False,
+    divergence_m: float = DIVERGENCE_M,
 ) -> Simulation:
     """The sampled-data loop from rest over as many periods as ``noise_m`` has values.
 
     ``half_step_beta_rad`` holds ``beta`` (rad) at every half Runge-Kutta step from
     ``t = 0``, ``2 * periods * substeps + 1`` values; ``noise_m`` is added to the
-    sampled readings (m).
+    sampled readings (m). The run stops as diverged when, at a sample instant, the
+    reading or the command exceeds ``divergence_m`` (m) or a state is not finite.
     """
     periods = noise_m.size
     substeps = (half_step_beta_rad.size - 1) // (2 * periods)
@@ -188,7 +224,10 @@ def _run(
     for period in range(periods):
         first = 2 * period * substeps
         measured = reading(theta, integral, beta[first]) + noise_m[period]
-        pending.append(controller.update(reference_m - measured, beta[first], theta))
+        command = controller.update(reference_m - measured, beta[first], theta)
+        if not (abs(measured) <= divergence_m and abs(command) <= divergence_m and controller.finite):
+            return _diverged(lateral, strokes, rates, period * substeps, step)
+        pending.append(command)
         applied = pending.popleft()
         if stroke_limit_m is not None:
             applied = min(max(applied, -stroke_limit_m), stroke_limit_m)
@@ -222,6 +261,19 @@ def _run(
     )
 
 
+def _diverged(lateral: np.ndarray, strokes: np.ndarray, rates: np.ndarray, nodes: int, step: float) -> Simulation:
+    return Simulation(
+        times_s=np.arange(nodes) * step,
+        y_m=lateral[:nodes],
+        stroke_m=strokes[:nodes],
+        stroke_rate_m_s=rates[:nodes],
+        lateral_peak_mm=math.inf,
+        stroke_peak_mm=math.inf,
+        stroke_rate_peak_mm_s=math.inf,
+        diverged=True,
+    )
+
+
 def simulate_run(
     spec: Spec,
     gains: dict[str, float],
@@ -235,6 +287,7 @@ def simulate_run(
     saturate: bool = False,
     sensor_noise_mm: float = 0.0,
     seed: int | None = None,
+    divergence_m: float = DIVERGENCE_M,
 ) -> Simulation:
     """The loop driven through one curve by the track's ``beta``, ``r = 0``.
 
@@ -263,6 +316,8 @@ def simulate_run(
         Standard deviation (mm) of white Gaussian noise on each sampled reading.
     seed : int, optional
         Seed of :func:`numpy.random.default_rng` for the noise.
+    divergence_m : float
+        The run stops, marked diverged, when the reading or the command exceeds it (m).
 
     Returns
     -------
@@ -277,7 +332,8 @@ def simulate_run(
     noise = np.zeros(periods)
     if sensor_noise_mm > 0:
         noise = np.random.default_rng(seed).normal(0.0, sensor_noise_mm / 1e3, periods)
-    return _run(spec, gains, kmh_to_m_s(actual_kmh), beta, 0.0, noise, plant_tau_s, nonlinear_sensor, saturate)
+    speed = kmh_to_m_s(actual_kmh)
+    return _run(spec, gains, speed, beta, 0.0, noise, plant_tau_s, nonlinear_sensor, saturate, divergence_m)
 
 
 def simulate_step(
@@ -302,143 +358,9 @@ def simulate_step(
 
 
 def step_overshoot_pct(spec: Spec, gains: dict[str, float], speed_kmh: float, **options: object) -> float:
-    """Overshoot (%) of the unit step response over the fine grid: ``100 max(0, max y - 1)``."""
+    """Overshoot (%) of the unit step response over the fine grid: ``100 max(0, max y - 1)``;
+    infinite when the response diverges."""
     response = simulate_step(spec, gains, speed_kmh, reference_m=1.0, **options)
-    return 100 * max(0.0, float(np.max(response.y_m)) - 1.0)
-
-
-# -- frequency domain --------------------------------------------------------------
-
-
-def _pi_block(gains: dict[str, float], suffix: str) -> control.TransferFunction:
-    """``kp + ki / s`` from the gains ``kp<suffix>`` and ``ki<suffix>``."""
-    return control.tf([gains["kp" + suffix], gains["ki" + suffix]], [1.0, 0.0])
-
-
-def _loop_responses(spec: Spec, gains: dict[str, float], speed_kmh: float, plant_tau_s: float | None):
-    """A function ``omega (rad/s) -> (S, noise, Ti or None, To)``, complex, on ``z = e^(j omega Ts)``."""
-    _check_gains(spec, gains)
-    ts = spec.controller.sample_time_s
-    method = _CONTROL_METHODS[spec.controller.discretization]
-    tau = spec.actuator.time_constant_s if plant_tau_s is None else plant_tau_s
-    lever, offset, speed = spec.vehicle.lever_m, spec.vehicle.sensor_offset_m, kmh_to_m_s(speed_kmh)
-    angle_plant = control.sample_system(control.tf([1.0], [lever * tau, lever]), ts, method="zoh")
-    lateral_plant = control.sample_system(control.tf([offset, speed], [lever * tau, lever, 0.0]), ts, method="zoh")
-    delay = control.tf([1.0], [1.0] + [0.0] * spec.controller.delay_samples, ts)
-    structure, cascade = spec.controller.structure, spec.controller.topology is Topology.CASCADE
-    single = structure is Structure.F_PI
-    outer = control.sample_system(_pi_block(gains, "" if single else "1"), ts, method=method)
-    inner = None if single else control.sample_system(_pi_block(gains, "2"), ts, method=method)
-
-    def responses(omega_rad_s: np.ndarray):
-        z = np.exp(1j * np.atleast_1d(np.asarray(omega_rad_s, float)) * ts)
-        held, angle, lateral, first = delay(z), angle_plant(z), lateral_plant(z), outer(z)
-        if inner is None:
-            loop = held * first * lateral
-            return 1 / (1 + loop), held * first / (1 + loop), None, loop / (1 + loop)
-        second = inner(z)
-        inner_open = held * second * angle
-        loop = held * second * (first * lateral + angle) if cascade else held * first * second * lateral
-        outer_open = first * held * second * lateral / (1 + inner_open)
-        return (
-            1 / (1 + loop),
-            held * first * second / (1 + loop),
-            inner_open / (1 + inner_open),
-            outer_open / (1 + outer_open),
-        )
-
-    return responses
-
-
-def _refined_peak(magnitude, low: float, high: float, points: int = 4000) -> float:
-    """Largest value of ``magnitude(omega)`` on ``[low, high]`` (rad/s), zooming on the peak."""
-    omegas = np.geomspace(low, high, points)
-    for _ in range(8):
-        values = magnitude(omegas)
-        index = int(np.argmax(values))
-        left, right = omegas[max(index - 1, 0)], omegas[min(index + 1, omegas.size - 1)]
-        best = float(values[index])
-        if right - left <= 1e-12 * right:
-            break
-        omegas = np.linspace(left, right, 41)
-    return max(best, float(np.max(magnitude(omegas))))
-
-
-def _first_drop(magnitude, low: float, high: float, level: float = _HALF_POWER, points: int = 4000) -> float:
-    """First ``omega`` (rad/s) in ``[low, high]`` where ``magnitude`` falls below ``level``; inf if none."""
-    omegas = np.geomspace(low, high, points)
-    values = magnitude(omegas)
-    below = np.nonzero(values < level)[0]
-    if below.size == 0:
+    if response.diverged:
         return math.inf
-    if below[0] == 0:
-        return float(omegas[0])
-    left, right = omegas[below[0] - 1], omegas[below[0]]
-    while right - left > 1e-13 * right:
-        omegas = np.linspace(left, right, 41)
-        index = int(np.nonzero(magnitude(omegas) < level)[0][0])
-        left, right = omegas[index - 1], omegas[index]
-    return float((left + right) / 2)
-
-
-def frequency_figures(
-    spec: Spec, gains: dict[str, float], speed_kmh: float, *, plant_tau_s: float | None = None
-) -> dict[str, float | None]:
-    """Ms, noise gain and bandwidths of the discrete loop, computed with python-control.
-
-    The plant is sampled by zero-order hold from ``G2 = 1/(L (tau s + 1))`` (stroke to
-    angle) and ``G1 G2 = (D s + V) / (s L (tau s + 1))`` (stroke to reading); the PI
-    blocks by backward differences or Tustin, as the spec says; the delay is
-    ``z^-d``. The loop is broken at the plant input.
-
-    Parameters are those of :func:`simulate_run`, ``speed_kmh`` the actual speed.
-
-    Returns
-    -------
-    dict
-        ``max_sensitivity`` and ``noise_gain`` (peaks over ``0 < omega <= pi/Ts``;
-        the noise gain in m of stroke per m of reading), ``inner_bandwidth_rad_s``
-        (None for F-PI) and ``outer_bandwidth_rad_s``: rad/s where the
-        complementary sensitivity first falls below ``1/sqrt(2)``.
-    """
-    responses = _loop_responses(spec, gains, speed_kmh, plant_tau_s)
-    low, nyquist = 1e-4, math.pi / spec.controller.sample_time_s
-
-    def part(index: int):
-        return lambda omegas: np.abs(responses(omegas)[index])
-
-    has_inner = spec.controller.structure is not Structure.F_PI
-    return {
-        "max_sensitivity": _refined_peak(part(0), low, nyquist),
-        "noise_gain": _refined_peak(part(1), low, nyquist),
-        "inner_bandwidth_rad_s": _first_drop(part(2), low, nyquist) if has_inner else None,
-        "outer_bandwidth_rad_s": _first_drop(part(3), low, nyquist),
-    }
-
-
-def continuous_bandwidths(spec: Spec, gains: dict[str, float], speed_kmh: float) -> dict[str, float | None]:
-    """Inner and outer bandwidths (rad/s) of the continuous loop the paper analyses.
-
-    No sampling and no delay: ``Ti = C2 G2 / (1 + C2 G2)`` and ``To = C1 Ti G1 /
-    (1 + C1 Ti G1)`` (DESIGN.md section 1); for F-PI, ``To`` closes ``C G1 G2`` and
-    the inner bandwidth is None. Each is where the magnitude first falls below
-    ``1/sqrt(2)``.
-    """
-    _check_gains(spec, gains)
-    tau, lever = spec.actuator.time_constant_s, spec.vehicle.lever_m
-    actuator = control.tf([1.0], [lever * tau, lever])
-    kinematics = control.tf([spec.vehicle.sensor_offset_m, kmh_to_m_s(speed_kmh)], [1.0, 0.0])
-    if spec.controller.structure is Structure.F_PI:
-        inner_closed = None
-        outer_closed = control.feedback(_pi_block(gains, "") * kinematics * actuator, 1)
-    else:
-        inner_closed = control.feedback(_pi_block(gains, "2") * actuator, 1)
-        outer_closed = control.feedback(_pi_block(gains, "1") * inner_closed * kinematics, 1)
-
-    def magnitude(system):
-        return lambda omegas: np.abs(system(1j * omegas))
-
-    return {
-        "inner_bandwidth_rad_s": None if inner_closed is None else _first_drop(magnitude(inner_closed), 1e-4, 1e5),
-        "outer_bandwidth_rad_s": _first_drop(magnitude(outer_closed), 1e-4, 1e5),
-    }
+    return 100 * max(0.0, float(np.max(response.y_m)) - 1.0)

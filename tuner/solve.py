@@ -29,6 +29,7 @@ from tuner.figures import Evaluation, design_plant, evaluate, gain_vector, spec_
 from tuner.initial import convex_initial_design
 from tuner.loop import loop_model
 from tuner.problem import TuningProblem
+from tuner.processes import end_with_parent
 from tuner.rows import GridRows
 from tuner.spec import Curve, Objective, Spec
 
@@ -435,5 +436,6 @@ def _pool(spec: Spec, workers: int):
         yield run_here
         return
     # fork: the children inherit the loaded libraries; each builds its own NLPs
-    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
+    context = multiprocessing.get_context("fork")
+    with ProcessPoolExecutor(workers, mp_context=context, initializer=end_with_parent) as pool:
         yield lambda start: pool.submit(_start_in_process, spec, start)

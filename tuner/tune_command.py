@@ -9,13 +9,19 @@ from rich.console import Console
 from rich.table import Table
 
 from tuner import __version__
+from tuner.processes import recorded_warnings
 from tuner.report import evaluation_json, format_figure, print_evaluation, wide_console
 from tuner.schedule import Schedule, build_schedule
 from tuner.sensitivity import sensitivity_table
 from tuner.solve import Status, TuneResult, tune
 from tuner.spec import Spec, load_spec, spec_sha256
-from tuner.writers import stage_directory
-from tuner.writers.gains import diagnosis_markdown, gains_yaml, schedule_verification_csv
+from tuner.writers.atomic import check_output_directory, results_directory, stage_directory
+from tuner.writers.gains import (
+    diagnosis_markdown,
+    gains_yaml,
+    schedule_diagnosis_markdown,
+    schedule_verification_csv,
+)
 from tuner.writers.sensitivity import sensitivity_csv, sensitivity_markdown
 
 __all__ = ["run_tune"]
@@ -60,13 +66,20 @@ def print_schedule(console: Console, schedule: Schedule) -> None:
 
 
 def run_tune(spec_path: Path, output: Path | None) -> int:
-    """Tune, write ``output`` (default ``results/<name>/``) atomically; 0 met, 1 not."""
+    """Tune, write ``output`` (default ``results/<name>/``) atomically; 0 met, 1 not.
+
+    The output path is validated before tuning (exit 2 through the CLI). DIR then holds
+    exactly what this run wrote: gains.yaml, figures.json, and the sensitivities and
+    schedule verification of a run that met its specs, or diagnosis.md of one that did
+    not. Library warnings raised while tuning are recorded under ``warnings:`` in
+    gains.yaml, not printed.
+    """
     spec = load_spec(spec_path)
     digest = spec_sha256(spec_path)
-    directory = output if output is not None else Path("results") / spec.name
+    directory = results_directory(spec.name) if output is None else check_output_directory(output, "-o")
     console = wide_console()
     schedule, table = None, None
-    with console.status("tuning", spinner="dots") as status:
+    with recorded_warnings() as caught, console.status("tuning", spinner="dots") as status:
         result = tune(spec, progress=lambda message: status.update(f"tuning: {message}"))
         if result.status is Status.OPTIMAL and spec.operating.schedule_step_kmh is not None:
             schedule = build_schedule(spec, result.gains, progress=lambda message: status.update(message))
@@ -78,20 +91,24 @@ def run_tune(spec_path: Path, output: Path | None) -> int:
     _summary(console, spec, result)
     if schedule is not None:
         print_schedule(console, schedule)
+    files = {"gains.yaml": gains_yaml(spec, digest, result, __version__, schedule, [w.as_dict() for w in caught])}
+    if schedule is not None:
+        files["schedule_verification.csv"] = schedule_verification_csv(schedule)
+    if table is not None:
+        files["sensitivity.csv"] = sensitivity_csv(table)
+        files["sensitivity.md"] = sensitivity_markdown(table, spec)
+    extra = {"gains": result.gains, "status": result.status.value, "objective": result.objective}
+    files["figures.json"] = evaluation_json(result.evaluation, extra) + "\n"
+    if result.status is Status.INFEASIBLE:
+        files["diagnosis.md"] = diagnosis_markdown(spec, result)
+    elif schedule is not None and not schedule.passed:
+        files["diagnosis.md"] = schedule_diagnosis_markdown(spec, schedule)
     with stage_directory(directory) as staging:
-        (staging / "gains.yaml").write_text(gains_yaml(spec, digest, result, __version__, schedule), encoding="utf-8")
-        if schedule is not None:
-            (staging / "schedule_verification.csv").write_text(schedule_verification_csv(schedule), encoding="utf-8")
-        if table is not None:
-            (staging / "sensitivity.csv").write_text(sensitivity_csv(table), encoding="utf-8")
-            (staging / "sensitivity.md").write_text(sensitivity_markdown(table, spec), encoding="utf-8")
-        extra = {"gains": result.gains, "status": result.status.value, "objective": result.objective}
-        (staging / "figures.json").write_text(evaluation_json(result.evaluation, extra) + "\n", encoding="utf-8")
-        diagnosis = staging / "diagnosis.md"
-        if result.status is Status.INFEASIBLE:
-            diagnosis.write_text(diagnosis_markdown(spec, result), encoding="utf-8")
-        elif diagnosis.exists():
-            diagnosis.unlink()
+        for name, text in files.items():
+            (staging / name).write_text(text, encoding="utf-8")
+    if caught:
+        count = sum(warning.count for warning in caught)
+        console.print(f"{count} library warnings while tuning, recorded in gains.yaml (warnings:)")
     console.print(f"wrote {directory}/")
     met = result.status is Status.OPTIMAL and math.isfinite(result.objective)
     return 0 if met and (schedule is None or schedule.passed) else 1

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 
 import yaml
 
@@ -11,15 +12,26 @@ from tuner.schedule import Schedule
 from tuner.solve import TuneResult
 from tuner.spec import Spec
 
-__all__ = ["gains_yaml", "diagnosis_markdown", "schedule_verification_csv"]
+__all__ = ["gains_yaml", "diagnosis_markdown", "schedule_diagnosis_markdown", "schedule_verification_csv"]
 
 
 def _number(value: float) -> float | str:
     return float(f"{value:.10g}") if math.isfinite(value) else ("inf" if value > 0 else "-inf")
 
 
-def gains_yaml(spec: Spec, digest: str, result: TuneResult, version: str, schedule: Schedule | None = None) -> str:
-    """``gains.yaml`` of DESIGN.md section 5, with the solver's record and the schedule."""
+def gains_yaml(
+    spec: Spec,
+    digest: str,
+    result: TuneResult,
+    version: str,
+    schedule: Schedule | None = None,
+    warnings: Sequence[Mapping[str, object]] = (),
+) -> str:
+    """``gains.yaml`` of DESIGN.md section 5, with the solver's record and the schedule.
+
+    ``warnings`` are the library warnings the run raised (``category``, ``message``,
+    ``source``, ``count`` each), recorded under ``warnings:`` when there are any.
+    """
     document = {
         "gains": {key: _number(value) for key, value in result.gains.items()},
         "spec_sha256": digest,
@@ -65,6 +77,8 @@ def gains_yaml(spec: Spec, digest: str, result: TuneResult, version: str, schedu
             }
             for radius, found in result.highest_speeds_kmh.items()
         ]
+    if warnings:
+        document["warnings"] = [dict(warning) for warning in warnings]
     return yaml.safe_dump(document, sort_keys=False)
 
 
@@ -85,6 +99,25 @@ def diagnosis_markdown(spec: Spec, result: TuneResult) -> str:
     lines += ["", "Highest speed at which every spec can be met, per curve:", ""]
     for radius, found in result.highest_speeds_kmh.items():
         lines.append(f"- R = {radius:g} m: " + ("none found" if found is None else f"{found[0]:g} km/h"))
+    return "\n".join(lines) + "\n"
+
+
+def schedule_diagnosis_markdown(spec: Spec, schedule: Schedule) -> str:
+    """Where the schedule's dense verification fails: speed, specs, smallest margin."""
+    lines = [
+        f"# {spec.name}: gain schedule does not meet its specs",
+        "",
+        f"The grid's gains meet every spec; the schedule, verified at {len(schedule.verdicts)} speeds, does not.",
+        "",
+        "| speed km/h | breakpoint | failing specs | smallest margin |",
+        "|---:|---|---|---:|",
+    ]
+    for verdict in schedule.verdicts:
+        if not verdict.passed:
+            lines.append(
+                f"| {verdict.speed_kmh:g} | {'yes' if verdict.breakpoint else 'no'} | {', '.join(verdict.failing)} "
+                f"| {100 * verdict.worst_margin:.2f} % ({verdict.worst_spec}) |"
+            )
     return "\n".join(lines) + "\n"
 
 

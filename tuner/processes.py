@@ -1,0 +1,122 @@
+"""Worker processes that end with their parent, and library warnings that reach a record.
+
+:func:`end_with_parent` is the ``initializer`` of every process pool: a worker whose
+parent dies (SIGKILL included, which no handler in the parent can catch) is sent
+SIGKILL by the kernel (Linux ``PR_SET_PDEATHSIG``), or, elsewhere, ends itself when
+a watchdog thread sees that its parent has changed.
+
+:func:`recorded_warnings` collects the warnings that numerical libraries emit (cvxpy's
+"Solution may be inaccurate", NumPy's RuntimeWarnings) instead of letting them reach
+the terminal raw, including those raised in pool workers forked inside the block:
+each warning is written as one line to an unlinked file the children inherit.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import fcntl
+import json
+import os
+import signal
+import sys
+import tempfile
+import threading
+import time
+import warnings
+from collections import Counter
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+
+__all__ = ["end_with_parent", "RecordedWarning", "recorded_warnings"]
+
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
+_WATCH_PERIOD_S = 0.2
+_IMPORTED_BY = os.getpid()  # with fork, the pool's parent: it imported this module first
+
+
+def _watch(parent_pid: int) -> None:
+    while os.getppid() == parent_pid:
+        time.sleep(_WATCH_PERIOD_S)
+    os._exit(1)
+
+
+def end_with_parent(parent_pid: int | None = None) -> None:
+    """Make this (worker) process end when its parent process does.
+
+    Parameters
+    ----------
+    parent_pid : int, optional
+        The parent's process id; by default the process that imported this module
+        (the one that forked this worker), or under spawn the current parent.
+    """
+    expected = parent_pid if parent_pid is not None else _IMPORTED_BY
+    if expected == os.getpid():  # spawned: the module was imported afresh here
+        expected = os.getppid()
+    armed = False
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            armed = libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0
+        except (AttributeError, OSError):
+            armed = False
+    if os.getppid() != expected:  # the parent died before the signal was armed
+        os._exit(1)
+    if not armed:
+        threading.Thread(target=_watch, args=(expected,), name="end-with-parent", daemon=True).start()
+
+
+@dataclass(frozen=True)
+class RecordedWarning:
+    """One distinct warning: its category, message, where it was raised, how often."""
+
+    category: str
+    message: str
+    source: str
+    count: int = 1
+
+    def as_dict(self) -> dict[str, object]:
+        return {"category": self.category, "message": self.message, "source": self.source, "count": self.count}
+
+    def __str__(self) -> str:
+        times = f" ({self.count} times)" if self.count > 1 else ""
+        return f"{self.category}: {self.message} [{self.source}]{times}"
+
+
+def _source(filename: str, lineno: int) -> str:
+    parts = filename.replace(os.sep, "/").split("/")
+    if "site-packages" in parts:
+        parts = parts[parts.index("site-packages") + 1 :]
+    elif "tuner" in parts:
+        parts = parts[parts.index("tuner") :]
+    return f"{'/'.join(parts[-3:])}:{lineno}"
+
+
+@contextmanager
+def recorded_warnings() -> Iterator[list[RecordedWarning]]:
+    """Record every warning raised inside the block, here or in processes forked in it.
+
+    Yields a list that, when the block ends, holds one :class:`RecordedWarning` per
+    distinct (category, message, source), in the order first seen. Nothing is printed.
+    """
+    log = tempfile.TemporaryFile()  # noqa: SIM115 - closed in the finally below; unlinked: nothing is left behind, even on SIGKILL
+    descriptor = log.fileno()
+    fcntl.fcntl(descriptor, fcntl.F_SETFL, fcntl.fcntl(descriptor, fcntl.F_GETFL) | os.O_APPEND)
+
+    def append(message, category, filename, lineno, file=None, line=None) -> None:
+        entry = {"category": category.__name__, "message": str(message), "source": _source(filename, lineno)}
+        os.write(descriptor, (json.dumps(entry) + "\n").encode("utf-8"))  # one append: whole lines
+
+    found: list[RecordedWarning] = []
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("always")
+            warnings.showwarning = append
+            yield found
+    finally:
+        size = os.fstat(descriptor).st_size
+        text = os.pread(descriptor, size, 0).decode("utf-8", errors="replace")
+        log.close()
+        entries = [json.loads(line) for line in text.splitlines() if line.strip()]
+        counts = Counter((entry["category"], entry["message"], entry["source"]) for entry in entries)
+        found.extend(RecordedWarning(*key, count) for key, count in counts.items())
