@@ -1,8 +1,8 @@
 """``tuner export DIR --format json,csv,c,st``: the gain schedule for the controller.
 
 Reads ``DIR/gains.yaml`` (its ``structure:`` picks the gain keys), builds every
-requested file's text first, so bad input writes nothing, then writes each one
-atomically: ``schedule.json``, ``schedule.csv``, ``schedule.h``, ``schedule.st``.
+requested file's text first, so bad input writes nothing, then swaps them into DIR
+together (all or none): ``schedule.json``, ``schedule.csv``, ``schedule.h``, ``schedule.st``.
 
 A gains file without a ``schedule:`` (or with an empty one) holds fixed gains; they are
 exported as a schedule with a single breakpoint at 0 km/h, which the interpolation
@@ -17,7 +17,7 @@ from pathlib import Path
 from tuner.errors import GainsError, TunerError
 from tuner.results import GainsRecord, read_gains_document, read_gains_file
 from tuner.spec import GAIN_KEYS, Structure
-from tuner.writers.atomic import write_atomic
+from tuner.writers.atomic import update_directory
 from tuner.writers.schedule import (
     GainSchedule,
     schedule_c_header,
@@ -135,8 +135,8 @@ def run_export(directory: Path, formats: str) -> int:
     path = directory / "gains.yaml"
     structure = _structure(path)
     schedule = gain_schedule(read_gains_file(path, structure), structure)
-    texts = {directory / FORMATS[name][0]: FORMATS[name][1](schedule) for name in names}
-    for target, text in texts.items():
-        write_atomic(target, text)
-        print(f"wrote {target}")
+    texts = {FORMATS[name][0]: FORMATS[name][1](schedule) for name in names}
+    update_directory(directory, texts)  # all files or none
+    for file_name in texts:
+        print(f"wrote {directory / file_name}")
     return 0

@@ -1,0 +1,58 @@
+"""A small, fast variant of specs/t2000.yaml for tests that tune many times.
+
+One speed (12 km/h, the middle of the paper's grid), one curve (R = 50 m, 20 deg, the
+middle of DESIGN.md section 6), a short run, one start, no schedule and no
+robustness section: every structure, topology and discretisation tunes in about a
+second. The vehicle, actuator and limits are the default spec's.
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import yaml
+
+__all__ = ["small_spec_data", "write_small_spec"]
+
+_SMALL = {
+    "name": "small",
+    "vehicle": {"wheelbase_m": 6.5, "sensor_offset_m": 0.36, "lever_m": 0.78},  # section 4 of the paper
+    "actuator": {"time_constant_s": 0.023, "stroke_limit_mm": 150, "stroke_rate_limit_mm_s": 250},  # t2000.yaml
+    "controller": {
+        "structure": "F-PII",
+        "topology": "series",
+        "sample_time_s": 0.01,
+        "delay_samples": 1,
+        "discretization": "backward_euler",
+    },
+    "track": {"curves": [{"radius_m": 50, "angle_deg": 20}], "lead_s": 0.3, "settle_s": 2.0},
+    "operating": {"speeds_kmh": [12]},
+    "specs": {
+        "lateral_peak_mm": 8.0,
+        "overshoot_pct": 20,
+        "max_sensitivity": 1.8,
+        "max_noise_gain": 20,
+        "bandwidth_ratio": [2.5, 10],
+        "step_duration_s": 3.0,
+    },
+    "solver": {"starts": 1, "workers": 1, "bound_restarts": False},
+}
+
+
+def small_spec_data(
+    structure: str = "F-PII", topology: str = "series", discretization: str = "backward_euler", **solver: object
+) -> dict:
+    """The small spec as a dict, with the controller and solver options given."""
+    data = copy.deepcopy(_SMALL)
+    data["controller"].update(structure=structure, topology=topology, discretization=discretization)
+    data["solver"].update(solver)
+    if structure == "F-PI":
+        del data["specs"]["bandwidth_ratio"]  # one loop: no inner/outer ratio
+    return data
+
+
+def write_small_spec(path: Path, data: dict | None = None, **options: object) -> Path:
+    """Write the small spec (or ``data``) as YAML to ``path``; returns ``path``."""
+    path.write_text(yaml.safe_dump(data if data is not None else small_spec_data(**options), sort_keys=False))
+    return path

@@ -1,0 +1,237 @@
+"""SIGKILL at many instants of ``tune`` and ``export`` never loses or mixes a results directory.
+
+Issue 11: a kill at any instant leaves either the previous DIR or the new one, never
+neither and never a mixture; stray staging directories are cleaned up by the next
+run to that target; workers end when their parent dies. Each kill here is checked
+for all three: the directory is byte-identical to the previous one or wholly the new
+one, no process of the killed command's session survives, and what it left beside
+the directory belongs to dead processes and is gone after the next complete run.
+
+The instants are spread evenly from 0.1 s to the length of an unkilled run (import,
+convex design, IPOPT in the pool workers, sensitivities, writing), plus four kills
+inside the write phase (a few milliseconds long): the command runs under a wrapper
+that stops itself at a step (staging directory made, second file written, just
+before and just after the swap) and is killed while stopped.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import yaml
+from small_spec import write_small_spec
+
+from tuner.writers.atomic import clean_stale, leftovers
+
+ROOT = Path(__file__).resolve().parents[1]
+_SPREAD = {"tune": 8, "export": 10}  # evenly spread instants per command
+# The write phase lasts milliseconds, too short to hit with a timer: the command is
+# run under a wrapper that stops it (SIGSTOP) at each of these steps, then killed.
+_WRITE_PHASE = ("staging made", "file 2 written", "before the swap", "after the swap")
+_PAUSING = """
+import os, pathlib, signal, sys
+import tuner.writers.atomic as atomic
+from tuner.cli import main
+pause = os.environ["TUNER_TEST_PAUSE"]
+written = 0
+
+def stop(step):
+    if step == pause:
+        os.kill(os.getpid(), signal.SIGSTOP)
+
+def writer(original):
+    def write(self, *arguments, **options):
+        global written
+        if ".staging." in self.parent.name:
+            stop("staging made") if written == 0 else None
+            result = original(self, *arguments, **options)
+            written += 1
+            stop(f"file {written} written")
+            return result
+        return original(self, *arguments, **options)
+    return write
+
+pathlib.Path.write_text = writer(pathlib.Path.write_text)
+pathlib.Path.write_bytes = writer(pathlib.Path.write_bytes)
+exchange = atomic._exchange
+
+def pausing_exchange(first, second):
+    stop("before the swap")
+    swapped = exchange(first, second)
+    stop("after the swap")
+    return swapped
+
+atomic._exchange = pausing_exchange
+sys.exit(main(sys.argv[1:]))
+"""
+_VOLATILE = ("time_s",)  # gains.yaml's solver record: wall-clock time of the solve
+
+
+def _start(*arguments: str, pause: str | None = None) -> subprocess.Popen:
+    command = ["-m", "tuner"] if pause is None else ["-c", _PAUSING]
+    return subprocess.Popen(
+        [sys.executable, *command, *arguments],
+        env=dict(os.environ, PYTHONPATH=str(ROOT), TUNER_TEST_PAUSE=pause or ""),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,  # its session id finds every descendant, re-parented or not
+    )
+
+
+def _session_members(session: int) -> list[int]:
+    """Live (not zombie) processes of a session."""
+    members = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            fields = Path(f"/proc/{entry}/stat").read_text().rpartition(")")[2].split()
+        except OSError:
+            continue
+        if fields[0] != "Z" and int(fields[3]) == session:
+            members.append(int(entry))
+    return members
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def _assert_session_ends(session: int) -> None:
+    deadline = time.monotonic() + 5.0  # PR_SET_PDEATHSIG is immediate; the watchdog polls every 0.2 s
+    while _session_members(session) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert _session_members(session) == [], f"processes of killed session {session} survive"
+
+
+def _snapshot(directory: Path) -> dict[str, bytes] | None:
+    if not directory.exists():
+        return None
+    return {str(path.relative_to(directory)): path.read_bytes() for path in directory.rglob("*") if path.is_file()}
+
+
+def _comparable(files: dict[str, bytes]) -> dict[str, object]:
+    """Files with gains.yaml parsed and its wall-clock times dropped."""
+    result: dict[str, object] = dict(files)
+    if "gains.yaml" in files:
+        document = yaml.safe_load(files["gains.yaml"])
+        for key in _VOLATILE:
+            document.get("solver", {}).pop(key, None)
+        result["gains.yaml"] = document
+    return result
+
+
+def _restore(directory: Path, files: dict[str, bytes]) -> None:
+    """Put ``files`` back as the directory's whole content (between kills)."""
+    if _snapshot(directory) == files:
+        return
+    for path in sorted(directory.rglob("*"), reverse=True):
+        path.rmdir() if path.is_dir() else path.unlink()
+    for name, data in files.items():
+        (directory / name).parent.mkdir(parents=True, exist_ok=True)
+        (directory / name).write_bytes(data)
+
+
+def _kill_when_stopped(process: subprocess.Popen) -> None:
+    while process.poll() is None:
+        try:
+            if Path(f"/proc/{process.pid}/stat").read_text().rpartition(")")[2].split()[0] == "T":
+                os.kill(process.pid, signal.SIGKILL)
+                return
+        except OSError:
+            pass
+        time.sleep(0.005)
+
+
+def _kill_at(process: subprocess.Popen, instant_s: float) -> int:
+    """Kill at ``instant_s`` after the start; returns how many processes the session had then."""
+    try:
+        process.wait(timeout=instant_s)
+    except subprocess.TimeoutExpired:
+        members = len(_session_members(process.pid))
+        os.kill(process.pid, signal.SIGKILL)
+        return members
+    return 0
+
+
+def _kill_everywhere(arguments: list[str], target: Path, previous: dict, new: dict, length_s: float) -> list[str]:
+    """Kill ``tuner ARGUMENTS`` at every instant; returns the outcome of each kill."""
+    count = _SPREAD[arguments[0]]
+    plans: list[float | str] = [0.1 + (length_s - 0.1) * k / (count - 1) for k in range(count)]
+    plans += _WRITE_PHASE
+    outcomes = []
+    for plan in plans:
+        _restore(target, previous)
+        if isinstance(plan, float):
+            process = _start(*arguments)
+            members = _kill_at(process, plan)
+            when = f"at {plan:.3g} s" + (f" ({members - 1} workers running)" if members > 1 else "")
+        else:
+            process = _start(*arguments, pause=plan)
+            _kill_when_stopped(process)
+            when = plan
+        process.wait()
+        _assert_session_ends(process.pid)
+        found = _snapshot(target)
+        assert found is not None, f"kill {when}: {target} is gone"
+        if found == previous:
+            outcome = "previous"
+        else:
+            assert _comparable(found) == _comparable(new), f"kill {when}: a mixture of runs in {target}"
+            outcome = "new"
+        for path in leftovers(target):  # only what killed runs left: each names a dead process
+            assert not _alive(int(path.name.split(".")[-2])), path
+        outcomes.append(f"{arguments[0]} killed {when}: {outcome} directory (exit {process.returncode})")
+    return outcomes
+
+
+def _run(*arguments: str) -> float:
+    clock = time.monotonic()
+    completed = subprocess.run(
+        [sys.executable, "-m", "tuner", *arguments],
+        env=dict(os.environ, PYTHONPATH=str(ROOT)),
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert completed.returncode == 0, completed.stderr
+    return time.monotonic() - clock
+
+
+def test_kills_of_tune_and_export_leave_the_previous_or_the_new_directory(tmp_path):
+    # two workers and two starts: the pool's children exist while IPOPT runs
+    spec = write_small_spec(tmp_path / "small.yaml", workers=2, starts=2)
+    target = tmp_path / "results" / "small"
+    tune_s = _run("tune", str(spec), "-o", str(target))
+    tuned = _snapshot(target)
+    export_s = _run("export", str(target))
+    exported = _snapshot(target)
+    assert set(exported) - set(tuned) == {"schedule.json", "schedule.csv", "schedule.h", "schedule.st"}
+
+    # tune over an exported directory: the new one holds no export, the old one does
+    tune_outcomes = _kill_everywhere(["tune", str(spec), "-o", str(target)], target, exported, tuned, tune_s)
+    # export over a tuned directory: the new one holds all four files, the old one none
+    export_outcomes = _kill_everywhere(["export", str(target)], target, tuned, exported, export_s)
+    print("\n".join([*tune_outcomes, *export_outcomes]))
+    assert any("workers running" in line for line in tune_outcomes)  # the pool's children were killed too
+    for outcomes, count in ((tune_outcomes, _SPREAD["tune"]), (export_outcomes, _SPREAD["export"])):
+        assert len(outcomes) == count + len(_WRITE_PHASE)
+        # the write phase really was interrupted: killed (-9), before the swap the old directory, after it the new
+        staged = outcomes[count:]
+        assert all(line.endswith("(exit -9)") for line in staged), staged
+        assert [("previous" in line) for line in staged] == [True, True, True, False], staged
+
+    # the next complete run to the target cleans every stray staging directory
+    _restore(target, exported)
+    _run("tune", str(spec), "-o", str(target))
+    assert leftovers(target) == []
+    assert _comparable(_snapshot(target)) == _comparable(tuned)
+    assert clean_stale(target) == []
