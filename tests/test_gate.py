@@ -1,0 +1,212 @@
+"""``tuner check`` is a gate that shares nothing with the tuner (issue 11).
+
+Its modules load neither CasADi nor the design model; its controller is python-control's
+sampling of the continuous blocks; only a detected divergence is called unstable;
+gains outside the spec's bounds fail it; every structure x topology x discretisation
+tunes and passes it; and a deliberately wrong discretisation in the design model is
+caught by it.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from small_spec import small_spec_data, write_small_spec
+
+import tuner.check
+from tuner.check import CheckModel, check_model
+from tuner.cli import main
+from tuner.results import GainsRecord
+from tuner.simulate import sampled_block, simulate_run
+from tuner.spec import Discretization, load_spec, spec_sha256
+
+ROOT = Path(__file__).resolve().parents[1]
+_DESIGN_MODULES = ("casadi", "cvxpy", "tuner.loop", "tuner.figures", "tuner.problem", "tuner.solve")
+# tuned by `tuner tune` on tests/small_spec.py's F-PII series backward-Euler spec; the check passes them
+_SMALL_TUNED = {"kp1": 2.922938798, "ki1": 9.885332843, "kp2": 0.693481796, "ki2": 14.85922887, "tau_f_s": 0.05}
+
+
+def _python(code: str, *arguments: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-c", code, *arguments],
+        env=dict(os.environ, PYTHONPATH=str(ROOT)),
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+
+
+def _gains_file(directory: Path, spec_path: Path, gains: dict[str, float], structure: str = "F-PII") -> Path:
+    directory.mkdir(parents=True, exist_ok=True)
+    document = {"gains": gains, "spec_sha256": spec_sha256(spec_path), "structure": structure}
+    (directory / "gains.yaml").write_text(yaml.safe_dump(document))
+    return directory
+
+
+# -- independence -----------------------------------------------------------------------
+
+
+def test_importing_the_gate_loads_neither_casadi_nor_the_design_model():
+    modules = "tuner.check, tuner.check_report, tuner.simulate, tuner.linear_check, tuner.verdicts, tuner.results"
+    completed = _python(f"import json, sys, {modules}; print(json.dumps(sorted(sys.modules)))")
+    assert completed.returncode == 0, completed.stderr
+    loaded = set(json.loads(completed.stdout))
+    assert "tuner.check" in loaded
+    assert loaded.isdisjoint(_DESIGN_MODULES), loaded & set(_DESIGN_MODULES)
+
+
+def test_a_whole_check_command_runs_without_casadi(tmp_path):
+    spec_path = write_small_spec(tmp_path / "small.yaml")
+    directory = _gains_file(tmp_path / "results", spec_path, _SMALL_TUNED)
+    completed = _python(
+        "import json, sys\nfrom tuner.cli import main\n"
+        f"code = main(['check', {str(spec_path)!r}, {str(directory)!r}])\n"
+        "print(json.dumps({'code': code, 'modules': sorted(sys.modules)}))"
+    )
+    assert completed.returncode == 0, completed.stderr
+    answer = json.loads(completed.stdout.splitlines()[-1])
+    assert answer["code"] == 0  # the gains pass, and were judged without the design model
+    assert set(answer["modules"]).isdisjoint(_DESIGN_MODULES)
+
+
+# -- the controller is python-control's sampling of the continuous blocks -----------------
+
+
+def _recursion(now_in: float, before_in: float, now_out: float, before_out: float, signal: np.ndarray) -> np.ndarray:
+    """``now_out y_k + before_out y_k-1 = now_in x_k + before_in x_k-1`` from rest."""
+    out, last_in, last_out = [], 0.0, 0.0
+    for value in signal:
+        last_out = (now_in * value + before_in * last_in - before_out * last_out) / now_out
+        last_in = value
+        out.append(last_out)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("method", list(Discretization))
+def test_sampled_blocks_are_the_closed_forms_of_each_substitution(method):
+    ts, kp, ki = 0.01, 0.5, 7.0  # paper eq. 20's inner PI, the default spec's Ts
+    lever, tau, tau_f = 0.78, 0.023, 3.0  # section 4's L, t2000.yaml's tau, the experiment's tau_f
+    signal = np.random.default_rng(3).normal(size=200)
+    # closed forms: s = (1 - q)/Ts (backward Euler) or s = c (1 - q)/(1 + q), c = 2/Ts (Tustin), q = z^-1,
+    # multiplied through by Ts or by (1 + q)
+    if method is Discretization.BACKWARD_EULER:
+        pi = (kp + ki * ts, -kp, 1.0, -1.0)
+        filter_form = (-lever * (tau + ts), lever * tau, tau_f + ts, -tau_f)
+    else:
+        c = 2 / ts
+        pi = (c * kp + ki, ki - c * kp, c, -c)
+        filter_form = (-lever * (c * tau + 1), -lever * (1 - c * tau), c * tau_f + 1, 1 - c * tau_f)
+    for block, form in (
+        (sampled_block([kp, ki], [1.0, 0.0], ts, method), pi),
+        (sampled_block([-lever * tau, -lever], [tau_f, 1.0], ts, method), filter_form),
+    ):
+        expected = _recursion(*form, signal)
+        found = np.array([block.update(value) for value in signal])
+        np.testing.assert_allclose(found, expected, rtol=1e-9, atol=1e-12)
+
+
+# -- unstable only when divergence is detected ---------------------------------------------
+
+
+def test_a_diverging_run_is_detected_not_raised(tmp_path):
+    spec = load_spec(write_small_spec(tmp_path / "small.yaml"))
+    unstable = {"kp1": 500.0, "ki1": 500.0, "kp2": 500.0, "ki2": 500.0, "tau_f_s": 1.0}  # far past any margin
+    curve = spec.track.curves[0]
+    # the nonlinear sensor takes sin() of the angle: without detection this ends in ValueError (sin of inf)
+    run = simulate_run(spec, unstable, 12.0, curve, substeps=4, nonlinear_sensor=True)
+    assert run.diverged and math.isinf(run.lateral_peak_mm)
+    [point] = check_model(spec, CheckModel("harsh", nonlinear_sensor=True), GainsRecord(unstable)).points
+    assert point.failing[0] == "stable"
+    calm = simulate_run(spec, _SMALL_TUNED, 12.0, curve, substeps=4)
+    assert not calm.diverged and calm.lateral_peak_mm < 8.0  # the tuned gains' peak, within the allowance
+
+
+def test_other_errors_propagate_instead_of_reading_as_unstable(tmp_path, monkeypatch):
+    spec = load_spec(write_small_spec(tmp_path / "small.yaml"))
+
+    def broken(*arguments, **options):
+        raise ValueError("a programming error in the simulation")
+
+    monkeypatch.setattr(tuner.check, "simulate_run", broken)
+    with pytest.raises(ValueError, match="programming error"):
+        check_model(spec, CheckModel("nominal"), GainsRecord(dict(_SMALL_TUNED)))
+
+
+# -- bounds ----------------------------------------------------------------------------------
+
+
+def test_gains_outside_the_bounds_fail_the_check_naming_the_gain(tmp_path, capsys):
+    data = small_spec_data()
+    data["bounds"] = {"kp1": [0.001, 2.0], "ki1": [0.001, 1000], "kp2": [0.001, 1000], "ki2": [0.001, 1000]}
+    data["bounds"]["tau_f_s"] = [0.05, 10]
+    spec_path = write_small_spec(tmp_path / "bounded.yaml", data)
+    directory = _gains_file(tmp_path / "results", spec_path, _SMALL_TUNED)
+    assert main(["check", str(spec_path), str(directory), "--json"]) == 1
+    captured = capsys.readouterr()
+    document = json.loads(captured.out)
+    assert all(model["pass"] for model in document["models"])  # the loop itself meets every spec
+    assert document["pass"] is False
+    [line] = [line for line in captured.err.splitlines() if "bounds" in line]
+    assert "gains.kp1 = 2.922938798 is outside the spec's bounds [0.001, 2]" in line
+
+
+# -- every structure x topology x discretisation --------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("structure", "topology", "discretization"),
+    list(itertools.product(["PII", "F-PI", "F-PII"], ["series", "cascade"], ["backward_euler", "tustin"])),
+)
+def test_every_controller_tunes_and_passes_the_check(tmp_path, capsys, structure, topology, discretization):
+    data = small_spec_data(structure, topology, discretization)
+    spec_path = write_small_spec(tmp_path / "spec.yaml", data)
+    directory = tmp_path / "results"
+    code = main(["tune", str(spec_path), "-o", str(directory)])
+    if structure == "F-PI" and topology == "cascade":
+        # DESIGN.md section 1: the cascade closes an inner loop; F-PI has none, so the spec is refused
+        assert code == 2
+        assert "topology" in capsys.readouterr().err
+        assert not directory.exists()
+        return
+    assert code == 0, capsys.readouterr().out[-2000:]
+    assert main(["check", str(spec_path), str(directory)]) == 0, capsys.readouterr().out[-3000:]
+
+
+# -- a wrong design model is caught -----------------------------------------------------------
+
+_FORWARD_EULER_DESIGN = """
+import sys
+import tuner.loop as loop
+
+def forward_euler(b1, b0, a1, a0, sample_time_s, method):
+    # the bug: s = (z - 1) / Ts for every block, whatever the spec says
+    n1, n0, m1, m0 = b1, b0 * sample_time_s - b1, a1, a0 * sample_time_s - a1
+    c1, c0, pole = n1 / m1, n0 / m1, m0 / m1
+    return loop._FirstOrder(pole, c0 - c1 * pole, c1)
+
+loop._discretise = forward_euler
+from tuner.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def test_a_wrong_discretisation_in_the_design_model_is_caught(tmp_path, capsys):
+    spec_path = write_small_spec(tmp_path / "small.yaml", discretization="tustin")
+    directory = tmp_path / "results"
+    tuned = _python(_FORWARD_EULER_DESIGN, "tune", str(spec_path), "-o", str(directory))
+    assert tuned.returncode == 0, tuned.stdout[-2000:]  # the wrong model believes every spec holds
+    assert main(["check", str(spec_path), str(directory), "--json"]) == 1
+    document = json.loads(capsys.readouterr().out)
+    points = [point for model in document["models"] for point in model["points"]]
+    failing = {name for point in points for name, ok in point["pass"].items() if not ok}
+    # tuned to the edge of Ms <= 1.8 on the wrong loop; the Tustin loop the spec describes misses it
+    assert "max_sensitivity" in failing
