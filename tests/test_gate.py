@@ -210,3 +210,36 @@ def test_a_wrong_discretisation_in_the_design_model_is_caught(tmp_path, capsys):
     failing = {name for point in points for name, ok in point["pass"].items() if not ok}
     # tuned to the edge of Ms <= 1.8 on the wrong loop; the Tustin loop the spec describes misses it
     assert "max_sensitivity" in failing
+
+
+_FORWARD_EULER_FEEDFORWARD = _FORWARD_EULER_DESIGN.replace(
+    "    # the bug: s = (z - 1) / Ts for every block, whatever the spec says\n",
+    "    if a0 != 1:  # the PI blocks are right\n        return original(b1, b0, a1, a0, sample_time_s, method)\n"
+    "    # the bug: s = (z - 1) / Ts in the feed-forward filter (tau_f s + 1 below)\n",
+).replace("import tuner.loop as loop\n", "import tuner.loop as loop\noriginal = loop._discretise\n")
+
+
+def test_a_wrong_feedforward_filter_is_caught_though_every_spec_holds(tmp_path, capsys):
+    spec_path = write_small_spec(tmp_path / "small.yaml")  # backward Euler
+    directory = _gains_file(tmp_path / "results", spec_path, _SMALL_TUNED)
+    # the design model's figures of these gains, as `tune` would write them to figures.json
+    analyzed = _python(
+        _FORWARD_EULER_FEEDFORWARD, "analyze", str(spec_path), "--gains", str(directory / "gains.yaml"), "--json"
+    )
+    assert analyzed.returncode == 0, analyzed.stderr
+    (directory / "figures.json").write_text(analyzed.stdout)
+    assert main(["check", str(spec_path), str(directory), "--json"]) == 1
+    captured = capsys.readouterr()
+    assert all(model["pass"] for model in json.loads(captured.out)["models"])  # every spec holds in both models
+    [finding] = json.loads(captured.out)["findings"]
+    assert "figures.json: lateral_peak_mm at 12 km/h on R = 50 m" in finding
+    assert finding in captured.err
+
+
+def test_the_right_design_model_agrees_with_the_gate(tmp_path, capsys):
+    spec_path = write_small_spec(tmp_path / "small.yaml")
+    directory = _gains_file(tmp_path / "results", spec_path, _SMALL_TUNED)
+    assert main(["analyze", str(spec_path), "--gains", str(directory / "gains.yaml"), "--json"]) == 0
+    (directory / "figures.json").write_text(capsys.readouterr().out)
+    assert main(["check", str(spec_path), str(directory), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["findings"] == []

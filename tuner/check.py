@@ -20,7 +20,9 @@ eigenvalue on or outside the unit circle, or a simulation stopped because its
 reading or stroke grew beyond 1 m or a state stopped being finite. Any other error
 propagates as the error it is.
 
-Gains outside the spec's ``bounds`` fail the check, each named on its own line.
+Gains outside the spec's ``bounds`` fail the check, each named on its own line, and
+so does a figure of ``DIR/figures.json`` that the nominal model does not reproduce
+within 1% (:mod:`tuner.check_findings`).
 
 Models, each checked at every grid point and reported separately:
 
@@ -75,6 +77,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tuner.check_findings import bounds_findings, claims_findings
 from tuner.check_report import check_json, print_check
 from tuner.errors import StaleResultError
 from tuner.linear_check import closed_loop_radius, frequency_figures
@@ -94,7 +97,6 @@ __all__ = [
     "schedule_speeds",
     "gains_at",
     "verify_provenance",
-    "bounds_findings",
     "check_model",
     "check_all",
     "run_check",
@@ -106,7 +108,6 @@ _BLOWN_UP_M = 1.0  # a lateral reading or stroke beyond 1 m is a loop that has d
 _CLIP_ROUNDING = 1e-9  # relative: a saturated figure within this of its limit is at it
 _BETWEEN_BREAKPOINTS = 4
 _NOT_GATING = frozenset({"lateral_target"})
-_BOUND_ROUNDING = 1e-9  # relative: gains.yaml keeps 10 significant digits
 
 
 @dataclass(frozen=True)
@@ -382,29 +383,13 @@ def verify_provenance(record: GainsRecord, gains_path: Path, spec_path: Path) ->
     return current
 
 
-def bounds_findings(spec: Spec, record: GainsRecord) -> list[str]:
-    """One line per gain, of ``gains:`` or of a schedule row, outside the spec's ``bounds``.
-
-    The box is :meth:`Spec.gain_bounds` (the defaults when the spec gives none), widened
-    by :data:`_BOUND_ROUNDING` for the 10 significant digits gains.yaml keeps.
-    """
-    rows = [("gains", dict(record.gains))]
-    rows += [(f"schedule[{index}]", row) for index, row in enumerate(record.schedule)]
-    findings = []
-    for where, row in rows:
-        for key, (low, high) in spec.gain_bounds().items():
-            value = row[key]
-            if not low * (1 - _BOUND_ROUNDING) <= value <= high * (1 + _BOUND_ROUNDING):
-                findings.append(f"{where}.{key} = {value:.10g} is outside the spec's bounds [{low:g}, {high:g}]")
-    return findings
-
-
 def run_check(spec_path: Path, directory: Path, *, as_json: bool) -> int:
     """``tuner check SPEC DIR [--json]``: 0 every spec holds in every model, 1 not (or stale).
 
-    Besides the models, every finding about DIR itself fails the check: gains outside
-    the spec's bounds (:func:`bounds_findings`). Each is printed on stderr as one
-    ``tuner: check failed:`` line and listed under ``findings`` in the JSON document.
+    Besides the models, every finding about DIR itself fails the check
+    (:mod:`tuner.check_findings`): gains outside the spec's bounds, figures in
+    figures.json the nominal model does not reproduce. Each is printed on stderr as
+    one ``tuner: check failed:`` line and listed under ``findings`` in the JSON document.
 
     Raises
     ------
@@ -423,6 +408,8 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool) -> int:
         return 1
     findings = [f"{gains_path}: {finding}" for finding in bounds_findings(spec, record)]
     results = check_all(spec, record)
+    nominal = next(result for result in results if result.model.name == "nominal")
+    findings += claims_findings(Path(directory) / "figures.json", nominal)
     passed = all(result.passed for result in results) and not findings
     if as_json:
         extra = {"gains_file": str(gains_path), "substeps": SUBSTEPS, "findings": findings}
