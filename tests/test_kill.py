@@ -8,7 +8,8 @@ one, no process of the killed command's session survives, and what it left besid
 the directory belongs to dead processes and is gone after the next complete run.
 
 The instants are spread evenly from 0.1 s to the length of an unkilled run (import,
-convex design, IPOPT in the pool workers, sensitivities, writing), plus four kills
+convex design, IPOPT in the pool workers, sensitivities, writing), one kill of
+``tune`` the moment its pool workers exist, and four kills
 inside the write phase (a few milliseconds long): the command runs under a wrapper
 that stops itself at a step (staging directory made, second file written, just
 before and just after the swap) and is killed while stopped.
@@ -151,6 +152,17 @@ def _kill_when_stopped(process: subprocess.Popen) -> None:
         time.sleep(0.005)
 
 
+def _kill_with_workers(process: subprocess.Popen) -> int:
+    """Kill as soon as the session has pool workers (IPOPT running); returns its size then."""
+    while process.poll() is None:
+        members = len(_session_members(process.pid))
+        if members > 1:
+            os.kill(process.pid, signal.SIGKILL)
+            return members
+        time.sleep(0.01)
+    return 0
+
+
 def _kill_at(process: subprocess.Popen, instant_s: float) -> int:
     """Kill at ``instant_s`` after the start; returns how many processes the session had then."""
     try:
@@ -166,14 +178,19 @@ def _kill_everywhere(arguments: list[str], target: Path, previous: dict, new: di
     """Kill ``tuner ARGUMENTS`` at every instant; returns the outcome of each kill."""
     count = _SPREAD[arguments[0]]
     plans: list[float | str] = [0.1 + (length_s - 0.1) * k / (count - 1) for k in range(count)]
-    plans += _WRITE_PHASE
+    plans += (["children running"] if arguments[0] == "tune" else []) + list(_WRITE_PHASE)
     outcomes = []
     for plan in plans:
         _restore(target, previous)
         if isinstance(plan, float):
             process = _start(*arguments)
             members = _kill_at(process, plan)
-            when = f"at {plan:.3g} s" + (f" ({members - 1} workers running)" if members > 1 else "")
+            when = f"at {plan:.3g} s" + (f" ({members - 1} children running)" if members > 1 else "")
+        elif plan == "children running":
+            process = _start(*arguments)
+            members = _kill_with_workers(process)
+            assert members > 1, "the tune ended before its pool started"
+            when = f"while {members - 1} child process(es) ran"
         else:
             process = _start(*arguments, pause=plan)
             _kill_when_stopped(process)
@@ -221,8 +238,8 @@ def test_kills_of_tune_and_export_leave_the_previous_or_the_new_directory(tmp_pa
     # export over a tuned directory: the new one holds all four files, the old one none
     export_outcomes = _kill_everywhere(["export", str(target)], target, tuned, exported, export_s)
     print("\n".join([*tune_outcomes, *export_outcomes]))
-    assert any("workers running" in line for line in tune_outcomes)  # the pool's children were killed too
-    for outcomes, count in ((tune_outcomes, _SPREAD["tune"]), (export_outcomes, _SPREAD["export"])):
+    assert "child process(es) ran: previous" in tune_outcomes[_SPREAD["tune"]]
+    for outcomes, count in ((tune_outcomes, _SPREAD["tune"] + 1), (export_outcomes, _SPREAD["export"])):
         assert len(outcomes) == count + len(_WRITE_PHASE)
         # the write phase really was interrupted: killed (-9), before the swap the old directory, after it the new
         staged = outcomes[count:]
