@@ -252,3 +252,48 @@ def test_kills_of_tune_and_export_leave_the_previous_or_the_new_directory(tmp_pa
     assert leftovers(target) == []
     assert _comparable(_snapshot(target)) == _comparable(tuned)
     assert clean_stale(target) == []
+
+
+_POOL_PARENT = """
+import os, sys, time
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
+from tuner.processes import end_with_parent
+
+def sleeper(seconds):
+    time.sleep(seconds)
+
+initializer = end_with_parent if sys.argv[1] == "armed" else None
+with ProcessPoolExecutor(2, mp_context=get_context("fork"), initializer=initializer) as pool:
+    futures = [pool.submit(sleeper, 60) for _ in range(2)]
+    time.sleep(0.5)
+    print(" ".join(str(pid) for pid in pool._processes), flush=True)
+    time.sleep(60)
+"""
+
+
+def _pool_workers_after_parent_killed(mode: str) -> list[int]:
+    parent = subprocess.Popen(
+        [sys.executable, "-c", _POOL_PARENT, mode],
+        env=dict(os.environ, PYTHONPATH=str(ROOT)),
+        stdout=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    workers = [int(pid) for pid in parent.stdout.readline().split()]
+    assert len(workers) == 2
+    os.kill(parent.pid, signal.SIGKILL)
+    parent.wait()
+    deadline = time.monotonic() + 3.0
+    while any(_alive(pid) for pid in workers) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    survivors = [pid for pid in workers if _alive(pid)]
+    for pid in survivors:
+        os.kill(pid, signal.SIGKILL)
+    return survivors
+
+
+def test_pool_workers_end_when_their_parent_is_killed():
+    assert _pool_workers_after_parent_killed("armed") == []
+    # without the initializer they outlive it (the orphans issue 11 found), so the test can fail
+    assert len(_pool_workers_after_parent_killed("plain")) == 2

@@ -32,7 +32,15 @@ __all__ = ["end_with_parent", "RecordedWarning", "recorded_warnings"]
 
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 _WATCH_PERIOD_S = 0.2
-_IMPORTED_BY = os.getpid()  # with fork, the pool's parent: it imported this module first
+_forked_by: int | None = None  # in a forked child, the process that forked it
+
+
+def _before_fork() -> None:
+    global _forked_by
+    _forked_by = os.getpid()  # runs in the parent; the child inherits the value
+
+
+os.register_at_fork(before=_before_fork)
 
 
 def _watch(parent_pid: int) -> None:
@@ -47,12 +55,11 @@ def end_with_parent(parent_pid: int | None = None) -> None:
     Parameters
     ----------
     parent_pid : int, optional
-        The parent's process id; by default the process that imported this module
-        (the one that forked this worker), or under spawn the current parent.
+        The parent's process id; by default the process that forked this one (recorded
+        by an ``os.register_at_fork`` hook), or, in a process that was not forked
+        after this module was imported, the current parent.
     """
-    expected = parent_pid if parent_pid is not None else _IMPORTED_BY
-    if expected == os.getpid():  # spawned: the module was imported afresh here
-        expected = os.getppid()
+    expected = parent_pid if parent_pid is not None else (_forked_by or os.getppid())
     armed = False
     if sys.platform.startswith("linux"):
         try:
