@@ -25,6 +25,7 @@ import tuner.tune_command
 import tuner.writers.atomic as atomic
 from tuner.cli import main
 from tuner.processes import end_with_parent, recorded_warnings
+from tuner.schedule import Schedule, SpeedVerdict
 from tuner.writers.atomic import clean_stale, leftovers, stage_directory
 
 _TOKEN = "0123456789abcdef"  # 16 hex digits, the random part of a staging name
@@ -245,3 +246,25 @@ def test_a_tune_records_its_warnings_in_gains_yaml(tmp_path, capfd, monkeypatch)
         ("UserWarning", "Solution may be inaccurate. Try another solver.", 1)
     ]
     assert main(["check", str(spec_path), str(tmp_path / "results")]) == 0  # the record is no obstacle to check
+
+
+def test_a_failing_schedule_writes_its_diagnosis(tmp_path, monkeypatch, capsys):
+    # issue 11: "A failing schedule exits 1 but deletes diagnosis.md"
+    def failing_schedule(spec, gains, progress=None):
+        rows = tuple({"speed_kmh": speed, **gains} for speed in (12.0, 14.0))
+        verdicts = (
+            SpeedVerdict(12.0, True, dict(gains), 0.7, 0.01, "max_sensitivity", ()),
+            SpeedVerdict(13.0, False, dict(gains), 9.1, -0.14, "lateral_peak", ("lateral_peak",)),
+            SpeedVerdict(14.0, True, dict(gains), 0.8, 0.02, "max_sensitivity", ()),
+        )
+        return Schedule(rows=rows, tuned=rows, verdicts=verdicts, added_kmh=(), anchored_kmh=(12.0,))
+
+    monkeypatch.setattr(tuner.tune_command, "build_schedule", failing_schedule)
+    data = small_spec_data()
+    data["operating"]["schedule_step_kmh"] = 2
+    spec_path = write_small_spec(tmp_path / "spec.yaml", data)
+    directory = tmp_path / "results"
+    assert main(["tune", str(spec_path), "-o", str(directory)]) == 1
+    diagnosis = (directory / "diagnosis.md").read_text()
+    assert "| 13 | no | lateral_peak | -14.00 % (lateral_peak) |" in diagnosis
+    assert "schedule_verification.csv" in _tree(directory)

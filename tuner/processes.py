@@ -14,7 +14,6 @@ each warning is written as one line to an unlinked file the children inherit.
 from __future__ import annotations
 
 import ctypes
-import fcntl
 import json
 import os
 import signal
@@ -27,6 +26,11 @@ from collections import Counter
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: the log is written by this process alone
+    fcntl = None
 
 __all__ = ["end_with_parent", "RecordedWarning", "recorded_warnings"]
 
@@ -108,7 +112,8 @@ def recorded_warnings() -> Iterator[list[RecordedWarning]]:
     """
     log = tempfile.TemporaryFile()  # noqa: SIM115 - closed in the finally below; unlinked: nothing is left behind, even on SIGKILL
     descriptor = log.fileno()
-    fcntl.fcntl(descriptor, fcntl.F_SETFL, fcntl.fcntl(descriptor, fcntl.F_GETFL) | os.O_APPEND)
+    if fcntl is not None:  # appends from forked children land whole, one after another
+        fcntl.fcntl(descriptor, fcntl.F_SETFL, fcntl.fcntl(descriptor, fcntl.F_GETFL) | os.O_APPEND)
 
     def append(message, category, filename, lineno, file=None, line=None) -> None:
         entry = {"category": category.__name__, "message": str(message), "source": _source(filename, lineno)}

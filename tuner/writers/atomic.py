@@ -248,7 +248,7 @@ def update_directory(target: Path, files: Mapping[str, str | bytes]) -> None:
         ``target`` is not a directory, a name in ``files`` is not a plain file name,
         an entry of that name in ``target`` is not a regular file, or writing fails.
     """
-    target = Path(target)
+    target = Path(os.path.realpath(target))  # a link to DIR stays a link; DIR itself is replaced
     if not target.is_dir():
         raise OutputError(f"{target}: expected a results directory")
     for name in files:
