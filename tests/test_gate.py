@@ -17,6 +17,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import control
 import numpy as np
 import pytest
 import yaml
@@ -26,7 +27,7 @@ import tuner.check
 from tuner.check import CheckModel, check_model
 from tuner.cli import main
 from tuner.results import GainsRecord
-from tuner.simulate import sampled_block, simulate_run
+from tuner.simulate import DiscreteBlock, sampled_block, simulate_run
 from tuner.spec import Discretization, load_spec, spec_sha256
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -112,6 +113,18 @@ def test_sampled_blocks_are_the_closed_forms_of_each_substitution(method):
         expected = _recursion(*form, signal)
         found = np.array([block.update(value) for value in signal])
         np.testing.assert_allclose(found, expected, rtol=1e-9, atol=1e-12)
+
+
+def test_a_block_of_higher_order_runs_as_python_control_simulates_it():
+    # the generic path of the state-space form: both PI blocks of eq. 20 in series, sampled by Tustin
+    continuous = control.tf([0.38, 0.15873], [1.0, 0.0]) * control.tf([0.5, 7.0], [1.0, 0.0])
+    discrete = control.ss(control.sample_system(continuous, 0.01, method="tustin"))
+    assert discrete.nstates == 2
+    block = DiscreteBlock(discrete)
+    signal = np.random.default_rng(5).normal(size=300)
+    found = np.array([block.update(value) for value in signal])
+    expected = control.forced_response(discrete, U=signal).outputs  # python-control's own simulation
+    np.testing.assert_allclose(found, expected, rtol=1e-9, atol=1e-9)
 
 
 # -- unstable only when divergence is detected ---------------------------------------------

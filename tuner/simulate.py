@@ -29,6 +29,7 @@ from tuner.track import beta_of_time, kmh_to_m_s, run_duration_s
 __all__ = [
     "CONTROL_METHODS",
     "DIVERGENCE_M",
+    "DiscreteBlock",
     "Simulation",
     "require_gains",
     "sampled_block",
@@ -74,7 +75,7 @@ class Simulation:
     diverged: bool = False
 
 
-class _DiscreteBlock:
+class DiscreteBlock:
     """A discrete single-input single-output block in state-space form, run from rest.
 
     ``x[k+1] = A x[k] + B u[k]``, ``y[k] = C x[k] + D u[k]``, with the matrices of a
@@ -93,6 +94,10 @@ class _DiscreteBlock:
 
     def update(self, signal: float) -> float:
         state = self.state
+        if len(state) == 1:  # every block of DESIGN.md section 1 is first order: the same sums, unrolled
+            output = self.c[0] * state[0] + self.d * signal
+            self.state = [self.a[0][0] * state[0] + self.b[0] * signal]
+            return output
         output = sum(gain * value for gain, value in zip(self.c, state, strict=True)) + self.d * signal
         self.state = [
             sum(entry * value for entry, value in zip(row, state, strict=True)) + gain * signal
@@ -107,13 +112,13 @@ class _DiscreteBlock:
 
 def sampled_block(
     numerator: list[float], denominator: list[float], sample_time_s: float, method: Discretization
-) -> _DiscreteBlock:
+) -> DiscreteBlock:
     """The continuous ``numerator(s) / denominator(s)`` (coefficients, highest power
     first, s in 1/s) sampled by python-control's :func:`control.sample_system` with the
     spec's method (``backward_diff`` or ``tustin``), as a state-space block."""
     continuous = control.tf(numerator, denominator)
     discrete = control.sample_system(continuous, sample_time_s, method=CONTROL_METHODS[method])
-    return _DiscreteBlock(control.ss(discrete))
+    return DiscreteBlock(control.ss(discrete))
 
 
 def require_gains(spec: Spec, gains: dict[str, float]) -> None:
