@@ -43,6 +43,7 @@ __all__ = [
     "results_directory",
     "clean_stale",
     "leftovers",
+    "created_mode",
 ]
 
 _STAGING, _RETIRED = "staging", "old"
@@ -55,6 +56,14 @@ _RESULTS_MARK = "gains.yaml"  # a non-empty directory without it is not a result
 def _failure(path: Path, error: OSError) -> OutputError:
     reason = error.strerror or str(error)
     return OutputError(f"{path}: cannot write ({reason})")
+
+
+def created_mode(directory: bool = False) -> int:
+    """The mode ``open`` or ``mkdir`` gives a new file (0666) or directory (0777) under
+    the process's umask (what the files and directories made here get)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return (0o777 if directory else 0o666) & ~mask
 
 
 def write_atomic(path: Path, content: str | bytes) -> None:
