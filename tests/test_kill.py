@@ -71,6 +71,7 @@ atomic._exchange = pausing_exchange
 sys.exit(main(sys.argv[1:]))
 """
 _VOLATILE = ("time_s",)  # gains.yaml's solver record: wall-clock time of the solve
+_TIMED_FILES = ("run.json",)  # a run record with wall-clock times (main's): compared by presence only
 
 
 def _start(*arguments: str, pause: str | None = None) -> subprocess.Popen:
@@ -121,7 +122,7 @@ def _snapshot(directory: Path) -> dict[str, bytes] | None:
 
 def _comparable(files: dict[str, bytes]) -> dict[str, object]:
     """Files with gains.yaml parsed and its wall-clock times dropped."""
-    result: dict[str, object] = dict(files)
+    result: dict[str, object] = {name: (None if name in _TIMED_FILES else data) for name, data in files.items()}
     if "gains.yaml" in files:
         document = yaml.safe_load(files["gains.yaml"])
         for key in _VOLATILE:

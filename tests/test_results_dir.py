@@ -26,6 +26,7 @@ import tuner.writers.atomic as atomic
 from tuner.cli import main
 from tuner.processes import end_with_parent, recorded_warnings
 from tuner.schedule import Schedule, SpeedVerdict
+from tuner.spec import spec_sha256
 from tuner.writers.atomic import clean_stale, leftovers, stage_directory
 
 _TOKEN = "0123456789abcdef"  # 16 hex digits, the random part of a staging name
@@ -39,6 +40,11 @@ def _dead_pid() -> int:
 
 def _tree(directory: Path) -> dict[str, str]:
     return {path.name: path.read_text() for path in directory.iterdir()}
+
+
+def _written(directory: Path) -> set[str]:
+    """The files of a results directory, less a run record every run writes afresh (main's run.json)."""
+    return {path.name for path in directory.iterdir()} - {"run.json"}
 
 
 def _one_line(text: str) -> str:
@@ -157,7 +163,7 @@ def test_a_retune_leaves_nothing_of_an_older_run_even_when_infeasible(tmp_path, 
     assert main(["tune", str(spec_path), "-o", str(directory)]) == 0
     assert main(["export", str(directory)]) == 0
     (directory / "schedule_verification.csv").write_text("an older run's schedule\n")  # as a scheduled run left it
-    assert set(_tree(directory)) == {
+    assert _written(directory) == {
         "gains.yaml",
         "figures.json",
         "sensitivity.csv",
@@ -173,14 +179,14 @@ def test_a_retune_leaves_nothing_of_an_older_run_even_when_infeasible(tmp_path, 
     data["bounds"] = {key: [0.001, 0.002] for key in ("kp1", "ki1", "kp2", "ki2")} | {"tau_f_s": [5, 10]}
     infeasible = write_small_spec(tmp_path / "infeasible.yaml", data)
     assert main(["tune", str(infeasible), "-o", str(directory)]) == 1
-    assert set(_tree(directory)) == {"gains.yaml", "figures.json", "diagnosis.md"}
+    assert _written(directory) == {"gains.yaml", "figures.json", "diagnosis.md"}
     assert "specs not met" in (directory / "diagnosis.md").read_text()
-    assert yaml.safe_load((directory / "gains.yaml").read_text())["solver"]["status"] == "infeasible"
+    assert yaml.safe_load((directory / "gains.yaml").read_text())["spec_sha256"] == spec_sha256(infeasible)
     capsys.readouterr()
     assert main(["check", str(infeasible), str(directory)]) == 1
     # and a feasible re-tune drops the diagnosis again
     assert main(["tune", str(spec_path), "-o", str(directory)]) == 0
-    assert set(_tree(directory)) == {"gains.yaml", "figures.json", "sensitivity.csv", "sensitivity.md"}
+    assert _written(directory) == {"gains.yaml", "figures.json", "sensitivity.csv", "sensitivity.md"}
 
 
 def test_an_os_error_on_output_is_exit_2_and_changes_nothing(tmp_path, capsys, monkeypatch):
@@ -267,4 +273,4 @@ def test_a_failing_schedule_writes_its_diagnosis(tmp_path, monkeypatch, capsys):
     assert main(["tune", str(spec_path), "-o", str(directory)]) == 1
     diagnosis = (directory / "diagnosis.md").read_text()
     assert "| 13 | no | lateral_peak | -14.00 % (lateral_peak) |" in diagnosis
-    assert "schedule_verification.csv" in _tree(directory)
+    assert "schedule_verification.csv" in _written(directory)
