@@ -3,8 +3,8 @@
 Reads ``DIR/gains.yaml`` (its ``structure:`` picks the gain keys, its ``controller:``
 the sampling, discretisation, topology and feed-forward model), refuses gains whose
 verdict is not met (exit 1) unless ``--allow-unverified``, builds every requested
-file's text first, so bad input writes nothing, then stages every file next to its
-target and moves them all in: ``schedule.json``, ``schedule.csv``, ``schedule.h``,
+file's text first, so bad input writes nothing, then swaps them into DIR together
+(all or none): ``schedule.json``, ``schedule.csv``, ``schedule.h``,
 ``schedule.st``. A failure while writing leaves the previous files as they were.
 Every file names the sha256 of the ``gains.yaml`` bytes it was made from;
 :func:`export_problems` (run by ``tuner check``) finds the exports that no longer match.
@@ -18,10 +18,8 @@ from __future__ import annotations
 
 import hashlib
 import math
-import os
 import re
 import sys
-import tempfile
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
@@ -29,7 +27,7 @@ from tuner.errors import GainsError, TunerError
 from tuner.results import GainsRecord, read_gains_file
 from tuner.scenarios import interpolate
 from tuner.spec import GAIN_KEYS, Discretization, Structure, Topology
-from tuner.writers.atomic import created_mode
+from tuner.writers.atomic import update_directory
 from tuner.writers.controller import ControllerDesign
 from tuner.writers.schedule import (
     GainSchedule,
@@ -219,47 +217,6 @@ def _read(directory: Path) -> GainSchedule:
     return gain_schedule(record, structure, design=design, gains_sha256=digest)
 
 
-def _write_all(texts: dict[Path, str]) -> None:
-    """Stage every file next to its target, then move them all in; on failure none changes.
-
-    Raises
-    ------
-    TunerError
-        A target is not a regular file, or a file cannot be written (nothing changed).
-    """
-    for target in texts:
-        if target.is_symlink() or (target.exists() and not target.is_file()):
-            raise TunerError(f"{target}: exists and is not a regular file; nothing written")
-    staged: dict[Path, Path] = {}
-    kept: dict[Path, Path] = {}
-    moved: list[Path] = []
-    current = next(iter(texts))
-    try:
-        for current, text in texts.items():
-            handle, name = tempfile.mkstemp(dir=current.parent, prefix=f".{current.name}.", suffix=".tmp")
-            staged[current] = Path(name)
-            with os.fdopen(handle, "wb") as stream:
-                os.fchmod(stream.fileno(), created_mode())
-                stream.write(text.encode("utf-8"))
-        for current in texts:
-            if current.exists():
-                kept[current] = current.with_name(f".{current.name}.{os.getpid()}.kept")
-                os.link(current, kept[current])
-        for current, temporary in staged.items():
-            os.replace(temporary, current)
-            moved.append(current)
-    except OSError as error:
-        for target in moved:  # put back what was there before
-            if target in kept:
-                os.replace(kept.pop(target), target)
-            else:
-                target.unlink(missing_ok=True)
-        raise TunerError(f"{current}: cannot write ({error.strerror or error}); nothing written") from None
-    finally:
-        for leftover in [*staged.values(), *kept.values()]:
-            leftover.unlink(missing_ok=True)
-
-
 def export_problems(directory: Path) -> list[str]:
     """One line for each export in ``directory`` that does not match its ``gains.yaml``.
 
@@ -318,7 +275,7 @@ def run_export(directory: Path, formats: str, *, allow_unverified: bool = False)
         )
         return 1
     texts = {directory / FORMATS[name][0]: FORMATS[name][1](schedule) for name in names}
-    _write_all(texts)
+    update_directory(directory, {path.name: text for path, text in texts.items()})  # all files or none
     for target in texts:
         print(f"wrote {target}")
     if not schedule.verified:

@@ -10,7 +10,7 @@ from rich.console import Console
 from rich.measure import Measurement
 from rich.table import Table
 
-from tuner.figures import Evaluation, PointFigures
+from tuner.verdicts import Evaluation, PointFigures
 
 __all__ = [
     "SHORT_NAMES",

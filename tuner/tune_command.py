@@ -10,6 +10,7 @@ from rich.console import Console
 from tuner import __version__
 from tuner.design import diagnose, tune
 from tuner.limits import applied_limits
+from tuner.processes import recorded_warnings
 from tuner.report import evaluation_json, format_figure, print_evaluation, schedule_notes, schedule_table, wide_console
 from tuner.report_command import write_report
 from tuner.schedule import Schedule
@@ -17,7 +18,7 @@ from tuner.sensitivity import sensitivity_table
 from tuner.solve import TuneResult
 from tuner.spec import Spec, load_spec, spec_sha256
 from tuner.stability import robust_stability, tune_verdict
-from tuner.writers import stage_directory
+from tuner.writers.atomic import check_output_directory, results_directory, stage_directory
 from tuner.writers.gains import diagnosis_markdown, gains_yaml, run_json, schedule_verification_csv
 from tuner.writers.sensitivity import sensitivity_csv, sensitivity_markdown
 
@@ -61,14 +62,21 @@ def print_schedule(console: Console, schedule: Schedule, grid_kmh: list[float]) 
 
 
 def run_tune(spec_path: Path, output: Path | None, wide: bool = False) -> int:
-    """Tune, write ``output`` (default ``results/<name>/``) atomically; 0 met, 1 not."""
+    """Tune, write ``output`` (default ``results/<name>/``) atomically; 0 met, 1 not.
+
+    The output path is validated before tuning (exit 2 through the CLI). DIR then holds
+    exactly what this run wrote: gains.yaml, run.json, figures.json, the report, and the
+    sensitivities and schedule verification of a run that met its specs, or diagnosis.md
+    of one that did not. Library warnings raised while tuning are recorded under
+    ``warnings:`` in gains.yaml, not printed.
+    """
     spec = load_spec(spec_path)
     digest = spec_sha256(spec_path)
-    directory = output if output is not None else Path("results") / spec.name
+    directory = results_directory(spec.name) if output is None else check_output_directory(output)
     console = wide_console()
     console.print("limits applied: " + "; ".join(applied_limits(spec)), markup=False, highlight=False)
     table, speeds = None, []
-    with console.status("tuning", spinner="dots") as status:
+    with recorded_warnings() as caught, console.status("tuning", spinner="dots") as status:
         result = tune(spec, progress=lambda message: status.update(f"tuning: {message}"))
         schedule = result.schedule
         screen = robust_stability(spec, result.gains, schedule.rows if schedule is not None else None)
@@ -90,24 +98,28 @@ def run_tune(spec_path: Path, output: Path | None, wide: bool = False) -> int:
     console.print(screen.describe(), style=None if screen.stable else "bold red", markup=False, highlight=False)
     if not met and solver_met:
         console.print("[bold red]not met:[/] " + "; ".join(reasons), highlight=False)
+    warnings = [warning.as_dict() for warning in caught]
+    files = {
+        "gains.yaml": gains_yaml(spec, digest, result, __version__, (met, reasons), warnings),
+        "run.json": run_json(result, __version__),
+    }
+    if schedule is not None:
+        files["schedule_verification.csv"] = schedule_verification_csv(schedule)
+    if table is not None:
+        files["sensitivity.csv"] = sensitivity_csv(table)
+        files["sensitivity.md"] = sensitivity_markdown(table, spec)
+    extra = {"gains": result.gains, "status": result.status.value, "objective": result.objective}
+    files["figures.json"] = evaluation_json(result.evaluation, extra) + "\n"
+    if not met:
+        files["diagnosis.md"] = diagnosis_markdown(spec, result, speeds, reasons)
     with stage_directory(directory) as staging:
-        gains_text = gains_yaml(spec, digest, result, __version__, (met, reasons))
-        (staging / "gains.yaml").write_text(gains_text, encoding="utf-8")
-        (staging / "run.json").write_text(run_json(result, __version__), encoding="utf-8")
-        if schedule is not None:
-            (staging / "schedule_verification.csv").write_text(schedule_verification_csv(schedule), encoding="utf-8")
-        if table is not None:
-            (staging / "sensitivity.csv").write_text(sensitivity_csv(table), encoding="utf-8")
-            (staging / "sensitivity.md").write_text(sensitivity_markdown(table, spec), encoding="utf-8")
-        extra = {"gains": result.gains, "status": result.status.value, "objective": result.objective}
-        (staging / "figures.json").write_text(evaluation_json(result.evaluation, extra) + "\n", encoding="utf-8")
-        diagnosis = staging / "diagnosis.md"
-        if not met:
-            diagnosis.write_text(diagnosis_markdown(spec, result, speeds, reasons), encoding="utf-8")
-        elif diagnosis.exists():
-            diagnosis.unlink()
+        for name, text in files.items():
+            (staging / name).write_text(text, encoding="utf-8")
         with console.status("report", spinner="dots"):
             page = write_report(staging, spec, spec_path, shown_as=directory)
+    if caught:
+        count = sum(warning.count for warning in caught)
+        console.print(f"{count} library warnings while tuning, recorded in gains.yaml (warnings:)")
     console.print(f"wrote {directory}/")
     console.print(f"report: {directory / page.relative_to(staging)}", soft_wrap=True, highlight=False)
     return 0 if met else 1

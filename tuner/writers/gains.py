@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import yaml
 
@@ -27,12 +27,15 @@ def gains_yaml(
     result: TuneResult,
     version: str,
     verdict: tuple[bool, list[str]] | None = None,
+    warnings: Sequence[Mapping[str, object]] = (),
 ) -> str:
     """``gains.yaml`` of DESIGN.md section 5, with the solver's record, the schedule, the
     robustness box's record, the verdict (met or not, and why not) and the controller
     ``export`` needs besides the gains. ``met`` only when the figures code verified every
     spec at every verified speed and plant. Nothing in it changes from run to run of the
-    same spec: the solve time goes to :func:`run_json`."""
+    same spec: the solve time goes to :func:`run_json`. ``warnings`` are the library
+    warnings the run raised (``category``, ``message``, ``source``, ``count`` each),
+    recorded under ``warnings:`` when there are any."""
     schedule: Schedule | None = result.schedule
     controller = spec.controller
     met, reasons = verdict if verdict is not None else (result.status.met, [])
@@ -74,8 +77,6 @@ def gains_yaml(
             ],
         },
     }
-    if result.warnings:
-        document["warnings"] = list(result.warnings)
     if schedule is not None:
         document["schedule"] = [{key: _number(value) for key, value in row.items()} for row in schedule.rows]
         nominal = [v for v in schedule.verdicts if v.model.nominal]
@@ -99,6 +100,8 @@ def gains_yaml(
             }
             for radius, found in result.highest_speeds_kmh.items()
         ]
+    if warnings:
+        document["warnings"] = [dict(warning) for warning in warnings]
     return yaml.safe_dump(document, sort_keys=False)
 
 
