@@ -116,6 +116,16 @@ def test_bad_gains_file_exits_2_in_every_command(tmp_path, command, change, name
 
 
 @pytest.mark.parametrize("command", ["analyze", "check"])
+def test_gains_of_another_structure_are_refused(tmp_path, command):
+    # PII takes the F-PII keys but tau_f_s: the file must say the spec's structure
+    spec_path, directory = gains_directory(tmp_path, _set("structure", "PII"))
+    arguments = ["analyze", str(spec_path), "--gains", str(directory / "gains.yaml")]
+    if command == "check":
+        arguments = ["check", str(spec_path), str(directory)]
+    refused(arguments, "structure: the file holds PII gains, the spec's controller is F-PII")
+
+
+@pytest.mark.parametrize("command", ["analyze", "check"])
 def test_gains_that_computations_cannot_take_are_refused_by_range(tmp_path, command):
     # kp1 = 1e308 gave a LinAlgError; export transcribes any finite positive gain
     spec_path, directory = gains_directory(tmp_path, _gain("kp1", 1e308))

@@ -151,6 +151,8 @@ def read_gains_file(path: str | Path, structure: Structure | None = None, *, pla
         (:func:`tuner.spec.check_gain_values`), as the commands that compute with the
         gains need; ``export`` only transcribes them.
 
+    The file's own ``structure:``, when it has one, must be ``structure``.
+
     Raises
     ------
     GainsError
@@ -166,6 +168,10 @@ def read_gains_file(path: str | Path, structure: Structure | None = None, *, pla
         kind = type(data).__name__ if not isinstance(data, dict) else "a mapping without one"
         raise GainsError(f"{name}: expected a mapping with a 'gains' entry, got {kind}")
     own = _file_structure(data, name)
+    if structure is not None and own is not None and own is not structure:
+        raise GainsError(
+            f"{name}: structure: the file holds {own.value} gains, the spec's controller is {structure.value}"
+        )
     if structure is None:
         if own is None:
             accepted = ", ".join(structure.value for structure in Structure)
