@@ -48,9 +48,10 @@ def forked_violation(*arguments) -> str | None:
             verdict = test_fuzz.violation(*arguments)
         except BaseException as error:  # anything at all is a verdict here
             verdict = f"traceback: {type(error).__name__}"
-        os.write(writer, pickle.dumps(verdict))
+        os.write(writer, pickle.dumps((verdict, test_fuzz.LAST_EXIT[0])))
         os._exit(0)
     os.close(writer)
+    test_fuzz.LAST_EXIT[0] = None
     deadline = time.monotonic() + CHILD_LIMIT_S
     while time.monotonic() < deadline:
         done, status = os.waitpid(child, os.WNOHANG)
@@ -68,7 +69,10 @@ def forked_violation(*arguments) -> str | None:
     os.close(reader)
     if os.WIFSIGNALED(status):
         return f"crash: signal {os.WTERMSIG(status)}"
-    return pickle.loads(data) if data else "crash: no verdict"
+    if not data:
+        return "crash: no verdict"
+    verdict, test_fuzz.LAST_EXIT[0] = pickle.loads(data)
+    return verdict
 
 
 def warm_up(scratch: Path) -> None:
@@ -98,14 +102,22 @@ def main() -> None:
             before = len(test_fuzz.CASES)
             prop(Path(scratch))
             ran = test_fuzz.CASES[before:]
-            violations = sum(found is not None for *_, found in ran)
-            print(f"{name}: {len(ran)} cases, {violations} violations", flush=True)
+            violations = sum(found is not None for _, _, found, _ in ran)
+            codes = collections.Counter(code for *_, code in ran)
+            outcomes = ", ".join(f"exit {code}: {count}" for code, count in sorted(codes.items(), key=str))
+            print(f"{name}: {len(ran)} cases ({outcomes}), {violations} violations", flush=True)
     cases = test_fuzz.CASES
-    kinds = collections.Counter(found.split(":")[0] for *_, found in cases if found)
+    kinds = collections.Counter(_kind(found) for _, _, found, _ in cases if found)
     print(f"{len(cases)} cases in {time.monotonic() - start:.0f} s; {sum(kinds.values())} violations")
     for kind, count in kinds.most_common():
-        command, recipe, found = next(case for case in cases if case[2] and case[2].startswith(kind))
-        print(f"  {count:4d} {kind}; e.g. {command} {str(recipe)[:120]}: {found[:160]}")
+        command, recipe, found, _ = next(case for case in cases if case[2] and _kind(case[2]) == kind)
+        print(f"  {count:4d} {kind}; e.g. {command} {str(recipe)[:100]}: {found[:140]}")
+
+
+def _kind(found: str) -> str:
+    """A violation's class: its first words, and for a traceback the exception's type."""
+    parts = found.split(":")
+    return ":".join(parts[:2]) if parts[0] == "traceback" else parts[0]
 
 
 if __name__ == "__main__":
