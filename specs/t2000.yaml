@@ -66,4 +66,10 @@ robustness:
   # known to +-10%. The gated specs hold over this whole box (tune: worst_case).
   tau_scale: [0.7, 1.3]
   speed_scale: [0.9, 1.1]
+  # Held over the whole box: stability, the allowance, the stroke, Ms and the noise
+  # gain. The stroke rate is not: 10% above the scheduled 18 km/h on R = 20 m the ideal
+  # steering alone needs L V / R = 214 mm/s and every tuned loop found needs more than
+  # the 250 mm/s limit (291 mm/s at tau x0.7, speed x1.1), so there the actuator runs
+  # at its rate limit; the check's harsh model simulates that saturation.
+  gated_specs: [stable, lateral_peak, stroke, max_sensitivity, noise_gain]
   sensor_noise_mm: 0.2

@@ -11,12 +11,13 @@ import numpy as np
 import pytest
 import yaml
 
+from tuner.design import breakpoint_chain
 from tuner.export import run_export
 from tuner.figures import evaluate_point
 from tuner.problem import TuningProblem
 from tuner.rows import GridRows
 from tuner.scenarios import OperatingPoint, ScenarioSet, breakpoint_speeds, interpolate
-from tuner.schedule import schedule_rows, verify_schedule
+from tuner.schedule import refine_schedule, schedule_rows, verify_schedule
 from tuner.solve import run_starts
 from tuner.spec import load_spec
 
@@ -88,16 +89,14 @@ def test_the_nlp_evaluates_the_gains_the_exported_header_computes(tmp_path):
 
 
 def _two_breakpoint_spec(tmp_path: Path):
-    # A hand-built case: 6 and 18 km/h only, the paper's window [5, 10] on the bandwidth
-    # ratio. Each breakpoint alone can hold it; the straight line between two breakpoint
+    # A hand-built case: breakpoints at 6, 12 and 18 km/h, the paper's window [5, 10] on
+    # the bandwidth ratio. Each breakpoint alone can hold it; the straight line between two breakpoint
     # designs made separately need not (the ratio is a ratio of bandwidths, and
     # interpolating gains does not interpolate bandwidths).
     data = yaml.safe_load(SPEC.read_text())
-    data["operating"] = {"speeds_kmh": [6, 18], "schedule_step_kmh": 12, "schedule_between": 3}
-    data["track"]["curves"] = [{"radius_m": 20, "angle_deg": 37}]
+    data["operating"] = {"speeds_kmh": [6, 18], "schedule_step_kmh": 6, "schedule_between": 2}
     data["specs"]["bandwidth_ratio"] = [5, 10]
     data.pop("robustness")
-    data["solver"] = {"starts": 1, "bound_restarts": False}
     path = tmp_path / "two.yaml"
     path.write_text(yaml.safe_dump(data))
     return load_spec(path)
@@ -106,24 +105,23 @@ def _two_breakpoint_spec(tmp_path: Path):
 def test_a_failure_between_breakpoints_is_caught_and_designed_away(tmp_path):
     spec = _two_breakpoint_spec(tmp_path)
     scenarios = ScenarioSet.schedule_of_spec(spec)
-    assert scenarios.breakpoints_kmh == (6, 18)
-    assert len(scenarios.points) == 5  # the two breakpoints and three speeds between
+    assert scenarios.breakpoints_kmh == (6, 12, 18)
+    assert len(scenarios.points) == 7  # the three breakpoints and two speeds inside each interval
     # Design each breakpoint alone (a schedule of one breakpoint at one speed), as a
     # per-speed tuning does, and join the answers.
-    alone = []
-    for speed in scenarios.breakpoints_kmh:
-        single = ScenarioSet.of_spec(spec, [speed])
-        record = run_starts(spec, single, [("convex", None)], lambda _: None, restarts=False)[0][0]
-        assert record.passed, speed
-        alone.append(record.gains)
+    alone, records = breakpoint_chain(spec, scenarios, dict(spec.controller.gains), lambda _: None)
+    assert all(any(r.passed for r in records if r.name.startswith(f"{s:g} km/h")) for s in (6, 12, 18))
     joined = schedule_rows(scenarios.breakpoints_kmh, alone)
     between = verify_schedule(spec, joined, per_interval=10)
     separately = [verdict for verdict in between if not verdict.passed]
-    # The joint design holds every spec at every one of the 10 verified speeds between.
+    # The joint design holds every spec at its design points; its dense verification (10
+    # speeds inside each interval) adds a breakpoint where a speed between still fails,
+    # and re-solves, until every verified speed holds.
     record = run_starts(spec, scenarios, [("joined", tuple(alone))], lambda _: None, restarts=False)[0][0]
     assert record.passed
-    verdicts = verify_schedule(spec, schedule_rows(scenarios.breakpoints_kmh, record.breakpoints), per_interval=10)
-    assert all(verdict.passed for verdict in verdicts), [(v.speed_kmh, v.failing) for v in verdicts if not v.passed]
+    _, refined, schedule, _ = refine_schedule(spec, scenarios, record, lambda _: None)
+    assert refined.passed and schedule.passed, [(v.speed_kmh, v.failing) for v in schedule.verdicts if not v.passed]
+    assert len(schedule.verdicts) == 10 * (len(schedule.rows) - 1) + len(schedule.rows)
     # and the separately made schedule did fail between its breakpoints (else this case
     # would prove nothing)
     assert separately, "the separately tuned breakpoints held between them: the case is too easy"

@@ -25,7 +25,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from functools import lru_cache
 
 import casadi as ca
 import numpy as np
@@ -132,8 +131,17 @@ def _plant_expression(spec: Spec, speed_kmh: float, scales) -> ca.SX:
     )
 
 
-@lru_cache(maxsize=64)
+_FUNCTIONS: dict[tuple, ca.Function] = {}  # built once per spec (by content), speed and figure
+
+
 def _frequency_function(spec: Spec, speed_kmh: float, output: int) -> ca.Function:
+    key = ("frequency", spec.model_dump_json(), speed_kmh, output)
+    if key not in _FUNCTIONS:
+        _FUNCTIONS[key] = _build_frequency_function(spec, speed_kmh, output)
+    return _FUNCTIONS[key]
+
+
+def _build_frequency_function(spec: Spec, speed_kmh: float, output: int) -> ca.Function:
     """``(gains, scales) -> (value, gradient)``: a sharp smooth maximum over frequency of
     ``|S|^2`` (output 0) or ``|C S|^2`` (output 1)."""
     model = loop_model(spec.controller)
@@ -144,8 +152,14 @@ def _frequency_function(spec: Spec, speed_kmh: float, output: int) -> ca.Functio
     return ca.Function("box_frequency", [gains, scales], [value, ca.gradient(value, scales)])
 
 
-@lru_cache(maxsize=64)
 def _run_function(spec: Spec, speed_kmh: float, steps: int, output: int) -> ca.Function:
+    key = ("run", spec.model_dump_json(), speed_kmh, steps, output)
+    if key not in _FUNCTIONS:
+        _FUNCTIONS[key] = _build_run_function(spec, speed_kmh, steps, output)
+    return _FUNCTIONS[key]
+
+
+def _build_run_function(spec: Spec, speed_kmh: float, steps: int, output: int) -> ca.Function:
     """``(gains, scales, W) -> (value, d/dscales at fixed W, d/dW)``: a sharp smooth maximum
     of ``|output|`` over a run of ``steps`` periods."""
     model = loop_model(spec.controller)
