@@ -77,6 +77,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tuner.certify import certify_box
 from tuner.check_findings import bounds_findings, claims_findings
 from tuner.check_report import check_json, print_check
 from tuner.errors import StaleResultError
@@ -274,7 +275,7 @@ def _at_limit(value: float, limit: float | None) -> tuple[float, bool]:
     return min(value, limit), True
 
 
-def _check_speed(spec: Spec, model: CheckModel, gains: dict[str, float], speed_kmh: float) -> list[CheckedPoint]:
+def check_point(spec: Spec, model: CheckModel, gains: dict[str, float], speed_kmh: float) -> list[CheckedPoint]:
     """Every curve at one design speed (km/h) of one model."""
     plant_tau = spec.actuator.time_constant_s * model.tau_scale
     actual_kmh = speed_kmh * model.speed_scale
@@ -345,7 +346,7 @@ def _speeds(spec: Spec, record: GainsRecord) -> list[float]:
 def check_model(spec: Spec, model: CheckModel, record: GainsRecord) -> ModelResult:
     """Check ``record``'s gains on one model at every speed and curve, in this process."""
     points = [
-        point for speed in _speeds(spec, record) for point in _check_speed(spec, model, gains_at(record, speed), speed)
+        point for speed in _speeds(spec, record) for point in check_point(spec, model, gains_at(record, speed), speed)
     ]
     return ModelResult(model, tuple(points))
 
@@ -358,9 +359,9 @@ def check_all(spec: Spec, record: GainsRecord, models: tuple[CheckModel, ...] | 
     workers = min(_workers(), len(tasks))
     if workers > 1:
         with ProcessPoolExecutor(max_workers=workers, initializer=end_with_parent) as pool:
-            answers = list(pool.map(_check_speed, *zip(*tasks, strict=True)))
+            answers = list(pool.map(check_point, *zip(*tasks, strict=True)))
     else:
-        answers = [_check_speed(*task) for task in tasks]
+        answers = [check_point(*task) for task in tasks]
     results = []
     for index, model in enumerate(models):
         chunk = answers[index * len(speeds) : (index + 1) * len(speeds)]
@@ -417,10 +418,16 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool, verbose: bool 
     nominal = next(result for result in results if result.model.name == "nominal")
     findings += claims_findings(Path(directory) / "figures.json", nominal)
     findings += exports
+    certificate = None
+    if spec.robustness is not None and spec.robustness.samples > 0:
+        certificate = certify_box(spec, record, workers=_workers())
     passed = all(result.passed for result in results) and not findings
+    passed = passed and (certificate is None or certificate.held)
     if as_json:
         extra = {"gains_file": str(gains_path), "substeps": SUBSTEPS, "findings": findings}
         extra.update({"limits": applied_limits(spec), "export_problems": exports})
+        if certificate is not None:
+            extra["robustness"] = certificate.as_dict()
         document = json.loads(check_json(results, digest, extra))
         document["pass"] = passed
         print(json.dumps(document, indent=2))
@@ -437,8 +444,26 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool, verbose: bool 
             verbose=verbose,
             wide=wide,
         )
+        if certificate is not None:
+            print_certificate(certificate)
     for finding in findings:
         print(f"tuner: check failed: {finding}", file=sys.stderr)
-        if exports:
-            print(f"check failed: {len(exports)} exported file(s) in {directory} do not match its gains.yaml")
+    if exports:
+        print(f"check failed: {len(exports)} exported file(s) in {directory} do not match its gains.yaml")
     return 0 if passed else 1
+
+
+def print_certificate(certificate) -> None:
+    """The robustness box's certificate: one line per gated spec, then the verdict."""
+    print(
+        f"robustness box: {certificate.samples} seeded samples and {certificate.searched} search evaluations "
+        f"({certificate.note}); smallest margin per gated spec:"
+    )
+    for point in certificate.worst:
+        where = f"{point.speed_kmh:.4g} km/h" + (f" on R = {point.radius_m:g} m" if point.radius_m else "")
+        print(
+            f"  {point.spec}: {100 * point.margin:+.3g}% at {where}, tau x{point.tau_scale:.4g}, "
+            f"speed x{point.speed_scale:.4g} ({point.found_by})"
+        )
+    verdict = "every gated spec holds at every point tried" if certificate.held else "a gated spec fails in the box"
+    print(f"robustness box: {verdict}")

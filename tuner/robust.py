@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import casadi as ca
 import numpy as np
@@ -38,9 +38,9 @@ from tuner.solve import StartRecord, run_starts
 from tuner.spec import Curve, Spec
 from tuner.track import STEP_BLOCK, build_scenario
 
-__all__ = ["TOLERANCE", "WorstPoint", "BoxRecord", "box_bounds", "worst_case", "hold_box"]
+__all__ = ["TOLERANCE", "WorstPoint", "BoxRecord", "box_bounds", "worst_case", "hold_box", "largest_held_box"]
 
-TOLERANCE = 1e-3  # relative violation of a gated spec below which the box counts as held
+TOLERANCE = 0.0  # relative violation of a gated spec the box search lets stand (any is re-solved)
 _ROUNDS = 4
 _SEARCH_POINTS = 3  # the tightest (speed, curve) points of each spec searched per round
 _SHARPNESS = 2000.0  # of the smooth maxima the ascent climbs (the figures code judges the answer)
@@ -86,6 +86,7 @@ class BoxRecord:
     models: tuple[PlantModel, ...]
     worst: tuple[WorstPoint, ...]
     rounds: int
+    largest_held: float | None = None  # when not held: the largest shrink of the box about 1 the design holds
 
     @property
     def held(self) -> bool:
@@ -98,6 +99,8 @@ class BoxRecord:
             return text + "no gated spec to search"
         where = f"{tightest.speed_kmh:.4g} km/h" + (f" on R = {tightest.radius_m:g} m" if tightest.radius_m else "")
         verdict = "every gated spec holds over the box" if self.held else "a gated spec fails in the box"
+        if self.largest_held is not None:
+            verdict += f" (the design holds {100 * self.largest_held:.3g}% of it, shrunk about 1)"
         return (
             f"{text}{verdict}; smallest margin {100 * tightest.margin:+.3g}% "
             f"({tightest.spec} at {where}, {tightest.model.label()})"
@@ -106,6 +109,7 @@ class BoxRecord:
     def as_dict(self) -> dict[str, object]:
         return {
             "held": self.held,
+            "largest_held_fraction": self.largest_held,
             "rounds": self.rounds,
             "models": [model.as_dict() for model in self.models],
             "worst": [point.as_dict() for point in self.worst],
@@ -251,7 +255,7 @@ def worst_case(
         at_corners = [(objective(corner)[0], index) for index, corner in enumerate(corners)]
         best_corner = corners[max(at_corners)[1]]
         scales = _ascend(objective, bounds, [best_corner, centre])
-        candidates = [PlantModel(*scales), PlantModel(*best_corner)]
+        candidates = [PlantModel(*map(float, scales)), PlantModel(*map(float, best_corner))]
         for candidate in candidates:
             point = _judge(spec, gains, kind, speed, radius, candidate)
             if kind not in found or point.margin < found[kind].margin:
@@ -334,4 +338,34 @@ def hold_box(
             break
         scenarios, chosen = refined, candidate
     record = BoxRecord(tuple(m for m in scenarios.models() if not m.nominal), tuple(worst), rounds)
+    if not record.held:
+        rows = [{"speed_kmh": s, **g} for s, g in zip(scenarios.breakpoints_kmh, chosen.breakpoints, strict=True)]
+        progress("robustness: the box cannot be held; shrinking it to the largest the design holds")
+        record = replace(record, largest_held=largest_held_box(spec, scenarios, rows))
     return scenarios, chosen, record, extra
+
+
+def shrunk(spec: Spec, fraction: float) -> Spec:
+    """The spec with its box's tau and speed intervals shrunk about 1 to ``fraction``."""
+    box = spec.robustness
+
+    def about_one(interval):
+        return tuple(1 + fraction * (edge - 1) for edge in interval)
+
+    smaller = box.model_copy(update={"tau_scale": about_one(box.tau_scale), "speed_scale": about_one(box.speed_scale)})
+    return spec.model_copy(update={"robustness": smaller})
+
+
+def largest_held_box(spec: Spec, scenarios: ScenarioSet, rows, steps: int = 5) -> float:
+    """The largest fraction (to 1/2**steps) of the box's tau and speed intervals, shrunk
+    about 1, over which the worst-case search finds the design holding every gated spec."""
+    evaluations = evaluate_set(spec, scenarios, [{k: v for k, v in r.items() if k != "speed_kmh"} for r in rows])
+    points = _tightest(spec, scenarios, evaluations)
+    low, high = 0.0, 1.0
+    for _ in range(steps):
+        middle = (low + high) / 2
+        if all(point.margin >= -TOLERANCE for point in worst_case(shrunk(spec, middle), rows, points)):
+            low = middle
+        else:
+            high = middle
+    return low

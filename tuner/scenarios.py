@@ -65,7 +65,7 @@ class PlantModel:
         return (self.tau_scale, self.speed_scale, self.lever_scale, self.sensor_offset_scale)
 
     def as_dict(self) -> dict[str, float]:
-        return dict(zip(_SCALES, self.as_tuple(), strict=True))
+        return {name: float(value) for name, value in zip(_SCALES, self.as_tuple(), strict=True)}
 
 
 NOMINAL = PlantModel()

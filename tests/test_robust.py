@@ -1,0 +1,131 @@
+"""The plant's uncertainty box (tuner.robust, tuner.certify): the worst-case search
+against brute force, the controller's nominal model under a perturbed plant, the
+search's ascent to an interior maximum, the certificate of `tuner check`, and an
+infeasible box."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from pathlib import Path
+
+import numpy as np
+import yaml
+from conftest import run_tuner
+
+from tuner.certify import certify_box
+from tuner.figures import evaluate_point
+from tuner.results import GainsRecord
+from tuner.robust import _ascend, worst_case
+from tuner.scenarios import OperatingPoint, PlantModel, model_plant
+from tuner.spec import load_spec
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_SPEC = ROOT / "specs" / "t2000.yaml"
+# A stable F-PII design of the paper's tram (the single-set optimum of session 2,
+# results/t2000 before the schedule): Ms 1.80 at 18 km/h on the nominal plant.
+GAINS = {"kp1": 3.2861, "ki1": 0.001, "kp2": 0.574815, "ki2": 16.1264, "tau_f_s": 0.886499}
+
+
+def _one_point_spec(tmp_path: Path, **robustness) -> Path:
+    data = yaml.safe_load(DEFAULT_SPEC.read_text())
+    data["name"] = "box"
+    data["operating"] = {"speeds_kmh": [18]}
+    data["track"]["curves"] = [{"radius_m": 20, "angle_deg": 37}]
+    data["specs"]["bandwidth_ratio"] = [2.5, 10]
+    data["robustness"].update(robustness)
+    path = tmp_path / "box.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def test_the_worst_case_found_equals_a_brute_force_grid(tmp_path):
+    # Ms and the lateral peak over tau x0.7-1.3 and speed x0.9-1.1 at 18 km/h: the
+    # search's worst point against the largest of an 11 x 11 grid, both judged by the
+    # figures code (a grid can only miss the maximum, so the search must reach it
+    # within 1%).
+    spec = load_spec(_one_point_spec(tmp_path))
+    rows = [{"speed_kmh": 18.0, **GAINS}]
+    found = {p.spec: p for p in worst_case(spec, rows, [("max_sensitivity", 18.0, None), ("lateral_peak", 18.0, 20.0)])}
+    grid = [
+        evaluate_point(spec, GAINS, OperatingPoint(18.0, PlantModel(tau, speed))).points[0]
+        for tau, speed in itertools.product(np.linspace(0.7, 1.3, 11), np.linspace(0.9, 1.1, 11))
+    ]
+    brute_ms = max(point.max_sensitivity for point in grid)
+    brute_lateral = max(point.lateral_peak_mm for point in grid)
+    assert found["max_sensitivity"].value >= 0.99 * brute_ms
+    assert found["max_sensitivity"].value <= 1.01 * brute_ms
+    assert found["lateral_peak"].value >= 0.99 * brute_lateral
+    assert found["lateral_peak"].value <= 1.01 * brute_lateral
+
+
+def test_the_ascent_reaches_an_interior_maximum():
+    # The box search's ascent (L-BFGS-B on the gradient, from the best corner and the
+    # centre) on a figure whose maximum lies inside the box, at (0.9, 1.02, 1, 1): a
+    # smooth bump, its value and gradient in closed form.
+    peak = np.array([0.9, 1.02, 1.0, 1.0])
+    widths = np.array([0.2, 0.05, 1.0, 1.0])
+
+    def bump(scales):
+        offset = (scales - peak) / widths
+        value = math.exp(-0.5 * float(offset @ offset))
+        return value, -value * offset / widths
+
+    bounds = np.array([[0.7, 1.3], [0.9, 1.1], [1.0, 1.0], [1.0, 1.0]])
+    corner = np.array([1.3, 1.1, 1.0, 1.0])
+    found = _ascend(bump, bounds, [corner, bounds.mean(axis=1)])
+    np.testing.assert_allclose(found, peak, atol=1e-4)
+
+
+def test_the_feed_forward_keeps_the_nominal_model_while_the_plant_changes(tmp_path):
+    # DESIGN.md section 7: under a perturbed plant the controller keeps its own model.
+    spec = load_spec(_one_point_spec(tmp_path))
+    tau, lever, offset = spec.actuator.time_constant_s, spec.vehicle.lever_m, spec.vehicle.sensor_offset_m
+    plant = model_plant(spec, 12.0, PlantModel(0.7, 1.1, 1.2, 0.9))
+    np.testing.assert_allclose(plant, [0.7 * tau, 0.9 * offset, 1.2 * lever, 12.0 * 1.1 / 3.6, tau, lever])
+    # the run at speed x1.1 is the nominal loop's at the true speed but for the
+    # schedule: with one gain set only the plant's speed moves, so it equals the nominal
+    # plant driven at 13.2 km/h
+    scaled = evaluate_point(spec, GAINS, OperatingPoint(12.0, PlantModel(speed_scale=1.1))).points[0]
+    driven = evaluate_point(spec, GAINS, OperatingPoint(13.2)).points[0]
+    assert math.isclose(scaled.lateral_peak_mm, driven.lateral_peak_mm, rel_tol=1e-12)
+    # and a slower actuator is not what the feed-forward cancels any more
+    slow = evaluate_point(spec, GAINS, OperatingPoint(12.0, PlantModel(tau_scale=1.3))).points[0]
+    assert not math.isclose(slow.lateral_peak_mm, driven.lateral_peak_mm, rel_tol=1e-3)
+
+
+def test_the_certificate_samples_and_searches_the_box(tmp_path):
+    # tuner check's certificate on the independent path: a design whose Ms holds on the
+    # nominal plant (1.80 <= 1.9) but not at tau x0.7 (2.25 there, session 2's record)
+    # fails it, and the worst point found is at the box's short-tau edge.
+    path = _one_point_spec(tmp_path, samples=12)
+    data = yaml.safe_load(path.read_text())
+    data["specs"]["max_sensitivity"] = 1.9
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    spec = load_spec(path)
+    certificate = certify_box(spec, GainsRecord(dict(GAINS)))
+    assert certificate.samples == 12
+    assert not certificate.held
+    worst = next(point for point in certificate.worst if point.spec == "max_sensitivity")
+    assert worst.margin < 0 and worst.tau_scale < 0.8
+    # the same design on a box whose tau stays within 10% of nominal holds
+    narrow = load_spec(_one_point_spec(tmp_path, samples=12, tau_scale=[0.95, 1.05]))
+    narrow = narrow.model_copy(update={"specs": spec.specs})
+    assert certify_box(narrow, GainsRecord(dict(GAINS))).held
+
+
+def test_an_infeasible_box_exits_1_with_its_diagnosis(tmp_path):
+    # The stroke rate gated over the box: 10% above 18 km/h on R = 20 m no design keeps
+    # it under 250 mm/s (specs/t2000.yaml, robustness). Exit 1, and the diagnosis names
+    # the spec, the box point and the largest box the design holds.
+    path = _one_point_spec(tmp_path, gated_specs=["stable", "lateral_peak", "stroke_rate", "max_sensitivity"])
+    output = tmp_path / "out"
+    completed = run_tuner("tune", str(path), "-o", str(output), cwd=tmp_path)
+    assert completed.returncode == 1, completed.stdout + completed.stderr
+    diagnosis = (output / "diagnosis.md").read_text()
+    assert "stroke_rate" in diagnosis and "speed x1.1" in diagnosis
+    assert "shrunk about 1" in diagnosis
+    record = yaml.safe_load((output / "gains.yaml").read_text())
+    assert record["verdict"] == "not_met"
+    assert record["robustness"]["held"] is False
+    assert 0 <= record["robustness"]["largest_held_fraction"] < 1
