@@ -428,4 +428,6 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool) -> int:
         )
     for finding in findings:
         print(f"tuner: check failed: {finding}", file=sys.stderr)
+    if findings and not as_json:
+        print(f"check failed: {len(findings)} finding(s) about {directory} beyond the models (on stderr)")
     return 0 if passed else 1
