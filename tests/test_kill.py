@@ -71,7 +71,9 @@ atomic._exchange = pausing_exchange
 sys.exit(main(sys.argv[1:]))
 """
 _VOLATILE = ("time_s",)  # gains.yaml's solver record: wall-clock time of the solve
-_TIMED_FILES = ("run.json",)  # a run record with wall-clock times (main's): compared by presence only
+# files that record the solve's wall-clock time (main's run.json, and the report page's
+# "solver time" row): compared by presence only
+_TIMED_FILES = ("run.json", "report/index.html")
 
 
 def _start(*arguments: str, pause: str | None = None) -> subprocess.Popen:

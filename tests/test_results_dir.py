@@ -135,7 +135,8 @@ def test_a_spec_name_that_is_no_directory_name_fails_first(tmp_path, monkeypatch
     data["name"] = name
     spec_path = write_small_spec(tmp_path / "spec.yaml", data)
     assert main(["tune", str(spec_path)]) == 2
-    assert _one_line(capsys.readouterr().err).startswith(f"tuner: error: {field}")
+    line = _one_line(capsys.readouterr().err)
+    assert line.startswith("tuner: error: ") and f"{field}: " in line  # the spec loader or the output check names it
     assert sorted(path.name for path in tmp_path.iterdir()) == ["spec.yaml"]
 
 
