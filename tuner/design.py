@@ -121,7 +121,9 @@ def tune(spec: Spec, progress: Callable[[str], None] | None = None) -> TuneResul
         if chosen.passed:  # the grid's answer as a constant schedule: the schedule contains it
             starts.append(("grid-answer", (chosen.gains,)))
         progress(f"schedule: {len(scenarios.breakpoints_kmh)} breakpoints as NLP variables")
-        more = [record for record, _ in run_starts(spec, scenarios, starts, progress)]
+        # no restarts off the bounds here: the breakpoints' starts are verified designs
+        # already (t2000: a restart cost 30 s and found 0.005% worse)
+        more = [record for record, _ in run_starts(spec, scenarios, starts, progress, restarts=False)]
         records += more
         chosen = more[best_record(more)]
     box = None
