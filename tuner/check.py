@@ -56,9 +56,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
-import os
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -67,6 +65,7 @@ import numpy as np
 
 from tuner.check_report import check_json, print_check
 from tuner.errors import StaleResultError, TunerError
+from tuner.executor import open_executor
 from tuner.figures import PointFigures, spec_checks, spec_margins
 from tuner.results import GainsRecord, read_gains_file
 from tuner.simulate import frequency_figures, simulate_run, step_overshoot_pct
@@ -354,13 +353,6 @@ def _check_speed(spec: Spec, model: CheckModel, gains: dict[str, float], speed_k
     return points
 
 
-def _workers() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
-
-
 def _speeds(spec: Spec, record: GainsRecord) -> list[float]:
     speeds = list(spec.operating.speeds_kmh)
     if record.schedule:
@@ -381,12 +373,8 @@ def check_all(spec: Spec, record: GainsRecord, models: tuple[CheckModel, ...] | 
     models = check_models(spec) if models is None else models
     speeds = _speeds(spec, record)
     tasks = [(spec, model, gains_at(record, speed), speed) for model in models for speed in speeds]
-    workers = min(_workers(), len(tasks))
-    if workers > 1:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            answers = list(pool.map(_check_speed, *zip(*tasks, strict=True)))
-    else:
-        answers = [_check_speed(*task) for task in tasks]
+    with open_executor() as executor:  # local processes, or Dask with --scheduler (tuner.executor)
+        answers = executor.starmap(_check_speed, tasks, label=f"check {spec.name}")
     results = []
     for index, model in enumerate(models):
         chunk = answers[index * len(speeds) : (index + 1) * len(speeds)]

@@ -22,6 +22,7 @@ def _analyze(arguments: argparse.Namespace) -> int:
     from tuner.results import read_gains_file
     from tuner.spec import load_spec
 
+    _curves_spec(arguments.spec, "analyze")
     spec = load_spec(arguments.spec)
     if arguments.gains is not None:
         gains = read_gains_file(arguments.gains, spec.controller.structure).gains
@@ -44,19 +45,54 @@ def _analyze(arguments: argparse.Namespace) -> int:
 def _tune(arguments: argparse.Namespace) -> int:
     from tuner.tune_command import run_tune
 
+    _curves_spec(arguments.spec, "tune")
     return run_tune(Path(arguments.spec), arguments.output)
+
+
+def _curves_spec(path: str, command: str) -> None:
+    """Refuse a route spec (``track.route_file``) in a command that takes ``track.curves``."""
+    from tuner.spec import load_spec
+
+    if load_spec(path).track.route_file is not None:
+        raise TunerError(
+            f"track.route_file: `tuner {command}` takes a spec with track.curves; check a route with "
+            "`tuner route SPEC DIR`"
+        )
+
+
+def _use_executor(arguments: argparse.Namespace) -> None:
+    from tuner.executor import configure
+
+    configure(scheduler=arguments.scheduler, scheduler_file=arguments.scheduler_file, progress=not arguments.json)
 
 
 def _check(arguments: argparse.Namespace) -> int:
     from tuner.check import run_check
 
+    _curves_spec(arguments.spec, "check")
+    _use_executor(arguments)
     return run_check(Path(arguments.spec), Path(arguments.directory), as_json=arguments.json)
+
+
+def _route(arguments: argparse.Namespace) -> int:
+    from tuner.route_check import run_route
+
+    _use_executor(arguments)
+    return run_route(Path(arguments.spec), Path(arguments.directory), as_json=arguments.json)
 
 
 def _export(arguments: argparse.Namespace) -> int:
     from tuner.export import run_export
 
     return run_export(Path(arguments.directory), arguments.format)
+
+
+def _scheduler_options(parser: argparse.ArgumentParser) -> None:
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument(
+        "--scheduler", metavar="ADDRESS", help="Dask scheduler to run on (default: $DASK_SCHEDULER_ADDRESS, else local)"
+    )
+    where.add_argument("--scheduler-file", metavar="FILE", type=Path, help="run on the Dask scheduler of this file")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -82,7 +118,15 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("spec", help="spec file (YAML)")
     check.add_argument("directory", help="results directory holding gains.yaml")
     check.add_argument("--json", action="store_true", help="print one JSON document instead of the report")
+    _scheduler_options(check)
     check.set_defaults(handler=_check)
+
+    route = commands.add_parser("route", help="check a results directory's gains on every curve of a route")
+    route.add_argument("spec", help="route spec file (YAML with track.route_file)")
+    route.add_argument("directory", help="results directory holding gains.yaml; route.csv is written there")
+    route.add_argument("--json", action="store_true", help="print one JSON document instead of the table")
+    _scheduler_options(route)
+    route.set_defaults(handler=_route)
 
     export = commands.add_parser("export", help="write the gain schedule for the controller")
     export.add_argument("directory", help="results directory holding gains.yaml")

@@ -156,13 +156,27 @@ class Curve(_Frozen):
 
 
 class Track(_Frozen):
-    """The curves to drive, their transitions and the disturbance model."""
+    """The curves to drive, their transitions and the disturbance model.
 
-    curves: Annotated[list[Curve], Field(min_length=1)]
+    Either ``curves`` or ``route_file``: a CSV of a whole line's curves, each with its
+    own transition and speed limit, relative to the spec file (read by
+    :func:`tuner.route.load_route`; only ``tuner route`` takes such a spec).
+    """
+
+    curves: Annotated[list[Curve], Field(min_length=1)] | None = None
+    route_file: Annotated[str, Field(min_length=1, strict=True)] | None = None
     transition_m: NonNegative = 0.0
     disturbance: Disturbance = Disturbance.EXACT
     lead_s: Positive = 1.0
     settle_s: Positive = 8.0
+
+    @model_validator(mode="after")
+    def _curves_or_route(self) -> Track:
+        if (self.curves is None) == (self.route_file is None):
+            raise ValueError("curves: give exactly one of track.curves and track.route_file")
+        if self.route_file is not None and self.transition_m != 0:
+            raise ValueError("transition_m: a route gives each curve's transition_m in its file; remove this key")
+        return self
 
 
 class Operating(_Frozen):
@@ -265,7 +279,7 @@ class Spec(_Frozen):
                 "track.transition_m: the quadratic disturbance modes have no transitions; "
                 "set 0 or use disturbance: exact"
             )
-        for index, curve in enumerate(self.track.curves):
+        for index, curve in enumerate(self.track.curves or ()):  # a route's rows: tuner.route
             if self.track.transition_m / curve.radius_m > math.radians(curve.angle_deg):
                 raise ValueError(
                     f"track.curves[{index}].angle_deg: two transitions of {self.track.transition_m} m "

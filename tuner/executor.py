@@ -1,0 +1,388 @@
+"""One executor for every fan-out: local processes by default, Dask distributed on request.
+
+A fan-out hands :meth:`Executor.map_chunks` (or :meth:`Executor.map` /
+:meth:`Executor.starmap`) a module-level function and a list of plain-data items.
+The items are cut into consecutive chunks, one task each, so a task is a batch of
+simulations rather than one; the results come back as one list in the items' order,
+whatever order the tasks finished in, so a caller that reduces them (minimum,
+verdict) does so in the same order on any executor and gets the same bits.
+
+Where it runs (:class:`ExecutorSettings`; the CLI sets them with :func:`configure`):
+
+- ``scheduler`` (``--scheduler ADDRESS``), else ``scheduler_file``
+  (``--scheduler-file FILE``), else the environment variable
+  ``DASK_SCHEDULER_ADDRESS``: the tasks go to that Dask distributed cluster through
+  ``distributed.Client(...).get_executor()``, the standard ``concurrent.futures``
+  interface. :mod:`distributed` is imported only then.
+- otherwise: a :class:`~concurrent.futures.ProcessPoolExecutor` of as many processes
+  as this process may use CPUs (``workers`` overrides), or the calling process itself
+  when that is one or there is one task.
+
+Functions and items travel by pickle, so they must be plain data and importable
+functions (a Dask worker needs this ``tuner`` on its ``PYTHONPATH``). Never send a
+CasADi function: send the spec as a dict (:func:`spec_data`) and build on the worker,
+once per worker process, with :func:`worker_cached` (see :func:`spec_from_data`).
+
+For the tune's fan-outs (``tuner.solve``, the lead's), the API is::
+
+    with open_executor() as executor:
+        outcomes = executor.map(run_one_start, starts, chunk_size=1, label="starts")
+
+with ``run_one_start(start)`` a module-level function that rebuilds its NLP from the
+spec dict through :func:`worker_cached`.
+
+A rich progress bar with the ETA goes to stderr for every fan-out still running
+after a second, when stderr is a terminal and ``progress`` is on (``--json`` turns
+it off).
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import os
+import time
+from collections.abc import Callable, Hashable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from contextlib import contextmanager
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any, TypeVar
+
+from tuner.errors import TunerError
+from tuner.spec import Spec
+
+__all__ = [
+    "ExecutorSettings",
+    "configure",
+    "current_settings",
+    "Executor",
+    "open_executor",
+    "default_chunk_size",
+    "worker_cached",
+    "spec_data",
+    "spec_from_data",
+    "SCHEDULER_ENVIRONMENT",
+]
+
+SCHEDULER_ENVIRONMENT = "DASK_SCHEDULER_ADDRESS"
+_SHOW_AFTER_S = 1.0  # a fan-out shorter than this draws no progress bar
+_POLL_S = 0.2  # how often the bar is refreshed while tasks run
+_TASKS_PER_WORKER = 8  # default chunking: enough tasks for the slow ones to even out
+_CONNECT_TIMEOUT_S = 20  # seconds to reach a scheduler before giving up
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+
+@dataclass(frozen=True)
+class ExecutorSettings:
+    """Where fan-outs run.
+
+    Attributes
+    ----------
+    scheduler : str, optional
+        Address of a Dask scheduler, e.g. ``tcp://10.0.0.5:8786``.
+    scheduler_file : Path, optional
+        A Dask scheduler file (JSON written by ``dask scheduler --scheduler-file``).
+    workers : int, optional
+        Local processes; default the CPUs this process may run on. Ignored on Dask.
+    progress : bool
+        Draw a progress bar on stderr (only when it is a terminal).
+    """
+
+    scheduler: str | None = None
+    scheduler_file: Path | None = None
+    workers: int | None = None
+    progress: bool = True
+
+    def dask_target(self) -> tuple[str, str] | None:
+        """``("address", ...)`` or ``("scheduler_file", ...)`` for Dask, None for local."""
+        if self.scheduler:
+            return "address", self.scheduler
+        if self.scheduler_file is not None:
+            return "scheduler_file", str(self.scheduler_file)
+        address = os.environ.get(SCHEDULER_ENVIRONMENT, "").strip()
+        return ("address", address) if address else None
+
+
+_settings = ExecutorSettings()
+
+
+def configure(**changes: Any) -> ExecutorSettings:
+    """Change the process-wide settings :func:`open_executor` uses; returns the new ones."""
+    global _settings
+    _settings = replace(_settings, **changes)
+    return _settings
+
+
+def current_settings() -> ExecutorSettings:
+    """The process-wide settings (see :func:`configure`)."""
+    return _settings
+
+
+def _local_cpus() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def default_chunk_size(items: int, workers: int) -> int:
+    """Items per task when the caller gives none: about eight tasks per worker."""
+    return max(1, math.ceil(items / (_TASKS_PER_WORKER * max(1, workers))))
+
+
+# -- run on the worker ---------------------------------------------------------------
+
+_BUILT: dict[Hashable, object] = {}
+
+
+def worker_cached(key: Hashable, build: Callable[[], T]) -> T:
+    """``build()`` once per process for ``key``, then the same object.
+
+    Use it in a task function to build CasADi functions (or a validated spec) on the
+    worker from plain data: the first task a worker process runs builds, later tasks
+    of the same key reuse. Local pool processes and Dask worker processes each keep
+    their own.
+    """
+    if key not in _BUILT:
+        _BUILT[key] = build()
+    return _BUILT[key]  # type: ignore[return-value]
+
+
+def spec_data(spec: Spec) -> dict[str, object]:
+    """The spec as plain data (JSON types) to send to a worker."""
+    return spec.model_dump(mode="json")
+
+
+def spec_from_data(data: dict[str, object]) -> Spec:
+    """The validated spec of :func:`spec_data`, built once per worker process."""
+    key = ("spec", json.dumps(data, sort_keys=True))
+    return worker_cached(key, lambda: Spec.model_validate(data))
+
+
+def _each(function: Callable[[T], R], chunk: Sequence[T]) -> list[R]:
+    return [function(item) for item in chunk]
+
+
+def _each_star(function: Callable[..., R], chunk: Sequence[tuple]) -> list[R]:
+    return [function(*item) for item in chunk]
+
+
+# -- progress ------------------------------------------------------------------------
+
+
+class _Progress:
+    """A rich bar on stderr, drawn only once the fan-out has run a second."""
+
+    def __init__(self, label: str, total: int, enabled: bool):
+        self._label, self._total, self._done = label, total, 0
+        self._start = time.monotonic()
+        self._bar = None
+        self._task = None
+        self._enabled = enabled and total > 0
+
+    def advance(self, count: int) -> None:
+        self._done += count
+        self.refresh()
+
+    def refresh(self) -> None:
+        if not self._enabled:
+            return
+        if self._bar is None and time.monotonic() - self._start >= _SHOW_AFTER_S:
+            from rich.console import Console
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TextColumn,
+                TimeElapsedColumn,
+                TimeRemainingColumn,
+            )
+
+            console = Console(stderr=True)
+            if not console.is_terminal:
+                self._enabled = False
+                return
+            self._bar = Progress(
+                TextColumn("{task.description}"),
+                BarColumn(),
+                MofNCompleteColumn(),
+                TimeElapsedColumn(),
+                TextColumn("ETA"),
+                TimeRemainingColumn(),
+                console=console,
+                transient=True,
+            )
+            self._bar.start()
+            self._task = self._bar.add_task(self._label, total=self._total)
+        if self._bar is not None:
+            self._bar.update(self._task, completed=self._done)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.stop()
+
+
+# -- the executor --------------------------------------------------------------------
+
+
+class Executor:
+    """Runs chunked fan-outs on local processes or a Dask cluster; use as a context manager.
+
+    Parameters
+    ----------
+    settings : ExecutorSettings, optional
+        Default: the process-wide ones (:func:`configure`).
+    """
+
+    def __init__(self, settings: ExecutorSettings | None = None):
+        self.settings = settings or current_settings()
+        self._target = self.settings.dask_target()
+        self._client = None
+        self._pool = None
+        self._local_pool: ProcessPoolExecutor | None = None
+
+    # lifecycle
+    def __enter__(self) -> Executor:
+        if self._target is not None:
+            self._connect()
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
+
+    def _connect(self) -> None:
+        kind, where = self._target
+        if kind == "scheduler_file" and not Path(where).is_file():
+            raise TunerError(f"--scheduler-file {where}: no such file")
+        import distributed  # only a Dask run needs it
+
+        try:
+            if kind == "address":
+                self._client = distributed.Client(where, timeout=_CONNECT_TIMEOUT_S, set_as_default=False)
+            else:
+                self._client = distributed.Client(
+                    scheduler_file=where, timeout=_CONNECT_TIMEOUT_S, set_as_default=False
+                )
+        except (OSError, TimeoutError, ValueError) as error:
+            raise TunerError(f"Dask scheduler {where}: cannot connect ({error})") from None
+        self._pool = self._client.get_executor(pure=False)
+
+    def close(self) -> None:
+        """Shut the local pool down, or leave the Dask cluster (it keeps running)."""
+        if self._local_pool is not None:
+            self._local_pool.shutdown(wait=True, cancel_futures=True)
+            self._local_pool = None
+        if self._client is not None:
+            self._pool.shutdown(wait=False)
+            self._client.close()
+            self._client, self._pool = None, None
+
+    @property
+    def workers(self) -> int:
+        """Tasks that can run at once: Dask worker threads, or local processes."""
+        if self._client is not None:
+            return max(1, sum(self._client.nthreads().values()))
+        return max(1, self.settings.workers or _local_cpus())
+
+    @property
+    def description(self) -> str:
+        """Where the tasks run, in words (for headers and benchmarks)."""
+        if self._client is not None:
+            return f"Dask scheduler {self._client.scheduler.address} ({self.workers} worker threads)"
+        return f"local, {self.workers} process{'es' if self.workers > 1 else ''}"
+
+    # fan-outs
+    def map_chunks(
+        self,
+        function: Callable[[list[T]], list[R]],
+        items: Sequence[T],
+        chunk_size: int | None = None,
+        *,
+        label: str = "tasks",
+    ) -> list[R]:
+        """``function`` on consecutive chunks of ``items``; the results flat, in order.
+
+        Parameters
+        ----------
+        function : callable
+            Module-level (picklable) ``function(chunk) -> list``, one result per item.
+        items : sequence
+            Plain data; consecutive items share a task.
+        chunk_size : int, optional
+            Items per task; default :func:`default_chunk_size`.
+        label : str
+            Name on the progress bar.
+
+        Returns
+        -------
+        list
+            ``function``'s results for every item, in the order of ``items``.
+        """
+        items = list(items)
+        if not items:
+            return []
+        size = chunk_size or default_chunk_size(len(items), self.workers)
+        chunks = [items[start : start + size] for start in range(0, len(items), size)]
+        progress = _Progress(label, len(items), self.settings.progress)
+        try:
+            if self._client is None and (self.workers == 1 or len(chunks) == 1):
+                answers = []
+                for chunk in chunks:
+                    answers.append(self._checked(function(chunk), chunk))
+                    progress.advance(len(chunk))
+            else:
+                answers = self._run_pool(function, chunks, progress)
+        finally:
+            progress.close()
+        return [result for answer in answers for result in answer]
+
+    def map(self, function: Callable[[T], R], items: Sequence[T], chunk_size: int | None = None, **options) -> list[R]:
+        """``[function(item) for item in items]``, chunked as :meth:`map_chunks`."""
+        return self.map_chunks(functools.partial(_each, function), items, chunk_size, **options)
+
+    def starmap(
+        self, function: Callable[..., R], items: Sequence[tuple], chunk_size: int | None = None, **options
+    ) -> list[R]:
+        """``[function(*item) for item in items]``, chunked as :meth:`map_chunks`."""
+        return self.map_chunks(functools.partial(_each_star, function), items, chunk_size, **options)
+
+    @staticmethod
+    def _checked(answer: list[R], chunk: list) -> list[R]:
+        if len(answer) != len(chunk):
+            raise RuntimeError(f"a chunk function returned {len(answer)} results for {len(chunk)} items")
+        return answer
+
+    def _run_pool(self, function: Callable, chunks: list[list], progress: _Progress) -> list[list]:
+        pool = self._pool
+        if pool is None:
+            if self._local_pool is None:
+                self._local_pool = ProcessPoolExecutor(max_workers=min(self.workers, len(chunks)))
+            pool = self._local_pool
+        futures: dict[Future, int] = {pool.submit(function, chunk): index for index, chunk in enumerate(chunks)}
+        answers: list[list | None] = [None] * len(chunks)
+        pending = set(futures)
+        try:
+            while pending:
+                done, pending = wait(pending, timeout=_POLL_S, return_when=FIRST_COMPLETED)
+                for future in done:
+                    index = futures[future]
+                    answers[index] = self._checked(future.result(), chunks[index])
+                    progress.advance(len(chunks[index]))
+                progress.refresh()
+        except BaseException:
+            for future in pending:
+                future.cancel()
+            raise
+        return answers  # type: ignore[return-value]
+
+
+@contextmanager
+def open_executor(settings: ExecutorSettings | None = None) -> Iterator[Executor]:
+    """An :class:`Executor` of ``settings`` (default the process-wide ones), closed on exit."""
+    executor = Executor(settings)
+    with executor:
+        yield executor
