@@ -157,7 +157,9 @@ def _verdict(curve: RouteCurve, speeds: tuple[float, ...], checked: list[tuple[C
     return CurveVerdict(curve, speeds, len(checked), passed, *worst, margins, tuple(sorted(failing)))
 
 
-def check_route(spec: Spec, route: Route, record: GainsRecord) -> RouteResult:
+def check_route(
+    spec: Spec, route: Route, record: GainsRecord, models: tuple[CheckModel, ...] | None = None
+) -> RouteResult:
     """Check ``record``'s gains on every curve of ``route``, every model and speed.
 
     Parameters
@@ -168,8 +170,10 @@ def check_route(spec: Spec, route: Route, record: GainsRecord) -> RouteResult:
         Its curves (:func:`tuner.route.load_route`).
     record : GainsRecord
         The gains, with their schedule if any.
+    models : tuple of CheckModel, optional
+        Default: the gate's, :func:`tuner.check.check_models`.
     """
-    models = check_models(spec)
+    models = check_models(spec) if models is None else models
     speeds = [route_speeds(spec, record, curve.speed_limit_kmh) for curve in route.curves]
     items = [
         (model_index, speed, curve_index, curve.radius_m, curve.angle_deg, curve.transition_m)

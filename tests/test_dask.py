@@ -1,0 +1,110 @@
+"""A real Dask cluster on 127.0.0.1: the same verdicts, to the bit, as local processes.
+
+The module's fixture starts ``dask scheduler`` (free port, chosen by the scheduler and
+read back from its scheduler file) and two ``dask worker --nworkers 1 --nthreads 1``
+processes with this tuner on their ``PYTHONPATH`` (:func:`tuner.cluster.local_cluster`),
+and stops them whatever happens, checking that none is left.
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import yaml
+from conftest import ROOT, run_tuner
+
+from tuner.cluster import local_cluster, process_groups_alive
+from tuner.spec import spec_sha256
+
+EXAMPLE = ROOT / "specs" / "route_example.yaml"
+ROUTE_CURVES = 20  # the first 20 curves of specs/route_example.csv keep this under a minute
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    directory = tmp_path_factory.mktemp("dask")
+    groups: set[int] = set()
+    with local_cluster(directory, workers=2) as running:
+        groups = {process.pid for process in running.processes}
+        assert len(groups) == 3  # scheduler and two workers
+        yield running
+    assert process_groups_alive(groups) == []  # every dask process stopped
+
+
+def _executed(address: str) -> int:
+    """Tasks the cluster's workers have run so far."""
+    import distributed
+
+    with distributed.Client(address, set_as_default=False) as client:
+        return sum(client.run(lambda dask_worker: dask_worker.state.executed_count).values())
+
+
+@pytest.fixture(scope="module")
+def short_route(tmp_path_factory):
+    """The example route's first 20 curves, the grid 12 and 18 km/h, one perturbed model,
+    and results/t2000's gains without their schedule (a results dir of its own)."""
+    directory = tmp_path_factory.mktemp("route")
+    lines = (ROOT / "specs" / "route_example.csv").read_text().splitlines()
+    header = next(index for index, line in enumerate(lines) if not line.startswith("#"))
+    (directory / "line.csv").write_text("\n".join(lines[header : header + 1 + ROUTE_CURVES]) + "\n")
+    data = yaml.safe_load(EXAMPLE.read_text())
+    data["track"]["route_file"] = "line.csv"
+    data["operating"] = {"speeds_kmh": [12, 18]}
+    data["robustness"] = {"tau_scale": [1.3], "speed_scale": [1.1], "sensor_noise_mm": 0.2}
+    spec = directory / "route.yaml"
+    spec.write_text(yaml.safe_dump(data, sort_keys=False))
+    gains = yaml.safe_load((ROOT / "results" / "t2000" / "gains.yaml").read_text())
+    for name in ("local", "dask"):
+        (directory / name).mkdir()
+        record = {"gains": gains["gains"], "spec_sha256": gains["spec_sha256"], "spec_name": gains["spec_name"]}
+        (directory / name / "gains.yaml").write_text(yaml.safe_dump(record))
+    return spec
+
+
+def test_route_on_dask_matches_local_processes(cluster, short_route, monkeypatch):
+    monkeypatch.delenv("DASK_SCHEDULER_ADDRESS", raising=False)  # the local run stays local
+    directory = short_route.parent
+    local = run_tuner("route", str(short_route), str(directory / "local"), "--json", timeout=300)
+    before = _executed(cluster.address)
+    remote = run_tuner(
+        "route", str(short_route), str(directory / "dask"), "--json", "--scheduler", cluster.address, timeout=300
+    )
+    # 120 points (below) in chunks of min(16, ceil(120 / (8 x 2 workers))) = 8: 15 tasks ran on the cluster
+    assert _executed(cluster.address) - before == 15
+    assert local.returncode == remote.returncode, remote.stderr
+    assert local.returncode in (0, 1), local.stderr
+    local_document, remote_document = json.loads(local.stdout), json.loads(remote.stdout)
+    local_document.pop("gains_file"), remote_document.pop("gains_file")  # the two results dirs
+    assert remote_document == local_document
+    assert len(local_document["curves"]) == ROUTE_CURVES
+    # 3 models (nominal, harsh, tau x1.3 speed x1.1) x 12, 18 km/h and each limit below 18
+    limits = [curve["speed_limit_kmh"] for curve in local_document["curves"]]
+    assert local_document["points"] == 3 * sum(len({s for s in (12.0, 18.0) if s <= v} | {v}) for v in limits)
+    assert (directory / "dask" / "route.csv").read_text() == (directory / "local" / "route.csv").read_text()
+
+
+def test_check_through_scheduler_and_environment(cluster, tmp_path, monkeypatch):
+    """``tuner check`` of a one-point spec: the same JSON locally, with --scheduler and
+    with DASK_SCHEDULER_ADDRESS."""
+    data = yaml.safe_load((ROOT / "specs" / "t2000.yaml").read_text())
+    data["track"]["curves"] = data["track"]["curves"][:1]
+    data["operating"] = {"speeds_kmh": [18]}
+    data["robustness"] = {"tau_scale": [0.7, 1.3], "speed_scale": [1.1], "sensor_noise_mm": 0.2}
+    spec = tmp_path / "one.yaml"
+    spec.write_text(yaml.safe_dump(data, sort_keys=False))
+    gains = yaml.safe_load((ROOT / "results" / "t2000" / "gains.yaml").read_text())["gains"]
+    (tmp_path / "gains.yaml").write_text(yaml.safe_dump({"gains": gains, "spec_sha256": spec_sha256(spec)}))
+    arguments = ("check", str(spec), str(tmp_path), "--json")
+    monkeypatch.delenv("DASK_SCHEDULER_ADDRESS", raising=False)
+    local = run_tuner(*arguments, timeout=300)
+    before = _executed(cluster.address)
+    remote = run_tuner(*arguments, "--scheduler", cluster.address, timeout=300)
+    assert _executed(cluster.address) - before == 4  # one task per model at the one speed
+    assert local.returncode in (0, 1), local.stderr
+    assert (remote.returncode, remote.stdout) == (local.returncode, local.stdout)
+    assert len(json.loads(local.stdout)["models"]) == 4  # nominal, harsh, two perturbed
+    monkeypatch.setenv("DASK_SCHEDULER_ADDRESS", cluster.address)
+    through_environment = run_tuner(*arguments, timeout=300)
+    assert _executed(cluster.address) - before == 8
+    assert (through_environment.returncode, through_environment.stdout) == (local.returncode, local.stdout)
