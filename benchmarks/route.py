@@ -31,7 +31,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from tuner.executor import ExecutorSettings, configure, open_executor
+from tuner.executor import ExecutorSettings, configure, default_chunk_size, open_executor
 from tuner.results import read_gains_file
 from tuner.route import Route, load_route
 from tuner.route_check import CHUNK_POINTS, check_route, route_speeds
@@ -124,7 +124,7 @@ def main() -> None:
         raise SystemExit("the three runs' verdicts differ")
 
     one = timings["local, 1 process"]
-    tasks = math.ceil(runs / CHUNK_POINTS)
+    tasks = math.ceil(runs / min(CHUNK_POINTS, default_chunk_size(runs, 1)))  # of the 1-process run
     per_run = one_cpu / runs  # CPU time: what a run costs on a core of its own
     per_chunk = one_cpu / tasks
     full_runs = points(full.curves)

@@ -70,8 +70,8 @@ def test_route_on_dask_matches_local_processes(cluster, short_route, monkeypatch
     remote = run_tuner(
         "route", str(short_route), str(directory / "dask"), "--json", "--scheduler", cluster.address, timeout=300
     )
-    # 120 points (below) in chunks of min(16, ceil(120 / (8 x 2 workers))) = 8: 15 tasks ran on the cluster
-    assert _executed(cluster.address) - before == 15
+    # 120 points (below) in chunks of min(16, ceil(120 / (16 x 2 workers))) = 4: 30 tasks ran on the cluster
+    assert _executed(cluster.address) - before == 30
     assert local.returncode == remote.returncode, remote.stderr
     assert local.returncode in (0, 1), local.stderr
     local_document, remote_document = json.loads(local.stdout), json.loads(remote.stdout)

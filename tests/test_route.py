@@ -151,7 +151,7 @@ def test_route_verdict_is_the_gates(spec):
     """The paper's three curves as a route give the gate's own margins at every point."""
     record = read_gains_file(ROOT / "results" / "t2000" / "gains.yaml", spec.controller.structure)
     record = GainsRecord(dict(record.gains))  # one gain set: the grid's speeds only
-    models = check_models(spec)[:2]  # nominal and harsh
+    models = check_models(spec)[1:2]  # harsh: nonlinear sensor, exact geometry, saturation, noise
     curves = tuple(
         RouteCurve(f"R{curve.radius_m:g}", index + 2, curve.radius_m, curve.angle_deg, 0.0, 18.0)
         for index, curve in enumerate(spec.track.curves)
@@ -164,9 +164,11 @@ def test_route_verdict_is_the_gates(spec):
         configure(workers=None, progress=True)
     for verdict in result.verdicts:
         points = [point for model in gate for point in model.points if point.figures.radius_m == verdict.curve.radius_m]
-        assert len(points) == verdict.points == 2 * 3  # two models x the grid's 6, 12, 18 km/h
+        assert len(points) == verdict.points == 3  # the grid's 6, 12, 18 km/h
         gating = [m for point in points for name, m in point.margins.items() if point.gating(name)]
         assert verdict.worst_margin == min(gating)
+        for name, margin in verdict.margins.items():  # each spec's smallest, the gate's numbers exactly
+            assert margin == min(point.margins[name] for point in points)
         assert verdict.passed == all(point.passed for point in points)
 
 

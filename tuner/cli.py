@@ -114,19 +114,22 @@ def build_parser() -> argparse.ArgumentParser:
     tune.add_argument("-o", "--output", type=Path, default=None, help="results directory")
     tune.set_defaults(handler=_tune)
 
-    check = commands.add_parser("check", help="re-verify a results directory independently")
-    check.add_argument("spec", help="spec file (YAML)")
-    check.add_argument("directory", help="results directory holding gains.yaml")
-    check.add_argument("--json", action="store_true", help="print one JSON document instead of the report")
-    _scheduler_options(check)
-    check.set_defaults(handler=_check)
-
-    route = commands.add_parser("route", help="check a results directory's gains on every curve of a route")
-    route.add_argument("spec", help="route spec file (YAML with track.route_file)")
-    route.add_argument("directory", help="results directory holding gains.yaml; route.csv is written there")
-    route.add_argument("--json", action="store_true", help="print one JSON document instead of the table")
-    _scheduler_options(route)
-    route.set_defaults(handler=_route)
+    for name, help_text, spec_help, directory_help, handler in (
+        ("check", "re-verify a results directory independently", "spec file (YAML)", "", _check),
+        (
+            "route",
+            "check a results directory's gains on every curve of a route",
+            "route spec file (YAML with track.route_file)",
+            "; route.csv is written there",
+            _route,
+        ),
+    ):
+        gate = commands.add_parser(name, help=help_text)
+        gate.add_argument("spec", help=spec_help)
+        gate.add_argument("directory", help=f"results directory holding gains.yaml{directory_help}")
+        gate.add_argument("--json", action="store_true", help="print one JSON document instead of the report")
+        _scheduler_options(gate)
+        gate.set_defaults(handler=handler)
 
     export = commands.add_parser("export", help="write the gain schedule for the controller")
     export.add_argument("directory", help="results directory holding gains.yaml")

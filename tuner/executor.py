@@ -69,7 +69,7 @@ __all__ = [
 SCHEDULER_ENVIRONMENT = "DASK_SCHEDULER_ADDRESS"
 _SHOW_AFTER_S = 1.0  # a fan-out shorter than this draws no progress bar
 _POLL_S = 0.2  # how often the bar is refreshed while tasks run
-_TASKS_PER_WORKER = 8  # default chunking: enough tasks for the slow ones to even out
+_TASKS_PER_WORKER = 16  # default chunking: enough tasks for the slow ones to even out
 _CONNECT_TIMEOUT_S = 20  # seconds to reach a scheduler before giving up
 
 T = TypeVar("T")
@@ -130,7 +130,7 @@ def _local_cpus() -> int:
 
 
 def default_chunk_size(items: int, workers: int) -> int:
-    """Items per task when the caller gives none: about eight tasks per worker."""
+    """Items per task when the caller gives none: about sixteen tasks per worker."""
     return max(1, math.ceil(items / (_TASKS_PER_WORKER * max(1, workers))))
 
 
