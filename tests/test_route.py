@@ -220,3 +220,18 @@ def test_scheduler_settings_precedence(monkeypatch, tmp_path):
         2,
         f"tuner: error: --scheduler-file {tmp_path / 'missing.json'}: no such file",
     )
+
+
+def _blas_threads(chunk: list[int]) -> list[int]:
+    from threadpoolctl import threadpool_info
+
+    counts = [pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"]
+    return [max(counts, default=1)] * len(chunk)
+
+
+def test_tasks_run_with_one_blas_thread():
+    """A multithreaded BLAS moves a bit of tuner.track's beta between 1 and 2 threads (the
+    benchmark's Dask and local runs differed in the last digit of a stroke-rate margin)."""
+    for workers in (1, 2):
+        with open_executor(ExecutorSettings(workers=workers, progress=False)) as executor:
+            assert executor.map_chunks(_blas_threads, list(range(4)), 1) == [1, 1, 1, 1]

@@ -18,6 +18,9 @@ Where it runs (:class:`ExecutorSettings`; the CLI sets them with :func:`configur
   as this process may use CPUs (``workers`` overrides), or the calling process itself
   when that is one or there is one task.
 
+Every task runs with its BLAS on one thread (:func:`_run_chunk`), in this process,
+a local pool or a Dask worker alike, so that the thread count cannot move a bit.
+
 Functions and items travel by pickle, so they must be plain data and importable
 functions (a Dask worker needs this ``tuner`` on its ``PYTHONPATH``). Never send a
 CasADi function: send the spec as a dict (:func:`spec_data`) and build on the worker,
@@ -161,6 +164,20 @@ def spec_from_data(data: dict[str, object]) -> Spec:
     """The validated spec of :func:`spec_data`, built once per worker process."""
     key = ("spec", json.dumps(data, sort_keys=True))
     return worker_cached(key, lambda: Spec.model_validate(data))
+
+
+def _run_chunk(function: Callable[[list[T]], list[R]], chunk: list[T]) -> list[R]:
+    """``function(chunk)`` with the BLAS on one thread, wherever it runs.
+
+    A multithreaded BLAS splits a matrix product by its thread count, and the rows at
+    the seams round differently (``tuner.track``'s quadrature is such a product: one
+    bit of ``beta`` moved between 1 and 2 threads). Local processes inherit 2 threads,
+    Dask's nanny starts workers with 1: one thread everywhere gives the same bits.
+    """
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        return function(chunk)
 
 
 def _each(function: Callable[[T], R], chunk: Sequence[T]) -> list[R]:
@@ -332,7 +349,7 @@ class Executor:
             if self._client is None and (self.workers == 1 or len(chunks) == 1):
                 answers = []
                 for chunk in chunks:
-                    answers.append(self._checked(function(chunk), chunk))
+                    answers.append(self._checked(_run_chunk(function, chunk), chunk))
                     progress.advance(len(chunk))
             else:
                 answers = self._run_pool(function, chunks, progress)
@@ -362,7 +379,9 @@ class Executor:
             if self._local_pool is None:
                 self._local_pool = ProcessPoolExecutor(max_workers=min(self.workers, len(chunks)))
             pool = self._local_pool
-        futures: dict[Future, int] = {pool.submit(function, chunk): index for index, chunk in enumerate(chunks)}
+        futures: dict[Future, int] = {
+            pool.submit(_run_chunk, function, chunk): index for index, chunk in enumerate(chunks)
+        }
         answers: list[list | None] = [None] * len(chunks)
         pending = set(futures)
         try:
