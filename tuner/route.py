@@ -47,8 +47,8 @@ REQUIRED_COLUMNS = ("radius_m", "angle_deg", "transition_m", "speed_limit_kmh")
 _COLUMNS = (*REQUIRED_COLUMNS, "name")
 MAX_ROUTE_CURVES = 2000
 """Work budget: 2000 curves x ~8 speeds x 6 check models is ~10^5 simulated runs, about
-three hours on 2 local cores (benchmarks/route.py measures ~0.05 s a run); beyond that,
-split the line into several route files."""
+2.5 hours on 2 local cores or 20 minutes on 16 Dask workers (benchmarks/route.py measures
+0.18 s of CPU a run); beyond that, split the line into several route files."""
 MAX_RADIUS_M = 10_000.0  # a larger radius is straight track for this controller
 MAX_SPEED_LIMIT_KMH = 100.0  # above any tram's top speed
 
