@@ -18,7 +18,6 @@ nominal values, and the certificate says so.
 from __future__ import annotations
 
 import math
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -105,7 +104,7 @@ def _sample_task(spec: Spec, record: GainsRecord, sample: tuple[float, float, fl
     return _margins(spec, record, *sample)
 
 
-def certify_box(spec: Spec, record: GainsRecord, workers: int = 1) -> Certificate:
+def certify_box(spec: Spec, record: GainsRecord) -> Certificate:
     """Sample and search the spec's robustness box for the gains of ``record``."""
     box = spec.robustness
     speeds = [row["speed_kmh"] for row in record.schedule] or list(spec.operating.speeds_kmh)
@@ -116,13 +115,10 @@ def certify_box(spec: Spec, record: GainsRecord, workers: int = 1) -> Certificat
         (float(rng.uniform(low, high)), float(rng.uniform(*box.tau_scale)), float(rng.uniform(*box.speed_scale)))
         for _ in range(count)
     ]
-    if workers > 1 and count > 1:
-        from tuner.processes import end_with_parent
+    from tuner.executor import open_executor
 
-        with ProcessPoolExecutor(max_workers=workers, initializer=end_with_parent) as pool:
-            judged = list(pool.map(_sample_task, [spec] * count, [record] * count, samples, chunksize=8))
-    else:
-        judged = [_margins(spec, record, *sample) for sample in samples]
+    with open_executor() as executor:  # local processes, or Dask with --scheduler (tuner.executor)
+        judged = executor.starmap(_sample_task, [(spec, record, sample) for sample in samples], label="box samples")
     worst: dict[str, BoxPoint] = {}
     for sample, margins in zip(samples, judged, strict=True):
         for name, (margin, radius) in margins.items():

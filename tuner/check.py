@@ -69,9 +69,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
-import os
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -81,10 +79,10 @@ from tuner.certify import certify_box
 from tuner.check_findings import bounds_findings, claims_findings
 from tuner.check_report import check_json, print_check
 from tuner.errors import StaleResultError
+from tuner.executor import open_executor
 from tuner.export import export_problems
 from tuner.limits import applied_limits
 from tuner.linear_check import closed_loop_radius, frequency_figures
-from tuner.processes import end_with_parent
 from tuner.results import GainsRecord, read_gains_file
 from tuner.simulate import simulate_run, step_overshoot_pct
 from tuner.spec import Curve, Disturbance, Spec, Structure, load_spec, spec_sha256
@@ -329,13 +327,6 @@ def check_point(spec: Spec, model: CheckModel, gains: dict[str, float], speed_km
     return points
 
 
-def _workers() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
-
-
 def _speeds(spec: Spec, record: GainsRecord) -> list[float]:
     speeds = list(spec.operating.speeds_kmh)
     if record.schedule:
@@ -356,12 +347,8 @@ def check_all(spec: Spec, record: GainsRecord, models: tuple[CheckModel, ...] | 
     models = check_models(spec) if models is None else models
     speeds = _speeds(spec, record)
     tasks = [(spec, model, gains_at(record, speed), speed) for model in models for speed in speeds]
-    workers = min(_workers(), len(tasks))
-    if workers > 1:
-        with ProcessPoolExecutor(max_workers=workers, initializer=end_with_parent) as pool:
-            answers = list(pool.map(check_point, *zip(*tasks, strict=True)))
-    else:
-        answers = [check_point(*task) for task in tasks]
+    with open_executor() as executor:  # local processes, or Dask with --scheduler (tuner.executor)
+        answers = executor.starmap(check_point, tasks, label=f"check {spec.name}")
     results = []
     for index, model in enumerate(models):
         chunk = answers[index * len(speeds) : (index + 1) * len(speeds)]
@@ -420,7 +407,7 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool, verbose: bool 
     findings += exports
     certificate = None
     if spec.robustness is not None and spec.robustness.samples > 0:
-        certificate = certify_box(spec, record, workers=_workers())
+        certificate = certify_box(spec, record)
     passed = all(result.passed for result in results) and not findings
     passed = passed and (certificate is None or certificate.held)
     if as_json:

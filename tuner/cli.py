@@ -56,6 +56,7 @@ def _analyze(arguments: argparse.Namespace) -> int:
     from tuner.spec import load_spec
     from tuner.stability import robust_stability
 
+    _curves_spec(arguments.spec, "analyze")
     spec = load_spec(arguments.spec)
     if arguments.gains is not None:
         gains = read_gains_file(arguments.gains, spec.controller.structure, plausible=True).gains
@@ -89,12 +90,32 @@ def _analyze(arguments: argparse.Namespace) -> int:
 def _tune(arguments: argparse.Namespace) -> int:
     from tuner.tune_command import run_tune
 
+    _curves_spec(arguments.spec, "tune")
     return run_tune(Path(arguments.spec), arguments.output, wide=arguments.wide)
+
+
+def _curves_spec(path: str, command: str) -> None:
+    """Refuse a route spec (``track.route_file``) in a command that takes ``track.curves``."""
+    from tuner.spec import load_spec
+
+    if load_spec(path).track.route_file is not None:
+        raise TunerError(
+            f"track.route_file: `tuner {command}` takes a spec with track.curves; check a route with "
+            "`tuner route SPEC DIR`"
+        )
+
+
+def _use_executor(arguments: argparse.Namespace) -> None:
+    from tuner.executor import configure
+
+    configure(scheduler=arguments.scheduler, scheduler_file=arguments.scheduler_file, progress=not arguments.json)
 
 
 def _check(arguments: argparse.Namespace) -> int:
     from tuner.check import run_check
 
+    _curves_spec(arguments.spec, "check")
+    _use_executor(arguments)
     return run_check(
         Path(arguments.spec),
         Path(arguments.directory),
@@ -108,6 +129,13 @@ def _report(arguments: argparse.Namespace) -> int:
     from tuner.report_command import run_report
 
     return run_report(Path(arguments.directory), arguments.spec, arguments.figure)
+
+
+def _route(arguments: argparse.Namespace) -> int:
+    from tuner.route_check import run_route
+
+    _use_executor(arguments)
+    return run_route(Path(arguments.spec), Path(arguments.directory), as_json=arguments.json)
 
 
 def _export(arguments: argparse.Namespace) -> int:
@@ -130,6 +158,14 @@ def _print_error(message: str) -> None:
     encoding = getattr(sys.stderr, "encoding", None) or "utf-8"
     sys.stderr.write(f"tuner: error: {line}\n".encode(encoding, "backslashreplace").decode(encoding))
     sys.stderr.flush()
+
+
+def _scheduler_options(parser: argparse.ArgumentParser) -> None:
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument(
+        "--scheduler", metavar="ADDRESS", help="Dask scheduler to run on (default: $DASK_SCHEDULER_ADDRESS, else local)"
+    )
+    where.add_argument("--scheduler-file", metavar="FILE", type=Path, help="run on the Dask scheduler of this file")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -156,13 +192,27 @@ def build_parser() -> argparse.ArgumentParser:
     tune.add_argument("--wide", action="store_true", help=_WIDE)
     tune.set_defaults(handler=_tune)
 
-    check = commands.add_parser("check", help="re-verify a results directory independently")
-    check.add_argument("spec", help="spec file (YAML)")
-    check.add_argument("directory", help="results directory holding gains.yaml")
-    check.add_argument("--json", action="store_true", help="print one JSON document instead of the report")
-    check.add_argument("--verbose", action="store_true", help="every point of every model, not only those at a limit")
-    check.add_argument("--wide", action="store_true", help=_WIDE)
-    check.set_defaults(handler=_check)
+    for name, help_text, spec_help, directory_help, handler in (
+        ("check", "re-verify a results directory independently", "spec file (YAML)", "", _check),
+        (
+            "route",
+            "check a results directory's gains on every curve of a route",
+            "route spec file (YAML with track.route_file)",
+            "; route.csv is written there",
+            _route,
+        ),
+    ):
+        gate = commands.add_parser(name, help=help_text)
+        gate.add_argument("spec", help=spec_help)
+        gate.add_argument("directory", help=f"results directory holding gains.yaml{directory_help}")
+        gate.add_argument("--json", action="store_true", help="print one JSON document instead of the report")
+        _scheduler_options(gate)
+        if name == "check":
+            gate.add_argument(
+                "--verbose", action="store_true", help="every point of every model, not only those at a limit"
+            )
+            gate.add_argument("--wide", action="store_true", help=_WIDE)
+        gate.set_defaults(handler=handler)
 
     report = commands.add_parser("report", help="write DIR/report/index.html: the tuning report with its figures")
     report.add_argument("directory", help="results directory holding gains.yaml")
