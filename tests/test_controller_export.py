@@ -25,9 +25,11 @@ import numpy as np
 import pytest
 import yaml
 
+from tuner.errors import GainsError
 from tuner.export import interpolate_gains, run_export
 from tuner.loop import loop_model
 from tuner.spec import GAIN_KEYS, Controller, Discretization, Structure, Topology
+from tuner.writers.schedule import safe_text
 
 COMPILER = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
 C_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
@@ -185,13 +187,16 @@ def test_injected_spec_name_cannot_break_the_header(tmp_path) -> None:
     document["spec_name"] = "x */ #error injected /*"
     document["tool_version"] = "1 *) (* ??/ \\ \n#error"
     (tmp_path / "gains.yaml").write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
+    # the gains reader refuses such a name before anything is written (tuner.results) ...
+    with pytest.raises(GainsError, match="spec_name"):
+        run_export(tmp_path, "c,st")
+    assert not (tmp_path / "schedule.h").exists()
+    # ... and the writers never trust text anyway: every unsafe character is replaced
+    assert safe_text("x */ #error injected /*") == "x_____error_injected___"
+    assert safe_text("1 *) (* ??/ \\ \n#error") == "1_______________error"
+    document["spec_name"], document["tool_version"] = "t2000", "0.1.0"
+    (tmp_path / "gains.yaml").write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
     assert run_export(tmp_path, "c,st") == 0
-    header = (tmp_path / "schedule.h").read_text(encoding="utf-8")
-    text = (tmp_path / "schedule.st").read_text(encoding="utf-8")
-    assert "#error" not in header and "*/ " not in header.split("\n", 12)[1]
-    assert header.count("/*") == header.count("*/")
-    assert text.count("(*") == text.count("*)")
-    assert "spec: x_____error_injected___" in header  # every unsafe character replaced
     expected, readings = design_model_strokes(document)
     actual = compiled_strokes(tmp_path, False, readings)  # compiles warning-free, and still runs right
     assert float(np.max(np.abs(actual - expected))) <= 1e-12

@@ -17,7 +17,6 @@ import yaml
 from conftest import ROOT, SPEC_PATH, run_tuner
 from test_export import OUTPUTS, write_gains
 
-from tuner import export as export_module
 from tuner.errors import TunerError
 from tuner.export import export_problems, run_export
 from tuner.spec import Structure, spec_sha256
@@ -75,7 +74,9 @@ def test_a_directory_in_the_way_leaves_nothing_half_written(tmp_path) -> None:
     assert sorted(path.name for path in directory.iterdir()) == ["gains.yaml", "schedule.csv"]
 
 
-def test_a_failing_move_puts_the_previous_files_back(tmp_path, monkeypatch) -> None:
+def test_a_failing_write_leaves_the_previous_files(tmp_path, monkeypatch) -> None:
+    # export stages DIR with the new files and swaps it in at once (tuner.writers.atomic
+    # .update_directory): a write that fails midway leaves the previous export whole
     directory = write_gains(tmp_path / "results", Structure.F_PII)
     assert run_export(directory, "json,csv,c,st") == 0
     before = {name: (directory / name).read_bytes() for name in OUTPUTS}
@@ -83,39 +84,22 @@ def test_a_failing_move_puts_the_previous_files_back(tmp_path, monkeypatch) -> N
     document["gains"]["kp1"] = 9.5  # new gains: every file would change
     document["schedule"][0]["kp1"] = 9.5
     (directory / "gains.yaml").write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
-    moves = []
-    real_replace = os.replace
+    writes = []
+    real_write = Path.write_bytes
 
-    def failing_third(source, target):
-        moves.append(target)
-        if len(moves) == 3:
+    def failing_third(path, data):
+        writes.append(path.name)
+        if len(writes) == 3:
             raise OSError(28, "No space left on device")
-        real_replace(source, target)
+        return real_write(path, data)
 
-    monkeypatch.setattr(export_module.os, "replace", failing_third)
-    with pytest.raises(TunerError, match=r"schedule\.h: cannot write .*nothing written"):
+    monkeypatch.setattr(Path, "write_bytes", failing_third)
+    with pytest.raises(TunerError, match=r"cannot write"):
         run_export(directory, "json,csv,c,st")
     monkeypatch.undo()
     assert {name: (directory / name).read_bytes() for name in OUTPUTS} == before
     assert sorted(path.name for path in directory.iterdir()) == sorted(["gains.yaml", *OUTPUTS])  # no leftovers
-
-
-def test_a_file_that_cannot_be_staged_leaves_nothing_written(tmp_path, monkeypatch) -> None:
-    # what a read-only target does to a user who is not root: the second file cannot be created
-    directory = write_gains(tmp_path / "results", Structure.F_PII)
-    real_mkstemp = export_module.tempfile.mkstemp
-    calls = []
-
-    def refusing_second(*arguments, **keywords):
-        calls.append(keywords.get("prefix"))
-        if len(calls) == 2:
-            raise PermissionError(13, "Permission denied")
-        return real_mkstemp(*arguments, **keywords)
-
-    monkeypatch.setattr(export_module.tempfile, "mkstemp", refusing_second)
-    with pytest.raises(TunerError, match=r"schedule\.csv: cannot write \(Permission denied\); nothing written"):
-        run_export(directory, "json,csv,c,st")
-    assert sorted(path.name for path in directory.iterdir()) == ["gains.yaml"]
+    assert [path.name for path in directory.parent.iterdir()] == ["results"]  # no staging left beside it
 
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only directories")

@@ -435,6 +435,8 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool, verbose: bool 
             print_certificate(certificate)
     for finding in findings:
         print(f"tuner: check failed: {finding}", file=sys.stderr)
+    if exports and not as_json:
+        print(f"check failed: {len(exports)} exported file(s) in {directory} do not match its gains.yaml")
     if findings and not as_json:
         print(f"check failed: {len(findings)} finding(s) about {directory} beyond the models (on stderr)")
     return 0 if passed else 1
