@@ -15,10 +15,11 @@ def test_readme_spec_reference_is_current() -> None:
 
 def test_rows_follow_the_model() -> None:
     rows = {row[0].strip("`"): row for row in reference_rows()}
-    # spec.py: lateral_peak_mm is required and positive; max_sensitivity defaults to 2.0, above 1
-    assert rows["specs.lateral_peak_mm"][1:5] == ("yes", "", "> 0", "mm")
-    assert rows["specs.max_sensitivity"][1:4] == ("no", "`2`", "> 1")
-    assert rows["controller.delay_samples"][3] == ">= 0, <= 100"
+    # spec.py: lateral_peak_mm is required, 0.1 to 100 mm; max_sensitivity defaults to 2.0,
+    # above 1 and at most 10; at most 10 samples of delay (their plausible ranges)
+    assert rows["specs.lateral_peak_mm"][1:5] == ("yes", "", "[0.1, 100.0]", "mm")
+    assert rows["specs.max_sensitivity"][1:4] == ("no", "`2`", "> 1, <= 10")
+    assert rows["controller.delay_samples"][3] == "[0, 10]"
     assert rows["actuator.stroke_rate_limit_mm_s"][4] == "mm/s"
     # every leaf field of every section has a row
     assert {"vehicle.wheelbase_m", "track.curves[].angle_deg", "solver.seed"} <= set(rows)
