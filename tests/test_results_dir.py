@@ -41,7 +41,12 @@ def _dead_pid() -> int:
 
 
 def _tree(directory: Path) -> dict[str, str]:
-    return {path.name: path.read_text() for path in directory.iterdir()}
+    """Every file under ``directory`` (the report is a directory of its own), by relative path."""
+    return {
+        str(path.relative_to(directory)): path.read_bytes().decode("utf-8", "surrogateescape")
+        for path in directory.rglob("*")
+        if path.is_file()
+    }
 
 
 def _written(directory: Path) -> set[str]:
@@ -168,6 +173,7 @@ def test_a_retune_leaves_nothing_of_an_older_run_even_when_infeasible(tmp_path, 
     (directory / "schedule_verification.csv").write_text("an older run's schedule\n")  # as a scheduled run left it
     assert _written(directory) == {
         "gains.yaml",
+        "report",
         "figures.json",
         "sensitivity.csv",
         "sensitivity.md",
@@ -182,14 +188,14 @@ def test_a_retune_leaves_nothing_of_an_older_run_even_when_infeasible(tmp_path, 
     data["bounds"] = {key: [0.001, 0.002] for key in ("kp1", "ki1", "kp2", "ki2")} | {"tau_f_s": [5, 10]}
     infeasible = write_small_spec(tmp_path / "infeasible.yaml", data)
     assert main(["tune", str(infeasible), "-o", str(directory)]) == 1
-    assert _written(directory) == {"gains.yaml", "figures.json", "diagnosis.md"}
+    assert _written(directory) == {"gains.yaml", "report", "figures.json", "diagnosis.md"}
     assert "specs not met" in (directory / "diagnosis.md").read_text()
     assert yaml.safe_load((directory / "gains.yaml").read_text())["spec_sha256"] == spec_sha256(infeasible)
     capsys.readouterr()
     assert main(["check", str(infeasible), str(directory)]) == 1
     # and a feasible re-tune drops the diagnosis again
     assert main(["tune", str(spec_path), "-o", str(directory)]) == 0
-    assert _written(directory) == {"gains.yaml", "figures.json", "sensitivity.csv", "sensitivity.md"}
+    assert _written(directory) == {"gains.yaml", "report", "figures.json", "sensitivity.csv", "sensitivity.md"}
 
 
 def test_an_os_error_on_output_is_exit_2_and_changes_nothing(tmp_path, capsys, monkeypatch):

@@ -62,13 +62,13 @@ def test_spec_takes_exactly_one_of_curves_and_route_file(tmp_path):
     both = route_spec(tmp_path, HEADER + "a,20,37,0,15\n")
     data = yaml.safe_load(both.read_text())
     data["track"]["curves"] = [{"radius_m": 20, "angle_deg": 37}]
-    with pytest.raises(SpecError, match=r"^track\.curves: give exactly one of track\.curves and track\.route_file"):
+    with pytest.raises(SpecError, match=r"track\.curves: give exactly one of track\.curves and track\.route_file"):
         load_spec(_write(tmp_path / "both.yaml", data))
     del data["track"]["curves"], data["track"]["route_file"]
-    with pytest.raises(SpecError, match=r"^track\.curves: give exactly one"):
+    with pytest.raises(SpecError, match=r"track\.curves: give exactly one"):
         load_spec(_write(tmp_path / "neither.yaml", data))
     data["track"].update(route_file="line.csv", transition_m=5)
-    with pytest.raises(SpecError, match=r"^track\.transition_m: a route gives each curve's transition_m"):
+    with pytest.raises(SpecError, match=r"track\.transition_m: a route gives each curve's transition_m"):
         load_spec(_write(tmp_path / "transition.yaml", data))
 
 

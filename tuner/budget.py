@@ -47,7 +47,9 @@ def check_work_budget(spec) -> None:
     speeds = spec.operating.speeds_kmh
     scale = min([1.0, *(spec.robustness.speed_scale if spec.robustness is not None else [])])
     slowest_m_s = min(speeds) * scale / 3.6
-    lengths = [_run_length_m(curve, track.transition_m, spec.vehicle.wheelbase_m) for curve in track.curves]
+    # a route's curves are budgeted by tuner.route when its file is read
+    lengths = [_run_length_m(curve, track.transition_m, spec.vehicle.wheelbase_m) for curve in track.curves or ()]
+    lengths = lengths or [0.0]
     longest = max(range(len(lengths)), key=lengths.__getitem__)
     travel_s = lengths[longest] / slowest_m_s
     run_s = track.lead_s + travel_s + track.settle_s
@@ -68,8 +70,9 @@ def check_work_budget(spec) -> None:
             f"{field}: a step response of {spec.specs.step_duration_s:g} s sampled every {ts:g} s is "
             f"{step_periods:.3g} periods, more than the {MAX_STEP_SAMPLES} it may have"
         )
-    longer = "operating.speeds_kmh" if len(speeds) >= len(track.curves) else "track.curves"
-    points = len(speeds) * len(track.curves)
+    curves = track.curves or ()
+    longer = "operating.speeds_kmh" if len(speeds) >= len(curves) else "track.curves"
+    points = len(speeds) * len(curves)
     if points > MAX_GRID_POINTS:
         raise ValueError(
             f"{longer}: {len(speeds)} speeds x {len(track.curves)} curves is {points} grid points, "
