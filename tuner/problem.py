@@ -280,11 +280,6 @@ class TuningProblem:
                 "max_iter": solver.max_iter,
                 "tol": solver.tolerance,
                 "acceptable_tol": 1e3 * solver.tolerance,
-                # the rows are normalised by their limits, and every answer is re-measured
-                # by the figures code: a few acceptable iterations in a row are enough
-                # (t2000's schedule: the first solve sat at its optimum for 150 of 200)
-                "acceptable_iter": 5,
-                "acceptable_constr_viol_tol": 1e-4,
                 "mu_strategy": "adaptive",
                 "hessian_approximation": solver.hessian,
                 # a few dozen variables: a longer L-BFGS memory pays (t2000: 151 -> 108
