@@ -111,7 +111,12 @@ def tune(spec: Spec, progress: Callable[[str], None] | None = None) -> TuneResul
         grid = grid.with_models(models[1:], grid.speeds_kmh())
     outcomes = run_starts(spec, grid, spec_starts(spec), progress, restarts=not scheduled)
     records = [record for record, _ in outcomes]
-    scenarios, chosen = grid, records[best_record(records)]
+    chosen = records[best_record(records)]
+    if not chosen.passed:  # once more from the least-violating answer: its rows have settled nearer the answer
+        again = run_starts(spec, grid, [("least-violating", chosen.breakpoints)], progress, restarts=not scheduled)
+        records += [record for record, _ in again]
+        chosen = records[best_record(records)]
+    scenarios = grid
     schedule: Schedule | None = None
     if spec.operating.schedule_step_kmh is not None:
         scenarios = ScenarioSet.schedule_of_spec(spec)  # nominal: the box's corners join in hold_box
