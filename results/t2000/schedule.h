@@ -1,22 +1,47 @@
 /* schedule.h: gain schedule of the tram active-steering controller, written by `tuner export`.
  * spec: t2000
- * spec_sha256: 13a26e904401bf84f9f9bd9882952d9e1141a56397e1c4afc7ba2dbb891d18c6
+ * spec_sha256: e4862ce789c22168cb3861298f7a40f2b6bdb27a59d94f57a40212f759ea2731
+ * gains_sha256: 4d8131899468d4ae99f304be1da50983fd515b4eb75cd1f965202efe669e9688
+ * verdict: verdict met
  * tuned by tuner 0.1.0, exported by tuner 0.1.0
  * structure: F-PII, topology: series
- * 8 breakpoints (km/h), interpolation: linear, clamped at the ends
+ * 7 breakpoints (km/h), interpolation: linear, clamped at the ends
  * Regenerate rather than edit. */
 #ifndef TUNER_SCHEDULE_H
 #define TUNER_SCHEDULE_H
 
-#define TUNER_SCHEDULE_POINTS 8
+#define TUNER_GAINS_SHA256 "4d8131899468d4ae99f304be1da50983fd515b4eb75cd1f965202efe669e9688" /* of the gains.yaml exported */
+#define TUNER_SPEC_SHA256 "e4862ce789c22168cb3861298f7a40f2b6bdb27a59d94f57a40212f759ea2731" /* of the spec tuned */
+#define TUNER_VERIFIED 1 /* 0: exported with --allow-unverified */
+
+/* the controller, signals in SI units: y m (positive to the left), beta rad, u m of stroke */
+#define TUNER_SAMPLE_TIME_S 0.01 /* controller period Ts, s: call tuner_step this often */
+#define TUNER_DELAY_SAMPLES 1 /* computational delay d, periods (inside tuner_step) */
+#define TUNER_DISCRETIZATION "backward_euler" /* of the PI blocks and the feed-forward filter */
+#define TUNER_DISCRETIZATION_TUSTIN 0 /* 1 Tustin, 0 backward Euler */
+#define TUNER_STRUCTURE "F-PII" /* PII, F-PI or F-PII (the paper's section 4) */
+#define TUNER_TOPOLOGY "series" /* series: u = C2(C1(e)); cascade: inner loop on theta */
+#define TUNER_CASCADE 0 /* 1: tuner_step takes theta_rad, the inner loop closes on it */
+#define TUNER_HAS_INNER_LOOP 1 /* 1: two PI blocks (kp1, ki1 outer; kp2, ki2 inner) */
+#define TUNER_HAS_FEEDFORWARD 1 /* 1: beta through the feed-forward filter */
+#define TUNER_TAU_FF_S 0.023 /* actuator time constant inside the feed-forward, s */
+#define TUNER_LEVER_FF_M 0.78000000000000003 /* actuator lever inside the feed-forward, m */
+#define TUNER_REFERENCE_M 0.0 /* lateral reference r, m: the error is e = r - y */
+#define TUNER_Y_UNIT "m" /* lateral sensor reading y, positive to the left */
+#define TUNER_BETA_UNIT "rad" /* ideal rear-axle angle beta set by the track, the measured disturbance */
+#define TUNER_THETA_UNIT "rad" /* wheelset angle theta (cascade only: the inner loop closes on it) */
+#define TUNER_U_UNIT "m" /* actuator stroke command u (at rest the wheelset angle is u / L) */
+#define TUNER_Y_POSITIVE "left" /* sign of y: positive to the left */
+
+#define TUNER_SCHEDULE_POINTS 7
 
 /* breakpoints, km/h, strictly increasing */
-static const double tuner_speed_kmh[TUNER_SCHEDULE_POINTS] = {6.0, 8.0, 10.0, 12.0, 14.0, 16.0, 17.600000000000001, 18.0};
-static const double tuner_kp1[TUNER_SCHEDULE_POINTS] = {2.4830288249999999, 3.5343508520000002, 3.9412831740000001, 3.7543409059999999, 3.6066279720000001, 3.4411149920000002, 3.2980106010000001, 3.2860544909999998};
-static const double tuner_ki1[TUNER_SCHEDULE_POINTS] = {2.5323753409999998, 0.01527198647, 0.001516905123, 0.001000000002, 0.001000000013, 0.001000102247, 0.001000001901, 0.0010000018270000001};
-static const double tuner_kp2[TUNER_SCHEDULE_POINTS] = {0.82744887229999997, 0.52033995089999996, 0.44914970279999999, 0.47887105060000001, 0.50386824330000002, 0.53602182180000002, 0.56756124559999999, 0.57481636020000004};
-static const double tuner_ki2[TUNER_SCHEDULE_POINTS] = {11.900064070000001, 14.575015499999999, 16.20134071, 16.66204595, 16.712378569999998, 16.484021479999999, 16.202172010000002, 16.126429550000001};
-static const double tuner_tau_f_s[TUNER_SCHEDULE_POINTS] = {0.1122246292, 0.67961632270000005, 1.369394486, 1.3389173029999999, 1.187372782, 1.0184378300000001, 0.91170956619999999, 0.88649936600000001};
+static const double tuner_speed_kmh[TUNER_SCHEDULE_POINTS] = {6.0, 8.0, 10.0, 12.0, 14.0, 16.0, 18.0};
+static const double tuner_kp1[TUNER_SCHEDULE_POINTS] = {3.0196031990000001, 2.8611736429999999, 2.7475101409999998, 2.6475396779999998, 2.4940888700000001, 2.377752493, 2.29610336};
+static const double tuner_ki1[TUNER_SCHEDULE_POINTS] = {0.034088131690000002, 0.018660746839999999, 0.01033655289, 0.0059016380720000004, 0.0033519021730000001, 0.0018808321520000001, 0.001037865556};
+static const double tuner_kp2[TUNER_SCHEDULE_POINTS] = {0.2746177756, 0.36814053149999998, 0.4588809901, 0.53232369999999996, 0.59752615279999999, 0.66974087029999996, 0.70939461920000002};
+static const double tuner_ki2[TUNER_SCHEDULE_POINTS] = {18.232393640000002, 20.058276939999999, 21.197928470000001, 21.420488169999999, 19.857692950000001, 16.460886819999999, 15.13539615};
+static const double tuner_tau_f_s[TUNER_SCHEDULE_POINTS] = {0.70382178709999998, 0.78320573130000004, 0.8310901758, 0.86321670740000001, 0.87702089370000003, 0.88784164740000004, 0.86995250140000002};
 
 typedef struct {
     double kp1;
@@ -50,6 +75,85 @@ static inline tuner_gains_t tuner_gains_at(double speed_kmh)
     gains.ki2 = tuner_ki2[lower] + fraction * (tuner_ki2[upper] - tuner_ki2[lower]);
     gains.tau_f_s = tuner_tau_f_s[lower] + fraction * (tuner_tau_f_s[upper] - tuner_tau_f_s[lower]);
     return gains;
+}
+
+/* ---- reference controller: the discrete controller the tool designed and verified ---- */
+
+/* One first-order block (b1 s + b0) / (a1 s + a0), discretised: x+ = -pole x + in,
+ * out = state_gain x + feedthrough in. */
+typedef struct {
+    double pole;
+    double state_gain;
+    double feedthrough;
+} tuner_block_t;
+
+static inline tuner_block_t tuner_block(double b1, double b0, double a1, double a0)
+{
+    tuner_block_t block;
+    double n1, n0, m1, m0, c1, c0;
+    n1 = b1 + b0 * TUNER_SAMPLE_TIME_S;
+    n0 = -b1;
+    m1 = a1 + a0 * TUNER_SAMPLE_TIME_S;
+    m0 = -a1;
+    c1 = n1 / m1;
+    c0 = n0 / m1;
+    block.pole = m0 / m1;
+    block.state_gain = c0 - c1 * block.pole;
+    block.feedthrough = c1;
+    return block;
+}
+
+typedef struct {
+    double outer; /* state of the outer block */
+    double inner; /* state of the inner block */
+    double feedforward; /* state of the feedforward block */
+    double delayed_m[TUNER_DELAY_SAMPLES + 1]; /* commands not yet applied, oldest first, m */
+} tuner_state_t;
+
+/* Every state zero: the controller at rest, as the design model starts. */
+static inline void tuner_init(tuner_state_t *state)
+{
+    int i;
+    state->outer = 0.0;
+    state->inner = 0.0;
+    state->feedforward = 0.0;
+    for (i = 0; i <= TUNER_DELAY_SAMPLES; ++i) {
+        state->delayed_m[i] = 0.0;
+    }
+}
+
+/* Call once every TUNER_SAMPLE_TIME_S with the samples of this instant; write the
+ * returned stroke (m) to the actuator at once. The computational delay of
+ * TUNER_DELAY_SAMPLES periods is inside: the value returned was computed from the
+ * samples of TUNER_DELAY_SAMPLES calls ago (0.0 until then).
+ */
+static inline double tuner_step(tuner_state_t *state, double y_m, double beta_rad, double speed_kmh)
+{
+    const tuner_gains_t g = tuner_gains_at(speed_kmh);
+    const tuner_block_t outer = tuner_block(g.kp1, g.ki1, 1.0, 0.0);
+    const tuner_block_t inner = tuner_block(g.kp2, g.ki2, 1.0, 0.0);
+    const tuner_block_t feedforward = tuner_block(-(TUNER_LEVER_FF_M * TUNER_TAU_FF_S), -TUNER_LEVER_FF_M, g.tau_f_s, 1.0);
+    double error; /* e = r - y with the reference r = 0 */
+    double command;
+    double applied;
+    double inner_in;
+    double shift;
+    int i;
+    error = 0.0 - y_m;
+    command = outer.state_gain * state->outer + outer.feedthrough * error;
+    state->outer = -outer.pole * state->outer + error;
+    inner_in = command;
+    command = inner.state_gain * state->inner + inner.feedthrough * inner_in;
+    state->inner = -inner.pole * state->inner + inner_in;
+    shift = feedforward.state_gain * state->feedforward + feedforward.feedthrough * beta_rad;
+    state->feedforward = -feedforward.pole * state->feedforward + beta_rad;
+    command = command + shift;
+    applied = state->delayed_m[0];
+    for (i = 0; i + 1 < TUNER_DELAY_SAMPLES; ++i) {
+        state->delayed_m[i] = state->delayed_m[i + 1];
+    }
+    state->delayed_m[TUNER_DELAY_SAMPLES - 1] = command;
+    return applied;
 }
 
 #endif /* TUNER_SCHEDULE_H */

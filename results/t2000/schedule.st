@@ -1,9 +1,11 @@
 (* schedule.st: gain schedule of the tram active-steering controller, written by `tuner export`.
    spec: t2000
-   spec_sha256: 13a26e904401bf84f9f9bd9882952d9e1141a56397e1c4afc7ba2dbb891d18c6
+   spec_sha256: e4862ce789c22168cb3861298f7a40f2b6bdb27a59d94f57a40212f759ea2731
+   gains_sha256: 4d8131899468d4ae99f304be1da50983fd515b4eb75cd1f965202efe669e9688
+   verdict: verdict met
    tuned by tuner 0.1.0, exported by tuner 0.1.0
    structure: F-PII, topology: series
-   8 breakpoints (km/h), interpolation: linear, clamped at the ends
+   7 breakpoints (km/h), interpolation: linear, clamped at the ends
    Regenerate rather than edit. *)
 
 TYPE ST_TunerGains :
@@ -30,12 +32,12 @@ VAR_OUTPUT
 END_VAR
 VAR CONSTANT
     (* breakpoints, km/h, strictly increasing *)
-    speed_kmh_table : ARRAY[0..7] OF LREAL := [6.0, 8.0, 10.0, 12.0, 14.0, 16.0, 17.600000000000001, 18.0];
-    kp1_table : ARRAY[0..7] OF LREAL := [2.4830288249999999, 3.5343508520000002, 3.9412831740000001, 3.7543409059999999, 3.6066279720000001, 3.4411149920000002, 3.2980106010000001, 3.2860544909999998];
-    ki1_table : ARRAY[0..7] OF LREAL := [2.5323753409999998, 0.01527198647, 0.001516905123, 0.001000000002, 0.001000000013, 0.001000102247, 0.001000001901, 0.0010000018270000001];
-    kp2_table : ARRAY[0..7] OF LREAL := [0.82744887229999997, 0.52033995089999996, 0.44914970279999999, 0.47887105060000001, 0.50386824330000002, 0.53602182180000002, 0.56756124559999999, 0.57481636020000004];
-    ki2_table : ARRAY[0..7] OF LREAL := [11.900064070000001, 14.575015499999999, 16.20134071, 16.66204595, 16.712378569999998, 16.484021479999999, 16.202172010000002, 16.126429550000001];
-    tau_f_s_table : ARRAY[0..7] OF LREAL := [0.1122246292, 0.67961632270000005, 1.369394486, 1.3389173029999999, 1.187372782, 1.0184378300000001, 0.91170956619999999, 0.88649936600000001];
+    speed_kmh_table : ARRAY[0..6] OF LREAL := [6.0, 8.0, 10.0, 12.0, 14.0, 16.0, 18.0];
+    kp1_table : ARRAY[0..6] OF LREAL := [3.0196031990000001, 2.8611736429999999, 2.7475101409999998, 2.6475396779999998, 2.4940888700000001, 2.377752493, 2.29610336];
+    ki1_table : ARRAY[0..6] OF LREAL := [0.034088131690000002, 0.018660746839999999, 0.01033655289, 0.0059016380720000004, 0.0033519021730000001, 0.0018808321520000001, 0.001037865556];
+    kp2_table : ARRAY[0..6] OF LREAL := [0.2746177756, 0.36814053149999998, 0.4588809901, 0.53232369999999996, 0.59752615279999999, 0.66974087029999996, 0.70939461920000002];
+    ki2_table : ARRAY[0..6] OF LREAL := [18.232393640000002, 20.058276939999999, 21.197928470000001, 21.420488169999999, 19.857692950000001, 16.460886819999999, 15.13539615];
+    tau_f_s_table : ARRAY[0..6] OF LREAL := [0.70382178709999998, 0.78320573130000004, 0.8310901758, 0.86321670740000001, 0.87702089370000003, 0.88784164740000004, 0.86995250140000002];
 END_VAR
 VAR
     i : INT;
@@ -48,11 +50,11 @@ END_VAR
 lower := 0;
 upper := 0;
 fraction := 0.0;
-IF speed_kmh >= speed_kmh_table[7] THEN
-    lower := 7;
-    upper := 7;
+IF speed_kmh >= speed_kmh_table[6] THEN
+    lower := 6;
+    upper := 6;
 ELSIF speed_kmh > speed_kmh_table[0] THEN
-    FOR i := 1 TO 7 DO
+    FOR i := 1 TO 6 DO
         IF speed_kmh < speed_kmh_table[i] THEN
             upper := i;
             EXIT;
@@ -71,4 +73,122 @@ gains.ki1 := ki1;
 gains.kp2 := kp2;
 gains.ki2 := ki2;
 gains.tau_f_s := tau_f_s;
+END_FUNCTION_BLOCK
+
+FUNCTION_BLOCK FB_TunerController
+VAR_INPUT
+    reset : BOOL; (* TRUE: zero every state first, as tuner_init *)
+    y_m : LREAL; (* lateral sensor reading, m, positive to the left *)
+    beta_rad : LREAL; (* ideal rear-axle angle, rad *)
+    speed_kmh : LREAL; (* vehicle speed, km/h: picks the gains *)
+END_VAR
+VAR_OUTPUT
+    u_m : LREAL; (* stroke to apply now, m: computed TUNER_DELAY_SAMPLES calls ago *)
+END_VAR
+VAR CONSTANT
+    TUNER_SAMPLE_TIME_S : LREAL := 0.01; (* controller period Ts, s: call tuner_step this often *)
+    TUNER_DELAY_SAMPLES : INT := 1; (* computational delay d, periods (inside tuner_step) *)
+    TUNER_DISCRETIZATION : STRING := 'backward_euler'; (* of the PI blocks and the feed-forward filter *)
+    TUNER_DISCRETIZATION_TUSTIN : INT := 0; (* 1 Tustin, 0 backward Euler *)
+    TUNER_STRUCTURE : STRING := 'F-PII'; (* PII, F-PI or F-PII (the paper's section 4) *)
+    TUNER_TOPOLOGY : STRING := 'series'; (* series: u = C2(C1(e)); cascade: inner loop on theta *)
+    TUNER_CASCADE : INT := 0; (* 1: tuner_step takes theta_rad, the inner loop closes on it *)
+    TUNER_HAS_INNER_LOOP : INT := 1; (* 1: two PI blocks (kp1, ki1 outer; kp2, ki2 inner) *)
+    TUNER_HAS_FEEDFORWARD : INT := 1; (* 1: beta through the feed-forward filter *)
+    TUNER_TAU_FF_S : LREAL := 0.023; (* actuator time constant inside the feed-forward, s *)
+    TUNER_LEVER_FF_M : LREAL := 0.78000000000000003; (* actuator lever inside the feed-forward, m *)
+    TUNER_REFERENCE_M : LREAL := 0.0; (* lateral reference r, m: the error is e = r - y *)
+    TUNER_Y_UNIT : STRING := 'm'; (* lateral sensor reading y, positive to the left *)
+    TUNER_BETA_UNIT : STRING := 'rad'; (* ideal rear-axle angle beta set by the track, the measured disturbance *)
+    TUNER_THETA_UNIT : STRING := 'rad'; (* wheelset angle theta (cascade only: the inner loop closes on it) *)
+    TUNER_U_UNIT : STRING := 'm'; (* actuator stroke command u (at rest the wheelset angle is u / L) *)
+    TUNER_Y_POSITIVE : STRING := 'left'; (* sign of y: positive to the left *)
+END_VAR
+VAR
+    schedule : FB_TunerSchedule;
+    outer_state : LREAL; (* state of the outer block *)
+    inner_state : LREAL; (* state of the inner block *)
+    feedforward_state : LREAL; (* state of the feedforward block *)
+    delayed_m : ARRAY[0..1] OF LREAL; (* commands not yet applied, oldest first *)
+    b1 : LREAL;
+    b0 : LREAL;
+    a1 : LREAL;
+    a0 : LREAL;
+    n1 : LREAL;
+    n0 : LREAL;
+    m1 : LREAL;
+    m0 : LREAL;
+    c1 : LREAL;
+    outer_pole : LREAL;
+    outer_state_gain : LREAL;
+    outer_feedthrough : LREAL;
+    inner_pole : LREAL;
+    inner_state_gain : LREAL;
+    inner_feedthrough : LREAL;
+    feedforward_pole : LREAL;
+    feedforward_state_gain : LREAL;
+    feedforward_feedthrough : LREAL;
+    error : LREAL;
+    command : LREAL;
+    inner_in : LREAL;
+    shift : LREAL;
+    i : INT;
+END_VAR
+
+IF reset THEN
+    outer_state := 0.0;
+    inner_state := 0.0;
+    feedforward_state := 0.0;
+    FOR i := 0 TO 1 DO
+        delayed_m[i] := 0.0;
+    END_FOR;
+END_IF;
+schedule(speed_kmh := speed_kmh);
+b1 := schedule.kp1;
+b0 := schedule.ki1;
+a1 := 1.0;
+a0 := 0.0;
+n1 := b1 + b0 * TUNER_SAMPLE_TIME_S;
+n0 := -b1;
+m1 := a1 + a0 * TUNER_SAMPLE_TIME_S;
+m0 := -a1;
+c1 := n1 / m1;
+outer_pole := m0 / m1;
+outer_state_gain := n0 / m1 - c1 * outer_pole;
+outer_feedthrough := c1;
+b1 := schedule.kp2;
+b0 := schedule.ki2;
+a1 := 1.0;
+a0 := 0.0;
+n1 := b1 + b0 * TUNER_SAMPLE_TIME_S;
+n0 := -b1;
+m1 := a1 + a0 * TUNER_SAMPLE_TIME_S;
+m0 := -a1;
+c1 := n1 / m1;
+inner_pole := m0 / m1;
+inner_state_gain := n0 / m1 - c1 * inner_pole;
+inner_feedthrough := c1;
+b1 := -(TUNER_LEVER_FF_M * TUNER_TAU_FF_S);
+b0 := -TUNER_LEVER_FF_M;
+a1 := schedule.tau_f_s;
+a0 := 1.0;
+n1 := b1 + b0 * TUNER_SAMPLE_TIME_S;
+n0 := -b1;
+m1 := a1 + a0 * TUNER_SAMPLE_TIME_S;
+m0 := -a1;
+c1 := n1 / m1;
+feedforward_pole := m0 / m1;
+feedforward_state_gain := n0 / m1 - c1 * feedforward_pole;
+feedforward_feedthrough := c1;
+error := 0.0 - y_m;
+command := outer_state_gain * outer_state + outer_feedthrough * error;
+outer_state := -outer_pole * outer_state + error;
+inner_in := command;
+command := inner_state_gain * inner_state + inner_feedthrough * inner_in;
+inner_state := -inner_pole * inner_state + inner_in;
+shift := feedforward_state_gain * feedforward_state + feedforward_feedthrough * beta_rad;
+feedforward_state := -feedforward_pole * feedforward_state + beta_rad;
+command := command + shift;
+u_m := delayed_m[0];
+delayed_m[0] := command;
 END_FUNCTION_BLOCK
