@@ -28,7 +28,7 @@ import time
 import numpy as np
 from scipy.optimize import differential_evolution
 
-import tuner.solve
+from tuner.design import tune
 from tuner.figures import evaluate
 from tuner.spec import Discretization, Spec, Structure, Topology, load_spec
 from tuner.track import STEP_BLOCK, build_scenario, kmh_to_m_s
@@ -210,10 +210,10 @@ class NumpyLoop:
 
 
 def tuner_run(spec: Spec) -> tuple[dict[str, float], float, int]:
-    """:func:`tuner.solve.tune` as ``tuner tune`` runs it (its starts on 2 processes),
+    """:func:`tuner.design.tune` as ``tuner tune`` runs it (its starts on 2 processes),
     timed; gains, wall time and IPOPT iterations over all starts."""
     clock = time.perf_counter()
-    result = tuner.solve.tune(spec)
+    result = tune(spec)
     return result.gains, time.perf_counter() - clock, result.iterations
 
 
