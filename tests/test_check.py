@@ -29,6 +29,25 @@ DEFAULT_SPEC = ROOT / "specs" / "t2000.yaml"
 COMMITTED_GAINS = ROOT / "results" / "t2000" / "gains.yaml"
 
 
+# The single gain set of session 2 (results/t2000 before the schedule), tuned on the
+# spec below: the paper's tram with the ratio window relaxed to [2.5, 10], no schedule,
+# the box's corners checked with the flange specs gated. The reference numbers of these
+# tests come from tuner analyze on these gains and that spec.
+SINGLE_SET = {"kp1": 3.2861, "ki1": 0.001, "kp2": 0.574815, "ki2": 16.1264, "tau_f_s": 0.886499}
+
+
+def single_set_spec() -> str:
+    """specs/t2000.yaml as session 2 tuned it: window [2.5, 10], no schedule, the flange
+    specs gated over the box and no box certificate (tests/test_robust.py covers it)."""
+    text = DEFAULT_SPEC.read_text(encoding="utf-8")
+    text = text.replace("bandwidth_ratio: [5, 10]", "bandwidth_ratio: [2.5, 10]")
+    text = re.sub(r"^  schedule_step_kmh: .*\n", "", text, flags=re.MULTILINE)
+    text = re.sub(r"^  gated_specs: .*$", "  gated_specs: [stable, lateral_peak, stroke, stroke_rate]\n  samples: 0", text,
+                  flags=re.MULTILINE)
+    assert "[2.5, 10]" in text and "schedule_step_kmh" not in text and "samples: 0" in text
+    return text
+
+
 def results_copy(
     tmp_path: Path,
     *,
@@ -41,15 +60,19 @@ def results_copy(
 
     ``spec_text`` replaces the spec's bytes; with ``rehash`` the gains file records
     the copy's sha256 (as if tuned from it), otherwise it keeps the committed one.
-    ``gain_factors`` multiplies gains of the committed optimum. Unless
-    ``keep_schedule``, the copy holds the grid's gains only (no ``schedule:``), so the
-    check runs on the grid and not also on the schedule's dense speeds.
+    ``gain_factors`` multiplies gains. With ``keep_schedule`` the copy is the committed
+    schedule and spec; otherwise it holds :data:`SINGLE_SET` on :func:`single_set_spec`
+    (no ``schedule:``), so the check runs on the grid's nine points only.
     """
     spec_path = tmp_path / "t2000.yaml"
-    spec_path.write_text(DEFAULT_SPEC.read_text(encoding="utf-8") if spec_text is None else spec_text)
+    if spec_text is None:
+        spec_text = DEFAULT_SPEC.read_text(encoding="utf-8") if keep_schedule else single_set_spec()
+    spec_path.write_text(spec_text)
     record = yaml.safe_load(COMMITTED_GAINS.read_text(encoding="utf-8"))
     if not keep_schedule:
         record.pop("schedule", None)
+        record.pop("schedule_record", None)
+        record["gains"] = dict(SINGLE_SET)
     for key, factor in (gain_factors or {}).items():
         record["gains"][key] *= factor
     if rehash:
@@ -61,8 +84,8 @@ def results_copy(
 
 
 def without_robustness() -> str:
-    """specs/t2000.yaml without its robustness section: nominal and harsh (noise-free) models only."""
-    text = DEFAULT_SPEC.read_text(encoding="utf-8")
+    """:func:`single_set_spec` without its robustness section: nominal and harsh (noise-free) models only."""
+    text = single_set_spec()
     stripped = re.sub(r"^robustness:\n(?:[ #].*\n?)*", "", text, flags=re.MULTILINE)
     assert "robustness" not in stripped and stripped != text
     return stripped
@@ -124,7 +147,8 @@ def test_perturbed_models_gate_the_flange_specs_and_report_the_rest(tmp_path):
     assert {"max_sensitivity", "bandwidth_ratio"} <= reported
     # Gating Ms under the perturbed plants too makes the same results fail.
     strict = spec_path.read_text().replace(
-        "robustness:\n", "robustness:\n  gated_specs: [stable, lateral_peak, stroke, stroke_rate, max_sensitivity]\n"
+        "gated_specs: [stable, lateral_peak, stroke, stroke_rate]",
+        "gated_specs: [stable, lateral_peak, stroke, stroke_rate, max_sensitivity]",
     )
     (tmp_path / "strict").mkdir()
     strict_spec, strict_directory = results_copy(tmp_path / "strict", spec_text=strict)
