@@ -44,7 +44,7 @@ def single_set_spec() -> str:
     text = re.sub(r"^  schedule_step_kmh: .*\n", "", text, flags=re.MULTILINE)
     flange = "  gated_specs: [stable, lateral_peak, stroke, stroke_rate]\n  samples: 0"
     text = re.sub(r"^  gated_specs: .*$", flange, text, flags=re.MULTILINE)
-    assert "[2.5, 10]" in text and "schedule_step_kmh" not in text and "samples: 0" in text
+    assert "[2.5, 10]" in text and "  schedule_step_kmh:" not in text and "samples: 0" in text
     return text
 
 
