@@ -13,6 +13,8 @@ from conftest import run_tuner
 from tuner.design import grid_evaluation, tune
 from tuner.figures import evaluate
 from tuner.results import read_gains_file
+from tuner.scenarios import box_corners
+from tuner.schedule import verify_schedule
 from tuner.solve import objective_value
 from tuner.spec import Spec, load_spec
 
@@ -57,14 +59,20 @@ def test_committed_results_meet_every_spec_where_the_paper_gains_fail():
 
 def test_no_feasible_perturbation_improves_the_objective():
     # Local optimality of the committed schedule, judged by the figures code alone:
-    # every +-1% move of one gain at every breakpoint (inside the bounds) either breaks
-    # a spec at the grid or does not lower the worst lateral peak by more than 0.1%.
+    # every +-1% move of one gain at every breakpoint either breaks a spec (at the grid,
+    # or a gated spec at a breakpoint under a corner of the robustness box) or does not
+    # lower the worst lateral peak by more than 0.1%.
     spec = load_spec(DEFAULT_SPEC)
+    record = read_gains_file(ROOT / "results" / "t2000" / "gains.yaml", spec.controller.structure)
     best = objective_value(spec, _committed_figures(spec))
+    corners = box_corners(spec)
     for key in spec.controller.gain_keys:
         for factor in (0.99, 1.01):
             figures = _committed_figures(spec, {key: factor})
-            if figures.passed and all(p.checks.get("stable") for p in figures.points):
+            if not figures.passed:
+                continue
+            rows = [dict(row, **{key: row[key] * factor}) for row in record.schedule]
+            if all(verdict.passed for verdict in verify_schedule(spec, rows, corners, per_interval=0)):
                 assert objective_value(spec, figures) >= best * (1 - 1e-3), (key, factor)
 
 
