@@ -51,7 +51,7 @@ def short_route(tmp_path_factory):
     data = yaml.safe_load(EXAMPLE.read_text())
     data["track"]["route_file"] = "line.csv"
     data["operating"] = {"speeds_kmh": [12, 18]}
-    data["robustness"] = {"tau_scale": [1.3], "speed_scale": [1.1], "sensor_noise_mm": 0.2}
+    data["robustness"] = {"tau_scale": [1.3, 1.3], "speed_scale": [1.1, 1.1], "sensor_noise_mm": 0.2, "samples": 0}
     spec = directory / "route.yaml"
     spec.write_text(yaml.safe_dump(data, sort_keys=False))
     gains = yaml.safe_load((ROOT / "results" / "t2000" / "gains.yaml").read_text())
@@ -90,7 +90,7 @@ def test_check_through_scheduler_and_environment(cluster, tmp_path, monkeypatch)
     data = yaml.safe_load((ROOT / "specs" / "t2000.yaml").read_text())
     data["track"]["curves"] = data["track"]["curves"][:1]
     data["operating"] = {"speeds_kmh": [18]}
-    data["robustness"] = {"tau_scale": [0.7, 1.3], "speed_scale": [1.1], "sensor_noise_mm": 0.2}
+    data["robustness"] = {"tau_scale": [0.7, 1.3], "speed_scale": [1.1, 1.1], "sensor_noise_mm": 0.2, "samples": 0}
     spec = tmp_path / "one.yaml"
     spec.write_text(yaml.safe_dump(data, sort_keys=False))
     gains = yaml.safe_load((ROOT / "results" / "t2000" / "gains.yaml").read_text())["gains"]

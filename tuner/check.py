@@ -157,7 +157,8 @@ def check_models(spec: Spec) -> tuple[CheckModel, ...]:
     )
     models = [CheckModel("nominal"), harsh]
     if robustness is not None:
-        for tau_scale, speed_scale in itertools.product(robustness.tau_scale, robustness.speed_scale):
+        corners = (sorted(set(robustness.tau_scale)), sorted(set(robustness.speed_scale)))  # a point interval once
+        for tau_scale, speed_scale in itertools.product(*corners):
             models.append(
                 replace(
                     harsh,
