@@ -145,7 +145,7 @@ def test_report_writes_one_self_contained_page_and_the_pngs(built):
     assert "time_worst.png" in files and "loop_18kmh.png" in files and "heatmap.png" in files
     # provenance: the spec's sha256, the solver's status, the command behind every figure
     recorded = yaml.safe_load((directory / "gains.yaml").read_text())
-    assert recorded["spec_sha256"] in html and "optimal" in html
+    assert recorded["spec_sha256"] in html and recorded["solver"]["status"] in html and recorded["verdict"] in html
     for name in files:
         assert f"--figure {name.removesuffix('.png')}" in html
     # without a certificate the Monte Carlo panel says so instead
