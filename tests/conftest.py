@@ -72,3 +72,22 @@ def variant(spec: Spec, *, controller=None, specs=None, track=None) -> Spec:
         data[section].update(changes or {})
     data["bounds"] = None  # the default box of whatever structure the variant has
     return Spec.model_validate(data)
+
+
+def write_spec_variant(path: Path, changes: dict, data: dict | None = None) -> Path:
+    """specs/t2000.yaml (or ``data``) with dotted keys set (a value of None removes the
+    key), written to ``path``."""
+    import yaml
+
+    data = yaml.safe_load(SPEC_PATH.read_text()) if data is None else data
+    for dotted, value in changes.items():
+        *parents, leaf = dotted.split(".")
+        node = data
+        for key in parents:
+            node = node[key]
+        if value is None:
+            node.pop(leaf, None)
+        else:
+            node[leaf] = value
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import run_tuner
+from conftest import run_tuner, write_spec_variant
 
 from tuner.design import diagnose, tune
 from tuner.scenarios import ScenarioSet
@@ -31,18 +31,7 @@ def _small_spec(tmp_path: Path, name: str = "small", **changes) -> Path:
     data["track"]["curves"] = [{"radius_m": 20, "angle_deg": 37}]
     data.pop("robustness")
     data["solver"] = {"starts": 2}
-    for dotted, value in changes.items():
-        *parents, leaf = dotted.split(".")
-        node = data
-        for key in parents:
-            node = node[key]
-        if value is None:
-            node.pop(leaf, None)
-        else:
-            node[leaf] = value
-    path = tmp_path / f"{name}.yaml"
-    path.write_text(yaml.safe_dump(data, sort_keys=False))
-    return path
+    return write_spec_variant(tmp_path / f"{name}.yaml", changes, data)
 
 
 def test_a_schedule_is_no_worse_than_the_one_gain_set_it_contains(tmp_path):

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import run_tuner
+from conftest import run_tuner, write_spec_variant
 
 from tuner.design import grid_evaluation, tune
 from tuner.figures import evaluate
@@ -23,19 +23,7 @@ DEFAULT_SPEC = ROOT / "specs" / "t2000.yaml"
 
 
 def _write_spec(tmp_path: Path, changes: dict, name: str = "variant.yaml") -> Path:
-    data = yaml.safe_load(DEFAULT_SPEC.read_text())
-    for dotted, value in changes.items():
-        *parents, leaf = dotted.split(".")
-        node = data
-        for key in parents:
-            node = node[key]
-        if value is None:
-            node.pop(leaf, None)
-        else:
-            node[leaf] = value
-    path = tmp_path / name
-    path.write_text(yaml.safe_dump(data, sort_keys=False))
-    return path
+    return write_spec_variant(tmp_path / name, changes)
 
 
 def _committed_figures(spec: Spec, scale: dict[str, float] | None = None):
