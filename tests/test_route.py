@@ -140,9 +140,9 @@ def test_cli_bad_route_exits_2_and_writes_nothing(tmp_path):
 
 def test_route_speeds_follow_the_schedule_up_to_the_limit(spec):
     record = read_gains_file(ROOT / "results" / "t2000" / "gains.yaml", spec.controller.structure)
-    # results/t2000's breakpoints 6, 8, ..., 16, 17.6, 18 and the grid 6, 12, 18 (specs/t2000.yaml)
+    # results/t2000's breakpoints 6, 8, ..., 16, 18 and the grid 6, 12, 18 (specs/t2000.yaml)
     assert route_speeds(spec, record, 15.0) == (6.0, 8.0, 10.0, 12.0, 14.0, 15.0)
-    assert route_speeds(spec, record, 18.0) == (6.0, 8.0, 10.0, 12.0, 14.0, 16.0, 17.6, 18.0)
+    assert route_speeds(spec, record, 18.0) == (6.0, 8.0, 10.0, 12.0, 14.0, 16.0, 18.0)
     assert route_speeds(spec, record, 5.0) == (5.0,)
     assert route_speeds(spec, GainsRecord(dict(record.gains)), 17.0) == (6.0, 12.0, 17.0)
 
