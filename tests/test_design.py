@@ -27,7 +27,7 @@ def _small_spec(tmp_path: Path, name: str = "small", **changes) -> Path:
     the schedule path in a few seconds."""
     data = yaml.safe_load(DEFAULT_SPEC.read_text())
     data["name"] = name
-    data["operating"] = {"speeds_kmh": [6, 18], "schedule_step_kmh": 6, "schedule_between": 2}
+    data["operating"] = {"speeds_kmh": [6, 18], "schedule_step_kmh": 6, "schedule_between": 1}
     data["track"]["curves"] = [{"radius_m": 20, "angle_deg": 37}]
     data.pop("robustness")
     data["solver"] = {"starts": 2}
