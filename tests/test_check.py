@@ -102,7 +102,8 @@ def test_committed_optimum_passes(tmp_path):
     # run includes the committed schedule's dense speeds.
     # (the box certificate is left to CI's own `tuner check` of the committed results,
     # which runs it: here samples 0 keeps the models' check alone)
-    text = DEFAULT_SPEC.read_text(encoding="utf-8").replace("  sensor_noise_mm: 0.2", "  sensor_noise_mm: 0.2\n  samples: 0")
+    noise = "  sensor_noise_mm: 0.2"
+    text = DEFAULT_SPEC.read_text(encoding="utf-8").replace(noise, noise + "\n  samples: 0")
     spec_path, directory = results_copy(tmp_path, keep_schedule=True, spec_text=text)
     completed = run_tuner("check", str(spec_path), str(directory), cwd=tmp_path)
     assert completed.returncode == 0, completed.stdout + completed.stderr
