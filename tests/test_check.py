@@ -97,22 +97,10 @@ def flat(text: str) -> str:
 
 
 def test_committed_optimum_passes(tmp_path):
-    # Issue 5: check passes on the committed results/t2000 with specs/t2000.yaml, in all
-    # six models: nominal, harsh, and tau x [0.7, 1.3] x speed x [0.9, 1.1]; the text
-    # run includes the committed schedule's dense speeds.
-    # (the box certificate is left to CI's own `tuner check` of the committed results,
-    # which runs it: here samples 0 keeps the models' check alone)
-    noise = "  sensor_noise_mm: 0.2"
-    text = DEFAULT_SPEC.read_text(encoding="utf-8").replace(noise, noise + "\n  samples: 0")
-    spec_path, directory = results_copy(tmp_path, keep_schedule=True, spec_text=text)
-    completed = run_tuner("check", str(spec_path), str(directory), cwd=tmp_path)
-    assert completed.returncode == 0, completed.stdout + completed.stderr
-    output = flat(completed.stdout)
-    # 46 schedule speeds (10 breakpoints, 4 between each pair) x 3 curves
-    assert re.search(r"nominal: every gating spec holds at \d+ points", output), output
-    assert re.search(r"harsh: every gating spec holds at \d+ points", output), output
-    assert "schedule of" in output
-    assert "check passed" in output
+    # Issue 5: check passes in all six models: nominal, harsh, and tau x [0.7, 1.3] x
+    # speed x [0.9, 1.1]. The committed schedule itself (results/t2000 with
+    # specs/t2000.yaml, its dense speeds and the box certificate) is CI's own gate,
+    # `tuner check` of every spec in .ci/run; here session 2's single set on its spec.
     (tmp_path / "grid").mkdir()
     grid_spec, grid_directory = results_copy(tmp_path / "grid")
     as_json = run_tuner("check", str(grid_spec), str(grid_directory), "--json", cwd=tmp_path)
@@ -124,8 +112,8 @@ def test_committed_optimum_passes(tmp_path):
     # the nominal margins are those of tuner analyze (tuner.figures.spec_margins) on the
     # same gains; README: Ms = 1.8 and the ratio's lower edge are active at 18 km/h,
     # so the margins there are near zero and must come out on the right side
-    spec = load_spec(spec_path)
-    tool = evaluate(spec, read_gains_file(directory / "gains.yaml", spec.controller.structure).gains)
+    spec = load_spec(grid_spec)
+    tool = evaluate(spec, read_gains_file(grid_directory / "gains.yaml", spec.controller.structure).gains)
     for point, reference in zip(document["models"][0]["points"], tool.points, strict=True):
         for name, margin in spec_margins(spec, reference).items():
             assert point["margins"][name] == pytest.approx(margin, abs=1e-3), (name, point["speed_kmh"])

@@ -93,7 +93,7 @@ def test_one_gain_set_cannot_hold_the_papers_window_and_the_diagnosis_names_the_
 def test_tune_with_a_schedule_through_the_cli(tmp_path):
     # The successful path of `tuner tune` in a subprocess: exit 0, and every file read
     # back agrees with the others.
-    path = _small_spec(tmp_path, "cli")
+    path = _small_spec(tmp_path, "cli", **{"specs.bandwidth_ratio": [2.5, 10]})
     output = tmp_path / "results"
     completed = run_tuner("tune", str(path), "-o", str(output), cwd=tmp_path)
     assert completed.returncode == 0, completed.stdout + completed.stderr
