@@ -44,7 +44,8 @@ def test_a_schedule_is_no_worse_than_the_one_gain_set_it_contains(tmp_path):
     best_single = min(record.objective for record in single if record.passed)
     result = tune(spec)
     assert result.status.met
-    assert result.schedule is not None and len(result.schedule.rows) == 3  # 6, 12, 18 km/h
+    assert result.schedule is not None  # 6, 12, 18 km/h, and any the verification added
+    assert {6.0, 12.0, 18.0} <= {row["speed_kmh"] for row in result.schedule.rows}
     assert result.objective <= best_single * (1 + 1e-6)
     assert objective_value(spec, result.evaluation) <= best_single * (1 + 1e-6)
 
@@ -102,11 +103,12 @@ def test_tune_with_a_schedule_through_the_cli(tmp_path):
     assert record["solver"]["verified"] is True
     assert record["solver"]["status"] in ("converged", "iteration_limit")
     speeds = [row["speed_kmh"] for row in record["schedule"]]
-    assert speeds == [6.0, 12.0, 18.0]
-    assert record["schedule_record"]["verified_speeds"] == 2 * 11 + 1  # 10 speeds inside each interval
+    assert {6.0, 12.0, 18.0} <= set(speeds) and speeds == sorted(speeds)
+    count = 11 * (len(speeds) - 1) + 1  # every breakpoint and 10 speeds inside each interval
+    assert record["schedule_record"]["verified_speeds"] == count
     with (output / "schedule_verification.csv").open() as handle:
         rows = list(csv.DictReader(handle))
-    assert len(rows) == 23 and all(row["pass"] == "1" for row in rows)
+    assert len(rows) == count and all(row["pass"] == "1" for row in rows)
     worst = max(float(row["lateral_peak_mm"]) for row in rows)
     assert abs(worst - record["schedule_record"]["worst_lateral_peak_mm"]) <= 1e-5 * worst
     figures = json.loads((output / "figures.json").read_text())
