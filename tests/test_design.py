@@ -6,13 +6,15 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 from pathlib import Path
 
 import pytest
 import yaml
 from conftest import run_tuner, write_spec_variant
 
-from tuner.design import diagnose, tune
+from tuner.design import tune
+from tuner.figures import evaluate_set
 from tuner.scenarios import ScenarioSet
 from tuner.schedule import verify_schedule
 from tuner.solve import objective_value, run_starts, spec_starts
@@ -70,25 +72,21 @@ def test_every_objective_goes_through_the_schedule_path(tmp_path, objective):
 def test_one_gain_set_cannot_hold_the_papers_window_and_the_diagnosis_names_the_remedy(tmp_path):
     # The paper's window [5, 10] (section 4) over 6..18 km/h with one gain set: the
     # outer bandwidth grows with V (eq. 7: G1 = D + V/s) and the inner one does not.
-    # Each speed alone can hold it; the diagnosis says so and names the schedule.
+    # Each speed alone can hold it; the diagnosis says so, with the proving gains, and
+    # names the schedule.
     path = _small_spec(tmp_path, "one_set", **{"operating.schedule_step_kmh": None})
     spec = load_spec(path)
-    result = tune(spec)
-    assert not result.status.met
-    speeds = diagnose(spec, result)
-    assert [found.speed_kmh for found in speeds] == [6, 18]
-    assert all(found.feasible for found in speeds)
-    for found in speeds:  # the proving gains hold at that speed, by the figures code
-        single = ScenarioSet.of_spec(spec, [found.speed_kmh])
-        from tuner.figures import evaluate_set
-
-        assert all(point.passed for point in evaluate_set(spec, single, [found.gains])[0].points)
     output = tmp_path / "out"
     completed = run_tuner("tune", str(path), "-o", str(output), cwd=tmp_path)
     assert completed.returncode == 1, completed.stderr
     diagnosis = (output / "diagnosis.md").read_text()
     assert "operating.schedule_step_kmh" in diagnosis
-    assert "| 6 | feasible |" in diagnosis and "| 18 | feasible |" in diagnosis
+    for speed in (6, 18):
+        row = re.search(rf"^\| {speed} \| feasible \| (.*?) \|", diagnosis, flags=re.MULTILINE)
+        assert row is not None, diagnosis
+        gains = {key: float(value) for key, value in re.findall(r"(\w+) = ([-+.\deE]+)", row.group(1))}
+        single = ScenarioSet.of_spec(spec, [float(speed)])  # the proof holds there, by the figures code
+        assert all(point.passed for point in evaluate_set(spec, single, [gains])[0].points), speed
 
 
 def test_tune_with_a_schedule_through_the_cli(tmp_path):
