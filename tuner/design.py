@@ -25,7 +25,7 @@ from dataclasses import replace
 
 from tuner.figures import Evaluation, evaluate_set
 from tuner.scenarios import NOMINAL, OperatingPoint, ScenarioSet, box_corners, interpolate
-from tuner.schedule import Schedule, refine_schedule, schedule_rows
+from tuner.schedule import Schedule, refine_schedule, schedule_rows, verify_schedule
 from tuner.solve import (
     Outcome,
     StartRecord,
@@ -122,6 +122,7 @@ def tune(spec: Spec, progress: Callable[[str], None] | None = None) -> TuneResul
         scenarios = ScenarioSet.schedule_of_spec(spec)  # nominal: the box's corners join in hold_box
         chain, chained = breakpoint_chain(spec, scenarios, chosen.gains, progress)
         records += chained
+        single = chosen
         starts = [("breakpoints", chain)]
         if chosen.passed:  # the grid's answer as a constant schedule: the schedule contains it
             starts.append(("grid-answer", (chosen.gains,)))
@@ -144,6 +145,17 @@ def tune(spec: Spec, progress: Callable[[str], None] | None = None) -> TuneResul
             if extra:
                 scenarios, chosen, schedule, extra = refine_schedule(spec, scenarios, chosen, progress)
                 records += extra
+    if schedule is not None and single.passed and single.objective < chosen.objective:
+        # the one gain set as a constant schedule, when it holds at every verified speed
+        # and plant, is the better schedule: the schedule contains it
+        speeds = ScenarioSet.schedule_of_spec(spec).breakpoints_kmh
+        rows = schedule_rows(speeds, [single.gains] * len(speeds))
+        verdicts = verify_schedule(spec, rows, scenarios.models(), spec.operating.schedule_verify)
+        if all(verdict.passed for verdict in verdicts):
+            schedule = Schedule(rows, tuple(verdicts), (), spec.operating.schedule_between)
+            constant = tuple(dict(single.gains) for _ in rows)
+            chosen = replace(single, name="grid-answer as a schedule", breakpoints=constant)
+            scenarios = ScenarioSet(speeds, scenarios.points, scenarios.curves)
     evaluation = grid_evaluation(spec, scenarios.breakpoints_kmh, chosen.breakpoints)
     verified = chosen.passed and (schedule is None or schedule.passed) and (box is None or box.held)
     outcome = ipopt_outcome(chosen.ipopt_status) if chosen.ipopt_status != "not run" else Outcome.FAILED
