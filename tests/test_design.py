@@ -112,7 +112,8 @@ def test_tune_with_a_schedule_through_the_cli(tmp_path):
     figures = json.loads((output / "figures.json").read_text())
     assert figures["pass"] is True
     assert {point["speed_kmh"] for point in figures["points"]} == {6.0, 18.0}
-    assert max(point["lateral_peak_mm"] for point in figures["points"]) <= worst * (1 + 1e-9)
+    # the grid's points are among the verified speeds (the CSV keeps 6 significant digits)
+    assert max(point["lateral_peak_mm"] for point in figures["points"]) <= worst * (1 + 1e-5)
     assert (output / "sensitivity.md").read_text().strip()
     assert len((output / "sensitivity.csv").read_text().splitlines()) == 1 + 2  # a header, two grid points
     assert not (output / "diagnosis.md").exists()
