@@ -20,9 +20,6 @@ from __future__ import annotations
 
 import math
 import multiprocessing
-import os
-import sys
-import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from contextlib import contextmanager
@@ -63,7 +60,6 @@ __all__ = [
 ]
 
 _ROUNDS = 6
-_DEBUG = bool(os.environ.get("TUNER_DEBUG"))
 _SETTLED = 1e-4
 _SAME_VALUE = 1e-6  # relative change of a verified objective that counts as none
 _SCREEN = 0.7
@@ -322,9 +318,6 @@ def _run_start(
     for _ in range(3 * _ROUNDS):
         solution = problem.solve(phase, variables, offsets, scale, warm)
         iterations += solution.iterations
-        if _DEBUG:
-            print(f"[{name}] phase {phase} rows {len(problem.rows)} {solution.status} it {solution.iterations} "
-                  f"aux {solution.auxiliary:.4g} t {time.perf_counter():.1f}", file=sys.stderr, flush=True)
         status = solution.status
         candidate = evaluate_set(spec, scenarios, solution.breakpoints)
         new_offsets = problem.offsets(solution.variables[:count], candidate, scale)
