@@ -12,7 +12,8 @@ import json
 
 import pytest
 import yaml
-from conftest import ROOT, run_tuner
+from conftest import ROOT, run_tuner, write_spec_variant
+from small_spec import small_spec_data
 
 from tuner.cluster import local_cluster, process_groups_alive
 from tuner.spec import spec_sha256
@@ -108,3 +109,24 @@ def test_check_through_scheduler_and_environment(cluster, tmp_path, monkeypatch)
     through_environment = run_tuner(*arguments, timeout=300)
     assert _executed(cluster.address) - before == 8
     assert (through_environment.returncode, through_environment.stdout) == (local.returncode, local.stdout)
+
+
+def test_tune_on_dask_matches_local_processes(cluster, tmp_path, monkeypatch):
+    """``tuner tune --scheduler``: the starts, their restarts (submitted while other
+    starts run) and the box search run on the cluster, and gains.yaml comes out the
+    same, to the bit, as on local processes (tests/small_spec.py with an uncertain tau:
+    about 8 s locally)."""
+    changes = {
+        "solver": {"starts": 2, "workers": 2, "bound_restarts": True},
+        "robustness": {"tau_scale": [0.8, 1.2], "gated_specs": ["stable", "lateral_peak", "max_sensitivity"]},
+    }
+    spec = write_spec_variant(tmp_path / "small.yaml", changes, small_spec_data())
+    monkeypatch.delenv("DASK_SCHEDULER_ADDRESS", raising=False)
+    local = run_tuner("tune", str(spec), "-o", str(tmp_path / "local"), timeout=300)
+    before = _executed(cluster.address)
+    remote = run_tuner("tune", str(spec), "-o", str(tmp_path / "dask"), "--scheduler", cluster.address, timeout=300)
+    assert (local.returncode, remote.returncode) == (0, 0), remote.stderr
+    starts = yaml.safe_load((tmp_path / "local" / "gains.yaml").read_text())["solver"]["starts"]
+    # every start and restart was one task on the cluster, and the box search at least one more
+    assert _executed(cluster.address) - before > len(starts) >= 3
+    assert (tmp_path / "dask" / "gains.yaml").read_text() == (tmp_path / "local" / "gains.yaml").read_text()

@@ -91,6 +91,7 @@ def _tune(arguments: argparse.Namespace) -> int:
     from tuner.tune_command import run_tune
 
     _curves_spec(arguments.spec, "tune")
+    _use_executor(arguments)
     return run_tune(Path(arguments.spec), arguments.output, wide=arguments.wide)
 
 
@@ -108,7 +109,7 @@ def _curves_spec(path: str, command: str) -> None:
 def _use_executor(arguments: argparse.Namespace) -> None:
     from tuner.executor import configure
 
-    configure(scheduler=arguments.scheduler, scheduler_file=arguments.scheduler_file, progress=not arguments.json)
+    configure(scheduler=arguments.scheduler, scheduler_file=arguments.scheduler_file, progress=not getattr(arguments, "json", False))
 
 
 def _check(arguments: argparse.Namespace) -> int:
@@ -190,6 +191,7 @@ def build_parser() -> argparse.ArgumentParser:
     tune.add_argument("spec", help="spec file (YAML)")
     tune.add_argument("-o", "--output", type=Path, default=None, help="results directory")
     tune.add_argument("--wide", action="store_true", help=_WIDE)
+    _scheduler_options(tune)
     tune.set_defaults(handler=_tune)
 
     for name, help_text, spec_help, directory_help, handler in (

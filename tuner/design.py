@@ -37,6 +37,7 @@ from tuner.solve import (
     run_starts,
     spec_starts,
     speed_alone,
+    tune_executor,
 )
 from tuner.spec import Spec
 
@@ -99,10 +100,16 @@ def _log_distance(gains: dict[str, float], other: dict[str, float]) -> float:
 
 
 def tune(spec: Spec, progress: Callable[[str], None] | None = None) -> TuneResult:
-    """Design the spec's controller (stages in the module's docstring), verified by the figures."""
+    """Design the spec's controller (stages in the module's docstring), verified by the
+    figures. Every fan-out of the run shares one executor (:func:`tuner.solve.tune_executor`):
+    local processes, or the Dask cluster the executor is configured with."""
+    with tune_executor(spec):
+        return _tune(spec, progress or (lambda message: None))
+
+
+def _tune(spec: Spec, progress: Callable[[str], None]) -> TuneResult:
     from tuner.robust import hold_box
 
-    progress = progress or (lambda message: None)
     clock = time.perf_counter()
     models = design_models(spec)
     scheduled = spec.operating.schedule_step_kmh is not None
@@ -186,21 +193,28 @@ class SpeedDiagnosis:
 
 
 def diagnose(spec: Spec, result: TuneResult, progress: Callable[[str], None] | None = None) -> list[SpeedDiagnosis]:
+    """Per speed (see :func:`_diagnose`), on the tune's executor."""
+    with tune_executor(spec):
+        return _diagnose(spec, result, progress)
+
+
+def _diagnose(spec: Spec, result: TuneResult, progress: Callable[[str], None] | None = None) -> list[SpeedDiagnosis]:
     """Per speed (the schedule's breakpoints, else the grid's): whether that speed alone
     can meet every spec, from the design's gains there, the spec's gains and the
     convex design; the least violation otherwise."""
     progress = progress or (lambda message: None)
     rows = result.schedule.rows if result.schedule is not None else schedule_rows([0.0], [result.gains])
     speeds = [row["speed_kmh"] for row in rows] if result.schedule is not None else spec.operating.speeds_kmh
-    found = []
+    tasks = []
     for speed in speeds:
-        progress(f"diagnosis: can {speed:g} km/h alone meet every spec?")
         starts = [interpolate(rows, speed)]
         if spec.controller.gains is not None:
             starts.append(dict(spec.controller.gains))
-        feasible, gains, violation = speed_alone(spec, speed, starts)
-        found.append(SpeedDiagnosis(speed, feasible, gains, violation if math.isfinite(violation) else math.inf))
-    return found
-
-
-
+        tasks.append((spec, speed, starts))
+    progress(f"diagnosis: can each of {len(speeds)} speeds alone meet every spec?")
+    with tune_executor(spec) as executor:
+        answers = executor.starmap(speed_alone, tasks, chunk_size=1, label="diagnosis")
+    return [
+        SpeedDiagnosis(speed, feasible, gains, violation if math.isfinite(violation) else math.inf)
+        for speed, (feasible, gains, violation) in zip(speeds, answers, strict=True)
+    ]

@@ -26,13 +26,18 @@ functions (a Dask worker needs this ``tuner`` on its ``PYTHONPATH``). Never send
 CasADi function: send the spec as a dict (:func:`spec_data`) and build on the worker,
 once per worker process, with :func:`worker_cached` (see :func:`spec_from_data`).
 
-For the tune's fan-outs (``tuner.solve``, the lead's), the API is::
+The tune's fan-outs submit as they go (a start's restarts are queued while other
+starts still run), through :meth:`Executor.submit` and a :meth:`Executor.tracker`::
 
-    with open_executor() as executor:
-        outcomes = executor.map(run_one_start, starts, chunk_size=1, label="starts")
+    with open_executor(share=True) as executor:      # tuner.design.tune, once per run
+        ...
+        with open_executor() as executor:            # tuner.solve.run_starts: the same one
+            future = executor.submit(run_one_start, spec, scenarios, start)
 
-with ``run_one_start(start)`` a module-level function that rebuilds its NLP from the
-spec dict through :func:`worker_cached`.
+``share=True`` makes the executor the one every :func:`open_executor` without settings
+returns until it closes, so one pool (its processes keep their NLPs) or one Dask
+connection serves the whole run. A task that itself opens an executor (a start's
+verification, say) runs its fan-outs in its own process: tasks never fan out again.
 
 A rich progress bar with the ETA goes to stderr for every fan-out still running
 after a second, when stderr is a terminal and ``progress`` is on (``--json`` turns
@@ -44,6 +49,7 @@ from __future__ import annotations
 import functools
 import json
 import math
+import multiprocessing
 import os
 import time
 from collections.abc import Callable, Hashable, Iterator, Sequence
@@ -62,6 +68,8 @@ __all__ = [
     "current_settings",
     "Executor",
     "open_executor",
+    "active_executor",
+    "shared_display",
     "default_chunk_size",
     "worker_cached",
     "spec_data",
@@ -140,6 +148,7 @@ def default_chunk_size(items: int, workers: int) -> int:
 # -- run on the worker ---------------------------------------------------------------
 
 _BUILT: dict[Hashable, object] = {}
+_IN_TASK = False  # True while this process runs a task: its own fan-outs then run here
 
 
 def worker_cached(key: Hashable, build: Callable[[], T]) -> T:
@@ -176,8 +185,19 @@ def _run_chunk(function: Callable[[list[T]], list[R]], chunk: list[T]) -> list[R
     """
     from threadpoolctl import threadpool_limits
 
-    with threadpool_limits(limits=1, user_api="blas"):
-        return function(chunk)
+    global _IN_TASK
+    outer, _IN_TASK = _IN_TASK, True
+    try:
+        with threadpool_limits(limits=1, user_api="blas"):
+            return function(chunk)
+    finally:
+        _IN_TASK = outer
+
+
+def _run_call(function: Callable[..., R], arguments: tuple) -> R:
+    """``function(*arguments)`` as :func:`_run_chunk` runs a chunk (BLAS on one thread,
+    marked as a task)."""
+    return _run_chunk(lambda _: [function(*arguments)], [None])[0]
 
 
 def _each(function: Callable[[T], R], chunk: Sequence[T]) -> list[R]:
@@ -191,23 +211,48 @@ def _each_star(function: Callable[..., R], chunk: Sequence[tuple]) -> list[R]:
 # -- progress ------------------------------------------------------------------------
 
 
+_DISPLAY: list = []  # the rich Progress a command shows, when it has one (see shared_display)
+
+
+@contextmanager
+def shared_display(display) -> Iterator[None]:
+    """Draw every fan-out's bar as a task of ``display`` (a started ``rich.progress.Progress``)
+    while the block runs, instead of a display of its own: a command that already shows
+    a live display (``tuner tune``'s status line) can have only one."""
+    _DISPLAY.append(display)
+    try:
+        yield
+    finally:
+        _DISPLAY.remove(display)
+
+
 class _Progress:
-    """A rich bar on stderr, drawn only once the fan-out has run a second."""
+    """A rich bar on stderr, drawn only once the fan-out has run a second; with the ETA."""
 
     def __init__(self, label: str, total: int, enabled: bool):
         self._label, self._total, self._done = label, total, 0
         self._start = time.monotonic()
         self._bar = None
         self._task = None
-        self._enabled = enabled and total > 0
+        self._shared = False
+        self._enabled = enabled and not _IN_TASK
+
+    def grow(self, count: int) -> None:
+        """``count`` more items joined the fan-out (submitted as it runs)."""
+        self._total += count
+        self.refresh()
 
     def advance(self, count: int) -> None:
         self._done += count
         self.refresh()
 
     def refresh(self) -> None:
-        if not self._enabled:
+        if not self._enabled or self._total <= 0:
             return
+        if self._bar is None and time.monotonic() - self._start >= _SHOW_AFTER_S and _DISPLAY:
+            self._bar = _DISPLAY[-1]
+            self._task = self._bar.add_task(self._label, total=self._total)
+            self._shared = True
         if self._bar is None and time.monotonic() - self._start >= _SHOW_AFTER_S:
             from rich.console import Console
             from rich.progress import (
@@ -235,12 +280,17 @@ class _Progress:
             )
             self._bar.start()
             self._task = self._bar.add_task(self._label, total=self._total)
+            self._shared = False
         if self._bar is not None:
-            self._bar.update(self._task, completed=self._done)
+            self._bar.update(self._task, completed=self._done, total=self._total)
 
     def close(self) -> None:
         if self._bar is not None:
-            self._bar.stop()
+            if self._shared:
+                self._bar.remove_task(self._task)
+            else:
+                self._bar.stop()
+            self._bar = None
 
 
 # -- the executor --------------------------------------------------------------------
@@ -346,7 +396,7 @@ class Executor:
         chunks = [items[start : start + size] for start in range(0, len(items), size)]
         progress = _Progress(label, len(items), self.settings.progress)
         try:
-            if self._client is None and (self.workers == 1 or len(chunks) == 1):
+            if self._client is None and (self.workers == 1 or len(chunks) == 1 or _IN_TASK):
                 answers = []
                 for chunk in chunks:
                     answers.append(self._checked(_run_chunk(function, chunk), chunk))
@@ -356,6 +406,28 @@ class Executor:
         finally:
             progress.close()
         return [result for answer in answers for result in answer]
+
+    def submit(self, function: Callable[..., R], *arguments: object) -> Future:
+        """``function(*arguments)`` as one task; its :class:`~concurrent.futures.Future`.
+
+        On one local process, or inside a task, it runs here at once and the future is
+        already done; otherwise on the pool or the cluster, so that a caller can submit
+        more (a start's restarts) while earlier tasks run. ``function`` and
+        ``arguments`` must pickle: a module-level function and plain data.
+        """
+        if self._client is None and (self.workers == 1 or _IN_TASK):
+            future: Future = Future()
+            try:
+                future.set_result(_run_call(function, arguments))
+            except Exception as error:  # the caller sees it from .result(), as from a pool
+                future.set_exception(error)
+            return future
+        return self._task_pool().submit(_run_call, function, arguments)
+
+    def tracker(self, label: str, total: int = 0) -> _Progress:
+        """A progress bar for submitted tasks: ``grow(n)`` as tasks join, ``advance(n)``
+        as they end, ``close()`` at the end (drawn after a second, as every fan-out's)."""
+        return _Progress(label, total, self.settings.progress)
 
     def map(self, function: Callable[[T], R], items: Sequence[T], chunk_size: int | None = None, **options) -> list[R]:
         """``[function(item) for item in items]``, chunked as :meth:`map_chunks`."""
@@ -373,16 +445,22 @@ class Executor:
             raise RuntimeError(f"a chunk function returned {len(answer)} results for {len(chunk)} items")
         return answer
 
-    def _run_pool(self, function: Callable, chunks: list[list], progress: _Progress) -> list[list]:
-        pool = self._pool
-        if pool is None:
-            if self._local_pool is None:
-                from tuner.processes import end_with_parent
+    def _task_pool(self):
+        """The Dask executor, or the local pool (started on first use, kept until close:
+        its processes keep what they built, see :func:`worker_cached`)."""
+        if self._pool is not None:
+            return self._pool
+        if self._local_pool is None:
+            from tuner.processes import end_with_parent
 
-                self._local_pool = ProcessPoolExecutor(
-                    max_workers=min(self.workers, len(chunks)), initializer=end_with_parent
-                )
-            pool = self._local_pool
+            # fork: the children inherit the loaded libraries (CasADi, numpy) at no cost
+            self._local_pool = ProcessPoolExecutor(
+                max_workers=self.workers, mp_context=multiprocessing.get_context("fork"), initializer=end_with_parent
+            )
+        return self._local_pool
+
+    def _run_pool(self, function: Callable, chunks: list[list], progress: _Progress) -> list[list]:
+        pool = self._task_pool()
         futures: dict[Future, int] = {
             pool.submit(_run_chunk, function, chunk): index for index, chunk in enumerate(chunks)
         }
@@ -403,9 +481,31 @@ class Executor:
         return answers  # type: ignore[return-value]
 
 
+_SHARED: list[Executor] = []  # the executors opened with share=True, innermost last
+
+
+def active_executor() -> Executor | None:
+    """The innermost executor opened with ``share=True`` whose block is running, if any."""
+    return _SHARED[-1] if _SHARED else None
+
+
 @contextmanager
-def open_executor(settings: ExecutorSettings | None = None) -> Iterator[Executor]:
-    """An :class:`Executor` of ``settings`` (default the process-wide ones), closed on exit."""
+def open_executor(settings: ExecutorSettings | None = None, *, share: bool = False) -> Iterator[Executor]:
+    """An :class:`Executor` of ``settings`` (default the process-wide ones), closed on exit.
+
+    Without ``settings``, inside the block of an executor opened with ``share=True``,
+    it is that executor (left open on exit). With ``share=True``, the new executor is
+    the one such calls get until its block ends.
+    """
+    if settings is None and _SHARED and not share:
+        yield _SHARED[-1]
+        return
     executor = Executor(settings)
     with executor:
-        yield executor
+        if share:
+            _SHARED.append(executor)
+        try:
+            yield executor
+        finally:
+            if share:
+                _SHARED.remove(executor)

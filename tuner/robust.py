@@ -242,25 +242,36 @@ def worst_case(
 ) -> list[WorstPoint]:
     """Per gated spec, the worst point of the box the search finds at ``points``
     (``(spec, scheduled speed, radius)``), judged by the figures code."""
+    from tuner.solve import tune_executor
+
+    tasks = [(spec, rows, kind, speed, radius) for kind, speed, radius in points]
+    with tune_executor(spec) as executor:  # one task per point: the tune's processes, or Dask
+        judged = executor.starmap(_worst_at, tasks, chunk_size=1, label="box search")
+    found: dict[str, WorstPoint] = {}
+    for candidates in judged:  # in the points' order, whichever task ended first
+        for point in candidates:
+            if point.spec not in found or point.margin < found[point.spec].margin:
+                found[point.spec] = point
+    return sorted(found.values(), key=lambda point: point.margin)
+
+
+def _worst_at(
+    spec: Spec, rows: Sequence[dict[str, float]], kind: str, speed: float, radius: float | None
+) -> list[WorstPoint]:
+    """The ascent's answer and the worst corner of ``kind`` at one point, both judged by
+    the figures code (the CasADi functions are built here, once per process)."""
     bounds = box_bounds(spec)
     corners = [np.array(model.as_tuple()) for model in _corner_models(spec)]
-    centre = bounds.mean(axis=1)
     model = loop_model(spec.controller)
-    curves = {curve.radius_m: curve for curve in spec.track.curves}
-    found: dict[str, WorstPoint] = {}
-    for kind, speed, radius in points:
-        gains = interpolate(rows, speed)
-        vector = np.array([gains[key] for key in model.gain_keys])
-        objective = _objective(spec, kind, speed, curves.get(radius), vector)
-        at_corners = [(objective(corner)[0], index) for index, corner in enumerate(corners)]
-        best_corner = corners[max(at_corners)[1]]
-        scales = _ascend(objective, bounds, [best_corner, centre])
-        candidates = [PlantModel(*map(float, scales)), PlantModel(*map(float, best_corner))]
-        for candidate in candidates:
-            point = _judge(spec, gains, kind, speed, radius, candidate)
-            if kind not in found or point.margin < found[kind].margin:
-                found[kind] = point
-    return sorted(found.values(), key=lambda point: point.margin)
+    gains = interpolate(rows, speed)
+    vector = np.array([gains[key] for key in model.gain_keys])
+    curve = {curve.radius_m: curve for curve in spec.track.curves}.get(radius)
+    objective = _objective(spec, kind, speed, curve, vector)
+    at_corners = [(objective(corner)[0], index) for index, corner in enumerate(corners)]
+    best_corner = corners[max(at_corners)[1]]
+    scales = _ascend(objective, bounds, [best_corner, bounds.mean(axis=1)])
+    candidates = [PlantModel(*map(float, scales)), PlantModel(*map(float, best_corner))]
+    return [_judge(spec, gains, kind, speed, radius, candidate) for candidate in candidates]
 
 
 def _corner_models(spec: Spec) -> list[PlantModel]:
@@ -277,8 +288,14 @@ def _judge(spec: Spec, gains, kind: str, speed: float, radius: float | None, mod
     points = [p for p in evaluation.points if radius is None or p.radius_m == radius]
     worst = min(points, key=lambda p: spec_margins(spec, p).get(kind, math.inf) if p.checks["stable"] else -math.inf)
     margin = spec_margins(spec, worst).get(kind, math.inf) if worst.checks["stable"] else -math.inf
-    return WorstPoint(kind, speed, None if kind in ("max_sensitivity", "noise_gain") else worst.radius_m, model,
-                      getattr(worst, _FIGURE_KEYS[kind]), margin)
+    return WorstPoint(
+        kind,
+        speed,
+        None if kind in ("max_sensitivity", "noise_gain") else worst.radius_m,
+        model,
+        getattr(worst, _FIGURE_KEYS[kind]),
+        margin,
+    )
 
 
 def _tightest(spec: Spec, scenarios: ScenarioSet, evaluations) -> list[tuple[str, float, float | None]]:

@@ -95,13 +95,13 @@ def verify_schedule(
 ) -> list[SpeedVerdict]:
     """The interpolated gains at every breakpoint and ``per_interval`` speeds inside each
     interval, under every plant model of ``models``."""
+    from tuner.solve import tune_executor
+
     breakpoints = [row["speed_kmh"] for row in rows]
     speeds = between_speeds(breakpoints, per_interval) if len(rows) > 1 else breakpoints
-    return [
-        _verdict(spec, rows, speed, speed in breakpoints, model)
-        for model in models
-        for speed in speeds
-    ]
+    tasks = [(spec, rows, speed, speed in breakpoints, model) for model in models for speed in speeds]
+    with tune_executor(spec) as executor:  # the tune's processes, or its Dask cluster
+        return executor.starmap(_verdict, tasks, label="schedule verification")
 
 
 def refine_schedule(

@@ -19,15 +19,15 @@ which the specs can still be met.
 from __future__ import annotations
 
 import math
-import multiprocessing
-from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, wait
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 
 import numpy as np
 
+from tuner.executor import Executor, active_executor, current_settings, open_executor
 from tuner.figures import (
     Evaluation,
     design_plant,
@@ -40,7 +40,6 @@ from tuner.figures import (
 from tuner.initial import convex_initial_design
 from tuner.loop import loop_model
 from tuner.problem import TuningProblem
-from tuner.processes import end_with_parent
 from tuner.rows import GridRows
 from tuner.scenarios import ScenarioSet, gated_specs
 from tuner.spec import Curve, Objective, Spec
@@ -54,6 +53,7 @@ __all__ = [
     "objective_value",
     "spec_starts",
     "run_starts",
+    "tune_executor",
     "best_record",
     "highest_speeds",
     "speed_alone",
@@ -313,7 +313,9 @@ def _run_start(
     iterations, status, warm, stuck = 0, "not run", None, 0
     best: tuple[float, Breakpoints, list[Evaluation]] | None = None
     least: tuple[float, Breakpoints, list[Evaluation]] = (
-        -_restricted_margin(spec, problem, evaluations), breakpoints, evaluations
+        -_restricted_margin(spec, problem, evaluations),
+        breakpoints,
+        evaluations,
     )
     for _ in range(3 * _ROUNDS):
         solution = problem.solve(phase, variables, offsets, scale, warm)
@@ -509,6 +511,19 @@ def best_record(records: Sequence[StartRecord]) -> int:
 _SAME_OBJECTIVE = 1e-4  # an answer must beat the best so far by this much to be restarted from
 
 
+@contextmanager
+def tune_executor(spec: Spec) -> Iterator[Executor]:
+    """The executor of a tune's fan-outs: the one the tune shares (see
+    :func:`tuner.design.tune`), else a new shared one of ``solver.workers`` local
+    processes, or of the configured Dask cluster (:func:`tuner.executor.configure`)."""
+    active = active_executor()
+    if active is not None:
+        yield active
+        return
+    with open_executor(replace(current_settings(), workers=spec.solver.workers), share=True) as executor:
+        yield executor
+
+
 def run_starts(
     spec: Spec,
     scenarios: ScenarioSet,
@@ -521,49 +536,41 @@ def run_starts(
     answer better than those of the starts before it. A start's restarts are queued as
     soon as it and the starts before it are done, so they overlap the starts still
     running; the set of runs, and so the answer, does not depend on which process
-    finishes first."""
-    workers = min(spec.solver.workers, max(len(starts), len(spec.gain_bounds())))
-    plural = "es" if workers > 1 else ""
-    progress(f"{len(starts)} starts over {len(scenarios.points)} operating points on {workers} process{plural}")
-    with _pool(spec, scenarios, workers) as submit:
-        first_round = [submit(start) for start in starts]
-        queued_restarts: list[Future] = []
-        pending, examined, best = set(first_round), 0, math.inf
-        while pending:
-            _, pending = wait(pending, return_when=FIRST_COMPLETED)
-            while examined < len(first_round) and first_round[examined].done():
-                record, _ = first_round[examined].result()
-                examined += 1
-                if not (restarts and spec.solver.bound_restarts and record.passed):
-                    continue
-                if record.objective >= best * (1 - _SAME_OBJECTIVE):
-                    continue  # no better than an answer already restarted from
-                best = record.objective
-                more = _bound_restarts(spec, record.breakpoints)
-                if more:
-                    progress(f"{len(more)} restarts off the bounds of the {record.name} answer")
-                queued = [submit(start) for start in more]
-                queued_restarts += queued
-                pending |= set(queued)
-        return [future.result() for future in first_round + queued_restarts]
+    finishes first.
 
+    The starts run on :mod:`tuner.executor` (the tune's shared executor: local
+    processes, ``solver.workers`` of them, or a Dask cluster); each task rebuilds its
+    NLP from the spec and the scenario set, once per process (:func:`_start_in_process`).
+    """
+    with tune_executor(spec) as executor:
+        progress(f"{len(starts)} starts over {len(scenarios.points)} operating points ({executor.description})")
+        bar = executor.tracker("starts", len(starts))
+        try:
 
-@contextmanager
-def _pool(spec: Spec, scenarios: ScenarioSet, workers: int):
-    """``submit(start) -> Future`` of the start's outcome: on a pool of ``workers``
-    forked processes kept for the whole run (each keeps its NLPs from start to start),
-    or at once in this process when ``workers`` is 1."""
-    if workers <= 1:
-        problems = _problems_of(spec, scenarios)
+            def submit(start: tuple[str, Breakpoints | None]) -> Future:
+                return executor.submit(_start_in_process, spec, scenarios, start)
 
-        def run_here(start: tuple[str, Breakpoints | None]) -> Future:
-            future: Future = Future()
-            future.set_result(_run_start(spec, problems, *start))
-            return future
-
-        yield run_here
-        return
-    # fork: the children inherit the loaded libraries; each builds its own NLPs
-    context = multiprocessing.get_context("fork")
-    with ProcessPoolExecutor(workers, mp_context=context, initializer=end_with_parent) as pool:
-        yield lambda start: pool.submit(_start_in_process, spec, scenarios, start)
+            first_round = [submit(start) for start in starts]
+            queued_restarts: list[Future] = []
+            pending, examined, best = set(first_round), 0, math.inf
+            while pending:
+                done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+                bar.advance(len(done))
+                while examined < len(first_round) and first_round[examined].done():
+                    record, _ = first_round[examined].result()
+                    examined += 1
+                    if not (restarts and spec.solver.bound_restarts and record.passed):
+                        continue
+                    if record.objective >= best * (1 - _SAME_OBJECTIVE):
+                        continue  # no better than an answer already restarted from
+                    best = record.objective
+                    more = _bound_restarts(spec, record.breakpoints)
+                    if more:
+                        progress(f"{len(more)} restarts off the bounds of the {record.name} answer")
+                    bar.grow(len(more))
+                    queued = [submit(start) for start in more]
+                    queued_restarts += queued
+                    pending |= set(queued)
+            return [future.result() for future in first_round + queued_restarts]
+        finally:
+            bar.close()

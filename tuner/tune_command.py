@@ -9,6 +9,7 @@ from rich.console import Console
 
 from tuner import __version__
 from tuner.design import diagnose, tune
+from tuner.display import status_display
 from tuner.limits import applied_limits
 from tuner.processes import recorded_warnings
 from tuner.report import evaluation_json, format_figure, print_evaluation, schedule_notes, schedule_table, wide_console
@@ -76,7 +77,7 @@ def run_tune(spec_path: Path, output: Path | None, wide: bool = False) -> int:
     console = wide_console()
     console.print("limits applied: " + "; ".join(applied_limits(spec)), markup=False, highlight=False)
     table, speeds = None, []
-    with recorded_warnings() as caught, console.status("tuning", spinner="dots") as status:
+    with recorded_warnings() as caught, status_display(console, "tuning") as status:
         result = tune(spec, progress=lambda message: status.update(f"tuning: {message}"))
         schedule = result.schedule
         screen = robust_stability(spec, result.gains, schedule.rows if schedule is not None else None)

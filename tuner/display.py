@@ -1,0 +1,62 @@
+"""The live display of a long command: a status line, and a bar with the ETA for
+each fan-out running under it (:mod:`tuner.executor` draws them into it).
+
+A terminal shows one live display at a time, so a command that shows a status line
+(``tuner tune``) hands it to the executor (:func:`tuner.executor.shared_display`)
+instead of letting each fan-out start its own. Off a terminal rich draws nothing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
+from rich.spinner import Spinner
+
+__all__ = ["StatusDisplay", "status_display"]
+
+
+class StatusDisplay(Progress):
+    """A spinner with a message (:meth:`update`) above the bars of the running fan-outs."""
+
+    def __init__(self, console: Console, message: str):
+        columns = (
+            TextColumn("  {task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            TextColumn("ETA"),
+            TimeRemainingColumn(),
+        )
+        self._spinner = Spinner("dots", message)
+        super().__init__(*columns, console=console, transient=True)
+
+    def update(self, *arguments, **changes) -> None:  # type: ignore[override]
+        """``update(message)`` sets the status line; a task's ``update(id, ...)`` as rich's."""
+        if len(arguments) == 1 and isinstance(arguments[0], str) and not changes:
+            self._spinner.update(text=arguments[0])
+            return
+        super().update(*arguments, **changes)
+
+    def get_renderables(self):
+        yield self._spinner
+        if self.tasks:
+            yield self.make_tasks_table(self.tasks)
+
+
+@contextmanager
+def status_display(console: Console, message: str) -> Iterator[StatusDisplay]:
+    """:class:`StatusDisplay` running on ``console``, the executor's fan-outs drawn in it."""
+    from tuner.executor import shared_display
+
+    with StatusDisplay(console, message) as display, shared_display(display):
+        yield display
