@@ -17,8 +17,9 @@ from tuner.design import tune
 from tuner.figures import evaluate_set
 from tuner.scenarios import ScenarioSet
 from tuner.schedule import verify_schedule
-from tuner.solve import objective_value, run_starts, spec_starts
+from tuner.solve import objective_value, spec_starts
 from tuner.spec import load_spec
+from tuner.starts import run_starts
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SPEC = ROOT / "specs" / "t2000.yaml"

@@ -31,7 +31,7 @@ from tuner.simulate import DiscreteBlock, sampled_block, simulate_run
 from tuner.spec import Discretization, load_spec, spec_sha256
 
 ROOT = Path(__file__).resolve().parents[1]
-_DESIGN_MODULES = ("casadi", "cvxpy", "tuner.loop", "tuner.figures", "tuner.problem", "tuner.solve")
+_DESIGN_MODULES = ("casadi", "cvxpy", "tuner.loop", "tuner.figures", "tuner.problem", "tuner.solve", "tuner.starts")
 # tuned by `tuner tune` on tests/small_spec.py's F-PII series backward-Euler spec; the check passes them
 _SMALL_TUNED = {"kp1": 2.922938798, "ki1": 9.885332843, "kp2": 0.693481796, "ki2": 14.85922887, "tau_f_s": 0.05}
 

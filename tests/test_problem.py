@@ -18,8 +18,8 @@ from tuner.loop import loop_model
 from tuner.problem import Solution, TuningProblem
 from tuner.rows import GridRows
 from tuner.scenarios import ScenarioSet
-from tuner.solve import _bound_restarts
 from tuner.spec import load_spec
+from tuner.starts import _bound_restarts
 from tuner.track import build_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -18,8 +18,8 @@ from tuner.problem import TuningProblem
 from tuner.rows import GridRows
 from tuner.scenarios import OperatingPoint, ScenarioSet, breakpoint_speeds, interpolate
 from tuner.schedule import refine_schedule, schedule_rows, verify_schedule
-from tuner.solve import run_starts
 from tuner.spec import load_spec
+from tuner.starts import run_starts
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "specs" / "t2000.yaml"

@@ -113,7 +113,7 @@ def test_known_answer_single_point_matches_brute_force(tmp_path):
 
 
 def test_the_answer_does_not_depend_on_which_process_finishes_first(tmp_path):
-    # tuner.solve: the starts and their restarts are the same runs, with the same
+    # tuner.starts: the starts and their restarts are the same runs, with the same
     # answers, on two processes as on one (where nothing runs concurrently). One gain
     # set on the nominal plant (the paper's window relaxed to [2.5, 10] so one set holds).
     spec = load_spec(

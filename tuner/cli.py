@@ -109,7 +109,11 @@ def _curves_spec(path: str, command: str) -> None:
 def _use_executor(arguments: argparse.Namespace) -> None:
     from tuner.executor import configure
 
-    configure(scheduler=arguments.scheduler, scheduler_file=arguments.scheduler_file, progress=not getattr(arguments, "json", False))
+    configure(
+        scheduler=arguments.scheduler,
+        scheduler_file=arguments.scheduler_file,
+        progress=not getattr(arguments, "json", False),
+    )
 
 
 def _check(arguments: argparse.Namespace) -> int:

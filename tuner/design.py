@@ -26,20 +26,9 @@ from dataclasses import replace
 from tuner.figures import Evaluation, evaluate_set
 from tuner.scenarios import NOMINAL, OperatingPoint, ScenarioSet, box_corners, interpolate
 from tuner.schedule import Schedule, refine_schedule, schedule_rows, verify_schedule
-from tuner.solve import (
-    Outcome,
-    StartRecord,
-    Status,
-    TuneResult,
-    best_record,
-    highest_speeds,
-    ipopt_outcome,
-    run_starts,
-    spec_starts,
-    speed_alone,
-    tune_executor,
-)
+from tuner.solve import Outcome, StartRecord, Status, TuneResult, ipopt_outcome, spec_starts
 from tuner.spec import Spec
+from tuner.starts import best_record, highest_speeds, run_starts, speed_alone, tune_executor
 
 __all__ = ["tune", "breakpoint_chain", "grid_evaluation", "design_models", "SpeedDiagnosis", "diagnose"]
 
@@ -101,7 +90,7 @@ def _log_distance(gains: dict[str, float], other: dict[str, float]) -> float:
 
 def tune(spec: Spec, progress: Callable[[str], None] | None = None) -> TuneResult:
     """Design the spec's controller (stages in the module's docstring), verified by the
-    figures. Every fan-out of the run shares one executor (:func:`tuner.solve.tune_executor`):
+    figures. Every fan-out of the run shares one executor (:func:`tuner.starts.tune_executor`):
     local processes, or the Dask cluster the executor is configured with."""
     with tune_executor(spec):
         return _tune(spec, progress or (lambda message: None))

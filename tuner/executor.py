@@ -31,7 +31,7 @@ starts still run), through :meth:`Executor.submit` and a :meth:`Executor.tracker
 
     with open_executor(share=True) as executor:      # tuner.design.tune, once per run
         ...
-        with open_executor() as executor:            # tuner.solve.run_starts: the same one
+        with open_executor() as executor:            # tuner.starts.run_starts: the same one
             future = executor.submit(run_one_start, spec, scenarios, start)
 
 ``share=True`` makes the executor the one every :func:`open_executor` without settings

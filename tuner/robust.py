@@ -34,8 +34,9 @@ from tuner.figures import evaluate_point, evaluate_set, scenario_inputs, spec_ma
 from tuner.loop import loop_model
 from tuner.rows import smooth_max
 from tuner.scenarios import NOMINAL, OperatingPoint, PlantModel, ScenarioSet, interpolate
-from tuner.solve import StartRecord, run_starts
+from tuner.solve import StartRecord
 from tuner.spec import Curve, Spec
+from tuner.starts import run_starts
 from tuner.track import STEP_BLOCK, build_scenario
 
 __all__ = ["TOLERANCE", "WorstPoint", "BoxRecord", "box_bounds", "worst_case", "hold_box", "largest_held_box"]
@@ -242,7 +243,7 @@ def worst_case(
 ) -> list[WorstPoint]:
     """Per gated spec, the worst point of the box the search finds at ``points``
     (``(spec, scheduled speed, radius)``), judged by the figures code."""
-    from tuner.solve import tune_executor
+    from tuner.starts import tune_executor
 
     tasks = [(spec, rows, kind, speed, radius) for kind, speed, radius in points]
     with tune_executor(spec) as executor:  # one task per point: the tune's processes, or Dask

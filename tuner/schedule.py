@@ -17,8 +17,9 @@ from dataclasses import dataclass
 
 from tuner.figures import evaluate_point, spec_margins
 from tuner.scenarios import NOMINAL, OperatingPoint, PlantModel, ScenarioSet, between_speeds, gated_specs, interpolate
-from tuner.solve import StartRecord, run_starts
+from tuner.solve import StartRecord
 from tuner.spec import Spec
+from tuner.starts import run_starts
 
 __all__ = ["SpeedVerdict", "Schedule", "schedule_rows", "verify_schedule", "refine_schedule"]
 
@@ -95,7 +96,7 @@ def verify_schedule(
 ) -> list[SpeedVerdict]:
     """The interpolated gains at every breakpoint and ``per_interval`` speeds inside each
     interval, under every plant model of ``models``."""
-    from tuner.solve import tune_executor
+    from tuner.starts import tune_executor
 
     breakpoints = [row["speed_kmh"] for row in rows]
     speeds = between_speeds(breakpoints, per_interval) if len(rows) > 1 else breakpoints
