@@ -17,9 +17,8 @@ from tuner.design import tune
 from tuner.figures import evaluate_set
 from tuner.scenarios import ScenarioSet
 from tuner.schedule import verify_schedule
-from tuner.solve import objective_value, spec_starts
+from tuner.solve import spec_starts
 from tuner.spec import load_spec
-from tuner.starts import run_starts
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SPEC = ROOT / "specs" / "t2000.yaml"
@@ -35,22 +34,6 @@ def _small_spec(tmp_path: Path, name: str = "small", **changes) -> Path:
     data.pop("robustness")
     data["solver"] = {"starts": 2}
     return write_spec_variant(tmp_path / f"{name}.yaml", changes, data)
-
-
-def test_a_schedule_is_no_worse_than_the_one_gain_set_it_contains(tmp_path):
-    # DESIGN.md section 7: one gain set is a schedule of one breakpoint. With the ratio
-    # window relaxed to [2.5, 10] one set is feasible; the schedule, started from that
-    # set as a constant schedule among its starts, cannot end worse.
-    spec = load_spec(_small_spec(tmp_path, **{"specs.bandwidth_ratio": [2.5, 10]}))
-    grid = ScenarioSet.of_spec(spec)
-    single = [record for record, _ in run_starts(spec, grid, spec_starts(spec), lambda _: None)]
-    best_single = min(record.objective for record in single if record.passed)
-    result = tune(spec)
-    assert result.status.met
-    assert result.schedule is not None  # 6, 12, 18 km/h, and any the verification added
-    assert {6.0, 12.0, 18.0} <= {row["speed_kmh"] for row in result.schedule.rows}
-    assert result.objective <= best_single * (1 + 1e-6)
-    assert objective_value(spec, result.evaluation) <= best_single * (1 + 1e-6)
 
 
 @pytest.mark.parametrize("objective", ["max_sensitivity", "noise_gain"])
@@ -99,6 +82,15 @@ def test_tune_with_a_schedule_through_the_cli(tmp_path):
     assert completed.returncode == 0, completed.stdout + completed.stderr
     record = yaml.safe_load((output / "gains.yaml").read_text())
     assert record["verdict"] == "met"
+    # DESIGN.md section 7: one gain set is a schedule of one breakpoint. With the ratio
+    # window relaxed to [2.5, 10] one set is feasible; the schedule, started from that
+    # set as a constant schedule among its starts, cannot end worse. The grid's starts
+    # (tuner.solve.spec_starts) are the first the run records.
+    spec = load_spec(path)
+    grid_starts = record["solver"]["starts"][: len(spec_starts(spec))]
+    assert all(start["breakpoints"] == 1 for start in grid_starts)
+    best_single = min(start["objective_value"] for start in grid_starts if start["passed"])
+    assert record["solver"]["objective_value"] <= best_single * (1 + 1e-6)
     assert record["solver"]["verified"] is True
     assert record["solver"]["status"] in ("converged", "iteration_limit")
     speeds = [row["speed_kmh"] for row in record["schedule"]]

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import yaml
 from conftest import run_tuner, write_spec_variant
+from small_spec import small_spec_data
 
 from tuner.design import grid_evaluation, tune
 from tuner.figures import evaluate
@@ -114,20 +115,16 @@ def test_known_answer_single_point_matches_brute_force(tmp_path):
 
 def test_the_answer_does_not_depend_on_which_process_finishes_first(tmp_path):
     # tuner.starts: the starts and their restarts are the same runs, with the same
-    # answers, on two processes as on one (where nothing runs concurrently). One gain
-    # set on the nominal plant (the paper's window relaxed to [2.5, 10] so one set holds).
-    spec = load_spec(
-        _write_spec(
-            tmp_path, {"operating.schedule_step_kmh": None, "robustness": None, "specs.bandwidth_ratio": [2.5, 10]}
-        )
-    )
+    # answers, on two processes as on one (where nothing runs concurrently). The small
+    # spec (tests/small_spec.py) with four starts and their restarts off the bounds.
+    spec = Spec.model_validate(small_spec_data(starts=4, workers=2, bound_restarts=True))
     parallel = tune(spec)
     serial = tune(spec.model_copy(update={"solver": spec.solver.model_copy(update={"workers": 1})}))
     assert [(r.name, r.objective, r.iterations) for r in parallel.starts] == [
         (r.name, r.objective, r.iterations) for r in serial.starts
     ]
     assert parallel.gains == serial.gains
-    assert any(r.name.startswith("off-bound-") for r in parallel.starts)  # ki1 ends on its bound
+    assert any(r.name.startswith("off-bound-") for r in parallel.starts)  # an answer ends on a bound
 
 
 @pytest.mark.parametrize("speeds", [[6, 18]])
