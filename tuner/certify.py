@@ -2,17 +2,20 @@
 searched on the independent path.
 
 ``robustness.samples`` seeded uniform samples of (scheduled speed, tau scale, speed
-scale) over the schedule's (or the grid's) speed range and the box; every gated spec
-is judged at each by the check's own model (:func:`tuner.check.check_point`: RK4 on
-the continuous plant, python-control for the frequency figures). Sampling cannot find
-a worst case (MathWorks says as much of ``usample``), so from the worst sample of each
-gated spec a bounded search (scipy's Nelder-Mead in the box, at that speed) looks for
-a worse point. Every point tried must hold every gated spec, within the two
-implementations' agreement (:data:`AGREEMENT`).
+scale, lever scale, sensor-offset scale) over the schedule's (or the grid's) speed
+range and the box; an interval of zero width is not drawn, its one value is taken.
+Every gated spec is judged at each sample by the check's own model
+(:func:`tuner.check.check_point`: RK4 on the continuous plant, python-control for the
+frequency figures), the plant's tau, lever L and sensor offset D scaled and the
+controller's feed-forward on the spec's tau and L. Sampling cannot find a worst case
+(MathWorks says as much of ``usample``), so from the worst sample of each gated spec
+a bounded search (scipy's Nelder-Mead in the box, over every scale whose interval
+has width, at that sample's speed) looks for a worse point. Every point tried must
+hold every gated spec, within the two implementations' agreement
+(:data:`AGREEMENT`).
 
-Only the actuator's tau and the speed are perturbed here: the check's plant has no
-lever or sensor-offset scale, so a box that scales those is certified at their
-nominal values, and the certificate says so.
+The samples and the searches (one task per searched spec) run through
+:mod:`tuner.executor`: local processes, or Dask with ``--scheduler``.
 """
 
 from __future__ import annotations
@@ -23,27 +26,38 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize
 
+from tuner.check import BOX_SCALES, CheckModel, check_point, gains_at
+from tuner.executor import open_executor
 from tuner.results import GainsRecord
 from tuner.spec import Spec
 
 __all__ = ["AGREEMENT", "BoxPoint", "Certificate", "certify_box"]
 
 AGREEMENT = 1e-3  # relative: the design model and the RK4 path agree to 4e-4 on strokes (tests/test_independent.py)
-_SEARCH_EVALUATIONS = 24  # Nelder-Mead evaluations of each search
+_EVALUATIONS_PER_SCALE = 12  # Nelder-Mead evaluations of each search, per scale searched
 _SEARCHED_WITHIN = 0.05  # a gated spec is searched when its worst sample is within 5% of its limit
 
 
 @dataclass(frozen=True)
 class BoxPoint:
-    """The smallest margin of one gated spec and where it occurs."""
+    """The smallest margin of one gated spec and where it occurs: the scheduled speed
+    (km/h), the plant's scales (dimensionless) and the curve (m; None for a figure of
+    the speed alone)."""
 
     spec: str
     margin: float
     speed_kmh: float
     tau_scale: float
     speed_scale: float
+    lever_scale: float
+    sensor_offset_scale: float
     radius_m: float | None
     found_by: str  # "sample" or "search"
+
+    @property
+    def scales(self) -> tuple[float, float, float, float]:
+        """``(tau, speed, lever, sensor offset)`` scales, in :data:`tuner.check.BOX_SCALES` order."""
+        return (self.tau_scale, self.speed_scale, self.lever_scale, self.sensor_offset_scale)
 
     def as_dict(self) -> dict[str, object]:
         return {
@@ -52,6 +66,8 @@ class BoxPoint:
             "speed_kmh": self.speed_kmh,
             "tau_scale": self.tau_scale,
             "speed_scale": self.speed_scale,
+            "lever_scale": self.lever_scale,
+            "sensor_offset_scale": self.sensor_offset_scale,
             "radius_m": self.radius_m,
             "found_by": self.found_by,
         }
@@ -83,12 +99,11 @@ class Certificate:
         }
 
 
-def _margins(spec: Spec, record: GainsRecord, speed: float, tau_scale: float, speed_scale: float):
-    """``{spec: (margin, radius)}`` of the gated specs at one box point (the check's model)."""
-    from tuner.check import CheckModel, check_point, gains_at
-
+def _margins(spec: Spec, record: GainsRecord, speed: float, *scales: float):
+    """``{spec: (margin, radius)}`` of the gated specs at one box point (the check's model):
+    scheduled speed (km/h) and the four scales of :data:`tuner.check.BOX_SCALES`."""
     gated = frozenset(spec.robustness.gated_specs)
-    model = CheckModel("box", tau_scale=tau_scale, speed_scale=speed_scale, gated=gated)
+    model = CheckModel("box", gated=gated, **dict(zip(BOX_SCALES, scales, strict=True)))
     found: dict[str, tuple[float, float | None]] = {}
     for point in check_point(spec, model, gains_at(record, speed), speed):
         names = [name for name in gated if name in point.margins] + ["stable"] * ("stable" in gated)
@@ -100,58 +115,84 @@ def _margins(spec: Spec, record: GainsRecord, speed: float, tau_scale: float, sp
     return found
 
 
-def _sample_task(spec: Spec, record: GainsRecord, sample: tuple[float, float, float]):
+def _sample_task(spec: Spec, record: GainsRecord, sample: tuple[float, ...]):
     return _margins(spec, record, *sample)
+
+
+def _search_task(spec: Spec, record: GainsRecord, start: BoxPoint, free: tuple[int, ...]) -> tuple[BoxPoint, int]:
+    """Nelder-Mead from ``start`` over the scales of indices ``free`` (the others held),
+    at its speed: the worse point found (else ``start``) and the evaluations spent."""
+    intervals = [tuple(getattr(spec.robustness, name)) for name in BOX_SCALES]
+
+    def scales_of(values: np.ndarray) -> list[float]:
+        scales = list(start.scales)
+        for index, value in zip(free, values, strict=True):
+            scales[index] = float(value)
+        return scales
+
+    def margin_at(values: np.ndarray) -> float:
+        margins = _margins(spec, record, start.speed_kmh, *scales_of(values))
+        value = margins.get(start.spec, (math.inf, None))[0]
+        return value if math.isfinite(value) else -1e9
+
+    found = minimize(
+        margin_at,
+        np.array([start.scales[index] for index in free]),
+        method="Nelder-Mead",
+        bounds=[intervals[index] for index in free],
+        options={"maxfev": _EVALUATIONS_PER_SCALE * len(free), "xatol": 1e-4, "fatol": 1e-6},
+    )
+    if not found.fun < start.margin:
+        return start, int(found.nfev)
+    scales = scales_of(found.x)
+    margin, radius = _margins(spec, record, start.speed_kmh, *scales)[start.spec]
+    return BoxPoint(start.spec, margin, start.speed_kmh, *scales, radius, "search"), int(found.nfev)
+
+
+def _note(spec: Spec, free: tuple[int, ...]) -> str:
+    """What the certificate covered, in words: the scales searched and those held."""
+    words = [name.removesuffix("_scale").replace("_", " ") for name in BOX_SCALES]
+    searched = [words[index] for index in free]
+    held = [
+        f"{word} x{min(getattr(spec.robustness, name)):g}"
+        for index, (word, name) in enumerate(zip(words, BOX_SCALES, strict=True))
+        if index not in free
+    ]
+    text = f"{', '.join(searched[:-1])} and {searched[-1]}" if len(searched) > 1 else "".join(searched)
+    covered = f"{text} scale{'s' * (len(searched) > 1)} over the whole box" if searched else "a box of one plant"
+    return covered + (f"; point intervals: {', '.join(held)}" if held else "")
 
 
 def certify_box(spec: Spec, record: GainsRecord) -> Certificate:
     """Sample and search the spec's robustness box for the gains of ``record``."""
     box = spec.robustness
     speeds = [row["speed_kmh"] for row in record.schedule] or list(spec.operating.speeds_kmh)
-    low, high = min(speeds), max(speeds)
+    intervals = [tuple(getattr(box, name)) for name in BOX_SCALES]
+    free = tuple(index for index, (low, high) in enumerate(intervals) if low < high)
+    ranges = [(min(speeds), max(speeds)), *intervals]
     rng = np.random.default_rng(box.noise_seed)
     count = box.samples
     samples = [
-        (float(rng.uniform(low, high)), float(rng.uniform(*box.tau_scale)), float(rng.uniform(*box.speed_scale)))
-        for _ in range(count)
+        tuple(float(rng.uniform(low, high)) if low < high else float(low) for low, high in ranges) for _ in range(count)
     ]
-    from tuner.executor import open_executor
-
     with open_executor() as executor:  # local processes, or Dask with --scheduler (tuner.executor)
         judged = executor.starmap(_sample_task, [(spec, record, sample) for sample in samples], label="box samples")
-    worst: dict[str, BoxPoint] = {}
-    for sample, margins in zip(samples, judged, strict=True):
-        for name, (margin, radius) in margins.items():
-            if name not in worst or margin < worst[name].margin:
-                worst[name] = BoxPoint(name, margin, *sample, radius, "sample")
+        worst: dict[str, BoxPoint] = {}
+        for sample, margins in zip(samples, judged, strict=True):
+            for name, (margin, radius) in margins.items():
+                if name not in worst or margin < worst[name].margin:
+                    worst[name] = BoxPoint(name, margin, *sample, radius, "sample")
+        starts = [
+            start
+            for start in worst.values()
+            if free and math.isfinite(start.margin) and start.margin <= _SEARCHED_WITHIN
+        ]
+        tasks = [(spec, record, start, free) for start in starts]
+        searches = executor.starmap(_search_task, tasks, chunk_size=1, label="box searches")
     searched = 0
-    bounds = [tuple(box.tau_scale), tuple(box.speed_scale)]
-    for name, start in list(worst.items()):
-        if start.margin > _SEARCHED_WITHIN or not math.isfinite(start.margin) or bounds[0][0] == bounds[0][1]:
-            continue
-
-        def margin_at(scales: np.ndarray, name=name, speed=start.speed_kmh) -> float:
-            margins = _margins(spec, record, speed, float(scales[0]), float(scales[1]))
-            value = margins.get(name, (math.inf, None))[0]
-            return value if math.isfinite(value) else -1e9
-
-        found = minimize(
-            margin_at,
-            np.array([start.tau_scale, start.speed_scale]),
-            method="Nelder-Mead",
-            bounds=bounds,
-            options={"maxfev": _SEARCH_EVALUATIONS, "xatol": 1e-4, "fatol": 1e-6},
-        )
-        searched += int(found.nfev)
-        if found.fun < start.margin:
-            tau, scale = (float(v) for v in found.x)
-            margin, radius = _margins(spec, record, start.speed_kmh, tau, scale)[name]
-            worst[name] = BoxPoint(name, margin, start.speed_kmh, tau, scale, radius, "search")
+    for found, evaluations in searches:
+        searched += evaluations
+        worst[found.spec] = found
     smallest = tuple(min((m for m, _ in margins.values()), default=math.inf) for margins in judged)
-    scaled = [name for name in ("lever_scale", "sensor_offset_scale") if tuple(getattr(box, name)) != (1.0, 1.0)]
-    note = (
-        f"{', '.join(scaled)} certified at their nominal value (the check's plant has no such scale)"
-        if scaled
-        else "tau and speed scales over the whole box"
-    )
-    return Certificate(tuple(sorted(worst.values(), key=lambda p: p.margin)), count, searched, smallest, note)
+    ordered = tuple(sorted(worst.values(), key=lambda p: p.margin))
+    return Certificate(ordered, count, searched, smallest, _note(spec, free))

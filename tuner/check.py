@@ -35,12 +35,14 @@ Models, each checked at every grid point and reported separately:
     ``robustness.sensor_noise_mm`` of white noise on every sampled reading (seeded
     by ``robustness.noise_seed``) when the spec has a ``robustness`` section.
 ``perturbed``
-    For every ``tau_scale x speed_scale`` of ``robustness``: the harsh model with
-    the actuator's tau scaled (the feed-forward keeps the spec's tau) and the tram
-    driving at the scaled speed; the gains are those of the design speed (the
-    scheduler's speed reading is off by the same factor). Frequency figures and
-    overshoot are taken at the scaled tau and speed. Without a ``robustness``
-    section there are no perturbed models, and the harsh one has no noise.
+    For every corner of ``robustness``'s box, ``tau_scale x speed_scale x
+    lever_scale x sensor_offset_scale`` (each interval's two ends, a point interval
+    once): the harsh model with the plant's actuator tau, lever L and sensor offset D
+    scaled (the feed-forward keeps the spec's tau and L) and the tram driving at the
+    scaled speed; the gains are those of the design speed (the scheduler's speed
+    reading is off by the same factor). Frequency figures and overshoot are taken on
+    the scaled plant at the scaled speed. Without a ``robustness`` section there are
+    no perturbed models, and the harsh one has no noise.
 
 Overshoot, bandwidths, Ms and noise gain are small-signal figures of the linear
 loop: the harsh model shares the nominal one's, a perturbed model has its own. The
@@ -75,9 +77,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tuner.certify import certify_box
 from tuner.check_findings import bounds_findings, claims_findings
-from tuner.check_report import check_json, print_check
+from tuner.check_report import check_json, print_certificate, print_check
 from tuner.errors import StaleResultError
 from tuner.executor import open_executor
 from tuner.export import export_problems
@@ -89,6 +90,7 @@ from tuner.spec import Curve, Disturbance, Spec, Structure, load_spec, spec_sha2
 from tuner.verdicts import PointFigures, spec_checks, spec_margins
 
 __all__ = [
+    "BOX_SCALES",
     "SUBSTEPS",
     "CheckModel",
     "CheckedPoint",
@@ -109,15 +111,21 @@ _BLOWN_UP_M = 1.0  # a lateral reading or stroke beyond 1 m is a loop that has d
 _CLIP_ROUNDING = 1e-9  # relative: a saturated figure within this of its limit is at it
 _BETWEEN_BREAKPOINTS = 4
 _NOT_GATING = frozenset({"lateral_target"})
+BOX_SCALES = ("tau_scale", "speed_scale", "lever_scale", "sensor_offset_scale")
+"""The scales of ``robustness``'s box, as :class:`CheckModel` names its fields."""
 
 
 @dataclass(frozen=True)
 class CheckModel:
-    """One model the gains are checked on; scales are of the spec's tau and speed."""
+    """One model the gains are checked on; the scales are of the plant's actuator tau,
+    lever L and sensor offset D and of the speed (true over scheduled), dimensionless.
+    The controller's own model stays the spec's (:meth:`plant_options`)."""
 
     name: str
     tau_scale: float = 1.0
     speed_scale: float = 1.0
+    lever_scale: float = 1.0
+    sensor_offset_scale: float = 1.0
     nonlinear_sensor: bool = False
     exact_geometry: bool = False
     saturate: bool = False
@@ -127,10 +135,24 @@ class CheckModel:
 
     @property
     def label(self) -> str:
-        """The name, with the scales of a perturbed model."""
+        """The name, with the scales of a perturbed model: tau and speed, and lever and
+        sensor offset where they are not 1."""
         if self.name != "perturbed":
             return self.name
-        return f"perturbed (tau x{self.tau_scale:g}, speed x{self.speed_scale:g})"
+        scales = [f"tau x{self.tau_scale:g}", f"speed x{self.speed_scale:g}"]
+        scales += [f"lever x{self.lever_scale:g}"] * (self.lever_scale != 1)
+        scales += [f"sensor offset x{self.sensor_offset_scale:g}"] * (self.sensor_offset_scale != 1)
+        return f"perturbed ({', '.join(scales)})"
+
+    def plant_options(self, spec: Spec) -> dict[str, float]:
+        """The plant's tau (s), lever and sensor offset (m) as the keyword options of
+        :func:`tuner.simulate.simulate_run` and :mod:`tuner.linear_check`, which keep
+        the spec's tau and L in the controller's feed-forward."""
+        return {
+            "plant_tau_s": spec.actuator.time_constant_s * self.tau_scale,
+            "plant_lever_m": spec.vehicle.lever_m * self.lever_scale,
+            "plant_sensor_offset_m": spec.vehicle.sensor_offset_m * self.sensor_offset_scale,
+        }
 
     @property
     def description(self) -> str:
@@ -144,7 +166,8 @@ class CheckModel:
 
 
 def check_models(spec: Spec) -> tuple[CheckModel, ...]:
-    """The nominal model, the harsh one and, with ``robustness``, every perturbed one."""
+    """The nominal model, the harsh one and, with ``robustness``, one perturbed model at
+    every corner of the box (the product of its four intervals' ends)."""
     robustness = spec.robustness
     actuator = spec.actuator
     harsh = CheckModel(
@@ -157,17 +180,10 @@ def check_models(spec: Spec) -> tuple[CheckModel, ...]:
     )
     models = [CheckModel("nominal"), harsh]
     if robustness is not None:
-        corners = (sorted(set(robustness.tau_scale)), sorted(set(robustness.speed_scale)))  # a point interval once
-        for tau_scale, speed_scale in itertools.product(*corners):
-            models.append(
-                replace(
-                    harsh,
-                    name="perturbed",
-                    tau_scale=tau_scale,
-                    speed_scale=speed_scale,
-                    gated=frozenset(robustness.gated_specs),
-                )
-            )
+        ends = [sorted(set(getattr(robustness, name))) for name in BOX_SCALES]  # a point interval once
+        gated = frozenset(robustness.gated_specs)
+        for scales in itertools.product(*ends):
+            models.append(replace(harsh, name="perturbed", gated=gated, **dict(zip(BOX_SCALES, scales, strict=True))))
     return tuple(models)
 
 
@@ -255,13 +271,13 @@ def _time_figures(
         speed_kmh,
         curve,
         substeps=SUBSTEPS,
-        plant_tau_s=spec.actuator.time_constant_s * model.tau_scale,
         speed_scale=model.speed_scale,
         nonlinear_sensor=model.nonlinear_sensor,
         saturate=model.saturate,
         sensor_noise_mm=model.sensor_noise_mm,
         seed=model.seed,
         divergence_m=_BLOWN_UP_M,
+        **model.plant_options(spec),
     )
     if run.diverged:
         return None
@@ -276,13 +292,13 @@ def _at_limit(value: float, limit: float | None) -> tuple[float, bool]:
 
 def check_point(spec: Spec, model: CheckModel, gains: dict[str, float], speed_kmh: float) -> list[CheckedPoint]:
     """Every curve at one design speed (km/h) of one model."""
-    plant_tau = spec.actuator.time_constant_s * model.tau_scale
+    plant = model.plant_options(spec)
     actual_kmh = speed_kmh * model.speed_scale
     has_inner = spec.controller.structure is not Structure.F_PI
-    radius = closed_loop_radius(spec, gains, actual_kmh, plant_tau)
+    radius = closed_loop_radius(spec, gains, actual_kmh, **plant)
     if radius < 1:
-        linear = frequency_figures(spec, gains, actual_kmh, plant_tau_s=plant_tau)
-        options = {"substeps": SUBSTEPS, "plant_tau_s": plant_tau, "speed_scale": model.speed_scale}
+        linear = frequency_figures(spec, gains, actual_kmh, **plant)
+        options = {"substeps": SUBSTEPS, "speed_scale": model.speed_scale, **plant}
         overshoot = step_overshoot_pct(spec, gains, speed_kmh, **options)
         inner, outer = linear["inner_bandwidth_rad_s"], linear["outer_bandwidth_rad_s"]
         ratio = None if inner is None else (inner / outer if outer > 0 else math.inf)
@@ -408,6 +424,8 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool, verbose: bool 
     findings += exports
     certificate = None
     if spec.robustness is not None and spec.robustness.samples > 0:
+        from tuner.certify import certify_box  # the certificate builds on this module's model
+
         certificate = certify_box(spec, record)
     passed = all(result.passed for result in results) and not findings
     passed = passed and (certificate is None or certificate.held)
@@ -441,19 +459,3 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool, verbose: bool 
     if findings and not as_json:
         print(f"check failed: {len(findings)} finding(s) about {directory} beyond the models (on stderr)")
     return 0 if passed else 1
-
-
-def print_certificate(certificate) -> None:
-    """The robustness box's certificate: one line per gated spec, then the verdict."""
-    print(
-        f"robustness box: {certificate.samples} seeded samples and {certificate.searched} search evaluations "
-        f"({certificate.note}); smallest margin per gated spec:"
-    )
-    for point in certificate.worst:
-        where = f"{point.speed_kmh:.4g} km/h" + (f" on R = {point.radius_m:g} m" if point.radius_m else "")
-        print(
-            f"  {point.spec}: {100 * point.margin:+.3g}% at {where}, tau x{point.tau_scale:.4g}, "
-            f"speed x{point.speed_scale:.4g} ({point.found_by})"
-        )
-    verdict = "every gated spec holds at every point tried" if certificate.held else "a gated spec fails in the box"
-    print(f"robustness box: {verdict}")

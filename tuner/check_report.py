@@ -13,10 +13,11 @@ from rich.table import Table
 from tuner.report import FIGURE_SPECS, SHORT_NAMES, format_figure, json_safe, print_table, wide_console
 
 if TYPE_CHECKING:
+    from tuner.certify import Certificate
     from tuner.check import CheckedPoint, ModelResult
     from tuner.spec import Spec
 
-__all__ = ["NEAR", "check_json", "print_check"]
+__all__ = ["NEAR", "check_json", "print_certificate", "print_check"]
 
 _COLUMNS = (
     ("lateral_peak_mm", "lateral mm", "lateral_peak", True),
@@ -272,6 +273,8 @@ def check_json(results: list[ModelResult], digest: str, extra: dict[str, object]
                 "label": result.model.label,
                 "tau_scale": result.model.tau_scale,
                 "speed_scale": result.model.speed_scale,
+                "lever_scale": result.model.lever_scale,
+                "sensor_offset_scale": result.model.sensor_offset_scale,
                 "description": result.model.description,
                 "points": [_point_document(point) for point in result.points],
                 "pass": result.passed,
@@ -283,3 +286,21 @@ def check_json(results: list[ModelResult], digest: str, extra: dict[str, object]
         **(extra or {}),
     }
     return json.dumps(json_safe(document), indent=2)
+
+
+def print_certificate(certificate: Certificate) -> None:
+    """The robustness box's certificate: one line per gated spec, naming every scale of
+    its worst point, then the verdict."""
+    print(
+        f"robustness box: {certificate.samples} seeded samples and {certificate.searched} search evaluations "
+        f"({certificate.note}); smallest margin per gated spec:"
+    )
+    for point in certificate.worst:
+        where = f"{point.speed_kmh:.4g} km/h" + (f" on R = {point.radius_m:g} m" if point.radius_m else "")
+        print(
+            f"  {point.spec}: {100 * point.margin:+.3g}% at {where}, tau x{point.tau_scale:.4g}, "
+            f"speed x{point.speed_scale:.4g}, lever x{point.lever_scale:.4g}, "
+            f"sensor offset x{point.sensor_offset_scale:.4g} ({point.found_by})"
+        )
+    verdict = "every gated spec holds at every point tried" if certificate.held else "a gated spec fails in the box"
+    print(f"robustness box: {verdict}")

@@ -13,7 +13,7 @@ import math
 import control
 import numpy as np
 
-from tuner.simulate import CONTROL_METHODS, require_gains
+from tuner.simulate import CONTROL_METHODS, plant_parameters, require_gains
 from tuner.spec import Spec, Structure, Topology
 from tuner.track import kmh_to_m_s
 
@@ -28,16 +28,26 @@ def _sampled_pi(gains: dict[str, float], suffix: str, spec: Spec) -> control.Sta
     return control.ss(control.sample_system(pi, spec.controller.sample_time_s, method=method))
 
 
-def closed_loop_radius(spec: Spec, gains: dict[str, float], speed_kmh: float, plant_tau_s: float) -> float:
+def closed_loop_radius(
+    spec: Spec,
+    gains: dict[str, float],
+    speed_kmh: float,
+    plant_tau_s: float,
+    *,
+    plant_lever_m: float | None = None,
+    plant_sensor_offset_m: float | None = None,
+) -> float:
     """Largest eigenvalue modulus of the discrete closed loop (below 1: stable).
 
     Assembled in state space with python-control: the plant sampled by zero-order
-    hold at ``plant_tau_s`` (s) and ``speed_kmh`` (the actual speed), the PI blocks
-    discretised as the spec says, ``z^-d``, the loop closed at the plant input; the
-    feed-forward filter's pole (open loop, but part of the controller) is included.
+    hold at ``plant_tau_s`` (s), its lever and sensor offset (m; None: the spec's) and
+    ``speed_kmh`` (the actual speed), the PI blocks discretised as the spec says,
+    ``z^-d``, the loop closed at the plant input; the feed-forward filter's pole (open
+    loop, but part of the controller) is included.
     """
     ts = spec.controller.sample_time_s
-    lever, offset, speed = spec.vehicle.lever_m, spec.vehicle.sensor_offset_m, kmh_to_m_s(speed_kmh)
+    _, lever, offset = plant_parameters(spec, plant_tau_s, plant_lever_m, plant_sensor_offset_m)
+    speed = kmh_to_m_s(speed_kmh)
     lateral = control.ss(control.sample_system(control.tf([offset, speed], [lever * plant_tau_s, lever, 0]), ts))
     angle = control.ss(control.sample_system(control.tf([1.0], [lever * plant_tau_s, lever]), ts))
     delay = control.ss(control.tf([1.0], [1.0] + [0.0] * spec.controller.delay_samples, ts))
@@ -62,13 +72,13 @@ def _pi_block(gains: dict[str, float], suffix: str) -> control.TransferFunction:
     return control.tf([gains["kp" + suffix], gains["ki" + suffix]], [1.0, 0.0])
 
 
-def _loop_responses(spec: Spec, gains: dict[str, float], speed_kmh: float, plant_tau_s: float | None):
-    """A function ``omega (rad/s) -> (S, noise, Ti or None, To)``, complex, on ``z = e^(j omega Ts)``."""
+def _loop_responses(spec: Spec, gains: dict[str, float], speed_kmh: float, plant: tuple[float, float, float]):
+    """A function ``omega (rad/s) -> (S, noise, Ti or None, To)``, complex, on ``z = e^(j omega Ts)``;
+    ``plant`` is the plant's tau (s), lever and sensor offset (m)."""
     require_gains(spec, gains)
     ts = spec.controller.sample_time_s
     method = CONTROL_METHODS[spec.controller.discretization]
-    tau = spec.actuator.time_constant_s if plant_tau_s is None else plant_tau_s
-    lever, offset, speed = spec.vehicle.lever_m, spec.vehicle.sensor_offset_m, kmh_to_m_s(speed_kmh)
+    (tau, lever, offset), speed = plant, kmh_to_m_s(speed_kmh)
     angle_plant = control.sample_system(control.tf([1.0], [lever * tau, lever]), ts, method="zoh")
     lateral_plant = control.sample_system(control.tf([offset, speed], [lever * tau, lever, 0.0]), ts, method="zoh")
     delay = control.tf([1.0], [1.0] + [0.0] * spec.controller.delay_samples, ts)
@@ -129,16 +139,24 @@ def _first_drop(magnitude, low: float, high: float, level: float = _HALF_POWER, 
 
 
 def frequency_figures(
-    spec: Spec, gains: dict[str, float], speed_kmh: float, *, plant_tau_s: float | None = None
+    spec: Spec,
+    gains: dict[str, float],
+    speed_kmh: float,
+    *,
+    plant_tau_s: float | None = None,
+    plant_lever_m: float | None = None,
+    plant_sensor_offset_m: float | None = None,
 ) -> dict[str, float | None]:
     """Ms, noise gain and bandwidths of the discrete loop, computed with python-control.
 
     The plant is sampled by zero-order hold from ``G2 = 1/(L (tau s + 1))`` (stroke to
     angle) and ``G1 G2 = (D s + V) / (s L (tau s + 1))`` (stroke to reading); the PI
     blocks by backward differences or Tustin, as the spec says; the delay is
-    ``z^-d``. The loop is broken at the plant input.
+    ``z^-d``. The loop is broken at the plant input. The feed-forward is outside
+    the loop, so none of these figures depends on its tau or L.
 
-    Parameters are those of :func:`simulate_run`, ``speed_kmh`` the actual speed.
+    Parameters are those of :func:`tuner.simulate.simulate_run` (the plant's tau,
+    lever and sensor offset), ``speed_kmh`` the actual speed.
 
     Returns
     -------
@@ -148,7 +166,8 @@ def frequency_figures(
         (None for F-PI) and ``outer_bandwidth_rad_s``: rad/s where the
         complementary sensitivity first falls below ``1/sqrt(2)``.
     """
-    responses = _loop_responses(spec, gains, speed_kmh, plant_tau_s)
+    plant = plant_parameters(spec, plant_tau_s, plant_lever_m, plant_sensor_offset_m)
+    responses = _loop_responses(spec, gains, speed_kmh, plant)
     low, nyquist = 1e-4, math.pi / spec.controller.sample_time_s
 
     def part(index: int):

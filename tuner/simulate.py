@@ -8,9 +8,11 @@ Runge-Kutta using ``beta`` at the integrator's own times, with no hold on it. In
 frequency domain, python-control samples the plant (zero-order hold) and the
 controller blocks; their responses on the unit circle are combined here.
 
-Options that the design model does not have (a different plant time constant, a
-different speed, the nonlinear sensor of eq. 1, actuator saturation, sensor noise)
-are for the independent ``tuner check``; all are off by default.
+Options for the independent ``tuner check``: a plant other than the spec's (its
+actuator time constant, lever and sensor offset; the controller's feed-forward keeps
+the spec's tau and lever, as in :func:`tuner.scenarios.model_plant`), a speed other
+than the scheduled one, and what the design model does not have (the nonlinear
+sensor of eq. 1, actuator saturation, sensor noise); all are off by default.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ __all__ = [
     "DIVERGENCE_M",
     "DiscreteBlock",
     "Simulation",
+    "plant_parameters",
     "require_gains",
     "sampled_block",
     "simulate_run",
@@ -121,6 +124,22 @@ def sampled_block(
     return DiscreteBlock(control.ss(discrete))
 
 
+def plant_parameters(
+    spec: Spec,
+    plant_tau_s: float | None = None,
+    plant_lever_m: float | None = None,
+    plant_sensor_offset_m: float | None = None,
+) -> tuple[float, float, float]:
+    """The plant's actuator time constant (s), lever L (m) and sensor offset D (m): each
+    the one given, or the spec's where None. Only the plant's: the controller's
+    feed-forward is built from the spec's tau and L whatever these are."""
+    return (
+        spec.actuator.time_constant_s if plant_tau_s is None else plant_tau_s,
+        spec.vehicle.lever_m if plant_lever_m is None else plant_lever_m,
+        spec.vehicle.sensor_offset_m if plant_sensor_offset_m is None else plant_sensor_offset_m,
+    )
+
+
 def require_gains(spec: Spec, gains: dict[str, float]) -> None:
     """Raise ``GainsError`` unless ``gains`` has exactly the keys of the spec's structure."""
     expected = GAIN_KEYS[spec.controller.structure]
@@ -181,7 +200,7 @@ def _run(
     half_step_beta_rad: np.ndarray,
     reference_m: float,
     noise_m: np.ndarray,
-    plant_tau_s: float | None,
+    plant: tuple[float, float, float],
     nonlinear_sensor: bool = False,
     saturate: bool = False,
     divergence_m: float = DIVERGENCE_M,
@@ -190,16 +209,18 @@ def _run(
 
     ``half_step_beta_rad`` holds ``beta`` (rad) at every half Runge-Kutta step from
     ``t = 0``, ``2 * periods * substeps + 1`` values; ``noise_m`` is added to the
-    sampled readings (m). The run stops as diverged when, at a sample instant, the
-    reading or the command exceeds ``divergence_m`` (m) or a state is not finite.
+    sampled readings (m). ``plant`` is the plant's tau (s), lever and sensor offset
+    (m), as :func:`plant_parameters` gives them. The run stops as diverged when, at a
+    sample instant, the reading or the command exceeds ``divergence_m`` (m) or a state
+    is not finite.
     """
     periods = noise_m.size
     substeps = (half_step_beta_rad.size - 1) // (2 * periods)
     sample_time = spec.controller.sample_time_s
     delay = spec.controller.delay_samples
     step = sample_time / substeps
-    tau = spec.actuator.time_constant_s if plant_tau_s is None else plant_tau_s
-    lever, offset, gauge = spec.vehicle.lever_m, spec.vehicle.sensor_offset_m, spec.vehicle.gauge_m
+    tau, lever, offset = plant
+    gauge = spec.vehicle.gauge_m
     stroke_limit, rate_limit = spec.actuator.stroke_limit_mm, spec.actuator.stroke_rate_limit_mm_s
     stroke_limit_m = stroke_limit / 1e3 if saturate and stroke_limit is not None else None
     angle_rate_limit = rate_limit / 1e3 / lever if saturate and rate_limit is not None else None
@@ -287,6 +308,8 @@ def simulate_run(
     *,
     substeps: int = 20,
     plant_tau_s: float | None = None,
+    plant_lever_m: float | None = None,
+    plant_sensor_offset_m: float | None = None,
     speed_scale: float = 1.0,
     nonlinear_sensor: bool = False,
     saturate: bool = False,
@@ -310,6 +333,11 @@ def simulate_run(
         Runge-Kutta steps per controller period.
     plant_tau_s : float, optional
         The actuator's actual time constant (s); the feed-forward keeps the spec's.
+    plant_lever_m : float, optional
+        The plant's actual lever L (m): in the actuator (eq. 7) and the stroke rate
+        ``L dtheta/dt``; the feed-forward (eq. 17) keeps the spec's.
+    plant_sensor_offset_m : float, optional
+        The plant's actual sensor offset D (m), in eq. 2 (or eq. 1).
     speed_scale : float
         The tram drives at ``speed_kmh * speed_scale``: the kinematics and ``beta``
         (and the run's length) follow the actual speed.
@@ -338,7 +366,8 @@ def simulate_run(
     if sensor_noise_mm > 0:
         noise = np.random.default_rng(seed).normal(0.0, sensor_noise_mm / 1e3, periods)
     speed = kmh_to_m_s(actual_kmh)
-    return _run(spec, gains, speed, beta, 0.0, noise, plant_tau_s, nonlinear_sensor, saturate, divergence_m)
+    plant = plant_parameters(spec, plant_tau_s, plant_lever_m, plant_sensor_offset_m)
+    return _run(spec, gains, speed, beta, 0.0, noise, plant, nonlinear_sensor, saturate, divergence_m)
 
 
 def simulate_step(
@@ -349,6 +378,8 @@ def simulate_step(
     reference_m: float = 1.0,
     substeps: int = 20,
     plant_tau_s: float | None = None,
+    plant_lever_m: float | None = None,
+    plant_sensor_offset_m: float | None = None,
     speed_scale: float = 1.0,
 ) -> Simulation:
     """Response to a step of ``reference_m`` (m) in ``r`` with ``beta = 0``.
@@ -359,7 +390,9 @@ def simulate_step(
     sample_time = spec.controller.sample_time_s
     periods = math.ceil(spec.specs.step_duration_s / sample_time)
     beta = np.zeros(2 * periods * substeps + 1)
-    return _run(spec, gains, kmh_to_m_s(speed_kmh * speed_scale), beta, reference_m, np.zeros(periods), plant_tau_s)
+    plant = plant_parameters(spec, plant_tau_s, plant_lever_m, plant_sensor_offset_m)
+    speed = kmh_to_m_s(speed_kmh * speed_scale)
+    return _run(spec, gains, speed, beta, reference_m, np.zeros(periods), plant)
 
 
 def step_overshoot_pct(spec: Spec, gains: dict[str, float], speed_kmh: float, **options: object) -> float:
