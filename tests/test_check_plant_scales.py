@@ -125,15 +125,22 @@ def test_the_perturbed_models_are_the_corners_of_all_four_intervals(box, corners
         assert ("lever x" in model.label) == (model.lever_scale != 1), model.label
 
 
-def test_the_certificate_searches_the_lever_and_names_its_worst_points(capsys):
-    # A box of the lever alone, x0.8-1.2. On the check's model at 18 km/h on R = 20 m
-    # (measured: Ms 2.198 at x0.8, 1.800 at x1, 1.602 at x1.2; stroke 107.5, 134.6,
-    # 161.6 mm) Ms is worst at the short lever (a larger loop gain) and the stroke at
-    # the long one (the nominal feed-forward's u / L falls short): both fail, each at
-    # its own end of the interval, and the search must reach it from its worst sample.
+@pytest.fixture(scope="module")
+def lever_box():
+    """A box of the lever alone, x0.8-1.2, Ms and the stroke gated, four samples; and
+    its certificate, on local processes."""
     box = {"tau_scale": [1, 1], "speed_scale": [1, 1], "lever_scale": [0.8, 1.2]}
     spec = _spec(**box, gated_specs=["max_sensitivity", "stroke"], samples=4)
-    certificate = certify_box(spec, GainsRecord(dict(GAINS)))
+    return spec, certify_box(spec, GainsRecord(dict(GAINS)))
+
+
+def test_the_certificate_searches_the_lever_and_names_its_worst_points(lever_box, capsys):
+    # On the check's model at 18 km/h on R = 20 m (measured: Ms 2.198 at lever x0.8,
+    # 1.800 at x1, 1.602 at x1.2; stroke 107.5, 134.6, 161.6 mm) Ms is worst at the
+    # short lever (a larger loop gain) and the stroke at the long one (the nominal
+    # feed-forward's u / L falls short): both fail, each at its own end of the
+    # interval, and the search must reach it from its worst sample.
+    spec, certificate = lever_box
     assert not certificate.held and certificate.samples == 4
     worst = {point.spec: point for point in certificate.worst}
     for name, end in (("max_sensitivity", 0.8), ("stroke", 1.2)):
@@ -154,3 +161,28 @@ def test_the_certificate_searches_the_lever_and_names_its_worst_points(capsys):
     ms_line = next(line for line in printed.splitlines() if line.strip().startswith("max_sensitivity:"))
     assert f"lever x{worst['max_sensitivity'].lever_scale:.4g}" in ms_line and "sensor offset x1 " in ms_line
     assert math.isfinite(worst["stroke"].margin) and worst["stroke"].radius_m == 20.0
+
+
+def test_the_certificates_searches_fan_out_on_dask_with_the_same_answer(lever_box):
+    # DESIGN.md section 7: every fan-out runs on Dask with --scheduler, results
+    # identical. An in-process cluster of one worker thread: the four samples are four
+    # tasks (tuner.executor's default chunks) and each searched spec one more (both
+    # searches here move their point, so both worst points say "search").
+    import distributed
+
+    from tuner.executor import configure, current_settings
+
+    spec, local = lever_box
+    previous = current_settings()
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None
+    ) as cluster:
+        configure(scheduler=cluster.scheduler_address, progress=False)
+        try:
+            on_dask = certify_box(spec, GainsRecord(dict(GAINS)))
+        finally:
+            configure(scheduler=previous.scheduler, progress=previous.progress)
+        with distributed.Client(cluster, set_as_default=False) as client:
+            executed = sum(client.run(lambda dask_worker: dask_worker.state.executed_count).values())
+    assert on_dask == local
+    assert executed == local.samples + len([point for point in local.worst if point.found_by == "search"])
