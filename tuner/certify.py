@@ -185,7 +185,8 @@ def certify_box(spec: Spec, record: GainsRecord) -> Certificate:
         starts = [
             start
             for start in worst.values()
-            if free and math.isfinite(start.margin) and start.margin <= _SEARCHED_WITHIN
+            # stability is no graded margin (0 while stable, -inf once not): nothing to climb
+            if free and start.spec != "stable" and math.isfinite(start.margin) and start.margin <= _SEARCHED_WITHIN
         ]
         tasks = [(spec, record, start, free) for start in starts]
         searches = executor.starmap(_search_task, tasks, chunk_size=1, label="box searches")
@@ -193,6 +194,10 @@ def certify_box(spec: Spec, record: GainsRecord) -> Certificate:
     for found, evaluations in searches:
         searched += evaluations
         worst[found.spec] = found
-    smallest = tuple(min((m for m, _ in margins.values()), default=math.inf) for margins in judged)
+    # each sample's smallest graded margin (stable's 0 would hide them all), -inf when unstable
+    smallest = tuple(
+        min((m for name, (m, _) in margins.items() if name != "stable" or m < 0), default=math.inf)
+        for margins in judged
+    )
     ordered = tuple(sorted(worst.values(), key=lambda p: p.margin))
     return Certificate(ordered, count, searched, smallest, _note(spec, free))
