@@ -22,23 +22,27 @@ from rich.progress import (
 )
 from rich.spinner import Spinner
 
-__all__ = ["StatusDisplay", "status_display"]
+__all__ = ["StatusDisplay", "status_display", "bar_columns"]
+
+
+def bar_columns(indent: str = "") -> tuple:
+    """The columns of a fan-out's bar: its name, the bar, done of total, elapsed, ETA."""
+    return (
+        TextColumn(indent + "{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        TextColumn("ETA"),
+        TimeRemainingColumn(),
+    )
 
 
 class StatusDisplay(Progress):
     """A spinner with a message (:meth:`update`) above the bars of the running fan-outs."""
 
     def __init__(self, console: Console, message: str):
-        columns = (
-            TextColumn("  {task.description}"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TimeElapsedColumn(),
-            TextColumn("ETA"),
-            TimeRemainingColumn(),
-        )
         self._spinner = Spinner("dots", message)
-        super().__init__(*columns, console=console, transient=True)
+        super().__init__(*bar_columns("  "), console=console, transient=True)
 
     def update(self, *arguments, **changes) -> None:  # type: ignore[override]
         """``update(message)`` sets the status line; a task's ``update(id, ...)`` as rich's."""

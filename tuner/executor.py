@@ -255,29 +255,15 @@ class _Progress:
             self._shared = True
         if self._bar is None and time.monotonic() - self._start >= _SHOW_AFTER_S:
             from rich.console import Console
-            from rich.progress import (
-                BarColumn,
-                MofNCompleteColumn,
-                Progress,
-                TextColumn,
-                TimeElapsedColumn,
-                TimeRemainingColumn,
-            )
+            from rich.progress import Progress
+
+            from tuner.display import bar_columns
 
             console = Console(stderr=True)
             if not console.is_terminal:
                 self._enabled = False
                 return
-            self._bar = Progress(
-                TextColumn("{task.description}"),
-                BarColumn(),
-                MofNCompleteColumn(),
-                TimeElapsedColumn(),
-                TextColumn("ETA"),
-                TimeRemainingColumn(),
-                console=console,
-                transient=True,
-            )
+            self._bar = Progress(*bar_columns(), console=console, transient=True)
             self._bar.start()
             self._task = self._bar.add_task(self._label, total=self._total)
             self._shared = False
