@@ -104,13 +104,18 @@ def test_wide_table_has_every_column_whole(evaluations):
 
 def test_lateral_target_legend_only_with_a_target_and_colour(spec, evaluations):
     # Issue 15: "yellow: above the lateral target" was printed with no target and no colour.
-    evaluation = evaluations["tuned"]
+    # The paper's gains are above t2000's 5.5 mm target at 8 of 9 points (README).
+    evaluation = evaluations["paper"]
     coloured = _console(80, colour=True)
     print_evaluation(evaluation, "t2000", coloured)
     assert "yellow: above the lateral target" in _flat(coloured)
     plain = _console(80)
     print_evaluation(evaluation, "t2000", plain)
     assert "yellow" not in _flat(plain) and "*: above the lateral target" in _flat(plain)
+    # the tuned gains are inside the target everywhere (3.08 mm at worst): no legend for it
+    inside = _console(80, colour=True)
+    print_evaluation(evaluations["tuned"], "t2000", inside)
+    assert "lateral target" not in _flat(inside)
     untargeted = variant(spec, specs={"lateral_target_mm": None})
     record = read_gains_file(GAINS, spec.controller.structure)
     without = _console(80, colour=True)
@@ -149,10 +154,9 @@ def test_check_output_fits(spec, evaluations, width, verbose, gains):
 
 
 def test_schedule_notes_are_true_at_every_grid_speed():
-    # Issue 15: "grid gains" appeared at 18 km/h but not at 12, though both had fallen back
-    # to the grid's gains; smoothing had moved 12 km/h off them (kp1 3.754 against 3.286 in
-    # the results/t2000 of that issue) and left 18 km/h on them to 5 digits. The same here:
-    anchor = {"kp1": 3.286, "ki1": 0.001, "kp2": 0.5748, "ki2": 16.13, "tau_f_s": 0.8865}
+    # Each breakpoint says what its speed is: one of the grid's, or added where the dense
+    # verification failed (tuner.schedule.refine_schedule), or neither (the schedule's
+    # step). Gains of the results/t2000 of issue 15.
     rows = (
         {"speed_kmh": 6.0, "kp1": 2.483, "ki1": 2.532, "kp2": 0.8274, "ki2": 11.9, "tau_f_s": 0.1122},
         {"speed_kmh": 8.0, "kp1": 3.534, "ki1": 0.01527, "kp2": 0.5203, "ki2": 14.58, "tau_f_s": 0.6796},
@@ -160,16 +164,8 @@ def test_schedule_notes_are_true_at_every_grid_speed():
         {"speed_kmh": 17.6, "kp1": 3.298, "ki1": 0.001, "kp2": 0.5676, "ki2": 16.2, "tau_f_s": 0.9117},
         {"speed_kmh": 18.0, "kp1": 3.286004, "ki1": 0.001, "kp2": 0.5748, "ki2": 16.13, "tau_f_s": 0.8865},
     )
-    notes = schedule_notes(rows, [6, 12, 18], (17.6,), anchor, (12.0, 18.0))
-    assert notes == [
-        "grid speed",
-        "",
-        "grid speed, whole-grid gains, smoothed",
-        "added",
-        "grid speed, whole-grid gains",
-    ]
-    # a schedule designed whole (no fallback record): only what the speeds are
-    assert schedule_notes(rows, [6, 12, 18], (17.6,)) == ["grid speed", "", "grid speed", "added", "grid speed"]
+    notes = schedule_notes(rows, [6, 12, 18], (17.6,))
+    assert notes == ["grid speed", "", "grid speed", "added", "grid speed"]
     for width in (80, 120):
         console = _console(width)
         console.print(schedule_table(rows, notes))

@@ -42,7 +42,8 @@ class StatusDisplay(Progress):
 
     def __init__(self, console: Console, message: str):
         self._spinner = Spinner("dots", message)
-        super().__init__(*bar_columns("  "), console=console, transient=True)
+        # off a terminal nothing is drawn (rich would still end the display with a newline)
+        super().__init__(*bar_columns("  "), console=console, transient=True, disable=not console.is_terminal)
 
     def update(self, *arguments, **changes) -> None:  # type: ignore[override]
         """``update(message)`` sets the status line; a task's ``update(id, ...)`` as rich's."""

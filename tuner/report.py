@@ -20,7 +20,6 @@ __all__ = [
     "print_evaluation",
     "schedule_notes",
     "schedule_table",
-    "SCHEDULE_LEGEND",
     "evaluation_json",
     "format_figure",
     "wide_console",
@@ -41,7 +40,6 @@ _COLUMNS = (
     ("stroke_peak_mm", "stroke mm", "stroke", True),
     ("stroke_rate_peak_mm_s", "rate mm/s", "stroke_rate", True),
 )  # (figure, header, spec, shown without --wide)
-_PRINTED = 1e-4  # relative: gains equal to the 5 significant digits the schedule table prints
 SHORT_NAMES = {  # the pass column's names of failing specs: the column headers' words
     "lateral_peak": "lateral",
     "bandwidth_ratio": "ratio",
@@ -135,7 +133,7 @@ def print_evaluation(evaluation: Evaluation, title: str, console: Console | None
         f"worst case (▶): {format_figure(worst.lateral_peak_mm)} mm at {format_figure(worst.speed_kmh)} km/h "
         f"on R = {format_figure(worst.radius_m)} m"
     ]
-    if any("lateral_target" in point.checks for point in evaluation.points):
+    if any(not point.checks.get("lateral_target", True) for point in evaluation.points):
         legend.append("yellow: above the lateral target" if colour else "*: above the lateral target")
     if not wide:
         legend.append("--wide for every figure")
@@ -150,34 +148,18 @@ def print_evaluation(evaluation: Evaluation, title: str, console: Console | None
 
 
 def schedule_notes(
-    rows: Sequence[Mapping[str, float]],
-    grid_kmh: Sequence[float],
-    added_kmh: Sequence[float] = (),
-    anchor: Mapping[str, float] | None = None,
-    anchored_kmh: Sequence[float] = (),
+    rows: Sequence[Mapping[str, float]], grid_kmh: Sequence[float], added_kmh: Sequence[float] = ()
 ) -> list[str]:
-    """Per breakpoint row (``{speed_kmh, <gain keys>}``), what it is: a speed of the grid
-    (``grid_kmh``), added by the verification (``added_kmh``), running the gain set tuned
-    over the whole grid (``anchor``, equal to the 5 digits the table prints), or fallen
-    back to that set (``anchored_kmh``) and then moved by smoothing."""
+    """Per breakpoint row (``{speed_kmh, <gain keys>}``), what its speed is: a speed of
+    the grid (``grid_kmh``) and/or added by the dense verification (``added_kmh``)."""
     notes = []
     for row in rows:
         speed = row["speed_kmh"]
         parts = ["grid speed"] if any(math.isclose(speed, grid) for grid in grid_kmh) else []
         if any(math.isclose(speed, added) for added in added_kmh):
             parts.append("added")
-        if anchor and all(math.isclose(row[key], value, rel_tol=_PRINTED) for key, value in anchor.items()):
-            parts.append("whole-grid gains")
-        elif any(math.isclose(speed, anchored) for anchored in anchored_kmh):
-            parts.append("whole-grid gains, smoothed")
         notes.append(", ".join(parts))
     return notes
-
-
-SCHEDULE_LEGEND = (
-    "whole-grid gains: the one gain set tuned over every grid speed (to the digits shown); smoothed: fell "
-    "back to it, then moved by the schedule's smoothing"
-)
 
 
 def schedule_table(rows: Sequence[Mapping[str, float]], notes: Sequence[str]) -> Table:
