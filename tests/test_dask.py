@@ -130,3 +130,27 @@ def test_tune_on_dask_matches_local_processes(cluster, tmp_path, monkeypatch):
     # every start and restart was one task on the cluster, and the box search at least one more
     assert _executed(cluster.address) - before > len(starts) >= 3
     assert (tmp_path / "dask" / "gains.yaml").read_text() == (tmp_path / "local" / "gains.yaml").read_text()
+
+
+def test_warnings_of_tasks_come_back_the_same_from_every_executor(cluster):
+    """A task's warnings travel back with its value and are raised again in the caller,
+    in the items' order: ``tuner.processes.recorded_warnings`` (gains.yaml's
+    ``warnings:``) sees the same entries in this process, on local processes and on
+    Dask workers (whose warnings would otherwise stay in the worker's log)."""
+    import warnings
+
+    from tuner.executor import ExecutorSettings, open_executor
+    from tuner.processes import recorded_warnings
+
+    messages = ["first", "second", "first", "third"]
+    found = {}
+    for name, settings in (
+        ("here", ExecutorSettings(workers=1, progress=False)),
+        ("local", ExecutorSettings(workers=2, progress=False)),
+        ("dask", ExecutorSettings(scheduler=cluster.address, progress=False)),
+    ):
+        with recorded_warnings() as caught, open_executor(settings) as executor:
+            assert executor.map(warnings.warn, messages, chunk_size=1) == [None] * 4
+        found[name] = [(w.category, w.message, w.count) for w in caught]
+    assert found["here"] == [("UserWarning", "first", 2), ("UserWarning", "second", 1), ("UserWarning", "third", 1)]
+    assert found["local"] == found["here"] and found["dask"] == found["here"]

@@ -6,11 +6,15 @@ from __future__ import annotations
 import os
 import pty
 import re
+import select
 import subprocess
 import sys
+import time
 
 from conftest import ROOT, run_tuner
 from small_spec import write_small_spec
+
+_TIMEOUT_S = 300  # a hung tune fails the test instead of hanging the suite
 
 
 def _on_a_terminal(*arguments: str) -> tuple[int, str]:
@@ -21,17 +25,28 @@ def _on_a_terminal(*arguments: str) -> tuple[int, str]:
         [sys.executable, "-m", "tuner", *arguments], stdin=slave, stdout=slave, stderr=slave, env=environment
     )
     os.close(slave)
-    chunks = []
-    while True:
-        try:
-            data = os.read(master, 65536)
-        except OSError:  # the terminal closed with the process
-            break
-        if not data:
-            break
-        chunks.append(data)
-    os.close(master)
-    return process.wait(timeout=300), b"".join(chunks).decode(errors="replace")
+    chunks, deadline = [], time.monotonic() + _TIMEOUT_S
+    try:
+        while time.monotonic() < deadline:
+            ready, _, _ = select.select([master], [], [], 1.0)
+            if not ready:
+                if process.poll() is not None:
+                    break
+                continue
+            try:
+                data = os.read(master, 65536)
+            except OSError:  # the terminal closed with the process
+                break
+            if not data:
+                break
+            chunks.append(data)
+        else:
+            raise AssertionError(f"tuner {' '.join(arguments)} still running after {_TIMEOUT_S} s")
+    finally:
+        if process.poll() is None:
+            process.kill()
+        os.close(master)
+    return process.wait(timeout=60), b"".join(chunks).decode(errors="replace")
 
 
 def test_a_tune_shows_its_fan_outs_with_their_eta_on_a_terminal_only(tmp_path):

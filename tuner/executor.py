@@ -51,7 +51,10 @@ import json
 import math
 import multiprocessing
 import os
+import sys
+import threading
 import time
+import warnings
 from collections.abc import Callable, Hashable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from contextlib import contextmanager
@@ -148,7 +151,28 @@ def default_chunk_size(items: int, workers: int) -> int:
 # -- run on the worker ---------------------------------------------------------------
 
 _BUILT: dict[Hashable, object] = {}
-_IN_TASK = False  # True while this process runs a task: its own fan-outs then run here
+_TASK = threading.local()  # .running: this thread runs a task, so its own fan-outs run here
+
+
+def _in_task() -> bool:
+    return getattr(_TASK, "running", False)
+
+
+@dataclass(frozen=True)
+class _Done:
+    """A task's value and the warnings it raised, ``(category, message, filename, line)``:
+    they travel back with it (from a Dask worker too) and are raised again in the caller,
+    in the items' order, so that ``gains.yaml``'s ``warnings:`` do not depend on the executor."""
+
+    value: Any
+    warnings: tuple[tuple[type[Warning], str, str, int], ...]
+
+
+def _replay(done: _Done) -> Any:
+    """``done.value``, after raising its warnings again here."""
+    for category, message, filename, line in done.warnings:
+        warnings.warn_explicit(message, category, filename, line)
+    return done.value
 
 
 def worker_cached(key: Hashable, build: Callable[[], T]) -> T:
@@ -175,8 +199,8 @@ def spec_from_data(data: dict[str, object]) -> Spec:
     return worker_cached(key, lambda: Spec.model_validate(data))
 
 
-def _run_chunk(function: Callable[[list[T]], list[R]], chunk: list[T]) -> list[R]:
-    """``function(chunk)`` with the BLAS on one thread, wherever it runs.
+def _run_chunk(function: Callable[[list[T]], list[R]], chunk: list[T]) -> _Done:
+    """``function(chunk)`` with the BLAS on one thread, wherever it runs, and its warnings.
 
     A multithreaded BLAS splits a matrix product by its thread count, and the rows at
     the seams round differently (``tuner.track``'s quadrature is such a product: one
@@ -185,19 +209,23 @@ def _run_chunk(function: Callable[[list[T]], list[R]], chunk: list[T]) -> list[R
     """
     from threadpoolctl import threadpool_limits
 
-    global _IN_TASK
-    outer, _IN_TASK = _IN_TASK, True
+    outer, _TASK.running = _in_task(), True
     try:
-        with threadpool_limits(limits=1, user_api="blas"):
-            return function(chunk)
+        with threadpool_limits(limits=1, user_api="blas"), warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            value = function(chunk)
     finally:
-        _IN_TASK = outer
+        _TASK.running = outer
+    return _Done(value, tuple((w.category, str(w.message), w.filename, w.lineno) for w in caught))
 
 
-def _run_call(function: Callable[..., R], arguments: tuple) -> R:
-    """``function(*arguments)`` as :func:`_run_chunk` runs a chunk (BLAS on one thread,
-    marked as a task)."""
-    return _run_chunk(lambda _: [function(*arguments)], [None])[0]
+def _call(function: Callable[..., R], arguments: tuple) -> Callable[[list], list[R]]:
+    return lambda _: [function(*arguments)]
+
+
+def _run_call(function: Callable[..., R], arguments: tuple) -> _Done:
+    """``function(*arguments)`` as :func:`_run_chunk` runs a chunk: its value is a list of one."""
+    return _run_chunk(_call(function, arguments), [None])
 
 
 def _each(function: Callable[[T], R], chunk: Sequence[T]) -> list[R]:
@@ -235,7 +263,7 @@ class _Progress:
         self._bar = None
         self._task = None
         self._shared = False
-        self._enabled = enabled and not _IN_TASK
+        self._enabled = enabled and not _in_task()
 
     def grow(self, count: int) -> None:
         """``count`` more items joined the fan-out (submitted as it runs)."""
@@ -293,7 +321,7 @@ class Executor:
 
     def __init__(self, settings: ExecutorSettings | None = None):
         self.settings = settings or current_settings()
-        self._target = self.settings.dask_target()
+        self._target = None if _in_task() else self.settings.dask_target()  # a task never fans out again
         self._client = None
         self._pool = None
         self._local_pool: ProcessPoolExecutor | None = None
@@ -382,10 +410,10 @@ class Executor:
         chunks = [items[start : start + size] for start in range(0, len(items), size)]
         progress = _Progress(label, len(items), self.settings.progress)
         try:
-            if self._client is None and (self.workers == 1 or len(chunks) == 1 or _IN_TASK):
+            if self._client is None and (self.workers == 1 or len(chunks) == 1 or _in_task()):
                 answers = []
                 for chunk in chunks:
-                    answers.append(self._checked(_run_chunk(function, chunk), chunk))
+                    answers.append(self._checked(_replay(_run_chunk(function, chunk)), chunk))
                     progress.advance(len(chunk))
             else:
                 answers = self._run_pool(function, chunks, progress)
@@ -394,14 +422,15 @@ class Executor:
         return [result for answer in answers for result in answer]
 
     def submit(self, function: Callable[..., R], *arguments: object) -> Future:
-        """``function(*arguments)`` as one task; its :class:`~concurrent.futures.Future`.
+        """``function(*arguments)`` as one task; its :class:`~concurrent.futures.Future`,
+        read with :meth:`value` (while others run) and :meth:`collect` (at the end).
 
         On one local process, or inside a task, it runs here at once and the future is
         already done; otherwise on the pool or the cluster, so that a caller can submit
         more (a start's restarts) while earlier tasks run. ``function`` and
         ``arguments`` must pickle: a module-level function and plain data.
         """
-        if self._client is None and (self.workers == 1 or _IN_TASK):
+        if self._client is None and (self.workers == 1 or _in_task()):
             future: Future = Future()
             try:
                 future.set_result(_run_call(function, arguments))
@@ -409,6 +438,17 @@ class Executor:
                 future.set_exception(error)
             return future
         return self._task_pool().submit(_run_call, function, arguments)
+
+    @staticmethod
+    def value(future: Future) -> Any:
+        """The value of a done task of :meth:`submit` (its warnings wait for :meth:`collect`)."""
+        return future.result().value[0]
+
+    @staticmethod
+    def collect(futures: Sequence[Future]) -> list:
+        """The values of :meth:`submit`'s tasks in the order given, each task's warnings
+        raised here in that order (whichever finished first)."""
+        return [_replay(future.result())[0] for future in futures]
 
     def tracker(self, label: str, total: int = 0) -> _Progress:
         """A progress bar for submitted tasks: ``grow(n)`` as tasks join, ``advance(n)``
@@ -439,9 +479,10 @@ class Executor:
         if self._local_pool is None:
             from tuner.processes import end_with_parent
 
-            # fork: the children inherit the loaded libraries (CasADi, numpy) at no cost
+            # fork (Linux): the children inherit the loaded libraries (CasADi, numpy) at no cost
+            context = multiprocessing.get_context("fork") if sys.platform.startswith("linux") else None
             self._local_pool = ProcessPoolExecutor(
-                max_workers=self.workers, mp_context=multiprocessing.get_context("fork"), initializer=end_with_parent
+                max_workers=self.workers, mp_context=context, initializer=end_with_parent
             )
         return self._local_pool
 
@@ -450,21 +491,22 @@ class Executor:
         futures: dict[Future, int] = {
             pool.submit(_run_chunk, function, chunk): index for index, chunk in enumerate(chunks)
         }
-        answers: list[list | None] = [None] * len(chunks)
+        answers: list[_Done | None] = [None] * len(chunks)
         pending = set(futures)
         try:
             while pending:
                 done, pending = wait(pending, timeout=_POLL_S, return_when=FIRST_COMPLETED)
                 for future in done:
                     index = futures[future]
-                    answers[index] = self._checked(future.result(), chunks[index])
+                    answers[index] = future.result()
+                    self._checked(answers[index].value, chunks[index])
                     progress.advance(len(chunks[index]))
                 progress.refresh()
         except BaseException:
             for future in pending:
                 future.cancel()
             raise
-        return answers  # type: ignore[return-value]
+        return [_replay(answer) for answer in answers]  # the warnings in the chunks' order
 
 
 _SHARED: list[Executor] = []  # the executors opened with share=True, innermost last

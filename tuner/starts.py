@@ -104,6 +104,7 @@ def _problems_of(spec: Spec, scenarios: ScenarioSet) -> StartProblems:
     of both: keyed by content)."""
     key = spec.model_dump_json() + repr(scenarios)
     if key not in _PROCESS_PROBLEMS:
+        _PROCESS_PROBLEMS.clear()  # one run_starts, one key: an earlier round's NLPs are done with
         _PROCESS_PROBLEMS[key] = StartProblems(spec, scenarios)
     return _PROCESS_PROBLEMS[key]
 
@@ -194,7 +195,7 @@ def run_starts(
                 done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
                 bar.advance(len(done))
                 while examined < len(first_round) and first_round[examined].done():
-                    record, _ = first_round[examined].result()
+                    record, _ = executor.value(first_round[examined])
                     examined += 1
                     if not (restarts and spec.solver.bound_restarts and record.passed):
                         continue
@@ -208,6 +209,6 @@ def run_starts(
                     queued = [submit(start) for start in more]
                     queued_restarts += queued
                     pending |= set(queued)
-            return [future.result() for future in first_round + queued_restarts]
+            return executor.collect(first_round + queued_restarts)
         finally:
             bar.close()
