@@ -38,19 +38,16 @@ def bar_columns(indent: str = "") -> tuple:
 
 
 class StatusDisplay(Progress):
-    """A spinner with a message (:meth:`update`) above the bars of the running fan-outs."""
+    """A spinner with a message (:meth:`show`) above the bars of the running fan-outs."""
 
     def __init__(self, console: Console, message: str):
         self._spinner = Spinner("dots", message)
         # off a terminal nothing is drawn (rich would still end the display with a newline)
         super().__init__(*bar_columns("  "), console=console, transient=True, disable=not console.is_terminal)
 
-    def update(self, *arguments, **changes) -> None:  # type: ignore[override]
-        """``update(message)`` sets the status line; a task's ``update(id, ...)`` as rich's."""
-        if len(arguments) == 1 and isinstance(arguments[0], str) and not changes:
-            self._spinner.update(text=arguments[0])
-            return
-        super().update(*arguments, **changes)
+    def show(self, message: str) -> None:
+        """Set the status line."""
+        self._spinner.update(text=message)
 
     def get_renderables(self):
         yield self._spinner

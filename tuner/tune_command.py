@@ -78,19 +78,19 @@ def run_tune(spec_path: Path, output: Path | None, wide: bool = False) -> int:
     console.print("limits applied: " + "; ".join(applied_limits(spec)), markup=False, highlight=False)
     table, speeds = None, []
     with recorded_warnings() as caught, status_display(console, "tuning") as status:
-        result = tune(spec, progress=lambda message: status.update(f"tuning: {message}"))
+        result = tune(spec, progress=lambda message: status.show(f"tuning: {message}"))
         schedule = result.schedule
         screen = robust_stability(spec, result.gains, schedule.rows if schedule is not None else None)
         solver_met = result.status.met and math.isfinite(result.objective)
         met, reasons = tune_verdict(solver_met, None if schedule is None else schedule.passed, screen)
         if met:
-            status.update("sensitivities")
+            status.show("sensitivities")
             if schedule is not None:
                 table = sensitivity_table(spec, schedule=schedule.rows)
             else:
                 table = sensitivity_table(spec, result.gains)
         elif not solver_met:
-            speeds = diagnose(spec, result, progress=lambda message: status.update(message))
+            speeds = diagnose(spec, result, progress=status.show)
     title = f"{spec.name}: tuned {spec.controller.structure.value} {spec.controller.topology.value}"
     print_evaluation(result.evaluation, title, console, wide=wide)
     _summary(console, spec, result)
