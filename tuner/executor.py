@@ -277,11 +277,16 @@ class _Progress:
     def refresh(self) -> None:
         if not self._enabled or self._total <= 0:
             return
-        if self._bar is None and time.monotonic() - self._start >= _SHOW_AFTER_S and _DISPLAY:
-            self._bar = _DISPLAY[-1]
-            self._task = self._bar.add_task(self._label, total=self._total)
-            self._shared = True
-        if self._bar is None and time.monotonic() - self._start >= _SHOW_AFTER_S:
+        if self._bar is None and (time.monotonic() - self._start < _SHOW_AFTER_S or not self._open()):
+            return
+        self._bar.update(self._task, completed=self._done, total=self._total)
+
+    def _open(self) -> bool:
+        """Start drawing: as a task of the command's display (:func:`shared_display`),
+        else on a display of its own on stderr, when that is a terminal."""
+        if _DISPLAY:
+            self._bar, self._shared = _DISPLAY[-1], True
+        else:
             from rich.console import Console
             from rich.progress import Progress
 
@@ -290,13 +295,11 @@ class _Progress:
             console = Console(stderr=True)
             if not console.is_terminal:
                 self._enabled = False
-                return
-            self._bar = Progress(*bar_columns(), console=console, transient=True)
+                return False
+            self._bar, self._shared = Progress(*bar_columns(), console=console, transient=True), False
             self._bar.start()
-            self._task = self._bar.add_task(self._label, total=self._total)
-            self._shared = False
-        if self._bar is not None:
-            self._bar.update(self._task, completed=self._done, total=self._total)
+        self._task = self._bar.add_task(self._label, total=self._total)
+        return True
 
     def close(self) -> None:
         if self._bar is not None:
