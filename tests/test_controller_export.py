@@ -224,8 +224,9 @@ def test_header_names_the_controller_constants(tmp_path) -> None:
     units = {"TUNER_Y_UNIT": '"m"', "TUNER_BETA_UNIT": '"rad"', "TUNER_U_UNIT": '"m"', "TUNER_Y_POSITIVE": '"left"'}
     assert {name: defines[name] for name in units} == units
     assert (
-        "double tuner_step(tuner_state_t *state, double y_m, double beta_rad, double speed_kmh, double theta_rad)"
-        in header
+        "tuner_real_t tuner_step(tuner_state_t *state, tuner_real_t y_m, tuner_real_t beta_rad, "
+        "tuner_real_t speed_kmh, "
+        "tuner_real_t theta_rad)" in header
     )
     text = (tmp_path / "schedule.st").read_text(encoding="utf-8")
     assert "FUNCTION_BLOCK FB_TunerController" in text and "theta_rad : LREAL;" in text

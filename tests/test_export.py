@@ -28,6 +28,7 @@ import pytest
 import yaml
 from conftest import run_tuner
 
+import tuner
 from tuner.results.interpolation import interpolate
 from tuner.spec.schema import GAIN_KEYS, Structure
 
@@ -87,6 +88,8 @@ def write_gains(directory: Path, structure: Structure | str | None, schedule: bo
             "discretization": "backward_euler",
             "tau_ff_s": 0.023,
             "lever_ff_m": 0.78,
+            "stroke_limit_mm": 150,
+            "stroke_rate_limit_mm_s": 300,
         },
     }
     if structure is not None:
@@ -147,24 +150,30 @@ def test_writes_every_format_and_they_round_trip(tmp_path: Path, structure: Stru
     gains_digest = hashlib.sha256((directory / "gains.yaml").read_bytes()).hexdigest()
     controller = document.pop("controller")
     assert document == {
+        "spec_name": "synthetic",
         "structure": structure.value,
+        "topology": "series",
         "spec_sha256": DIGEST,
         "gains_sha256": gains_digest,
-        "verdict": "verdict met",
+        "verdict": "met",  # issue 23: the value, not "verdict met"
+        "verdict_reasons": [],
         "verified": True,
+        "tuned_by": "0.1.0",
+        "exported_by": tuner.__version__,
         "breakpoints_kmh": list(SPEEDS_KMH),
         "gains": {key: list(SCHEDULES[structure][key]) for key in keys},
         "interpolation": "linear, clamped at the ends",
     }
     assert controller["sample_time_s"] == 0.01 and controller["structure"] == structure.value
+    # write_gains's 150 mm and 300 mm/s, in metres
+    assert controller["stroke_limit_m"] == 0.15 and controller["stroke_rate_limit_m_s"] == 0.3
 
     with (directory / "schedule.csv").open(encoding="utf-8", newline="") as stream:
-        comments = [line for line in stream if line.startswith("#")]
-        assert f"# gains_sha256: {gains_digest}\n" in comments
-        stream.seek(0)
-        reader = csv.DictReader(line for line in stream if not line.startswith("#"))
+        reader = csv.DictReader(stream)  # a default reader: the header is the first line, no comments
         assert reader.fieldnames == ["speed_kmh", *keys]
         assert [{key: float(value) for key, value in row.items()} for row in reader] == rows
+    for name in ("schedule.h", "schedule.st"):
+        assert "verdict: met\n" in (directory / name).read_text(encoding="utf-8"), name
 
 
 def test_interpolation_is_clamped_linear() -> None:

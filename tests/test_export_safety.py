@@ -6,6 +6,7 @@ the fields ``tuner tune`` writes); CLI behaviour runs the real command in a subp
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import stat
@@ -37,10 +38,10 @@ def set_verdict(directory: Path, changes: dict) -> None:
 @pytest.mark.parametrize(
     ("changes", "named"),
     [
-        ({"verdict": "not_met", "verdict_reasons": ["unstable at tau x0.7"]}, "verdict not_met; unstable at tau x0.7"),
-        ({"verdict": {"status": "not met", "reasons": ["Ms 2.4"]}}, "verdict not met; Ms 2.4"),
-        ({"solver": {"status": "infeasible"}}, "solver status infeasible"),
-        ({}, "no status recorded"),
+        ({"verdict": "not_met", "verdict_reasons": ["unstable at tau x0.7"]}, "not met (unstable at tau x0.7)"),
+        ({"verdict": {"status": "not met", "reasons": ["Ms 2.4"]}}, "not met (Ms 2.4)"),
+        ({"solver": {"status": "infeasible"}}, "not met (solver status infeasible)"),
+        ({}, "not met (no status recorded)"),
     ],
 )
 def test_unverified_gains_are_refused_then_exported_with_their_verdict(tmp_path, changes, named) -> None:
@@ -53,9 +54,14 @@ def test_unverified_gains_are_refused_then_exported_with_their_verdict(tmp_path,
 
     allowed = run_tuner("export", str(directory), "--allow-unverified")
     assert allowed.returncode == 0, allowed.stderr
-    for name in OUTPUTS:
+    for name in ("schedule.h", "schedule.st"):
         text = (directory / name).read_text(encoding="utf-8")
-        assert "NOT VERIFIED (verdict not" in text and named in text, name
+        assert f"verdict: {named}\n" in text and "NOT VERIFIED: exported with --allow-unverified" in text, name
+    document = json.loads((directory / "schedule.json").read_text(encoding="utf-8"))
+    assert (document["verdict"], document["verified"]) == ("not met", False)
+    assert named.startswith("not met (") and "; ".join(document["verdict_reasons"]) == named[len("not met (") : -1]
+    # the CSV is the table alone (issue 23): its first line is the header
+    assert (directory / "schedule.csv").read_text(encoding="utf-8").startswith("speed_kmh,")
     assert "#define TUNER_VERIFIED 0 " in (directory / "schedule.h").read_text(encoding="utf-8")
 
 
@@ -205,7 +211,12 @@ def test_export_problems_find_stale_and_edited_exports(tmp_path) -> None:
     gains = directory / "gains.yaml"
     gains.write_text(gains.read_text(encoding="utf-8").replace("kp1: 0.3333333333333333", "kp1: 0.34"))
     problems = export_problems(directory)
-    assert len(problems) == 4 and all("made from a gains.yaml of sha256" in line for line in problems)
+    stale = [line for line in problems if "made from a gains.yaml of sha256" in line]
+    assert len(stale) == 3 and len(problems) == 4  # json, h, st name their gains.yaml ...
+    # ... the CSV, the table alone, is judged by its text: the changed kp1 is in it
+    assert problems[1] == (
+        f"{directory / 'schedule.csv'}: differs from what tuner export writes from {gains}; re-run tuner export"
+    )
     assert run_export(directory, "json,csv,c,st") == 0
     assert export_problems(directory) == []
 

@@ -81,6 +81,8 @@ def gains_yaml(
             "discretization": controller.discretization.value,
             "tau_ff_s": spec.actuator.time_constant_s,  # the feed-forward's actuator model: the nominal one
             "lever_ff_m": spec.vehicle.lever_m,
+            "stroke_limit_mm": spec.actuator.stroke_limit_mm,  # the exported controller's limits (null: none)
+            "stroke_rate_limit_mm_s": spec.actuator.stroke_rate_limit_mm_s,
         },
         "solver": {
             "name": "ipopt (casadi)",

@@ -4,7 +4,10 @@ The controller runs every ``Ts`` with a computational delay of ``d`` samples; th
 plant (eq. 7 with the kinematics of eq. 2) is discretised exactly: zero-order hold on
 the stroke ``u`` and a first-order hold on ``beta``, which is smooth, so the sampled
 lateral reading ``y(k Ts)`` is that of the continuous plant. The PI blocks and the
-feed-forward filter (eq. 17) are discretised by backward Euler or Tustin.
+feed-forward filter (eq. 17) are discretised by backward Euler or Tustin and run in
+the velocity realisation of the exported controller
+(:class:`tuner.results.controller_reference.FirstOrderBlock`: each block's state is its
+previous output and previous input), so a change of the gains moves no output.
 
 Everything downstream evaluates the functions built here: the time-domain step
 (:attr:`LoopModel.step`), the closed-loop matrices (:attr:`LoopModel.matrices`) and
@@ -22,13 +25,13 @@ largest value over the period since the first-order actuator relaxes monotonical
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from functools import cached_property, lru_cache
 
 import casadi as ca
 import numpy as np
 
 from tuner.model.track import STEP_BLOCK
+from tuner.results.controller_reference import FirstOrderBlock, discretise
 from tuner.spec.schema import Controller, Discretization, Structure, Topology
 
 __all__ = ["PLANT_KEYS", "OUTPUT_KEYS", "LoopModel", "plant_vector", "loop_model"]
@@ -42,30 +45,21 @@ def plant_vector(tau_s: float, sensor_offset_m: float, lever_m: float, speed_m_s
     return np.array([tau_s, sensor_offset_m, lever_m, speed_m_s, tau_s, lever_m])
 
 
-@dataclass(frozen=True)
-class _FirstOrder:
-    """Discrete ``(c1 z + c0) / (z + p)`` as ``x+ = -p x + u``, ``out = h x + c1 u``."""
-
-    pole: ca.SX
-    state_gain: ca.SX
-    feedthrough: ca.SX
-
-    def step(self, state: ca.SX, signal: ca.SX) -> tuple[ca.SX, ca.SX]:
-        return -self.pole * state + signal, self.state_gain * state + self.feedthrough * signal
-
-    def response(self, z: _Complex) -> _Complex:
-        return _Complex(self.feedthrough, 0) + _Complex(self.state_gain, 0) / (z + self.pole)
+def _FirstOrder(pole, state_gain, feedthrough) -> FirstOrderBlock:  # noqa: N802 - reads as the class it was
+    """The block of the state-space coefficients ``x+ = -p x + in``, ``out = h x + c1 in``:
+    the same ``(c1 z + c0) / (z + p)`` with ``c0 = h + c1 p`` (for blocks built by hand)."""
+    return FirstOrderBlock(pole, feedthrough, state_gain + feedthrough * pole)
 
 
-def _discretise(b1, b0, a1, a0, sample_time_s: float, method: Discretization) -> _FirstOrder:
+def _discretise(b1, b0, a1, a0, sample_time_s: float, method: Discretization) -> FirstOrderBlock:
     """``(b1 s + b0) / (a1 s + a0)`` by backward Euler or Tustin (s in 1/s)."""
-    if method is Discretization.BACKWARD_EULER:
-        n1, n0, m1, m0 = b1 + b0 * sample_time_s, -b1, a1 + a0 * sample_time_s, -a1
-    else:
-        k = 2.0 / sample_time_s
-        n1, n0, m1, m0 = k * b1 + b0, b0 - k * b1, k * a1 + a0, a0 - k * a1
-    c1, c0, pole = n1 / m1, n0 / m1, m0 / m1
-    return _FirstOrder(pole, c0 - c1 * pole, c1)
+    return discretise(b1, b0, a1, a0, sample_time_s, method)
+
+
+def _response(block: FirstOrderBlock, z: _Complex) -> _Complex:
+    """``(c1 z + c0) / (z + p)`` at the complex ``z``, as ``c1 + (c0 - c1 p) / (z + p)``."""
+    c1, pole = block.current_gain, block.pole
+    return _Complex(c1, 0) + _Complex(block.previous_gain - c1 * pole, 0) / (z + pole)
 
 
 class _Complex:
@@ -118,14 +112,15 @@ class LoopModel:
         self.has_inner_loop = self.structure is not Structure.F_PI
         self.gains = ca.SX.sym("gains", len(self.gain_keys))
         self.plant = ca.SX.sym("plant", len(PLANT_KEYS))
-        self.state_size = 2 + (2 if self.has_inner_loop else 1) + int(self.has_feedforward) + self.delay_samples
+        blocks = (2 if self.has_inner_loop else 1) + int(self.has_feedforward)
+        self.state_size = 2 + 2 * blocks + self.delay_samples  # each block: previous output and input
         self._build()
 
     # -- blocks -------------------------------------------------------------
     def _gain(self, key: str) -> ca.SX:
         return self.gains[self.gain_keys.index(key)]
 
-    def _blocks(self) -> dict[str, _FirstOrder]:
+    def _blocks(self) -> dict[str, FirstOrderBlock]:
         ts, method = self.sample_time_s, self.discretization
         tau_ff, lever_ff = self.plant[4], self.plant[5]
         blocks = {}
@@ -152,28 +147,31 @@ class LoopModel:
         theta, lateral_integral = x[0], x[1]
         blocks = self._blocks()
         position = 2
-        states = {}
+        states = {}  # each block's previous output and previous input
         for name in ("outer", "inner", "feedforward"):
             if name in blocks:
-                states[name] = x[position]
-                position += 1
+                states[name] = (x[position], x[position + 1])
+                position += 2
         buffer = [x[position + i] for i in range(self.delay_samples)]
+        next_states = {}
+
+        def run(name: str, signal: ca.SX) -> ca.SX:
+            value = blocks[name].output(*states[name], signal)
+            next_states[name] = (value, signal)
+            return value
 
         y = sensor * (theta + beta_now) + speed * lateral_integral
         error = reference - y
-        next_states = {}
-        next_states["outer"], command = blocks["outer"].step(states["outer"], error)
+        command = run("outer", error)
         if self.has_inner_loop:
             if self.topology is Topology.CASCADE:
                 if self.has_feedforward:
-                    next_states["feedforward"], shift = blocks["feedforward"].step(states["feedforward"], beta_now)
-                    command = command + shift
-                next_states["inner"], command = blocks["inner"].step(states["inner"], command - theta)
+                    command = command + run("feedforward", beta_now)
+                command = run("inner", command - theta)
             else:
-                next_states["inner"], command = blocks["inner"].step(states["inner"], command)
+                command = run("inner", command)
         if self.has_feedforward and "feedforward" not in next_states:
-            next_states["feedforward"], feedforward = blocks["feedforward"].step(states["feedforward"], beta_now)
-            command = command + feedforward
+            command = command + run("feedforward", beta_now)
         applied = buffer[0] if buffer else command
         next_buffer = [*buffer[1:], command] if buffer else []
 
@@ -186,7 +184,7 @@ class LoopModel:
             + ts * (beta_now + beta_next) / 2
         )
         rate = (applied - lever * theta) / tau
-        x_next = ca.vertcat(theta_next, integral_next, *[next_states[n] for n in states], *next_buffer)
+        x_next = ca.vertcat(theta_next, integral_next, *[v for n in states for v in next_states[n]], *next_buffer)
         outputs = ca.vertcat(y, applied, rate)
         self.step = ca.Function(
             "loop_step",
@@ -280,9 +278,9 @@ class LoopModel:
         omega = ca.SX.sym("omega")
         z, delay, angle, lateral = self._plant_on_circle(omega)
         blocks = self._blocks_built
-        outer = blocks["outer"].response(z)
+        outer = _response(blocks["outer"], z)
         if self.has_inner_loop:
-            inner = blocks["inner"].response(z)
+            inner = _response(blocks["inner"], z)
             inner_open = delay * inner * angle
             inner_closed = inner_open / (inner_open + 1)
             outer_open = outer * delay * inner * lateral / (inner_open + 1)

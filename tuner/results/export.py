@@ -64,6 +64,8 @@ _CONTROLLER_RANGES = {
     "delay_samples": field_range(Controller, "delay_samples"),
     "tau_ff_s": field_range(Actuator, "time_constant_s"),
     "lever_ff_m": field_range(Vehicle, "lever_m"),
+    "stroke_limit_mm": field_range(Actuator, "stroke_limit_mm"),
+    "stroke_rate_limit_mm_s": field_range(Actuator, "stroke_rate_limit_mm_s"),
 }
 
 
@@ -92,8 +94,8 @@ def _text(value: object) -> str | None:
     return None if value is None else str(value)
 
 
-def gains_verdict(record: GainsRecord) -> tuple[bool, str]:
-    """Whether a gains record met its spec, and its verdict in words.
+def gains_verdict(record: GainsRecord) -> tuple[bool, tuple[str, ...]]:
+    """Whether a gains record met its spec, and why not (the verdict's reasons).
 
     ``verdict: met`` (written by ``tuner tune``, with ``verdict_reasons`` when not met)
     is met; a file without a ``verdict:`` (written before it existed) is met when its
@@ -105,15 +107,17 @@ def gains_verdict(record: GainsRecord) -> tuple[bool, str]:
         verdict, reasons = verdict.get("status"), verdict.get("reasons")
     if isinstance(verdict, str):
         reasons = [str(reason) for reason in reasons] if isinstance(reasons, list) else []
-        return verdict == "met", "; ".join([f"verdict {verdict}", *reasons])
+        if verdict != "met" and verdict.replace("_", " ") != "not met":
+            reasons.insert(0, f"verdict {verdict}")
+        return verdict == "met", tuple(reasons)
     solver = record.metadata.get("solver")
     status = solver.get("status") if isinstance(solver, dict) else None
     schedule_record = record.metadata.get("schedule_record")
     passed = schedule_record.get("passed", True) if isinstance(schedule_record, dict) else True
     if status == "optimal" and passed is True:
-        return True, "verdict met (solver status optimal" + (", schedule verified)" if record.schedule else ")")
-    words = f"solver status {status}" if status is not None else "no status recorded"
-    return False, "verdict not_met (" + words + ("; schedule verification failed)" if passed is not True else ")")
+        return True, ()
+    words = [f"solver status {status}" if status is not None else "no status recorded"]
+    return False, tuple(words + (["schedule verification failed"] if passed is not True else []))
 
 
 def _positive(section: dict, key: str, path: Path) -> float:
@@ -121,6 +125,14 @@ def _positive(section: dict, key: str, path: Path) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
         raise GainsError(f"{path}: controller.{key}: expected a positive number, got {value!r}")
     return held_to_range(value, _CONTROLLER_RANGES[key], f"{path}: controller.{key}")
+
+
+def _limit_m(section: dict, key: str, path: Path) -> float | None:
+    """An actuator limit of the ``controller:`` section in metres; absent or null: no limit."""
+    value = section.get(key)
+    if value is None:
+        return None
+    return _positive(section, key, path) / 1000.0
 
 
 def _choice(section: dict, key: str, kind, path: Path):
@@ -133,6 +145,9 @@ def _choice(section: dict, key: str, kind, path: Path):
 
 def controller_design(record: GainsRecord, structure: Structure, path: Path) -> ControllerDesign:
     """The ``controller:`` section of a gains file: what the step function needs besides the gains.
+
+    ``stroke_limit_mm`` and ``stroke_rate_limit_mm_s`` (the spec's actuator limits) may be
+    absent or null: no limit of that kind (a file tuned before they were recorded has none).
 
     Raises
     ------
@@ -160,6 +175,8 @@ def controller_design(record: GainsRecord, structure: Structure, path: Path) -> 
         discretization=_choice(section, "discretization", Discretization, path),
         tau_ff_s=_positive(section, "tau_ff_s", path),
         lever_ff_m=_positive(section, "lever_ff_m", path),
+        stroke_limit_m=_limit_m(section, "stroke_limit_mm", path),
+        stroke_rate_limit_m_s=_limit_m(section, "stroke_rate_limit_mm_s", path),
     )
 
 
@@ -173,7 +190,7 @@ def gain_schedule(
     """The schedule of a gains record; fixed gains become one breakpoint at 0 km/h."""
     rows = record.schedule or ({"speed_kmh": 0.0, **record.gains},)
     keys = GAIN_KEYS[structure]
-    verified, verdict = gains_verdict(record)
+    verified, reasons = gains_verdict(record)
     return GainSchedule(
         structure=structure,
         breakpoints_kmh=tuple(row["speed_kmh"] for row in rows),
@@ -183,8 +200,8 @@ def gain_schedule(
         spec_name=_text(record.metadata.get("spec_name")),
         topology=_text(record.metadata.get("topology")),
         gains_sha256=gains_sha256,
-        verdict=verdict,
         verified=verified,
+        verdict_reasons=reasons,
         design=design,
     )
 
@@ -203,7 +220,8 @@ def export_problems(directory: Path) -> list[str]:
     """One line for each export in ``directory`` that does not match its ``gains.yaml``.
 
     An export matches when it records the sha256 of the current ``gains.yaml`` bytes
-    and its text is what ``tuner export`` writes from that file today.
+    and its text is what ``tuner export`` writes from that file today; ``schedule.csv``,
+    which records no metadata, matches when its text is.
     """
     directory = Path(directory)
     path = directory / "gains.yaml"
@@ -216,10 +234,10 @@ def export_problems(directory: Path) -> list[str]:
             continue
         text = target.read_bytes().decode("utf-8", errors="replace")
         found = re.search(r"gains_sha256\W+([0-9a-f]{64})", text)
-        if found is None:
+        if found is None and filename != "schedule.csv":  # the CSV is the table alone: its text decides
             problems.append(f"{target}: records no gains_sha256; re-run tuner export {directory}")
             continue
-        if found.group(1) != digest:
+        if found is not None and found.group(1) != digest:
             problems.append(
                 f"{target}: made from a gains.yaml of sha256 {found.group(1)[:12]}..., but {path} has "
                 f"{digest[:12]}...; re-run tuner export {directory}"
@@ -251,7 +269,7 @@ def run_export(directory: Path, formats: str, *, allow_unverified: bool = False)
     schedule = _read(directory)
     if not schedule.verified and not allow_unverified:
         print(
-            f"tuner: export refused: {directory / 'gains.yaml'}: {schedule.verdict}; only gains that met their "
+            f"tuner: export refused: {directory / 'gains.yaml'}: verdict {_words(schedule)}; only gains that met their "
             "spec are exported (--allow-unverified writes them with this verdict in every file)",
             file=sys.stderr,
         )
@@ -261,5 +279,14 @@ def run_export(directory: Path, formats: str, *, allow_unverified: bool = False)
     for target in texts:
         print(f"wrote {target}")
     if not schedule.verified:
-        print(f"warning: exported unverified gains ({schedule.verdict}); every file says so", file=sys.stderr)
+        print(
+            f"warning: exported unverified gains (verdict {_words(schedule)}); every file but schedule.csv says so, "
+            "and schedule.h does not compile unless TUNER_ALLOW_UNVERIFIED is defined",
+            file=sys.stderr,
+        )
     return 0
+
+
+def _words(schedule: GainSchedule) -> str:
+    reasons = "; ".join(schedule.verdict_reasons)
+    return schedule.verdict + (f" ({reasons})" if reasons else "")

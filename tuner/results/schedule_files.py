@@ -12,8 +12,16 @@ C and structured-text writers emit the same clamped linear interpolation as
 
 With the controller's design (:class:`~tuner.results.controller_code.ControllerDesign`)
 the header and the structured text also define its constants and a reference step
-function (:mod:`tuner.results.controller_code`). Every file names the sha256 of the
-``gains.yaml`` it was made from and the verdict of those gains.
+function (:mod:`tuner.results.controller_code`). ``schedule.json``, ``schedule.h`` and
+``schedule.st`` name the sha256 of the ``gains.yaml`` they were made from and the verdict
+of those gains (``met`` or ``not met``); ``schedule.csv`` is the table alone, its header
+on its first line (its provenance is in ``schedule.json``, written beside it).
+
+The header's numbers are ``tuner_real_t``: ``double`` unless ``TUNER_REAL`` is defined
+(``-DTUNER_REAL=float`` builds the controller in single precision); every literal goes
+through ``TUNER_R``, so either build compiles without a conversion warning. A header of
+unverified gains stops the compiler with ``#error`` unless ``TUNER_ALLOW_UNVERIFIED`` is
+defined.
 
 Numbers are written so that they read back to the same double: ``repr`` in JSON and
 CSV, ``%.17g`` (with a decimal point, as C and IEC literals want) in C and ST. Text
@@ -31,7 +39,13 @@ import math
 import re
 from dataclasses import dataclass
 
-from tuner.results.controller_code import SIGNALS, ControllerDesign, controller_c, controller_structured_text
+from tuner.results.controller_code import (
+    FLOAT_ERROR_M,
+    SIGNALS,
+    ControllerDesign,
+    controller_c,
+    controller_structured_text,
+)
 from tuner.spec.schema import GAIN_KEYS, Structure
 
 __all__ = [
@@ -80,9 +94,9 @@ class GainSchedule:
         Provenance from ``gains.yaml``; ``None`` where the file does not say.
     gains_sha256
         sha256 of the ``gains.yaml`` bytes the schedule was read from.
-    verdict, verified
-        The gains' verdict in words and whether it is a met one; an unverified export
-        says so in every file.
+    verified, verdict_reasons
+        Whether the gains met their spec, and why not (the verdict's reasons); an
+        unverified export says so in every file but the CSV.
     design
         The controller besides its gains; without it the C and ST files hold the
         schedule only.
@@ -96,8 +110,8 @@ class GainSchedule:
     spec_name: str | None = None
     topology: str | None = None
     gains_sha256: str | None = None
-    verdict: str = "met"
     verified: bool = True
+    verdict_reasons: tuple[str, ...] = ()
     design: ControllerDesign | None = None
 
     def __post_init__(self) -> None:
@@ -118,6 +132,11 @@ class GainSchedule:
     def keys(self) -> tuple[str, ...]:
         """The gain keys of the structure, in the spec's order."""
         return GAIN_KEYS[self.structure]
+
+    @property
+    def verdict(self) -> str:
+        """``met`` or ``not met``."""
+        return "met" if self.verified else "not met"
 
     @property
     def points(self) -> int:
@@ -147,25 +166,38 @@ def _provenance(schedule: GainSchedule) -> list[str]:
         f"spec_sha256: {_digest(schedule.spec_sha256)}",
         f"gains_sha256: {_digest(schedule.gains_sha256)}",
         f"verdict: {_verdict(schedule)}",
+        *([] if schedule.verified else ["NOT VERIFIED: exported with --allow-unverified"]),
         f"tuned by tuner {safe_text(schedule.tool_version)}, exported by tuner {safe_text(__version__)}",
         f"structure: {schedule.structure.value}, topology: {topology}",
         f"{points}, interpolation: {INTERPOLATION}",
     ]
 
 
+def _reasons(schedule: GainSchedule) -> list[str]:
+    return [_COMMENT_UNSAFE.sub("_", reason)[:300] for reason in schedule.verdict_reasons]
+
+
 def _verdict(schedule: GainSchedule) -> str:
-    verdict = _COMMENT_UNSAFE.sub("_", schedule.verdict)[:300]
-    return verdict if schedule.verified else f"NOT VERIFIED ({verdict}), exported with --allow-unverified"
+    """``met``, or ``not met`` with its reasons in brackets, fit for a comment."""
+    reasons = "; ".join(_reasons(schedule))
+    return schedule.verdict + (f" ({reasons})" if reasons else "")
 
 
 def schedule_json(schedule: GainSchedule) -> str:
-    """``schedule.json``: breakpoints (km/h) and one list of values per gain key."""
+    """``schedule.json``: provenance, breakpoints (km/h) and one list of values per gain key."""
+    from tuner import __version__
+
     document: dict[str, object] = {
+        "spec_name": schedule.spec_name,
         "structure": schedule.structure.value,
+        "topology": schedule.design.topology.value if schedule.design is not None else schedule.topology,
         "spec_sha256": schedule.spec_sha256,
         "gains_sha256": schedule.gains_sha256,
-        "verdict": _verdict(schedule),
+        "verdict": schedule.verdict,
+        "verdict_reasons": list(schedule.verdict_reasons),
         "verified": schedule.verified,
+        "tuned_by": schedule.tool_version,
+        "exported_by": __version__,
         "breakpoints_kmh": list(schedule.breakpoints_kmh),
         "gains": {key: list(values) for key, values in schedule.gains.items()},
         "interpolation": INTERPOLATION,
@@ -176,10 +208,9 @@ def schedule_json(schedule: GainSchedule) -> str:
 
 
 def schedule_csv(schedule: GainSchedule) -> str:
-    """``schedule.csv``: ``#`` provenance lines, then ``speed_kmh,<gain keys>`` and one row per
-    breakpoint, full precision (read it with a CSV reader that skips ``#`` comments)."""
+    """``schedule.csv``: the header ``speed_kmh,<gain keys>`` on the first line, then one row
+    per breakpoint, full precision; no metadata (it is in ``schedule.json``)."""
     stream = io.StringIO()
-    stream.write("".join(f"# {line}\n" for line in _provenance(schedule)))
     writer = csv.writer(stream, lineterminator="\n")
     writer.writerow(["speed_kmh", *schedule.keys])
     for index, speed in enumerate(schedule.breakpoints_kmh):
@@ -202,7 +233,27 @@ def _constants(design: ControllerDesign) -> list[tuple[str, object, str]]:
         ("TAU_FF_S", design.tau_ff_s, "actuator time constant inside the feed-forward, s"),
         ("LEVER_FF_M", design.lever_ff_m, "actuator lever inside the feed-forward, m"),
         ("REFERENCE_M", 0.0, "lateral reference r, m: the error is e = r - y"),
+        ("HAS_STROKE_LIMIT", int(design.stroke_limit_m is not None), "1: the command is held within the stroke limit"),
     ]
+    if design.stroke_limit_m is not None:
+        constants.append(
+            ("STROKE_LIMIT_M", design.stroke_limit_m, "largest stroke command, m (actuator.stroke_limit_mm)")
+        )
+    constants.append(
+        (
+            "HAS_STROKE_RATE_LIMIT",
+            int(design.stroke_rate_limit_m_s is not None),
+            "1: the command moves at most the rate limit times Ts a period",
+        )
+    )
+    if design.stroke_rate_limit_m_s is not None:
+        constants.append(
+            (
+                "STROKE_RATE_LIMIT_M_S",
+                design.stroke_rate_limit_m_s,
+                "largest command change per period over Ts, m/s (actuator.stroke_rate_limit_mm_s)",
+            )
+        )
     for signal, unit, meaning in SIGNALS:
         constants.append((f"{signal}_UNIT", unit, meaning))
     constants.append(("Y_POSITIVE", "left", "sign of y: positive to the left"))
@@ -220,6 +271,23 @@ def _c_constants(schedule: GainSchedule) -> list[str]:
         f'#define TUNER_GAINS_SHA256 "{_digest(schedule.gains_sha256)}" /* of the gains.yaml exported */',
         f'#define TUNER_SPEC_SHA256 "{_digest(schedule.spec_sha256)}" /* of the spec tuned */',
         f"#define TUNER_VERIFIED {int(schedule.verified)} /* 0: exported with --allow-unverified */",
+    ]
+    if not schedule.verified:
+        lines += [
+            "#ifndef TUNER_ALLOW_UNVERIFIED",
+            '#error "schedule.h holds gains that did not meet their spec (exported with --allow-unverified); '
+            'define TUNER_ALLOW_UNVERIFIED to build it anyway"',
+            "#endif",
+        ]
+    lines += [
+        "",
+        "/* the number type: double unless TUNER_REAL is defined (-DTUNER_REAL=float for single precision;",
+        f" * measured: the float build's stroke stays within {FLOAT_ERROR_M:g} m of the double one, README) */",
+        "#ifndef TUNER_REAL",
+        "#define TUNER_REAL double",
+        "#endif",
+        "typedef TUNER_REAL tuner_real_t;",
+        "#define TUNER_R(value) ((tuner_real_t)(value)) /* a literal in tuner_real_t */",
     ]
     if schedule.design is None:
         return lines
@@ -245,7 +313,8 @@ def _st_constants(design: ControllerDesign) -> list[str]:
 
 
 def _c_array(name: str, values: tuple[float, ...]) -> str:
-    return f"static const double {name}[TUNER_SCHEDULE_POINTS] = {{{', '.join(map(_literal, values))}}};"
+    items = ", ".join(f"TUNER_R({_literal(value)})" for value in values)
+    return f"static const tuner_real_t {name}[TUNER_SCHEDULE_POINTS] = {{{items}}};"
 
 
 def schedule_c_header(schedule: GainSchedule) -> str:
@@ -267,17 +336,17 @@ def schedule_c_header(schedule: GainSchedule) -> str:
         *(_c_array(f"tuner_{key}", schedule.gains[key]) for key in schedule.keys),
         "",
         "typedef struct {",
-        *(f"    double {key};" for key in schedule.keys),
+        *(f"    tuner_real_t {key};" for key in schedule.keys),
         "} tuner_gains_t;",
         "",
         "/* The gains at speed_kmh (km/h): linear between breakpoints, clamped to the first and",
         " * last breakpoint outside them (a speed that is not a number gets the first). */",
-        "static inline tuner_gains_t tuner_gains_at(double speed_kmh)",
+        "static inline tuner_gains_t tuner_gains_at(tuner_real_t speed_kmh)",
         "{",
         "    tuner_gains_t gains;",
         "    int lower = 0;",
         "    int upper = 0;",
-        "    double fraction = 0.0;",
+        "    tuner_real_t fraction = TUNER_R(0.0);",
         "    if (speed_kmh >= tuner_speed_kmh[TUNER_SCHEDULE_POINTS - 1]) {",
         "        lower = TUNER_SCHEDULE_POINTS - 1;",
         "        upper = lower;",

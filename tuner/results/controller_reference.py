@@ -1,0 +1,236 @@
+"""The exported controller's form, and a Python reference of it with the actuator limits.
+
+One first-order block ``(b1 s + b0) / (a1 s + a0)`` (a PI block or the feed-forward
+filter, eq. 17), discretised by backward Euler or Tustin into ``(c1 z + c0) / (z + p)``,
+runs in the velocity (direct-form-I) realisation
+
+    ``out_k = -p out_{k-1} + c1 in_k + c0 in_{k-1}``
+
+whose state is the block's previous output and previous input, never a sum that a
+gain multiplies. A change of the scheduled coefficients at a constant input therefore
+moves the output only by what the block adds in one period: a PI adds ``ki Ts in``
+(the integration), the feed-forward filter at a steady ``beta`` adds nothing, because
+its DC gain ``(c1 + c0) / (1 + p) = -L_ff`` does not depend on ``tau_f``
+(docs/model.md, the controller's form). :class:`FirstOrderBlock` is that block on
+numbers or on CasADi symbols alike, so the design model (:mod:`tuner.model.loop`)
+evaluates this very realisation.
+
+:class:`ReferenceController` is the controller of an exported schedule, period by
+period, with the stroke and stroke-rate limits and the anti-windup of docs/model.md
+(the exported controller); ``tuner_step`` in ``schedule.h`` and ``FB_TunerController``
+in ``schedule.st`` (:mod:`tuner.results.controller_code`) write out the same
+operations in the same order, so they agree with it to rounding.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+from tuner.spec.schema import Discretization, Structure, Topology
+
+__all__ = ["FirstOrderBlock", "discretise", "ActuatorLimits", "ReferenceController"]
+
+
+@dataclass(frozen=True)
+class FirstOrderBlock:
+    """``(c1 z + c0) / (z + p)`` in the velocity realisation (numbers or CasADi symbols).
+
+    Parameters
+    ----------
+    pole
+        ``p``: the output's previous value enters with ``-p`` (a PI block has ``p = -1``).
+    current_gain
+        ``c1``: the gain of this period's input.
+    previous_gain
+        ``c0``: the gain of the previous period's input.
+    """
+
+    pole: object
+    current_gain: object
+    previous_gain: object
+
+    def output(self, previous_output, previous_input, signal):
+        """``out_k = -p out_{k-1} + c1 in_k + c0 in_{k-1}``: this period's output."""
+        return -self.pole * previous_output + self.current_gain * signal + self.previous_gain * previous_input
+
+
+def discretise(b1, b0, a1, a0, sample_time_s: float, method: Discretization) -> FirstOrderBlock:
+    """``(b1 s + b0) / (a1 s + a0)`` (s in 1/s) by backward Euler or Tustin.
+
+    Backward Euler puts ``s = (z - 1) / (Ts z)``, Tustin ``s = (2 / Ts) (z - 1) / (z + 1)``;
+    both give ``(n1 z + n0) / (m1 z + m0)``, normalised by ``m1``.
+    """
+    if method is Discretization.BACKWARD_EULER:
+        n1, n0, m1, m0 = b1 + b0 * sample_time_s, -b1, a1 + a0 * sample_time_s, -a1
+    else:
+        k = 2.0 / sample_time_s
+        n1, n0, m1, m0 = k * b1 + b0, b0 - k * b1, k * a1 + a0, a0 - k * a1
+    return FirstOrderBlock(m0 / m1, n1 / m1, n0 / m1)
+
+
+@dataclass(frozen=True)
+class ActuatorLimits:
+    """The command's limits; ``None``: no limit of that kind (the spec sets none).
+
+    Parameters
+    ----------
+    stroke_m
+        Largest stroke command magnitude (m), the spec's ``actuator.stroke_limit_mm``.
+    stroke_rate_m_s
+        Largest command change per period divided by the period (m/s), the spec's
+        ``actuator.stroke_rate_limit_mm_s``.
+    """
+
+    stroke_m: float | None = None
+    stroke_rate_m_s: float | None = None
+
+    @classmethod
+    def from_mm(cls, stroke_mm: float | None, stroke_rate_mm_s: float | None) -> ActuatorLimits:
+        """The limits from the spec's millimetre values (``None`` stays ``None``)."""
+        return cls(
+            None if stroke_mm is None else stroke_mm / 1000.0,
+            None if stroke_rate_mm_s is None else stroke_rate_mm_s / 1000.0,
+        )
+
+
+def _law_blocks(
+    structure: Structure, topology: Topology, gains: Mapping[str, float], tau_ff_s: float, lever_ff_m: float
+):
+    """Each block's ``(b1, b0, a1, a0)`` (docs/model.md, the loop): outer, inner, feed-forward."""
+    blocks = {}
+    if structure is Structure.F_PI:
+        blocks["outer"] = (gains["kp"], gains["ki"], 1.0, 0.0)
+    else:
+        blocks["outer"] = (gains["kp1"], gains["ki1"], 1.0, 0.0)
+        blocks["inner"] = (gains["kp2"], gains["ki2"], 1.0, 0.0)
+    if structure is not Structure.PII:
+        if topology is Topology.CASCADE:
+            blocks["feedforward"] = (0.0, -1.0, gains["tau_f_s"], 1.0)
+        else:
+            blocks["feedforward"] = (-(lever_ff_m * tau_ff_s), -lever_ff_m, gains["tau_f_s"], 1.0)
+    return blocks
+
+
+class ReferenceController:
+    """The exported controller, one call a period, limits and anti-windup included.
+
+    Parameters
+    ----------
+    structure, topology, discretization
+        As the spec's ``controller`` section.
+    sample_time_s
+        Controller period Ts (s).
+    delay_samples
+        Computational delay d (periods): :meth:`step` returns the command computed
+        ``d`` calls earlier (0.0 until then).
+    tau_ff_s, lever_ff_m
+        The actuator model inside the feed-forward (s, m).
+    gains_at
+        ``speed_kmh -> {gain key: value}``: the schedule (km/h in, the spec's units out).
+    limits
+        The stroke and stroke-rate limits; the default has none, and then the
+        controller is the design model's (:attr:`tuner.model.loop.LoopModel.step`).
+    anti_windup
+        ``False`` drops the anti-windup (a demonstration only: the limits then wind
+        the blocks up).
+    """
+
+    def __init__(
+        self,
+        structure: Structure,
+        topology: Topology,
+        discretization: Discretization,
+        sample_time_s: float,
+        delay_samples: int,
+        tau_ff_s: float,
+        lever_ff_m: float,
+        gains_at: Callable[[float], Mapping[str, float]],
+        limits: ActuatorLimits = ActuatorLimits(),
+        anti_windup: bool = True,
+    ):
+        self.structure, self.topology, self.discretization = structure, topology, discretization
+        self.sample_time_s, self.delay_samples = sample_time_s, delay_samples
+        self.tau_ff_s, self.lever_ff_m = tau_ff_s, lever_ff_m
+        self.gains_at, self.limits, self.anti_windup = gains_at, limits, anti_windup
+        self.reset()
+
+    def reset(self) -> None:
+        """Every state zero: the controller at rest (``tuner_init``)."""
+        names = _law_blocks(self.structure, self.topology, {k: 1.0 for k in _ALL_KEYS}, 1.0, 1.0)
+        self.outputs = dict.fromkeys(names, 0.0)  # each block's previous output
+        self.inputs = dict.fromkeys(names, 0.0)  # each block's previous input
+        self.command_m = 0.0  # the previous limited command, m
+        self.clipped = 0  # +1 / -1: the previous command was cut from above / below, 0: not cut
+        self.delayed_m = [0.0] * self.delay_samples  # commands not yet applied, oldest first
+
+    def _run(self, name: str, block: FirstOrderBlock, signal: float) -> float:
+        value = block.output(self.outputs[name], self.inputs[name], signal)
+        self.outputs[name], self.inputs[name] = value, signal
+        return value
+
+    def step(self, y_m: float, beta_rad: float, speed_kmh: float, theta_rad: float = 0.0) -> float:
+        """One period: the samples of this instant in, the stroke to apply now out (m).
+
+        ``theta_rad`` (the sampled wheelset angle) is read by the cascade only.
+        """
+        coefficients = _law_blocks(
+            self.structure, self.topology, self.gains_at(speed_kmh), self.tau_ff_s, self.lever_ff_m
+        )
+        blocks = {
+            name: discretise(*values, self.sample_time_s, self.discretization) for name, values in coefficients.items()
+        }
+        error = 0.0 - y_m
+        outer = blocks["outer"].output(self.outputs["outer"], self.inputs["outer"], error)
+        two_blocks = "inner" in blocks
+        # conditional integration of the first block: no move further into the limit the
+        # previous command was cut at (the command rises with the first block's output)
+        held = (self.clipped > 0 and outer > self.outputs["outer"]) or (
+            self.clipped < 0 and outer < self.outputs["outer"]
+        )
+        if two_blocks and self.anti_windup and held:
+            outer = self.outputs["outer"]
+        self.outputs["outer"], self.inputs["outer"] = outer, error
+        shift = self._run("feedforward", blocks["feedforward"], beta_rad) if "feedforward" in blocks else 0.0
+        if not two_blocks:
+            last, command = "outer", outer + shift
+        elif self.topology is Topology.CASCADE:
+            last = "inner"
+            inner_in = outer + shift - theta_rad
+            command = self._run("inner", blocks["inner"], inner_in)
+        else:
+            last = "inner"
+            command = self._run("inner", blocks["inner"], outer)
+            if "feedforward" in blocks:
+                command = command + shift
+        limited, clipped = self._limited(command)
+        if clipped and self.anti_windup:
+            # tracking: the last block's output becomes the one that gives the limited command
+            series_feedforward = "feedforward" in blocks and not (two_blocks and self.topology is Topology.CASCADE)
+            self.outputs[last] = limited - shift if series_feedforward else limited
+        self.command_m, self.clipped = limited, clipped
+        if not self.delay_samples:
+            return limited
+        applied = self.delayed_m.pop(0)
+        self.delayed_m.append(limited)
+        return applied
+
+    def _limited(self, command: float) -> tuple[float, int]:
+        """The command within the stroke limit and within one period's rate step of the
+        previous limited command, and which side cut it (+1 above, -1 below, 0 none)."""
+        upper, lower = math.inf, -math.inf
+        if self.limits.stroke_m is not None:
+            upper, lower = self.limits.stroke_m, -self.limits.stroke_m
+        if self.limits.stroke_rate_m_s is not None:
+            step = self.limits.stroke_rate_m_s * self.sample_time_s
+            upper = min(upper, self.command_m + step)
+            lower = max(lower, self.command_m - step)
+        if command > upper:
+            return upper, 1
+        if command < lower:
+            return lower, -1
+        return command, 0
+
+
+_ALL_KEYS = ("kp", "ki", "kp1", "ki1", "kp2", "ki2", "tau_f_s")
