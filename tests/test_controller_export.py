@@ -276,7 +276,8 @@ class StructuredTextBlock:
             if raw.startswith("ELSIF ") or raw == "ELSE":
                 depth -= 1
             if match := re.fullmatch(r"(?:IF|ELSIF) (.+) THEN", raw):
-                statement = ("if " if raw.startswith("IF") else "elif ") + match.group(1) + ":"
+                condition = match.group(1).replace(" AND ", " and ").replace(" OR ", " or ").replace("<>", "!=")
+                statement = ("if " if raw.startswith("IF") else "elif ") + condition + ":"
             elif raw == "ELSE":
                 statement = "else:"
             elif match := re.fullmatch(r"FOR (\w+) := (.+) TO (.+) DO", raw):

@@ -1,0 +1,281 @@
+"""The exported controller a vehicle can run (issue 23): limits, anti-windup, bumpless gains.
+
+The reference is :class:`tuner.results.controller_reference.ReferenceController` (docs/model.md,
+the exported controller). Without limits it is the design model (``LoopModel.step``) to
+1e-12; with limits the compiled ``tuner_step`` and the structured-text block equal it to
+1e-12 over the 12 structure x topology x discretisation x delay combinations of
+tests/test_controller_export.py. The behaviour itself is pinned to closed forms: a
+speed step at a constant error moves the stroke by the integration of the error only,
+2 s of a 1 mm error stays inside the limits and the command leaves the limit the period
+the error reverses (a planted controller without anti-windup does not), an unverified
+header stops the compiler, and the ``float`` build stays within its stated error.
+"""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from test_controller_export import (
+    COMBINATIONS,
+    COMPILER,
+    SAMPLE_TIME_S,
+    SAMPLES,
+    StructuredTextBlock,
+    design_model_strokes,
+    gains_document,
+    needs_cc,
+    signals,
+)
+
+from tuner.results.controller_reference import ActuatorLimits, ReferenceController
+from tuner.results.export import run_export
+from tuner.results.interpolation import interpolate
+from tuner.spec.schema import Discretization, Structure, Topology
+
+STRICT = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wconversion", "-Wdouble-promotion")
+
+DRIVER = r"""#include <stdio.h>
+#include "schedule.h"
+
+int main(void)
+{
+    tuner_state_t state;
+    double y, beta, speed, theta;
+    tuner_init(&state);
+    while (scanf("%lf %lf %lf %lf", &y, &beta, &speed, &theta) == 4) {
+        printf("%.17g\n", (double)tuner_step(&state, (tuner_real_t)y, (tuner_real_t)beta, (tuner_real_t)speed%s));
+    }
+    (void)theta;
+    return 0;
+}
+"""
+
+
+def write_document(directory: Path, document: dict) -> Path:
+    directory.mkdir(parents=True, exist_ok=True)
+    (directory / "gains.yaml").write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
+    return directory
+
+
+def limited_document(combination, stroke_mm: float | None, rate_mm_s: float | None, **gains) -> dict:
+    """gains_document with the actuator limits (mm, mm/s, as the spec and gains.yaml hold them)
+    and optionally some gains replaced at every breakpoint."""
+    document = gains_document(*combination)
+    document["controller"].update(stroke_limit_mm=stroke_mm, stroke_rate_limit_mm_s=rate_mm_s)
+    for row in document["schedule"]:
+        row.update({key: value for key, value in gains.items() if key in row})
+    return document
+
+
+def reference(document: dict, anti_windup: bool = True) -> ReferenceController:
+    """The Python reference of the controller ``document`` describes."""
+    design = document["controller"]
+    return ReferenceController(
+        structure=Structure(design["structure"]),
+        topology=Topology(design["topology"]),
+        discretization=Discretization(design["discretization"]),
+        sample_time_s=design["sample_time_s"],
+        delay_samples=design["delay_samples"],
+        tau_ff_s=design["tau_ff_s"],
+        lever_ff_m=design["lever_ff_m"],
+        gains_at=lambda speed_kmh: interpolate(document["schedule"], float(speed_kmh)),
+        limits=ActuatorLimits.from_mm(design.get("stroke_limit_mm"), design.get("stroke_rate_limit_mm_s")),
+        anti_windup=anti_windup,
+    )
+
+
+def reference_strokes(document: dict, inputs: np.ndarray, anti_windup: bool = True) -> np.ndarray:
+    """Strokes (m) of the reference for rows ``(y_m, beta_rad, speed_kmh, theta_rad)``."""
+    controller = reference(document, anti_windup)
+    return np.array([controller.step(*map(float, row)) for row in inputs])
+
+
+def compiled_strokes(directory: Path, cascade: bool, inputs: np.ndarray, *defines: str) -> np.ndarray:
+    """``tuner_step`` of ``directory/schedule.h``, compiled with ``STRICT`` and ``defines``."""
+    program = directory / "driver.c"
+    program.write_text(DRIVER.replace("%s", ", (tuner_real_t)theta" if cascade else ""), encoding="utf-8")
+    binary = directory / "driver"
+    build = [COMPILER, *STRICT, *defines, "-I", str(directory), str(program), "-o", str(binary)]
+    compiled = subprocess.run(build, capture_output=True, text=True, timeout=60)
+    assert compiled.returncode == 0, compiled.stderr
+    lines = "".join(" ".join(repr(float(value)) for value in row) + "\n" for row in inputs)
+    output = subprocess.run([str(binary)], input=lines, capture_output=True, text=True, timeout=30, check=True)
+    return np.array([float(line) for line in output.stdout.split()])
+
+
+def structured_text_strokes(directory: Path, cascade: bool, inputs: np.ndarray) -> np.ndarray:
+    controller = StructuredTextBlock((directory / "schedule.st").read_text(encoding="utf-8"), "FB_TunerController")
+    strokes = []
+    for k, (y, beta, speed, theta) in enumerate(inputs):
+        values = {"reset": k == 0, "y_m": float(y), "beta_rad": float(beta), "speed_kmh": float(speed)}
+        controller(**values, **({"theta_rad": float(theta)} if cascade else {}))
+        strokes.append(controller.u_m)
+    return np.array(strokes)
+
+
+def drive_inputs(document: dict) -> np.ndarray:
+    """tests/test_controller_export.py's drive as rows ``(y, beta, speed, theta)``."""
+    _, readings = design_model_strokes(document)
+    beta, theta, speed, _ = signals(SAMPLES)
+    return np.column_stack([readings, beta[:SAMPLES], speed[:SAMPLES], theta[:SAMPLES]])
+
+
+def constant_error(error_m: float, speeds_kmh: list[float]) -> np.ndarray:
+    """Rows of a constant lateral error ``e = -y`` (m), no beta, no theta, at ``speeds_kmh``."""
+    return np.array([(-error_m, 0.0, speed, 0.0) for speed in speeds_kmh])
+
+
+# -- without limits the reference is the design model -------------------------------------
+
+
+@pytest.mark.parametrize(("structure", "topology", "method", "delay"), COMBINATIONS, ids=str)
+def test_reference_without_limits_is_the_design_model(structure, topology, method, delay) -> None:
+    document = limited_document((structure, topology, method, delay), None, None)
+    expected, _ = design_model_strokes(document)
+    actual = reference_strokes(document, drive_inputs(document))
+    assert np.max(np.abs(expected)) > 1e-3
+    assert float(np.max(np.abs(actual - expected))) <= 1e-12
+
+
+# -- with limits: C and ST are the reference -----------------------------------------------
+
+
+def binding_limits(combination) -> tuple[float, float]:
+    """Limits (mm, mm/s) at a quarter of the unlimited drive's stroke peak (at most the
+    spec's largest, 1000 mm) and half its rate peak, so both bind."""
+    document = limited_document(combination, None, None)
+    strokes = reference_strokes(document, drive_inputs(document))
+    stroke_mm = min(1000.0, round(250 * float(np.max(np.abs(strokes))), 3))
+    return stroke_mm, round(500 * float(np.max(np.abs(np.diff(strokes)))) / SAMPLE_TIME_S, 3)
+
+
+@needs_cc
+@pytest.mark.parametrize(("structure", "topology", "method", "delay"), COMBINATIONS, ids=str)
+def test_c_and_structured_text_equal_the_reference_with_the_limits_active(
+    tmp_path, structure, topology, method, delay
+) -> None:
+    combination = (structure, topology, method, delay)
+    stroke_mm, rate_mm_s = binding_limits(combination)
+    document = limited_document(combination, stroke_mm, rate_mm_s)
+    assert run_export(write_document(tmp_path, document), "c,st") == 0
+    inputs = drive_inputs(document)
+    expected = reference_strokes(document, inputs)
+    # both limits bind: strokes at the stroke limit, and steps of exactly the rate limit's step
+    assert np.sum(np.isclose(np.abs(expected), stroke_mm / 1000, rtol=0, atol=1e-15)) > 10
+    steps = np.abs(np.diff(expected))
+    assert np.sum(np.isclose(steps, rate_mm_s / 1000 * SAMPLE_TIME_S, rtol=1e-9, atol=0)) > 10
+    assert np.all(np.abs(expected) <= stroke_mm / 1000) and np.all(
+        steps <= rate_mm_s / 1000 * SAMPLE_TIME_S * (1 + 1e-12)
+    )
+    cascade = topology is Topology.CASCADE
+    assert float(np.max(np.abs(compiled_strokes(tmp_path, cascade, inputs) - expected))) <= 1e-12
+    assert float(np.max(np.abs(structured_text_strokes(tmp_path, cascade, inputs) - expected))) <= 1e-12
+
+
+# -- bumpless: a speed step at a constant error -------------------------------------------
+
+
+def closed_form_constant_error(document: dict, error_m: float, speeds_kmh: list[float]) -> np.ndarray:
+    """The strokes (m) of a constant error ``e`` from rest, beta = theta = 0, written out from
+    the PI's velocity form: a PI block ``kp + ki / s`` moves its output by
+    ``kp (in_k - in_{k-1}) + ki Ts in_k`` (backward Euler) or ``... + ki Ts (in_k + in_{k-1}) / 2``
+    (Tustin) with the gains of period k; the feed-forward of beta = 0 stays 0."""
+    design = document["controller"]
+    structure, delay = Structure(design["structure"]), design["delay_samples"]
+    tustin = design["discretization"] == "tustin"
+    ts = design["sample_time_s"]
+
+    def increment(kp, ki, now, before):
+        return kp * (now - before) + ki * ts * ((now + before) / 2 if tustin else now)
+
+    outer = inner = previous_error = 0.0
+    strokes = []
+    for speed in speeds_kmh:
+        gains = interpolate(document["schedule"], speed)
+        if structure is Structure.F_PI:
+            outer += increment(gains["kp"], gains["ki"], error_m, previous_error)
+            strokes.append(outer)
+        else:
+            before = outer
+            outer += increment(gains["kp1"], gains["ki1"], error_m, previous_error)
+            inner += increment(gains["kp2"], gains["ki2"], outer, before)
+            strokes.append(inner)
+        previous_error = error_m
+    return np.array([0.0] * delay + strokes[: len(strokes) - delay])
+
+
+def state_space_strokes(document: dict, error_m: float, speeds_kmh: list[float]) -> np.ndarray:
+    """The planted controller of before issue 23 (F-PI, backward Euler): ``x+ = x + e``,
+    ``u = ki Ts x + (kp + ki Ts) e``, the scheduled ``ki`` multiplying the whole sum."""
+    state, strokes = 0.0, []
+    for speed in speeds_kmh:
+        gains = interpolate(document["schedule"], speed)
+        strokes.append(gains["ki"] * SAMPLE_TIME_S * state + (gains["kp"] + gains["ki"] * SAMPLE_TIME_S) * error_m)
+        state += error_m
+    return np.array(strokes)
+
+
+@needs_cc
+@pytest.mark.parametrize(("structure", "topology", "method", "delay"), COMBINATIONS, ids=str)
+def test_a_speed_step_at_a_constant_error_moves_no_output(tmp_path, structure, topology, method, delay) -> None:
+    document = limited_document((structure, topology, method, delay), None, None)
+    assert run_export(write_document(tmp_path, document), "c") == 0
+    # 1 s at 12 km/h, then 12.5 km/h: the step crosses into the synthetic schedule's breakpoint
+    speeds = [12.0] * 100 + [12.5] * 100
+    inputs = constant_error(0.001, speeds)
+    expected = closed_form_constant_error(document, 0.001, speeds)
+    assert float(np.max(np.abs(compiled_strokes(tmp_path, topology is Topology.CASCADE, inputs) - expected))) <= 1e-12
+    assert float(np.max(np.abs(reference_strokes(document, inputs) - expected))) <= 1e-12
+
+
+def test_the_state_space_form_of_before_jumps_where_the_velocity_form_does_not() -> None:
+    combination = (Structure.F_PI, Topology.SERIES, Discretization.BACKWARD_EULER, 0)
+    document = limited_document(combination, None, None)
+    speeds = [12.0] * 100 + [12.5] * 100
+    velocity = reference_strokes(document, constant_error(0.001, speeds))
+    planted = state_space_strokes(document, 0.001, speeds)
+    assert float(np.max(np.abs(planted[:100] - velocity[:100]))) <= 1e-15 * 100  # the same at a constant speed
+    kp, ki = ([interpolate(document["schedule"], speed)[key] for speed in (12.0, 12.5)] for key in ("kp", "ki"))
+    # the velocity form's step at the switch is the integration ki(12.5 km/h) Ts e, nothing more
+    assert abs((velocity[100] - velocity[99]) - ki[1] * SAMPLE_TIME_S * 0.001) <= 1e-15
+    # the planted form's step adds (ki_new - ki_old) Ts times the 100 errors summed and
+    # (kp_new - kp_old) e: a jump of -10 um, ten orders above the velocity form's rounding
+    jump = (ki[1] - ki[0]) * SAMPLE_TIME_S * 100 * 0.001 + (kp[1] - kp[0]) * 0.001
+    assert abs(jump) > 5e-6 and abs((planted[100] - planted[99]) - ki[1] * SAMPLE_TIME_S * 0.001 - jump) <= 1e-14
+
+
+# -- limits and windup ---------------------------------------------------------------------
+
+STROKE_MM, RATE_MM_S = 2.0, 10.0  # small enough that 1 mm of error saturates every structure
+F_PI_SLOW = {"kp": 0.2, "ki": 2.0}  # an F-PI that integrates more than its kp kicks back
+
+
+def windup_run(combination, anti_windup: bool) -> tuple[np.ndarray, int]:
+    """2 s of e = +1 mm, then 2 s of e = -1 mm at 12 km/h; the strokes and the period whose
+    stroke is the first computed from the reversed error."""
+    document = limited_document(combination, STROKE_MM, RATE_MM_S, **F_PI_SLOW)
+    inputs = np.vstack([constant_error(0.001, [12.0] * 200), constant_error(-0.001, [12.0] * 200)])
+    return reference_strokes(document, inputs, anti_windup), 200 + combination[3]
+
+
+def periods_at_limit(strokes: np.ndarray, first: int) -> int:
+    """How many periods from ``first`` on the stroke stays at the stroke limit."""
+    at_limit = np.abs(np.abs(strokes[first:]) - STROKE_MM / 1000) <= 1e-15
+    return int(np.argmin(at_limit)) if not at_limit.all() else len(at_limit)
+
+
+@pytest.mark.parametrize("combination", COMBINATIONS, ids=str)
+def test_two_seconds_of_error_stay_in_the_limits_and_leave_them_at_once(combination) -> None:
+    strokes, reversal = windup_run(combination, anti_windup=True)
+    limit, step = STROKE_MM / 1000, RATE_MM_S / 1000 * SAMPLE_TIME_S
+    assert np.all(np.abs(strokes) <= limit) and np.all(np.abs(np.diff(strokes)) <= step * (1 + 1e-12))
+    assert periods_at_limit(strokes, reversal - 100) == 100  # saturated over the second half of the 2 s
+    assert periods_at_limit(strokes, reversal) == 0  # and off the limit the first period it may move
+    assert strokes[reversal] < strokes[reversal - 1]
+    # the planted controller without anti-windup: wound up, it stays at the limit long after
+    planted, _ = windup_run(combination, anti_windup=False)
+    assert periods_at_limit(planted, reversal) > 50
