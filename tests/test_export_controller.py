@@ -31,6 +31,7 @@ from test_controller_export import (
     signals,
 )
 
+from tuner.results.controller_code import FLOAT_ERROR_RELATIVE
 from tuner.results.controller_reference import ActuatorLimits, ReferenceController
 from tuner.results.export import run_export
 from tuner.results.interpolation import interpolate
@@ -279,3 +280,74 @@ def test_two_seconds_of_error_stay_in_the_limits_and_leave_them_at_once(combinat
     # the planted controller without anti-windup: wound up, it stays at the limit long after
     planted, _ = windup_run(combination, anti_windup=False)
     assert periods_at_limit(planted, reversal) > 50
+
+
+# -- the float build and the unverified header ---------------------------------------------
+
+T2000 = Path(__file__).resolve().parents[1] / "results" / "t2000" / "gains.yaml"
+
+
+def t2000_document() -> dict:
+    """results/t2000's gains.yaml (its own schedule and controller), no limits."""
+    document = yaml.safe_load(T2000.read_text(encoding="utf-8"))
+    document["controller"].update(stroke_limit_mm=None, stroke_rate_limit_mm_s=None)
+    return document
+
+
+@needs_cc
+@pytest.mark.parametrize("combination", [*COMBINATIONS, "t2000"], ids=str)
+def test_the_float_build_stays_within_its_stated_error(tmp_path, combination, capsys) -> None:
+    document = t2000_document() if combination == "t2000" else limited_document(combination, None, None)
+    assert run_export(write_document(tmp_path, document), "c") == 0
+    header = (tmp_path / "schedule.h").read_text(encoding="utf-8")
+    assert f"within {FLOAT_ERROR_RELATIVE:g} of the largest stroke" in header  # the header states it
+    inputs = drive_inputs(document)
+    expected, _ = design_model_strokes(document)
+    cascade = document["controller"]["topology"] == "cascade"
+    single = compiled_strokes(tmp_path, cascade, inputs, "-DTUNER_REAL=float")
+    double = compiled_strokes(tmp_path, cascade, inputs)
+    error = float(np.max(np.abs(single - expected)) / np.max(np.abs(expected)))
+    with capsys.disabled():
+        print(f"\n{combination}: float build, max |u_float - u_model| / max |u_model| = {error:.3g}")
+    assert float(np.max(np.abs(double - expected))) <= 1e-12
+    assert 0 < error <= FLOAT_ERROR_RELATIVE  # float really is single precision, and within the statement
+
+
+@needs_cc
+def test_an_unverified_header_does_not_compile_without_the_define(tmp_path) -> None:
+    document = limited_document(COMBINATIONS[6], 150, 300)
+    document["verdict"], document["verdict_reasons"] = "not_met", ["Ms 2.4 at 18 km/h"]
+    assert run_export(write_document(tmp_path, document), "c") == 1  # refused without the option
+    assert run_export(tmp_path, "c", allow_unverified=True) == 0
+    program = tmp_path / "unit.c"
+    program.write_text('#include "schedule.h"\nint main(void) { return TUNER_VERIFIED; }\n', encoding="utf-8")
+    build = [COMPILER, *STRICT, "-I", str(tmp_path), str(program), "-o", str(tmp_path / "unit")]
+    refused = subprocess.run(build, capture_output=True, text=True, timeout=60)
+    assert refused.returncode != 0 and "TUNER_ALLOW_UNVERIFIED" in refused.stderr
+    assert "#error" in refused.stderr or "error:" in refused.stderr
+    allowed = subprocess.run([*build, "-DTUNER_ALLOW_UNVERIFIED"], capture_output=True, text=True, timeout=60)
+    assert allowed.returncode == 0, allowed.stderr
+    # a verified header needs no define
+    assert run_export(write_document(tmp_path, limited_document(COMBINATIONS[6], 150, 300)), "c") == 0
+    assert subprocess.run(build, capture_output=True, text=True, timeout=60).returncode == 0
+
+
+def test_the_limits_are_named_constants_in_every_format(tmp_path) -> None:
+    import json
+    import re
+
+    document = limited_document(COMBINATIONS[6], 150, 300)  # specs/t2000.yaml's 150 mm and 300 mm/s
+    assert run_export(write_document(tmp_path, document), "c,st,json") == 0
+    header = (tmp_path / "schedule.h").read_text(encoding="utf-8")
+    defines = dict(re.findall(r"^#define (TUNER_\w+) (\S+)", header, flags=re.MULTILINE))
+    assert float(defines["TUNER_STROKE_LIMIT_M"]) == 0.15 and float(defines["TUNER_STROKE_RATE_LIMIT_M_S"]) == 0.3
+    assert defines["TUNER_HAS_STROKE_LIMIT"] == "1" and defines["TUNER_HAS_STROKE_RATE_LIMIT"] == "1"
+    text = (tmp_path / "schedule.st").read_text(encoding="utf-8")
+    assert "TUNER_STROKE_LIMIT_M : LREAL := 0.14999999999999999;" in text  # %.17g of 0.15
+    controller = json.loads((tmp_path / "schedule.json").read_text(encoding="utf-8"))["controller"]
+    assert (controller["stroke_limit_m"], controller["stroke_rate_limit_m_s"]) == (0.15, 0.3)
+    # no limits in the spec: no constants and no clamp
+    assert run_export(write_document(tmp_path, limited_document(COMBINATIONS[6], None, None)), "c") == 0
+    header = (tmp_path / "schedule.h").read_text(encoding="utf-8")
+    assert "TUNER_STROKE_LIMIT_M" not in header and "#define TUNER_HAS_STROKE_LIMIT 0 " in header
+    assert "upper" not in header.split("tuner_step(")[1]

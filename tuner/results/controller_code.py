@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 from tuner.spec.schema import Discretization, Structure, Topology
 
-__all__ = ["ControllerDesign", "controller_c", "controller_structured_text", "SIGNALS", "FLOAT_ERROR_M"]
+__all__ = ["ControllerDesign", "controller_c", "controller_structured_text", "SIGNALS", "FLOAT_ERROR_RELATIVE"]
 
 # the design model's signals (docs/model.md, the loop, tuner/model/loop.py): name, unit, meaning
 SIGNALS = (
@@ -43,10 +43,12 @@ SIGNALS = (
     ("U", "m", "actuator stroke command u (at rest the wheelset angle is u / L)"),
 )
 
-# the float build's largest stroke difference from the double controller, m, measured by
-# tests/test_controller_export.py::test_float_build_stays_within_its_stated_error (every
-# combination, 7 s of its drive with strokes up to about 0.2 m) and stated in every header
-FLOAT_ERROR_M = 2e-6
+# the float build's largest stroke difference from the double design model, as a fraction
+# of the largest stroke: measured by tests/test_export_controller.py's float test over its
+# 7 s open-loop drive (every combination, and results/t2000's schedule; worst 5.3e-6),
+# and stated in every header. Open loop, the integrators sum the rounding, so a longer
+# drive without feedback grows it; in the closed loop the feedback corrects it.
+FLOAT_ERROR_RELATIVE = 1e-5
 
 
 @dataclass(frozen=True)

@@ -40,7 +40,7 @@ import re
 from dataclasses import dataclass
 
 from tuner.results.controller_code import (
-    FLOAT_ERROR_M,
+    FLOAT_ERROR_RELATIVE,
     SIGNALS,
     ControllerDesign,
     controller_c,
@@ -282,7 +282,8 @@ def _c_constants(schedule: GainSchedule) -> list[str]:
     lines += [
         "",
         "/* the number type: double unless TUNER_REAL is defined (-DTUNER_REAL=float for single precision;",
-        f" * measured: the float build's stroke stays within {FLOAT_ERROR_M:g} m of the double one, README) */",
+        f" * measured: the float build's stroke stays within {FLOAT_ERROR_RELATIVE:g} of the largest stroke of the",
+        " * double design model over a 7 s open-loop drive, README, the exported controller) */",
         "#ifndef TUNER_REAL",
         "#define TUNER_REAL double",
         "#endif",
