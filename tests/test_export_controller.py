@@ -13,6 +13,7 @@ header stops the compiler, and the ``float`` build stays within its stated error
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 from pathlib import Path
 
@@ -351,3 +352,21 @@ def test_the_limits_are_named_constants_in_every_format(tmp_path) -> None:
     header = (tmp_path / "schedule.h").read_text(encoding="utf-8")
     assert "TUNER_STROKE_LIMIT_M" not in header and "#define TUNER_HAS_STROKE_LIMIT 0 " in header
     assert "upper" not in header.split("tuner_step(")[1]
+
+
+@pytest.mark.skipif(shutil.which("c++") is None, reason="no C++ compiler on this machine")
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_the_header_compiles_as_cpp(tmp_path, real) -> None:
+    document = limited_document(COMBINATIONS[8], 150, 300)  # F-PII cascade: every part of the law
+    assert run_export(write_document(tmp_path, document), "c") == 0
+    program = tmp_path / "unit.cpp"
+    program.write_text(
+        '#include "schedule.h"\nint main() { tuner_state_t s; tuner_init(&s);\n'
+        "    return tuner_step(&s, TUNER_R(0.001), TUNER_R(0.0), TUNER_R(12.0), TUNER_R(0.0)) < TUNER_R(0.0); }\n",
+        encoding="utf-8",
+    )
+    build = ["c++", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wconversion", f"-DTUNER_REAL={real}"]
+    compiled = subprocess.run(
+        [*build, "-I", str(tmp_path), str(program), "-o", str(tmp_path / "unit")], capture_output=True, text=True
+    )
+    assert compiled.returncode == 0, compiled.stderr
