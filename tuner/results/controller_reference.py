@@ -158,11 +158,12 @@ class ReferenceController:
 
     def reset(self) -> None:
         """Every state zero: the controller at rest (``tuner_init``)."""
-        names = _law_blocks(self.structure, self.topology, {k: 1.0 for k in _ALL_KEYS}, 1.0, 1.0)
+        names = ["outer"] + (["inner"] if self.structure is not Structure.F_PI else [])
+        names += ["feedforward"] if self.structure is not Structure.PII else []
         self.outputs = dict.fromkeys(names, 0.0)  # each block's previous output
         self.inputs = dict.fromkeys(names, 0.0)  # each block's previous input
         self.command_m = 0.0  # the previous limited command, m
-        self.clipped = 0  # +1 / -1: the previous command was cut from above / below, 0: not cut
+        self.cut = 0  # +1 / -1: the previous command was cut from above / below, 0: not cut
         self.delayed_m = [0.0] * self.delay_samples  # commands not yet applied, oldest first
 
     def _run(self, name: str, block: FirstOrderBlock, signal: float) -> float:
@@ -186,8 +187,8 @@ class ReferenceController:
         two_blocks = "inner" in blocks
         # conditional integration of the first block: no move further into the limit the
         # previous command was cut at (the command rises with the first block's output)
-        held = (self.clipped > 0 and outer > self.outputs["outer"]) or (
-            self.clipped < 0 and outer < self.outputs["outer"]
+        held = (self.cut > 0 and outer > self.outputs["outer"]) or (
+            self.cut < 0 and outer < self.outputs["outer"]
         )
         if two_blocks and self.anti_windup and held:
             outer = self.outputs["outer"]
@@ -204,12 +205,12 @@ class ReferenceController:
             command = self._run("inner", blocks["inner"], outer)
             if "feedforward" in blocks:
                 command = command + shift
-        limited, clipped = self._limited(command)
-        if clipped and self.anti_windup:
+        limited, cut = self._limited(command)
+        if cut and self.anti_windup:
             # tracking: the last block's output becomes the one that gives the limited command
             series_feedforward = "feedforward" in blocks and not (two_blocks and self.topology is Topology.CASCADE)
             self.outputs[last] = limited - shift if series_feedforward else limited
-        self.command_m, self.clipped = limited, clipped
+        self.command_m, self.cut = limited, cut
         if not self.delay_samples:
             return limited
         applied = self.delayed_m.pop(0)
@@ -231,6 +232,3 @@ class ReferenceController:
         if command < lower:
             return lower, -1
         return command, 0
-
-
-_ALL_KEYS = ("kp", "ki", "kp1", "ki1", "kp2", "ki2", "tau_f_s")
