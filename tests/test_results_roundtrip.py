@@ -56,10 +56,11 @@ def _schedule_stub(written: dict):
 
 
 def _numbers(text: str, name: str) -> list[float]:
-    """The numbers of the array ``name`` in a C header or structured-text file."""
+    """The numbers of the array ``name`` in a C header (each literal as ``TUNER_R(x)``) or
+    structured-text file."""
     found = re.search(rf"\b{name}\b[^=\n]*=\s*[{{\[]([^}}\]]*)[}}\]]", text)
     assert found is not None, name
-    return [float(item) for item in found.group(1).split(",")]
+    return [float(item.strip().removeprefix("TUNER_R(").removesuffix(")")) for item in found.group(1).split(",")]
 
 
 def test_every_file_reads_back_the_values_written(tmp_path, monkeypatch):
