@@ -49,7 +49,8 @@ def test_unverified_gains_are_refused_then_exported_with_their_verdict(tmp_path,
     set_verdict(directory, changes)
     refused = run_tuner("export", str(directory))
     assert refused.returncode == 1
-    assert named in refused.stderr and "--allow-unverified" in refused.stderr
+    # the message spells the verdict as gains.yaml does; the files write the value "not met"
+    assert named.replace("not met", "verdict not_met") in refused.stderr and "--allow-unverified" in refused.stderr
     assert not any((directory / name).exists() for name in OUTPUTS)
 
     allowed = run_tuner("export", str(directory), "--allow-unverified")

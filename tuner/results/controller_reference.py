@@ -187,9 +187,7 @@ class ReferenceController:
         two_blocks = "inner" in blocks
         # conditional integration of the first block: no move further into the limit the
         # previous command was cut at (the command rises with the first block's output)
-        held = (self.cut > 0 and outer > self.outputs["outer"]) or (
-            self.cut < 0 and outer < self.outputs["outer"]
-        )
+        held = (self.cut > 0 and outer > self.outputs["outer"]) or (self.cut < 0 and outer < self.outputs["outer"])
         if two_blocks and self.anti_windup and held:
             outer = self.outputs["outer"]
         self.outputs["outer"], self.inputs["outer"] = outer, error

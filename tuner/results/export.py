@@ -288,5 +288,6 @@ def run_export(directory: Path, formats: str, *, allow_unverified: bool = False)
 
 
 def _words(schedule: GainSchedule) -> str:
+    """The verdict as gains.yaml spells it (``met``, ``not_met``) with its reasons, for a message."""
     reasons = "; ".join(schedule.verdict_reasons)
-    return schedule.verdict + (f" ({reasons})" if reasons else "")
+    return schedule.verdict.replace(" ", "_") + (f" ({reasons})" if reasons else "")
