@@ -256,12 +256,14 @@ STROKE_MM, RATE_MM_S = 2.0, 10.0  # small enough that 1 mm of error saturates ev
 F_PI_SLOW = {"kp": 0.2, "ki": 2.0}  # an F-PI that integrates more than its kp kicks back
 
 
+WINDUP_INPUTS = np.vstack([constant_error(0.001, [12.0] * 200), constant_error(-0.001, [12.0] * 200)])
+
+
 def windup_run(combination, anti_windup: bool) -> tuple[np.ndarray, int]:
-    """2 s of e = +1 mm, then 2 s of e = -1 mm at 12 km/h; the strokes and the period whose
-    stroke is the first computed from the reversed error."""
+    """2 s of e = +1 mm, then 2 s of e = -1 mm at 12 km/h (``WINDUP_INPUTS``); the strokes
+    and the period whose stroke is the first computed from the reversed error."""
     document = limited_document(combination, STROKE_MM, RATE_MM_S, **F_PI_SLOW)
-    inputs = np.vstack([constant_error(0.001, [12.0] * 200), constant_error(-0.001, [12.0] * 200)])
-    return reference_strokes(document, inputs, anti_windup), 200 + combination[3]
+    return reference_strokes(document, WINDUP_INPUTS, anti_windup), 200 + combination[3]
 
 
 def periods_at_limit(strokes: np.ndarray, first: int) -> int:
@@ -270,9 +272,15 @@ def periods_at_limit(strokes: np.ndarray, first: int) -> int:
     return int(np.argmin(at_limit)) if not at_limit.all() else len(at_limit)
 
 
+@needs_cc
 @pytest.mark.parametrize("combination", COMBINATIONS, ids=str)
-def test_two_seconds_of_error_stay_in_the_limits_and_leave_them_at_once(combination) -> None:
+def test_two_seconds_of_error_stay_in_the_limits_and_leave_them_at_once(tmp_path, combination) -> None:
     strokes, reversal = windup_run(combination, anti_windup=True)
+    # the compiled tuner_step runs the same: the anti-windup is the exported one
+    document = limited_document(combination, STROKE_MM, RATE_MM_S, **F_PI_SLOW)
+    assert run_export(write_document(tmp_path, document), "c") == 0
+    compiled = compiled_strokes(tmp_path, combination[1] is Topology.CASCADE, WINDUP_INPUTS)
+    assert float(np.max(np.abs(compiled - strokes))) <= 1e-12
     limit, step = STROKE_MM / 1000, RATE_MM_S / 1000 * SAMPLE_TIME_S
     assert np.all(np.abs(strokes) <= limit) and np.all(np.abs(np.diff(strokes)) <= step * (1 + 1e-12))
     assert periods_at_limit(strokes, reversal - 100) == 100  # saturated over the second half of the 2 s
