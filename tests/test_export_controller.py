@@ -73,7 +73,7 @@ def limited_document(combination, stroke_mm: float | None, rate_mm_s: float | No
     return document
 
 
-def reference(document: dict, anti_windup: bool = True) -> ReferenceController:
+def reference(document: dict, anti_windup: bool = True, first_block_hold: bool = True) -> ReferenceController:
     """The Python reference of the controller ``document`` describes."""
     design = document["controller"]
     return ReferenceController(
@@ -87,12 +87,13 @@ def reference(document: dict, anti_windup: bool = True) -> ReferenceController:
         gains_at=lambda speed_kmh: interpolate(document["schedule"], float(speed_kmh)),
         limits=ActuatorLimits.from_mm(design.get("stroke_limit_mm"), design.get("stroke_rate_limit_mm_s")),
         anti_windup=anti_windup,
+        first_block_hold=first_block_hold,
     )
 
 
-def reference_strokes(document: dict, inputs: np.ndarray, anti_windup: bool = True) -> np.ndarray:
+def reference_strokes(document: dict, inputs: np.ndarray, anti_windup: bool = True, **options) -> np.ndarray:
     """Strokes (m) of the reference for rows ``(y_m, beta_rad, speed_kmh, theta_rad)``."""
-    controller = reference(document, anti_windup)
+    controller = reference(document, anti_windup, **options)
     return np.array([controller.step(*map(float, row)) for row in inputs])
 
 
@@ -253,17 +254,20 @@ def test_the_state_space_form_of_before_jumps_where_the_velocity_form_does_not()
 # -- limits and windup ---------------------------------------------------------------------
 
 STROKE_MM, RATE_MM_S = 2.0, 10.0  # small enough that 1 mm of error saturates every structure
-F_PI_SLOW = {"kp": 0.2, "ki": 2.0}  # an F-PI that integrates more than its kp kicks back
+# outer PIs that integrate more than their kp kicks back: 2 s of error wind them up by
+# 4 mm against a 0.4 mm kick when the error reverses (the synthetic schedule's own outer
+# PIs kick back more than they integrate, and no windup would show)
+SLOW_OUTER = {"kp": 0.2, "ki": 2.0, "kp1": 0.2, "ki1": 2.0}
 
 
 WINDUP_INPUTS = np.vstack([constant_error(0.001, [12.0] * 200), constant_error(-0.001, [12.0] * 200)])
 
 
-def windup_run(combination, anti_windup: bool) -> tuple[np.ndarray, int]:
+def windup_run(combination, anti_windup: bool, **options) -> tuple[np.ndarray, int]:
     """2 s of e = +1 mm, then 2 s of e = -1 mm at 12 km/h (``WINDUP_INPUTS``); the strokes
     and the period whose stroke is the first computed from the reversed error."""
-    document = limited_document(combination, STROKE_MM, RATE_MM_S, **F_PI_SLOW)
-    return reference_strokes(document, WINDUP_INPUTS, anti_windup), 200 + combination[3]
+    document = limited_document(combination, STROKE_MM, RATE_MM_S, **SLOW_OUTER)
+    return reference_strokes(document, WINDUP_INPUTS, anti_windup, **options), 200 + combination[3]
 
 
 def periods_at_limit(strokes: np.ndarray, first: int) -> int:
@@ -277,7 +281,7 @@ def periods_at_limit(strokes: np.ndarray, first: int) -> int:
 def test_two_seconds_of_error_stay_in_the_limits_and_leave_them_at_once(tmp_path, combination) -> None:
     strokes, reversal = windup_run(combination, anti_windup=True)
     # the compiled tuner_step runs the same: the anti-windup is the exported one
-    document = limited_document(combination, STROKE_MM, RATE_MM_S, **F_PI_SLOW)
+    document = limited_document(combination, STROKE_MM, RATE_MM_S, **SLOW_OUTER)
     assert run_export(write_document(tmp_path, document), "c") == 0
     compiled = compiled_strokes(tmp_path, combination[1] is Topology.CASCADE, WINDUP_INPUTS)
     assert float(np.max(np.abs(compiled - strokes))) <= 1e-12
@@ -289,6 +293,9 @@ def test_two_seconds_of_error_stay_in_the_limits_and_leave_them_at_once(tmp_path
     # the planted controller without anti-windup: wound up, it stays at the limit long after
     planted, _ = windup_run(combination, anti_windup=False)
     assert periods_at_limit(planted, reversal) > 50
+    if combination[0] is not Structure.F_PI:  # tracking alone: the first block winds up, the second follows
+        planted, _ = windup_run(combination, anti_windup=True, first_block_hold=False)
+        assert periods_at_limit(planted, reversal) > 50
 
 
 # -- the float build and the unverified header ---------------------------------------------

@@ -135,6 +135,10 @@ class ReferenceController:
     anti_windup
         ``False`` drops the anti-windup (a demonstration only: the limits then wind
         the blocks up).
+    first_block_hold
+        ``False`` keeps the tracking of the last block but drops the first block's
+        conditional integration (a demonstration only: a two-block structure then
+        winds up through its first block).
     """
 
     def __init__(
@@ -149,11 +153,13 @@ class ReferenceController:
         gains_at: Callable[[float], Mapping[str, float]],
         limits: ActuatorLimits = ActuatorLimits(),
         anti_windup: bool = True,
+        first_block_hold: bool = True,
     ):
         self.structure, self.topology, self.discretization = structure, topology, discretization
         self.sample_time_s, self.delay_samples = sample_time_s, delay_samples
         self.tau_ff_s, self.lever_ff_m = tau_ff_s, lever_ff_m
         self.gains_at, self.limits, self.anti_windup = gains_at, limits, anti_windup
+        self.first_block_hold = first_block_hold
         self.reset()
 
     def reset(self) -> None:
@@ -188,7 +194,7 @@ class ReferenceController:
         # conditional integration of the first block: no move further into the limit the
         # previous command was cut at (the command rises with the first block's output)
         held = (self.cut > 0 and outer > self.outputs["outer"]) or (self.cut < 0 and outer < self.outputs["outer"])
-        if two_blocks and self.anti_windup and held:
+        if two_blocks and self.anti_windup and self.first_block_hold and held:
             outer = self.outputs["outer"]
         self.outputs["outer"], self.inputs["outer"] = outer, error
         shift = self._run("feedforward", blocks["feedforward"], beta_rad) if "feedforward" in blocks else 0.0
