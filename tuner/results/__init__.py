@@ -4,8 +4,10 @@ Takes the files a tune wrote (``gains.yaml`` above all). Gives one reader per fi
 its provenance and the one staleness check (:mod:`~tuner.results.gains`), the one
 schedule interpolation, the controller's own law (:mod:`~tuner.results.interpolation`),
 the exports rendered from ``gains.yaml`` alone (:mod:`~tuner.results.export`, with the
-schedule files of :mod:`~tuner.results.schedule_files` and the reference controller
-code of :mod:`~tuner.results.controller_code`), and the console tables and
+schedule files of :mod:`~tuner.results.schedule_files` and the controller's C and ST
+code of :mod:`~tuner.results.controller_code`), the exported controller's form and its
+Python reference (:mod:`~tuner.results.controller_reference`, whose blocks the design
+model runs too), and the console tables and
 ``figures.json`` document of an evaluation (:mod:`~tuner.results.tables`). The
 directory's contents: docs/results.md.
 
