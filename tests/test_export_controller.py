@@ -385,3 +385,20 @@ def test_the_header_compiles_as_cpp(tmp_path, real) -> None:
         [*build, "-I", str(tmp_path), str(program), "-o", str(tmp_path / "unit")], capture_output=True, text=True
     )
     assert compiled.returncode == 0, compiled.stderr
+
+
+@needs_cc
+@pytest.mark.parametrize("which", ["stroke", "rate"])
+@pytest.mark.parametrize("combination", [COMBINATIONS[4], COMBINATIONS[9]], ids=str)
+def test_one_limit_alone_clamps_as_the_reference(tmp_path, combination, which) -> None:
+    stroke_mm, rate_mm_s = binding_limits(combination)
+    limits = (stroke_mm, None) if which == "stroke" else (None, rate_mm_s)
+    document = limited_document(combination, *limits)
+    assert run_export(write_document(tmp_path, document), "c,st") == 0
+    inputs = drive_inputs(document)
+    expected = reference_strokes(document, inputs)
+    unlimited = reference_strokes(limited_document(combination, None, None), inputs)
+    assert float(np.max(np.abs(expected - unlimited))) > 1e-3  # the one limit binds
+    cascade = combination[1] is Topology.CASCADE
+    assert float(np.max(np.abs(compiled_strokes(tmp_path, cascade, inputs) - expected))) <= 1e-12
+    assert float(np.max(np.abs(structured_text_strokes(tmp_path, cascade, inputs) - expected))) <= 1e-12
