@@ -20,7 +20,7 @@ from functools import lru_cache
 import numpy as np
 
 from tuner.core.units import kmh_to_m_s
-from tuner.spec.schema import Curve, Disturbance, Spec
+from tuner.spec.schema import Curve, Disturbance, Spec, SpeedChange
 
 __all__ = [
     "Centerline",
@@ -32,6 +32,11 @@ __all__ = [
     "run_duration_s",
     "build_scenario",
     "STEP_BLOCK",
+    "SpeedProfile",
+    "SpeedChangeScenario",
+    "beta_of_distance",
+    "speed_profile",
+    "build_speed_change",
 ]
 
 STEP_BLOCK = 25
@@ -253,3 +258,120 @@ def _sampled_run(sample_time_s, lead_s, settle_s, transition_m, disturbance, whe
     beta = _beta(times, lead_s, transition_m, disturbance, wheelbase_m, speed_kmh, curve)
     beta.setflags(write=False)  # shared between callers
     return Scenario(speed_kmh, curve, sample_time_s, beta)
+
+
+# -- a speed change through a curve (track.speed_changes) --------------------------------
+
+
+@dataclass(frozen=True)
+class SpeedProfile:
+    """The speed of a run that changes speed through a curve (docs/model.md, speed changes).
+
+    The front pivot drives at ``entry_m_s`` (m/s) until it reaches the curve, ``lead_s``
+    (s) into the run; from there it accelerates uniformly in time (decelerates when the
+    exit speed is lower) so as to reach ``exit_m_s`` (m/s) as it leaves the curve,
+    ``length_m`` (m, both transitions included) later; then it holds ``exit_m_s``.
+    """
+
+    entry_m_s: float
+    exit_m_s: float
+    lead_s: float
+    length_m: float
+
+    @property
+    def change_s(self) -> float:
+        """The time (s) the front pivot takes through the curve: length over the mean speed."""
+        return 2 * self.length_m / (self.entry_m_s + self.exit_m_s)
+
+    @property
+    def acceleration_m_s2(self) -> float:
+        """The constant acceleration (m/s^2) through the curve; negative when braking."""
+        return (self.exit_m_s - self.entry_m_s) / self.change_s
+
+    def fraction(self, times_s: np.ndarray) -> np.ndarray:
+        """How far the speed has gone from entry (0) to exit (1) at ``times_s`` (s from the run's start)."""
+        return np.clip((np.asarray(times_s, float) - self.lead_s) / self.change_s, 0.0, 1.0)
+
+    def distance_m(self, times_s: np.ndarray) -> np.ndarray:
+        """Arc length (m) of the front pivot from the curve's start at ``times_s`` (s from
+        the run's start): the speed integrated in closed form, piece by piece."""
+        since = np.asarray(times_s, float) - self.lead_s
+        inside = np.clip(since, 0.0, self.change_s)
+        before = np.minimum(since, 0.0)
+        after = np.maximum(since - self.change_s, 0.0)
+        return self.entry_m_s * (before + inside) + self.acceleration_m_s2 * inside**2 / 2 + self.exit_m_s * after
+
+    def duration_s(self, wheelbase_m: float, settle_s: float) -> float:
+        """The run (s): the lead, the curve, the rear pivot out at the exit speed, the settling."""
+        return self.lead_s + self.change_s + wheelbase_m / self.exit_m_s + settle_s
+
+
+def beta_of_distance(spec: Spec, curve: Curve, s_front_m: np.ndarray) -> np.ndarray:
+    """``beta`` (rad) with the front pivot at arc lengths ``s_front_m`` (m) from the curve's
+    start, by the spec's ``track.disturbance``.
+
+    The quadratic modes are the paper's eqs. 4-6 and 8 written in distance rather than
+    time (``s = V t``: eq. 4 is ``s^2 / (2 P R)``), which is eqs. 4-6 at 1 m/s with the
+    time read as the distance.
+    """
+    wheelbase, mode = spec.vehicle.wheelbase_m, spec.track.disturbance
+    angle = math.radians(curve.angle_deg)
+    if mode is Disturbance.QUADRATIC_UNBOUNDED:
+        return beta_quadratic_unbounded(s_front_m, 1.0, curve.radius_m, wheelbase)
+    if mode is Disturbance.QUADRATIC:
+        return beta_quadratic(s_front_m, 1.0, curve.radius_m, angle, wheelbase)
+    return beta_exact(Centerline(curve.radius_m, angle, spec.track.transition_m), s_front_m, wheelbase)
+
+
+def speed_profile(spec: Spec, change: SpeedChange) -> SpeedProfile:
+    """The :class:`SpeedProfile` of one of ``track.speed_changes``."""
+    curve = spec.track.curves[change.curve]
+    centerline = Centerline(curve.radius_m, math.radians(curve.angle_deg), spec.track.transition_m)
+    return SpeedProfile(
+        kmh_to_m_s(change.entry_speed_kmh), kmh_to_m_s(change.exit_speed_kmh), spec.track.lead_s, centerline.length_m
+    )
+
+
+@dataclass(frozen=True)
+class SpeedChangeScenario:
+    """A speed change's run sampled at ``k * Ts``, k = 0..N.
+
+    ``speed_kmh`` is the speed at each sample instant (km/h, what the controller
+    measures and reads its schedule at), ``speed_m_s`` the same in m/s (the plant's
+    speed at the instant), ``mean_speed_m_s`` the mean speed over each period (m/s,
+    the distance driven over ``Ts``; N values) and ``beta_rad`` the disturbance.
+    """
+
+    change: SpeedChange
+    curve: Curve
+    sample_time_s: float
+    beta_rad: np.ndarray
+    speed_kmh: np.ndarray
+    speed_m_s: np.ndarray
+    mean_speed_m_s: np.ndarray
+
+    @property
+    def steps(self) -> int:
+        """Number of controller periods in the run."""
+        return self.beta_rad.size - 1
+
+
+def build_speed_change(spec: Spec, change: SpeedChange) -> SpeedChangeScenario:
+    """Sample one of ``track.speed_changes`` at the controller's instants.
+
+    The run lasts :meth:`SpeedProfile.duration_s` rounded up to whole blocks of
+    :data:`STEP_BLOCK` periods, as :func:`build_scenario` rounds a constant-speed run;
+    with equal entry and exit speeds it is that run, sample for sample.
+    """
+    profile = speed_profile(spec, change)
+    ts = spec.controller.sample_time_s
+    duration = profile.duration_s(spec.vehicle.wheelbase_m, spec.track.settle_s)
+    steps = STEP_BLOCK * math.ceil(math.ceil(duration / ts) / STEP_BLOCK)
+    times = np.arange(steps + 1) * ts
+    distance = profile.distance_m(times)
+    fraction = profile.fraction(times)
+    speed_kmh = change.entry_speed_kmh + fraction * (change.exit_speed_kmh - change.entry_speed_kmh)
+    speed_m_s = profile.entry_m_s + fraction * (profile.exit_m_s - profile.entry_m_s)
+    curve = spec.track.curves[change.curve]
+    beta = beta_of_distance(spec, curve, distance)
+    return SpeedChangeScenario(change, curve, ts, beta, speed_kmh, speed_m_s, np.diff(distance) / ts)

@@ -38,6 +38,7 @@ from tuner.spec.budget import (
     MAX_STEP_SAMPLES,
     check_work_budget,
 )
+from tuner.spec.speed_changes import SpeedChange, check_speed_changes
 from tuner.spec.validation import Plausible, field_reference, ranged, validation_message
 
 __all__ = [
@@ -52,6 +53,7 @@ __all__ = [
     "Actuator",
     "Controller",
     "Curve",
+    "SpeedChange",
     "Track",
     "Operating",
     "Specs",
@@ -255,11 +257,15 @@ class Track(_Frozen):
     disturbance: Disturbance = Disturbance.EXACT
     lead_s: ranged(0.0, 60.0, "s", "straight driven before the curve; the loop is at rest", low_open=True) = 1.0
     settle_s: ranged(0.0, 60.0, "s", "the loop settles within seconds; a minute is plenty", low_open=True) = 8.0
+    # runs whose speed changes through a curve (tuner.spec.speed_changes); analyze and check evaluate them
+    speed_changes: Annotated[list[SpeedChange], Field(max_length=50)] = []
 
     @model_validator(mode="after")
     def _curves_or_route(self) -> Track:
         if (self.curves is None) == (self.route_file is None):
             raise ValueError("curves: give exactly one of track.curves and track.route_file")
+        if self.route_file is not None and self.speed_changes:
+            raise ValueError("speed_changes: a route's curves have no speed changes; use track.curves")
         if self.route_file is not None and self.transition_m != 0:
             raise ValueError("transition_m: a route gives each curve's transition_m in its file; remove this key")
         return self
@@ -460,6 +466,7 @@ class Spec(_Frozen):
                     f"track.curves[{index}].radius_m: expected more than half the wheelbase "
                     f"({self.vehicle.wheelbase_m / 2} m), got {curve.radius_m}"
                 )
+        check_speed_changes(self)
         if self.specs.bandwidth_ratio is not None and self.controller.structure is Structure.F_PI:
             raise ValueError("specs.bandwidth_ratio: F-PI has one loop, so no inner/outer ratio")
         noise_figures = (self.specs.lateral_target_mm, self.specs.max_noise_gain)
