@@ -29,9 +29,9 @@ import math
 import numpy as np
 from scipy.special import fresnel
 
-from tuner.spec.schema import Curve, Disturbance, Spec
+from tuner.spec.schema import Curve, Disturbance, Spec, SpeedChange
 
-__all__ = ["beta_of_time", "kmh_to_m_s", "run_duration_s", "track_beta"]
+__all__ = ["SpeedChangePath", "beta_of_distance", "beta_of_time", "kmh_to_m_s", "run_duration_s", "track_beta"]
 
 _ROOT_STEPS = 60  # regula falsi steps at most; on t2000's curves it converges in about five
 _CONVERGED_M = 1e-12  # a step of the rear pivot below this ends the search: beta moves by ~ step / R
@@ -171,3 +171,59 @@ def run_duration_s(spec: Spec, speed_kmh: float, curve: Curve) -> float:
     track = spec.track
     path_m = curve.radius_m * math.radians(curve.angle_deg) + track.transition_m + spec.vehicle.wheelbase_m
     return track.lead_s + path_m / kmh_to_m_s(speed_kmh) + track.settle_s
+
+
+def beta_of_distance(spec: Spec, curve: Curve, s_front_m: np.ndarray) -> np.ndarray:
+    """``beta`` (rad) with the front pivot at arc lengths ``s_front_m`` (m) from the curve's
+    start, by the spec's ``track.disturbance``: the exact geometry, or the paper's
+    quadratics in distance (eq. 4 is ``s^2 / (2 P R)`` until ``s = P``)."""
+    wheelbase, radius, angle = spec.vehicle.wheelbase_m, curve.radius_m, math.radians(curve.angle_deg)
+    distance = np.asarray(s_front_m, float)
+    mode = spec.track.disturbance
+    if mode is Disturbance.QUADRATIC_UNBOUNDED:
+        return np.maximum(distance, 0.0) ** 2 / (2 * wheelbase * radius)
+    if mode is Disturbance.QUADRATIC:  # eqs. 4-6 at 1 m/s: time read as distance
+        return _entry_ramp(distance, 1.0, radius, wheelbase) - _entry_ramp(
+            distance - radius * angle, 1.0, radius, wheelbase
+        )
+    return track_beta(radius, angle, spec.track.transition_m, distance, wheelbase)
+
+
+class SpeedChangePath:
+    """Where the front pivot is, and how fast it goes, on a run of ``track.speed_changes``.
+
+    The speed is the entry speed until the front pivot reaches the curve (``lead_s``
+    into the run), then moves linearly in time to the exit speed over the time the
+    curve takes at the mean of the two (its length over that mean: docs/model.md,
+    speed changes), then holds. The distance is the mean of the speeds at the ends of
+    each piece times its time.
+    """
+
+    def __init__(self, spec: Spec, change: SpeedChange):
+        curve = spec.track.curves[change.curve]
+        self.change, self.curve, self.lead_s = change, curve, spec.track.lead_s
+        self.entry_m_s, self.exit_m_s = kmh_to_m_s(change.entry_speed_kmh), kmh_to_m_s(change.exit_speed_kmh)
+        length_m = curve.radius_m * math.radians(curve.angle_deg) + spec.track.transition_m
+        self.through_s = length_m / ((self.entry_m_s + self.exit_m_s) / 2)
+        self.duration_s = self.lead_s + self.through_s + spec.vehicle.wheelbase_m / self.exit_m_s + spec.track.settle_s
+
+    def _progress(self, times_s: np.ndarray) -> np.ndarray:
+        return np.clip((np.asarray(times_s, float) - self.lead_s) / self.through_s, 0.0, 1.0)
+
+    def speed_m_s(self, times_s: np.ndarray) -> np.ndarray:
+        """The speed (m/s) at ``times_s`` (s from the run's start)."""
+        return self.entry_m_s + (self.exit_m_s - self.entry_m_s) * self._progress(times_s)
+
+    def speed_kmh(self, times_s: np.ndarray) -> np.ndarray:
+        """The speed (km/h) at ``times_s`` (s), as the controller measures it."""
+        entry, leave = self.change.entry_speed_kmh, self.change.exit_speed_kmh
+        return entry + (leave - entry) * self._progress(times_s)
+
+    def distance_m(self, times_s: np.ndarray) -> np.ndarray:
+        """The front pivot's arc length (m) from the curve's start at ``times_s`` (s)."""
+        times = np.asarray(times_s, float)
+        inside_s = np.clip(times - self.lead_s, 0.0, self.through_s)
+        travelled = (self.entry_m_s + self.speed_m_s(times)) / 2 * inside_s
+        before = self.entry_m_s * np.minimum(times - self.lead_s, 0.0)
+        after = self.exit_m_s * np.maximum(times - self.lead_s - self.through_s, 0.0)
+        return before + travelled + after
