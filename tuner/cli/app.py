@@ -51,15 +51,19 @@ _WIDE = "every column, however wide (default: the tables fit 80 columns)"
 def _analyze(arguments: argparse.Namespace) -> int:
     from tuner.design.stability import robust_stability
     from tuner.model.evaluate import evaluate
+    from tuner.model.speed_change import evaluate_speed_changes
     from tuner.results.gains import read_gains_file
+    from tuner.results.speed_change_table import print_speed_changes
     from tuner.results.tables import evaluation_json, print_evaluation
     from tuner.spec.limits import applied_limits
     from tuner.spec.schema import load_spec
 
     _curves_spec(arguments.spec, "analyze")
     spec = load_spec(arguments.spec)
+    schedule = ()
     if arguments.gains is not None:
-        gains = read_gains_file(arguments.gains, spec.controller.structure, plausible=True).gains
+        record = read_gains_file(arguments.gains, spec.controller.structure, plausible=True)
+        gains, schedule = record.gains, record.schedule
         source = str(arguments.gains)
     elif spec.controller.gains is not None:
         gains = dict(spec.controller.gains)
@@ -69,11 +73,13 @@ def _analyze(arguments: argparse.Namespace) -> int:
     evaluation = evaluate(spec, gains)
     screen = robust_stability(spec, gains)
     limits = applied_limits(spec)
+    speed_changes = evaluate_speed_changes(spec, gains, schedule)  # the schedule's gains at each speed, if any
     if arguments.json:
         extra = {
             "gains": gains,
             "limits": limits,
             "robust_stability": {"stable": screen.stable, "line": screen.describe()},
+            "speed_changes": [figures.as_dict() for figures in speed_changes],
         }
         print(evaluation_json(evaluation, extra))
     else:
@@ -84,6 +90,8 @@ def _analyze(arguments: argparse.Namespace) -> int:
             evaluation, f"{spec.name}: {controller}, gains from {source}: {gain_text}", wide=arguments.wide
         )
         print(screen.describe())
+        gains_used = f"the schedule of {source}" if schedule else f"gains from {source}"
+        print_speed_changes(speed_changes, f"speed changes (design model, {gains_used})")
     return 0
 
 
