@@ -18,9 +18,11 @@ from tuner.check.certify import certify_box
 from tuner.check.findings import bounds_findings, claims_findings, measured_agreement
 from tuner.check.gate import SUBSTEPS, check_all, speeds_checked
 from tuner.check.render import check_json, print_certificate, print_check
+from tuner.check.speed_change import check_speed_changes
 from tuner.core.errors import StaleResultError
 from tuner.results.export import export_problems
 from tuner.results.gains import read_gains_file, verify_provenance
+from tuner.results.speed_change_table import print_speed_changes
 from tuner.spec.limits import applied_limits
 from tuner.spec.schema import load_spec, spec_sha256
 
@@ -66,10 +68,13 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool, verbose: bool 
         certificate = certify_box(spec, record, corners=corners, agreement=agreement)
     passed = all(result.passed for result in results) and not findings
     passed = passed and (certificate is None or certificate.held)
+    speed_changes = check_speed_changes(spec, record, substeps=SUBSTEPS)  # track.speed_changes, gating
+    passed = passed and all(row.passed for row in speed_changes)
     if as_json:
         extra = {"gains_file": str(gains_path), "substeps": SUBSTEPS, "findings": findings}
         extra["speeds"] = speeds_checked(spec, record).as_dict()
         extra.update({"limits": applied_limits(spec), "export_problems": exports})
+        extra["speed_changes"] = [row.as_dict() for row in speed_changes]
         if certificate is not None:
             extra["robustness"] = certificate.as_dict()
         document = json.loads(check_json(results, digest, extra))
@@ -90,10 +95,15 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool, verbose: bool 
         )
         if certificate is not None:
             print_certificate(certificate)
+        print_speed_changes(
+            speed_changes, f"speed changes (independent check, RK4 {SUBSTEPS} substeps a period, nominal plant)"
+        )
     for finding in findings:
         print(f"tuner: check failed: {finding}", file=sys.stderr)
     if exports and not as_json:
         print(f"check failed: {len(exports)} exported file(s) in {directory} do not match its gains.yaml")
+    if any(not row.passed for row in speed_changes) and not as_json:
+        print("check failed: a speed change through a curve does not meet the spec's limits (table above)")
     if findings and not as_json:
         print(f"check failed: {len(findings)} finding(s) about {directory} beyond the models (on stderr)")
     return 0 if passed else 1
