@@ -62,6 +62,13 @@ _MEANINGS = {
     "track.disturbance": "`exact` chord geometry, `quadratic` (eqs. 4-6) or `quadratic_unbounded` (eq. 8)",
     "track.lead_s": "straight driven before the front pivot reaches the curve",
     "track.settle_s": "driven after the rear pivot leaves the curve",
+    "track.speed_changes": (
+        "runs through a curve at a changing speed: entry speed until the front pivot enters, uniform "
+        "acceleration in time until it leaves, exit speed after; analyze and check evaluate each (docs/model.md)"
+    ),
+    "track.speed_changes[].curve": "the curve, by its index in `track.curves`",
+    "track.speed_changes[].entry_speed_kmh": "speed as the front pivot enters the curve, within the grid's range",
+    "track.speed_changes[].exit_speed_kmh": "speed as the front pivot leaves the curve, within the grid's range",
     "operating.speeds_kmh": "the grid's speeds",
     "operating.schedule_step_kmh": "breakpoint step of the gain schedule; without it no schedule is built",
     "operating.schedule_smoothing": "weight of the schedule's curvature against fidelity to the tuned breakpoints",
