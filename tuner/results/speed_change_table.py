@@ -24,7 +24,6 @@ _RUN_COLUMNS = (  # (header, the run's figure, its spec)
     ("stroke mm", "stroke_mm", "stroke"),
     ("rate mm/s", "stroke_rate_mm_s", "stroke_rate"),
 )
-_SHORT = {"lateral_peak": "lateral", "stroke_rate": "rate"}
 
 
 def _run_cell(figures: SpeedChangeFigures, attribute: str, check: str, colour: bool) -> str:
@@ -37,10 +36,8 @@ def _run_cell(figures: SpeedChangeFigures, attribute: str, check: str, colour: b
 
 
 def _verdict(figures: SpeedChangeFigures) -> str:
-    if figures.passed:
-        return "[green]yes[/]"
-    failed = [_SHORT.get(name, name) for name, ok in figures.checks.items() if not ok and name != "lateral_target"]
-    return f"[bold red]no: {', '.join(failed)}[/]"
+    """``yes``, or ``no``: every spec judged has its column, where a cross marks the failure."""
+    return "[green]yes[/]" if figures.passed else "[bold red]no[/]"
 
 
 def speed_change_table(figures: Sequence[SpeedChangeFigures], title: str, *, colour: bool = True) -> Table:
@@ -69,9 +66,10 @@ def print_speed_changes(
         return
     console = console or wide_console()
     print_table(console, speed_change_table(figures, title, colour=console.color_system is not None), wide)
-    console.print("entry mm, exit mm: lateral peak at a constant entry, exit speed (gains of that speed)")
+    console.print("entry mm, exit mm: the lateral peak at the constant entry and exit speed")
     failed = [row for row in figures if not row.passed]
     if failed:
-        console.print(f"[bold red]speed changes not met:[/] {len(failed)} of {len(figures)}")
+        names = sorted({name for row in failed for name, ok in row.checks.items() if not ok} - {"lateral_target"})
+        console.print(f"[bold red]speed changes not met:[/] {len(failed)} of {len(figures)} ({', '.join(names)})")
     else:
         console.print(f"[green]every speed change ({len(figures)}) meets the spec's limits[/]")
