@@ -10,7 +10,11 @@ profile with equal entry and exit speeds must be each side's own constant-speed 
 
 from __future__ import annotations
 
+import json
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -140,3 +144,14 @@ def test_a_route_spec_takes_no_speed_changes(tmp_path):
     changes = {"track.curves": None, "track.route_file": "route.csv", "track.speed_changes": [change]}
     path = write_spec_variant(tmp_path / "route.yaml", changes)
     refused(["analyze", str(path)], "track.speed_changes")
+
+
+def test_the_gates_speed_change_loads_neither_casadi_nor_the_design_model():
+    # the gate's run is a second implementation (tests/test_gate.py holds the rest of the gate so)
+    code = "import json, sys, tuner.check.speed_change; print(json.dumps(sorted(sys.modules)))"
+    environment = dict(os.environ, PYTHONPATH=str(ROOT))
+    completed = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=environment)
+    assert completed.returncode == 0, completed.stderr
+    loaded = set(json.loads(completed.stdout))
+    assert "tuner.check.speed_change" in loaded
+    assert not {name for name in loaded if name == "casadi" or name.startswith(("tuner.model", "tuner.design"))}
