@@ -5,6 +5,10 @@ adds a function here for each thing in DIR it verifies:
 
 * :func:`bounds_findings`: a gain (of ``gains:`` or of a schedule row) outside the
   spec's ``bounds``.
+* :func:`trust_findings`: the rules of :mod:`tuner.spec.trust` applied to the gains
+  read and this check's own nominal figures: a gain on a bound the spec does not
+  allow, an infinite bandwidth, a smallest margin below ``specs.min_margin_pct``
+  (less the measured agreement on that spec).
 * :func:`claims_findings`: a figure that ``DIR/figures.json`` reports at a grid point,
   with the gains that point runs (stored per point), and that the independent nominal
   model does not reproduce within 1%
@@ -24,6 +28,7 @@ from typing import TYPE_CHECKING
 
 from tuner.results.gains import GainsRecord, same_as_written
 from tuner.spec.schema import Spec
+from tuner.spec.trust import infinite_bandwidths, thinnest_margin, trust_reasons
 from tuner.spec.verdicts import PointFigures, spec_margins
 
 if TYPE_CHECKING:
@@ -34,6 +39,7 @@ __all__ = [
     "CLAIM_TOLERANCE",
     "Agreement",
     "bounds_findings",
+    "trust_findings",
     "claims_findings",
     "measured_agreement",
 ]
@@ -81,6 +87,24 @@ def bounds_findings(spec: Spec, record: GainsRecord) -> list[str]:
             if not low * (1 - _BOUND_ROUNDING) <= value <= high * (1 + _BOUND_ROUNDING):
                 findings.append(f"{where}.{key} = {value:.10g} is outside the spec's bounds [{low:g}, {high:g}]")
     return findings
+
+
+def trust_findings(spec: Spec, record: GainsRecord, nominal: ModelResult, agreement: Agreement) -> list[str]:
+    """The verdict rules of :mod:`tuner.spec.trust` on the gains of ``record`` (every
+    schedule row, or the one gain set) and the independent nominal model's figures at
+    every speed and curve it checked; the margin may fall short of
+    ``specs.min_margin_pct`` by the two implementations' measured agreement on that
+    spec (:func:`measured_agreement`), no more."""
+    rows = list(record.schedule) if record.schedule else [dict(record.gains)]
+    labelled = [
+        (f"{p.figures.speed_kmh:.4g} km/h on R = {p.figures.radius_m:g} m, nominal model", p.figures, None)
+        for p in nominal.points
+    ]
+    thinnest = thinnest_margin(spec, labelled, agreement.tolerance)
+    tolerance = 0.0 if thinnest is None else agreement.tolerance(thinnest.spec)
+    infinite = infinite_bandwidths((f"{p.figures.speed_kmh:.4g} km/h", p.figures) for p in nominal.points)
+    reasons = trust_reasons(spec, rows, thinnest, infinite, tolerance)
+    return [f"not met although every limit holds: {reason}" for reason in reasons]
 
 
 def _number(value: object) -> float | None:

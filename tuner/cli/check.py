@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 from tuner.check.certify import certify_box
-from tuner.check.findings import bounds_findings, claims_findings, measured_agreement
+from tuner.check.findings import bounds_findings, claims_findings, measured_agreement, trust_findings
 from tuner.check.gate import SUBSTEPS, check_all, speeds_checked
 from tuner.check.render import check_json, print_certificate, print_check
 from tuner.core.errors import StaleResultError
@@ -58,11 +58,12 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool, verbose: bool 
     results = check_all(spec, record)
     nominal = next(result for result in results if result.model.name == "nominal")
     findings += claims_findings(Path(directory) / "figures.json", nominal, record)
+    agreement = measured_agreement(Path(directory) / "figures.json", nominal, record, spec)
+    findings += trust_findings(spec, record, nominal, agreement)
     findings += exports
     certificate = None
     if spec.robustness is not None and spec.robustness.samples > 0:
         corners = tuple(result for result in results if result.model.name == "perturbed")
-        agreement = measured_agreement(Path(directory) / "figures.json", nominal, record, spec)
         certificate = certify_box(spec, record, corners=corners, agreement=agreement)
     passed = all(result.passed for result in results) and not findings
     passed = passed and (certificate is None or certificate.held)

@@ -40,6 +40,12 @@ def _summary(console: Console, spec: Spec, result: TuneResult) -> None:
     if at_bounds:
         names = "; ".join(found.describe() for found in at_bounds)
         console.print(f"gains at a bound of the search box (within 5%): {names}", markup=False, highlight=False)
+    if result.smallest_margin is not None:
+        console.print(
+            f"smallest margin {result.smallest_margin.describe()}; specs.min_margin_pct {spec.specs.min_margin_pct:g}%",
+            markup=False,
+            highlight=False,
+        )
     if result.stopped is not None:
         console.print(
             f"[bold red]time limit:[/] the {spec.solver.time_limit_s:g} s of solver.time_limit_s ran out before "
@@ -99,7 +105,7 @@ def run_tune(spec_path: Path, output: Path | None, wide: bool = False) -> int:
         schedule = result.schedule
         screen = robust_stability(spec, result.gains, schedule.rows if schedule is not None else None)
         solver_met = result.status.met and math.isfinite(result.objective)
-        met, reasons = tune_verdict(solver_met, None if schedule is None else schedule.passed, screen)
+        met, reasons = tune_verdict(solver_met, None if schedule is None else schedule.passed, screen, result.concerns)
         if met:
             status.show("sensitivities")
             if schedule is not None:
@@ -114,7 +120,7 @@ def run_tune(spec_path: Path, output: Path | None, wide: bool = False) -> int:
     if schedule is not None:
         print_schedule(console, schedule, spec.operating.speeds_kmh)
     console.print(screen.describe(), style=None if screen.stable else "bold red", markup=False, highlight=False)
-    if not met and solver_met:
+    if not met and (solver_met or result.concerns):
         console.print("[bold red]not met:[/] " + "; ".join(reasons), highlight=False)
     warnings = [warning.as_dict() for warning in caught]
     files = {

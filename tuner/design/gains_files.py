@@ -10,7 +10,7 @@ from importlib import metadata
 
 import yaml
 
-from tuner.design.pipeline import SpeedDiagnosis
+from tuner.design.pipeline import SpeedDiagnosis, gains_text
 from tuner.design.result import TuneResult
 from tuner.design.schedule import Schedule, tuned_at_bounds
 from tuner.spec.schema import Spec
@@ -118,6 +118,16 @@ def gains_yaml(
         }
     # gains within 5% (in log) of a bound of the search box: the optimum may be the box's
     document["at_bounds"] = [found.as_dict() for found in tuned_at_bounds(spec, result)]
+    # what the verdict needs besides every limit holding (tuner.spec.trust, issue 24)
+    thinnest = result.smallest_margin
+    document["trust"] = {
+        "min_margin_pct": spec.specs.min_margin_pct,
+        "smallest_margin_pct": None if thinnest is None else _number(100 * thinnest.margin),
+        "smallest_margin_spec": None if thinnest is None else thinnest.spec,
+        "smallest_margin_at": None if thinnest is None else thinnest.where,
+        "allow_gains_on_bounds": _allowed(spec),
+        "concerns": list(result.concerns),
+    }
     if result.robustness is not None:
         document["robustness"] = result.robustness.as_dict()
     if result.highest_speeds_kmh:
@@ -132,6 +142,11 @@ def gains_yaml(
     if warnings:
         document["warnings"] = [dict(warning) for warning in warnings]
     return yaml.safe_dump(document, sort_keys=False)
+
+
+def _allowed(spec: Spec) -> bool | list[str]:
+    allowed = spec.specs.allow_gains_on_bounds
+    return allowed if isinstance(allowed, bool) else list(allowed)
 
 
 def run_json(result: TuneResult, version: str) -> str:
@@ -157,9 +172,7 @@ def diagnosis_markdown(
             else []
         ),
         "",
-        f"Least-violating {kind} (never worse than the spec's own gains or any start): "
-        + ", ".join(f"{k} = {v:.6g}" for k, v in result.gains.items())
-        + (" at the highest grid speed" if result.schedule is not None else ""),
+        _answer_line(kind, result),
         "",
         "| speed km/h | radius m | spec | margin |",
         "|---:|---:|---|---:|",
@@ -181,7 +194,7 @@ def diagnosis_markdown(
         lines += ["", "Each speed alone (every curve, one gain set):", ""]
         lines += ["| speed km/h | alone | gains | least violation |", "|---:|---|---|---:|"]
         for found in speeds:
-            gains = ", ".join(f"{k} = {v:.6g}" for k, v in found.gains.items())
+            gains = gains_text(found.gains)  # every digit: the gains proof_holds verified
             verdict = "feasible" if found.feasible else "infeasible"
             violation = "" if found.feasible else f"{100 * found.violation:.2f} %"
             lines.append(f"| {found.speed_kmh:g} | {verdict} | {gains} | {violation} |")
@@ -203,6 +216,18 @@ def diagnosis_markdown(
         for radius, found in result.highest_speeds_kmh.items():
             lines.append(f"- R = {radius:g} m: " + ("none found" if found is None else f"{found[0]:g} km/h"))
     return "\n".join(lines) + "\n"
+
+
+def _answer_line(kind: str, result: TuneResult) -> str:
+    gains = ", ".join(f"{k} = {v:.6g}" for k, v in result.gains.items())
+    if result.physical:
+        return (
+            "The tune stopped before optimising: the actuator's stroke and rate limits cannot hold these curves "
+            "within the lateral allowance for any gains (tuner/design/feasibility.py). The figures below are of "
+            f"the spec's gains (else the convex first design): {gains}"
+        )
+    where = " at the highest grid speed" if result.schedule is not None else ""
+    return f"Least-violating {kind} (never worse than the spec's own gains or any start): {gains}{where}"
 
 
 def schedule_verification_csv(schedule: Schedule) -> str:

@@ -19,23 +19,36 @@ specs, :func:`diagnose` says per speed whether that speed alone can.
 from __future__ import annotations
 
 import math
+import re
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 
+from tuner.design.feasibility import CurveNeed, physical_shortfalls
 from tuner.design.initial import convex_initial_design
 from tuner.design.result import Outcome, StartRecord, Status, TuneResult, ipopt_outcome
 from tuner.design.schedule import Schedule, refine_schedule, schedule_rows, verify_schedule
 from tuner.design.solve import spec_starts
 from tuner.design.starts import best_record, highest_speeds, run_starts, speed_alone, tune_executor
 from tuner.model.evaluate import evaluate_set
-from tuner.model.scenarios import NOMINAL, OperatingPoint, ScenarioSet, box_corners
+from tuner.model.scenarios import NOMINAL, OperatingPoint, ScenarioSet, box_corners, gated_specs
 from tuner.results.interpolation import interpolate
 from tuner.runtime.deadline import deadline, expired, time_budget
 from tuner.spec.schema import Spec
-from tuner.spec.verdicts import Evaluation
+from tuner.spec.trust import ThinnestMargin, backed_off, infinite_bandwidths, thinnest_margin, trust_reasons
+from tuner.spec.verdicts import Evaluation, judged_point
 
-__all__ = ["tune", "breakpoint_chain", "grid_evaluation", "design_models", "SpeedDiagnosis", "diagnose"]
+__all__ = [
+    "tune",
+    "judged_result",
+    "breakpoint_chain",
+    "grid_evaluation",
+    "design_models",
+    "SpeedDiagnosis",
+    "gains_text",
+    "proof_holds",
+    "diagnose",
+]
 
 
 def design_models(spec: Spec) -> list:
@@ -104,9 +117,68 @@ def tune(spec: Spec, progress: Callable[[str], None] | None = None) -> TuneResul
     """Design the spec's controller (stages in the module's docstring), verified by the
     figures, within ``solver.time_limit_s``. Every fan-out of the run shares one executor
     (:func:`tuner.design.starts.tune_executor`): local processes, or the Dask cluster the
-    executor is configured with."""
-    with time_budget(spec.solver.time_limit_s), tune_executor(spec):
-        return _tune(spec, progress or (lambda message: None))
+    executor is configured with.
+
+    Before optimising, :func:`tuner.design.feasibility.physical_shortfalls`: a curve the
+    actuator's limits cannot hold for any gains ends the tune at once (``infeasible``,
+    the reasons in ``concerns``). The stages design against the spec's limits moved in
+    by ``specs.min_margin_pct`` (:func:`tuner.spec.trust.backed_off`); the result is
+    judged against the spec's own, and ``concerns`` says why a design whose limits all
+    hold is still not met (:func:`tuner.spec.trust.trust_reasons`)."""
+    shortfalls = physical_shortfalls(spec)
+    if shortfalls:
+        return _impossible(spec, shortfalls)
+    design = backed_off(spec)
+    with time_budget(spec.solver.time_limit_s), tune_executor(design):
+        result = _tune(design, progress or (lambda message: None))
+    return judged_result(spec, result)
+
+
+def judged_result(spec: Spec, result: TuneResult) -> TuneResult:
+    """``result`` (designed against :func:`tuner.spec.trust.backed_off` limits) with its
+    figures judged against ``spec``'s own limits and its ``concerns``: the gains on a
+    bound the spec does not allow, infinite bandwidths, a smallest margin below
+    ``specs.min_margin_pct`` (the grid, the schedule's verified speeds and plants, the
+    box's worst points)."""
+    evaluation = Evaluation(tuple(judged_point(spec, point) for point in result.evaluation.points))
+    schedule = None if result.schedule is None else result.schedule.judged(spec)
+    box = None if result.robustness is None else result.robustness.judged(spec)
+    labelled = [(f"{p.speed_kmh:g} km/h on R = {p.radius_m:g} m", p, None) for p in evaluation.points]
+    infinite = [(f"{p.speed_kmh:g} km/h", p) for p in evaluation.points]
+    if schedule is not None:
+        for verdict in schedule.verdicts:
+            where = f"{verdict.speed_kmh:.4g} km/h, {verdict.model.label()}"
+            labelled += [(where, point, gated_specs(spec, verdict.model)) for point in verdict.points]
+            infinite += [(f"{verdict.speed_kmh:.4g} km/h", point) for point in verdict.points if verdict.model.nominal]
+    thinnest = thinnest_margin(spec, labelled)
+    if box is not None:
+        for point in box.worst:
+            if point.spec != "stable" and (thinnest is None or point.margin < thinnest.margin):
+                where = f"{point.speed_kmh:.4g} km/h, {point.model.label()}"
+                thinnest = ThinnestMargin(point.margin, point.spec, where)
+    rows = schedule.rows if schedule is not None else (result.gains,)
+    concerns = tuple(trust_reasons(spec, rows, thinnest, infinite_bandwidths(infinite)))
+    return replace(
+        result, evaluation=evaluation, schedule=schedule, robustness=box, concerns=concerns, smallest_margin=thinnest
+    )
+
+
+def _impossible(spec: Spec, shortfalls: Sequence[CurveNeed]) -> TuneResult:
+    """The result of a tune the pre-check stopped: the spec's gains (else the convex
+    design) evaluated, ``infeasible``, the physical reasons as its concerns."""
+    gains = dict(spec.controller.gains) if spec.controller.gains is not None else convex_initial_design(spec)
+    return TuneResult(
+        gains=gains,
+        evaluation=grid_evaluation(spec, [max(spec.operating.speeds_kmh)], [gains]),
+        status=Status(Outcome.INFEASIBLE, False),
+        objective=math.inf,
+        violation=math.inf,
+        iterations=0,
+        solve_time_s=0.0,
+        starts=(),
+        concerns=tuple(f"physically impossible: {need.describe(spec)}" for need in shortfalls),
+        physical=True,
+    )
 
 
 class _StoppedError(Exception):
@@ -231,10 +303,39 @@ class SpeedDiagnosis:
         self.speed_kmh, self.feasible, self.gains, self.violation = speed_kmh, feasible, gains, violation
 
 
+def gains_text(gains: dict[str, float]) -> str:
+    """``kp1 = 2.2952..., ...``: every gain in the shortest text that reads back to it
+    exactly, so gains printed as proof are the gains that were verified."""
+    return ", ".join(f"{key} = {float(value)!r}" for key, value in gains.items())
+
+
+def proof_holds(spec: Spec, speed_kmh: float, gains: dict[str, float]) -> bool:
+    """Whether ``gains`` meet every spec at one speed (every curve, nominal plant) by the
+    figures code, with the margin ``specs.min_margin_pct`` asks, and no other reason
+    (:func:`tuner.spec.trust.trust_reasons`) to doubt it."""
+    evaluation = evaluate_set(spec, ScenarioSet.of_spec(spec, [speed_kmh]), [gains])[0]
+    if not evaluation.passed:
+        return False
+    labelled = [(f"{speed_kmh:g} km/h", point, None) for point in evaluation.points]
+    infinite = infinite_bandwidths((f"{speed_kmh:g} km/h", point) for point in evaluation.points)
+    return not trust_reasons(spec, [gains], thinnest_margin(spec, labelled), infinite)
+
+
 def diagnose(spec: Spec, result: TuneResult, progress: Callable[[str], None] | None = None) -> list[SpeedDiagnosis]:
-    """Per speed (see :func:`_diagnose`), on the tune's executor."""
-    with time_budget(spec.solver.time_limit_s), tune_executor(spec):
-        return _diagnose(spec, result, progress)
+    """Per speed (see :func:`_diagnose`), on the tune's executor; nothing after the
+    physical pre-check stopped the tune (its reasons are the diagnosis)."""
+    if result.physical:
+        return []
+    design = backed_off(spec)
+    with time_budget(spec.solver.time_limit_s), tune_executor(design):
+        found = _diagnose(design, result, progress)
+    for speed in found:  # the proof as printed, verified again against the spec's own limits
+        if speed.feasible:
+            text = gains_text(speed.gains)
+            printed = {key: float(value) for key, value in re.findall(r"(\w+) = ([^,\s]+)", text)}
+            if not proof_holds(spec, speed.speed_kmh, printed):
+                speed.feasible, speed.violation = False, max(speed.violation, 0.0)
+    return found
 
 
 def _diagnose(spec: Spec, result: TuneResult, progress: Callable[[str], None] | None = None) -> list[SpeedDiagnosis]:

@@ -102,3 +102,8 @@ class TuneResult:
     robustness: object | None = None  # tuner.design.robust.BoxRecord
     warnings: tuple[str, ...] = ()
     stopped: str | None = None  # the stage the time limit (solver.time_limit_s) stopped, if it did
+    # why a design whose limits all hold is not met, or why none can be (tuner.spec.trust.trust_reasons,
+    # tuner.design.feasibility); physical: the pre-check stopped the tune before optimising
+    concerns: tuple[str, ...] = ()
+    physical: bool = False
+    smallest_margin: object | None = None  # tuner.spec.trust.ThinnestMargin, against the spec's own limits

@@ -38,7 +38,7 @@ from tuner.model.scenarios import NOMINAL, OperatingPoint, PlantModel, ScenarioS
 from tuner.model.track import STEP_BLOCK, build_scenario
 from tuner.results.interpolation import interpolate
 from tuner.spec.schema import Curve, Spec
-from tuner.spec.verdicts import spec_margins
+from tuner.spec.verdicts import margin_of, spec_margins
 
 __all__ = [
     "smooth_max",
@@ -102,6 +102,15 @@ class BoxRecord:
     @property
     def held(self) -> bool:
         return all(point.margin >= -TOLERANCE for point in self.worst)
+
+    def judged(self, spec: Spec) -> BoxRecord:
+        """The worst points' margins against ``spec``'s own limits (the tune designs
+        against :func:`tuner.spec.trust.backed_off` ones); ``stable``'s is kept."""
+        worst = []
+        for point in self.worst:
+            margin = None if point.spec == "stable" else margin_of(spec, point.spec, point.value)
+            worst.append(point if margin is None else replace(point, margin=margin))
+        return replace(self, worst=tuple(worst))
 
     def summary(self) -> str:
         tightest = min(self.worst, key=lambda point: point.margin) if self.worst else None

@@ -12,9 +12,8 @@ whatever still fails is reported, never hidden.
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
 
 from tuner.design.result import StartRecord, TuneResult
 from tuner.design.starts import run_starts
@@ -22,7 +21,8 @@ from tuner.model.evaluate import evaluate_point
 from tuner.model.scenarios import NOMINAL, OperatingPoint, PlantModel, ScenarioSet, between_speeds, gated_specs
 from tuner.results.interpolation import interpolate
 from tuner.spec.schema import Spec
-from tuner.spec.verdicts import spec_margins
+from tuner.spec.trust import AT_BOUND_FACTOR, GainAtBound, gains_at_bounds
+from tuner.spec.verdicts import Evaluation, PointFigures, judged_point, spec_margins
 
 __all__ = [
     "AT_BOUND_FACTOR",
@@ -38,57 +38,6 @@ __all__ = [
 
 _MOST_ADDED = 12  # breakpoints the verification may add before it reports what still fails
 _ROUNDS = 3
-
-
-AT_BOUND_FACTOR = 1.05
-"""A gain within this factor of a bound (5% in log) sits at it: the optimum is likely
-the box's edge, not the loop's (issue 20: t2000's ki1 at 1.04 times its lower bound)."""
-
-
-@dataclass(frozen=True)
-class GainAtBound:
-    """A breakpoint gain at a bound of the search box: the breakpoint's speed (km/h;
-    None for a single gain set), the gain, which bound, its value and the bound's."""
-
-    speed_kmh: float | None
-    gain: str
-    bound: str  # "lower" or "upper"
-    value: float
-    limit: float
-
-    def as_dict(self) -> dict[str, object]:
-        return {
-            "speed_kmh": self.speed_kmh,
-            "gain": self.gain,
-            "bound": self.bound,
-            "value": float(f"{self.value:.10g}"),
-            "limit": self.limit,
-        }
-
-    def describe(self) -> str:
-        """``ki1 = 0.00104 at its lower bound 0.001 (8 km/h)``."""
-        where = "" if self.speed_kmh is None else f" ({self.speed_kmh:g} km/h)"
-        return f"{self.gain} = {self.value:.6g} at its {self.bound} bound {self.limit:g}{where}"
-
-
-def gains_at_bounds(
-    bounds: Mapping[str, tuple[float, float]],
-    rows: Sequence[Mapping[str, float]],
-    factor: float = AT_BOUND_FACTOR,
-) -> list[GainAtBound]:
-    """Every gain of ``rows`` within ``factor`` of a bound of ``bounds``, in log: ``|ln(value
-    / bound)| <= ln(factor)``, in the rows' order. A row is a breakpoint ``{speed_kmh,
-    <gain keys>}`` or a single gain set without ``speed_kmh``."""
-    reach = math.log(factor)
-    found = []
-    for row in rows:
-        speed = row.get("speed_kmh")
-        for key, (low, high) in bounds.items():
-            value = float(row[key])
-            for name, limit in (("lower", low), ("upper", high)):
-                if abs(math.log(value / limit)) <= reach:
-                    found.append(GainAtBound(None if speed is None else float(speed), key, name, value, limit))
-    return found
 
 
 def tuned_at_bounds(spec: Spec, result: TuneResult) -> list[GainAtBound]:
@@ -111,10 +60,16 @@ class SpeedVerdict:
     worst_margin: float
     worst_spec: str
     failing: tuple[str, ...]
+    points: tuple[PointFigures, ...] = ()  # the figures on every curve, to judge them again
 
     @property
     def passed(self) -> bool:
         return not self.failing
+
+    def judged(self, spec: Spec) -> SpeedVerdict:
+        """The same figures judged against ``spec``'s limits (the tune designs against
+        :func:`tuner.spec.trust.backed_off` ones and reports against the spec's own)."""
+        return _judged_verdict(spec, self.speed_kmh, self.breakpoint, self.model, self.gains, self.points)
 
 
 @dataclass(frozen=True)
@@ -134,6 +89,10 @@ class Schedule:
     def breakpoints_kmh(self) -> list[float]:
         return [row["speed_kmh"] for row in self.rows]
 
+    def judged(self, spec: Spec) -> Schedule:
+        """Every verdict judged against ``spec``'s limits (:meth:`SpeedVerdict.judged`)."""
+        return replace(self, verdicts=tuple(verdict.judged(spec) for verdict in self.verdicts))
+
 
 def schedule_rows(breakpoints_kmh: Sequence[float], gains: Sequence[dict[str, float]]) -> tuple[dict[str, float], ...]:
     """Rows ``{speed_kmh, <gain keys>}`` of breakpoints and their gains."""
@@ -143,6 +102,13 @@ def schedule_rows(breakpoints_kmh: Sequence[float], gains: Sequence[dict[str, fl
 def _verdict(spec: Spec, rows, speed: float, is_breakpoint: bool, model: PlantModel) -> SpeedVerdict:
     gains = interpolate(rows, speed)
     evaluation = evaluate_point(spec, gains, OperatingPoint(speed, model))
+    return _judged_verdict(spec, speed, is_breakpoint, model, gains, evaluation.points)
+
+
+def _judged_verdict(
+    spec: Spec, speed: float, is_breakpoint: bool, model: PlantModel, gains: dict[str, float], points
+) -> SpeedVerdict:
+    evaluation = Evaluation(tuple(judged_point(spec, point) for point in points))
     gated = gated_specs(spec, model)
 
     def held(name: str) -> bool:
@@ -160,7 +126,9 @@ def _verdict(spec: Spec, rows, speed: float, is_breakpoint: bool, model: PlantMo
         - {"lateral_target"}
     )
     peak = max(point.lateral_peak_mm for point in evaluation.points)
-    return SpeedVerdict(speed, is_breakpoint, model, gains, peak, worst_margin, worst_spec, tuple(failing))
+    return SpeedVerdict(
+        speed, is_breakpoint, model, gains, peak, worst_margin, worst_spec, tuple(failing), evaluation.points
+    )
 
 
 def verify_schedule(

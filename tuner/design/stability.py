@@ -149,7 +149,9 @@ def robust_stability(
     return StabilityScreen(source, count, float(worst_radius), float(worst_speed), worst_scales, _missing(spec))
 
 
-def tune_verdict(met_by_solver: bool, schedule_passed: bool | None, screen: StabilityScreen) -> tuple[bool, list[str]]:
+def tune_verdict(
+    met_by_solver: bool, schedule_passed: bool | None, screen: StabilityScreen, concerns: Sequence[str] = ()
+) -> tuple[bool, list[str]]:
     """Whether ``tune`` may call a design met, and the reasons when it may not.
 
     Parameters
@@ -160,6 +162,9 @@ def tune_verdict(met_by_solver: bool, schedule_passed: bool | None, screen: Stab
         The schedule's dense verification passed (``None``: no schedule).
     screen
         The robust stability screen of the answer.
+    concerns
+        Why the answer is not to be trusted although its limits hold, or why no answer
+        can meet them (:attr:`tuner.design.result.TuneResult.concerns`); each is a reason.
     """
     reasons = []
     if not met_by_solver:
@@ -168,4 +173,5 @@ def tune_verdict(met_by_solver: bool, schedule_passed: bool | None, screen: Stab
         reasons.append("the schedule's verification between breakpoints failed")
     if not screen.stable:
         reasons.append(screen.describe())
+    reasons += list(concerns)
     return not reasons, reasons

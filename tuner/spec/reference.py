@@ -79,6 +79,14 @@ _MEANINGS = {
     "specs.max_noise_gain": "peak of abs(C S): stroke per unit of lateral sensor noise",
     "specs.step_duration_s": "length of the step response",
     "specs.max_complementary_sensitivity": "Mt, peak of abs(T_outer) over frequency; none: not checked",
+    "specs.min_margin_pct": (
+        "a design is met only when every limit holds with this margin (relative to the limit); the tune "
+        "designs against the limits moved in by it; 0: touching a limit is met"
+    ),
+    "specs.allow_gains_on_bounds": (
+        "gains that may end on a bound of the search box (within 5%) in a met design: true (all), false "
+        "(none) or a list of gain names"
+    ),
     "specs.slowest_decay_s": (
         "every closed-loop mode decays at least this fast: spectral radius <= exp(-Ts / slowest_decay_s)"
     ),

@@ -303,6 +303,12 @@ class Specs(_Frozen):
     (:class:`BandwidthDefinition`); ``max_complementary_sensitivity`` bounds the peak
     of ``|T_outer|`` over frequency (None: not checked).
 
+    ``min_margin_pct`` (%): a design is ``met`` only when every limit holds with at
+    least this margin, relative to the limit (:func:`tuner.spec.verdicts.spec_margins`);
+    the tune designs against the limits moved in by it. ``allow_gains_on_bounds``:
+    which gains may end on a bound of the search box in a ``met`` design (``true``
+    every one, ``false`` none, or a list of gain names); see :mod:`tuner.spec.trust`.
+
     ``slowest_decay_s`` (s): every closed-loop mode decays at least this fast, the
     spectral radius ``rho <= exp(-Ts / slowest_decay_s)``; the figure is ``-Ts /
     ln(rho)``. The default is 20 s because the feed-forward filter's own pole, with
@@ -328,6 +334,11 @@ class Specs(_Frozen):
     ) = None
     # 20 s: above the 10 s of tau_f's default bound, far below t2000's first 2000 s mode
     slowest_decay_s: ranged(0.01, 1000.0, "s", "closed-loop modes decay in seconds; 20 s admits tau_f of 10 s") = 20.0
+    # 0.5% of each limit: the check agrees with the design's figures to well within it
+    # (docs/spec.md, honest verdicts); 0 accepts a design that touches a limit
+    min_margin_pct: ranged(0.0, 20.0, "%", "a margin of a few percent of a limit at most; 0.5 by default") = 0.5
+    # the gains that may end on a bound of the search box (true: every gain)
+    allow_gains_on_bounds: StrictBool | tuple[StrictStr, ...] = False
 
     @field_validator("bandwidth_ratio")
     @classmethod
@@ -459,6 +470,14 @@ class Spec(_Frozen):
                 raise ValueError(
                     f"track.curves[{index}].radius_m: expected more than half the wheelbase "
                     f"({self.vehicle.wheelbase_m / 2} m), got {curve.radius_m}"
+                )
+        allowed = self.specs.allow_gains_on_bounds
+        if not isinstance(allowed, bool):
+            unknown = [key for key in allowed if key not in self.controller.gain_keys]
+            if unknown:
+                raise ValueError(
+                    f"specs.allow_gains_on_bounds: expected true, false or gains of "
+                    f"{self.controller.structure.value} ({', '.join(self.controller.gain_keys)}), got {quote(unknown)}"
                 )
         if self.specs.bandwidth_ratio is not None and self.controller.structure is Structure.F_PI:
             raise ValueError("specs.bandwidth_ratio: F-PI has one loop, so no inner/outer ratio")

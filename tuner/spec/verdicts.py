@@ -9,11 +9,21 @@ a figure.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 from tuner.spec.schema import Spec
 
-__all__ = ["FIGURE_KEYS", "PointFigures", "Evaluation", "decay_time_s", "spec_checks", "spec_margins"]
+__all__ = [
+    "FIGURE_KEYS",
+    "PointFigures",
+    "Evaluation",
+    "decay_time_s",
+    "spec_checks",
+    "judged_point",
+    "spec_limit",
+    "margin_of",
+    "spec_margins",
+]
 
 FIGURE_KEYS = (
     "lateral_peak_mm",
@@ -119,30 +129,66 @@ def spec_checks(spec: Spec, figures: dict[str, float | None]) -> dict[str, bool]
     return checks
 
 
-def spec_margins(spec: Spec, point: PointFigures) -> dict[str, float]:
-    """Relative margin of each spec the point is checked against: ``(limit - value) /
-    limit``, positive when the spec holds; for the ratio window the nearer edge."""
+def judged_point(spec: Spec, point: PointFigures) -> PointFigures:
+    """The point's figures with its checks against ``spec``'s limits."""
+    figures = {key: getattr(point, key) for key in (*FIGURE_KEYS, "spectral_radius")}
+    return replace(point, checks=spec_checks(spec, figures))
+
+
+def spec_limit(spec: Spec, name: str) -> float | tuple[float, float] | None:
+    """The limit of spec ``name`` (a margin's denominator; the window of
+    ``bandwidth_ratio``), None when the spec sets none or ``name`` has no limit."""
     limits = spec.specs
-    pairs = {
-        "lateral_peak": (point.lateral_peak_mm, limits.lateral_peak_mm),
-        "overshoot": (point.overshoot_pct, limits.overshoot_pct),
-        "max_sensitivity": (point.max_sensitivity, limits.max_sensitivity),
-        "complementary_sensitivity": (point.peak_complementary_sensitivity, limits.max_complementary_sensitivity),
-        "slowest_decay": (point.slowest_decay_s, limits.slowest_decay_s),
-        "noise_gain": (point.noise_gain, limits.max_noise_gain),
-        "stroke": (point.stroke_peak_mm, spec.actuator.stroke_limit_mm),
-        "stroke_rate": (point.stroke_rate_peak_mm_s, spec.actuator.stroke_rate_limit_mm_s),
-    }
+    return {
+        "lateral_peak": limits.lateral_peak_mm,
+        "overshoot": limits.overshoot_pct,
+        "max_sensitivity": limits.max_sensitivity,
+        "complementary_sensitivity": limits.max_complementary_sensitivity,
+        "slowest_decay": limits.slowest_decay_s,
+        "noise_gain": limits.max_noise_gain,
+        "stroke": spec.actuator.stroke_limit_mm,
+        "stroke_rate": spec.actuator.stroke_rate_limit_mm_s,
+        "bandwidth_ratio": limits.bandwidth_ratio,
+    }.get(name)
+
+
+def margin_of(spec: Spec, name: str, value: float | None) -> float | None:
+    """Relative margin of one figure against spec ``name``'s limit: ``(limit - value) /
+    limit``, positive when it holds; for the ratio window the nearer edge; ``-inf`` for a
+    figure that is not finite; None when the spec sets no such limit."""
+    limit = spec_limit(spec, name)
+    if limit is None:
+        return None
+    if isinstance(limit, tuple):
+        low, high = limit
+        finite = value is not None and math.isfinite(value)
+        return min((value - low) / low, (high - value) / high) if finite else -math.inf
+    scale = limit if limit > 0 else 1.0
+    return (limit - value) / scale if value is not None and math.isfinite(value) else -math.inf
+
+
+_MARGIN_FIGURES = {
+    "lateral_peak": "lateral_peak_mm",
+    "overshoot": "overshoot_pct",
+    "max_sensitivity": "max_sensitivity",
+    "complementary_sensitivity": "peak_complementary_sensitivity",
+    "slowest_decay": "slowest_decay_s",
+    "noise_gain": "noise_gain",
+    "stroke": "stroke_peak_mm",
+    "stroke_rate": "stroke_rate_peak_mm_s",
+    "bandwidth_ratio": "bandwidth_ratio",
+}
+
+
+def spec_margins(spec: Spec, point: PointFigures) -> dict[str, float]:
+    """Relative margin of each spec the point is checked against (:func:`margin_of`):
+    ``(limit - value) / limit``, positive when the spec holds; for the ratio window the
+    nearer edge."""
     margins = {}
-    for name, (value, limit) in pairs.items():
-        if limit is not None:
-            scale = limit if limit > 0 else 1.0
-            margins[name] = (limit - value) / scale if math.isfinite(value) else -math.inf
-    if limits.bandwidth_ratio is not None:
-        low, high = limits.bandwidth_ratio
-        ratio = point.bandwidth_ratio
-        finite = ratio is not None and math.isfinite(ratio)
-        margins["bandwidth_ratio"] = min((ratio - low) / low, (high - ratio) / high) if finite else -math.inf
+    for name, figure in _MARGIN_FIGURES.items():
+        margin = margin_of(spec, name, getattr(point, figure))
+        if margin is not None:
+            margins[name] = margin
     return margins
 
 
