@@ -68,7 +68,10 @@ class SpeedVerdict:
 
     def judged(self, spec: Spec) -> SpeedVerdict:
         """The same figures judged against ``spec``'s limits (the tune designs against
-        :func:`tuner.spec.trust.backed_off` ones and reports against the spec's own)."""
+        :func:`tuner.spec.trust.backed_off` ones and reports against the spec's own);
+        a verdict that kept no figures is returned as it is."""
+        if not self.points:
+            return self
         return _judged_verdict(spec, self.speed_kmh, self.breakpoint, self.model, self.gains, self.points)
 
 

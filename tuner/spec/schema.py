@@ -334,8 +334,8 @@ class Specs(_Frozen):
     ) = None
     # 20 s: above the 10 s of tau_f's default bound, far below t2000's first 2000 s mode
     slowest_decay_s: ranged(0.01, 1000.0, "s", "closed-loop modes decay in seconds; 20 s admits tau_f of 10 s") = 20.0
-    # 0.5% of each limit: the check agrees with the design's figures to well within it
-    # (docs/spec.md, honest verdicts); 0 accepts a design that touches a limit
+    # 0.5% of each limit: 20 times the largest disagreement of the design's and the
+    # check's margins on t2000 (docs/spec.md, honest verdicts); 0 accepts a touched limit
     min_margin_pct: ranged(0.0, 20.0, "%", "a margin of a few percent of a limit at most; 0.5 by default") = 0.5
     # the gains that may end on a bound of the search box (true: every gain)
     allow_gains_on_bounds: StrictBool | tuple[StrictStr, ...] = False

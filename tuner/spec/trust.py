@@ -9,9 +9,9 @@ the answer is the search's artefact rather than a controller:
 - **an infinite bandwidth**: ``|T|`` never falls 3 dB below its low-frequency value
   up to the Nyquist frequency, a loop with no roll-off that no sampled controller
   should have;
-- **a margin thinner than** ``specs.min_margin_pct``: a limit held by 0.001% is held
-  by less than the design model and the independent check agree on (``tuner
-  check`` compares the figures to 1%), so neither can vouch for it.
+- **a margin thinner than** ``specs.min_margin_pct``: a limit held by 0.001% is a
+  limit the optimiser stopped on, not one the design holds; any difference between
+  the model and the tram (t2000's actuator tau is fitted, to +-30%) crosses it.
 
 Pure Python, like :mod:`tuner.spec.verdicts`: the design (:mod:`tuner.design.pipeline`)
 applies these rules to its verified figures and the independent check
@@ -231,6 +231,6 @@ def trust_reasons(
         tolerated = f", {100 * tolerance:.2g}% of measured agreement tolerated" if tolerance > 0 else ""
         reasons.append(
             f"smallest margin {thinnest.describe()} is below specs.min_margin_pct ({spec.specs.min_margin_pct:g}%"
-            f"{tolerated}): held by less than the design model and the check can tell apart"
+            f"{tolerated}): the limit is touched, not held"
         )
     return reasons
