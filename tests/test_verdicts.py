@@ -120,8 +120,8 @@ def test_the_steady_stroke_and_rate_are_the_papers_and_the_design_models(tmp_pat
         need = curve_need(spec, speed, Curve(radius_m=radius, angle_deg=37))
         # eq. 5: beta = asin(P / 2R) on the arc, stroke L beta (G2's gain 1/L, eq. 7)
         assert need.stroke_mm == pytest.approx(1e3 * lever * math.asin(wheelbase / (2 * radius)), rel=1e-9)
-        # eq. 4's slope V^2 t / (P R) at t = P / V: V / R (the exact geometry's, to 0.1%)
-        assert need.rate_mm_s == pytest.approx(1e3 * lever * speed / 3.6 / radius, rel=1e-3)
+        # eq. 4's slope V^2 t / (P R) at t = P / V: V / R (the exact geometry's, sampled at Ts / 10: to 0.2%)
+        assert need.rate_mm_s == pytest.approx(1e3 * lever * speed / 3.6 / radius, rel=2e-3)
         assert need.lateral_floor_mm == 0.0  # 150 mm and 300 mm/s hold t2000's curves
     # The design model itself in a long curve (R = 50 m, 150 deg: 125 m of arc): with
     # the paper's gains at 6 km/h (stable) the stroke settles to L asin(P / 2R).

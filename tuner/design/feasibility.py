@@ -33,7 +33,7 @@ from tuner.spec.schema import Curve, Spec
 
 __all__ = ["SUBDIVISIONS", "CurveNeed", "curve_need", "physical_shortfalls"]
 
-SUBDIVISIONS = 20
+SUBDIVISIONS = 10
 """Samples of ``beta`` per controller period for the bound's integral (trapezoids)."""
 _SLACK = 1.01  # the bound must exceed the allowance by 1% before a spec is refused: quadrature
 
