@@ -16,12 +16,13 @@ import numpy as np
 import pytest
 import yaml
 from conftest import run_tuner, write_spec_variant
+from small_spec import small_spec_data, write_small_spec
 
 from tuner.check.findings import Agreement, trust_findings
 from tuner.check.gate import CheckModel, check_model
 from tuner.core.errors import SpecError
 from tuner.design.feasibility import curve_need, physical_shortfalls
-from tuner.design.pipeline import gains_text
+from tuner.design.pipeline import gains_text, tune
 from tuner.model.evaluate import design_plant, gain_vector, run_outputs, scenario_inputs
 from tuner.model.loop import loop_model
 from tuner.model.track import build_scenario
@@ -200,3 +201,18 @@ def test_the_check_applies_the_same_rules_to_its_own_figures(tmp_path):
     strict = _spec(tmp_path, **{**loose, "specs.allow_gains_on_bounds": False, "bounds.tau_f_s": [0.05, 3.0]})
     findings = trust_findings(strict, record, check_model(strict, CheckModel("nominal"), record), Agreement({}, 0))
     assert len(findings) == 1 and "tau_f_s = 3 at its upper bound 3" in findings[0]
+
+
+def test_the_tune_designs_with_the_margin_it_is_judged_by(tmp_path):
+    # The small spec (tests/small_spec.py): tuned with the default 0.5% its smallest
+    # margin is at least that, on the spec's own limits; with 0 the optimiser ends on a
+    # limit (the active one, well inside 0.5%).
+    margins = {}
+    for percent in (0.5, 0.0):
+        data = small_spec_data()
+        data["specs"]["min_margin_pct"] = percent
+        result = tune(load_spec(write_small_spec(tmp_path / f"small_{percent}.yaml", data)))
+        assert result.status.met and result.concerns == (), (result.status.value, result.concerns)
+        margins[percent] = result.smallest_margin.margin
+    assert margins[0.5] >= 0.005 * (1 - 1e-9)
+    assert 0 <= margins[0.0] < 0.005
