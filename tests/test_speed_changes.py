@@ -106,6 +106,16 @@ def test_braking_through_t2000s_tightest_curve_agrees_between_model_and_check(t2
     assert design.entry.lateral_mm == pytest.approx(2.854372660651823, rel=1e-9)  # results/t2000 objective_value
 
 
+def test_accelerating_into_t2000s_fastest_speed_agrees_and_exceeds_the_constant_runs(t2000, schedule):
+    accelerating = SpeedChange(curve=0, entry_speed_kmh=12, exit_speed_kmh=18)
+    design = model_speed_change.speed_change_figures(t2000, schedule, accelerating)
+    gate = check_speed_change.speed_change_figures(t2000, schedule, accelerating, substeps=SUBSTEPS)
+    assert gate.run.lateral_mm == pytest.approx(design.run.lateral_mm, rel=0.01)
+    for side in (design, gate):
+        # measured: 2.874 mm against 2.854 at a constant 18 km/h, on both sides (docs/model.md)
+        assert side.run.lateral_mm > max(side.entry.lateral_mm, side.exit.lateral_mm)
+
+
 def test_a_planted_speed_error_is_told_apart(t2000, schedule, monkeypatch):
     """The plant held at the entry speed through the braking (the speed never reaching
     the plant) moves the lateral peak by more than the 1% the two sides agree to."""

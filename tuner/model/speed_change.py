@@ -26,7 +26,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from tuner.model.evaluate import gain_vector, run_outputs, scenario_inputs
+from tuner.model.evaluate import design_plant, gain_vector, run_outputs, scenario_inputs
 from tuner.model.loop import loop_model, plant_vector
 from tuner.model.track import SpeedChangeScenario, build_scenario, build_speed_change
 from tuner.results.interpolation import interpolate
@@ -80,9 +80,7 @@ def _peaks(outputs: np.ndarray) -> Peaks:
 def _constant_speed_peaks(spec: Spec, schedule, speed_kmh: float, curve) -> Peaks:
     model = loop_model(spec.controller)
     gains = gain_vector(model, interpolate(schedule, speed_kmh))
-    plant = plant_vector(
-        spec.actuator.time_constant_s, spec.vehicle.sensor_offset_m, spec.vehicle.lever_m, speed_kmh / 3.6
-    )
+    plant = design_plant(spec, speed_kmh)
     return _peaks(run_outputs(model, gains, plant, scenario_inputs(build_scenario(spec, speed_kmh, curve))))
 
 
