@@ -91,7 +91,7 @@ def _analyze(arguments: argparse.Namespace) -> int:
         )
         print(screen.describe())
         gains_used = f"the schedule of {source}" if schedule else f"gains from {source}"
-        print_speed_changes(speed_changes, f"speed changes (design model, {gains_used})")
+        print_speed_changes(speed_changes, f"speed changes (design model, {gains_used})", wide=arguments.wide)
     return 0
 
 

@@ -97,7 +97,9 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool, verbose: bool 
         if certificate is not None:
             print_certificate(certificate)
         print_speed_changes(
-            speed_changes, f"speed changes (independent check, RK4 {SUBSTEPS} substeps a period, nominal plant)"
+            speed_changes,
+            f"speed changes (independent check, RK4 {SUBSTEPS} substeps a period, nominal plant)",
+            wide=wide,
         )
     for finding in findings:
         print(f"tuner: check failed: {finding}", file=sys.stderr)

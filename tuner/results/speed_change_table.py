@@ -40,10 +40,17 @@ def _verdict(figures: SpeedChangeFigures) -> str:
     return "[green]yes[/]" if figures.passed else "[bold red]no[/]"
 
 
-def speed_change_table(figures: Sequence[SpeedChangeFigures], title: str, *, colour: bool = True) -> Table:
-    """One row per speed change; a run figure over its limit red with a cross."""
+def speed_change_table(
+    figures: Sequence[SpeedChangeFigures], title: str, *, wide: bool = False, colour: bool = True
+) -> Table:
+    """One row per speed change; a run figure over its limit red with a cross. The
+    constant-speed runs' lateral peaks, and with ``wide`` their stroke and rate too."""
     table = Table(title=title, title_justify="left")
-    for header in ("R m", "V km/h", *(column[0] for column in _RUN_COLUMNS), "entry mm", "exit mm"):
+    constant = [("entry mm", "entry", "lateral_mm"), ("exit mm", "exit", "lateral_mm")]
+    if wide:
+        for side in ("entry", "exit"):
+            constant += [(f"{side} stroke mm", side, "stroke_mm"), (f"{side} rate mm/s", side, "stroke_rate_mm_s")]
+    for header in ("R m", "V km/h", *(column[0] for column in _RUN_COLUMNS), *(column[0] for column in constant)):
         table.add_column(header, justify="right")
     table.add_column("pass", justify="left")
     for row in figures:
@@ -51,8 +58,7 @@ def speed_change_table(figures: Sequence[SpeedChangeFigures], title: str, *, col
             format_figure(row.radius_m),
             row.change.describe().removesuffix(" km/h"),
             *(_run_cell(row, attribute, check, colour) for _, attribute, check in _RUN_COLUMNS),
-            format_figure(row.entry.lateral_mm),
-            format_figure(row.exit.lateral_mm),
+            *(format_figure(getattr(getattr(row, side), attribute)) for _, side, attribute in constant),
             _verdict(row),
         )
     return table
@@ -61,12 +67,14 @@ def speed_change_table(figures: Sequence[SpeedChangeFigures], title: str, *, col
 def print_speed_changes(
     figures: Sequence[SpeedChangeFigures], title: str, console: Console | None = None, *, wide: bool = False
 ) -> None:
-    """Print the table, what its last two columns are, and a one-line verdict."""
+    """Print the table (every column with ``wide``), what its entry and exit columns are, and a one-line verdict."""
     if not figures:
         return
     console = console or wide_console()
-    print_table(console, speed_change_table(figures, title, colour=console.color_system is not None), wide)
-    console.print("entry mm, exit mm: the lateral peak at the constant entry and exit speed")
+    table = speed_change_table(figures, title, wide=wide, colour=console.color_system is not None)
+    print_table(console, table, wide)
+    legend = "entry, exit: peaks at a constant entry, exit speed"
+    console.print(legend if wide else f"{legend}; --wide: stroke, rate")
     failed = [row for row in figures if not row.passed]
     if failed:
         names = sorted({name for row in failed for name, ok in row.checks.items() if not ok} - {"lateral_target"})
