@@ -21,10 +21,12 @@ import pytest
 from conftest import ROOT, refused, write_spec_variant
 
 from tuner.check import speed_change as check_speed_change
+from tuner.check import track as check_track
 from tuner.check.gate import SUBSTEPS
 from tuner.check.simulate import simulate_run
 from tuner.check.track import SpeedChangePath
 from tuner.model import speed_change as model_speed_change
+from tuner.model import track as model_track
 from tuner.model.evaluate import gain_vector, run_outputs, scenario_inputs
 from tuner.model.loop import loop_model, plant_vector
 from tuner.model.track import build_scenario, build_speed_change, speed_profile
@@ -165,3 +167,15 @@ def test_the_gates_speed_change_loads_neither_casadi_nor_the_design_model():
     loaded = set(json.loads(completed.stdout))
     assert "tuner.check.speed_change" in loaded
     assert not {name for name in loaded if name == "casadi" or name.startswith(("tuner.model", "tuner.design"))}
+
+
+@pytest.mark.parametrize("disturbance", ["exact", "quadratic", "quadratic_unbounded"])
+def test_beta_in_distance_is_beta_in_time_at_a_constant_speed(t2000, disturbance):
+    spec = t2000.model_copy(update={"track": t2000.track.model_copy(update={"disturbance": disturbance})})
+    curve, speed_kmh = spec.track.curves[0], 12.0
+    times = np.linspace(0.0, model_track.run_duration_s(spec, speed_kmh, curve), 3001)
+    distance = speed_kmh / 3.6 * (times - spec.track.lead_s)
+    in_time = model_track.beta_of_time(spec, speed_kmh, curve, times)
+    # s = V t turns eqs. 3-8 in time into the same angles in distance, on both sides
+    assert np.max(np.abs(model_track.beta_of_distance(spec, curve, distance) - in_time)) < 1e-12
+    assert np.max(np.abs(check_track.beta_of_distance(spec, curve, distance) - in_time)) < 1e-9
