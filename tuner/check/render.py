@@ -9,7 +9,9 @@ from typing import TYPE_CHECKING
 
 from rich.console import Console
 from rich.table import Table
+from rich.text import Text
 
+from tuner import __version__
 from tuner.core.console import format_figure, json_safe, print_table, wide_console
 from tuner.results.tables import FIGURE_SPECS, SHORT_NAMES
 
@@ -18,7 +20,15 @@ if TYPE_CHECKING:
     from tuner.check.gate import CheckedPoint, ModelResult
     from tuner.spec.schema import Spec
 
-__all__ = ["NEAR", "check_json", "print_certificate", "print_check"]
+__all__ = [
+    "NEAR",
+    "CHECK_RECORD",
+    "certificate_lines",
+    "check_json",
+    "check_record",
+    "print_certificate",
+    "print_check",
+]
 
 _COLUMNS = (
     ("lateral_peak_mm", "lateral mm", "lateral_peak", True),
@@ -36,6 +46,8 @@ _COLUMNS = (
 )  # (figure, header, spec, shown without --wide)
 NEAR = 0.01
 """Relative margin within which a gating spec counts as at its limit: such points are tabled."""
+CHECK_RECORD = "check.json"
+"""The file ``tuner check`` stores its verdicts and certificate in, in the results directory."""
 _MOST_ROWS = 12  # rows of the near-limit table; the rest are counted
 _TIGHTEST = 3  # specs named in a model's verdict line
 _FIGURE_OF = {check: key for key, check in FIGURE_SPECS.items()} | {"stable": "spectral_radius"}
@@ -297,28 +309,76 @@ def check_json(results: list[ModelResult], digest: str, extra: dict[str, object]
     return json.dumps(json_safe(document), indent=2)
 
 
-def print_certificate(certificate: Certificate) -> None:
-    """The robustness box's certificate: one line per gated spec, naming every scale of
-    its worst point, then the verdict."""
-    print(
+def certificate_lines(certificate: Certificate) -> list[str]:
+    """The robustness box's certificate as :func:`print_certificate` prints it: one line
+    per gated spec, naming every scale of its worst point, then the verdict."""
+    lines = [
         f"robustness box: {certificate.samples} seeded samples and {certificate.searched} search evaluations "
         f"({certificate.note}); smallest margin per gated spec:"
-    )
+    ]
     for point in certificate.worst:
         where = f"{point.speed_kmh:.4g} km/h" + (f" on R = {point.radius_m:g} m" if point.radius_m else "")
         tolerance = "none" if point.spec == "stable" else f"{100 * certificate.tolerance(point.spec):.3g}%"
-        print(
+        lines.append(
             f"  {point.spec}: {100 * point.margin:+.3g}% at {where}, tau x{point.tau_scale:.4g}, "
             f"speed x{point.speed_scale:.4g}, lever x{point.lever_scale:.4g}, "
             f"sensor offset x{point.sensor_offset_scale:.4g} ({point.found_by}; tolerated: {tolerance})"
         )
     agreement = certificate.agreement
     if agreement.points:
-        print(
+        lines.append(
             f"robustness box: tolerated only the two implementations' agreement, measured at {agreement.points} "
             "points of figures.json (the largest difference of each margin, design against independent)"
         )
     else:
-        print("robustness box: no figures.json point to measure the implementations' agreement at: zero tolerance")
+        lines.append(
+            "robustness box: no figures.json point to measure the implementations' agreement at: zero tolerance"
+        )
     verdict = "every gated spec holds at every point tried" if certificate.held else "a gated spec fails in the box"
-    print(f"robustness box: {verdict}")
+    lines.append(f"robustness box: {verdict}")
+    return lines
+
+
+def print_certificate(certificate: Certificate) -> None:
+    """The robustness box's certificate (:func:`certificate_lines`) on stdout."""
+    for line in certificate_lines(certificate):
+        print(line)
+
+
+def check_record(
+    results: list[ModelResult],
+    *,
+    header: str,
+    spec_sha256: str,
+    gains_sha256: str,
+    passed: bool,
+    findings: list[str],
+    certificate: Certificate | None,
+) -> str:
+    """The document ``tuner check`` stores as ``DIR/check.json`` (docs/results.md): what it
+    printed in brief, each model's verdict line and the box certificate, tied to the gains
+    it judged by the sha256 of the spec and of ``gains.yaml``'s bytes."""
+    document = {
+        "tool": "tuner check",
+        "tool_version": __version__,
+        "spec_sha256": spec_sha256,
+        "gains_sha256": gains_sha256,
+        "header": header,
+        "pass": passed,
+        "models": [
+            {
+                "name": result.model.name,
+                "label": result.model.label,
+                "description": result.model.description,
+                "points": len(result.points),
+                "failing_points": sum(not point.passed for point in result.points),
+                "pass": result.passed,
+                "verdict": Text.from_markup(_model_verdict(result)).plain,
+            }
+            for result in results
+        ],
+        "findings": findings,
+        "robustness": None if certificate is None else certificate.as_dict(),
+        "robustness_summary": [] if certificate is None else certificate_lines(certificate),
+    }
+    return json.dumps(json_safe(document), indent=2) + "\n"

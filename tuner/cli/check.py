@@ -10,6 +10,7 @@ and the rendering (:mod:`tuner.check.render`). Exit codes: :mod:`tuner.check.gat
 
 from __future__ import annotations
 
+import hashlib
 import json
 import sys
 from pathlib import Path
@@ -17,8 +18,9 @@ from pathlib import Path
 from tuner.check.certify import certify_box
 from tuner.check.findings import bounds_findings, claims_findings, measured_agreement
 from tuner.check.gate import SUBSTEPS, check_all, speeds_checked
-from tuner.check.render import check_json, print_certificate, print_check
-from tuner.core.errors import StaleResultError
+from tuner.check.render import CHECK_RECORD, check_json, check_record, print_certificate, print_check
+from tuner.core.atomic import write_atomic
+from tuner.core.errors import OutputError, StaleResultError
 from tuner.results.export import export_problems
 from tuner.results.gains import read_gains_file, verify_provenance
 from tuner.spec.limits import applied_limits
@@ -75,14 +77,16 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool, verbose: bool 
         document = json.loads(check_json(results, digest, extra))
         document["pass"] = passed
         print(json.dumps(document, indent=2))
-    else:
-        speeds = speeds_checked(spec, record)
-        source = f"schedule of {len(record.schedule)} breakpoints" if record.schedule else "gains"
+    speeds = speeds_checked(spec, record)
+    source = f"schedule of {len(record.schedule)} breakpoints" if record.schedule else "gains"
+    header = (
+        f"{spec.name}: independent check of {gains_path} ({source}, tuned from this spec: sha256 {digest[:12]}...), "
+        f"{speeds.describe()} x {len(spec.track.curves)} curves, RK4 {SUBSTEPS} substeps a period, python-control"
+    )
+    if not as_json:
         print_check(
             results,
-            f"{spec.name}: independent check of {gains_path} ({source}, tuned from this spec: "
-            f"sha256 {digest[:12]}...), "
-            f"{speeds.describe()} x {len(spec.track.curves)} curves, RK4 {SUBSTEPS} substeps a period, python-control",
+            header,
             bool(record.schedule),
             spec,
             verbose=verbose,
@@ -90,6 +94,19 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool, verbose: bool 
         )
         if certificate is not None:
             print_certificate(certificate)
+    stored = check_record(
+        results,
+        header=header,
+        spec_sha256=digest,
+        gains_sha256=hashlib.sha256(gains_path.read_bytes()).hexdigest(),
+        passed=passed,
+        findings=findings,
+        certificate=certificate,
+    )
+    try:  # the report shows it (docs/results.md); a read-only DIR still gets the verdict
+        write_atomic(Path(directory) / CHECK_RECORD, stored)
+    except OutputError as error:
+        print(f"tuner: check could not store its record: {error}", file=sys.stderr)
     for finding in findings:
         print(f"tuner: check failed: {finding}", file=sys.stderr)
     if exports and not as_json:
