@@ -24,7 +24,7 @@ import urllib.request
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["CHROMIUM", "INSTALL", "PageLoad", "chromium_path", "open_page"]
+__all__ = ["CHROMIUM", "INSTALL", "WINDOW", "PageLoad", "chromium_path", "open_page"]
 
 CHROMIUM = "/usr/bin/chromium"
 INSTALL = "apt-get install -y chromium"
@@ -37,8 +37,8 @@ _FLAGS = (
     "--disable-sync",
     "--no-first-run",
     "--remote-debugging-port=0",
-    "--window-size=1280,1600",
 )
+WINDOW = (1280, 1600)  # the browser window (px) a page opens in unless told otherwise
 
 
 def chromium_path() -> str | None:
@@ -54,6 +54,7 @@ class PageLoad:
     requests: list[str] = field(default_factory=list)  # every URL the page requested
     images: list[dict] = field(default_factory=list)  # per <img>: complete, naturalWidth, naturalHeight
     screenshot_png: bytes = b""
+    values: dict = field(default_factory=dict)  # each expression asked for, evaluated in the loaded page
 
 
 class _Socket:
@@ -169,8 +170,11 @@ def _errors(events: list[dict]) -> list[str]:
     return errors
 
 
-def open_page(path: Path, timeout_s: float = 60.0) -> PageLoad:
-    """Load ``path`` in a fresh headless Chromium and report what happened.
+def open_page(
+    path: Path, timeout_s: float = 60.0, window: tuple[int, int] = WINDOW, expressions: dict[str, str] | None = None
+) -> PageLoad:
+    """Load ``path`` in a fresh headless Chromium of ``window`` (width, height in px) and
+    report what happened; ``expressions`` (name: JavaScript) are evaluated once it has loaded.
 
     Raises
     ------
@@ -183,7 +187,7 @@ def open_page(path: Path, timeout_s: float = 60.0) -> PageLoad:
     deadline = time.monotonic() + timeout_s
     with tempfile.TemporaryDirectory(prefix="tuner-chromium-") as profile:
         process = subprocess.Popen(
-            [binary, *_FLAGS, f"--user-data-dir={profile}", "about:blank"],
+            [binary, *_FLAGS, f"--window-size={window[0]},{window[1]}", f"--user-data-dir={profile}", "about:blank"],
             stdout=subprocess.DEVNULL,
             stderr=subprocess.PIPE,
             text=True,
@@ -203,13 +207,17 @@ def open_page(path: Path, timeout_s: float = 60.0) -> PageLoad:
                 "naturalHeight: i.naturalHeight}))"
             )
             images = tools.call("Runtime.evaluate", expression=script, returnByValue=True)["result"]["value"]
+            values = {
+                name: tools.call("Runtime.evaluate", expression=text, returnByValue=True)["result"].get("value")
+                for name, text in (expressions or {}).items()
+            }
             shot = tools.call("Page.captureScreenshot", format="png")["data"]
             requests = [
                 event["params"]["request"]["url"]
                 for event in tools.events
                 if event.get("method") == "Network.requestWillBeSent"
             ]
-            return PageLoad(_errors(tools.events), requests, images, base64.b64decode(shot))
+            return PageLoad(_errors(tools.events), requests, images, base64.b64decode(shot), values)
         finally:
             process.terminate()
             with contextlib.suppress(subprocess.TimeoutExpired):

@@ -13,10 +13,10 @@ from dataclasses import dataclass, field
 __all__ = ["PageFigure", "PageSection", "report_html"]
 
 _STYLE = """
-body { font-family: system-ui, sans-serif; max-width: 64rem; margin: 1.5rem auto; padding: 0 1rem;
+body { font-family: system-ui, sans-serif; max-width: 84rem; margin: 1.5rem auto; padding: 0 1rem;
        color: #1a1a1a; line-height: 1.45; }
 h1 { font-size: 1.5rem; } h2 { font-size: 1.2rem; border-bottom: 1px solid #ccc; margin-top: 2rem; }
-figure { margin: 1rem 0; } figure img { max-width: 100%; height: auto; border: 1px solid #ddd; }
+figure { margin: 1rem 0; } figure img { max-width: min(100%, 64rem); height: auto; border: 1px solid #ddd; }
 figcaption { font-size: 0.9rem; color: #333; }
 code { background: #f3f3f3; padding: 0 0.2rem; font-size: 0.85rem; }
 div.wide { overflow-x: auto; } table { border-collapse: collapse; font-size: 0.8rem; margin: 0.5rem 0; }

@@ -1,10 +1,13 @@
 """What ``tuner report`` reads from a results directory, validated: the gains file,
-the schedule's verification and the Monte Carlo certificate, each consistent with the
-others (a directory whose files disagree has been tampered with: exit 2)."""
+the schedule's verification, the Monte Carlo certificate and the record ``tuner check``
+stored (``check.json``), each consistent with the others (a directory whose files
+disagree has been tampered with: exit 2). A ``check.json`` of other gains (the
+directory re-tuned since) is not shown: the page says to re-run the check."""
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,12 +26,15 @@ from tuner.spec.budget import minimum_speed_kmh
 from tuner.spec.schema import Spec
 
 __all__ = [
+    "CHECK_RECORD",
     "VerifiedSpeed",
     "ReportInputs",
     "require_results",
     "read_report_inputs",
     "monte_carlo_margins",
 ]
+
+CHECK_RECORD = "check.json"  # what tuner check stores (tuner.check.render.CHECK_RECORD; report may not import check)
 
 # how schedule_verification.csv printed its numbers before every number was written to
 # read back exactly (repr): a file of that format still compares as written
@@ -55,6 +61,8 @@ class ReportInputs:
     monte_carlo: tuple[float, ...] | None  # smallest relative margin of every sample
     monte_carlo_source: str
     run: dict  # DIR/run.json when the tune wrote one (what changes from run to run: the solve time)
+    check: dict | None = None  # DIR/check.json when tuner check stored one for these gains
+    check_note: str = ""  # why check.json is not shown, when there is one
 
 
 def _verified_speeds(path: Path, rows: list[VerifiedSpeed], record: GainsRecord, spec: Spec) -> None:
@@ -134,12 +142,13 @@ def monte_carlo_margins(document: object) -> tuple[float, ...] | None:
     """The smallest margin of every Monte Carlo sample in a certificate, if it has any.
 
     Accepted: ``{"samples": [{"smallest_margin": m, ...}, ...]}`` (``margin`` also
-    read), or ``{"smallest_margins": [m, ...]}``; margins are relative, as
+    read), ``{"smallest_margins": [m, ...]}`` or ``{"sample_margins": [m, ...]}`` (the
+    certificate of ``tuner check``); margins are relative, as
     :func:`tuner.spec.verdicts.spec_margins`. Anything else: None.
     """
     if not isinstance(document, dict):
         return None
-    values = document.get("smallest_margins")
+    values = document.get("smallest_margins", document.get("sample_margins"))
     if values is None and isinstance(document.get("samples"), list):
         values = [
             sample.get("smallest_margin", sample.get("margin"))
@@ -158,15 +167,38 @@ def monte_carlo_margins(document: object) -> tuple[float, ...] | None:
     return tuple(numbers)
 
 
-def _monte_carlo(directory: Path, record: GainsRecord) -> tuple[tuple[float, ...] | None, str]:
+def _monte_carlo(directory: Path, record: GainsRecord, check: dict | None) -> tuple[tuple[float, ...] | None, str]:
     path = directory / "robustness.json"
     if path.exists():
-        try:
-            document = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, ValueError) as error:
-            raise GainsError(f"{path}: unreadable ({error})") from None
-        return monte_carlo_margins(document), path.name
+        return monte_carlo_margins(_json_document(path)), path.name
+    checked = monte_carlo_margins(check.get("robustness")) if check is not None else None
+    if checked is not None:
+        return checked, f"{CHECK_RECORD} (tuner check)"
     return monte_carlo_margins(record.metadata.get("robustness")), "gains.yaml robustness:"
+
+
+def _json_document(path: Path) -> object:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as error:
+        raise GainsError(f"{path}: unreadable ({error})") from None
+
+
+def _check_record(directory: Path, record: GainsRecord) -> tuple[dict | None, str]:
+    """``check.json`` when it judged these gains; else None and why it is not shown."""
+    path = directory / CHECK_RECORD
+    if not path.exists():
+        return None, ""
+    document = _json_document(path)
+    if not isinstance(document, dict) or not isinstance(document.get("models"), list):
+        raise GainsError(f"{path}: not the record of tuner check (expected an object with models)")
+    gains_sha256 = hashlib.sha256((directory / "gains.yaml").read_bytes()).hexdigest()
+    if document.get("spec_sha256") != record.spec_sha256 or document.get("gains_sha256") != gains_sha256:
+        return None, (
+            f"{path.name} judged other gains (gains sha256 {str(document.get('gains_sha256'))[:12]}..., "
+            f"these are {gains_sha256[:12]}...): re-run tuner check to show its verdict here."
+        )
+    return document, ""
 
 
 def require_results(directory: Path) -> None:
@@ -190,8 +222,9 @@ def read_report_inputs(directory: Path, spec: Spec) -> ReportInputs:
     record = read_gains_file(gains_path, spec.controller.structure, spec=spec)  # ranges and budget
     _figures_gains(directory / "figures.json", record)
     verified = _verification(directory / "schedule_verification.csv", record, spec)
-    margins, source = _monte_carlo(directory, record)
-    return ReportInputs(record, verified, margins, source, _run_record(directory / "run.json"))
+    check, check_note = _check_record(directory, record)
+    margins, source = _monte_carlo(directory, record, check)
+    return ReportInputs(record, verified, margins, source, _run_record(directory / "run.json"), check, check_note)
 
 
 def _run_record(path: Path) -> dict:

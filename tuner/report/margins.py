@@ -12,11 +12,11 @@ input is ``L = -o / v`` (negative feedback: ``S = 1 / (1 + L)``, the ``|S|`` tha
 :attr:`~tuner.model.loop.LoopModel.frequency` gives and Ms is read from).
 
 python-control's ``stability_margins`` judges ``L``'s frequency response on a dense
-log grid up to Nyquist (``control.frequency_response`` of the discrete system of period
-``Ts``; frequencies in rad/s). On the state-space system itself its polynomial method
+log grid up to Nyquist (an FRD of the discrete system of period ``Ts``; frequencies in
+rad/s). On the state-space system itself its polynomial method
 is unreliable for this loop (a pole at ``z = 1`` from each integrator): with two periods
 of delay it finds no gain crossover, with three it finds one at 2 rad/s where ``|L|``
-is far from 1; the dense response gives the same margins to six digits from 2000 to
+is far from 1; the response on a grid gives the same margins to seven digits from 500 to
 8000 points. The delay margin is the phase margin over the
 gain crossover, ``PM / w_gc`` (s), the smallest over every gain crossover: the extra
 dead time before the plant that the loop stands. Plain numpy and python-control: no
@@ -39,7 +39,7 @@ __all__ = ["LoopMargins", "LoopResponse", "plant_input_loop", "loop_margins", "l
 
 _RESPONSE_POINTS = 600
 _LOWEST_PLOTTED_RAD_S = 1e-2
-_JUDGED_POINTS = 4000
+_JUDGED_POINTS = 600
 _LOWEST_JUDGED_RAD_S = 1e-3
 _STROKE_OUTPUT = 1  # the row of the loop's outputs (y, stroke, stroke rate) that is the applied stroke
 
@@ -115,6 +115,14 @@ def plant_input_loop(spec: Spec, gains: dict[str, float], speed_kmh: float) -> c
     return control.ss(open_matrix, column[:, None], -stroke_row[None, :], 0.0, model.sample_time_s)
 
 
+def _on_circle(loop: control.StateSpace, omegas_rad_s: np.ndarray) -> np.ndarray:
+    """``L(exp(j w Ts))`` at every frequency (rad/s): ``C (zI - A)^-1 B``, solved at all at once."""
+    points = np.exp(1j * omegas_rad_s * loop.dt)
+    shifted = points[:, None, None] * np.eye(loop.nstates) - loop.A[None, :, :]
+    states = np.linalg.solve(shifted, np.broadcast_to(loop.B, (points.size, *loop.B.shape)))
+    return (loop.C @ states)[:, 0, 0] + loop.D[0, 0]
+
+
 def _frequency_grid(sample_time_s: float) -> np.ndarray:
     """The log grid (rad/s) ``L`` is judged on, up to just below Nyquist."""
     nyquist = math.pi / sample_time_s
@@ -125,9 +133,11 @@ def loop_margins(spec: Spec, gains: dict[str, float], speed_kmh: float) -> LoopM
     """Gain, phase and delay margins at one speed (km/h), from ``stability_margins``."""
     model = loop_model(spec.controller)
     stable = spectral_radius(model, gain_vector(model, gains), design_plant(spec, speed_kmh)) < 1
-    loop = plant_input_loop(spec, gains, speed_kmh)
-    response = control.frequency_response(loop, _frequency_grid(model.sample_time_s))
-    gains_all, phases_all, _, phase_at_all, gain_at_all, _ = control.stability_margins(response, returnall=True)
+    omegas = _frequency_grid(model.sample_time_s)
+    response = control.frd(_on_circle(plant_input_loop(spec, gains, speed_kmh), omegas), omegas)
+    gains_all, phases_all, stabilities, phase_at_all, gain_at_all, _ = control.stability_margins(
+        response, returnall=True
+    )
     above = [(g, w) for g, w in zip(np.atleast_1d(gains_all), np.atleast_1d(phase_at_all), strict=True) if g >= 1]
     gain, phase_at = min(above) if above else (math.inf, math.nan)
     phases = list(zip(np.atleast_1d(phases_all), np.atleast_1d(gain_at_all), strict=True))
@@ -141,7 +151,9 @@ def loop_margins(spec: Spec, gains: dict[str, float], speed_kmh: float) -> LoopM
         phase_margin_deg=float(phase),
         gain_crossover_rad_s=float(gain_at),
         delay_margin_s=max(0.0, min(delays)) if delays else math.inf,
-        stability_margin=float(control.stability_margins(response)[2]),
+        stability_margin=float(np.min(stabilities))
+        if np.size(stabilities)
+        else float(np.min(np.abs(1 + response.complex))),
         sample_time_s=model.sample_time_s,
     )
 
@@ -156,7 +168,7 @@ def loop_response(spec: Spec, gains: dict[str, float], speed_kmh: float) -> Loop
     ]
     grid = np.logspace(math.log10(_LOWEST_PLOTTED_RAD_S), math.log10(nyquist), _RESPONSE_POINTS)
     omegas = np.unique(np.concatenate([grid, np.array(special, float)]))
-    values = np.asarray(loop(np.exp(1j * omegas * margins.sample_time_s)), complex).ravel()
+    values = _on_circle(loop, omegas)
     phase = np.degrees(np.unwrap(np.angle(values)))
     if math.isfinite(margins.gain_crossover_rad_s) and math.isfinite(margins.phase_margin_deg):
         at = float(np.interp(margins.gain_crossover_rad_s, omegas, phase))

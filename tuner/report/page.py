@@ -12,6 +12,7 @@ is not written), 0 once written.
 
 from __future__ import annotations
 
+import math
 import shlex
 import shutil
 from dataclasses import dataclass
@@ -20,11 +21,23 @@ from pathlib import Path
 import numpy as np
 
 from tuner.core.atomic import stage_directory
+from tuner.core.console import format_figure
 from tuner.core.errors import TunerError
+from tuner.report.check_record import check_section
 from tuner.report.html import PageFigure, PageSection, report_html
 from tuner.report.inputs import ReportInputs, read_report_inputs
-from tuner.report.plotdata import box_cells, grid_cells, loop_shape, report_speeds, time_history
-from tuner.report.sections import box_search_table, provenance_section, table_section
+from tuner.report.margins import loop_margins, loop_response
+from tuner.report.plotdata import (
+    box_cells,
+    cell_peak_mm,
+    grid_cells,
+    heat_grid,
+    loop_shape,
+    report_speeds,
+    speed_label,
+    time_history,
+)
+from tuner.report.sections import box_search_table, margins_table, provenance_section, table_section
 from tuner.results.interpolation import gains_at_speed
 from tuner.spec.schema import Spec
 
@@ -44,6 +57,11 @@ class _Context:
     def command(self, name: str | None = None) -> str:
         words = ["tuner", "report", str(self.shown_as), "--spec", str(self.spec_path)]
         return shlex.join(words + (["--figure", name] if name else []))
+
+
+def reference_label(gains: dict[str, float]) -> str:
+    """How the page names the comparison: the spec's own ``controller.gains``, with their values."""
+    return "spec's gains " + ", ".join(f"{key} {value:.3g}" for key, value in gains.items())
 
 
 def _speed_name(speed_kmh: float) -> str:
@@ -66,17 +84,18 @@ def _time_section(context: _Context, cells, only: str | None) -> PageSection:
     cases = _time_cases(spec, cells)
     curves = {curve.radius_m: curve for curve in spec.track.curves}
     paper_gains = dict(spec.controller.gains) if spec.controller.gains is not None else None
+    label = reference_label(paper_gains) if paper_gains else ""
     figures = []
     for name, speed, radius, what in cases:
 
         def draw(speed=speed, radius=radius, what=what):
             tuned = time_history(spec, gains_at_speed(record, speed), speed, curves[radius])
             paper = time_history(spec, paper_gains, speed, curves[radius]) if paper_gains else None
-            return time_history_figure(spec, tuned, paper, f"{what}: {speed:g} km/h on R = {radius:g} m")
+            return time_history_figure(spec, tuned, paper, f"{what}: {speed:g} km/h on R = {radius:g} m", label)
 
         caption = (
             f"Lateral reading y(t), stroke and stroke rate at {speed:g} km/h on R = {radius:g} m ({what}); "
-            "tuned gains solid" + (", the spec's controller.gains (the paper's eq. 20) dashed." if paper_gains else ".")
+            "tuned gains solid" + (f", the spec's own controller.gains dashed ({label})." if paper_gains else ".")
         )
         figures.append(_figure(context, name, draw, caption, only))
     return PageSection(
@@ -108,19 +127,83 @@ def _loop_section(context: _Context, only: str | None) -> PageSection:
     return PageSection("Loop shapes per grid speed", (), tuple(f for f in figures if f is not None))
 
 
+def _heat_caption(cells) -> str:
+    grid = heat_grid(cells)
+    worst, highest = grid.worst_margin, grid.highest_peak
+    margin = f"{100 * worst.margin:+.3g}%" if math.isfinite(worst.margin) else "-inf"
+    rows = (
+        f"{len(grid.rows)} rows of up to {max(len(row.speeds_kmh) for row in grid.rows)} consecutive speeds each, "
+        "every cell the worst of its speeds"
+        if grid.binned
+        else "one row per speed"
+    )
+    return (
+        f"Lateral peak and smallest relative margin over speed x radius ({rows}), each margin labelled with the "
+        f"spec that sets it. Framed: the worst cell, {margin} ({worst.margin_spec}) at "
+        f"{speed_label(worst.figures.speed_kmh)} km/h on R = {worst.figures.radius_m:g} m, and the highest lateral "
+        f"peak, {format_figure(cell_peak_mm(highest))} mm at {speed_label(highest.figures.speed_kmh)} km/h on "
+        f"R = {highest.figures.radius_m:g} m."
+    )
+
+
+def _margins_section(context: _Context, cells, only: str | None) -> PageSection:
+    from tuner.report.plots.bode import bode_figure
+
+    spec, record = context.spec, context.inputs.record
+    tabled = sorted({float(s) for s in spec.operating.speeds_kmh} | {row["speed_kmh"] for row in record.schedule})
+    drawn = [float(speed) for speed in spec.operating.speeds_kmh]
+    bode = _figure(
+        context,
+        "bode",
+        lambda: bode_figure([loop_response(spec, gains_at_speed(record, s), s) for s in drawn]),
+        "Bode plot of L, the loop broken at the plant input, at each grid speed with the gains the controller "
+        "runs there; -180 deg and 0 dB dashed.",
+        only,
+    )
+    if only is not None:  # one figure redrawn: no table
+        return PageSection("Stability margins at the plant input", (), (bode,) if bode else ())
+    every = sorted({cell.figures.speed_kmh for cell in cells})
+    margins = {speed: loop_margins(spec, gains_at_speed(record, speed), speed) for speed in every}
+    limit = spec.specs.max_sensitivity
+    table = margins_table(
+        [margins[speed] for speed in tabled if speed in margins], limit / (limit - 1) if limit else None
+    )
+    smallest = [
+        (
+            "phase margin",
+            min(margins.values(), key=lambda m: m.phase_margin_deg),
+            lambda m: f"{m.phase_margin_deg:.3g} deg",
+        ),
+        ("gain margin", min(margins.values(), key=lambda m: m.gain_margin), lambda m: f"{m.gain_margin_db:.3g} dB"),
+        (
+            "delay margin",
+            min(margins.values(), key=lambda m: m.delay_margin_s),
+            lambda m: f"{1e3 * m.delay_margin_s:.3g} ms",
+        ),
+    ]
+    summary = "; ".join(f"{name} {text(m)} at {speed_label(m.speed_kmh)} km/h" for name, m, text in smallest)
+    paragraphs = (
+        "L = K P at the plant input, from the design model's closed-loop matrices (tuner.model.loop) opened at the "
+        "applied stroke; python-control's stability_margins on its frequency response up to Nyquist. The delay "
+        "margin is the phase margin over its gain crossover: the extra dead time before the actuator the loop stands.",
+        f"Smallest over all {len(margins)} speeds of the report's grid: {summary}. The table lists the grid speeds "
+        + ("and the schedule's breakpoints" if record.schedule else "")
+        + (
+            f"; a gain margin below {20 * math.log10(limit / (limit - 1)):.3g} dB (Ms / (Ms - 1), what "
+            f"Ms <= {limit:g} implies) is shaded."
+            if limit
+            else "."
+        ),
+    )
+    return PageSection("Stability margins at the plant input", paragraphs, (bode,) if bode else (), tables=(table,))
+
+
 def _grid_sections(context: _Context, cells, only: str | None) -> list[PageSection]:
     from tuner.report.plots.heatmaps import heatmap_figure
     from tuner.report.plots.schedule import schedule_figure
 
     spec, inputs = context.spec, context.inputs
-    heat = _figure(
-        context,
-        "heatmap",
-        lambda: heatmap_figure(spec, cells),
-        "Lateral peak and smallest relative margin over speed x radius, each cell labelled with the spec "
-        "that sets its margin.",
-        only,
-    )
+    heat = _figure(context, "heatmap", lambda: heatmap_figure(spec, cells), _heat_caption(cells), only)
     schedule_record = inputs.record.metadata.get("schedule_record")
     added = schedule_record.get("added_breakpoints_kmh", []) if isinstance(schedule_record, dict) else []
     plan = _figure(
@@ -163,8 +246,9 @@ def _robustness_section(context: _Context, only: str | None) -> PageSection:
         )
     if inputs.monte_carlo is None:
         notes.append(
-            "No Monte Carlo certificate in the results directory (robustness.json, or a robustness: block in "
-            "gains.yaml): no histogram of the smallest margin."
+            "No Monte Carlo samples in the results directory (check.json from tuner check on a spec with "
+            "robustness.samples, robustness.json, or a robustness: block in gains.yaml): no histogram of the "
+            "smallest margin."
         )
     else:
         caption = f"Smallest margin of each Monte Carlo sample, from {inputs.monte_carlo_source}."
@@ -200,10 +284,15 @@ def figure_names(spec: Spec, inputs: ReportInputs, cells) -> list[str]:
     """The file names (without ``.png``) a full report writes, in page order."""
     names = [case[0] for case in _time_cases(spec, cells)]
     names += [f"loop_{_speed_name(s)}kmh" for s in spec.operating.speeds_kmh]
+    names += ["bode"]
     names += ["heatmap", "schedule"]
     names += ["robustness_box"] if spec.robustness is not None else []
     names += ["robustness_monte_carlo"] if inputs.monte_carlo is not None else []
     return names
+
+
+def _check_command(context: _Context) -> str:
+    return shlex.join(["tuner", "check", str(context.spec_path), str(context.shown_as)])
 
 
 def _build(context: _Context, cells, only: str | None) -> tuple[list[PageSection], bool]:
@@ -211,8 +300,10 @@ def _build(context: _Context, cells, only: str | None) -> tuple[list[PageSection
     sections = [
         _time_section(context, cells, only),
         _loop_section(context, only),
+        _margins_section(context, cells, only),
         *_grid_sections(context, cells, only),
         _robustness_section(context, only),
+        check_section(inputs, _check_command(context)),
     ]
     passed = all(cell.figures.passed for cell in cells)
     sections.append(provenance_section(spec, context.spec_path, inputs, context.command()))

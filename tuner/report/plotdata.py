@@ -36,16 +36,22 @@ __all__ = [
     "TimeHistory",
     "LoopShape",
     "GridCell",
+    "HeatRow",
+    "HeatGrid",
     "BoxCell",
     "time_history",
     "loop_shape",
     "grid_cells",
+    "heat_grid",
+    "cell_peak_mm",
+    "speed_label",
     "perturbed_plant",
     "box_cells",
     "report_speeds",
 ]
 
 _SHAPE_POINTS = 600
+HEAT_ROWS = 24  # most rows a heat map draws: more speeds are binned, each row the worst of its speeds
 _LOWEST_PLOTTED_RAD_S = 1e-2
 
 
@@ -91,6 +97,34 @@ class GridCell:
     figures: PointFigures
     margin: float
     margin_spec: str
+
+
+@dataclass(frozen=True)
+class HeatRow:
+    """One row of a heat map: the consecutive grid speeds (km/h) it stands for, their
+    label, and per radius (ascending) the cell of the lowest margin and the cell of the
+    highest lateral peak among those speeds."""
+
+    speeds_kmh: tuple[float, ...]
+    label: str
+    lowest_margin: tuple[GridCell, ...]
+    highest_peak: tuple[GridCell, ...]
+
+
+@dataclass(frozen=True)
+class HeatGrid:
+    """The heat maps' rows over the radii (m), and the grid's worst cells: the lowest
+    margin and the highest lateral peak."""
+
+    radii_m: tuple[float, ...]
+    rows: tuple[HeatRow, ...]
+    worst_margin: GridCell
+    highest_peak: GridCell
+
+    @property
+    def binned(self) -> bool:
+        """Some row stands for more than one speed."""
+        return any(len(row.speeds_kmh) > 1 for row in self.rows)
 
 
 @dataclass(frozen=True)
@@ -194,6 +228,35 @@ def grid_cells(spec: Spec, record: GainsRecord, speeds_kmh: list[float]) -> list
                 name, margin = min(margins.items(), key=lambda item: item[1])
             cells.append(GridCell(point, margin, name))
     return cells
+
+
+def speed_label(speed_kmh: float) -> str:
+    """A speed (km/h) as the heat maps and tables label it: 3 significant digits."""
+    return f"{speed_kmh:.3g}"
+
+
+def cell_peak_mm(cell: GridCell) -> float:
+    """A cell's lateral peak (mm), ``inf`` where the run has none (an unstable loop)."""
+    return cell.figures.lateral_peak_mm if not math.isnan(cell.figures.lateral_peak_mm) else math.inf
+
+
+def heat_grid(cells: list[GridCell], most_rows: int = HEAT_ROWS) -> HeatGrid:
+    """The rows of the heat maps: one per speed (km/h) up to ``most_rows`` speeds, else
+    consecutive speeds binned ``ceil(speeds / most_rows)`` to a row, each row showing
+    the worst of its speeds per radius (lowest margin, highest lateral peak)."""
+    speeds = sorted({cell.figures.speed_kmh for cell in cells})
+    radii = tuple(sorted({cell.figures.radius_m for cell in cells}))
+    by_point = {(cell.figures.speed_kmh, cell.figures.radius_m): cell for cell in cells}
+    size = math.ceil(len(speeds) / most_rows)
+    rows = []
+    for start in range(0, len(speeds), size):
+        group = tuple(speeds[start : start + size])
+        label = speed_label(group[0]) if len(group) == 1 else f"{speed_label(group[0])}-{speed_label(group[-1])}"
+        columns = [[by_point[(speed, radius)] for speed in group] for radius in radii]
+        lowest = tuple(min(column, key=lambda cell: cell.margin) for column in columns)
+        highest = tuple(max(column, key=cell_peak_mm) for column in columns)
+        rows.append(HeatRow(group, label, lowest, highest))
+    return HeatGrid(radii, tuple(rows), min(cells, key=lambda cell: cell.margin), max(cells, key=cell_peak_mm))
 
 
 def perturbed_plant(spec: Spec, speed_kmh: float, tau_scale: float, speed_scale: float) -> np.ndarray:

@@ -1,22 +1,85 @@
-"""The text sections of the report page: provenance, and the full table of figures."""
+"""The text sections of the report page: provenance, the margins of the loop, and the
+full table of figures."""
 
 from __future__ import annotations
 
+import ctypes
 import math
+import platform
+from importlib import metadata as packages
 from pathlib import Path
 
 from tuner import __version__
 from tuner.core.console import format_figure
 from tuner.report.html import PageSection
 from tuner.report.inputs import ReportInputs
-from tuner.report.plotdata import GridCell
+from tuner.report.margins import LoopMargins
+from tuner.report.plotdata import GridCell, speed_label
 from tuner.results.tables import FIGURE_SPECS
 from tuner.spec.schema import Spec, spec_sha256
 from tuner.spec.verdicts import FIGURE_KEYS
 
-__all__ = ["provenance_section", "table_section", "box_search_table"]
+__all__ = ["provenance_section", "table_section", "box_search_table", "margins_table", "ipopt_version"]
 
 _NEAR = 0.01  # a cell within 1% of its limit is shaded
+_REPORT_SOFTWARE = (
+    ("casadi", "casadi"),
+    ("numpy", "numpy"),
+    ("python-control", "control"),
+    ("matplotlib", "matplotlib"),
+)
+_HEADERS = {  # the full table's column headers: the console tables' words, with units
+    "lateral_peak_mm": "lateral mm",
+    "overshoot_pct": "overshoot %",
+    "inner_bandwidth_rad_s": "inner rad/s",
+    "outer_first_crossing_rad_s": "outer 1st rad/s",
+    "outer_last_crossing_rad_s": "outer last rad/s",
+    "outer_bandwidth_rad_s": "outer rad/s",
+    "bandwidth_ratio": "ratio",
+    "max_sensitivity": "Ms",
+    "peak_complementary_sensitivity": "Mt",
+    "noise_gain": "noise",
+    "stroke_peak_mm": "stroke mm",
+    "stroke_rate_peak_mm_s": "rate mm/s",
+    "slowest_decay_s": "decay s",
+    "spectral_radius": "spectral radius",
+    "steady_state_error_mm": "steady error mm",
+}
+
+
+def ipopt_version() -> str:
+    """The version of the IPOPT that CasADi's ``ipopt`` plugin loads (its ``GetIpoptVersion``)."""
+    import casadi
+
+    try:
+        library = ctypes.CDLL(str(Path(casadi.__file__).parent / "libipopt.so"))
+        parts = [ctypes.c_int() for _ in range(3)]
+        library.GetIpoptVersion(*(ctypes.byref(part) for part in parts))
+    except (OSError, AttributeError) as error:
+        return f"unknown ({error})"
+    return ".".join(str(part.value) for part in parts)
+
+
+def _software_rows(recorded: object) -> list[tuple[str, str]]:
+    """The versions the tune recorded (``gains.yaml`` ``software:``) and those of this report."""
+    tune = ", ".join(f"{name} {version}" for name, version in recorded.items()) if isinstance(recorded, dict) else "-"
+    report = [f"python {platform.python_version()}"]
+    for shown, name in _REPORT_SOFTWARE:
+        try:
+            report.append(f"{shown} {packages.version(name)}")
+        except packages.PackageNotFoundError:
+            report.append(f"{shown} not installed")
+    report.insert(2, f"IPOPT {ipopt_version()} (CasADi's plugin)")
+    return [("software of the tune (gains.yaml software:)", tune), ("software of this report", ", ".join(report))]
+
+
+def _text(value: object) -> str:
+    """A cell's text: a number as the tables print it, an absent value as '-'."""
+    if value is None:
+        return "-"
+    if isinstance(value, float):
+        return format_figure(value)
+    return str(value)
 
 
 def provenance_section(spec: Spec, spec_path: Path, inputs: ReportInputs, command: str) -> PageSection:
@@ -27,7 +90,7 @@ def provenance_section(spec: Spec, spec_path: Path, inputs: ReportInputs, comman
         ("spec", str(spec_path)),
         ("spec sha256 (recorded in gains.yaml)", inputs.record.spec_sha256 or "-"),
         ("spec sha256 (of the file now)", spec_sha256(spec_path)),
-        ("tool version of the tune", str(metadata.get("tool_version", "-"))),
+        ("tool version of the tune", _text(metadata.get("tool_version"))),
         ("tool version of this report", __version__),
         (
             "controller",
@@ -35,12 +98,13 @@ def provenance_section(spec: Spec, spec_path: Path, inputs: ReportInputs, comman
             f"Ts = {spec.controller.sample_time_s:g} s, {spec.controller.delay_samples} sample(s) delay, "
             f"{spec.controller.discretization.value}",
         ),
-        ("solver", str(solver.get("name", "-"))),
-        ("solver status", str(solver.get("status", "-"))),
-        ("solver time (s)", str(solver.get("time_s", inputs.run.get("solve_time_s", "-")))),
-        ("solver iterations", str(solver.get("iterations", "-"))),
-        ("objective", f"{solver.get('objective', '-')} = {solver.get('objective_value', '-')}"),
+        ("solver", _text(solver.get("name"))),
+        ("solver status", _text(solver.get("status"))),
+        ("solver time (s)", _text(solver.get("time_s", inputs.run.get("solve_time_s")))),
+        ("solver iterations", _text(solver.get("iterations"))),
+        ("objective", f"{_text(solver.get('objective'))} = {_text(solver.get('objective_value'))}"),
         ("schedule", f"{len(inputs.record.schedule)} breakpoints" if inputs.record.schedule else "one gain set"),
+        *_software_rows(metadata.get("software")),
     ]
     verdict = metadata.get("verdict")
     if isinstance(verdict, dict):  # {status, reasons}
@@ -72,7 +136,7 @@ def _figure_cell(cell: GridCell, key: str) -> object:
 
 def table_section(cells: list[GridCell]) -> PageSection:
     """Every speed x curve: the gains' figures, the smallest margin and the verdict."""
-    header = ("V km/h", "R m", *FIGURE_KEYS, "smallest margin", "spec", "pass")
+    header = ("V km/h", "R m", *(_HEADERS.get(key, key) for key in FIGURE_KEYS), "smallest margin", "spec", "pass")
     rows = []
     for cell in cells:
         margin = f"{100 * cell.margin:+.3g}%" if math.isfinite(cell.margin) else "-inf"
@@ -108,19 +172,60 @@ def box_search_table(record: object) -> tuple[str, tuple[str, ...], tuple[tuple[
         if not isinstance(point, dict):
             continue
         plant = point.get("plant")
-        plant_text = ", ".join(f"{k} {v}" for k, v in plant.items()) if isinstance(plant, dict) else str(plant)
+        plant_text = ", ".join(f"{k} {_text(v)}" for k, v in plant.items()) if isinstance(plant, dict) else _text(plant)
         margin = point.get("margin")
-        margin_text = f"{100 * margin:+.3g}%" if isinstance(margin, (int, float)) else str(margin)
+        margin_text = f"{100 * margin:+.3g}%" if isinstance(margin, (int, float)) else _text(margin)
         shade = "fail" if (isinstance(margin, (int, float)) and margin < 0) or margin == "-inf" else ""
         rows.append(
             (
-                (str(point.get("spec", "-")), "text"),
-                str(point.get("speed_kmh", "-")),
-                str(point.get("radius_m", "-")),
+                (_text(point.get("spec")), "text"),
+                _text(point.get("speed_kmh")),
+                _text(point.get("radius_m")) if point.get("radius_m") is not None else "every curve",
                 (plant_text, "text"),
-                str(point.get("value", "-")),
+                _text(point.get("value")),
                 (margin_text, shade),
             )
         )
     header = ("spec", "V km/h", "R m", "plant", "value", "margin")
     return ("the tune's worst point of each gated spec over the robustness box", header, tuple(rows))
+
+
+def _three_digits(value: float) -> str:
+    return f"{value:.3g}" if math.isfinite(value) else "none"
+
+
+def margins_table(
+    margins: list[LoopMargins], gain_limit: float | None
+) -> tuple[str, tuple[str, ...], tuple[tuple[object, ...], ...]]:
+    """Gain, phase and delay margins per speed of the loop broken at the plant input; a
+    margin below what the spec's Ms limit implies (``gain_limit``: Ms / (Ms - 1)) shaded."""
+    header = (
+        "V km/h",
+        "gain margin dB",
+        "phase crossover rad/s",
+        "phase margin deg",
+        "gain crossover rad/s",
+        "delay margin ms",
+        "delay margin periods",
+        "Ms = 1 / min |1 + L|",
+        "closed loop",
+    )
+    rows = []
+    for margin in margins:
+        gain_db = f"{margin.gain_margin_db:.3g}" if math.isfinite(margin.gain_margin) else "none (inf)"
+        low = gain_limit is not None and margin.gain_margin < gain_limit
+        rows.append(
+            (
+                speed_label(margin.speed_kmh),
+                (gain_db, "near" if low else ""),
+                _three_digits(margin.phase_crossover_rad_s),
+                _three_digits(margin.phase_margin_deg),
+                _three_digits(margin.gain_crossover_rad_s),
+                f"{1e3 * margin.delay_margin_s:.3g}" if math.isfinite(margin.delay_margin_s) else "inf",
+                f"{margin.delay_margin_samples:.3g}" if math.isfinite(margin.delay_margin_s) else "inf",
+                format_figure(margin.max_sensitivity),
+                ("stable", "") if margin.stable else ("UNSTABLE", "fail"),
+            )
+        )
+    caption = "margins of the loop broken at the plant input (python-control stability_margins, design model)"
+    return (caption, header, tuple(rows))

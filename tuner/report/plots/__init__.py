@@ -16,7 +16,7 @@ __all__ = ["new_figure", "png_bytes", "TUNED", "PAPER", "LIMIT", "VIOLATED", "TA
 
 DPI = 100
 TUNED = "#1f5fa8"  # the tuned gains
-PAPER = "#8c8c8c"  # the paper's eq. 20 gains
+PAPER = "#8c8c8c"  # the comparison: the spec's own controller.gains
 LIMIT = "#b2182b"  # a spec's limit
 VIOLATED = "#f4a582"  # shading of a region where a spec is violated
 TARGET = "#a6dba0"  # shading of the lateral design target

@@ -27,7 +27,7 @@ def _shade_beyond(axis, limit: float | None, top: float) -> None:
 
 
 def _top(tuned: np.ndarray, paper: np.ndarray | None, limit: float | None) -> float:
-    """The axis' half height: every curve, but the eq. 20 one clipped to twice the limit
+    """The axis' half height: every curve, but the comparison's clipped to twice the limit
     so that a badly missed allowance does not flatten the tuned curve."""
     values = [float(np.nanmax(np.abs(tuned)))] if np.isfinite(tuned).any() else []
     if paper is not None and np.isfinite(paper).any():
@@ -37,10 +37,13 @@ def _top(tuned: np.ndarray, paper: np.ndarray | None, limit: float | None) -> fl
     return 1.15 * max(values) if values else 1.0
 
 
-def time_history_figure(spec: Spec, tuned: TimeHistory, paper: TimeHistory | None, title: str) -> Figure:
+def time_history_figure(
+    spec: Spec, tuned: TimeHistory, paper: TimeHistory | None, title: str, reference_label: str = "reference gains"
+) -> Figure:
     """Three stacked axes sharing time (s): lateral reading y (mm) with the target and
     the allowance as bands, stroke (mm) and stroke rate (mm/s) against the actuator's
-    limits; the tuned gains solid, the paper's eq. 20 gains (``paper``) dashed."""
+    limits; the tuned gains solid, the comparison (``paper``: the spec's own
+    ``controller.gains``, named by ``reference_label``) dashed."""
     figure, (lateral, stroke, rate) = new_figure(8.0, 6.8, 3, 1, {"top": 0.9, "left": 0.11}, sharex=True)
     limits, actuator = spec.specs, spec.actuator
     rows = (
@@ -60,7 +63,7 @@ def time_history_figure(spec: Spec, tuned: TimeHistory, paper: TimeHistory | Non
                 color=PAPER,
                 lw=1.2,
                 ls="--",
-                label="eq. 20 gains",
+                label=reference_label,
                 gid=f"paper:{key}",
             )
         axis.plot(tuned.time_s, getattr(tuned, key), color=TUNED, lw=1.5, label="tuned", gid=f"tuned:{key}")
@@ -71,7 +74,7 @@ def time_history_figure(spec: Spec, tuned: TimeHistory, paper: TimeHistory | Non
     if paper is not None:
         paper_peak = paper.figures.lateral_peak_mm
         off_scale = " (off scale)" if paper_peak > lateral.get_ylim()[1] else ""
-        compared = f", eq. 20 gains {paper_peak:.4g} mm{off_scale}"
+        compared = f", {reference_label} {paper_peak:.4g} mm{off_scale}"
     figure.suptitle(
         f"{title}\nlateral peak: tuned {peak:.4g} mm{compared}; allowance ±{limits.lateral_peak_mm:g} mm",
         fontsize=10,
