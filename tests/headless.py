@@ -185,7 +185,9 @@ def open_page(
     if binary is None:
         raise FileNotFoundError(f"{CHROMIUM} not found: install it with `{INSTALL}`")
     deadline = time.monotonic() + timeout_s
-    with tempfile.TemporaryDirectory(prefix="tuner-chromium-") as profile:
+    # a renderer that outlives the browser by a moment may still write to the profile:
+    # its removal is best-effort (seen once under load: "Directory not empty: Default")
+    with tempfile.TemporaryDirectory(prefix="tuner-chromium-", ignore_cleanup_errors=True) as profile:
         process = subprocess.Popen(
             [binary, *_FLAGS, f"--window-size={window[0]},{window[1]}", f"--user-data-dir={profile}", "about:blank"],
             stdout=subprocess.DEVNULL,

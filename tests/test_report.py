@@ -29,7 +29,7 @@ from headless import INSTALL, chromium_path, open_page
 from PIL import Image
 
 from tuner.model.evaluate import evaluate
-from tuner.report.plotdata import box_cells, grid_cells, loop_shape, report_speeds, time_history
+from tuner.report.plotdata import HEAT_ROWS, box_cells, grid_cells, heat_grid, loop_shape, report_speeds, time_history
 from tuner.report.plots.heatmaps import heatmap_figure
 from tuner.report.plots.loop_shapes import loop_shapes_figure
 from tuner.report.plots.robustness import box_figure
@@ -130,34 +130,58 @@ def test_plotted_ms_is_the_reported_one(spec, record, claimed):
 
 
 def test_heat_map_and_box_cells_are_the_figures_codes(spec, record, claimed):
-    # The heat map's lateral-peak image holds tuner.model.evaluate' peaks at every speed x curve.
-    speeds = report_speeds(spec, record)
-    cells = grid_cells(spec, record, speeds)
-    (image,) = [
-        image
-        for axis in heatmap_figure(spec, cells).axes
-        for image in axis.get_images()
-        if image.get_gid() == "lateral-peak"
-    ]
-    for row, speed in enumerate(speeds):
-        points = evaluate(spec, gains_at_speed(record, speed), [speed]).points
-        np.testing.assert_allclose(image.get_array()[row], [p.lateral_peak_mm for p in points], rtol=1e-12)
-    # independently of the figures code the heat map calls: the grid speeds' rows are
-    # figures.json's peaks, and each breakpoint's worst peak over the curves is the one the
-    # tune's verification wrote (schedule_verification.csv, 6 significant digits)
+    # The heat map's lateral-peak image holds tuner.model.evaluate' peaks at every speed x
+    # curve: results/t2000 has 67 report speeds, more than HEAT_ROWS, so consecutive speeds
+    # share a row and the row holds the highest peak of its speeds on each curve.
     with (RESULTS / "schedule_verification.csv").open(encoding="utf-8", newline="") as stream:
-        verified = {
-            float(row["speed_kmh"]): float(row["lateral_peak_mm"])
+        verified = {  # at the report's speeds, which are rounded to 9 decimals (report_speeds)
+            round(float(row["speed_kmh"]), 9): float(row["lateral_peak_mm"])
             for row in csv.DictReader(stream)
-            if row["plant"] == "nominal" and row["breakpoint"] == "1"
+            if row["plant"] == "nominal"
         }
-    assert set(verified) == {row["speed_kmh"] for row in record.schedule} == set(speeds)
-    for row, speed in enumerate(speeds):
-        drawn = image.get_array()[row]
-        if speed in spec.operating.speeds_kmh:
-            written = [claimed[(float(speed), curve.radius_m)]["lateral_peak_mm"] for curve in spec.track.curves]
-            np.testing.assert_allclose(drawn, written, rtol=CLAIMED)
-        assert np.max(drawn) == pytest.approx(verified[speed], rel=5e-6)  # every row is a breakpoint's
+    speeds = report_speeds(spec, record, list(verified))  # as the page: grid, breakpoints, verified speeds
+    cells = grid_cells(spec, record, speeds)
+    figure = heatmap_figure(spec, cells)
+    (image,) = [image for axis in figure.axes for image in axis.get_images() if image.get_gid() == "lateral-peak"]
+    rows = heat_grid(cells).rows
+    assert len(speeds) == 67 and len(rows) == image.get_array().shape[0] <= HEAT_ROWS
+    assert [speed for row in rows for speed in row.speeds_kmh] == speeds  # every speed once, in order
+    evaluated = {
+        speed: [p.lateral_peak_mm for p in evaluate(spec, gains_at_speed(record, speed), [speed]).points]
+        for speed in speeds
+    }
+    for index, row in enumerate(rows):
+        expected = np.max([evaluated[speed] for speed in row.speeds_kmh], axis=0)
+        np.testing.assert_allclose(image.get_array()[index], expected, rtol=1e-12)
+    # independently of the figures code the heat map calls: the grid speeds' peaks are
+    # figures.json's, and each row's worst peak over the curves is the worst the tune's
+    # verification wrote for its speeds (schedule_verification.csv, 6 significant digits)
+    assert set(verified) == set(speeds)
+    for speed in spec.operating.speeds_kmh:
+        written = [claimed[(float(speed), curve.radius_m)]["lateral_peak_mm"] for curve in spec.track.curves]
+        np.testing.assert_allclose(evaluated[float(speed)], written, rtol=CLAIMED)
+    for index, row in enumerate(rows):
+        worst = max(verified[speed] for speed in row.speeds_kmh)
+        assert np.max(image.get_array()[index]) == pytest.approx(worst, rel=5e-6)
+    # the labels: 3 significant digits, a range where a row holds several speeds, 8 pt
+    (axis, *_) = [axis for axis in figure.axes if axis.get_images() and axis.get_images()[0] is image]
+    labels = [label.get_text() for label in axis.get_yticklabels()]
+    assert labels[0] == "6-6.36" and labels[-1] == "18"  # 6, 6.18182, 6.36364 km/h; 18 km/h alone
+    for label in labels:
+        assert all(len(number.replace(".", "").lstrip("0")) <= 3 for number in label.split("-")), label
+    assert {label.get_fontsize() for label in axis.get_yticklabels()} == {8}
+    # the worst cells are framed: the highest peak (18 km/h on R = 20 m, the README's worst
+    # case) on the left, the lowest margin on the right, each at its own row and column
+    frames = {patch.get_gid(): patch for axis in figure.axes for patch in axis.patches}
+    worst_margin = min(cells, key=lambda cell: cell.margin)
+    highest = max(cells, key=lambda cell: cell.figures.lateral_peak_mm)
+    assert (highest.figures.speed_kmh, highest.figures.radius_m) == (18.0, 20.0)
+    for gid, cell in (("highest-peak", highest), ("worst-margin", worst_margin)):
+        row = next(i for i, r in enumerate(rows) if cell.figures.speed_kmh in r.speeds_kmh)
+        column = [curve.radius_m for curve in sorted(spec.track.curves, key=lambda c: c.radius_m)].index(
+            cell.figures.radius_m
+        )
+        assert frames[gid].get_xy() == (column - 0.5, row - 0.5), gid
     # The box map at tau x1, speed x1 is the nominal grid: its worst Ms and peak are those
     # of tuner.model.evaluate over the grid speeds.
     (cell,) = box_cells(spec, record, [1.0], [1.0])
@@ -192,10 +216,10 @@ def test_report_writes_one_self_contained_page_and_the_pngs(built):
     assert re.search(rf"wrote {re.escape(str(page))} \(\d+ kB\)", completed.stdout), completed.stdout
     html = page.read_text(encoding="utf-8")
     sources = re.findall(r'<img[^>]*\ssrc="([^"]*)"', html)
-    # 3 time histories, 3 loop shapes (one per grid speed), heat map, schedule, the box map,
-    # and the Monte Carlo histogram when the directory holds a certificate
-    certificate = (directory / "robustness.json").exists()
-    assert len(sources) == 9 + certificate
+    # 3 time histories, 3 loop shapes (one per grid speed), the Bode plot, heat map, schedule,
+    # the box map, and the Monte Carlo histogram when the directory holds a certificate
+    certificate = (directory / "robustness.json").exists() or (directory / "check.json").exists()
+    assert len(sources) == 10 + certificate
     assert all(source.startswith("data:image/png;base64,") for source in sources)
     assert not re.search(r"(src|href)=\"(https?:|//)", html) and "<script" not in html and "<link" not in html
     embedded = {base64.b64decode(source.split(",", 1)[1]) for source in sources}
@@ -208,7 +232,48 @@ def test_report_writes_one_self_contained_page_and_the_pngs(built):
     for name in files:
         assert f"--figure {name.removesuffix('.png')}" in html
     # without a certificate the Monte Carlo panel says so instead
-    assert ("robustness_monte_carlo.png" in files) if certificate else ("No Monte Carlo certificate" in html)
+    assert ("robustness_monte_carlo.png" in files) if certificate else ("No Monte Carlo samples" in html)
+    assert "bode.png" in files and "Stability margins at the plant input" in html
+
+
+def _visible_text(html: str) -> str:
+    """The page's text as a reader sees it: no tags, no data URIs, entities decoded."""
+    import html as entities
+
+    return entities.unescape(re.sub(r"<[^>]+>", " ", re.sub(r'src="data:[^"]*"', "", html)))
+
+
+def test_report_names_the_comparison_and_the_worst_cell_and_prints_no_none(built, spec, record):
+    directory, _, completed = built
+    assert completed.returncode == 0, completed.stderr
+    text = _visible_text((directory / "report" / "index.html").read_text(encoding="utf-8"))
+    # the comparison is the spec's own controller.gains (t2000.yaml: eq. 20's), named by them
+    assert "eq. 20 gains" not in text
+    assert "spec's gains kp1 0.38, ki1 0.159, kp2 0.5, ki2 7, tau_f_s 3" in text
+    # the heat map's caption names the worst cell: results/t2000's smallest margin on the
+    # page's grid is the bandwidth ratio's at 18 km/h on R = 20 m (README, tune's verdict)
+    with (RESULTS / "schedule_verification.csv").open(encoding="utf-8", newline="") as stream:
+        verified = [float(row["speed_kmh"]) for row in csv.DictReader(stream)]
+    cells = grid_cells(spec, record, report_speeds(spec, record, verified))
+    worst = min(cells, key=lambda cell: cell.margin)
+    assert (worst.figures.speed_kmh, worst.figures.radius_m, worst.margin_spec) == (18.0, 20.0, "bandwidth_ratio")
+    assert f"Framed: the worst cell, {100 * worst.margin:+.3g}% (bandwidth_ratio) at 18 km/h on R = 20 m" in text
+    # no None anywhere (the box search's speed-only rows had "R m: None")
+    assert "None" not in text and "every curve" in text
+    # provenance: the versions of CasADi, IPOPT (its library's file name in CasADi's
+    # package, independently of the GetIpoptVersion call the page makes), numpy, python-control
+    from importlib.metadata import version
+
+    import casadi
+
+    (library,) = [p.name for p in Path(casadi.__file__).parent.glob("libipopt.so.*.*.*")]
+    ipopt = library.removeprefix("libipopt.so.")
+    report_row = re.search(r"software of this report\s+(.*)", text).group(1)
+    for name, package in (("casadi", "casadi"), ("numpy", "numpy"), ("python-control", "control")):
+        assert f"{name} {version(package)}" in report_row
+    assert f"IPOPT {ipopt}" in report_row
+    recorded = yaml.safe_load((directory / "gains.yaml").read_text())["software"]
+    assert f"casadi {recorded['casadi']}" in text and f"control {recorded['control']}" in text
 
 
 def test_report_opens_in_headless_chromium(built):
@@ -221,12 +286,33 @@ def test_report_opens_in_headless_chromium(built):
         pytest.fail(f"chromium is required for this test and is not installed: run `{INSTALL}`")
     load = open_page(directory / "report" / "index.html")
     assert load.errors == []
-    assert len(load.images) == len(list((directory / "report").glob("*.png"))) >= 9
+    assert len(load.images) == len(list((directory / "report").glob("*.png"))) >= 10
     assert all(image["complete"] and image["naturalWidth"] > 0 for image in load.images), load.images
     assert all(url.startswith(("file:", "data:")) for url in load.requests), load.requests
     screenshot = Image.open(io.BytesIO(load.screenshot_png)).convert("RGB")
     colours = screenshot.getcolors(maxcolors=1 << 20)
     assert screenshot.width > 0 and len(colours) > 50
+
+
+def test_report_tables_fit_a_1400_pixel_page(built):
+    # Issue 24: at a 1400 px wide window no table is wider than its box (each sits in a
+    # scrolling div.wide, which would hide that from the page's own width) and the page
+    # does not scroll sideways.
+    directory, _, completed = built
+    assert completed.returncode == 0, completed.stderr
+    if chromium_path() is None:
+        pytest.fail(f"chromium is required for this test and is not installed: run `{INSTALL}`")
+    expressions = {
+        "overflow": "Array.from(document.querySelectorAll('div.wide')).map(d => d.scrollWidth - d.clientWidth)",
+        "tables": "document.querySelectorAll('div.wide table').length",
+        "page": "[document.documentElement.scrollWidth, window.innerWidth]",
+    }
+    load = open_page(directory / "report" / "index.html", window=(1400, 1000), expressions=expressions)
+    assert load.errors == []
+    values = load.values
+    assert values["tables"] == len(values["overflow"]) >= 4  # margins, box search, models or note, provenance, full
+    assert max(values["overflow"]) <= 0, values["overflow"]
+    assert values["page"][0] <= values["page"][1] == 1400, values["page"]
 
 
 def test_one_figure_is_redrawn_by_its_command(built, tmp_path):
@@ -354,3 +440,77 @@ def test_the_tunes_box_search_is_tabled():
     assert header[0] == "spec" and header[-1] == "margin"
     assert rows[0][-1] == ("+71.2%", "") and rows[1][-1] == ("-0.4%", "fail")
     assert box_search_table(None) is None and box_search_table({"worst": []}) is None
+
+
+# -- margins at the plant input (issue 24) ---------------------------------------------
+
+
+def test_margins_agree_with_the_loops_own_frequency_response(spec, record):
+    # The margins are python-control's on L, built from the loop's closed-loop matrices
+    # opened at the applied stroke (tuner.report.margins). The loop's frequency function
+    # (tuner.model.loop.LoopModel.frequency, written apart from the matrices) gives
+    # |S| = 1 / |1 + L| directly, and closed forms tie it to each margin: at the gain
+    # crossover |L| = 1 and the phase is -180 + PM, so |1 + L| = 2 sin(PM / 2); at the
+    # phase crossover L = -1 / GM, so |1 + L| = 1 - 1 / GM; and min |1 + L| is 1 / Ms, the
+    # Ms tuner.model.evaluate reports.
+    from tuner.model.evaluate import design_plant, gain_vector
+    from tuner.model.loop import loop_model
+    from tuner.report.margins import loop_margins
+
+    model = loop_model(spec.controller)
+    for speed in (6.0, 18.0):
+        gains = gains_at_speed(record, speed)
+        margins = loop_margins(spec, gains, speed)
+        omegas = np.array([[margins.gain_crossover_rad_s, margins.phase_crossover_rad_s]])
+        sensitivity2 = np.array(
+            model.frequency_map(2)(gain_vector(model, gains), design_plant(spec, speed), omegas)[0]
+        ).ravel()
+        return_difference = 1 / np.sqrt(sensitivity2)
+        assert return_difference[0] == pytest.approx(2 * np.sin(np.radians(margins.phase_margin_deg) / 2), rel=1e-6)
+        assert return_difference[1] == pytest.approx(1 - 1 / margins.gain_margin, rel=1e-6)
+        point = evaluate(spec, gains, [speed]).points[0]
+        assert margins.max_sensitivity == pytest.approx(point.max_sensitivity, rel=1e-5)
+        assert margins.stable
+        # the delay margin is the phase margin over the gain crossover (s)
+        assert margins.delay_margin_s == pytest.approx(np.radians(margins.phase_margin_deg) / omegas[0, 0], rel=1e-12)
+    # results/t2000 at 18 km/h, this computation: PM 63.5 deg at 25.9 rad/s, GM 9.60 dB
+    assert margins.phase_margin_deg == pytest.approx(63.54, abs=0.01)
+    assert margins.gain_margin_db == pytest.approx(9.60, abs=0.01)
+
+
+def test_one_more_period_of_delay_takes_one_period_off_the_delay_margin(spec, record):
+    # A period of computational delay multiplies L by z^-1: |L| and so the gain crossover
+    # are unchanged and the phase there drops by w_gc Ts, so the delay margin PM / w_gc
+    # drops by exactly Ts. Without delay the stroke column is read from the one-period
+    # loop (tuner.report.margins); both paths are held by this.
+    from tuner.report.margins import loop_margins
+
+    gains = gains_at_speed(record, 12.0)
+    delays = {}
+    for samples in (0, 1, 2):
+        controller = spec.controller.model_copy(update={"delay_samples": samples})
+        delays[samples] = loop_margins(spec.model_copy(update={"controller": controller}), gains, 12.0)
+    period = spec.controller.sample_time_s
+    # (the frequency response is interpolated between grid points: equal to 1e-7)
+    assert delays[0].gain_crossover_rad_s == pytest.approx(delays[2].gain_crossover_rad_s, rel=1e-7)
+    assert delays[0].delay_margin_s - delays[1].delay_margin_s == pytest.approx(period, rel=1e-6)
+    assert delays[1].delay_margin_s - delays[2].delay_margin_s == pytest.approx(period, rel=1e-6)
+
+
+def test_bode_plot_draws_the_margins_it_tables(spec, record):
+    # |L| crosses 0 dB at the gain crossover, the phase there is -180 + PM, and the
+    # phase-margin bar spans exactly that; the gain-margin bar reaches -GM dB.
+    from tuner.report.margins import loop_response
+    from tuner.report.plots.bode import bode_figure
+
+    response = loop_response(spec, gains_at_speed(record, 18.0), 18.0)
+    figure = bode_figure([response])
+    margins, name = response.margins, "18 km/h"
+    magnitude, phase = _line(figure, f"magnitude:{name}"), _line(figure, f"phase:{name}")
+    at = margins.gain_crossover_rad_s
+    assert np.interp(at, magnitude.get_xdata(), magnitude.get_ydata()) == pytest.approx(0, abs=1e-4)
+    assert np.interp(at, phase.get_xdata(), phase.get_ydata()) == pytest.approx(
+        margins.phase_margin_deg - 180, abs=1e-3
+    )
+    assert list(_line(figure, f"phase-margin:{name}").get_ydata()) == [-180, margins.phase_margin_deg - 180]
+    assert list(_line(figure, f"gain-margin:{name}").get_ydata()) == [0, -margins.gain_margin_db]
