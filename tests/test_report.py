@@ -514,3 +514,104 @@ def test_bode_plot_draws_the_margins_it_tables(spec, record):
     )
     assert list(_line(figure, f"phase-margin:{name}").get_ydata()) == [-180, margins.phase_margin_deg - 180]
     assert list(_line(figure, f"gain-margin:{name}").get_ydata()) == [0, -margins.gain_margin_db]
+
+
+# -- the check's record on the page (issue 24) ------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def checked(tmp_path_factory):
+    """The small spec with a robustness box of 6 samples over tau x0.9-1.1, tuned on the
+    nominal plant, then ``tuner check``ed (which stores check.json) and reported."""
+    from small_spec import small_spec_data, write_small_spec
+
+    base = tmp_path_factory.mktemp("checked")
+    data = small_spec_data()
+    data["robustness"] = {
+        "tau_scale": [0.9, 1.1],
+        "speed_scale": [1.0, 1.0],
+        "tune": "nominal",
+        "samples": 6,
+        "gated_specs": ["stable", "lateral_peak"],
+    }
+    spec_path = write_small_spec(base / "boxed.yaml", data)
+    directory = base / "out"
+    tuned = run_tuner("tune", str(spec_path), "-o", str(directory), cwd=base)
+    assert tuned.returncode == 0, tuned.stderr
+    check = run_tuner("check", str(spec_path), str(directory), cwd=base)
+    report = run_tuner("report", str(directory), "--spec", str(spec_path), cwd=base)
+    return directory, spec_path, check, report
+
+
+def test_check_stores_what_it_printed_for_these_gains(checked):
+    directory, _, check, _ = checked
+    assert check.returncode == 0, check.stdout + check.stderr
+    document = json.loads((directory / "check.json").read_text(encoding="utf-8"))
+    gains = (directory / "gains.yaml").read_bytes()
+    assert document["gains_sha256"] == hashlib.sha256(gains).hexdigest()
+    assert document["spec_sha256"] == yaml.safe_load(gains)["spec_sha256"]
+    assert document["pass"] is True and document["findings"] == []
+    # each model's verdict line and the certificate, as printed (the console wraps at 80
+    # columns: compare the words)
+    printed = " ".join(check.stdout.split())
+    for model in document["models"]:
+        assert " ".join(model["verdict"].split()) in printed and model["pass"] is True
+    assert {model["name"] for model in document["models"]} >= {"nominal", "harsh", "perturbed"}
+    summary = document["robustness_summary"]  # print()ed, not wrapped: whole lines
+    assert summary and set(summary) <= set(check.stdout.splitlines()) and summary[-1].startswith("robustness box:")
+    robustness = document["robustness"]
+    assert robustness["held"] is True and robustness["samples"] == 6 and len(robustness["sample_margins"]) == 6
+    assert {point["spec"] for point in robustness["worst"]} == {"stable", "lateral_peak"}
+
+
+def test_report_shows_the_checks_record_and_its_samples(checked):
+    directory, _, _, report = checked
+    assert report.returncode == 0, report.stderr
+    html = (directory / "report" / "index.html").read_text(encoding="utf-8")
+    text = _visible_text(html)
+    document = json.loads((directory / "check.json").read_text(encoding="utf-8"))
+    assert "Independent check (tuner check)" in text and "check passed: every spec holds in every model" in text
+    for model in document["models"]:
+        assert model["verdict"] in text
+    assert "robustness box certificate: 6 seeded samples" in text
+    for point in document["robustness"]["worst"]:
+        assert f"{100 * point['margin']:+.3g}%" in text
+    # the histogram of the check's Monte Carlo samples, named by its source
+    assert (directory / "report" / "robustness_monte_carlo.png").exists()
+    assert "from check.json (tuner check)" in text and "No Monte Carlo samples" not in text and "None" not in text
+
+
+def test_report_of_a_directory_checked_on_other_gains_says_to_recheck(checked, tmp_path):
+    # a check.json whose gains sha256 is not that of gains.yaml (re-tuned since) is not shown
+    directory, spec_path, _, _ = checked
+    copy = tmp_path / "out"
+    shutil.copytree(directory, copy, ignore=shutil.ignore_patterns("report"))
+    document = json.loads((copy / "check.json").read_text(encoding="utf-8"))
+    document["gains_sha256"] = "0" * 64
+    (copy / "check.json").write_text(json.dumps(document), encoding="utf-8")
+    completed = run_tuner("report", str(copy), "--spec", str(spec_path), cwd=tmp_path)
+    assert completed.returncode == 0, completed.stderr
+    text = _visible_text((copy / "report" / "index.html").read_text(encoding="utf-8"))
+    assert "check.json judged other gains (gains sha256 000000000000..." in text and "re-run tuner check" in text
+    assert "robustness box certificate" not in text
+    (copy / "check.json").write_text("{not json", encoding="utf-8")  # unreadable: bad input, nothing written
+    shutil.rmtree(copy / "report")
+    _rejected(run_tuner("report", str(copy), "--spec", str(spec_path), cwd=tmp_path), 2, "check.json")
+    assert not (copy / "report").exists()
+
+
+def test_check_that_cannot_store_its_record_still_reports(checked, tmp_path):
+    # The tests run as root, for whom a read-only directory is writable: check.json is made
+    # a directory instead, which the atomic rename cannot replace (the same OSError path).
+    directory, spec_path, check, _ = checked
+    copy = tmp_path / "out"
+    shutil.copytree(directory, copy, ignore=shutil.ignore_patterns("report"))
+    (copy / "check.json").unlink()
+    (copy / "check.json").mkdir()
+    (copy / "check.json" / "keep").write_text("", encoding="utf-8")
+    completed = run_tuner("check", str(spec_path), str(copy), cwd=tmp_path)
+    assert completed.returncode == check.returncode == 0
+    assert "check passed" in completed.stdout and "robustness box: every gated spec holds" in completed.stdout
+    (line,) = [line for line in completed.stderr.splitlines() if "check.json" in line]
+    assert line.startswith("tuner: check could not store its record:") and "cannot write" in line
+    assert sorted(path.name for path in (copy / "check.json").iterdir()) == ["keep"]
