@@ -615,3 +615,43 @@ def test_check_that_cannot_store_its_record_still_reports(checked, tmp_path):
     (line,) = [line for line in completed.stderr.splitlines() if "check.json" in line]
     assert line.startswith("tuner: check could not store its record:") and "cannot write" in line
     assert sorted(path.name for path in (copy / "check.json").iterdir()) == ["keep"]
+
+
+@pytest.mark.parametrize(
+    ("structure", "topology", "delay"),
+    [
+        ("PII", "series", 1),
+        ("PII", "cascade", 0),
+        ("F-PI", "series", 2),
+        ("F-PII", "cascade", 1),
+        ("F-PII", "series", 0),
+    ],
+)
+@pytest.mark.parametrize("discretization", ["backward_euler", "tustin"])
+def test_the_opened_loop_is_the_loop_the_model_closes(tmp_path, structure, topology, delay, discretization):
+    # L from the closed-loop matrices opened at the applied stroke (tuner.report.margins)
+    # against |S| = 1 / |1 + L| of the loop's own frequency function (tuner.model.loop,
+    # written apart from the matrices), for every structure, topology and discretisation,
+    # with and without the computational delay; the gains are eq. 20's (t2000.yaml)
+    # regrouped per structure, the spec the small one.
+    from small_spec import small_spec_data, write_small_spec
+
+    from tuner.model.evaluate import design_plant, gain_vector
+    from tuner.model.loop import loop_model
+    from tuner.report.margins import plant_input_loop
+
+    data = small_spec_data(structure, topology, discretization)
+    data["controller"]["delay_samples"] = delay
+    spec = load_spec(write_small_spec(tmp_path / "spec.yaml", data))
+    gains = {"kp1": 0.38, "ki1": 0.15873, "kp2": 0.5, "ki2": 7.0, "tau_f_s": 3.0}
+    if structure == "F-PI":
+        gains = {"kp": 0.2, "ki": 0.05, "tau_f_s": 1.0}
+    gains = {key: gains[key] for key in spec.controller.gain_keys}
+    model = loop_model(spec.controller)
+    omegas = np.array([0.3, 3.0, 30.0, 200.0])
+    sensitivity2 = model.frequency_map(omegas.size)(
+        gain_vector(model, gains), design_plant(spec, 12.0), omegas[None, :]
+    )
+    loop = plant_input_loop(spec, gains, 12.0)
+    opened = np.asarray(loop(np.exp(1j * omegas * spec.controller.sample_time_s)), complex).ravel()
+    np.testing.assert_allclose(1 / np.abs(1 + opened), np.sqrt(np.array(sensitivity2[0]).ravel()), rtol=1e-12)

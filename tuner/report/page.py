@@ -59,7 +59,7 @@ class _Context:
         return shlex.join(words + (["--figure", name] if name else []))
 
 
-def reference_label(gains: dict[str, float]) -> str:
+def _reference_label(gains: dict[str, float]) -> str:
     """How the page names the comparison: the spec's own ``controller.gains``, with their values."""
     return "spec's gains " + ", ".join(f"{key} {value:.3g}" for key, value in gains.items())
 
@@ -84,7 +84,7 @@ def _time_section(context: _Context, cells, only: str | None) -> PageSection:
     cases = _time_cases(spec, cells)
     curves = {curve.radius_m: curve for curve in spec.track.curves}
     paper_gains = dict(spec.controller.gains) if spec.controller.gains is not None else None
-    label = reference_label(paper_gains) if paper_gains else ""
+    label = _reference_label(paper_gains) if paper_gains else ""
     figures = []
     for name, speed, radius, what in cases:
 
@@ -186,8 +186,8 @@ def _margins_section(context: _Context, cells, only: str | None) -> PageSection:
         "L = K P at the plant input, from the design model's closed-loop matrices (tuner.model.loop) opened at the "
         "applied stroke; python-control's stability_margins on its frequency response up to Nyquist. The delay "
         "margin is the phase margin over its gain crossover: the extra dead time before the actuator the loop stands.",
-        f"Smallest over all {len(margins)} speeds of the report's grid: {summary}. The table lists the grid speeds "
-        + ("and the schedule's breakpoints" if record.schedule else "")
+        f"Smallest over all {len(margins)} speeds of the report's grid: {summary}. The table lists the grid speeds"
+        + (" and the schedule's breakpoints" if record.schedule else "")
         + (
             f"; a gain margin below {20 * math.log10(limit / (limit - 1)):.3g} dB (Ms / (Ms - 1), what "
             f"Ms <= {limit:g} implies) is shaded."
