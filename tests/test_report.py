@@ -98,6 +98,7 @@ def test_plotted_lateral_peak_is_the_reported_one(spec, record, claimed):
     # README, "Three designs of the paper's tram" (benchmarks/designs.py): 67.145 mm
     assert np.max(np.abs(_line(figure, "paper:lateral_mm").get_ydata())) == pytest.approx(67.145, abs=5e-4)
     assert paper_peak > spec.specs.lateral_peak_mm  # docs/figures.md: eq. 20 misses 8 mm at 18 km/h
+    assert _line(figure, "paper:lateral_mm").get_label() == "spec's gains"  # not "eq. 20" for every spec
 
 
 def test_plotted_ms_is_the_reported_one(spec, record, claimed):

@@ -38,7 +38,7 @@ def _top(tuned: np.ndarray, paper: np.ndarray | None, limit: float | None) -> fl
 
 
 def time_history_figure(
-    spec: Spec, tuned: TimeHistory, paper: TimeHistory | None, title: str, reference_label: str = "reference gains"
+    spec: Spec, tuned: TimeHistory, paper: TimeHistory | None, title: str, reference_label: str = "spec's gains"
 ) -> Figure:
     """Three stacked axes sharing time (s): lateral reading y (mm) with the target and
     the allowance as bands, stroke (mm) and stroke rate (mm/s) against the actuator's
@@ -74,7 +74,7 @@ def time_history_figure(
     if paper is not None:
         paper_peak = paper.figures.lateral_peak_mm
         off_scale = " (off scale)" if paper_peak > lateral.get_ylim()[1] else ""
-        compared = f", {reference_label} {paper_peak:.4g} mm{off_scale}"
+        compared = f", spec's gains {paper_peak:.4g} mm{off_scale}"  # the legend gives their values
     figure.suptitle(
         f"{title}\nlateral peak: tuned {peak:.4g} mm{compared}; allowance ±{limits.lateral_peak_mm:g} mm",
         fontsize=10,
