@@ -147,6 +147,36 @@ def test_bad_spec_exits_2_naming_the_field(tmp_path, change, field):
     assert_rejected(run_tuner("analyze", str(path), cwd=tmp_path), field, tmp_path, before)
 
 
+def test_every_spec_error_is_named_at_once_each_on_its_own_line(tmp_path):
+    # Issue 24: a minimal spec took 6 runs, one error each. Five faults in one file, each
+    # named on a line of its own in one run; the unknown key explains the missing key it
+    # misspells (sample_tme_s for sample_time_s), which gets no line of its own.
+    data = default_data()
+    set_at("vehicle.wheelbase_m", 0)(data)
+    set_at("actuator.time_constant_s", 40)(data)  # probably milliseconds: refused
+    data["controller"]["sample_tme_s"] = data["controller"].pop("sample_time_s")
+    del data["track"]
+    set_at("operating.speeds_kmh", [6, "12"])(data)
+    path = tmp_path / "spec.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+    before = set(tmp_path.rglob("*"))
+    result = run_tuner("analyze", str(path), cwd=tmp_path)
+    assert result.returncode == 2 and result.stdout == "", result.stderr
+    lines = result.stderr.splitlines()
+    fields = [
+        "vehicle.wheelbase_m",
+        "actuator.time_constant_s",
+        "controller.sample_tme_s",
+        "track",
+        "operating.speeds_kmh",
+    ]
+    assert len(lines) == len(fields), result.stderr
+    for line, field in zip(lines, fields, strict=True):
+        assert line.startswith(f"tuner: error: {path}: ") and names_field(line, field), (field, line)
+    assert "did you mean sample_time_s?" in lines[2] and "sample_time_s: missing" not in result.stderr
+    assert set(tmp_path.rglob("*")) == before
+
+
 def test_unknown_structure_lists_the_accepted_spellings(tmp_path):
     # STYLE.md habit 3: the message gives the remedy. The accepted values are spelled
     # PII, F-PI and F-PII (docs/spec.md); `structure: pii` is itself rejected.

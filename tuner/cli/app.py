@@ -261,7 +261,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return arguments.handler(arguments)
     except TunerError as error:
-        _print_error(str(error))
+        for line in getattr(error, "lines", ()) or (str(error),):
+            _print_error(line)
         return 2
 
 

@@ -2,13 +2,26 @@
 
 Each message names the field (or file) at fault, what was expected and what came.
 Only the command-line interface turns these into exit codes.
+A spec with several faults raises one :class:`SpecError` holding a line for each.
 """
 
 __all__ = ["TunerError", "SpecError", "GainsError", "StaleResultError", "OutputError"]
 
 
 class TunerError(ValueError):
-    """Base of every input error: the CLI prints it on one line and exits with 2."""
+    """Base of every input error: the CLI prints each of its :attr:`lines` on a line of its
+    own and exits with 2.
+
+    Parameters
+    ----------
+    *lines : str
+        One message per fault (a spec with three bad fields gives three); the error's text
+        is them joined by newlines.
+    """
+
+    def __init__(self, *lines: str):
+        super().__init__("\n".join(str(line) for line in lines))
+        self.lines = tuple(str(line) for line in lines)
 
 
 class SpecError(TunerError):

@@ -38,7 +38,7 @@ from tuner.spec.budget import (
     MAX_STEP_SAMPLES,
     check_work_budget,
 )
-from tuner.spec.validation import Plausible, field_reference, ranged, validation_message
+from tuner.spec.validation import Plausible, field_reference, ranged, validation_message, validation_messages
 
 __all__ = [
     "Structure",
@@ -504,7 +504,7 @@ def load_spec(path: str | Path) -> Spec:
     ------
     SpecError
         The file is missing, unreadable, not plain one-document YAML, or a field is not
-        valid; the one-line message names the file and the field.
+        valid; one line per field at fault, each naming the file and the field.
     """
     path = Path(path)
     data = read_yaml(path, "spec file", SpecError)
@@ -514,4 +514,4 @@ def load_spec(path: str | Path) -> Spec:
     try:
         return Spec.model_validate(data)
     except ValidationError as exc:
-        raise SpecError(f"{name}: {validation_message(exc, Spec)}") from None
+        raise SpecError(*(f"{name}: {line}" for line in validation_messages(exc, Spec))) from None

@@ -4,9 +4,10 @@
 reason for the range; the spec model (:mod:`tuner.spec.schema`) declares every numeric field
 with it, so the reason sits next to the field. :func:`field_reference` reads the ranges
 back out of a model (for the README's spec reference), and
-:func:`validation_message` turns pydantic's first error into one line naming the
-field, quoting at most :data:`~tuner.core.reader.QUOTE_CHARS` characters of the value and,
-for a misspelled key, suggesting the nearest valid one.
+:func:`validation_messages` turns each of pydantic's errors into one line naming the
+field (:func:`validation_message` the first alone), quoting at most
+:data:`~tuner.core.reader.QUOTE_CHARS` characters of the value and, for a misspelled
+key, suggesting the nearest valid one.
 """
 
 from __future__ import annotations
@@ -24,7 +25,16 @@ from pydantic_core import PydanticUndefined
 
 from tuner.core.reader import clean, quote
 
-__all__ = ["Plausible", "FieldReference", "ranged", "plausible_of", "field_reference", "nearest", "validation_message"]
+__all__ = [
+    "Plausible",
+    "FieldReference",
+    "ranged",
+    "plausible_of",
+    "field_reference",
+    "nearest",
+    "validation_message",
+    "validation_messages",
+]
 
 
 @dataclass(frozen=True)
@@ -224,17 +234,55 @@ def nearest(key: str, keys: list[str]) -> str | None:
     return folded[close[0]] if close else None
 
 
+def _keys_at(root: type[BaseModel], location: tuple[object, ...]) -> list[str]:
+    """The valid keys of the section at ``location`` (none off the model)."""
+    parent = _model(_annotation_at(root, location) or type(None))
+    return list(parent.model_fields) if parent is not None else []
+
+
 def _unknown_key(root: type[BaseModel], location: tuple[object, ...], field: str) -> str:
-    parent = _model(_annotation_at(root, location[:-1]) or type(None))
-    keys = list(parent.model_fields) if parent is not None else []
+    keys = _keys_at(root, location[:-1])
     close = nearest(str(location[-1]), keys)
     if close:
         return f"{field}: unknown key; did you mean {close}?"
     return f"{field}: unknown key; expected one of {', '.join(keys)}" if keys else f"{field}: unknown key"
 
 
-def validation_message(error: ValidationError, root: type[BaseModel]) -> str:
-    """One line naming the first field at fault, what was expected, and what came.
+def _error_message(root: type[BaseModel], item: dict[str, Any]) -> tuple[str, tuple[object, ...]]:
+    """The one line of one pydantic error, and its location (the model's wrappers left out)."""
+    location = tuple(
+        part
+        for part in item["loc"]
+        if not (isinstance(part, str) and (part.startswith(("function-", "constrained-")) or part == "[key]"))
+    )
+    field = _format_location(location) or "spec"
+    kind = item["type"]
+    message = clean(item["msg"].removeprefix("Value error, "), 400)
+    if kind == "extra_forbidden":
+        return _unknown_key(root, location, field), location
+    if kind == "missing":
+        return f"{field}: missing required field", location
+    if kind in _RANGE_ERRORS:
+        annotation = _annotation_at(root, location)
+        plausible = plausible_of(annotation) if annotation is not None else None
+        if plausible is not None:
+            return plausible.refusal(field, item.get("input")), location
+    if kind.startswith("value_error") or "input" not in item:
+        # a model's own validator names its sub-field first: "gains: ..." in controller
+        named = re.match(r"^([A-Za-z_][\w.\[\]]*): ", message)
+        if named and location:
+            return f"{field}.{message}", location
+        return (message if named else f"{field}: {message}"), location
+    return f"{field}: {message[:1].lower()}{message[1:]}, got {quote(item['input'])}", location
+
+
+def validation_messages(error: ValidationError, root: type[BaseModel]) -> list[str]:
+    """One line per field at fault, in the order pydantic found them: the field, what
+    was expected, and what came.
+
+    A field pydantic reports more than once (each member of a union refusing it) gets
+    its first line only, and a missing key that an unknown key beside it explains
+    (``sample_tme_s`` for ``sample_time_s``) gets none: the unknown key's line names it.
 
     Parameters
     ----------
@@ -244,29 +292,33 @@ def validation_message(error: ValidationError, root: type[BaseModel]) -> str:
         The model validated (the spec, or a section of it).
     """
     errors = error.errors(include_url=False)
-    # an unknown key explains a missing one beside it (sample_tme_s for sample_time_s)
+    found = [(item["type"], *_error_message(root, item)) for item in errors]
+    explained = {  # (section, key) of each missing key an unknown key's suggestion names
+        (location[:-1], close)
+        for kind, _, location in found
+        if kind == "extra_forbidden" and (close := nearest(str(location[-1]), _keys_at(root, location[:-1])))
+    }
+    lines: list[str] = []
+    seen: set[tuple[object, ...]] = set()
+    for kind, line, location in found:
+        if location in seen or (kind == "missing" and location and (location[:-1], location[-1]) in explained):
+            continue
+        seen.add(location)
+        lines.append(line)
+    return lines
+
+
+def validation_message(error: ValidationError, root: type[BaseModel]) -> str:
+    """One line naming the first field at fault (an unknown key first: it explains a
+    missing one beside it), what was expected, and what came.
+
+    Parameters
+    ----------
+    error
+        What pydantic raised validating ``root``.
+    root
+        The model validated (the spec, or a section of it).
+    """
+    errors = error.errors(include_url=False)
     first = next((item for item in errors if item["type"] == "extra_forbidden"), errors[0])
-    location = tuple(
-        part
-        for part in first["loc"]
-        if not (isinstance(part, str) and (part.startswith(("function-", "constrained-")) or part == "[key]"))
-    )
-    field = _format_location(location) or "spec"
-    kind = first["type"]
-    message = clean(first["msg"].removeprefix("Value error, "), 400)
-    if kind == "extra_forbidden":
-        return _unknown_key(root, location, field)
-    if kind == "missing":
-        return f"{field}: missing required field"
-    if kind in _RANGE_ERRORS:
-        annotation = _annotation_at(root, location)
-        plausible = plausible_of(annotation) if annotation is not None else None
-        if plausible is not None:
-            return plausible.refusal(field, first.get("input"))
-    if kind.startswith("value_error") or "input" not in first:
-        # a model's own validator names its sub-field first: "gains: ..." in controller
-        named = re.match(r"^([A-Za-z_][\w.\[\]]*): ", message)
-        if named and location:
-            return f"{field}.{message}"
-        return message if named else f"{field}: {message}"
-    return f"{field}: {message[:1].lower()}{message[1:]}, got {quote(first['input'])}"
+    return _error_message(root, first)[0]
