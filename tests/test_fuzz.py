@@ -34,6 +34,8 @@ from conftest import run_main, run_tuner
 from hostile import GAINS_DATA, GAINS_PATHS, SPEC_DATA, SPEC_PATHS, apply_byte_change, hostile_files, refused_specs
 from hypothesis import HealthCheck, Phase, given, settings
 
+from tuner.spec.validation import MAX_MESSAGES
+
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SPEC = ROOT / "specs" / "t2000.yaml"
 COMMITTED_GAINS = ROOT / "results" / "t2000" / "gains.yaml"
@@ -135,15 +137,18 @@ def violation(
     if outside or _repository_snapshot() != repository:
         return f"wrote outside its output directory: {sorted(outside)[:3] or 'the repository'}"
     if code == 2:
-        lines = err.splitlines()
-        if len(lines) != 1 or not err.endswith("\n") or not lines[0].startswith("tuner: error: "):
+        lines = err.splitlines()  # one line per fault (issue 24: a spec's every error at once)
+        if not lines or len(lines) > MAX_MESSAGES + 1 or not err.endswith("\n"):
             return f"exit 2 with {len(lines)} stderr lines: {err[:300]!r}"
-        message = lines[0].removeprefix("tuner: error: ")
-        named = any(str(path) in message for path in inputs) or FIELD.search(message) or re.match(r"\S+: ", message)
-        if not named:
-            return f"exit 2 naming neither a field nor the file: {lines[0][:300]!r}"
-        if len(lines[0]) > 1000:
-            return f"exit 2 with a line of {len(lines[0])} characters"
+        for line in lines:
+            if not line.startswith("tuner: error: "):
+                return f"exit 2 with a line that is not an error: {line[:300]!r}"
+            message = line.removeprefix("tuner: error: ")
+            named = any(str(path) in message for path in inputs) or FIELD.search(message) or re.match(r"\S+: ", message)
+            if not named:
+                return f"exit 2 naming neither a field nor the file: {line[:300]!r}"
+            if len(line) > 1000:
+                return f"exit 2 with a line of {len(line)} characters"
         if changed:
             return f"exit 2 but wrote {sorted(changed)[:3]}"
         return None

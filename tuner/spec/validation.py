@@ -32,6 +32,7 @@ __all__ = [
     "plausible_of",
     "field_reference",
     "nearest",
+    "MAX_MESSAGES",
     "validation_message",
     "validation_messages",
 ]
@@ -205,6 +206,9 @@ def field_reference(model: type[BaseModel], prefix: str = "") -> list[FieldRefer
 
 # -- messages ---------------------------------------------------------------------------
 
+MAX_MESSAGES = 20
+"""Lines :func:`validation_messages` gives at most (and one saying how many more)."""
+
 _RANGE_ERRORS = {"greater_than", "greater_than_equal", "less_than", "less_than_equal", "finite_number"}
 
 
@@ -283,6 +287,7 @@ def validation_messages(error: ValidationError, root: type[BaseModel]) -> list[s
     A field pydantic reports more than once (each member of a union refusing it) gets
     its first line only, and a missing key that an unknown key beside it explains
     (``sample_tme_s`` for ``sample_time_s``) gets none: the unknown key's line names it.
+    Past :data:`MAX_MESSAGES` lines, one more says how many fields were left out.
 
     Parameters
     ----------
@@ -305,6 +310,9 @@ def validation_messages(error: ValidationError, root: type[BaseModel]) -> list[s
             continue
         seen.add(location)
         lines.append(line)
+    if len(lines) > MAX_MESSAGES:
+        hidden = len(lines) - MAX_MESSAGES
+        lines = [*lines[:MAX_MESSAGES], f"{hidden} more field{'s' if hidden > 1 else ''} at fault, not shown"]
     return lines
 
 
