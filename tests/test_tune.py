@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import yaml
 from conftest import run_tuner, write_spec_variant
-from small_spec import small_spec_data
+from small_spec import small_spec_data, write_small_spec
 
 from tuner.check.gate import check_models, check_point, gains_at
 from tuner.design.pipeline import grid_evaluation, tune
@@ -198,3 +198,45 @@ def test_infeasible_spec_exits_1_with_a_diagnosis(tmp_path, speeds):
     assert evaluate(at_limit, entry["gains"]).passed
     # And the least-violating gains fail at 18 km/h only where the diagnosis says.
     assert record["solver"]["objective_value"] > 1.2
+
+
+def test_a_results_directory_names_its_spec_and_is_not_taken_for_another_specs(tmp_path):
+    # Issue 24: `tuner check specs/cityx.yaml results/t2000` said the spec "now has" another
+    # hash, "re-run tuner tune"; `tuner tune -o DIR` silently replaced another spec's
+    # results. The small spec (tests/small_spec.py) tuned into DIR, then a spec named
+    # "other" (the same data under another name) against DIR.
+    write_small_spec(tmp_path / "small.yaml")
+    other = small_spec_data()
+    other["name"] = "other"
+    write_small_spec(tmp_path / "other.yaml", other)
+    tuned = run_tuner("tune", "small.yaml", "-o", "out", cwd=tmp_path)
+    assert tuned.returncode == 0, tuned.stderr
+    record = yaml.safe_load((tmp_path / "out" / "gains.yaml").read_text())
+    assert (record["spec_name"], record["spec_path"]) == ("small", "small.yaml")  # the path as given
+    before = {path: path.read_bytes() for path in (tmp_path / "out").rglob("*") if path.is_file()}
+
+    refused = run_tuner("tune", "other.yaml", "-o", "out", cwd=tmp_path)
+    assert refused.returncode == 2 and refused.stdout == ""
+    assert refused.stderr.splitlines() == [
+        "tuner: error: -o: out holds the results of spec small (small.yaml), not of spec other (other.yaml); "
+        "pass --force to replace them"
+    ]
+    assert {path: path.read_bytes() for path in (tmp_path / "out").rglob("*") if path.is_file()} == before
+
+    checked = run_tuner("check", "other.yaml", "out", cwd=tmp_path)
+    assert checked.returncode == 1, checked.stderr
+    assert checked.stderr.splitlines() == [
+        "tuner: check failed: out/gains.yaml: the results of spec small (small.yaml), not of spec other "
+        "(other.yaml); check them with their own spec, or tune this one (tuner tune other.yaml)"
+    ]
+    # a changed spec of the same name is still the same spec, changed since: re-run tune
+    changed = small_spec_data()
+    changed["specs"]["lateral_peak_mm"] = 7.0
+    write_small_spec(tmp_path / "small.yaml", changed)
+    stale = run_tuner("check", "small.yaml", "out", cwd=tmp_path)
+    assert stale.returncode == 1 and "now has" in stale.stderr and "re-run tuner tune" in stale.stderr
+    assert "the results of spec" not in stale.stderr
+
+    forced = run_tuner("tune", "other.yaml", "-o", "out", "--force", cwd=tmp_path)
+    assert forced.returncode == 0, forced.stderr
+    assert yaml.safe_load((tmp_path / "out" / "gains.yaml").read_text())["spec_name"] == "other"

@@ -92,7 +92,7 @@ def _tune(arguments: argparse.Namespace) -> int:
 
     _curves_spec(arguments.spec, "tune")
     _use_executor(arguments)
-    return run_tune(Path(arguments.spec), arguments.output, wide=arguments.wide)
+    return run_tune(Path(arguments.spec), arguments.output, wide=arguments.wide, force=arguments.force)
 
 
 def _curves_spec(path: str, command: str) -> None:
@@ -132,8 +132,13 @@ def _results_in_budget(spec_path: str, directory: str, *, route: bool = False) -
 
 
 def _check(arguments: argparse.Namespace) -> int:
+    from tuner.results.gains import another_spec
+    from tuner.spec.schema import load_spec
+
     _curves_spec(arguments.spec, "check")
-    _results_in_budget(arguments.spec, arguments.directory)
+    gains_path = Path(arguments.directory) / "gains.yaml"
+    if another_spec(gains_path, load_spec(arguments.spec).name, Path(arguments.spec)) is None:
+        _results_in_budget(arguments.spec, arguments.directory)  # another spec's: run_check says so
     from tuner.cli.check import run_check
 
     _use_executor(arguments)
@@ -211,6 +216,7 @@ def build_parser() -> argparse.ArgumentParser:
     tune = commands.add_parser("tune", help="tune the gains; writes DIR (default results/<name>/)")
     tune.add_argument("spec", help="spec file (YAML)")
     tune.add_argument("-o", "--output", type=Path, default=None, help="results directory")
+    tune.add_argument("--force", action="store_true", help="replace DIR even when it holds the results of another spec")
     tune.add_argument("--wide", action="store_true", help=_WIDE)
     _scheduler_options(tune)
     tune.set_defaults(handler=_tune)

@@ -20,7 +20,7 @@ from tuner.check.gate import SUBSTEPS, check_all, speeds_checked
 from tuner.check.render import check_json, print_certificate, print_check
 from tuner.core.errors import StaleResultError
 from tuner.results.export import export_problems
-from tuner.results.gains import read_gains_file, verify_provenance
+from tuner.results.gains import read_gains_file, require_this_spec, verify_provenance
 from tuner.spec.limits import applied_limits
 from tuner.spec.schema import load_spec, spec_sha256
 
@@ -43,8 +43,9 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool, verbose: bool 
     """
     spec = load_spec(spec_path)
     gains_path = Path(directory) / "gains.yaml"
-    record = read_gains_file(gains_path, spec.controller.structure, spec=spec)  # ranges and budget
     try:
+        require_this_spec(gains_path, spec.name, Path(spec_path))  # another spec's results: not read against this one
+        record = read_gains_file(gains_path, spec.controller.structure, spec=spec)  # ranges and budget
         digest = verify_provenance(record, gains_path, Path(spec_path))
     except StaleResultError as stale:
         print(f"tuner: check failed: {stale}", file=sys.stderr)

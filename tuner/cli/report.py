@@ -14,7 +14,7 @@ from pathlib import Path
 from tuner.core.errors import StaleResultError, TunerError
 from tuner.report.inputs import read_report_inputs, require_results
 from tuner.report.page import write_report
-from tuner.results.gains import read_gains_document, verify_provenance
+from tuner.results.gains import read_gains_document, require_this_spec, verify_provenance
 from tuner.spec.schema import load_spec
 
 __all__ = ["run_report"]
@@ -42,8 +42,9 @@ def run_report(directory: Path, spec_path: Path | None, figure: str | None = Non
     require_results(directory)
     spec_path = Path(spec_path) if spec_path is not None else _default_spec(directory)
     spec = load_spec(spec_path)
-    record = read_report_inputs(directory, spec).record
     try:
+        require_this_spec(directory / "gains.yaml", spec.name, spec_path)
+        record = read_report_inputs(directory, spec).record
         verify_provenance(record, directory / "gains.yaml", spec_path)
     except StaleResultError as stale:
         print(f"tuner: report failed: {stale} (no report written)", file=sys.stderr)

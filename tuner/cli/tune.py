@@ -10,6 +10,7 @@ from rich.console import Console
 from tuner import __version__
 from tuner.core.atomic import check_output_directory, results_directory, stage_directory
 from tuner.core.console import format_figure, wide_console
+from tuner.core.errors import OutputError
 from tuner.design.gains_files import diagnosis_markdown, gains_yaml, run_json, schedule_verification_csv
 from tuner.design.pipeline import diagnose, tune
 from tuner.design.result import TuneResult
@@ -18,6 +19,7 @@ from tuner.design.sensitivity import sensitivity_table
 from tuner.design.sensitivity_files import sensitivity_csv, sensitivity_markdown
 from tuner.design.stability import robust_stability, tune_verdict
 from tuner.report.page import write_report
+from tuner.results.gains import another_spec
 from tuner.results.interpolation import interpolate
 from tuner.results.tables import evaluation_json, print_evaluation, schedule_notes, schedule_table
 from tuner.runtime.deadline import time_budget
@@ -75,18 +77,28 @@ def print_schedule(console: Console, schedule: Schedule, grid_kmh: list[float]) 
         )
 
 
-def run_tune(spec_path: Path, output: Path | None, wide: bool = False) -> int:
+def run_tune(
+    spec_path: Path, output: Path | None, wide: bool = False, *, force: bool = False, spec: Spec | None = None
+) -> int:
     """Tune, write ``output`` (default ``results/<name>/``) atomically; 0 met, 1 not.
 
-    The output path is validated before tuning (exit 2 through the CLI). DIR then holds
+    The output path is validated before tuning (exit 2 through the CLI): a results
+    directory of another spec (its ``gains.yaml`` names another ``spec_name``) is
+    refused unless ``force``. ``spec``: the spec of ``spec_path`` as the command line
+    changed it (``--time-limit``, ``--workers``); default the file's. DIR then holds
     exactly what this run wrote: gains.yaml, run.json, figures.json, the report, and the
     sensitivities and schedule verification of a run that met its specs, or diagnosis.md
     of one that did not. Library warnings raised while tuning are recorded under
     ``warnings:`` in gains.yaml, not printed.
     """
-    spec = load_spec(spec_path)
+    spec = spec if spec is not None else load_spec(spec_path)
     digest = spec_sha256(spec_path)
     directory = results_directory(spec.name) if output is None else check_output_directory(output)
+    other = another_spec(directory / "gains.yaml", spec.name, spec_path)
+    if other is not None and not force:
+        field = "-o" if output is not None else "name"
+        shown = output if output is not None else directory
+        raise OutputError(f"{field}: {shown} holds {other}; pass --force to replace them")
     console = wide_console()
     console.print("limits applied: " + "; ".join(applied_limits(spec)), markup=False, highlight=False)
     table, speeds = None, []
@@ -118,7 +130,7 @@ def run_tune(spec_path: Path, output: Path | None, wide: bool = False) -> int:
         console.print("[bold red]not met:[/] " + "; ".join(reasons), highlight=False)
     warnings = [warning.as_dict() for warning in caught]
     files = {
-        "gains.yaml": gains_yaml(spec, digest, result, __version__, (met, reasons), warnings),
+        "gains.yaml": gains_yaml(spec, digest, result, __version__, (met, reasons), warnings, str(spec_path)),
         "run.json": run_json(result, __version__),
     }
     if schedule is not None:

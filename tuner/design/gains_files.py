@@ -51,6 +51,7 @@ def gains_yaml(
     version: str,
     verdict: tuple[bool, list[str]] | None = None,
     warnings: Sequence[Mapping[str, object]] = (),
+    spec_path: str | None = None,
 ) -> str:
     """``gains.yaml`` of docs/results.md, with the solver's record, the schedule, the
     robustness box's record, the verdict (met or not, and why not), the versions of
@@ -59,7 +60,9 @@ def gains_yaml(
     spec at every verified speed and plant. Nothing in it changes from run to run of the
     same spec: the solve time goes to :func:`run_json`. ``warnings`` are the library
     warnings the run raised (``category``, ``message``, ``source``, ``count`` each),
-    recorded under ``warnings:`` when there are any."""
+    recorded under ``warnings:`` when there are any. ``spec_path`` is the spec file as
+    the command was given it, recorded beside ``spec_name`` (issue 24: a results directory
+    names its spec)."""
     schedule: Schedule | None = result.schedule
     controller = spec.controller
     met, reasons = verdict if verdict is not None else (result.status.met, [])
@@ -67,6 +70,7 @@ def gains_yaml(
         "gains": {key: _number(value) for key, value in result.gains.items()},
         "spec_sha256": digest,
         "spec_name": spec.name,
+        **({"spec_path": spec_path} if spec_path is not None else {}),
         "tool_version": version,
         "software": software_versions(),
         "structure": spec.controller.structure.value,

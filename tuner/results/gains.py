@@ -5,8 +5,10 @@ validated here: every gain finite and positive (and, for the commands that compu
 with it, inside the spec's plausible range), the schedule a list of breakpoints at
 strictly increasing finite speeds, and the provenance fields that reach generated
 files (``spec_name``, ``tool_version``, ``structure``, ``topology``, ``spec_sha256``)
-of the shape ``tuner tune`` writes. Keys the tool does not read are kept in
-``metadata`` untouched.
+of the shape ``tuner tune`` writes (and ``spec_path``, the spec file as given to it).
+Keys the tool does not read are kept in ``metadata`` untouched. A results directory
+names its spec (issue 24): :func:`another_spec` tells another spec's results apart from
+this spec's changed since.
 
 Held to the spec's ranges and work budget (issue 22: a breakpoint at 0.001 km/h made
 the gate ask for a 1.29 GiB array), before any simulation: with ``plausible``, every
@@ -44,6 +46,9 @@ __all__ = [
     "read_gains_document",
     "read_gains_file",
     "verify_provenance",
+    "recorded_spec",
+    "another_spec",
+    "require_this_spec",
 ]
 
 # a tuned schedule has at most MAX_BREAKPOINTS rows; a hand-made one gets room for more
@@ -53,6 +58,7 @@ _TEXT_FIELDS = {
     "spec_name": (re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}"), "a spec name (letters, digits, _ . -)"),
     "tool_version": (re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,39}"), "a version such as 0.1.0"),
     "spec_sha256": (re.compile(r"[0-9a-f]{64}"), "64 lowercase hex digits"),
+    "spec_path": (re.compile(r"[^\x00-\x1f\x7f]{1,1000}"), "the spec file's path as given to tuner tune"),
 }
 
 
@@ -294,14 +300,23 @@ def read_gains_file(
     return GainsRecord(gains, data.get("spec_sha256"), schedule, metadata, own)
 
 
-def verify_provenance(record: GainsRecord, gains_path: Path, spec_path: Path) -> str:
+def verify_provenance(record: GainsRecord, gains_path: Path, spec_path: Path, spec_name: str | None = None) -> str:
     """The spec's sha256, after checking that ``record`` was tuned from it.
+
+    Parameters
+    ----------
+    spec_name
+        The spec's ``name``: a record of another name is another spec's results, told
+        apart from this spec's changed since (:func:`another_spec`).
 
     Raises
     ------
     StaleResultError
-        ``spec_sha256`` of the gains file is missing or differs; the message names both hashes.
+        The gains file names another spec (both are named), or its ``spec_sha256`` is
+        missing or differs (both hashes are named: re-run ``tuner tune``).
     """
+    if spec_name is not None:
+        require_this_spec(gains_path, spec_name, spec_path)
     current = spec_sha256(spec_path)
     if record.spec_sha256 != current:
         tuned = f"spec sha256 {record.spec_sha256}" if record.spec_sha256 else "a spec it records no sha256 of"
@@ -309,3 +324,53 @@ def verify_provenance(record: GainsRecord, gains_path: Path, spec_path: Path) ->
             f"{gains_path}: tuned from {tuned}, but {spec_path} now has {current}; re-run tuner tune"
         )
     return current
+
+
+def recorded_spec(gains_path: Path) -> tuple[str, str | None] | None:
+    """The spec a gains file says it was tuned from: its name and its path as given to
+    ``tuner tune`` (``None`` for a file older than issue 24), or ``None`` when the file
+    is absent, unreadable or names no valid spec (the readers then say why)."""
+    try:
+        data = read_gains_document(gains_path)
+    except GainsError:
+        return None
+    if not isinstance(data, dict):
+        return None
+    name, path = data.get("spec_name"), data.get("spec_path")
+    name_pattern, path_pattern = _TEXT_FIELDS["spec_name"][0], _TEXT_FIELDS["spec_path"][0]
+    if not (isinstance(name, str) and name_pattern.fullmatch(name)):
+        return None
+    return name, path if isinstance(path, str) and path_pattern.fullmatch(path) else None
+
+
+def another_spec(gains_path: Path, spec_name: str, spec_path: Path) -> str | None:
+    """Whether ``gains_path`` holds the results of a spec other than ``spec_name``: ``None``
+    when it names this spec (changed since or not) or none, else the words naming both
+    specs, the other by the name and path its gains file records: ``the results of spec
+    cityx (specs/cityx.yaml), not of spec t2000 (specs/t2000.yaml)``."""
+    recorded = recorded_spec(gains_path)
+    if recorded is None or recorded[0] == spec_name:
+        return None
+    this = _spec_words(spec_name, str(spec_path))
+    return f"the results of {_spec_words(*recorded)}, not of {this}"
+
+
+def require_this_spec(gains_path: Path, spec_name: str, spec_path: Path) -> None:
+    """Refuse the results of another spec (:func:`another_spec`), before reading them
+    against this spec's ranges.
+
+    Raises
+    ------
+    StaleResultError
+        The gains file names another spec; the message names both, and the remedy.
+    """
+    message = another_spec(gains_path, spec_name, spec_path)
+    if message is not None:
+        raise StaleResultError(
+            f"{gains_path}: {message}; check them with their own spec, or tune this one (tuner tune {clean(str(spec_path), 200)})"
+        )
+
+
+def _spec_words(name: str, path: object) -> str:
+    """``spec t2000 (specs/t2000.yaml)``, or ``spec t2000`` without a path."""
+    return f"spec {name}" + (f" ({clean(path, 200)})" if isinstance(path, str) else "")
