@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import run_tuner
+from conftest import refused, run_main, run_tuner
 
 from tuner.spec.verdicts import FIGURE_KEYS  # docs/figures.md: the figures of every point
 
@@ -266,3 +266,41 @@ def test_default_spec_json_document(tmp_path):
     (sharpest,) = [p for p in points if p["speed_kmh"] == 18 and p["radius_m"] == 20]
     assert sharpest["pass"]["lateral_peak"] is False and document["pass"] is False
     assert (document["worst"]["speed_kmh"], document["worst"]["radius_m"]) == (18, 20)
+
+
+@pytest.mark.parametrize(
+    ("arguments", "option"),
+    [
+        (["tune", str(DEFAULT_SPEC), "--time-limit", "0"], "--time-limit"),  # solver.time_limit_s: 1 to 86400 s
+        (["tune", str(DEFAULT_SPEC), "--time-limit", "five"], "--time-limit"),
+        (["tune", str(DEFAULT_SPEC), "--time-limit", "nan"], "--time-limit"),
+        (["tune", str(DEFAULT_SPEC), "--workers", "0"], "--workers"),  # solver.workers: 1 to 64
+        (["tune", str(DEFAULT_SPEC), "--workers", "2.5"], "--workers"),
+        (["check", str(DEFAULT_SPEC), str(ROOT / "results" / "t2000"), "--workers", "65"], "--workers"),
+        (["route", str(DEFAULT_SPEC), str(ROOT / "results" / "t2000"), "--workers", "-1"], "--workers"),
+    ],
+    ids=["zero-time", "word-time", "nan-time", "zero-workers", "fraction-workers", "check-65", "route-negative"],
+)
+def test_bad_time_limit_or_workers_exits_2_naming_the_option(arguments, option):
+    line = refused(arguments, option)
+    assert "expected" in line and "got" in line  # the range and what came
+
+
+def test_time_limit_and_workers_reach_the_tune(monkeypatch, tmp_path):
+    # The flags replace solver.time_limit_s and solver.workers of the spec the tune gets,
+    # and the executor's local processes; the spec file is not touched.
+    import tuner.cli.tune
+    from tuner.runtime.executor import current_settings
+
+    seen = {}
+
+    def fake_tune(spec_path, output, wide=False, *, force=False, spec=None):
+        seen.update(spec=spec, workers=current_settings().workers)
+        return 0
+
+    monkeypatch.setattr(tuner.cli.tune, "run_tune", fake_tune)
+    before = DEFAULT_SPEC.read_bytes()
+    code, _, err = run_main("tune", str(DEFAULT_SPEC), "--time-limit", "42.5", "--workers", "1")
+    assert code == 0, err
+    assert (seen["spec"].solver.time_limit_s, seen["spec"].solver.workers, seen["workers"]) == (42.5, 1, 1)
+    assert DEFAULT_SPEC.read_bytes() == before

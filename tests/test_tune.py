@@ -240,3 +240,19 @@ def test_a_results_directory_names_its_spec_and_is_not_taken_for_another_specs(t
     forced = run_tuner("tune", "other.yaml", "-o", "out", "--force", cwd=tmp_path)
     assert forced.returncode == 0, forced.stderr
     assert yaml.safe_load((tmp_path / "out" / "gains.yaml").read_text())["spec_name"] == "other"
+
+
+def test_time_limit_flag_bounds_the_tune_in_place_of_the_specs(tmp_path):
+    # --time-limit 1 over the small spec's 300 s default (tests/small_spec.py): the budget
+    # runs out during the starts (the imports and the convex design alone take about a
+    # second), so the tune ends with the best design so far, names the stage it stopped
+    # before and exits 1 (docs/results.md: a time limit is not met).
+    spec = write_small_spec(tmp_path / "small.yaml")
+    completed = run_tuner("tune", str(spec), "-o", str(tmp_path / "out"), "--time-limit", "1", cwd=tmp_path)
+    assert completed.returncode == 1, completed.stderr
+    assert "Traceback" not in completed.stderr
+    assert "time limit: the 1 s of solver.time_limit_s (or --time-limit) ran out before" in " ".join(
+        completed.stdout.split()
+    )
+    solver = yaml.safe_load((tmp_path / "out" / "gains.yaml").read_text())["solver"]
+    assert (solver["time_limit_s"], solver["status"]) == (1.0, "time_limit") and solver["stopped_before"]

@@ -91,8 +91,51 @@ def _tune(arguments: argparse.Namespace) -> int:
     from tuner.cli.tune import run_tune
 
     _curves_spec(arguments.spec, "tune")
+    spec = _solver_options(arguments)
     _use_executor(arguments)
-    return run_tune(Path(arguments.spec), arguments.output, wide=arguments.wide, force=arguments.force)
+    return run_tune(Path(arguments.spec), arguments.output, wide=arguments.wide, force=arguments.force, spec=spec)
+
+
+def _option_value(text: str, option: str, name: str) -> float | int:
+    """``--time-limit`` / ``--workers`` read against the range of ``solver.<name>``:
+    :class:`TunerError` naming the option, its range and what came."""
+    from tuner.results.gains import field_range
+    from tuner.spec.schema import Solver
+
+    plausible = field_range(Solver, name)
+    try:
+        value = int(text) if plausible.integer else float(text)
+    except ValueError:
+        raise TunerError(plausible.refusal(option, text)) from None
+    if not plausible.contains(value):
+        raise TunerError(plausible.refusal(option, text))
+    return value
+
+
+_NUMBER_OPTIONS = (("time_limit", "--time-limit", "time_limit_s"), ("workers", "--workers", "workers"))
+
+
+def _read_options(arguments: argparse.Namespace) -> None:
+    """``--time-limit`` and ``--workers`` as numbers, held to the ranges of ``solver.time_limit_s``
+    and ``solver.workers`` before anything is read or run."""
+    for attribute, option, name in _NUMBER_OPTIONS:
+        if getattr(arguments, attribute, None) is not None:
+            setattr(arguments, attribute, _option_value(getattr(arguments, attribute), option, name))
+
+
+def _solver_options(arguments: argparse.Namespace):
+    """The spec with ``--time-limit`` and ``--workers`` (read by :func:`_read_options`) in
+    its ``solver`` section; the spec file's own when neither is given."""
+    from tuner.spec.schema import Spec, load_spec
+
+    given = {"time_limit_s": arguments.time_limit, "workers": arguments.workers}
+    changes = {key: value for key, value in given.items() if value is not None}
+    spec = load_spec(arguments.spec)
+    if not changes:
+        return spec
+    data = spec.model_dump(mode="json")
+    data["solver"].update(changes)
+    return Spec.model_validate(data)
 
 
 def _curves_spec(path: str, command: str) -> None:
@@ -109,10 +152,12 @@ def _curves_spec(path: str, command: str) -> None:
 def _use_executor(arguments: argparse.Namespace) -> None:
     from tuner.runtime.executor import configure
 
+    workers = getattr(arguments, "workers", None)
     configure(
         scheduler=arguments.scheduler,
         scheduler_file=arguments.scheduler_file,
         progress=not getattr(arguments, "json", False),
+        **({"workers": workers} if workers is not None else {}),
     )
 
 
@@ -188,6 +233,12 @@ def _print_error(message: str) -> None:
 
 
 def _scheduler_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--workers",
+        metavar="N",
+        help="local processes to fan out on (default: the spec's solver.workers for the "
+        "starts, the machine's CPUs for the rest; 1 to 64)",
+    )
     where = parser.add_mutually_exclusive_group()
     where.add_argument(
         "--scheduler", metavar="ADDRESS", help="Dask scheduler to run on (default: $DASK_SCHEDULER_ADDRESS, else local)"
@@ -218,6 +269,11 @@ def build_parser() -> argparse.ArgumentParser:
     tune.add_argument("-o", "--output", type=Path, default=None, help="results directory")
     tune.add_argument("--force", action="store_true", help="replace DIR even when it holds the results of another spec")
     tune.add_argument("--wide", action="store_true", help=_WIDE)
+    tune.add_argument(
+        "--time-limit",
+        metavar="SECONDS",
+        help="wall-clock budget of the tune, in place of the spec's solver.time_limit_s (1 to 86400)",
+    )
     _scheduler_options(tune)
     tune.set_defaults(handler=_tune)
 
@@ -265,6 +321,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     arguments = build_parser().parse_args(argv)
     try:
+        _read_options(arguments)
         return arguments.handler(arguments)
     except TunerError as error:
         for line in getattr(error, "lines", ()) or (str(error),):

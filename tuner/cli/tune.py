@@ -44,7 +44,8 @@ def _summary(console: Console, spec: Spec, result: TuneResult) -> None:
         console.print(f"gains at a bound of the search box (within 5%): {names}", markup=False, highlight=False)
     if result.stopped is not None:
         console.print(
-            f"[bold red]time limit:[/] the {spec.solver.time_limit_s:g} s of solver.time_limit_s ran out before "
+            f"[bold red]time limit:[/] the {spec.solver.time_limit_s:g} s of solver.time_limit_s (or --time-limit) "
+            f"ran out before "
             f"{result.stopped}; the answer is the best verified design so far",
             highlight=False,
         )
