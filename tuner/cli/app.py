@@ -1,8 +1,9 @@
 """The command line: parse, load, call, write. Only here do errors become exit codes.
 
 Exit codes: 0 every spec holds (or the command did its job), 1 a spec is not met (or
-export refused unverified gains), 2 bad input (one line on stderr naming the field or
-file, nothing written).
+export refused unverified gains), 2 bad input (one line on stderr per field or file at
+fault, nothing written), 130 interrupted (Ctrl-C, SIGINT), 141 the reader closed the
+pipe (:mod:`tuner.cli.interrupt`).
 
 Only :class:`~tuner.core.errors.TunerError` becomes exit 2: the readers turn every fault of
 a user's file into one, so any other exception is a fault of the tool and keeps its
@@ -24,10 +25,13 @@ __all__ = ["EPILOG", "main", "build_parser"]
 
 EPILOG = """\
 exit codes:
-  0  every spec holds, or the command did its job
-  1  a spec is not met (tune, check), a results directory is stale or its exports do
-     not match its gains.yaml (check), or export refused gains that were not verified
-  2  bad input: one line on stderr naming the field or file; nothing written
+  0    every spec holds, or the command did its job
+  1    a spec is not met (tune, check), a results directory is stale, another spec's or
+       its exports do not match its gains.yaml (check), or export refused gains that
+       were not verified
+  2    bad input: one line on stderr for each field or file at fault; nothing written
+  130  interrupted (Ctrl-C, kill -INT): "tuner: interrupted", the workers stopped
+  141  stdout closed by its reader (tuner analyze --json | head): nothing more written
 
 examples:
   tuner analyze specs/t2000.yaml                 figures of the spec's own gains
@@ -318,15 +322,29 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit code."""
+    """Run the command line; returns the exit code.
+
+    ``argv`` None: the process's own command line, run as the program, so Ctrl-C and
+    SIGINT end it with ``tuner: interrupted`` and exit 130 (:mod:`tuner.cli.interrupt`);
+    a list (a test, a wrapper) leaves the caller's SIGINT handling alone. A reader that
+    closes the pipe ends the command quietly with 141.
+    """
+    from tuner.cli.interrupt import install, quiet_broken_pipe
+
+    if argv is None:
+        install()
     arguments = build_parser().parse_args(argv)
     try:
         _read_options(arguments)
-        return arguments.handler(arguments)
+        code = arguments.handler(arguments)
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's flush at exit
+        return code
     except TunerError as error:
         for line in getattr(error, "lines", ()) or (str(error),):
             _print_error(line)
         return 2
+    except BrokenPipeError:
+        return quiet_broken_pipe()
 
 
 if __name__ == "__main__":

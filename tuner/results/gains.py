@@ -367,7 +367,8 @@ def require_this_spec(gains_path: Path, spec_name: str, spec_path: Path) -> None
     message = another_spec(gains_path, spec_name, spec_path)
     if message is not None:
         raise StaleResultError(
-            f"{gains_path}: {message}; check them with their own spec, or tune this one (tuner tune {clean(str(spec_path), 200)})"
+            f"{gains_path}: {message}; check them with their own spec, or tune this one "
+            f"(tuner tune {clean(str(spec_path), 200)})"
         )
 
 

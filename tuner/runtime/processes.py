@@ -3,7 +3,9 @@
 :func:`end_with_parent` is the ``initializer`` of every process pool: a worker whose
 parent dies (SIGKILL included, which no handler in the parent can catch) is sent
 SIGKILL by the kernel (Linux ``PR_SET_PDEATHSIG``), or, elsewhere, ends itself when
-a watchdog thread sees that its parent has changed.
+a watchdog thread sees that its parent has changed. A worker ignores SIGINT: a Ctrl-C
+reaches every process of the terminal's group, and the parent alone acts on it
+(:mod:`tuner.cli.interrupt`), so no worker prints a traceback.
 
 :func:`recorded_warnings` collects the warnings that numerical libraries emit (cvxpy's
 "Solution may be inaccurate", NumPy's RuntimeWarnings) instead of letting them reach
@@ -64,6 +66,7 @@ def end_with_parent(parent_pid: int | None = None) -> None:
         after this module was imported, the current parent.
     """
     expected = parent_pid if parent_pid is not None else (_forked_by or os.getppid())
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group: the parent acts on it
     armed = False
     if sys.platform.startswith("linux"):
         try:
