@@ -1,5 +1,7 @@
-"""Progress on a terminal (issue 13): every fan-out longer than a second shows a bar
-with its ETA, under the tune's status line; off a terminal nothing of it is printed."""
+"""Progress (issues 13 and 24): on a terminal every fan-out longer than a second shows a
+bar with its ETA, under the tune's status line, which names the stage (k of n) and the
+time elapsed against the time budget; off a terminal no bar is drawn and the tune prints
+one line per stage instead, so that a CI log is not silent for minutes."""
 
 from __future__ import annotations
 
@@ -14,6 +16,8 @@ import time
 import pytest
 from conftest import ROOT, run_tuner
 from small_spec import write_small_spec
+
+from tuner.runtime.display import StagePlan, progress_line
 
 _TIMEOUT_S = 300  # a hung tune fails the test instead of hanging the suite
 
@@ -61,7 +65,62 @@ def test_a_tune_shows_its_fan_outs_with_their_eta_on_a_terminal_only(tmp_path):
     screen = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", screen)  # the terminal's colours and cursor moves
     # the bar of the starts: its name, done of total (the total grows as restarts join), the ETA
     assert re.search(r"starts\s.*\b\d+/\d+\b.*ETA", screen), screen[-2000:]
-    assert "tuning: 6 starts" in screen  # the status line above it
+    # the status line above it: the stage of tune_stages (the small spec: the one gain set,
+    # the verdict, the sensitivities, the report), the time against solver.time_limit_s's
+    # default of 300 s, and the design's message
+    assert re.search(r"stage 1 of 4 \(the one gain set\), \d:\d\d of the 5:00 budget: 6 starts", screen), screen[-2000:]
     piped = run_tuner("tune", str(spec), "-o", str(tmp_path / "piped"))
     assert piped.returncode == 0, piped.stderr
     assert "ETA" not in piped.stdout + piped.stderr
+    stages = re.findall(r"^stage (\d) of (\d) \(([^)]*)\), \d:\d\d of the 5:00 budget$", piped.stdout, re.MULTILINE)
+    assert stages == [
+        ("1", "4", "the one gain set"),
+        ("2", "4", "the verdict"),
+        ("3", "4", "the sensitivities"),
+        ("4", "4", "the report"),
+    ], piped.stdout
+
+
+def test_stage_plan_counts_k_of_n_and_never_goes_back():
+    # tuner.runtime.display.StagePlan: t2000's plan (tuner.cli.tune.tune_stages: a schedule
+    # with a worst-case box), entered as tuner.design.pipeline runs it when the refined
+    # schedule needs the box search again.
+    plan = StagePlan(
+        [
+            "the breakpoints alone",
+            "the schedule",
+            "the box search",
+            "the schedule's verification",
+            "the verdict",
+            ("the sensitivities", "the diagnosis"),
+            "the report",
+        ]
+    )
+    seen = []
+    for name in (
+        "the breakpoints alone",
+        "the schedule",
+        "the box search",
+        "the schedule's verification",
+        "the box search",  # again, on the refined schedule: one stage more
+        "the schedule's verification",  # and its verification again
+        "the verdict",
+        "the diagnosis",  # the other name of the sensitivities' slot
+        "the report",
+    ):
+        assert plan.enter(name)
+        seen.append((plan.number, plan.total))
+    assert seen == [(1, 7), (2, 7), (3, 7), (4, 7), (5, 8), (6, 9), (7, 9), (8, 9), (9, 9)]
+    assert not plan.enter("the report")  # the stage running already: no new line
+    skipping = StagePlan(["the one gain set", "the verdict", ("the sensitivities", "the diagnosis"), "the report"])
+    skipping.enter("the one gain set")
+    skipping.enter("the report")  # neither sensitivities nor diagnosis (a verdict of robust stability)
+    assert (skipping.number, skipping.total) == (2, 2)
+
+
+def test_progress_line_names_the_stage_and_the_budget():
+    plan = StagePlan(["the one gain set", "the report"])
+    assert progress_line(plan, 5.2, 300.0) == "0:05 of the 5:00 budget"  # no stage entered yet
+    plan.enter("the one gain set")
+    assert progress_line(plan, 3725.0, 7200.0) == "stage 1 of 2 (the one gain set), 1:02:05 of the 2:00:00 budget"
+    assert progress_line(None, 61.0, None) == "1:01"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from pathlib import Path
 
 from rich.console import Console
@@ -23,12 +24,49 @@ from tuner.results.gains import another_spec
 from tuner.results.interpolation import interpolate
 from tuner.results.tables import evaluation_json, print_evaluation, schedule_notes, schedule_table
 from tuner.runtime.deadline import time_budget
-from tuner.runtime.display import status_display
+from tuner.runtime.display import StagePlan, StatusDisplay, progress_line, status_display
 from tuner.runtime.processes import recorded_warnings
 from tuner.spec.limits import applied_limits
 from tuner.spec.schema import Spec, load_spec, spec_sha256
 
-__all__ = ["run_tune"]
+__all__ = ["run_tune", "tune_stages", "stage_of"]
+
+# the design's progress messages (tuner.design.pipeline, .robust, .schedule, .starts) and
+# the stage each begins; any other message ("6 starts over ...") belongs to the stage running
+_STAGE_OF = (
+    ("schedule: the breakpoint at", "the breakpoints alone"),
+    ("schedule: verifying", "the schedule's verification"),
+    ("schedule: breakpoints added", "the schedule's verification"),
+    ("schedule: ", "the schedule"),
+    ("robustness: ", "the box search"),
+    ("searching the highest feasible speed", "the highest feasible speeds"),
+    ("diagnosis: ", "the diagnosis"),
+)
+
+
+def tune_stages(spec: Spec) -> list[str | tuple[str, ...]]:
+    """The stages ``tuner tune`` expects for ``spec``, in order (tuner.design.pipeline's
+    stages, then the CLI's): the one gain set, or the breakpoints alone and the schedule;
+    the box search with a worst-case robustness box; the schedule's verification; the
+    verdict; the sensitivities of a met tune or the diagnosis of one that is not; the report."""
+    scheduled = spec.operating.schedule_step_kmh is not None
+    stages: list[str | tuple[str, ...]] = (
+        ["the breakpoints alone", "the schedule"] if scheduled else ["the one gain set"]
+    )
+    if spec.robustness is not None and spec.robustness.tune == "worst_case":
+        stages.append("the box search")
+    if scheduled:
+        stages.append("the schedule's verification")
+    return [*stages, "the verdict", ("the sensitivities", "the diagnosis"), "the report"]
+
+
+def stage_of(message: str, status: StatusDisplay) -> str:
+    """The stage a progress message of the design belongs to (:data:`_STAGE_OF`), else
+    the one running (the first planned when none is yet)."""
+    for prefix, stage in _STAGE_OF:
+        if message.startswith(prefix):
+            return stage
+    return status.current_stage() or "the one gain set"
 
 
 def _summary(console: Console, spec: Spec, result: TuneResult) -> None:
@@ -100,27 +138,30 @@ def run_tune(
         field = "-o" if output is not None else "name"
         shown = output if output is not None else directory
         raise OutputError(f"{field}: {shown} holds {other}; pass --force to replace them")
+    started = time.monotonic()
+    plan = StagePlan(tune_stages(spec))
     console = wide_console()
     console.print("limits applied: " + "; ".join(applied_limits(spec)), markup=False, highlight=False)
     table, speeds = None, []
     with (
         time_budget(spec.solver.time_limit_s),
         recorded_warnings() as caught,
-        status_display(console, "tuning") as status,
+        status_display(console, "tuning", plan, spec.solver.time_limit_s) as status,
     ):
-        result = tune(spec, progress=lambda message: status.show(f"tuning: {message}"))
+        result = tune(spec, progress=lambda message: status.stage(stage_of(message, status), message))
         schedule = result.schedule
+        status.stage("the verdict", "robust stability over the box")
         screen = robust_stability(spec, result.gains, schedule.rows if schedule is not None else None)
         solver_met = result.status.met and math.isfinite(result.objective)
         met, reasons = tune_verdict(solver_met, None if schedule is None else schedule.passed, screen)
         if met:
-            status.show("sensitivities")
+            status.stage("the sensitivities", "d(figure)/d(parameter) at every grid point")
             if schedule is not None:
                 table = sensitivity_table(spec, schedule=schedule.rows)
             else:
                 table = sensitivity_table(spec, result.gains)
         elif not solver_met:
-            speeds = diagnose(spec, result, progress=status.show)
+            speeds = diagnose(spec, result, progress=lambda message: status.stage("the diagnosis", message))
     title = f"{spec.name}: tuned {spec.controller.structure.value} {spec.controller.topology.value}"
     print_evaluation(result.evaluation, title, console, wide=wide)
     _summary(console, spec, result)
@@ -150,7 +191,11 @@ def run_tune(
     with stage_directory(directory) as staging:
         for name, text in files.items():
             (staging / name).write_text(text, encoding="utf-8")
-        with console.status("report", spinner="dots"):
+        plan.enter("the report")
+        where = progress_line(plan, time.monotonic() - started, spec.solver.time_limit_s)
+        with console.status(f"{where}: writing the report", spinner="dots"):
+            if not console.is_terminal:
+                console.print(where, markup=False, highlight=False)
             page = write_report(staging, spec, spec_path, shown_as=directory)
     if caught:
         count = sum(warning.count for warning in caught)

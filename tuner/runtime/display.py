@@ -1,14 +1,18 @@
-"""The live display of a long command: a status line, and a bar with the ETA for
-each fan-out running under it (:mod:`tuner.runtime.executor` draws them into it).
+"""The live display of a long command: a status line with the stage (k of n) and the
+elapsed time against the command's time budget, and a bar with the ETA for each fan-out
+running under it (:mod:`tuner.runtime.executor` draws them into it). Off a terminal, one
+line per stage instead (issue 24: a CI log sat silent for an hour).
 
 A terminal shows one live display at a time, so a command that shows a status line
 (``tuner tune``) shares it (:func:`shared_display`) and the executor draws into it
-instead of letting each fan-out start its own. Off a terminal rich draws nothing.
+instead of letting each fan-out start its own. Off a terminal rich draws nothing: the
+stage lines are plain lines on the command's console.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import time
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 
 from rich.console import Console
@@ -22,7 +26,16 @@ from rich.progress import (
 )
 from rich.spinner import Spinner
 
-__all__ = ["StatusDisplay", "status_display", "bar_columns", "shared_display", "command_display"]
+__all__ = [
+    "StagePlan",
+    "StatusDisplay",
+    "status_display",
+    "bar_columns",
+    "clock",
+    "progress_line",
+    "shared_display",
+    "command_display",
+]
 
 
 def bar_columns(indent: str = "") -> tuple:
@@ -57,26 +70,121 @@ def command_display():
     return _DISPLAY[-1] if _DISPLAY else None
 
 
-class StatusDisplay(Progress):
-    """A spinner with a message (:meth:`show`) above the bars of the running fan-outs."""
+def clock(seconds: float) -> str:
+    """``m:ss`` (``h:mm:ss`` past an hour) of a duration in seconds."""
+    whole = max(0, int(seconds))
+    hours, rest = divmod(whole, 3600)
+    return f"{hours}:{rest // 60:02d}:{rest % 60:02d}" if hours else f"{rest // 60}:{rest % 60:02d}"
 
-    def __init__(self, console: Console, message: str):
+
+class StagePlan:
+    """The stages a command expects to run, and where it is: stage k of n.
+
+    Parameters
+    ----------
+    planned : sequence of str or tuple of str
+        The stages in order; a tuple is one stage under any of its names (the
+        sensitivities of a met tune, or the diagnosis of one that is not).
+
+    A stage entered that is still ahead in the plan moves there (those skipped are
+    dropped: a tune whose verdict needs neither sensitivities nor diagnosis); one that
+    is not (a stage run again, a stage the plan did not foresee) counts as one more.
+    So k never goes back, and n grows only by the stages actually added.
+    """
+
+    def __init__(self, planned: Sequence[str | tuple[str, ...]]):
+        self._planned = [(entry,) if isinstance(entry, str) else tuple(entry) for entry in planned]
+        self._position = -1  # the planned stage reached
+        self.number = 0  # k, stages entered so far
+        self.name: str | None = None
+
+    @property
+    def total(self) -> int:
+        """n: the stages entered and those still ahead in the plan."""
+        return self.number + len(self._planned) - 1 - self._position
+
+    def enter(self, name: str) -> bool:
+        """Enter stage ``name``; False when it is the current stage already."""
+        if name == self.name:
+            return False
+        ahead = [index for index in range(self._position + 1, len(self._planned)) if name in self._planned[index]]
+        if ahead:
+            self._position = ahead[0]
+        self.number += 1
+        self.name = name
+        return True
+
+
+def progress_line(plan: StagePlan | None, elapsed_s: float, budget_s: float | None) -> str:
+    """``stage 2 of 5 (the schedule), 0:41 of the 5:00 budget``: where a command is, the
+    seconds since it started and its time budget (s)."""
+    parts = []
+    if plan is not None and plan.name is not None:
+        parts.append(f"stage {plan.number} of {plan.total} ({plan.name})")
+    budget = f" of the {clock(budget_s)} budget" if budget_s is not None else ""
+    return ", ".join([*parts, f"{clock(elapsed_s)}{budget}"])
+
+
+class StatusDisplay(Progress):
+    """A spinner with the stage (k of n), the elapsed time against the budget and a message
+    (:meth:`show`) above the bars of the running fan-outs; off a terminal, one line per
+    stage (:meth:`stage`) on the console instead, so that a log is never silent for a
+    whole stage.
+
+    Parameters
+    ----------
+    console : Console
+        Where it draws (a terminal) or prints the stage lines (anything else).
+    message : str
+        The first status message.
+    stages : StagePlan, optional
+        The command's stages; without it the line shows the message alone.
+    budget_s : float, optional
+        The command's time limit (s), shown as ``elapsed of budget``.
+    """
+
+    def __init__(self, console: Console, message: str, stages: StagePlan | None = None, budget_s: float | None = None):
         self._spinner = Spinner("dots", message)
+        self._message, self._plan, self._budget_s = message, stages, budget_s
+        self._started = time.monotonic()
+        self._lines = not console.is_terminal
         # off a terminal nothing is drawn (rich would still end the display with a newline)
         super().__init__(*bar_columns("  "), console=console, transient=True, disable=not console.is_terminal)
 
+    def elapsed_s(self) -> float:
+        """Seconds since the display started."""
+        return time.monotonic() - self._started
+
+    def _where(self) -> str:
+        return progress_line(self._plan, self.elapsed_s(), self._budget_s)
+
+    def stage(self, name: str, message: str | None = None) -> None:
+        """Enter stage ``name`` of the plan (and show ``message``); off a terminal, print
+        the stage's line when it is a new one."""
+        if self._plan is not None and self._plan.enter(name) and self._lines:
+            self.console.print(f"{self._where()}", markup=False, highlight=False)
+        if message is not None:
+            self.show(message)
+
+    def current_stage(self) -> str | None:
+        """The stage running, if the plan has entered one."""
+        return self._plan.name if self._plan is not None else None
+
     def show(self, message: str) -> None:
-        """Set the status line."""
-        self._spinner.update(text=message)
+        """Set the status message."""
+        self._message = message
 
     def get_renderables(self):
+        self._spinner.update(text=f"{self._where()}: {self._message}")
         yield self._spinner
         if self.tasks:
             yield self.make_tasks_table(self.tasks)
 
 
 @contextmanager
-def status_display(console: Console, message: str) -> Iterator[StatusDisplay]:
+def status_display(
+    console: Console, message: str, stages: StagePlan | None = None, budget_s: float | None = None
+) -> Iterator[StatusDisplay]:
     """:class:`StatusDisplay` running on ``console``, the executor's fan-outs drawn in it."""
-    with StatusDisplay(console, message) as display, shared_display(display):
+    with StatusDisplay(console, message, stages, budget_s) as display, shared_display(display):
         yield display
