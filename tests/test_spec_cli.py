@@ -304,3 +304,43 @@ def test_time_limit_and_workers_reach_the_tune(monkeypatch, tmp_path):
     assert code == 0, err
     assert (seen["spec"].solver.time_limit_s, seen["spec"].solver.workers, seen["workers"]) == (42.5, 1, 1)
     assert DEFAULT_SPEC.read_bytes() == before
+
+
+def test_init_writes_a_template_that_loads_and_analyzes(tmp_path):
+    # Issue 24: no template spec. `tuner init PATH` writes one with every required key
+    # (the spec reference's "yes" rows) and the paper's values (section 4: P = 6.5 m,
+    # D = 0.36 m, L = 0.78 m, speeds {6, 12, 18} km/h, radii {20, 50, 129} m, 8 mm
+    # allowance; eq. 20 gains), commented; it loads and `tuner analyze` runs on it.
+    from tuner.spec.reference import reference_rows
+    from tuner.spec.schema import load_spec
+
+    path = tmp_path / "cityx.yaml"
+    written = run_tuner("init", str(path), cwd=tmp_path)
+    assert written.returncode == 0 and written.stderr == "", written.stderr
+    text = path.read_text(encoding="utf-8")
+    spec = load_spec(path)
+    assert spec.name == "cityx"  # the file's stem
+    assert (spec.vehicle.wheelbase_m, spec.vehicle.sensor_offset_m, spec.vehicle.lever_m) == (6.5, 0.36, 0.78)
+    assert list(spec.operating.speeds_kmh) == [6, 12, 18]
+    assert [curve.radius_m for curve in spec.track.curves] == [20, 50, 129]
+    assert spec.specs.lateral_peak_mm == 8.0 and dict(spec.controller.gains) == EQ20_GAINS
+    data = yaml.safe_load(text)
+    for row in reference_rows():
+        if row[1] == "yes":
+            container, last = _walk(data, row[0].strip("`").replace("[]", "[0]"))
+            assert last in container, f"{row[0]} missing from the template"
+    assert "track" in data and "section 4" in text and "(mm)" in text and "(m)" in text  # cited, with units
+    analyzed = run_tuner("analyze", str(path), cwd=tmp_path)
+    assert analyzed.returncode == 0, analyzed.stderr
+    assert "cityx: F-PII series, gains from the spec's controller.gains" in analyzed.stdout
+    # the paper's gains on its grid: 67.15 mm at 18 km/h on 20 m, as on specs/t2000.yaml (README)
+    assert "67.15✗" in analyzed.stdout
+
+    again = run_tuner("init", str(path), cwd=tmp_path)
+    assert again.returncode == 2 and again.stdout == ""
+    assert again.stderr.splitlines() == [f"tuner: error: PATH: {path} exists; pass --force to replace it"]
+    path.write_text("name: mine\n", encoding="utf-8")
+    forced = run_tuner("init", str(path), "--force", cwd=tmp_path)
+    assert forced.returncode == 0 and path.read_text(encoding="utf-8") == text
+    default = run_tuner("init", cwd=tmp_path)  # no PATH: tram.yaml in the working directory
+    assert default.returncode == 0 and load_spec(tmp_path / "tram.yaml").name == "tram"

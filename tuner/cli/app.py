@@ -34,6 +34,7 @@ exit codes:
   141  stdout closed by its reader (tuner analyze --json | head): nothing more written
 
 examples:
+  tuner init tram.yaml                           a commented template spec to edit
   tuner analyze specs/t2000.yaml                 figures of the spec's own gains
   tuner tune specs/t2000.yaml                    tune; writes results/t2000/
   tuner check specs/t2000.yaml results/t2000     the independent gate (CI)
@@ -214,6 +215,12 @@ def _route(arguments: argparse.Namespace) -> int:
     return run_route(Path(arguments.spec), Path(arguments.directory), as_json=arguments.json)
 
 
+def _init(arguments: argparse.Namespace) -> int:
+    from tuner.cli.init import run_init
+
+    return run_init(arguments.path, force=arguments.force)
+
+
 def _export(arguments: argparse.Namespace) -> int:
     from tuner.results.export import run_export
 
@@ -260,6 +267,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"tuner {__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
+
+    init = commands.add_parser("init", help="write a commented template spec (the paper's tram) to edit")
+    init.add_argument("path", nargs="?", type=Path, default=None, help="the spec file to write (default: tram.yaml)")
+    init.add_argument("--force", action="store_true", help="replace PATH when it exists")
+    init.set_defaults(handler=_init)
 
     analyze = commands.add_parser("analyze", help="figures of given gains at every speed x curve")
     analyze.add_argument("spec", help="spec file (YAML)")
