@@ -24,3 +24,8 @@ def test_rows_follow_the_model() -> None:
     # every leaf field of every section has a row
     assert {"vehicle.wheelbase_m", "track.curves[].angle_deg", "solver.seed"} <= set(rows)
     assert all(any(key.split(".")[0] == name for key in rows) for name in Spec.model_fields)
+    # issue 24: the table omitted `track`, which the tool requires (as curves or a route file)
+    assert rows["track"][1] == "yes"
+    assert rows["track.curves"][1] == "yes, or `track.route_file`"
+    assert rows["track.route_file"][1] == "yes, or `track.curves`"
+    assert rows["track.transition_m"][1] == "no"

@@ -82,13 +82,15 @@ def _analyze(arguments: argparse.Namespace) -> int:
         }
         print(evaluation_json(evaluation, extra))
     else:
-        print("limits applied: " + "; ".join(limits))
+        from tuner.core.console import wide_console
+
+        console = wide_console()  # the lines wrap at the tables' width, as tune's do
+        console.print("limits applied: " + "; ".join(limits), markup=False, highlight=False)
         gain_text = ", ".join(f"{key} = {value:.6g}" for key, value in gains.items())
         controller = f"{spec.controller.structure.value} {spec.controller.topology.value}"
-        print_evaluation(
-            evaluation, f"{spec.name}: {controller}, gains from {source}: {gain_text}", wide=arguments.wide
-        )
-        print(screen.describe())
+        title = f"{spec.name}: {controller}, gains from {source}: {gain_text}"
+        print_evaluation(evaluation, title, console, wide=arguments.wide)
+        console.print(screen.describe(), markup=False, highlight=False)
     return 0
 
 

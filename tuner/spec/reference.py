@@ -55,7 +55,9 @@ _MEANINGS = {
     "controller.delay_samples": "d, the computational delay in periods",
     "controller.discretization": "of the PI blocks and the feed-forward filter",
     "controller.gains": "`kp1, ki1, kp2, ki2` (+ `tau_f_s` for F-PII); `kp, ki, tau_f_s` for F-PI",
+    "track": "the track driven: `track.curves`, or a route's `track.route_file`; one of the two is required",
     "track.curves": "list of curves",
+    "track.route_file": "CSV of a whole line's curves (`tuner route`), instead of `track.curves`",
     "track.curves[].radius_m": "radius R",
     "track.curves[].angle_deg": "total deflection, tangent to tangent",
     "track.transition_m": "clothoid length each side",
@@ -181,6 +183,16 @@ def _default(field: FieldInfo) -> str:
     return f"`{value:g}`" if isinstance(value, float) else f"`{value}`"
 
 
+# keys of which the spec needs one or the other (tuner.spec.schema.Track's validator)
+_ONE_OF = {"track.curves": "track.route_file", "track.route_file": "track.curves"}
+
+
+def _required(key: str, needed: bool, parent_needed: bool) -> str:
+    if key in _ONE_OF and parent_needed:
+        return f"yes, or `{_ONE_OF[key]}`"
+    return "yes" if needed else "no"
+
+
 def reference_rows(model: type[BaseModel] = Spec, prefix: str = "", required: bool = True) -> list[tuple[str, ...]]:
     """``(key, required, default, range, unit, meaning)`` of every key of ``model``, depth first."""
     rows = []
@@ -194,9 +206,12 @@ def reference_rows(model: type[BaseModel] = Spec, prefix: str = "", required: bo
             meaning = f"{meaning} ({extra['reason']})" if meaning else str(extra["reason"])
         needed = required and field.is_required()
         if section is None or key in _MEANINGS:
-            rows.append((f"`{key}`", "yes" if needed else "no", _default(field), _range(field), _unit(key), meaning))
+            requirement = _required(key, needed, required)
+            rows.append((f"`{key}`", requirement, _default(field), _range(field), _unit(key), meaning))
         if section is not None:
-            rows += reference_rows(section, f"{key}[]." if is_list else f"{key}.", needed)
+            # the items of a required one-of list need their own required keys
+            inner_needed = needed or (key in _ONE_OF and required)
+            rows += reference_rows(section, f"{key}[]." if is_list else f"{key}.", inner_needed)
     return rows
 
 
