@@ -172,3 +172,31 @@ def test_schedule_notes_are_true_at_every_grid_speed():
         output = _text(console)
         assert "…" not in output and table_width(output) <= width
         _assert_whole(output, schedule_table(rows, notes))
+
+
+def test_status_line_shows_the_stage_and_the_budget_and_off_a_terminal_one_line_per_stage():
+    # Issue 24: the tune's live display counted starts (0/2, ETA -:--:--, for 33 min) and
+    # off a terminal printed nothing for an hour. The status line names the stage (k of n)
+    # and the time against the budget; off a terminal, stage() prints that line once per
+    # stage and nothing else (tuner.runtime.display).
+    from tuner.runtime.display import StagePlan, StatusDisplay
+
+    terminal = _console(80, colour=True)
+    display = StatusDisplay(terminal, "tuning", StagePlan(["the one gain set", "the report"]), 300.0)
+    display.stage("the one gain set", "6 starts over 1 operating points (local, 2 processes)")
+    spinner = next(iter(display.get_renderables()))
+    terminal.print(spinner)
+    line = _flat(terminal)
+    assert re.search(r"stage 1 of 2 \(the one gain set\), 0:0\d of the 5:00 budget: 6 starts over", line), line
+    assert table_width(_text(terminal)) <= 80
+
+    log = _console(80)  # not a terminal: a CI log
+    display = StatusDisplay(log, "tuning", StagePlan(["the one gain set", "the report"]), 300.0)
+    display.stage("the one gain set", "6 starts over 1 operating points")
+    display.show("3 restarts off the bounds of the convex answer")  # a message: no line of its own
+    display.stage("the one gain set", "more")  # the same stage: no line
+    display.stage("the report")
+    lines = _text(log).splitlines()
+    assert len(lines) == 2, lines
+    assert re.fullmatch(r"stage 1 of 2 \(the one gain set\), 0:0\d of the 5:00 budget", lines[0]), lines
+    assert re.fullmatch(r"stage 2 of 2 \(the report\), 0:0\d of the 5:00 budget", lines[1]), lines
