@@ -229,6 +229,9 @@ def test_a_results_directory_names_its_spec_and_is_not_taken_for_another_specs(t
         "tuner: check failed: out/gains.yaml: the results of spec small (small.yaml), not of spec other "
         "(other.yaml); check them with their own spec, or tune this one (tuner tune other.yaml)"
     ]
+    reported = run_tuner("report", "out", "--spec", "other.yaml", cwd=tmp_path)  # the report reads it as check does
+    assert reported.returncode == 1 and "the results of spec small (small.yaml), not of spec other" in reported.stderr
+    assert {path: path.read_bytes() for path in (tmp_path / "out").rglob("*") if path.is_file()} == before
     # a changed spec of the same name is still the same spec, changed since: re-run tune
     changed = small_spec_data()
     changed["specs"]["lateral_peak_mm"] = 7.0
