@@ -11,8 +11,8 @@ block holding its output::
 This script runs each command as a user would (``python -m tuner ...`` at 80
 columns, off a terminal), in a scratch copy of ``specs/`` so that an example that
 writes (``tuner tune specs/t2000.yaml``) leaves the repository's ``results/`` alone,
-and either rewrites the blocks (``--write``) or exits 1 when one differs from what
-the command prints now (``--check``; ``tests/test_readme_examples.py`` does the same).
+and either rewrites the blocks with what the commands print (``--write``) or exits 1
+when one differs from what the command prints now (``--check``; ``tests/test_readme_examples.py`` does the same).
 Parts that differ from run to run are masked before the comparison
 (:data:`VOLATILE`): the solve time, the stage lines' clocks, the scratch directory.
 ``--only WORD`` runs the examples whose command holds WORD.
@@ -100,7 +100,7 @@ def main(argv: list[str]) -> int:
         if only is not None and only not in example.command:
             continue
         output = run(example.command)
-        if masked(output) != masked(example.output):
+        if masked(output) != masked(example.output) or (write and output != example.output):
             stale.append(example.command)
             readme = readme[: example.start] + output + readme[example.end :]
     if write and stale:

@@ -221,6 +221,7 @@ def test_check_fails_naming_a_stale_export(tmp_path) -> None:
     directory = write_gains(tmp_path / "results", Structure.F_PII, schedule=False)
     document = yaml.safe_load((directory / "gains.yaml").read_text(encoding="utf-8"))
     document["spec_sha256"] = spec_sha256(spec_path)
+    document["spec_name"] = "t2000"  # this spec's results (issue 24: another spec's name fails first)
     (directory / "gains.yaml").write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
     assert run_export(directory, "c") == 0
     document["gains"]["kp1"] = 0.4  # re-tuned after the export: schedule.h is stale

@@ -18,6 +18,7 @@ import typing
 from pathlib import Path
 
 from tuner import __version__
+from tuner.cli.interrupt import install, quiet_broken_pipe
 from tuner.core.errors import TunerError
 from tuner.core.reader import clean
 
@@ -82,15 +83,12 @@ def _analyze(arguments: argparse.Namespace) -> int:
         }
         print(evaluation_json(evaluation, extra))
     else:
-        from tuner.core.console import wide_console
-
-        console = wide_console()  # the lines wrap at the tables' width, as tune's do
-        console.print("limits applied: " + "; ".join(limits), markup=False, highlight=False)
+        print("limits applied: " + "; ".join(limits))
         gain_text = ", ".join(f"{key} = {value:.6g}" for key, value in gains.items())
         controller = f"{spec.controller.structure.value} {spec.controller.topology.value}"
         title = f"{spec.name}: {controller}, gains from {source}: {gain_text}"
-        print_evaluation(evaluation, title, console, wide=arguments.wide)
-        console.print(screen.describe(), markup=False, highlight=False)
+        print_evaluation(evaluation, title, wide=arguments.wide)
+        print(screen.describe())
     return 0
 
 
@@ -343,8 +341,6 @@ def main(argv: list[str] | None = None) -> int:
     a list (a test, a wrapper) leaves the caller's SIGINT handling alone. A reader that
     closes the pipe ends the command quietly with 141.
     """
-    from tuner.cli.interrupt import install, quiet_broken_pipe
-
     if argv is None:
         install()
     arguments = build_parser().parse_args(argv)
