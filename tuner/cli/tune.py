@@ -83,8 +83,7 @@ def _summary(console: Console, spec: Spec, result: TuneResult) -> None:
     if result.stopped is not None:
         console.print(
             f"[bold red]time limit:[/] the {spec.solver.time_limit_s:g} s of solver.time_limit_s (or --time-limit) "
-            f"ran out before "
-            f"{result.stopped}; the answer is the best verified design so far",
+            f"ran out before {result.stopped}; the answer is the best verified design so far",
             highlight=False,
         )
     if result.robustness is not None:
@@ -150,7 +149,7 @@ def run_tune(
     ):
         result = tune(spec, progress=lambda message: status.stage(stage_of(message, status), message))
         schedule = result.schedule
-        status.stage("the verdict", "robust stability over the box")
+        status.stage("the verdict", "the robust stability screen")
         screen = robust_stability(spec, result.gains, schedule.rows if schedule is not None else None)
         solver_met = result.status.met and math.isfinite(result.objective)
         met, reasons = tune_verdict(solver_met, None if schedule is None else schedule.passed, screen)
