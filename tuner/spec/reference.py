@@ -47,8 +47,8 @@ _MEANINGS = {
     "vehicle.lever_m": "L, actuator lever",
     "vehicle.gauge_m": "M of eq. 1; only the nonlinear sensor uses it",
     "actuator.time_constant_s": "tau of eq. 7",
-    "actuator.stroke_limit_mm": "stroke limit, checked as a spec; none assumed when absent",
-    "actuator.stroke_rate_limit_mm_s": "stroke rate limit, checked as a spec; none assumed when absent",
+    "actuator.stroke_limit_mm": "stroke limit, checked as a spec, clamped by the exported controller; none if absent",
+    "actuator.stroke_rate_limit_mm_s": "stroke rate limit, checked, clamped by the exported controller; none if absent",
     "controller.structure": "`PII`, `F-PI` or `F-PII` (the paper's section 4)",
     "controller.topology": "`series` (u = C2(C1(e))) or `cascade` (inner loop on the sampled angle)",
     "controller.sample_time_s": "Ts, the controller period",
@@ -81,6 +81,14 @@ _MEANINGS = {
     "specs.max_noise_gain": "peak of abs(C S): stroke per unit of lateral sensor noise",
     "specs.step_duration_s": "length of the step response",
     "specs.max_complementary_sensitivity": "Mt, peak of abs(T_outer) over frequency; none: not checked",
+    "specs.min_margin_pct": (
+        "a design is met only when every limit holds with this margin (relative to the limit); the tune "
+        "designs against the limits moved in by it; 0: touching a limit is met"
+    ),
+    "specs.allow_gains_on_bounds": (
+        "gains that may end on a bound of the search box (within 5%) in a met design: true (all), false "
+        "(none) or a list of gain names"
+    ),
     "specs.slowest_decay_s": (
         "every closed-loop mode decays at least this fast: spectral radius <= exp(-Ts / slowest_decay_s)"
     ),
