@@ -5,6 +5,8 @@ one line per stage instead, so that a CI log is not silent for minutes."""
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
 import pty
 import re
@@ -14,6 +16,7 @@ import sys
 import time
 
 import pytest
+import yaml
 from conftest import ROOT, run_tuner
 from small_spec import write_small_spec
 
@@ -124,3 +127,25 @@ def test_progress_line_names_the_stage_and_the_budget():
     plan.enter("the one gain set")
     assert progress_line(plan, 3725.0, 7200.0) == "stage 1 of 2 (the one gain set), 1:02:05 of the 2:00:00 budget"
     assert progress_line(None, 61.0, None) == "1:01"
+
+
+def test_check_prints_one_line_per_stage_off_a_terminal_and_none_in_json(tmp_path):
+    # `tuner check` of t2000 took 8 min 45 s on a loaded machine in session 7, silent
+    # until its report. Off a terminal it prints a line per stage (the small spec has no
+    # robustness section: the models and the findings, no certificate); --json keeps
+    # stdout one JSON document. The paper's eq. 20 gains, recorded as the small spec's.
+    spec = write_small_spec(tmp_path / "small.yaml")
+    directory = tmp_path / "results"
+    directory.mkdir()
+    record = {
+        "gains": {"kp1": 0.38, "ki1": 0.15873, "kp2": 0.5, "ki2": 7.0, "tau_f_s": 3.0},
+        "spec_sha256": hashlib.sha256(spec.read_bytes()).hexdigest(),
+        "spec_name": "small",
+    }
+    (directory / "gains.yaml").write_text(yaml.safe_dump(record), encoding="utf-8")
+    checked = run_tuner("check", str(spec), str(directory))
+    assert checked.returncode in (0, 1), checked.stderr
+    stages = re.findall(r"^stage (\d) of (\d) \(([^)]*)\), \d:\d\d$", checked.stdout, re.MULTILINE)
+    assert stages == [("1", "2", "the models"), ("2", "2", "the findings")], checked.stdout
+    as_json = run_tuner("check", str(spec), str(directory), "--json")
+    assert "models" in json.loads(as_json.stdout)  # nothing but the document

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import json
 import sys
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 from tuner.check.certify import certify_box
@@ -21,10 +23,25 @@ from tuner.check.render import check_json, print_certificate, print_check
 from tuner.core.errors import StaleResultError
 from tuner.results.export import export_problems
 from tuner.results.gains import read_gains_file, require_this_spec, verify_provenance
+from tuner.runtime.display import StagePlan, progress_line
 from tuner.spec.limits import applied_limits
 from tuner.spec.schema import load_spec, spec_sha256
 
 __all__ = ["run_check"]
+
+
+def _stage_lines(stages: list[str], as_json: bool) -> Callable[[str], None]:
+    """``stage(name)``: off a terminal, one line per stage of the check on stdout (a CI
+    log is not silent for the minutes the models take); nothing on a terminal, where the
+    fan-outs draw their bars, or with ``--json``, whose stdout is the document."""
+    plan, started = StagePlan(stages), time.monotonic()
+    shown = not as_json and not sys.stdout.isatty()
+
+    def stage(name: str) -> None:
+        if plan.enter(name) and shown:
+            print(progress_line(plan, time.monotonic() - started, None), flush=True)
+
+    return stage
 
 
 def run_check(spec_path: Path, directory: Path, *, as_json: bool, verbose: bool = False, wide: bool = False) -> int:
@@ -55,15 +72,20 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool, verbose: bool 
     exports = export_problems(Path(directory))  # the files that go to the controller match gains.yaml
     if not as_json:
         print("limits applied: " + "; ".join(applied_limits(spec)))
+    certifies = spec.robustness is not None and spec.robustness.samples > 0
+    stage = _stage_lines(["the models", "the findings", *(["the certificate"] if certifies else [])], as_json)
     findings = [f"{gains_path}: {finding}" for finding in bounds_findings(spec, record)]
+    stage("the models")
     results = check_all(spec, record)
+    stage("the findings")
     nominal = next(result for result in results if result.model.name == "nominal")
     findings += claims_findings(Path(directory) / "figures.json", nominal, record)
     agreement = measured_agreement(Path(directory) / "figures.json", nominal, record, spec)
     findings += trust_findings(spec, record, nominal, agreement)
     findings += exports
     certificate = None
-    if spec.robustness is not None and spec.robustness.samples > 0:
+    if certifies:
+        stage("the certificate")
         corners = tuple(result for result in results if result.model.name == "perturbed")
         certificate = certify_box(spec, record, corners=corners, agreement=agreement)
     passed = all(result.passed for result in results) and not findings
