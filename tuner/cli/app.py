@@ -1,8 +1,9 @@
 """The command line: parse, load, call, write. Only here do errors become exit codes.
 
 Exit codes: 0 every spec holds (or the command did its job), 1 a spec is not met (or
-export refused unverified gains), 2 bad input (one line on stderr naming the field or
-file, nothing written).
+export refused unverified gains), 2 bad input (one line on stderr per field or file at
+fault, nothing written), 130 interrupted (Ctrl-C, SIGINT), 141 the reader closed the
+pipe (:mod:`tuner.cli.interrupt`).
 
 Only :class:`~tuner.core.errors.TunerError` becomes exit 2: the readers turn every fault of
 a user's file into one, so any other exception is a fault of the tool and keeps its
@@ -17,6 +18,7 @@ import typing
 from pathlib import Path
 
 from tuner import __version__
+from tuner.cli.interrupt import install, quiet_broken_pipe
 from tuner.core.errors import TunerError
 from tuner.core.reader import clean
 
@@ -24,12 +26,16 @@ __all__ = ["EPILOG", "main", "build_parser"]
 
 EPILOG = """\
 exit codes:
-  0  every spec holds, or the command did its job
-  1  a spec is not met (tune, check), a results directory is stale or its exports do
-     not match its gains.yaml (check), or export refused gains that were not verified
-  2  bad input: one line on stderr naming the field or file; nothing written
+  0    every spec holds, or the command did its job
+  1    a spec is not met (tune, check), a results directory is stale, another spec's or
+       its exports do not match its gains.yaml (check), or export refused gains that
+       were not verified
+  2    bad input: one line on stderr for each field or file at fault; nothing written
+  130  interrupted (Ctrl-C, kill -INT): "tuner: interrupted", the workers stopped
+  141  stdout closed by its reader (tuner analyze --json | head): nothing more written
 
 examples:
+  tuner init tram.yaml                           a commented template spec to edit
   tuner analyze specs/t2000.yaml                 figures of the spec's own gains
   tuner tune specs/t2000.yaml                    tune; writes results/t2000/
   tuner check specs/t2000.yaml results/t2000     the independent gate (CI)
@@ -80,9 +86,8 @@ def _analyze(arguments: argparse.Namespace) -> int:
         print("limits applied: " + "; ".join(limits))
         gain_text = ", ".join(f"{key} = {value:.6g}" for key, value in gains.items())
         controller = f"{spec.controller.structure.value} {spec.controller.topology.value}"
-        print_evaluation(
-            evaluation, f"{spec.name}: {controller}, gains from {source}: {gain_text}", wide=arguments.wide
-        )
+        title = f"{spec.name}: {controller}, gains from {source}: {gain_text}"
+        print_evaluation(evaluation, title, wide=arguments.wide)
         print(screen.describe())
     return 0
 
@@ -91,8 +96,51 @@ def _tune(arguments: argparse.Namespace) -> int:
     from tuner.cli.tune import run_tune
 
     _curves_spec(arguments.spec, "tune")
+    spec = _solver_options(arguments)
     _use_executor(arguments)
-    return run_tune(Path(arguments.spec), arguments.output, wide=arguments.wide)
+    return run_tune(Path(arguments.spec), arguments.output, wide=arguments.wide, force=arguments.force, spec=spec)
+
+
+def _option_value(text: str, option: str, name: str) -> float | int:
+    """``--time-limit`` / ``--workers`` read against the range of ``solver.<name>``:
+    :class:`TunerError` naming the option, its range and what came."""
+    from tuner.results.gains import field_range
+    from tuner.spec.schema import Solver
+
+    plausible = field_range(Solver, name)
+    try:
+        value = int(text) if plausible.integer else float(text)
+    except ValueError:
+        raise TunerError(plausible.refusal(option, text)) from None
+    if not plausible.contains(value):
+        raise TunerError(plausible.refusal(option, text))
+    return value
+
+
+_NUMBER_OPTIONS = (("time_limit", "--time-limit", "time_limit_s"), ("workers", "--workers", "workers"))
+
+
+def _read_options(arguments: argparse.Namespace) -> None:
+    """``--time-limit`` and ``--workers`` as numbers, held to the ranges of ``solver.time_limit_s``
+    and ``solver.workers`` before anything is read or run."""
+    for attribute, option, name in _NUMBER_OPTIONS:
+        if getattr(arguments, attribute, None) is not None:
+            setattr(arguments, attribute, _option_value(getattr(arguments, attribute), option, name))
+
+
+def _solver_options(arguments: argparse.Namespace):
+    """The spec with ``--time-limit`` and ``--workers`` (read by :func:`_read_options`) in
+    its ``solver`` section; the spec file's own when neither is given."""
+    from tuner.spec.schema import Spec, load_spec
+
+    given = {"time_limit_s": arguments.time_limit, "workers": arguments.workers}
+    changes = {key: value for key, value in given.items() if value is not None}
+    spec = load_spec(arguments.spec)
+    if not changes:
+        return spec
+    data = spec.model_dump(mode="json")
+    data["solver"].update(changes)
+    return Spec.model_validate(data)
 
 
 def _curves_spec(path: str, command: str) -> None:
@@ -109,10 +157,12 @@ def _curves_spec(path: str, command: str) -> None:
 def _use_executor(arguments: argparse.Namespace) -> None:
     from tuner.runtime.executor import configure
 
+    workers = getattr(arguments, "workers", None)
     configure(
         scheduler=arguments.scheduler,
         scheduler_file=arguments.scheduler_file,
         progress=not getattr(arguments, "json", False),
+        **({"workers": workers} if workers is not None else {}),
     )
 
 
@@ -132,8 +182,13 @@ def _results_in_budget(spec_path: str, directory: str, *, route: bool = False) -
 
 
 def _check(arguments: argparse.Namespace) -> int:
+    from tuner.results.gains import another_spec
+    from tuner.spec.schema import load_spec
+
     _curves_spec(arguments.spec, "check")
-    _results_in_budget(arguments.spec, arguments.directory)
+    gains_path = Path(arguments.directory) / "gains.yaml"
+    if another_spec(gains_path, load_spec(arguments.spec).name, Path(arguments.spec)) is None:
+        _results_in_budget(arguments.spec, arguments.directory)  # another spec's: run_check says so
     from tuner.cli.check import run_check
 
     _use_executor(arguments)
@@ -160,6 +215,12 @@ def _route(arguments: argparse.Namespace) -> int:
     return run_route(Path(arguments.spec), Path(arguments.directory), as_json=arguments.json)
 
 
+def _init(arguments: argparse.Namespace) -> int:
+    from tuner.cli.init import run_init
+
+    return run_init(arguments.path, force=arguments.force)
+
+
 def _export(arguments: argparse.Namespace) -> int:
     from tuner.results.export import run_export
 
@@ -183,6 +244,12 @@ def _print_error(message: str) -> None:
 
 
 def _scheduler_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--workers",
+        metavar="N",
+        help="local processes to fan out on (default: the spec's solver.workers for the "
+        "starts, the machine's CPUs for the rest; 1 to 64)",
+    )
     where = parser.add_mutually_exclusive_group()
     where.add_argument(
         "--scheduler", metavar="ADDRESS", help="Dask scheduler to run on (default: $DASK_SCHEDULER_ADDRESS, else local)"
@@ -201,6 +268,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"tuner {__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
 
+    init = commands.add_parser("init", help="write a commented template spec (the paper's tram) to edit")
+    init.add_argument("path", nargs="?", type=Path, default=None, help="the spec file to write (default: tram.yaml)")
+    init.add_argument("--force", action="store_true", help="replace PATH when it exists")
+    init.set_defaults(handler=_init)
+
     analyze = commands.add_parser("analyze", help="figures of given gains at every speed x curve")
     analyze.add_argument("spec", help="spec file (YAML)")
     analyze.add_argument("--gains", type=Path, help="gains file (gains.yaml); default: the spec's controller.gains")
@@ -211,7 +283,13 @@ def build_parser() -> argparse.ArgumentParser:
     tune = commands.add_parser("tune", help="tune the gains; writes DIR (default results/<name>/)")
     tune.add_argument("spec", help="spec file (YAML)")
     tune.add_argument("-o", "--output", type=Path, default=None, help="results directory")
+    tune.add_argument("--force", action="store_true", help="replace DIR even when it holds the results of another spec")
     tune.add_argument("--wide", action="store_true", help=_WIDE)
+    tune.add_argument(
+        "--time-limit",
+        metavar="SECONDS",
+        help="wall-clock budget of the tune, in place of the spec's solver.time_limit_s (1 to 86400)",
+    )
     _scheduler_options(tune)
     tune.set_defaults(handler=_tune)
 
@@ -256,13 +334,27 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit code."""
+    """Run the command line; returns the exit code.
+
+    ``argv`` None: the process's own command line, run as the program, so Ctrl-C and
+    SIGINT end it with ``tuner: interrupted`` and exit 130 (:mod:`tuner.cli.interrupt`);
+    a list (a test, a wrapper) leaves the caller's SIGINT handling alone. A reader that
+    closes the pipe ends the command quietly with 141.
+    """
+    if argv is None:
+        install()
     arguments = build_parser().parse_args(argv)
     try:
-        return arguments.handler(arguments)
+        _read_options(arguments)
+        code = arguments.handler(arguments)
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's flush at exit
+        return code
     except TunerError as error:
-        _print_error(str(error))
+        for line in getattr(error, "lines", ()) or (str(error),):
+            _print_error(line)
         return 2
+    except BrokenPipeError:
+        return quiet_broken_pipe()
 
 
 if __name__ == "__main__":

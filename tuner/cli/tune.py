@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from pathlib import Path
 
 from rich.console import Console
@@ -10,6 +11,7 @@ from rich.console import Console
 from tuner import __version__
 from tuner.core.atomic import check_output_directory, results_directory, stage_directory
 from tuner.core.console import format_figure, wide_console
+from tuner.core.errors import OutputError
 from tuner.design.gains_files import diagnosis_markdown, gains_yaml, run_json, schedule_verification_csv
 from tuner.design.pipeline import diagnose, tune
 from tuner.design.result import TuneResult
@@ -18,15 +20,53 @@ from tuner.design.sensitivity import sensitivity_table
 from tuner.design.sensitivity_files import sensitivity_csv, sensitivity_markdown
 from tuner.design.stability import robust_stability, tune_verdict
 from tuner.report.page import write_report
+from tuner.results.gains import another_spec
 from tuner.results.interpolation import interpolate
 from tuner.results.tables import evaluation_json, print_evaluation, schedule_notes, schedule_table
 from tuner.runtime.deadline import time_budget
-from tuner.runtime.display import status_display
+from tuner.runtime.display import StagePlan, StatusDisplay, progress_line, status_display
 from tuner.runtime.processes import recorded_warnings
 from tuner.spec.limits import applied_limits
 from tuner.spec.schema import Spec, load_spec, spec_sha256
 
-__all__ = ["run_tune"]
+__all__ = ["run_tune", "tune_stages", "stage_of"]
+
+# the design's progress messages (tuner.design.pipeline, .robust, .schedule, .starts) and
+# the stage each begins; any other message ("6 starts over ...") belongs to the stage running
+_STAGE_OF = (
+    ("schedule: the breakpoint at", "the breakpoints alone"),
+    ("schedule: verifying", "the schedule's verification"),
+    ("schedule: breakpoints added", "the schedule's verification"),
+    ("schedule: ", "the schedule"),
+    ("robustness: ", "the box search"),
+    ("searching the highest feasible speed", "the highest feasible speeds"),
+    ("diagnosis: ", "the diagnosis"),
+)
+
+
+def tune_stages(spec: Spec) -> list[str | tuple[str, ...]]:
+    """The stages ``tuner tune`` expects for ``spec``, in order (tuner.design.pipeline's
+    stages, then the CLI's): the one gain set, or the breakpoints alone and the schedule;
+    the box search with a worst-case robustness box; the schedule's verification; the
+    verdict; the sensitivities of a met tune or the diagnosis of one that is not; the report."""
+    scheduled = spec.operating.schedule_step_kmh is not None
+    stages: list[str | tuple[str, ...]] = (
+        ["the breakpoints alone", "the schedule"] if scheduled else ["the one gain set"]
+    )
+    if spec.robustness is not None and spec.robustness.tune == "worst_case":
+        stages.append("the box search")
+    if scheduled:
+        stages.append("the schedule's verification")
+    return [*stages, "the verdict", ("the sensitivities", "the diagnosis"), "the report"]
+
+
+def stage_of(message: str, status: StatusDisplay) -> str:
+    """The stage a progress message of the design belongs to (:data:`_STAGE_OF`), else
+    the one running (the first planned when none is yet)."""
+    for prefix, stage in _STAGE_OF:
+        if message.startswith(prefix):
+            return stage
+    return status.current_stage() or "the one gain set"
 
 
 def _summary(console: Console, spec: Spec, result: TuneResult) -> None:
@@ -48,8 +88,8 @@ def _summary(console: Console, spec: Spec, result: TuneResult) -> None:
         )
     if result.stopped is not None:
         console.print(
-            f"[bold red]time limit:[/] the {spec.solver.time_limit_s:g} s of solver.time_limit_s ran out before "
-            f"{result.stopped}; the answer is the best verified design so far",
+            f"[bold red]time limit:[/] the {spec.solver.time_limit_s:g} s of solver.time_limit_s (or --time-limit) "
+            f"ran out before {result.stopped}; the answer is the best verified design so far",
             highlight=False,
         )
     if result.robustness is not None:
@@ -81,39 +121,52 @@ def print_schedule(console: Console, schedule: Schedule, grid_kmh: list[float]) 
         )
 
 
-def run_tune(spec_path: Path, output: Path | None, wide: bool = False) -> int:
+def run_tune(
+    spec_path: Path, output: Path | None, wide: bool = False, *, force: bool = False, spec: Spec | None = None
+) -> int:
     """Tune, write ``output`` (default ``results/<name>/``) atomically; 0 met, 1 not.
 
-    The output path is validated before tuning (exit 2 through the CLI). DIR then holds
+    The output path is validated before tuning (exit 2 through the CLI): a results
+    directory of another spec (its ``gains.yaml`` names another ``spec_name``) is
+    refused unless ``force``. ``spec``: the spec of ``spec_path`` as the command line
+    changed it (``--time-limit``, ``--workers``); default the file's. DIR then holds
     exactly what this run wrote: gains.yaml, run.json, figures.json, the report, and the
     sensitivities and schedule verification of a run that met its specs, or diagnosis.md
     of one that did not. Library warnings raised while tuning are recorded under
     ``warnings:`` in gains.yaml, not printed.
     """
-    spec = load_spec(spec_path)
+    spec = spec if spec is not None else load_spec(spec_path)
     digest = spec_sha256(spec_path)
     directory = results_directory(spec.name) if output is None else check_output_directory(output)
+    other = another_spec(directory / "gains.yaml", spec.name, spec_path)
+    if other is not None and not force:
+        field = "-o" if output is not None else "name"
+        shown = output if output is not None else directory
+        raise OutputError(f"{field}: {shown} holds {other}; pass --force to replace them")
+    started = time.monotonic()
+    plan = StagePlan(tune_stages(spec))
     console = wide_console()
     console.print("limits applied: " + "; ".join(applied_limits(spec)), markup=False, highlight=False)
     table, speeds = None, []
     with (
         time_budget(spec.solver.time_limit_s),
         recorded_warnings() as caught,
-        status_display(console, "tuning") as status,
+        status_display(console, "tuning", plan, spec.solver.time_limit_s) as status,
     ):
-        result = tune(spec, progress=lambda message: status.show(f"tuning: {message}"))
+        result = tune(spec, progress=lambda message: status.stage(stage_of(message, status), message))
         schedule = result.schedule
+        status.stage("the verdict", "the robust stability screen")
         screen = robust_stability(spec, result.gains, schedule.rows if schedule is not None else None)
         solver_met = result.status.met and math.isfinite(result.objective)
         met, reasons = tune_verdict(solver_met, None if schedule is None else schedule.passed, screen, result.concerns)
         if met:
-            status.show("sensitivities")
+            status.stage("the sensitivities", "d(figure)/d(parameter) at every grid point")
             if schedule is not None:
                 table = sensitivity_table(spec, schedule=schedule.rows)
             else:
                 table = sensitivity_table(spec, result.gains)
         elif not solver_met:
-            speeds = diagnose(spec, result, progress=status.show)
+            speeds = diagnose(spec, result, progress=lambda message: status.stage("the diagnosis", message))
     title = f"{spec.name}: tuned {spec.controller.structure.value} {spec.controller.topology.value}"
     print_evaluation(result.evaluation, title, console, wide=wide)
     _summary(console, spec, result)
@@ -124,7 +177,7 @@ def run_tune(spec_path: Path, output: Path | None, wide: bool = False) -> int:
         console.print("[bold red]not met:[/] " + "; ".join(reasons), highlight=False)
     warnings = [warning.as_dict() for warning in caught]
     files = {
-        "gains.yaml": gains_yaml(spec, digest, result, __version__, (met, reasons), warnings),
+        "gains.yaml": gains_yaml(spec, digest, result, __version__, (met, reasons), warnings, str(spec_path)),
         "run.json": run_json(result, __version__),
     }
     if schedule is not None:
@@ -143,7 +196,11 @@ def run_tune(spec_path: Path, output: Path | None, wide: bool = False) -> int:
     with stage_directory(directory) as staging:
         for name, text in files.items():
             (staging / name).write_text(text, encoding="utf-8")
-        with console.status("report", spinner="dots"):
+        plan.enter("the report")
+        where = progress_line(plan, time.monotonic() - started, spec.solver.time_limit_s)
+        with console.status(f"{where}: writing the report", spinner="dots"):
+            if not console.is_terminal:
+                console.print(where, markup=False, highlight=False)
             page = write_report(staging, spec, spec_path, shown_as=directory)
     if caught:
         count = sum(warning.count for warning in caught)
