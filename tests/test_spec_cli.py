@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import run_tuner
+from conftest import refused, run_main, run_tuner
 
 from tuner.spec.verdicts import FIGURE_KEYS  # docs/figures.md: the figures of every point
 
@@ -147,6 +147,36 @@ def test_bad_spec_exits_2_naming_the_field(tmp_path, change, field):
     assert_rejected(run_tuner("analyze", str(path), cwd=tmp_path), field, tmp_path, before)
 
 
+def test_every_spec_error_is_named_at_once_each_on_its_own_line(tmp_path):
+    # Issue 24: a minimal spec took 6 runs, one error each. Five faults in one file, each
+    # named on a line of its own in one run; the unknown key explains the missing key it
+    # misspells (sample_tme_s for sample_time_s), which gets no line of its own.
+    data = default_data()
+    set_at("vehicle.wheelbase_m", 0)(data)
+    set_at("actuator.time_constant_s", 40)(data)  # probably milliseconds: refused
+    data["controller"]["sample_tme_s"] = data["controller"].pop("sample_time_s")
+    del data["track"]
+    set_at("operating.speeds_kmh", [6, "12"])(data)
+    path = tmp_path / "spec.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+    before = set(tmp_path.rglob("*"))
+    result = run_tuner("analyze", str(path), cwd=tmp_path)
+    assert result.returncode == 2 and result.stdout == "", result.stderr
+    lines = result.stderr.splitlines()
+    fields = [
+        "vehicle.wheelbase_m",
+        "actuator.time_constant_s",
+        "controller.sample_tme_s",
+        "track",
+        "operating.speeds_kmh",
+    ]
+    assert len(lines) == len(fields), result.stderr
+    for line, field in zip(lines, fields, strict=True):
+        assert line.startswith(f"tuner: error: {path}: ") and names_field(line, field), (field, line)
+    assert "did you mean sample_time_s?" in lines[2] and "sample_time_s: missing" not in result.stderr
+    assert set(tmp_path.rglob("*")) == before
+
+
 def test_unknown_structure_lists_the_accepted_spellings(tmp_path):
     # STYLE.md habit 3: the message gives the remedy. The accepted values are spelled
     # PII, F-PI and F-PII (docs/spec.md); `structure: pii` is itself rejected.
@@ -236,3 +266,81 @@ def test_default_spec_json_document(tmp_path):
     (sharpest,) = [p for p in points if p["speed_kmh"] == 18 and p["radius_m"] == 20]
     assert sharpest["pass"]["lateral_peak"] is False and document["pass"] is False
     assert (document["worst"]["speed_kmh"], document["worst"]["radius_m"]) == (18, 20)
+
+
+@pytest.mark.parametrize(
+    ("arguments", "option"),
+    [
+        (["tune", str(DEFAULT_SPEC), "--time-limit", "0"], "--time-limit"),  # solver.time_limit_s: 1 to 86400 s
+        (["tune", str(DEFAULT_SPEC), "--time-limit", "five"], "--time-limit"),
+        (["tune", str(DEFAULT_SPEC), "--time-limit", "nan"], "--time-limit"),
+        (["tune", str(DEFAULT_SPEC), "--workers", "0"], "--workers"),  # solver.workers: 1 to 64
+        (["tune", str(DEFAULT_SPEC), "--workers", "2.5"], "--workers"),
+        (["check", str(DEFAULT_SPEC), str(ROOT / "results" / "t2000"), "--workers", "65"], "--workers"),
+        (["route", str(DEFAULT_SPEC), str(ROOT / "results" / "t2000"), "--workers", "-1"], "--workers"),
+    ],
+    ids=["zero-time", "word-time", "nan-time", "zero-workers", "fraction-workers", "check-65", "route-negative"],
+)
+def test_bad_time_limit_or_workers_exits_2_naming_the_option(arguments, option):
+    line = refused(arguments, option)
+    assert "expected" in line and "got" in line  # the range and what came
+
+
+def test_time_limit_and_workers_reach_the_tune(monkeypatch, tmp_path):
+    # The flags replace solver.time_limit_s and solver.workers of the spec the tune gets,
+    # and the executor's local processes; the spec file is not touched.
+    import tuner.cli.tune
+    from tuner.runtime.executor import current_settings
+
+    seen = {}
+
+    def fake_tune(spec_path, output, wide=False, *, force=False, spec=None):
+        seen.update(spec=spec, workers=current_settings().workers)
+        return 0
+
+    monkeypatch.setattr(tuner.cli.tune, "run_tune", fake_tune)
+    before = DEFAULT_SPEC.read_bytes()
+    code, _, err = run_main("tune", str(DEFAULT_SPEC), "--time-limit", "42.5", "--workers", "1")
+    assert code == 0, err
+    assert (seen["spec"].solver.time_limit_s, seen["spec"].solver.workers, seen["workers"]) == (42.5, 1, 1)
+    assert DEFAULT_SPEC.read_bytes() == before
+
+
+def test_init_writes_a_template_that_loads_and_analyzes(tmp_path):
+    # Issue 24: no template spec. `tuner init PATH` writes one with every required key
+    # (the spec reference's "yes" rows) and the paper's values (section 4: P = 6.5 m,
+    # D = 0.36 m, L = 0.78 m, speeds {6, 12, 18} km/h, radii {20, 50, 129} m, 8 mm
+    # allowance; eq. 20 gains), commented; it loads and `tuner analyze` runs on it.
+    from tuner.spec.reference import reference_rows
+    from tuner.spec.schema import load_spec
+
+    path = tmp_path / "cityx.yaml"
+    written = run_tuner("init", str(path), cwd=tmp_path)
+    assert written.returncode == 0 and written.stderr == "", written.stderr
+    text = path.read_text(encoding="utf-8")
+    spec = load_spec(path)
+    assert spec.name == "cityx"  # the file's stem
+    assert (spec.vehicle.wheelbase_m, spec.vehicle.sensor_offset_m, spec.vehicle.lever_m) == (6.5, 0.36, 0.78)
+    assert list(spec.operating.speeds_kmh) == [6, 12, 18]
+    assert [curve.radius_m for curve in spec.track.curves] == [20, 50, 129]
+    assert spec.specs.lateral_peak_mm == 8.0 and dict(spec.controller.gains) == EQ20_GAINS
+    data = yaml.safe_load(text)
+    for row in reference_rows():
+        if row[1] == "yes":
+            container, last = _walk(data, row[0].strip("`").replace("[]", "[0]"))
+            assert last in container, f"{row[0]} missing from the template"
+    assert "track" in data and "section 4" in text and "(mm)" in text and "(m)" in text  # cited, with units
+    analyzed = run_tuner("analyze", str(path), cwd=tmp_path)
+    assert analyzed.returncode == 0, analyzed.stderr
+    assert "cityx: F-PII series, gains from the spec's controller.gains" in analyzed.stdout
+    # the paper's gains on its grid: 67.15 mm at 18 km/h on 20 m, as on specs/t2000.yaml (README)
+    assert "67.15✗" in analyzed.stdout
+
+    again = run_tuner("init", str(path), cwd=tmp_path)
+    assert again.returncode == 2 and again.stdout == ""
+    assert again.stderr.splitlines() == [f"tuner: error: PATH: {path} exists; pass --force to replace it"]
+    path.write_text("name: mine\n", encoding="utf-8")
+    forced = run_tuner("init", str(path), "--force", cwd=tmp_path)
+    assert forced.returncode == 0 and path.read_text(encoding="utf-8") == text
+    default = run_tuner("init", cwd=tmp_path)  # no PATH: tram.yaml in the working directory
+    assert default.returncode == 0 and load_spec(tmp_path / "tram.yaml").name == "tram"

@@ -10,23 +10,42 @@ and the rendering (:mod:`tuner.check.render`). Exit codes: :mod:`tuner.check.gat
 
 from __future__ import annotations
 
+import hashlib
 import json
 import sys
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 from tuner.check.certify import certify_box
 from tuner.check.findings import bounds_findings, claims_findings, measured_agreement, trust_findings
 from tuner.check.gate import SUBSTEPS, check_all, speeds_checked
-from tuner.check.render import check_json, print_certificate, print_check
+from tuner.check.render import CHECK_RECORD, check_json, check_record, print_certificate, print_check
 from tuner.check.speed_change import check_speed_changes
-from tuner.core.errors import StaleResultError
+from tuner.core.atomic import write_atomic
+from tuner.core.errors import OutputError, StaleResultError
 from tuner.results.export import export_problems
-from tuner.results.gains import read_gains_file, verify_provenance
+from tuner.results.gains import read_gains_file, require_this_spec, verify_provenance
 from tuner.results.speed_change_table import print_speed_changes
+from tuner.runtime.display import StagePlan, progress_line
 from tuner.spec.limits import applied_limits
 from tuner.spec.schema import load_spec, spec_sha256
 
 __all__ = ["run_check"]
+
+
+def _stage_lines(stages: list[str], as_json: bool) -> Callable[[str], None]:
+    """``stage(name)``: off a terminal, one line per stage of the check on stdout (a CI
+    log is not silent for the minutes the models take); nothing on a terminal, where the
+    fan-outs draw their bars, or with ``--json``, whose stdout is the document."""
+    plan, started = StagePlan(stages), time.monotonic()
+    shown = not as_json and not sys.stdout.isatty()
+
+    def stage(name: str) -> None:
+        if plan.enter(name) and shown:
+            print(progress_line(plan, time.monotonic() - started, None), flush=True)
+
+    return stage
 
 
 def run_check(spec_path: Path, directory: Path, *, as_json: bool, verbose: bool = False, wide: bool = False) -> int:
@@ -45,8 +64,9 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool, verbose: bool 
     """
     spec = load_spec(spec_path)
     gains_path = Path(directory) / "gains.yaml"
-    record = read_gains_file(gains_path, spec.controller.structure, spec=spec)  # ranges and budget
     try:
+        require_this_spec(gains_path, spec.name, Path(spec_path))  # another spec's results: not read against this one
+        record = read_gains_file(gains_path, spec.controller.structure, spec=spec)  # ranges and budget
         digest = verify_provenance(record, gains_path, Path(spec_path))
     except StaleResultError as stale:
         print(f"tuner: check failed: {stale}", file=sys.stderr)
@@ -56,19 +76,27 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool, verbose: bool 
     exports = export_problems(Path(directory))  # the files that go to the controller match gains.yaml
     if not as_json:
         print("limits applied: " + "; ".join(applied_limits(spec)))
+    certifies = spec.robustness is not None and spec.robustness.samples > 0
+    stages = ["the models", "the findings", *(["the certificate"] if certifies else [])]
+    stage = _stage_lines([*stages, *(["the speed changes"] if spec.track.speed_changes else [])], as_json)
     findings = [f"{gains_path}: {finding}" for finding in bounds_findings(spec, record)]
+    stage("the models")
     results = check_all(spec, record)
+    stage("the findings")
     nominal = next(result for result in results if result.model.name == "nominal")
     findings += claims_findings(Path(directory) / "figures.json", nominal, record)
     agreement = measured_agreement(Path(directory) / "figures.json", nominal, record, spec)
     findings += trust_findings(spec, record, nominal, agreement)
     findings += exports
     certificate = None
-    if spec.robustness is not None and spec.robustness.samples > 0:
+    if certifies:
+        stage("the certificate")
         corners = tuple(result for result in results if result.model.name == "perturbed")
         certificate = certify_box(spec, record, corners=corners, agreement=agreement)
     passed = all(result.passed for result in results) and not findings
     passed = passed and (certificate is None or certificate.held)
+    if spec.track.speed_changes:
+        stage("the speed changes")
     speed_changes = check_speed_changes(spec, record, substeps=SUBSTEPS)  # track.speed_changes, gating
     passed = passed and all(row.passed for row in speed_changes)
     if as_json:
@@ -81,14 +109,16 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool, verbose: bool 
         document = json.loads(check_json(results, digest, extra))
         document["pass"] = passed
         print(json.dumps(document, indent=2))
-    else:
-        speeds = speeds_checked(spec, record)
-        source = f"schedule of {len(record.schedule)} breakpoints" if record.schedule else "gains"
+    speeds = speeds_checked(spec, record)
+    source = f"schedule of {len(record.schedule)} breakpoints" if record.schedule else "gains"
+    header = (
+        f"{spec.name}: independent check of {gains_path} ({source}, tuned from this spec: sha256 {digest[:12]}...), "
+        f"{speeds.describe()} x {len(spec.track.curves)} curves, RK4 {SUBSTEPS} substeps a period, python-control"
+    )
+    if not as_json:
         print_check(
             results,
-            f"{spec.name}: independent check of {gains_path} ({source}, tuned from this spec: "
-            f"sha256 {digest[:12]}...), "
-            f"{speeds.describe()} x {len(spec.track.curves)} curves, RK4 {SUBSTEPS} substeps a period, python-control",
+            header,
             bool(record.schedule),
             spec,
             verbose=verbose,
@@ -101,6 +131,19 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool, verbose: bool 
             f"speed changes (independent check, RK4 {SUBSTEPS} substeps a period, nominal plant)",
             wide=wide,
         )
+    stored = check_record(
+        results,
+        header=header,
+        spec_sha256=digest,
+        gains_sha256=hashlib.sha256(gains_path.read_bytes()).hexdigest(),
+        passed=passed,
+        findings=findings,
+        certificate=certificate,
+    )
+    try:  # the report shows it (docs/results.md); a read-only DIR still gets the verdict
+        write_atomic(Path(directory) / CHECK_RECORD, stored)
+    except OutputError as error:
+        print(f"tuner: check could not store its record: {error}", file=sys.stderr)
     for finding in findings:
         print(f"tuner: check failed: {finding}", file=sys.stderr)
     if exports and not as_json:
