@@ -273,7 +273,7 @@ def test_other_errors_propagate_instead_of_reading_as_unstable(tmp_path, monkeyp
     def broken(*arguments, **options):
         raise ValueError("a programming error in the simulation")
 
-    monkeypatch.setattr(tuner.check.gate, "simulate_run", broken)
+    monkeypatch.setattr(tuner.check.gate, "simulate_runs", broken)
     with pytest.raises(ValueError, match="programming error"):
         check_model(spec, CheckModel("nominal"), GainsRecord(dict(_SMALL_TUNED)))
 

@@ -80,7 +80,7 @@ from dataclasses import dataclass, replace
 
 from tuner.check.linear import closed_loop_radius, frequency_figures
 from tuner.check.schedule import CheckSpeeds, check_speeds, scheduled_gains
-from tuner.check.simulate import simulate_run, step_overshoot_pct
+from tuner.check.simulate import Run, Simulation, overshoot_pct, simulate_runs, step_run
 from tuner.results.gains import GainsRecord
 from tuner.runtime.executor import open_executor
 from tuner.spec.schema import Curve, Disturbance, Spec, Structure
@@ -97,6 +97,8 @@ __all__ = [
     "speeds_checked",
     "gains_at",
     "check_model",
+    "check_point",
+    "check_points",
     "check_all",
 ]
 
@@ -253,13 +255,49 @@ def _run_spec(spec: Spec, model: CheckModel) -> Spec:
     return spec.model_copy(update={"track": spec.track.model_copy(update={"disturbance": Disturbance.EXACT})})
 
 
-def _time_figures(
-    spec: Spec, model: CheckModel, gains: dict[str, float], speed_kmh: float, curve: Curve, unclipped: frozenset[str]
-) -> tuple[float, float, float] | None:
-    """Lateral peak, stroke and stroke-rate peaks (mm, mm/s) of one run, the limits of
-    ``unclipped`` not applied; None if it blew up."""
-    run = simulate_run(
-        _run_spec(spec, model),
+def _at_limit(value: float, limit: float | None) -> tuple[float, bool]:
+    if limit is None or value < limit * (1 - _CLIP_ROUNDING) or value > limit * (1 + _CLIP_ROUNDING):
+        return value, False
+    return min(value, limit), True
+
+
+PointTask = tuple[Spec, CheckModel, dict[str, float], float, list[Curve] | None]
+"""One point to check: spec, model, gains, design speed (km/h) and the curves (None: the spec's)."""
+
+
+@dataclass(frozen=True)
+class _Linear:
+    """A point's small-signal figures: the closed loop's spectral radius, the frequency
+    figures, and the step run (None when unstable: no finite figure)."""
+
+    radius: float
+    figures: dict[str, float | None]
+    step: Run | None
+
+
+def _linear(spec: Spec, model: CheckModel, gains: dict[str, float], speed_kmh: float) -> _Linear:
+    plant = model.plant_options(spec)
+    actual_kmh = speed_kmh * model.speed_scale
+    radius = closed_loop_radius(spec, gains, actual_kmh, **plant)
+    if radius >= 1:  # as tuner.model.evaluate: an unstable loop has no finite figure
+        unstable = {
+            "max_sensitivity": math.inf,
+            "noise_gain": math.inf,
+            "peak_complementary_sensitivity": math.inf,
+            "outer_first_crossing_rad_s": 0.0,
+            "outer_last_crossing_rad_s": 0.0,
+            "inner_bandwidth_rad_s": math.inf if spec.controller.structure is not Structure.F_PI else None,
+            "outer_bandwidth_rad_s": 0.0,
+        }
+        return _Linear(radius, unstable, None)
+    step = step_run(spec, gains, speed_kmh, substeps=SUBSTEPS, speed_scale=model.speed_scale, **plant)
+    return _Linear(radius, frequency_figures(spec, gains, actual_kmh, **plant), step)
+
+
+def _curve_run(spec: Spec, model: CheckModel, gains: dict[str, float], speed_kmh: float, curve: Curve) -> Run:
+    """The run of one curve: the limits a gating spec judges are not clipped (issue 20)."""
+    return Run(
+        spec,
         gains,
         speed_kmh,
         curve,
@@ -270,89 +308,118 @@ def _time_figures(
         sensor_noise_mm=model.sensor_noise_mm,
         seed=model.seed,
         divergence_m=_BLOWN_UP_M,
-        unclipped=unclipped,
+        unclipped=_judged(model),
         **model.plant_options(spec),
     )
-    if run.diverged:
-        return None
-    return run.lateral_peak_mm, run.stroke_peak_mm, run.stroke_rate_peak_mm_s
 
 
-def _at_limit(value: float, limit: float | None) -> tuple[float, bool]:
-    if limit is None or value < limit * (1 - _CLIP_ROUNDING) or value > limit * (1 + _CLIP_ROUNDING):
-        return value, False
-    return min(value, limit), True
+def _judged(model: CheckModel) -> frozenset[str]:
+    """The actuator limits that gate ``model``: judged on the command before saturation;
+    clipped, they could never fail (issue 20). A limit only reported saturates as the actuator does."""
+    return frozenset(name for name in _ACTUATOR_LIMITS if name not in _NOT_GATING and model.gates(name))
+
+
+def _checked(
+    spec: Spec,
+    model: CheckModel,
+    gains: dict[str, float],
+    speed_kmh: float,
+    curve: Curve,
+    linear: _Linear,
+    overshoot: float,
+    run: Simulation | None,
+) -> CheckedPoint:
+    """One curve's point from the figures: ``run`` None where the loop is unstable."""
+    peaks = (
+        None if run is None or run.diverged else (run.lateral_peak_mm, run.stroke_peak_mm, run.stroke_rate_peak_mm_s)
+    )
+    lateral, stroke, rate = peaks if peaks is not None else (math.inf,) * 3
+    judged = _judged(model)
+    saturated = set()
+    if model.saturate:
+        if "stroke" not in judged:
+            stroke, clipped = _at_limit(stroke, spec.actuator.stroke_limit_mm)
+            saturated.update({"stroke"} if clipped else set())
+        if "stroke_rate" not in judged:
+            rate, clipped = _at_limit(rate, spec.actuator.stroke_rate_limit_mm_s)
+            saturated.update({"stroke_rate"} if clipped else set())
+    figures = linear.figures
+    inner, outer = figures["inner_bandwidth_rad_s"], figures["outer_bandwidth_rad_s"]
+    ratio = None if inner is None else (inner / outer if outer > 0 else math.inf)  # unstable: outer is 0
+    values = {
+        "lateral_peak_mm": lateral,
+        "overshoot_pct": overshoot,
+        "inner_bandwidth_rad_s": inner,
+        "outer_first_crossing_rad_s": figures["outer_first_crossing_rad_s"],
+        "outer_last_crossing_rad_s": figures["outer_last_crossing_rad_s"],
+        "outer_bandwidth_rad_s": outer,
+        "bandwidth_ratio": ratio,
+        "max_sensitivity": figures["max_sensitivity"],
+        "peak_complementary_sensitivity": figures["peak_complementary_sensitivity"],
+        "noise_gain": figures["noise_gain"],
+        "stroke_peak_mm": stroke,
+        "stroke_rate_peak_mm_s": rate,
+        "spectral_radius": linear.radius,
+        "slowest_decay_s": decay_time_s(linear.radius, spec.controller.sample_time_s),
+    }
+    checks = spec_checks(spec, values)
+    checks["stable"] = checks["stable"] and peaks is not None
+    point_figures = PointFigures(
+        speed_kmh=speed_kmh,
+        radius_m=curve.radius_m,
+        angle_deg=curve.angle_deg,
+        steady_state_error_mm=math.nan,  # not recomputed: no spec gates it
+        checks=checks,
+        **values,
+    )
+    return CheckedPoint(
+        point_figures, spec_margins(spec, point_figures), dict(gains), frozenset(saturated), model.gated
+    )
+
+
+def check_points(tasks: list[PointTask]) -> list[list[CheckedPoint]]:
+    """Every curve of every point of ``tasks``, the time-domain runs of all of them (each
+    curve's and each stable point's step) simulated together by
+    :func:`tuner.check.simulate.simulate_runs`; one list per task, in order. The figures
+    are those each point gives alone: a batch shares array operations, never values."""
+    linears = [_linear(spec, model, gains, speed) for spec, model, gains, speed, _ in tasks]
+    run_specs = {}  # one exact-geometry copy of each spec, so that its beta samples are built once
+    runs: list[Run] = [linear.step for linear in linears if linear.step is not None]
+    curve_runs: list[list[int | None]] = []
+    for (spec, model, gains, speed, curves), linear in zip(tasks, linears, strict=True):
+        key = (id(spec), model.exact_geometry)
+        run_spec = run_specs.setdefault(key, _run_spec(spec, model))
+        indices = []
+        for curve in spec.track.curves if curves is None else curves:
+            indices.append(None if linear.step is None else len(runs))
+            if linear.step is not None:
+                runs.append(_curve_run(run_spec, model, gains, speed, curve))
+        curve_runs.append(indices)
+    simulations = simulate_runs(runs)
+    steps = iter(simulations)
+    overshoots = [math.inf if linear.step is None else overshoot_pct(next(steps)) for linear in linears]
+    answers = []
+    for (spec, model, gains, speed, curves), linear, overshoot, indices in zip(
+        tasks, linears, overshoots, curve_runs, strict=True
+    ):
+        chosen = spec.track.curves if curves is None else curves
+        answers.append(
+            [
+                _checked(
+                    spec, model, gains, speed, curve, linear, overshoot, None if index is None else simulations[index]
+                )
+                for curve, index in zip(chosen, indices, strict=True)
+            ]
+        )
+    return answers
 
 
 def check_point(
     spec: Spec, model: CheckModel, gains: dict[str, float], speed_kmh: float, curves: list[Curve] | None = None
 ) -> list[CheckedPoint]:
-    """Every curve (or those of ``curves``) at one design speed (km/h) of one model."""
-    plant = model.plant_options(spec)
-    actual_kmh = speed_kmh * model.speed_scale
-    has_inner = spec.controller.structure is not Structure.F_PI
-    # a limit that gates this model is judged on the command before saturation: clipped,
-    # it could never fail (issue 20); a limit that only is reported saturates as the actuator does
-    judged = frozenset(name for name in _ACTUATOR_LIMITS if name not in _NOT_GATING and model.gates(name))
-    radius = closed_loop_radius(spec, gains, actual_kmh, **plant)
-    if radius < 1:
-        linear = frequency_figures(spec, gains, actual_kmh, **plant)
-        options = {"substeps": SUBSTEPS, "speed_scale": model.speed_scale, **plant}
-        overshoot = step_overshoot_pct(spec, gains, speed_kmh, **options)
-        inner, outer = linear["inner_bandwidth_rad_s"], linear["outer_bandwidth_rad_s"]
-        ratio = None if inner is None else (inner / outer if outer > 0 else math.inf)
-    else:  # as tuner.model.evaluate: an unstable loop has no finite figure
-        linear = {
-            "max_sensitivity": math.inf,
-            "noise_gain": math.inf,
-            "peak_complementary_sensitivity": math.inf,
-            "outer_first_crossing_rad_s": 0.0,
-            "outer_last_crossing_rad_s": 0.0,
-        }
-        overshoot, inner, outer = math.inf, math.inf if has_inner else None, 0.0
-        ratio = math.inf if has_inner else None
-    points = []
-    for curve in spec.track.curves if curves is None else curves:
-        peaks = _time_figures(spec, model, gains, speed_kmh, curve, judged) if radius < 1 else None
-        lateral, stroke, rate = peaks if peaks is not None else (math.inf,) * 3
-        saturated = set()
-        if model.saturate:
-            if "stroke" not in judged:
-                stroke, clipped = _at_limit(stroke, spec.actuator.stroke_limit_mm)
-                saturated.update({"stroke"} if clipped else set())
-            if "stroke_rate" not in judged:
-                rate, clipped = _at_limit(rate, spec.actuator.stroke_rate_limit_mm_s)
-                saturated.update({"stroke_rate"} if clipped else set())
-        values = {
-            "lateral_peak_mm": lateral,
-            "overshoot_pct": overshoot,
-            "inner_bandwidth_rad_s": inner,
-            "outer_first_crossing_rad_s": linear["outer_first_crossing_rad_s"],
-            "outer_last_crossing_rad_s": linear["outer_last_crossing_rad_s"],
-            "outer_bandwidth_rad_s": outer,
-            "bandwidth_ratio": ratio,
-            "max_sensitivity": linear["max_sensitivity"],
-            "peak_complementary_sensitivity": linear["peak_complementary_sensitivity"],
-            "noise_gain": linear["noise_gain"],
-            "stroke_peak_mm": stroke,
-            "stroke_rate_peak_mm_s": rate,
-            "spectral_radius": radius,
-            "slowest_decay_s": decay_time_s(radius, spec.controller.sample_time_s),
-        }
-        checks = spec_checks(spec, values)
-        checks["stable"] = checks["stable"] and peaks is not None
-        figures = PointFigures(
-            speed_kmh=speed_kmh,
-            radius_m=curve.radius_m,
-            angle_deg=curve.angle_deg,
-            steady_state_error_mm=math.nan,  # not recomputed: no spec gates it
-            checks=checks,
-            **values,
-        )
-        points.append(
-            CheckedPoint(figures, spec_margins(spec, figures), dict(gains), frozenset(saturated), model.gated)
-        )
-    return points
+    """Every curve (or those of ``curves``) at one design speed (km/h) of one model:
+    :func:`check_points` of one task."""
+    return check_points([(spec, model, gains, speed_kmh, curves)])[0]
 
 
 def speeds_checked(spec: Spec, record: GainsRecord) -> CheckSpeeds:
@@ -366,20 +433,25 @@ def _speeds(spec: Spec, record: GainsRecord) -> list[float]:
 
 
 def check_model(spec: Spec, model: CheckModel, record: GainsRecord) -> ModelResult:
-    """Check ``record``'s gains on one model at every speed and curve, in this process."""
-    points = [
-        point for speed in _speeds(spec, record) for point in check_point(spec, model, gains_at(record, speed), speed)
-    ]
-    return ModelResult(model, tuple(points))
+    """Check ``record``'s gains on one model at every speed and curve, in this process,
+    every run simulated together (:func:`check_points`)."""
+    tasks = [(spec, model, gains_at(record, speed), speed, None) for speed in _speeds(spec, record)]
+    return ModelResult(model, tuple(point for points in check_points(tasks) for point in points))
 
 
 def check_all(spec: Spec, record: GainsRecord, models: tuple[CheckModel, ...] | None = None) -> list[ModelResult]:
-    """Check ``record``'s gains on every model (default :func:`check_models`), speeds in parallel."""
+    """Check ``record``'s gains on every model (default :func:`check_models`) at every speed.
+
+    The (model, speed) points are cut into one consecutive chunk per worker, and each
+    chunk is one task whose runs are simulated together (:func:`check_points`): the
+    batch's cost is mostly per controller period, so fewer, larger batches are faster.
+    """
     models = check_models(spec) if models is None else models
     speeds = _speeds(spec, record)
-    tasks = [(spec, model, gains_at(record, speed), speed) for model in models for speed in speeds]
+    tasks = [(spec, model, gains_at(record, speed), speed, None) for model in models for speed in speeds]
     with open_executor() as executor:  # local processes, or Dask with --scheduler (tuner.runtime.executor)
-        answers = executor.starmap(check_point, tasks, label=f"check {spec.name}")
+        size = math.ceil(len(tasks) / executor.workers)
+        answers = executor.map_chunks(check_points, tasks, size, label=f"check {spec.name}")
     results = []
     for index, model in enumerate(models):
         chunk = answers[index * len(speeds) : (index + 1) * len(speeds)]

@@ -18,12 +18,13 @@ sensor of eq. 1, actuator saturation, sensor noise); all are off by default.
 from __future__ import annotations
 
 import math
-from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import control
 import numpy as np
 
+from tuner.check.integrate import DIVERGENCE_M, LoopRun, LoopShape, Simulation, integrate_runs
 from tuner.check.track import beta_of_time, kmh_to_m_s, run_duration_s
 from tuner.core.errors import GainsError
 from tuner.spec.schema import GAIN_KEYS, Curve, Discretization, Spec, Structure, Topology
@@ -32,50 +33,21 @@ __all__ = [
     "CONTROL_METHODS",
     "DIVERGENCE_M",
     "DiscreteBlock",
+    "Run",
     "Simulation",
+    "overshoot_pct",
     "plant_parameters",
     "require_gains",
     "sampled_block",
     "simulate_run",
+    "simulate_runs",
     "simulate_step",
     "step_overshoot_pct",
+    "step_run",
 ]
 
-DIVERGENCE_M = 1e6
-"""Default divergence limit (m): a reading or stroke of 1000 km is growth, not a response."""
 CONTROL_METHODS = {Discretization.BACKWARD_EULER: "backward_diff", Discretization.TUSTIN: "tustin"}
 """python-control's name of each discretisation method."""
-
-
-@dataclass(frozen=True)
-class Simulation:
-    """One simulated run on the fine time grid.
-
-    Attributes
-    ----------
-    times_s : numpy.ndarray
-        Fine grid (s), ``substeps`` points per controller period, both ends included.
-    y_m : numpy.ndarray
-        Lateral sensor reading (m) on the fine grid, without sensor noise.
-    stroke_m : numpy.ndarray
-        Stroke applied to the actuator (m) from each grid time to the next.
-    stroke_rate_m_s : numpy.ndarray
-        Actuator stroke velocity ``L dtheta/dt`` (m/s) just after each grid time.
-    lateral_peak_mm, stroke_peak_mm, stroke_rate_peak_mm_s : float
-        Largest absolute value of each array, in mm and mm/s; infinite if diverged.
-    diverged : bool
-        The run was stopped because a reading, a stroke or a state grew beyond the
-        divergence limit or stopped being finite; the arrays end where it stopped.
-    """
-
-    times_s: np.ndarray
-    y_m: np.ndarray
-    stroke_m: np.ndarray
-    stroke_rate_m_s: np.ndarray
-    lateral_peak_mm: float
-    stroke_peak_mm: float
-    stroke_rate_peak_mm_s: float
-    diverged: bool = False
 
 
 class DiscreteBlock:
@@ -149,157 +121,135 @@ def require_gains(spec: Spec, gains: dict[str, float]) -> None:
         )
 
 
-class _Controller:
-    """The spec's controller, from rest: ``update(e_k, beta_k, theta_k) -> u_k`` (m).
+def _controller_blocks(spec: Spec, gains: dict[str, float]) -> dict[str, DiscreteBlock]:
+    """The spec's controller blocks, each the continuous one of docs/model.md sampled by
+    python-control: the loop's PI blocks (``kp + ki/s``; ``outer`` and ``inner`` with two)
+    and, unless PII, the feed-forward filter of eq. 17 with the spec's tau and L, or
+    ``-1/(tau_f s + 1)`` on the angle reference in the cascade. :class:`LoopShape`
+    connects them as the topology says."""
+    require_gains(spec, gains)
+    control_spec = spec.controller
+    ts, method = control_spec.sample_time_s, control_spec.discretization
+    if control_spec.structure is Structure.F_PI:
+        blocks = {"outer": sampled_block([gains["kp"], gains["ki"]], [1.0, 0.0], ts, method)}
+    else:
+        blocks = {
+            "outer": sampled_block([gains["kp1"], gains["ki1"]], [1.0, 0.0], ts, method),
+            "inner": sampled_block([gains["kp2"], gains["ki2"]], [1.0, 0.0], ts, method),
+        }
+    if control_spec.structure is not Structure.PII:
+        filter_s = gains["tau_f_s"]
+        if control_spec.topology is Topology.CASCADE:
+            blocks["feedforward"] = sampled_block([-1.0], [filter_s, 1.0], ts, method)
+        else:  # eq. 17 with the spec's actuator model
+            lever, tau = spec.vehicle.lever_m, spec.actuator.time_constant_s
+            blocks["feedforward"] = sampled_block([-lever * tau, -lever], [filter_s, 1.0], ts, method)
+    return blocks
 
-    Each block is the continuous one of docs/model.md, the loop (``kp + ki/s``; the
-    feed-forward filter of eq. 17, or ``-1/(tau_f s + 1)`` on the angle reference in
-    the cascade) sampled by python-control, connected as the topology says.
-    """
 
-    def __init__(self, spec: Spec, gains: dict[str, float]):
-        require_gains(spec, gains)
-        control_spec = spec.controller
-        ts, method = control_spec.sample_time_s, control_spec.discretization
-        self.structure, self.topology = control_spec.structure, control_spec.topology
-        if self.structure is Structure.F_PI:
-            self.outer = sampled_block([gains["kp"], gains["ki"]], [1.0, 0.0], ts, method)
-            self.blocks = [self.outer]
-        else:
-            self.outer = sampled_block([gains["kp1"], gains["ki1"]], [1.0, 0.0], ts, method)
-            self.inner = sampled_block([gains["kp2"], gains["ki2"]], [1.0, 0.0], ts, method)
-            self.blocks = [self.outer, self.inner]
-        self.feedforward = None
-        if self.structure is not Structure.PII:
-            filter_s = gains["tau_f_s"]
-            if self.topology is Topology.CASCADE:
-                self.feedforward = sampled_block([-1.0], [filter_s, 1.0], ts, method)
-            else:  # eq. 17 with the spec's actuator model
-                lever, tau = spec.vehicle.lever_m, spec.actuator.time_constant_s
-                self.feedforward = sampled_block([-lever * tau, -lever], [filter_s, 1.0], ts, method)
-            self.blocks.append(self.feedforward)
+@dataclass(frozen=True)
+class Run:
+    """One run for :func:`simulate_runs`: the loop driven through ``curve`` by the track's
+    ``beta`` with ``r = reference_m``, or, with no curve, a step of ``reference_m`` (m)
+    in ``r`` with ``beta = 0`` lasting ``spec.specs.step_duration_s`` rounded up to whole
+    periods. The other fields are the options of :func:`simulate_run`."""
 
-    def update(self, error_m: float, beta_rad: float, theta_rad: float) -> float:
-        shaped = self.feedforward.update(beta_rad) if self.feedforward is not None else 0.0
-        if self.structure is Structure.F_PI:
-            return self.outer.update(error_m) + shaped
-        if self.topology is Topology.CASCADE:
-            angle_reference = self.outer.update(error_m) + shaped
-            return self.inner.update(angle_reference - theta_rad)
-        return self.inner.update(self.outer.update(error_m)) + shaped
+    spec: Spec
+    gains: dict[str, float]
+    speed_kmh: float
+    curve: Curve | None = None
+    reference_m: float = 0.0
+    substeps: int = 20
+    plant_tau_s: float | None = None
+    plant_lever_m: float | None = None
+    plant_sensor_offset_m: float | None = None
+    speed_scale: float = 1.0
+    nonlinear_sensor: bool = False
+    saturate: bool = False
+    sensor_noise_mm: float = 0.0
+    seed: int | None = None
+    divergence_m: float = DIVERGENCE_M
+    unclipped: frozenset[str] = frozenset()
 
     @property
-    def finite(self) -> bool:
-        return all(block.finite for block in self.blocks)
+    def shape(self) -> LoopShape:
+        """What the run shares with the others of its batch."""
+        control_spec = self.spec.controller
+        return LoopShape(control_spec.structure, control_spec.topology, control_spec.delay_samples, self.substeps)
+
+    def loop_run(self, memo: dict | None = None) -> LoopRun:
+        """The run's numbers (SI units) for :func:`tuner.check.integrate.integrate_runs`.
+
+        ``memo`` (a dict, empty at first) lends the ``beta`` samples and controller
+        blocks already built for another run of the same spec, curve, actual speed and
+        grid, or the same spec and gains: the same arrays and coefficients, built once.
+        """
+        memo = {} if memo is None else memo
+        spec, substeps = self.spec, self.substeps
+        sample_time = spec.controller.sample_time_s
+        actual_kmh = self.speed_kmh * self.speed_scale
+        if self.curve is None:
+            periods = math.ceil(spec.specs.step_duration_s / sample_time)
+            beta = np.zeros(2 * periods * substeps + 1)
+        else:
+            periods = math.ceil(run_duration_s(spec, actual_kmh, self.curve) / sample_time)
+            half_times = np.arange(2 * periods * substeps + 1) * (sample_time / (2 * substeps))
+            key = ("beta", id(spec), id(self.curve), actual_kmh, substeps)  # the runs keep their specs alive
+            if key not in memo:
+                memo[key] = beta_of_time(spec, actual_kmh, self.curve, half_times)
+            beta = memo[key]
+        noise = np.zeros(periods)
+        if self.sensor_noise_mm > 0:
+            noise = np.random.default_rng(self.seed).normal(0.0, self.sensor_noise_mm / 1e3, periods)
+        tau, lever, offset = plant_parameters(spec, self.plant_tau_s, self.plant_lever_m, self.plant_sensor_offset_m)
+        stroke_limit, rate_limit = spec.actuator.stroke_limit_mm, spec.actuator.stroke_rate_limit_mm_s
+        clip_stroke = self.saturate and stroke_limit is not None and "stroke" not in self.unclipped
+        clip_rate = self.saturate and rate_limit is not None and "stroke_rate" not in self.unclipped
+        key = ("blocks", id(spec), tuple(sorted(self.gains.items())))
+        if key not in memo:
+            blocks = _controller_blocks(spec, self.gains)
+            memo[key] = {name: (block.a, block.b, block.c, block.d) for name, block in blocks.items()}
+        return LoopRun(
+            blocks=memo[key],
+            half_step_beta_rad=beta,
+            noise_m=noise,
+            reference_m=self.reference_m,
+            speed_m_s=kmh_to_m_s(actual_kmh),
+            tau_s=tau,
+            lever_m=lever,
+            offset_m=offset,
+            gauge_m=spec.vehicle.gauge_m,
+            step_s=sample_time / substeps,
+            stroke_limit_m=stroke_limit / 1e3 if clip_stroke else math.inf,
+            angle_rate_limit_rad_s=rate_limit / 1e3 / lever if clip_rate else math.inf,
+            divergence_m=self.divergence_m,
+            nonlinear_sensor=self.nonlinear_sensor,
+        )
 
 
-def _run(
-    spec: Spec,
-    gains: dict[str, float],
-    speed_m_s: float,
-    half_step_beta_rad: np.ndarray,
-    reference_m: float,
-    noise_m: np.ndarray,
-    plant: tuple[float, float, float],
-    nonlinear_sensor: bool = False,
-    saturate: bool = False,
-    divergence_m: float = DIVERGENCE_M,
-    unclipped: frozenset[str] = frozenset(),
-) -> Simulation:
-    """The sampled-data loop from rest over as many periods as ``noise_m`` has values.
+def simulate_runs(runs: Sequence[Run]) -> list[Simulation]:
+    """Every run of ``runs``, those of one loop shape (structure, topology, delay,
+    substeps) integrated together by :func:`tuner.check.integrate.integrate_runs`.
 
-    ``half_step_beta_rad`` holds ``beta`` (rad) at every half Runge-Kutta step from
-    ``t = 0``, ``2 * periods * substeps + 1`` values; ``noise_m`` is added to the
-    sampled readings (m). ``plant`` is the plant's tau (s), lever and sensor offset
-    (m), as :func:`plant_parameters` gives them. The run stops as diverged when, at a
-    sample instant, the reading or the command exceeds ``divergence_m`` (m) or a state
-    is not finite.
+    Each result is the one the run gives alone: a batch shares array operations, never
+    values. A run stops, marked diverged, when at a sample instant the reading or the
+    command exceeds its ``divergence_m`` (m) or a controller state is not finite.
+
+    Returns
+    -------
+    list of Simulation
+        The fine-grid signals and their peaks (mm, mm/s), in the order of ``runs``.
     """
-    periods = noise_m.size
-    substeps = (half_step_beta_rad.size - 1) // (2 * periods)
-    sample_time = spec.controller.sample_time_s
-    delay = spec.controller.delay_samples
-    step = sample_time / substeps
-    tau, lever, offset = plant
-    gauge = spec.vehicle.gauge_m
-    stroke_limit, rate_limit = spec.actuator.stroke_limit_mm, spec.actuator.stroke_rate_limit_mm_s
-    stroke_limit_m = stroke_limit / 1e3 if saturate and stroke_limit is not None and "stroke" not in unclipped else None
-    clip_rate = saturate and rate_limit is not None and "stroke_rate" not in unclipped
-    angle_rate_limit = rate_limit / 1e3 / lever if clip_rate else None
-    beta = half_step_beta_rad.tolist()
-    controller = _Controller(spec, gains)
-
-    def angle_rate(theta: float, stroke: float) -> float:
-        rate = (stroke / lever - theta) / tau
-        if angle_rate_limit is not None:
-            rate = min(max(rate, -angle_rate_limit), angle_rate_limit)
-        return rate
-
-    def lateral_rate(theta: float, beta_rad: float) -> float:
-        attack = theta + beta_rad
-        return speed_m_s * (math.sin(attack) if nonlinear_sensor else attack)
-
-    def reading(theta: float, integral: float, beta_rad: float) -> float:
-        attack = theta + beta_rad
-        if nonlinear_sensor:  # eq. 1
-            return gauge / 2 * (1 - math.cos(attack)) + offset * math.sin(attack) + integral
-        return offset * attack + integral  # eq. 2
-
-    nodes = periods * substeps + 1
-    lateral, strokes, rates = np.empty(nodes), np.empty(nodes), np.empty(nodes)
-    theta = integral = applied = 0.0
-    pending = deque([0.0] * delay)
-    for period in range(periods):
-        first = 2 * period * substeps
-        measured = reading(theta, integral, beta[first]) + noise_m[period]
-        command = controller.update(reference_m - measured, beta[first], theta)
-        if not (abs(measured) <= divergence_m and abs(command) <= divergence_m and controller.finite):
-            return _diverged(lateral, strokes, rates, period * substeps, step)
-        pending.append(command)
-        applied = pending.popleft()
-        if stroke_limit_m is not None:
-            applied = min(max(applied, -stroke_limit_m), stroke_limit_m)
-        for sub in range(substeps):
-            node, half = period * substeps + sub, first + 2 * sub
-            start, middle, end = beta[half], beta[half + 1], beta[half + 2]
-            lateral[node] = reading(theta, integral, start)
-            strokes[node] = applied
-            k1 = angle_rate(theta, applied)
-            rates[node] = lever * k1
-            j1 = lateral_rate(theta, start)
-            k2 = angle_rate(theta + step / 2 * k1, applied)
-            j2 = lateral_rate(theta + step / 2 * k1, middle)
-            k3 = angle_rate(theta + step / 2 * k2, applied)
-            j3 = lateral_rate(theta + step / 2 * k2, middle)
-            k4 = angle_rate(theta + step * k3, applied)
-            j4 = lateral_rate(theta + step * k3, end)
-            theta += step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            integral += step / 6 * (j1 + 2 * j2 + 2 * j3 + j4)
-    lateral[-1] = reading(theta, integral, beta[-1])
-    strokes[-1] = applied
-    rates[-1] = lever * angle_rate(theta, applied)
-    return Simulation(
-        times_s=np.arange(nodes) * step,
-        y_m=lateral,
-        stroke_m=strokes,
-        stroke_rate_m_s=rates,
-        lateral_peak_mm=1e3 * float(np.max(np.abs(lateral))),
-        stroke_peak_mm=1e3 * float(np.max(np.abs(strokes))),
-        stroke_rate_peak_mm_s=1e3 * float(np.max(np.abs(rates))),
-    )
-
-
-def _diverged(lateral: np.ndarray, strokes: np.ndarray, rates: np.ndarray, nodes: int, step: float) -> Simulation:
-    return Simulation(
-        times_s=np.arange(nodes) * step,
-        y_m=lateral[:nodes],
-        stroke_m=strokes[:nodes],
-        stroke_rate_m_s=rates[:nodes],
-        lateral_peak_mm=math.inf,
-        stroke_peak_mm=math.inf,
-        stroke_rate_peak_mm_s=math.inf,
-        diverged=True,
-    )
+    groups: dict[LoopShape, list[int]] = {}
+    for index, run in enumerate(runs):
+        groups.setdefault(run.shape, []).append(index)
+    results: list[Simulation | None] = [None] * len(runs)
+    memo: dict = {}
+    for shape, indices in groups.items():
+        simulations = integrate_runs(shape, [runs[index].loop_run(memo) for index in indices])
+        for index, simulation in zip(indices, simulations, strict=True):
+            results[index] = simulation
+    return results
 
 
 def simulate_run(
@@ -320,7 +270,8 @@ def simulate_run(
     divergence_m: float = DIVERGENCE_M,
     unclipped: frozenset[str] = frozenset(),
 ) -> Simulation:
-    """The loop driven through one curve by the track's ``beta``, ``r = 0``.
+    """The loop driven through one curve by the track's ``beta``, ``r = 0``: a batch of
+    one run of :func:`simulate_runs`.
 
     Parameters
     ----------
@@ -363,20 +314,27 @@ def simulate_run(
     Simulation
         The fine-grid signals and their peaks (mm, mm/s).
     """
-    actual_kmh = speed_kmh * speed_scale
-    sample_time = spec.controller.sample_time_s
-    periods = math.ceil(run_duration_s(spec, actual_kmh, curve) / sample_time)
-    half_times = np.arange(2 * periods * substeps + 1) * (sample_time / (2 * substeps))
-    beta = beta_of_time(spec, actual_kmh, curve, half_times)
-    noise = np.zeros(periods)
-    if sensor_noise_mm > 0:
-        noise = np.random.default_rng(seed).normal(0.0, sensor_noise_mm / 1e3, periods)
-    speed = kmh_to_m_s(actual_kmh)
-    plant = plant_parameters(spec, plant_tau_s, plant_lever_m, plant_sensor_offset_m)
-    return _run(spec, gains, speed, beta, 0.0, noise, plant, nonlinear_sensor, saturate, divergence_m, unclipped)
+    run = Run(
+        spec,
+        gains,
+        speed_kmh,
+        curve,
+        substeps=substeps,
+        plant_tau_s=plant_tau_s,
+        plant_lever_m=plant_lever_m,
+        plant_sensor_offset_m=plant_sensor_offset_m,
+        speed_scale=speed_scale,
+        nonlinear_sensor=nonlinear_sensor,
+        saturate=saturate,
+        sensor_noise_mm=sensor_noise_mm,
+        seed=seed,
+        divergence_m=divergence_m,
+        unclipped=unclipped,
+    )
+    return simulate_runs([run])[0]
 
 
-def simulate_step(
+def step_run(
     spec: Spec,
     gains: dict[str, float],
     speed_kmh: float,
@@ -387,24 +345,40 @@ def simulate_step(
     plant_lever_m: float | None = None,
     plant_sensor_offset_m: float | None = None,
     speed_scale: float = 1.0,
-) -> Simulation:
-    """Response to a step of ``reference_m`` (m) in ``r`` with ``beta = 0``.
+) -> Run:
+    """The :class:`Run` of a step of ``reference_m`` (m) in ``r`` with ``beta = 0``, linear
+    sensor and no saturation; the parameters are those of :func:`simulate_run`."""
+    return Run(
+        spec,
+        gains,
+        speed_kmh,
+        None,
+        reference_m,
+        substeps=substeps,
+        plant_tau_s=plant_tau_s,
+        plant_lever_m=plant_lever_m,
+        plant_sensor_offset_m=plant_sensor_offset_m,
+        speed_scale=speed_scale,
+    )
 
-    Lasts ``spec.specs.step_duration_s`` rounded up to whole periods. The other
-    parameters are those of :func:`simulate_run`.
+
+def simulate_step(spec: Spec, gains: dict[str, float], speed_kmh: float, **options: object) -> Simulation:
+    """Response to a step of ``reference_m`` (m, default 1) in ``r`` with ``beta = 0``
+    (:func:`step_run`'s options).
+
+    Lasts ``spec.specs.step_duration_s`` rounded up to whole periods.
     """
-    sample_time = spec.controller.sample_time_s
-    periods = math.ceil(spec.specs.step_duration_s / sample_time)
-    beta = np.zeros(2 * periods * substeps + 1)
-    plant = plant_parameters(spec, plant_tau_s, plant_lever_m, plant_sensor_offset_m)
-    speed = kmh_to_m_s(speed_kmh * speed_scale)
-    return _run(spec, gains, speed, beta, reference_m, np.zeros(periods), plant)
+    return simulate_runs([step_run(spec, gains, speed_kmh, **options)])[0]
 
 
-def step_overshoot_pct(spec: Spec, gains: dict[str, float], speed_kmh: float, **options: object) -> float:
-    """Overshoot (%) of the unit step response over the fine grid: ``100 max(0, max y - 1)``;
-    infinite when the response diverges."""
-    response = simulate_step(spec, gains, speed_kmh, reference_m=1.0, **options)
+def overshoot_pct(response: Simulation) -> float:
+    """Overshoot (%) of a unit step response over the fine grid: ``100 max(0, max y - 1)``;
+    infinite when the response diverged."""
     if response.diverged:
         return math.inf
     return 100 * max(0.0, float(np.max(response.y_m)) - 1.0)
+
+
+def step_overshoot_pct(spec: Spec, gains: dict[str, float], speed_kmh: float, **options: object) -> float:
+    """Overshoot (%) of the unit step response (:func:`overshoot_pct` of :func:`simulate_step`)."""
+    return overshoot_pct(simulate_step(spec, gains, speed_kmh, reference_m=1.0, **options))
