@@ -21,7 +21,9 @@ no element of one run's arrays enters another's arithmetic.
 
 from __future__ import annotations
 
+import functools
 import math
+import operator
 from collections import deque
 from dataclasses import dataclass
 
@@ -29,7 +31,7 @@ import numpy as np
 
 from tuner.spec.schema import Structure, Topology
 
-__all__ = ["DIVERGENCE_M", "LoopRun", "LoopShape", "Simulation", "integrate_runs"]
+__all__ = ["BATCH_FROM", "DIVERGENCE_M", "LoopRun", "LoopShape", "Simulation", "integrate_runs"]
 
 DIVERGENCE_M = 1e6
 """Default divergence limit (m): a reading or stroke of 1000 km is growth, not a response."""
@@ -132,15 +134,24 @@ class LoopRun:
     nonlinear_sensor: bool
 
 
+BATCH_FROM = 10
+"""Runs of one shape from which a batch steps on numpy arrays; fewer step one by one on
+Python floats, the same arithmetic (tests/test_check_batch.py compares the two). A numpy
+call costs about a microsecond whatever its length: measured on specs/t2000.yaml's 50 m
+curve at 12 km/h, 5 substeps, one run takes 0.47 s on arrays and 0.067 s on floats,
+8 runs 0.67 s against 0.56 s, 32 runs 0.70 s against 2.1 s."""
+
+
 class _Blocks:
     """One block of every run: ``x[k+1] = A x[k] + B u[k]``, ``y[k] = C x[k] + D u[k]``, from rest.
 
     Each run's matrices are padded with zeros to the batch's largest order (at least
     one state): a padded state stays zero and adds exact zeros to the sums, which are
-    taken in the scalar loop's order (``C`` row first, then ``D u``).
+    taken in the scalar loop's order (``C`` row first, then ``D u``). With ``floats``
+    (one run) the coefficients and states are Python floats, else arrays of every run.
     """
 
-    def __init__(self, matrices: list[tuple[list[list[float]], list[float], list[float], float]]):
+    def __init__(self, matrices: list[tuple[list[list[float]], list[float], list[float], float]], floats: bool):
         order = max(1, max(len(b) for _, b, _, _ in matrices))
         runs = len(matrices)
         a, b, c = np.zeros((order, order, runs)), np.zeros((order, runs)), np.zeros((order, runs))
@@ -148,12 +159,21 @@ class _Blocks:
             size = len(run_b)
             a[:size, :size, run] = np.asarray(run_a, float).reshape(size, size)
             b[:size, run], c[:size, run] = run_b, run_c
-        self.a = [[a[row, column] for column in range(order)] for row in range(order)]
-        self.b, self.c = list(b), list(c)
-        self.d = np.array([d for _, _, _, d in matrices], float)
-        self.state = [np.zeros(runs) for _ in range(order)]
+        d = np.array([run_d for _, _, _, run_d in matrices], float)
+        if floats:
+            self.a = [[float(a[row, column, 0]) for column in range(order)] for row in range(order)]
+            self.b, self.c, self.d = (
+                [float(value) for value in b[:, 0]],
+                [float(value) for value in c[:, 0]],
+                float(d[0]),
+            )
+            self.state, self._finite = [0.0] * order, math.isfinite
+        else:
+            self.a = [[a[row, column] for column in range(order)] for row in range(order)]
+            self.b, self.c, self.d = list(b), list(c), d
+            self.state, self._finite = [np.zeros(runs) for _ in range(order)], np.isfinite
 
-    def update(self, signal: np.ndarray) -> np.ndarray:
+    def update(self, signal):
         state = self.state
         total = self.c[0] * state[0]
         for gain, value in zip(self.c[1:], state[1:], strict=True):
@@ -168,18 +188,18 @@ class _Blocks:
         self.state = following
         return output
 
-    def finite(self) -> np.ndarray:
-        return np.logical_and.reduce([np.isfinite(value) for value in self.state])
+    def finite(self):
+        return functools.reduce(operator.and_, [self._finite(value) for value in self.state])
 
 
 class _Controller:
     """The controller of every run, connected as the shape says: ``update(e, beta, theta) -> u`` (m)."""
 
-    def __init__(self, shape: LoopShape, runs: list[LoopRun]):
+    def __init__(self, shape: LoopShape, runs: list[LoopRun], floats: bool):
         self.shape = shape
-        self.blocks = {name: _Blocks([run.blocks[name] for run in runs]) for name in shape.blocks}
+        self.blocks = {name: _Blocks([run.blocks[name] for run in runs], floats) for name in shape.blocks}
 
-    def update(self, error_m: np.ndarray, beta_rad: np.ndarray, theta_rad: np.ndarray) -> np.ndarray:
+    def update(self, error_m, beta_rad, theta_rad):
         blocks = self.blocks
         shaped = blocks["feedforward"].update(beta_rad) if "feedforward" in blocks else 0.0
         if self.shape.structure is Structure.F_PI:
@@ -189,12 +209,106 @@ class _Controller:
             return blocks["inner"].update(angle_reference - theta_rad)
         return blocks["inner"].update(blocks["outer"].update(error_m)) + shaped
 
-    def finite(self) -> np.ndarray:
-        return np.logical_and.reduce([block.finite() for block in self.blocks.values()])
+    def finite(self):
+        return functools.reduce(operator.and_, [block.finite() for block in self.blocks.values()])
 
 
-def _column(runs: list[LoopRun], name: str) -> np.ndarray:
-    return np.array([getattr(run, name) for run in runs], float)
+_PARAMETERS = ("reference_m", "speed_m_s", "tau_s", "lever_m", "offset_m", "step_s", "divergence_m")
+
+
+class _ArrayPlant:
+    """The plant, inputs and limits of every run of a batch, one array element per run;
+    ``beta`` and ``noise`` rows are one time (half step, period) of every run."""
+
+    floats = False
+
+    def __init__(self, runs: list[LoopRun], substeps: int):
+        count, longest = len(runs), max(run.noise_m.size for run in runs)
+        self.beta, self.noise = np.zeros((2 * longest * substeps + 1, count)), np.zeros((longest, count))
+        for index, run in enumerate(runs):
+            self.beta[: run.half_step_beta_rad.size, index] = run.half_step_beta_rad
+            self.noise[: run.noise_m.size, index] = run.noise_m
+        column = {name: np.array([getattr(run, name) for run in runs], float) for name in _PARAMETERS}
+        self.reference, self.speed, self.tau, self.lever, self.offset, self.step, self.divergence = (
+            column[name] for name in _PARAMETERS
+        )
+        self.half_gauge = np.array([run.gauge_m for run in runs], float) / 2
+        self.stroke_limit = np.array([run.stroke_limit_m for run in runs], float)
+        self.rate_limit = np.array([run.angle_rate_limit_rad_s for run in runs], float)
+        self.nonlinear = np.array([run.nonlinear_sensor for run in runs])
+        self.any_nonlinear = bool(self.nonlinear.any())
+        self.clip_stroke, self.clip_rate = (
+            bool(np.isfinite(self.stroke_limit).any()),
+            bool(np.isfinite(self.rate_limit).any()),
+        )
+        self.zero = np.zeros(count)
+
+    def reading(self, theta, integral, beta_rad):
+        attack = theta + beta_rad
+        linear = self.offset * attack + integral  # eq. 2
+        if not self.any_nonlinear:
+            return linear
+        curved = self.half_gauge * (1 - np.cos(attack)) + self.offset * np.sin(attack) + integral  # eq. 1
+        return np.where(self.nonlinear, curved, linear)
+
+    def lateral_rate(self, theta, beta_rad):
+        attack = theta + beta_rad
+        if self.any_nonlinear:
+            attack = np.where(self.nonlinear, np.sin(attack), attack)
+        return self.speed * attack
+
+    def angle_rate(self, theta, target):  # target: the stroke over L (rad)
+        rate = (target - theta) / self.tau
+        return np.minimum(np.maximum(rate, -self.rate_limit), self.rate_limit) if self.clip_rate else rate
+
+    def clipped(self, applied):
+        if not self.clip_stroke:
+            return applied
+        return np.minimum(np.maximum(applied, -self.stroke_limit), self.stroke_limit)
+
+    def healthy(self, measured, command, finite) -> bool:
+        """Whether every run's reading, command and states are within bounds (its own)."""
+        self.within = (np.abs(measured) <= self.divergence) & (np.abs(command) <= self.divergence) & finite
+        return bool(self.within.all())
+
+
+class _FloatPlant:
+    """The plant, inputs and limits of one run, as Python floats (the scalar loop's)."""
+
+    floats = True
+
+    def __init__(self, runs: list[LoopRun], substeps: int):
+        [run] = runs
+        self.beta, self.noise = run.half_step_beta_rad.tolist(), run.noise_m.tolist()
+        self.reference, self.speed, self.tau, self.lever, self.offset, self.step, self.divergence = (
+            float(getattr(run, name)) for name in _PARAMETERS
+        )
+        self.half_gauge = run.gauge_m / 2
+        self.stroke_limit, self.rate_limit = run.stroke_limit_m, run.angle_rate_limit_rad_s
+        self.nonlinear = run.nonlinear_sensor
+        self.clip_stroke, self.clip_rate = math.isfinite(self.stroke_limit), math.isfinite(self.rate_limit)
+        self.zero = 0.0
+
+    def reading(self, theta, integral, beta_rad):
+        attack = theta + beta_rad
+        if self.nonlinear:  # eq. 1
+            return self.half_gauge * (1 - math.cos(attack)) + self.offset * math.sin(attack) + integral
+        return self.offset * attack + integral  # eq. 2
+
+    def lateral_rate(self, theta, beta_rad):
+        attack = theta + beta_rad
+        return self.speed * (math.sin(attack) if self.nonlinear else attack)
+
+    def angle_rate(self, theta, target):
+        rate = (target - theta) / self.tau
+        return min(max(rate, -self.rate_limit), self.rate_limit) if self.clip_rate else rate
+
+    def clipped(self, applied):
+        return min(max(applied, -self.stroke_limit), self.stroke_limit) if self.clip_stroke else applied
+
+    def healthy(self, measured, command, finite) -> bool:
+        self.within = abs(measured) <= self.divergence and abs(command) <= self.divergence and finite
+        return self.within
 
 
 def integrate_runs(shape: LoopShape, runs: list[LoopRun]) -> list[Simulation]:
@@ -205,57 +319,33 @@ def integrate_runs(shape: LoopShape, runs: list[LoopRun]) -> list[Simulation]:
     shape : LoopShape
         The blocks' connection, delay and substeps every run shares.
     runs : list of LoopRun
-        The runs; each keeps its own coefficients, plant, inputs and limits.
+        The runs; each keeps its own coefficients, plant, inputs and limits. Fewer than
+        :data:`BATCH_FROM` step one by one on Python floats, the same arithmetic.
 
     Returns
     -------
     list of Simulation
-        One per run, in the order given, as the scalar loop gives it: a run stops as
-        diverged at the first sample instant where the reading or the command exceeds
-        its divergence limit (m) or a controller state is not finite.
+        One per run, in the order given: a run stops as diverged at the first sample
+        instant where the reading or the command exceeds its divergence limit (m) or
+        a controller state is not finite.
     """
+    if len(runs) < BATCH_FROM:
+        return [_integrate(shape, [run], _FloatPlant([run], shape.substeps), True)[0] for run in runs]
+    return _integrate(shape, runs, _ArrayPlant(runs, shape.substeps), False)
+
+
+def _integrate(shape: LoopShape, runs: list[LoopRun], plant, floats: bool) -> list[Simulation]:
     count, substeps, delay = len(runs), shape.substeps, shape.delay_samples
     periods = np.array([run.noise_m.size for run in runs])
     longest = int(periods.max())
-    beta = np.zeros((2 * longest * substeps + 1, count))  # a row per half step: one time, every run
-    noise = np.zeros((longest, count))
-    for index, run in enumerate(runs):
-        beta[: run.half_step_beta_rad.size, index] = run.half_step_beta_rad
-        noise[: run.noise_m.size, index] = run.noise_m
-    reference, speed, tau, lever, offset = (
-        _column(runs, name) for name in ("reference_m", "speed_m_s", "tau_s", "lever_m", "offset_m")
-    )
-    step, stroke_limit, rate_limit, divergence = (
-        _column(runs, name) for name in ("step_s", "stroke_limit_m", "angle_rate_limit_rad_s", "divergence_m")
-    )
-    half_gauge = _column(runs, "gauge_m") / 2
+    controller = _Controller(shape, runs, floats)
+    beta, noise, lever, step, reference = plant.beta, plant.noise, plant.lever, plant.step, plant.reference
     half_step, sixth_step = step / 2, step / 6
-    nonlinear = np.array([run.nonlinear_sensor for run in runs])
-    clip_stroke, clip_rate = bool(np.isfinite(stroke_limit).any()), bool(np.isfinite(rate_limit).any())
-    controller = _Controller(shape, runs)
-
-    def reading(theta: np.ndarray, integral: np.ndarray, beta_rad: np.ndarray) -> np.ndarray:
-        attack = theta + beta_rad
-        linear = offset * attack + integral  # eq. 2
-        if not nonlinear.any():
-            return linear
-        curved = half_gauge * (1 - np.cos(attack)) + offset * np.sin(attack) + integral  # eq. 1
-        return np.where(nonlinear, curved, linear)
-
-    def lateral_rate(theta: np.ndarray, beta_rad: np.ndarray) -> np.ndarray:
-        attack = theta + beta_rad
-        if nonlinear.any():
-            attack = np.where(nonlinear, np.sin(attack), attack)
-        return speed * attack
-
-    def angle_rate(theta: np.ndarray, target: np.ndarray) -> np.ndarray:  # target: the stroke over L (rad)
-        rate = (target - theta) / tau
-        return np.minimum(np.maximum(rate, -rate_limit), rate_limit) if clip_rate else rate
-
+    reading, lateral_rate, angle_rate = plant.reading, plant.lateral_rate, plant.angle_rate
     nodes = longest * substeps + 1
-    lateral, strokes, rates = np.empty((nodes, count)), np.empty((nodes, count)), np.empty((nodes, count))
-    theta, integral, applied = np.zeros(count), np.zeros(count), np.zeros(count)
-    pending = deque([np.zeros(count)] * delay)
+    lateral, strokes, rates = (np.empty(nodes if floats else (nodes, count)) for _ in range(3))
+    theta = integral = applied = plant.zero
+    pending = deque([plant.zero] * delay)
     stopped = np.full(count, -1)  # the node a diverged run stopped at; -1 while it runs
     ending = {int(period): np.flatnonzero(periods == period + 1) for period in np.unique(periods - 1)}
     final = (np.empty(count), np.empty(count), np.empty(count))  # each run's last reading, stroke and rate
@@ -265,16 +355,13 @@ def integrate_runs(shape: LoopShape, runs: list[LoopRun]) -> list[Simulation]:
             clean = reading(theta, integral, beta[first])
             measured = clean + noise[period]
             command = controller.update(reference - measured, beta[first], theta)
-            healthy = (np.abs(measured) <= divergence) & (np.abs(command) <= divergence) & controller.finite()
-            newly = ~healthy & (stopped < 0) & (period < periods)
-            if newly.any():
+            if not plant.healthy(measured, command, controller.finite()):
+                newly = ~np.asarray(plant.within) & (stopped < 0) & (period < periods)
                 stopped[newly] = period * substeps
                 if np.all((stopped >= 0) | (period >= periods)):
                     break
             pending.append(command)
-            applied = pending.popleft()
-            if clip_stroke:
-                applied = np.minimum(np.maximum(applied, -stroke_limit), stroke_limit)
+            applied = plant.clipped(pending.popleft())
             target = applied / lever
             for sub in range(substeps):
                 node, half = period * substeps + sub, first + 2 * sub
@@ -297,10 +384,11 @@ def integrate_runs(shape: LoopShape, runs: list[LoopRun]) -> list[Simulation]:
                 closing = (reading(theta, integral, beta[2 * (period + 1) * substeps]), applied)
                 closing += (lever * angle_rate(theta, target),)
                 for values, last in zip(closing, final, strict=True):
-                    last[done] = values[done]
-    signals = (lateral, strokes, rates)
+                    last[done] = values if floats else values[done]
+    signals = tuple(rows.reshape(nodes, -1) for rows in (lateral, strokes, rates))
+    steps = np.broadcast_to(step, count)
     return [
-        _simulation(signals, final, index, int(periods[index]) * substeps, stopped[index], step[index])
+        _simulation(signals, final, index, int(periods[index]) * substeps, stopped[index], steps[index])
         for index in range(count)
     ]
 

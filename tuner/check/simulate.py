@@ -4,7 +4,10 @@
 This module shares none of that code. In the time domain, the controller is written
 as plain difference equations (direct form I, one section per block), and the
 continuous plant is integrated between samples by fixed-step fourth-order
-Runge-Kutta using ``beta`` at the integrator's own times, with no hold on it. In the
+Runge-Kutta using ``beta`` at the integrator's own times, with no hold on it. Runs are
+simulated in batches (:func:`simulate_runs`): every run of one loop shape steps at
+once in :mod:`tuner.check.integrate`, each with its own coefficients, plant, inputs and
+limits, and gives what it gives alone (tests/test_check_batch.py). In the
 frequency domain, python-control samples the plant (zero-order hold) and the
 controller blocks; their responses on the unit circle are combined here.
 
@@ -54,8 +57,9 @@ class DiscreteBlock:
     """A discrete single-input single-output block in state-space form, run from rest.
 
     ``x[k+1] = A x[k] + B u[k]``, ``y[k] = C x[k] + D u[k]``, with the matrices of a
-    python-control state-space system (kept as Python floats: the blocks are tiny
-    and run once a period).
+    python-control state-space system (kept as Python floats: the blocks are tiny).
+    :func:`simulate_runs` takes these matrices and runs the same sums, in the same
+    order, on arrays of runs (:mod:`tuner.check.integrate`); :meth:`update` runs one.
     """
 
     def __init__(self, system: control.StateSpace):
