@@ -165,9 +165,9 @@ def test_the_certificate_searches_the_lever_and_names_its_worst_points(lever_box
 
 def test_the_certificates_searches_fan_out_on_dask_with_the_same_answer(lever_box):
     # README.md, "Running on a cluster": every fan-out runs on Dask with --scheduler, results
-    # identical. An in-process cluster of one worker thread: the four samples are four
-    # tasks (tuner.runtime.executor's default chunks) and each searched spec one more (both
-    # searches here move their point, so both worst points say "search").
+    # identical. An in-process cluster of one worker thread: the four samples are one task
+    # (tuner.check.certify: one chunk per worker, its runs simulated together) and each
+    # searched spec one more (both searches here move their point, so both worst points say "search").
     import distributed
 
     from tuner.runtime.executor import configure, current_settings
@@ -185,4 +185,5 @@ def test_the_certificates_searches_fan_out_on_dask_with_the_same_answer(lever_bo
         with distributed.Client(cluster, set_as_default=False) as client:
             executed = sum(client.run(lambda dask_worker: dask_worker.state.executed_count).values())
     assert on_dask == local
-    assert executed == local.samples + len([point for point in local.worst if point.found_by == "search"])
+    assert local.samples == 4
+    assert executed == 1 + len([point for point in local.worst if point.found_by == "search"])

@@ -24,7 +24,8 @@ design's figures (figures.json) and the check's nominal model at the same points
 (:func:`tuner.check.findings.measured_agreement`), stated in the output; zero when
 nothing could be compared.
 
-The samples and the searches (one task per search) run through
+The samples (one chunk per worker, whose runs are simulated together) and the
+searches (one task per search) run through
 :mod:`tuner.runtime.executor`: local processes, or Dask with ``--scheduler``.
 """
 
@@ -37,7 +38,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from tuner.check.findings import Agreement
-from tuner.check.gate import BOX_SCALES, CheckModel, ModelResult, check_point, gains_at
+from tuner.check.gate import BOX_SCALES, CheckedPoint, CheckModel, ModelResult, check_point, check_points, gains_at
 from tuner.results.gains import GainsRecord
 from tuner.runtime.executor import open_executor
 from tuner.spec.schema import Spec
@@ -131,16 +132,23 @@ class Certificate:
         }
 
 
-def _margins(spec: Spec, record: GainsRecord, speed: float, *scales: float, curve_radius: float | None = None):
-    """``{spec: (margin, radius)}`` of the gated specs at one box point (the check's model):
-    scheduled speed (km/h) and the four scales of :data:`tuner.check.gate.BOX_SCALES`;
-    ``stable``'s margin is ``1 - spectral radius``. ``curve_radius`` (m): only that curve
-    is run (a figure of the speed alone is the same on every curve)."""
+def _box_task(spec: Spec, record: GainsRecord, speed: float, *scales: float, curve_radius: float | None = None):
+    """The check's point at one box point: scheduled speed (km/h) and the four scales of
+    :data:`tuner.check.gate.BOX_SCALES`, as a task of :func:`tuner.check.gate.check_points`.
+    ``curve_radius`` (m): only that curve is run (a figure of the speed alone is the same
+    on every curve)."""
     gated = frozenset(spec.robustness.gated_specs)
     model = CheckModel("box", gated=gated, **dict(zip(BOX_SCALES, scales, strict=True)))
     curves = [curve for curve in spec.track.curves if curve_radius is None or curve.radius_m == curve_radius]
+    return spec, model, gains_at(record, speed), speed, curves
+
+
+def _found(spec: Spec, points: list[CheckedPoint]) -> dict[str, tuple[float, float | None]]:
+    """``{spec: (margin, radius)}`` of the gated specs over one box point's curves;
+    ``stable``'s margin is ``1 - spectral radius``."""
+    gated = frozenset(spec.robustness.gated_specs)
     found: dict[str, tuple[float, float | None]] = {}
-    for point in check_point(spec, model, gains_at(record, speed), speed, curves=curves):
+    for point in points:
         names = [name for name in gated if name in point.margins] + ["stable"] * ("stable" in gated)
         for name in names:
             if name == "stable":
@@ -154,8 +162,17 @@ def _margins(spec: Spec, record: GainsRecord, speed: float, *scales: float, curv
     return found
 
 
-def _sample_task(spec: Spec, record: GainsRecord, sample: tuple[float, ...]):
-    return _margins(spec, record, *sample)
+def _margins(spec: Spec, record: GainsRecord, speed: float, *scales: float, curve_radius: float | None = None):
+    """``{spec: (margin, radius)}`` of the gated specs at one box point (the check's model),
+    as :func:`_box_task` and :func:`_found` say."""
+    return _found(spec, check_point(*_box_task(spec, record, speed, *scales, curve_radius=curve_radius)))
+
+
+def _sample_chunk(items: list[tuple[Spec, GainsRecord, tuple[float, ...]]]) -> list[dict]:
+    """:func:`_margins` of every sample of a chunk, their runs simulated together
+    (:func:`tuner.check.gate.check_points`: the same figures as one by one)."""
+    points = check_points([_box_task(spec, record, *sample) for spec, record, sample in items])
+    return [_found(spec, found) for (spec, _, _), found in zip(items, points, strict=True)]
 
 
 def _ranges(spec: Spec, record: GainsRecord) -> list[tuple[float, float]]:
@@ -290,7 +307,9 @@ def certify_box(
         tuple(float(rng.uniform(low, high)) if low < high else float(low) for low, high in ranges) for _ in range(count)
     ]
     with open_executor() as executor:  # local processes, or Dask with --scheduler (tuner.runtime.executor)
-        judged = executor.starmap(_sample_task, [(spec, record, sample) for sample in samples], label="box samples")
+        items = [(spec, record, sample) for sample in samples]
+        size = math.ceil(len(items) / executor.workers)  # one chunk per worker: a chunk's runs step together
+        judged = executor.map_chunks(_sample_chunk, items, size, label="box samples")
         worst: dict[str, BoxPoint] = {}
         for sample, margins in zip(samples, judged, strict=True):
             for name, (margin, radius) in margins.items():

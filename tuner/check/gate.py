@@ -279,7 +279,7 @@ def _linear(spec: Spec, model: CheckModel, gains: dict[str, float], speed_kmh: f
     plant = model.plant_options(spec)
     actual_kmh = speed_kmh * model.speed_scale
     radius = closed_loop_radius(spec, gains, actual_kmh, **plant)
-    if radius >= 1:  # as tuner.model.evaluate: an unstable loop has no finite figure
+    if not radius < 1:  # as tuner.model.evaluate: an unstable loop (or a radius not a number) has no finite figure
         unstable = {
             "max_sensitivity": math.inf,
             "noise_gain": math.inf,
@@ -381,34 +381,41 @@ def check_points(tasks: list[PointTask]) -> list[list[CheckedPoint]]:
     """Every curve of every point of ``tasks``, the time-domain runs of all of them (each
     curve's and each stable point's step) simulated together by
     :func:`tuner.check.simulate.simulate_runs`; one list per task, in order. The figures
-    are those each point gives alone: a batch shares array operations, never values."""
-    linears = [_linear(spec, model, gains, speed) for spec, model, gains, speed, _ in tasks]
+    are those each point gives alone: a batch shares array operations, never values.
+
+    Points of one plant, actual speed and gains (the nominal and harsh models at one
+    speed) share their small-signal figures and step run, computed once.
+    """
+    linears: dict[tuple, _Linear] = {}
+    keys = []
+    for spec, model, gains, speed, _ in tasks:
+        plant = tuple(sorted(model.plant_options(spec).items()))
+        key = (id(spec), tuple(sorted(gains.items())), speed, model.speed_scale, plant)  # tasks hold their specs
+        if key not in linears:
+            linears[key] = _linear(spec, model, gains, speed)
+        keys.append(key)
+    stable = [key for key, linear in linears.items() if linear.step is not None]
+    runs: list[Run] = [linears[key].step for key in stable]
     run_specs = {}  # one exact-geometry copy of each spec, so that its beta samples are built once
-    runs: list[Run] = [linear.step for linear in linears if linear.step is not None]
     curve_runs: list[list[int | None]] = []
-    for (spec, model, gains, speed, curves), linear in zip(tasks, linears, strict=True):
-        key = (id(spec), model.exact_geometry)
-        run_spec = run_specs.setdefault(key, _run_spec(spec, model))
+    for (spec, model, gains, speed, curves), key in zip(tasks, keys, strict=True):
+        run_spec = run_specs.setdefault((id(spec), model.exact_geometry), _run_spec(spec, model))
         indices = []
         for curve in spec.track.curves if curves is None else curves:
-            indices.append(None if linear.step is None else len(runs))
-            if linear.step is not None:
+            indices.append(None if linears[key].step is None else len(runs))
+            if linears[key].step is not None:
                 runs.append(_curve_run(run_spec, model, gains, speed, curve))
         curve_runs.append(indices)
     simulations = simulate_runs(runs)
-    steps = iter(simulations)
-    overshoots = [math.inf if linear.step is None else overshoot_pct(next(steps)) for linear in linears]
+    overshoots = {key: overshoot_pct(simulation) for key, simulation in zip(stable, simulations, strict=False)}
     answers = []
-    for (spec, model, gains, speed, curves), linear, overshoot, indices in zip(
-        tasks, linears, overshoots, curve_runs, strict=True
-    ):
+    for (spec, model, gains, speed, curves), key, indices in zip(tasks, keys, curve_runs, strict=True):
         chosen = spec.track.curves if curves is None else curves
+        linear, overshoot = linears[key], overshoots.get(key, math.inf)
         answers.append(
             [
-                _checked(
-                    spec, model, gains, speed, curve, linear, overshoot, None if index is None else simulations[index]
-                )
-                for curve, index in zip(chosen, indices, strict=True)
+                _checked(spec, model, gains, speed, curve, linear, overshoot, None if at is None else simulations[at])
+                for curve, at in zip(chosen, indices, strict=True)
             ]
         )
     return answers
@@ -442,18 +449,31 @@ def check_model(spec: Spec, model: CheckModel, record: GainsRecord) -> ModelResu
 def check_all(spec: Spec, record: GainsRecord, models: tuple[CheckModel, ...] | None = None) -> list[ModelResult]:
     """Check ``record``'s gains on every model (default :func:`check_models`) at every speed.
 
-    The (model, speed) points are cut into one consecutive chunk per worker, and each
-    chunk is one task whose runs are simulated together (:func:`check_points`): the
-    batch's cost is mostly per controller period, so fewer, larger batches are faster.
+    One task per worker, each every model at every so-many-th speed (long and short
+    runs alike in each), whose runs are simulated together (:func:`check_points`): a
+    batch's cost is mostly per controller period, so few large batches are fastest.
+    The results are in the order of the models, then the speeds, wherever they ran.
     """
     models = check_models(spec) if models is None else models
     speeds = _speeds(spec, record)
-    tasks = [(spec, model, gains_at(record, speed), speed, None) for model in models for speed in speeds]
     with open_executor() as executor:  # local processes, or Dask with --scheduler (tuner.runtime.executor)
-        size = math.ceil(len(tasks) / executor.workers)
-        answers = executor.map_chunks(check_points, tasks, size, label=f"check {spec.name}")
-    results = []
-    for index, model in enumerate(models):
-        chunk = answers[index * len(speeds) : (index + 1) * len(speeds)]
-        results.append(ModelResult(model, tuple(point for points in chunk for point in points)))
-    return results
+        workers = max(1, min(executor.workers, len(speeds)))
+        shares = [list(range(len(speeds)))[part::workers] for part in range(workers)]
+        groups = [
+            [(spec, model, gains_at(record, speeds[at]), speeds[at], None) for at in share for model in models]
+            for share in shares
+        ]
+        answers = executor.map_chunks(_check_groups, groups, 1, label=f"check {spec.name}")
+    found = {}
+    for share, answer in zip(shares, answers, strict=True):
+        for (at, model_index), points in zip(itertools.product(share, range(len(models))), answer, strict=True):
+            found[model_index, at] = points
+    return [
+        ModelResult(model, tuple(point for at in range(len(speeds)) for point in found[index, at]))
+        for index, model in enumerate(models)
+    ]
+
+
+def _check_groups(groups: list[list[PointTask]]) -> list[list[list[CheckedPoint]]]:
+    """:func:`check_points` of each group (a task of :func:`check_all`)."""
+    return [check_points(group) for group in groups]

@@ -33,6 +33,7 @@ from tuner.core.errors import GainsError
 from tuner.spec.schema import GAIN_KEYS, Curve, Discretization, Spec, Structure, Topology
 
 __all__ = [
+    "BATCH_MOST",
     "CONTROL_METHODS",
     "DIVERGENCE_M",
     "DiscreteBlock",
@@ -51,6 +52,10 @@ __all__ = [
 
 CONTROL_METHODS = {Discretization.BACKWARD_EULER: "backward_diff", Discretization.TUSTIN: "tustin"}
 """python-control's name of each discretisation method."""
+BATCH_MOST = 512
+"""Most runs integrated at once: a batch holds its signals and ``beta`` for every run
+(about 0.9 MB a run for specs/t2000.yaml's longest, 5 substeps), and beyond a few hundred
+runs a larger batch saves little (tuner.check.integrate: 512 runs 4.6 ms each, 256 runs 6.5 ms)."""
 
 
 class DiscreteBlock:
@@ -233,7 +238,8 @@ class Run:
 
 def simulate_runs(runs: Sequence[Run]) -> list[Simulation]:
     """Every run of ``runs``, those of one loop shape (structure, topology, delay,
-    substeps) integrated together by :func:`tuner.check.integrate.integrate_runs`.
+    substeps) integrated together by :func:`tuner.check.integrate.integrate_runs`, at
+    most :data:`BATCH_MOST` at once.
 
     Each result is the one the run gives alone: a batch shares array operations, never
     values. A run stops, marked diverged, when at a sample instant the reading or the
@@ -250,9 +256,11 @@ def simulate_runs(runs: Sequence[Run]) -> list[Simulation]:
     results: list[Simulation | None] = [None] * len(runs)
     memo: dict = {}
     for shape, indices in groups.items():
-        simulations = integrate_runs(shape, [runs[index].loop_run(memo) for index in indices])
-        for index, simulation in zip(indices, simulations, strict=True):
-            results[index] = simulation
+        batches = math.ceil(len(indices) / BATCH_MOST)  # as even as they come, none above BATCH_MOST
+        for batch in (indices[part::batches] for part in range(batches)):
+            simulations = integrate_runs(shape, [runs[index].loop_run(memo) for index in batch])
+            for index, simulation in zip(batch, simulations, strict=True):
+                results[index] = simulation
     return results
 
 
