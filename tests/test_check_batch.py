@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from small_spec import small_spec_data, write_small_spec
 
-import tuner.check.gate
+import tuner.check.points
 from tuner.check.gate import CheckModel, check_point, check_points
 from tuner.check.integrate import BATCH_FROM
 from tuner.check.simulate import Run, Simulation, simulate_run, simulate_runs, step_overshoot_pct, step_run
@@ -135,7 +135,7 @@ def test_points_checked_together_are_the_points_checked_alone(specs, monkeypatch
         batches.append(len(runs))
         return simulate_runs(runs)
 
-    monkeypatch.setattr(tuner.check.gate, "simulate_runs", recorded)
+    monkeypatch.setattr(tuner.check.points, "simulate_runs", recorded)
     together = check_points(tasks)
     assert batches[0] >= BATCH_FROM  # every stable point's step and curves: one batch, on arrays
     for task, points in zip(tasks, together, strict=True):

@@ -27,6 +27,7 @@ from conftest import run_tuner
 from small_spec import small_spec_data, write_small_spec
 
 import tuner.check.gate
+import tuner.check.points
 from tuner.check.gate import CheckModel, check_model
 from tuner.check.simulate import DiscreteBlock, sampled_block, simulate_run
 from tuner.cli.app import main
@@ -66,7 +67,9 @@ _GATE_MODULES = (
     "tuner.check.schedule",
     "tuner.check.track",
     "tuner.check.linear",
+    "tuner.check.points",
     "tuner.check.simulate",
+    "tuner.check.integrate",
 )
 # tuned by `tuner tune` on tests/small_spec.py's F-PII series backward-Euler spec; the check passes them
 _SMALL_TUNED = {"kp1": 2.922938798, "ki1": 9.885332843, "kp2": 0.693481796, "ki2": 14.85922887, "tau_f_s": 0.05}
@@ -273,7 +276,7 @@ def test_other_errors_propagate_instead_of_reading_as_unstable(tmp_path, monkeyp
     def broken(*arguments, **options):
         raise ValueError("a programming error in the simulation")
 
-    monkeypatch.setattr(tuner.check.gate, "simulate_runs", broken)
+    monkeypatch.setattr(tuner.check.points, "simulate_runs", broken)
     with pytest.raises(ValueError, match="programming error"):
         check_model(spec, CheckModel("nominal"), GainsRecord(dict(_SMALL_TUNED)))
 

@@ -2,11 +2,12 @@
 
 The gains in ``DIR/gains.yaml`` are judged against the spec by a second
 implementation of the loop that shares no code with :mod:`tuner.model.loop` and no CasADi:
-time-domain figures from :func:`tuner.check.simulate.simulate_run` (continuous plant,
-fixed-step Runge-Kutta, controller as difference equations), overshoot from
-:func:`tuner.check.simulate.step_overshoot_pct`, frequency figures from
+time-domain figures and overshoot from :func:`tuner.check.simulate.simulate_runs`
+(continuous plant, fixed-step Runge-Kutta, controller as difference equations; the
+runs of many points at once, :mod:`tuner.check.integrate`), frequency figures from
 :func:`tuner.check.linear.frequency_figures` (python-control), stability from the
-eigenvalues of the closed loop assembled here with python-control. The controller's
+eigenvalues of the closed loop assembled with python-control (:mod:`tuner.check.linear`);
+the points are judged in :mod:`tuner.check.points`. The controller's
 blocks are the continuous PI blocks and feed-forward filter sampled by python-control
 (:func:`tuner.check.simulate.sampled_block`), not the design model's mapping. Only the
 pass/fail rules and margins are shared with ``tuner analyze``:
@@ -75,16 +76,23 @@ bad input: exit 2, through the CLI.
 from __future__ import annotations
 
 import itertools
-import math
-from dataclasses import dataclass, replace
 
-from tuner.check.linear import closed_loop_radius, frequency_figures
+from tuner.check.linear import closed_loop_radius
+from tuner.check.points import (
+    BOX_SCALES,
+    SUBSTEPS,
+    CheckedPoint,
+    CheckModel,
+    ModelResult,
+    PointTask,
+    check_models,
+    check_point,
+    check_points,
+)
 from tuner.check.schedule import CheckSpeeds, check_speeds, scheduled_gains
-from tuner.check.simulate import Run, Simulation, overshoot_pct, simulate_runs, step_run
 from tuner.results.gains import GainsRecord
 from tuner.runtime.executor import open_executor
-from tuner.spec.schema import Curve, Disturbance, Spec, Structure
-from tuner.spec.verdicts import PointFigures, decay_time_s, spec_checks, spec_margins
+from tuner.spec.schema import Spec
 
 __all__ = [
     "BOX_SCALES",
@@ -102,143 +110,6 @@ __all__ = [
     "check_all",
 ]
 
-SUBSTEPS = 5
-"""Runge-Kutta steps per controller period (2 ms at 10 ms, a tenth of the actuator's tau);
-tests/test_independent.py: 5 and 20 agree to 1e-5, the gate's cost is proportional."""
-_BLOWN_UP_M = 1.0  # a lateral reading or stroke beyond 1 m is a loop that has diverged
-_CLIP_ROUNDING = 1e-9  # relative: a saturated figure within this of its limit is at it
-_NOT_GATING = frozenset({"lateral_target"})
-_ACTUATOR_LIMITS = ("stroke", "stroke_rate")  # the specs a saturating actuator would hold by clipping
-BOX_SCALES = ("tau_scale", "speed_scale", "lever_scale", "sensor_offset_scale")
-"""The scales of ``robustness``'s box, as :class:`CheckModel` names its fields."""
-
-
-@dataclass(frozen=True)
-class CheckModel:
-    """One model the gains are checked on; the scales are of the plant's actuator tau,
-    lever L and sensor offset D and of the speed (true over scheduled), dimensionless.
-    The controller's own model stays the spec's (:meth:`plant_options`)."""
-
-    name: str
-    tau_scale: float = 1.0
-    speed_scale: float = 1.0
-    lever_scale: float = 1.0
-    sensor_offset_scale: float = 1.0
-    nonlinear_sensor: bool = False
-    exact_geometry: bool = False
-    saturate: bool = False
-    sensor_noise_mm: float = 0.0
-    seed: int | None = None
-    gated: frozenset[str] | None = None  # specs that decide the verdict; None: all but the target
-
-    def gates(self, name: str) -> bool:
-        """Whether spec ``name`` decides this model's verdict."""
-        return self.gated is None or name in self.gated
-
-    @property
-    def label(self) -> str:
-        """The name, with the scales of a perturbed model: tau and speed, and lever and
-        sensor offset where they are not 1."""
-        if self.name != "perturbed":
-            return self.name
-        scales = [f"tau x{self.tau_scale:g}", f"speed x{self.speed_scale:g}"]
-        scales += [f"lever x{self.lever_scale:g}"] * (self.lever_scale != 1)
-        scales += [f"sensor offset x{self.sensor_offset_scale:g}"] * (self.sensor_offset_scale != 1)
-        return f"perturbed ({', '.join(scales)})"
-
-    def plant_options(self, spec: Spec) -> dict[str, float]:
-        """The plant's tau (s), lever and sensor offset (m) as the keyword options of
-        :func:`tuner.check.simulate.simulate_run` and :mod:`tuner.check.linear`, which keep
-        the spec's tau and L in the controller's feed-forward."""
-        return {
-            "plant_tau_s": spec.actuator.time_constant_s * self.tau_scale,
-            "plant_lever_m": spec.vehicle.lever_m * self.lever_scale,
-            "plant_sensor_offset_m": spec.vehicle.sensor_offset_m * self.sensor_offset_scale,
-        }
-
-    @property
-    def description(self) -> str:
-        """What the model simulates, in words."""
-        parts = ["nonlinear sensor (eq. 1)" if self.nonlinear_sensor else "linear sensor (eq. 2)"]
-        parts.append("exact geometry" if self.exact_geometry else "the spec's disturbance")
-        judged = [name.replace("_", " ") for name in _ACTUATOR_LIMITS if self.gates(name)]
-        saturation = "saturation" + (f" ({' and '.join(judged)} judged before it)" if judged else "")
-        parts.append(saturation if self.saturate else "no saturation")
-        noise = f"{self.sensor_noise_mm:g} mm noise (seed {self.seed})" if self.sensor_noise_mm > 0 else "no noise"
-        parts.append(noise)
-        return ", ".join(parts)
-
-
-def check_models(spec: Spec) -> tuple[CheckModel, ...]:
-    """The nominal model, the harsh one and, with ``robustness``, one perturbed model at
-    every corner of the box (the product of its four intervals' ends)."""
-    robustness = spec.robustness
-    actuator = spec.actuator
-    harsh = CheckModel(
-        "harsh",
-        nonlinear_sensor=True,
-        exact_geometry=True,
-        saturate=actuator.stroke_limit_mm is not None or actuator.stroke_rate_limit_mm_s is not None,
-        sensor_noise_mm=robustness.sensor_noise_mm if robustness is not None else 0.0,
-        seed=robustness.noise_seed if robustness is not None else None,
-    )
-    models = [CheckModel("nominal"), harsh]
-    if robustness is not None:
-        ends = [sorted(set(getattr(robustness, name))) for name in BOX_SCALES]  # a point interval once
-        gated = frozenset(robustness.gated_specs)
-        for scales in itertools.product(*ends):
-            models.append(replace(harsh, name="perturbed", gated=gated, **dict(zip(BOX_SCALES, scales, strict=True))))
-    return tuple(models)
-
-
-@dataclass(frozen=True)
-class CheckedPoint:
-    """The figures at one grid point of one model, its margins and the gains used."""
-
-    figures: PointFigures
-    margins: dict[str, float]
-    gains: dict[str, float]
-    saturated: frozenset[str] = frozenset()
-    gated: frozenset[str] | None = None
-
-    def gating(self, name: str) -> bool:
-        """Whether spec ``name`` decides this point's verdict (the rest is reported)."""
-        return name not in _NOT_GATING and (self.gated is None or name in self.gated)
-
-    @property
-    def passed(self) -> bool:
-        """All gating specs hold."""
-        return not self.failing
-
-    @property
-    def failing(self) -> list[str]:
-        """Names of the gating specs that do not hold."""
-        return [name for name, ok in self.figures.checks.items() if not ok and self.gating(name)]
-
-    @property
-    def reported(self) -> list[str]:
-        """Names of the specs that do not hold here but do not gate this model."""
-        return [name for name, ok in self.figures.checks.items() if not ok and not self.gating(name)]
-
-    @property
-    def smallest_margin(self) -> tuple[str, float] | None:
-        """The spec with the smallest relative margin, and that margin."""
-        if not self.margins:
-            return None
-        return min(self.margins.items(), key=lambda item: item[1])
-
-
-@dataclass(frozen=True)
-class ModelResult:
-    """Every checked point of one model."""
-
-    model: CheckModel
-    points: tuple[CheckedPoint, ...]
-
-    @property
-    def passed(self) -> bool:
-        return all(point.passed for point in self.points)
-
 
 def gains_at(record: GainsRecord, speed_kmh: float) -> dict[str, float]:
     """The gains at a speed (km/h): the schedule's, interpolated and clamped as the
@@ -247,186 +118,6 @@ def gains_at(record: GainsRecord, speed_kmh: float) -> dict[str, float]:
         return dict(record.gains)
     gains = scheduled_gains(record.schedule, speed_kmh)
     return {key: float(gains[key]) for key in record.gains}
-
-
-def _run_spec(spec: Spec, model: CheckModel) -> Spec:
-    if not model.exact_geometry or spec.track.disturbance is Disturbance.EXACT:
-        return spec
-    return spec.model_copy(update={"track": spec.track.model_copy(update={"disturbance": Disturbance.EXACT})})
-
-
-def _at_limit(value: float, limit: float | None) -> tuple[float, bool]:
-    if limit is None or value < limit * (1 - _CLIP_ROUNDING) or value > limit * (1 + _CLIP_ROUNDING):
-        return value, False
-    return min(value, limit), True
-
-
-PointTask = tuple[Spec, CheckModel, dict[str, float], float, list[Curve] | None]
-"""One point to check: spec, model, gains, design speed (km/h) and the curves (None: the spec's)."""
-
-
-@dataclass(frozen=True)
-class _Linear:
-    """A point's small-signal figures: the closed loop's spectral radius, the frequency
-    figures, and the step run (None when unstable: no finite figure)."""
-
-    radius: float
-    figures: dict[str, float | None]
-    step: Run | None
-
-
-def _linear(spec: Spec, model: CheckModel, gains: dict[str, float], speed_kmh: float) -> _Linear:
-    plant = model.plant_options(spec)
-    actual_kmh = speed_kmh * model.speed_scale
-    radius = closed_loop_radius(spec, gains, actual_kmh, **plant)
-    if not radius < 1:  # as tuner.model.evaluate: an unstable loop (or a radius not a number) has no finite figure
-        unstable = {
-            "max_sensitivity": math.inf,
-            "noise_gain": math.inf,
-            "peak_complementary_sensitivity": math.inf,
-            "outer_first_crossing_rad_s": 0.0,
-            "outer_last_crossing_rad_s": 0.0,
-            "inner_bandwidth_rad_s": math.inf if spec.controller.structure is not Structure.F_PI else None,
-            "outer_bandwidth_rad_s": 0.0,
-        }
-        return _Linear(radius, unstable, None)
-    step = step_run(spec, gains, speed_kmh, substeps=SUBSTEPS, speed_scale=model.speed_scale, **plant)
-    return _Linear(radius, frequency_figures(spec, gains, actual_kmh, **plant), step)
-
-
-def _curve_run(spec: Spec, model: CheckModel, gains: dict[str, float], speed_kmh: float, curve: Curve) -> Run:
-    """The run of one curve: the limits a gating spec judges are not clipped (issue 20)."""
-    return Run(
-        spec,
-        gains,
-        speed_kmh,
-        curve,
-        substeps=SUBSTEPS,
-        speed_scale=model.speed_scale,
-        nonlinear_sensor=model.nonlinear_sensor,
-        saturate=model.saturate,
-        sensor_noise_mm=model.sensor_noise_mm,
-        seed=model.seed,
-        divergence_m=_BLOWN_UP_M,
-        unclipped=_judged(model),
-        **model.plant_options(spec),
-    )
-
-
-def _judged(model: CheckModel) -> frozenset[str]:
-    """The actuator limits that gate ``model``: judged on the command before saturation;
-    clipped, they could never fail (issue 20). A limit only reported saturates as the actuator does."""
-    return frozenset(name for name in _ACTUATOR_LIMITS if name not in _NOT_GATING and model.gates(name))
-
-
-def _checked(
-    spec: Spec,
-    model: CheckModel,
-    gains: dict[str, float],
-    speed_kmh: float,
-    curve: Curve,
-    linear: _Linear,
-    overshoot: float,
-    run: Simulation | None,
-) -> CheckedPoint:
-    """One curve's point from the figures: ``run`` None where the loop is unstable."""
-    peaks = (
-        None if run is None or run.diverged else (run.lateral_peak_mm, run.stroke_peak_mm, run.stroke_rate_peak_mm_s)
-    )
-    lateral, stroke, rate = peaks if peaks is not None else (math.inf,) * 3
-    judged = _judged(model)
-    saturated = set()
-    if model.saturate:
-        if "stroke" not in judged:
-            stroke, clipped = _at_limit(stroke, spec.actuator.stroke_limit_mm)
-            saturated.update({"stroke"} if clipped else set())
-        if "stroke_rate" not in judged:
-            rate, clipped = _at_limit(rate, spec.actuator.stroke_rate_limit_mm_s)
-            saturated.update({"stroke_rate"} if clipped else set())
-    figures = linear.figures
-    inner, outer = figures["inner_bandwidth_rad_s"], figures["outer_bandwidth_rad_s"]
-    ratio = None if inner is None else (inner / outer if outer > 0 else math.inf)  # unstable: outer is 0
-    values = {
-        "lateral_peak_mm": lateral,
-        "overshoot_pct": overshoot,
-        "inner_bandwidth_rad_s": inner,
-        "outer_first_crossing_rad_s": figures["outer_first_crossing_rad_s"],
-        "outer_last_crossing_rad_s": figures["outer_last_crossing_rad_s"],
-        "outer_bandwidth_rad_s": outer,
-        "bandwidth_ratio": ratio,
-        "max_sensitivity": figures["max_sensitivity"],
-        "peak_complementary_sensitivity": figures["peak_complementary_sensitivity"],
-        "noise_gain": figures["noise_gain"],
-        "stroke_peak_mm": stroke,
-        "stroke_rate_peak_mm_s": rate,
-        "spectral_radius": linear.radius,
-        "slowest_decay_s": decay_time_s(linear.radius, spec.controller.sample_time_s),
-    }
-    checks = spec_checks(spec, values)
-    checks["stable"] = checks["stable"] and peaks is not None
-    point_figures = PointFigures(
-        speed_kmh=speed_kmh,
-        radius_m=curve.radius_m,
-        angle_deg=curve.angle_deg,
-        steady_state_error_mm=math.nan,  # not recomputed: no spec gates it
-        checks=checks,
-        **values,
-    )
-    return CheckedPoint(
-        point_figures, spec_margins(spec, point_figures), dict(gains), frozenset(saturated), model.gated
-    )
-
-
-def check_points(tasks: list[PointTask]) -> list[list[CheckedPoint]]:
-    """Every curve of every point of ``tasks``, the time-domain runs of all of them (each
-    curve's and each stable point's step) simulated together by
-    :func:`tuner.check.simulate.simulate_runs`; one list per task, in order. The figures
-    are those each point gives alone: a batch shares array operations, never values.
-
-    Points of one plant, actual speed and gains (the nominal and harsh models at one
-    speed) share their small-signal figures and step run, computed once.
-    """
-    linears: dict[tuple, _Linear] = {}
-    keys = []
-    for spec, model, gains, speed, _ in tasks:
-        plant = tuple(sorted(model.plant_options(spec).items()))
-        key = (id(spec), tuple(sorted(gains.items())), speed, model.speed_scale, plant)  # tasks hold their specs
-        if key not in linears:
-            linears[key] = _linear(spec, model, gains, speed)
-        keys.append(key)
-    stable = [key for key, linear in linears.items() if linear.step is not None]
-    runs: list[Run] = [linears[key].step for key in stable]
-    run_specs = {}  # one exact-geometry copy of each spec, so that its beta samples are built once
-    curve_runs: list[list[int | None]] = []
-    for (spec, model, gains, speed, curves), key in zip(tasks, keys, strict=True):
-        run_spec = run_specs.setdefault((id(spec), model.exact_geometry), _run_spec(spec, model))
-        indices = []
-        for curve in spec.track.curves if curves is None else curves:
-            indices.append(None if linears[key].step is None else len(runs))
-            if linears[key].step is not None:
-                runs.append(_curve_run(run_spec, model, gains, speed, curve))
-        curve_runs.append(indices)
-    simulations = simulate_runs(runs)
-    overshoots = {key: overshoot_pct(simulation) for key, simulation in zip(stable, simulations, strict=False)}
-    answers = []
-    for (spec, model, gains, speed, curves), key, indices in zip(tasks, keys, curve_runs, strict=True):
-        chosen = spec.track.curves if curves is None else curves
-        linear, overshoot = linears[key], overshoots.get(key, math.inf)
-        answers.append(
-            [
-                _checked(spec, model, gains, speed, curve, linear, overshoot, None if at is None else simulations[at])
-                for curve, at in zip(chosen, indices, strict=True)
-            ]
-        )
-    return answers
-
-
-def check_point(
-    spec: Spec, model: CheckModel, gains: dict[str, float], speed_kmh: float, curves: list[Curve] | None = None
-) -> list[CheckedPoint]:
-    """Every curve (or those of ``curves``) at one design speed (km/h) of one model:
-    :func:`check_points` of one task."""
-    return check_points([(spec, model, gains, speed_kmh, curves)])[0]
 
 
 def speeds_checked(spec: Spec, record: GainsRecord) -> CheckSpeeds:
