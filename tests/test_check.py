@@ -100,15 +100,23 @@ def flat(text: str) -> str:
     return " ".join(text.split())
 
 
+@pytest.fixture(scope="module")
+def single_set_check(tmp_path_factory):
+    """``tuner check --json`` of session 2's single set on its spec (:func:`results_copy`),
+    run once for the tests that read it: the spec path, the results directory and the
+    completed process."""
+    directory = tmp_path_factory.mktemp("single_set")
+    spec_path, results = results_copy(directory)
+    return spec_path, results, run_tuner("check", str(spec_path), str(results), "--json", cwd=directory)
+
+
 @pytest.mark.long
-def test_committed_optimum_passes(tmp_path):
+def test_committed_optimum_passes(single_set_check):
     # Issue 5: check passes in all six models: nominal, harsh, and tau x [0.7, 1.3] x
     # speed x [0.9, 1.1]. The committed schedule itself (results/t2000 with
     # specs/t2000.yaml, its dense speeds and the box certificate) is CI's own gate,
     # `tuner check` of every spec (tests/test_gate.py); here session 2's single set on its spec.
-    (tmp_path / "grid").mkdir()
-    grid_spec, grid_directory = results_copy(tmp_path / "grid")
-    as_json = run_tuner("check", str(grid_spec), str(grid_directory), "--json", cwd=tmp_path)
+    grid_spec, grid_directory, as_json = single_set_check
     document = json.loads(as_json.stdout)
     assert [model["name"] for model in document["models"]] == ["nominal", "harsh"] + ["perturbed"] * 4
     # Issue 20: a gated stroke rate is judged on the command before saturation. Every spec
@@ -142,13 +150,13 @@ def test_committed_optimum_passes(tmp_path):
 
 
 @pytest.mark.long
-def test_perturbed_models_gate_the_flange_specs_and_report_the_rest(tmp_path):
+def test_perturbed_models_gate_the_flange_specs_and_report_the_rest(tmp_path, single_set_check):
     # specs/t2000.yaml robustness: tau x [0.7, 1.3], speed x [0.9, 1.1], gated_specs the
     # default (stable, lateral_peak, stroke, stroke_rate). Measured on the committed
     # optimum (Ms = 1.8 and ratio = 2.5 active at 18 km/h): tau x0.7 gives Ms above 2
     # and ratios below 2.5; tau x1.3 ratios above 10. Those are reported, not gating.
-    spec_path, directory = results_copy(tmp_path)
-    document = json.loads(run_tuner("check", str(spec_path), str(directory), "--json", cwd=tmp_path).stdout)
+    spec_path, _, completed = single_set_check  # the check test_committed_optimum_passes reads
+    document = json.loads(completed.stdout)
     gated = {"stable", "lateral_peak", "stroke", "stroke_rate"}
     reported = set()
     for model in document["models"]:

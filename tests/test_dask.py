@@ -102,13 +102,15 @@ def test_check_through_scheduler_and_environment(cluster, tmp_path, monkeypatch)
     local = run_tuner(*arguments, timeout=300)
     before = _executed(cluster.address)
     remote = run_tuner(*arguments, "--scheduler", cluster.address, timeout=300)
-    assert _executed(cluster.address) - before == 4  # one task per model at the one speed
+    # one task: at one speed, every model's runs are simulated together (tuner.check.gate.check_all
+    # hands each worker every model at its share of the speeds, and there is one speed to share)
+    assert _executed(cluster.address) - before == 1
     assert local.returncode in (0, 1), local.stderr
     assert (remote.returncode, remote.stdout) == (local.returncode, local.stdout)
     assert len(json.loads(local.stdout)["models"]) == 4  # nominal, harsh, two perturbed
     monkeypatch.setenv("DASK_SCHEDULER_ADDRESS", cluster.address)
     through_environment = run_tuner(*arguments, timeout=300)
-    assert _executed(cluster.address) - before == 8
+    assert _executed(cluster.address) - before == 2
     assert (through_environment.returncode, through_environment.stdout) == (local.returncode, local.stdout)
 
 

@@ -15,8 +15,10 @@ with ``beta`` at the start, the middle (twice) and the end of each step. Runs sh
 only the loop's shape (:class:`LoopShape`); everything else is the run's own: its
 controller coefficients, plant, speed, ``beta`` and noise samples, sensor, limits,
 length and divergence limit. A run that diverges stops there (its arrays end at that
-sample), a run that has ended keeps its last values, and neither changes another run:
-no element of one run's arrays enters another's arithmetic.
+sample); a run that has diverged or ended goes on being stepped, unread, until the
+batch's longest run ends; and none changes another: no element of one run's arrays
+enters another's arithmetic. A batch of fewer than :data:`BATCH_FROM` runs steps each
+run on Python floats instead, through the same loop.
 """
 
 from __future__ import annotations
