@@ -5,8 +5,9 @@ searched on the independent path.
 scale, lever scale, sensor-offset scale) over the schedule's (or the grid's) speed
 range and the box; an interval of zero width is not drawn, its one value is taken.
 Every gated spec is judged at each sample by the check's own model
-(:func:`tuner.check.gate.check_point`: RK4 on the continuous plant, python-control for the
-frequency figures and the closed-loop poles), the plant's tau, lever L and sensor
+(:func:`tuner.check.gate.check_points`: RK4 on the continuous plant, python-control for the
+frequency figures and the closed-loop poles; the step response only when the box gates
+the overshoot, no other figure reads it), the plant's tau, lever L and sensor
 offset D scaled and the controller's feed-forward on the spec's tau and L. Stability
 is graded by the spectral radius of the closed loop the check assembles: its margin
 is ``1 - radius``.
@@ -38,7 +39,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from tuner.check.findings import Agreement
-from tuner.check.gate import BOX_SCALES, CheckedPoint, CheckModel, ModelResult, check_point, check_points, gains_at
+from tuner.check.gate import BOX_SCALES, CheckedPoint, CheckModel, ModelResult, check_points, gains_at
 from tuner.results.gains import GainsRecord
 from tuner.runtime.executor import open_executor
 from tuner.spec.schema import Spec
@@ -165,13 +166,20 @@ def _found(spec: Spec, points: list[CheckedPoint]) -> dict[str, tuple[float, flo
 def _margins(spec: Spec, record: GainsRecord, speed: float, *scales: float, curve_radius: float | None = None):
     """``{spec: (margin, radius)}`` of the gated specs at one box point (the check's model),
     as :func:`_box_task` and :func:`_found` say."""
-    return _found(spec, check_point(*_box_task(spec, record, speed, *scales, curve_radius=curve_radius)))
+    task = _box_task(spec, record, speed, *scales, curve_radius=curve_radius)
+    return _found(spec, check_points([task], overshoot=_gates_overshoot(spec))[0])
+
+
+def _gates_overshoot(spec: Spec) -> bool:
+    """Whether the box gates the overshoot: else no step is simulated for its points."""
+    return "overshoot" in spec.robustness.gated_specs
 
 
 def _sample_chunk(items: list[tuple[Spec, GainsRecord, tuple[float, ...]]]) -> list[dict]:
     """:func:`_margins` of every sample of a chunk, their runs simulated together
     (:func:`tuner.check.gate.check_points`: the same figures as one by one)."""
-    points = check_points([_box_task(spec, record, *sample) for spec, record, sample in items])
+    tasks = [_box_task(spec, record, *sample) for spec, record, sample in items]
+    points = check_points(tasks, overshoot=any(_gates_overshoot(spec) for spec, _, _ in items))
     return [_found(spec, found) for (spec, _, _), found in zip(items, points, strict=True)]
 
 

@@ -297,14 +297,17 @@ def _checked(
     )
 
 
-def check_points(tasks: list[PointTask]) -> list[list[CheckedPoint]]:
+def check_points(tasks: list[PointTask], *, overshoot: bool = True) -> list[list[CheckedPoint]]:
     """Every curve of every point of ``tasks``, the time-domain runs of all of them (each
     curve's and each stable point's step) simulated together by
     :func:`tuner.check.simulate.simulate_runs`; one list per task, in order. The figures
     are those each point gives alone: a batch shares array operations, never values.
 
     Points of one plant, actual speed and gains (the nominal and harsh models at one
-    speed) share their small-signal figures and step run, computed once.
+    speed) share their small-signal figures and step run, computed once. With
+    ``overshoot`` False no step is simulated and a stable point's overshoot is NaN (its
+    check fails, its margin is ``-inf``): for a caller that reads no overshoot (the box
+    certificate of :mod:`tuner.check.certify`, unless the box gates it).
     """
     linears: dict[tuple, _Linear] = {}
     keys = []
@@ -314,8 +317,8 @@ def check_points(tasks: list[PointTask]) -> list[list[CheckedPoint]]:
         if key not in linears:
             linears[key] = _linear(spec, model, gains, speed)
         keys.append(key)
-    stable = [key for key, linear in linears.items() if linear.step is not None]
-    runs: list[Run] = [linears[key].step for key in stable]
+    stepped = [key for key, linear in linears.items() if linear.step is not None] if overshoot else []
+    runs: list[Run] = [linears[key].step for key in stepped]
     run_specs = {}  # one exact-geometry copy of each spec, so that its beta samples are built once
     curve_runs: list[list[int | None]] = []
     for (spec, model, gains, speed, curves), key in zip(tasks, keys, strict=True):
@@ -327,14 +330,17 @@ def check_points(tasks: list[PointTask]) -> list[list[CheckedPoint]]:
                 runs.append(_curve_run(run_spec, model, gains, speed, curve))
         curve_runs.append(indices)
     simulations = simulate_runs(runs)
-    overshoots = {key: overshoot_pct(simulation) for key, simulation in zip(stable, simulations, strict=False)}
+    overshoots = {key: overshoot_pct(simulation) for key, simulation in zip(stepped, simulations, strict=False)}
     answers = []
     for (spec, model, gains, speed, curves), key, indices in zip(tasks, keys, curve_runs, strict=True):
         chosen = spec.track.curves if curves is None else curves
-        linear, overshoot = linears[key], overshoots.get(key, math.inf)
+        linear = linears[key]
+        overshoot_figure = overshoots.get(key, math.inf if linear.step is None else math.nan)
         answers.append(
             [
-                _checked(spec, model, gains, speed, curve, linear, overshoot, None if at is None else simulations[at])
+                _checked(
+                    spec, model, gains, speed, curve, linear, overshoot_figure, None if at is None else simulations[at]
+                )
                 for curve, at in zip(chosen, indices, strict=True)
             ]
         )
