@@ -15,7 +15,7 @@ import math
 from dataclasses import dataclass, replace
 
 from tuner.check.linear import closed_loop_radius, frequency_figures
-from tuner.check.simulate import Run, Simulation, overshoot_pct, simulate_runs, step_run
+from tuner.check.simulate import BATCH_MOST, Run, Simulation, overshoot_pct, simulate_runs, step_run
 from tuner.spec.schema import Curve, Disturbance, Spec, Structure
 from tuner.spec.verdicts import PointFigures, decay_time_s, spec_checks, spec_margins
 
@@ -247,12 +247,10 @@ def _checked(
     curve: Curve,
     linear: _Linear,
     overshoot: float,
-    run: Simulation | None,
+    peaks: tuple[float, float, float] | None,
 ) -> CheckedPoint:
-    """One curve's point from the figures: ``run`` None where the loop is unstable."""
-    peaks = (
-        None if run is None or run.diverged else (run.lateral_peak_mm, run.stroke_peak_mm, run.stroke_rate_peak_mm_s)
-    )
+    """One curve's point from the figures: ``peaks`` (:func:`_peaks`) None where the loop is
+    unstable or its run diverged."""
     lateral, stroke, rate = peaks if peaks is not None else (math.inf,) * 3
     judged = _judged(model)
     saturated = set()
@@ -297,6 +295,25 @@ def _checked(
     )
 
 
+def _peaks(run: Simulation) -> tuple[float, float, float] | None:
+    """Lateral peak, stroke and stroke-rate peaks (mm, mm/s) of a run; None if it diverged."""
+    return None if run.diverged else (run.lateral_peak_mm, run.stroke_peak_mm, run.stroke_rate_peak_mm_s)
+
+
+def _simulated(runs: list[Run], steps: int) -> list:
+    """The figures of each run, the first ``steps`` of them step responses (their
+    overshoot, %) and the others curves (:func:`_peaks`). The runs are simulated in
+    batches of at most :data:`tuner.check.simulate.BATCH_MOST`, long and short ones
+    mixed, and each batch's signals are let go once read: only the figures are kept."""
+    figures: list = [None] * len(runs)
+    batches = math.ceil(len(runs) / BATCH_MOST)
+    for part in range(batches):
+        indices = range(part, len(runs), batches)
+        for index, run in zip(indices, simulate_runs([runs[index] for index in indices]), strict=True):
+            figures[index] = overshoot_pct(run) if index < steps else _peaks(run)
+    return figures
+
+
 def check_points(tasks: list[PointTask], *, overshoot: bool = True) -> list[list[CheckedPoint]]:
     """Every curve of every point of ``tasks``, the time-domain runs of all of them (each
     curve's and each stable point's step) simulated together by
@@ -329,8 +346,8 @@ def check_points(tasks: list[PointTask], *, overshoot: bool = True) -> list[list
             if linears[key].step is not None:
                 runs.append(_curve_run(run_spec, model, gains, speed, curve))
         curve_runs.append(indices)
-    simulations = simulate_runs(runs)
-    overshoots = {key: overshoot_pct(simulation) for key, simulation in zip(stepped, simulations, strict=False)}
+    figures = _simulated(runs, len(stepped))
+    overshoots = dict(zip(stepped, figures, strict=False))
     answers = []
     for (spec, model, gains, speed, curves), key, indices in zip(tasks, keys, curve_runs, strict=True):
         chosen = spec.track.curves if curves is None else curves
@@ -339,7 +356,7 @@ def check_points(tasks: list[PointTask], *, overshoot: bool = True) -> list[list
         answers.append(
             [
                 _checked(
-                    spec, model, gains, speed, curve, linear, overshoot_figure, None if at is None else simulations[at]
+                    spec, model, gains, speed, curve, linear, overshoot_figure, None if at is None else figures[at]
                 )
                 for curve, at in zip(chosen, indices, strict=True)
             ]

@@ -52,10 +52,12 @@ __all__ = [
 
 CONTROL_METHODS = {Discretization.BACKWARD_EULER: "backward_diff", Discretization.TUSTIN: "tustin"}
 """python-control's name of each discretisation method."""
-BATCH_MOST = 512
+BATCH_MOST = 256
 """Most runs integrated at once: a batch holds its signals and ``beta`` for every run
-(about 0.9 MB a run for specs/t2000.yaml's longest, 5 substeps), and beyond a few hundred
-runs a larger batch saves little (tuner.check.integrate: 512 runs 4.6 ms each, 256 runs 6.5 ms)."""
+(about 1 MB a run for specs/t2000.yaml's longest, 5 substeps), and beyond a few hundred
+runs a larger batch saves little (tuner.check.integrate: 512 runs 4.6 ms each, 256 runs
+6.5 ms). ``tuner check specs/t2000.yaml results/t2000``: 41 s of CPU and 361 MB at most
+in one process at 256, 39 s and 589 MB at 512."""
 
 
 class DiscreteBlock:
