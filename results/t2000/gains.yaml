@@ -1,11 +1,12 @@
 gains:
-  kp1: 2.2952001111525124
-  ki1: 0.11479122510119479
-  kp2: 0.7180728177844383
-  ki2: 14.301837388008078
-  tau_f_s: 0.05000000000000001
-spec_sha256: fa1f9ed4e05852531a714c11c1cdac38ce6bee5d47154c352d7aa9b4f6fdad8d
+  kp1: 2.2872287848316994
+  ki1: 0.11496788896077402
+  kp2: 0.7150658329833981
+  ki2: 14.33634292273947
+  tau_f_s: 0.05000000283570007
+spec_sha256: 44f188fb3797d4b43b41d561b1f9747af034d919ab0d9de634e0e84a5fe0e35a
 spec_name: t2000
+spec_path: specs/t2000.yaml
 tool_version: 0.1.0
 software:
   python: 3.11.7
@@ -27,151 +28,161 @@ controller:
   discretization: backward_euler
   tau_ff_s: 0.023
   lever_ff_m: 0.78
+  stroke_limit_mm: 150.0
+  stroke_rate_limit_mm_s: 300.0
 solver:
   name: ipopt (casadi)
   status: converged
   verified: true
   time_limit_s: 300.0
   stopped_before: null
-  iterations: 345
+  iterations: 449
   objective: lateral_peak
-  objective_value: 2.854372660651823
+  objective_value: 2.8636102062878552
   starts:
   - name: 18 km/h alone from convex
     breakpoints: 1
     passed: true
-    objective_value: 2.8543729604834227
+    objective_value: 2.863610069252077
     ipopt_status: Solve_Succeeded
-    iterations: 76
+    iterations: 120
   - name: 16 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 2.469470897830858
+    objective_value: 2.4780465567246446
     ipopt_status: Solve_Succeeded
-    iterations: 18
+    iterations: 23
   - name: 14 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 2.1038119851475985
+    objective_value: 2.110880780760801
     ipopt_status: Solve_Succeeded
-    iterations: 37
+    iterations: 41
   - name: 12 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 1.7580110453707827
+    objective_value: 1.7622184972882755
     ipopt_status: Solve_Succeeded
-    iterations: 98
+    iterations: 109
   - name: 10 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 1.4343342736533513
-    ipopt_status: Solved_To_Acceptable_Level
-    iterations: 27
+    objective_value: 1.4371449130862766
+    ipopt_status: Solve_Succeeded
+    iterations: 59
   - name: 8 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 1.1088097475526815
-    ipopt_status: Solve_Succeeded
-    iterations: 60
+    objective_value: 1.11183385544739
+    ipopt_status: Solved_To_Acceptable_Level
+    iterations: 56
   - name: 6 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 0.8121292369028971
+    objective_value: 0.8142236117740435
     ipopt_status: Solved_To_Acceptable_Level
-    iterations: 15
+    iterations: 14
   - name: breakpoints
     breakpoints: 7
     passed: true
-    objective_value: 2.854372660651823
+    objective_value: 2.8636102062878552
     ipopt_status: Solved_To_Acceptable_Level
-    iterations: 14
+    iterations: 27
 schedule:
 - speed_kmh: 6.0
-  kp1: 3.173590611848248
-  ki1: 0.1627035692942566
-  kp2: 0.43531046953650443
-  ki2: 17.356578723857208
-  tau_f_s: 0.05124567203780348
+  kp1: 3.0605577573681035
+  ki1: 0.1614739430974267
+  kp2: 0.463039320407178
+  ki2: 16.66632425469224
+  tau_f_s: 0.05156713721768534
 - speed_kmh: 8.0
-  kp1: 2.9154508825626113
-  ki1: 0.15210708276460402
-  kp2: 0.49030937006309205
-  ki2: 17.286555153213026
-  tau_f_s: 0.0512554250603691
+  kp1: 2.8654874953354703
+  ki1: 0.15340469878219046
+  kp2: 0.5059151075315437
+  ki2: 17.1440171520267
+  tau_f_s: 0.051358371945593416
 - speed_kmh: 10.0
-  kp1: 2.701091572895142
-  ki1: 0.14252761318688437
-  kp2: 0.5515895951232511
-  ki2: 17.41408028340385
-  tau_f_s: 0.05121152473004476
+  kp1: 2.691398202780908
+  ki1: 0.14511778020968208
+  kp2: 0.5529538036581298
+  ki2: 17.42230141007039
+  tau_f_s: 0.051144189298687956
 - speed_kmh: 12.0
-  kp1: 2.549908531104438
-  ki1: 0.13433893024594892
-  kp2: 0.6025829346329995
-  ki2: 17.244868347747698
-  tau_f_s: 0.05110281740895452
+  kp1: 2.549572431371737
+  ki1: 0.1372150714327516
+  kp2: 0.5982415585776917
+  ki2: 17.311747157949803
+  tau_f_s: 0.05093906549766047
 - speed_kmh: 14.0
-  kp1: 2.4509329168691076
-  ki1: 0.12705734179343162
-  kp2: 0.6392408433339828
-  ki2: 16.520307077358787
-  tau_f_s: 0.05086998395329261
+  kp1: 2.4344138786830416
+  ki1: 0.1297796326931956
+  kp2: 0.6365956738961221
+  ki2: 16.61633183216924
+  tau_f_s: 0.05062840735052587
 - speed_kmh: 16.0
-  kp1: 2.37314246224121
-  ki1: 0.12054292446618789
-  kp2: 0.6763108881887846
-  ki2: 15.46121293196704
-  tau_f_s: 0.05047931804315297
+  kp1: 2.3538505518514112
+  ki1: 0.12235892946573074
+  kp2: 0.6734122116934613
+  ki2: 15.547117308279548
+  tau_f_s: 0.050319155728058416
 - speed_kmh: 18.0
-  kp1: 2.2952001111525124
-  ki1: 0.11479122510119479
-  kp2: 0.7180728177844383
-  ki2: 14.301837388008078
-  tau_f_s: 0.05000000000000001
+  kp1: 2.2872287848316994
+  ki1: 0.11496788896077402
+  kp2: 0.7150658329833981
+  ki2: 14.33634292273947
+  tau_f_s: 0.05000000283570007
 schedule_record:
   design_speeds_between_breakpoints: 4
   verified_speeds: 67
   verified_plant_models: 5
   passed: true
   added_breakpoints_kmh: []
-  worst_lateral_peak_mm: 2.854372660651823
-  smallest_margin: 1.0018750922569097e-05
+  worst_lateral_peak_mm: 2.8636102062878552
+  smallest_margin: 0.00501296558523574
 at_bounds:
 - speed_kmh: 6.0
   gain: tau_f_s
   bound: lower
-  value: 0.05124567204
+  value: 0.05156713722
   limit: 0.05
 - speed_kmh: 8.0
   gain: tau_f_s
   bound: lower
-  value: 0.05125542506
+  value: 0.05135837195
   limit: 0.05
 - speed_kmh: 10.0
   gain: tau_f_s
   bound: lower
-  value: 0.05121152473
+  value: 0.0511441893
   limit: 0.05
 - speed_kmh: 12.0
   gain: tau_f_s
   bound: lower
-  value: 0.05110281741
+  value: 0.0509390655
   limit: 0.05
 - speed_kmh: 14.0
   gain: tau_f_s
   bound: lower
-  value: 0.05086998395
+  value: 0.05062840735
   limit: 0.05
 - speed_kmh: 16.0
   gain: tau_f_s
   bound: lower
-  value: 0.05047931804
+  value: 0.05031915573
   limit: 0.05
 - speed_kmh: 18.0
   gain: tau_f_s
   bound: lower
-  value: 0.05
+  value: 0.05000000284
   limit: 0.05
+trust:
+  min_margin_pct: 0.5
+  smallest_margin_pct: 0.501296558523574
+  smallest_margin_spec: slowest_decay
+  smallest_margin_at: 18 km/h on R = 20 m
+  allow_gains_on_bounds:
+  - tau_f_s
+  concerns: []
 robustness:
   held: true
   largest_held_fraction: null
@@ -202,18 +213,18 @@ robustness:
       speed_scale: 1.1
       lever_scale: 1.0
       sensor_offset_scale: 1.0
-    value: 1.798199098488336
-    margin: 0.001000500839813339
+    value: 1.789208077894813
+    margin: 0.0059955122806594945
   - spec: stroke
     speed_kmh: 18.0
     radius_m: 20.0
     plant:
       tau_scale: 1.3
-      speed_scale: 1.097347396570091
+      speed_scale: 1.0973480469521542
       lever_scale: 1.0
       sensor_offset_scale: 1.0
-    value: 137.0214657643003
-    margin: 0.08652356157133131
+    value: 137.02146701980013
+    margin: 0.08652355320133248
   - spec: lateral_peak
     speed_kmh: 18.0
     radius_m: 20.0
@@ -222,8 +233,8 @@ robustness:
       speed_scale: 1.1
       lever_scale: 1.0
       sensor_offset_scale: 1.0
-    value: 3.7926863016483634
-    margin: 0.5259142122939546
+    value: 3.8072383996034413
+    margin: 0.5240952000495698
   - spec: noise_gain
     speed_kmh: 18.0
     radius_m: null
@@ -232,5 +243,5 @@ robustness:
       speed_scale: 1.1
       lever_scale: 1.0
       sensor_offset_scale: 1.0
-    value: 3.300789573347124
-    margin: 0.8349605213326438
+    value: 3.261776091824642
+    margin: 0.8369111954087678

@@ -1,8 +1,8 @@
 /* schedule.h: gain schedule of the tram active-steering controller, written by `tuner export`.
  * spec: t2000
- * spec_sha256: fa1f9ed4e05852531a714c11c1cdac38ce6bee5d47154c352d7aa9b4f6fdad8d
- * gains_sha256: 017072266d9bcb558f9b8b4264267a41e838d164b043a339cb532a9bb8fa1112
- * verdict: verdict met
+ * spec_sha256: 44f188fb3797d4b43b41d561b1f9747af034d919ab0d9de634e0e84a5fe0e35a
+ * gains_sha256: c4da81bfc3db47ea7b7e207335aa90365f696ab4bec1700a6cd79479b2206101
+ * verdict: met
  * tuned by tuner 0.1.0, exported by tuner 0.1.0
  * structure: F-PII, topology: series
  * 7 breakpoints (km/h), interpolation: linear, clamped at the ends
@@ -10,9 +10,18 @@
 #ifndef TUNER_SCHEDULE_H
 #define TUNER_SCHEDULE_H
 
-#define TUNER_GAINS_SHA256 "017072266d9bcb558f9b8b4264267a41e838d164b043a339cb532a9bb8fa1112" /* of the gains.yaml exported */
-#define TUNER_SPEC_SHA256 "fa1f9ed4e05852531a714c11c1cdac38ce6bee5d47154c352d7aa9b4f6fdad8d" /* of the spec tuned */
+#define TUNER_GAINS_SHA256 "c4da81bfc3db47ea7b7e207335aa90365f696ab4bec1700a6cd79479b2206101" /* of the gains.yaml exported */
+#define TUNER_SPEC_SHA256 "44f188fb3797d4b43b41d561b1f9747af034d919ab0d9de634e0e84a5fe0e35a" /* of the spec tuned */
 #define TUNER_VERIFIED 1 /* 0: exported with --allow-unverified */
+
+/* the number type: double unless TUNER_REAL is defined (-DTUNER_REAL=float for single precision;
+ * measured: the float build's stroke stays within 1e-05 of the largest stroke of the
+ * double design model over a 7 s open-loop drive, README, the exported controller) */
+#ifndef TUNER_REAL
+#define TUNER_REAL double
+#endif
+typedef TUNER_REAL tuner_real_t;
+#define TUNER_R(value) ((tuner_real_t)(value)) /* a literal in tuner_real_t */
 
 /* the controller, signals in SI units: y m (positive to the left), beta rad, u m of stroke */
 #define TUNER_SAMPLE_TIME_S 0.01 /* controller period Ts, s: call tuner_step this often */
@@ -27,6 +36,10 @@
 #define TUNER_TAU_FF_S 0.023 /* actuator time constant inside the feed-forward, s */
 #define TUNER_LEVER_FF_M 0.78000000000000003 /* actuator lever inside the feed-forward, m */
 #define TUNER_REFERENCE_M 0.0 /* lateral reference r, m: the error is e = r - y */
+#define TUNER_HAS_STROKE_LIMIT 1 /* 1: the command is held within the stroke limit */
+#define TUNER_STROKE_LIMIT_M 0.14999999999999999 /* largest stroke command, m (actuator.stroke_limit_mm) */
+#define TUNER_HAS_STROKE_RATE_LIMIT 1 /* 1: the command moves at most the rate limit times Ts a period */
+#define TUNER_STROKE_RATE_LIMIT_M_S 0.29999999999999999 /* largest command change per period over Ts, m/s (actuator.stroke_rate_limit_mm_s) */
 #define TUNER_Y_UNIT "m" /* lateral sensor reading y, positive to the left */
 #define TUNER_BETA_UNIT "rad" /* ideal rear-axle angle beta set by the track, the measured disturbance */
 #define TUNER_THETA_UNIT "rad" /* wheelset angle theta (cascade only: the inner loop closes on it) */
@@ -36,29 +49,29 @@
 #define TUNER_SCHEDULE_POINTS 7
 
 /* breakpoints, km/h, strictly increasing */
-static const double tuner_speed_kmh[TUNER_SCHEDULE_POINTS] = {6.0, 8.0, 10.0, 12.0, 14.0, 16.0, 18.0};
-static const double tuner_kp1[TUNER_SCHEDULE_POINTS] = {3.173590611848248, 2.9154508825626113, 2.7010915728951419, 2.549908531104438, 2.4509329168691076, 2.3731424622412098, 2.2952001111525124};
-static const double tuner_ki1[TUNER_SCHEDULE_POINTS] = {0.16270356929425661, 0.15210708276460402, 0.14252761318688437, 0.13433893024594892, 0.12705734179343162, 0.12054292446618789, 0.11479122510119479};
-static const double tuner_kp2[TUNER_SCHEDULE_POINTS] = {0.43531046953650443, 0.49030937006309205, 0.55158959512325112, 0.6025829346329995, 0.63924084333398279, 0.6763108881887846, 0.71807281778443832};
-static const double tuner_ki2[TUNER_SCHEDULE_POINTS] = {17.356578723857208, 17.286555153213026, 17.414080283403852, 17.244868347747698, 16.520307077358787, 15.46121293196704, 14.301837388008078};
-static const double tuner_tau_f_s[TUNER_SCHEDULE_POINTS] = {0.051245672037803482, 0.051255425060369099, 0.051211524730044762, 0.051102817408954518, 0.050869983953292612, 0.050479318043152969, 0.05000000000000001};
+static const tuner_real_t tuner_speed_kmh[TUNER_SCHEDULE_POINTS] = {TUNER_R(6.0), TUNER_R(8.0), TUNER_R(10.0), TUNER_R(12.0), TUNER_R(14.0), TUNER_R(16.0), TUNER_R(18.0)};
+static const tuner_real_t tuner_kp1[TUNER_SCHEDULE_POINTS] = {TUNER_R(3.0605577573681035), TUNER_R(2.8654874953354703), TUNER_R(2.691398202780908), TUNER_R(2.5495724313717369), TUNER_R(2.4344138786830416), TUNER_R(2.3538505518514112), TUNER_R(2.2872287848316994)};
+static const tuner_real_t tuner_ki1[TUNER_SCHEDULE_POINTS] = {TUNER_R(0.16147394309742669), TUNER_R(0.15340469878219046), TUNER_R(0.14511778020968208), TUNER_R(0.13721507143275161), TUNER_R(0.12977963269319559), TUNER_R(0.12235892946573074), TUNER_R(0.11496788896077402)};
+static const tuner_real_t tuner_kp2[TUNER_SCHEDULE_POINTS] = {TUNER_R(0.46303932040717799), TUNER_R(0.50591510753154367), TUNER_R(0.55295380365812985), TUNER_R(0.59824155857769168), TUNER_R(0.63659567389612215), TUNER_R(0.67341221169346133), TUNER_R(0.7150658329833981)};
+static const tuner_real_t tuner_ki2[TUNER_SCHEDULE_POINTS] = {TUNER_R(16.666324254692238), TUNER_R(17.144017152026699), TUNER_R(17.422301410070389), TUNER_R(17.311747157949803), TUNER_R(16.616331832169241), TUNER_R(15.547117308279548), TUNER_R(14.336342922739471)};
+static const tuner_real_t tuner_tau_f_s[TUNER_SCHEDULE_POINTS] = {TUNER_R(0.051567137217685341), TUNER_R(0.051358371945593416), TUNER_R(0.051144189298687956), TUNER_R(0.050939065497660467), TUNER_R(0.050628407350525872), TUNER_R(0.050319155728058416), TUNER_R(0.050000002835700073)};
 
 typedef struct {
-    double kp1;
-    double ki1;
-    double kp2;
-    double ki2;
-    double tau_f_s;
+    tuner_real_t kp1;
+    tuner_real_t ki1;
+    tuner_real_t kp2;
+    tuner_real_t ki2;
+    tuner_real_t tau_f_s;
 } tuner_gains_t;
 
 /* The gains at speed_kmh (km/h): linear between breakpoints, clamped to the first and
  * last breakpoint outside them (a speed that is not a number gets the first). */
-static inline tuner_gains_t tuner_gains_at(double speed_kmh)
+static inline tuner_gains_t tuner_gains_at(tuner_real_t speed_kmh)
 {
     tuner_gains_t gains;
     int lower = 0;
     int upper = 0;
-    double fraction = 0.0;
+    tuner_real_t fraction = TUNER_R(0.0);
     if (speed_kmh >= tuner_speed_kmh[TUNER_SCHEDULE_POINTS - 1]) {
         lower = TUNER_SCHEDULE_POINTS - 1;
         upper = lower;
@@ -77,82 +90,127 @@ static inline tuner_gains_t tuner_gains_at(double speed_kmh)
     return gains;
 }
 
-/* ---- reference controller: the discrete controller the tool designed and verified ---- */
+/* ---- the controller the tool designed and verified (docs/model.md, the exported controller) ---- */
 
-/* One first-order block (b1 s + b0) / (a1 s + a0), discretised: x+ = -pole x + in,
- * out = state_gain x + feedthrough in. */
+/* One first-order block (b1 s + b0) / (a1 s + a0), discretised to (c1 z + c0) / (z + pole)
+ * and run as out = -pole out_prev + c1 in + c0 in_prev (bumpless under scheduling). */
 typedef struct {
-    double pole;
-    double state_gain;
-    double feedthrough;
+    tuner_real_t pole;
+    tuner_real_t current_gain; /* c1 */
+    tuner_real_t previous_gain; /* c0 */
 } tuner_block_t;
 
-static inline tuner_block_t tuner_block(double b1, double b0, double a1, double a0)
+static inline tuner_block_t tuner_block(tuner_real_t b1, tuner_real_t b0, tuner_real_t a1, tuner_real_t a0)
 {
     tuner_block_t block;
-    double n1, n0, m1, m0, c1, c0;
-    n1 = b1 + b0 * TUNER_SAMPLE_TIME_S;
+    tuner_real_t n1, n0, m1, m0;
+    n1 = b1 + b0 * TUNER_R(TUNER_SAMPLE_TIME_S);
     n0 = -b1;
-    m1 = a1 + a0 * TUNER_SAMPLE_TIME_S;
+    m1 = a1 + a0 * TUNER_R(TUNER_SAMPLE_TIME_S);
     m0 = -a1;
-    c1 = n1 / m1;
-    c0 = n0 / m1;
     block.pole = m0 / m1;
-    block.state_gain = c0 - c1 * block.pole;
-    block.feedthrough = c1;
+    block.current_gain = n1 / m1;
+    block.previous_gain = n0 / m1;
     return block;
 }
 
 typedef struct {
-    double outer; /* state of the outer block */
-    double inner; /* state of the inner block */
-    double feedforward; /* state of the feedforward block */
-    double delayed_m[TUNER_DELAY_SAMPLES + 1]; /* commands not yet applied, oldest first, m */
+    tuner_real_t outer_previous_out; /* the outer block's previous output */
+    tuner_real_t outer_previous_in; /* the outer block's previous input */
+    tuner_real_t inner_previous_out; /* the inner block's previous output */
+    tuner_real_t inner_previous_in; /* the inner block's previous input */
+    tuner_real_t feedforward_previous_out; /* the feedforward block's previous output */
+    tuner_real_t feedforward_previous_in; /* the feedforward block's previous input */
+    tuner_real_t command_m; /* the previous limited command, m */
+    int cut; /* +1 / -1: the previous command was cut from above / below; 0: not cut */
+    tuner_real_t delayed_m[TUNER_DELAY_SAMPLES + 1]; /* commands not yet applied, oldest first, m */
 } tuner_state_t;
 
 /* Every state zero: the controller at rest, as the design model starts. */
 static inline void tuner_init(tuner_state_t *state)
 {
     int i;
-    state->outer = 0.0;
-    state->inner = 0.0;
-    state->feedforward = 0.0;
+    state->outer_previous_out = TUNER_R(0.0);
+    state->outer_previous_in = TUNER_R(0.0);
+    state->inner_previous_out = TUNER_R(0.0);
+    state->inner_previous_in = TUNER_R(0.0);
+    state->feedforward_previous_out = TUNER_R(0.0);
+    state->feedforward_previous_in = TUNER_R(0.0);
+    state->command_m = TUNER_R(0.0);
+    state->cut = 0;
     for (i = 0; i <= TUNER_DELAY_SAMPLES; ++i) {
-        state->delayed_m[i] = 0.0;
+        state->delayed_m[i] = TUNER_R(0.0);
     }
 }
 
-/* Call once every TUNER_SAMPLE_TIME_S with the samples of this instant; write the
- * returned stroke (m) to the actuator at once. The computational delay of
- * TUNER_DELAY_SAMPLES periods is inside: the value returned was computed from the
- * samples of TUNER_DELAY_SAMPLES calls ago (0.0 until then).
+/* Call once every TUNER_SAMPLE_TIME_S with the samples of this instant and the measured
+ * speed (km/h; the gains follow it, bumpless); write the returned stroke (m) to the
+ * actuator at once. The computational delay of TUNER_DELAY_SAMPLES periods is inside:
+ * the value returned was computed from the samples of TUNER_DELAY_SAMPLES calls ago
+ * (0 until then). Limits: TUNER_STROKE_LIMIT_M, TUNER_STROKE_RATE_LIMIT_M_S.
  */
-static inline double tuner_step(tuner_state_t *state, double y_m, double beta_rad, double speed_kmh)
+static inline tuner_real_t tuner_step(tuner_state_t *state, tuner_real_t y_m, tuner_real_t beta_rad, tuner_real_t speed_kmh)
 {
     const tuner_gains_t g = tuner_gains_at(speed_kmh);
-    const tuner_block_t outer = tuner_block(g.kp1, g.ki1, 1.0, 0.0);
-    const tuner_block_t inner = tuner_block(g.kp2, g.ki2, 1.0, 0.0);
-    const tuner_block_t feedforward = tuner_block(-(TUNER_LEVER_FF_M * TUNER_TAU_FF_S), -TUNER_LEVER_FF_M, g.tau_f_s, 1.0);
-    double error; /* e = r - y with the reference r = 0 */
-    double command;
-    double applied;
-    double inner_in;
-    double shift;
+    const tuner_block_t outer = tuner_block(g.kp1, g.ki1, TUNER_R(1.0), TUNER_R(0.0));
+    const tuner_block_t inner = tuner_block(g.kp2, g.ki2, TUNER_R(1.0), TUNER_R(0.0));
+    const tuner_block_t feedforward = tuner_block(-(TUNER_R(TUNER_LEVER_FF_M) * TUNER_R(TUNER_TAU_FF_S)), -TUNER_R(TUNER_LEVER_FF_M), g.tau_f_s, TUNER_R(1.0));
+    tuner_real_t error;
+    tuner_real_t outer_value;
+    tuner_real_t command;
+    tuner_real_t limited;
+    tuner_real_t shift;
+    tuner_real_t inner_signal;
+    tuner_real_t upper;
+    tuner_real_t lower;
+    tuner_real_t rate_step;
+    tuner_real_t applied;
+    int cut;
     int i;
-    error = 0.0 - y_m;
-    command = outer.state_gain * state->outer + outer.feedthrough * error;
-    state->outer = -outer.pole * state->outer + error;
-    inner_in = command;
-    command = inner.state_gain * state->inner + inner.feedthrough * inner_in;
-    state->inner = -inner.pole * state->inner + inner_in;
-    shift = feedforward.state_gain * state->feedforward + feedforward.feedthrough * beta_rad;
-    state->feedforward = -feedforward.pole * state->feedforward + beta_rad;
+    error = TUNER_R(0.0) - y_m;
+    outer_value = -outer.pole * state->outer_previous_out + outer.current_gain * error + outer.previous_gain * state->outer_previous_in;
+    if ((state->cut > 0 && outer_value > state->outer_previous_out) || (state->cut < 0 && outer_value < state->outer_previous_out)) {
+        outer_value = state->outer_previous_out;
+    }
+    state->outer_previous_out = outer_value;
+    state->outer_previous_in = error;
+    shift = -feedforward.pole * state->feedforward_previous_out + feedforward.current_gain * beta_rad + feedforward.previous_gain * state->feedforward_previous_in;
+    state->feedforward_previous_out = shift;
+    state->feedforward_previous_in = beta_rad;
+    inner_signal = outer_value;
+    command = -inner.pole * state->inner_previous_out + inner.current_gain * inner_signal + inner.previous_gain * state->inner_previous_in;
+    state->inner_previous_out = command;
+    state->inner_previous_in = inner_signal;
     command = command + shift;
+    upper = TUNER_R(TUNER_STROKE_LIMIT_M);
+    lower = -TUNER_R(TUNER_STROKE_LIMIT_M);
+    rate_step = TUNER_R(TUNER_STROKE_RATE_LIMIT_M_S) * TUNER_R(TUNER_SAMPLE_TIME_S);
+    if (state->command_m + rate_step < upper) {
+        upper = state->command_m + rate_step;
+    }
+    if (state->command_m - rate_step > lower) {
+        lower = state->command_m - rate_step;
+    }
+    limited = command;
+    cut = 0;
+    if (command > upper) {
+        limited = upper;
+        cut = 1;
+    }
+    if (command < lower) {
+        limited = lower;
+        cut = -1;
+    }
+    if (cut != 0) {
+        state->inner_previous_out = limited - shift;
+    }
+    state->command_m = limited;
+    state->cut = cut;
     applied = state->delayed_m[0];
     for (i = 0; i + 1 < TUNER_DELAY_SAMPLES; ++i) {
         state->delayed_m[i] = state->delayed_m[i + 1];
     }
-    state->delayed_m[TUNER_DELAY_SAMPLES - 1] = command;
+    state->delayed_m[TUNER_DELAY_SAMPLES - 1] = limited;
     return applied;
 }
 

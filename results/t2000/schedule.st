@@ -1,8 +1,8 @@
 (* schedule.st: gain schedule of the tram active-steering controller, written by `tuner export`.
    spec: t2000
-   spec_sha256: fa1f9ed4e05852531a714c11c1cdac38ce6bee5d47154c352d7aa9b4f6fdad8d
-   gains_sha256: 017072266d9bcb558f9b8b4264267a41e838d164b043a339cb532a9bb8fa1112
-   verdict: verdict met
+   spec_sha256: 44f188fb3797d4b43b41d561b1f9747af034d919ab0d9de634e0e84a5fe0e35a
+   gains_sha256: c4da81bfc3db47ea7b7e207335aa90365f696ab4bec1700a6cd79479b2206101
+   verdict: met
    tuned by tuner 0.1.0, exported by tuner 0.1.0
    structure: F-PII, topology: series
    7 breakpoints (km/h), interpolation: linear, clamped at the ends
@@ -33,11 +33,11 @@ END_VAR
 VAR CONSTANT
     (* breakpoints, km/h, strictly increasing *)
     speed_kmh_table : ARRAY[0..6] OF LREAL := [6.0, 8.0, 10.0, 12.0, 14.0, 16.0, 18.0];
-    kp1_table : ARRAY[0..6] OF LREAL := [3.173590611848248, 2.9154508825626113, 2.7010915728951419, 2.549908531104438, 2.4509329168691076, 2.3731424622412098, 2.2952001111525124];
-    ki1_table : ARRAY[0..6] OF LREAL := [0.16270356929425661, 0.15210708276460402, 0.14252761318688437, 0.13433893024594892, 0.12705734179343162, 0.12054292446618789, 0.11479122510119479];
-    kp2_table : ARRAY[0..6] OF LREAL := [0.43531046953650443, 0.49030937006309205, 0.55158959512325112, 0.6025829346329995, 0.63924084333398279, 0.6763108881887846, 0.71807281778443832];
-    ki2_table : ARRAY[0..6] OF LREAL := [17.356578723857208, 17.286555153213026, 17.414080283403852, 17.244868347747698, 16.520307077358787, 15.46121293196704, 14.301837388008078];
-    tau_f_s_table : ARRAY[0..6] OF LREAL := [0.051245672037803482, 0.051255425060369099, 0.051211524730044762, 0.051102817408954518, 0.050869983953292612, 0.050479318043152969, 0.05000000000000001];
+    kp1_table : ARRAY[0..6] OF LREAL := [3.0605577573681035, 2.8654874953354703, 2.691398202780908, 2.5495724313717369, 2.4344138786830416, 2.3538505518514112, 2.2872287848316994];
+    ki1_table : ARRAY[0..6] OF LREAL := [0.16147394309742669, 0.15340469878219046, 0.14511778020968208, 0.13721507143275161, 0.12977963269319559, 0.12235892946573074, 0.11496788896077402];
+    kp2_table : ARRAY[0..6] OF LREAL := [0.46303932040717799, 0.50591510753154367, 0.55295380365812985, 0.59824155857769168, 0.63659567389612215, 0.67341221169346133, 0.7150658329833981];
+    ki2_table : ARRAY[0..6] OF LREAL := [16.666324254692238, 17.144017152026699, 17.422301410070389, 17.311747157949803, 16.616331832169241, 15.547117308279548, 14.336342922739471];
+    tau_f_s_table : ARRAY[0..6] OF LREAL := [0.051567137217685341, 0.051358371945593416, 0.051144189298687956, 0.050939065497660467, 0.050628407350525872, 0.050319155728058416, 0.050000002835700073];
 END_VAR
 VAR
     i : INT;
@@ -80,7 +80,7 @@ VAR_INPUT
     reset : BOOL; (* TRUE: zero every state first, as tuner_init *)
     y_m : LREAL; (* lateral sensor reading, m, positive to the left *)
     beta_rad : LREAL; (* ideal rear-axle angle, rad *)
-    speed_kmh : LREAL; (* vehicle speed, km/h: picks the gains *)
+    speed_kmh : LREAL; (* measured vehicle speed, km/h: picks the gains, bumpless *)
 END_VAR
 VAR_OUTPUT
     u_m : LREAL; (* stroke to apply now, m: computed TUNER_DELAY_SAMPLES calls ago *)
@@ -98,6 +98,10 @@ VAR CONSTANT
     TUNER_TAU_FF_S : LREAL := 0.023; (* actuator time constant inside the feed-forward, s *)
     TUNER_LEVER_FF_M : LREAL := 0.78000000000000003; (* actuator lever inside the feed-forward, m *)
     TUNER_REFERENCE_M : LREAL := 0.0; (* lateral reference r, m: the error is e = r - y *)
+    TUNER_HAS_STROKE_LIMIT : INT := 1; (* 1: the command is held within the stroke limit *)
+    TUNER_STROKE_LIMIT_M : LREAL := 0.14999999999999999; (* largest stroke command, m (actuator.stroke_limit_mm) *)
+    TUNER_HAS_STROKE_RATE_LIMIT : INT := 1; (* 1: the command moves at most the rate limit times Ts a period *)
+    TUNER_STROKE_RATE_LIMIT_M_S : LREAL := 0.29999999999999999; (* largest command change per period over Ts, m/s (actuator.stroke_rate_limit_mm_s) *)
     TUNER_Y_UNIT : STRING := 'm'; (* lateral sensor reading y, positive to the left *)
     TUNER_BETA_UNIT : STRING := 'rad'; (* ideal rear-axle angle beta set by the track, the measured disturbance *)
     TUNER_THETA_UNIT : STRING := 'rad'; (* wheelset angle theta (cascade only: the inner loop closes on it) *)
@@ -106,9 +110,14 @@ VAR CONSTANT
 END_VAR
 VAR
     schedule : FB_TunerSchedule;
-    outer_state : LREAL; (* state of the outer block *)
-    inner_state : LREAL; (* state of the inner block *)
-    feedforward_state : LREAL; (* state of the feedforward block *)
+    outer_previous_out : LREAL; (* the outer block's previous output *)
+    outer_previous_in : LREAL; (* the outer block's previous input *)
+    inner_previous_out : LREAL; (* the inner block's previous output *)
+    inner_previous_in : LREAL; (* the inner block's previous input *)
+    feedforward_previous_out : LREAL; (* the feedforward block's previous output *)
+    feedforward_previous_in : LREAL; (* the feedforward block's previous input *)
+    command_m : LREAL; (* the previous limited command, m *)
+    cut : INT; (* +1 / -1: the previous command was cut from above / below; 0: not cut *)
     delayed_m : ARRAY[0..1] OF LREAL; (* commands not yet applied, oldest first *)
     b1 : LREAL;
     b0 : LREAL;
@@ -118,27 +127,37 @@ VAR
     n0 : LREAL;
     m1 : LREAL;
     m0 : LREAL;
-    c1 : LREAL;
     outer_pole : LREAL;
-    outer_state_gain : LREAL;
-    outer_feedthrough : LREAL;
+    outer_current_gain : LREAL;
+    outer_previous_gain : LREAL;
     inner_pole : LREAL;
-    inner_state_gain : LREAL;
-    inner_feedthrough : LREAL;
+    inner_current_gain : LREAL;
+    inner_previous_gain : LREAL;
     feedforward_pole : LREAL;
-    feedforward_state_gain : LREAL;
-    feedforward_feedthrough : LREAL;
+    feedforward_current_gain : LREAL;
+    feedforward_previous_gain : LREAL;
     error : LREAL;
+    outer_value : LREAL;
     command : LREAL;
-    inner_in : LREAL;
+    limited : LREAL;
     shift : LREAL;
+    inner_signal : LREAL;
+    upper : LREAL;
+    lower : LREAL;
+    rate_step : LREAL;
+    cut : INT;
     i : INT;
 END_VAR
 
 IF reset THEN
-    outer_state := 0.0;
-    inner_state := 0.0;
-    feedforward_state := 0.0;
+    outer_previous_out := 0.0;
+    outer_previous_in := 0.0;
+    inner_previous_out := 0.0;
+    inner_previous_in := 0.0;
+    feedforward_previous_out := 0.0;
+    feedforward_previous_in := 0.0;
+    command_m := 0.0;
+    cut := 0;
     FOR i := 0 TO 1 DO
         delayed_m[i] := 0.0;
     END_FOR;
@@ -152,10 +171,9 @@ n1 := b1 + b0 * TUNER_SAMPLE_TIME_S;
 n0 := -b1;
 m1 := a1 + a0 * TUNER_SAMPLE_TIME_S;
 m0 := -a1;
-c1 := n1 / m1;
 outer_pole := m0 / m1;
-outer_state_gain := n0 / m1 - c1 * outer_pole;
-outer_feedthrough := c1;
+outer_current_gain := n1 / m1;
+outer_previous_gain := n0 / m1;
 b1 := schedule.kp2;
 b0 := schedule.ki2;
 a1 := 1.0;
@@ -164,10 +182,9 @@ n1 := b1 + b0 * TUNER_SAMPLE_TIME_S;
 n0 := -b1;
 m1 := a1 + a0 * TUNER_SAMPLE_TIME_S;
 m0 := -a1;
-c1 := n1 / m1;
 inner_pole := m0 / m1;
-inner_state_gain := n0 / m1 - c1 * inner_pole;
-inner_feedthrough := c1;
+inner_current_gain := n1 / m1;
+inner_previous_gain := n0 / m1;
 b1 := -(TUNER_LEVER_FF_M * TUNER_TAU_FF_S);
 b0 := -TUNER_LEVER_FF_M;
 a1 := schedule.tau_f_s;
@@ -176,19 +193,48 @@ n1 := b1 + b0 * TUNER_SAMPLE_TIME_S;
 n0 := -b1;
 m1 := a1 + a0 * TUNER_SAMPLE_TIME_S;
 m0 := -a1;
-c1 := n1 / m1;
 feedforward_pole := m0 / m1;
-feedforward_state_gain := n0 / m1 - c1 * feedforward_pole;
-feedforward_feedthrough := c1;
+feedforward_current_gain := n1 / m1;
+feedforward_previous_gain := n0 / m1;
 error := 0.0 - y_m;
-command := outer_state_gain * outer_state + outer_feedthrough * error;
-outer_state := -outer_pole * outer_state + error;
-inner_in := command;
-command := inner_state_gain * inner_state + inner_feedthrough * inner_in;
-inner_state := -inner_pole * inner_state + inner_in;
-shift := feedforward_state_gain * feedforward_state + feedforward_feedthrough * beta_rad;
-feedforward_state := -feedforward_pole * feedforward_state + beta_rad;
+outer_value := -outer_pole * outer_previous_out + outer_current_gain * error + outer_previous_gain * outer_previous_in;
+IF (cut > 0 AND outer_value > outer_previous_out) OR (cut < 0 AND outer_value < outer_previous_out) THEN
+    outer_value := outer_previous_out;
+END_IF;
+outer_previous_out := outer_value;
+outer_previous_in := error;
+shift := -feedforward_pole * feedforward_previous_out + feedforward_current_gain * beta_rad + feedforward_previous_gain * feedforward_previous_in;
+feedforward_previous_out := shift;
+feedforward_previous_in := beta_rad;
+inner_signal := outer_value;
+command := -inner_pole * inner_previous_out + inner_current_gain * inner_signal + inner_previous_gain * inner_previous_in;
+inner_previous_out := command;
+inner_previous_in := inner_signal;
 command := command + shift;
+upper := TUNER_STROKE_LIMIT_M;
+lower := -TUNER_STROKE_LIMIT_M;
+rate_step := TUNER_STROKE_RATE_LIMIT_M_S * TUNER_SAMPLE_TIME_S;
+IF command_m + rate_step < upper THEN
+    upper := command_m + rate_step;
+END_IF;
+IF command_m - rate_step > lower THEN
+    lower := command_m - rate_step;
+END_IF;
+limited := command;
+cut := 0;
+IF command > upper THEN
+    limited := upper;
+    cut := 1;
+END_IF;
+IF command < lower THEN
+    limited := lower;
+    cut := -1;
+END_IF;
+IF cut <> 0 THEN
+    inner_previous_out := limited - shift;
+END_IF;
+command_m := limited;
+cut := cut;
 u_m := delayed_m[0];
-delayed_m[0] := command;
+delayed_m[0] := limited;
 END_FUNCTION_BLOCK

@@ -69,7 +69,7 @@ class Agreement:
         return self.margins.get(name, 0.0)
 
     def as_dict(self) -> dict[str, object]:
-        return {"points": self.points, "margins": dict(self.margins)}
+        return {"points": self.points, "margins": dict(sorted(self.margins.items()))}
 
 
 def bounds_findings(spec: Spec, record: GainsRecord) -> list[str]:
@@ -244,7 +244,7 @@ def measured_agreement(figures_path: Path, nominal: ModelResult, record: GainsRe
             continue
         design, independent = _margins_of(spec, _Claimed(claim)), _margins_of(spec, point.figures)
         compared += 1
-        for name in design.keys() & independent.keys():
+        for name in sorted(design.keys() & independent.keys()):  # a set's order varies run to run
             if math.isfinite(design[name]) and math.isfinite(independent[name]):
                 apart[name] = max(apart.get(name, 0.0), abs(design[name] - independent[name]))
     return Agreement(apart, compared)
