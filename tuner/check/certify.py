@@ -5,8 +5,9 @@ searched on the independent path.
 scale, lever scale, sensor-offset scale) over the schedule's (or the grid's) speed
 range and the box; an interval of zero width is not drawn, its one value is taken.
 Every gated spec is judged at each sample by the check's own model
-(:func:`tuner.check.gate.check_point`: RK4 on the continuous plant, python-control for the
-frequency figures and the closed-loop poles), the plant's tau, lever L and sensor
+(:func:`tuner.check.gate.check_points`: RK4 on the continuous plant, python-control for the
+frequency figures and the closed-loop poles; the step response only when the box gates
+the overshoot, no other figure reads it), the plant's tau, lever L and sensor
 offset D scaled and the controller's feed-forward on the spec's tau and L. Stability
 is graded by the spectral radius of the closed loop the check assembles: its margin
 is ``1 - radius``.
@@ -24,7 +25,8 @@ design's figures (figures.json) and the check's nominal model at the same points
 (:func:`tuner.check.findings.measured_agreement`), stated in the output; zero when
 nothing could be compared.
 
-The samples and the searches (one task per search) run through
+The samples (one chunk per worker, whose runs are simulated together) and the
+searches (one task per search) run through
 :mod:`tuner.runtime.executor`: local processes, or Dask with ``--scheduler``.
 """
 
@@ -37,7 +39,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from tuner.check.findings import Agreement
-from tuner.check.gate import BOX_SCALES, CheckModel, ModelResult, check_point, gains_at
+from tuner.check.gate import BOX_SCALES, CheckedPoint, CheckModel, ModelResult, check_points, gains_at
 from tuner.results.gains import GainsRecord
 from tuner.runtime.executor import open_executor
 from tuner.spec.schema import Spec
@@ -131,16 +133,23 @@ class Certificate:
         }
 
 
-def _margins(spec: Spec, record: GainsRecord, speed: float, *scales: float, curve_radius: float | None = None):
-    """``{spec: (margin, radius)}`` of the gated specs at one box point (the check's model):
-    scheduled speed (km/h) and the four scales of :data:`tuner.check.gate.BOX_SCALES`;
-    ``stable``'s margin is ``1 - spectral radius``. ``curve_radius`` (m): only that curve
-    is run (a figure of the speed alone is the same on every curve)."""
+def _box_task(spec: Spec, record: GainsRecord, speed: float, *scales: float, curve_radius: float | None = None):
+    """The check's point at one box point: scheduled speed (km/h) and the four scales of
+    :data:`tuner.check.gate.BOX_SCALES`, as a task of :func:`tuner.check.gate.check_points`.
+    ``curve_radius`` (m): only that curve is run (a figure of the speed alone is the same
+    on every curve)."""
     gated = frozenset(spec.robustness.gated_specs)
     model = CheckModel("box", gated=gated, **dict(zip(BOX_SCALES, scales, strict=True)))
     curves = [curve for curve in spec.track.curves if curve_radius is None or curve.radius_m == curve_radius]
+    return spec, model, gains_at(record, speed), speed, curves
+
+
+def _found(spec: Spec, points: list[CheckedPoint]) -> dict[str, tuple[float, float | None]]:
+    """``{spec: (margin, radius)}`` of the gated specs over one box point's curves;
+    ``stable``'s margin is ``1 - spectral radius``."""
+    gated = frozenset(spec.robustness.gated_specs)
     found: dict[str, tuple[float, float | None]] = {}
-    for point in check_point(spec, model, gains_at(record, speed), speed, curves=curves):
+    for point in points:
         names = [name for name in gated if name in point.margins] + ["stable"] * ("stable" in gated)
         for name in names:
             if name == "stable":
@@ -154,8 +163,24 @@ def _margins(spec: Spec, record: GainsRecord, speed: float, *scales: float, curv
     return found
 
 
-def _sample_task(spec: Spec, record: GainsRecord, sample: tuple[float, ...]):
-    return _margins(spec, record, *sample)
+def _margins(spec: Spec, record: GainsRecord, speed: float, *scales: float, curve_radius: float | None = None):
+    """``{spec: (margin, radius)}`` of the gated specs at one box point (the check's model),
+    as :func:`_box_task` and :func:`_found` say."""
+    task = _box_task(spec, record, speed, *scales, curve_radius=curve_radius)
+    return _found(spec, check_points([task], overshoot=_gates_overshoot(spec))[0])
+
+
+def _gates_overshoot(spec: Spec) -> bool:
+    """Whether the box gates the overshoot: else no step is simulated for its points."""
+    return "overshoot" in spec.robustness.gated_specs
+
+
+def _sample_chunk(items: list[tuple[Spec, GainsRecord, tuple[float, ...]]]) -> list[dict]:
+    """:func:`_margins` of every sample of a chunk, their runs simulated together
+    (:func:`tuner.check.gate.check_points`: the same figures as one by one)."""
+    tasks = [_box_task(spec, record, *sample) for spec, record, sample in items]
+    points = check_points(tasks, overshoot=any(_gates_overshoot(spec) for spec, _, _ in items))
+    return [_found(spec, found) for (spec, _, _), found in zip(items, points, strict=True)]
 
 
 def _ranges(spec: Spec, record: GainsRecord) -> list[tuple[float, float]]:
@@ -290,7 +315,9 @@ def certify_box(
         tuple(float(rng.uniform(low, high)) if low < high else float(low) for low, high in ranges) for _ in range(count)
     ]
     with open_executor() as executor:  # local processes, or Dask with --scheduler (tuner.runtime.executor)
-        judged = executor.starmap(_sample_task, [(spec, record, sample) for sample in samples], label="box samples")
+        items = [(spec, record, sample) for sample in samples]
+        size = math.ceil(len(items) / executor.workers)  # one chunk per worker: a chunk's runs step together
+        judged = executor.map_chunks(_sample_chunk, items, size, label="box samples")
         worst: dict[str, BoxPoint] = {}
         for sample, margins in zip(samples, judged, strict=True):
             for name, (margin, radius) in margins.items():
