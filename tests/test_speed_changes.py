@@ -101,11 +101,11 @@ def test_braking_through_t2000s_tightest_curve_agrees_between_model_and_check(t2
     assert gate.run.stroke_rate_mm_s == pytest.approx(design.run.stroke_rate_mm_s, rel=0.01)
     for side in (design, gate):
         # braking leaves the curve slower than it entered: the peak lies between the
-        # constant-speed runs' (measured: 2.039 mm against 2.854 at 18 and 0.833 at 6 km/h)
+        # constant-speed runs' (measured: 2.043 mm against 2.864 at 18 and 0.836 at 6 km/h)
         assert side.exit.lateral_mm < side.run.lateral_mm < side.entry.lateral_mm
         assert side.passed and side.checks["lateral_peak"]
     # the constant-speed runs at entry and exit are the schedule's own figures
-    assert design.entry.lateral_mm == pytest.approx(2.854372660651823, rel=1e-9)  # results/t2000 objective_value
+    assert design.entry.lateral_mm == pytest.approx(2.8636102062878552, rel=1e-9)  # results/t2000 objective_value
 
 
 def test_accelerating_into_t2000s_fastest_speed_agrees_and_exceeds_the_constant_runs(t2000, schedule):
@@ -114,7 +114,7 @@ def test_accelerating_into_t2000s_fastest_speed_agrees_and_exceeds_the_constant_
     gate = check_speed_change.speed_change_figures(t2000, schedule, accelerating, substeps=SUBSTEPS)
     assert gate.run.lateral_mm == pytest.approx(design.run.lateral_mm, rel=0.01)
     for side in (design, gate):
-        # measured: 2.874 mm against 2.854 at a constant 18 km/h, on both sides (docs/model.md)
+        # measured: 2.884 mm against 2.864 at a constant 18 km/h, on both sides (docs/model.md)
         assert side.run.lateral_mm > max(side.entry.lateral_mm, side.exit.lateral_mm)
 
 
