@@ -13,7 +13,12 @@ from pathlib import Path
 
 import yaml
 
-__all__ = ["small_spec_data", "write_small_spec"]
+__all__ = ["TUNED_GAINS", "small_spec_data", "write_small_spec"]
+
+# `tuner tune` of this spec (F-PII series, backward Euler) on the session-7 design core, to
+# 9 digits: it meets every spec with the margin specs.min_margin_pct asks (+0.506%, the
+# overshoot), and `tuner check` passes it
+TUNED_GAINS = {"kp1": 3.62235715, "ki1": 1.61481879, "kp2": 0.487845097, "ki2": 17.6290867, "tau_f_s": 5.59063521}
 
 _SMALL = {
     "name": "small",
@@ -39,6 +44,9 @@ _SMALL = {
         # found within it, and the tests here are about everything else
         "bandwidth_definition": "first_crossing",
         "step_duration_s": 3.0,
+        # as specs/t2000.yaml: the shortest feed-forward filter the bounds allow is where
+        # both designs go, and the tests here are not about that bound
+        "allow_gains_on_bounds": ["tau_f_s"],
     },
     "solver": {"starts": 2, "workers": 1, "bound_restarts": False},
 }

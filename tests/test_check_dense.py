@@ -17,7 +17,7 @@ from pathlib import Path
 
 import yaml
 from conftest import run_tuner
-from small_spec import small_spec_data, write_small_spec
+from small_spec import TUNED_GAINS, small_spec_data, write_small_spec
 
 from tuner.check.schedule import SPEED_SEED
 from tuner.model.evaluate import evaluate
@@ -26,8 +26,7 @@ from tuner.results.tables import evaluation_json
 from tuner.spec.schema import load_spec, spec_sha256
 from tuner.spec.verdicts import Evaluation
 
-# tests/test_gate.py's gains, tuned by `tuner tune` on tests/small_spec.py's spec at 12 km/h
-_BASE = {"kp1": 2.922938798, "ki1": 9.885332843, "kp2": 0.693481796, "ki2": 14.85922887, "tau_f_s": 0.05}
+_BASE = TUNED_GAINS  # tests/small_spec.py's spec, tuned at 12 km/h
 
 
 def _shifted_schedule(shift: float) -> list[dict[str, float]]:

@@ -123,6 +123,9 @@ def test_tune_on_dask_matches_local_processes(cluster, tmp_path, monkeypatch):
     changes = {
         "solver": {"starts": 2, "workers": 2, "bound_restarts": True},
         "robustness": {"tau_scale": [0.8, 1.2], "gated_specs": ["stable", "lateral_peak", "max_sensitivity"]},
+        # the filter's upper bound below where the small spec's optimum puts it (5.6 s), so a
+        # verified answer sits on a bound and has a restart off it to run on the cluster
+        "bounds": {key: [0.001, 1000] for key in ("kp1", "ki1", "kp2", "ki2")} | {"tau_f_s": [0.05, 1.0]},
     }
     spec = write_spec_variant(tmp_path / "small.yaml", changes, small_spec_data())
     monkeypatch.delenv("DASK_SCHEDULER_ADDRESS", raising=False)

@@ -291,7 +291,8 @@ def hostile_gains_check(tmp_path: Path, case: tuple[bytes, tuple]) -> None:
         spec = directory / "spec.yaml"
         spec.write_bytes(MINI_SPEC_BYTES)
         results = _results_directory(directory, content)
-        judge(["check", str(spec), str(results)], directory, [results / "gains.yaml", spec], None, recipe)
+        # the check stores its record (check.json) in the results directory, and nowhere else
+        judge(["check", str(spec), str(results)], directory, [results / "gains.yaml", spec], results, recipe)
 
 
 PROPERTIES = {

@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 import yaml
 from conftest import run_tuner
-from small_spec import small_spec_data, write_small_spec
+from small_spec import TUNED_GAINS, small_spec_data, write_small_spec
 
 import tuner.check.gate
 import tuner.check.points
@@ -71,8 +71,7 @@ _GATE_MODULES = (
     "tuner.check.simulate",
     "tuner.check.integrate",
 )
-# tuned by `tuner tune` on tests/small_spec.py's F-PII series backward-Euler spec; the check passes them
-_SMALL_TUNED = {"kp1": 2.922938798, "ki1": 9.885332843, "kp2": 0.693481796, "ki2": 14.85922887, "tau_f_s": 0.05}
+_SMALL_TUNED = TUNED_GAINS  # tests/small_spec.py: the check passes them
 
 
 def _python(code: str, *arguments: str) -> subprocess.CompletedProcess[str]:
@@ -296,7 +295,7 @@ def test_gains_outside_the_bounds_fail_the_check_naming_the_gain(tmp_path, capsy
     assert all(model["pass"] for model in document["models"])  # the loop itself meets every spec
     assert document["pass"] is False
     [line] = [line for line in captured.err.splitlines() if "bounds" in line]
-    assert "gains.kp1 = 2.922938798 is outside the spec's bounds [0.001, 2]" in line
+    assert "gains.kp1 = 3.62235715 is outside the spec's bounds [0.001, 2]" in line
 
 
 # -- every structure x topology x discretisation --------------------------------------------
@@ -359,9 +358,17 @@ _FORWARD_EULER_FEEDFORWARD = _FORWARD_EULER_DESIGN.replace(
 ).replace("import tuner.model.loop as loop\n", "import tuner.model.loop as loop\noriginal = loop._discretise\n")
 
 
+# the small spec's tuned gains before the margin rule (specs.min_margin_pct): their feed-forward
+# filter is as short as the bounds allow (tau_f = 5 Ts), so a wrong discretisation of it shows
+# in the lateral peak; they hold every spec with no margin to spare
+_SHORT_FILTER = {"kp1": 2.922938798, "ki1": 9.885332843, "kp2": 0.693481796, "ki2": 14.85922887, "tau_f_s": 0.05}
+
+
 def test_a_wrong_feedforward_filter_is_caught_though_every_spec_holds(tmp_path, capsys):
-    spec_path = write_small_spec(tmp_path / "small.yaml")  # backward Euler
-    directory = _gains_file(tmp_path / "results", spec_path, _SMALL_TUNED)
+    data = small_spec_data()  # backward Euler
+    data["specs"]["min_margin_pct"] = 0.0  # the finding looked for is the filter's, not the margin's
+    spec_path = write_small_spec(tmp_path / "small.yaml", data)
+    directory = _gains_file(tmp_path / "results", spec_path, _SHORT_FILTER)
     # the design model's figures of these gains, as `tune` would write them to figures.json
     analyzed = _python(
         _FORWARD_EULER_FEEDFORWARD, "analyze", str(spec_path), "--gains", str(directory / "gains.yaml"), "--json"

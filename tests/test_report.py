@@ -252,13 +252,13 @@ def test_report_names_the_comparison_and_the_worst_cell_and_prints_no_none(built
     assert "eq. 20 gains" not in text
     assert "spec's gains kp1 0.38, ki1 0.159, kp2 0.5, ki2 7, tau_f_s 3" in text
     # the heat map's caption names the worst cell: results/t2000's smallest margin on the
-    # page's grid is the bandwidth ratio's at 18 km/h on R = 20 m (README, tune's verdict)
+    # page's grid is the slowest decay's at 18 km/h on R = 20 m (README, tune's verdict)
     with (RESULTS / "schedule_verification.csv").open(encoding="utf-8", newline="") as stream:
         verified = [float(row["speed_kmh"]) for row in csv.DictReader(stream)]
     cells = grid_cells(spec, record, report_speeds(spec, record, verified))
     worst = min(cells, key=lambda cell: cell.margin)
-    assert (worst.figures.speed_kmh, worst.figures.radius_m, worst.margin_spec) == (18.0, 20.0, "bandwidth_ratio")
-    assert f"Framed: the worst cell, {100 * worst.margin:+.3g}% (bandwidth_ratio) at 18 km/h on R = 20 m" in text
+    assert (worst.figures.speed_kmh, worst.figures.radius_m, worst.margin_spec) == (18.0, 20.0, "slowest_decay")
+    assert f"Framed: the worst cell, {100 * worst.margin:+.3g}% (slowest_decay) at 18 km/h on R = 20 m" in text
     # no None anywhere (the box search's speed-only rows had "R m: None")
     assert "None" not in text and "every curve" in text
     # provenance: the versions of CasADi, IPOPT (its library's file name in CasADi's
@@ -474,9 +474,10 @@ def test_margins_agree_with_the_loops_own_frequency_response(spec, record):
         assert margins.stable
         # the delay margin is the phase margin over the gain crossover (s)
         assert margins.delay_margin_s == pytest.approx(np.radians(margins.phase_margin_deg) / omegas[0, 0], rel=1e-12)
-    # results/t2000 at 18 km/h, this computation: PM 63.5 deg at 25.9 rad/s, GM 9.60 dB
-    assert margins.phase_margin_deg == pytest.approx(63.54, abs=0.01)
-    assert margins.gain_margin_db == pytest.approx(9.60, abs=0.01)
+    # results/t2000 at 18 km/h, this computation (a regression pin, re-read when results/t2000
+    # is re-tuned): PM 63.36 deg at 25.7 rad/s, GM 9.66 dB
+    assert margins.phase_margin_deg == pytest.approx(63.36, abs=0.01)
+    assert margins.gain_margin_db == pytest.approx(9.66, abs=0.01)
 
 
 def test_one_more_period_of_delay_takes_one_period_off_the_delay_margin(spec, record):

@@ -22,6 +22,7 @@ from tuner.model.scenarios import OperatingPoint, PlantModel, model_plant
 from tuner.model.track import build_scenario
 from tuner.results.gains import GainsRecord
 from tuner.spec.schema import load_spec
+from tuner.spec.trust import backed_off
 from tuner.spec.verdicts import spec_margins
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -154,8 +155,10 @@ def test_an_infeasible_box_exits_1_with_its_diagnosis(tmp_path):
     fraction = record["robustness"]["largest_held_fraction"]
     assert 0 <= fraction < 1
     # and it is the largest, to the search's 1/32, that the design holds: every corner of
-    # the box shrunk to it holds the gated specs, and some corner one step larger does not
-    spec = load_spec(path)
+    # the box shrunk to it holds the gated specs, and some corner one step larger does not;
+    # held as the tune holds the box: with the margin specs.min_margin_pct asks, against the
+    # limits moved in by it (tuner.spec.trust.backed_off)
+    spec = backed_off(load_spec(path))
     gains = record["gains"]
 
     def corners_hold(shrink: float) -> bool:

@@ -246,11 +246,11 @@ def test_a_results_directory_names_its_spec_and_is_not_taken_for_another_specs(t
 
 
 def test_time_limit_flag_bounds_the_tune_in_place_of_the_specs(tmp_path):
-    # --time-limit 1 over the small spec's 300 s default (tests/small_spec.py): the budget
-    # runs out during the starts (the imports and the convex design alone take about a
-    # second), so the tune ends with the best design so far, names the stage it stopped
+    # --time-limit 1 over the small spec's 300 s default (tests/small_spec.py), with eight
+    # starts on one worker (two of them take about a second): the budget runs out during
+    # the starts, so the tune ends with the best design so far, names the stage it stopped
     # before and exits 1 (docs/results.md: a time limit is not met).
-    spec = write_small_spec(tmp_path / "small.yaml")
+    spec = write_small_spec(tmp_path / "small.yaml", small_spec_data(starts=8))
     completed = run_tuner("tune", str(spec), "-o", str(tmp_path / "out"), "--time-limit", "1", cwd=tmp_path)
     assert completed.returncode == 1, completed.stderr
     assert "Traceback" not in completed.stderr

@@ -249,6 +249,11 @@ def _tune(spec: Spec, progress: Callable[[str], None]) -> TuneResult:
     except _StoppedError:
         stopped = stage
         progress(f"time limit ({spec.solver.time_limit_s:g} s) reached before {stage}")
+    if stopped is None and any(record.ipopt_status == "Maximum_WallTime_Exceeded" for record in records):
+        # every stage began in time, but the budget cut a start short: the search asked for
+        # did not run to its end, so the answer is the best so far and the limit is named
+        stopped = f"the end of {stage}"
+        progress(f"time limit ({spec.solver.time_limit_s:g} s) reached before {stopped}")
     if chosen is None:  # stopped before any start ended: the spec's gains, or the convex design
         gains = dict(spec.controller.gains) if spec.controller.gains is not None else convex_initial_design(spec)
         chosen = StartRecord("no start ended", (gains,), math.inf, math.inf, False, 0, "not run")

@@ -403,7 +403,9 @@ def shrunk(spec: Spec, fraction: float) -> Spec:
 
 def largest_held_box(spec: Spec, scenarios: ScenarioSet, rows, steps: int = 5) -> float:
     """The largest fraction (to 1/2**steps) of the box's tau and speed intervals, shrunk
-    about 1, over which the worst-case search finds the design holding every gated spec."""
+    about 1, over which the worst-case search finds the design holding every gated spec
+    of ``spec`` (in a tune, the design spec: the limits moved in by
+    ``specs.min_margin_pct``, so the box reported is held with that margin)."""
     evaluations = evaluate_set(spec, scenarios, [{k: v for k, v in r.items() if k != "speed_kmh"} for r in rows])
     points = _tightest(spec, scenarios, evaluations)
     low, high = 0.0, 1.0

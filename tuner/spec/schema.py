@@ -473,11 +473,14 @@ class Spec(_Frozen):
                 )
         allowed = self.specs.allow_gains_on_bounds
         if not isinstance(allowed, bool):
-            unknown = [key for key in allowed if key not in self.controller.gain_keys]
+            # a gain of another structure is no typo (a spec switched to PII keeps its
+            # tau_f_s): it has no effect here; a name no structure has is an error
+            known = sorted({key for keys in GAIN_KEYS.values() for key in keys})
+            unknown = [key for key in allowed if key not in known]
             if unknown:
                 raise ValueError(
-                    f"specs.allow_gains_on_bounds: expected true, false or gains of "
-                    f"{self.controller.structure.value} ({', '.join(self.controller.gain_keys)}), got {quote(unknown)}"
+                    f"specs.allow_gains_on_bounds: expected true, false or gain names ({', '.join(known)}), "
+                    f"got {quote(unknown)}"
                 )
         if self.specs.bandwidth_ratio is not None and self.controller.structure is Structure.F_PI:
             raise ValueError("specs.bandwidth_ratio: F-PI has one loop, so no inner/outer ratio")
