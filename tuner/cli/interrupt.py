@@ -25,7 +25,8 @@ import contextlib
 import os
 import signal
 import sys
-from pathlib import Path
+
+from tuner.runtime.cluster import live_processes
 
 __all__ = ["INTERRUPTED_EXIT", "BROKEN_PIPE_EXIT", "install", "quiet_broken_pipe"]
 
@@ -38,19 +39,8 @@ _installed_by: int | None = None  # the process that installed the handler
 
 def _children() -> list[int]:
     """Process ids whose parent is this process (Linux ``/proc``; none elsewhere)."""
-    found = []
     me = os.getpid()
-    with contextlib.suppress(OSError):
-        for entry in Path("/proc").iterdir():
-            if not entry.name.isdigit():
-                continue
-            try:
-                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            if int(fields[1]) == me and fields[0] != "Z":
-                found.append(int(entry.name))
-    return found
+    return [pid for pid, parent, _group in live_processes() if parent == me]
 
 
 def _interrupted(signum: int, frame: object) -> None:

@@ -21,7 +21,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["LocalCluster", "local_cluster", "process_groups_alive"]
+__all__ = ["LocalCluster", "live_processes", "local_cluster", "process_groups_alive"]
 
 _START_TIMEOUT_S = 60.0
 _STOP_TIMEOUT_S = 10.0
@@ -40,20 +40,24 @@ def _dask(*arguments: str) -> list[str]:
     return [sys.executable, "-m", "dask", *arguments]
 
 
+def live_processes() -> Iterator[tuple[int, int, int]]:
+    """``(pid, parent pid, process group)`` of every process not a zombie (Linux
+    ``/proc``; none where there is no ``/proc``)."""
+    with contextlib.suppress(OSError):
+        for entry in Path("/proc").iterdir():
+            if not entry.name.isdigit():
+                continue
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if fields[0] != "Z":
+                yield int(entry.name), int(fields[1]), int(fields[2])
+
+
 def process_groups_alive(groups: set[int]) -> list[int]:
     """Process ids (Linux ``/proc``) still in any of the process groups ``groups``."""
-    alive = []
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        state, group = fields[0], int(fields[2])
-        if group in groups and state != "Z":
-            alive.append(int(entry.name))
-    return alive
+    return [pid for pid, _parent, group in live_processes() if group in groups]
 
 
 def _stop(processes: list[subprocess.Popen]) -> None:
