@@ -410,6 +410,13 @@ def _committed_specs() -> list[Path]:
 def test_every_committed_results_directory_passes_the_gate(spec_path):
     # CI's gate: `tuner check SPEC results/NAME` of every spec, exit 0 (the dense speeds,
     # every model, the box certificate), in a subprocess as a user runs it.
+    # From the checkout's root with relative paths, as the README runs it: the check.json it
+    # stores names results/NAME/gains.yaml, so the committed one comes out the same bytes
     name = yaml.safe_load(spec_path.read_text(encoding="utf-8"))["name"]
-    completed = run_tuner("check", str(spec_path), str(ROOT / "results" / name), timeout=1200)
+    directory = ROOT / "results" / name
+    committed = (directory / "check.json").read_bytes() if (directory / "check.json").exists() else None
+    spec_argument = str(spec_path.relative_to(ROOT))
+    completed = run_tuner("check", spec_argument, f"results/{name}", cwd=ROOT, timeout=1200)
     assert completed.returncode == 0, completed.stdout[-3000:] + completed.stderr
+    if committed is not None:  # the committed record is the one this check stores
+        assert (directory / "check.json").read_bytes() == committed
