@@ -43,7 +43,10 @@ PROGRESS_EVERY = 10
 
 def first_order(b1: float, b0: float, a1: float, a0: float, sample_time_s: float, method: Discretization) -> tuple:
     """``(b1 s + b0) / (a1 s + a0)`` discretised: ``(pole, state_gain, feedthrough)`` of
-    ``x+ = -pole x + u``, ``out = state_gain x + feedthrough u`` (as ``tuner.model.loop``)."""
+    ``x+ = -pole x + u``, ``out = state_gain x + feedthrough u``: the state-space form of
+    the same ``(c1 z + c0) / (z + p)`` that ``tuner.model.loop`` runs in the velocity form
+    (docs/model.md, the exported controller); at the constant gains of a run the two give
+    the same outputs to rounding."""
     if method is Discretization.BACKWARD_EULER:
         n1, n0, m1, m0 = b1 + b0 * sample_time_s, -b1, a1 + a0 * sample_time_s, -a1
     else:
