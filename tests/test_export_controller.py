@@ -33,8 +33,9 @@ from test_controller_export import (
 )
 
 from tuner.results.controller_code import FLOAT_ERROR_RELATIVE
-from tuner.results.controller_reference import ActuatorLimits, ReferenceController
-from tuner.results.export import run_export
+from tuner.results.controller_reference import ReferenceController
+from tuner.results.export import controller_design, run_export
+from tuner.results.gains import GainsRecord
 from tuner.results.interpolation import interpolate
 from tuner.spec.schema import Discretization, Structure, Topology
 
@@ -75,17 +76,12 @@ def limited_document(combination, stroke_mm: float | None, rate_mm_s: float | No
 
 def reference(document: dict, anti_windup: bool = True, first_block_hold: bool = True) -> ReferenceController:
     """The Python reference of the controller ``document`` describes."""
-    design = document["controller"]
+    # the controller: section read as tuner export reads it (limits in mm to m, absent: none)
+    record = GainsRecord(gains=dict(document["gains"]), metadata=document)
+    controller = controller_design(record, Structure(document["controller"]["structure"]), Path("gains.yaml"))
     return ReferenceController(
-        structure=Structure(design["structure"]),
-        topology=Topology(design["topology"]),
-        discretization=Discretization(design["discretization"]),
-        sample_time_s=design["sample_time_s"],
-        delay_samples=design["delay_samples"],
-        tau_ff_s=design["tau_ff_s"],
-        lever_ff_m=design["lever_ff_m"],
-        gains_at=lambda speed_kmh: interpolate(document["schedule"], float(speed_kmh)),
-        limits=ActuatorLimits.from_mm(design.get("stroke_limit_mm"), design.get("stroke_rate_limit_mm_s")),
+        controller,
+        lambda speed_kmh: interpolate(document["schedule"], float(speed_kmh)),
         anti_windup=anti_windup,
         first_block_hold=first_block_hold,
     )

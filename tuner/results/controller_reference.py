@@ -28,9 +28,10 @@ import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
+from tuner.results.controller_law import ControllerDesign
 from tuner.spec.schema import Discretization, Structure, Topology
 
-__all__ = ["FirstOrderBlock", "discretise", "ActuatorLimits", "ReferenceController"]
+__all__ = ["FirstOrderBlock", "discretise", "ReferenceController"]
 
 
 @dataclass(frozen=True)
@@ -70,31 +71,6 @@ def discretise(b1, b0, a1, a0, sample_time_s: float, method: Discretization) -> 
     return FirstOrderBlock(m0 / m1, n1 / m1, n0 / m1)
 
 
-@dataclass(frozen=True)
-class ActuatorLimits:
-    """The command's limits; ``None``: no limit of that kind (the spec sets none).
-
-    Parameters
-    ----------
-    stroke_m
-        Largest stroke command magnitude (m), the spec's ``actuator.stroke_limit_mm``.
-    stroke_rate_m_s
-        Largest command change per period divided by the period (m/s), the spec's
-        ``actuator.stroke_rate_limit_mm_s``.
-    """
-
-    stroke_m: float | None = None
-    stroke_rate_m_s: float | None = None
-
-    @classmethod
-    def from_mm(cls, stroke_mm: float | None, stroke_rate_mm_s: float | None) -> ActuatorLimits:
-        """The limits from the spec's millimetre values (``None`` stays ``None``)."""
-        return cls(
-            None if stroke_mm is None else stroke_mm / 1000.0,
-            None if stroke_rate_mm_s is None else stroke_rate_mm_s / 1000.0,
-        )
-
-
 def _law_blocks(
     structure: Structure, topology: Topology, gains: Mapping[str, float], tau_ff_s: float, lever_ff_m: float
 ):
@@ -118,20 +94,14 @@ class ReferenceController:
 
     Parameters
     ----------
-    structure, topology, discretization
-        As the spec's ``controller`` section.
-    sample_time_s
-        Controller period Ts (s).
-    delay_samples
-        Computational delay d (periods): :meth:`step` returns the command computed
-        ``d`` calls earlier (0.0 until then).
-    tau_ff_s, lever_ff_m
-        The actuator model inside the feed-forward (s, m).
+    design
+        The controller's structure, sampling, feed-forward model and limits, as the
+        export writes them (:class:`tuner.results.controller_law.ControllerDesign`):
+        :meth:`step` returns the command computed ``design.delay_samples`` calls earlier
+        (0.0 until then); without limits the controller is the design model's
+        (:attr:`tuner.model.loop.LoopModel.step`).
     gains_at
         ``speed_kmh -> {gain key: value}``: the schedule (km/h in, the spec's units out).
-    limits
-        The stroke and stroke-rate limits; the default has none, and then the
-        controller is the design model's (:attr:`tuner.model.loop.LoopModel.step`).
     anti_windup
         ``False`` drops the anti-windup (a demonstration only: the limits then wind
         the blocks up).
@@ -143,34 +113,28 @@ class ReferenceController:
 
     def __init__(
         self,
-        structure: Structure,
-        topology: Topology,
-        discretization: Discretization,
-        sample_time_s: float,
-        delay_samples: int,
-        tau_ff_s: float,
-        lever_ff_m: float,
+        design: ControllerDesign,
         gains_at: Callable[[float], Mapping[str, float]],
-        limits: ActuatorLimits = ActuatorLimits(),
         anti_windup: bool = True,
         first_block_hold: bool = True,
     ):
-        self.structure, self.topology, self.discretization = structure, topology, discretization
-        self.sample_time_s, self.delay_samples = sample_time_s, delay_samples
-        self.tau_ff_s, self.lever_ff_m = tau_ff_s, lever_ff_m
-        self.gains_at, self.limits, self.anti_windup = gains_at, limits, anti_windup
-        self.first_block_hold = first_block_hold
+        self.design, self.gains_at = design, gains_at
+        self.anti_windup, self.first_block_hold = anti_windup, first_block_hold
         self.reset()
 
     def reset(self) -> None:
         """Every state zero: the controller at rest (``tuner_init``)."""
-        names = ["outer"] + (["inner"] if self.structure is not Structure.F_PI else [])
-        names += ["feedforward"] if self.structure is not Structure.PII else []
+        design = self.design
+        names = (
+            ["outer"]
+            + (["inner"] if design.has_inner_loop else [])
+            + (["feedforward"] if design.has_feedforward else [])
+        )
         self.outputs = dict.fromkeys(names, 0.0)  # each block's previous output
         self.inputs = dict.fromkeys(names, 0.0)  # each block's previous input
         self.command_m = 0.0  # the previous limited command, m
         self.cut = 0  # +1 / -1: the previous command was cut from above / below, 0: not cut
-        self.delayed_m = [0.0] * self.delay_samples  # commands not yet applied, oldest first
+        self.delayed_m = [0.0] * design.delay_samples  # commands not yet applied, oldest first
 
     def _run(self, name: str, block: FirstOrderBlock, signal: float) -> float:
         value = block.output(self.outputs[name], self.inputs[name], signal)
@@ -182,11 +146,13 @@ class ReferenceController:
 
         ``theta_rad`` (the sampled wheelset angle) is read by the cascade only.
         """
+        design = self.design
         coefficients = _law_blocks(
-            self.structure, self.topology, self.gains_at(speed_kmh), self.tau_ff_s, self.lever_ff_m
+            design.structure, design.topology, self.gains_at(speed_kmh), design.tau_ff_s, design.lever_ff_m
         )
         blocks = {
-            name: discretise(*values, self.sample_time_s, self.discretization) for name, values in coefficients.items()
+            name: discretise(*values, design.sample_time_s, design.discretization)
+            for name, values in coefficients.items()
         }
         error = 0.0 - y_m
         outer = blocks["outer"].output(self.outputs["outer"], self.inputs["outer"], error)
@@ -200,7 +166,7 @@ class ReferenceController:
         shift = self._run("feedforward", blocks["feedforward"], beta_rad) if "feedforward" in blocks else 0.0
         if not two_blocks:
             last, command = "outer", outer + shift
-        elif self.topology is Topology.CASCADE:
+        elif design.cascade:
             last = "inner"
             inner_in = outer + shift - theta_rad
             command = self._run("inner", blocks["inner"], inner_in)
@@ -212,10 +178,10 @@ class ReferenceController:
         limited, cut = self._limited(command)
         if cut and self.anti_windup:
             # tracking: the last block's output becomes the one that gives the limited command
-            series_feedforward = "feedforward" in blocks and not (two_blocks and self.topology is Topology.CASCADE)
+            series_feedforward = "feedforward" in blocks and not (two_blocks and design.cascade)
             self.outputs[last] = limited - shift if series_feedforward else limited
         self.command_m, self.cut = limited, cut
-        if not self.delay_samples:
+        if not design.delay_samples:
             return limited
         applied = self.delayed_m.pop(0)
         self.delayed_m.append(limited)
@@ -224,11 +190,12 @@ class ReferenceController:
     def _limited(self, command: float) -> tuple[float, int]:
         """The command within the stroke limit and within one period's rate step of the
         previous limited command, and which side cut it (+1 above, -1 below, 0 none)."""
+        design = self.design
         upper, lower = math.inf, -math.inf
-        if self.limits.stroke_m is not None:
-            upper, lower = self.limits.stroke_m, -self.limits.stroke_m
-        if self.limits.stroke_rate_m_s is not None:
-            step = self.limits.stroke_rate_m_s * self.sample_time_s
+        if design.stroke_limit_m is not None:
+            upper, lower = design.stroke_limit_m, -design.stroke_limit_m
+        if design.stroke_rate_limit_m_s is not None:
+            step = design.stroke_rate_limit_m_s * design.sample_time_s
             upper = min(upper, self.command_m + step)
             lower = max(lower, self.command_m - step)
         if command > upper:
