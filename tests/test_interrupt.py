@@ -19,6 +19,7 @@ from pathlib import Path
 
 import pytest
 from small_spec import write_small_spec
+from test_kill import session_members  # the one /proc walk of a session's processes
 
 ROOT = Path(__file__).resolve().parents[1]
 _GIVE_UP_S = 60  # a command that ignores the signal fails the test instead of hanging it
@@ -36,20 +37,6 @@ def _start(*arguments: str, cwd: Path) -> subprocess.Popen:
     )
 
 
-def _session(session: int) -> list[int]:
-    """Live (not zombie) processes of a session (Linux /proc)."""
-    members = []
-    for entry in os.listdir("/proc"):
-        if entry.isdigit():
-            try:
-                fields = Path(f"/proc/{entry}/stat").read_text().rpartition(")")[2].split()
-            except OSError:
-                continue
-            if fields[0] != "Z" and int(fields[3]) == session:
-                members.append(int(entry))
-    return members
-
-
 def _wait_for(condition, process: subprocess.Popen) -> None:
     deadline = time.monotonic() + _GIVE_UP_S
     while not condition():
@@ -64,9 +51,9 @@ def _assert_interrupted(process: subprocess.Popen) -> None:
     assert err == "tuner: interrupted\n", err  # the one line: no traceback, no CasADi warning
     assert "Traceback" not in out
     deadline = time.monotonic() + 5.0  # the workers end with their parent (PR_SET_PDEATHSIG)
-    while _session(process.pid) and time.monotonic() < deadline:
+    while session_members(process.pid) and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert _session(process.pid) == [], "a process of the interrupted command survives"
+    assert session_members(process.pid) == [], "a process of the interrupted command survives"
 
 
 @pytest.mark.parametrize("target", ["main process", "process group"])
@@ -76,7 +63,7 @@ def test_sigint_during_a_tune_stops_it_and_its_workers_with_one_line(tmp_path, t
     # on a terminal sends, the workers receiving it too.
     spec = write_small_spec(tmp_path / "small.yaml", starts=6, workers=2, bound_restarts=True)
     process = _start("tune", str(spec), "-o", str(tmp_path / "out"), cwd=tmp_path)
-    _wait_for(lambda: len(_session(process.pid)) >= 3, process)  # the tune and its two workers
+    _wait_for(lambda: len(session_members(process.pid)) >= 3, process)  # the tune and its two workers
     time.sleep(0.5)  # inside their first IPOPT runs
     (os.kill if target == "main process" else os.killpg)(process.pid, signal.SIGINT)
     _assert_interrupted(process)

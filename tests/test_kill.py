@@ -90,7 +90,7 @@ def _start(*arguments: str, pause: str | None = None, wrapper: str | None = None
     )
 
 
-def _session_members(session: int) -> list[int]:
+def session_members(session: int) -> list[int]:
     """Live (not zombie) processes of a session."""
     members = []
     for entry in os.listdir("/proc"):
@@ -114,9 +114,9 @@ def _alive(pid: int) -> bool:
 
 def _assert_session_ends(session: int) -> None:
     deadline = time.monotonic() + 5.0  # PR_SET_PDEATHSIG is immediate; the watchdog polls every 0.2 s
-    while _session_members(session) and time.monotonic() < deadline:
+    while session_members(session) and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert _session_members(session) == [], f"processes of killed session {session} survive"
+    assert session_members(session) == [], f"processes of killed session {session} survive"
 
 
 def _snapshot(directory: Path) -> dict[str, bytes] | None:
@@ -161,7 +161,7 @@ def _kill_when_stopped(process: subprocess.Popen) -> None:
 def _kill_with_workers(process: subprocess.Popen) -> int:
     """Kill as soon as the session has pool workers (IPOPT running); returns its size then."""
     while process.poll() is None:
-        members = len(_session_members(process.pid))
+        members = len(session_members(process.pid))
         if members > 1:
             os.kill(process.pid, signal.SIGKILL)
             return members
@@ -174,7 +174,7 @@ def _kill_at(process: subprocess.Popen, instant_s: float) -> int:
     try:
         process.wait(timeout=instant_s)
     except subprocess.TimeoutExpired:
-        members = len(_session_members(process.pid))
+        members = len(session_members(process.pid))
         os.kill(process.pid, signal.SIGKILL)
         return members
     return 0
