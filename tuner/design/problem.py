@@ -612,7 +612,7 @@ class TuningProblem:
                 "acceptable_tol": 1e3 * solver_options.tolerance,
                 "mu_strategy": "adaptive",
                 "hessian_approximation": solver_options.hessian,
-                "limited_memory_max_history": 20,
+                "limited_memory_max_history": 6,
                 # L-BFGS creeps at the end; four acceptable iterations whose objective
                 # changes by less than 1e-5 (relative) end the run: the figures code
                 # judges the answer, and a window that missed a peak is solved again

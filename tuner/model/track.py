@@ -86,9 +86,9 @@ class Centerline:
     def position(self, s_m: np.ndarray) -> np.ndarray:
         """Points (m) at arc lengths ``s_m``, shape ``(2, n)``; origin at the curve start.
 
-        Each piece (straight, clothoid, arc) is integrated from its start by 24-point
-        Gauss-Legendre quadrature of the unit tangent, exact to rounding for these
-        smooth headings.
+        Each piece is integrated from its start: the arc in closed form, a clothoid by
+        24-point Gauss-Legendre quadrature of the unit tangent (exact to rounding for
+        its smooth heading).
         """
         s = np.atleast_1d(np.asarray(s_m, dtype=float))
         knots = self._knots()
@@ -110,13 +110,23 @@ class Centerline:
         return points
 
     def _integrate(self, start: np.ndarray | float, stop: np.ndarray | float) -> np.ndarray:
+        """The chord from ``start`` to ``stop`` (m, within one piece): on the arc, where the
+        heading is linear in s, in closed form (``2 R sin(ds / 2R)`` along the mean
+        heading); on a clothoid by the quadrature."""
         start = np.asarray(start, dtype=float)
         stop = np.asarray(stop, dtype=float)
         half = (stop - start) / 2
-        nodes = (start + stop)[..., None] / 2 + half[..., None] * _NODES
-        psi = self.heading(nodes)
-        dx = (np.cos(psi) @ _WEIGHTS) * half
-        dy = (np.sin(psi) @ _WEIGHTS) * half
+        middle = (start + stop) / 2
+        lc, r = self.transition_m, self.radius_m
+        on_arc = (middle > lc) & (middle <= lc + self.arc_m)
+        psi_middle = self.heading(middle)
+        chord = 2 * r * np.sin(half / r)
+        dx, dy = chord * np.cos(psi_middle), chord * np.sin(psi_middle)
+        if lc > 0 and not np.all(on_arc):
+            nodes = middle[..., None] + half[..., None] * _NODES
+            psi = self.heading(nodes)
+            dx = np.where(on_arc, dx, (np.cos(psi) @ _WEIGHTS) * half)
+            dy = np.where(on_arc, dy, (np.sin(psi) @ _WEIGHTS) * half)
         return np.stack([dx, dy])
 
 
@@ -250,7 +260,7 @@ def build_scenario(spec: Spec, speed_kmh: float, curve: Curve, **overrides: obje
     )
 
 
-@lru_cache(maxsize=256)
+@lru_cache(maxsize=2048)  # t2000's tune builds 1429 distinct runs (grid, schedule, box search), ~20 MB
 def _sampled_run(sample_time_s, lead_s, settle_s, transition_m, disturbance, wheelbase_m, speed_kmh, curve) -> Scenario:
     duration = _duration_s(lead_s, settle_s, transition_m, wheelbase_m, speed_kmh, curve)
     steps = STEP_BLOCK * math.ceil(math.ceil(duration / sample_time_s) / STEP_BLOCK)
