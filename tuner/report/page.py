@@ -39,6 +39,7 @@ from tuner.report.plotdata import (
 )
 from tuner.report.sections import box_search_table, margins_table, provenance_section, table_section
 from tuner.results.interpolation import gains_at_speed
+from tuner.runtime.executor import open_executor
 from tuner.spec.schema import Spec
 
 __all__ = ["REPORT_FOLDER", "BOX_POINTS", "write_report", "figure_names"]
@@ -295,16 +296,32 @@ def _check_command(context: _Context) -> str:
     return shlex.join(["tuner", "check", str(context.spec_path), str(context.shown_as)])
 
 
+_PARTS = {
+    "time": lambda context, cells, only: [_time_section(context, cells, only)],
+    "loop": lambda context, cells, only: [_loop_section(context, only)],
+    "margins": lambda context, cells, only: [_margins_section(context, cells, only)],
+    "grid": _grid_sections,
+    "robustness": lambda context, cells, only: [_robustness_section(context, only)],
+}
+"""The page's costly parts in page order, each a list of sections: drawn one per task."""
+
+
+def _part(task: tuple[str, _Context, list, str | None]) -> list[PageSection]:
+    """One of :data:`_PARTS` (module level: a task of the executor)."""
+    name, context, cells, only = task
+    return _PARTS[name](context, cells, only)
+
+
 def _build(context: _Context, cells, only: str | None) -> tuple[list[PageSection], bool]:
     spec, inputs = context.spec, context.inputs
-    sections = [
-        _time_section(context, cells, only),
-        _loop_section(context, only),
-        _margins_section(context, cells, only),
-        *_grid_sections(context, cells, only),
-        _robustness_section(context, only),
-        check_section(inputs, _check_command(context)),
-    ]
+    tasks = [(name, context, list(cells), only) for name in _PARTS]
+    if only is None:  # the whole page: its parts side by side on the executor's processes
+        with open_executor() as executor:
+            parts = executor.map(_part, tasks, chunk_size=1, label="report")
+    else:  # one figure: no processes to start
+        parts = [_part(task) for task in tasks]
+    sections = [section for part in parts for section in part]
+    sections.append(check_section(inputs, _check_command(context)))
     passed = all(cell.figures.passed for cell in cells)
     sections.append(provenance_section(spec, context.spec_path, inputs, context.command()))
     sections.append(table_section(cells))
