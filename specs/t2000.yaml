@@ -26,7 +26,12 @@ actuator:
   stroke_rate_limit_mm_s: 300
 controller:
   structure: F-PII
-  topology: series
+  # A true cascade: the inner loop closes on the wheelset angle, which the T2000
+  # measures (angle encoders at every wheelset, section 2.2), as the paper's controller
+  # does (abstract; Fig. 7 and 9: an inner loop on the wheel angle, an outer one on the
+  # lateral deviation). The paper's analysis multiplies the blocks in series (eqs.
+  # 12-19); only the cascade lets the two loops be separated (specs below).
+  topology: cascade
   sample_time_s: 0.01
   delay_samples: 1
   discretization: backward_euler
@@ -53,15 +58,13 @@ specs:
   # speed the controller runs at. The outer bandwidth grows with V (eq. 20: 0.95 ->
   # 2.38 rad/s from 6 to 18 km/h) and the inner one does not, so no single gain set
   # holds this window over a 3:1 speed range: the gain schedule (schedule_step_kmh)
-  # is the design.
+  # is the design. The ratio is read as loop separation (the tool's default
+  # bandwidth_definition, separation): the outer bandwidth is the highest -3 dB
+  # crossing of |T_outer|, so above inner / 5 the outer loop stays below -3 dB. With the
+  # blocks in series no design found held that together with the allowance, Ms and the
+  # overshoot at 18 km/h (differential evolution over the gains at 18 km/h alone: best
+  # smallest margin -18%; the NLP from four starts: infeasible); the cascade holds it.
   bandwidth_ratio: [5, 10]
-  # The window as the paper states it: each bandwidth the first -3 dB crossing. Read as
-  # loop separation (the tool's default, `separation`: the outer bandwidth the highest
-  # crossing of |T_outer|), [5, 10] was not met together with the allowance, Ms and the
-  # overshoot at 18 km/h by any design found (differential evolution over the gains at
-  # 18 km/h alone: best smallest margin -18%; the NLP from four starts: infeasible), so
-  # this spec keeps the paper's letter and the tables show both crossings of |T_outer|.
-  bandwidth_definition: first_crossing
   overshoot_pct: 20
   max_sensitivity: 1.8
   max_noise_gain: 20
@@ -72,6 +75,12 @@ specs:
   # pole decays in tau_f), so its bound is a design limit, not an edge of the search:
   # allowed. Any other gain on a bound still makes the design not met.
   allow_gains_on_bounds: [tau_f_s]
+  # 1.5%, not the default 0.5%: the separated cascade's lateral peak runs near the
+  # allowance at 18 km/h on R = 20 m, and the check's corner of the box (tau x1.3, speed
+  # x1.1) adds the harsh effects (the nonlinear sensor of eq. 1, the sensor's noise),
+  # about 0.6% of lateral peak that the design model does not see: designed to 0.5%,
+  # that corner failed the check by 0.12% (8.01 mm); designed to 1.5% it holds.
+  min_margin_pct: 1.5
 bounds:
   kp1: [0.001, 1000]
   ki1: [0.001, 1000]

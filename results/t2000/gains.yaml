@@ -1,10 +1,10 @@
 gains:
-  kp1: 2.2872287848316994
-  ki1: 0.11496788896077402
-  kp2: 0.7150658329833981
-  ki2: 14.33634292273947
-  tau_f_s: 0.05000000283570007
-spec_sha256: 44f188fb3797d4b43b41d561b1f9747af034d919ab0d9de634e0e84a5fe0e35a
+  kp1: 1.298317427298008
+  ki1: 2.518167442725987
+  kp2: 0.2539889151057899
+  ki2: 18.840511061679646
+  tau_f_s: 0.05000000000000001
+spec_sha256: 8eb4d113a5423865d4365b4ec038ca163d4de6752be3c948bbd4eedc757a3542
 spec_name: t2000
 spec_path: specs/t2000.yaml
 tool_version: 0.1.0
@@ -17,12 +17,12 @@ software:
   clarabel: 0.11.1
   control: 0.10.2
 structure: F-PII
-topology: series
+topology: cascade
 verdict: met
 verdict_reasons: []
 controller:
   structure: F-PII
-  topology: series
+  topology: cascade
   sample_time_s: 0.01
   delay_samples: 1
   discretization: backward_euler
@@ -36,150 +36,135 @@ solver:
   verified: true
   time_limit_s: 300.0
   stopped_before: null
-  iterations: 449
+  iterations: 462
   objective: lateral_peak
-  objective_value: 2.8636102062878552
+  objective_value: 6.995161402211865
   starts:
   - name: 18 km/h alone from convex
     breakpoints: 1
     passed: true
-    objective_value: 2.863610069252077
+    objective_value: 6.995159527177929
     ipopt_status: Solve_Succeeded
-    iterations: 120
+    iterations: 154
   - name: 16 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 2.4780465567246446
+    objective_value: 5.564360410999211
     ipopt_status: Solve_Succeeded
-    iterations: 23
+    iterations: 80
   - name: 14 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 2.110880780760801
+    objective_value: 4.419858699927667
     ipopt_status: Solve_Succeeded
-    iterations: 41
+    iterations: 36
   - name: 12 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 1.7622184972882755
+    objective_value: 3.411710287384541
     ipopt_status: Solve_Succeeded
-    iterations: 109
+    iterations: 19
   - name: 10 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 1.4371449130862766
+    objective_value: 2.5365724996544055
     ipopt_status: Solve_Succeeded
     iterations: 59
   - name: 8 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 1.11183385544739
-    ipopt_status: Solved_To_Acceptable_Level
-    iterations: 56
+    objective_value: 1.7905997274660728
+    ipopt_status: Solve_Succeeded
+    iterations: 63
   - name: 6 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 0.8142236117740435
-    ipopt_status: Solved_To_Acceptable_Level
-    iterations: 14
+    objective_value: 1.1686848624653188
+    ipopt_status: Solve_Succeeded
+    iterations: 26
   - name: breakpoints
     breakpoints: 7
     passed: true
-    objective_value: 2.8636102062878552
+    objective_value: 6.995161402211865
     ipopt_status: Solved_To_Acceptable_Level
-    iterations: 27
+    iterations: 25
 schedule:
 - speed_kmh: 6.0
-  kp1: 3.0605577573681035
-  ki1: 0.1614739430974267
-  kp2: 0.463039320407178
-  ki2: 16.66632425469224
-  tau_f_s: 0.05156713721768534
+  kp1: 1.4893459539633152
+  ki1: 1.0612012801635278
+  kp2: 0.2066561284759039
+  ki2: 13.65957730040285
+  tau_f_s: 0.05898995934297831
 - speed_kmh: 8.0
-  kp1: 2.8654874953354703
-  ki1: 0.15340469878219046
-  kp2: 0.5059151075315437
-  ki2: 17.1440171520267
-  tau_f_s: 0.051358371945593416
+  kp1: 1.4578051878278853
+  ki1: 1.199601770070814
+  kp2: 0.21602106885100175
+  ki2: 14.297370778387721
+  tau_f_s: 0.05610372015418605
 - speed_kmh: 10.0
-  kp1: 2.691398202780908
-  ki1: 0.14511778020968208
-  kp2: 0.5529538036581298
-  ki2: 17.42230141007039
-  tau_f_s: 0.051144189298687956
+  kp1: 1.4221116234847246
+  ki1: 1.3561349176813746
+  kp2: 0.22571892753991998
+  ki2: 15.039897841375321
+  tau_f_s: 0.05364990311650345
 - speed_kmh: 12.0
-  kp1: 2.549572431371737
-  ki1: 0.1372150714327516
-  kp2: 0.5982415585776917
-  ki2: 17.311747157949803
-  tau_f_s: 0.05093906549766047
+  kp1: 1.3877612775129566
+  ki1: 1.5467486762821148
+  kp2: 0.23487710403758136
+  ki2: 15.94282270903981
+  tau_f_s: 0.05175692513176259
 - speed_kmh: 14.0
-  kp1: 2.4344138786830416
-  ki1: 0.1297796326931956
-  kp2: 0.6365956738961221
-  ki2: 16.61633183216924
-  tau_f_s: 0.05062840735052587
+  kp1: 1.355635855826934
+  ki1: 1.79041287066863
+  kp2: 0.24287082014392247
+  ki2: 16.95729061383069
+  tau_f_s: 0.05064941160315747
 - speed_kmh: 16.0
-  kp1: 2.3538505518514112
-  ki1: 0.12235892946573074
-  kp2: 0.6734122116934613
-  ki2: 15.547117308279548
-  tau_f_s: 0.050319155728058416
+  kp1: 1.3257149026502681
+  ki1: 2.1119725705393484
+  kp2: 0.24903341791746914
+  ki2: 17.93630099784157
+  tau_f_s: 0.05012956629725573
 - speed_kmh: 18.0
-  kp1: 2.2872287848316994
-  ki1: 0.11496788896077402
-  kp2: 0.7150658329833981
-  ki2: 14.33634292273947
-  tau_f_s: 0.05000000283570007
+  kp1: 1.298317427298008
+  ki1: 2.518167442725987
+  kp2: 0.2539889151057899
+  ki2: 18.840511061679646
+  tau_f_s: 0.05000000000000001
 schedule_record:
   design_speeds_between_breakpoints: 4
   verified_speeds: 67
   verified_plant_models: 5
   passed: true
   added_breakpoints_kmh: []
-  worst_lateral_peak_mm: 2.8636102062878552
-  smallest_margin: 0.00501296558523574
+  worst_lateral_peak_mm: 6.995161402211865
+  smallest_margin: 0.015009837837798967
 at_bounds:
-- speed_kmh: 6.0
-  gain: tau_f_s
-  bound: lower
-  value: 0.05156713722
-  limit: 0.05
-- speed_kmh: 8.0
-  gain: tau_f_s
-  bound: lower
-  value: 0.05135837195
-  limit: 0.05
-- speed_kmh: 10.0
-  gain: tau_f_s
-  bound: lower
-  value: 0.0511441893
-  limit: 0.05
 - speed_kmh: 12.0
   gain: tau_f_s
   bound: lower
-  value: 0.0509390655
+  value: 0.05175692513
   limit: 0.05
 - speed_kmh: 14.0
   gain: tau_f_s
   bound: lower
-  value: 0.05062840735
+  value: 0.0506494116
   limit: 0.05
 - speed_kmh: 16.0
   gain: tau_f_s
   bound: lower
-  value: 0.05031915573
+  value: 0.0501295663
   limit: 0.05
 - speed_kmh: 18.0
   gain: tau_f_s
   bound: lower
-  value: 0.05000000284
+  value: 0.05
   limit: 0.05
 trust:
-  min_margin_pct: 0.5
-  smallest_margin_pct: 0.501296558523574
-  smallest_margin_spec: slowest_decay
-  smallest_margin_at: 18 km/h on R = 20 m
+  min_margin_pct: 1.5
+  smallest_margin_pct: 1.5009837837798967
+  smallest_margin_spec: lateral_peak
+  smallest_margin_at: 18 km/h, tau x1.3, speed x1.1
   allow_gains_on_bounds:
   - tau_f_s
   concerns: []
@@ -205,26 +190,6 @@ robustness:
     lever_scale: 1.0
     sensor_offset_scale: 1.0
   worst:
-  - spec: max_sensitivity
-    speed_kmh: 18.0
-    radius_m: null
-    plant:
-      tau_scale: 0.7
-      speed_scale: 1.1
-      lever_scale: 1.0
-      sensor_offset_scale: 1.0
-    value: 1.789208077894813
-    margin: 0.0059955122806594945
-  - spec: stroke
-    speed_kmh: 18.0
-    radius_m: 20.0
-    plant:
-      tau_scale: 1.3
-      speed_scale: 1.0973480469521542
-      lever_scale: 1.0
-      sensor_offset_scale: 1.0
-    value: 137.02146701980013
-    margin: 0.08652355320133248
   - spec: lateral_peak
     speed_kmh: 18.0
     radius_m: 20.0
@@ -233,9 +198,9 @@ robustness:
       speed_scale: 1.1
       lever_scale: 1.0
       sensor_offset_scale: 1.0
-    value: 3.8072383996034413
-    margin: 0.5240952000495698
-  - spec: noise_gain
+    value: 7.879921297297608
+    margin: 0.015009837837798967
+  - spec: max_sensitivity
     speed_kmh: 18.0
     radius_m: null
     plant:
@@ -243,5 +208,25 @@ robustness:
       speed_scale: 1.1
       lever_scale: 1.0
       sensor_offset_scale: 1.0
-    value: 3.261776091824642
-    margin: 0.8369111954087678
+    value: 1.7712261121986932
+    margin: 0.01598549322294825
+  - spec: stroke
+    speed_kmh: 18.0
+    radius_m: 20.0
+    plant:
+      tau_scale: 1.3
+      speed_scale: 1.0974087277357858
+      lever_scale: 1.0
+      sensor_offset_scale: 1.0
+    value: 139.24664119577585
+    margin: 0.07168905869482765
+  - spec: noise_gain
+    speed_kmh: 18.0
+    radius_m: null
+    plant:
+      tau_scale: 1.3
+      speed_scale: 1.1
+      lever_scale: 1.0
+      sensor_offset_scale: 1.0
+    value: 1.3755305387701167
+    margin: 0.9312234730614941

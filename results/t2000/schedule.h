@@ -1,17 +1,17 @@
 /* schedule.h: gain schedule of the tram active-steering controller, written by `tuner export`.
  * spec: t2000
- * spec_sha256: 44f188fb3797d4b43b41d561b1f9747af034d919ab0d9de634e0e84a5fe0e35a
- * gains_sha256: c4da81bfc3db47ea7b7e207335aa90365f696ab4bec1700a6cd79479b2206101
+ * spec_sha256: 8eb4d113a5423865d4365b4ec038ca163d4de6752be3c948bbd4eedc757a3542
+ * gains_sha256: 03030b8f57a9747934d41d2109fc7a6da1a2568abbf786f7a9c9e60ce2a30497
  * verdict: met
  * tuned by tuner 0.1.0, exported by tuner 0.1.0
- * structure: F-PII, topology: series
+ * structure: F-PII, topology: cascade
  * 7 breakpoints (km/h), interpolation: linear, clamped at the ends
  * Regenerate rather than edit. */
 #ifndef TUNER_SCHEDULE_H
 #define TUNER_SCHEDULE_H
 
-#define TUNER_GAINS_SHA256 "c4da81bfc3db47ea7b7e207335aa90365f696ab4bec1700a6cd79479b2206101" /* of the gains.yaml exported */
-#define TUNER_SPEC_SHA256 "44f188fb3797d4b43b41d561b1f9747af034d919ab0d9de634e0e84a5fe0e35a" /* of the spec tuned */
+#define TUNER_GAINS_SHA256 "03030b8f57a9747934d41d2109fc7a6da1a2568abbf786f7a9c9e60ce2a30497" /* of the gains.yaml exported */
+#define TUNER_SPEC_SHA256 "8eb4d113a5423865d4365b4ec038ca163d4de6752be3c948bbd4eedc757a3542" /* of the spec tuned */
 #define TUNER_VERIFIED 1 /* 0: exported with --allow-unverified */
 
 /* the number type: double unless TUNER_REAL is defined (-DTUNER_REAL=float for single precision;
@@ -29,8 +29,8 @@ typedef TUNER_REAL tuner_real_t;
 #define TUNER_DISCRETIZATION "backward_euler" /* of the PI blocks and the feed-forward filter */
 #define TUNER_DISCRETIZATION_TUSTIN 0 /* 1 Tustin, 0 backward Euler */
 #define TUNER_STRUCTURE "F-PII" /* PII, F-PI or F-PII (the paper's section 4) */
-#define TUNER_TOPOLOGY "series" /* series: u = C2(C1(e)); cascade: inner loop on theta */
-#define TUNER_CASCADE 0 /* 1: tuner_step takes theta_rad, the inner loop closes on it */
+#define TUNER_TOPOLOGY "cascade" /* series: u = C2(C1(e)); cascade: inner loop on theta */
+#define TUNER_CASCADE 1 /* 1: tuner_step takes theta_rad, the inner loop closes on it */
 #define TUNER_HAS_INNER_LOOP 1 /* 1: two PI blocks (kp1, ki1 outer; kp2, ki2 inner) */
 #define TUNER_HAS_FEEDFORWARD 1 /* 1: beta through the feed-forward filter */
 #define TUNER_TAU_FF_S 0.023 /* actuator time constant inside the feed-forward, s */
@@ -50,11 +50,11 @@ typedef TUNER_REAL tuner_real_t;
 
 /* breakpoints, km/h, strictly increasing */
 static const tuner_real_t tuner_speed_kmh[TUNER_SCHEDULE_POINTS] = {TUNER_R(6.0), TUNER_R(8.0), TUNER_R(10.0), TUNER_R(12.0), TUNER_R(14.0), TUNER_R(16.0), TUNER_R(18.0)};
-static const tuner_real_t tuner_kp1[TUNER_SCHEDULE_POINTS] = {TUNER_R(3.0605577573681035), TUNER_R(2.8654874953354703), TUNER_R(2.691398202780908), TUNER_R(2.5495724313717369), TUNER_R(2.4344138786830416), TUNER_R(2.3538505518514112), TUNER_R(2.2872287848316994)};
-static const tuner_real_t tuner_ki1[TUNER_SCHEDULE_POINTS] = {TUNER_R(0.16147394309742669), TUNER_R(0.15340469878219046), TUNER_R(0.14511778020968208), TUNER_R(0.13721507143275161), TUNER_R(0.12977963269319559), TUNER_R(0.12235892946573074), TUNER_R(0.11496788896077402)};
-static const tuner_real_t tuner_kp2[TUNER_SCHEDULE_POINTS] = {TUNER_R(0.46303932040717799), TUNER_R(0.50591510753154367), TUNER_R(0.55295380365812985), TUNER_R(0.59824155857769168), TUNER_R(0.63659567389612215), TUNER_R(0.67341221169346133), TUNER_R(0.7150658329833981)};
-static const tuner_real_t tuner_ki2[TUNER_SCHEDULE_POINTS] = {TUNER_R(16.666324254692238), TUNER_R(17.144017152026699), TUNER_R(17.422301410070389), TUNER_R(17.311747157949803), TUNER_R(16.616331832169241), TUNER_R(15.547117308279548), TUNER_R(14.336342922739471)};
-static const tuner_real_t tuner_tau_f_s[TUNER_SCHEDULE_POINTS] = {TUNER_R(0.051567137217685341), TUNER_R(0.051358371945593416), TUNER_R(0.051144189298687956), TUNER_R(0.050939065497660467), TUNER_R(0.050628407350525872), TUNER_R(0.050319155728058416), TUNER_R(0.050000002835700073)};
+static const tuner_real_t tuner_kp1[TUNER_SCHEDULE_POINTS] = {TUNER_R(1.4893459539633152), TUNER_R(1.4578051878278853), TUNER_R(1.4221116234847246), TUNER_R(1.3877612775129566), TUNER_R(1.3556358558269339), TUNER_R(1.3257149026502681), TUNER_R(1.298317427298008)};
+static const tuner_real_t tuner_ki1[TUNER_SCHEDULE_POINTS] = {TUNER_R(1.0612012801635278), TUNER_R(1.1996017700708139), TUNER_R(1.3561349176813746), TUNER_R(1.5467486762821148), TUNER_R(1.79041287066863), TUNER_R(2.1119725705393484), TUNER_R(2.518167442725987)};
+static const tuner_real_t tuner_kp2[TUNER_SCHEDULE_POINTS] = {TUNER_R(0.20665612847590389), TUNER_R(0.21602106885100175), TUNER_R(0.22571892753991998), TUNER_R(0.23487710403758136), TUNER_R(0.24287082014392247), TUNER_R(0.24903341791746914), TUNER_R(0.25398891510578991)};
+static const tuner_real_t tuner_ki2[TUNER_SCHEDULE_POINTS] = {TUNER_R(13.65957730040285), TUNER_R(14.297370778387721), TUNER_R(15.039897841375321), TUNER_R(15.94282270903981), TUNER_R(16.95729061383069), TUNER_R(17.93630099784157), TUNER_R(18.840511061679646)};
+static const tuner_real_t tuner_tau_f_s[TUNER_SCHEDULE_POINTS] = {TUNER_R(0.058989959342978307), TUNER_R(0.056103720154186049), TUNER_R(0.053649903116503452), TUNER_R(0.051756925131762589), TUNER_R(0.050649411603157467), TUNER_R(0.050129566297255727), TUNER_R(0.05000000000000001)};
 
 typedef struct {
     tuner_real_t kp1;
@@ -148,13 +148,14 @@ static inline void tuner_init(tuner_state_t *state)
  * actuator at once. The computational delay of TUNER_DELAY_SAMPLES periods is inside:
  * the value returned was computed from the samples of TUNER_DELAY_SAMPLES calls ago
  * (0 until then). Limits: TUNER_STROKE_LIMIT_M, TUNER_STROKE_RATE_LIMIT_M_S.
+ * theta_rad: the sampled wheelset angle, on which the inner loop closes.
  */
-static inline tuner_real_t tuner_step(tuner_state_t *state, tuner_real_t y_m, tuner_real_t beta_rad, tuner_real_t speed_kmh)
+static inline tuner_real_t tuner_step(tuner_state_t *state, tuner_real_t y_m, tuner_real_t beta_rad, tuner_real_t speed_kmh, tuner_real_t theta_rad)
 {
     const tuner_gains_t g = tuner_gains_at(speed_kmh);
     const tuner_block_t outer = tuner_block(g.kp1, g.ki1, TUNER_R(1.0), TUNER_R(0.0));
     const tuner_block_t inner = tuner_block(g.kp2, g.ki2, TUNER_R(1.0), TUNER_R(0.0));
-    const tuner_block_t feedforward = tuner_block(-(TUNER_R(TUNER_LEVER_FF_M) * TUNER_R(TUNER_TAU_FF_S)), -TUNER_R(TUNER_LEVER_FF_M), g.tau_f_s, TUNER_R(1.0));
+    const tuner_block_t feedforward = tuner_block(TUNER_R(0.0), -TUNER_R(1.0), g.tau_f_s, TUNER_R(1.0));
     tuner_real_t error;
     tuner_real_t outer_value;
     tuner_real_t command;
@@ -177,11 +178,10 @@ static inline tuner_real_t tuner_step(tuner_state_t *state, tuner_real_t y_m, tu
     shift = -feedforward.pole * state->feedforward_previous_out + feedforward.current_gain * beta_rad + feedforward.previous_gain * state->feedforward_previous_in;
     state->feedforward_previous_out = shift;
     state->feedforward_previous_in = beta_rad;
-    inner_signal = outer_value;
+    inner_signal = outer_value + shift - theta_rad;
     command = -inner.pole * state->inner_previous_out + inner.current_gain * inner_signal + inner.previous_gain * state->inner_previous_in;
     state->inner_previous_out = command;
     state->inner_previous_in = inner_signal;
-    command = command + shift;
     upper = TUNER_R(TUNER_STROKE_LIMIT_M);
     lower = -TUNER_R(TUNER_STROKE_LIMIT_M);
     rate_step = TUNER_R(TUNER_STROKE_RATE_LIMIT_M_S) * TUNER_R(TUNER_SAMPLE_TIME_S);
@@ -202,7 +202,7 @@ static inline tuner_real_t tuner_step(tuner_state_t *state, tuner_real_t y_m, tu
         cut = -1;
     }
     if (cut != 0) {
-        state->inner_previous_out = limited - shift;
+        state->inner_previous_out = limited;
     }
     state->command_m = limited;
     state->cut = cut;

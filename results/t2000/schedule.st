@@ -1,10 +1,10 @@
 (* schedule.st: gain schedule of the tram active-steering controller, written by `tuner export`.
    spec: t2000
-   spec_sha256: 44f188fb3797d4b43b41d561b1f9747af034d919ab0d9de634e0e84a5fe0e35a
-   gains_sha256: c4da81bfc3db47ea7b7e207335aa90365f696ab4bec1700a6cd79479b2206101
+   spec_sha256: 8eb4d113a5423865d4365b4ec038ca163d4de6752be3c948bbd4eedc757a3542
+   gains_sha256: 03030b8f57a9747934d41d2109fc7a6da1a2568abbf786f7a9c9e60ce2a30497
    verdict: met
    tuned by tuner 0.1.0, exported by tuner 0.1.0
-   structure: F-PII, topology: series
+   structure: F-PII, topology: cascade
    7 breakpoints (km/h), interpolation: linear, clamped at the ends
    Regenerate rather than edit. *)
 
@@ -33,11 +33,11 @@ END_VAR
 VAR CONSTANT
     (* breakpoints, km/h, strictly increasing *)
     speed_kmh_table : ARRAY[0..6] OF LREAL := [6.0, 8.0, 10.0, 12.0, 14.0, 16.0, 18.0];
-    kp1_table : ARRAY[0..6] OF LREAL := [3.0605577573681035, 2.8654874953354703, 2.691398202780908, 2.5495724313717369, 2.4344138786830416, 2.3538505518514112, 2.2872287848316994];
-    ki1_table : ARRAY[0..6] OF LREAL := [0.16147394309742669, 0.15340469878219046, 0.14511778020968208, 0.13721507143275161, 0.12977963269319559, 0.12235892946573074, 0.11496788896077402];
-    kp2_table : ARRAY[0..6] OF LREAL := [0.46303932040717799, 0.50591510753154367, 0.55295380365812985, 0.59824155857769168, 0.63659567389612215, 0.67341221169346133, 0.7150658329833981];
-    ki2_table : ARRAY[0..6] OF LREAL := [16.666324254692238, 17.144017152026699, 17.422301410070389, 17.311747157949803, 16.616331832169241, 15.547117308279548, 14.336342922739471];
-    tau_f_s_table : ARRAY[0..6] OF LREAL := [0.051567137217685341, 0.051358371945593416, 0.051144189298687956, 0.050939065497660467, 0.050628407350525872, 0.050319155728058416, 0.050000002835700073];
+    kp1_table : ARRAY[0..6] OF LREAL := [1.4893459539633152, 1.4578051878278853, 1.4221116234847246, 1.3877612775129566, 1.3556358558269339, 1.3257149026502681, 1.298317427298008];
+    ki1_table : ARRAY[0..6] OF LREAL := [1.0612012801635278, 1.1996017700708139, 1.3561349176813746, 1.5467486762821148, 1.79041287066863, 2.1119725705393484, 2.518167442725987];
+    kp2_table : ARRAY[0..6] OF LREAL := [0.20665612847590389, 0.21602106885100175, 0.22571892753991998, 0.23487710403758136, 0.24287082014392247, 0.24903341791746914, 0.25398891510578991];
+    ki2_table : ARRAY[0..6] OF LREAL := [13.65957730040285, 14.297370778387721, 15.039897841375321, 15.94282270903981, 16.95729061383069, 17.93630099784157, 18.840511061679646];
+    tau_f_s_table : ARRAY[0..6] OF LREAL := [0.058989959342978307, 0.056103720154186049, 0.053649903116503452, 0.051756925131762589, 0.050649411603157467, 0.050129566297255727, 0.05000000000000001];
 END_VAR
 VAR
     i : INT;
@@ -81,6 +81,7 @@ VAR_INPUT
     y_m : LREAL; (* lateral sensor reading, m, positive to the left *)
     beta_rad : LREAL; (* ideal rear-axle angle, rad *)
     speed_kmh : LREAL; (* measured vehicle speed, km/h: picks the gains, bumpless *)
+    theta_rad : LREAL; (* sampled wheelset angle, rad: the inner loop closes on it *)
 END_VAR
 VAR_OUTPUT
     u_m : LREAL; (* stroke to apply now, m: computed TUNER_DELAY_SAMPLES calls ago *)
@@ -91,8 +92,8 @@ VAR CONSTANT
     TUNER_DISCRETIZATION : STRING := 'backward_euler'; (* of the PI blocks and the feed-forward filter *)
     TUNER_DISCRETIZATION_TUSTIN : INT := 0; (* 1 Tustin, 0 backward Euler *)
     TUNER_STRUCTURE : STRING := 'F-PII'; (* PII, F-PI or F-PII (the paper's section 4) *)
-    TUNER_TOPOLOGY : STRING := 'series'; (* series: u = C2(C1(e)); cascade: inner loop on theta *)
-    TUNER_CASCADE : INT := 0; (* 1: tuner_step takes theta_rad, the inner loop closes on it *)
+    TUNER_TOPOLOGY : STRING := 'cascade'; (* series: u = C2(C1(e)); cascade: inner loop on theta *)
+    TUNER_CASCADE : INT := 1; (* 1: tuner_step takes theta_rad, the inner loop closes on it *)
     TUNER_HAS_INNER_LOOP : INT := 1; (* 1: two PI blocks (kp1, ki1 outer; kp2, ki2 inner) *)
     TUNER_HAS_FEEDFORWARD : INT := 1; (* 1: beta through the feed-forward filter *)
     TUNER_TAU_FF_S : LREAL := 0.023; (* actuator time constant inside the feed-forward, s *)
@@ -185,8 +186,8 @@ m0 := -a1;
 inner_pole := m0 / m1;
 inner_current_gain := n1 / m1;
 inner_previous_gain := n0 / m1;
-b1 := -(TUNER_LEVER_FF_M * TUNER_TAU_FF_S);
-b0 := -TUNER_LEVER_FF_M;
+b1 := 0.0;
+b0 := -1.0;
 a1 := schedule.tau_f_s;
 a0 := 1.0;
 n1 := b1 + b0 * TUNER_SAMPLE_TIME_S;
@@ -206,11 +207,10 @@ outer_previous_in := error;
 shift := -feedforward_pole * feedforward_previous_out + feedforward_current_gain * beta_rad + feedforward_previous_gain * feedforward_previous_in;
 feedforward_previous_out := shift;
 feedforward_previous_in := beta_rad;
-inner_signal := outer_value;
+inner_signal := outer_value + shift - theta_rad;
 command := -inner_pole * inner_previous_out + inner_current_gain * inner_signal + inner_previous_gain * inner_previous_in;
 inner_previous_out := command;
 inner_previous_in := inner_signal;
-command := command + shift;
 upper := TUNER_STROKE_LIMIT_M;
 lower := -TUNER_STROKE_LIMIT_M;
 rate_step := TUNER_STROKE_RATE_LIMIT_M_S * TUNER_SAMPLE_TIME_S;
@@ -231,7 +231,7 @@ IF command < lower THEN
     cut := -1;
 END_IF;
 IF cut <> 0 THEN
-    inner_previous_out := limited - shift;
+    inner_previous_out := limited;
 END_IF;
 command_m := limited;
 cut := cut;
