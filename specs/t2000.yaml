@@ -43,6 +43,15 @@ track:
   disturbance: exact
   lead_s: 1.0       # straight driven before the front pivot reaches the curve
   settle_s: 8.0     # driven after the rear pivot leaves it
+  # Runs whose speed changes through the curve (docs/model.md, "Speed changes through a
+  # curve"): braking from the top grid speed to the lowest through the tightest curve,
+  # and accelerating from 12 to 18 km/h through it, which docs/model.md measured as the
+  # worst: on this spec's schedule its lateral peak (2.884 mm, the gate 2.8838) is 0.7%
+  # above the worst constant-speed run's (2.864 mm at 18 km/h), so constant-speed figures
+  # alone do not certify speed changes. analyze and check evaluate both; check gates them.
+  speed_changes:
+    - {curve: 0, entry_speed_kmh: 18, exit_speed_kmh: 6}    # braking through R = 20 m
+    - {curve: 0, entry_speed_kmh: 12, exit_speed_kmh: 18}   # accelerating through R = 20 m: the worst
 operating:
   speeds_kmh: [6, 12, 18]
   schedule_step_kmh: 2

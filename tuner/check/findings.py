@@ -15,19 +15,25 @@ adds a function here for each thing in DIR it verifies:
   (docs/model.md, the sampled-data discretisation). A spec can hold under both models while the design model is
   wrong (a feed-forward filter discretised by the wrong rule moves the lateral peak
   well inside the allowance); this finds it.
+* :func:`speed_change_findings`: a speed change's figure that ``DIR/figures.json``
+  reports (its run's and the constant-speed runs' lateral, stroke and stroke-rate
+  peaks) and that the gate's own run of it (:mod:`tuner.check.speed_change`) does not
+  reproduce within the same 1%, or that was read from other gains or by another rule.
 """
 
 from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from tuner.results.figures_file import SPEED_CHANGE_GAINS_RULE
 from tuner.results.gains import GainsRecord, same_as_written
 from tuner.spec.schema import Spec
+from tuner.spec.speed_changes import SpeedChangeFigures
 from tuner.spec.trust import infinite_bandwidths, thinnest_margin, trust_reasons
 from tuner.spec.verdicts import PointFigures, spec_margins
 
@@ -41,6 +47,7 @@ __all__ = [
     "bounds_findings",
     "trust_findings",
     "claims_findings",
+    "speed_change_findings",
     "measured_agreement",
 ]
 
@@ -49,6 +56,9 @@ __all__ = [
 _BOUND_ROUNDING = 1e-9
 CLAIMED_FIGURES = ("lateral_peak_mm", "stroke_peak_mm", "max_sensitivity", "noise_gain")
 """The figures of figures.json compared with the nominal model's."""
+SPEED_CHANGE_FIGURES = ("lateral_peak_mm", "stroke_peak_mm", "stroke_rate_peak_mm_s")
+"""The figures of each speed change's runs in figures.json compared with the gate's: the
+three peaks of the run and of the constant-speed runs at its entry and exit speeds."""
 CLAIM_TOLERANCE = 0.01
 """Relative: the reported figures agree with a fine-step simulation within 1%
 (docs/model.md, the sampled-data discretisation)."""
@@ -200,6 +210,89 @@ def _figure_findings(figures_path: Path, where: str, claim: dict, figures: Point
                 f"{found:.6g} ({100 * (claimed - found) / found if found else math.inf:+.3g}%); "
                 "the design model disagrees with the loop the spec describes"
             )
+    return findings
+
+
+def _speed_change_key(entry: Mapping[str, object]) -> tuple[int, float, float]:
+    """``(curve, entry_speed_kmh, exit_speed_kmh)`` of a speed change (figures.json's or the gate's)."""
+    return (int(entry["curve"]), float(entry["entry_speed_kmh"]), float(entry["exit_speed_kmh"]))
+
+
+def _same_rows(claimed: object, rows: Sequence[Mapping[str, float]]) -> bool:
+    """figures.json's ``schedule`` of a speed change is the rows ``rows`` (as gains.yaml wrote them)."""
+    if not isinstance(claimed, list) or len(claimed) != len(rows):
+        return False
+    return all(_same_gains(row, dict(used)) for row, used in zip(claimed, rows, strict=True))
+
+
+def speed_change_findings(figures_path: Path, gate: Sequence[SpeedChangeFigures], record: GainsRecord) -> list[str]:
+    """One line per speed change of ``figures_path`` that the gate's run contradicts.
+
+    Each entry of figures.json's ``speed_changes`` is matched to the gate's run of the
+    same curve, entry and exit speed (``gate``, every entry of ``track.speed_changes``);
+    its gains must have been read by :data:`~tuner.results.figures_file.SPEED_CHANGE_GAINS_RULE`
+    from the rows ``record`` runs (its schedule, or its one gain set as one row), and
+    each of :data:`SPEED_CHANGE_FIGURES` of the run and of the constant-speed runs at its
+    entry and exit speeds must agree within :data:`CLAIM_TOLERANCE`. A speed change of
+    the spec that figures.json does not hold, one it holds that the spec does not list,
+    and a figures.json without ``speed_changes`` for a spec with some (written before
+    they were recorded) are findings too. No figures.json, or one that is not the
+    document (a finding of :func:`claims_findings`): none here.
+    """
+    if not figures_path.exists():
+        return []
+    try:
+        document = json.loads(figures_path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return []  # claims_findings names the file
+    recorded = document.get("speed_changes") if isinstance(document, dict) else None
+    if recorded is None:
+        if not gate:
+            return []
+        return [f"{figures_path}: records no speed changes (the spec lists {len(gate)}); re-run tuner tune"]
+    try:
+        claims = {_speed_change_key(entry): entry for entry in recorded}
+    except (ValueError, TypeError, KeyError):
+        return [f"{figures_path}: speed_changes: not the list of speed changes tuner tune writes"]
+    rows = list(record.schedule) or [{"speed_kmh": 0.0, **record.gains}]
+    findings = []
+    for row in gate:
+        key = _speed_change_key(row.as_dict())
+        where = f"the speed change {row.change.describe()} on R = {row.radius_m:g} m"
+        claim = claims.pop(key, None)
+        if claim is None:
+            findings.append(f"{figures_path}: {where} of the spec is not recorded; re-run tuner tune")
+        elif claim.get("gains_rule") != SPEED_CHANGE_GAINS_RULE or not _same_rows(claim.get("schedule"), rows):
+            runs = _record_name(record)
+            findings.append(f"{figures_path}: the figures of {where} are not of the gains {runs} runs there")
+        else:
+            findings += _speed_change_figure_findings(figures_path, where, claim, row)
+    for curve, entry, exit_ in claims:
+        findings.append(
+            f"{figures_path}: the speed change {entry:g} -> {exit_:g} km/h on curve {curve} is not one of the spec's"
+        )
+    return findings
+
+
+def _speed_change_figure_findings(
+    figures_path: Path, where: str, claim: Mapping[str, object], gate: SpeedChangeFigures
+) -> list[str]:
+    found = gate.as_dict()
+    sides = (("", claim, found), ("entry_constant.", claim.get("entry_constant"), found["entry_constant"]))
+    sides += (("exit_constant.", claim.get("exit_constant"), found["exit_constant"]),)
+    findings = []
+    for prefix, claimed_side, found_side in sides:
+        for key in SPEED_CHANGE_FIGURES:
+            claimed = _number(claimed_side.get(key)) if isinstance(claimed_side, dict) else None
+            value = float(found_side[key])
+            if claimed is None:
+                findings.append(f"{figures_path}: {prefix}{key} of {where}: missing")
+            elif _disagree(claimed, value):
+                findings.append(
+                    f"{figures_path}: {prefix}{key} of {where} is {claimed:.6g}, the gate's run finds {value:.6g} "
+                    f"({100 * (claimed - value) / value if value else math.inf:+.3g}%); the design model disagrees "
+                    "with the loop the spec describes"
+                )
     return findings
 
 

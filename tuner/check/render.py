@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from rich.console import Console
@@ -19,6 +20,7 @@ if TYPE_CHECKING:
     from tuner.check.certify import Certificate
     from tuner.check.gate import CheckedPoint, ModelResult
     from tuner.spec.schema import Spec
+    from tuner.spec.speed_changes import SpeedChangeFigures
 
 __all__ = [
     "NEAR",
@@ -354,10 +356,13 @@ def check_record(
     passed: bool,
     findings: list[str],
     certificate: Certificate | None,
+    speed_changes: Sequence[SpeedChangeFigures] = (),
 ) -> str:
     """The document ``tuner check`` stores as ``DIR/check.json`` (docs/results.md): what it
-    printed in brief, each model's verdict line and the box certificate, tied to the gains
-    it judged by the sha256 of the spec and of ``gains.yaml``'s bytes."""
+    printed in brief, each model's verdict line and the box certificate, and with
+    ``speed_changes`` (the gate's runs of ``track.speed_changes``) their figures under
+    ``speed_changes``, tied to the gains it judged by the sha256 of the spec and of
+    ``gains.yaml``'s bytes. A spec without speed changes stores no such key."""
     document = {
         "tool": "tuner check",
         "tool_version": __version__,
@@ -381,4 +386,6 @@ def check_record(
         "robustness": None if certificate is None else certificate.as_dict(),
         "robustness_summary": [] if certificate is None else certificate_lines(certificate),
     }
+    if speed_changes:
+        document["speed_changes"] = [row.as_dict() for row in speed_changes]
     return json.dumps(json_safe(document), indent=2) + "\n"

@@ -18,7 +18,13 @@ from collections.abc import Callable
 from pathlib import Path
 
 from tuner.check.certify import certify_box
-from tuner.check.findings import bounds_findings, claims_findings, measured_agreement, trust_findings
+from tuner.check.findings import (
+    bounds_findings,
+    claims_findings,
+    measured_agreement,
+    speed_change_findings,
+    trust_findings,
+)
 from tuner.check.gate import SUBSTEPS, check_all, speeds_checked
 from tuner.check.render import CHECK_RECORD, check_json, check_record, print_certificate, print_check
 from tuner.check.speed_change import check_speed_changes
@@ -77,14 +83,18 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool, verbose: bool 
     if not as_json:
         print("limits applied: " + "; ".join(applied_limits(spec)))
     certifies = spec.robustness is not None and spec.robustness.samples > 0
-    stages = ["the models", "the findings", *(["the certificate"] if certifies else [])]
-    stage = _stage_lines([*stages, *(["the speed changes"] if spec.track.speed_changes else [])], as_json)
+    changes = ["the speed changes"] if spec.track.speed_changes else []
+    stage = _stage_lines(["the models", *changes, "the findings", *(["the certificate"] if certifies else [])], as_json)
     findings = [f"{gains_path}: {finding}" for finding in bounds_findings(spec, record)]
     stage("the models")
     results = check_all(spec, record)
+    if changes:
+        stage("the speed changes")
+    speed_changes = check_speed_changes(spec, record, substeps=SUBSTEPS)  # track.speed_changes, gating
     stage("the findings")
     nominal = next(result for result in results if result.model.name == "nominal")
     findings += claims_findings(Path(directory) / "figures.json", nominal, record)
+    findings += speed_change_findings(Path(directory) / "figures.json", speed_changes, record)
     agreement = measured_agreement(Path(directory) / "figures.json", nominal, record, spec)
     findings += trust_findings(spec, record, nominal, agreement)
     findings += exports
@@ -95,9 +105,6 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool, verbose: bool 
         certificate = certify_box(spec, record, corners=corners, agreement=agreement)
     passed = all(result.passed for result in results) and not findings
     passed = passed and (certificate is None or certificate.held)
-    if spec.track.speed_changes:
-        stage("the speed changes")
-    speed_changes = check_speed_changes(spec, record, substeps=SUBSTEPS)  # track.speed_changes, gating
     passed = passed and all(row.passed for row in speed_changes)
     if as_json:
         extra = {"gains_file": str(gains_path), "substeps": SUBSTEPS, "findings": findings}
@@ -139,6 +146,7 @@ def run_check(spec_path: Path, directory: Path, *, as_json: bool, verbose: bool 
         passed=passed,
         findings=findings,
         certificate=certificate,
+        speed_changes=speed_changes,
     )
     try:  # the report shows it (docs/results.md); a read-only DIR still gets the verdict
         write_atomic(Path(directory) / CHECK_RECORD, stored)

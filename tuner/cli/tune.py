@@ -19,9 +19,12 @@ from tuner.design.schedule import Schedule, tuned_at_bounds
 from tuner.design.sensitivity import sensitivity_table
 from tuner.design.sensitivity_files import sensitivity_csv, sensitivity_markdown
 from tuner.design.stability import robust_stability, tune_verdict
+from tuner.model.speed_change import evaluate_speed_changes
 from tuner.report.page import write_report
+from tuner.results.figures_file import speed_change_entries
 from tuner.results.gains import another_spec
 from tuner.results.interpolation import interpolate
+from tuner.results.speed_change_table import worst_speed_change_line
 from tuner.results.tables import evaluation_json, print_evaluation, schedule_notes, schedule_table
 from tuner.runtime.deadline import time_budget
 from tuner.runtime.display import StagePlan, StatusDisplay, progress_line, status_display
@@ -159,6 +162,11 @@ def run_tune(
         screen = robust_stability(spec, result.gains, schedule.rows if schedule is not None else None)
         solver_met = result.status.met and math.isfinite(result.objective)
         met, reasons = tune_verdict(solver_met, None if schedule is None else schedule.passed, screen, result.concerns)
+        # the gains as the controller reads them: the schedule's rows, or the one gain set as one row
+        rows = list(schedule.rows) if schedule is not None else [{"speed_kmh": 0.0, **result.gains}]
+        if spec.track.speed_changes:
+            status.stage("the verdict", "the speed changes through a curve (design model)")
+        speed_changes = evaluate_speed_changes(spec, result.gains, rows)  # not held by the NLP: evaluated, recorded
         if met:
             status.stage("the sensitivities", "d(figure)/d(parameter) at every grid point")
             if schedule is not None:
@@ -173,6 +181,10 @@ def run_tune(
     if schedule is not None:
         print_schedule(console, schedule, spec.operating.speeds_kmh)
     console.print(screen.describe(), style=None if screen.stable else "bold red", markup=False, highlight=False)
+    if speed_changes:
+        passed = all(row.passed for row in speed_changes)
+        line = worst_speed_change_line(speed_changes)
+        console.print(line, style=None if passed else "bold red", markup=False, highlight=False)
     if not met and (solver_met or result.concerns):
         console.print("[bold red]not met:[/] " + "; ".join(reasons), highlight=False)
     warnings = [warning.as_dict() for warning in caught]
@@ -186,6 +198,7 @@ def run_tune(
         files["sensitivity.csv"] = sensitivity_csv(table)
         files["sensitivity.md"] = sensitivity_markdown(table, spec)
     extra = {"gains": result.gains, "status": result.status.value, "objective": result.objective}
+    extra["speed_changes"] = speed_change_entries(speed_changes, rows)  # track.speed_changes, tuner check compares
     point_gains = [
         interpolate(schedule.rows, point.speed_kmh) if schedule is not None else result.gains
         for point in result.evaluation.points

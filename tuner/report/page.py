@@ -38,13 +38,20 @@ from tuner.report.plotdata import (
     time_history,
 )
 from tuner.report.sections import box_search_table, margins_table, provenance_section, table_section
+from tuner.report.speed_changes import (
+    design_speed_changes,
+    gate_speed_changes,
+    speed_change_history,
+    speed_change_table,
+)
 from tuner.results.interpolation import gains_at_speed
 from tuner.spec.schema import Spec
 
-__all__ = ["REPORT_FOLDER", "BOX_POINTS", "write_report", "figure_names"]
+__all__ = ["REPORT_FOLDER", "BOX_POINTS", "SPEED_CHANGE_FIGURE", "write_report", "figure_names"]
 
 REPORT_FOLDER = "report"
 BOX_POINTS = 5  # the robustness map is BOX_POINTS x BOX_POINTS over the box
+SPEED_CHANGE_FIGURE = "speed_change_worst"  # the time history of the worst speed change
 
 
 @dataclass(frozen=True)
@@ -106,6 +113,46 @@ def _time_section(context: _Context, cells, only: str | None) -> PageSection:
         ),
         tuple(f for f in figures if f is not None),
     )
+
+
+def _speed_change_section(context: _Context, only: str | None) -> PageSection | None:
+    """The spec's speed changes through a curve: the table, and y and the speed over
+    the worst one (the highest lateral peak); None for a spec without them."""
+    from tuner.report.plots.speed_change import speed_change_figure
+
+    spec, inputs = context.spec, context.inputs
+    if not spec.track.speed_changes or (only is not None and only != SPEED_CHANGE_FIGURE):
+        return None
+    figures = design_speed_changes(spec, inputs.record)
+    gate = gate_speed_changes(inputs.check)
+    worst = max(figures, key=lambda row: row.run.lateral_mm)
+    key = (worst.change.curve, float(worst.change.entry_speed_kmh), float(worst.change.exit_speed_kmh))
+    gate_peak = gate[key]["lateral_peak_mm"] if key in gate else None
+    caption = (
+        f"Lateral reading y(t) and the speed through the worst speed change, {worst.change.describe()} on "
+        f"R = {worst.radius_m:g} m (design model, the gains read at the measured speed every period)"
+        + (", the gate's peak (check.json) dotted." if gate_peak is not None else "; no gate's peak: see below.")
+    )
+    drawn = _figure(
+        context,
+        SPEED_CHANGE_FIGURE,
+        lambda: speed_change_figure(spec, speed_change_history(spec, inputs.record, worst), gate_peak),
+        caption,
+        only,
+    )
+    paragraphs = (
+        "Runs of track.speed_changes: the entry speed until the front pivot reaches the curve, a uniform "
+        "acceleration in time until it leaves, the exit speed after (docs/model.md, speed changes through a "
+        "curve). tuner analyze and tuner check evaluate them and check gates them; the tune does not hold them.",
+    )
+    notes = ()
+    if not gate:
+        notes = (
+            "The check's record (check.json) holds no speed changes for these gains: no gate's figures. Run "
+            f"{_check_command(context)}.",
+        )
+    tables = (speed_change_table(spec, figures, gate),) if only is None else ()
+    return PageSection("Speed changes through a curve", paragraphs, (drawn,) if drawn else (), tables, notes)
 
 
 def _loop_section(context: _Context, only: str | None) -> PageSection:
@@ -283,6 +330,7 @@ def _time_cases(spec: Spec, cells) -> list[tuple[str, float, float, str]]:
 def figure_names(spec: Spec, inputs: ReportInputs, cells) -> list[str]:
     """The file names (without ``.png``) a full report writes, in page order."""
     names = [case[0] for case in _time_cases(spec, cells)]
+    names += [SPEED_CHANGE_FIGURE] if spec.track.speed_changes else []
     names += [f"loop_{_speed_name(s)}kmh" for s in spec.operating.speeds_kmh]
     names += ["bode"]
     names += ["heatmap", "schedule"]
@@ -297,8 +345,10 @@ def _check_command(context: _Context) -> str:
 
 def _build(context: _Context, cells, only: str | None) -> tuple[list[PageSection], bool]:
     spec, inputs = context.spec, context.inputs
+    speed_changes = _speed_change_section(context, only)
     sections = [
         _time_section(context, cells, only),
+        *([speed_changes] if speed_changes is not None else []),
         _loop_section(context, only),
         _margins_section(context, cells, only),
         *_grid_sections(context, cells, only),

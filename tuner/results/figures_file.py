@@ -1,26 +1,43 @@
 """The figures document ``DIR/figures.json`` read back: the gains it was computed for
-and its points.
+and its points; and its entries of the spec's speed changes.
 
-``tuner tune`` writes it (:func:`tuner.results.tables.evaluation_json`); the check compares
-its claims with the independent model (:func:`tuner.check.findings.claims_findings`), and
-the report requires its gains to be those of ``gains.yaml``
-(:func:`tuner.report.inputs.read_report_inputs`). One reader, one tolerance.
+``tuner tune`` writes it (:func:`tuner.results.tables.evaluation_json`, with
+:func:`speed_change_entries` under ``speed_changes``); the check compares its claims with
+the independent model (:func:`tuner.check.findings.claims_findings`,
+:func:`tuner.check.findings.speed_change_findings`), and the report requires its gains
+to be those of ``gains.yaml`` (:func:`tuner.report.inputs.read_report_inputs`). One
+reader, one tolerance.
 """
 
 from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from tuner.core.errors import GainsError
+from tuner.spec.speed_changes import SpeedChangeFigures
 
-__all__ = ["GAINS_AGREE", "FiguresDocument", "figure_number", "read_figures_document", "disagreeing_gain"]
+__all__ = [
+    "GAINS_AGREE",
+    "SPEED_CHANGE_GAINS_RULE",
+    "FiguresDocument",
+    "figure_number",
+    "read_figures_document",
+    "disagreeing_gain",
+    "speed_change_entries",
+]
 
 GAINS_AGREE = 1e-8
 """Relative: gains.yaml keeps 10 significant digits, figures.json every digit."""
+
+SPEED_CHANGE_GAINS_RULE = "schedule_at_measured_speed"
+"""How a speed change's run reads its gains (figures.json ``gains_rule``): every period
+from the rows of its ``schedule`` at the speed measured at the sample instant, linear
+between breakpoints and clamped outside (:func:`tuner.results.interpolation.interpolate`);
+one row is a fixed gain set."""
 
 
 @dataclass(frozen=True)
@@ -76,3 +93,18 @@ def disagreeing_gain(recorded: Mapping[str, object], used: Mapping[str, float]) 
         if number is None or not math.isclose(number, used[key], rel_tol=GAINS_AGREE):
             return key
     return None
+
+
+def speed_change_entries(
+    figures: Sequence[SpeedChangeFigures], rows: Sequence[Mapping[str, float]]
+) -> list[dict[str, object]]:
+    """figures.json's ``speed_changes``: per speed change its figures
+    (:meth:`~tuner.spec.speed_changes.SpeedChangeFigures.as_dict`: the peaks of its run
+    and of the constant-speed runs at its entry and exit speeds, in mm and mm/s, and
+    which spec it meets), the rule its gains were read by (:data:`SPEED_CHANGE_GAINS_RULE`)
+    and the rows ``{speed_kmh, <gain keys>}`` (km/h, the gains) they were read from, every digit."""
+    schedule = [dict(row) for row in rows]
+    return [
+        {**entry.as_dict(), "gains_rule": SPEED_CHANGE_GAINS_RULE, "schedule": [dict(row) for row in schedule]}
+        for entry in figures
+    ]

@@ -4,11 +4,13 @@ One row per speed change: its curve and profile, the peaks of its run (lateral, 
 stroke rate), the lateral peaks of the constant-speed runs at its entry and exit speeds,
 and whether the run meets the spec's limits. The figures are the design model's
 (:mod:`tuner.model.speed_change`) or the gate's (:mod:`tuner.check.speed_change`);
-this module only prints them.
+this module only prints them. :func:`worst_speed_change_line` is the one line
+``tuner tune`` prints of them.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 from rich.console import Console
@@ -17,7 +19,7 @@ from rich.table import Table
 from tuner.core.console import format_figure, print_table, wide_console
 from tuner.spec.speed_changes import SpeedChangeFigures
 
-__all__ = ["speed_change_table", "print_speed_changes"]
+__all__ = ["speed_change_table", "print_speed_changes", "worst_speed_change_line"]
 
 _RUN_COLUMNS = (  # (header, the run's figure, its spec)
     ("lateral mm", "lateral_mm", "lateral_peak"),
@@ -75,9 +77,34 @@ def print_speed_changes(
     print_table(console, table, wide)
     legend = "entry, exit: peaks at a constant entry, exit speed"
     console.print(legend if wide else f"{legend}; --wide: stroke, rate")
+    passed = all(row.passed for row in figures)
+    console.print(_verdict_line(figures), style="green" if passed else "bold red", markup=False, highlight=False)
+
+
+def _verdict_line(figures: Sequence[SpeedChangeFigures]) -> str:
     failed = [row for row in figures if not row.passed]
-    if failed:
-        names = sorted({name for row in failed for name, ok in row.checks.items() if not ok} - {"lateral_target"})
-        console.print(f"[bold red]speed changes not met:[/] {len(failed)} of {len(figures)} ({', '.join(names)})")
-    else:
-        console.print(f"[green]every speed change ({len(figures)}) meets the spec's limits[/]")
+    if not failed:
+        return f"every speed change ({len(figures)}) meets the spec's limits"
+    names = sorted({name for row in failed for name, ok in row.checks.items() if not ok} - {"lateral_target"})
+    return f"speed changes not met: {len(failed)} of {len(figures)} ({', '.join(names)})"
+
+
+def worst_speed_change_line(figures: Sequence[SpeedChangeFigures]) -> str:
+    """One line: the speed change of the highest lateral peak (mm), set against the
+    higher of the constant-speed runs at its entry and exit speeds on the same curve
+    (the schedule's gains at each), and whether every speed change meets the limits.
+    Empty without speed changes."""
+    if not figures:
+        return ""
+    worst = max(figures, key=lambda row: row.run.lateral_mm)
+    sides = ((worst.change.entry_speed_kmh, worst.entry), (worst.change.exit_speed_kmh, worst.exit))
+    speed_kmh, constant = max(sides, key=lambda side: side[1].lateral_mm)
+    peak, reference = worst.run.lateral_mm, constant.lateral_mm
+    above = ""
+    if math.isfinite(peak) and math.isfinite(reference) and reference > 0:
+        above = f" ({100 * (peak / reference - 1):+.2g}%)"
+    return (
+        f"speed changes (design model, not held by the tune): worst "
+        f"lateral peak {format_figure(peak)} mm, {worst.change.describe()} on R = {format_figure(worst.radius_m)} m, "
+        f"against {format_figure(reference)} mm at a constant {speed_kmh:g} km/h there{above}; {_verdict_line(figures)}"
+    )
