@@ -211,22 +211,25 @@ def built(tmp_path_factory):
 
 
 def test_report_writes_one_self_contained_page_and_the_pngs(built):
-    directory, _, completed = built
+    directory, spec_path, completed = built
     assert completed.returncode == 0, completed.stderr
     page = directory / "report" / "index.html"
     assert re.search(rf"wrote {re.escape(str(page))} \(\d+ kB\)", completed.stdout), completed.stdout
     html = page.read_text(encoding="utf-8")
     sources = re.findall(r'<img[^>]*\ssrc="([^"]*)"', html)
     # 3 time histories, 3 loop shapes (one per grid speed), the Bode plot, heat map, schedule,
-    # the box map, and the Monte Carlo histogram when the directory holds a certificate
+    # the box map, the Monte Carlo histogram when the directory holds a certificate, and the
+    # worst speed change's time history when the spec lists speed changes (t2000 lists two)
     certificate = (directory / "robustness.json").exists() or (directory / "check.json").exists()
-    assert len(sources) == 10 + certificate
+    changes = bool(load_spec(spec_path).track.speed_changes)
+    assert changes and len(sources) == 10 + certificate + changes
     assert all(source.startswith("data:image/png;base64,") for source in sources)
     assert not re.search(r"(src|href)=\"(https?:|//)", html) and "<script" not in html and "<link" not in html
     embedded = {base64.b64decode(source.split(",", 1)[1]) for source in sources}
     files = sorted(path.name for path in (directory / "report").glob("*.png"))
     assert {path.read_bytes() for path in (directory / "report").glob("*.png")} == embedded
     assert "time_worst.png" in files and "loop_18kmh.png" in files and "heatmap.png" in files
+    assert "speed_change_worst.png" in files and "Speed changes through a curve" in html
     # provenance: the spec's sha256, the solver's status, the command behind every figure
     recorded = yaml.safe_load((directory / "gains.yaml").read_text())
     assert recorded["spec_sha256"] in html and recorded["solver"]["status"] in html and recorded["verdict"] in html

@@ -68,6 +68,8 @@ def test_every_file_reads_back_the_values_written(tmp_path, monkeypatch):
     monkeypatch.setattr(tuner.design.pipeline, "refine_schedule", _schedule_stub(written))
     data = small_spec_data(starts=1, max_iter=30)  # any converged or not answer: the files are the point
     data["operating"]["schedule_step_kmh"] = 2
+    # a speed change within the one grid speed (12 km/h): figures.json records the rows its gains were read from
+    data["track"]["speed_changes"] = [{"curve": 0, "entry_speed_kmh": 12, "exit_speed_kmh": 12}]
     spec_path = write_small_spec(tmp_path / "spec.yaml", data)
     directory = tmp_path / "results"
     assert main(["tune", str(spec_path), "-o", str(directory)]) in (0, 1)
@@ -96,6 +98,8 @@ def test_every_file_reads_back_the_values_written(tmp_path, monkeypatch):
     # figures.json: the gains its figures were computed with are gains.yaml's
     figures = json.loads((directory / "figures.json").read_text(encoding="utf-8"))
     assert figures["gains"] == record.gains
+    (change,) = figures["speed_changes"]  # and the speed change's rows are gains.yaml's schedule, every digit
+    assert change["gains_rule"] == "schedule_at_measured_speed" and change["schedule"] == list(record.schedule)
 
     # the exports: JSON, CSV, C header, structured text
     exported = json.loads((directory / "schedule.json").read_text(encoding="utf-8"))
