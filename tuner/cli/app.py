@@ -56,9 +56,10 @@ _WIDE = "every column, however wide (default: the tables fit 80 columns)"
 
 def _analyze(arguments: argparse.Namespace) -> int:
     from tuner.design.stability import robust_stability
-    from tuner.model.evaluate import evaluate
+    from tuner.model.evaluate import Evaluation, evaluate
     from tuner.model.speed_change import evaluate_speed_changes
     from tuner.results.gains import read_gains_file
+    from tuner.results.interpolation import interpolate
     from tuner.results.speed_change_table import print_speed_changes
     from tuner.results.tables import evaluation_json, print_evaluation
     from tuner.spec.limits import applied_limits
@@ -76,8 +77,17 @@ def _analyze(arguments: argparse.Namespace) -> int:
         source = "the spec's controller.gains"
     else:
         raise TunerError("controller.gains: missing; give gains in the spec or pass --gains FILE")
-    evaluation = evaluate(spec, gains)
-    screen = robust_stability(spec, gains)
+    if schedule:  # each grid speed with the gains the controller runs there, as tune and check judge it
+        evaluation = Evaluation(
+            tuple(
+                point
+                for speed in spec.operating.speeds_kmh
+                for point in evaluate(spec, interpolate(schedule, speed), [speed]).points
+            )
+        )
+    else:
+        evaluation = evaluate(spec, gains)
+    screen = robust_stability(spec, gains, schedule or None)
     limits = applied_limits(spec)
     speed_changes = evaluate_speed_changes(spec, gains, schedule)  # the schedule's gains at each speed, if any
     if arguments.json:
@@ -92,7 +102,10 @@ def _analyze(arguments: argparse.Namespace) -> int:
         print("limits applied: " + "; ".join(limits))
         gain_text = ", ".join(f"{key} = {value:.6g}" for key, value in gains.items())
         controller = f"{spec.controller.structure.value} {spec.controller.topology.value}"
-        title = f"{spec.name}: {controller}, gains from {source}: {gain_text}"
+        if schedule:
+            title = f"{spec.name}: {controller}, the schedule of {source} ({len(schedule)} breakpoints, interpolated)"
+        else:
+            title = f"{spec.name}: {controller}, gains from {source}: {gain_text}"
         print_evaluation(evaluation, title, wide=arguments.wide)
         print(screen.describe())
         gains_used = f"the schedule of {source}" if schedule else f"gains from {source}"
