@@ -50,13 +50,15 @@ track:
   settle_s: 8.0     # driven after the rear pivot leaves it
   # Runs whose speed changes through the curve (docs/model.md, "Speed changes through a
   # curve"): braking from the top grid speed to the lowest through the tightest curve,
-  # and accelerating from 12 to 18 km/h through it, which docs/model.md measured as the
-  # worst: on this spec's schedule its lateral peak (2.884 mm, the gate 2.8838) is 0.7%
-  # above the worst constant-speed run's (2.864 mm at 18 km/h), so constant-speed figures
-  # alone do not certify speed changes. analyze and check evaluate both; check gates them.
+  # and accelerating from 12 to 18 km/h through it. On the series design tuned before
+  # this spec was a cascade, the accelerating run was 0.7% above the worst constant-speed
+  # run (2.884 against 2.864 mm), so constant-speed figures alone do not certify speed
+  # changes; on this spec's schedule it is 6.9946 mm against 6.9952 mm (the gate: 6.9940
+  # against 6.9952), and braking gives 5.402 mm. analyze and check evaluate both; check
+  # gates them.
   speed_changes:
     - {curve: 0, entry_speed_kmh: 18, exit_speed_kmh: 6}    # braking through R = 20 m
-    - {curve: 0, entry_speed_kmh: 12, exit_speed_kmh: 18}   # accelerating through R = 20 m: the worst
+    - {curve: 0, entry_speed_kmh: 12, exit_speed_kmh: 18}   # accelerating into the top speed through R = 20 m
 operating:
   speeds_kmh: [6, 12, 18]
   schedule_step_kmh: 2
