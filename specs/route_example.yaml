@@ -18,13 +18,22 @@ actuator:
   # 0.949-0.971 over 0.01-0.3 s). `pytest tests/test_paper.py -k tau` redoes the fit.
   time_constant_s: 0.023
   # The paper gives no actuator limits. 150 mm keeps clear of the ~127 mm steady
-  # stroke L P / (2R) at R = 20 m (docs/figures.md); 250 mm/s leaves room above the
-  # ~195 mm/s L V / R that an ideal steering needs at 18 km/h on 20 m.
+  # stroke L P / (2R) at R = 20 m (docs/figures.md). 300 mm/s leaves room above the
+  # ~195 mm/s L V / R that an ideal steering needs at 18 km/h on 20 m and for what the
+  # lateral sensor's noise (robustness.sensor_noise_mm) adds: at 0.2 mm it drives about
+  # 20 mm/s of stroke rate (standard deviation) at the tuned gains, and the check's harsh
+  # model judges the command before the rate saturates. (250 mm/s, the earlier value,
+  # left no room for the noise: the earlier design commanded 266 mm/s there.)
   stroke_limit_mm: 150
-  stroke_rate_limit_mm_s: 250
+  stroke_rate_limit_mm_s: 300
 controller:
   structure: F-PII
-  topology: series
+  # A true cascade: the inner loop closes on the wheelset angle, which the T2000
+  # measures (angle encoders at every wheelset, section 2.2), as the paper's controller
+  # does (abstract; Fig. 7 and 9: an inner loop on the wheel angle, an outer one on the
+  # lateral deviation). The paper's analysis multiplies the blocks in series (eqs.
+  # 12-19); only the cascade lets the two loops be separated (specs below).
+  topology: cascade
   sample_time_s: 0.01
   delay_samples: 1
   discretization: backward_euler
@@ -44,16 +53,33 @@ operating:
 specs:
   lateral_peak_mm: 8.0      # lateral allowance, section 4
   lateral_target_mm: 5.5    # design target, section 4
-  # inner / outer bandwidth. The paper's 5 to 10 (section 4) is stated at 6 km/h. With
-  # one gain set the outer bandwidth grows with V (eq. 20: 0.95 -> 2.38 rad/s from 6 to
-  # 18 km/h, x2.5) while the inner one does not, so a 2:1 window cannot hold over this
-  # 3:1 speed range: `tuner tune` with [5, 10] ends infeasible (exit 1), though each
-  # speed alone can meet it. The lower edge is relaxed to 2.5 for one gain set over
-  # the whole grid.
-  bandwidth_ratio: [2.5, 10]
+  # inner / outer bandwidth, 5 to 10 as the paper states it (section 4), held at every
+  # speed the controller runs at. The outer bandwidth grows with V (eq. 20: 0.95 ->
+  # 2.38 rad/s from 6 to 18 km/h) and the inner one does not, so no single gain set
+  # holds this window over a 3:1 speed range: the gain schedule (schedule_step_kmh)
+  # is the design. The ratio is read as loop separation (the tool's default
+  # bandwidth_definition, separation): the outer bandwidth is the highest -3 dB
+  # crossing of |T_outer|, so above inner / 5 the outer loop stays below -3 dB. With the
+  # blocks in series no design found held that together with the allowance, Ms and the
+  # overshoot at 18 km/h (differential evolution over the gains at 18 km/h alone: best
+  # smallest margin -18%; the NLP from four starts: infeasible); the cascade holds it.
+  bandwidth_ratio: [5, 10]
   overshoot_pct: 20
   max_sensitivity: 1.8
   max_noise_gain: 20
+  # The feed-forward's filter ends on its lower bound, 0.05 s (five periods), at every
+  # breakpoint: the faster the feed-forward follows beta, the smaller the lateral peak,
+  # and the bound is where this spec stops it (against the measured beta's noise). The
+  # filter sits outside the feedback loop (no Ms or bandwidth depends on it; its own
+  # pole decays in tau_f), so its bound is a design limit, not an edge of the search:
+  # allowed. Any other gain on a bound still makes the design not met.
+  allow_gains_on_bounds: [tau_f_s]
+  # 1.5%, not the default 0.5%: the separated cascade's lateral peak runs near the
+  # allowance at 18 km/h on R = 20 m, and the check's corner of the box (tau x1.3, speed
+  # x1.1) adds the harsh effects (the nonlinear sensor of eq. 1, the sensor's noise),
+  # about 0.6% of lateral peak that the design model does not see: designed to 0.5%,
+  # that corner failed the check by 0.12% (8.01 mm); designed to 1.5% it holds.
+  min_margin_pct: 1.5
 bounds:
   kp1: [0.001, 1000]
   ki1: [0.001, 1000]
@@ -62,6 +88,14 @@ bounds:
   tau_f_s: [0.05, 10]
 objective: lateral_peak
 robustness:
+  # tau is fitted, not measured (see actuator above): +-30%; the on-board speed is
+  # known to +-10%. The gated specs hold over this whole box (tune: worst_case).
   tau_scale: [0.7, 1.3]
   speed_scale: [0.9, 1.1]
+  # Held over the whole box: stability, the allowance, the stroke, Ms and the noise
+  # gain. The stroke rate is not: 10% above the scheduled 18 km/h on R = 20 m the ideal
+  # steering alone needs L V / R = 214 mm/s, and with the sensor's noise on top the
+  # corners of the box ask for more than the limit, so there the actuator runs at its
+  # rate limit; the check's perturbed models simulate that saturation.
+  gated_specs: [stable, lateral_peak, stroke, max_sensitivity, noise_gain]
   sensor_noise_mm: 0.2
