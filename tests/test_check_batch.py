@@ -29,14 +29,16 @@ _PAPER = {"kp1": 0.38, "ki1": 0.15873, "kp2": 0.5, "ki2": 7.0, "tau_f_s": 3.0}  
 
 @pytest.fixture(scope="module")
 def specs(tmp_path_factory):
-    """The small spec, and one with a second, longer curve and a stroke-rate limit these gains exceed."""
+    """The small spec, one with a second, longer curve and a stroke-rate limit these gains
+    exceed, and that one with a stroke limit they exceed too."""
     directory = tmp_path_factory.mktemp("batch")
     data = small_spec_data()
     data["track"]["curves"].append({"radius_m": 129, "angle_deg": 11})  # a longer run (specs/t2000.yaml's curve)
     data["actuator"]["stroke_rate_limit_mm_s"] = 40  # below the ~65 mm/s these gains ask for
-    return load_spec(write_small_spec(directory / "small.yaml")), load_spec(
-        write_small_spec(directory / "two.yaml", data)
-    )
+    two = load_spec(write_small_spec(directory / "two.yaml", data))
+    data["actuator"]["stroke_limit_mm"] = 30  # below the ~53 mm these gains ask for
+    tight = load_spec(write_small_spec(directory / "tight.yaml", data))
+    return load_spec(write_small_spec(directory / "small.yaml")), two, tight
 
 
 def _same(batched: Simulation, alone: Simulation) -> None:
@@ -52,12 +54,12 @@ def _same(batched: Simulation, alone: Simulation) -> None:
 
 
 def test_a_mixed_batch_gives_each_run_as_alone(specs):
-    small, two = specs
+    small, two, tight = specs
     short, long = two.track.curves
     runs = [
         Run(small, _GAINS, 12.0, small.track.curves[0], substeps=4),
-        Run(two, _GAINS, 12.0, short, substeps=4, nonlinear_sensor=True, saturate=True),  # the rate clips
-        Run(two, _GAINS, 12.0, short, substeps=4, saturate=True, unclipped=frozenset({"stroke_rate"})),
+        Run(two, _GAINS, 12.0, short, substeps=4, nonlinear_sensor=True, saturate=True),  # the rate limit cuts
+        Run(tight, _GAINS, 12.0, short, substeps=4, saturate=True),  # the stroke limit cuts too
         Run(two, _UNSTABLE, 12.0, short, substeps=4, nonlinear_sensor=True, divergence_m=1.0),  # diverges
         Run(two, _PAPER, 15.0, long, substeps=4, sensor_noise_mm=0.2, seed=3, plant_tau_s=0.03),
         Run(two, _GAINS, 12.0, short, substeps=4, plant_lever_m=0.9, plant_sensor_offset_m=0.3, speed_scale=1.1),
@@ -75,8 +77,12 @@ def test_a_mixed_batch_gives_each_run_as_alone(specs):
     lengths = {simulation.y_m.size for simulation in alone}
     assert len(lengths) >= 8  # runs of different lengths share the batch
     assert [simulation.diverged for simulation in alone] == [False, False, False, True] + [False] * 8
-    assert alone[1].stroke_rate_peak_mm_s == pytest.approx(40, rel=1e-12)  # clipped at the limit
-    assert alone[2].stroke_rate_peak_mm_s > 40  # judged before the clip
+    # the controller's limits cut these runs' commands (tuner.check.integrate); the others run free
+    assert alone[1].rate_cut_mm_s > 40 and not alone[1].stroke_cut
+    assert alone[2].stroke_cut and alone[2].command_peak_mm > 30
+    assert alone[2].stroke_peak_mm == pytest.approx(30, rel=1e-12)
+    cut = [simulation.stroke_cut or simulation.rate_cut_mm_s > 0 for simulation in alone]
+    assert cut == [False, True, True] + [False] * 9
     for mine, theirs in zip(batched, alone, strict=True):
         _same(mine, theirs)
     # in reverse order too: a run's place in the batch changes nothing
@@ -85,7 +91,7 @@ def test_a_mixed_batch_gives_each_run_as_alone(specs):
 
 
 def test_the_batch_gives_the_scalar_loop_s_numbers(specs):
-    small, _ = specs
+    small = specs[0]
     curve = small.track.curves[0]
     # reference values: the scalar fixed-step RK4 loop this batch replaced (tuner/check/simulate.py at
     # commit f93252b, `_run`), run on tests/small_spec.py's spec with these gains and options
@@ -112,13 +118,17 @@ def test_the_batch_gives_the_scalar_loop_s_numbers(specs):
     assert harsh.stroke_peak_mm == pytest.approx(54.22713276136518, rel=1e-12)
     assert harsh.stroke_rate_peak_mm_s == pytest.approx(96.32113701205469, rel=1e-12)
     diverged = simulate_run(small, _UNSTABLE, 12.0, curve, substeps=4, nonlinear_sensor=True)
-    assert diverged.diverged and diverged.y_m.size == 976
-    assert diverged.y_m[-1] == pytest.approx(-0.11334012930242193, rel=1e-12)
+    # where an unstable run stops is not the scalar loop's: it stopped at 976 grid points (y = -0.113 m)
+    # with the state-space blocks, and the velocity-form blocks (docs/model.md, the exported
+    # controller) round differently, which the growing oscillation through the nonlinear sensor
+    # amplifies; stopped by its command beyond 1e6 m either way (this commit's numbers)
+    assert diverged.diverged and diverged.y_m.size == 1104
+    assert diverged.y_m[-1] == pytest.approx(0.3263970069864672, rel=1e-9)
     assert step_overshoot_pct(small, _GAINS, 12.0, substeps=4) == pytest.approx(19.998724346971876, rel=1e-12)
 
 
 def test_points_checked_together_are_the_points_checked_alone(specs, monkeypatch):
-    _, two = specs
+    two = specs[1]
     harsh = CheckModel("harsh", nonlinear_sensor=True, exact_geometry=True, saturate=True)
     corner = CheckModel("perturbed", tau_scale=1.3, speed_scale=0.9, saturate=True, gated=frozenset({"stable"}))
     tasks = [

@@ -28,11 +28,12 @@ within 1% (:mod:`tuner.check.findings`).
 Models, each checked at every grid point and reported separately:
 
 ``nominal``
-    The design model's physics: linear sensor (eq. 2), no saturation, the spec's
+    The design model's physics: linear sensor (eq. 2), no limits, the spec's
     tau, the design speed, the spec's disturbance mode, no noise.
 ``harsh``
     Nonlinear sensor (eq. 1, with the gauge) on the exact chord geometry of the
-    spec's track, stroke and stroke-rate saturation when the spec gives limits, and
+    spec's track, the exported controller's own stroke and stroke-rate limits on its
+    command with their anti-windup (docs/model.md) when the spec gives limits, and
     ``robustness.sensor_noise_mm`` of white noise on every sampled reading (seeded
     by ``robustness.noise_seed``) when the spec has a ``robustness`` section.
 ``perturbed``
@@ -47,12 +48,15 @@ Models, each checked at every grid point and reported separately:
 
 Overshoot, bandwidths, Ms and noise gain are small-signal figures of the linear
 loop: the harsh model shares the nominal one's, a perturbed model has its own. The
-steady-state error is not recomputed (no spec gates it). In a saturating model a
-stroke or stroke-rate spec that gates the model is judged on the command before
-saturation: that limit is not clipped in the run, so the figure is what the controller
-asks for and a command beyond the limit (saturation under a gated spec) fails. A limit
-that does not gate the model is clipped as the actuator would; its figure cannot
-exceed the limit, and a value at it (within 1e-9, the clip's rounding) is marked saturated.
+steady-state error is not recomputed (no spec gates it). A saturating model runs the
+controller's limits, as the vehicle does; the actuator clips nothing. A stroke or
+stroke-rate spec that gates the model is judged on the command before the limit
+(saturation under a gated spec fails): the stroke figure is the peak of the command
+before the limits, so a command the stroke limit cut exceeds the limit; the stroke-rate
+figure stays the actuator's rate, and a command the rate limit cut fails the spec
+("cut"), its margin the change a period over ``Ts`` it asked for against the limit. A
+limit that does not gate the model and cut the command is reported at the limit and
+marked saturated. A run that no limit cut has exactly the unlimited run's figures.
 
 With a non-empty ``schedule:`` in ``gains.yaml``, the gains at a speed are the
 schedule's, linearly interpolated per key between breakpoints and clamped beyond

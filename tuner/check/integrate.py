@@ -3,22 +3,25 @@
 :mod:`tuner.check.simulate` turns each requested run into the numbers of a
 :class:`LoopRun`; :func:`integrate_runs` steps every run of a batch together, one
 numpy array element per run, period by period. A run's arithmetic is the scalar
-loop's, operation for operation: the controller's difference equations (direct form
-I, each block's state-space matrices from python-control), the delay line, the clip
-of the stroke, then ``substeps`` classical fourth-order Runge-Kutta steps of the
-continuous plant
+loop's, operation for operation: the controller's blocks as difference equations
+(direct form I, each block's coefficients from python-control), with a limited run's
+stroke and rate limits and anti-windup as docs/model.md specifies the exported
+controller (steps 3, 6 and 7 of "One period"), the delay line, then ``substeps``
+classical fourth-order Runge-Kutta steps of the continuous plant
 
-    dtheta/dt = (u / L - theta) / tau   (clipped to the stroke-rate limit over L),
+    dtheta/dt = (u / L - theta) / tau,
     dy_int/dt = V (theta + beta)        (V sin(theta + beta) with the nonlinear sensor),
 
-with ``beta`` at the start, the middle (twice) and the end of each step. Runs share
-only the loop's shape (:class:`LoopShape`); everything else is the run's own: its
-controller coefficients, plant, speed, ``beta`` and noise samples, sensor, limits,
-length and divergence limit. A run that diverges stops there (its arrays end at that
-sample); a run that has diverged or ended goes on being stepped, unread, until the
-batch's longest run ends; and none changes another: no element of one run's arrays
-enters another's arithmetic. A batch of fewer than :data:`BATCH_FROM` runs steps each
-run on Python floats instead, through the same loop.
+with ``beta`` at the start, the middle (twice) and the end of each step. The actuator
+itself does not clip: the limits are the controller's, on its command, as on the
+vehicle. Runs share only the loop's shape (:class:`LoopShape`); everything else is the
+run's own: its controller coefficients, plant, speed, ``beta`` and noise samples,
+sensor, limits, length and divergence limit. A run that diverges stops there (its
+arrays end at that sample); a run that has diverged or ended goes on being stepped,
+unread, until the batch's longest run ends; and none changes another: no element of
+one run's arrays enters another's arithmetic (the limits act through masks, element by
+element). A batch of fewer than :data:`BATCH_FROM` runs steps each run on Python
+floats instead, through the same loop.
 """
 
 from __future__ import annotations
@@ -50,11 +53,21 @@ class Simulation:
     y_m : numpy.ndarray
         Lateral sensor reading (m) on the fine grid, without sensor noise.
     stroke_m : numpy.ndarray
-        Stroke applied to the actuator (m) from each grid time to the next.
+        Stroke applied to the actuator (m) from each grid time to the next: the
+        controller's limited command, delayed.
     stroke_rate_m_s : numpy.ndarray
         Actuator stroke velocity ``L dtheta/dt`` (m/s) just after each grid time.
     lateral_peak_mm, stroke_peak_mm, stroke_rate_peak_mm_s : float
         Largest absolute value of each array, in mm and mm/s; infinite if diverged.
+    command_peak_mm : float
+        Largest absolute command before the limits (mm), over the commands applied
+        within the run (those of :attr:`stroke_m`); :attr:`stroke_peak_mm` itself when
+        no limit cut; infinite if diverged.
+    stroke_cut : bool
+        The stroke limit cut an applied command (it was the tighter bound on the side cut).
+    rate_cut_mm_s : float
+        Largest change per period over ``Ts`` (mm/s) that an applied command asked for,
+        from the previous limited command, where the rate limit cut it; 0 when it never did.
     diverged : bool
         The run was stopped because a reading, a stroke or a state grew beyond the
         divergence limit or stopped being finite; the arrays end where it stopped.
@@ -67,6 +80,9 @@ class Simulation:
     lateral_peak_mm: float
     stroke_peak_mm: float
     stroke_rate_peak_mm_s: float
+    command_peak_mm: float
+    stroke_cut: bool
+    rate_cut_mm_s: float
     diverged: bool = False
 
 
@@ -95,8 +111,8 @@ class LoopRun:
     Attributes
     ----------
     blocks : dict
-        Each block of :attr:`LoopShape.blocks`: its discrete state-space ``(A, B, C, D)``
-        as nested lists of floats (``A`` n x n, ``B`` and ``C`` n, ``D`` a float).
+        Each block of :attr:`LoopShape.blocks`: its first-order difference equation
+        ``out_k = -p out_k-1 + c1 in_k + c0 in_k-1`` as the floats ``(p, c1, c0)``.
     half_step_beta_rad : numpy.ndarray
         ``beta`` (rad) at every half Runge-Kutta step from ``t = 0``,
         ``2 * periods * substeps + 1`` values.
@@ -110,17 +126,19 @@ class LoopRun:
         The plant's actuator time constant (s), lever L, sensor offset D and gauge (m).
     step_s : float
         One Runge-Kutta step (s): the sample time over ``substeps``.
+    sample_time_s : float
+        The controller's period Ts (s): the rate limit moves the command ``R Ts`` a period.
     stroke_limit_m : float
-        The applied stroke is clipped to it (m); infinite: not clipped.
-    angle_rate_limit_rad_s : float
-        ``dtheta/dt`` is clipped to it (rad/s), the stroke-rate limit over L; infinite: not clipped.
+        The controller's stroke limit U (m) on its command; infinite: none.
+    stroke_rate_limit_m_s : float
+        The controller's command-rate limit R (m/s); infinite: none.
     divergence_m : float
         The run stops, diverged, when a sampled reading or the command exceeds it (m).
     nonlinear_sensor : bool
         The reading is eq. 1 (with the gauge) and ``dy_int/dt = V sin(theta + beta)``, not eq. 2.
     """
 
-    blocks: dict[str, tuple[list[list[float]], list[float], list[float], float]]
+    blocks: dict[str, tuple[float, float, float]]
     half_step_beta_rad: np.ndarray
     noise_m: np.ndarray
     reference_m: float
@@ -130,8 +148,9 @@ class LoopRun:
     offset_m: float
     gauge_m: float
     step_s: float
+    sample_time_s: float
     stroke_limit_m: float
-    angle_rate_limit_rad_s: float
+    stroke_rate_limit_m_s: float
     divergence_m: float
     nonlinear_sensor: bool
 
@@ -145,71 +164,109 @@ curve at 12 km/h, 5 substeps, one run takes 0.47 s on arrays and 0.067 s on floa
 
 
 class _Blocks:
-    """One block of every run: ``x[k+1] = A x[k] + B u[k]``, ``y[k] = C x[k] + D u[k]``, from rest.
+    """One first-order block of every run in the velocity form of docs/model.md, from rest:
+    ``out_k = -p out_k-1 + c1 in_k + c0 in_k-1``, its state the previous output and input.
 
-    Each run's matrices are padded with zeros to the batch's largest order (at least
-    one state): a padded state stays zero and adds exact zeros to the sums, which are
-    taken in the scalar loop's order (``C`` row first, then ``D u``). With ``floats``
-    (one run) the coefficients and states are Python floats, else arrays of every run.
+    With ``floats`` (one run) the coefficients and states are Python floats, else arrays
+    of every run.
     """
 
-    def __init__(self, matrices: list[tuple[list[list[float]], list[float], list[float], float]], floats: bool):
-        order = max(1, max(len(b) for _, b, _, _ in matrices))
-        runs = len(matrices)
-        a, b, c = np.zeros((order, order, runs)), np.zeros((order, runs)), np.zeros((order, runs))
-        for run, (run_a, run_b, run_c, _) in enumerate(matrices):
-            size = len(run_b)
-            a[:size, :size, run] = np.asarray(run_a, float).reshape(size, size)
-            b[:size, run], c[:size, run] = run_b, run_c
-        d = np.array([run_d for _, _, _, run_d in matrices], float)
+    def __init__(self, coefficients: list[tuple[float, float, float]], floats: bool):
+        pole, current, previous = np.array(coefficients, float).T
         if floats:
-            self.a = [[float(a[row, column, 0]) for column in range(order)] for row in range(order)]
-            self.b, self.c, self.d = (
-                [float(value) for value in b[:, 0]],
-                [float(value) for value in c[:, 0]],
-                float(d[0]),
-            )
-            self.state, self._finite = [0.0] * order, math.isfinite
+            self.pole, self.current, self.previous = float(pole[0]), float(current[0]), float(previous[0])
+            self.output = self.input = 0.0
+            self._finite = math.isfinite
         else:
-            self.a = [[a[row, column] for column in range(order)] for row in range(order)]
-            self.b, self.c, self.d = list(b), list(c), d
-            self.state, self._finite = [np.zeros(runs) for _ in range(order)], np.isfinite
+            self.pole, self.current, self.previous = pole, current, previous
+            self.output = self.input = np.zeros(len(coefficients))
+            self._finite = np.isfinite
+
+    def candidate(self, signal):
+        """This period's output (not stored)."""
+        return -self.pole * self.output + self.current * signal + self.previous * self.input
+
+    def store(self, output, signal) -> None:
+        self.output, self.input = output, signal
 
     def update(self, signal):
-        state = self.state
-        total = self.c[0] * state[0]
-        for gain, value in zip(self.c[1:], state[1:], strict=True):
-            total = total + gain * value
-        output = total + self.d * signal
-        following = []
-        for row, gain in zip(self.a, self.b, strict=True):
-            value = row[0] * state[0]
-            for entry, previous in zip(row[1:], state[1:], strict=True):
-                value = value + entry * previous
-            following.append(value + gain * signal)
-        self.state = following
+        output = self.candidate(signal)
+        self.output, self.input = output, signal
         return output
 
     def finite(self):
-        return functools.reduce(operator.and_, [self._finite(value) for value in self.state])
+        return self._finite(self.output) & self._finite(self.input)
 
 
 class _Controller:
-    """The controller of every run, connected as the shape says: ``update(e, beta, theta) -> u`` (m)."""
+    """The controller of every run, connected as the shape says, with each run's limits
+    and anti-windup (docs/model.md, the exported controller, "One period" steps 2 to 8).
 
-    def __init__(self, shape: LoopShape, runs: list[LoopRun], floats: bool):
+    :meth:`update` ``(e, beta, theta)`` returns the command before the limits, the
+    limited command (m), and, where a run has limits, whether the stroke limit cut it
+    and the change a period over ``Ts`` (m/s) it asked for where the rate limit cut it
+    (else 0). A run without limits is never cut: its limited command is its command.
+    """
+
+    def __init__(self, shape: LoopShape, runs: list[LoopRun], plant):
         self.shape = shape
-        self.blocks = {name: _Blocks([run.blocks[name] for run in runs], floats) for name in shape.blocks}
+        self.floats = plant.floats
+        self.blocks = {name: _Blocks([run.blocks[name] for run in runs], plant.floats) for name in shape.blocks}
+        two_blocks = "inner" in self.blocks
+        self.limits = plant.limits  # some run of the batch has a limit
+        self.hold = self.limits and two_blocks  # step 3: the first block's conditional integration
+        self.last = self.blocks["inner" if two_blocks else "outer"]  # the block that makes the command
+        cascade = shape.topology is Topology.CASCADE
+        self.series_feedforward = "feedforward" in self.blocks and not (two_blocks and cascade)
+        self.stroke, self.step, self.sample_time = plant.stroke_limit, plant.rate_step, plant.sample_time
+        self.previous = plant.zero  # the previous limited command (m)
+        self.above = self.below = False if plant.floats else np.zeros(len(runs), bool)  # the previous cut
 
     def update(self, error_m, beta_rad, theta_rad):
         blocks = self.blocks
-        shaped = blocks["feedforward"].update(beta_rad) if "feedforward" in blocks else 0.0
+        outer = blocks["outer"]
+        first = outer.candidate(error_m)
+        if self.hold:  # no move further into the limit the previous command was cut at
+            held = (self.above & (first > outer.output)) | (self.below & (first < outer.output))
+            first = (outer.output if held else first) if self.floats else np.where(held, outer.output, first)
+        outer.store(first, error_m)
+        shift = blocks["feedforward"].update(beta_rad) if "feedforward" in blocks else 0.0
         if self.shape.structure is Structure.F_PI:
-            return blocks["outer"].update(error_m) + shaped
-        if self.shape.topology is Topology.CASCADE:
-            angle_reference = blocks["outer"].update(error_m) + shaped
-            return blocks["inner"].update(angle_reference - theta_rad)
-        return blocks["inner"].update(blocks["outer"].update(error_m)) + shaped
+            command = first + shift
+        elif self.shape.topology is Topology.CASCADE:
+            command = blocks["inner"].update(first + shift - theta_rad)
+        else:
+            command = blocks["inner"].update(first) + shift
+        if not self.limits:
+            return command, command, None, None
+        limited, stroke_cut, rate_asked = (self._floats if self.floats else self._arrays)(command, shift)
+        self.previous = limited
+        return command, limited, stroke_cut, rate_asked
+
+    def _floats(self, command: float, shift: float) -> tuple[float, bool, float]:
+        """Steps 6 and 7 on one run."""
+        stroke, previous = self.stroke, self.previous
+        upper, lower = min(stroke, previous + self.step), max(-stroke, previous - self.step)
+        self.above, self.below = command > upper, command < lower
+        if not (self.above or self.below):
+            return command, False, 0.0
+        limited = upper if self.above else lower
+        self.last.output = limited - shift if self.series_feedforward else limited  # tracking
+        by_rate = upper < stroke if self.above else lower > -stroke  # the rate step was the tighter bound
+        return limited, not by_rate, abs(command - previous) / self.sample_time if by_rate else 0.0
+
+    def _arrays(self, command, shift):
+        """Steps 6 and 7 on every run at once, through masks."""
+        stroke, previous = self.stroke, self.previous
+        upper, lower = np.minimum(stroke, previous + self.step), np.maximum(-stroke, previous - self.step)
+        above, below = command > upper, command < lower
+        self.above, self.below = above, below
+        cut = above | below
+        limited = np.where(above, upper, np.where(below, lower, command))
+        tracked = limited - shift if self.series_feedforward else limited
+        self.last.output = np.where(cut, tracked, self.last.output)
+        by_rate = cut & np.where(above, upper < stroke, lower > -stroke)
+        return limited, cut & ~by_rate, np.where(by_rate, np.abs(command - previous) / self.sample_time, 0.0)
 
     def finite(self):
         return functools.reduce(operator.and_, [block.finite() for block in self.blocks.values()])
@@ -236,13 +293,11 @@ class _ArrayPlant:
         )
         self.half_gauge = np.array([run.gauge_m for run in runs], float) / 2
         self.stroke_limit = np.array([run.stroke_limit_m for run in runs], float)
-        self.rate_limit = np.array([run.angle_rate_limit_rad_s for run in runs], float)
+        self.sample_time = np.array([run.sample_time_s for run in runs], float)
+        self.rate_step = np.array([run.stroke_rate_limit_m_s for run in runs], float) * self.sample_time  # R Ts
+        self.limits = bool(np.isfinite(self.stroke_limit).any() or np.isfinite(self.rate_step).any())
         self.nonlinear = np.array([run.nonlinear_sensor for run in runs])
         self.any_nonlinear = bool(self.nonlinear.any())
-        self.clip_stroke, self.clip_rate = (
-            bool(np.isfinite(self.stroke_limit).any()),
-            bool(np.isfinite(self.rate_limit).any()),
-        )
         self.zero = np.zeros(count)
 
     def reading(self, theta, integral, beta_rad):
@@ -260,13 +315,7 @@ class _ArrayPlant:
         return self.speed * attack
 
     def angle_rate(self, theta, target):  # target: the stroke over L (rad)
-        rate = (target - theta) / self.tau
-        return np.minimum(np.maximum(rate, -self.rate_limit), self.rate_limit) if self.clip_rate else rate
-
-    def clipped(self, applied):
-        if not self.clip_stroke:
-            return applied
-        return np.minimum(np.maximum(applied, -self.stroke_limit), self.stroke_limit)
+        return (target - theta) / self.tau
 
     def healthy(self, measured, command, finite) -> bool:
         """Whether every run's reading, command and states are within bounds (its own)."""
@@ -286,9 +335,10 @@ class _FloatPlant:
             float(getattr(run, name)) for name in _PARAMETERS
         )
         self.half_gauge = run.gauge_m / 2
-        self.stroke_limit, self.rate_limit = run.stroke_limit_m, run.angle_rate_limit_rad_s
+        self.stroke_limit, self.sample_time = float(run.stroke_limit_m), float(run.sample_time_s)
+        self.rate_step = float(run.stroke_rate_limit_m_s) * self.sample_time  # R Ts
+        self.limits = math.isfinite(self.stroke_limit) or math.isfinite(self.rate_step)
         self.nonlinear = run.nonlinear_sensor
-        self.clip_stroke, self.clip_rate = math.isfinite(self.stroke_limit), math.isfinite(self.rate_limit)
         self.zero = 0.0
 
     def reading(self, theta, integral, beta_rad):
@@ -302,11 +352,7 @@ class _FloatPlant:
         return self.speed * (math.sin(attack) if self.nonlinear else attack)
 
     def angle_rate(self, theta, target):
-        rate = (target - theta) / self.tau
-        return min(max(rate, -self.rate_limit), self.rate_limit) if self.clip_rate else rate
-
-    def clipped(self, applied):
-        return min(max(applied, -self.stroke_limit), self.stroke_limit) if self.clip_stroke else applied
+        return (target - theta) / self.tau
 
     def healthy(self, measured, command, finite) -> bool:
         self.within = abs(measured) <= self.divergence and abs(command) <= self.divergence and finite
@@ -340,7 +386,7 @@ def _integrate(shape: LoopShape, runs: list[LoopRun], plant, floats: bool) -> li
     count, substeps, delay = len(runs), shape.substeps, shape.delay_samples
     periods = np.array([run.noise_m.size for run in runs])
     longest = int(periods.max())
-    controller = _Controller(shape, runs, floats)
+    controller = _Controller(shape, runs, plant)
     beta, noise, lever, step, reference = plant.beta, plant.noise, plant.lever, plant.step, plant.reference
     half_step, sixth_step = step / 2, step / 6
     reading, lateral_rate, angle_rate = plant.reading, plant.lateral_rate, plant.angle_rate
@@ -351,19 +397,27 @@ def _integrate(shape: LoopShape, runs: list[LoopRun], plant, floats: bool) -> li
     stopped = np.full(count, -1)  # the node a diverged run stopped at; -1 while it runs
     ending = {int(period): np.flatnonzero(periods == period + 1) for period in np.unique(periods - 1)}
     final = (np.empty(count), np.empty(count), np.empty(count))  # each run's last reading, stroke and rate
+    # each period's command before the limits, whether the stroke limit cut it and the rate it asked for
+    # where the rate limit cut it (m, m/s); None without limits: the command is the stroke
+    cuts = None
+    if controller.limits:
+        cuts = tuple(np.zeros(longest if floats else (longest, count), kind) for kind in (float, bool, float))
     with np.errstate(all="ignore"):  # a diverged or ended run may overflow: its values are not used
         for period in range(longest):
             first = 2 * period * substeps
             clean = reading(theta, integral, beta[first])
             measured = clean + noise[period]
-            command = controller.update(reference - measured, beta[first], theta)
+            command, limited, stroke_cut, rate_asked = controller.update(reference - measured, beta[first], theta)
             if not plant.healthy(measured, command, controller.finite()):
                 newly = ~np.asarray(plant.within) & (stopped < 0) & (period < periods)
                 stopped[newly] = period * substeps
                 if np.all((stopped >= 0) | (period >= periods)):
                     break
-            pending.append(command)
-            applied = plant.clipped(pending.popleft())
+            if cuts is not None:
+                for rows, value in zip(cuts, (command, stroke_cut, rate_asked), strict=True):
+                    rows[period] = value
+            pending.append(limited)
+            applied = pending.popleft()
             target = applied / lever
             for sub in range(substeps):
                 node, half = period * substeps + sub, first + 2 * sub
@@ -389,28 +443,50 @@ def _integrate(shape: LoopShape, runs: list[LoopRun], plant, floats: bool) -> li
                     last[done] = values if floats else values[done]
     signals = tuple(rows.reshape(nodes, -1) for rows in (lateral, strokes, rates))
     steps = np.broadcast_to(step, count)
+    if cuts is not None:
+        cuts = tuple(rows.reshape(longest, -1) for rows in cuts)
     return [
-        _simulation(signals, final, index, int(periods[index]) * substeps, stopped[index], steps[index])
+        _simulation(signals, final, cuts, index, (int(periods[index]), substeps, delay), stopped[index], steps[index])
         for index in range(count)
     ]
 
 
 def _simulation(
-    signals: tuple[np.ndarray, ...], final: tuple[np.ndarray, ...], index: int, last: int, stopped: int, step: float
+    signals: tuple[np.ndarray, ...],
+    final: tuple[np.ndarray, ...],
+    cuts: tuple[np.ndarray, ...] | None,
+    index: int,
+    length: tuple[int, int, int],
+    stopped: int,
+    step: float,
 ) -> Simulation:
     """Run ``index`` of the batch: its column of the reading, stroke and rate rows up to
-    its last grid time ``last`` (then its ``final`` values), or to where it stopped."""
+    its last grid time (``length``: its periods, the substeps and the delay; then its
+    ``final`` values), or to where it stopped; its limits' records from ``cuts`` over the
+    commands it applied (the last ``delay`` are never applied)."""
     if stopped >= 0:
         y, stroke, rate = (np.ascontiguousarray(rows[:stopped, index]) for rows in signals)
         times = np.arange(stopped) * float(step)
-        return Simulation(times, y, stroke, rate, math.inf, math.inf, math.inf, diverged=True)
+        return Simulation(times, y, stroke, rate, math.inf, math.inf, math.inf, math.inf, False, 0.0, diverged=True)
+    periods, substeps, delay = length
+    last = periods * substeps
     y, stroke, rate = (np.append(rows[:last, index], end[index]) for rows, end in zip(signals, final, strict=True))
+    stroke_peak = 1e3 * float(np.max(np.abs(stroke)))
+    command_peak, stroke_cut, rate_cut = stroke_peak, False, 0.0
+    applied = max(periods - delay, 0)
+    if cuts is not None and applied > 0:
+        commands, stroke_cuts, rates_asked = (rows[:applied, index] for rows in cuts)
+        command_peak = 1e3 * float(np.max(np.abs(commands)))
+        stroke_cut, rate_cut = bool(stroke_cuts.any()), 1e3 * float(np.max(rates_asked))
     return Simulation(
         times_s=np.arange(last + 1) * float(step),
         y_m=y,
         stroke_m=stroke,
         stroke_rate_m_s=rate,
         lateral_peak_mm=1e3 * float(np.max(np.abs(y))),
-        stroke_peak_mm=1e3 * float(np.max(np.abs(stroke))),
+        stroke_peak_mm=stroke_peak,
         stroke_rate_peak_mm_s=1e3 * float(np.max(np.abs(rate))),
+        command_peak_mm=command_peak,
+        stroke_cut=stroke_cut,
+        rate_cut_mm_s=rate_cut,
     )

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 from tuner.check.linear import closed_loop_radius, frequency_figures
 from tuner.check.simulate import BATCH_MOST, Run, Simulation, overshoot_pct, simulate_runs, step_run
@@ -35,9 +35,8 @@ SUBSTEPS = 5
 """Runge-Kutta steps per controller period (2 ms at 10 ms, a tenth of the actuator's tau);
 tests/test_independent.py: 5 and 20 agree to 1e-5, the gate's cost is proportional."""
 _BLOWN_UP_M = 1.0  # a lateral reading or stroke beyond 1 m is a loop that has diverged
-_CLIP_ROUNDING = 1e-9  # relative: a saturated figure within this of its limit is at it
 _NOT_GATING = frozenset({"lateral_target"})
-_ACTUATOR_LIMITS = ("stroke", "stroke_rate")  # the specs a saturating actuator would hold by clipping
+_ACTUATOR_LIMITS = ("stroke", "stroke_rate")  # the specs the controller's limits would hold by cutting the command
 BOX_SCALES = ("tau_scale", "speed_scale", "lever_scale", "sensor_offset_scale")
 """The scales of ``robustness``'s box, as :class:`CheckModel` names its fields."""
 
@@ -55,7 +54,7 @@ class CheckModel:
     sensor_offset_scale: float = 1.0
     nonlinear_sensor: bool = False
     exact_geometry: bool = False
-    saturate: bool = False
+    saturate: bool = False  # the controller's own stroke and rate limits, with anti-windup
     sensor_noise_mm: float = 0.0
     seed: int | None = None
     gated: frozenset[str] | None = None  # specs that decide the verdict; None: all but the target
@@ -91,8 +90,8 @@ class CheckModel:
         parts = ["nonlinear sensor (eq. 1)" if self.nonlinear_sensor else "linear sensor (eq. 2)"]
         parts.append("exact geometry" if self.exact_geometry else "the spec's disturbance")
         judged = [name.replace("_", " ") for name in _ACTUATOR_LIMITS if self.gates(name)]
-        saturation = "saturation" + (f" ({' and '.join(judged)} judged before it)" if judged else "")
-        parts.append(saturation if self.saturate else "no saturation")
+        saturation = "the controller's limits" + (f" ({' and '.join(judged)} judged before them)" if judged else "")
+        parts.append(saturation if self.saturate else "no limits")
         noise = f"{self.sensor_noise_mm:g} mm noise (seed {self.seed})" if self.sensor_noise_mm > 0 else "no noise"
         parts.append(noise)
         return ", ".join(parts)
@@ -122,13 +121,21 @@ def check_models(spec: Spec) -> tuple[CheckModel, ...]:
 
 @dataclass(frozen=True)
 class CheckedPoint:
-    """The figures at one grid point of one model, its margins and the gains used."""
+    """The figures at one grid point of one model, its margins and the gains used.
+
+    ``saturated``: the limits the controller cut the command at where they do not gate
+    the model (their figure is reported at the limit). ``cut``: the gated limits it cut
+    the command at, a failure, each with the figure of the command before the limit
+    (the stroke's peak, mm; the largest change a period over ``Ts`` the rate limit cut,
+    mm/s).
+    """
 
     figures: PointFigures
     margins: dict[str, float]
     gains: dict[str, float]
     saturated: frozenset[str] = frozenset()
     gated: frozenset[str] | None = None
+    cut: dict[str, float] = field(default_factory=dict)
 
     def gating(self, name: str) -> bool:
         """Whether spec ``name`` decides this point's verdict (the rest is reported)."""
@@ -175,12 +182,6 @@ def _run_spec(spec: Spec, model: CheckModel) -> Spec:
     return spec.model_copy(update={"track": spec.track.model_copy(update={"disturbance": Disturbance.EXACT})})
 
 
-def _at_limit(value: float, limit: float | None) -> tuple[float, bool]:
-    if limit is None or value < limit * (1 - _CLIP_ROUNDING) or value > limit * (1 + _CLIP_ROUNDING):
-        return value, False
-    return min(value, limit), True
-
-
 PointTask = tuple[Spec, CheckModel, dict[str, float], float, list[Curve] | None]
 """One point to check: spec, model, gains, design speed (km/h) and the curves (None: the spec's)."""
 
@@ -215,7 +216,7 @@ def _linear(spec: Spec, model: CheckModel, gains: dict[str, float], speed_kmh: f
 
 
 def _curve_run(spec: Spec, model: CheckModel, gains: dict[str, float], speed_kmh: float, curve: Curve) -> Run:
-    """The run of one curve: the limits a gating spec judges are not clipped (issue 20)."""
+    """The run of one curve; a saturating model runs the controller's limits, as the vehicle does."""
     return Run(
         spec,
         gains,
@@ -228,15 +229,44 @@ def _curve_run(spec: Spec, model: CheckModel, gains: dict[str, float], speed_kmh
         sensor_noise_mm=model.sensor_noise_mm,
         seed=model.seed,
         divergence_m=_BLOWN_UP_M,
-        unclipped=_judged(model),
         **model.plant_options(spec),
     )
 
 
 def _judged(model: CheckModel) -> frozenset[str]:
-    """The actuator limits that gate ``model``: judged on the command before saturation;
-    clipped, they could never fail (issue 20). A limit only reported saturates as the actuator does."""
+    """The controller's limits that gate ``model``: judged on the command before the limit,
+    so that a cut command fails; judged after it, a limit could never fail (issue 20). A
+    limit only reported cuts the command as on the vehicle and is reported at the limit."""
     return frozenset(name for name in _ACTUATOR_LIMITS if name not in _NOT_GATING and model.gates(name))
+
+
+def _limited(spec: Spec, model: CheckModel, peaks: tuple) -> tuple[float, float, frozenset[str], dict[str, float]]:
+    """The stroke and stroke-rate figures (mm, mm/s) of a saturating model's run from its
+    :func:`_peaks`, the limits it saturated at (not gating) and those it cut (gating).
+
+    A gated stroke is the peak of the command before the limit: where the stroke limit
+    cut, it exceeds the limit and fails. A gated stroke rate stays the actuator's rate
+    ``L dtheta/dt`` (the design model's figure); where the rate limit cut the command it
+    fails, with the change a period over ``Ts`` the command asked for. A limit that does
+    not gate the model and cut the command is reported at the limit. A run no limit cut
+    has the figures of the unlimited run: its command is the stroke.
+    """
+    _, stroke, rate, command, stroke_cut, rate_asked = peaks
+    actuator, judged = spec.actuator, _judged(model)
+    saturated, cut = set(), {}
+    if "stroke" in judged:
+        stroke = command
+        if stroke_cut:
+            cut["stroke"] = command
+    elif stroke_cut:
+        stroke = actuator.stroke_limit_mm
+        saturated.add("stroke")
+    if rate_asked > 0 and "stroke_rate" in judged:
+        cut["stroke_rate"] = rate_asked
+    elif rate_asked > 0:
+        rate = actuator.stroke_rate_limit_mm_s
+        saturated.add("stroke_rate")
+    return stroke, rate, frozenset(saturated), cut
 
 
 def _checked(
@@ -251,16 +281,10 @@ def _checked(
 ) -> CheckedPoint:
     """One curve's point from the figures: ``peaks`` (:func:`_peaks`) None where the loop is
     unstable or its run diverged."""
-    lateral, stroke, rate = peaks if peaks is not None else (math.inf,) * 3
-    judged = _judged(model)
-    saturated = set()
-    if model.saturate:
-        if "stroke" not in judged:
-            stroke, clipped = _at_limit(stroke, spec.actuator.stroke_limit_mm)
-            saturated.update({"stroke"} if clipped else set())
-        if "stroke_rate" not in judged:
-            rate, clipped = _at_limit(rate, spec.actuator.stroke_rate_limit_mm_s)
-            saturated.update({"stroke_rate"} if clipped else set())
+    lateral, stroke, rate = peaks[:3] if peaks is not None else (math.inf,) * 3
+    saturated, cut = frozenset(), {}
+    if model.saturate and peaks is not None:
+        stroke, rate, saturated, cut = _limited(spec, model, peaks)
     figures = linear.figures
     inner, outer = figures["inner_bandwidth_rad_s"], figures["outer_bandwidth_rad_s"]
     ratio = None if inner is None else (inner / outer if outer > 0 else math.inf)  # unstable: outer is 0
@@ -282,6 +306,8 @@ def _checked(
     }
     checks = spec_checks(spec, values)
     checks["stable"] = checks["stable"] and peaks is not None
+    if "stroke_rate" in cut:
+        checks["stroke_rate"] = False
     point_figures = PointFigures(
         speed_kmh=speed_kmh,
         radius_m=curve.radius_m,
@@ -290,14 +316,27 @@ def _checked(
         checks=checks,
         **values,
     )
-    return CheckedPoint(
-        point_figures, spec_margins(spec, point_figures), dict(gains), frozenset(saturated), model.gated
+    margins = spec_margins(spec, point_figures)
+    if "stroke_rate" in cut:  # how far the command asked beyond the rate limit
+        limit = spec.actuator.stroke_rate_limit_mm_s
+        margins["stroke_rate"] = min(margins["stroke_rate"], (limit - cut["stroke_rate"]) / limit)
+    return CheckedPoint(point_figures, margins, dict(gains), saturated, model.gated, cut)
+
+
+def _peaks(run: Simulation) -> tuple[float, float, float, float, bool, float] | None:
+    """Lateral peak, stroke and stroke-rate peaks (mm, mm/s), the command's peak before the
+    limits (mm), whether the stroke limit cut and the rate the rate limit cut (mm/s, 0:
+    never) of a run; None if it diverged."""
+    if run.diverged:
+        return None
+    return (
+        run.lateral_peak_mm,
+        run.stroke_peak_mm,
+        run.stroke_rate_peak_mm_s,
+        run.command_peak_mm,
+        run.stroke_cut,
+        run.rate_cut_mm_s,
     )
-
-
-def _peaks(run: Simulation) -> tuple[float, float, float] | None:
-    """Lateral peak, stroke and stroke-rate peaks (mm, mm/s) of a run; None if it diverged."""
-    return None if run.diverged else (run.lateral_peak_mm, run.stroke_peak_mm, run.stroke_rate_peak_mm_s)
 
 
 def _simulated(runs: list[Run], steps: int) -> list:

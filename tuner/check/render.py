@@ -64,6 +64,7 @@ def _cell(point: CheckedPoint, key: str, check: str | None, colour: bool, wide: 
         style = "bold red" if point.gating(check) else "yellow"  # yellow: reported, not gating here
         finite = margin is not None and math.isfinite(margin)
         text = f"{text}✗ {_percent(margin)}" if wide and finite else f"{text}✗"
+        text += " (cut)" if check in point.cut else ""
         return f"[{style}]{text}[/]"
     if check in point.saturated:
         return f"[yellow]{text}[/]" if colour else f"{text} (sat.)"
@@ -82,6 +83,8 @@ def _margin_cell(point: CheckedPoint, wide: bool) -> str:
     text = f"{_percent(margin)} {name if wide else SHORT_NAMES.get(name, name)}"
     if name in point.saturated:
         text += " (saturated)" if wide else " (sat.)"
+    if name in point.cut:
+        text += " (cut by the limit)" if wide else " (cut)"
     return f"[bold red]{text}[/]" if margin < 0 else text
 
 
@@ -131,8 +134,13 @@ def _limit_text(spec: Spec, name: str) -> str:
     return texts.get(name, "-")
 
 
+def _note(point: CheckedPoint, name: str) -> str:
+    """``saturated`` (at a limit that does not gate), ``cut`` (a gated limit cut the command) or empty."""
+    return "saturated" if name in point.saturated else "cut" if name in point.cut else ""
+
+
 def _near_rows(result: ModelResult) -> list[tuple[str, str, tuple[float, ...], str, float, bool]]:
-    """``(speeds, spec, radii, value, margin, saturated)`` of the gating specs that fail or
+    """``(speeds, spec, radii, value, margin, note)`` of the gating specs that fail or
     lie within :data:`NEAR` of their limit. Points with the same spec on the same curves
     at consecutive speeds make one row (its tightest value and margin); so does a figure
     of the speed alone (Ms, ratio, ...) that is the same on every curve."""
@@ -144,24 +152,24 @@ def _near_rows(result: ModelResult) -> list[tuple[str, str, tuple[float, ...], s
             if not point.gating(name) or (point.figures.checks.get(name, True) and margin >= NEAR):
                 continue
             value = getattr(point.figures, _FIGURE_OF.get(name, "spectral_radius"))
-            key = (point.figures.speed_kmh, name, value, margin, name in point.saturated)
+            key = (point.figures.speed_kmh, name, value, margin, _note(point, name))
             by_speed.setdefault(key, []).append(point.figures.radius_m)
     speeds = sorted({point.figures.speed_kmh for point in result.points})
     runs: dict[tuple, list[list[tuple[float, float, float]]]] = {}
-    for (speed, name, value, margin, saturated), radii in sorted(by_speed.items(), key=lambda item: item[0][0]):
-        chains = runs.setdefault((name, tuple(radii), saturated), [])
+    for (speed, name, value, margin, note), radii in sorted(by_speed.items(), key=lambda item: item[0][0]):
+        chains = runs.setdefault((name, tuple(radii), note), [])
         if chains and speeds.index(chains[-1][-1][0]) == speeds.index(speed) - 1:
             chains[-1].append((speed, value, margin))
         else:
             chains.append([(speed, value, margin)])
     rows = []
-    for (name, radii, saturated), chains in runs.items():
+    for (name, radii, note), chains in runs.items():
         for chain in chains:
             _, value, margin = min(chain, key=lambda entry: entry[2])
             span = format_figure(chain[0][0])
             if len(chain) > 1:
                 span += f"-{format_figure(chain[-1][0])} ({len(chain)})"
-            rows.append((span, name, radii, format_figure(value), margin, saturated))
+            rows.append((span, name, radii, format_figure(value), margin, note))
     return sorted(rows, key=lambda row: row[4])
 
 
@@ -181,9 +189,9 @@ def _near_table(result: ModelResult, spec: Spec, rows: list) -> Table:
         ("margin", "right"),
     ):
         table.add_column(header, justify=justify)
-    for speeds, name, radii, value, margin, saturated in rows[:_MOST_ROWS]:
+    for speeds, name, radii, value, margin, note in rows[:_MOST_ROWS]:
         where = "all" if len(radii) == curves and curves > 1 else " ".join(format_figure(r) for r in radii)
-        text = "at limit" if saturated else _percent(margin)
+        text = "at limit" if note == "saturated" else _percent(margin) + (" cut" if note == "cut" else "")
         if margin < 0:
             text = f"[bold red]{text}[/]"
         table.add_row(speeds, where, name, value, _limit_text(spec, name), text)
@@ -201,6 +209,7 @@ def _tightest(result: ModelResult) -> str:
     parts = []
     for name, (margin, point) in ranked:
         amount = "at the limit (saturated)" if name in point.saturated else _percent(margin)
+        amount += " (cut by the controller's limit)" if name in point.cut else ""
         parts.append(f"{name} {amount} at {_where(point)}")
     return "; tightest: " + ", ".join(parts) if parts else ""
 
@@ -272,7 +281,7 @@ def print_check(
         legend = "inner, outer 1st, outer last: -3 dB crossings (rad/s); ✗: spec not met"
         legend += ", with its margin" if wide else ""
         if colour:
-            legend += "; yellow: lateral peak above the target (not gating), or stroke / rate at the actuator limit"
+            legend += "; yellow: lateral peak above the target (not gating), or stroke / rate at the controller's limit"
         console.print(legend + ("" if wide else "; --wide for every column"))
 
 
@@ -280,7 +289,8 @@ def _point_document(point: CheckedPoint) -> dict[str, object]:
     data = point.figures.as_dict()
     data.pop("steady_state_error_mm")
     checks = data.pop("pass")
-    data.update(gains=point.gains, saturated=sorted(point.saturated), margins=point.margins, passed=point.passed)
+    data.update(gains=point.gains, saturated=sorted(point.saturated), cut=point.cut, margins=point.margins)
+    data["passed"] = point.passed
     data["pass"] = checks
     return data
 

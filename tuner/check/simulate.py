@@ -15,7 +15,10 @@ Options for the independent ``tuner check``: a plant other than the spec's (its
 actuator time constant, lever and sensor offset; the controller's feed-forward keeps
 the spec's tau and lever, as in :func:`tuner.model.scenarios.model_plant`), a speed other
 than the scheduled one, and what the design model does not have (the nonlinear
-sensor of eq. 1, actuator saturation, sensor noise); all are off by default.
+sensor of eq. 1, the controller's stroke and rate limits with their anti-windup, sensor
+noise); all are off by default. The limits are the exported controller's own
+(docs/model.md, the exported controller): they limit the command, and the actuator
+follows the limited command without clipping anything itself.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import control
 import numpy as np
@@ -38,6 +42,7 @@ __all__ = [
     "DIVERGENCE_M",
     "DiscreteBlock",
     "Run",
+    "difference_equation",
     "Simulation",
     "overshoot_pct",
     "plant_parameters",
@@ -107,6 +112,22 @@ def sampled_block(
     return DiscreteBlock(control.ss(discrete))
 
 
+@lru_cache(maxsize=4096)
+def difference_equation(
+    numerator: tuple[float, ...], denominator: tuple[float, ...], sample_time_s: float, method: Discretization
+) -> tuple[float, float, float]:
+    """``(b0, b1, a1)`` of the first-order ``numerator(s) / denominator(s)`` (coefficients,
+    highest power first, s in 1/s) sampled by python-control's :func:`control.sample_system`
+    with the spec's method: ``out_k = b0 in_k + b1 in_k-1 - a1 out_k-1``, the velocity
+    form of docs/model.md with ``c1 = b0``, ``c0 = b1``, ``p = a1``."""
+    discrete = control.sample_system(
+        control.tf(list(numerator), list(denominator)), sample_time_s, method=CONTROL_METHODS[method]
+    )
+    top, bottom = (np.atleast_1d(np.asarray(part[0][0], float)) for part in (discrete.num, discrete.den))
+    top = np.concatenate([np.zeros(2 - top.size), top])
+    return float(top[0] / bottom[0]), float(top[1] / bottom[0]), float(bottom[1] / bottom[0])
+
+
 def plant_parameters(
     spec: Spec,
     plant_tau_s: float | None = None,
@@ -132,29 +153,35 @@ def require_gains(spec: Spec, gains: dict[str, float]) -> None:
         )
 
 
-def _controller_blocks(spec: Spec, gains: dict[str, float]) -> dict[str, DiscreteBlock]:
+def _controller_blocks(spec: Spec, gains: dict[str, float]) -> dict[str, tuple[float, float, float]]:
     """The spec's controller blocks, each the continuous one of docs/model.md sampled by
-    python-control: the loop's PI blocks (``kp + ki/s``; ``outer`` and ``inner`` with two)
-    and, unless PII, the feed-forward filter of eq. 17 with the spec's tau and L, or
-    ``-1/(tau_f s + 1)`` on the angle reference in the cascade. :class:`LoopShape`
-    connects them as the topology says."""
+    python-control, as its difference equation's ``(p, c1, c0)``
+    (:func:`difference_equation`): the loop's PI blocks (``kp + ki/s``; ``outer`` and
+    ``inner`` with two) and, unless PII, the feed-forward filter of eq. 17 with the
+    spec's tau and L, or ``-1/(tau_f s + 1)`` on the angle reference in the cascade.
+    :class:`LoopShape` connects them as the topology says."""
     require_gains(spec, gains)
     control_spec = spec.controller
     ts, method = control_spec.sample_time_s, control_spec.discretization
+
+    def sampled(numerator: tuple[float, ...], denominator: tuple[float, ...]) -> tuple[float, float, float]:
+        current, previous, pole = difference_equation(numerator, denominator, ts, method)
+        return pole, current, previous
+
     if control_spec.structure is Structure.F_PI:
-        blocks = {"outer": sampled_block([gains["kp"], gains["ki"]], [1.0, 0.0], ts, method)}
+        blocks = {"outer": sampled((gains["kp"], gains["ki"]), (1.0, 0.0))}
     else:
         blocks = {
-            "outer": sampled_block([gains["kp1"], gains["ki1"]], [1.0, 0.0], ts, method),
-            "inner": sampled_block([gains["kp2"], gains["ki2"]], [1.0, 0.0], ts, method),
+            "outer": sampled((gains["kp1"], gains["ki1"]), (1.0, 0.0)),
+            "inner": sampled((gains["kp2"], gains["ki2"]), (1.0, 0.0)),
         }
     if control_spec.structure is not Structure.PII:
         filter_s = gains["tau_f_s"]
         if control_spec.topology is Topology.CASCADE:
-            blocks["feedforward"] = sampled_block([-1.0], [filter_s, 1.0], ts, method)
+            blocks["feedforward"] = sampled((-1.0,), (filter_s, 1.0))
         else:  # eq. 17 with the spec's actuator model
             lever, tau = spec.vehicle.lever_m, spec.actuator.time_constant_s
-            blocks["feedforward"] = sampled_block([-lever * tau, -lever], [filter_s, 1.0], ts, method)
+            blocks["feedforward"] = sampled((-lever * tau, -lever), (filter_s, 1.0))
     return blocks
 
 
@@ -180,7 +207,6 @@ class Run:
     sensor_noise_mm: float = 0.0
     seed: int | None = None
     divergence_m: float = DIVERGENCE_M
-    unclipped: frozenset[str] = frozenset()
 
     @property
     def shape(self) -> LoopShape:
@@ -214,12 +240,9 @@ class Run:
             noise = np.random.default_rng(self.seed).normal(0.0, self.sensor_noise_mm / 1e3, periods)
         tau, lever, offset = plant_parameters(spec, self.plant_tau_s, self.plant_lever_m, self.plant_sensor_offset_m)
         stroke_limit, rate_limit = spec.actuator.stroke_limit_mm, spec.actuator.stroke_rate_limit_mm_s
-        clip_stroke = self.saturate and stroke_limit is not None and "stroke" not in self.unclipped
-        clip_rate = self.saturate and rate_limit is not None and "stroke_rate" not in self.unclipped
         key = ("blocks", id(spec), tuple(sorted(self.gains.items())))
         if key not in memo:
-            blocks = _controller_blocks(spec, self.gains)
-            memo[key] = {name: (block.a, block.b, block.c, block.d) for name, block in blocks.items()}
+            memo[key] = _controller_blocks(spec, self.gains)
         return LoopRun(
             blocks=memo[key],
             half_step_beta_rad=beta,
@@ -231,8 +254,9 @@ class Run:
             offset_m=offset,
             gauge_m=spec.vehicle.gauge_m,
             step_s=sample_time / substeps,
-            stroke_limit_m=stroke_limit / 1e3 if clip_stroke else math.inf,
-            angle_rate_limit_rad_s=rate_limit / 1e3 / lever if clip_rate else math.inf,
+            sample_time_s=sample_time,
+            stroke_limit_m=stroke_limit / 1e3 if self.saturate and stroke_limit is not None else math.inf,
+            stroke_rate_limit_m_s=rate_limit / 1e3 if self.saturate and rate_limit is not None else math.inf,
             divergence_m=self.divergence_m,
             nonlinear_sensor=self.nonlinear_sensor,
         )
@@ -282,7 +306,6 @@ def simulate_run(
     sensor_noise_mm: float = 0.0,
     seed: int | None = None,
     divergence_m: float = DIVERGENCE_M,
-    unclipped: frozenset[str] = frozenset(),
 ) -> Simulation:
     """The loop driven through one curve by the track's ``beta``, ``r = 0``: a batch of
     one run of :func:`simulate_runs`.
@@ -312,10 +335,10 @@ def simulate_run(
     nonlinear_sensor : bool
         Use the paper's eq. 1 with the gauge instead of the linear eq. 2.
     saturate : bool
-        Clip the applied stroke and its velocity to the spec's actuator limits.
-    unclipped : frozenset of str
-        Limits (``"stroke"``, ``"stroke_rate"``) not clipped even when saturating: the
-        run shows the command the controller asks for, for a limit that is judged.
+        Run the exported controller's limits on the command: the spec's stroke limit and
+        its stroke-rate limit as a command-rate limit (``R Ts`` a period), with the
+        anti-windup of docs/model.md (the exported controller). The actuator itself
+        follows the limited command without clipping.
     sensor_noise_mm : float
         Standard deviation (mm) of white Gaussian noise on each sampled reading.
     seed : int, optional
@@ -343,7 +366,6 @@ def simulate_run(
         sensor_noise_mm=sensor_noise_mm,
         seed=seed,
         divergence_m=divergence_m,
-        unclipped=unclipped,
     )
     return simulate_runs([run])[0]
 

@@ -21,35 +21,19 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from functools import lru_cache
 
-import control
 import numpy as np
 
 from tuner.check.schedule import scheduled_gains
-from tuner.check.simulate import CONTROL_METHODS, require_gains, simulate_run
+from tuner.check.simulate import difference_equation, require_gains, simulate_run
 from tuner.check.track import SpeedChangePath, beta_of_distance
 from tuner.results.gains import GainsRecord
-from tuner.spec.schema import Discretization, Spec, SpeedChange, Structure, Topology
+from tuner.spec.schema import Spec, SpeedChange, Structure, Topology
 from tuner.spec.speed_changes import Peaks, SpeedChangeFigures, speed_change_checks
 
 __all__ = ["simulate_speed_change", "speed_change_figures", "check_speed_changes"]
 
 _DIVERGED_M = 1.0  # a reading or command beyond 1 m is a loop that has diverged (as tuner.check.gate)
-
-
-@lru_cache(maxsize=4096)
-def _difference_equation(
-    numerator: tuple[float, ...], denominator: tuple[float, ...], sample_time_s: float, method: Discretization
-) -> tuple[float, float, float]:
-    """``(b0, b1, a1)`` of the sampled first-order ``numerator(s) / denominator(s)``
-    (highest power first): ``out_k = b0 in_k + b1 in_k-1 - a1 out_k-1``."""
-    discrete = control.sample_system(
-        control.tf(list(numerator), list(denominator)), sample_time_s, method=CONTROL_METHODS[method]
-    )
-    top, bottom = (np.atleast_1d(np.asarray(part[0][0], float)) for part in (discrete.num, discrete.den))
-    top = np.concatenate([np.zeros(2 - top.size), top])
-    return float(top[0] / bottom[0]), float(top[1] / bottom[0]), float(bottom[1] / bottom[0])
 
 
 class _Block:
@@ -77,7 +61,7 @@ class _ScheduledController:
         self.outer, self.inner, self.feedforward = _Block(), _Block(), _Block()
 
     def _coefficients(self, numerator, denominator) -> tuple[float, float, float]:
-        return _difference_equation(tuple(numerator), tuple(denominator), self.sample_time_s, self.method)
+        return difference_equation(tuple(numerator), tuple(denominator), self.sample_time_s, self.method)
 
     def update(self, error_m: float, beta_rad: float, theta_rad: float, speed_kmh: float) -> float:
         gains = scheduled_gains(self.rows, speed_kmh)
