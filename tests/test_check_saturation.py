@@ -76,7 +76,8 @@ def test_a_limit_that_only_is_reported_saturates(tmp_path):
     spec, _ = _spec_with_limit(tmp_path, "stroke_rate_limit_mm_s", 0.9)
     corner = replace(_HARSH, name="perturbed", gated=frozenset({"stable", "lateral_peak", "stroke"}))
     [point] = check_model(spec, corner, GainsRecord(dict(_GAINS))).points
-    assert point.passed and point.cut == {}
+    assert point.passed and set(point.cut) == {"stroke_rate"}
+    assert point.cut["stroke_rate"] > spec.actuator.stroke_rate_limit_mm_s  # what the command asked, recorded
     assert point.saturated == frozenset({"stroke_rate"})
     assert point.figures.stroke_rate_peak_mm_s == spec.actuator.stroke_rate_limit_mm_s
     spec, _ = _spec_with_limit(tmp_path, "stroke_limit_mm", 0.9)

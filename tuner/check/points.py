@@ -123,11 +123,10 @@ def check_models(spec: Spec) -> tuple[CheckModel, ...]:
 class CheckedPoint:
     """The figures at one grid point of one model, its margins and the gains used.
 
-    ``saturated``: the limits the controller cut the command at where they do not gate
-    the model (their figure is reported at the limit). ``cut``: the gated limits it cut
-    the command at, a failure, each with the figure of the command before the limit
-    (the stroke's peak, mm; the largest change a period over ``Ts`` the rate limit cut,
-    mm/s).
+    ``cut``: the limits the controller cut the command at, each with the figure of the
+    command before the limit (the stroke's peak, mm; the largest change a period over
+    ``Ts`` that the rate limit cut, mm/s); a cut rate limit fails a gating stroke rate.
+    ``saturated``: those of them that do not gate the point (reported at the limit).
     """
 
     figures: PointFigures
@@ -253,20 +252,16 @@ def _limited(spec: Spec, model: CheckModel, peaks: tuple) -> tuple[float, float,
     """
     _, stroke, rate, command, stroke_cut, rate_asked = peaks
     actuator, judged = spec.actuator, _judged(model)
-    saturated, cut = set(), {}
+    cut = {"stroke": command} if stroke_cut else {}
+    cut.update({"stroke_rate": rate_asked} if rate_asked > 0 else {})
+    saturated = frozenset(cut) - judged
     if "stroke" in judged:
         stroke = command
-        if stroke_cut:
-            cut["stroke"] = command
-    elif stroke_cut:
+    elif "stroke" in saturated:
         stroke = actuator.stroke_limit_mm
-        saturated.add("stroke")
-    if rate_asked > 0 and "stroke_rate" in judged:
-        cut["stroke_rate"] = rate_asked
-    elif rate_asked > 0:
+    if "stroke_rate" in saturated:
         rate = actuator.stroke_rate_limit_mm_s
-        saturated.add("stroke_rate")
-    return stroke, rate, frozenset(saturated), cut
+    return stroke, rate, saturated, cut
 
 
 def _checked(
@@ -306,7 +301,8 @@ def _checked(
     }
     checks = spec_checks(spec, values)
     checks["stable"] = checks["stable"] and peaks is not None
-    if "stroke_rate" in cut:
+    rate_cut = "stroke_rate" in cut and "stroke_rate" not in saturated  # a gated stroke rate the limit cut
+    if rate_cut:
         checks["stroke_rate"] = False
     point_figures = PointFigures(
         speed_kmh=speed_kmh,
@@ -317,7 +313,7 @@ def _checked(
         **values,
     )
     margins = spec_margins(spec, point_figures)
-    if "stroke_rate" in cut:  # how far the command asked beyond the rate limit
+    if rate_cut:  # how far the command asked beyond the rate limit
         limit = spec.actuator.stroke_rate_limit_mm_s
         margins["stroke_rate"] = min(margins["stroke_rate"], (limit - cut["stroke_rate"]) / limit)
     return CheckedPoint(point_figures, margins, dict(gains), saturated, model.gated, cut)

@@ -64,7 +64,7 @@ def _cell(point: CheckedPoint, key: str, check: str | None, colour: bool, wide: 
         style = "bold red" if point.gating(check) else "yellow"  # yellow: reported, not gating here
         finite = margin is not None and math.isfinite(margin)
         text = f"{text}✗ {_percent(margin)}" if wide and finite else f"{text}✗"
-        text += " (cut)" if check in point.cut else ""
+        text += " (cut)" if check in point.cut and check not in point.saturated else ""
         return f"[{style}]{text}[/]"
     if check in point.saturated:
         return f"[yellow]{text}[/]" if colour else f"{text} (sat.)"
@@ -83,7 +83,7 @@ def _margin_cell(point: CheckedPoint, wide: bool) -> str:
     text = f"{_percent(margin)} {name if wide else SHORT_NAMES.get(name, name)}"
     if name in point.saturated:
         text += " (saturated)" if wide else " (sat.)"
-    if name in point.cut:
+    elif name in point.cut:
         text += " (cut by the limit)" if wide else " (cut)"
     return f"[bold red]{text}[/]" if margin < 0 else text
 
@@ -209,7 +209,7 @@ def _tightest(result: ModelResult) -> str:
     parts = []
     for name, (margin, point) in ranked:
         amount = "at the limit (saturated)" if name in point.saturated else _percent(margin)
-        amount += " (cut by the controller's limit)" if name in point.cut else ""
+        amount += " (cut by the controller's limit)" if name in point.cut and name not in point.saturated else ""
         parts.append(f"{name} {amount} at {_where(point)}")
     return "; tightest: " + ", ".join(parts) if parts else ""
 

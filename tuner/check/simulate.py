@@ -124,6 +124,8 @@ def difference_equation(
         control.tf(list(numerator), list(denominator)), sample_time_s, method=CONTROL_METHODS[method]
     )
     top, bottom = (np.atleast_1d(np.asarray(part[0][0], float)) for part in (discrete.num, discrete.den))
+    if bottom.size == 1:  # a static block (python-control reduces a zero block to 0 / 1): both times z
+        top, bottom = np.append(top, 0.0), np.append(bottom, 0.0)
     top = np.concatenate([np.zeros(2 - top.size), top])
     return float(top[0] / bottom[0]), float(top[1] / bottom[0]), float(bottom[1] / bottom[0])
 
