@@ -241,7 +241,8 @@ def _judged(model: CheckModel) -> frozenset[str]:
 
 def _limited(spec: Spec, model: CheckModel, peaks: tuple) -> tuple[float, float, frozenset[str], dict[str, float]]:
     """The stroke and stroke-rate figures (mm, mm/s) of a saturating model's run from its
-    :func:`_peaks`, the limits it saturated at (not gating) and those it cut (gating).
+    :func:`_peaks`, the limits it saturated at (those that cut and do not gate) and every
+    limit that cut, with the command's figure before it (mm, mm/s).
 
     A gated stroke is the peak of the command before the limit: where the stroke limit
     cut, it exceeds the limit and fails. A gated stroke rate stays the actuator's rate
