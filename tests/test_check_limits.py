@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 from small_spec import small_spec_data, write_small_spec
 
-from tuner.check.integrate import _ArrayPlant, _Controller, _FloatPlant
+from tuner.check.controller import Controller
+from tuner.check.integrate import _ArrayPlant, _FloatPlant
 from tuner.check.simulate import Run, simulate_run
 from tuner.results.controller_law import ControllerDesign
 from tuner.results.controller_reference import ReferenceController
@@ -72,7 +73,7 @@ def _gate_commands(runs, drive: np.ndarray, floats: bool) -> tuple[np.ndarray, .
     shape = runs[0].shape
     loops = [run.loop_run() for run in runs]
     plant = _FloatPlant(loops, shape.substeps) if floats else _ArrayPlant(loops, shape.substeps)
-    controller = _Controller(shape, loops, plant)
+    controller = Controller(shape, loops, plant)
     rows = []
     for error, beta, theta in drive:
         signals = (float(error), float(beta), float(theta))

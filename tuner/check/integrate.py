@@ -6,7 +6,8 @@ numpy array element per run, period by period. A run's arithmetic is the scalar
 loop's, operation for operation: the controller's blocks as difference equations
 (direct form I, each block's coefficients from python-control), with a limited run's
 stroke and rate limits and anti-windup as docs/model.md specifies the exported
-controller (steps 3, 6 and 7 of "One period"), the delay line, then ``substeps``
+controller (steps 3, 6 and 7 of "One period"; :mod:`tuner.check.controller`), the delay
+line, then ``substeps``
 classical fourth-order Runge-Kutta steps of the continuous plant
 
     dtheta/dt = (u / L - theta) / tau,
@@ -26,15 +27,14 @@ floats instead, through the same loop.
 
 from __future__ import annotations
 
-import functools
 import math
-import operator
 from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
-from tuner.spec.schema import Structure, Topology
+from tuner.check.controller import Controller
+from tuner.check.loop_run import LoopRun, LoopShape
 
 __all__ = ["BATCH_FROM", "DIVERGENCE_M", "LoopRun", "LoopShape", "Simulation", "integrate_runs"]
 
@@ -86,190 +86,12 @@ class Simulation:
     diverged: bool = False
 
 
-@dataclass(frozen=True)
-class LoopShape:
-    """What every run of one batch shares: how the blocks connect, the delay (samples)
-    and the Runge-Kutta steps per controller period."""
-
-    structure: Structure
-    topology: Topology
-    delay_samples: int
-    substeps: int
-
-    @property
-    def blocks(self) -> tuple[str, ...]:
-        """The controller's blocks, by name: ``outer`` always, ``inner`` with two PI
-        blocks, ``feedforward`` unless the structure is PII."""
-        names = ("outer",) if self.structure is Structure.F_PI else ("outer", "inner")
-        return names if self.structure is Structure.PII else (*names, "feedforward")
-
-
-@dataclass(frozen=True)
-class LoopRun:
-    """The numbers of one run, in SI units.
-
-    Attributes
-    ----------
-    blocks : dict
-        Each block of :attr:`LoopShape.blocks`: its first-order difference equation
-        ``out_k = -p out_k-1 + c1 in_k + c0 in_k-1`` as the floats ``(p, c1, c0)``.
-    half_step_beta_rad : numpy.ndarray
-        ``beta`` (rad) at every half Runge-Kutta step from ``t = 0``,
-        ``2 * periods * substeps + 1`` values.
-    noise_m : numpy.ndarray
-        Added to each sampled reading (m), one value per period: its length is the run's.
-    reference_m : float
-        The reference ``r`` (m).
-    speed_m_s : float
-        The tram's speed V (m/s) in the kinematics.
-    tau_s, lever_m, offset_m, gauge_m : float
-        The plant's actuator time constant (s), lever L, sensor offset D and gauge (m).
-    step_s : float
-        One Runge-Kutta step (s): the sample time over ``substeps``.
-    sample_time_s : float
-        The controller's period Ts (s): the rate limit moves the command ``R Ts`` a period.
-    stroke_limit_m : float
-        The controller's stroke limit U (m) on its command; infinite: none.
-    stroke_rate_limit_m_s : float
-        The controller's command-rate limit R (m/s); infinite: none.
-    divergence_m : float
-        The run stops, diverged, when a sampled reading or the command exceeds it (m).
-    nonlinear_sensor : bool
-        The reading is eq. 1 (with the gauge) and ``dy_int/dt = V sin(theta + beta)``, not eq. 2.
-    """
-
-    blocks: dict[str, tuple[float, float, float]]
-    half_step_beta_rad: np.ndarray
-    noise_m: np.ndarray
-    reference_m: float
-    speed_m_s: float
-    tau_s: float
-    lever_m: float
-    offset_m: float
-    gauge_m: float
-    step_s: float
-    sample_time_s: float
-    stroke_limit_m: float
-    stroke_rate_limit_m_s: float
-    divergence_m: float
-    nonlinear_sensor: bool
-
-
 BATCH_FROM = 10
 """Runs of one shape from which a batch steps on numpy arrays; fewer step one by one on
 Python floats, the same arithmetic (tests/test_check_batch.py compares the two). A numpy
 call costs about a microsecond whatever its length: measured on specs/t2000.yaml's 50 m
 curve at 12 km/h, 5 substeps, one run takes 0.47 s on arrays and 0.067 s on floats,
 8 runs 0.67 s against 0.56 s, 32 runs 0.70 s against 2.1 s."""
-
-
-class _Blocks:
-    """One first-order block of every run in the velocity form of docs/model.md, from rest:
-    ``out_k = -p out_k-1 + c1 in_k + c0 in_k-1``, its state the previous output and input.
-
-    With ``floats`` (one run) the coefficients and states are Python floats, else arrays
-    of every run.
-    """
-
-    def __init__(self, coefficients: list[tuple[float, float, float]], floats: bool):
-        pole, current, previous = np.array(coefficients, float).T
-        if floats:
-            self.pole, self.current, self.previous = float(pole[0]), float(current[0]), float(previous[0])
-            self.output = self.input = 0.0
-            self._finite = math.isfinite
-        else:
-            self.pole, self.current, self.previous = pole, current, previous
-            self.output = self.input = np.zeros(len(coefficients))
-            self._finite = np.isfinite
-
-    def candidate(self, signal):
-        """This period's output (not stored)."""
-        return -self.pole * self.output + self.current * signal + self.previous * self.input
-
-    def store(self, output, signal) -> None:
-        self.output, self.input = output, signal
-
-    def update(self, signal):
-        output = self.candidate(signal)
-        self.output, self.input = output, signal
-        return output
-
-    def finite(self):
-        return self._finite(self.output) & self._finite(self.input)
-
-
-class _Controller:
-    """The controller of every run, connected as the shape says, with each run's limits
-    and anti-windup (docs/model.md, the exported controller, "One period" steps 2 to 8).
-
-    :meth:`update` ``(e, beta, theta)`` returns the command before the limits, the
-    limited command (m), and, where a run has limits, whether the stroke limit cut it
-    and the change a period over ``Ts`` (m/s) it asked for where the rate limit cut it
-    (else 0). A run without limits is never cut: its limited command is its command.
-    """
-
-    def __init__(self, shape: LoopShape, runs: list[LoopRun], plant):
-        self.shape = shape
-        self.floats = plant.floats
-        self.blocks = {name: _Blocks([run.blocks[name] for run in runs], plant.floats) for name in shape.blocks}
-        two_blocks = "inner" in self.blocks
-        self.limits = plant.limits  # some run of the batch has a limit
-        self.hold = self.limits and two_blocks  # step 3: the first block's conditional integration
-        self.last = self.blocks["inner" if two_blocks else "outer"]  # the block that makes the command
-        cascade = shape.topology is Topology.CASCADE
-        self.series_feedforward = "feedforward" in self.blocks and not (two_blocks and cascade)
-        self.stroke, self.step, self.sample_time = plant.stroke_limit, plant.rate_step, plant.sample_time
-        self.previous = plant.zero  # the previous limited command (m)
-        self.above = self.below = False if plant.floats else np.zeros(len(runs), bool)  # the previous cut
-
-    def update(self, error_m, beta_rad, theta_rad):
-        blocks = self.blocks
-        outer = blocks["outer"]
-        first = outer.candidate(error_m)
-        if self.hold:  # no move further into the limit the previous command was cut at
-            held = (self.above & (first > outer.output)) | (self.below & (first < outer.output))
-            first = (outer.output if held else first) if self.floats else np.where(held, outer.output, first)
-        outer.store(first, error_m)
-        shift = blocks["feedforward"].update(beta_rad) if "feedforward" in blocks else 0.0
-        if self.shape.structure is Structure.F_PI:
-            command = first + shift
-        elif self.shape.topology is Topology.CASCADE:
-            command = blocks["inner"].update(first + shift - theta_rad)
-        else:
-            command = blocks["inner"].update(first) + shift
-        if not self.limits:
-            return command, command, None, None
-        limited, stroke_cut, rate_asked = (self._floats if self.floats else self._arrays)(command, shift)
-        self.previous = limited
-        return command, limited, stroke_cut, rate_asked
-
-    def _floats(self, command: float, shift: float) -> tuple[float, bool, float]:
-        """Steps 6 and 7 on one run."""
-        stroke, previous = self.stroke, self.previous
-        upper, lower = min(stroke, previous + self.step), max(-stroke, previous - self.step)
-        self.above, self.below = command > upper, command < lower
-        if not (self.above or self.below):
-            return command, False, 0.0
-        limited = upper if self.above else lower
-        self.last.output = limited - shift if self.series_feedforward else limited  # tracking
-        by_rate = upper < stroke if self.above else lower > -stroke  # the rate step was the tighter bound
-        return limited, not by_rate, abs(command - previous) / self.sample_time if by_rate else 0.0
-
-    def _arrays(self, command, shift):
-        """Steps 6 and 7 on every run at once, through masks."""
-        stroke, previous = self.stroke, self.previous
-        upper, lower = np.minimum(stroke, previous + self.step), np.maximum(-stroke, previous - self.step)
-        above, below = command > upper, command < lower
-        self.above, self.below = above, below
-        cut = above | below
-        limited = np.where(above, upper, np.where(below, lower, command))
-        tracked = limited - shift if self.series_feedforward else limited
-        self.last.output = np.where(cut, tracked, self.last.output)
-        by_rate = cut & np.where(above, upper < stroke, lower > -stroke)
-        return limited, cut & ~by_rate, np.where(by_rate, np.abs(command - previous) / self.sample_time, 0.0)
-
-    def finite(self):
-        return functools.reduce(operator.and_, [block.finite() for block in self.blocks.values()])
 
 
 _PARAMETERS = ("reference_m", "speed_m_s", "tau_s", "lever_m", "offset_m", "step_s", "divergence_m")
@@ -386,7 +208,7 @@ def _integrate(shape: LoopShape, runs: list[LoopRun], plant, floats: bool) -> li
     count, substeps, delay = len(runs), shape.substeps, shape.delay_samples
     periods = np.array([run.noise_m.size for run in runs])
     longest = int(periods.max())
-    controller = _Controller(shape, runs, plant)
+    controller = Controller(shape, runs, plant)
     beta, noise, lever, step, reference = plant.beta, plant.noise, plant.lever, plant.step, plant.reference
     half_step, sixth_step = step / 2, step / 6
     reading, lateral_rate, angle_rate = plant.reading, plant.lateral_rate, plant.angle_rate
