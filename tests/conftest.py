@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from tuner.spec.schema import Spec, load_spec
+from tuner.spec.schema import BandwidthDefinition, Spec, Topology, load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC_PATH = ROOT / "specs" / "t2000.yaml"
@@ -71,11 +71,25 @@ def spec() -> Spec:
     return load_spec(SPEC_PATH)
 
 
+def paper_form(spec: Spec) -> Spec:
+    """``spec`` in the form the paper analyses (eqs. 12-19): the blocks in series and the
+    bandwidth ratio by first crossings. specs/t2000.yaml is a true cascade read as loop
+    separation (its comments say why); the tests of the paper's own analysis take this form."""
+    controller = spec.controller.model_copy(update={"topology": Topology.SERIES})
+    specs = spec.specs.model_copy(update={"bandwidth_definition": BandwidthDefinition.FIRST_CROSSING})
+    return Spec.model_validate(
+        {**spec.model_dump(), "controller": controller.model_dump(), "specs": specs.model_dump()}
+    )
+
+
 def variant(spec: Spec, *, controller=None, specs=None, track=None) -> Spec:
-    """The spec with some fields of its sections replaced, validated again."""
+    """The spec with some fields of its sections replaced, validated again (F-PI, which
+    has one loop, in series unless the change names a topology)."""
     data = spec.model_dump()
     for section, changes in (("controller", controller), ("specs", specs), ("track", track)):
         data[section].update(changes or {})
+    if (controller or {}).get("structure") == "F-PI" and "topology" not in (controller or {}):
+        data["controller"]["topology"] = "series"
     data["bounds"] = None  # the default box of whatever structure the variant has
     return Spec.model_validate(data)
 

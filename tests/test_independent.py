@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import variant
+from conftest import paper_form, variant
 
 from tuner.check.linear import continuous_bandwidths, frequency_figures
 from tuner.check.simulate import simulate_run, simulate_step, step_overshoot_pct
@@ -23,9 +23,18 @@ from tuner.core.units import kmh_to_m_s
 from tuner.model.evaluate import evaluate, gain_vector, run_outputs, scenario_inputs, speed_figures
 from tuner.model.loop import loop_model
 from tuner.model.track import build_scenario
-from tuner.spec.schema import Spec
+from tuner.spec.schema import Spec, load_spec
 
 SPEC_PATH = Path(__file__).resolve().parents[1] / "specs" / "t2000.yaml"
+
+
+@pytest.fixture(scope="module")
+def spec() -> Spec:
+    """specs/t2000.yaml in the form the paper analyses (conftest.paper_form: the blocks in
+    series, the ratio by first crossings): the paper's equations are of that form."""
+    return paper_form(load_spec(SPEC_PATH))
+
+
 SUBSTEPS = 10  # Runge-Kutta steps per 10 ms period; 5 and 20 give the same figures to 1e-5
 # Picked by hand near kp1=3, ki1=2, kp2=3, ki2=40, tau_f=0.2, which tuner.model.evaluate finds
 # unstable; this set is stable at 6-18 km/h (spectral radius 0.9934) with an outer

@@ -15,7 +15,7 @@ from pathlib import Path
 import control
 import numpy as np
 import pytest
-from conftest import variant
+from conftest import paper_form, variant
 from scipy.optimize import brentq
 
 from tuner.check.linear import continuous_bandwidths
@@ -32,9 +32,18 @@ from tuner.model.evaluate import (
 )
 from tuner.model.loop import loop_model
 from tuner.model.track import build_scenario
-from tuner.spec.schema import Spec
+from tuner.spec.schema import Spec, load_spec
 
 SPEC_PATH = Path(__file__).resolve().parents[1] / "specs" / "t2000.yaml"
+
+
+@pytest.fixture(scope="module")
+def spec() -> Spec:
+    """specs/t2000.yaml in the form the paper analyses (conftest.paper_form: the blocks in
+    series, the ratio by first crossings): the paper's equations are of that form."""
+    return paper_form(load_spec(SPEC_PATH))
+
+
 PAPER_SPEED_KMH = 6  # section 4: eq. 20 and Figs. 10-11 are at 6 km/h
 PAPER_INNER_BANDWIDTH_RAD_S = 7.36  # section 4, eq. 20 gains at 6 km/h
 EQ20_PII = {"kp1": 0.38, "ki1": 0.15873, "kp2": 0.5, "ki2": 7.0}  # eq. 20: C1 = 0.38 + 1/(6.3 s), C2 = 0.5 + 7/s
