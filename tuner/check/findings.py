@@ -198,18 +198,24 @@ def _record_name(record: GainsRecord) -> str:
     return "the schedule of gains.yaml" if record.schedule else "gains.yaml"
 
 
+def _compared(figures_path: Path, label: str, claimed: float | None, found: float, finder: str) -> list[str]:
+    """The finding (none, or one) of a figure figures.json claims against the gate's."""
+    if claimed is None:
+        return [f"{figures_path}: {label}: missing"]
+    if not _disagree(claimed, found):
+        return []
+    change = 100 * (claimed - found) / found if found else math.inf
+    return [
+        f"{figures_path}: {label} is {claimed:.6g}, {finder} finds {found:.6g} ({change:+.3g}%); "
+        "the design model disagrees with the loop the spec describes"
+    ]
+
+
 def _figure_findings(figures_path: Path, where: str, claim: dict, figures: PointFigures) -> list[str]:
     findings = []
     for key in CLAIMED_FIGURES:
         claimed, found = _number(claim.get(key)), float(getattr(figures, key))
-        if claimed is None:
-            findings.append(f"{figures_path}: {key} at {where}: missing")
-        elif _disagree(claimed, found):
-            findings.append(
-                f"{figures_path}: {key} at {where} is {claimed:.6g}, the independent nominal model finds "
-                f"{found:.6g} ({100 * (claimed - found) / found if found else math.inf:+.3g}%); "
-                "the design model disagrees with the loop the spec describes"
-            )
+        findings += _compared(figures_path, f"{key} at {where}", claimed, found, "the independent nominal model")
     return findings
 
 
@@ -284,15 +290,8 @@ def _speed_change_figure_findings(
     for prefix, claimed_side, found_side in sides:
         for key in SPEED_CHANGE_FIGURES:
             claimed = _number(claimed_side.get(key)) if isinstance(claimed_side, dict) else None
-            value = float(found_side[key])
-            if claimed is None:
-                findings.append(f"{figures_path}: {prefix}{key} of {where}: missing")
-            elif _disagree(claimed, value):
-                findings.append(
-                    f"{figures_path}: {prefix}{key} of {where} is {claimed:.6g}, the gate's run finds {value:.6g} "
-                    f"({100 * (claimed - value) / value if value else math.inf:+.3g}%); the design model disagrees "
-                    "with the loop the spec describes"
-                )
+            label = f"{prefix}{key} of {where}"
+            findings += _compared(figures_path, label, claimed, float(found_side[key]), "the gate's run")
     return findings
 
 
