@@ -42,12 +42,19 @@ def single_set_spec() -> str:
     """specs/t2000.yaml as session 2 tuned it: window [2.5, 10], no schedule, the flange
     specs gated over the box and no box certificate (tests/test_robust.py covers it)."""
     text = DEFAULT_SPEC.read_text(encoding="utf-8")
-    text = text.replace("bandwidth_ratio: [5, 10]", "bandwidth_ratio: [2.5, 10]")
+    # session 2's form: the blocks in series, the ratio by first crossings, the default 0.5%
+    # margin (specs/t2000.yaml is now a separated cascade designed to 1.5%)
+    text = text.replace("topology: cascade", "topology: series")
+    text = text.replace(
+        "bandwidth_ratio: [5, 10]", "bandwidth_ratio: [2.5, 10]\n  bandwidth_definition: first_crossing"
+    )
+    text = re.sub(r"^  min_margin_pct: .*\n", "", text, flags=re.MULTILINE)
     text = text.replace("stroke_rate_limit_mm_s: 300", "stroke_rate_limit_mm_s: 250")  # session 2's limit
     text = re.sub(r"^  schedule_step_kmh: .*\n", "", text, flags=re.MULTILINE)
     flange = "  gated_specs: [stable, lateral_peak, stroke, stroke_rate]\n  samples: 0"
     text = re.sub(r"^  gated_specs: .*$", flange, text, flags=re.MULTILINE)
     assert "[2.5, 10]" in text and "  schedule_step_kmh:" not in text and "samples: 0" in text
+    assert "topology: series" in text and "first_crossing" in text and "min_margin_pct" not in text
     return text
 
 
