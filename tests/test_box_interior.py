@@ -51,6 +51,8 @@ def _spec(samples: int = 200) -> Spec:
     data["name"] = "interior"
     data["operating"] = {"speeds_kmh": [SPEED_KMH]}
     data["track"].update(curves=[{"radius_m": 20, "angle_deg": 5}], lead_s=0.3, settle_s=1.0)
+    data["track"].pop("speed_changes", None)  # they run through 6-18 km/h; this spec holds 6 only
+    data["controller"]["topology"] = "series"  # the module's case is a series loop (specs/t2000.yaml: a cascade)
     data["specs"].update(max_sensitivity=MS_LIMIT, step_duration_s=1.0)
     data["robustness"].update(
         tau_scale=[0.7, 1.3], speed_scale=[0.7, 1.3], gated_specs=["stable", "max_sensitivity"], samples=samples

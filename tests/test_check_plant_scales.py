@@ -37,13 +37,16 @@ FREQUENCY_AGREEMENT = 1e-3  # tests/test_independent.py's python-control figures
 
 
 def _spec(**robustness) -> Spec:
-    """specs/t2000.yaml at 18 km/h on its R = 20 m curve alone (the ratio window of
-    tests/test_robust.py), with ``robustness`` changed."""
+    """specs/t2000.yaml at 18 km/h on its R = 20 m curve alone, in series with the ratio
+    window of tests/test_robust.py, with ``robustness`` changed."""
     data = yaml.safe_load((ROOT / "specs" / "t2000.yaml").read_text())
     data["name"] = "scales"
     data["operating"] = {"speeds_kmh": [18]}
     data["track"]["curves"] = [{"radius_m": 20, "angle_deg": 37}]
-    data["specs"]["bandwidth_ratio"] = [2.5, 10]
+    data["track"].pop("speed_changes", None)  # they run through 6-18 km/h; this spec holds 18 only
+    # GAINS are a series design read by first crossings (specs/t2000.yaml is now a cascade)
+    data["controller"]["topology"] = "series"
+    data["specs"].update(bandwidth_ratio=[2.5, 10], bandwidth_definition="first_crossing")
     data["robustness"].update(robustness)
     return Spec.model_validate(data)
 

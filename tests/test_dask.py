@@ -92,6 +92,7 @@ def test_check_through_scheduler_and_environment(cluster, tmp_path, monkeypatch)
     data = yaml.safe_load((ROOT / "specs" / "t2000.yaml").read_text())
     data["track"]["curves"] = data["track"]["curves"][:1]
     data["operating"] = {"speeds_kmh": [18]}
+    data["track"].pop("speed_changes")  # they run through 6-18 km/h; this spec holds 18 only
     data["robustness"] = {"tau_scale": [0.7, 1.3], "speed_scale": [1.1, 1.1], "sensor_noise_mm": 0.2, "samples": 0}
     spec = tmp_path / "one.yaml"
     spec.write_text(yaml.safe_dump(data, sort_keys=False))

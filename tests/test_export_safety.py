@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import stat
 import subprocess
@@ -229,6 +230,9 @@ def test_check_fails_naming_a_stale_export(tmp_path) -> None:
     text = text.replace("speeds_kmh: [6, 12, 18]\n  schedule_step_kmh: 2", "speeds_kmh: [6]")
     text = text.replace("    - {radius_m: 50, angle_deg: 20}\n    - {radius_m: 129, angle_deg: 11}\n", "")
     text = text.split("\nrobustness:")[0] + "\n"  # the nominal and harsh models only
+    text = text.replace("topology: cascade", "topology: series")  # write_gains records a series controller
+    text = re.sub(r"^  speed_changes:\n(?:    .*\n)*", "", text, flags=re.MULTILINE)  # they run 6-18 km/h
+    assert "topology: series" in text and "  speed_changes:" not in text and "{curve: 0" not in text
     spec_path.write_text(text, encoding="utf-8")
     directory = write_gains(tmp_path / "results", Structure.F_PII, schedule=False)
     document = yaml.safe_load((directory / "gains.yaml").read_text(encoding="utf-8"))
