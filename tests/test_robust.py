@@ -37,7 +37,10 @@ def _one_point_spec(tmp_path: Path, **robustness) -> Path:
     data["name"] = "box"
     data["operating"] = {"speeds_kmh": [18]}
     data["track"]["curves"] = [{"radius_m": 20, "angle_deg": 37}]
-    data["specs"]["bandwidth_ratio"] = [2.5, 10]
+    data["track"].pop("speed_changes", None)  # they run through 6-18 km/h; this spec holds 18 only
+    # GAINS are a series design read by first crossings (specs/t2000.yaml is now a cascade)
+    data["controller"]["topology"] = "series"
+    data["specs"].update(bandwidth_ratio=[2.5, 10], bandwidth_definition="first_crossing")
     data["robustness"].update(robustness)
     path = tmp_path / "box.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
