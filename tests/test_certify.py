@@ -73,7 +73,7 @@ def _t2000_seeds():
 
 def test_the_searches_start_from_the_design_paths_recorded_worst_points():
     spec, seeds = _t2000_seeds()
-    # results/t2000/gains.yaml, robustness.worst: Ms 1.798 at 18 km/h, tau x0.7, speed x1.1
+    # results/t2000/gains.yaml, robustness.worst: Ms 1.771 at 18 km/h, tau x0.7, speed x1.1
     design = [seed for seed in seeds if seed.found_by == "design"]
     assert {seed.spec for seed in design} == {"max_sensitivity", "stroke", "lateral_peak", "noise_gain"}
     ms = next(seed for seed in design if seed.spec == "max_sensitivity")

@@ -39,8 +39,9 @@ SINGLE_SET = {"kp1": 3.2861, "ki1": 0.001, "kp2": 0.574815, "ki2": 16.1264, "tau
 
 
 def single_set_spec() -> str:
-    """specs/t2000.yaml as session 2 tuned it: window [2.5, 10], no schedule, the flange
-    specs gated over the box and no box certificate (tests/test_robust.py covers it)."""
+    """specs/t2000.yaml as session 2 tuned it: in series, window [2.5, 10] by first crossings,
+    no schedule, the flange specs gated over the box and no box certificate
+    (tests/test_robust.py covers it)."""
     text = DEFAULT_SPEC.read_text(encoding="utf-8")
     # session 2's form: the blocks in series, the ratio by first crossings, the default 0.5%
     # margin (specs/t2000.yaml is now a separated cascade designed to 1.5%)
