@@ -3,7 +3,9 @@
 Rendered with rich into a string at a fixed width and inspected: no cell or header is
 cut (rich marks a cut with "…"), every cell's text is printed whole. The figures are
 those of :func:`tuner.model.evaluate.evaluate` on the committed ``results/t2000`` gains and on
-the paper's eq. 20 gains (the spec's ``controller.gains``, which fail several specs).
+the paper's eq. 20 gains (the spec's ``controller.gains``, which fail several specs) on
+the spec in the paper's analysed form (``paper_form``: series, first crossings), where
+docs/figures.md gives their figures.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ import io
 import re
 
 import pytest
-from conftest import ROOT, variant
+from conftest import ROOT, paper_form, variant
 from rich.console import Console
 from rich.text import Text
 
@@ -74,7 +76,8 @@ def _scheduled(spec: Spec, record) -> Evaluation:
 @pytest.fixture(scope="module")
 def evaluations(spec):
     record = read_gains_file(GAINS, spec.controller.structure)
-    return {"tuned": _scheduled(spec, record), "paper": evaluate(spec, dict(spec.controller.gains))}
+    # eq. 20's figures (67.15 mm at 18 km/h on 20 m, docs/figures.md) are the series loop's
+    return {"tuned": _scheduled(spec, record), "paper": evaluate(paper_form(spec), dict(spec.controller.gains))}
 
 
 @pytest.mark.parametrize("width", [80, 120])
@@ -112,12 +115,20 @@ def test_lateral_target_legend_only_with_a_target_and_colour(spec, evaluations):
     plain = _console(80)
     print_evaluation(evaluation, "t2000", plain)
     assert "yellow" not in _flat(plain) and "*: above the lateral target" in _flat(plain)
-    # the tuned gains are inside the target everywhere (3.08 mm at worst): no legend for it
+    # The committed cascade runs above t2000's 5.5 mm target (6.995 mm at worst, `tuner
+    # analyze specs/t2000.yaml --gains results/t2000/gains.yaml`), so the legend is there ...
+    record = read_gains_file(GAINS, spec.controller.structure)
+    tuned = evaluations["tuned"]
+    assert max(point.lateral_peak_mm for point in tuned.points) > 5.5
+    above = _console(80, colour=True)
+    print_evaluation(tuned, "t2000", above)
+    assert "yellow: above the lateral target" in _flat(above)
+    # ... and with a 7.5 mm target (above that worst peak, below the 8 mm allowance) the same
+    # gains are inside it everywhere: no legend for them
     inside = _console(80, colour=True)
-    print_evaluation(evaluations["tuned"], "t2000", inside)
+    print_evaluation(_scheduled(variant(spec, specs={"lateral_target_mm": 7.5}), record), "t2000", inside)
     assert "lateral target" not in _flat(inside)
     untargeted = variant(spec, specs={"lateral_target_mm": None})
-    record = read_gains_file(GAINS, spec.controller.structure)
     without = _console(80, colour=True)
     print_evaluation(_scheduled(untargeted, record), "t2000", without)
     assert "lateral target" not in _flat(without)
