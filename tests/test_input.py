@@ -346,6 +346,9 @@ def test_work_budget_names_the_field_that_sets_it(tmp_path, old, new, field, cou
         field, count = "operating.schedule_step_kmh", f"{MAX_BREAKPOINTS}"
     if "9000" in new:
         text = text.replace("  speeds_kmh: [6, 12, 18]", "  speeds_kmh: [0.5, 6]")
+        # and no speed-change runs: t2000's run from 12 and 18 km/h, outside [0.5, 6]
+        text, removed = re.subn(r"^  speed_changes:\n(?:    .*\n)*", "", text, flags=re.MULTILINE)
+        assert removed == 1
     refused_spec(tmp_path, text, f"{field}:", count)
 
 

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import run_tuner
+from conftest import paper_form, run_tuner
 from headless import INSTALL, chromium_path, open_page
 from PIL import Image
 
@@ -72,7 +72,7 @@ def _line(figure, gid: str):
 
 
 def test_plotted_lateral_peak_is_the_reported_one(spec, record, claimed):
-    # The worst case of results/t2000 (18 km/h on R = 20 m, 2.051 mm in the README) and
+    # The worst case of results/t2000 (18 km/h on R = 20 m, 6.995 mm in the README) and
     # the other curves at 18 km/h: the peak of the drawn y(t) is tuner.model.evaluate' figure,
     # and the one tune wrote into figures.json.
     gains = gains_at_speed(record, 18.0)
@@ -87,13 +87,15 @@ def test_plotted_lateral_peak_is_the_reported_one(spec, record, claimed):
         stroke = _line(figure, "tuned:stroke_mm").get_ydata()
         assert np.max(np.abs(stroke)) == pytest.approx(reported[curve.radius_m].stroke_peak_mm, rel=1e-12)
         assert np.max(np.abs(stroke)) == pytest.approx(written["stroke_peak_mm"], rel=CLAIMED)
-    # the paper's eq. 20 gains (the spec's controller.gains) on the same axes: their peak too
+    # the paper's eq. 20 gains (the spec's controller.gains) on the same axes: their peak too,
+    # run in the form the paper analyses them (paper_form: series), where the README gives it
     paper = dict(spec.controller.gains)
+    series = paper_form(spec)
     worst = spec.track.curves[0]
     figure = time_history_figure(
-        spec, time_history(spec, gains, 18.0, worst), time_history(spec, paper, 18.0, worst), "test"
+        spec, time_history(spec, gains, 18.0, worst), time_history(series, paper, 18.0, worst), "test"
     )
-    paper_peak = evaluate(spec, paper, [18.0]).points[0].lateral_peak_mm
+    paper_peak = evaluate(series, paper, [18.0]).points[0].lateral_peak_mm
     assert np.max(np.abs(_line(figure, "paper:lateral_mm").get_ydata())) == pytest.approx(paper_peak, rel=1e-12)
     # README, "Three designs of the paper's tram" (benchmarks/designs.py): 67.145 mm
     assert np.max(np.abs(_line(figure, "paper:lateral_mm").get_ydata())) == pytest.approx(67.145, abs=5e-4)
@@ -255,13 +257,15 @@ def test_report_names_the_comparison_and_the_worst_cell_and_prints_no_none(built
     assert "eq. 20 gains" not in text
     assert "spec's gains kp1 0.38, ki1 0.159, kp2 0.5, ki2 7, tau_f_s 3" in text
     # the heat map's caption names the worst cell: results/t2000's smallest margin on the
-    # page's grid is the slowest decay's at 18 km/h on R = 20 m (README, tune's verdict)
+    # page's grid is the bandwidth ratio's at 18 km/h on R = 20 m (README, "Heat maps":
+    # +1.67% bandwidth_ratio, the ratio 5.084 near the window's lower edge)
     with (RESULTS / "schedule_verification.csv").open(encoding="utf-8", newline="") as stream:
         verified = [float(row["speed_kmh"]) for row in csv.DictReader(stream)]
     cells = grid_cells(spec, record, report_speeds(spec, record, verified))
     worst = min(cells, key=lambda cell: cell.margin)
-    assert (worst.figures.speed_kmh, worst.figures.radius_m, worst.margin_spec) == (18.0, 20.0, "slowest_decay")
-    assert f"Framed: the worst cell, {100 * worst.margin:+.3g}% (slowest_decay) at 18 km/h on R = 20 m" in text
+    assert (worst.figures.speed_kmh, worst.figures.radius_m, worst.margin_spec) == (18.0, 20.0, "bandwidth_ratio")
+    assert f"{100 * worst.margin:+.3g}" == "+1.67"
+    assert "Framed: the worst cell, +1.67% (bandwidth_ratio) at 18 km/h on R = 20 m" in text
     # no None anywhere (the box search's speed-only rows had "R m: None")
     assert "None" not in text and "every curve" in text
     # provenance: the versions of CasADi, IPOPT (its library's file name in CasADi's
@@ -477,10 +481,11 @@ def test_margins_agree_with_the_loops_own_frequency_response(spec, record):
         assert margins.stable
         # the delay margin is the phase margin over the gain crossover (s)
         assert margins.delay_margin_s == pytest.approx(np.radians(margins.phase_margin_deg) / omegas[0, 0], rel=1e-12)
-    # results/t2000 at 18 km/h, this computation (a regression pin, re-read when results/t2000
-    # is re-tuned): PM 63.36 deg at 25.7 rad/s, GM 9.66 dB
-    assert margins.phase_margin_deg == pytest.approx(63.36, abs=0.01)
-    assert margins.gain_margin_db == pytest.approx(9.66, abs=0.01)
+    # results/t2000 (the cascade) at 18 km/h, this computation (a regression pin, re-read when
+    # results/t2000 is re-tuned; README, "Stability margins": 46.5 deg, 9.9 dB): PM 46.49 deg
+    # at 33.3 rad/s, GM 9.90 dB (3.127)
+    assert margins.phase_margin_deg == pytest.approx(46.49, abs=0.01)
+    assert margins.gain_margin_db == pytest.approx(9.90, abs=0.01)
 
 
 def test_one_more_period_of_delay_takes_one_period_off_the_delay_margin(spec, record):

@@ -68,11 +68,15 @@ def _write_specs(directory: Path) -> dict[str, Path]:
 
 
 def _gains_document(spec_path: Path) -> dict:
-    """The committed t2000 gains.yaml, made this spec's (its sha256) and verified."""
+    """The committed t2000 gains.yaml, made this spec's (its sha256 and its topology) and verified."""
     document = yaml.safe_load(COMMITTED_GAINS.read_text(encoding="utf-8"))
     document["spec_sha256"] = hashlib.sha256(spec_path.read_bytes()).hexdigest()
     document["spec_name"] = "small"
     document["controller"]["sample_time_s"] = 0.001
+    # results/t2000 is a cascade, the small spec series: tuner route refuses gains tuned
+    # for another topology before it reads a schedule (tuner/cli/route.py)
+    topology = yaml.safe_load(spec_path.read_text(encoding="utf-8"))["controller"]["topology"]
+    document["topology"] = document["controller"]["topology"] = topology
     for key in ("schedule_record", "robustness"):
         document.pop(key, None)
     return document

@@ -13,6 +13,7 @@ import casadi as ca
 import numpy as np
 import pytest
 import yaml
+from conftest import paper_form
 
 import tuner.design.schedule
 from tuner.check.gate import check_models, check_point, gains_at
@@ -31,6 +32,7 @@ from tuner.spec.schema import load_spec
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "specs" / "t2000.yaml"
 GAINS = ROOT / "results" / "t2000" / "gains.yaml"
+SERIES_SCHEDULE = ROOT / "tests" / "data" / "t2000_series_schedule.yaml"  # results/t2000 at 23f812d (series)
 
 
 def test_breakpoints_cover_the_grid_every_step():
@@ -163,14 +165,17 @@ def test_committed_schedule_meets_every_spec_between_breakpoints():
 
 
 def test_a_schedule_that_breaks_a_spec_between_breakpoints_is_reported():
-    # The committed schedule's two end breakpoints alone, 6 and 18 km/h: each holds every
-    # spec at its own speed, but interpolating gains does not interpolate bandwidths, and
-    # the straight line between them leaves the ratio window [5, 10] in the middle (12.5
-    # to 14.7 km/h when this was written; the committed design needs its breakpoints
-    # between). The failure is between the breakpoints, and every failing speed is named:
-    # exactly those where the figures code, called here speed by speed, fails.
-    spec = load_spec(SPEC)
-    rows = tuple(yaml.safe_load(GAINS.read_text())["schedule"])
+    # The series schedule's two end breakpoints alone (results/t2000 before t2000 became a
+    # cascade, tests/data/t2000_series_schedule.yaml, on the spec in the form it was tuned
+    # for: paper_form, series and first crossings), 6 and 18 km/h: each holds every spec at
+    # its own speed, but interpolating gains does not interpolate bandwidths, and the
+    # straight line between them leaves the ratio window [5, 10] in the middle (measured:
+    # 11.5 to 16.9 km/h of the 10 speeds between). The committed cascade's end breakpoints
+    # hold between them, so they cannot show this. The failure is between the breakpoints,
+    # and every failing speed is named: exactly those where the figures code, called here
+    # speed by speed, fails.
+    spec = paper_form(load_spec(SPEC))
+    rows = tuple(yaml.safe_load(SERIES_SCHEDULE.read_text())["schedule"])
     ends = (rows[0], rows[-1])
     verdicts = verify_schedule(spec, ends, per_interval=10)
     assert [verdict.speed_kmh for verdict in verdicts if verdict.breakpoint] == [6.0, 18.0]
@@ -200,14 +205,17 @@ def test_a_rejected_re_solve_keeps_the_verified_schedule_and_adds_no_breakpoint(
     # the re-solve loses a spec the schedule as verified stands, and its failure between
     # is reported. Its added_kmh then names no breakpoint (none was added to it): the
     # tune runs the box search a second time whenever it names one (tuner.design.pipeline).
-    # The schedule: the committed one's end breakpoints, which fail between (above); the
-    # re-solve: a stand-in that loses the spec, so no NLP runs.
+    # The schedule: the series schedule's end breakpoints, which fail between on the spec in
+    # series read by first crossings (above); the re-solve: a stand-in that loses the spec,
+    # so no NLP runs.
     data = yaml.safe_load(SPEC.read_text())
     data.pop("robustness")
+    data["controller"]["topology"] = "series"
+    data["specs"]["bandwidth_definition"] = "first_crossing"
     path = tmp_path / "ends.yaml"
     path.write_text(yaml.safe_dump(data))
     spec = load_spec(path)
-    rows = tuple(yaml.safe_load(GAINS.read_text())["schedule"])
+    rows = tuple(yaml.safe_load(SERIES_SCHEDULE.read_text())["schedule"])
     ends = [{key: value for key, value in row.items() if key != "speed_kmh"} for row in (rows[0], rows[-1])]
     scenarios = ScenarioSet.schedule_of_spec(spec).with_breakpoints([6.0, 18.0], spec.operating.schedule_between)
     record = StartRecord("ends", tuple(ends), 1.0, 0.0, True, 0, "Solve_Succeeded")

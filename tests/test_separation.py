@@ -63,14 +63,17 @@ def with_definition(spec: Spec, definition: str) -> Spec:
 
 def test_default_definition_is_separation(spec):
     # a spec that does not name the definition gets separation; specs/t2000.yaml names
-    # first_crossing (the paper's letter), with its reason in the spec
+    # none (it reads the ratio as separation, with its reason in the spec's comments),
+    # and naming first_crossing (the paper's letter) is read as written
     data = yaml.safe_load(DEFAULT_SPEC.read_text(encoding="utf-8"))
-    del data["specs"]["bandwidth_definition"]
+    assert "bandwidth_definition" not in data["specs"]
     default = Spec.model_validate(data)
     assert default.specs.bandwidth_definition == "separation"
     assert default.specs.slowest_decay_s == 20.0
     assert default.specs.max_complementary_sensitivity is None
-    assert load_spec(DEFAULT_SPEC).specs.bandwidth_definition == "first_crossing"
+    assert load_spec(DEFAULT_SPEC).specs.bandwidth_definition == "separation"
+    data["specs"]["bandwidth_definition"] = "first_crossing"
+    assert Spec.model_validate(data).specs.bandwidth_definition == "first_crossing"
 
 
 @pytest.mark.parametrize(
@@ -152,9 +155,13 @@ def test_peak_complementary_sensitivity_is_checked_when_bounded(spec):
 
 def separation_spec_text(**changes: str) -> str:
     """specs/t2000.yaml without its robustness section (nominal and harsh models only),
-    with ``specs`` keys added after the ratio window."""
+    with ``specs`` keys added after the ratio window, in series: the schedule of issue 20
+    (tests/data/t2000_before_issue_20.yaml) that these texts check was designed with the
+    blocks in series, before specs/t2000.yaml became a cascade."""
     text = DEFAULT_SPEC.read_text(encoding="utf-8")
     text = re.sub(r"^robustness:\n(?:[ #].*\n?)*", "", text, flags=re.MULTILINE)
+    assert "  topology: cascade\n" in text
+    text = text.replace("  topology: cascade\n", "  topology: series\n")
     # the tool's default definition unless a change names one (specs/t2000.yaml names first_crossing)
     text = re.sub(r"^  bandwidth_definition: .*\n", "", text, flags=re.MULTILINE)
     changes = {"bandwidth_definition": "separation", **changes}
@@ -164,11 +171,13 @@ def separation_spec_text(**changes: str) -> str:
 
 
 def results_with(directory: Path, spec_text: str, record: dict) -> tuple[Path, Path]:
-    """A spec file and a results directory whose gains.yaml holds ``record`` with the spec's sha256."""
+    """A spec file and a results directory whose gains.yaml holds ``record`` with the spec's
+    sha256 (and the series topology of :func:`separation_spec_text`)."""
     directory.mkdir()
     spec_path = directory / "t2000.yaml"
     spec_path.write_text(spec_text, encoding="utf-8")
-    record = dict(record, spec_sha256=hashlib.sha256(spec_path.read_bytes()).hexdigest())
+    record = dict(record, spec_sha256=hashlib.sha256(spec_path.read_bytes()).hexdigest(), topology="series")
+    record["controller"] = dict(record["controller"], topology="series")
     results = directory / "results"
     results.mkdir()
     (results / "gains.yaml").write_text(yaml.safe_dump(record, sort_keys=False), encoding="utf-8")
@@ -184,17 +193,21 @@ def nominal_failures(output: str) -> str:
 
 
 def test_one_gain_set_whose_outer_loop_resurges_fails_check_on_the_ratio(tmp_path):
-    # The committed schedule's gains at 8.5 km/h as one gain set, checked at 8.5 km/h
-    # only: under separation inner / last = 0.527 fails [5, 10]; under first_crossing
-    # the same bytes of gains pass (9.19). The decay limit is raised out of the way
-    # (170 s here), so the ratio is the only difference.
+    # Issue 20's schedule (committed before it, tests/data/t2000_before_issue_20.yaml) at
+    # 8.5 km/h as one gain set, checked at 8.5 km/h only: under separation inner / last =
+    # 0.527 fails [5, 10]; under first_crossing the same bytes of gains pass (9.19). The
+    # decay limit is raised out of the way (170 s here), so the ratio is the only
+    # difference. (The committed cascade does not resurge: 7.64 by either definition.)
     record = yaml.safe_load(COMMITTED_GAINS.read_text(encoding="utf-8"))
-    record["gains"] = interpolate(record.pop("schedule"), RESURGING_KMH)
+    record.pop("schedule")
+    record["gains"] = interpolate(committed_schedule(), RESURGING_KMH)
     record.pop("schedule_record", None)
     completed = {}
     for definition in ("separation", "first_crossing"):
         text = separation_spec_text(bandwidth_definition=definition, slowest_decay_s="1000")
         text = re.sub(r"^  schedule_step_kmh: .*\n", "", text, flags=re.MULTILINE)
+        # the speed-change runs (through 6 to 18 km/h) lie outside the one speed checked
+        text = re.sub(r"^  speed_changes:\n(?:    .*\n)*", "", text, flags=re.MULTILINE)
         text = text.replace("speeds_kmh: [6, 12, 18]", f"speeds_kmh: [{RESURGING_KMH}]")
         spec_path, results = results_with(tmp_path / definition, text, record)
         completed[definition] = run_tuner("check", str(spec_path), str(results), cwd=tmp_path)
@@ -269,6 +282,8 @@ def control_decay_s(spec: Spec, gains: dict[str, float], speed_kmh: float) -> fl
 
 def test_slowest_decay_against_python_control_and_a_closed_form(spec):
     ts = spec.controller.sample_time_s
+    # in series, as the paper analyses eq. 20 (in the cascade the slowest mode is a loop's)
+    spec = variant(spec, controller={"topology": "series"})
     # the eq. 20 gains: the slowest mode is the feed-forward filter's own pole, 1/(tau_f s
     # + 1) by backward Euler: z = tau_f / (tau_f + Ts), so -Ts / ln(z) = 3.00500 s (tau_f = 3 s)
     closed_form_s = -ts / math.log(3.0 / (3.0 + ts))

@@ -18,7 +18,8 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import ROOT, refused, write_spec_variant
+import yaml
+from conftest import ROOT, refused, variant, write_spec_variant
 
 from tuner.check import speed_change as check_speed_change
 from tuner.check import track as check_track
@@ -35,6 +36,7 @@ from tuner.results.interpolation import interpolate
 from tuner.spec.schema import SpeedChange, load_spec
 
 _GAINS = ROOT / "results" / "t2000" / "gains.yaml"
+_SERIES_SCHEDULE = ROOT / "tests" / "data" / "t2000_series_schedule.yaml"  # results/t2000 at 23f812d (series)
 _BRAKING = SpeedChange(curve=0, entry_speed_kmh=18, exit_speed_kmh=6)  # the 20 m, 37 deg curve of t2000
 
 
@@ -101,21 +103,36 @@ def test_braking_through_t2000s_tightest_curve_agrees_between_model_and_check(t2
     assert gate.run.stroke_rate_mm_s == pytest.approx(design.run.stroke_rate_mm_s, rel=0.01)
     for side in (design, gate):
         # braking leaves the curve slower than it entered: the peak lies between the
-        # constant-speed runs' (measured: 2.043 mm against 2.864 at 18 and 0.836 at 6 km/h)
+        # constant-speed runs' (measured on results/t2000, the cascade: 5.402 mm against
+        # 6.995 at 18 and 2.622 at 6 km/h; specs/t2000.yaml's comment gives the 5.402)
         assert side.exit.lateral_mm < side.run.lateral_mm < side.entry.lateral_mm
         assert side.passed and side.checks["lateral_peak"]
     # the constant-speed runs at entry and exit are the schedule's own figures
-    assert design.entry.lateral_mm == pytest.approx(2.8636102062878552, rel=1e-9)  # results/t2000 objective_value
+    assert design.entry.lateral_mm == pytest.approx(6.995161402211865, rel=1e-9)  # results/t2000 objective_value
 
 
 def test_accelerating_into_t2000s_fastest_speed_agrees_and_exceeds_the_constant_runs(t2000, schedule):
     accelerating = SpeedChange(curve=0, entry_speed_kmh=12, exit_speed_kmh=18)
+    # The series schedule t2000 had before it became a cascade (tests/data): there the
+    # accelerating run is above both constant-speed runs, so constant-speed figures alone
+    # do not certify a speed change. Measured: 2.884 mm against 2.864 at a constant
+    # 18 km/h, on both sides (docs/model.md, specs/t2000.yaml's comment).
+    series = variant(t2000, controller={"topology": "series"})
+    series_schedule = yaml.safe_load(_SERIES_SCHEDULE.read_text(encoding="utf-8"))["schedule"]
+    design = model_speed_change.speed_change_figures(series, series_schedule, accelerating)
+    gate = check_speed_change.speed_change_figures(series, series_schedule, accelerating, substeps=SUBSTEPS)
+    assert gate.run.lateral_mm == pytest.approx(design.run.lateral_mm, rel=0.01)
+    for side in (design, gate):
+        assert side.run.lateral_mm > max(side.entry.lateral_mm, side.exit.lateral_mm)
+    assert design.run.lateral_mm == pytest.approx(2.884, abs=5e-4)
+    # results/t2000 (the cascade): the two sides agree too, and the run stays just under
+    # the constant 18 km/h run (specs/t2000.yaml's comment: 6.9946 against 6.9952 mm; the
+    # gate 6.9940)
     design = model_speed_change.speed_change_figures(t2000, schedule, accelerating)
     gate = check_speed_change.speed_change_figures(t2000, schedule, accelerating, substeps=SUBSTEPS)
     assert gate.run.lateral_mm == pytest.approx(design.run.lateral_mm, rel=0.01)
-    for side in (design, gate):
-        # measured: 2.884 mm against 2.864 at a constant 18 km/h, on both sides (docs/model.md)
-        assert side.run.lateral_mm > max(side.entry.lateral_mm, side.exit.lateral_mm)
+    assert (round(design.run.lateral_mm, 4), round(design.exit.lateral_mm, 4)) == (6.9946, 6.9952)
+    assert round(gate.run.lateral_mm, 4) == 6.9940
 
 
 def test_a_planted_speed_error_is_told_apart(t2000, schedule, monkeypatch):

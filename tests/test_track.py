@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import paper_form
 from scipy.integrate import quad
 
 from tuner.core.units import kmh_to_m_s
@@ -206,11 +207,11 @@ def test_peak_stroke_and_rate_of_ideal_steering():
     s = np.linspace(0, entry_end_m(radius_m), 20001)
     slope = np.diff(beta_exact(centerline, s, WHEELBASE_M)) / np.diff(s)
     assert np.max(slope) * radius_m == pytest.approx(1.0, rel=1e-4)
-    # the tool's loop (eq. 20 gains, F-PII) settles on that stroke on a long 20 m arc
+    # the tool's loop (eq. 20 gains, F-PII in series) settles on that stroke on a long 20 m arc
     spec = load_spec(SPEC_PATH)
     data = spec.model_dump()
     data["track"]["curves"] = [{"radius_m": radius_m, "angle_deg": 120.0}]  # 42 m of arc, 25 s at 6 km/h
-    long_arc = Spec.model_validate(data)
+    long_arc = paper_form(Spec.model_validate(data))  # eq. 20 in series, as the paper runs it
     model = loop_model(long_arc.controller)
     scenario = build_scenario(long_arc, 6, long_arc.track.curves[0])
     outputs = run_outputs(
