@@ -19,6 +19,7 @@ from tuner.model.evaluate import evaluate
 from tuner.model.scenarios import box_corners
 from tuner.results.gains import read_gains_file
 from tuner.spec.schema import Spec, load_spec
+from tuner.spec.trust import backed_off
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SPEC = ROOT / "specs" / "t2000.yaml"
@@ -59,25 +60,35 @@ def test_committed_results_meet_every_spec_where_the_paper_gains_fail():
 
 def test_no_feasible_perturbation_improves_the_objective():
     # Local optimality of the committed schedule, judged by the figures code alone:
-    # every +-1% move of one gain at every breakpoint either breaks a spec (at the grid,
+    # every +-1% move of one gain at every breakpoint either breaks a limit (at the grid,
     # or a gated spec at a breakpoint under a corner of the robustness box) or does not
-    # lower the worst lateral peak by more than 0.1%.
+    # lower the worst lateral peak by more than 0.1%. The limits are those the tune
+    # designs against: the spec's moved in by specs.min_margin_pct (1.5% for t2000,
+    # tuner.spec.trust.backed_off). Against the spec's own limits every 1% move is inside
+    # that margin, and kp1 x1.01 lowers the peak by 1.1% (measured), for no margin left.
     spec = load_spec(DEFAULT_SPEC)
+    design = backed_off(spec)
     record = read_gains_file(ROOT / "results" / "t2000" / "gains.yaml", spec.controller.structure)
     best = objective_value(spec, _committed_figures(spec))
-    corners = box_corners(spec)
+    corners = box_corners(design)
     bounds = spec.gain_bounds()
+    lowering = []
     for key in spec.controller.gain_keys:
         for factor in (0.99, 1.01):
             low, high = bounds[key]
             if any(not low <= row[key] * factor <= high for row in record.schedule):
                 continue  # the move leaves the search box (t2000's tau_f sits on its 0.05 s bound)
-            figures = _committed_figures(spec, {key: factor})
+            figures = _committed_figures(design, {key: factor})
+            if objective_value(spec, figures) < best * (1 - 1e-3):
+                lowering.append((key, factor))
             if not figures.passed:
                 continue
             rows = [dict(row, **{key: row[key] * factor}) for row in record.schedule]
-            if all(verdict.passed for verdict in verify_schedule(spec, rows, corners, per_interval=0)):
+            if all(verdict.passed for verdict in verify_schedule(design, rows, corners, per_interval=0)):
                 assert objective_value(spec, figures) >= best * (1 - 1e-3), (key, factor)
+    # the moves that would lower the peak exist (kp1 and ki2 up, ki1 down: measured), and
+    # each of them was judged above and found to break a limit
+    assert lowering
 
 
 def _single_point_spec(tmp_path: Path) -> Spec:
@@ -85,9 +96,11 @@ def _single_point_spec(tmp_path: Path) -> Spec:
         tmp_path,
         {
             "controller.structure": "F-PI",
+            "controller.topology": "series",  # F-PI has one loop; specs/t2000.yaml is a cascade
             "controller.gains": {"kp": 0.5, "ki": 7.0, "tau_f_s": 3.0},
             "bounds": {"kp": [0.01, 100], "ki": [0.01, 1000], "tau_f_s": [0.999, 1.001]},
             "track.curves": [{"radius_m": 50, "angle_deg": 20}],
+            "track.speed_changes": None,  # t2000's runs through 12-18 km/h: one speed here
             "operating.speeds_kmh": [12],
             "operating.schedule_step_kmh": None,
             "robustness": None,
@@ -111,8 +124,12 @@ def test_known_answer_single_point_matches_brute_force(tmp_path):
     result = tune(spec)
     assert result.status.met
 
+    # each candidate judged against the limits the tune designs to: the spec's moved in by
+    # specs.min_margin_pct (1.5% as in specs/t2000.yaml, tuner.spec.trust.backed_off)
+    design = backed_off(spec)
+
     def peak(kp: float, ki: float) -> float:
-        figures = evaluate(spec, {"kp": kp, "ki": ki, "tau_f_s": 1.0})
+        figures = evaluate(design, {"kp": kp, "ki": ki, "tau_f_s": 1.0})
         return figures.points[0].lateral_peak_mm if figures.passed else math.inf
 
     centre, spans = (0.0, 1.0), (2.0, 2.0)  # log10 of (kp, ki) and half-widths in decades
@@ -150,8 +167,9 @@ def test_the_answer_does_not_depend_on_which_process_finishes_first(tmp_path):
 @pytest.mark.long
 @pytest.mark.parametrize("speeds", [[6, 18]])
 def test_infeasible_spec_exits_1_with_a_diagnosis(tmp_path, speeds):
-    # 1.2 mm on R = 20 m: met at 6 km/h (0.92 mm at the grid optimum of results/t2000)
-    # but not at 18 km/h (2.05 mm there), so the highest feasible speed lies between.
+    # 1.2 mm on R = 20 m: met at 6 km/h but not at 18 km/h, so the highest feasible speed
+    # lies between (measured on the cascade t2000: 6.914 km/h). t2000's speed-change runs
+    # stay in the 6-18 km/h tune and leave the one-speed spec of the proof.
     path = _write_spec(
         tmp_path,
         {
@@ -187,6 +205,7 @@ def test_infeasible_spec_exits_1_with_a_diagnosis(tmp_path, speeds):
                 "specs.lateral_peak_mm": 1.2,
                 "specs.lateral_target_mm": None,
                 "track.curves": [{"radius_m": 20, "angle_deg": 37}],
+                "track.speed_changes": None,
                 "operating.speeds_kmh": [highest],
                 "operating.schedule_step_kmh": None,
                 "robustness": None,

@@ -80,7 +80,9 @@ def test_the_backed_off_limits_are_the_margin_the_verdict_asks(tmp_path):
 
 
 def test_a_thin_margin_an_infinite_bandwidth_and_a_gain_on_a_bound_are_not_met(tmp_path):
-    spec = _spec(tmp_path)  # min_margin_pct 0.5 by default, tau_f_s allowed on its bounds
+    # min_margin_pct 0.5 by default (specs/t2000.yaml asks 1.5%: removed here), tau_f_s
+    # allowed on its bounds
+    spec = _spec(tmp_path, **{"specs.min_margin_pct": None})
     assert spec.specs.min_margin_pct == 0.5
     # the issue's one-gain-set tram: every limit held, Ms by +0.0005% (1.8 / 1.000005)
     thin = _figures(spec, max_sensitivity=1.8 / 1.000005)
@@ -177,7 +179,10 @@ def test_the_check_applies_the_same_rules_to_its_own_figures(tmp_path):
     loose = {
         "operating.speeds_kmh": [6],
         "operating.schedule_step_kmh": None,
+        "controller.topology": "series",  # eq. 20's gains in the form the paper analyses them
         "track.curves": [{"radius_m": 50, "angle_deg": 20}],
+        "track.speed_changes": None,  # t2000's runs through 6-18 km/h: one speed here
+        "specs.min_margin_pct": None,  # the default 0.5% (t2000 asks 1.5%), which 0.6% of agreement covers
         "robustness": None,
         "specs.bandwidth_ratio": None,
         "specs.overshoot_pct": None,
