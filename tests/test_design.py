@@ -106,9 +106,9 @@ def test_tune_with_a_schedule_through_the_cli(tmp_path):
     # verified one ranks above an unverified start). On this cascade it does not
     # (the chain joined misses the ratio and Ms at 9 and 15 km/h, measured with
     # breakpoint_chain on the backed-off spec), so the schedule NLP moves the rows and
-    # pays a little: 4.892093 against 4.892079 mm (+2.8e-6), held here to 0.1%.
+    # pays a little: 4.892093 against 4.892079 mm (+2.8e-6), held here to 1e-5.
     objective = record["solver"]["objective_value"]
-    assert objective <= worst_alone * (1 + 1e-3)
+    assert objective <= worst_alone * (1 + 1e-5)
     # the objective is the schedule's own worst lateral peak over the NLP's speeds, by the
     # figures code at the rows written
     spec = load_spec(path)
