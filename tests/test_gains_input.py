@@ -133,3 +133,34 @@ def test_gains_that_computations_cannot_take_are_refused_by_range(tmp_path, comm
     if command == "check":
         arguments = ["check", str(spec_path), str(directory)]
     refused(arguments, "gains.kp1", "six decades")
+
+
+def test_analyze_of_a_schedule_runs_each_grid_speed_with_its_interpolated_gains():
+    # results/t2000's schedule meets every spec at every grid speed (tuner tune and tuner
+    # check both say so); analyze once ran the top speed's gain set everywhere and called
+    # it "not met: ratio" at 6 km/h. Each point must be the figures code's at the gains the
+    # controller interpolates at that speed.
+    import json
+
+    from conftest import run_main
+
+    from tuner.model.evaluate import evaluate
+    from tuner.results.gains import read_gains_file
+    from tuner.results.interpolation import gains_at_speed
+    from tuner.spec.schema import load_spec
+
+    code, out, _ = run_main("analyze", str(DEFAULT_SPEC), "--gains", str(COMMITTED_GAINS), "--json")
+    assert code == 0
+    document = json.loads(out)
+    spec = load_spec(DEFAULT_SPEC)
+    record = read_gains_file(COMMITTED_GAINS, spec.controller.structure, plausible=True)
+    assert document["pass"] and len(document["points"]) == len(spec.operating.speeds_kmh) * len(spec.track.curves)
+    for point in document["points"]:
+        speed = point["speed_kmh"]
+        [expected] = [
+            p for p in evaluate(spec, gains_at_speed(record, speed), [speed]).points if p.radius_m == point["radius_m"]
+        ]
+        assert point["lateral_peak_mm"] == expected.lateral_peak_mm
+        assert point["bandwidth_ratio"] == expected.bandwidth_ratio
+    slowest = min(spec.operating.speeds_kmh)
+    assert gains_at_speed(record, slowest) != dict(record.gains)  # the test can tell the two apart
