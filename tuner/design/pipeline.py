@@ -249,7 +249,9 @@ def _tune(spec: Spec, progress: Callable[[str], None]) -> TuneResult:
     except _StoppedError:
         stopped = stage
         progress(f"time limit ({spec.solver.time_limit_s:g} s) reached before {stage}")
-    if stopped is None and any(record.ipopt_status == "Maximum_WallTime_Exceeded" for record in records):
+    cut_short = any(record.ipopt_status == "Maximum_WallTime_Exceeded" for record in records)
+    cut_short |= schedule is not None and not schedule.passed and expired()  # refinement stopped by the budget
+    if stopped is None and cut_short:
         # every stage began in time, but the budget cut a start short: the search asked for
         # did not run to its end, so the answer is the best so far and the limit is named
         stopped = f"the end of {stage}"

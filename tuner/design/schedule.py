@@ -20,6 +20,7 @@ from tuner.design.starts import run_starts
 from tuner.model.evaluate import evaluate_point
 from tuner.model.scenarios import NOMINAL, OperatingPoint, PlantModel, ScenarioSet, between_speeds, gated_specs
 from tuner.results.interpolation import interpolate
+from tuner.runtime.deadline import expired
 from tuner.spec.schema import Spec
 from tuner.spec.trust import AT_BOUND_FACTOR, GainAtBound, gains_at_bounds
 from tuner.spec.verdicts import Evaluation, PointFigures, judged_point, spec_margins
@@ -156,7 +157,9 @@ def refine_schedule(
 ) -> tuple[ScenarioSet, StartRecord, Schedule, list[StartRecord]]:
     """Verify the designed schedule densely; where a speed fails, add a breakpoint at
     the worst failing speed of its interval, re-solve from the schedule as it was, and
-    verify again. Returns the final set, its answer, the schedule and every re-solve."""
+    verify again. Returns the final set, its answer, the schedule and every re-solve.
+    Once the time budget has run out no re-solve starts: the schedule last verified is
+    the answer (each verification of the whole schedule is the most that runs past it)."""
     added: list[float] = []
     extra: list[StartRecord] = []
     per_interval = spec.operating.schedule_verify
@@ -166,7 +169,7 @@ def refine_schedule(
         progress(f"schedule: verifying {len(rows)} breakpoints at {per_interval} speeds between each pair")
         verdicts = verify_schedule(spec, rows, models, per_interval)
         failing = [v for v in verdicts if not v.passed and not v.breakpoint]
-        if not failing or round_index == _ROUNDS or len(added) >= _MOST_ADDED:
+        if not failing or round_index == _ROUNDS or len(added) >= _MOST_ADDED or expired():
             break
         worst: dict[int, SpeedVerdict] = {}
         breakpoints = list(scenarios.breakpoints_kmh)
