@@ -234,3 +234,35 @@ def test_a_rejected_re_solve_keeps_the_verified_schedule_and_adds_no_breakpoint(
     assert schedule.breakpoints_kmh == [6.0, 18.0]
     assert schedule.added_kmh == ()
     assert not schedule.passed and all(v.passed for v in schedule.verdicts if v.breakpoint)
+
+
+def test_no_re_solve_starts_once_the_time_budget_has_run_out(tmp_path, monkeypatch):
+    # The same failing schedule as above, verified with the budget already spent: the
+    # refinement must not start a re-solve (each one verifies the whole schedule again,
+    # and a 16-corner box spent 3 min 21 s past its 300 s budget on such rounds). The
+    # schedule as verified is the answer, failing between its breakpoints.
+    from tuner.runtime.deadline import time_budget
+
+    data = yaml.safe_load(SPEC.read_text())
+    data.pop("robustness")
+    data["controller"]["topology"] = "series"
+    data["specs"]["bandwidth_definition"] = "first_crossing"
+    path = tmp_path / "ends.yaml"
+    path.write_text(yaml.safe_dump(data))
+    spec = load_spec(path)
+    rows = tuple(yaml.safe_load(SERIES_SCHEDULE.read_text())["schedule"])
+    ends = [{key: value for key, value in row.items() if key != "speed_kmh"} for row in (rows[0], rows[-1])]
+    scenarios = ScenarioSet.schedule_of_spec(spec).with_breakpoints([6.0, 18.0], spec.operating.schedule_between)
+    record = StartRecord("ends", tuple(ends), 1.0, 0.0, True, 0, "Solve_Succeeded")
+    tried = []
+
+    def re_solve(spec, refined, starts, progress, *, restarts=True):
+        tried.append(refined.breakpoints_kmh)
+        return [(record, [])]
+
+    monkeypatch.setattr(tuner.design.schedule, "run_starts", re_solve)
+    with time_budget(1e-9):
+        final, kept, schedule, extra = refine_schedule(spec, scenarios, record, lambda _: None)
+    assert tried == [] and extra == []
+    assert final is scenarios and kept is record
+    assert schedule.breakpoints_kmh == [6.0, 18.0] and not schedule.passed
