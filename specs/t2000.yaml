@@ -89,8 +89,9 @@ specs:
   # 1.5%, not the default 0.5%: the separated cascade's lateral peak runs near the
   # allowance at 18 km/h on R = 20 m, and the check's corner of the box (tau x1.3, speed
   # x1.1) adds the harsh effects (the nonlinear sensor of eq. 1, the sensor's noise),
-  # about 0.6% of lateral peak that the design model does not see: designed to 0.5%,
-  # that corner failed the check by 0.12% (8.01 mm); designed to 1.5% it holds.
+  # which the design model does not see: on the tuned schedule 7.984 mm in the check's
+  # harsh corner against 7.880 mm in the design model, 1.3% of the allowance. Designed
+  # to 0.5%, that corner failed the check by 0.12% (8.01 mm); designed to 1.5% it holds.
   min_margin_pct: 1.5
 bounds:
   kp1: [0.001, 1000]

@@ -1,7 +1,7 @@
 /* schedule.h: gain schedule of the tram active-steering controller, written by `tuner export`.
  * spec: t2000
- * spec_sha256: 39f1d9b8248c188c36d6485f733d26f96cc641eb339de1520ea817861c4ab43b
- * gains_sha256: 85d71e6fc3801e04a41c4efc6dc4a48c4dc9d67a02b3449c44f253043df3dbad
+ * spec_sha256: c260001d5658affd4a67ab4008a07ced24beaba50a5419f63aa36c7a769b0ecf
+ * gains_sha256: 966e467e30ff2a6126aedf9ec97cfbb338728ac02f5ee2e486284fde25057760
  * verdict: met
  * tuned by tuner 0.1.0, exported by tuner 0.1.0
  * structure: F-PII, topology: cascade
@@ -10,8 +10,8 @@
 #ifndef TUNER_SCHEDULE_H
 #define TUNER_SCHEDULE_H
 
-#define TUNER_GAINS_SHA256 "85d71e6fc3801e04a41c4efc6dc4a48c4dc9d67a02b3449c44f253043df3dbad" /* of the gains.yaml exported */
-#define TUNER_SPEC_SHA256 "39f1d9b8248c188c36d6485f733d26f96cc641eb339de1520ea817861c4ab43b" /* of the spec tuned */
+#define TUNER_GAINS_SHA256 "966e467e30ff2a6126aedf9ec97cfbb338728ac02f5ee2e486284fde25057760" /* of the gains.yaml exported */
+#define TUNER_SPEC_SHA256 "c260001d5658affd4a67ab4008a07ced24beaba50a5419f63aa36c7a769b0ecf" /* of the spec tuned */
 #define TUNER_VERIFIED 1 /* 0: exported with --allow-unverified */
 
 /* the number type: double unless TUNER_REAL is defined (-DTUNER_REAL=float for single precision;
