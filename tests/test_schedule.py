@@ -200,14 +200,10 @@ def test_an_unstable_breakpoint_is_reported_with_the_speeds_it_breaks():
     assert any(not verdict.passed and not verdict.breakpoint for verdict in verdicts)
 
 
-def test_a_rejected_re_solve_keeps_the_verified_schedule_and_adds_no_breakpoint(tmp_path, monkeypatch):
-    # refine_schedule adds a breakpoint where a speed between fails and re-solves; when
-    # the re-solve loses a spec the schedule as verified stands, and its failure between
-    # is reported. Its added_kmh then names no breakpoint (none was added to it): the
-    # tune runs the box search a second time whenever it names one (tuner.design.pipeline).
-    # The schedule: the series schedule's end breakpoints, which fail between on the spec in
-    # series read by first crossings (above); the re-solve: a stand-in that loses the spec,
-    # so no NLP runs.
+def _ends_case(tmp_path):
+    """The series schedule's end breakpoints alone (6 and 18 km/h) on t2000 in series read
+    by first crossings, without the box: verified, they fail between (spec, scenario set
+    and the verified start)."""
     data = yaml.safe_load(SPEC.read_text())
     data.pop("robustness")
     data["controller"]["topology"] = "series"
@@ -219,6 +215,18 @@ def test_a_rejected_re_solve_keeps_the_verified_schedule_and_adds_no_breakpoint(
     ends = [{key: value for key, value in row.items() if key != "speed_kmh"} for row in (rows[0], rows[-1])]
     scenarios = ScenarioSet.schedule_of_spec(spec).with_breakpoints([6.0, 18.0], spec.operating.schedule_between)
     record = StartRecord("ends", tuple(ends), 1.0, 0.0, True, 0, "Solve_Succeeded")
+    return spec, scenarios, record
+
+
+def test_a_rejected_re_solve_keeps_the_verified_schedule_and_adds_no_breakpoint(tmp_path, monkeypatch):
+    # refine_schedule adds a breakpoint where a speed between fails and re-solves; when
+    # the re-solve loses a spec the schedule as verified stands, and its failure between
+    # is reported. Its added_kmh then names no breakpoint (none was added to it): the
+    # tune runs the box search a second time whenever it names one (tuner.design.pipeline).
+    # The schedule: the series schedule's end breakpoints, which fail between on the spec in
+    # series read by first crossings (above); the re-solve: a stand-in that loses the spec,
+    # so no NLP runs.
+    spec, scenarios, record = _ends_case(tmp_path)
     lost = replace(record, name="refined", violation=1.0, passed=False)
     tried = []
 
@@ -243,17 +251,7 @@ def test_no_re_solve_starts_once_the_time_budget_has_run_out(tmp_path, monkeypat
     # schedule as verified is the answer, failing between its breakpoints.
     from tuner.runtime.deadline import time_budget
 
-    data = yaml.safe_load(SPEC.read_text())
-    data.pop("robustness")
-    data["controller"]["topology"] = "series"
-    data["specs"]["bandwidth_definition"] = "first_crossing"
-    path = tmp_path / "ends.yaml"
-    path.write_text(yaml.safe_dump(data))
-    spec = load_spec(path)
-    rows = tuple(yaml.safe_load(SERIES_SCHEDULE.read_text())["schedule"])
-    ends = [{key: value for key, value in row.items() if key != "speed_kmh"} for row in (rows[0], rows[-1])]
-    scenarios = ScenarioSet.schedule_of_spec(spec).with_breakpoints([6.0, 18.0], spec.operating.schedule_between)
-    record = StartRecord("ends", tuple(ends), 1.0, 0.0, True, 0, "Solve_Succeeded")
+    spec, scenarios, record = _ends_case(tmp_path)
     tried = []
 
     def re_solve(spec, refined, starts, progress, *, restarts=True):
