@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 import shlex
 import shutil
+from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -363,12 +364,11 @@ def _part(task: tuple[str, _Context, list, str | None]) -> list[PageSection]:
     return _PARTS[name](context, cells, only)
 
 
-def _build(context: _Context, cells, only: str | None) -> tuple[list[PageSection], bool]:
+def _build(context: _Context, cells, only: str | None, executor) -> tuple[list[PageSection], bool]:
     spec, inputs = context.spec, context.inputs
     tasks = [(name, context, list(cells), only) for name in _PARTS]
-    if only is None:  # the whole page: its parts side by side on the executor's processes
-        with open_executor() as executor:
-            parts = executor.map(_part, tasks, chunk_size=1, label="report")
+    if executor is not None:  # the whole page: its parts side by side on the executor's processes
+        parts = executor.map(_part, tasks, chunk_size=1, label="report")
     else:  # one figure: no processes to start
         parts = [_part(task) for task in tasks]
     sections = [section for part in parts for section in part]
@@ -397,11 +397,14 @@ def write_report(
     inputs = read_report_inputs(directory, spec)
     context = _Context(spec, Path(spec_path), inputs, Path(shown_as or directory))
     speeds = report_speeds(spec, inputs.record, [v.speed_kmh for v in inputs.verified])
-    cells = grid_cells(spec, inputs.record, speeds)
-    names = figure_names(spec, inputs, cells)
-    if figure is not None and figure not in names:
-        raise TunerError(f"--figure: expected one of {', '.join(names)}, got {figure!r}")
-    sections, passed = _build(context, cells, figure)
+    # the whole page on the executor's processes (the grid's speeds, then the costly
+    # parts side by side); one figure without starting any
+    with open_executor() if figure is None else nullcontext() as executor:
+        cells = grid_cells(spec, inputs.record, speeds, executor)
+        names = figure_names(spec, inputs, cells)
+        if figure is not None and figure not in names:
+            raise TunerError(f"--figure: expected one of {', '.join(names)}, got {figure!r}")
+        sections, passed = _build(context, cells, figure, executor)
     pictures = [f for section in sections for f in section.figures]
     target = directory / REPORT_FOLDER
     if figure is not None:

@@ -42,6 +42,7 @@ __all__ = [
     "time_history",
     "loop_shape",
     "grid_cells",
+    "speed_cells",
     "heat_grid",
     "cell_peak_mm",
     "speed_label",
@@ -210,23 +211,33 @@ def loop_shape(spec: Spec, gains: dict[str, float], speed_kmh: float) -> LoopSha
     )
 
 
-def grid_cells(spec: Spec, record: GainsRecord, speeds_kmh: list[float]) -> list[GridCell]:
+def grid_cells(spec: Spec, record: GainsRecord, speeds_kmh: list[float], executor=None) -> list[GridCell]:
     """Every speed (km/h) x curve with the gains the controller runs there, judged by
-    :func:`tuner.model.evaluate.point_figures` and :func:`tuner.spec.verdicts.spec_margins`."""
+    :func:`tuner.model.evaluate.point_figures` and :func:`tuner.spec.verdicts.spec_margins`;
+    one speed per task of ``executor`` when one is given (the report's processes)."""
+    tasks = [(spec, record, speed) for speed in speeds_kmh]
+    if executor is None:
+        per_speed = [speed_cells(*task) for task in tasks]
+    else:
+        per_speed = executor.starmap(speed_cells, tasks, label="report grid")
+    return [cell for cells in per_speed for cell in cells]
+
+
+def speed_cells(spec: Spec, record: GainsRecord, speed_kmh: float) -> list[GridCell]:
+    """The cells of :func:`grid_cells` at one speed, a cell per curve."""
     model = loop_model(spec.controller)
+    vector = gain_vector(model, gains_at_speed(record, speed_kmh))
+    plant = design_plant(spec, speed_kmh)
+    at_speed = speed_figures(spec, model, vector, plant)
     cells = []
-    for speed in speeds_kmh:
-        vector = gain_vector(model, gains_at_speed(record, speed))
-        plant = design_plant(spec, speed)
-        at_speed = speed_figures(spec, model, vector, plant)
-        for curve in spec.track.curves:
-            point = point_figures(spec, model, vector, plant, build_scenario(spec, speed, curve), at_speed)
-            margins = spec_margins(spec, point)
-            if point.spectral_radius >= 1:
-                name, margin = "stable", -math.inf
-            else:
-                name, margin = min(margins.items(), key=lambda item: item[1])
-            cells.append(GridCell(point, margin, name))
+    for curve in spec.track.curves:
+        point = point_figures(spec, model, vector, plant, build_scenario(spec, speed_kmh, curve), at_speed)
+        margins = spec_margins(spec, point)
+        if point.spectral_radius >= 1:
+            name, margin = "stable", -math.inf
+        else:
+            name, margin = min(margins.items(), key=lambda item: item[1])
+        cells.append(GridCell(point, margin, name))
     return cells
 
 
