@@ -17,7 +17,6 @@ from conftest import paper_form
 
 import tuner.design.schedule
 from tuner.check.gate import check_models, check_point, gains_at
-from tuner.cli.tune import stage_of
 from tuner.design.pipeline import breakpoint_chain
 from tuner.design.problem import ProblemData, TuningProblem, Windows
 from tuner.design.result import StartRecord
@@ -121,14 +120,8 @@ def test_a_failure_between_breakpoints_is_caught_and_designed_away(tmp_path):
     assert len(scenarios.points) == 7  # the three breakpoints and two speeds inside each interval
     # Design each breakpoint alone (a schedule of one breakpoint at one speed), as a
     # per-speed tuning does, and join the answers.
-    messages: list[str] = []
-    alone, records = breakpoint_chain(spec, scenarios, dict(spec.controller.gains), messages.append)
+    alone, records = breakpoint_chain(spec, scenarios, dict(spec.controller.gains), lambda _: None)
     assert all(any(r.passed for r in records if r.name.startswith(f"{s:g} km/h")) for s in (6, 12, 18))
-    # the chain's own messages (18 alone, then 12 and 6 side by side) open the CLI's stage
-    # of the breakpoints alone, not the schedule's
-    chain = [message for message in messages if "alone" in message]
-    assert chain == ["schedule: the breakpoint at 18 km/h alone", "schedule: the breakpoints at 12 and 6 km/h alone"]
-    assert {stage_of(message, None) for message in chain} == {"the breakpoints alone"}
     joined = schedule_rows(scenarios.breakpoints_kmh, alone)
     between = verify_schedule(spec, joined, per_interval=10)
     separately = [verdict for verdict in between if not verdict.passed]

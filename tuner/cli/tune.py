@@ -37,7 +37,7 @@ __all__ = ["run_tune", "tune_stages", "stage_of"]
 # the design's progress messages (tuner.design.pipeline, .robust, .schedule, .starts) and
 # the stage each begins; any other message ("6 starts over ...") belongs to the stage running
 _STAGE_OF = (
-    ("schedule: the breakpoint", "the breakpoints alone"),  # "breakpoint at 18", "breakpoints at 16 and 14"
+    ("schedule: the breakpoint at", "the breakpoints alone"),
     ("schedule: verifying", "the schedule's verification"),
     ("schedule: breakpoints added", "the schedule's verification"),
     ("schedule: ", "the schedule"),

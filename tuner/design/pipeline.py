@@ -29,7 +29,7 @@ from tuner.design.initial import convex_initial_design
 from tuner.design.result import Outcome, StartRecord, Status, TuneResult, ipopt_outcome
 from tuner.design.schedule import Schedule, refine_schedule, schedule_rows, verify_schedule
 from tuner.design.solve import spec_starts
-from tuner.design.starts import best_record, highest_speeds, run_side_by_side, run_starts, speed_alone, tune_executor
+from tuner.design.starts import best_record, highest_speeds, run_starts, speed_alone, tune_executor
 from tuner.model.evaluate import evaluate_set
 from tuner.model.scenarios import NOMINAL, OperatingPoint, ScenarioSet, box_corners, gated_specs
 from tuner.results.interpolation import interpolate
@@ -76,55 +76,37 @@ def breakpoint_chain(
     of the set at that one speed), from the highest speed down.
 
     The highest starts from ``start`` (the convex design when None) and the spec's gains, and keeps
-    the best verified answer. Below it the breakpoints go in pairs, side by side on the
-    executor, each pair started from the lowest answer above it: so every breakpoint
-    starts from a neighbour one or two steps up, neighbours share a basin (the
-    interpolation between two basins can leave every spec), and the chain takes half as
-    many rounds of solves. Where a pair's start fails, the other starts are tried one at a
-    time until one is verified (a poor start, such as the paper's untuned gains, can cost
-    IPOPT its whole iteration limit), and the verified answer nearest in log-gains to the
-    neighbour is kept (else the least violating)."""
+    the best verified answer. Each lower one starts from the answer above it, so
+    neighbours share a basin (the interpolation between two basins can leave every
+    spec); where that fails, the other starts are tried one at a time until one is
+    verified (a poor start, such as the paper's untuned gains, can cost IPOPT its whole
+    iteration limit), and the verified answer nearest in log-gains to the neighbour is
+    kept (else the least violating)."""
     others: list[tuple[str, tuple | None]] = [] if start is None else [("grid-answer", (start,))]
     others.append(("convex", None))
     if spec.controller.gains is not None:
         others.append(("spec", (dict(spec.controller.gains),)))
-    speeds = sorted(scenarios.breakpoints_kmh, reverse=True)
-    levels = [speeds[:1]] + [speeds[i : i + _CHAIN_PAIR] for i in range(1, len(speeds), _CHAIN_PAIR)]
     neighbour, found, records = None, {}, []
-    for level in levels:
+    for speed in sorted(scenarios.breakpoints_kmh, reverse=True):
         if expired():
             raise _StoppedError
-        named = " and ".join(f"{speed:g}" for speed in level)
-        progress(f"schedule: the breakpoint{'s' if len(level) > 1 else ''} at {named} km/h alone")
-        sets = {speed: _alone(spec, scenarios, speed) for speed in level}
-        tried: dict[float, list[StartRecord]] = {speed: [] for speed in level}
+        progress(f"schedule: the breakpoint at {speed:g} km/h alone")
+        alone = ScenarioSet.of_spec(spec, [speed]).with_models(scenarios.models()[1:], [speed])
+        tried: list[StartRecord] = []
         if neighbour is not None:
-            side = run_side_by_side(spec, [(sets[speed], ("neighbour", (neighbour,))) for speed in level], progress)
-            for speed, record in zip(level, side, strict=True):
-                tried[speed].append(record)
-        for speed in level:
-            for other in others:  # one at a time: the first verified answer ends the search
-                if tried[speed] and any(record.passed for record in tried[speed]):
-                    break
-                tried[speed] += [r for r, _ in run_starts(spec, sets[speed], [other], progress, restarts=False)]
-        for speed in level:
-            passed = [record for record in tried[speed] if record.passed]
-            if passed and neighbour is not None:
-                best = min(passed, key=lambda record: _log_distance(record.gains, neighbour))
-            else:
-                best = tried[speed][best_record(tried[speed])]
-            records += [replace(record, name=f"{speed:g} km/h alone from {record.name}") for record in tried[speed]]
-            found[speed] = best.gains
-        neighbour = found[level[-1]]
+            tried = [r for r, _ in run_starts(spec, alone, [("neighbour", (neighbour,))], progress, restarts=False)]
+        for other in others:  # one at a time: the first verified answer ends the search
+            if tried and any(record.passed for record in tried):
+                break
+            tried += [r for r, _ in run_starts(spec, alone, [other], progress, restarts=False)]
+        passed = [record for record in tried if record.passed]
+        if passed and neighbour is not None:
+            best = min(passed, key=lambda record: _log_distance(record.gains, neighbour))
+        else:
+            best = tried[best_record(tried)]
+        records += [replace(record, name=f"{speed:g} km/h alone from {record.name}") for record in tried]
+        neighbour = found[speed] = best.gains
     return tuple(found[speed] for speed in scenarios.breakpoints_kmh), records
-
-
-_CHAIN_PAIR = 2  # breakpoints of the chain solved side by side from one neighbour
-
-
-def _alone(spec: Spec, scenarios: ScenarioSet, speed: float) -> ScenarioSet:
-    """The scenario set of one breakpoint alone: every curve, and the set's plant models at that speed."""
-    return ScenarioSet.of_spec(spec, [speed]).with_models(scenarios.models()[1:], [speed])
 
 
 def _log_distance(gains: dict[str, float], other: dict[str, float]) -> float:

@@ -25,7 +25,7 @@ from tuner.runtime.executor import Executor, active_executor, current_settings, 
 from tuner.spec.schema import Curve, Spec
 from tuner.spec.verdicts import Evaluation
 
-__all__ = ["tune_executor", "run_starts", "run_side_by_side", "best_record", "highest_speeds", "speed_alone"]
+__all__ = ["tune_executor", "run_starts", "best_record", "highest_speeds", "speed_alone"]
 
 
 def _feasible_at(
@@ -164,26 +164,6 @@ def tune_executor(spec: Spec) -> Iterator[Executor]:
         return
     with open_executor(replace(current_settings(), workers=spec.solver.workers), share=True) as executor:
         yield executor
-
-
-def run_side_by_side(
-    spec: Spec, tasks: Sequence[tuple[ScenarioSet, tuple[str, Breakpoints | None]]], progress: Callable[[str], None]
-) -> list[StartRecord]:
-    """One start on each of several scenario sets, all at once on the tune's executor
-    (no restarts); the records in the order given, whichever ends first."""
-    with tune_executor(spec) as executor:
-        progress(f"{len(tasks)} starts side by side ({executor.description})")
-        bar = executor.tracker("starts", len(tasks))
-        try:
-            until = deadline()
-            futures = [executor.submit(_start_in_process, spec, scenarios, start, until) for scenarios, start in tasks]
-            pending = set(futures)
-            while pending:
-                done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
-                bar.advance(len(done))
-            return [record for record, _ in executor.collect(futures)]
-        finally:
-            bar.close()
 
 
 def run_starts(
