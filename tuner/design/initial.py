@@ -16,14 +16,13 @@ from __future__ import annotations
 
 import math
 
-import cvxpy as cp
 import numpy as np
 
 from tuner.model.evaluate import bandwidths, design_plant, gain_vector
 from tuner.model.loop import loop_model
 from tuner.spec.schema import Discretization, Spec, Structure
 
-__all__ = ["convex_initial_design"]
+__all__ = ["convex_initial_design", "convex_solver"]
 
 _STEPS = 12
 
@@ -43,8 +42,17 @@ def _integrator(spec: Spec, omegas: np.ndarray) -> np.ndarray:
     return ts / 2 * (z + 1) / (z - 1)
 
 
+def convex_solver():
+    """cvxpy, imported on first use: 0.9 s that ``analyze``, ``check`` and ``export`` never
+    need. ``tune`` calls it before its worker processes start, so that each inherits it."""
+    import cvxpy
+
+    return cvxpy
+
+
 def convex_initial_design(spec: Spec) -> dict[str, float]:
     """Gains of a stabilising design robust at every speed of the spec."""
+    cp = convex_solver()
     structure = spec.controller.structure
     omegas = np.logspace(-2, math.log10(math.pi / spec.controller.sample_time_s) - 0.01, 120)
     integrator = _integrator(spec, omegas)

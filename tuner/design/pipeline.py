@@ -25,7 +25,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import replace
 
 from tuner.design.feasibility import CurveNeed, physical_shortfalls
-from tuner.design.initial import convex_initial_design
+from tuner.design.initial import convex_initial_design, convex_solver
 from tuner.design.result import Outcome, StartRecord, Status, TuneResult, ipopt_outcome
 from tuner.design.schedule import Schedule, refine_schedule, schedule_rows, verify_schedule
 from tuner.design.solve import spec_starts
@@ -129,6 +129,7 @@ def tune(spec: Spec, progress: Callable[[str], None] | None = None) -> TuneResul
     if shortfalls:
         return _impossible(spec, shortfalls)
     design = backed_off(spec)
+    convex_solver()  # before the workers start: the convex design runs in them
     with time_budget(spec.solver.time_limit_s), tune_executor(design):
         result = _tune(design, progress or (lambda message: None))
     return judged_result(spec, result)
