@@ -1,9 +1,10 @@
 """A small, fast variant of specs/t2000.yaml for tests that tune many times.
 
 One speed (12 km/h, the middle of the paper's grid), one curve (R = 50 m, 20 deg, the
-middle of the paper's three, docs/figures.md), a short run, two starts, no schedule and no
-robustness section: every structure, topology and discretisation tunes in about a
-second. The vehicle, actuator and limits are the default spec's.
+middle of the paper's three, docs/figures.md), a short run, one start (the convex design;
+a test about several starts asks for them), no schedule and no robustness section: every
+structure, topology and discretisation tunes in about a second. The vehicle, actuator and
+limits are the default spec's.
 """
 
 from __future__ import annotations
@@ -48,7 +49,9 @@ _SMALL = {
         # both designs go, and the tests here are not about that bound
         "allow_gains_on_bounds": ["tau_f_s"],
     },
-    "solver": {"starts": 2, "workers": 1, "bound_restarts": False},
+    # one start: with two, the second (a random draw) took 292 of the tune's 396 IPOPT
+    # iterations and ended worse (0.613 mm against the convex start's 0.459 mm)
+    "solver": {"starts": 1, "workers": 1, "bound_restarts": False},
 }
 
 
