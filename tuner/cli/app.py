@@ -60,6 +60,7 @@ def _analyze(arguments: argparse.Namespace) -> int:
     from tuner.model.evaluate import evaluate
     from tuner.model.speed_change import evaluate_speed_changes
     from tuner.results.gains import read_gains_file
+    from tuner.results.interpolation import breakpoint_gains
     from tuner.results.speed_change_table import print_speed_changes
     from tuner.results.tables import evaluation_json, print_evaluation
     from tuner.spec.limits import applied_limits
@@ -78,8 +79,7 @@ def _analyze(arguments: argparse.Namespace) -> int:
     else:
         raise TunerError("controller.gains: missing; give gains in the spec or pass --gains FILE")
     if schedule:  # each grid speed with the gains the controller runs there, as tune and check judge it
-        breakpoints = [{key: value for key, value in row.items() if key != "speed_kmh"} for row in schedule]
-        evaluation = grid_evaluation(spec, [row["speed_kmh"] for row in schedule], breakpoints)
+        evaluation = grid_evaluation(spec, [row["speed_kmh"] for row in schedule], breakpoint_gains(schedule))
     else:
         evaluation = evaluate(spec, gains)
     screen = robust_stability(spec, gains, schedule or None)

@@ -36,7 +36,7 @@ from tuner.model.evaluate import evaluate_point, evaluate_set, scenario_inputs
 from tuner.model.loop import loop_model
 from tuner.model.scenarios import NOMINAL, OperatingPoint, PlantModel, ScenarioSet
 from tuner.model.track import STEP_BLOCK, build_scenario
-from tuner.results.interpolation import interpolate
+from tuner.results.interpolation import breakpoint_gains, interpolate
 from tuner.spec.schema import Curve, Spec
 from tuner.spec.verdicts import margin_of, spec_margins
 
@@ -406,7 +406,7 @@ def largest_held_box(spec: Spec, scenarios: ScenarioSet, rows, steps: int = 5) -
     about 1, over which the worst-case search finds the design holding every gated spec
     of ``spec`` (in a tune, the design spec: the limits moved in by
     ``specs.min_margin_pct``, so the box reported is held with that margin)."""
-    evaluations = evaluate_set(spec, scenarios, [{k: v for k, v in r.items() if k != "speed_kmh"} for r in rows])
+    evaluations = evaluate_set(spec, scenarios, breakpoint_gains(rows))
     points = _tightest(spec, scenarios, evaluations)
     low, high = 0.0, 1.0
     for _ in range(steps):

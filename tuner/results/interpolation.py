@@ -13,7 +13,7 @@ from collections.abc import Mapping, Sequence
 from tuner.core.errors import GainsError
 from tuner.results.gains import GainsRecord
 
-__all__ = ["bracket", "interpolate", "gains_at_speed"]
+__all__ = ["bracket", "interpolate", "breakpoint_gains", "gains_at_speed"]
 
 
 def bracket(speeds_kmh: Sequence[float], speed_kmh: float) -> tuple[int, int, float]:
@@ -63,6 +63,12 @@ def interpolate(schedule: Sequence[Mapping[str, float]], speed_kmh: float) -> di
     lower, upper, fraction = bracket([row["speed_kmh"] for row in schedule], speed_kmh)
     below, above = schedule[lower], schedule[upper]
     return {key: below[key] + fraction * (above[key] - below[key]) for key in below if key != "speed_kmh"}
+
+
+def breakpoint_gains(schedule: Sequence[Mapping[str, float]]) -> list[dict[str, float]]:
+    """Each row's gains without its ``speed_kmh``: the breakpoints as the design's
+    scenario sets take them (with the rows' speeds beside them)."""
+    return [{key: value for key, value in row.items() if key != "speed_kmh"} for row in schedule]
 
 
 def gains_at_speed(record: GainsRecord, speed_kmh: float) -> dict[str, float]:
