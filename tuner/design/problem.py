@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from tuner.model.buffered import evaluate
 from tuner.model.evaluate import scenario_inputs
 from tuner.model.loop import LoopModel, loop_model
 from tuner.model.samples import DecayBatch, FrequencyBatch, FrequencyRow, Pick, Run, RunBatch, frequency_values
@@ -135,6 +136,7 @@ class ProblemData:
         self.gain_keys = self.model.gain_keys
         self.nyquist = math.pi / spec.controller.sample_time_s
         self.grid = np.logspace(-3, math.log10(self.nyquist), _GRID_POINTS)
+        self.grid_responses = frequency_values(self.model).map(self.grid.size)  # the four responses on the grid
         self.plants = [model_plant(spec, point.speed_kmh, point.model) for point in scenarios.points]
         self.runs: dict[tuple[int, int], np.ndarray] = {}
         for index, point in enumerate(scenarios.points):
@@ -333,9 +335,9 @@ def measure(data: ProblemData, breakpoints: Sequence[dict[str, float]]) -> Measu
             run_windows[(index, -1, 0, 1)] = frozenset(chosen)
     frequency_windows: dict[tuple[int, int], frozenset[float]] = {}
     inner, outer, separation = {}, {}, {}
-    responses_at = frequency_values(model).map(data.grid.size)
     for index in range(count):
-        responses = [np.array(r).ravel() for r in responses_at(gains[:, index], data.plants[index], data.grid[None, :])]
+        at_point = evaluate(data.grid_responses, gains[:, index], data.plants[index], data.grid[None, :])
+        responses = [response.ravel() for response in at_point]
         for output, kind in ((0, "max_sensitivity"), (1, "noise_gain"), (3, "max_complementary_sensitivity")):
             limit = data.frequency_limits[output]
             holds_name = "max_sensitivity" if kind == "max_complementary_sensitivity" else kind
@@ -611,6 +613,10 @@ class TuningProblem:
                 "tol": solver_options.tolerance,
                 "acceptable_tol": 1e3 * solver_options.tolerance,
                 "mu_strategy": "adaptive",
+                # MUMPS orders the KKT system by approximate minimum degree: its default
+                # ("auto") takes PORD here, whose back-solves cost twice as much on these
+                # problems (thousands of rows sharing the violation's column)
+                "mumps_pivot_order": 0,
                 "hessian_approximation": solver_options.hessian,
                 "limited_memory_max_history": 6,
                 # L-BFGS creeps at the end; four acceptable iterations whose objective

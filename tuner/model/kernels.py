@@ -227,13 +227,25 @@ def simulate_runs(
     threads = _threads()
     if threads > 1 and runs >= 4 * threads:
         bounds = np.linspace(0, runs, threads + 1).astype(int)
-        with ThreadPoolExecutor(threads) as pool:
-            statuses = list(pool.map(part, bounds[:-1], bounds[1:]))
+        statuses = list(_pool(threads).map(part, bounds[:-1], bounds[1:]))
     else:
         statuses = [part(0, runs)]
     if any(statuses):
         return _simulate_in_numpy(a, b, c, d, da, db, dc, dd, w, horizon, out)
     return out
+
+
+_POOLS: dict[tuple[int, int], ThreadPoolExecutor] = {}
+
+
+def _pool(threads: int) -> ThreadPoolExecutor:
+    """This process's pool of ``threads`` threads, started once: starting them per batch
+    cost 3.6 ms a call, a tenth of the schedule NLP's evaluations. Keyed by the process
+    too: a forked child has none of its parent's threads."""
+    key = (os.getpid(), threads)
+    if key not in _POOLS:
+        _POOLS[key] = ThreadPoolExecutor(threads, thread_name_prefix="tuner-runs")
+    return _POOLS[key]
 
 
 def _threads() -> int:

@@ -25,6 +25,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from tuner.model.buffered import evaluate
 from tuner.model.kernels import compiled_function, simulate_runs
 from tuner.model.loop import LoopModel
 
@@ -102,13 +103,14 @@ class RunBatch:
         self.size = sum(periods.size for _, _, periods, _ in self.picks)
         self._sparsity: tuple[ca.Sparsity, np.ndarray] | None = None
         self._cache: tuple[bytes, np.ndarray, np.ndarray | None] | None = None
+        self._linearised = linearised(model).map(max(len(used), 1))
 
     def _matrices(self, log_gains: np.ndarray, derivatives: bool):
         """Per run ``A, B, C, D`` (and their derivatives by the log-gains, ``R x g x ...``)."""
         count, n = len(self.order), self.state_size
         gains = np.exp(log_gains.reshape(self.point_count, self.gain_count).T)[:, self.points]
-        values = linearised(self.model).map(count)(gains, self.plants)
-        a, b, c, d = (np.array(values[i]) for i in range(4))
+        values = evaluate(self._linearised, gains, self.plants)
+        a, b, c, d = values[:4]
         a = a.reshape(n, count, n).transpose(1, 0, 2)
         b = b.reshape(n, count, 3).transpose(1, 0, 2)
         c = c.reshape(3, count, n).transpose(1, 0, 2)
@@ -118,7 +120,7 @@ class RunBatch:
         g = self.gain_count
 
         def by_log_gain(value, rows, cols):  # (rows*cols) x (g*R) -> R x g x rows x cols, times the gain
-            blocks = np.array(value).reshape(cols, rows, count, g).transpose(2, 3, 1, 0)
+            blocks = value.reshape(cols, rows, count, g).transpose(2, 3, 1, 0)
             return blocks * gains.T[:, :, None, None]
 
         da, db = by_log_gain(values[4], n, n), by_log_gain(values[5], n, 3)
@@ -176,6 +178,17 @@ class RunBatch:
         return _SamplesCallback(name, self)
 
 
+def _read(buffer) -> np.ndarray:
+    """A callback's input: a copy of the doubles CasADi passes (its buffer is reused)."""
+    return np.frombuffer(buffer, dtype=np.float64).copy() if len(buffer) else np.zeros(0)
+
+
+def _write(buffer, values: np.ndarray) -> None:
+    """A callback's output, written into CasADi's buffer (the non-zeros, column-major)."""
+    if len(buffer):
+        np.frombuffer(buffer, dtype=np.float64)[:] = values
+
+
 class _SamplesJacobian(ca.Callback):
     def __init__(self, name: str, batch: RunBatch, options: dict):
         ca.Callback.__init__(self)
@@ -195,9 +208,12 @@ class _SamplesJacobian(ca.Callback):
     def get_sparsity_out(self, index: int) -> ca.Sparsity:
         return self.batch.jacobian_sparsity
 
-    def eval(self, arguments):
-        nonzeros = self.batch.jacobian(np.array(arguments[0]).ravel())
-        return [ca.DM(self.batch.jacobian_sparsity, nonzeros)]
+    def has_eval_buffer(self) -> bool:
+        return True
+
+    def eval_buffer(self, arguments, results) -> int:
+        _write(results[0], self.batch.jacobian(_read(arguments[0])))
+        return 0
 
 
 class _SamplesCallback(ca.Callback):
@@ -219,8 +235,13 @@ class _SamplesCallback(ca.Callback):
     def get_sparsity_out(self, index: int) -> ca.Sparsity:
         return ca.Sparsity.dense(self.batch.size, 1)
 
-    def eval(self, arguments):
-        return [ca.DM(self.batch.values(np.array(arguments[0]).ravel()))]
+    # evaluated on CasADi's own buffers (:mod:`tuner.model.buffered` says why)
+    def has_eval_buffer(self) -> bool:
+        return True
+
+    def eval_buffer(self, arguments, results) -> int:
+        _write(results[0], self.batch.values(_read(arguments[0])))
+        return 0
 
     def has_jacobian(self) -> bool:
         return True
@@ -323,11 +344,11 @@ class FrequencyBatch:
         relative = self.slots >= 0
         omegas = self.omegas.copy()
         omegas[relative] *= np.exp(arguments[inputs + self.slots[relative]])
-        responses, by_gains, by_omega = self._mapped(gains, self.plants, omegas[None, :])
+        responses, by_gains, by_omega = evaluate(self._mapped, gains, self.plants, omegas[None, :])
         picked = np.arange(self.size)
-        responses = np.array(responses)[self.outputs, picked]
-        by_gains = np.array(by_gains).reshape(4, self.size, self.gain_count)[self.outputs, picked]  # rows x g
-        by_omega = np.array(by_omega)[self.outputs, picked]
+        responses = responses[self.outputs, picked]
+        by_gains = by_gains.reshape(4, self.size, self.gain_count)[self.outputs, picked]  # rows x g
+        by_omega = by_omega[self.outputs, picked]
         values = self.scales * responses + self.offsets
         # the non-zeros row by row: the gains' then, for a row at a bandwidth, the bandwidth's
         full = np.empty((self.size, self.gain_count + 1))
@@ -396,6 +417,7 @@ class DecayBatch:
         self.jacobian_sparsity = ca.Sparsity.triplet(self.size, self.input_size, rows.tolist(), columns.tolist())
         self._order = np.lexsort((rows, columns))
         self._cache: tuple[bytes, np.ndarray, np.ndarray] | None = None
+        self._linearised = linearised(model).map(max(self.size, 1))
 
     def _evaluate(self, arguments: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         key = arguments.tobytes()
@@ -403,9 +425,9 @@ class DecayBatch:
             return self._cache[1], self._cache[2]
         n, g, count = self.model.state_size, self.gain_count, self.size
         gains = np.exp(arguments.reshape(self.point_count, g)[self.points].T)
-        values = linearised(self.model).map(count)(gains, self.plants)
-        a = np.array(values[0]).reshape(n, count, n).transpose(1, 0, 2)
-        da = np.array(values[4]).reshape(n, n, count, g).transpose(2, 3, 1, 0) * gains.T[:, :, None, None]
+        values = evaluate(self._linearised, gains, self.plants)
+        a = values[0].reshape(n, count, n).transpose(1, 0, 2)
+        da = values[4].reshape(n, n, count, g).transpose(2, 3, 1, 0) * gains.T[:, :, None, None]
         result, nonzeros = np.zeros(count), np.zeros((count, g))
         with np.errstate(all="ignore"):
             for i in range(count):
