@@ -205,6 +205,7 @@ def _tune(spec: Spec, progress: Callable[[str], None]) -> TuneResult:
     if not scheduled:  # with a schedule, the one gain set is a start: the nominal plant serves
         grid = grid.with_models(models[1:], grid.speeds_kmh())
     scenarios, chosen, single = grid, None, None
+    judged = None  # the figures of chosen over scenarios, as its start judged them
     schedule: Schedule | None = None
     box = None
     stopped = None
@@ -213,13 +214,15 @@ def _tune(spec: Spec, progress: Callable[[str], None]) -> TuneResult:
             begin("the one gain set over the grid")
             outcomes = run_starts(spec, grid, spec_starts(spec), progress)
             records += [record for record, _ in outcomes]
-            chosen = single = records[best_record(records)]
+            chosen, judged = outcomes[best_record(records)]
+            single = chosen
         if not scheduled and not chosen.passed:
             # once more from the least-violating answer: a start nearer the answer
             begin("the one gain set from its least-violating answer")
-            again = run_starts(spec, grid, [("least-violating", chosen.breakpoints)], progress)
-            records += [record for record, _ in again]
-            chosen = single = records[best_record(records)]
+            outcomes += run_starts(spec, grid, [("least-violating", chosen.breakpoints)], progress)
+            records = [record for record, _ in outcomes]
+            chosen, judged = outcomes[best_record(records)]
+            single = chosen
         if scheduled:
             begin("the breakpoint chain")
             scenarios = ScenarioSet.schedule_of_spec(spec).with_models(models[1:])
@@ -228,12 +231,12 @@ def _tune(spec: Spec, progress: Callable[[str], None]) -> TuneResult:
             starts = [("breakpoints", chain)]
             begin("the schedule")
             progress(f"schedule: {len(scenarios.breakpoints_kmh)} breakpoints as NLP variables, with the box's corners")
-            more = [record for record, _ in run_starts(spec, scenarios, starts, progress, restarts=False)]
-            records += more
-            chosen = more[best_record(more)]
+            outcomes = run_starts(spec, scenarios, starts, progress, restarts=False)
+            records += [record for record, _ in outcomes]
+            chosen, judged = outcomes[best_record([record for record, _ in outcomes])]
         if spec.robustness is not None and spec.robustness.tune == "worst_case":
             begin("the box search")
-            scenarios, chosen, box, extra = hold_box(spec, scenarios, chosen, progress)
+            scenarios, chosen, box, extra = hold_box(spec, scenarios, chosen, progress, judged)
             records += extra
         if scheduled:
             begin("the schedule's verification")

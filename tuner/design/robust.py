@@ -38,7 +38,7 @@ from tuner.model.scenarios import NOMINAL, OperatingPoint, PlantModel, ScenarioS
 from tuner.model.track import STEP_BLOCK, build_scenario
 from tuner.results.interpolation import breakpoint_gains, interpolate
 from tuner.spec.schema import Curve, Spec
-from tuner.spec.verdicts import margin_of, spec_margins
+from tuner.spec.verdicts import Evaluation, margin_of, spec_margins
 
 __all__ = [
     "smooth_max",
@@ -348,11 +348,16 @@ def _tightest(spec: Spec, scenarios: ScenarioSet, evaluations) -> list[tuple[str
 
 
 def hold_box(
-    spec: Spec, scenarios: ScenarioSet, chosen: StartRecord, progress: Callable[[str], None]
+    spec: Spec,
+    scenarios: ScenarioSet,
+    chosen: StartRecord,
+    progress: Callable[[str], None],
+    evaluations: Sequence[Evaluation] | None = None,
 ) -> tuple[ScenarioSet, StartRecord, BoxRecord, list[StartRecord]]:
     """Search the box for each gated spec's worst point, add the violating ones to the
     scenario set's plant models and re-solve from the current answer, until none
-    violates a gated spec by more than :data:`TOLERANCE`."""
+    violates a gated spec by more than :data:`TOLERANCE`. ``evaluations``: the figures
+    of ``chosen`` over ``scenarios`` as its start judged them (None: evaluated here)."""
     extra: list[StartRecord] = []
     worst: list[WorstPoint] = []
     corners = [model for model in _corner_models(spec) if not model.nominal]
@@ -360,13 +365,16 @@ def hold_box(
     if missing:  # the nominal design first; now the box's corners at every breakpoint
         progress(f"robustness: the box's {len(corners)} corners at every breakpoint; re-solving")
         with_corners = scenarios.with_models(sorted(missing))
-        candidate = run_starts(spec, with_corners, [("corners", chosen.breakpoints)], progress, restarts=False)[0][0]
+        candidate, evaluations = run_starts(
+            spec, with_corners, [("corners", chosen.breakpoints)], progress, restarts=False
+        )[0]
         extra.append(candidate)
         scenarios, chosen = with_corners, candidate
     rounds = 0
     for rounds in range(1, _ROUNDS + 1):
         rows = [{"speed_kmh": s, **g} for s, g in zip(scenarios.breakpoints_kmh, chosen.breakpoints, strict=True)]
-        evaluations = evaluate_set(spec, scenarios, chosen.breakpoints)
+        if evaluations is None:
+            evaluations = evaluate_set(spec, scenarios, chosen.breakpoints)
         progress(f"robustness: searching the box for the worst plant (round {rounds})")
         worst = worst_case(spec, rows, _tightest(spec, scenarios, evaluations))
         violating = [point for point in worst if point.margin < -TOLERANCE]
@@ -377,11 +385,11 @@ def hold_box(
         refined = scenarios.with_points(sorted(new, key=lambda p: (p.speed_kmh, p.model)))
         refined = refined.with_models([point.model for point in sorted(new, key=lambda p: p.model)])
         progress(f"robustness: {len(new)} worst plant{'s' if len(new) > 1 else ''} added; re-solving")
-        candidate = run_starts(spec, refined, [("robust", chosen.breakpoints)], progress, restarts=False)[0][0]
+        candidate, judged = run_starts(spec, refined, [("robust", chosen.breakpoints)], progress, restarts=False)[0]
         extra.append(candidate)
         if not candidate.passed and chosen.passed:
             break
-        scenarios, chosen = refined, candidate
+        scenarios, chosen, evaluations = refined, candidate, judged
     record = BoxRecord(tuple(m for m in scenarios.models() if not m.nominal), tuple(worst), rounds)
     if not record.held:
         rows = [{"speed_kmh": s, **g} for s, g in zip(scenarios.breakpoints_kmh, chosen.breakpoints, strict=True)]
