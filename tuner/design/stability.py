@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tuner.core.units import kmh_to_m_s
+from tuner.model.buffered import evaluate
 from tuner.model.evaluate import design_plant, gain_vector, spectral_radius
 from tuner.model.loop import loop_model
 from tuner.results.interpolation import interpolate
@@ -134,14 +135,23 @@ def robust_stability(
     nominal = design_plant(spec, 0.0)  # the feed-forward's model (entries 4, 5) stays nominal
     worst_radius, worst_speed, worst_scales = -np.inf, 0.0, {}
     count = 0
+    combinations = list(itertools.product(*intervals.values()))
+    # every plant of a speed in one mapped call of the loop's matrices, their eigenvalues
+    # in one batched call: the same numbers as spectral_radius, plant by plant
+    mapped = model.matrices.map(len(combinations))
     for speed in sorted(speeds):
         vector = gain_vector(model, interpolate(schedule, speed) if schedule else dict(gains))
-        for combination in itertools.product(*intervals.values()):
-            plant = nominal.copy()
-            plant[3] = kmh_to_m_s(speed)
+        plants = np.tile(nominal[:, None], (1, len(combinations)))
+        plants[3] = kmh_to_m_s(speed)
+        for column, combination in enumerate(combinations):
             for name, value in zip(intervals, combination, strict=True):
-                plant[_BOX[name]] *= value
-            radius = spectral_radius(model, vector, plant)
+                plants[_BOX[name], column] *= value
+        size = model.state_size
+        state = evaluate(mapped, vector, plants)[0].reshape(size, len(combinations), size).transpose(1, 0, 2)
+        with np.errstate(all="ignore"):
+            radii = np.max(np.abs(np.linalg.eigvals(state)), axis=1) if np.all(np.isfinite(state)) else None
+        for column, combination in enumerate(combinations):
+            radius = float(radii[column]) if radii is not None else spectral_radius(model, vector, plants[:, column])
             radius = radius if np.isfinite(radius) else np.inf
             count += 1
             if radius > worst_radius:
