@@ -430,16 +430,23 @@ class DecayBatch:
         da = values[4].reshape(n, n, count, g).transpose(2, 3, 1, 0) * gains.T[:, :, None, None]
         result, nonzeros = np.zeros(count), np.zeros((count, g))
         with np.errstate(all="ignore"):
+            if np.all(np.isfinite(a)):  # every point's eigenvalues in one batched call
+                eigenvalues, vectors = np.linalg.eig(a)
+            else:  # np.linalg.eig refuses a batch with one non-finite matrix: those stay nan
+                eigenvalues = np.full((count, n), np.nan, dtype=complex)
+                vectors = np.full((count, n, n), np.nan, dtype=complex)
+                for i in np.nonzero(np.all(np.isfinite(a), axis=(1, 2)))[0]:
+                    eigenvalues[i], vectors[i] = np.linalg.eig(a[i])
+            tops = np.argmax(np.abs(np.nan_to_num(eigenvalues, nan=-np.inf)), axis=1)
             for i in range(count):
-                eigenvalues, vectors = np.linalg.eig(a[i])
-                k = int(np.argmax(np.abs(eigenvalues)))
-                top = eigenvalues[k]
+                k = int(tops[i])
+                top = eigenvalues[i, k]
                 result[i] = 1 + (abs(top) - self.radii[i]) / self.scale
                 try:
-                    left = np.linalg.inv(vectors)[k]
+                    left = np.linalg.inv(vectors[i])[k]
                 except np.linalg.LinAlgError:
                     continue
-                change = np.array([left @ da[i, j] @ vectors[:, k] for j in range(g)])
+                change = np.array([left @ da[i, j] @ vectors[i, :, k] for j in range(g)])
                 nonzeros[i] = np.real(np.conj(top) * change) / max(abs(top), 1e-300) / self.scale
         flat = np.nan_to_num(nonzeros.ravel())[self._order]
         self._cache = (key, result, flat)
