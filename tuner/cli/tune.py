@@ -20,7 +20,6 @@ from tuner.design.sensitivity import sensitivity_table
 from tuner.design.sensitivity_files import sensitivity_csv, sensitivity_markdown
 from tuner.design.stability import robust_stability, tune_verdict
 from tuner.model.speed_change import evaluate_speed_changes
-from tuner.report.page import write_report
 from tuner.results.figures_file import speed_change_entries
 from tuner.results.gains import another_spec
 from tuner.results.interpolation import interpolate
@@ -33,6 +32,16 @@ from tuner.spec.limits import applied_limits
 from tuner.spec.schema import Spec, load_spec, spec_sha256
 
 __all__ = ["run_tune", "tune_stages", "stage_of"]
+
+# the report's modules (python-control, matplotlib), needed only at the end: imported on a
+# thread while the design runs (tuner.runtime.preload), not before it
+_REPORT_MODULES = (
+    "tuner.report.page",
+    *(
+        f"tuner.report.plots.{name}"
+        for name in ("time_history", "speed_change", "loop_shapes", "bode", "heatmaps", "schedule", "robustness")
+    ),
+)
 
 # the design's progress messages (tuner.design.pipeline, .robust, .schedule, .starts) and
 # the stage each begins; any other message ("6 starts over ...") belongs to the stage running
@@ -156,7 +165,9 @@ def run_tune(
         recorded_warnings() as caught,
         status_display(console, "tuning", plan, spec.solver.time_limit_s) as status,
     ):
-        result = tune(spec, progress=lambda message: status.stage(stage_of(message, status), message))
+        result = tune(
+            spec, progress=lambda message: status.stage(stage_of(message, status), message), preload=_REPORT_MODULES
+        )
         schedule = result.schedule
         status.stage("the verdict", "the robust stability screen")
         screen = robust_stability(spec, result.gains, schedule.rows if schedule is not None else None)
@@ -214,6 +225,8 @@ def run_tune(
         with console.status(f"{where}: writing the report", spinner="dots"):
             if not console.is_terminal:
                 console.print(where, markup=False, highlight=False)
+            from tuner.report.page import write_report  # imported while the tune ran (_REPORT_MODULES)
+
             page = write_report(staging, spec, spec_path, shown_as=directory)
     if caught:
         count = sum(warning.count for warning in caught)

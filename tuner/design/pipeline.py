@@ -34,6 +34,7 @@ from tuner.model.evaluate import evaluate_set
 from tuner.model.scenarios import NOMINAL, OperatingPoint, ScenarioSet, box_corners, gated_specs
 from tuner.results.interpolation import interpolate
 from tuner.runtime.deadline import deadline, expired, time_budget
+from tuner.runtime.preload import imports_meanwhile
 from tuner.spec.schema import Spec
 from tuner.spec.trust import ThinnestMargin, backed_off, infinite_bandwidths, thinnest_margin, trust_reasons
 from tuner.spec.verdicts import Evaluation, judged_point
@@ -113,7 +114,7 @@ def _log_distance(gains: dict[str, float], other: dict[str, float]) -> float:
     return math.fsum(math.log(gains[key] / other[key]) ** 2 for key in gains)
 
 
-def tune(spec: Spec, progress: Callable[[str], None] | None = None) -> TuneResult:
+def tune(spec: Spec, progress: Callable[[str], None] | None = None, preload: Sequence[str] = ()) -> TuneResult:
     """Design the spec's controller (stages in the module's docstring), verified by the
     figures, within ``solver.time_limit_s``. Every fan-out of the run shares one executor
     (:func:`tuner.design.starts.tune_executor`): local processes, or the Dask cluster the
@@ -124,14 +125,19 @@ def tune(spec: Spec, progress: Callable[[str], None] | None = None) -> TuneResul
     the reasons in ``concerns``). The stages design against the spec's limits moved in
     by ``specs.min_margin_pct`` (:func:`tuner.spec.trust.backed_off`); the result is
     judged against the spec's own, and ``concerns`` says why a design whose limits all
-    hold is still not met (:func:`tuner.spec.trust.trust_reasons`)."""
+    hold is still not met (:func:`tuner.spec.trust.trust_reasons`). ``preload``: modules
+    the caller needs after the tune, imported while it runs
+    (:func:`tuner.runtime.preload.imports_meanwhile`)."""
     shortfalls = physical_shortfalls(spec)
     if shortfalls:
         return _impossible(spec, shortfalls)
     design = backed_off(spec)
     convex_solver()  # before the workers start: the convex design runs in them
-    with time_budget(spec.solver.time_limit_s), tune_executor(design):
-        result = _tune(design, progress or (lambda message: None))
+    with time_budget(spec.solver.time_limit_s), tune_executor(design) as executor:
+        if preload:
+            executor.start()  # the workers exist before the imports begin
+        with imports_meanwhile(preload):
+            result = _tune(design, progress or (lambda message: None))
     return judged_result(spec, result)
 
 

@@ -458,6 +458,13 @@ class Executor:
             raise RuntimeError(f"a chunk function returned {len(answer)} results for {len(chunk)} items")
         return answer
 
+    def start(self) -> None:
+        """Start the local processes now, not at the first task (nothing for Dask): after
+        this, the run forks no more of them (see :mod:`tuner.runtime.preload`)."""
+        pool = self._task_pool()
+        if isinstance(pool, ProcessPoolExecutor):
+            pool.submit(int).result()  # with fork, the first task starts every process
+
     def _task_pool(self):
         """The Dask executor, or the local pool (started on first use, kept until close:
         its processes keep what they built, see :func:`worker_cached`)."""
