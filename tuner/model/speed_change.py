@@ -26,6 +26,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from tuner.model.buffered import evaluate
 from tuner.model.evaluate import design_plant, gain_vector, run_outputs, scenario_inputs
 from tuner.model.loop import loop_model, plant_vector
 from tuner.model.track import SpeedChangeScenario, build_scenario, build_speed_change
@@ -61,9 +62,9 @@ def speed_change_outputs(
     for period in range(scenario.steps):
         gains = gain_vector(model, interpolate(schedule, float(scenario.speed_kmh[period])))
         plant = plant_vector(tau, offset, lever, float(speeds[period]))
-        following, out = model.step(state, [0.0, beta[period], beta[period + 1]], gains, plant)
-        following = np.array(following).ravel()
-        outputs[:, period] = np.array(out).ravel()
+        following, out = evaluate(model.step, state, [0.0, beta[period], beta[period + 1]], gains, plant)
+        following = following.ravel()
+        outputs[:, period] = out.ravel()
         # integral(V eps) dt = V_k x1 at the instant; over the period it grows by the mean
         # speed times the integral of eps the step added, and is held over the next speed
         carried = speeds[period] * state[_INTEGRAL] + means[period] * (following[_INTEGRAL] - state[_INTEGRAL])
