@@ -17,7 +17,19 @@ rad/s). On the state-space system itself its polynomial method
 is unreliable for this loop (a pole at ``z = 1`` from each integrator): with two periods
 of delay it finds no gain crossover, with three it finds one at 2 rad/s where ``|L|``
 is far from 1; the response on a grid gives the same margins to seven digits from 500 to
-8000 points. The delay margin is the phase margin over the
+8000 points (on t2000's 67 report speeds with its tuned schedule the 600 points used differ
+from 8000 by 3e-8 relative at most, 500 by the same; 300 points by 3e-7).
+
+``stability_margins`` evaluates its spline through the FRD point by point, three times
+over the whole grid, and only searches between neighbouring points where ``angle(-L)``
+or ``|L| - 1`` changes sign or ``|1 + L|`` has a local minimum. So it is handed the 600
+points thinned (:func:`_judged_points`): all within 20 points of each such place, every
+20th elsewhere. It finds the same places (a sign change or a minimum among the kept
+points implies one among all of them, and every one is kept with its neighbours), and
+its interpolating spline there moves by ~0.27**20 of what thinning changes 20 points
+away: on t2000's 67 report speeds every margin and crossover equals the full grid's to
+2e-15 relative, at 0.36 of the cost (to 6e-15 with t2000's and route_example's own
+gains, and with t2000's scaled by 0.3 and 3 at 0 to 3 periods of delay). The delay margin is the phase margin over the
 gain crossover, ``PM / w_gc`` (s), the smallest over every gain crossover: the extra
 dead time before the plant that the loop stands. Plain numpy and python-control: no
 matplotlib here.
@@ -41,6 +53,8 @@ _RESPONSE_POINTS = 600
 _LOWEST_PLOTTED_RAD_S = 1e-2
 _JUDGED_POINTS = 600
 _LOWEST_JUDGED_RAD_S = 1e-3
+_DENSE_POINTS = 20  # judged points kept on each side of a crossing or a nearest approach to -1
+_SPARSE_STRIDE = 20  # and every twentieth elsewhere
 _STROKE_OUTPUT = 1  # the row of the loop's outputs (y, stroke, stroke rate) that is the applied stroke
 
 
@@ -129,14 +143,30 @@ def _frequency_grid(sample_time_s: float) -> np.ndarray:
     return np.logspace(math.log10(_LOWEST_JUDGED_RAD_S), math.log10(nyquist * (1 - 1e-9)), _JUDGED_POINTS)
 
 
+def _judged_points(values: np.ndarray) -> np.ndarray:
+    """The indices of the judged grid handed to ``stability_margins``: every
+    :data:`_SPARSE_STRIDE`-th point, and all within :data:`_DENSE_POINTS` of each place it
+    searches (``values`` is ``L`` on the grid): a sign change of ``angle(-L)`` or of
+    ``|L| - 1``, a local minimum of ``|1 + L|``."""
+    phase = np.flatnonzero(np.diff(np.sign(np.angle(-values))))
+    gain = np.flatnonzero(np.diff(np.sign(np.abs(values) - 1)))
+    nearest = np.flatnonzero(np.diff(np.sign(np.diff(np.abs(values + 1)))) > 0)
+    starts = np.concatenate([phase, gain, nearest])  # each searched between starts and starts + 1 (+ 2)
+    near = (starts[:, None] + np.arange(-_DENSE_POINTS, _DENSE_POINTS + 3)[None, :]).ravel()
+    every = np.arange(0, values.size, _SPARSE_STRIDE)
+    kept = np.unique(np.concatenate([every, near, [values.size - 1]]))
+    return kept[(kept >= 0) & (kept < values.size)]
+
+
 def loop_margins(spec: Spec, gains: dict[str, float], speed_kmh: float) -> LoopMargins:
     """Gain, phase and delay margins at one speed (km/h), from ``stability_margins``."""
     model = loop_model(spec.controller)
     stable = spectral_radius(model, gain_vector(model, gains), design_plant(spec, speed_kmh)) < 1
     omegas = _frequency_grid(model.sample_time_s)
-    response = control.frd(_on_circle(plant_input_loop(spec, gains, speed_kmh), omegas), omegas)
+    values = _on_circle(plant_input_loop(spec, gains, speed_kmh), omegas)
+    kept = _judged_points(values)
     gains_all, phases_all, stabilities, phase_at_all, gain_at_all, _ = control.stability_margins(
-        response, returnall=True
+        control.frd(values[kept], omegas[kept]), returnall=True
     )
     above = [(g, w) for g, w in zip(np.atleast_1d(gains_all), np.atleast_1d(phase_at_all), strict=True) if g >= 1]
     gain, phase_at = min(above) if above else (math.inf, math.nan)
@@ -151,9 +181,7 @@ def loop_margins(spec: Spec, gains: dict[str, float], speed_kmh: float) -> LoopM
         phase_margin_deg=float(phase),
         gain_crossover_rad_s=float(gain_at),
         delay_margin_s=max(0.0, min(delays)) if delays else math.inf,
-        stability_margin=float(np.min(stabilities))
-        if np.size(stabilities)
-        else float(np.min(np.abs(1 + response.complex))),
+        stability_margin=float(np.min(stabilities)) if np.size(stabilities) else float(np.min(np.abs(1 + values))),
         sample_time_s=model.sample_time_s,
     )
 
