@@ -27,7 +27,7 @@ from tuner.core.errors import TunerError
 from tuner.report.check_record import check_section
 from tuner.report.html import PageFigure, PageSection, report_html
 from tuner.report.inputs import ReportInputs, read_report_inputs
-from tuner.report.margins import loop_margins, loop_response
+from tuner.report.margins import LoopMargins, loop_margins, loop_response
 from tuner.report.plotdata import (
     box_cells,
     cell_peak_mm,
@@ -195,7 +195,9 @@ def _heat_caption(cells) -> str:
     )
 
 
-def _margins_section(context: _Context, cells, only: str | None) -> PageSection:
+def _margins_section(context: _Context, margins: dict[float, LoopMargins], only: str | None) -> PageSection:
+    """The Bode figure and, for the whole page, the table of ``margins`` (every speed of
+    the report's grid, :func:`_grid_margins`)."""
     from tuner.report.plots.bode import bode_figure
 
     spec, record = context.spec, context.inputs.record
@@ -211,8 +213,6 @@ def _margins_section(context: _Context, cells, only: str | None) -> PageSection:
     )
     if only is not None:  # one figure redrawn: no table
         return PageSection("Stability margins at the plant input", (), (bode,) if bode else ())
-    every = sorted({cell.figures.speed_kmh for cell in cells})
-    margins = {speed: loop_margins(spec, gains_at_speed(record, speed), speed) for speed in every}
     limit = spec.specs.max_sensitivity
     table = margins_table(
         [margins[speed] for speed in tabled if speed in margins], limit / (limit - 1) if limit else None
@@ -346,31 +346,56 @@ def _check_command(context: _Context) -> str:
 
 
 _PARTS = {
-    "time": lambda context, cells, only: [_time_section(context, cells, only)],
-    "speed_changes": lambda context, cells, only: [
+    "time": lambda context, cells, margins, only: [_time_section(context, cells, only)],
+    "speed_changes": lambda context, cells, margins, only: [
         section for section in [_speed_change_section(context, only)] if section is not None
     ],
-    "loop": lambda context, cells, only: [_loop_section(context, only)],
-    "margins": lambda context, cells, only: [_margins_section(context, cells, only)],
-    "grid": _grid_sections,
-    "robustness": lambda context, cells, only: [_robustness_section(context, only)],
+    "loop": lambda context, cells, margins, only: [_loop_section(context, only)],
+    "margins": lambda context, cells, margins, only: [_margins_section(context, margins, only)],
+    "grid": lambda context, cells, margins, only: _grid_sections(context, cells, only),
+    "robustness": lambda context, cells, margins, only: [_robustness_section(context, only)],
 }
 """The page's costly parts in page order, each a list of sections: drawn one per task."""
 
+_LONGEST_FIRST = ("loop", "robustness", "grid", "speed_changes", "time", "margins")
+""":data:`_PARTS` in the order the executor is handed them: the longest first (serial
+seconds on t2000, the margins computed before by :func:`_grid_margins`: 1.8, 1.05, 0.78,
+0.76, 0.65, 0.33),
+so that the short ones fill the processes' ends instead of one long task running alone."""
 
-def _part(task: tuple[str, _Context, list, str | None]) -> list[PageSection]:
+_MARGINS_PER_TASK = 6  # t2000's 67 speeds in 12 tasks of ~0.08 s
+
+
+def _speed_margins(task: tuple[_Context, float]) -> LoopMargins:
+    """The margins at one speed (km/h) with the gains the controller runs there (a task)."""
+    context, speed = task
+    return loop_margins(context.spec, gains_at_speed(context.inputs.record, speed), speed)
+
+
+def _grid_margins(context: _Context, cells, executor) -> dict[float, LoopMargins]:
+    """:func:`tuner.report.margins.loop_margins` at every speed of the report's grid, on
+    the executor's processes: a fan-out of its own, so that the 67 computations of
+    t2000 do not all wait in one task of the page's parts."""
+    every = sorted({cell.figures.speed_kmh for cell in cells})
+    found = executor.map(_speed_margins, [(context, speed) for speed in every], _MARGINS_PER_TASK, label="margins")
+    return dict(zip(every, found, strict=True))
+
+
+def _part(task: tuple[str, _Context, list, dict, str | None]) -> list[PageSection]:
     """One of :data:`_PARTS` (module level: a task of the executor)."""
-    name, context, cells, only = task
-    return _PARTS[name](context, cells, only)
+    name, context, cells, margins, only = task
+    return _PARTS[name](context, cells, margins, only)
 
 
 def _build(context: _Context, cells, only: str | None, executor) -> tuple[list[PageSection], bool]:
     spec, inputs = context.spec, context.inputs
-    tasks = [(name, context, list(cells), only) for name in _PARTS]
-    if executor is not None:  # the whole page: its parts side by side on the executor's processes
-        parts = executor.map(_part, tasks, chunk_size=1, label="report")
-    else:  # one figure: no processes to start
-        parts = [_part(task) for task in tasks]
+    if executor is not None:  # the whole page: the margins, then its parts side by side on the processes
+        margins = _grid_margins(context, cells, executor)
+        tasks = [(name, context, list(cells), margins, only) for name in _LONGEST_FIRST]
+        drawn = dict(zip(_LONGEST_FIRST, executor.map(_part, tasks, chunk_size=1, label="report"), strict=True))
+        parts = [drawn[name] for name in _PARTS]
+    else:  # one figure: no processes to start, no table
+        parts = [_part((name, context, list(cells), {}, only)) for name in _PARTS]
     sections = [section for part in parts for section in part]
     sections.append(check_section(inputs, _check_command(context)))
     passed = all(cell.figures.passed for cell in cells)
