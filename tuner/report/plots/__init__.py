@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import io
 
+from matplotlib import rc_context
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
@@ -29,12 +30,17 @@ def new_figure(
 
     Fixed margins (``margins``: ``subplots_adjust`` arguments) instead of a layout
     engine: constrained layout draws every figure twice, which doubles the report's time.
+    For the same reason the axes' titles sit at their top edge (``axes.titley`` 1, where
+    matplotlib's automatic placement puts them too): the automatic placement lays out
+    every tick of the axes once more at each draw, ~40% of a figure's time, only to move
+    a title above tick labels or an offset text drawn on top, which no figure here has.
     """
     figure = Figure(figsize=(width_in, height_in), dpi=DPI)
     FigureCanvasAgg(figure)
     layout = {"left": 0.1, "right": 0.97, "bottom": 0.08, "top": 0.93, "hspace": 0.3, "wspace": 0.35}
     figure.subplots_adjust(**{**layout, **(margins or {})})
-    axes = figure.subplots(rows, columns, squeeze=False, **options)
+    with rc_context({"axes.titley": 1.0}):  # read when an axes is made
+        axes = figure.subplots(rows, columns, squeeze=False, **options)
     return figure, [axis for row in axes for axis in row]
 
 
