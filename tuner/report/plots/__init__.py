@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import io
 
+import numpy as np
 from matplotlib import rc_context
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import Locator
 
 __all__ = ["new_figure", "png_bytes", "TUNED", "PAPER", "LIMIT", "VIOLATED", "TARGET", "DPI"]
 
@@ -44,8 +46,40 @@ def new_figure(
     return figure, [axis for row in axes for axis in row]
 
 
+class _InView(Locator):
+    """Another locator's ticks, only those matplotlib draws: within the view interval.
+
+    Matplotlib makes a tick (two lines, a grid line, two labels: ~1 ms) for every
+    location its locator gives and then draws only those in view; a log axis's minor
+    locator gives the subs of a decade or more beyond each end (a loop-shapes figure:
+    294 ticks made for 199 drawn, 211 with this). The test is matplotlib's own
+    (``Axis._update_ticks``: on the axis's scale, within 1e-10 of the interval's
+    length), so the same ticks are drawn; a log axis's formatter ignores the locations
+    it is given, so they are labelled the same.
+    """
+
+    def __init__(self, locator: Locator):
+        self._locator = locator
+
+    def __call__(self):
+        locations = np.asarray(self._locator(), float)
+        transform = self.axis.get_transform()
+        low, high = sorted(transform.transform(np.asarray(self.axis.get_view_interval(), float)))
+        on_scale = transform.transform(locations)
+        slack = (high - low) * 1e-10
+        return locations[(on_scale >= low - slack) & (on_scale <= high + slack)]
+
+    def tick_values(self, vmin, vmax):
+        return self._locator.tick_values(vmin, vmax)
+
+
 def png_bytes(figure: Figure) -> bytes:
-    """The figure as PNG bytes (metadata without a timestamp, so builds compare equal)."""
+    """The figure as PNG bytes (metadata without a timestamp, so builds compare equal),
+    a log axis's minor ticks made only in view (:class:`_InView`)."""
+    for axes in figure.axes:
+        for axis in (axes.xaxis, axes.yaxis):
+            if axis.get_scale() == "log" and not isinstance(axis.get_minor_locator(), _InView):
+                axis.set_minor_locator(_InView(axis.get_minor_locator()))
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png", dpi=DPI, metadata={"Software": None})
     return buffer.getvalue()
