@@ -507,6 +507,32 @@ def test_one_more_period_of_delay_takes_one_period_off_the_delay_margin(spec, re
     assert delays[1].delay_margin_s - delays[2].delay_margin_s == pytest.approx(period, rel=1e-6)
 
 
+@pytest.mark.parametrize("delay_samples", [0, 1, 3])
+def test_the_thinned_grid_gives_the_margins_of_the_whole_grid(spec, record, monkeypatch, delay_samples):
+    # stability_margins is handed the judged grid thinned away from every place it searches
+    # (tuner.report.margins._judged_points); on the whole grid it is the reference. Measured on
+    # t2000's 67 report speeds: equal to 2e-15 relative; held here to 1e-12, with gains
+    # scaled by 3 too (the closed loop unstable with one period of delay or more).
+    from dataclasses import asdict
+
+    from tuner.report import margins as module
+
+    controller = spec.controller.model_copy(update={"delay_samples": delay_samples})
+    delayed = spec.model_copy(update={"controller": controller})
+    cases = [(speed, scale) for speed in (6.0, 12.0, 18.0) for scale in (1.0, 3.0)]
+
+    def margins(speed, scale):
+        gains = {
+            key: value * (scale if key != "tau_f_s" else 1) for key, value in gains_at_speed(record, speed).items()
+        }
+        return asdict(module.loop_margins(delayed, gains, speed))
+
+    thinned = [margins(*case) for case in cases]
+    monkeypatch.setattr(module, "_judged_points", lambda values: np.arange(values.size))
+    for case, got in zip(cases, thinned, strict=True):
+        assert got == pytest.approx(margins(*case), rel=1e-12, nan_ok=True), case
+
+
 def test_bode_plot_draws_the_margins_it_tables(spec, record):
     # |L| crosses 0 dB at the gain crossover, the phase there is -180 + PM, and the
     # phase-margin bar spans exactly that; the gain-margin bar reaches -GM dB.
