@@ -44,6 +44,11 @@ __all__ = [
 
 _LOWEST_FREQUENCY_RAD_S = 1e-3
 _FIGURE_FREQUENCY_POINTS = 3000
+_LEVEL = 0.5
+"""``|T|^2`` at -3 dB: the refined crossings are where a squared response meets it."""
+_NEWTON_STEPS = 12
+_SETTLED = 1e-10
+"""A refinement's last Newton step, relative to its frequency: the next would be ~1e-20."""
 
 
 def gain_vector(model: LoopModel, gains: dict[str, float]) -> np.ndarray:
@@ -131,21 +136,141 @@ def _frequency_responses(model: LoopModel, gains, plant, omegas: np.ndarray) -> 
     return np.vstack([np.array(r).ravel() for r in mapped(gains, plant, omegas[None, :])])
 
 
-def _refined_peak(model: LoopModel, gains, plant, omegas, values, row: int) -> tuple[float, float]:
-    """``(omega, value)`` of the largest ``values``, refined between its grid neighbours."""
+@dataclass(frozen=True)
+class _Search:
+    """A frequency (rad/s) to refine in ``[low, high]`` from ``start``: where row ``row``
+    of :attr:`LoopModel.frequency` peaks (``peak``), or where it crosses :data:`_LEVEL`.
+    ``start_value`` is a peak's value on the grid, kept when the refinement finds less.
+    With ``low == high`` the grid has decided alone: the frequency is ``start``."""
+
+    row: int
+    peak: bool
+    low: float
+    high: float
+    start: float
+    start_value: float = math.nan
+
+
+def _peak_search(omegas: np.ndarray, values: np.ndarray, row: int) -> _Search:
+    """The largest of ``values``, to refine between its grid neighbours."""
     index = int(np.argmax(values))
     low = omegas[max(index - 1, 0)]
     high = omegas[min(index + 1, omegas.size - 1)]
-    if high <= low:
-        return float(omegas[index]), float(values[index])
+    return _Search(row, True, float(low), float(high), float(omegas[index]), float(values[index]))
 
-    def negative(omega: float) -> float:
-        return -float(model.frequency(gains, plant, omega)[row])
 
-    found = minimize_scalar(negative, bounds=(low, high), method="bounded", options={"xatol": 1e-10})
-    if -found.fun >= values[index]:
-        return float(found.x), float(-found.fun)
-    return float(omegas[index]), float(values[index])
+def _crossing_search(omegas: np.ndarray, values: np.ndarray, row: int, index: int) -> _Search:
+    """The crossing of :data:`_LEVEL` from above between grid points ``index`` and
+    ``index + 1``, started where the chord between them crosses it."""
+    low, high = float(omegas[index]), float(omegas[index + 1])
+    above, below = values[index] - _LEVEL, values[index + 1] - _LEVEL
+    return _Search(row, False, low, high, low + (high - low) * float(above / (above - below)))
+
+
+def _decided(row: int, omega: float) -> _Search:
+    return _Search(row, False, omega, omega, omega)
+
+
+def _first_crossing(omegas: np.ndarray, values: np.ndarray, row: int) -> _Search:
+    """The search of :func:`_bandwidth`: inf when ``values`` never fall below one half."""
+    below = np.nonzero(values < _LEVEL)[0]
+    if below.size == 0:
+        return _decided(row, math.inf)
+    index = int(below[0])
+    if index == 0:
+        return _decided(row, float(omegas[0]))
+    return _crossing_search(omegas, values, row, index - 1)
+
+
+def _last_crossing_search(omegas: np.ndarray, values: np.ndarray, row: int) -> _Search:
+    """The search of :func:`_last_crossing`: inf when ``values`` end at or above one half."""
+    above = np.nonzero(values >= _LEVEL)[0]
+    if above.size == 0:
+        return _decided(row, float(omegas[0]))
+    index = int(above[-1])
+    if index == omegas.size - 1:
+        return _decided(row, math.inf)
+    return _crossing_search(omegas, values, row, index)
+
+
+def _settle(
+    model: LoopModel, searches: Sequence[_Search], gains: np.ndarray, plant: np.ndarray
+) -> list[tuple[float, float]]:
+    """``(omega, value)`` of every search: its frequency (rad/s) and its row's value there.
+
+    Every search steps at once, one call of :attr:`LoopModel.frequency_slopes` a step:
+    Newton's method on the slope (a peak) or on the excess over :data:`_LEVEL` (a
+    crossing), kept inside ``[low, high]``; a peak whose slope points out of a bound it
+    has reached is settled on that bound. A search is settled once its step is below
+    :data:`_SETTLED` of its frequency: where scipy's bounded Brent search finds a peak
+    (its frequency within Brent's ``sqrt(eps)`` tolerance, its value to rounding) and
+    brentq a crossing (to ``1e-12``). The few that do not settle within
+    :data:`_NEWTON_STEPS` steps, or meet a curvature Newton's method cannot use, are
+    handed to those two instead.
+    ``gains`` and ``plant`` hold one column for every search or one column a search.
+    """
+    rows = np.array([search.row for search in searches])
+    peak = np.array([search.peak for search in searches])
+    low = np.array([search.low for search in searches])
+    high = np.array([search.high for search in searches])
+    omega = np.array([search.start for search in searches])
+    value = np.array([search.start_value for search in searches])
+    offset = np.where(peak, 4, 0)  # the row block whose zero is sought: the values or their slopes
+    target = np.where(peak, 0.0, _LEVEL)
+    going = low < high
+    failed = np.zeros(len(searches), dtype=bool)
+    for _ in range(_NEWTON_STEPS):
+        active = np.nonzero(going)[0]
+        if active.size == 0:
+            break
+        at, here = rows[active], omega[active]
+        responses = np.array(model.frequency_slopes(_columns(gains, active), _columns(plant, active), here[None, :]))
+        columns = np.arange(active.size)
+        residual = responses[offset[active] + at, columns] - target[active]
+        derivative = responses[offset[active] + 4 + at, columns]
+        value[active] = responses[at, columns]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = -residual / derivative
+        is_peak = peak[active]
+        on_bound = is_peak & (((here <= low[active]) & (residual < 0)) | ((here >= high[active]) & (residual > 0)))
+        usable = np.isfinite(step) & (~is_peak | (derivative < 0))
+        settled = on_bound | (usable & (np.abs(step) <= _SETTLED * here))
+        omega[active] = np.where(on_bound, here, np.clip(here + np.where(usable, step, 0.0), low[active], high[active]))
+        going[active] = ~settled & usable
+        failed[active] = ~settled & ~usable
+    for index in np.nonzero(going | failed)[0]:
+        omega[index], value[index] = _bracketed(model, searches[index], _columns(gains, index), _columns(plant, index))
+    found = []
+    for search, at, height in zip(searches, omega.tolist(), value.tolist(), strict=True):
+        if search.peak and not height >= search.start_value:
+            at, height = search.start, search.start_value
+        found.append((at, height))
+    return found
+
+
+def _columns(array: np.ndarray, index):
+    """Column(s) ``index`` of a matrix of columns; a single column as it is."""
+    return array if array.ndim == 1 else array[:, index]
+
+
+def _bracketed(model: LoopModel, search: _Search, gains: np.ndarray, plant: np.ndarray) -> tuple[float, float]:
+    """``search`` by scipy: bounded Brent (``xatol`` 1e-10 rad/s) on a peak, brentq on a crossing."""
+
+    def response(omega: float) -> float:
+        return float(model.frequency(gains, plant, omega)[search.row])
+
+    if search.peak:
+        found = minimize_scalar(
+            lambda omega: -response(omega), bounds=(search.low, search.high), method="bounded", options={"xatol": 1e-10}
+        )
+        return float(found.x), -float(found.fun)
+    omega = brentq(lambda omega: response(omega) - _LEVEL, search.low, search.high, xtol=1e-12, rtol=1e-12)
+    return float(omega), response(omega)
+
+
+def _refined_peak(model: LoopModel, gains, plant, omegas, values, row: int) -> tuple[float, float]:
+    """``(omega, value)`` of the largest ``values``, refined between its grid neighbours."""
+    return _settle(model, [_peak_search(omegas, values, row)], gains, plant)[0]
 
 
 def peak_frequency(model: LoopModel, gains: np.ndarray, plant: np.ndarray, output: int) -> tuple[float, float]:
@@ -159,37 +284,15 @@ def peak_frequency(model: LoopModel, gains: np.ndarray, plant: np.ndarray, outpu
 def _bandwidth(model: LoopModel, gains, plant, omegas, values, row: int) -> float:
     """First frequency where ``|T|`` falls to ``1/sqrt(2)``: -3 dB of ``T(1) = 1``,
     which integral action guarantees."""
-    level = 0.5  # values are squared magnitudes
-    below = np.nonzero(values < level)[0]
-    if below.size == 0:
-        return math.inf
-    index = int(below[0])
-    if index == 0:
-        return float(omegas[0])
-
-    def excess(omega: float) -> float:
-        return float(model.frequency(gains, plant, omega)[row]) - level
-
-    return float(brentq(excess, omegas[index - 1], omegas[index], xtol=1e-12, rtol=1e-12))
+    return _settle(model, [_first_crossing(omegas, values, row)], gains, plant)[0][0]
 
 
 def _last_crossing(model: LoopModel, gains, plant, omegas, values, row: int) -> float:
     """Highest frequency (rad/s) where ``|T|`` crosses ``1/sqrt(2)`` from above: above
     it ``|T|`` stays below -3 dB up to Nyquist (the T-bandwidth of Skogestad and
-    Postlethwaite, section 2.4.5). Found on the grid from the top down, refined by
-    brentq; inf when ``|T|`` is still at or above -3 dB at Nyquist."""
-    level = 0.5  # values are squared magnitudes
-    above = np.nonzero(values >= level)[0]
-    if above.size == 0:
-        return float(omegas[0])
-    index = int(above[-1])
-    if index == omegas.size - 1:
-        return math.inf
-
-    def excess(omega: float) -> float:
-        return float(model.frequency(gains, plant, omega)[row]) - level
-
-    return float(brentq(excess, omegas[index], omegas[index + 1], xtol=1e-12, rtol=1e-12))
+    Postlethwaite, section 2.4.5). Found on the grid from the top down, then refined;
+    inf when ``|T|`` is still at or above -3 dB at Nyquist."""
+    return _settle(model, [_last_crossing_search(omegas, values, row)], gains, plant)[0][0]
 
 
 def _outer_bandwidth(definition: BandwidthDefinition, first_rad_s: float, last_rad_s: float) -> float:
@@ -211,50 +314,107 @@ def bandwidths(
         return (math.inf if model.has_inner_loop else None), 0.0, radius
     omegas = _frequency_grid(model, _FIGURE_FREQUENCY_POINTS)
     _, _, inner2, outer2 = _frequency_responses(model, gains, plant, omegas)
-    inner = _bandwidth(model, gains, plant, omegas, inner2, 2) if model.has_inner_loop else None
-    if definition is BandwidthDefinition.SEPARATION:
-        return inner, _last_crossing(model, gains, plant, omegas, outer2, 3), radius
-    return inner, _bandwidth(model, gains, plant, omegas, outer2, 3), radius
+    searches = [
+        _last_crossing_search(omegas, outer2, 3)
+        if definition is BandwidthDefinition.SEPARATION
+        else _first_crossing(omegas, outer2, 3)
+    ]
+    if model.has_inner_loop:
+        searches.append(_first_crossing(omegas, inner2, 2))
+    found = [omega for omega, _ in _settle(model, searches, gains, plant)]
+    return (found[1] if model.has_inner_loop else None), found[0], radius
+
+
+def _frequency_searches(model: LoopModel, gains: np.ndarray, plant: np.ndarray) -> list[_Search]:
+    """The searches of one speed's frequency figures on the grid: the peaks of ``|S|``,
+    ``|C S|`` and ``|T_outer|``, the first and last crossings of ``|T_outer|`` and, with
+    an inner loop, the first of ``|T_inner|``."""
+    omegas = _frequency_grid(model, _FIGURE_FREQUENCY_POINTS)
+    sensitivity2, noise2, inner2, outer2 = _frequency_responses(model, gains, plant, omegas)
+    searches = [
+        _peak_search(omegas, sensitivity2, 0),
+        _peak_search(omegas, noise2, 1),
+        _peak_search(omegas, outer2, 3),
+        _first_crossing(omegas, outer2, 3),
+        _last_crossing_search(omegas, outer2, 3),
+    ]
+    if model.has_inner_loop:
+        searches.append(_first_crossing(omegas, inner2, 2))
+    return searches
 
 
 def speed_figures(spec: Spec, model: LoopModel, gains: np.ndarray, plant: np.ndarray) -> SpeedFigures:
     """Overshoot, bandwidths, Ms, peak ``|T_outer|``, noise gain and the slowest decay
     at one speed (``plant`` holds it)."""
-    radius = spectral_radius(model, gains, plant)
-    decay_s = decay_time_s(radius, model.sample_time_s)
-    if radius >= 1:
-        return SpeedFigures(
-            overshoot_pct=math.inf,
-            inner_bandwidth_rad_s=math.inf if model.has_inner_loop else None,
-            outer_bandwidth_rad_s=0.0,
-            max_sensitivity=math.inf,
-            noise_gain=math.inf,
-            spectral_radius=radius,
-            outer_first_crossing_rad_s=0.0,
-            outer_last_crossing_rad_s=0.0,
-            peak_complementary_sensitivity=math.inf,
-            slowest_decay_s=decay_s,
-            step_peak=math.inf,
+    return _speeds_figures(spec, model, [(gains, plant)])[0]
+
+
+def _speeds_figures(
+    spec: Spec, model: LoopModel, speeds: Sequence[tuple[np.ndarray, np.ndarray]]
+) -> list[SpeedFigures]:
+    """:func:`speed_figures` of every ``(gains, plant)`` of ``speeds``, their peaks and
+    crossings refined together (:func:`_settle`)."""
+    radii = [spectral_radius(model, gains, plant) for gains, plant in speeds]
+    searches = {
+        index: _frequency_searches(model, gains, plant)
+        for index, ((gains, plant), radius) in enumerate(zip(speeds, radii, strict=True))
+        if radius < 1
+    }
+    every = [search for found in searches.values() for search in found]
+    columns = [index for index, found in searches.items() for _ in found]
+    settled = iter(
+        _settle(
+            model,
+            every,
+            np.array([speeds[index][0] for index in columns]).T,
+            np.array([speeds[index][1] for index in columns]).T,
         )
-    omegas = _frequency_grid(model, _FIGURE_FREQUENCY_POINTS)
-    sensitivity2, noise2, inner2, outer2 = _frequency_responses(model, gains, plant, omegas)
+        if every
+        else ()
+    )
     steps = STEP_BLOCK * math.ceil(spec.specs.step_duration_s / model.sample_time_s / STEP_BLOCK)
     step_inputs = np.vstack([np.ones(steps), np.zeros(steps), np.zeros(steps)])
-    lateral = run_outputs(model, gains, plant, step_inputs)[0]
-    first = _bandwidth(model, gains, plant, omegas, outer2, 3)
-    last = _last_crossing(model, gains, plant, omegas, outer2, 3)
+    figures = []
+    for (gains, plant), radius in zip(speeds, radii, strict=True):
+        decay_s = decay_time_s(radius, model.sample_time_s)
+        if radius >= 1:
+            figures.append(_unstable_speed(model, radius, decay_s))
+            continue
+        (_, sensitivity2), (_, noise2), (_, outer2), (first, _), (last, _) = (next(settled) for _ in range(5))
+        inner = next(settled)[0] if model.has_inner_loop else None
+        lateral = run_outputs(model, gains, plant, step_inputs)[0]
+        figures.append(
+            SpeedFigures(
+                overshoot_pct=100 * max(0.0, float(lateral.max()) - 1.0),
+                inner_bandwidth_rad_s=inner,
+                outer_bandwidth_rad_s=_outer_bandwidth(spec.specs.bandwidth_definition, first, last),
+                max_sensitivity=math.sqrt(sensitivity2),
+                noise_gain=math.sqrt(noise2),
+                spectral_radius=radius,
+                outer_first_crossing_rad_s=first,
+                outer_last_crossing_rad_s=last,
+                peak_complementary_sensitivity=math.sqrt(outer2),
+                slowest_decay_s=decay_s,
+                step_peak=float(lateral.max()),
+            )
+        )
+    return figures
+
+
+def _unstable_speed(model: LoopModel, radius: float, decay_s: float) -> SpeedFigures:
+    """The figures of an unstable loop (spectral radius at or above 1)."""
     return SpeedFigures(
-        overshoot_pct=100 * max(0.0, float(lateral.max()) - 1.0),
-        inner_bandwidth_rad_s=_bandwidth(model, gains, plant, omegas, inner2, 2) if model.has_inner_loop else None,
-        outer_bandwidth_rad_s=_outer_bandwidth(spec.specs.bandwidth_definition, first, last),
-        max_sensitivity=math.sqrt(_refined_peak(model, gains, plant, omegas, sensitivity2, 0)[1]),
-        noise_gain=math.sqrt(_refined_peak(model, gains, plant, omegas, noise2, 1)[1]),
+        overshoot_pct=math.inf,
+        inner_bandwidth_rad_s=math.inf if model.has_inner_loop else None,
+        outer_bandwidth_rad_s=0.0,
+        max_sensitivity=math.inf,
+        noise_gain=math.inf,
         spectral_radius=radius,
-        outer_first_crossing_rad_s=first,
-        outer_last_crossing_rad_s=last,
-        peak_complementary_sensitivity=math.sqrt(_refined_peak(model, gains, plant, omegas, outer2, 3)[1]),
+        outer_first_crossing_rad_s=0.0,
+        outer_last_crossing_rad_s=0.0,
+        peak_complementary_sensitivity=math.inf,
         slowest_decay_s=decay_s,
-        step_peak=float(lateral.max()),
+        step_peak=math.inf,
     )
 
 

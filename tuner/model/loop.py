@@ -306,6 +306,29 @@ class LoopModel:
             ["sensitivity2", "noise2", "inner2", "outer2"],
         )
 
+    @cached_property
+    def frequency_slopes(self) -> ca.Function:
+        """``(gains, plant, omega_rad_s) -> responses[12]``: the four outputs of
+        :attr:`frequency` (rows 0-3), their derivatives in ``omega`` (rows 4-7, per rad/s)
+        and their second derivatives (rows 8-11, per (rad/s)^2), for Newton's method on
+        the peaks and crossings of the figures. Called with ``k`` columns of arguments
+        it gives ``k`` columns of responses.
+
+        Common subexpressions are merged (CasADi's ``cse``), which leaves every value
+        as it was and halves the work of the second derivatives.
+        """
+        gains, plant, omega = self.frequency.sx_in()
+        values = ca.vertcat(*self.frequency(gains, plant, omega))
+        slopes = ca.jacobian(values, omega)
+        return ca.Function(
+            "loop_frequency_slopes",
+            [gains, plant, omega],
+            [ca.vertcat(values, slopes, ca.jacobian(slopes, omega))],
+            ["gains", "plant", "omega"],
+            ["responses"],
+            {"cse": True},
+        )
+
 
 def loop_model(controller: Controller) -> LoopModel:
     """The loop model of a controller configuration, built once per configuration."""
