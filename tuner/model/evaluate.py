@@ -13,7 +13,9 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from functools import lru_cache
 
+import casadi as ca
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
@@ -62,15 +64,47 @@ def scenario_inputs(scenario: Scenario, reference_m: float = 0.0) -> np.ndarray:
     return np.vstack([np.full(scenario.steps, reference_m), beta[:-1], beta[1:]])
 
 
+def _evaluated(function: ca.Function, *arguments) -> list[np.ndarray]:
+    """The outputs of ``function`` at ``arguments`` (each of its input's size), dense.
+
+    Evaluated through a CasADi ``FunctionBuffer`` on numpy memory: the same evaluation
+    as calling ``function``, without the conversions to and from ``DM``, which cost more
+    than the figures' functions themselves (100 us against 1 us for one frequency, 0.8
+    ms against 0.15 ms for a run of 1200 periods).
+    """
+    buffer, evaluate = function.buffer()
+    inputs = [np.asarray(argument, dtype=float).ravel(order="F") for argument in arguments]
+    for index, values in enumerate(inputs):
+        if values.size != function.nnz_in(index):
+            raise ValueError(
+                f"{function.name()} input {index}: expected {function.nnz_in(index)} numbers, got {values.size}"
+            )
+        buffer.set_arg(index, memoryview(values))
+    outputs = [np.zeros(function.nnz_out(index)) for index in range(function.n_out())]
+    for index, values in enumerate(outputs):
+        buffer.set_res(index, memoryview(values))
+    evaluate()
+    dense = []
+    for index, values in enumerate(outputs):
+        sparsity = function.sparsity_out(index)
+        if sparsity.is_dense():
+            dense.append(values.reshape(sparsity.shape, order="F"))
+        else:  # the Jacobians of LoopModel.matrices, of structural zeros
+            matrix = np.zeros(sparsity.shape)
+            matrix[sparsity.row(), sparsity.get_col()] = values
+            dense.append(matrix)
+    return dense
+
+
 def run_outputs(model: LoopModel, gains: np.ndarray, plant: np.ndarray, inputs: np.ndarray) -> np.ndarray:
     """Outputs ``3 x N`` of the loop from rest: y (m), stroke (m), stroke rate (m/s)."""
-    return np.array(model.simulator(inputs.shape[1])(gains, plant, inputs))
+    return _evaluated(model.simulator(inputs.shape[1]), gains, plant, inputs)[0]
 
 
 def spectral_radius(model: LoopModel, gains: np.ndarray, plant: np.ndarray) -> float:
     """Largest closed-loop eigenvalue modulus; below 1 is stable."""
-    matrices = model.matrices(gains, plant)
-    return float(np.max(np.abs(np.linalg.eigvals(np.array(matrices[0])))))
+    matrices = _evaluated(model.matrices, gains, plant)
+    return float(np.max(np.abs(np.linalg.eigvals(matrices[0]))))
 
 
 def steady_state_error_m(
@@ -83,7 +117,7 @@ def steady_state_error_m(
     linear solves with ``I - A``. The error is finite when the ``k`` and ``k^2``
     terms of ``y`` vanish (the loop has enough integrators) and infinite otherwise.
     """
-    a, b, c, d = (np.array(m) for m in model.matrices(gains, plant))
+    a, b, c, d = _evaluated(model.matrices, gains, plant)
     identity = np.eye(a.shape[0])
     ts = model.sample_time_s
     scale = plant[3] ** 2 / (2 * wheelbase_m * radius_m) * ts**2
@@ -132,8 +166,10 @@ def _frequency_grid(model: LoopModel, points: int) -> np.ndarray:
 
 
 def _frequency_responses(model: LoopModel, gains, plant, omegas: np.ndarray) -> np.ndarray:
-    mapped = model.frequency_map(omegas.size)
-    return np.vstack([np.array(r).ravel() for r in mapped(gains, plant, omegas[None, :])])
+    """The four outputs of :attr:`LoopModel.frequency` (rows) at every one of ``omegas``."""
+    columns = np.ones(omegas.size)
+    mapped = _evaluated(model.frequency_map(omegas.size), np.outer(gains, columns), np.outer(plant, columns), omegas)
+    return np.vstack(mapped)
 
 
 @dataclass(frozen=True)
@@ -217,6 +253,7 @@ def _settle(
     value = np.array([search.start_value for search in searches])
     offset = np.where(peak, 4, 0)  # the row block whose zero is sought: the values or their slopes
     target = np.where(peak, 0.0, _LEVEL)
+    gains, plant = (np.broadcast_to(np.reshape(m, (len(m), -1)), (len(m), len(searches))) for m in (gains, plant))
     going = low < high
     failed = np.zeros(len(searches), dtype=bool)
     for _ in range(_NEWTON_STEPS):
@@ -224,7 +261,7 @@ def _settle(
         if active.size == 0:
             break
         at, here = rows[active], omega[active]
-        responses = np.array(model.frequency_slopes(_columns(gains, active), _columns(plant, active), here[None, :]))
+        responses = _evaluated(_slopes_map(model, active.size), gains[:, active], plant[:, active], here)[0]
         columns = np.arange(active.size)
         residual = responses[offset[active] + at, columns] - target[active]
         derivative = responses[offset[active] + 4 + at, columns]
@@ -239,7 +276,7 @@ def _settle(
         going[active] = ~settled & usable
         failed[active] = ~settled & ~usable
     for index in np.nonzero(going | failed)[0]:
-        omega[index], value[index] = _bracketed(model, searches[index], _columns(gains, index), _columns(plant, index))
+        omega[index], value[index] = _bracketed(model, searches[index], gains[:, index], plant[:, index])
     found = []
     for search, at, height in zip(searches, omega.tolist(), value.tolist(), strict=True):
         if search.peak and not height >= search.start_value:
@@ -248,9 +285,10 @@ def _settle(
     return found
 
 
-def _columns(array: np.ndarray, index):
-    """Column(s) ``index`` of a matrix of columns; a single column as it is."""
-    return array if array.ndim == 1 else array[:, index]
+@lru_cache(maxsize=64)
+def _slopes_map(model: LoopModel, columns: int) -> ca.Function:
+    """:attr:`LoopModel.frequency_slopes` mapped over ``columns`` (gains, plant, omega)."""
+    return model.frequency_slopes.map(columns)
 
 
 def _bracketed(model: LoopModel, search: _Search, gains: np.ndarray, plant: np.ndarray) -> tuple[float, float]:
