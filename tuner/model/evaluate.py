@@ -46,6 +46,7 @@ __all__ = [
 
 _LOWEST_FREQUENCY_RAD_S = 1e-3
 _FIGURE_FREQUENCY_POINTS = 3000
+_FREQUENCY_BLOCK = 25  # frequencies a grid evaluation takes at once (3000 = 120 blocks)
 _LEVEL = 0.5
 """``|T|^2`` at -3 dB: the refined crossings are where a squared response meets it."""
 _NEWTON_STEPS = 12
@@ -167,9 +168,29 @@ def _frequency_grid(model: LoopModel, points: int) -> np.ndarray:
 
 def _frequency_responses(model: LoopModel, gains, plant, omegas: np.ndarray) -> np.ndarray:
     """The four outputs of :attr:`LoopModel.frequency` (rows) at every one of ``omegas``."""
-    columns = np.ones(omegas.size)
-    mapped = _evaluated(model.frequency_map(omegas.size), np.outer(gains, columns), np.outer(plant, columns), omegas)
+    blocks = np.ones(omegas.size // _FREQUENCY_BLOCK)
+    mapped = _evaluated(_grid_function(model, omegas.size), np.outer(gains, blocks), np.outer(plant, blocks), omegas)
     return np.vstack(mapped)
+
+
+@lru_cache(maxsize=16)
+def _grid_function(model: LoopModel, points: int) -> ca.Function:
+    """``(gains, plant, omega[1 x points]) -> four 1 x points rows`` of :attr:`LoopModel.frequency`.
+
+    :data:`_FREQUENCY_BLOCK` frequencies are written into one SX function, its common
+    subexpressions merged (CasADi's ``cse``), and mapped over the blocks: the part of
+    the response that depends on the gains and the plant alone is computed once a
+    block, and the map's cost per call is paid once a block. The same operations on the
+    same numbers as :meth:`LoopModel.frequency_map`, in half its time.
+    """
+    if points % _FREQUENCY_BLOCK:
+        raise ValueError(f"points: expected a multiple of {_FREQUENCY_BLOCK}, got {points}")
+    gains, plant, _ = model.frequency.sx_in()
+    omegas = ca.SX.sym("omega", 1, _FREQUENCY_BLOCK)
+    responses = [model.frequency(gains, plant, omegas[k]) for k in range(_FREQUENCY_BLOCK)]
+    rows = [ca.horzcat(*[response[row] for response in responses]) for row in range(4)]
+    block = ca.Function("loop_frequency_block", [gains, plant, omegas], rows, {"cse": True})
+    return block.map(points // _FREQUENCY_BLOCK)
 
 
 @dataclass(frozen=True)
