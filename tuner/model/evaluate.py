@@ -66,7 +66,7 @@ def scenario_inputs(scenario: Scenario, reference_m: float = 0.0) -> np.ndarray:
 
 
 def _evaluated(function: ca.Function, *arguments) -> list[np.ndarray]:
-    """The outputs of ``function`` at ``arguments`` (each of its input's size), dense.
+    """The outputs of ``function`` (dense) at ``arguments`` (each of its input's size).
 
     Evaluated through a CasADi ``FunctionBuffer`` on numpy memory: the same evaluation
     as calling ``function``, without the conversions to and from ``DM``, which cost more
@@ -81,20 +81,20 @@ def _evaluated(function: ca.Function, *arguments) -> list[np.ndarray]:
                 f"{function.name()} input {index}: expected {function.nnz_in(index)} numbers, got {values.size}"
             )
         buffer.set_arg(index, memoryview(values))
-    outputs = [np.zeros(function.nnz_out(index)) for index in range(function.n_out())]
+    outputs = [np.zeros(function.numel_out(index)) for index in range(function.n_out())]
     for index, values in enumerate(outputs):
+        if not function.sparsity_out(index).is_dense():
+            raise ValueError(f"{function.name()} output {index}: expected a dense output")
         buffer.set_res(index, memoryview(values))
     evaluate()
-    dense = []
-    for index, values in enumerate(outputs):
-        sparsity = function.sparsity_out(index)
-        if sparsity.is_dense():
-            dense.append(values.reshape(sparsity.shape, order="F"))
-        else:  # the Jacobians of LoopModel.matrices, of structural zeros
-            matrix = np.zeros(sparsity.shape)
-            matrix[sparsity.row(), sparsity.get_col()] = values
-            dense.append(matrix)
-    return dense
+    return [values.reshape(function.size_out(index), order="F") for index, values in enumerate(outputs)]
+
+
+@lru_cache(maxsize=16)
+def _dense_matrices(model: LoopModel) -> ca.Function:
+    """:attr:`LoopModel.matrices` with dense outputs, read without their sparsity."""
+    gains, plant = model.matrices.sx_in()
+    return ca.Function("loop_matrices_dense", [gains, plant], [ca.densify(m) for m in model.matrices(gains, plant)])
 
 
 def run_outputs(model: LoopModel, gains: np.ndarray, plant: np.ndarray, inputs: np.ndarray) -> np.ndarray:
@@ -104,7 +104,7 @@ def run_outputs(model: LoopModel, gains: np.ndarray, plant: np.ndarray, inputs: 
 
 def spectral_radius(model: LoopModel, gains: np.ndarray, plant: np.ndarray) -> float:
     """Largest closed-loop eigenvalue modulus; below 1 is stable."""
-    matrices = _evaluated(model.matrices, gains, plant)
+    matrices = _evaluated(_dense_matrices(model), gains, plant)
     return float(np.max(np.abs(np.linalg.eigvals(matrices[0]))))
 
 
@@ -118,7 +118,7 @@ def steady_state_error_m(
     linear solves with ``I - A``. The error is finite when the ``k`` and ``k^2``
     terms of ``y`` vanish (the loop has enough integrators) and infinite otherwise.
     """
-    a, b, c, d = _evaluated(model.matrices, gains, plant)
+    a, b, c, d = _evaluated(_dense_matrices(model), gains, plant)
     identity = np.eye(a.shape[0])
     ts = model.sample_time_s
     scale = plant[3] ** 2 / (2 * wheelbase_m * radius_m) * ts**2
@@ -188,7 +188,7 @@ def _grid_function(model: LoopModel, points: int) -> ca.Function:
     gains, plant, _ = model.frequency.sx_in()
     omegas = ca.SX.sym("omega", 1, _FREQUENCY_BLOCK)
     responses = [model.frequency(gains, plant, omegas[k]) for k in range(_FREQUENCY_BLOCK)]
-    rows = [ca.horzcat(*[response[row] for response in responses]) for row in range(4)]
+    rows = [ca.densify(ca.horzcat(*[response[row] for response in responses])) for row in range(4)]
     block = ca.Function("loop_frequency_block", [gains, plant, omegas], rows, {"cse": True})
     return block.map(points // _FREQUENCY_BLOCK)
 
@@ -530,36 +530,49 @@ def evaluate_point(
     """The figures of ``gains`` at one operating point (scheduled speed, plant model) on
     every curve (or ``curves``): the run at the true speed, the plant scaled, the
     controller's feed-forward model nominal; points are labelled with the scheduled speed."""
-    model = loop_model(spec.controller)
-    vector = gain_vector(model, gains)
-    plant = model_plant(spec, point.speed_kmh, point.model)
-    at_speed = speed_figures(spec, model, vector, plant)
-    points = []
-    for curve in curves or spec.track.curves:
-        scenario = build_scenario(spec, point.true_speed_kmh, curve)
-        figures = point_figures(spec, model, vector, plant, scenario, at_speed)
-        points.append(replace(figures, speed_kmh=point.speed_kmh))
-    return Evaluation(tuple(points))
+    return _points_figures(spec, [(gains, point)], curves or spec.track.curves)[0]
 
 
 def evaluate_set(spec: Spec, scenarios: ScenarioSet, breakpoints: Sequence[dict[str, float]]) -> list[Evaluation]:
     """The figures at every operating point of ``scenarios`` (one evaluation each), with
     the gains the controller runs there: ``breakpoints`` interpolated at its speed."""
     rows = [{"speed_kmh": speed, **gains} for speed, gains in zip(scenarios.breakpoints_kmh, breakpoints, strict=True)]
-    return [
-        evaluate_point(spec, interpolate(rows, point.speed_kmh), point, list(scenarios.curves))
-        for point in scenarios.points
+    operating = [(interpolate(rows, point.speed_kmh), point) for point in scenarios.points]
+    return _points_figures(spec, operating, scenarios.curves or spec.track.curves)
+
+
+def _points_figures(
+    spec: Spec, operating: Sequence[tuple[dict[str, float], OperatingPoint]], curves: Sequence[Curve]
+) -> list[Evaluation]:
+    """:func:`evaluate_point` of every ``(gains, point)`` of ``operating``, the speeds'
+    figures of all of them refined together (:func:`_speeds_figures`)."""
+    model = loop_model(spec.controller)
+    speeds = [
+        (gain_vector(model, gains), model_plant(spec, point.speed_kmh, point.model)) for gains, point in operating
     ]
+    evaluations = []
+    for (_, point), (vector, plant), at_speed in zip(
+        operating, speeds, _speeds_figures(spec, model, speeds), strict=True
+    ):
+        points = []
+        for curve in curves:
+            scenario = build_scenario(spec, point.true_speed_kmh, curve)
+            figures = point_figures(spec, model, vector, plant, scenario, at_speed)
+            points.append(replace(figures, speed_kmh=point.speed_kmh))
+        evaluations.append(Evaluation(tuple(points)))
+    return evaluations
 
 
 def evaluate(spec: Spec, gains: dict[str, float], speeds_kmh: list[float] | None = None) -> Evaluation:
     """The figures of ``gains`` at every speed x curve of the spec (or of ``speeds_kmh``)."""
     model = loop_model(spec.controller)
     vector = gain_vector(model, gains)
+    speeds = list(speeds_kmh or spec.operating.speeds_kmh)
+    plants = [design_plant(spec, speed) for speed in speeds]
     points = []
-    for speed in speeds_kmh or spec.operating.speeds_kmh:
-        plant = design_plant(spec, speed)
-        at_speed = speed_figures(spec, model, vector, plant)
+    for speed, plant, at_speed in zip(
+        speeds, plants, _speeds_figures(spec, model, [(vector, plant) for plant in plants]), strict=True
+    ):
         for curve in spec.track.curves:
             points.append(point_figures(spec, model, vector, plant, build_scenario(spec, speed, curve), at_speed))
     return Evaluation(tuple(points))

@@ -323,7 +323,7 @@ class LoopModel:
         return ca.Function(
             "loop_frequency_slopes",
             [gains, plant, omega],
-            [ca.vertcat(values, slopes, ca.jacobian(slopes, omega))],
+            [ca.densify(ca.vertcat(values, slopes, ca.jacobian(slopes, omega)))],
             ["gains", "plant", "omega"],
             ["responses"],
             {"cse": True},
