@@ -177,11 +177,11 @@ def _frequency_responses(model: LoopModel, gains, plant, omegas: np.ndarray) -> 
 def _grid_function(model: LoopModel, points: int) -> ca.Function:
     """``(gains, plant, omega[1 x points]) -> four 1 x points rows`` of :attr:`LoopModel.frequency`.
 
-    :data:`_FREQUENCY_BLOCK` frequencies are written into one SX function, its common
-    subexpressions merged (CasADi's ``cse``), and mapped over the blocks: the part of
-    the response that depends on the gains and the plant alone is computed once a
-    block, and the map's cost per call is paid once a block. The same operations on the
-    same numbers as :meth:`LoopModel.frequency_map`, in half its time.
+    :data:`_FREQUENCY_BLOCK` frequencies are written into one SX function, mapped over
+    the blocks, so that the map's cost per call of the function (about half of
+    :meth:`LoopModel.frequency_map`'s time) is paid once a block: the same operations
+    on the same numbers. (Merging the block's common subexpressions, CasADi's ``cse``,
+    saves another 8% of an evaluation for four times the 6 ms it takes to build.)
     """
     if points % _FREQUENCY_BLOCK:
         raise ValueError(f"points: expected a multiple of {_FREQUENCY_BLOCK}, got {points}")
@@ -189,7 +189,7 @@ def _grid_function(model: LoopModel, points: int) -> ca.Function:
     omegas = ca.SX.sym("omega", 1, _FREQUENCY_BLOCK)
     responses = [model.frequency(gains, plant, omegas[k]) for k in range(_FREQUENCY_BLOCK)]
     rows = [ca.densify(ca.horzcat(*[response[row] for response in responses])) for row in range(4)]
-    block = ca.Function("loop_frequency_block", [gains, plant, omegas], rows, {"cse": True})
+    block = ca.Function("loop_frequency_block", [gains, plant, omegas], rows)
     return block.map(points // _FREQUENCY_BLOCK)
 
 

@@ -311,11 +311,7 @@ class LoopModel:
         """``(gains, plant, omega_rad_s) -> responses[12]``: the four outputs of
         :attr:`frequency` (rows 0-3), their derivatives in ``omega`` (rows 4-7, per rad/s)
         and their second derivatives (rows 8-11, per (rad/s)^2), for Newton's method on
-        the peaks and crossings of the figures. Called with ``k`` columns of arguments
-        it gives ``k`` columns of responses.
-
-        Common subexpressions are merged (CasADi's ``cse``), which leaves every value
-        as it was and halves the work of the second derivatives.
+        the peaks and crossings of the figures.
         """
         gains, plant, omega = self.frequency.sx_in()
         values = ca.vertcat(*self.frequency(gains, plant, omega))
@@ -326,7 +322,6 @@ class LoopModel:
             [ca.densify(ca.vertcat(values, slopes, ca.jacobian(slopes, omega)))],
             ["gains", "plant", "omega"],
             ["responses"],
-            {"cse": True},
         )
 
 
