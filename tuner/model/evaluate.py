@@ -50,6 +50,7 @@ _FREQUENCY_BLOCK = 25  # frequencies a grid evaluation takes at once (3000 = 120
 _LEVEL = 0.5
 """``|T|^2`` at -3 dB: the refined crossings are where a squared response meets it."""
 _NEWTON_STEPS = 12
+"""Newton steps a refinement may take before scipy takes over; from the grid 3 or 4 do."""
 _SETTLED = 1e-10
 """A refinement's last Newton step, relative to its frequency: the next would be ~1e-20."""
 
@@ -73,21 +74,29 @@ def _evaluated(function: ca.Function, *arguments) -> list[np.ndarray]:
     than the figures' functions themselves (100 us against 1 us for one frequency, 0.8
     ms against 0.15 ms for a run of 1200 periods).
     """
+    sizes, shapes = _layout(function)
     buffer, evaluate = function.buffer()
     inputs = [np.asarray(argument, dtype=float).ravel(order="F") for argument in arguments]
-    for index, values in enumerate(inputs):
-        if values.size != function.nnz_in(index):
-            raise ValueError(
-                f"{function.name()} input {index}: expected {function.nnz_in(index)} numbers, got {values.size}"
-            )
+    for index, (values, size) in enumerate(zip(inputs, sizes, strict=True)):
+        if values.size != size:
+            raise ValueError(f"{function.name()} input {index}: expected {size} numbers, got {values.size}")
         buffer.set_arg(index, memoryview(values))
-    outputs = [np.zeros(function.numel_out(index)) for index in range(function.n_out())]
+    outputs = [np.zeros(rows * columns) for rows, columns in shapes]
     for index, values in enumerate(outputs):
-        if not function.sparsity_out(index).is_dense():
-            raise ValueError(f"{function.name()} output {index}: expected a dense output")
         buffer.set_res(index, memoryview(values))
     evaluate()
-    return [values.reshape(function.size_out(index), order="F") for index, values in enumerate(outputs)]
+    return [values.reshape(shape, order="F") for values, shape in zip(outputs, shapes, strict=True)]
+
+
+@lru_cache(maxsize=256)
+def _layout(function: ca.Function) -> tuple[tuple[int, ...], tuple[tuple[int, int], ...]]:
+    """The sizes of ``function``'s inputs and the shapes of its outputs, which must be
+    dense: a buffer holds an output's nonzeros only."""
+    for index in range(function.n_out()):
+        if not function.sparsity_out(index).is_dense():
+            raise ValueError(f"{function.name()} output {index}: expected a dense output")
+    sizes = tuple(function.nnz_in(index) for index in range(function.n_in()))
+    return sizes, tuple(function.size_out(index) for index in range(function.n_out()))
 
 
 @lru_cache(maxsize=16)
@@ -263,8 +272,8 @@ def _settle(
     (its frequency within Brent's ``sqrt(eps)`` tolerance, its value to rounding) and
     brentq a crossing (to ``1e-12``). The few that do not settle within
     :data:`_NEWTON_STEPS` steps, or meet a curvature Newton's method cannot use, are
-    handed to those two instead.
-    ``gains`` and ``plant`` hold one column for every search or one column a search.
+    handed to those two instead. ``gains`` and ``plant`` are either one vector for every
+    search or a matrix of one column a search.
     """
     rows = np.array([search.row for search in searches])
     peak = np.array([search.peak for search in searches])
