@@ -56,19 +56,27 @@ def speed_change_outputs(
     model = loop_model(spec.controller)
     tau, offset, lever = spec.actuator.time_constant_s, spec.vehicle.sensor_offset_m, spec.vehicle.lever_m
     beta, speeds, means = scenario.beta_rad, scenario.speed_m_s, scenario.mean_speed_m_s
-    state = np.zeros(model.state_size)
+    state, inputs, gains, plant = np.zeros(model.state_size), np.zeros(3), np.zeros(len(model.gain_keys)), np.zeros(6)
+    following, out = np.zeros(model.state_size), np.zeros(3)
+    # the step evaluated on these arrays in place, through a CasADi FunctionBuffer: a call
+    # converting its arguments to and from DM costs some thirty times the step itself
+    buffer, step = model.step.buffer()
+    for index, argument in enumerate((state, inputs, gains, plant)):
+        buffer.set_arg(index, memoryview(argument))
+    for index, result in enumerate((following, out)):
+        buffer.set_res(index, memoryview(result))
     outputs = np.empty((3, scenario.steps))
     for period in range(scenario.steps):
-        gains = gain_vector(model, interpolate(schedule, float(scenario.speed_kmh[period])))
-        plant = plant_vector(tau, offset, lever, float(speeds[period]))
-        following, out = model.step(state, [0.0, beta[period], beta[period + 1]], gains, plant)
-        following = np.array(following).ravel()
-        outputs[:, period] = np.array(out).ravel()
+        gains[:] = gain_vector(model, interpolate(schedule, float(scenario.speed_kmh[period])))
+        plant[:] = plant_vector(tau, offset, lever, float(speeds[period]))
+        inputs[:] = (0.0, beta[period], beta[period + 1])
+        step()
+        outputs[:, period] = out
         # integral(V eps) dt = V_k x1 at the instant; over the period it grows by the mean
         # speed times the integral of eps the step added, and is held over the next speed
         carried = speeds[period] * state[_INTEGRAL] + means[period] * (following[_INTEGRAL] - state[_INTEGRAL])
-        following[_INTEGRAL] = carried / speeds[period + 1]
-        state = following
+        state[:] = following
+        state[_INTEGRAL] = carried / speeds[period + 1]
     return outputs
 
 
