@@ -12,12 +12,13 @@ whatever still fails is reported, never hidden.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
 from tuner.design.result import StartRecord, TuneResult
 from tuner.design.starts import run_starts
-from tuner.model.evaluate import evaluate_point
+from tuner.model.evaluate import evaluate_points
 from tuner.model.scenarios import NOMINAL, OperatingPoint, PlantModel, ScenarioSet, between_speeds, gated_specs
 from tuner.results.interpolation import interpolate
 from tuner.runtime.deadline import expired
@@ -103,10 +104,16 @@ def schedule_rows(breakpoints_kmh: Sequence[float], gains: Sequence[dict[str, fl
     return tuple({"speed_kmh": float(speed), **values} for speed, values in zip(breakpoints_kmh, gains, strict=True))
 
 
-def _verdict(spec: Spec, rows, speed: float, is_breakpoint: bool, model: PlantModel) -> SpeedVerdict:
-    gains = interpolate(rows, speed)
-    evaluation = evaluate_point(spec, gains, OperatingPoint(speed, model))
-    return _judged_verdict(spec, speed, is_breakpoint, model, gains, evaluation.points)
+def _verdicts(spec: Spec, rows, items: Sequence[tuple[float, bool, PlantModel]]) -> list[SpeedVerdict]:
+    """The verdicts of a task's ``(speed, is_breakpoint, model)`` items, their figures
+    evaluated together (:func:`tuner.model.evaluate.evaluate_points`: the same figures
+    as point by point)."""
+    operating = [(interpolate(rows, speed), OperatingPoint(speed, model)) for speed, _, model in items]
+    evaluations = evaluate_points(spec, operating)
+    return [
+        _judged_verdict(spec, speed, is_breakpoint, model, gains, evaluation.points)
+        for (speed, is_breakpoint, model), (gains, _), evaluation in zip(items, operating, evaluations, strict=True)
+    ]
 
 
 def _judged_verdict(
@@ -144,9 +151,11 @@ def verify_schedule(
 
     breakpoints = [row["speed_kmh"] for row in rows]
     speeds = between_speeds(breakpoints, per_interval) if len(rows) > 1 else breakpoints
-    tasks = [(spec, rows, speed, speed in breakpoints, model) for model in models for speed in speeds]
+    items = [(speed, speed in breakpoints, model) for model in models for speed in speeds]
     with tune_executor(spec) as executor:  # the tune's processes, or its Dask cluster
-        return executor.starmap(_verdict, tasks, label="schedule verification")
+        return executor.map_chunks(
+            functools.partial(_verdicts, spec, tuple(rows)), items, label="schedule verification"
+        )
 
 
 def refine_schedule(

@@ -41,6 +41,7 @@ __all__ = [
     "design_plant",
     "point_figures",
     "evaluate_point",
+    "evaluate_points",
     "evaluate_set",
 ]
 
@@ -548,6 +549,14 @@ def evaluate_set(spec: Spec, scenarios: ScenarioSet, breakpoints: Sequence[dict[
     rows = [{"speed_kmh": speed, **gains} for speed, gains in zip(scenarios.breakpoints_kmh, breakpoints, strict=True)]
     operating = [(interpolate(rows, point.speed_kmh), point) for point in scenarios.points]
     return _points_figures(spec, operating, scenarios.curves or spec.track.curves)
+
+
+def evaluate_points(
+    spec: Spec, operating: Sequence[tuple[dict[str, float], OperatingPoint]], curves: Sequence[Curve] | None = None
+) -> list[Evaluation]:
+    """:func:`evaluate_point` of every ``(gains, point)`` of ``operating`` (on every curve,
+    or ``curves``), the same figures, their speeds' refinements done together."""
+    return _points_figures(spec, operating, curves or spec.track.curves)
 
 
 def _points_figures(
