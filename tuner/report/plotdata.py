@@ -10,6 +10,7 @@ frequencies are put on the plotted grid). Plain numpy: no matplotlib here.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -17,6 +18,7 @@ import numpy as np
 
 from tuner.model.evaluate import (
     design_plant,
+    evaluate_points,
     gain_vector,
     peak_frequency,
     point_figures,
@@ -26,6 +28,7 @@ from tuner.model.evaluate import (
     speed_figures,
 )
 from tuner.model.loop import loop_model
+from tuner.model.scenarios import OperatingPoint
 from tuner.model.track import build_scenario
 from tuner.results.gains import GainsRecord
 from tuner.results.interpolation import gains_at_speed
@@ -214,31 +217,30 @@ def loop_shape(spec: Spec, gains: dict[str, float], speed_kmh: float) -> LoopSha
 def grid_cells(spec: Spec, record: GainsRecord, speeds_kmh: list[float], executor=None) -> list[GridCell]:
     """Every speed (km/h) x curve with the gains the controller runs there, judged by
     :func:`tuner.model.evaluate.point_figures` and :func:`tuner.spec.verdicts.spec_margins`;
-    one speed per task of ``executor`` when one is given (the report's processes)."""
-    tasks = [(spec, record, speed) for speed in speeds_kmh]
+    a few speeds per task of ``executor`` when one is given (the report's processes)."""
     if executor is None:
-        per_speed = [speed_cells(*task) for task in tasks]
+        per_speed = speed_cells(spec, record, list(speeds_kmh))
     else:
-        per_speed = executor.starmap(speed_cells, tasks, label="report grid")
+        per_speed = executor.map_chunks(functools.partial(speed_cells, spec, record), speeds_kmh, label="report grid")
     return [cell for cells in per_speed for cell in cells]
 
 
-def speed_cells(spec: Spec, record: GainsRecord, speed_kmh: float) -> list[GridCell]:
-    """The cells of :func:`grid_cells` at one speed, a cell per curve."""
-    model = loop_model(spec.controller)
-    vector = gain_vector(model, gains_at_speed(record, speed_kmh))
-    plant = design_plant(spec, speed_kmh)
-    at_speed = speed_figures(spec, model, vector, plant)
-    cells = []
-    for curve in spec.track.curves:
-        point = point_figures(spec, model, vector, plant, build_scenario(spec, speed_kmh, curve), at_speed)
-        margins = spec_margins(spec, point)
-        if point.spectral_radius >= 1:
-            name, margin = "stable", -math.inf
-        else:
-            name, margin = min(margins.items(), key=lambda item: item[1])
-        cells.append(GridCell(point, margin, name))
-    return cells
+def speed_cells(spec: Spec, record: GainsRecord, speeds_kmh: list[float]) -> list[list[GridCell]]:
+    """The cells of :func:`grid_cells` at each of ``speeds_kmh``, a cell per curve; the
+    speeds' figures evaluated together (:func:`tuner.model.evaluate.evaluate_points`)."""
+    operating = [(gains_at_speed(record, speed), OperatingPoint(speed)) for speed in speeds_kmh]
+    per_speed = []
+    for evaluation in evaluate_points(spec, operating):
+        cells = []
+        for point in evaluation.points:
+            margins = spec_margins(spec, point)
+            if point.spectral_radius >= 1:
+                name, margin = "stable", -math.inf
+            else:
+                name, margin = min(margins.items(), key=lambda item: item[1])
+            cells.append(GridCell(point, margin, name))
+        per_speed.append(cells)
+    return per_speed
 
 
 def speed_label(speed_kmh: float) -> str:
