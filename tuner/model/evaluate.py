@@ -17,10 +17,11 @@ from functools import lru_cache
 
 import casadi as ca
 import numpy as np
-from scipy.optimize import brentq, minimize_scalar
 
 from tuner.core.units import kmh_to_m_s
+from tuner.model.buffers import evaluated
 from tuner.model.loop import LoopModel, loop_model, plant_vector
+from tuner.model.refinement import Search, first_crossing, last_crossing, peak_search, settle
 from tuner.model.scenarios import OperatingPoint, ScenarioSet, model_plant
 from tuner.model.track import STEP_BLOCK, Scenario, build_scenario
 from tuner.results.interpolation import interpolate
@@ -47,12 +48,6 @@ __all__ = [
 _LOWEST_FREQUENCY_RAD_S = 1e-3
 _FIGURE_FREQUENCY_POINTS = 3000
 _FREQUENCY_BLOCK = 25  # frequencies a grid evaluation takes at once (3000 = 120 blocks)
-_LEVEL = 0.5
-"""``|T|^2`` at -3 dB: the refined crossings are where a squared response meets it."""
-_NEWTON_STEPS = 12
-"""Newton steps a refinement may take before scipy takes over; from the grid 3 or 4 do."""
-_SETTLED = 1e-10
-"""A refinement's last Newton step, relative to its frequency: the next would be ~1e-20."""
 
 
 def gain_vector(model: LoopModel, gains: dict[str, float]) -> np.ndarray:
@@ -66,39 +61,6 @@ def scenario_inputs(scenario: Scenario, reference_m: float = 0.0) -> np.ndarray:
     return np.vstack([np.full(scenario.steps, reference_m), beta[:-1], beta[1:]])
 
 
-def _evaluated(function: ca.Function, *arguments) -> list[np.ndarray]:
-    """The outputs of ``function`` (dense) at ``arguments`` (each of its input's size).
-
-    Evaluated through a CasADi ``FunctionBuffer`` on numpy memory: the same evaluation
-    as calling ``function``, without the conversions to and from ``DM``, which cost more
-    than the figures' functions themselves (100 us against 1 us for one frequency, 0.8
-    ms against 0.15 ms for a run of 1200 periods).
-    """
-    sizes, shapes = _layout(function)
-    buffer, evaluate = function.buffer()
-    inputs = [np.asarray(argument, dtype=float).ravel(order="F") for argument in arguments]
-    for index, (values, size) in enumerate(zip(inputs, sizes, strict=True)):
-        if values.size != size:
-            raise ValueError(f"{function.name()} input {index}: expected {size} numbers, got {values.size}")
-        buffer.set_arg(index, memoryview(values))
-    outputs = [np.zeros(rows * columns) for rows, columns in shapes]
-    for index, values in enumerate(outputs):
-        buffer.set_res(index, memoryview(values))
-    evaluate()
-    return [values.reshape(shape, order="F") for values, shape in zip(outputs, shapes, strict=True)]
-
-
-@lru_cache(maxsize=256)
-def _layout(function: ca.Function) -> tuple[tuple[int, ...], tuple[tuple[int, int], ...]]:
-    """The sizes of ``function``'s inputs and the shapes of its outputs, which must be
-    dense: a buffer holds an output's nonzeros only."""
-    for index in range(function.n_out()):
-        if not function.sparsity_out(index).is_dense():
-            raise ValueError(f"{function.name()} output {index}: expected a dense output")
-    sizes = tuple(function.nnz_in(index) for index in range(function.n_in()))
-    return sizes, tuple(function.size_out(index) for index in range(function.n_out()))
-
-
 @lru_cache(maxsize=16)
 def _dense_matrices(model: LoopModel) -> ca.Function:
     """:attr:`LoopModel.matrices` with dense outputs, read without their sparsity."""
@@ -108,12 +70,12 @@ def _dense_matrices(model: LoopModel) -> ca.Function:
 
 def run_outputs(model: LoopModel, gains: np.ndarray, plant: np.ndarray, inputs: np.ndarray) -> np.ndarray:
     """Outputs ``3 x N`` of the loop from rest: y (m), stroke (m), stroke rate (m/s)."""
-    return _evaluated(model.simulator(inputs.shape[1]), gains, plant, inputs)[0]
+    return evaluated(model.simulator(inputs.shape[1]), gains, plant, inputs)[0]
 
 
 def spectral_radius(model: LoopModel, gains: np.ndarray, plant: np.ndarray) -> float:
     """Largest closed-loop eigenvalue modulus; below 1 is stable."""
-    matrices = _evaluated(_dense_matrices(model), gains, plant)
+    matrices = evaluated(_dense_matrices(model), gains, plant)
     return float(np.max(np.abs(np.linalg.eigvals(matrices[0]))))
 
 
@@ -127,7 +89,7 @@ def steady_state_error_m(
     linear solves with ``I - A``. The error is finite when the ``k`` and ``k^2``
     terms of ``y`` vanish (the loop has enough integrators) and infinite otherwise.
     """
-    a, b, c, d = _evaluated(_dense_matrices(model), gains, plant)
+    a, b, c, d = evaluated(_dense_matrices(model), gains, plant)
     identity = np.eye(a.shape[0])
     ts = model.sample_time_s
     scale = plant[3] ** 2 / (2 * wheelbase_m * radius_m) * ts**2
@@ -178,7 +140,7 @@ def _frequency_grid(model: LoopModel, points: int) -> np.ndarray:
 def _frequency_responses(model: LoopModel, gains, plant, omegas: np.ndarray) -> np.ndarray:
     """The four outputs of :attr:`LoopModel.frequency` (rows) at every one of ``omegas``."""
     blocks = np.ones(omegas.size // _FREQUENCY_BLOCK)
-    mapped = _evaluated(_grid_function(model, omegas.size), np.outer(gains, blocks), np.outer(plant, blocks), omegas)
+    mapped = evaluated(_grid_function(model, omegas.size), np.outer(gains, blocks), np.outer(plant, blocks), omegas)
     return np.vstack(mapped)
 
 
@@ -202,143 +164,9 @@ def _grid_function(model: LoopModel, points: int) -> ca.Function:
     return block.map(points // _FREQUENCY_BLOCK)
 
 
-@dataclass(frozen=True)
-class _Search:
-    """A frequency (rad/s) to refine in ``[low, high]`` from ``start``: where row ``row``
-    of :attr:`LoopModel.frequency` peaks (``peak``), or where it crosses :data:`_LEVEL`.
-    ``start_value`` is a peak's value on the grid, kept when the refinement finds less.
-    With ``low == high`` the grid has decided alone: the frequency is ``start``."""
-
-    row: int
-    peak: bool
-    low: float
-    high: float
-    start: float
-    start_value: float = math.nan
-
-
-def _peak_search(omegas: np.ndarray, values: np.ndarray, row: int) -> _Search:
-    """The largest of ``values``, to refine between its grid neighbours."""
-    index = int(np.argmax(values))
-    low = omegas[max(index - 1, 0)]
-    high = omegas[min(index + 1, omegas.size - 1)]
-    return _Search(row, True, float(low), float(high), float(omegas[index]), float(values[index]))
-
-
-def _crossing_search(omegas: np.ndarray, values: np.ndarray, row: int, index: int) -> _Search:
-    """The crossing of :data:`_LEVEL` from above between grid points ``index`` and
-    ``index + 1``, started where the chord between them crosses it."""
-    low, high = float(omegas[index]), float(omegas[index + 1])
-    above, below = values[index] - _LEVEL, values[index + 1] - _LEVEL
-    return _Search(row, False, low, high, low + (high - low) * float(above / (above - below)))
-
-
-def _decided(row: int, omega: float) -> _Search:
-    return _Search(row, False, omega, omega, omega)
-
-
-def _first_crossing(omegas: np.ndarray, values: np.ndarray, row: int) -> _Search:
-    """The search of :func:`_bandwidth`: inf when ``values`` never fall below one half."""
-    below = np.nonzero(values < _LEVEL)[0]
-    if below.size == 0:
-        return _decided(row, math.inf)
-    index = int(below[0])
-    if index == 0:
-        return _decided(row, float(omegas[0]))
-    return _crossing_search(omegas, values, row, index - 1)
-
-
-def _last_crossing_search(omegas: np.ndarray, values: np.ndarray, row: int) -> _Search:
-    """The search of :func:`_last_crossing`: inf when ``values`` end at or above one half."""
-    above = np.nonzero(values >= _LEVEL)[0]
-    if above.size == 0:
-        return _decided(row, float(omegas[0]))
-    index = int(above[-1])
-    if index == omegas.size - 1:
-        return _decided(row, math.inf)
-    return _crossing_search(omegas, values, row, index)
-
-
-def _settle(
-    model: LoopModel, searches: Sequence[_Search], gains: np.ndarray, plant: np.ndarray
-) -> list[tuple[float, float]]:
-    """``(omega, value)`` of every search: its frequency (rad/s) and its row's value there.
-
-    Every search steps at once, one call of :attr:`LoopModel.frequency_slopes` a step:
-    Newton's method on the slope (a peak) or on the excess over :data:`_LEVEL` (a
-    crossing), kept inside ``[low, high]``; a peak whose slope points out of a bound it
-    has reached is settled on that bound. A search is settled once its step is below
-    :data:`_SETTLED` of its frequency: where scipy's bounded Brent search finds a peak
-    (its frequency within Brent's ``sqrt(eps)`` tolerance, its value to rounding) and
-    brentq a crossing (to ``1e-12``). The few that do not settle within
-    :data:`_NEWTON_STEPS` steps, or meet a curvature Newton's method cannot use, are
-    handed to those two instead. ``gains`` and ``plant`` are either one vector for every
-    search or a matrix of one column a search.
-    """
-    rows = np.array([search.row for search in searches])
-    peak = np.array([search.peak for search in searches])
-    low = np.array([search.low for search in searches])
-    high = np.array([search.high for search in searches])
-    omega = np.array([search.start for search in searches])
-    value = np.array([search.start_value for search in searches])
-    offset = np.where(peak, 4, 0)  # the row block whose zero is sought: the values or their slopes
-    target = np.where(peak, 0.0, _LEVEL)
-    gains, plant = (np.broadcast_to(np.reshape(m, (len(m), -1)), (len(m), len(searches))) for m in (gains, plant))
-    going = low < high
-    failed = np.zeros(len(searches), dtype=bool)
-    for _ in range(_NEWTON_STEPS):
-        active = np.nonzero(going)[0]
-        if active.size == 0:
-            break
-        at, here = rows[active], omega[active]
-        responses = _evaluated(_slopes_map(model, active.size), gains[:, active], plant[:, active], here)[0]
-        columns = np.arange(active.size)
-        residual = responses[offset[active] + at, columns] - target[active]
-        derivative = responses[offset[active] + 4 + at, columns]
-        value[active] = responses[at, columns]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            step = -residual / derivative
-        is_peak = peak[active]
-        on_bound = is_peak & (((here <= low[active]) & (residual < 0)) | ((here >= high[active]) & (residual > 0)))
-        usable = np.isfinite(step) & (~is_peak | (derivative < 0))
-        settled = on_bound | (usable & (np.abs(step) <= _SETTLED * here))
-        omega[active] = np.where(on_bound, here, np.clip(here + np.where(usable, step, 0.0), low[active], high[active]))
-        going[active] = ~settled & usable
-        failed[active] = ~settled & ~usable
-    for index in np.nonzero(going | failed)[0]:
-        omega[index], value[index] = _bracketed(model, searches[index], gains[:, index], plant[:, index])
-    found = []
-    for search, at, height in zip(searches, omega.tolist(), value.tolist(), strict=True):
-        if search.peak and not height >= search.start_value:
-            at, height = search.start, search.start_value
-        found.append((at, height))
-    return found
-
-
-@lru_cache(maxsize=64)
-def _slopes_map(model: LoopModel, columns: int) -> ca.Function:
-    """:attr:`LoopModel.frequency_slopes` mapped over ``columns`` (gains, plant, omega)."""
-    return model.frequency_slopes.map(columns)
-
-
-def _bracketed(model: LoopModel, search: _Search, gains: np.ndarray, plant: np.ndarray) -> tuple[float, float]:
-    """``search`` by scipy: bounded Brent (``xatol`` 1e-10 rad/s) on a peak, brentq on a crossing."""
-
-    def response(omega: float) -> float:
-        return float(model.frequency(gains, plant, omega)[search.row])
-
-    if search.peak:
-        found = minimize_scalar(
-            lambda omega: -response(omega), bounds=(search.low, search.high), method="bounded", options={"xatol": 1e-10}
-        )
-        return float(found.x), -float(found.fun)
-    omega = brentq(lambda omega: response(omega) - _LEVEL, search.low, search.high, xtol=1e-12, rtol=1e-12)
-    return float(omega), response(omega)
-
-
 def _refined_peak(model: LoopModel, gains, plant, omegas, values, row: int) -> tuple[float, float]:
     """``(omega, value)`` of the largest ``values``, refined between its grid neighbours."""
-    return _settle(model, [_peak_search(omegas, values, row)], gains, plant)[0]
+    return settle(model, [peak_search(omegas, values, row)], gains, plant)[0]
 
 
 def peak_frequency(model: LoopModel, gains: np.ndarray, plant: np.ndarray, output: int) -> tuple[float, float]:
@@ -352,7 +180,7 @@ def peak_frequency(model: LoopModel, gains: np.ndarray, plant: np.ndarray, outpu
 def _bandwidth(model: LoopModel, gains, plant, omegas, values, row: int) -> float:
     """First frequency where ``|T|`` falls to ``1/sqrt(2)``: -3 dB of ``T(1) = 1``,
     which integral action guarantees."""
-    return _settle(model, [_first_crossing(omegas, values, row)], gains, plant)[0][0]
+    return settle(model, [first_crossing(omegas, values, row)], gains, plant)[0][0]
 
 
 def _last_crossing(model: LoopModel, gains, plant, omegas, values, row: int) -> float:
@@ -360,7 +188,7 @@ def _last_crossing(model: LoopModel, gains, plant, omegas, values, row: int) -> 
     it ``|T|`` stays below -3 dB up to Nyquist (the T-bandwidth of Skogestad and
     Postlethwaite, section 2.4.5). Found on the grid from the top down, then refined;
     inf when ``|T|`` is still at or above -3 dB at Nyquist."""
-    return _settle(model, [_last_crossing_search(omegas, values, row)], gains, plant)[0][0]
+    return settle(model, [last_crossing(omegas, values, row)], gains, plant)[0][0]
 
 
 def _outer_bandwidth(definition: BandwidthDefinition, first_rad_s: float, last_rad_s: float) -> float:
@@ -383,31 +211,31 @@ def bandwidths(
     omegas = _frequency_grid(model, _FIGURE_FREQUENCY_POINTS)
     _, _, inner2, outer2 = _frequency_responses(model, gains, plant, omegas)
     searches = [
-        _last_crossing_search(omegas, outer2, 3)
+        last_crossing(omegas, outer2, 3)
         if definition is BandwidthDefinition.SEPARATION
-        else _first_crossing(omegas, outer2, 3)
+        else first_crossing(omegas, outer2, 3)
     ]
     if model.has_inner_loop:
-        searches.append(_first_crossing(omegas, inner2, 2))
-    found = [omega for omega, _ in _settle(model, searches, gains, plant)]
+        searches.append(first_crossing(omegas, inner2, 2))
+    found = [omega for omega, _ in settle(model, searches, gains, plant)]
     return (found[1] if model.has_inner_loop else None), found[0], radius
 
 
-def _frequency_searches(model: LoopModel, gains: np.ndarray, plant: np.ndarray) -> list[_Search]:
+def _frequency_searches(model: LoopModel, gains: np.ndarray, plant: np.ndarray) -> list[Search]:
     """The searches of one speed's frequency figures on the grid: the peaks of ``|S|``,
     ``|C S|`` and ``|T_outer|``, the first and last crossings of ``|T_outer|`` and, with
     an inner loop, the first of ``|T_inner|``."""
     omegas = _frequency_grid(model, _FIGURE_FREQUENCY_POINTS)
     sensitivity2, noise2, inner2, outer2 = _frequency_responses(model, gains, plant, omegas)
     searches = [
-        _peak_search(omegas, sensitivity2, 0),
-        _peak_search(omegas, noise2, 1),
-        _peak_search(omegas, outer2, 3),
-        _first_crossing(omegas, outer2, 3),
-        _last_crossing_search(omegas, outer2, 3),
+        peak_search(omegas, sensitivity2, 0),
+        peak_search(omegas, noise2, 1),
+        peak_search(omegas, outer2, 3),
+        first_crossing(omegas, outer2, 3),
+        last_crossing(omegas, outer2, 3),
     ]
     if model.has_inner_loop:
-        searches.append(_first_crossing(omegas, inner2, 2))
+        searches.append(first_crossing(omegas, inner2, 2))
     return searches
 
 
@@ -421,7 +249,7 @@ def _speeds_figures(
     spec: Spec, model: LoopModel, speeds: Sequence[tuple[np.ndarray, np.ndarray]]
 ) -> list[SpeedFigures]:
     """:func:`speed_figures` of every ``(gains, plant)`` of ``speeds``, their peaks and
-    crossings refined together (:func:`_settle`)."""
+    crossings refined together (:func:`~tuner.model.refinement.settle`)."""
     radii = [spectral_radius(model, gains, plant) for gains, plant in speeds]
     searches = {
         index: _frequency_searches(model, gains, plant)
@@ -431,7 +259,7 @@ def _speeds_figures(
     every = [search for found in searches.values() for search in found]
     columns = [index for index, found in searches.items() for _ in found]
     settled = iter(
-        _settle(
+        settle(
             model,
             every,
             np.array([speeds[index][0] for index in columns]).T,
