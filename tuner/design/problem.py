@@ -40,7 +40,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from tuner.model.buffered import evaluate
+from tuner.model.buffers import evaluated
 from tuner.model.evaluate import scenario_inputs
 from tuner.model.loop import LoopModel, loop_model
 from tuner.model.samples import DecayBatch, FrequencyBatch, FrequencyRow, Pick, Run, RunBatch, frequency_values
@@ -336,7 +336,7 @@ def measure(data: ProblemData, breakpoints: Sequence[dict[str, float]]) -> Measu
     frequency_windows: dict[tuple[int, int], frozenset[float]] = {}
     inner, outer, separation = {}, {}, {}
     for index in range(count):
-        at_point = evaluate(data.grid_responses, gains[:, index], data.plants[index], data.grid[None, :])
+        at_point = evaluated(data.grid_responses, gains[:, index], data.plants[index], data.grid[None, :])
         responses = [response.ravel() for response in at_point]
         for output, kind in ((0, "max_sensitivity"), (1, "noise_gain"), (3, "max_complementary_sensitivity")):
             limit = data.frequency_limits[output]

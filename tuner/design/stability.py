@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tuner.core.units import kmh_to_m_s
-from tuner.model.buffered import evaluate
+from tuner.model.buffers import evaluated
 from tuner.model.evaluate import design_plant, gain_vector, spectral_radius
 from tuner.model.loop import loop_model
 from tuner.results.interpolation import interpolate
@@ -147,7 +147,7 @@ def robust_stability(
             for name, value in zip(intervals, combination, strict=True):
                 plants[_BOX[name], column] *= value
         size = model.state_size
-        state = evaluate(mapped, vector, plants)[0].reshape(size, len(combinations), size).transpose(1, 0, 2)
+        state = evaluated(mapped, vector, plants)[0].reshape(size, len(combinations), size).transpose(1, 0, 2)
         with np.errstate(all="ignore"):
             radii = np.max(np.abs(np.linalg.eigvals(state)), axis=1) if np.all(np.isfinite(state)) else None
         for column, combination in enumerate(combinations):

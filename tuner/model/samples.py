@@ -25,7 +25,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from tuner.model.buffered import evaluate
+from tuner.model.buffers import evaluated
 from tuner.model.kernels import compiled_function, simulate_runs
 from tuner.model.loop import LoopModel
 
@@ -109,7 +109,7 @@ class RunBatch:
         """Per run ``A, B, C, D`` (and their derivatives by the log-gains, ``R x g x ...``)."""
         count, n = len(self.order), self.state_size
         gains = np.exp(log_gains.reshape(self.point_count, self.gain_count).T)[:, self.points]
-        values = evaluate(self._linearised, gains, self.plants)
+        values = evaluated(self._linearised, gains, self.plants)
         a, b, c, d = values[:4]
         a = a.reshape(n, count, n).transpose(1, 0, 2)
         b = b.reshape(n, count, 3).transpose(1, 0, 2)
@@ -235,7 +235,7 @@ class _SamplesCallback(ca.Callback):
     def get_sparsity_out(self, index: int) -> ca.Sparsity:
         return ca.Sparsity.dense(self.batch.size, 1)
 
-    # evaluated on CasADi's own buffers (:mod:`tuner.model.buffered` says why)
+    # evaluated on CasADi's own buffers (:mod:`tuner.model.buffers` says why)
     def has_eval_buffer(self) -> bool:
         return True
 
@@ -344,7 +344,7 @@ class FrequencyBatch:
         relative = self.slots >= 0
         omegas = self.omegas.copy()
         omegas[relative] *= np.exp(arguments[inputs + self.slots[relative]])
-        responses, by_gains, by_omega = evaluate(self._mapped, gains, self.plants, omegas[None, :])
+        responses, by_gains, by_omega = evaluated(self._mapped, gains, self.plants, omegas[None, :])
         picked = np.arange(self.size)
         responses = responses[self.outputs, picked]
         by_gains = by_gains.reshape(4, self.size, self.gain_count)[self.outputs, picked]  # rows x g
@@ -425,7 +425,7 @@ class DecayBatch:
             return self._cache[1], self._cache[2]
         n, g, count = self.model.state_size, self.gain_count, self.size
         gains = np.exp(arguments.reshape(self.point_count, g)[self.points].T)
-        values = evaluate(self._linearised, gains, self.plants)
+        values = evaluated(self._linearised, gains, self.plants)
         a = values[0].reshape(n, count, n).transpose(1, 0, 2)
         da = values[4].reshape(n, n, count, g).transpose(2, 3, 1, 0) * gains.T[:, :, None, None]
         result, nonzeros = np.zeros(count), np.zeros((count, g))
