@@ -246,9 +246,9 @@ def test_warnings_here_and_in_forked_workers_are_recorded_not_printed(capfd):
 def test_a_tune_records_its_warnings_in_gains_yaml(tmp_path, capfd, monkeypatch):
     real_tune = tuner.cli.tune.tune
 
-    def tune_with_a_warning(spec, progress=None):
+    def tune_with_a_warning(spec, progress=None, **options):
         warnings.warn("Solution may be inaccurate. Try another solver.", UserWarning, stacklevel=1)
-        return real_tune(spec, progress=progress)
+        return real_tune(spec, progress=progress, **options)
 
     monkeypatch.setattr(tuner.cli.tune, "tune", tune_with_a_warning)
     spec_path = write_small_spec(tmp_path / "spec.yaml")

@@ -99,7 +99,7 @@ def speed_alone(
 
 _PROCESS_PROBLEMS: dict[str, StartProblems] = {}  # a worker's problem data, by the spec's and the set's content
 _BOUND_STEP_DECADES = 1.0  # a bound restart moves the gain this far inside its bounds
-_ON_BOUND = 1e-6  # relative distance (in log) from a bound at which a gain counts as on it
+_ON_BOUND = 1e-4  # relative distance (in log) from a bound at which a gain counts as on it
 
 
 def _problems_of(spec: Spec, scenarios: ScenarioSet) -> StartProblems:
