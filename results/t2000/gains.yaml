@@ -1,8 +1,8 @@
 gains:
-  kp1: 1.298317427298008
-  ki1: 2.518167442725987
-  kp2: 0.2539889151057899
-  ki2: 18.840511061679646
+  kp1: 1.298317427298009
+  ki1: 2.5181674427259826
+  kp2: 0.25398891510578964
+  ki2: 18.840511061679635
   tau_f_s: 0.05000000000000001
 spec_sha256: c260001d5658affd4a67ab4008a07ced24beaba50a5419f63aa36c7a769b0ecf
 spec_name: t2000
@@ -38,98 +38,98 @@ solver:
   stopped_before: null
   iterations: 462
   objective: lateral_peak
-  objective_value: 6.995161402211865
+  objective_value: 6.995161402211854
   starts:
   - name: 18 km/h alone from convex
     breakpoints: 1
     passed: true
-    objective_value: 6.995159527177929
+    objective_value: 6.995159527144237
     ipopt_status: Solve_Succeeded
     iterations: 154
   - name: 16 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 5.564360410999211
+    objective_value: 5.564360410999194
     ipopt_status: Solve_Succeeded
     iterations: 80
   - name: 14 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 4.419858699927667
+    objective_value: 4.41985869992768
     ipopt_status: Solve_Succeeded
     iterations: 36
   - name: 12 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 3.411710287384541
+    objective_value: 3.4117102873845306
     ipopt_status: Solve_Succeeded
     iterations: 19
   - name: 10 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 2.5365724996544055
+    objective_value: 2.5365724996544112
     ipopt_status: Solve_Succeeded
     iterations: 59
   - name: 8 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 1.7905997274660728
+    objective_value: 1.7905997274661456
     ipopt_status: Solve_Succeeded
     iterations: 63
   - name: 6 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 1.1686848624653188
+    objective_value: 1.1686848624653248
     ipopt_status: Solve_Succeeded
     iterations: 26
   - name: breakpoints
     breakpoints: 7
     passed: true
-    objective_value: 6.995161402211865
+    objective_value: 6.995161402211854
     ipopt_status: Solved_To_Acceptable_Level
     iterations: 25
 schedule:
 - speed_kmh: 6.0
-  kp1: 1.4893459539633152
-  ki1: 1.0612012801635278
-  kp2: 0.2066561284759039
-  ki2: 13.65957730040285
-  tau_f_s: 0.05898995934297831
+  kp1: 1.489345925512645
+  ki1: 1.061201264767464
+  kp2: 0.20665613023066962
+  ki2: 13.659577349376205
+  tau_f_s: 0.05898995897187445
 - speed_kmh: 8.0
-  kp1: 1.4578051878278853
-  ki1: 1.199601770070814
-  kp2: 0.21602106885100175
-  ki2: 14.297370778387721
-  tau_f_s: 0.05610372015418605
+  kp1: 1.457805158088543
+  ki1: 1.1996017662907317
+  kp2: 0.2160210700783916
+  ki2: 14.297370767538366
+  tau_f_s: 0.056103719985978344
 - speed_kmh: 10.0
-  kp1: 1.4221116234847246
-  ki1: 1.3561349176813746
-  kp2: 0.22571892753991998
-  ki2: 15.039897841375321
-  tau_f_s: 0.05364990311650345
+  kp1: 1.4221116003974352
+  ki1: 1.356134935042622
+  kp2: 0.22571892762624565
+  ki2: 15.039897800773405
+  tau_f_s: 0.05364990307709386
 - speed_kmh: 12.0
-  kp1: 1.3877612775129566
-  ki1: 1.5467486762821148
-  kp2: 0.23487710403758136
-  ki2: 15.94282270903981
-  tau_f_s: 0.05175692513176259
+  kp1: 1.3877612649559945
+  ki1: 1.5467487188722613
+  kp2: 0.23487710297557854
+  ki2: 15.942822721166594
+  tau_f_s: 0.05175692503565111
 - speed_kmh: 14.0
-  kp1: 1.355635855826934
-  ki1: 1.79041287066863
-  kp2: 0.24287082014392247
-  ki2: 16.95729061383069
-  tau_f_s: 0.05064941160315747
+  kp1: 1.3556358534946398
+  ki1: 1.7904129192970502
+  kp2: 0.24287081841329086
+  ki2: 16.95729058526447
+  tau_f_s: 0.05064941161814097
 - speed_kmh: 16.0
-  kp1: 1.3257149026502681
-  ki1: 2.1119725705393484
-  kp2: 0.24903341791746914
-  ki2: 17.93630099784157
-  tau_f_s: 0.05012956629725573
+  kp1: 1.3257148976289188
+  ki1: 2.1119725925526076
+  kp2: 0.24903341761667996
+  ki2: 17.936301018812795
+  tau_f_s: 0.05012956633522791
 - speed_kmh: 18.0
-  kp1: 1.298317427298008
-  ki1: 2.518167442725987
-  kp2: 0.2539889151057899
-  ki2: 18.840511061679646
+  kp1: 1.298317427298009
+  ki1: 2.5181674427259826
+  kp2: 0.25398891510578964
+  ki2: 18.840511061679635
   tau_f_s: 0.05000000000000001
 schedule_record:
   design_speeds_between_breakpoints: 4
@@ -137,23 +137,23 @@ schedule_record:
   verified_plant_models: 5
   passed: true
   added_breakpoints_kmh: []
-  worst_lateral_peak_mm: 6.995161402211865
-  smallest_margin: 0.015009837837798967
+  worst_lateral_peak_mm: 6.995161402211854
+  smallest_margin: 0.015009837837792861
 at_bounds:
 - speed_kmh: 12.0
   gain: tau_f_s
   bound: lower
-  value: 0.05175692513
+  value: 0.05175692504
   limit: 0.05
 - speed_kmh: 14.0
   gain: tau_f_s
   bound: lower
-  value: 0.0506494116
+  value: 0.05064941162
   limit: 0.05
 - speed_kmh: 16.0
   gain: tau_f_s
   bound: lower
-  value: 0.0501295663
+  value: 0.05012956634
   limit: 0.05
 - speed_kmh: 18.0
   gain: tau_f_s
@@ -162,7 +162,7 @@ at_bounds:
   limit: 0.05
 trust:
   min_margin_pct: 1.5
-  smallest_margin_pct: 1.5009837837798967
+  smallest_margin_pct: 1.500983783779286
   smallest_margin_spec: lateral_peak
   smallest_margin_at: 18 km/h, tau x1.3, speed x1.1
   allow_gains_on_bounds:
@@ -198,8 +198,8 @@ robustness:
       speed_scale: 1.1
       lever_scale: 1.0
       sensor_offset_scale: 1.0
-    value: 7.879921297297608
-    margin: 0.015009837837798967
+    value: 7.879921297297657
+    margin: 0.015009837837792861
   - spec: max_sensitivity
     speed_kmh: 18.0
     radius_m: null
@@ -208,18 +208,18 @@ robustness:
       speed_scale: 1.1
       lever_scale: 1.0
       sensor_offset_scale: 1.0
-    value: 1.7712261121986932
-    margin: 0.01598549322294825
+    value: 1.7712261121986925
+    margin: 0.01598549322294862
   - spec: stroke
     speed_kmh: 18.0
     radius_m: 20.0
     plant:
       tau_scale: 1.3
-      speed_scale: 1.0974087277357858
+      speed_scale: 1.097408727735786
       lever_scale: 1.0
       sensor_offset_scale: 1.0
-    value: 139.24664119577585
-    margin: 0.07168905869482765
+    value: 139.24664119577577
+    margin: 0.07168905869482822
   - spec: noise_gain
     speed_kmh: 18.0
     radius_m: null
@@ -228,5 +228,5 @@ robustness:
       speed_scale: 1.1
       lever_scale: 1.0
       sensor_offset_scale: 1.0
-    value: 1.3755305387701167
-    margin: 0.9312234730614941
+    value: 1.375530538770116
+    margin: 0.9312234730614943
