@@ -13,8 +13,8 @@ A buffer is made per call (7 us), so a function may be evaluated from several th
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
-from functools import lru_cache
 
 import casadi as ca
 import numpy as np
@@ -65,10 +65,20 @@ class _Layout:
     places: tuple[np.ndarray | None, ...]  # where a sparse output's non-zeros sit, column-major
 
 
-@lru_cache(maxsize=256)
+_LAYOUTS: weakref.WeakKeyDictionary[ca.Function, _Layout] = weakref.WeakKeyDictionary()
+
+
 def _layout(function: ca.Function) -> _Layout:
-    """What :func:`evaluated` reads of ``function`` once: its inputs' shapes (dense ones
-    only) and its outputs' shapes and non-zeros."""
+    """What :func:`evaluated` reads of ``function`` once, kept while the function lives
+    (a strong cache would keep every NLP's mapped functions, and their work vectors,
+    alive): its inputs' shapes (dense ones only) and its outputs' shapes and non-zeros."""
+    layout = _LAYOUTS.get(function)
+    if layout is None:
+        layout = _LAYOUTS[function] = _read_layout(function)
+    return layout
+
+
+def _read_layout(function: ca.Function) -> _Layout:
     for index in range(function.n_in()):
         if not function.sparsity_in(index).is_dense():
             raise ValueError(f"{function.name()} input {index}: expected a dense input")
