@@ -459,11 +459,12 @@ class Executor:
         return answer
 
     def start(self) -> None:
-        """Start the local processes now, not at the first task (nothing for Dask): after
-        this, the run forks no more of them (see :mod:`tuner.runtime.preload`)."""
-        pool = self._task_pool()
-        if isinstance(pool, ProcessPoolExecutor):
-            pool.submit(int).result()  # with fork, the first task starts every process
+        """Start the local processes now, not at the first task: after this, the run
+        forks no more of them (see :mod:`tuner.runtime.preload`). Nothing for Dask, for
+        one process or inside a task, where the tasks run here."""
+        if self._client is not None or self.workers == 1 or _in_task():
+            return
+        self._task_pool().submit(int).result()  # with fork, the first task starts every process
 
     def _task_pool(self):
         """The Dask executor, or the local pool (started on first use, kept until close:

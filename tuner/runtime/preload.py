@@ -10,7 +10,7 @@ A process forked while another thread is inside an import can inherit that impor
 lock held: the thread is started only once the executor's processes exist
 (:meth:`tuner.runtime.executor.Executor.start`) and joined before the block ends, so
 no fork of the run happens while it imports. An import that fails is left for the code
-that needs the module to raise.
+that needs the module to raise; the others are imported.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ def imports_meanwhile(modules: Sequence[str]) -> Iterator[None]:
             try:
                 importlib.import_module(name)
             except Exception:  # the module's user raises it, where it is needed
-                return
+                continue
 
     thread = threading.Thread(target=load, name="tuner-imports", daemon=True)
     thread.start()
