@@ -20,7 +20,7 @@ import numpy as np
 
 from tuner.core.units import kmh_to_m_s
 from tuner.model.buffers import evaluated
-from tuner.model.evaluate import design_plant, gain_vector, spectral_radius
+from tuner.model.evaluate import design_plant, gain_vector
 from tuner.model.loop import loop_model
 from tuner.results.interpolation import interpolate
 from tuner.spec.schema import Spec
@@ -148,10 +148,9 @@ def robust_stability(
                 plants[_BOX[name], column] *= value
         size = model.state_size
         state = evaluated(mapped, vector, plants)[0].reshape(size, len(combinations), size).transpose(1, 0, 2)
-        with np.errstate(all="ignore"):
-            radii = np.max(np.abs(np.linalg.eigvals(state)), axis=1) if np.all(np.isfinite(state)) else None
+        radii = np.max(np.abs(np.linalg.eigvals(state)), axis=1)
         for column, combination in enumerate(combinations):
-            radius = float(radii[column]) if radii is not None else spectral_radius(model, vector, plants[:, column])
+            radius = float(radii[column])
             radius = radius if np.isfinite(radius) else np.inf
             count += 1
             if radius > worst_radius:

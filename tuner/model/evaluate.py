@@ -62,13 +62,6 @@ def scenario_inputs(scenario: Scenario, reference_m: float = 0.0) -> np.ndarray:
     return np.vstack([np.full(scenario.steps, reference_m), beta[:-1], beta[1:]])
 
 
-@lru_cache(maxsize=16)
-def _dense_matrices(model: LoopModel) -> ca.Function:
-    """:attr:`LoopModel.matrices` with dense outputs, read without their sparsity."""
-    gains, plant = model.matrices.sx_in()
-    return ca.Function("loop_matrices_dense", [gains, plant], [ca.densify(m) for m in model.matrices(gains, plant)])
-
-
 def run_outputs(model: LoopModel, gains: np.ndarray, plant: np.ndarray, inputs: np.ndarray) -> np.ndarray:
     """Outputs ``3 x N`` of the loop from rest: y (m), stroke (m), stroke rate (m/s)."""
     return evaluated(model.simulator(inputs.shape[1]), gains, plant, inputs)[0]
@@ -76,7 +69,7 @@ def run_outputs(model: LoopModel, gains: np.ndarray, plant: np.ndarray, inputs: 
 
 def spectral_radius(model: LoopModel, gains: np.ndarray, plant: np.ndarray) -> float:
     """Largest closed-loop eigenvalue modulus; below 1 is stable."""
-    matrices = evaluated(_dense_matrices(model), gains, plant)
+    matrices = evaluated(model.matrices, gains, plant)
     return float(np.max(np.abs(np.linalg.eigvals(matrices[0]))))
 
 
@@ -90,7 +83,7 @@ def steady_state_error_m(
     linear solves with ``I - A``. The error is finite when the ``k`` and ``k^2``
     terms of ``y`` vanish (the loop has enough integrators) and infinite otherwise.
     """
-    a, b, c, d = evaluated(_dense_matrices(model), gains, plant)
+    a, b, c, d = evaluated(model.matrices, gains, plant)
     identity = np.eye(a.shape[0])
     ts = model.sample_time_s
     scale = plant[3] ** 2 / (2 * wheelbase_m * radius_m) * ts**2
@@ -165,31 +158,12 @@ def _grid_function(model: LoopModel, points: int) -> ca.Function:
     return block.map(points // _FREQUENCY_BLOCK)
 
 
-def _refined_peak(model: LoopModel, gains, plant, omegas, values, row: int) -> tuple[float, float]:
-    """``(omega, value)`` of the largest ``values``, refined between its grid neighbours."""
-    return settle(model, [peak_search(omegas, values, row)], gains, plant)[0]
-
-
 def peak_frequency(model: LoopModel, gains: np.ndarray, plant: np.ndarray, output: int) -> tuple[float, float]:
     """Where (rad/s) and how high the squared frequency output ``output`` of
     :attr:`LoopModel.frequency` peaks (0: ``|S|^2``, 1: ``|C S|^2``)."""
     omegas = _frequency_grid(model, _FIGURE_FREQUENCY_POINTS)
     values = _frequency_responses(model, gains, plant, omegas)[output]
-    return _refined_peak(model, gains, plant, omegas, values, output)
-
-
-def _bandwidth(model: LoopModel, gains, plant, omegas, values, row: int) -> float:
-    """First frequency where ``|T|`` falls to ``1/sqrt(2)``: -3 dB of ``T(1) = 1``,
-    which integral action guarantees."""
-    return settle(model, [first_crossing(omegas, values, row)], gains, plant)[0][0]
-
-
-def _last_crossing(model: LoopModel, gains, plant, omegas, values, row: int) -> float:
-    """Highest frequency (rad/s) where ``|T|`` crosses ``1/sqrt(2)`` from above: above
-    it ``|T|`` stays below -3 dB up to Nyquist (the T-bandwidth of Skogestad and
-    Postlethwaite, section 2.4.5). Found on the grid from the top down, then refined;
-    inf when ``|T|`` is still at or above -3 dB at Nyquist."""
-    return settle(model, [last_crossing(omegas, values, row)], gains, plant)[0][0]
+    return settle(model, [peak_search(omegas, values, output)], gains, plant)[0]
 
 
 def _outer_bandwidth(definition: BandwidthDefinition, first_rad_s: float, last_rad_s: float) -> float:
@@ -411,14 +385,6 @@ def _points_figures(
 
 def evaluate(spec: Spec, gains: dict[str, float], speeds_kmh: list[float] | None = None) -> Evaluation:
     """The figures of ``gains`` at every speed x curve of the spec (or of ``speeds_kmh``)."""
-    model = loop_model(spec.controller)
-    vector = gain_vector(model, gains)
-    speeds = list(speeds_kmh or spec.operating.speeds_kmh)
-    plants = [design_plant(spec, speed) for speed in speeds]
-    points = []
-    for speed, plant, at_speed in zip(
-        speeds, plants, _speeds_figures(spec, model, [(vector, plant) for plant in plants]), strict=True
-    ):
-        for curve in spec.track.curves:
-            points.append(point_figures(spec, model, vector, plant, build_scenario(spec, speed, curve), at_speed))
-    return Evaluation(tuple(points))
+    operating = [(gains, OperatingPoint(speed)) for speed in speeds_kmh or spec.operating.speeds_kmh]
+    evaluations = _points_figures(spec, operating, spec.track.curves)
+    return Evaluation(tuple(point for evaluation in evaluations for point in evaluation.points))
