@@ -145,9 +145,13 @@ def smooth_max(values, scale: float, sharpness: float):
 
 
 def box_bounds(spec: Spec) -> np.ndarray:
-    """``4 x 2`` [min, max] of the box's tau, speed, lever and sensor-offset scales."""
+    """``6 x 2`` [min, max] of the box's tau, speed, lever, sensor-offset and measured-beta
+    scales and the measured beta's lag (s), in :class:`PlantModel`'s order."""
     box = spec.robustness
-    return np.array([box.tau_scale, box.speed_scale, box.lever_scale, box.sensor_offset_scale], float)
+    return np.array(
+        [box.tau_scale, box.speed_scale, box.lever_scale, box.sensor_offset_scale, box.beta_scale, box.beta_delay_s],
+        float,
+    )
 
 
 def _plant_expression(spec: Spec, speed_kmh: float, scales) -> ca.SX:
@@ -160,9 +164,12 @@ def _plant_expression(spec: Spec, speed_kmh: float, scales) -> ca.SX:
         speed_kmh / 3.6 * scales[1],
         tau,
         lever,
+        scales[4],
+        scales[5],
     )
 
 
+_BOX_SIZE = 6  # the box's dimensions (box_bounds)
 _FUNCTIONS: dict[tuple, ca.Function] = {}  # built once per spec (by content), speed and figure
 
 
@@ -177,7 +184,7 @@ def _build_frequency_function(spec: Spec, speed_kmh: float, output: int) -> ca.F
     """``(gains, scales) -> (value, gradient)``: a sharp smooth maximum over frequency of
     ``|S|^2`` (output 0) or ``|C S|^2`` (output 1)."""
     model = loop_model(spec.controller)
-    gains, scales = ca.SX.sym("gains", len(model.gain_keys)), ca.SX.sym("scales", 4)
+    gains, scales = ca.SX.sym("gains", len(model.gain_keys)), ca.SX.sym("scales", _BOX_SIZE)
     omegas = np.logspace(-3, math.log10(math.pi / spec.controller.sample_time_s), _FREQUENCY_POINTS)[None, :]
     responses = model.frequency_map(omegas.shape[1])(gains, _plant_expression(spec, speed_kmh, scales), omegas)
     value = smooth_max(responses[output], 1.0, _SHARPNESS)
@@ -195,7 +202,7 @@ def _build_run_function(spec: Spec, speed_kmh: float, steps: int, output: int) -
     """``(gains, scales, W) -> (value, d/dscales at fixed W, d/dW)``: a sharp smooth maximum
     of ``|output|`` over a run of ``steps`` periods."""
     model = loop_model(spec.controller)
-    gains, scales = ca.MX.sym("gains", len(model.gain_keys)), ca.MX.sym("scales", 4)
+    gains, scales = ca.MX.sym("gains", len(model.gain_keys)), ca.MX.sym("scales", _BOX_SIZE)
     inputs = ca.MX.sym("W", 3, steps)
     outputs = model.simulator(steps)(gains, _plant_expression(spec, speed_kmh, scales), inputs)[output, :]
     value = smooth_max(ca.horzcat(outputs, -outputs), 1e-3, _SHARPNESS)
@@ -259,7 +266,7 @@ def _ascend(objective, bounds: np.ndarray, starts: Sequence[np.ndarray]) -> np.n
     best, best_value = None, -math.inf
     for start in starts:
         unit = np.where(free, (start - bounds[:, 0]) / span, 0.0)
-        found = minimize(negative, unit, jac=True, method="L-BFGS-B", bounds=[(0, 1)] * 4, options={"maxiter": 30})
+        found = minimize(negative, unit, jac=True, method="L-BFGS-B", bounds=[(0, 1)] * len(unit), options={"maxiter": 30})
         if -found.fun > best_value:
             best, best_value = found.x, -found.fun
     return bounds[:, 0] + best * span
@@ -305,7 +312,7 @@ def _worst_at(
 def _corner_models(spec: Spec) -> list[PlantModel]:
     bounds = box_bounds(spec)
     models = [NOMINAL]
-    for values in np.array(np.meshgrid(*[np.unique(b) for b in bounds], indexing="ij")).reshape(4, -1).T:
+    for values in np.array(np.meshgrid(*[np.unique(b) for b in bounds], indexing="ij")).reshape(len(bounds), -1).T:
         models.append(PlantModel(*map(float, values)))
     return sorted(set(models))
 

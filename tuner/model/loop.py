@@ -14,8 +14,11 @@ Everything downstream evaluates the functions built here: the time-domain step
 the frequency responses (:attr:`LoopModel.frequency`). Symbols:
 
 * ``gains``: the structure's gains in :data:`tuner.spec.schema.GAIN_KEYS` order;
-* ``plant``: ``[tau_s, D_m, L_m, V_m_s, tau_ff_s, L_ff_m]``, where the last two are
-  the actuator model inside the feed-forward (equal to the plant's by default);
+* ``plant``: ``[tau_s, D_m, L_m, V_m_s, tau_ff_s, L_ff_m, beta_scale, beta_delay_s]``:
+  the plant, the actuator model inside the feed-forward (equal to the plant's by
+  default), and the measured ``beta``'s scale and lag behind the true one (1 and 0 by
+  default; the lag, at most one period, interpolates between the last two samples,
+  as the first-order hold the plant sees);
 * ``w``: ``[r_m, beta_k_rad, beta_k+1_rad]`` per controller period.
 
 Outputs per period: lateral reading ``y`` (m), applied stroke ``u`` (m) and actuator
@@ -32,17 +35,26 @@ import numpy as np
 
 from tuner.model.track import STEP_BLOCK
 from tuner.results.controller_reference import FirstOrderBlock, discretise
-from tuner.spec.schema import Controller, Discretization, Structure, Topology
+from tuner.spec.schema import Controller, Discretization, Feedforward, Structure, Topology
 
 __all__ = ["PLANT_KEYS", "OUTPUT_KEYS", "LoopModel", "plant_vector", "loop_model"]
 
-PLANT_KEYS = ("tau_s", "sensor_offset_m", "lever_m", "speed_m_s", "tau_ff_s", "lever_ff_m")
+PLANT_KEYS = (
+    "tau_s",
+    "sensor_offset_m",
+    "lever_m",
+    "speed_m_s",
+    "tau_ff_s",
+    "lever_ff_m",
+    "beta_scale",
+    "beta_delay_s",
+)
 OUTPUT_KEYS = ("y_m", "stroke_m", "stroke_rate_m_s")
 
 
 def plant_vector(tau_s: float, sensor_offset_m: float, lever_m: float, speed_m_s: float) -> np.ndarray:
     """The ``plant`` input of the loop functions, with the feed-forward's model exact."""
-    return np.array([tau_s, sensor_offset_m, lever_m, speed_m_s, tau_s, lever_m])
+    return np.array([tau_s, sensor_offset_m, lever_m, speed_m_s, tau_s, lever_m, 1.0, 0.0])
 
 
 def _FirstOrder(pole, state_gain, feedthrough) -> FirstOrderBlock:  # noqa: N802 - reads as the class it was
@@ -108,13 +120,19 @@ class LoopModel:
         self.sample_time_s = controller.sample_time_s
         self.delay_samples = controller.delay_samples
         self.discretization = controller.discretization
+        self.feedforward = controller.feedforward
         self.gain_keys = controller.gain_keys
         self.has_feedforward = self.structure is not Structure.PII
-        self.has_inner_loop = self.structure is not Structure.F_PI
+        self.two_blocks = self.structure is not Structure.F_PI
+        # an inner loop exists only where it closes on the angle; series closes one loop
+        self.has_inner_loop = self.two_blocks and self.topology is Topology.CASCADE
+        self.predicts_angle = controller.predicts_angle
         self.gains = ca.SX.sym("gains", len(self.gain_keys))
         self.plant = ca.SX.sym("plant", len(PLANT_KEYS))
-        blocks = (2 if self.has_inner_loop else 1) + int(self.has_feedforward)
-        self.state_size = 2 + 2 * blocks + self.delay_samples  # each block: previous output and input
+        blocks = (2 if self.two_blocks else 1) + int(self.has_feedforward) + int(self.predicts_angle)
+        # theta, the lateral integral, the previous beta sample; each block its previous
+        # output and input; the command's delay line, and the predicted angle's stroke's
+        self.state_size = 3 + 2 * blocks + self.delay_samples * (1 + int(self.predicts_angle))
         self._build()
 
     # -- blocks -------------------------------------------------------------
@@ -125,36 +143,46 @@ class LoopModel:
         ts, method = self.sample_time_s, self.discretization
         tau_ff, lever_ff = self.plant[4], self.plant[5]
         blocks = {}
-        if self.has_inner_loop:
+        if self.two_blocks:
             blocks["outer"] = _discretise(self._gain("kp1"), self._gain("ki1"), 1, 0, ts, method)
             blocks["inner"] = _discretise(self._gain("kp2"), self._gain("ki2"), 1, 0, ts, method)
         else:
             blocks["outer"] = _discretise(self._gain("kp"), self._gain("ki"), 1, 0, ts, method)
         if self.has_feedforward:
             tau_f = self._gain("tau_f_s")
-            if self.topology is Topology.CASCADE:
+            if self.topology is Topology.CASCADE and self.feedforward is Feedforward.REFERENCE:
                 blocks["feedforward"] = _discretise(0, -1, tau_f, 1, ts, method)
             else:
                 blocks["feedforward"] = _discretise(-lever_ff * tau_ff, -lever_ff, tau_f, 1, ts, method)
+        if self.predicts_angle:
+            # the actuator model u -> theta sampled exactly (ZOH): theta_k = a theta_k-1 + (1 - a) u_k-1 / L
+            decay = ca.exp(-ts / tau_ff)
+            blocks["model"] = FirstOrderBlock(-decay, 0, (1 - decay) / lever_ff)
         return blocks
 
     # -- time domain ---------------------------------------------------------
     def _build(self) -> None:
         ts = self.sample_time_s
         tau, sensor, lever, speed = (self.plant[i] for i in range(4))
+        beta_scale, beta_delay = self.plant[6], self.plant[7]
         x = ca.SX.sym("x", self.state_size)
         w = ca.SX.sym("w", 3)
         reference, beta_now, beta_next = w[0], w[1], w[2]
-        theta, lateral_integral = x[0], x[1]
+        theta, lateral_integral, beta_previous = x[0], x[1], x[2]
         blocks = self._blocks()
-        position = 2
+        position = 3
         states = {}  # each block's previous output and previous input
-        for name in ("outer", "inner", "feedforward"):
+        for name in ("outer", "inner", "feedforward", "model"):
             if name in blocks:
                 states[name] = (x[position], x[position + 1])
                 position += 2
+        self.delay_line_start = position  # the command's delay line, oldest first
         buffer = [x[position + i] for i in range(self.delay_samples)]
+        position += self.delay_samples
+        stroke_buffer = [x[position + i] for i in range(self.delay_samples)] if self.predicts_angle else []
         next_states = {}
+        # the controller's beta: the true one scaled, lagging by beta_delay <= Ts
+        measured = beta_scale * (beta_now - beta_delay / ts * (beta_now - beta_previous))
 
         def run(name: str, signal: ca.SX) -> ca.SX:
             value = blocks[name].output(*states[name], signal)
@@ -164,15 +192,21 @@ class LoopModel:
         y = sensor * (theta + beta_now) + speed * lateral_integral
         error = reference - y
         command = run("outer", error)
-        if self.has_inner_loop:
+        next_stroke_buffer = []
+        if self.predicts_angle:  # two degrees of freedom: eq. 17 at the stroke, its angle on the reference
+            stroke = run("feedforward", measured)
+            predicted = run("model", stroke_buffer[0] if stroke_buffer else stroke)
+            next_stroke_buffer = [*stroke_buffer[1:], stroke] if stroke_buffer else []
+            command = run("inner", command + predicted - theta) + stroke
+        elif self.two_blocks:
             if self.topology is Topology.CASCADE:
                 if self.has_feedforward:
-                    command = command + run("feedforward", beta_now)
+                    command = command + run("feedforward", measured)
                 command = run("inner", command - theta)
             else:
                 command = run("inner", command)
         if self.has_feedforward and "feedforward" not in next_states:
-            command = command + run("feedforward", beta_now)
+            command = command + run("feedforward", measured)
         applied = buffer[0] if buffer else command
         next_buffer = [*buffer[1:], command] if buffer else []
 
@@ -185,7 +219,14 @@ class LoopModel:
             + ts * (beta_now + beta_next) / 2
         )
         rate = (applied - lever * theta) / tau
-        x_next = ca.vertcat(theta_next, integral_next, *[v for n in states for v in next_states[n]], *next_buffer)
+        x_next = ca.vertcat(
+            theta_next,
+            integral_next,
+            beta_now,
+            *[v for n in states for v in next_states[n]],
+            *next_buffer,
+            *next_stroke_buffer,
+        )
         outputs = ca.vertcat(y, applied, rate)
         self.step = ca.Function(
             "loop_step",
@@ -272,9 +313,10 @@ class LoopModel:
 
         On the unit circle ``z = exp(j omega Ts)``, the delay ``z^-d`` included. ``S``
         and ``C S`` break the loop at the plant input; ``C S`` is the stroke per unit
-        of lateral sensor noise. ``T_inner = C2 G2 / (1 + C2 G2)`` and ``T_outer``
-        closes the outer loop around it (docs/model.md, the loop); for F-PI ``T_inner``
-        is 0 and ``T_outer`` is the one loop's complementary sensitivity.
+        of lateral sensor noise. In the cascade ``T_inner = C2 G2 / (1 + C2 G2)`` and
+        ``T_outer`` closes the outer loop around it (docs/model.md, the loop); series
+        and F-PI close one loop, so ``T_inner`` is 0 and ``T_outer`` is that loop's
+        complementary sensitivity.
         """
         omega = ca.SX.sym("omega")
         z, delay, angle, lateral = self._plant_on_circle(omega)
@@ -286,12 +328,15 @@ class LoopModel:
             inner_closed = inner_open / (inner_open + 1)
             outer_open = outer * delay * inner * lateral / (inner_open + 1)
             outer_closed = outer_open / (outer_open + 1)
-            if self.topology is Topology.CASCADE:
-                loop = delay * inner * (outer * lateral + angle)
-            else:
-                loop = delay * outer * inner * lateral
+            loop = delay * inner * (outer * lateral + angle)
             noise = delay * outer * inner / (loop + 1)
             inner_abs2 = inner_closed.abs2()
+        elif self.two_blocks:  # series: the one loop C1 C2 G2 G1
+            inner = _response(blocks["inner"], z)
+            loop = delay * outer * inner * lateral
+            outer_closed = loop / (loop + 1)
+            noise = delay * outer * inner / (loop + 1)
+            inner_abs2 = ca.SX(0)
         else:
             loop = delay * outer * lateral
             outer_closed = loop / (loop + 1)
@@ -333,11 +378,12 @@ def loop_model(controller: Controller) -> LoopModel:
         controller.sample_time_s,
         controller.delay_samples,
         controller.discretization,
+        controller.feedforward,
     )
 
 
 @lru_cache(maxsize=16)
-def _cached_model(structure, topology, sample_time_s, delay_samples, discretization) -> LoopModel:
+def _cached_model(structure, topology, sample_time_s, delay_samples, discretization, feedforward) -> LoopModel:
     return LoopModel(
         Controller(
             structure=structure,
@@ -345,5 +391,6 @@ def _cached_model(structure, topology, sample_time_s, delay_samples, discretizat
             sample_time_s=sample_time_s,
             delay_samples=delay_samples,
             discretization=discretization,
+            feedforward=feedforward,
         )
     )

@@ -34,34 +34,46 @@ __all__ = [
     "gated_specs",
 ]
 
-_SCALES = ("tau_scale", "speed_scale", "lever_scale", "sensor_offset_scale")
+_SCALES = ("tau_scale", "speed_scale", "lever_scale", "sensor_offset_scale", "beta_scale", "beta_delay_s")
 
 
 @dataclass(frozen=True, order=True)
 class PlantModel:
     """The true plant as scales of the nominal one: actuator ``tau``, speed (true over
-    scheduled), lever ``L`` and sensor offset ``D`` (all dimensionless)."""
+    scheduled), lever ``L`` and sensor offset ``D`` (all dimensionless), and the
+    controller's measured ``beta``: its scale over the true one and its lag (s)."""
 
     tau_scale: float = 1.0
     speed_scale: float = 1.0
     lever_scale: float = 1.0
     sensor_offset_scale: float = 1.0
+    beta_scale: float = 1.0
+    beta_delay_s: float = 0.0
 
     @property
     def nominal(self) -> bool:
         return self == NOMINAL
 
     def label(self) -> str:
-        """``nominal``, or the scales that differ from 1 (``tau x0.7, speed x1.1``)."""
+        """``nominal``, or the scales that differ from 1 (``tau x0.7, speed x1.1``) and
+        the measured beta's lag (``beta delay 10 ms``)."""
         parts = [
             f"{name.removesuffix('_scale').replace('_', ' ')} x{value:.4g}"
-            for name, value in zip(_SCALES, self.as_tuple(), strict=True)
+            for name, value in zip(_SCALES[:5], self.as_tuple()[:5], strict=True)
             if value != 1.0
         ]
+        parts += [f"beta delay {1e3 * self.beta_delay_s:.4g} ms"] if self.beta_delay_s else []
         return ", ".join(parts) or "nominal"
 
-    def as_tuple(self) -> tuple[float, float, float, float]:
-        return (self.tau_scale, self.speed_scale, self.lever_scale, self.sensor_offset_scale)
+    def as_tuple(self) -> tuple[float, float, float, float, float, float]:
+        return (
+            self.tau_scale,
+            self.speed_scale,
+            self.lever_scale,
+            self.sensor_offset_scale,
+            self.beta_scale,
+            self.beta_delay_s,
+        )
 
     def as_dict(self) -> dict[str, float]:
         return {name: float(value) for name, value in zip(_SCALES, self.as_tuple(), strict=True)}
@@ -82,6 +94,8 @@ def model_plant(spec: Spec, speed_kmh: float, model: PlantModel = NOMINAL) -> np
             speed_kmh * model.speed_scale / 3.6,
             tau,
             lever,
+            model.beta_scale,
+            model.beta_delay_s,
         ]
     )
 

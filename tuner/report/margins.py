@@ -112,7 +112,7 @@ def _stroke_column(spec: Spec, gains: np.ndarray, plant: np.ndarray) -> np.ndarr
     delayed = controller if controller.delay_samples else controller.model_copy(update={"delay_samples": 1})
     model = loop_model(delayed)
     state_matrix = np.array(model.matrices(gains, plant)[0], float)
-    column = state_matrix[:, model.state_size - model.delay_samples]  # the delay line's oldest entry
+    column = state_matrix[:, model.delay_line_start]  # the delay line's oldest entry
     return column[: loop_model(controller).state_size]
 
 

@@ -63,8 +63,11 @@ def applied_limits(spec: Spec) -> list[str]:
     else:
         scales = ", ".join(
             f"{name.removesuffix('_scale')} x{min(values):g}..{max(values):g}"
-            for name in ("tau_scale", "speed_scale", "lever_scale", "sensor_offset_scale")
+            for name in ("tau_scale", "speed_scale", "lever_scale", "sensor_offset_scale", "beta_scale")
             if (values := getattr(robustness, name, None))
         )
+        if max(robustness.beta_delay_s) > 0:
+            low, high = robustness.beta_delay_s
+            scales += f", beta delay {1e3 * low:g}..{1e3 * high:g} ms"
         lines.append(f"robust stability: {scales} (robustness)")
     return lines

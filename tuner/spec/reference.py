@@ -54,6 +54,10 @@ _MEANINGS = {
     "controller.sample_time_s": "Ts, the controller period",
     "controller.delay_samples": "d, the computational delay in periods",
     "controller.discretization": "of the PI blocks and the feed-forward filter",
+    "controller.feedforward": (
+        "cascade F-PII: `two_degree_of_freedom` (eq. 17 at the stroke, the predicted angle on the inner "
+        "reference) or `reference` (only -beta / (tau_f s + 1) on the inner reference)"
+    ),
     "controller.gains": "`kp1, ki1, kp2, ki2` (+ `tau_f_s` for F-PII); `kp, ki, tau_f_s` for F-PI",
     "track": "the track driven: `track.curves`, or a route's `track.route_file`; one of the two is required",
     "track.curves": "list of curves",
@@ -113,6 +117,8 @@ _MEANINGS = {
     "robustness.speed_scale": "speed scales of the perturbed plants",
     "robustness.lever_scale": "plant lever L scales (vehicle tolerance)",
     "robustness.sensor_offset_scale": "plant sensor offset D scales (vehicle tolerance)",
+    "robustness.beta_scale": "measured beta over the true one (encoder or track map gain error)",
+    "robustness.beta_delay_s": "lag of the measured beta behind the true one, up to one controller period",
     "robustness.tune": "`worst_case`: the tuner holds the gated specs over the box; `nominal`: the box is only checked",
     "robustness.samples": "Monte Carlo samples of `tuner check` inside the box",
     "robustness.sensor_noise_mm": "lateral sensor noise of the harsh and perturbed models",

@@ -98,6 +98,20 @@ class Topology(StrEnum):
     CASCADE = "cascade"
 
 
+class Feedforward(StrEnum):
+    """Where the cascade's feed-forward enters (docs/model.md, the loop).
+
+    ``two_degree_of_freedom``: the stroke command gets eq. 17's ``G_f beta`` and the
+    inner loop's reference the angle the actuator model predicts for it, so C2 acts on
+    what the feed-forward leaves; ``reference``: only ``-beta / (tau_f s + 1)`` on the
+    inner loop's reference, nothing at the stroke. Series and F-PI put eq. 17 at the
+    stroke whatever this says.
+    """
+
+    TWO_DEGREE_OF_FREEDOM = "two_degree_of_freedom"
+    REFERENCE = "reference"
+
+
 class Discretization(StrEnum):
     """How the PI integrators and the feed-forward filter are discretised."""
 
@@ -192,12 +206,19 @@ class Controller(_Frozen):
     )
     delay_samples: ranged(0, 10, "periods", "a computational delay of a few periods", integer=True) = 1
     discretization: Discretization = Discretization.BACKWARD_EULER
+    # the cascade F-PII's feed-forward path; the reference-only form re-verifies older designs
+    feedforward: Feedforward = Feedforward.TWO_DEGREE_OF_FREEDOM
     gains: dict[StrictStr, Gain] | None = None
 
     @model_validator(mode="after")
     def _gains_fit_structure(self) -> Controller:
         if self.structure is Structure.F_PI and self.topology is Topology.CASCADE:
             raise ValueError("topology: cascade needs two loops; F-PI has one, use series")
+        if self.feedforward is Feedforward.REFERENCE and not self.reference_feedforward:
+            raise ValueError(
+                "feedforward: reference is the cascade F-PII's reference-only path; "
+                f"{self.structure.value} in {self.topology.value} has none, leave it out"
+            )
         if self.gains is not None:
             check_gain_keys(self.gains, self.structure, "gains")
             check_gain_values(self.gains, "gains")
@@ -207,6 +228,17 @@ class Controller(_Frozen):
     def gain_keys(self) -> tuple[str, ...]:
         """The gain names of this structure, in the order the loop takes them."""
         return GAIN_KEYS[self.structure]
+
+    @property
+    def reference_feedforward(self) -> bool:
+        """A cascade F-PII: its feed-forward may take the reference-only path."""
+        return self.structure is Structure.F_PII and self.topology is Topology.CASCADE
+
+    @property
+    def predicts_angle(self) -> bool:
+        """The two-degree-of-freedom cascade: the inner reference carries the angle the
+        actuator model predicts for the feed-forward's stroke."""
+        return self.reference_feedforward and self.feedforward is Feedforward.TWO_DEGREE_OF_FREEDOM
 
 
 def check_gain_keys(gains: dict[str, float], structure: Structure, where: str) -> None:
@@ -399,6 +431,7 @@ GatedSpec = Literal[
 
 
 _Scale = ranged(0.1, 10.0, "", "a tenth to ten times the nominal value")
+_Lag = ranged(0.0, 0.1, "s", "a measurement lags by a few controller periods at most")
 Interval = tuple[_Scale, _Scale]
 
 
@@ -410,6 +443,9 @@ class Robustness(_Frozen):
     speed_scale: Interval = (0.9, 1.1)  # true speed over the scheduled one
     lever_scale: Interval = (1.0, 1.0)  # plant lever L (vehicle tolerance)
     sensor_offset_scale: Interval = (1.0, 1.0)  # plant sensor offset D (vehicle tolerance)
+    # the measured beta (encoder or track map) over the true one, and its lag behind it (s)
+    beta_scale: Interval = (1.0, 1.0)
+    beta_delay_s: tuple[_Lag, _Lag] = (0.0, 0.0)
     # worst_case: the gated specs are held over the whole box by the tuner; nominal:
     # tuned on the nominal plant only, the box is checked
     tune: Literal["worst_case", "nominal"] = "worst_case"
@@ -428,7 +464,7 @@ class Robustness(_Frozen):
         "noise_gain",
     )
 
-    @field_validator("tau_scale", "speed_scale", "lever_scale", "sensor_offset_scale")
+    @field_validator("tau_scale", "speed_scale", "lever_scale", "sensor_offset_scale", "beta_scale", "beta_delay_s")
     @classmethod
     def _interval(cls, interval: tuple[float, float]) -> tuple[float, float]:
         if interval[0] > interval[1]:
@@ -491,6 +527,16 @@ class Spec(_Frozen):
                 )
         if self.specs.bandwidth_ratio is not None and self.controller.structure is Structure.F_PI:
             raise ValueError("specs.bandwidth_ratio: F-PI has one loop, so no inner/outer ratio")
+        if self.robustness is not None and self.robustness.beta_delay_s[1] > self.controller.sample_time_s * (1 + 1e-12):
+            raise ValueError(
+                f"robustness.beta_delay_s: the measured beta's lag is modelled up to one controller period "
+                f"({self.controller.sample_time_s:g} s), got {self.robustness.beta_delay_s[1]:g} s"
+            )
+        if self.specs.bandwidth_ratio is not None and self.controller.topology is Topology.SERIES:
+            raise ValueError(
+                "specs.bandwidth_ratio: topology series closes one loop, C1 C2 G2 G1, so there is no "
+                "inner loop to separate; use topology cascade or leave the ratio out"
+            )
         noise_figures = (self.specs.lateral_target_mm, self.specs.max_noise_gain)
         if self.objective is Objective.NOISE_GAIN and noise_figures == (None, None):
             raise ValueError(
