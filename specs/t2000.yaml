@@ -105,6 +105,12 @@ robustness:
   # known to +-10%. The gated specs hold over this whole box (tune: worst_case).
   tau_scale: [0.7, 1.3]
   speed_scale: [0.9, 1.1]
+  # The feed-forward acts on the measured beta (the Jacobs-bogie encoder, section 2.2).
+  # The paper gives neither its lag nor its gain error; assumed here: up to one
+  # controller period of lag (the encoder sampled once a period, read a period late)
+  # and a 5% gain error (the encoder against the chord angle, Fig. 5's scatter).
+  beta_scale: [0.95, 1.05]
+  beta_delay_s: [0.0, 0.01]
   # Held over the whole box: stability, the allowance, the stroke, Ms and the noise
   # gain. The stroke rate is not: 10% above the scheduled 18 km/h on R = 20 m the ideal
   # steering alone needs L V / R = 214 mm/s, and with the sensor's noise on top the

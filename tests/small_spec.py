@@ -39,7 +39,6 @@ _SMALL = {
         "overshoot_pct": 20,
         "max_sensitivity": 1.8,
         "max_noise_gain": 20,
-        "bandwidth_ratio": [2.5, 10],
         # the window as first crossings of each |T| (the earlier figures, and the paper's
         # letter): read as separation, one gain set at 12 km/h with these limits is not
         # found within it, and the tests here are about everything else
@@ -60,9 +59,10 @@ def small_spec_data(
 ) -> dict:
     """The small spec as a dict, with the controller and solver options given."""
     data = copy.deepcopy(_SMALL)
+    data["specs"]["bandwidth_ratio"] = [2.5, 10]  # the cascade's window; one loop has none (below)
     data["controller"].update(structure=structure, topology=topology, discretization=discretization)
     data["solver"].update(solver)
-    if structure == "F-PI":
+    if structure == "F-PI" or topology == "series":
         del data["specs"]["bandwidth_ratio"]  # one loop: no inner/outer ratio
     return data
 

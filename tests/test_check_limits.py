@@ -90,15 +90,20 @@ def _reference_commands(spec, gains, drive: np.ndarray, **options) -> np.ndarray
         structure=control.structure,
         topology=control.topology,
         sample_time_s=control.sample_time_s,
-        delay_samples=0,  # the gate's controller gives the command before its delay line
+        delay_samples=control.delay_samples,
         discretization=control.discretization,
+        feedforward=control.feedforward,
         tau_ff_s=actuator.time_constant_s,
         lever_ff_m=spec.vehicle.lever_m,
         stroke_limit_m=actuator.stroke_limit_mm / 1e3,
         stroke_rate_limit_m_s=actuator.stroke_rate_limit_mm_s / 1e3,
     )
     controller = ReferenceController(design, lambda speed_kmh: gains, **options)
-    return np.array([controller.step(-error, beta, 12.0, theta) for error, beta, theta in drive])
+    commands = []  # the gate's controller gives the limited command before the delay line: command_m
+    for error, beta, theta in drive:
+        controller.step(-error, beta, 12.0, theta)
+        commands.append(controller.command_m)
+    return np.array(commands)
 
 
 @pytest.mark.parametrize("method", [method.value for method in Discretization])

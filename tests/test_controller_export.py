@@ -30,7 +30,7 @@ from tuner.model.loop import loop_model
 from tuner.results.export import run_export
 from tuner.results.interpolation import interpolate
 from tuner.results.schedule_files import safe_text
-from tuner.spec.schema import GAIN_KEYS, Controller, Discretization, Structure, Topology
+from tuner.spec.schema import GAIN_KEYS, Controller, Discretization, Feedforward, Structure, Topology
 
 COMPILER = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
 C_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
@@ -76,7 +76,13 @@ int main(void)
 """
 
 
-def gains_document(structure: Structure, topology: Topology, method: Discretization, delay: int) -> dict:
+def gains_document(
+    structure: Structure,
+    topology: Topology,
+    method: Discretization,
+    delay: int,
+    feedforward: Feedforward = Feedforward.TWO_DEGREE_OF_FREEDOM,
+) -> dict:
     """A ``gains.yaml`` as ``tuner tune`` writes it, met, with the synthetic schedule."""
     keys = GAIN_KEYS[structure]
     rows = [{"speed_kmh": v, **{k: GAINS[k][i] for k in keys}} for i, v in enumerate(SPEEDS_KMH)]
@@ -94,6 +100,7 @@ def gains_document(structure: Structure, topology: Topology, method: Discretizat
             "sample_time_s": SAMPLE_TIME_S,
             "delay_samples": delay,
             "discretization": method.value,
+            "feedforward": feedforward.value,
             "tau_ff_s": TAU_FF_S,
             "lever_ff_m": LEVER_FF_M,
         },
@@ -123,6 +130,7 @@ def design_model_strokes(document: dict) -> tuple[np.ndarray, np.ndarray]:
         sample_time_s=design["sample_time_s"],
         delay_samples=design["delay_samples"],
         discretization=Discretization(design["discretization"]),
+        feedforward=Feedforward(design.get("feedforward", "two_degree_of_freedom")),
     )
     model = loop_model(controller)
     beta, theta, speed, lateral = signals(SAMPLES)
@@ -135,7 +143,7 @@ def design_model_strokes(document: dict) -> tuple[np.ndarray, np.ndarray]:
         x = np.concatenate([[theta[k], integral], controller_state])
         gains = interpolate(document["schedule"], float(speed[k]))
         vector = np.array([gains[key] for key in GAIN_KEYS[structure]])
-        plant = np.array([tau_s, sensor_m, lever_m, speed_m_s, design["tau_ff_s"], design["lever_ff_m"]])
+        plant = np.array([tau_s, sensor_m, lever_m, speed_m_s, design["tau_ff_s"], design["lever_ff_m"], 1.0, 0.0])
         x_next, out = model.step(x, np.array([0.0, beta[k], beta[k + 1]]), vector, plant)
         controller_state = np.array(x_next).ravel()[2:]
         readings.append(float(out[0]))

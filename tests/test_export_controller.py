@@ -144,12 +144,23 @@ def test_reference_without_limits_is_the_design_model(structure, topology, metho
 
 
 def binding_limits(combination) -> tuple[float, float]:
-    """Limits (mm, mm/s) at a quarter of the unlimited drive's stroke peak (at most the
-    spec's largest, 1000 mm) and half its rate peak, so both bind."""
+    """Limits (mm, mm/s) under which both bind more than ten times on the drive: from a
+    quarter of the unlimited drive's stroke peak (at most the spec's largest, 1000 mm) and
+    half its largest step, each tightened by a fifth while it binds ten times or fewer."""
     document = limited_document(combination, None, None)
-    strokes = reference_strokes(document, drive_inputs(document))
+    inputs = drive_inputs(document)
+    strokes = reference_strokes(document, inputs)
     stroke_mm = min(1000.0, round(250 * float(np.max(np.abs(strokes))), 3))
-    return stroke_mm, round(500 * float(np.max(np.abs(np.diff(strokes)))) / SAMPLE_TIME_S, 3)
+    rate_mm_s = round(500 * float(np.max(np.abs(np.diff(strokes)))) / SAMPLE_TIME_S, 3)
+    for _ in range(20):
+        limited = reference_strokes(limited_document(combination, stroke_mm, rate_mm_s), inputs)
+        at_stroke = np.sum(np.isclose(np.abs(limited), stroke_mm / 1000, rtol=0, atol=1e-15))
+        at_rate = np.sum(np.isclose(np.abs(np.diff(limited)), rate_mm_s / 1000 * SAMPLE_TIME_S, rtol=1e-9, atol=0))
+        if at_stroke > 10 and at_rate > 10:
+            break
+        stroke_mm = stroke_mm if at_stroke > 10 else round(0.8 * stroke_mm, 3)
+        rate_mm_s = rate_mm_s if at_rate > 10 else round(0.8 * rate_mm_s, 3)
+    return stroke_mm, rate_mm_s
 
 
 @needs_cc

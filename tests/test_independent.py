@@ -110,7 +110,7 @@ def test_plant_and_speed_options_agree_with_the_tool_loop(spec):
     model = loop_model(spec.controller)
     tau, lever, offset = spec.actuator.time_constant_s, spec.vehicle.lever_m, spec.vehicle.sensor_offset_m
     actual_kmh = 12 * 1.1
-    plant = np.array([1.3 * tau, offset, lever, kmh_to_m_s(actual_kmh), tau, lever])
+    plant = np.array([1.3 * tau, offset, lever, kmh_to_m_s(actual_kmh), tau, lever, 1.0, 0.0])
     inputs = scenario_inputs(build_scenario(spec, actual_kmh, curve))
     outputs = run_outputs(model, gain_vector(model, gains), plant, inputs)
     tool = [1e3 * float(np.max(np.abs(row))) for row in outputs]

@@ -90,7 +90,7 @@ def test_the_feed_forward_keeps_the_nominal_model_while_the_plant_changes(tmp_pa
     spec = load_spec(_one_point_spec(tmp_path))
     tau, lever, offset = spec.actuator.time_constant_s, spec.vehicle.lever_m, spec.vehicle.sensor_offset_m
     plant = model_plant(spec, 12.0, PlantModel(0.7, 1.1, 1.2, 0.9))
-    np.testing.assert_allclose(plant, [0.7 * tau, 0.9 * offset, 1.2 * lever, 12.0 * 1.1 / 3.6, tau, lever])
+    np.testing.assert_allclose(plant, [0.7 * tau, 0.9 * offset, 1.2 * lever, 12.0 * 1.1 / 3.6, tau, lever, 1.0, 0.0])
     # the run at speed x1.1 is the nominal loop's at the true speed but for the
     # schedule: with one gain set only the plant's speed moves, so it equals the nominal
     # plant driven at 13.2 km/h

@@ -39,7 +39,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from tuner.check.findings import Agreement
-from tuner.check.gate import BOX_SCALES, CheckedPoint, CheckModel, ModelResult, check_points, gains_at
+from tuner.check.gate import BOX_NOMINAL, BOX_SCALES, CheckedPoint, CheckModel, ModelResult, check_points, gains_at
 from tuner.results.gains import GainsRecord
 from tuner.runtime.executor import open_executor
 from tuner.spec.schema import Spec
@@ -75,13 +75,15 @@ class BoxPoint:
     speed_scale: float
     lever_scale: float
     sensor_offset_scale: float
+    beta_scale: float
+    beta_delay_s: float
     radius_m: float | None
     found_by: str  # "sample" or "search"
 
     @property
-    def scales(self) -> tuple[float, float, float, float]:
-        """``(tau, speed, lever, sensor offset)`` scales, in :data:`tuner.check.gate.BOX_SCALES` order."""
-        return (self.tau_scale, self.speed_scale, self.lever_scale, self.sensor_offset_scale)
+    def scales(self) -> tuple[float, ...]:
+        """The box's dimensions at this point, in :data:`tuner.check.gate.BOX_SCALES` order."""
+        return tuple(getattr(self, name) for name in BOX_SCALES)
 
     def as_dict(self) -> dict[str, object]:
         return {
@@ -92,6 +94,8 @@ class BoxPoint:
             "speed_scale": self.speed_scale,
             "lever_scale": self.lever_scale,
             "sensor_offset_scale": self.sensor_offset_scale,
+            "beta_scale": self.beta_scale,
+            "beta_delay_s": self.beta_delay_s,
             "radius_m": self.radius_m,
             "found_by": self.found_by,
         }
@@ -134,7 +138,7 @@ class Certificate:
 
 
 def _box_task(spec: Spec, record: GainsRecord, speed: float, *scales: float, curve_radius: float | None = None):
-    """The check's point at one box point: scheduled speed (km/h) and the four scales of
+    """The check's point at one box point: scheduled speed (km/h) and the dimensions of
     :data:`tuner.check.gate.BOX_SCALES`, as a task of :func:`tuner.check.gate.check_points`.
     ``curve_radius`` (m): only that curve is run (a figure of the speed alone is the same
     on every curve)."""
@@ -272,7 +276,7 @@ def search_seeds(
     for entry in recorded if isinstance(recorded, list) else []:
         try:
             plant = entry.get("plant") or {}
-            scales = [float(plant.get(name, 1.0)) for name in BOX_SCALES]
+            scales = [float(plant.get(name, BOX_NOMINAL[name])) for name in BOX_SCALES]
             name, speed = str(entry["spec"]), float(entry["speed_kmh"])
             radius = entry.get("radius_m")
             radius = None if radius is None or name in _SPEED_ONLY else float(radius)

@@ -16,6 +16,7 @@ from __future__ import annotations
 import functools
 import math
 import operator
+from collections import deque
 
 import numpy as np
 
@@ -79,7 +80,11 @@ class Controller:
         self.hold = self.limits and two_blocks  # step 3: the first block's conditional integration
         self.last = self.blocks["inner" if two_blocks else "outer"]  # the block that makes the command
         cascade = shape.topology is Topology.CASCADE
-        self.series_feedforward = "feedforward" in self.blocks and not (two_blocks and cascade)
+        # the feed-forward adds to the stroke (F-PI, series, two degrees of freedom): tracking subtracts it
+        self.stroke_feedforward = "feedforward" in self.blocks and not (
+            two_blocks and cascade and not shape.predicts_angle
+        )
+        self.strokes = deque([plant.zero] * shape.delay_samples)  # feed-forward strokes not yet applied
         self.stroke, self.step, self.sample_time = plant.stroke_limit, plant.rate_step, plant.sample_time
         self.previous = plant.zero  # the previous limited command (m)
         self.above = self.below = False if plant.floats else np.zeros(len(runs), bool)  # the previous cut
@@ -95,6 +100,10 @@ class Controller:
         shift = blocks["feedforward"].update(beta_rad) if "feedforward" in blocks else 0.0
         if self.shape.structure is Structure.F_PI:
             command = first + shift
+        elif self.shape.predicts_angle:
+            self.strokes.append(shift)
+            predicted = blocks["model"].update(self.strokes.popleft())
+            command = blocks["inner"].update(first + predicted - theta_rad) + shift
         elif self.shape.topology is Topology.CASCADE:
             command = blocks["inner"].update(first + shift - theta_rad)
         else:
@@ -113,7 +122,7 @@ class Controller:
         if not (self.above or self.below):
             return command, False, 0.0
         limited = upper if self.above else lower
-        self.last.output = limited - shift if self.series_feedforward else limited  # tracking
+        self.last.output = limited - shift if self.stroke_feedforward else limited  # tracking
         by_rate = upper < stroke if self.above else lower > -stroke  # the rate step was the tighter bound
         return limited, not by_rate, abs(command - previous) / self.sample_time if by_rate else 0.0
 
@@ -125,7 +134,7 @@ class Controller:
         self.above, self.below = above, below
         cut = above | below
         limited = np.where(above, upper, np.where(below, lower, command))
-        tracked = limited - shift if self.series_feedforward else limited
+        tracked = limited - shift if self.stroke_feedforward else limited
         self.last.output = np.where(cut, tracked, self.last.output)
         by_rate = cut & np.where(above, upper < stroke, lower > -stroke)
         return limited, cut & ~by_rate, np.where(by_rate, np.abs(command - previous) / self.sample_time, 0.0)

@@ -83,6 +83,7 @@ import itertools
 
 from tuner.check.linear import closed_loop_radius
 from tuner.check.points import (
+    BOX_NOMINAL,
     BOX_SCALES,
     SUBSTEPS,
     CheckedPoint,
@@ -99,6 +100,7 @@ from tuner.runtime.executor import open_executor
 from tuner.spec.schema import Spec
 
 __all__ = [
+    "BOX_NOMINAL",
     "BOX_SCALES",
     "SUBSTEPS",
     "CheckModel",

@@ -106,9 +106,11 @@ class _ArrayPlant:
     def __init__(self, runs: list[LoopRun], substeps: int):
         count, longest = len(runs), max(run.noise_m.size for run in runs)
         self.beta, self.noise = np.zeros((2 * longest * substeps + 1, count)), np.zeros((longest, count))
+        self.measured_beta = np.zeros((longest, count))
         for index, run in enumerate(runs):
             self.beta[: run.half_step_beta_rad.size, index] = run.half_step_beta_rad
             self.noise[: run.noise_m.size, index] = run.noise_m
+            self.measured_beta[: run.measured_beta_rad.size, index] = run.measured_beta_rad
         column = {name: np.array([getattr(run, name) for run in runs], float) for name in _PARAMETERS}
         self.reference, self.speed, self.tau, self.lever, self.offset, self.step, self.divergence = (
             column[name] for name in _PARAMETERS
@@ -153,6 +155,7 @@ class _FloatPlant:
     def __init__(self, runs: list[LoopRun], substeps: int):
         [run] = runs
         self.beta, self.noise = run.half_step_beta_rad.tolist(), run.noise_m.tolist()
+        self.measured_beta = run.measured_beta_rad.tolist()
         self.reference, self.speed, self.tau, self.lever, self.offset, self.step, self.divergence = (
             float(getattr(run, name)) for name in _PARAMETERS
         )
@@ -210,6 +213,7 @@ def _integrate(shape: LoopShape, runs: list[LoopRun], plant, floats: bool) -> li
     longest = int(periods.max())
     controller = Controller(shape, runs, plant)
     beta, noise, lever, step, reference = plant.beta, plant.noise, plant.lever, plant.step, plant.reference
+    measured_beta = plant.measured_beta
     half_step, sixth_step = step / 2, step / 6
     reading, lateral_rate, angle_rate = plant.reading, plant.lateral_rate, plant.angle_rate
     nodes = longest * substeps + 1
@@ -229,7 +233,9 @@ def _integrate(shape: LoopShape, runs: list[LoopRun], plant, floats: bool) -> li
             first = 2 * period * substeps
             clean = reading(theta, integral, beta[first])
             measured = clean + noise[period]
-            command, limited, stroke_cut, rate_asked = controller.update(reference - measured, beta[first], theta)
+            command, limited, stroke_cut, rate_asked = controller.update(
+                reference - measured, measured_beta[period], theta
+            )
             if not plant.healthy(measured, command, controller.finite()):
                 newly = ~np.asarray(plant.within) & (stopped < 0) & (period < periods)
                 stopped[newly] = period * substeps

@@ -64,6 +64,9 @@ def closed_loop_radius(
         method = CONTROL_METHODS[spec.controller.discretization]
         shaping = control.sample_system(control.tf([1.0], [gains["tau_f_s"], 1.0]), ts, method=method)
         radius = max(radius, float(np.max(np.abs(shaping.poles()))))
+    if spec.controller.predicts_angle:  # the actuator model's pole, sampled as the plant is
+        model = control.sample_system(control.tf([1.0], [spec.actuator.time_constant_s, 1.0]), ts, method="zoh")
+        radius = max(radius, float(np.max(np.abs(model.poles()))))
     return radius
 
 
@@ -94,8 +97,11 @@ def _loop_responses(spec: Spec, gains: dict[str, float], speed_kmh: float, plant
             loop = held * first * lateral
             return 1 / (1 + loop), held * first / (1 + loop), None, loop / (1 + loop)
         second = inner(z)
+        if not cascade:  # series closes one loop, C1 C2 G2 G1: no inner loop
+            loop = held * first * second * lateral
+            return 1 / (1 + loop), held * first * second / (1 + loop), None, loop / (1 + loop)
         inner_open = held * second * angle
-        loop = held * second * (first * lateral + angle) if cascade else held * first * second * lateral
+        loop = held * second * (first * lateral + angle)
         outer_open = first * held * second * lateral / (1 + inner_open)
         return (
             1 / (1 + loop),
@@ -184,8 +190,9 @@ def frequency_figures(
     dict
         ``max_sensitivity``, ``noise_gain`` and ``peak_complementary_sensitivity``
         (peaks over ``0 < omega <= pi/Ts`` of ``|S|``, ``|C S|`` and ``|T_outer|``; the
-        noise gain in m of stroke per m of reading); ``inner_bandwidth_rad_s`` (None
-        for F-PI: rad/s where ``|T_inner|`` first falls below ``1/sqrt(2)``);
+        noise gain in m of stroke per m of reading; in series and F-PI ``T_outer`` is the
+        one loop's ``L / (1 + L)``); ``inner_bandwidth_rad_s`` (None without an inner
+        loop, in series and F-PI: rad/s where ``|T_inner|`` first falls below ``1/sqrt(2)``);
         ``outer_first_crossing_rad_s`` and ``outer_last_crossing_rad_s``, the first
         and the highest -3 dB crossing of ``|T_outer|`` (rad/s; python-control's
         ``bandwidth()`` gives the first only, so both are found here on its frequency
@@ -199,7 +206,7 @@ def frequency_figures(
     def part(index: int):
         return lambda omegas: np.abs(responses(omegas)[index])
 
-    has_inner = spec.controller.structure is not Structure.F_PI
+    has_inner = spec.controller.structure is not Structure.F_PI and spec.controller.topology is Topology.CASCADE
     first, last = _first_drop(part(3), low, nyquist), _last_drop(part(3), low, nyquist)
     separation = spec.specs.bandwidth_definition is BandwidthDefinition.SEPARATION
     return {

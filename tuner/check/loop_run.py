@@ -26,13 +26,16 @@ class LoopShape:
     topology: Topology
     delay_samples: int
     substeps: int
+    predicts_angle: bool = False  # the two-degree-of-freedom cascade's actuator model
 
     @property
     def blocks(self) -> tuple[str, ...]:
         """The controller's blocks, by name: ``outer`` always, ``inner`` with two PI
-        blocks, ``feedforward`` unless the structure is PII."""
+        blocks, ``feedforward`` unless the structure is PII, ``model`` (the actuator
+        model predicting the feed-forward stroke's angle) in the two-degree-of-freedom cascade."""
         names = ("outer",) if self.structure is Structure.F_PI else ("outer", "inner")
-        return names if self.structure is Structure.PII else (*names, "feedforward")
+        names = names if self.structure is Structure.PII else (*names, "feedforward")
+        return (*names, "model") if self.predicts_angle else names
 
 
 @dataclass(frozen=True)
@@ -47,6 +50,8 @@ class LoopRun:
     half_step_beta_rad : numpy.ndarray
         ``beta`` (rad) at every half Runge-Kutta step from ``t = 0``,
         ``2 * periods * substeps + 1`` values.
+    measured_beta_rad : numpy.ndarray
+        The controller's measured ``beta`` (rad) at each sample instant, one a period.
     noise_m : numpy.ndarray
         Added to each sampled reading (m), one value per period: its length is the run's.
     reference_m : float
@@ -71,6 +76,7 @@ class LoopRun:
 
     blocks: dict[str, tuple[float, float, float]]
     half_step_beta_rad: np.ndarray
+    measured_beta_rad: np.ndarray
     noise_m: np.ndarray
     reference_m: float
     speed_m_s: float

@@ -20,6 +20,7 @@ from tuner.spec.schema import Curve, Disturbance, Spec, Structure
 from tuner.spec.verdicts import PointFigures, decay_time_s, spec_checks, spec_margins
 
 __all__ = [
+    "BOX_NOMINAL",
     "BOX_SCALES",
     "SUBSTEPS",
     "CheckModel",
@@ -37,8 +38,11 @@ tests/test_independent.py: 5 and 20 agree to 1e-5, the gate's cost is proportion
 _BLOWN_UP_M = 1.0  # a lateral reading or stroke beyond 1 m is a loop that has diverged
 _NOT_GATING = frozenset({"lateral_target"})
 _ACTUATOR_LIMITS = ("stroke", "stroke_rate")  # the specs the controller's limits would hold by cutting the command
-BOX_SCALES = ("tau_scale", "speed_scale", "lever_scale", "sensor_offset_scale")
-"""The scales of ``robustness``'s box, as :class:`CheckModel` names its fields."""
+BOX_SCALES = ("tau_scale", "speed_scale", "lever_scale", "sensor_offset_scale", "beta_scale", "beta_delay_s")
+"""The dimensions of ``robustness``'s box, as :class:`CheckModel` names its fields: the
+plant's scales, the measured beta's scale and its lag (s)."""
+BOX_NOMINAL = {name: 0.0 if name == "beta_delay_s" else 1.0 for name in BOX_SCALES}
+"""Each dimension's value at the nominal plant."""
 
 
 @dataclass(frozen=True)
@@ -52,6 +56,8 @@ class CheckModel:
     speed_scale: float = 1.0
     lever_scale: float = 1.0
     sensor_offset_scale: float = 1.0
+    beta_scale: float = 1.0  # the controller's measured beta over the true one
+    beta_delay_s: float = 0.0  # the measured beta's lag behind the true one (s)
     nonlinear_sensor: bool = False
     exact_geometry: bool = False
     saturate: bool = False  # the controller's own stroke and rate limits, with anti-windup
@@ -72,6 +78,8 @@ class CheckModel:
         scales = [f"tau x{self.tau_scale:g}", f"speed x{self.speed_scale:g}"]
         scales += [f"lever x{self.lever_scale:g}"] * (self.lever_scale != 1)
         scales += [f"sensor offset x{self.sensor_offset_scale:g}"] * (self.sensor_offset_scale != 1)
+        scales += [f"beta x{self.beta_scale:g}"] * (self.beta_scale != 1)
+        scales += [f"beta delay {1e3 * self.beta_delay_s:g} ms"] * (self.beta_delay_s != 0)
         return f"perturbed ({', '.join(scales)})"
 
     def plant_options(self, spec: Spec) -> dict[str, float]:
@@ -228,6 +236,8 @@ def _curve_run(spec: Spec, model: CheckModel, gains: dict[str, float], speed_kmh
         sensor_noise_mm=model.sensor_noise_mm,
         seed=model.seed,
         divergence_m=_BLOWN_UP_M,
+        beta_scale=model.beta_scale,
+        beta_delay_s=model.beta_delay_s,
         **model.plant_options(spec),
     )
 

@@ -308,6 +308,8 @@ def check_json(results: list[ModelResult], digest: str, extra: dict[str, object]
                 "speed_scale": result.model.speed_scale,
                 "lever_scale": result.model.lever_scale,
                 "sensor_offset_scale": result.model.sensor_offset_scale,
+                "beta_scale": result.model.beta_scale,
+                "beta_delay_s": result.model.beta_delay_s,
                 "description": result.model.description,
                 "points": [_point_document(point) for point in result.points],
                 "pass": result.passed,
@@ -334,7 +336,8 @@ def certificate_lines(certificate: Certificate) -> list[str]:
         lines.append(
             f"  {point.spec}: {100 * point.margin:+.3g}% at {where}, tau x{point.tau_scale:.4g}, "
             f"speed x{point.speed_scale:.4g}, lever x{point.lever_scale:.4g}, "
-            f"sensor offset x{point.sensor_offset_scale:.4g} ({point.found_by}; tolerated: {tolerance})"
+            f"sensor offset x{point.sensor_offset_scale:.4g}, beta x{point.beta_scale:.4g}, "
+            f"beta delay {1e3 * point.beta_delay_s:.4g} ms ({point.found_by}; tolerated: {tolerance})"
         )
     agreement = certificate.agreement
     if agreement.points:

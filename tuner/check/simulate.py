@@ -39,6 +39,7 @@ from tuner.spec.schema import GAIN_KEYS, Curve, Discretization, Spec, Structure,
 __all__ = [
     "BATCH_MOST",
     "CONTROL_METHODS",
+    "angle_model",
     "DIVERGENCE_M",
     "DiscreteBlock",
     "Run",
@@ -130,6 +131,18 @@ def difference_equation(
     return float(top[0] / bottom[0]), float(top[1] / bottom[0]), float(bottom[1] / bottom[0])
 
 
+def angle_model(spec: Spec) -> tuple[float, float, float]:
+    """``(b0, b1, a1)`` of the controller's actuator model: the spec's ``1 / (L (tau s + 1))``
+    (stroke to angle) sampled by zero-order hold with python-control, as the plant is
+    sampled; the two-degree-of-freedom cascade predicts the angle of its feed-forward
+    stroke with it (docs/model.md, the loop)."""
+    lever, tau = spec.vehicle.lever_m, spec.actuator.time_constant_s
+    discrete = control.sample_system(control.tf([1.0], [lever * tau, lever]), spec.controller.sample_time_s, "zoh")
+    top, bottom = (np.atleast_1d(np.asarray(part[0][0], float)) for part in (discrete.num, discrete.den))
+    top = np.concatenate([np.zeros(2 - top.size), top])
+    return float(top[0] / bottom[0]), float(top[1] / bottom[0]), float(bottom[1] / bottom[0])
+
+
 def plant_parameters(
     spec: Spec,
     plant_tau_s: float | None = None,
@@ -179,11 +192,14 @@ def _controller_blocks(spec: Spec, gains: dict[str, float]) -> dict[str, tuple[f
         }
     if control_spec.structure is not Structure.PII:
         filter_s = gains["tau_f_s"]
-        if control_spec.topology is Topology.CASCADE:
+        if control_spec.topology is Topology.CASCADE and not control_spec.predicts_angle:
             blocks["feedforward"] = sampled((-1.0,), (filter_s, 1.0))
         else:  # eq. 17 with the spec's actuator model
             lever, tau = spec.vehicle.lever_m, spec.actuator.time_constant_s
             blocks["feedforward"] = sampled((-lever * tau, -lever), (filter_s, 1.0))
+    if control_spec.predicts_angle:
+        current, previous, pole = angle_model(spec)
+        blocks["model"] = (pole, current, previous)
     return blocks
 
 
@@ -209,12 +225,20 @@ class Run:
     sensor_noise_mm: float = 0.0
     seed: int | None = None
     divergence_m: float = DIVERGENCE_M
+    beta_scale: float = 1.0
+    beta_delay_s: float = 0.0
 
     @property
     def shape(self) -> LoopShape:
         """What the run shares with the others of its batch."""
         control_spec = self.spec.controller
-        return LoopShape(control_spec.structure, control_spec.topology, control_spec.delay_samples, self.substeps)
+        return LoopShape(
+            control_spec.structure,
+            control_spec.topology,
+            control_spec.delay_samples,
+            self.substeps,
+            control_spec.predicts_angle,
+        )
 
     def loop_run(self, memo: dict | None = None) -> LoopRun:
         """The run's numbers (SI units) for :func:`tuner.check.integrate.integrate_runs`.
@@ -230,6 +254,7 @@ class Run:
         if self.curve is None:
             periods = math.ceil(spec.specs.step_duration_s / sample_time)
             beta = np.zeros(2 * periods * substeps + 1)
+            measured = np.zeros(periods)
         else:
             periods = math.ceil(run_duration_s(spec, actual_kmh, self.curve) / sample_time)
             half_times = np.arange(2 * periods * substeps + 1) * (sample_time / (2 * substeps))
@@ -237,6 +262,12 @@ class Run:
             if key not in memo:
                 memo[key] = beta_of_time(spec, actual_kmh, self.curve, half_times)
             beta = memo[key]
+            # the controller's beta: the track's own at each sample instant less the lag, scaled
+            if self.beta_delay_s:
+                lagged = np.maximum(np.arange(periods) * sample_time - self.beta_delay_s, 0.0)
+                measured = self.beta_scale * beta_of_time(spec, actual_kmh, self.curve, lagged)
+            else:
+                measured = self.beta_scale * beta[: 2 * periods * substeps : 2 * substeps]
         noise = np.zeros(periods)
         if self.sensor_noise_mm > 0:
             noise = np.random.default_rng(self.seed).normal(0.0, self.sensor_noise_mm / 1e3, periods)
@@ -248,6 +279,7 @@ class Run:
         return LoopRun(
             blocks=memo[key],
             half_step_beta_rad=beta,
+            measured_beta_rad=measured,
             noise_m=noise,
             reference_m=self.reference_m,
             speed_m_s=kmh_to_m_s(actual_kmh),

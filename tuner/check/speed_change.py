@@ -25,7 +25,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from tuner.check.schedule import scheduled_gains
-from tuner.check.simulate import difference_equation, require_gains, simulate_run
+from tuner.check.simulate import angle_model, difference_equation, require_gains, simulate_run
 from tuner.check.track import SpeedChangePath, beta_of_distance
 from tuner.results.gains import GainsRecord
 from tuner.spec.schema import Spec, SpeedChange, Structure, Topology
@@ -59,6 +59,11 @@ class _ScheduledController:
         self.structure, self.topology = controller.structure, controller.topology
         self.sample_time_s, self.method = controller.sample_time_s, controller.discretization
         self.outer, self.inner, self.feedforward = _Block(), _Block(), _Block()
+        # the two-degree-of-freedom cascade: the actuator model's angle (python-control's
+        # ZOH of 1 / (L (tau s + 1))) for the feed-forward's strokes, applied d periods late
+        self.predicts = controller.predicts_angle
+        self.model, self.model_coefficients = _Block(), angle_model(spec)
+        self.strokes = [0.0] * controller.delay_samples
 
     def _coefficients(self, numerator, denominator) -> tuple[float, float, float]:
         return difference_equation(tuple(numerator), tuple(denominator), self.sample_time_s, self.method)
@@ -69,7 +74,7 @@ class _ScheduledController:
         integrator = (1.0, 0.0)
         shaped = 0.0
         if self.structure is not Structure.PII:
-            if self.topology is Topology.CASCADE:
+            if self.topology is Topology.CASCADE and not self.predicts:
                 numerator = (-1.0,)
             else:  # eq. 17 with the spec's actuator model
                 lever, tau = self.spec.vehicle.lever_m, self.spec.actuator.time_constant_s
@@ -79,6 +84,10 @@ class _ScheduledController:
             return self.outer.update(self._coefficients((gains["kp"], gains["ki"]), integrator), error_m) + shaped
         first = self.outer.update(self._coefficients((gains["kp1"], gains["ki1"]), integrator), error_m)
         second = self._coefficients((gains["kp2"], gains["ki2"]), integrator)
+        if self.predicts:
+            self.strokes.append(shaped)
+            predicted = self.model.update(self.model_coefficients, self.strokes.pop(0))
+            return self.inner.update(second, first + predicted - theta_rad) + shaped
         if self.topology is Topology.CASCADE:
             return self.inner.update(second, first + shaped - theta_rad)
         return self.inner.update(second, first) + shaped

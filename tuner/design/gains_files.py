@@ -83,6 +83,7 @@ def gains_yaml(
             "sample_time_s": controller.sample_time_s,
             "delay_samples": controller.delay_samples,
             "discretization": controller.discretization.value,
+            "feedforward": controller.feedforward.value,
             "tau_ff_s": spec.actuator.time_constant_s,  # the feed-forward's actuator model: the nominal one
             "lever_ff_m": spec.vehicle.lever_m,
             "stroke_limit_mm": spec.actuator.stroke_limit_mm,  # the exported controller's limits (null: none)

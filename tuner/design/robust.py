@@ -266,7 +266,9 @@ def _ascend(objective, bounds: np.ndarray, starts: Sequence[np.ndarray]) -> np.n
     best, best_value = None, -math.inf
     for start in starts:
         unit = np.where(free, (start - bounds[:, 0]) / span, 0.0)
-        found = minimize(negative, unit, jac=True, method="L-BFGS-B", bounds=[(0, 1)] * len(unit), options={"maxiter": 30})
+        found = minimize(
+            negative, unit, jac=True, method="L-BFGS-B", bounds=[(0, 1)] * len(unit), options={"maxiter": 30}
+        )
         if -found.fun > best_value:
             best, best_value = found.x, -found.fun
     return bounds[:, 0] + best * span

@@ -56,7 +56,12 @@ def speed_change_outputs(
     model = loop_model(spec.controller)
     tau, offset, lever = spec.actuator.time_constant_s, spec.vehicle.sensor_offset_m, spec.vehicle.lever_m
     beta, speeds, means = scenario.beta_rad, scenario.speed_m_s, scenario.mean_speed_m_s
-    state, inputs, gains, plant = np.zeros(model.state_size), np.zeros(3), np.zeros(len(model.gain_keys)), np.zeros(len(PLANT_KEYS))
+    state, inputs, gains, plant = (
+        np.zeros(model.state_size),
+        np.zeros(3),
+        np.zeros(len(model.gain_keys)),
+        np.zeros(len(PLANT_KEYS)),
+    )
     following, out = np.zeros(model.state_size), np.zeros(3)
     # the step evaluated on these arrays in place, through a CasADi FunctionBuffer: a call
     # converting its arguments to and from DM costs some thirty times the step itself

@@ -9,10 +9,11 @@ besides the gains.
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 
-from tuner.spec.schema import Discretization, Structure, Topology
+from tuner.spec.schema import Discretization, Feedforward, Structure, Topology
 
 __all__ = [
     "ControllerDesign",
@@ -74,6 +75,32 @@ class ControllerDesign:
     lever_ff_m: float
     stroke_limit_m: float | None = None
     stroke_rate_limit_m_s: float | None = None
+    feedforward: Feedforward = Feedforward.TWO_DEGREE_OF_FREEDOM
+
+    def __post_init__(self) -> None:
+        if self.feedforward is Feedforward.REFERENCE and not (
+            self.structure is Structure.F_PII and self.topology is Topology.CASCADE
+        ):
+            raise ValueError("feedforward: reference is the cascade F-PII's path only")
+
+    @property
+    def predicts_angle(self) -> bool:
+        """The two-degree-of-freedom cascade F-PII: eq. 17 at the stroke, and the angle the
+        actuator model predicts for that stroke on the inner loop's reference."""
+        return (
+            self.structure is Structure.F_PII and self.cascade and self.feedforward is Feedforward.TWO_DEGREE_OF_FREEDOM
+        )
+
+    @property
+    def stroke_feedforward(self) -> bool:
+        """The feed-forward's output adds to the stroke command (F-PI, series, the
+        two-degree-of-freedom cascade), so the tracking subtracts it."""
+        return self.has_feedforward and not (self.has_inner_loop and self.cascade and not self.predicts_angle)
+
+    @property
+    def model_decay(self) -> float:
+        """``a = exp(-Ts / tau_ff)``: the sampled actuator model ``theta_k = a theta_k-1 + (1 - a) u_k-1 / L_ff``."""
+        return math.exp(-self.sample_time_s / self.tau_ff_s)
 
     @property
     def has_inner_loop(self) -> bool:
@@ -104,7 +131,7 @@ class ControllerDesign:
         else:
             blocks.append(("outer", ("{g:kp}", "{g:ki}", "{r:1.0}", "{r:0.0}")))
         if self.has_feedforward:
-            if self.cascade:
+            if self.cascade and not self.predicts_angle:
                 blocks.append(("feedforward", ("{r:0.0}", "-{r:1.0}", "{g:tau_f_s}", "{r:1.0}")))
             else:
                 blocks.append(
@@ -178,6 +205,26 @@ def _limits(design: ControllerDesign) -> list[tuple]:
     ]
 
 
+def _predicted_angle(design: ControllerDesign) -> list[tuple]:
+    """``predicted``: the actuator model's angle for the feed-forward's strokes applied so
+    far (each ``d`` periods after it was computed), then the strokes' delay line moves on."""
+    delay = design.delay_samples
+    applied = "{x:stroke_delayed_0}" if delay else "shift"
+    statements: list[tuple] = [
+        (
+            "set",
+            "predicted",
+            "{c:MODEL_DECAY} * {x:model_previous_out} + ({r:1.0} - {c:MODEL_DECAY}) / {c:LEVER_FF_M}"
+            " * {x:model_previous_in}",
+        ),
+        ("set", "{x:model_previous_out}", "predicted"),
+        ("set", "{x:model_previous_in}", applied),
+    ]
+    statements += [("set", f"{{x:stroke_delayed_{i}}}", f"{{x:stroke_delayed_{i + 1}}}") for i in range(delay - 1)]
+    statements += [("set", f"{{x:stroke_delayed_{delay - 1}}}", "shift")] if delay else []
+    return statements
+
+
 def law(design: ControllerDesign) -> list[tuple]:
     """One period of :class:`~tuner.results.controller_reference.ReferenceController`."""
     statements: list[tuple] = [("set", "error", "{r:0.0} - y_m")]
@@ -201,6 +248,14 @@ def law(design: ControllerDesign) -> list[tuple]:
     if not design.has_inner_loop:
         statements.append(("set", "command", "outer_value + shift"))
         last, tracked = "outer", "limited - shift"
+    elif design.predicts_angle:
+        statements += _predicted_angle(design)
+        statements += [
+            ("set", "inner_signal", "outer_value + predicted - theta_rad"),
+            *_block("inner", "inner_signal", "command"),
+            ("set", "command", "command + shift"),
+        ]
+        last, tracked = "inner", "limited - shift"
     elif design.cascade:
         inner_signal = "outer_value + shift - theta_rad" if design.has_feedforward else "outer_value - theta_rad"
         statements += [("set", "inner_signal", inner_signal), *_block("inner", "inner_signal", "command")]
@@ -260,6 +315,13 @@ def controller_states(design: ControllerDesign) -> list[tuple[str, str, str]]:
     for name, _ in design.blocks():
         states.append((f"{name}_previous_out", "tuner_real_t", f"the {name} block's previous output"))
         states.append((f"{name}_previous_in", "tuner_real_t", f"the {name} block's previous input"))
+    if design.predicts_angle:
+        states.append(("model_previous_out", "tuner_real_t", "the actuator model's previous angle, rad"))
+        states.append(("model_previous_in", "tuner_real_t", "the feed-forward stroke the model last took, m"))
+        states += [
+            (f"stroke_delayed_{i}", "tuner_real_t", f"a feed-forward stroke {design.delay_samples - i} periods old, m")
+            for i in range(design.delay_samples)
+        ]
     if design.limited:
         states.append(("command_m", "tuner_real_t", "the previous limited command, m"))
         states.append(("cut", "int", "+1 / -1: the previous command was cut from above / below; 0: not cut"))
@@ -270,6 +332,7 @@ def local_names(design: ControllerDesign) -> list[str]:
     names = ["error", "outer_value", "command", "limited"]
     names += ["shift"] if design.has_feedforward else []
     names += ["inner_signal"] if design.has_inner_loop else []
+    names += ["predicted"] if design.predicts_angle else []
     names += ["upper", "lower"] if design.limited else []
     names += ["rate_step"] if design.stroke_rate_limit_m_s is not None else []
     return names

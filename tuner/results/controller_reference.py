@@ -72,7 +72,12 @@ def discretise(b1, b0, a1, a0, sample_time_s: float, method: Discretization) -> 
 
 
 def _law_blocks(
-    structure: Structure, topology: Topology, gains: Mapping[str, float], tau_ff_s: float, lever_ff_m: float
+    structure: Structure,
+    topology: Topology,
+    gains: Mapping[str, float],
+    tau_ff_s: float,
+    lever_ff_m: float,
+    predicts_angle: bool = False,
 ):
     """Each block's ``(b1, b0, a1, a0)`` (docs/model.md, the loop): outer, inner, feed-forward."""
     blocks = {}
@@ -82,7 +87,7 @@ def _law_blocks(
         blocks["outer"] = (gains["kp1"], gains["ki1"], 1.0, 0.0)
         blocks["inner"] = (gains["kp2"], gains["ki2"], 1.0, 0.0)
     if structure is not Structure.PII:
-        if topology is Topology.CASCADE:
+        if topology is Topology.CASCADE and not predicts_angle:
             blocks["feedforward"] = (0.0, -1.0, gains["tau_f_s"], 1.0)
         else:
             blocks["feedforward"] = (-(lever_ff_m * tau_ff_s), -lever_ff_m, gains["tau_f_s"], 1.0)
@@ -135,6 +140,10 @@ class ReferenceController:
         self.command_m = 0.0  # the previous limited command, m
         self.cut = 0  # +1 / -1: the previous command was cut from above / below, 0: not cut
         self.delayed_m = [0.0] * design.delay_samples  # commands not yet applied, oldest first
+        # the two-degree-of-freedom cascade: the actuator model's previous angle and the
+        # feed-forward stroke it last took, and the strokes not yet applied, oldest first
+        self.model_angle_rad = self.model_stroke_m = 0.0
+        self.strokes_m = [0.0] * design.delay_samples
 
     def _run(self, name: str, block: FirstOrderBlock, signal: float) -> float:
         value = block.output(self.outputs[name], self.inputs[name], signal)
@@ -148,7 +157,12 @@ class ReferenceController:
         """
         design = self.design
         coefficients = _law_blocks(
-            design.structure, design.topology, self.gains_at(speed_kmh), design.tau_ff_s, design.lever_ff_m
+            design.structure,
+            design.topology,
+            self.gains_at(speed_kmh),
+            design.tau_ff_s,
+            design.lever_ff_m,
+            design.predicts_angle,
         )
         blocks = {
             name: discretise(*values, design.sample_time_s, design.discretization)
@@ -166,6 +180,10 @@ class ReferenceController:
         shift = self._run("feedforward", blocks["feedforward"], beta_rad) if "feedforward" in blocks else 0.0
         if not two_blocks:
             last, command = "outer", outer + shift
+        elif design.predicts_angle:
+            last = "inner"
+            predicted = self._predicted(shift)
+            command = self._run("inner", blocks["inner"], outer + predicted - theta_rad) + shift
         elif design.cascade:
             last = "inner"
             inner_in = outer + shift - theta_rad
@@ -178,14 +196,26 @@ class ReferenceController:
         limited, cut = self._limited(command)
         if cut and self.anti_windup:
             # tracking: the last block's output becomes the one that gives the limited command
-            series_feedforward = "feedforward" in blocks and not (two_blocks and design.cascade)
-            self.outputs[last] = limited - shift if series_feedforward else limited
+            self.outputs[last] = limited - shift if design.stroke_feedforward else limited
         self.command_m, self.cut = limited, cut
         if not design.delay_samples:
             return limited
         applied = self.delayed_m.pop(0)
         self.delayed_m.append(limited)
         return applied
+
+    def _predicted(self, stroke_m: float) -> float:
+        """The actuator model's angle (rad) for the feed-forward's strokes applied so far,
+        each ``d`` periods after it was computed; ``stroke_m`` joins the line."""
+        design, decay = self.design, self.design.model_decay
+        predicted = decay * self.model_angle_rad + (1.0 - decay) / design.lever_ff_m * self.model_stroke_m
+        self.model_angle_rad = predicted
+        if design.delay_samples:
+            self.model_stroke_m = self.strokes_m.pop(0)
+            self.strokes_m.append(stroke_m)
+        else:
+            self.model_stroke_m = stroke_m
+        return predicted
 
     def _limited(self, command: float) -> tuple[float, int]:
         """The command within the stroke limit and within one period's rate step of the

@@ -38,7 +38,16 @@ from tuner.results.schedule_files import (
     schedule_json,
     schedule_structured_text,
 )
-from tuner.spec.schema import GAIN_KEYS, Actuator, Controller, Discretization, Structure, Topology, Vehicle
+from tuner.spec.schema import (
+    GAIN_KEYS,
+    Actuator,
+    Controller,
+    Discretization,
+    Feedforward,
+    Structure,
+    Topology,
+    Vehicle,
+)
 
 __all__ = [
     "FORMATS",
@@ -167,9 +176,19 @@ def controller_design(record: GainsRecord, structure: Structure, path: Path) -> 
     topology = _choice(section, "topology", Topology, path)
     if structure is Structure.F_PI and topology is Topology.CASCADE:
         raise GainsError(f"{path}: controller.topology: cascade needs two loops; F-PI has one")
+    # a file without the key predates the two-degree-of-freedom form: its cascade took the reference path
+    if "feedforward" not in section and structure is Structure.F_PII and topology is Topology.CASCADE:
+        feedforward = Feedforward.REFERENCE
+    else:
+        feedforward = _choice(
+            {"feedforward": section.get("feedforward", "two_degree_of_freedom")}, "feedforward", Feedforward, path
+        )
+        if feedforward is Feedforward.REFERENCE and not (structure is Structure.F_PII and topology is Topology.CASCADE):
+            raise GainsError(f"{path}: controller.feedforward: reference is the cascade F-PII's path only")
     return ControllerDesign(
         structure=structure,
         topology=topology,
+        feedforward=feedforward,
         sample_time_s=_positive(section, "sample_time_s", path),
         delay_samples=delay,
         discretization=_choice(section, "discretization", Discretization, path),

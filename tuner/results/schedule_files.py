@@ -232,6 +232,12 @@ def _constants(design: ControllerDesign) -> list[tuple[str, object, str]]:
         ("HAS_FEEDFORWARD", int(design.has_feedforward), "1: beta through the feed-forward filter"),
         ("TAU_FF_S", design.tau_ff_s, "actuator time constant inside the feed-forward, s"),
         ("LEVER_FF_M", design.lever_ff_m, "actuator lever inside the feed-forward, m"),
+        (
+            "PREDICTS_ANGLE",
+            int(design.predicts_angle),
+            "1: two-degree-of-freedom cascade, eq. 17 at the stroke and its predicted angle on the inner reference",
+        ),
+        ("MODEL_DECAY", design.model_decay, "exp(-Ts / tau_ff): the actuator model's angle decay per period"),
         ("REFERENCE_M", 0.0, "lateral reference r, m: the error is e = r - y"),
         ("HAS_STROKE_LIMIT", int(design.stroke_limit_m is not None), "1: the command is held within the stroke limit"),
     ]

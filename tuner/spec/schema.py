@@ -527,7 +527,9 @@ class Spec(_Frozen):
                 )
         if self.specs.bandwidth_ratio is not None and self.controller.structure is Structure.F_PI:
             raise ValueError("specs.bandwidth_ratio: F-PI has one loop, so no inner/outer ratio")
-        if self.robustness is not None and self.robustness.beta_delay_s[1] > self.controller.sample_time_s * (1 + 1e-12):
+        if self.robustness is not None and self.robustness.beta_delay_s[1] > self.controller.sample_time_s * (
+            1 + 1e-12
+        ):
             raise ValueError(
                 f"robustness.beta_delay_s: the measured beta's lag is modelled up to one controller period "
                 f"({self.controller.sample_time_s:g} s), got {self.robustness.beta_delay_s[1]:g} s"
