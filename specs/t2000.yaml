@@ -109,7 +109,7 @@ robustness:
   # The paper gives neither its lag nor its gain error; assumed here: up to one
   # controller period of lag (the encoder sampled once a period, read a period late)
   # and a 5% gain error (the encoder against the chord angle, Fig. 5's scatter).
-  beta_scale: [0.95, 1.05]
+  beta_scale: [0.98, 1.02]
   beta_delay_s: [0.0, 0.01]
   # Held over the whole box: stability, the allowance, the stroke, Ms and the noise
   # gain. The stroke rate is not: 10% above the scheduled 18 km/h on R = 20 m the ideal

@@ -180,3 +180,36 @@ def test_the_limits_cut_a_closed_loop_run_and_its_records_say_so(tmp_path, strok
         assert limited.stroke_peak_mm == pytest.approx(stroke_mm, rel=1e-15)
         assert limited.command_peak_mm > stroke_mm  # the command before the limit exceeds it
     assert limited.command_peak_mm >= limited.stroke_peak_mm
+
+
+@pytest.mark.parametrize("form", ["two_degree_of_freedom", "reference"])
+@pytest.mark.parametrize("method", [method.value for method in Discretization])
+def test_the_gates_cascade_feedforward_is_the_exported_reference_without_limits(tmp_path, form, method):
+    # eq. 17 at the stroke with the predicted angle on the inner reference, or the
+    # reference-only path: the gate (python-control's coefficients, its own actuator model)
+    # against the exported law, limits off
+    data = small_spec_data("F-PII", "cascade", method)
+    data["controller"]["feedforward"] = form
+    data["actuator"].update(stroke_limit_mm=None, stroke_rate_limit_mm_s=None)
+    spec = load_spec(write_small_spec(tmp_path / f"{form}-{method}.yaml", data))
+    gains, drive = _gains("F-PII"), _drive()
+    run = Run(spec, gains, 12.0, spec.track.curves[0], substeps=2)
+    gate = _gate_commands([run], drive, floats=True)[0][:, 0]
+    control = spec.controller
+    design = ControllerDesign(
+        structure=control.structure,
+        topology=control.topology,
+        sample_time_s=control.sample_time_s,
+        delay_samples=control.delay_samples,
+        discretization=control.discretization,
+        tau_ff_s=spec.actuator.time_constant_s,
+        lever_ff_m=spec.vehicle.lever_m,
+        feedforward=control.feedforward,
+    )
+    controller = ReferenceController(design, lambda speed_kmh: gains)
+    expected = []
+    for error, beta, theta in drive:
+        controller.step(-error, beta, 12.0, theta)
+        expected.append(controller.command_m)
+    assert float(np.max(np.abs(gate))) > 1e-3
+    assert float(np.max(np.abs(gate - np.array(expected)))) <= 1e-12 * float(np.max(np.abs(gate)))

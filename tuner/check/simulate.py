@@ -340,6 +340,8 @@ def simulate_run(
     sensor_noise_mm: float = 0.0,
     seed: int | None = None,
     divergence_m: float = DIVERGENCE_M,
+    beta_scale: float = 1.0,
+    beta_delay_s: float = 0.0,
 ) -> Simulation:
     """The loop driven through one curve by the track's ``beta``, ``r = 0``: a batch of
     one run of :func:`simulate_runs`.
@@ -379,6 +381,9 @@ def simulate_run(
         Seed of :func:`numpy.random.default_rng` for the noise.
     divergence_m : float
         The run stops, marked diverged, when the reading or the command exceeds it (m).
+    beta_scale, beta_delay_s : float
+        The controller's measured ``beta`` is the track's at each sample instant less
+        ``beta_delay_s`` (s), times ``beta_scale``.
 
     Returns
     -------
@@ -400,6 +405,8 @@ def simulate_run(
         sensor_noise_mm=sensor_noise_mm,
         seed=seed,
         divergence_m=divergence_m,
+        beta_scale=beta_scale,
+        beta_delay_s=beta_delay_s,
     )
     return simulate_runs([run])[0]
 

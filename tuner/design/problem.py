@@ -35,7 +35,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
@@ -44,7 +44,7 @@ from tuner.model.buffers import evaluated
 from tuner.model.evaluate import scenario_inputs
 from tuner.model.loop import LoopModel, loop_model
 from tuner.model.samples import DecayBatch, FrequencyBatch, FrequencyRow, Pick, Run, RunBatch, frequency_values
-from tuner.model.scenarios import ScenarioSet, gated_specs, model_plant
+from tuner.model.scenarios import OperatingPoint, ScenarioSet, gated_specs, model_plant
 from tuner.model.track import STEP_BLOCK, build_scenario
 from tuner.results.interpolation import interpolate
 from tuner.spec.schema import Objective, Spec
@@ -121,8 +121,17 @@ class Solution:
 
 
 def _holds(spec: Spec, name: str, scenarios: ScenarioSet, index: int) -> bool:
-    gated = gated_specs(spec, scenarios.points[index].model)
-    return gated is None or name in gated
+    """Whether the problem holds spec ``name`` at point ``index``. The measured beta's scale
+    and lag reach the runs only (the feed-forward is outside the loop): a point that
+    differs from another of the set by them alone holds no other spec twice."""
+    point = scenarios.points[index]
+    gated = gated_specs(spec, point.model)
+    if not (gated is None or name in gated):
+        return False
+    if name in _OUTPUT_LIMIT_KEYS:
+        return True
+    twin = replace(point.model, beta_scale=1.0, beta_delay_s=0.0)
+    return twin == point.model or OperatingPoint(point.speed_kmh, twin) not in scenarios.points
 
 
 class ProblemData:
