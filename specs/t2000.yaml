@@ -8,13 +8,15 @@ vehicle:
   gauge_m: 1.0            # Zurich's metre gauge; only the nonlinear sensor (eq. 1) uses it
 actuator:
   # tau is not in the paper. Fitted to its inner bandwidth for the eq. 20 gains at
-  # 6 km/h (7.36 rad/s) on the continuous loop it analyses (dead time neglected,
-  # section 4). Two values give 7.36 rad/s: tau = 0.023 s and tau = 0.31 s. The slow
-  # one makes the paper's own PII (eq. 15, C1*C2 in series) unstable at 6 km/h, which
-  # Fig. 10 contradicts, so the fast one is taken. The outer bandwidth then is
-  # 0.950 rad/s against the paper's 0.98; no tau gives 0.98 (it stays within
-  # 0.949-0.971 over 0.01-0.3 s). `pytest tests/test_paper.py -k tau` redoes the fit.
-  time_constant_s: 0.023
+  # 6 km/h (7.36 rad/s) on the loop the tool reports: sampled at Ts = 10 ms with one
+  # period of delay, in this spec's cascade. Two values give 7.36 rad/s: tau = 0.00607 s
+  # and tau = 0.342 s (the inner bandwidth peaks at 10.5 rad/s near 0.1 s). The slow one
+  # makes the paper's own PII and F-PII in series (eqs. 12-19) unstable at 6 km/h with
+  # the eq. 20 gains (spectral radius 1.0026), which Fig. 10 contradicts; the fast one
+  # keeps them inside the 8 mm of Fig. 10 (3.13 and 3.51 mm on R = 129 m), so it is
+  # taken. The outer bandwidth then is 0.949 rad/s against the paper's 0.98 (0.975 at
+  # the slow root). `pytest tests/test_paper.py -k tau` redoes the fit.
+  time_constant_s: 0.00607
   # The paper gives no actuator limits. 150 mm keeps clear of the ~127 mm steady
   # stroke L P / (2R) at R = 20 m (docs/figures.md). 300 mm/s leaves room above the
   # ~195 mm/s L V / R that an ideal steering needs at 18 km/h on 20 m and for what the

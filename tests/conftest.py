@@ -72,11 +72,14 @@ def spec() -> Spec:
 
 
 def paper_form(spec: Spec) -> Spec:
-    """``spec`` in the form the paper analyses (eqs. 12-19): the blocks in series and the
-    bandwidth ratio by first crossings. specs/t2000.yaml is a true cascade read as loop
-    separation (its comments say why); the tests of the paper's own analysis take this form."""
+    """``spec`` in the form the paper analyses (eqs. 12-19): the blocks in series (one loop,
+    so no bandwidth ratio) and the bandwidths by first crossings. specs/t2000.yaml is a
+    true cascade read as loop separation (its comments say why); the tests of the paper's
+    own analysis take this form."""
     controller = spec.controller.model_copy(update={"topology": Topology.SERIES})
-    specs = spec.specs.model_copy(update={"bandwidth_definition": BandwidthDefinition.FIRST_CROSSING})
+    specs = spec.specs.model_copy(
+        update={"bandwidth_definition": BandwidthDefinition.FIRST_CROSSING, "bandwidth_ratio": None}
+    )
     return Spec.model_validate(
         {**spec.model_dump(), "controller": controller.model_dump(), "specs": specs.model_dump()}
     )
@@ -90,6 +93,10 @@ def variant(spec: Spec, *, controller=None, specs=None, track=None) -> Spec:
         data[section].update(changes or {})
     if (controller or {}).get("structure") == "F-PI" and "topology" not in (controller or {}):
         data["controller"]["topology"] = "series"
+    if data["controller"]["topology"] == "series" and "bandwidth_ratio" not in (specs or {}):
+        data["specs"]["bandwidth_ratio"] = None  # one loop: no ratio
+    if data["controller"]["topology"] == "series" or data["controller"]["structure"] != "F-PII":
+        data["controller"]["feedforward"] = "two_degree_of_freedom"  # the reference path is the cascade F-PII's
     data["bounds"] = None  # the default box of whatever structure the variant has
     return Spec.model_validate(data)
 

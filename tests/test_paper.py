@@ -18,7 +18,7 @@ import pytest
 from conftest import paper_form, variant
 from scipy.optimize import brentq
 
-from tuner.check.linear import continuous_bandwidths
+from tuner.check.linear import closed_loop_radius
 from tuner.check.simulate import simulate_run
 from tuner.core.units import kmh_to_m_s
 from tuner.model.evaluate import (
@@ -32,7 +32,7 @@ from tuner.model.evaluate import (
 )
 from tuner.model.loop import loop_model
 from tuner.model.track import build_scenario
-from tuner.spec.schema import Spec, load_spec
+from tuner.spec.schema import Spec, Structure, Topology, load_spec
 
 SPEC_PATH = Path(__file__).resolve().parents[1] / "specs" / "t2000.yaml"
 
@@ -75,54 +75,57 @@ def plant_constant(spec: Spec, speed_kmh: float, radius_m: float) -> float:
 # -- (a) the actuator time constant ---------------------------------------------------
 
 
-def inner_bandwidth_rad_s(tau_s: float, lever_m: float) -> float:
-    """-3 dB bandwidth of ``C2 G2 / (1 + C2 G2)`` (eq. 7, eq. 20's C2), by python-control."""
-    inner = control.feedback(control.tf([0.5, 7.0], [1.0, 0.0]) * control.tf([1.0], [lever_m * tau_s, lever_m]), 1)
-    omegas = np.geomspace(1e-2, 1e3, 2000)
+def inner_bandwidth_rad_s(tau_s: float, spec: Spec) -> float:
+    """First -3 dB crossing of ``T_inner = L / (1 + L)``, ``L = z^-d C2 G2_zoh``, of the sampled
+    loop the tool reports (eq. 7's actuator by zero-order hold, eq. 20's C2 by the spec's
+    backward differences, the spec's delay), by python-control."""
+    ts, lever = spec.controller.sample_time_s, spec.vehicle.lever_m
+    angle = control.sample_system(control.tf([1.0], [lever * tau_s, lever]), ts, method="zoh")
+    pi = control.sample_system(control.tf([0.5, 7.0], [1.0, 0.0]), ts, method="backward_diff")
+    delay = control.tf([1.0], [1.0] + [0.0] * spec.controller.delay_samples, ts)
+    inner = control.feedback(delay * pi * angle, 1)
 
     def excess(omega):
-        return np.abs(inner(1j * np.asarray(omega))) - HALF_POWER
+        return np.abs(inner(np.exp(1j * np.asarray(omega) * ts))) - HALF_POWER
 
+    omegas = np.geomspace(1e-2, math.pi / ts, 4000)
     first = int(np.nonzero(excess(omegas) < 0)[0][0])
     return brentq(lambda w: float(excess(w)), omegas[first - 1], omegas[first], xtol=1e-12)
 
 
-def series_pii_poles(tau_s: float, spec: Spec, speed_kmh: float) -> np.ndarray:
-    """Closed-loop poles of eq. 15's ``C1 C2`` in series with eq. 7's plant (continuous)."""
-    lever, offset = spec.vehicle.lever_m, spec.vehicle.sensor_offset_m
-    c1 = control.tf([EQ20_PII["kp1"], EQ20_PII["ki1"]], [1.0, 0.0])
-    c2 = control.tf([EQ20_PII["kp2"], EQ20_PII["ki2"]], [1.0, 0.0])
-    plant = control.tf([offset, kmh_to_m_s(speed_kmh)], [1.0, 0.0]) * control.tf([1.0], [lever * tau_s, lever])
-    return control.feedback(c1 * c2 * plant, 1).poles()
-
-
 def test_tau_reproduces_the_paper_inner_bandwidth(spec):
-    tau, lever = spec.actuator.time_constant_s, spec.vehicle.lever_m
-    assert tau == 0.023  # specs/t2000.yaml
-    # measured: 7.3596 rad/s (python-control and tuner.check.simulate alike), 0.006% from 7.36
-    ours = inner_bandwidth_rad_s(tau, lever)
-    assert relative(ours, PAPER_INNER_BANDWIDTH_RAD_S) < 0.005
-    tool = continuous_bandwidths(spec, spec.controller.gains, PAPER_SPEED_KMH)["inner_bandwidth_rad_s"]
-    assert tool == pytest.approx(ours, rel=1e-6)
+    cascade = load_spec(SPEC_PATH)  # the fit is on the spec's own topology, the cascade
+    tau = spec.actuator.time_constant_s
+    assert tau == 0.00607  # specs/t2000.yaml
+    ours = inner_bandwidth_rad_s(tau, spec)
+    assert relative(ours, PAPER_INNER_BANDWIDTH_RAD_S) < 5e-4
+    # the tool prints the same inner bandwidth for the eq. 20 gains at 6 km/h
+    printed = evaluate(cascade, cascade.controller.gains, [PAPER_SPEED_KMH]).points[0].inner_bandwidth_rad_s
+    assert printed == pytest.approx(ours, rel=1e-6)
     # the inner bandwidth rises then falls with tau: two taus give 7.36 rad/s
-    grid = np.geomspace(0.005, 0.6, 60)
-    excess = np.array([inner_bandwidth_rad_s(t, lever) for t in grid]) - PAPER_INNER_BANDWIDTH_RAD_S
+    grid = np.geomspace(0.003, 0.6, 60)
+    excess = np.array([inner_bandwidth_rad_s(t, spec) for t in grid]) - PAPER_INNER_BANDWIDTH_RAD_S
     crossings = np.nonzero(np.diff(np.sign(excess)))[0]
     assert crossings.size == 2
     fast, slow = (
-        brentq(
-            lambda t: inner_bandwidth_rad_s(t, lever) - PAPER_INNER_BANDWIDTH_RAD_S, grid[i], grid[i + 1], xtol=1e-10
-        )
+        brentq(lambda t: inner_bandwidth_rad_s(t, spec) - PAPER_INNER_BANDWIDTH_RAD_S, grid[i], grid[i + 1], xtol=1e-10)
         for i in crossings
     )
-    # measured: 0.02301 s and 0.3083 s; the spec takes the smaller, rounded to 0.023 s
-    assert fast == pytest.approx(tau, abs=5e-4)
-    assert slow == pytest.approx(0.31, abs=0.01)
-    # the slow one makes the paper's series PII (eq. 15) unstable at 6 km/h (measured:
-    # a pole pair at +0.184 +- 2.324j), which Fig. 10 contradicts; the fast one is stable
-    # (slowest pole -0.40)
-    assert np.max(series_pii_poles(slow, spec, PAPER_SPEED_KMH).real) > 0.1
-    assert np.max(series_pii_poles(tau, spec, PAPER_SPEED_KMH).real) < -0.3
+    # measured: 0.006068 s and 0.3424 s; the spec takes the fast one, rounded to 0.00607 s
+    assert fast == pytest.approx(tau, abs=5e-6)
+    assert slow == pytest.approx(0.342, abs=0.002)
+    # the slow one makes the paper's series PII (eq. 15) unstable at 6 km/h on the sampled
+    # loop (measured: spectral radius 1.0026), which Fig. 10 contradicts; the fast one is stable
+    series = spec.model_copy(
+        update={
+            "controller": spec.controller.model_copy(
+                update={"structure": Structure.PII, "topology": Topology.SERIES, "gains": None}
+            ),
+            "specs": spec.specs.model_copy(update={"bandwidth_ratio": None}),
+        }
+    )
+    assert closed_loop_radius(series, EQ20_PII, PAPER_SPEED_KMH, slow) > 1.0
+    assert closed_loop_radius(series, EQ20_PII, PAPER_SPEED_KMH, tau) < 1.0
 
 
 # -- (b) steady-state errors, eqs. 14 and 19 ------------------------------------------
