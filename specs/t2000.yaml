@@ -22,8 +22,7 @@ actuator:
   # ~195 mm/s L V / R that an ideal steering needs at 18 km/h on 20 m and for what the
   # lateral sensor's noise (robustness.sensor_noise_mm) adds: at 0.2 mm it drives about
   # 20 mm/s of stroke rate (standard deviation) at the tuned gains, and the check's harsh
-  # model judges the command before the rate saturates. (250 mm/s, the earlier value,
-  # left no room for the noise: the earlier design commanded 266 mm/s there.)
+  # model judges the command before the rate saturates.
   stroke_limit_mm: 150
   stroke_rate_limit_mm_s: 300
 controller:
@@ -32,8 +31,12 @@ controller:
   # measures (angle encoders at every wheelset, section 2.2), as the paper's controller
   # does (abstract; Fig. 7 and 9: an inner loop on the wheel angle, an outer one on the
   # lateral deviation). The paper's analysis multiplies the blocks in series (eqs.
-  # 12-19); only the cascade lets the two loops be separated (specs below).
+  # 12-19), which closes one loop; only the cascade has two loops to separate (specs
+  # below). Its feed-forward has two degrees of freedom (docs/model.md): eq. 17 at the
+  # stroke, and the angle the actuator model predicts for that stroke on the inner
+  # loop's reference, so the inner PI does not fight it.
   topology: cascade
+  feedforward: two_degree_of_freedom
   sample_time_s: 0.01
   delay_samples: 1
   discretization: backward_euler
@@ -73,10 +76,7 @@ specs:
   # holds this window over a 3:1 speed range: the gain schedule (schedule_step_kmh)
   # is the design. The ratio is read as loop separation (the tool's default
   # bandwidth_definition, separation): the outer bandwidth is the highest -3 dB
-  # crossing of |T_outer|, so above inner / 5 the outer loop stays below -3 dB. With the
-  # blocks in series no design found held that together with the allowance, Ms and the
-  # overshoot at 18 km/h (differential evolution over the gains at 18 km/h alone: best
-  # smallest margin -18%; the NLP from four starts: infeasible); the cascade holds it.
+  # crossing of |T_outer|, so above inner / 5 the outer loop stays below -3 dB.
   bandwidth_ratio: [5, 10]
   overshoot_pct: 20
   max_sensitivity: 1.8

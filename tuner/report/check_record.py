@@ -45,6 +45,11 @@ def _models_table(document: dict) -> tuple[str, tuple[str, ...], tuple[tuple[obj
     return ("the check's models: each judges every speed x curve it checks", header, tuple(rows))
 
 
+def _lag_ms(value: object) -> str:
+    """The measured beta's lag (s) in ms; "-" where the record has none."""
+    return f"{1e3 * value:.4g}" if isinstance(value, (int, float)) and not isinstance(value, bool) else "-"
+
+
 def _certificate_table(robustness: dict) -> tuple[str, tuple[str, ...], tuple[tuple[object, ...], ...]]:
     tolerances = (
         robustness.get("agreement", {}).get("margins", {}) if isinstance(robustness.get("agreement"), dict) else {}
@@ -68,6 +73,8 @@ def _certificate_table(robustness: dict) -> tuple[str, tuple[str, ...], tuple[tu
                 _scale(point.get("speed_scale")),
                 _scale(point.get("lever_scale")),
                 _scale(point.get("sensor_offset_scale")),
+                _scale(point.get("beta_scale")),
+                _lag_ms(point.get("beta_delay_s")),
                 (str(point.get("found_by", "-")), "text"),
                 tolerated,
             )
@@ -81,6 +88,8 @@ def _certificate_table(robustness: dict) -> tuple[str, tuple[str, ...], tuple[tu
         "speed",
         "lever",
         "sensor offset",
+        "beta",
+        "beta lag ms",
         "found by",
         "tolerated",
     )
