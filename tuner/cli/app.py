@@ -78,6 +78,8 @@ def _analyze(arguments: argparse.Namespace) -> int:
         source = "the spec's controller.gains"
     else:
         raise TunerError("controller.gains: missing; give gains in the spec or pass --gains FILE")
+    if arguments.elasticity is not None:
+        return _elasticity(arguments, spec, gains, schedule, source)
     if schedule:  # each grid speed with the gains the controller runs there, as tune and check judge it
         evaluation = grid_evaluation(spec, [row["speed_kmh"] for row in schedule], breakpoint_gains(schedule))
     else:
@@ -105,6 +107,33 @@ def _analyze(arguments: argparse.Namespace) -> int:
         print(screen.describe())
         gains_used = f"the schedule of {source}" if schedule else f"gains from {source}"
         print_speed_changes(speed_changes, f"speed changes (design model, {gains_used})", wide=arguments.wide)
+    return 0
+
+
+def _elasticity(arguments: argparse.Namespace, spec, gains, schedule, source: str) -> int:
+    """``analyze --elasticity KEY``: the figures the sensitivity tables differentiate, at the
+    parameter 1% lower, nominal and 1% higher, and their central and one-sided elasticities."""
+    import json
+
+    from tuner.core.console import json_safe
+    from tuner.design.sensitivity import figure_differences, parameter_keys
+    from tuner.design.sensitivity_files import differences_json, differences_text
+    from tuner.model.loop import loop_model
+
+    keys = parameter_keys(loop_model(spec.controller), scheduled=bool(schedule))
+    if arguments.elasticity not in keys:
+        raise TunerError(f"--elasticity: expected one of {', '.join(keys)}, got {arguments.elasticity!r}")
+    if schedule:
+        rows = figure_differences(spec, arguments.elasticity, schedule=schedule)
+    else:
+        rows = figure_differences(spec, arguments.elasticity, gains)
+    if arguments.json:
+        print(json.dumps(json_safe(differences_json(rows)), indent=2))
+    else:
+        used = f"the schedule of {source}" if schedule else f"gains from {source}"
+        print(
+            differences_text(rows, f"{spec.name}: elasticities with respect to {arguments.elasticity} ({used})"), end=""
+        )
     return 0
 
 
@@ -294,6 +323,13 @@ def build_parser() -> argparse.ArgumentParser:
     analyze.add_argument("--gains", type=Path, help="gains file (gains.yaml); default: the spec's controller.gains")
     analyze.add_argument("--json", action="store_true", help="print one JSON document instead of the table")
     analyze.add_argument("--wide", action="store_true", help=_WIDE)
+    analyze.add_argument(
+        "--elasticity",
+        metavar="KEY",
+        help="instead of the figures: the lateral peak (phase mean) and Ms at KEY 1%% lower, nominal and 1%% "
+        "higher, and their elasticities, as sensitivity.csv tabulates them (KEY: a gain, tau_s, "
+        "sensor_offset_m, lever_m, wheelbase_m, speed_kmh, speed_kmh_scheduled)",
+    )
     analyze.set_defaults(handler=_analyze)
 
     tune = commands.add_parser("tune", help="tune the gains; writes DIR (default results/<name>/)")
