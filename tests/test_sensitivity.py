@@ -48,7 +48,7 @@ CASES = {
 # figure within 5% of the difference or 0.02, whichever is larger.
 STEP = 0.01
 RELATIVE, ABSOLUTE = 0.05, 0.02
-PHASES = 4  # the entry delayed by j/4 of a period, j = 0..3 (docs/figures.md, "Sensitivities")
+PHASES = 4  # the entry delayed by j/4 of a period, j = 0..3 (docs/results.md, "Sensitivities")
 FIGURES = ("lateral_peak_mm", "max_sensitivity")
 _SCALES = {"tau_s": "tau_scale", "sensor_offset_m": "sensor_offset_scale", "lever_m": "lever_scale"}
 
@@ -258,7 +258,7 @@ def test_gains_or_schedule(series):
 
 
 def test_analyze_elasticity_reproduces_a_column(tmp_path):
-    # Source: the one command of docs/figures.md ("Sensitivities"), run as a user runs it,
+    # Source: the one command of docs/results.md ("Sensitivities"), run as a user runs it,
     # on the short schedule: each central difference it prints is the table's entry wherever
     # the table prints a slope, and its one-sided values are those of the marked entries.
     case = _case("short_schedule")
@@ -305,7 +305,7 @@ def test_analyze_elasticity_refuses_an_unknown_key():
 
 
 def test_figure_differences_refuses_an_unknown_key(series):
-    with pytest.raises(ValueError, match="--elasticity"):
+    with pytest.raises(ValueError, match="key: expected one of"):
         figure_differences(series.spec, SCHEDULED_SPEED_KEY, series.gains)
 
 

@@ -18,7 +18,7 @@ geometry, the speed the plant and the track's timing.
 
 The figures are Ms as ``tuner analyze`` prints it and the lateral peak's mean over
 :data:`tuner.model.peaks.PHASES` sampling phases (:mod:`tuner.model.peaks` says why),
-which ``tuner analyze --elasticity`` prints beside the one-phase peak. An entry is
+which ``tuner analyze --elasticity`` prints (its ``--json`` adds the one-phase peak). An entry is
 the exact derivative (CasADi, through the loop) where the loop's expression takes the
 parameter: the gains, tau, D, L, and the speed for Ms. It is the central difference over
 +-:data:`STEP` where the parameter moves the track in time (the wheelbase and the speed
@@ -53,7 +53,7 @@ from tuner.model.peaks import (
     sensitivity_gradient,
     sensitivity_peak,
     sensitivity_valley,
-    separate_maxima,
+    top_peak,
 )
 from tuner.model.scenarios import PlantModel, model_plant
 from tuner.results.interpolation import interpolate
@@ -294,7 +294,7 @@ def figure_differences(
     model = loop_model(spec.controller)
     keys = parameter_keys(model, scheduled)
     if key not in keys:
-        raise ValueError(f"--elasticity: expected one of {', '.join(keys)}, got {key!r}")
+        raise ValueError(f"key: expected one of {', '.join(keys)}, got {key!r}")
     figures, rows = _Figures(spec, model, gains_at, phases), []
     for speed in spec.operating.speeds_kmh:
         sides = tuple(figures.moved(speed, key, factor) for factor in (1 - step, 1.0, 1 + step))
@@ -387,10 +387,13 @@ def _side_word(sign: int) -> str:
     return f"{100 * STEP:g}% {'higher' if sign > 0 else 'lower'}"
 
 
-def _moved_peak(model: LoopModel, nominal: Moved, sides: dict[int, Moved], figure: str, curve: int, key: str):
+def _moved_peak(
+    model: LoopModel, nominal: Moved, sides: dict[int, Moved], figure: str, curve: int, key: str, entry: float
+):
     """Why the figure is not one sample's maximum over the range: the loop unstable on a
     side, the maximum on another peak of ``|y|`` (any phase) or of ``|S|``, or on a sample
-    of ``|y|`` two or more periods away; None if none of these."""
+    of ``|y|`` two or more periods away; None if none of these. ``entry``: the sample
+    (a fraction allowed) where the front pivot enters the curve."""
     for sign, moved in sides.items():
         if moved.sensitivity is None:
             return f"the loop is unstable when {key} is {_side_word(sign)}"
@@ -406,13 +409,20 @@ def _moved_peak(model: LoopModel, nominal: Moved, sides: dict[int, Moved], figur
             continue
         base, other = nominal.lateral[curve], moved.lateral[curve]
         runs, ts = base.magnitude_m, base.sample_time_s
+        # the moved run's sample in the nominal run's time: a faster run reaches each point
+        # of the track sooner after the entry; a longer wheelbase moves the rear pivot's
+        # events by a few samples only
+        speed_ratio = moved.plant[_SPEED_ENTRY] / nominal.plant[_SPEED_ENTRY]
         for phase, (here, there) in enumerate(zip(base.indices, other.indices, strict=True)):
             where = f"(sampling phase {phase}/{runs.shape[0]}) when {key} is {_side_word(sign)}"
-            if there < runs.shape[1] and separate_maxima(runs[phase], int(here), int(there)):
+            mapped = entry + (int(there) - entry) * speed_ratio
+            peak = top_peak(runs[phase], mapped)
+            if peak != top_peak(runs[phase], int(here)):
                 return (
-                    f"the largest |y| moves from the peak at {here * ts:.3g} s to another at {there * ts:.3g} s {where}"
+                    f"the largest |y| moves from the peak at {here * ts:.3g} s to the one at {peak * ts:.3g} s {where}"
                 )
-            if shifted is None and abs(int(there) - int(here)) >= 2:
+            fixed_timing = key in model.gain_keys or key in _EXACT_PLANT  # the track does not move in time
+            if fixed_timing and shifted is None and abs(int(there) - int(here)) >= 2:
                 shifted = (
                     f"the sample holding the largest |y| moves from {here * ts:.3g} s to {there * ts:.3g} s {where}"
                 )
@@ -461,7 +471,15 @@ def _reason(moved: str | None, breakpoint: str | None, value: float, difference:
 
 
 def _judged(
-    model: LoopModel, nominal: Moved, sides, figure: str, curve: int, exact: dict[str, float], keys, breakpoint
+    model: LoopModel,
+    nominal: Moved,
+    sides,
+    figure: str,
+    curve: int,
+    exact: dict[str, float],
+    keys,
+    breakpoint,
+    entry: float,
 ) -> tuple[dict[str, float], dict[str, str], dict[str, Difference]]:
     """Per key the entry, the reason where it is not a slope, and its difference."""
     entries, reasons, differences = {}, {}, {}
@@ -471,7 +489,7 @@ def _judged(
         value = exact.get(key, difference.central)
         entries[key], differences[key] = value, difference
         if not is_slope(value, difference):
-            moved = _moved_peak(model, nominal, sides[key], figure, curve, key)
+            moved = _moved_peak(model, nominal, sides[key], figure, curve, key, entry)
             reasons[key] = _reason(moved, breakpoint if key == SCHEDULED_SPEED_KEY else None, value, difference)
     return entries, reasons, differences
 
@@ -526,17 +544,18 @@ def sensitivity_table(
             continue
         sides = {key: {sign: figures.moved(speed, key, 1 + sign * STEP) for sign in (1, -1)} for key in keys}
         breakpoint = _breakpoint(schedule, speed) if scheduled else None
+        entry = spec.track.lead_s / spec.controller.sample_time_s
         ms = nominal.sensitivity
         d_gains, d_plant = sensitivity_gradient(model, nominal.gains, nominal.plant, ms)
         ms_exact = _exact(model, nominal, ms.value, d_gains, d_plant, keys)
         ms_exact["wheelbase_m"] = 0.0  # the wheelbase does not enter S
         ms_exact["speed_kmh"] = float(nominal.plant[_SPEED_ENTRY] * d_plant[_SPEED_ENTRY] / ms.value)
-        ms_judged = _judged(model, nominal, sides, "max_sensitivity", 0, ms_exact, keys, breakpoint)
+        ms_judged = _judged(model, nominal, sides, "max_sensitivity", 0, ms_exact, keys, breakpoint, entry)
         for index, point in enumerate(points):
             peak = nominal.lateral[index]
             d_gains, d_plant = lateral_peak_gradient(model, nominal.gains, nominal.plant, peak)
             exact = _exact(model, nominal, peak.mean_mm, d_gains, d_plant, keys)
-            lateral = _judged(model, nominal, sides, "lateral_peak_mm", index, exact, keys, breakpoint)
+            lateral = _judged(model, nominal, sides, "lateral_peak_mm", index, exact, keys, breakpoint, entry)
             marked = (("lateral_peak_mm", lateral[1]), ("max_sensitivity", ms_judged[1]))
             rows.append(
                 PointSensitivity(

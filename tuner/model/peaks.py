@@ -2,15 +2,15 @@
 
 The lateral peak of a run is the largest ``|y_k|`` over its samples. Moving the wheelbase
 or the speed moves the curve's entry and exit against the sampling instants, and the
-sampled peak follows a sawtooth: measured on a one-gain-set F-PII series design at
-20 km/h on R = 60 m, its slope with respect to ln P alternates between +1.07 and -0.12,
-each held for about half of the 0.85% of P that moves the curve by one period, so that
-a difference over +-1% gives +0.41 for an increase and +0.53 for a decrease. What the
-sensitivities differentiate instead is the peak's mean over :data:`PHASES` sampling
-phases: the run repeated with the curve's entry delayed by ``j / PHASES`` of a period
-(``j = 0 .. PHASES - 1``), each run's largest ``|y_k|``, averaged. Phase 0 is the run
-whose peak ``tuner analyze`` prints. On the same point the mean's slope is +0.501 for a
-1% increase and +0.512 for a 1% decrease.
+sampled peak follows a sawtooth. Measured on a one-gain-set F-PII series design
+(tests/data/sensitivity/fpii.yaml and its gains) at 20 km/h on R = 60 m: its slope with
+respect to ln P alternates between +1.07 and -0.12 within each 0.85% of P (the change
+that moves the rear pivot's entry by one period), so that the differences over 1% give
++0.41 for an increase and +0.53 for a decrease. What the sensitivities differentiate
+instead is the peak's mean over :data:`PHASES` sampling phases: the run repeated with the
+curve's entry delayed by ``j / PHASES`` of a period (``j = 0 .. PHASES - 1``), each run's
+largest ``|y_k|``, averaged. Phase 0 is the run whose peak ``tuner analyze`` prints. On
+the same point the mean's slope is +0.501 for a 1% increase and +0.512 for a 1% decrease.
 
 Ms is the peak of ``|S|`` over frequency as :func:`tuner.model.evaluate.peak_frequency`
 refines it, the figure ``tuner analyze`` prints.
@@ -42,16 +42,20 @@ __all__ = [
     "lateral_peak",
     "lateral_peak_gradient",
     "phase_inputs",
-    "separate_maxima",
     "sensitivity_peak",
     "sensitivity_gradient",
     "sensitivity_valley",
+    "top_peak",
+    "TOP_GAP",
 ]
 
 PHASES = 4
 """Sampling phases of the lateral peak's mean (the entry delayed by ``j / PHASES`` of ``Ts``)."""
 
-_VALLEY = 1e-3  # a dip of this fraction below both tops parts two local maxima
+TOP_GAP = 0.05
+"""Local maxima of ``|y|`` within this fraction of the largest are the run's peaks."""
+
+_VALLEY = 1e-3  # a dip of ``|S|`` of this fraction below both ends parts two local maxima
 _VALLEY_POINTS = 64  # frequencies the valley between two peaks of |S| is looked for at
 
 
@@ -164,14 +168,14 @@ def lateral_peak_gradient(
     return 1e3 * d_gains / phases, 1e3 * d_plant / phases
 
 
-def separate_maxima(values: np.ndarray, first: int, second: int) -> bool:
-    """Whether samples ``first`` and ``second`` of ``values`` top different local maxima:
-    somewhere between them ``values`` dips below both by more than 0.1%."""
-    low, high = sorted((first, second))
-    if high - low < 2:
-        return False
-    valley = float(values[low : high + 1].min())
-    return valley < (1 - _VALLEY) * min(float(values[low]), float(values[high]))
+def top_peak(values: np.ndarray, index: float) -> int:
+    """The local maximum of ``values`` within :data:`TOP_GAP` of the largest that lies
+    nearest to sample ``index`` (a fraction of a sample allowed): the peak a sample
+    near ``index`` belongs to."""
+    inner = np.nonzero((values[1:-1] >= values[:-2]) & (values[1:-1] > values[2:]))[0] + 1
+    tops = [int(i) for i in inner if values[i] >= (1 - TOP_GAP) * values.max()]
+    tops.append(int(np.argmax(values)))  # the largest, also where it lies at either end
+    return min(tops, key=lambda top: abs(top - index))
 
 
 @dataclass(frozen=True)
@@ -223,4 +227,5 @@ def sensitivity_valley(model: LoopModel, gains: np.ndarray, plant: np.ndarray, f
         return False
     omegas = np.geomspace(min(first, second), max(first, second), _VALLEY_POINTS)
     squared = np.array(model.frequency_map(omegas.size)(gains, plant, omegas[None, :])[0]).ravel()
-    return separate_maxima(np.sqrt(squared), 0, omegas.size - 1)
+    magnitude = np.sqrt(squared)
+    return float(magnitude.min()) < (1 - _VALLEY) * min(float(magnitude[0]), float(magnitude[-1]))
