@@ -26,7 +26,8 @@ import pytest
 import yaml
 from conftest import refused, run_main, run_tuner
 
-from tuner.design.sensitivity import SCHEDULED_SPEED_KEY, figure_differences, parameter_keys, sensitivity_table
+from tuner.design.differences import SCHEDULED_SPEED_KEY, figure_differences, parameter_keys
+from tuner.design.sensitivity import sensitivity_table
 from tuner.design.sensitivity_files import sensitivity_csv, sensitivity_markdown
 from tuner.model.evaluate import evaluate, evaluate_points, gain_vector, run_outputs
 from tuner.model.loop import loop_model

@@ -116,7 +116,7 @@ def _elasticity(arguments: argparse.Namespace, spec, gains, schedule, source: st
     import json
 
     from tuner.core.console import json_safe
-    from tuner.design.sensitivity import figure_differences, parameter_keys
+    from tuner.design.differences import figure_differences, parameter_keys
     from tuner.design.sensitivity_files import differences_json, differences_text
     from tuner.model.loop import loop_model
 

@@ -7,7 +7,8 @@ one pipeline (:mod:`~tuner.design.pipeline`): a convex first design
 (:mod:`~tuner.design.problem`) solved by IPOPT
 (:mod:`~tuner.design.solve`), the schedule (:mod:`~tuner.design.schedule`), the
 robustness box (:mod:`~tuner.design.robust`), the stability screen
-(:mod:`~tuner.design.stability`) and the sensitivities (:mod:`~tuner.design.sensitivity`);
+(:mod:`~tuner.design.stability`) and the sensitivities (:mod:`~tuner.design.sensitivity`, of
+what :mod:`~tuner.design.differences` defines);
 and the writers of what the design puts in the results directory
 (:mod:`~tuner.design.gains_files`, :mod:`~tuner.design.sensitivity_files`).
 

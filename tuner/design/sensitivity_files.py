@@ -1,7 +1,7 @@
 """Writers of the sensitivity tables (CSV and Markdown) and of ``tuner analyze --elasticity``.
 
 Each writer is pure: it takes the rows of :func:`tuner.design.sensitivity.sensitivity_table`
-(or of :func:`tuner.design.sensitivity.figure_differences`) and returns the text. An
+(or of :func:`tuner.design.differences.figure_differences`) and returns the text. An
 elasticity that is not a slope (``PointSensitivity.non_smooth``) is written as an empty
 CSV cell and as ``n.s. (k)`` in Markdown, with its reason and both one-sided values in
 the CSV's ``non_smooth`` column and in footnote ``k``.
@@ -13,7 +13,7 @@ import csv
 import io
 import math
 
-from tuner.design.sensitivity import (
+from tuner.design.differences import (
     ABSOLUTE_TOLERANCE,
     RELATIVE_TOLERANCE,
     SCHEDULED_SPEED_KEY,
@@ -21,8 +21,8 @@ from tuner.design.sensitivity import (
     STEP,
     Difference,
     DifferenceRow,
-    PointSensitivity,
 )
+from tuner.design.sensitivity import PointSensitivity
 from tuner.model.peaks import PHASES
 from tuner.spec.schema import Spec
 from tuner.spec.verdicts import FIGURE_KEYS
