@@ -19,6 +19,7 @@ import csv
 import io
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +30,7 @@ from conftest import refused, run_main, run_tuner
 from tuner.design.differences import SCHEDULED_SPEED_KEY, figure_differences, parameter_keys
 from tuner.design.sensitivity import sensitivity_table
 from tuner.design.sensitivity_files import sensitivity_csv, sensitivity_markdown
-from tuner.model.evaluate import evaluate, evaluate_points, gain_vector, run_outputs
+from tuner.model.evaluate import evaluate, evaluate_points, gain_vector, run_outputs, scenario_inputs
 from tuner.model.loop import loop_model
 from tuner.model.scenarios import OperatingPoint, PlantModel, model_plant
 from tuner.model.track import beta_of_time, build_scenario
@@ -124,13 +125,12 @@ def _printed(spec, gains_at, speed_kmh, key, factor):
         if not math.isfinite(figures.max_sensitivity):
             lateral.append((math.inf, math.inf))
             continue
-        steps = build_scenario(moved_spec, point.true_speed_kmh, curve).steps
+        scenario = build_scenario(moved_spec, point.true_speed_kmh, curve)
         peaks = []
         for j in range(PHASES):
-            times = (np.arange(steps + 1) - j / PHASES) * spec.controller.sample_time_s
-            beta = beta_of_time(moved_spec, point.true_speed_kmh, curve, times)
-            inputs = np.vstack([np.zeros(steps), beta[:-1], beta[1:]])
-            peaks.append(1e3 * float(np.max(np.abs(run_outputs(model, vector, plant, inputs)[0]))))
+            times = (np.arange(scenario.steps + 1) - j / PHASES) * spec.controller.sample_time_s
+            delayed = replace(scenario, beta_rad=beta_of_time(moved_spec, point.true_speed_kmh, curve, times))
+            peaks.append(1e3 * float(np.max(np.abs(run_outputs(model, vector, plant, scenario_inputs(delayed))[0]))))
         assert peaks[0] == figures.lateral_peak_mm  # phase 0 is the run analyze prints
         lateral.append((figures.lateral_peak_mm, float(np.mean(peaks))))
     return lateral, evaluation.points[0].max_sensitivity

@@ -24,13 +24,13 @@ are exact CasADi sweeps through the loop, with respect to the gains and to the
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import casadi as ca
 import numpy as np
 
-from tuner.model.evaluate import peak_frequency, run_outputs
+from tuner.model.evaluate import peak_frequency, run_outputs, scenario_inputs
 from tuner.model.loop import PLANT_KEYS, LoopModel
 from tuner.model.track import beta_of_time, build_scenario
 from tuner.spec.schema import Curve, Spec
@@ -114,7 +114,7 @@ def phase_inputs(
     delays = np.arange(phases) / phases
     times = np.arange(steps + 1)[None, :] * ts - delays[:, None] * ts
     beta = beta_of_time(spec, speed_kmh, curve, times.ravel(), wheelbase_m=wheelbase_m).reshape(times.shape)
-    inputs = np.concatenate([np.zeros((phases, 1, steps)), beta[:, None, :-1], beta[:, None, 1:]], axis=1)
+    inputs = np.stack([scenario_inputs(replace(scenario, beta_rad=row)) for row in beta])
     inputs.setflags(write=False)
     return inputs, ts
 
