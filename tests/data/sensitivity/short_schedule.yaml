@@ -31,9 +31,6 @@ specs:
   overshoot_pct: 20
   max_sensitivity: 1.8
   max_noise_gain: 20
-  bandwidth_ratio:
-  - 2.5
-  - 10
   bandwidth_definition: first_crossing
   step_duration_s: 3.0
   allow_gains_on_bounds:

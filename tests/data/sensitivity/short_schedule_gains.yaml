@@ -1,12 +1,12 @@
 gains:
-  kp1: 3.5374191742659282
-  ki1: 0.17780769444688824
-  kp2: 0.5085667566368616
-  ki2: 17.210092897055567
-  tau_f_s: 1.290102081611617
-spec_sha256: c05931c9b2349dc426255d43910a459c67629938e903ed0bac637bcaac90b583
+  kp1: 15.553488745903175
+  ki1: 0.7817931204315737
+  kp2: 0.11566625505872417
+  ki2: 3.9141901600975553
+  tau_f_s: 1.2901020816077367
+spec_sha256: f9f3dfdfb5eab2fd2ec3b61e33c72853c9e763fe06d44725ae0a2d69f26e130f
 spec_name: short_schedule
-spec_path: short.yaml
+spec_path: short2.yaml
 tool_version: 0.1.0
 software:
   python: 3.11.7
@@ -26,6 +26,7 @@ controller:
   sample_time_s: 0.01
   delay_samples: 1
   discretization: backward_euler
+  feedforward: two_degree_of_freedom
   tau_ff_s: 0.023
   lever_ff_m: 0.78
   stroke_limit_mm: 150.0
@@ -36,65 +37,65 @@ solver:
   verified: true
   time_limit_s: 300.0
   stopped_before: null
-  iterations: 321
+  iterations: 171
   objective: lateral_peak
-  objective_value: 1.1355356431121162
+  objective_value: 1.1355356431198171
   starts:
   - name: 14 km/h alone from convex
     breakpoints: 1
     passed: true
-    objective_value: 1.135532252794489
+    objective_value: 1.1355319598705242
     ipopt_status: Solve_Succeeded
-    iterations: 258
+    iterations: 101
   - name: 12 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 0.9079279362166016
+    objective_value: 0.9079278758394058
     ipopt_status: Solve_Succeeded
-    iterations: 22
+    iterations: 23
   - name: 10 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 0.710642743269204
+    objective_value: 0.7106427433008696
     ipopt_status: Solve_Succeeded
-    iterations: 27
+    iterations: 35
   - name: breakpoints
     breakpoints: 3
     passed: true
-    objective_value: 1.1355356431121162
+    objective_value: 1.1355356431198171
     ipopt_status: Solve_Succeeded
-    iterations: 14
+    iterations: 12
 schedule:
 - speed_kmh: 10.0
-  kp1: 3.5096986472595053
-  ki1: 0.18571812851891673
-  kp2: 0.46349933189242243
-  ki2: 19.190168112280137
-  tau_f_s: 1.8636449147610974
+  kp1: 15.261375927759014
+  ki1: 0.8093371290057094
+  kp2: 0.10780079568649727
+  ki2: 4.260856870951874
+  tau_f_s: 1.8567634523256227
 - speed_kmh: 12.0
-  kp1: 3.5245026319169894
-  ki1: 0.18171254563224812
-  kp2: 0.4854301945826583
-  ki2: 18.17262867389034
-  tau_f_s: 1.5506856042632218
+  kp1: 15.40670979634455
+  ki1: 0.7954481880481136
+  kp2: 0.11166398000921576
+  ki2: 4.0839602726495015
+  tau_f_s: 1.5477395550962623
 - speed_kmh: 14.0
-  kp1: 3.5374191742659282
-  ki1: 0.17780769444688824
-  kp2: 0.5085667566368616
-  ki2: 17.210092897055567
-  tau_f_s: 1.290102081611617
+  kp1: 15.553488745903175
+  ki1: 0.7817931204315737
+  kp2: 0.11566625505872417
+  ki2: 3.9141901600975553
+  tau_f_s: 1.2901020816077367
 schedule_record:
   design_speeds_between_breakpoints: 4
   verified_speeds: 23
   verified_plant_models: 1
   passed: true
   added_breakpoints_kmh: []
-  worst_lateral_peak_mm: 1.1355356431121162
-  smallest_margin: 0.00500995988718973
+  worst_lateral_peak_mm: 1.1355356431198171
+  smallest_margin: 0.005009959891368432
 at_bounds: []
 trust:
   min_margin_pct: 0.5
-  smallest_margin_pct: 0.500995988718973
+  smallest_margin_pct: 0.5009959891368432
   smallest_margin_spec: slowest_decay
   smallest_margin_at: 14 km/h on R = 25 m
   allow_gains_on_bounds:
