@@ -7,16 +7,22 @@ vehicle:
   lever_m: 0.78           # L, section 4
   gauge_m: 1.0            # Zurich's metre gauge; only the nonlinear sensor (eq. 1) uses it
 actuator:
-  # tau is not in the paper. Fitted to its inner bandwidth for the eq. 20 gains at
-  # 6 km/h (7.36 rad/s) on the loop the tool reports: sampled at Ts = 10 ms with one
-  # period of delay, in this spec's cascade. Two values give 7.36 rad/s: tau = 0.00607 s
-  # and tau = 0.342 s (the inner bandwidth peaks at 10.5 rad/s near 0.1 s). The slow one
-  # makes the paper's own PII and F-PII in series (eqs. 12-19) unstable at 6 km/h with
-  # the eq. 20 gains (spectral radius 1.0026), which Fig. 10 contradicts; the fast one
-  # keeps them inside the 8 mm of Fig. 10 (3.13 and 3.51 mm on R = 129 m), so it is
-  # taken. The outer bandwidth then is 0.949 rad/s against the paper's 0.98 (0.975 at
-  # the slow root). `pytest tests/test_paper.py -k tau` redoes the fit.
-  time_constant_s: 0.00607
+  # tau is not in the paper; it is fitted to its inner bandwidth for the eq. 20 gains at
+  # 6 km/h, 7.36 rad/s. The paper computes that figure with the dead time neglected
+  # (section 4), on the continuous loop; there two values give it, tau = 0.023 s and
+  # tau = 0.31 s. On the loop the tool reports (sampled at Ts = 10 ms, one period of
+  # delay, this spec's cascade) two others do: tau = 0.00607 s and tau = 0.342 s; at
+  # 0.023 s that loop's inner bandwidth is 8.16 rad/s, the delay's share. Both slow
+  # roots make the paper's own PII in series (eq. 15) unstable at 6 km/h, which Fig. 10
+  # contradicts. The sampled fast root, 6 ms, is shorter than the period: a held
+  # command that ramps at the steering's L V / R then drives the actuator, just after
+  # each sample, at (Ts / tau) / (1 - exp(-Ts / tau)) = 2.0 times that ramp, about
+  # 400 mm/s at 18 km/h on R = 20 m, above the 300 mm/s limit below whatever the gains
+  # (402 mm/s with this spec's schedule). So the continuous fit of the loop the paper
+  # analysed is taken:
+  # tau = 0.023 s, with the outer bandwidth 0.950 rad/s against the paper's 0.98.
+  # `pytest tests/test_paper.py -k tau` redoes both fits.
+  time_constant_s: 0.023
   # The paper gives no actuator limits. 150 mm keeps clear of the ~127 mm steady
   # stroke L P / (2R) at R = 20 m (docs/figures.md). 300 mm/s leaves room above the
   # ~195 mm/s L V / R that an ideal steering needs at 18 km/h on 20 m and for what the

@@ -75,7 +75,20 @@ def plant_constant(spec: Spec, speed_kmh: float, radius_m: float) -> float:
 # -- (a) the actuator time constant ---------------------------------------------------
 
 
-def inner_bandwidth_rad_s(tau_s: float, spec: Spec) -> float:
+def continuous_inner_bandwidth_rad_s(tau_s: float, lever_m: float) -> float:
+    """-3 dB bandwidth of ``C2 G2 / (1 + C2 G2)`` (eq. 7, eq. 20's C2), continuous and without
+    dead time as the paper computes it (section 4), by python-control."""
+    inner = control.feedback(control.tf([0.5, 7.0], [1.0, 0.0]) * control.tf([1.0], [lever_m * tau_s, lever_m]), 1)
+    omegas = np.geomspace(1e-2, 1e3, 2000)
+
+    def excess(omega):
+        return np.abs(inner(1j * np.asarray(omega))) - HALF_POWER
+
+    first = int(np.nonzero(excess(omegas) < 0)[0][0])
+    return brentq(lambda w: float(excess(w)), omegas[first - 1], omegas[first], xtol=1e-12)
+
+
+def sampled_inner_bandwidth_rad_s(tau_s: float, spec: Spec) -> float:
     """First -3 dB crossing of ``T_inner = L / (1 + L)``, ``L = z^-d C2 G2_zoh``, of the sampled
     loop the tool reports (eq. 7's actuator by zero-order hold, eq. 20's C2 by the spec's
     backward differences, the spec's delay), by python-control."""
@@ -93,39 +106,63 @@ def inner_bandwidth_rad_s(tau_s: float, spec: Spec) -> float:
     return brentq(lambda w: float(excess(w)), omegas[first - 1], omegas[first], xtol=1e-12)
 
 
-def test_tau_reproduces_the_paper_inner_bandwidth(spec):
-    cascade = load_spec(SPEC_PATH)  # the fit is on the spec's own topology, the cascade
-    tau = spec.actuator.time_constant_s
-    assert tau == 0.00607  # specs/t2000.yaml
-    ours = inner_bandwidth_rad_s(tau, spec)
-    assert relative(ours, PAPER_INNER_BANDWIDTH_RAD_S) < 5e-4
-    # the tool prints the same inner bandwidth for the eq. 20 gains at 6 km/h
-    printed = evaluate(cascade, cascade.controller.gains, [PAPER_SPEED_KMH]).points[0].inner_bandwidth_rad_s
-    assert printed == pytest.approx(ours, rel=1e-6)
-    # the inner bandwidth rises then falls with tau: two taus give 7.36 rad/s
+def _roots(bandwidth) -> tuple[float, float]:
+    """The two taus (s) at which ``bandwidth(tau)`` is the paper's 7.36 rad/s."""
     grid = np.geomspace(0.003, 0.6, 60)
-    excess = np.array([inner_bandwidth_rad_s(t, spec) for t in grid]) - PAPER_INNER_BANDWIDTH_RAD_S
+    excess = np.array([bandwidth(t) for t in grid]) - PAPER_INNER_BANDWIDTH_RAD_S
     crossings = np.nonzero(np.diff(np.sign(excess)))[0]
-    assert crossings.size == 2
+    assert crossings.size == 2  # the inner bandwidth rises then falls with tau
     fast, slow = (
-        brentq(lambda t: inner_bandwidth_rad_s(t, spec) - PAPER_INNER_BANDWIDTH_RAD_S, grid[i], grid[i + 1], xtol=1e-10)
+        brentq(lambda t: bandwidth(t) - PAPER_INNER_BANDWIDTH_RAD_S, grid[i], grid[i + 1], xtol=1e-10)
         for i in crossings
     )
-    # measured: 0.006068 s and 0.3424 s; the spec takes the fast one, rounded to 0.00607 s
-    assert fast == pytest.approx(tau, abs=5e-6)
-    assert slow == pytest.approx(0.342, abs=0.002)
-    # the slow one makes the paper's series PII (eq. 15) unstable at 6 km/h on the sampled
-    # loop (measured: spectral radius 1.0026), which Fig. 10 contradicts; the fast one is stable
+    return fast, slow
+
+
+def series_pii_poles(tau_s: float, spec: Spec, speed_kmh: float) -> np.ndarray:
+    """Closed-loop poles of eq. 15's ``C1 C2`` in series with eq. 7's plant (continuous)."""
+    lever, offset = spec.vehicle.lever_m, spec.vehicle.sensor_offset_m
+    c1 = control.tf([EQ20_PII["kp1"], EQ20_PII["ki1"]], [1.0, 0.0])
+    c2 = control.tf([EQ20_PII["kp2"], EQ20_PII["ki2"]], [1.0, 0.0])
+    plant = control.tf([offset, kmh_to_m_s(speed_kmh)], [1.0, 0.0]) * control.tf([1.0], [lever * tau_s, lever])
+    return control.feedback(c1 * c2 * plant, 1).poles()
+
+
+def test_tau_reproduces_the_paper_inner_bandwidth(spec):
+    cascade = load_spec(SPEC_PATH)  # the spec's own topology, the cascade
+    tau, lever = spec.actuator.time_constant_s, spec.vehicle.lever_m
+    assert tau == 0.023  # specs/t2000.yaml
+    # the paper's loop (continuous, no dead time): measured 0.02301 s and 0.3083 s; the
+    # spec takes the fast one, rounded to 0.023 s
+    fast, slow = _roots(lambda t: continuous_inner_bandwidth_rad_s(t, lever))
+    assert fast == pytest.approx(tau, abs=5e-4) and slow == pytest.approx(0.31, abs=0.01)
+    assert relative(continuous_inner_bandwidth_rad_s(tau, lever), PAPER_INNER_BANDWIDTH_RAD_S) < 0.005
+    # the slow one makes the paper's series PII (eq. 15) unstable at 6 km/h (measured: a
+    # pole pair at +0.184 +- 2.324j), which Fig. 10 contradicts; the fast one is stable
+    assert np.max(series_pii_poles(slow, spec, PAPER_SPEED_KMH).real) > 0.1
+    assert np.max(series_pii_poles(tau, spec, PAPER_SPEED_KMH).real) < -0.3
+    # the loop the tool reports (sampled, one period of delay): the tool prints python-control's
+    # inner bandwidth, 8.16 rad/s at the spec's tau, and 7.36 rad/s falls at 0.00607 s and 0.342 s
+    printed = evaluate(cascade, cascade.controller.gains, [PAPER_SPEED_KMH]).points[0].inner_bandwidth_rad_s
+    assert printed == pytest.approx(sampled_inner_bandwidth_rad_s(tau, spec), rel=1e-6)
+    assert printed == pytest.approx(8.158, abs=5e-3)
+    sampled_fast, sampled_slow = _roots(lambda t: sampled_inner_bandwidth_rad_s(t, spec))
+    assert sampled_fast == pytest.approx(0.00607, abs=5e-6) and sampled_slow == pytest.approx(0.342, abs=0.002)
+    # the sampled slow root also makes the series PII unstable (measured: spectral radius 1.0026)
     series = spec.model_copy(
         update={
             "controller": spec.controller.model_copy(
                 update={"structure": Structure.PII, "topology": Topology.SERIES, "gains": None}
             ),
-            "specs": spec.specs.model_copy(update={"bandwidth_ratio": None}),
         }
     )
-    assert closed_loop_radius(series, EQ20_PII, PAPER_SPEED_KMH, slow) > 1.0
-    assert closed_loop_radius(series, EQ20_PII, PAPER_SPEED_KMH, tau) < 1.0
+    assert closed_loop_radius(series, EQ20_PII, PAPER_SPEED_KMH, sampled_slow) > 1.0
+    # the sampled fast root is shorter than the period: a command ramping at L V / R, held
+    # each period, drives the actuator at (Ts / tau) / (1 - exp(-Ts / tau)) times the ramp
+    # just after each sample, past the spec's rate limit at 18 km/h on R = 20 m
+    ratio = (0.01 / sampled_fast) / (1 - math.exp(-0.01 / sampled_fast))
+    ramp_mm_s = 1e3 * lever * kmh_to_m_s(18) / 20
+    assert ratio * ramp_mm_s > cascade.actuator.stroke_rate_limit_mm_s
 
 
 # -- (b) steady-state errors, eqs. 14 and 19 ------------------------------------------
