@@ -38,9 +38,11 @@ def _one_point_spec(tmp_path: Path, **robustness) -> Path:
     data["operating"] = {"speeds_kmh": [18]}
     data["track"]["curves"] = [{"radius_m": 20, "angle_deg": 37}]
     data["track"].pop("speed_changes", None)  # they run through 6-18 km/h; this spec holds 18 only
-    # GAINS are a series design read by first crossings (specs/t2000.yaml is now a cascade)
+    # GAINS are a series design read by first crossings (specs/t2000.yaml is a cascade);
+    # series closes one loop, so no bandwidth ratio
     data["controller"]["topology"] = "series"
-    data["specs"].update(bandwidth_ratio=[2.5, 10], bandwidth_definition="first_crossing")
+    data["specs"].pop("bandwidth_ratio", None)
+    data["specs"]["bandwidth_definition"] = "first_crossing"
     data["robustness"].update(robustness)
     path = tmp_path / "box.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
@@ -48,11 +50,11 @@ def _one_point_spec(tmp_path: Path, **robustness) -> Path:
 
 
 def test_the_worst_case_found_equals_a_brute_force_grid(tmp_path):
-    # Ms and the lateral peak over tau x0.7-1.3 and speed x0.9-1.1 at 18 km/h: the
-    # search's worst point against the largest of an 11 x 11 grid, both judged by the
-    # figures code (a grid can only miss the maximum, so the search must reach it
-    # within 1%).
-    spec = load_spec(_one_point_spec(tmp_path))
+    # Ms and the lateral peak over tau x0.7-1.3 and speed x0.9-1.1 at 18 km/h (the
+    # measured beta exact, so the box is those two): the search's worst point against
+    # the largest of an 11 x 11 grid, both judged by the figures code (a grid can only
+    # miss the maximum, so the search must reach it within 1%).
+    spec = load_spec(_one_point_spec(tmp_path, beta_scale=[1.0, 1.0], beta_delay_s=[0.0, 0.0]))
     rows = [{"speed_kmh": 18.0, **GAINS}]
     found = {p.spec: p for p in worst_case(spec, rows, [("max_sensitivity", 18.0, None), ("lateral_peak", 18.0, 20.0)])}
     grid = [
@@ -106,7 +108,7 @@ def test_the_feed_forward_keeps_the_nominal_model_while_the_plant_changes(tmp_pa
     speed_m_s = 12.0 / 3.6
 
     def peak_mm(tau_ff_s: float) -> float:
-        plant = np.array([1.3 * tau, offset, lever, speed_m_s, tau_ff_s, lever])
+        plant = np.array([1.3 * tau, offset, lever, speed_m_s, tau_ff_s, lever, 1.0, 0.0])
         return 1e3 * float(np.max(np.abs(run_outputs(model, gain_vector(model, GAINS), plant, inputs)[0])))
 
     kept, followed = peak_mm(tau), peak_mm(1.3 * tau)
@@ -158,16 +160,19 @@ def test_an_infeasible_box_exits_1_with_its_diagnosis(tmp_path):
     fraction = record["robustness"]["largest_held_fraction"]
     assert 0 <= fraction < 1
     # and it is the largest, to the search's 1/32, that the design holds: every corner of
-    # the box shrunk to it holds the gated specs, and some corner one step larger does not;
-    # held as the tune holds the box: with the margin specs.min_margin_pct asks, against the
-    # limits moved in by it (tuner.spec.trust.backed_off)
+    # the box with tau and speed shrunk to it holds the gated specs, and some corner one
+    # step larger does not; held as the tune holds the box: with the margin
+    # specs.min_margin_pct asks, against the limits moved in by it
+    # (tuner.spec.trust.backed_off)
     spec = backed_off(load_spec(path))
     gains = record["gains"]
 
     def corners_hold(shrink: float) -> bool:
         box = shrunk(spec, shrink).robustness
-        for tau_scale, speed_scale in itertools.product(box.tau_scale, box.speed_scale):
-            model = PlantModel(tau_scale=tau_scale, speed_scale=speed_scale)
+        intervals = (box.tau_scale, box.speed_scale, box.lever_scale, box.sensor_offset_scale)
+        intervals += (box.beta_scale, box.beta_delay_s)  # the measured beta's, not shrunk
+        for values in sorted(set(itertools.product(*intervals))):
+            model = PlantModel(*values)
             for point in evaluate_point(spec, gains, OperatingPoint(18.0, model)).points:
                 margins = spec_margins(spec, point)
                 held = [margins[name] >= -TOLERANCE for name in box.gated_specs if name in margins]
