@@ -85,12 +85,14 @@ def paper_form(spec: Spec) -> Spec:
     )
 
 
-def variant(spec: Spec, *, controller=None, specs=None, track=None) -> Spec:
+def variant(spec: Spec, *, controller=None, specs=None, track=None, robustness=None) -> Spec:
     """The spec with some fields of its sections replaced, validated again (F-PI, which
     has one loop, in series unless the change names a topology)."""
     data = spec.model_dump()
-    for section, changes in (("controller", controller), ("specs", specs), ("track", track)):
-        data[section].update(changes or {})
+    sections = (("controller", controller), ("specs", specs), ("track", track), ("robustness", robustness))
+    for section, changes in sections:
+        if changes:
+            data[section].update(changes)
     if (controller or {}).get("structure") == "F-PI" and "topology" not in (controller or {}):
         data["controller"]["topology"] = "series"
     if data["controller"]["topology"] == "series" and "bandwidth_ratio" not in (specs or {}):

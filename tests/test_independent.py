@@ -31,7 +31,7 @@ SPEC_PATH = Path(__file__).resolve().parents[1] / "specs" / "t2000.yaml"
 @pytest.fixture(scope="module")
 def spec() -> Spec:
     """specs/t2000.yaml in the form the paper analyses (conftest.paper_form: the blocks in
-    series, the ratio by first crossings): the paper's equations are of that form."""
+    series, the bandwidths by first crossings): the paper's equations are of that form."""
     return paper_form(load_spec(SPEC_PATH))
 
 
@@ -186,11 +186,14 @@ def test_continuous_bandwidths_match_the_paper(spec):
 
 
 def test_discrete_bandwidth_tends_to_the_continuous_one(spec):
+    # continuous_bandwidths closes Ti = C2 G2 / (1 + C2 G2) and the outer loop around it:
+    # the cascade's two loops (series closes one, and has no inner bandwidth)
     fast = variant(
         spec,
-        controller={"delay_samples": 0, "sample_time_s": 0.0005},
+        controller={"topology": "cascade", "delay_samples": 0, "sample_time_s": 0.0005},
         specs={"step_duration_s": 1.0},
         track={"curves": [{"radius_m": 129, "angle_deg": 11}], "lead_s": 0.1, "settle_s": 0.1},
+        robustness={"beta_delay_s": (0.0, 0.0005)},  # the lag the box may give: one period at most
     )
     tool = evaluate(fast, fast.controller.gains, speeds_kmh=[6]).points[0]
     continuous = continuous_bandwidths(spec, spec.controller.gains, 6)
