@@ -1,7 +1,7 @@
-"""The plant's lever L and sensor offset D on the independent path of ``tuner check``
-(issue 10): the check's model scales them as the design model does
+"""The plant's lever L and sensor offset D on the independent path of ``tuner check``:
+the check's model scales them as the design model does
 (:func:`tuner.model.scenarios.model_plant`), the controller's feed-forward keeps the
-spec's tau and L, the corner models span all four intervals of the box, and the box
+spec's tau and L, the corner models span all six intervals of the box, and the box
 certificate samples, searches and reports every scale.
 """
 
@@ -28,25 +28,26 @@ from tuner.spec.schema import Spec
 from tuner.spec.verdicts import spec_margins
 
 ROOT = Path(__file__).resolve().parents[1]
-# A stable F-PII design of the paper's tram, as in tests/test_robust.py (session 2's
-# single-set optimum): Ms 1.80 at 18 km/h on the nominal plant.
+# A stable F-PII design of the paper's tram, as in tests/test_robust.py (a single-set
+# series optimum): Ms 1.80 at 18 km/h on the nominal plant.
 GAINS = {"kp1": 3.2861, "ki1": 0.001, "kp2": 0.574815, "ki2": 16.1264, "tau_f_s": 0.886499}
-PERTURBED = PlantModel(tau_scale=0.7, lever_scale=1.2, sensor_offset_scale=0.8)  # the issue's example plant
+PERTURBED = PlantModel(tau_scale=0.7, lever_scale=1.2, sensor_offset_scale=0.8)  # tau, lever and offset all off nominal
 TIME_AGREEMENT = 0.01  # docs/model.md, the sampled-data discretisation; tests/test_independent.py's run figures
 FREQUENCY_AGREEMENT = 1e-3  # tests/test_independent.py's python-control figures
 
 
 def _spec(**robustness) -> Spec:
-    """specs/t2000.yaml at 18 km/h on its R = 20 m curve alone, in series with the ratio
-    window of tests/test_robust.py, with ``robustness`` changed."""
+    """specs/t2000.yaml at 18 km/h on its R = 20 m curve alone, in series (one loop, no
+    bandwidth ratio) as tests/test_robust.py, with ``robustness`` changed."""
     data = yaml.safe_load((ROOT / "specs" / "t2000.yaml").read_text())
     data["name"] = "scales"
     data["operating"] = {"speeds_kmh": [18]}
     data["track"]["curves"] = [{"radius_m": 20, "angle_deg": 37}]
     data["track"].pop("speed_changes", None)  # they run through 6-18 km/h; this spec holds 18 only
-    # GAINS are a series design read by first crossings (specs/t2000.yaml is now a cascade)
+    # GAINS are a series design read by first crossings (specs/t2000.yaml is a cascade)
     data["controller"]["topology"] = "series"
-    data["specs"].update(bandwidth_ratio=[2.5, 10], bandwidth_definition="first_crossing")
+    data["specs"].pop("bandwidth_ratio", None)
+    data["specs"]["bandwidth_definition"] = "first_crossing"
     data["robustness"].update(robustness)
     return Spec.model_validate(data)
 
@@ -75,7 +76,7 @@ def test_the_checks_figures_on_a_scaled_plant_agree_with_the_design_model():
         assert _relative(getattr(checked.figures, key), getattr(design, key)) < agreement, key
     assert checked.figures.spectral_radius < 1 and design.spectral_radius < 1
     # The lever and the offset move the figures far beyond that agreement: at tau x0.7
-    # alone the check's Ms is 2.25 (session 2's record, tests/test_robust.py), here 1.59
+    # alone the check's Ms is 2.25 (tests/test_robust.py), here 1.59
     # (tuner.model.evaluate); the lateral peak 2.76 mm against the design model's own at tau x0.7.
     [tau_only] = check_point(spec, _check_model(PlantModel(tau_scale=0.7)), GAINS, 18.0)
     assert _relative(checked.figures.max_sensitivity, tau_only.figures.max_sensitivity) > 0.1
@@ -109,15 +110,18 @@ def test_the_feed_forward_keeps_the_nominal_tau_and_lever():
 @pytest.mark.parametrize(
     ("box", "corners"),
     [
-        # t2000's box (lever and offset at their default [1, 1]): 2 x 2 = 4, as before
-        ({}, 4),
-        # a point speed interval counted once: 2 x 1 x 2 x 1
-        ({"speed_scale": [1.1, 1.1], "lever_scale": [0.9, 1.1]}, 4),
-        # all four intervals of width: 2^4
-        ({"lever_scale": [0.9, 1.1], "sensor_offset_scale": [0.8, 1.2]}, 16),
+        # t2000's box (lever and offset at their default [1, 1]): tau, speed, the measured
+        # beta's scale and lag, 2^4
+        ({}, 16),
+        # the measured beta exact: tau and speed, 2 x 2
+        ({"beta_scale": [1, 1], "beta_delay_s": [0, 0]}, 4),
+        # a point speed interval counted once: 2 x 1 x 2 x 1 x 2 x 2
+        ({"speed_scale": [1.1, 1.1], "lever_scale": [0.9, 1.1]}, 16),
+        # all six intervals of width: 2^6
+        ({"lever_scale": [0.9, 1.1], "sensor_offset_scale": [0.8, 1.2]}, 64),
     ],
 )
-def test_the_perturbed_models_are_the_corners_of_all_four_intervals(box, corners):
+def test_the_perturbed_models_are_the_corners_of_all_six_intervals(box, corners):
     spec = _spec(**box)
     perturbed = [model for model in check_models(spec) if model.name == "perturbed"]
     assert len(perturbed) == corners
@@ -133,6 +137,7 @@ def lever_box():
     """A box of the lever alone, x0.8-1.2, Ms and the stroke gated, four samples; and
     its certificate, on local processes."""
     box = {"tau_scale": [1, 1], "speed_scale": [1, 1], "lever_scale": [0.8, 1.2]}
+    box.update(beta_scale=[1, 1], beta_delay_s=[0, 0])  # the measured beta exact
     spec = _spec(**box, gated_specs=["max_sensitivity", "stroke"], samples=4)
     return spec, certify_box(spec, GainsRecord(dict(GAINS)))
 
@@ -162,7 +167,8 @@ def test_the_certificate_searches_the_lever_and_names_its_worst_points(lever_box
     print_certificate(certificate)
     printed = capsys.readouterr().out
     ms_line = next(line for line in printed.splitlines() if line.strip().startswith("max_sensitivity:"))
-    assert f"lever x{worst['max_sensitivity'].lever_scale:.4g}" in ms_line and "sensor offset x1 " in ms_line
+    assert f"lever x{worst['max_sensitivity'].lever_scale:.4g}," in ms_line and "sensor offset x1," in ms_line
+    assert "beta x1, beta delay 0 ms " in ms_line  # every scale of the box printed
     assert math.isfinite(worst["stroke"].margin) and worst["stroke"].radius_m == 20.0
 
 
