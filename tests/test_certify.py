@@ -1,4 +1,4 @@
-"""The box certificate of ``tuner check`` (issue 20): no tolerance beyond the measured
+"""The box certificate of ``tuner check``: no tolerance beyond the measured
 agreement of the two implementations, a search over the scheduled speed as well as the
 plant's scales, seeded from the design path's recorded worst points, and stability
 graded by the spectral radius of the gate's own closed loop."""
@@ -27,12 +27,12 @@ _GAINS = {"kp1": 2.922938798, "ki1": 9.885332843, "kp2": 0.693481796, "ki2": 14.
 
 
 def _point(spec: str, margin: float, found_by: str = "search") -> BoxPoint:
-    return BoxPoint(spec, margin, 12.0, 1.0, 1.0, 1.0, 1.0, None, found_by)
+    return BoxPoint(spec, margin, 12.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.0, None, found_by)
 
 
 def test_the_certificate_tolerates_only_the_measured_agreement():
-    # before issue 20 a fixed AGREEMENT = 1e-3 passed Ms at -0.1%; now the tolerance is
-    # what was measured for that spec, and zero without a measurement
+    # the tolerance is what was measured for that spec (a fixed 1e-3 would pass Ms at
+    # -0.1%), and zero without a measurement
     missed = (_point("max_sensitivity", -5e-4),)
     assert not Certificate(missed, 1, 0, (), "").held
     assert not Certificate(missed, 1, 0, (), "", Agreement({"max_sensitivity": 4e-4}, 9)).held
@@ -82,15 +82,18 @@ def test_the_searches_start_from_the_design_paths_recorded_worst_points():
 
 
 def test_the_search_moves_the_scheduled_speed_too(monkeypatch):
-    # a synthetic margin, smallest at 9 km/h and tau x1.3, well away from the seed
-    spec = load_spec(ROOT / "specs" / "t2000.yaml")
+    # a synthetic margin, smallest at 9 km/h and tau x1.3, well away from the seed; on
+    # t2000's box with the measured beta exact (the margin does not depend on it)
+    t2000 = load_spec(ROOT / "specs" / "t2000.yaml")
+    box = t2000.robustness.model_copy(update={"beta_scale": (1.0, 1.0), "beta_delay_s": (0.0, 0.0)})
+    spec = t2000.model_copy(update={"robustness": box})
     record = read_gains_file(ROOT / "results" / "t2000" / "gains.yaml", spec.controller.structure)
 
-    def margins(spec, record, speed, tau, speed_scale, lever, offset, curve_radius=None):
+    def margins(spec, record, speed, tau, speed_scale, lever, offset, beta_scale, beta_delay_s, curve_radius=None):
         return {"max_sensitivity": (0.1 + ((speed - 9.0) / 12) ** 2 + (tau - 1.3) ** 2, None)}
 
     monkeypatch.setattr(certify, "_margins", margins)
-    start = BoxPoint("max_sensitivity", 0.5, 15.0, 1.0, 1.0, 1.0, 1.0, None, "sample")
+    start = BoxPoint("max_sensitivity", 0.5, 15.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.0, None, "sample")
     found, evaluations = certify._search_task(spec, record, start)
     assert found.found_by == "search" and 0 < evaluations <= 8 * 3  # speed, tau and speed scale
     assert found.speed_kmh < 12.0 and found.tau_scale > 1.15 and found.margin < 0.11
@@ -100,7 +103,7 @@ def test_stability_is_graded_by_the_gates_spectral_radius(tmp_path):
     data = small_spec_data()
     data["robustness"] = {"tau_scale": [0.7, 1.3], "gated_specs": ["stable"], "samples": 1}
     spec = load_spec(write_small_spec(tmp_path / "boxed.yaml", data))
-    found = certify._margins(spec, GainsRecord(dict(_GAINS)), 12.0, 1.3, 1.0, 1.0, 1.0)
+    found = certify._margins(spec, GainsRecord(dict(_GAINS)), 12.0, 1.3, 1.0, 1.0, 1.0, 1.0, 0.0)
     radius = closed_loop_radius(spec, _GAINS, 12.0, 1.3 * spec.actuator.time_constant_s)
     assert found["stable"] == (pytest.approx(1 - radius, abs=1e-12), None)
     assert 0 < found["stable"][0] < 1
