@@ -241,10 +241,20 @@ def _search_task(spec: Spec, record: GainsRecord, start: BoxPoint) -> tuple[BoxP
 
 def _note(spec: Spec, record: GainsRecord) -> str:
     """What the certificate covered, in words: the dimensions searched and those held."""
-    words = ["scheduled speed", *(name.removesuffix("_scale").replace("_", " ") + " scale" for name in BOX_SCALES)]
+    # a scale by its name (tau scale), the measured beta's lag (beta_delay_s) with its unit
+    scale = [name.endswith("_scale") for name in BOX_SCALES]
+    words = ["scheduled speed"] + [
+        name.removesuffix("_scale").replace("_", " ") + " scale"
+        if is_scale
+        else name.removesuffix("_s").replace("_", " ")
+        for name, is_scale in zip(BOX_SCALES, scale, strict=True)
+    ]
+    units = [""] + ["" if is_scale else " s" for is_scale in scale]
     ranges = _ranges(spec, record)
     searched = [word for word, (low, high) in zip(words, ranges, strict=True) if low < high]
-    held = [f"{word} {low:g}" for word, (low, high) in zip(words, ranges, strict=True) if low == high]
+    held = [
+        f"{word} {low:g}{unit}" for word, unit, (low, high) in zip(words, units, ranges, strict=True) if low == high
+    ]
     text = f"{', '.join(searched[:-1])} and {searched[-1]}" if len(searched) > 1 else "".join(searched)
     covered = f"{text} over the whole box" if searched else "a box of one plant"
     return covered + (f"; point intervals: {', '.join(held)}" if held else "")
