@@ -164,6 +164,7 @@ def test_the_certificate_searches_the_lever_and_names_its_worst_points(lever_box
         name: point.lever_scale for name, point in worst.items()
     }
     assert "lever scale over the whole box" in certificate.note and "nominal value" not in certificate.note
+    assert certificate.note.endswith("beta scale 1, beta delay 0 s")  # the held intervals, the lag in s
     print_certificate(certificate)
     printed = capsys.readouterr().out
     ms_line = next(line for line in printed.splitlines() if line.strip().startswith("max_sensitivity:"))
