@@ -1,4 +1,4 @@
-"""`tuner check SPEC DIR`: the independent re-verification of a results directory (issue 5).
+"""`tuner check SPEC DIR`: the independent re-verification of a results directory.
 
 docs/results.md: check re-verifies DIR's gains independently, and that they were
 tuned from this spec; exit 0 when they hold, 1 when they fall short, 2 on bad input.
@@ -18,6 +18,7 @@ from pathlib import Path
 import pytest
 import yaml
 from conftest import run_tuner
+from small_spec import small_spec_data
 
 from tuner.check.gate import check_models, check_point, gains_at
 from tuner.check.schedule import RANDOM_SPEEDS, check_speeds
@@ -31,30 +32,32 @@ DEFAULT_SPEC = ROOT / "specs" / "t2000.yaml"
 COMMITTED_GAINS = ROOT / "results" / "t2000" / "gains.yaml"
 
 
-# The single gain set of session 2 (results/t2000 before the schedule), tuned on the
-# spec below: the paper's tram with the ratio window relaxed to [2.5, 10], no schedule,
-# the box's corners checked with the flange specs gated. The reference numbers of these
-# tests come from tuner analyze on these gains and that spec.
+# A single gain set of the paper's tram in series (no schedule), tuned with the box's
+# corners checked and the flange specs gated: Ms = 1.8 is active at 18 km/h. The spec is
+# :func:`single_set_spec`; the reference numbers of these tests come from tuner analyze
+# on these gains and that spec.
 SINGLE_SET = {"kp1": 3.2861, "ki1": 0.001, "kp2": 0.574815, "ki2": 16.1264, "tau_f_s": 0.886499}
+# `tuner tune` of tests/small_spec.py's spec in cascade (12 km/h on R = 50 m, the ratio
+# window [2.5, 10] by first crossings), to 9 digits: the ratio's lower edge is active
+# (+0.501%, the tune's smallest margin)
+SMALL_CASCADE = {"kp1": 1.61706148, "ki1": 17.2668829, "kp2": 0.298663138, "ki2": 17.9229651, "tau_f_s": 1.29777383}
 
 
 def single_set_spec() -> str:
-    """specs/t2000.yaml as session 2 tuned it: in series, window [2.5, 10] by first crossings,
-    no schedule, the flange specs gated over the box and no box certificate
-    (tests/test_robust.py covers it)."""
+    """specs/t2000.yaml in the form :data:`SINGLE_SET` was tuned on: in series (one loop,
+    so no bandwidth ratio), its bandwidth by first crossings, no schedule, the flange
+    specs gated over the box and no box certificate (tests/test_robust.py covers it)."""
     text = DEFAULT_SPEC.read_text(encoding="utf-8")
-    # session 2's form: the blocks in series, the ratio by first crossings, the default 0.5%
-    # margin (specs/t2000.yaml is now a separated cascade designed to 1.5%)
+    # the blocks in series, the default 0.5% margin (specs/t2000.yaml is a separated
+    # cascade designed to 1.5%)
     text = text.replace("topology: cascade", "topology: series")
-    text = text.replace(
-        "bandwidth_ratio: [5, 10]", "bandwidth_ratio: [2.5, 10]\n  bandwidth_definition: first_crossing"
-    )
+    text = text.replace("bandwidth_ratio: [5, 10]", "bandwidth_definition: first_crossing")  # one loop: no ratio
     text = re.sub(r"^  min_margin_pct: .*\n", "", text, flags=re.MULTILINE)
-    text = text.replace("stroke_rate_limit_mm_s: 300", "stroke_rate_limit_mm_s: 250")  # session 2's limit
+    text = text.replace("stroke_rate_limit_mm_s: 300", "stroke_rate_limit_mm_s: 250")  # the set's limit
     text = re.sub(r"^  schedule_step_kmh: .*\n", "", text, flags=re.MULTILINE)
     flange = "  gated_specs: [stable, lateral_peak, stroke, stroke_rate]\n  samples: 0"
     text = re.sub(r"^  gated_specs: .*$", flange, text, flags=re.MULTILINE)
-    assert "[2.5, 10]" in text and "  schedule_step_kmh:" not in text and "samples: 0" in text
+    assert "bandwidth_ratio" not in text and "  schedule_step_kmh:" not in text and "samples: 0" in text
     assert "topology: series" in text and "first_crossing" in text and "min_margin_pct" not in text
     return text
 
@@ -66,14 +69,15 @@ def results_copy(
     gain_factors: dict[str, float] | None = None,
     rehash: bool = True,
     keep_schedule: bool = False,
+    gains: dict[str, float] | None = None,
 ) -> tuple[Path, Path]:
     """A spec file and a results directory in ``tmp_path``, copied from the committed ones.
 
     ``spec_text`` replaces the spec's bytes; with ``rehash`` the gains file records
-    the copy's sha256 (as if tuned from it), otherwise it keeps the committed one.
+    the copy's sha256 and name (as if tuned from it), otherwise it keeps the committed ones.
     ``gain_factors`` multiplies gains. With ``keep_schedule`` the copy is the committed
-    schedule and spec; otherwise it holds :data:`SINGLE_SET` on :func:`single_set_spec`
-    (no ``schedule:``), so the check runs on the grid's nine points only.
+    schedule and spec; otherwise it holds ``gains`` (:data:`SINGLE_SET` unless given) on
+    :func:`single_set_spec` (no ``schedule:``), so the check runs on the grid's points only.
     """
     spec_path = tmp_path / "t2000.yaml"
     if spec_text is None:
@@ -83,11 +87,12 @@ def results_copy(
     if not keep_schedule:
         record.pop("schedule", None)
         record.pop("schedule_record", None)
-        record["gains"] = dict(SINGLE_SET)
+        record["gains"] = dict(SINGLE_SET if gains is None else gains)
     for key, factor in (gain_factors or {}).items():
         record["gains"][key] *= factor
     if rehash:
         record["spec_sha256"] = hashlib.sha256(spec_path.read_bytes()).hexdigest()
+        record["spec_name"] = yaml.safe_load(spec_text)["name"]
     directory = tmp_path / "results"
     directory.mkdir()
     (directory / "gains.yaml").write_text(yaml.safe_dump(record, sort_keys=False))
@@ -110,7 +115,7 @@ def flat(text: str) -> str:
 
 @pytest.fixture(scope="module")
 def single_set_check(tmp_path_factory):
-    """``tuner check --json`` of session 2's single set on its spec (:func:`results_copy`),
+    """``tuner check --json`` of the single set on its spec (:func:`results_copy`),
     run once for the tests that read it: the spec path, the results directory and the
     completed process."""
     directory = tmp_path_factory.mktemp("single_set")
@@ -120,20 +125,21 @@ def single_set_check(tmp_path_factory):
 
 @pytest.mark.long
 def test_committed_optimum_passes(single_set_check):
-    # Issue 5: check passes in all six models: nominal, harsh, and tau x [0.7, 1.3] x
-    # speed x [0.9, 1.1]. The committed schedule itself (results/t2000 with
-    # specs/t2000.yaml, its dense speeds and the box certificate) is CI's own gate,
-    # `tuner check` of every spec (tests/test_gate.py); here session 2's single set on its spec.
+    # check runs eighteen models: nominal, harsh, and the 16 corners of tau x [0.7, 1.3] x
+    # speed x [0.9, 1.1] x the measured beta's scale [0.98, 1.02] x its lag [0, 10 ms].
+    # The committed schedule itself (results/t2000 with specs/t2000.yaml, its dense speeds
+    # and the box certificate) is CI's own gate, `tuner check` of every spec
+    # (tests/test_gate.py); here the single set on its spec.
     grid_spec, grid_directory, as_json = single_set_check
     document = json.loads(as_json.stdout)
-    assert [model["name"] for model in document["models"]] == ["nominal", "harsh"] + ["perturbed"] * 4
-    # Issue 20: a gated stroke rate is judged on the command before saturation. Every spec
-    # holds in the nominal model, and every gated one but the stroke rate in the others;
-    # with 0.2 mm of noise on the nonlinear sensor the controller asks for 268 mm/s at
-    # 18 km/h on R = 20 m (362 mm/s at tau x0.7, speed x1.1) where 250 mm/s is the limit.
-    # Saturated, that read as 250 mm/s and passed until then.
-    # Issue 20 too: ki1 on its lower bound leaves a closed-loop mode of thousands of
-    # seconds, which the default specs.slowest_decay_s (20 s) now fails in every model.
+    assert [model["name"] for model in document["models"]] == ["nominal", "harsh"] + ["perturbed"] * 16
+    # A gated stroke rate is judged on the command before saturation. Every spec holds
+    # in the nominal model, and every gated one but the stroke rate in the others; with
+    # 0.2 mm of noise on the nonlinear sensor the controller asks for 268 mm/s at 18 km/h
+    # on R = 20 m (362 mm/s at tau x0.7, speed x1.1) where 250 mm/s is the limit;
+    # saturated, that would read as 250 mm/s and pass.
+    # ki1 on its lower bound leaves a closed-loop mode of thousands of seconds, which the
+    # default specs.slowest_decay_s (20 s) fails in every model.
     assert as_json.returncode == 1 and document["pass"] is False, as_json.stderr
     nominal = {spec for point in document["models"][0]["points"] for spec, ok in point["pass"].items() if not ok}
     assert nominal == {"slowest_decay"}, nominal
@@ -147,8 +153,8 @@ def test_committed_optimum_passes(single_set_check):
     assert worst["pass"]["stroke_rate"] is False and worst["stroke_rate_peak_mm_s"] > 260
     assert document["spec_sha256"] == hashlib.sha256(grid_spec.read_bytes()).hexdigest()
     # the nominal margins are those of tuner analyze (tuner.spec.verdicts.spec_margins) on the
-    # same gains; README: Ms = 1.8 and the ratio's lower edge are active at 18 km/h,
-    # so the margins there are near zero and must come out on the right side
+    # same gains; Ms = 1.8 is active at 18 km/h, so the margin there is near zero and
+    # must come out on the right side
     spec = load_spec(grid_spec)
     tool = evaluate(spec, read_gains_file(grid_directory / "gains.yaml", spec.controller.structure).gains)
     on_grid = [point for point in document["models"][0]["points"] if point["speed_kmh"] in spec.operating.speeds_kmh]
@@ -159,27 +165,28 @@ def test_committed_optimum_passes(single_set_check):
 
 @pytest.mark.long
 def test_perturbed_models_gate_the_flange_specs_and_report_the_rest(tmp_path, single_set_check):
-    # specs/t2000.yaml robustness: tau x [0.7, 1.3], speed x [0.9, 1.1], gated_specs the
-    # default (stable, lateral_peak, stroke, stroke_rate). Measured on the committed
-    # optimum (Ms = 1.8 and ratio = 2.5 active at 18 km/h): tau x0.7 gives Ms above 2
-    # and ratios below 2.5; tau x1.3 ratios above 10. Those are reported, not gating.
+    # specs/t2000.yaml robustness: tau x [0.7, 1.3], speed x [0.9, 1.1], the measured
+    # beta's scale and lag, gated_specs the flange's (stable, lateral_peak, stroke,
+    # stroke_rate). Measured on the single set (Ms = 1.8 active at 18 km/h, `tuner check
+    # --json`): tau x0.7 gives Ms of 2.14-2.18, tau x1.3 overshoots of 24.8-30.9% (limit
+    # 20%), whatever the measured beta. Those are reported, not gating.
     spec_path, _, completed = single_set_check  # the check test_committed_optimum_passes reads
     document = json.loads(completed.stdout)
     gated = {"stable", "lateral_peak", "stroke", "stroke_rate"}
     reported = set()
     for model in document["models"]:
         failing = {spec for point in model["points"] for spec, ok in point["pass"].items() if not ok}
-        # issue 20: the stroke rate, gated, is judged before saturation and fails outside
+        # the stroke rate, gated, is judged before saturation and fails outside
         # the nominal model (test_committed_optimum_passes); every other gated spec holds
         if model["name"] == "perturbed":
-            assert not failing & (gated - {"stroke_rate"}), (model["tau_scale"], model["speed_scale"], failing)
+            assert not failing & (gated - {"stroke_rate"}), (model["label"], failing)
             reported |= failing - gated
         elif model["name"] == "harsh":
             assert failing <= {"lateral_target", "stroke_rate", "slowest_decay"}, (model["name"], failing)
         else:
-            # session 2's ki1 on its bound: a 3,300 s mode, past the default 20 s decay
+            # the set's ki1 on its bound: a 3,300 s mode, past the default 20 s decay
             assert failing <= {"lateral_target", "slowest_decay"}, (model["name"], failing)
-    assert {"max_sensitivity", "bandwidth_ratio"} <= reported
+    assert {"max_sensitivity", "overshoot"} <= reported
     # Gating Ms under the perturbed plants too makes the same results fail.
     strict = spec_path.read_text().replace(
         "gated_specs: [stable, lateral_peak, stroke, stroke_rate]",
@@ -193,26 +200,37 @@ def test_perturbed_models_gate_the_flange_specs_and_report_the_rest(tmp_path, si
 
 
 @pytest.mark.parametrize(
-    ("key", "factor", "failing"),
+    ("form", "key", "factor", "failing"),
     [
-        # tuner analyze: kp1 x1.2 raises Ms at 18 km/h from 1.8 to about 2.12 (-17.8%)
-        ("kp1", 1.2, "max_sensitivity"),
-        # tuner analyze: kp2 x0.8 lowers the ratio at 18 km/h from 2.5 to about 1.79 (-28%)
-        ("kp2", 0.8, "bandwidth_ratio"),
+        # tuner analyze: kp1 x1.2 raises the single set's Ms at 18 km/h from 1.8 to about 2.12 (-17.8%)
+        ("single_set", "kp1", 1.2, "max_sensitivity"),
+        # the ratio is the cascade's (series has one loop); tuner analyze: ki2 x0.8 lowers
+        # the small cascade's at 12 km/h from 2.51 to 1.73 (-30.7%)
+        ("small_cascade", "ki2", 0.8, "bandwidth_ratio"),
     ],
 )
-def test_a_gain_moved_off_the_optimum_breaks_its_active_constraint(tmp_path, key, factor, failing):
-    # Issue 5: moving one gain 20% across an active constraint makes check fail; the
-    # worst margin it reports is the one tuner analyze (tuner.model.evaluate) finds.
-    spec_path, directory = results_copy(tmp_path, spec_text=without_robustness(), gain_factors={key: factor})
+def test_a_gain_moved_off_the_optimum_breaks_its_active_constraint(tmp_path, form, key, factor, failing):
+    # Moving one gain 20% across an active constraint makes check fail; the worst margin
+    # it reports is the one tuner analyze (tuner.model.evaluate) finds.
+    if form == "single_set":
+        spec_text, gains, speed = without_robustness(), SINGLE_SET, 18
+    else:
+        spec_text, gains, speed = (
+            yaml.safe_dump(small_spec_data(topology="cascade"), sort_keys=False),
+            SMALL_CASCADE,
+            12,
+        )
+    spec_path, directory = results_copy(tmp_path, spec_text=spec_text, gains=gains, gain_factors={key: factor})
     completed = run_tuner("check", str(spec_path), str(directory), cwd=tmp_path)
     assert completed.returncode == 1, completed.stdout + completed.stderr
     output = flat(completed.stdout)
     verdict = re.search(r"nominal: specs not met at \d+ of \d+ points: (.*?) harsh:", output)
     assert verdict is not None, output
-    worst = re.search(rf"{failing} \(worst ([-+\d.e]+)% at 18 km/h", verdict.group(1))
+    worst = re.search(rf"{failing} \(worst ([-+\d.e]+)% at {speed} km/h", verdict.group(1))
     assert worst is not None, verdict.group(1)
     spec = load_spec(spec_path)
+    # the constraint is active where the gains were tuned
+    assert abs(min(spec_margins(spec, point)[failing] for point in evaluate(spec, gains).points)) < 0.01
     tool = evaluate(spec, read_gains_file(directory / "gains.yaml", spec.controller.structure).gains)
     expected = min(spec_margins(spec, point)[failing] for point in tool.points)
     assert expected < -0.1  # 20% moves it well across
@@ -235,7 +253,7 @@ def test_stale_spec_fails_naming_both_hashes(tmp_path):
 
 
 def test_hand_edited_gains_fail_with_the_spec_named(tmp_path):
-    # Issue 5: numbers edited by hand (the spec's hash still matches). ki2 x2 leaves the
+    # Numbers edited by hand (the spec's hash still matches). ki2 x2 leaves the
     # loop stable but oscillatory: tuner analyze on the committed optimum gives overshoot
     # of about 37-61% (limit 20%) and Ms 2.2-2.6 (limit 1.8) at 6-18 km/h.
     spec_path, directory = results_copy(tmp_path, spec_text=without_robustness(), gain_factors={"ki2": 2.0})
@@ -294,7 +312,7 @@ def test_nominal_model_agrees_with_the_tuner_figures():
 
 
 def test_schedule_dense_speeds_and_interpolated_gains():
-    # Issue 20: the grid and the breakpoints, the midpoints between the NLP's speeds (the
+    # The grid and the breakpoints, the midpoints between the NLP's speeds (the
     # breakpoints and schedule_between = 4 evenly spaced inside each interval: here every
     # km/h from 6 to 16, so the midpoints are 6.5 ... 15.5), and seeded random speeds over
     # the grid's range; gains linear per key between breakpoints and clamped beyond (closed form).
