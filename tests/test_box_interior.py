@@ -53,10 +53,13 @@ def _spec(samples: int = 200) -> Spec:
     data["track"].update(curves=[{"radius_m": 20, "angle_deg": 5}], lead_s=0.3, settle_s=1.0)
     data["track"].pop("speed_changes", None)  # they run through 6-18 km/h; this spec holds 6 only
     data["controller"]["topology"] = "series"  # the module's case is a series loop (specs/t2000.yaml: a cascade)
+    data["specs"].pop("bandwidth_ratio", None)  # series closes one loop: no ratio
     data["specs"].update(max_sensitivity=MS_LIMIT, step_duration_s=1.0)
     data["robustness"].update(
         tau_scale=[0.7, 1.3], speed_scale=[0.7, 1.3], gated_specs=["stable", "max_sensitivity"], samples=samples
     )
+    # the box is tau and speed: the measured beta exact (Ms does not depend on it)
+    data["robustness"].update(beta_scale=[1.0, 1.0], beta_delay_s=[0.0, 0.0])
     return Spec.model_validate(data)
 
 

@@ -47,9 +47,8 @@ def _spec(tmp_path: Path) -> Path:
     data = small_spec_data()
     data["operating"] = {"speeds_kmh": [10, 14], "schedule_between": 0}  # the NLP holds the breakpoints only
     # limits that the breakpoints meet with room (Ms 1.79 and 1.82, overshoot 18.7% and 21.1%);
-    # no ratio window: the shifted inner PI puts the ratio at 0.8 at 10 km/h, and a window starts at 1
+    # the small spec is a series loop, one loop, so no ratio window
     data["specs"].update(max_sensitivity=2.0, overshoot_pct=25)
-    del data["specs"]["bandwidth_ratio"]
     return write_small_spec(tmp_path / "shifted.yaml", data)
 
 
