@@ -27,7 +27,8 @@ import yaml
 
 from tuner.core.errors import GainsError
 from tuner.model.loop import loop_model
-from tuner.results.export import run_export
+from tuner.results.export import controller_design, run_export
+from tuner.results.gains import GainsRecord
 from tuner.results.interpolation import interpolate
 from tuner.results.schedule_files import safe_text
 from tuner.spec.schema import GAIN_KEYS, Controller, Discretization, Feedforward, Structure, Topology
@@ -130,7 +131,11 @@ def design_model_strokes(document: dict) -> tuple[np.ndarray, np.ndarray]:
         sample_time_s=design["sample_time_s"],
         delay_samples=design["delay_samples"],
         discretization=Discretization(design["discretization"]),
-        feedforward=Feedforward(design.get("feedforward", "two_degree_of_freedom")),
+        # the form tuner export reads from the file (a cascade F-PII's file without the key
+        # predates the two-degree-of-freedom form: the reference path)
+        feedforward=controller_design(
+            GainsRecord(dict(document["gains"]), metadata=document), structure, Path()
+        ).feedforward,
     )
     model = loop_model(controller)
     beta, theta, speed, lateral = signals(SAMPLES)
