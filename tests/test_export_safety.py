@@ -231,13 +231,15 @@ def test_check_fails_naming_a_stale_export(tmp_path) -> None:
     text = text.replace("    - {radius_m: 50, angle_deg: 20}\n    - {radius_m: 129, angle_deg: 11}\n", "")
     text = text.split("\nrobustness:")[0] + "\n"  # the nominal and harsh models only
     text = text.replace("topology: cascade", "topology: series")  # write_gains records a series controller
+    text = re.sub(r"^  bandwidth_ratio: .*\n", "", text, flags=re.MULTILINE)  # series has one loop: no ratio
     text = re.sub(r"^  speed_changes:\n(?:    .*\n)*", "", text, flags=re.MULTILINE)  # they run 6-18 km/h
     assert "topology: series" in text and "  speed_changes:" not in text and "{curve: 0" not in text
+    assert "  bandwidth_ratio:" not in text
     spec_path.write_text(text, encoding="utf-8")
     directory = write_gains(tmp_path / "results", Structure.F_PII, schedule=False)
     document = yaml.safe_load((directory / "gains.yaml").read_text(encoding="utf-8"))
     document["spec_sha256"] = spec_sha256(spec_path)
-    document["spec_name"] = "t2000"  # this spec's results (issue 24: another spec's name fails first)
+    document["spec_name"] = "t2000"  # this spec's results (another spec's name fails first)
     (directory / "gains.yaml").write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
     assert run_export(directory, "c") == 0
     document["gains"]["kp1"] = 0.4  # re-tuned after the export: schedule.h is stale
