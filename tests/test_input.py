@@ -42,6 +42,14 @@ def edited(old: str, new: str) -> str:
     return DEFAULT_TEXT.replace(old, new, 1)
 
 
+def lag_within(text: str, sample_time_s: float) -> str:
+    """``text`` with the box's lag of the measured beta within one period of
+    ``sample_time_s`` (robustness.beta_delay_s may not exceed it)."""
+    old = "  beta_delay_s: [0.0, 0.01]"
+    assert old in text, old
+    return text.replace(old, f"  beta_delay_s: [0.0, {sample_time_s:g}]")
+
+
 def refused_spec(tmp_path: Path, content: str | bytes, *fields: str) -> str:
     path = write(tmp_path, content)
     before = sorted(tmp_path.rglob("*"))
@@ -344,6 +352,8 @@ def test_work_budget_names_the_field_that_sets_it(tmp_path, old, new, field, cou
         assert load_spec(write(tmp_path, text)).operating.schedule_step_kmh == 0.1
         text = text.replace("  speeds_kmh: [6, 12, 18]", "  speeds_kmh: [6, 12, 18, 60]")
         field, count = "operating.schedule_step_kmh", f"{MAX_BREAKPOINTS}"
+    if "sample_time_s" in new:
+        text = lag_within(text, 0.0001)
     if "9000" in new:
         text = text.replace("  speeds_kmh: [6, 12, 18]", "  speeds_kmh: [0.5, 6]")
         # and no speed-change runs: t2000's run from 12 and 18 km/h, outside [0.5, 6]
@@ -376,7 +386,8 @@ def test_tune_refuses_before_any_solving(tmp_path, monkeypatch):
         ("  sample_time_s: 0.01", "  sample_time_s: 0.0001", "controller.sample_time_s"),
     ]
     for old, new, field in cases:
-        path = write(tmp_path, edited(old, new))
+        text = lag_within(edited(old, new), 0.0001) if new == "  sample_time_s: 0.0001" else edited(old, new)
+        path = write(tmp_path, text)
         refused(["tune", str(path), "-o", str(tmp_path / "out")], field)
         assert sorted(path.name for path in tmp_path.iterdir()) == ["spec.yaml"]
 
