@@ -164,25 +164,39 @@ def test_committed_schedule_meets_every_spec_between_breakpoints():
             assert point.passed, (speed, point.figures.radius_m, point.failing)
 
 
+def _shifted_ends(shift: float = 1.5) -> tuple[dict[str, float], dict[str, float]]:
+    """The series schedule's end breakpoints (6 and 18 km/h; results/t2000 before t2000
+    became a cascade, tests/data/t2000_series_schedule.yaml) with the outer PI ``shift``
+    times its own at 6 km/h and 1/shift times at 18, the inner PI the other way round.
+    Series closes one loop, C1 C2 G2 G1: each end's loop is its own, and so is every
+    figure at its speed. Halfway the interpolated PIs are not the interpolated loop's:
+    measured (tuner.model.evaluate), Ms 1.526 at 6 km/h and 1.556 at 18 as unshifted, and
+    1.840 at 12 km/h against 1.552 for the unshifted ends."""
+    rows = yaml.safe_load(SERIES_SCHEDULE.read_text())["schedule"]
+    low, high = dict(rows[0]), dict(rows[-1])
+    for key in ("kp1", "ki1"):
+        low[key], high[key] = low[key] * shift, high[key] / shift
+    for key in ("kp2", "ki2"):
+        low[key], high[key] = low[key] / shift, high[key] * shift
+    return low, high
+
+
 def test_a_schedule_that_breaks_a_spec_between_breakpoints_is_reported():
-    # The series schedule's two end breakpoints alone (results/t2000 before t2000 became a
-    # cascade, tests/data/t2000_series_schedule.yaml, on the spec in the form it was tuned
-    # for: paper_form, series and first crossings), 6 and 18 km/h: each holds every spec at
-    # its own speed, but interpolating gains does not interpolate bandwidths, and the
-    # straight line between them leaves the ratio window [5, 10] in the middle (measured:
-    # 11.5 to 16.9 km/h of the 10 speeds between). The committed cascade's end breakpoints
-    # hold between them, so they cannot show this. The failure is between the breakpoints,
-    # and every failing speed is named: exactly those where the figures code, called here
-    # speed by speed, fails.
+    # The shifted ends (above) on the spec in the form the series schedule was tuned for
+    # (paper_form, series and first crossings): each holds every spec at its own speed,
+    # but interpolating gains does not interpolate the loop, and the straight line
+    # between them breaks Ms <= 1.8 in the middle (measured: 10.4 to 13.6 km/h, 4 of the
+    # 10 speeds between). The committed cascade's end breakpoints hold between them, so
+    # they cannot show this. The failure is between the breakpoints, and every failing
+    # speed is named: exactly those where the figures code, called here speed by speed, fails.
     spec = paper_form(load_spec(SPEC))
-    rows = tuple(yaml.safe_load(SERIES_SCHEDULE.read_text())["schedule"])
-    ends = (rows[0], rows[-1])
+    ends = _shifted_ends()
     verdicts = verify_schedule(spec, ends, per_interval=10)
     assert [verdict.speed_kmh for verdict in verdicts if verdict.breakpoint] == [6.0, 18.0]
     assert all(verdict.passed for verdict in verdicts if verdict.breakpoint)
     failing = [verdict for verdict in verdicts if not verdict.passed]
     assert failing, "the end breakpoints held between them: the case proves nothing"
-    assert all(not verdict.breakpoint and "bandwidth_ratio" in verdict.failing for verdict in failing)
+    assert all(not verdict.breakpoint and "max_sensitivity" in verdict.failing for verdict in failing)
     for verdict in verdicts:
         points = evaluate_point(spec, interpolate(ends, verdict.speed_kmh), OperatingPoint(verdict.speed_kmh)).points
         assert verdict.passed == all(point.passed for point in points), verdict.speed_kmh
@@ -201,18 +215,18 @@ def test_an_unstable_breakpoint_is_reported_with_the_speeds_it_breaks():
 
 
 def _ends_case(tmp_path):
-    """The series schedule's end breakpoints alone (6 and 18 km/h) on t2000 in series read
-    by first crossings, without the box: verified, they fail between (spec, scenario set
-    and the verified start)."""
+    """The shifted ends alone (:func:`_shifted_ends`, 6 and 18 km/h) on t2000 in series
+    (one loop, no ratio) read by first crossings, without the box: verified, they fail
+    between (spec, scenario set and the verified start)."""
     data = yaml.safe_load(SPEC.read_text())
     data.pop("robustness")
     data["controller"]["topology"] = "series"
+    data["specs"].pop("bandwidth_ratio")
     data["specs"]["bandwidth_definition"] = "first_crossing"
     path = tmp_path / "ends.yaml"
     path.write_text(yaml.safe_dump(data))
     spec = load_spec(path)
-    rows = tuple(yaml.safe_load(SERIES_SCHEDULE.read_text())["schedule"])
-    ends = [{key: value for key, value in row.items() if key != "speed_kmh"} for row in (rows[0], rows[-1])]
+    ends = [{key: value for key, value in row.items() if key != "speed_kmh"} for row in _shifted_ends()]
     scenarios = ScenarioSet.schedule_of_spec(spec).with_breakpoints([6.0, 18.0], spec.operating.schedule_between)
     record = StartRecord("ends", tuple(ends), 1.0, 0.0, True, 0, "Solve_Succeeded")
     return spec, scenarios, record
@@ -223,9 +237,8 @@ def test_a_rejected_re_solve_keeps_the_verified_schedule_and_adds_no_breakpoint(
     # the re-solve loses a spec the schedule as verified stands, and its failure between
     # is reported. Its added_kmh then names no breakpoint (none was added to it): the
     # tune runs the box search a second time whenever it names one (tuner.design.pipeline).
-    # The schedule: the series schedule's end breakpoints, which fail between on the spec in
-    # series read by first crossings (above); the re-solve: a stand-in that loses the spec,
-    # so no NLP runs.
+    # The schedule: the shifted ends, which fail between on the spec in series read by
+    # first crossings (above); the re-solve: a stand-in that loses the spec, so no NLP runs.
     spec, scenarios, record = _ends_case(tmp_path)
     lost = replace(record, name="refined", violation=1.0, passed=False)
     tried = []
