@@ -155,13 +155,13 @@ def test_peak_complementary_sensitivity_is_checked_when_bounded(spec):
 
 def separation_spec_text(**changes: str) -> str:
     """specs/t2000.yaml without its robustness section (nominal and harsh models only),
-    with ``specs`` keys added after the ratio window, in series: the schedule of issue 20
-    (tests/data/t2000_before_issue_20.yaml) that these texts check was designed with the
-    blocks in series, before specs/t2000.yaml became a cascade."""
+    with ``specs`` keys added after the ratio window. The schedule these texts check
+    (tests/data/t2000_before_issue_20.yaml) was designed with the blocks in series, but
+    series closes one loop and has no ratio: its gains are read in the spec's cascade,
+    where the fixture's tests above measure its crossings."""
     text = DEFAULT_SPEC.read_text(encoding="utf-8")
     text = re.sub(r"^robustness:\n(?:[ #].*\n?)*", "", text, flags=re.MULTILINE)
     assert "  topology: cascade\n" in text
-    text = text.replace("  topology: cascade\n", "  topology: series\n")
     # the tool's default definition unless a change names one (specs/t2000.yaml names first_crossing)
     text = re.sub(r"^  bandwidth_definition: .*\n", "", text, flags=re.MULTILINE)
     changes = {"bandwidth_definition": "separation", **changes}
@@ -172,12 +172,12 @@ def separation_spec_text(**changes: str) -> str:
 
 def results_with(directory: Path, spec_text: str, record: dict) -> tuple[Path, Path]:
     """A spec file and a results directory whose gains.yaml holds ``record`` with the spec's
-    sha256 (and the series topology of :func:`separation_spec_text`)."""
+    sha256 (and the cascade topology of :func:`separation_spec_text`)."""
     directory.mkdir()
     spec_path = directory / "t2000.yaml"
     spec_path.write_text(spec_text, encoding="utf-8")
-    record = dict(record, spec_sha256=hashlib.sha256(spec_path.read_bytes()).hexdigest(), topology="series")
-    record["controller"] = dict(record["controller"], topology="series")
+    record = dict(record, spec_sha256=hashlib.sha256(spec_path.read_bytes()).hexdigest(), topology="cascade")
+    record["controller"] = dict(record["controller"], topology="cascade")
     results = directory / "results"
     results.mkdir()
     (results / "gains.yaml").write_text(yaml.safe_dump(record, sort_keys=False), encoding="utf-8")
@@ -193,11 +193,13 @@ def nominal_failures(output: str) -> str:
 
 
 def test_one_gain_set_whose_outer_loop_resurges_fails_check_on_the_ratio(tmp_path):
-    # Issue 20's schedule (committed before it, tests/data/t2000_before_issue_20.yaml) at
-    # 8.5 km/h as one gain set, checked at 8.5 km/h only: under separation inner / last =
+    # The series schedule of tests/data/t2000_before_issue_20.yaml at 8.5 km/h as one
+    # gain set, in the cascade, checked at 8.5 km/h only: under separation inner / last =
     # 0.527 fails [5, 10]; under first_crossing the same bytes of gains pass (9.19). The
-    # decay limit is raised out of the way (170 s here), so the ratio is the only
-    # difference. (The committed cascade does not resurge: 7.64 by either definition.)
+    # limits the series design does not hold in the cascade are raised out of the way
+    # (measured by the check: the decay 170 s, the lateral peak 23.1 mm on R = 20 m, Ms
+    # 2.469), so the ratio is the only difference. (The committed cascade does not
+    # resurge: 7.64 by either definition.)
     record = yaml.safe_load(COMMITTED_GAINS.read_text(encoding="utf-8"))
     record.pop("schedule")
     record["gains"] = interpolate(committed_schedule(), RESURGING_KMH)
@@ -209,6 +211,9 @@ def test_one_gain_set_whose_outer_loop_resurges_fails_check_on_the_ratio(tmp_pat
         # the speed-change runs (through 6 to 18 km/h) lie outside the one speed checked
         text = re.sub(r"^  speed_changes:\n(?:    .*\n)*", "", text, flags=re.MULTILINE)
         text = text.replace("speeds_kmh: [6, 12, 18]", f"speeds_kmh: [{RESURGING_KMH}]")
+        text = re.sub(r"^  lateral_peak_mm: 8.0 ", "  lateral_peak_mm: 25.0 ", text, flags=re.MULTILINE)
+        text = re.sub(r"^  max_sensitivity: 1.8\n", "  max_sensitivity: 2.6\n", text, flags=re.MULTILINE)
+        assert "lateral_peak_mm: 25.0" in text and "max_sensitivity: 2.6" in text
         spec_path, results = results_with(tmp_path / definition, text, record)
         completed[definition] = run_tuner("check", str(spec_path), str(results), cwd=tmp_path)
     separated = completed["separation"]
@@ -220,11 +225,11 @@ def test_one_gain_set_whose_outer_loop_resurges_fails_check_on_the_ratio(tmp_pat
 
 @pytest.mark.long
 def test_committed_schedule_fails_check_on_the_ratio_and_the_decay(tmp_path):
-    # Issue 20: the committed results/t2000 schedule resurges past inner / 5 at every
-    # speed (inner / last crossing 0.53 to 0.78); tuner check, judging the ratio by the
-    # default separation, fails it, and on the slowest decay (2212 s at 18 km/h, rho =
-    # 0.999995). Robustness section removed: nominal and harsh only, for time.
-    # (the schedule as committed then: tests/data/t2000_before_issue_20.yaml)
+    # The series schedule of tests/data/t2000_before_issue_20.yaml, read in the cascade,
+    # resurges past inner / 5 at every speed (inner / last crossing 0.53 to 0.78, the
+    # design model); tuner check, judging the ratio by the default separation, fails it,
+    # and on the slowest decay (2212 s at 18 km/h, rho = 0.999995). Robustness section
+    # removed: nominal and harsh only, for time.
     record = yaml.safe_load(COMMITTED_GAINS.read_text(encoding="utf-8"))
     record["schedule"] = committed_schedule()
     record["gains"] = {key: value for key, value in record["schedule"][-1].items() if key != "speed_kmh"}
