@@ -150,9 +150,11 @@ def test_the_answer_does_not_depend_on_which_process_finishes_first(tmp_path):
     # answers, on two processes as on one (where nothing runs concurrently). The small
     # spec (tests/small_spec.py) with four starts and their restarts off the bounds.
     data = small_spec_data(starts=4, workers=2, bound_restarts=True)
-    # kp1 held to 1 or less, below the small spec's optimum, so an answer ends on a bound
-    # and its restarts run too
-    data["bounds"] = {"kp1": [0.001, 1.0], "ki1": [0.001, 1000], "kp2": [0.001, 1000], "ki2": [0.001, 1000]}
+    # kp1 and kp2 held to 1 or less, so an answer ends on a bound and its restarts run
+    # too: the series loop is C1 C2 G2 G1, whose gain at high frequency is kp1 kp2 (one
+    # gain bounded, the other makes up for it), and 1 is below the small spec's optimum
+    # (kp1 kp2 = 1.77, small_spec.TUNED_GAINS)
+    data["bounds"] = {"kp1": [0.001, 1.0], "ki1": [0.001, 1000], "kp2": [0.001, 1.0], "ki2": [0.001, 1000]}
     data["bounds"]["tau_f_s"] = [0.05, 10]
     spec = Spec.model_validate(data)
     parallel = tune(spec)
