@@ -1,4 +1,4 @@
-"""The linear figures of the independent model: stability, Ms, noise gain, bandwidths.
+"""The linear figures of the independent model: stability, Ms, noise gain, bandwidths, margins.
 
 Part of the gate (:mod:`tuner.check.gate`), separate from :mod:`tuner.model.loop`: python-control
 samples the plant (zero-order hold) and the controller blocks (backward differences
@@ -17,7 +17,7 @@ from tuner.check.simulate import CONTROL_METHODS, plant_parameters, require_gain
 from tuner.check.track import kmh_to_m_s
 from tuner.spec.schema import BandwidthDefinition, Spec, Structure, Topology
 
-__all__ = ["closed_loop_radius", "continuous_bandwidths", "frequency_figures"]
+__all__ = ["closed_loop_radius", "continuous_bandwidths", "frequency_figures", "inner_loop_radius"]
 
 _HALF_POWER = 1 / math.sqrt(2)
 
@@ -76,8 +76,11 @@ def _pi_block(gains: dict[str, float], suffix: str) -> control.TransferFunction:
 
 
 def _loop_responses(spec: Spec, gains: dict[str, float], speed_kmh: float, plant: tuple[float, float, float]):
-    """A function ``omega (rad/s) -> (S, noise, Ti or None, To)``, complex, on ``z = e^(j omega Ts)``;
-    ``plant`` is the plant's tau (s), lever and sensor offset (m)."""
+    """A function ``omega (rad/s) -> (S, noise, Ti or None, To, S_outer, S_inner or None, L)``,
+    complex, on ``z = e^(j omega Ts)``: ``S_outer`` with the loop broken at the lateral
+    reading (the inner loop closed), ``S_inner`` the inner loop alone (the outer one
+    open), ``L`` the return ratio at the plant input; ``plant`` is the plant's tau (s),
+    lever and sensor offset (m)."""
     require_gains(spec, gains)
     ts = spec.controller.sample_time_s
     method = CONTROL_METHODS[spec.controller.discretization]
@@ -93,24 +96,65 @@ def _loop_responses(spec: Spec, gains: dict[str, float], speed_kmh: float, plant
     def responses(omega_rad_s: np.ndarray):
         z = np.exp(1j * np.atleast_1d(np.asarray(omega_rad_s, float)) * ts)
         held, angle, lateral, first = delay(z), angle_plant(z), lateral_plant(z), outer(z)
-        if inner is None:
-            loop = held * first * lateral
-            return 1 / (1 + loop), held * first / (1 + loop), None, loop / (1 + loop)
+        controller = held * first if inner is None else held * first * inner(z)
+        if inner is None or not cascade:  # F-PI, and series's C1 C2 G2 G1: one loop, no inner loop
+            loop = controller * lateral
+            sensitivity = 1 / (1 + loop)
+            return sensitivity, controller * sensitivity, None, loop * sensitivity, sensitivity, None, loop
         second = inner(z)
-        if not cascade:  # series closes one loop, C1 C2 G2 G1: no inner loop
-            loop = held * first * second * lateral
-            return 1 / (1 + loop), held * first * second / (1 + loop), None, loop / (1 + loop)
         inner_open = held * second * angle
         loop = held * second * (first * lateral + angle)
         outer_open = first * held * second * lateral / (1 + inner_open)
         return (
             1 / (1 + loop),
-            held * first * second / (1 + loop),
+            controller / (1 + loop),
             inner_open / (1 + inner_open),
             outer_open / (1 + outer_open),
+            1 / (1 + outer_open),
+            1 / (1 + inner_open),
+            loop,
         )
 
     return responses
+
+
+def inner_loop_radius(spec: Spec, gains: dict[str, float], plant_tau_s: float, plant_lever_m: float) -> float | None:
+    """Largest pole modulus of the cascade's inner loop alone, the outer loop open (below 1:
+    stable): ``z^-d C2 G2`` closed by python-control's ``feedback``, the plant sampled by
+    zero-order hold at ``plant_tau_s`` (s) and ``plant_lever_m`` (m); None without an inner loop."""
+    if not spec.controller.has_inner_loop:
+        return None
+    ts = spec.controller.sample_time_s
+    angle = control.sample_system(control.tf([1.0], [plant_lever_m * plant_tau_s, plant_lever_m]), ts, method="zoh")
+    delay = control.tf([1.0], [1.0] + [0.0] * spec.controller.delay_samples, ts)
+    closed = control.feedback(delay * _sampled_pi(gains, "2", spec) * angle, 1)
+    return float(np.max(np.abs(closed.poles())))
+
+
+def _crossings(magnitude, low: float, high: float, level: float = 1.0, points: int = 4000) -> list[float]:
+    """Every ``omega`` (rad/s) in ``[low, high]`` where ``magnitude`` crosses ``level``, in
+    either direction: each sign change on a log grid, bisected (zooming 40-fold a pass)."""
+    omegas = np.geomspace(low, high, points)
+    above = magnitude(omegas) >= level
+    found = []
+    for index in np.nonzero(above[:-1] != above[1:])[0]:
+        left, right = omegas[index], omegas[index + 1]
+        start = above[index]
+        while right - left > 1e-13 * right:
+            grid = np.linspace(left, right, 41)
+            changed = int(np.nonzero((magnitude(grid) >= level) != start)[0][0])
+            left, right = grid[changed - 1], grid[changed]
+        found.append(float((left + right) / 2))
+    return found
+
+
+def _delay_margin_s(loop, low: float, high: float) -> float:
+    """The delay margin (s) of the return ratio ``loop`` (a function of omega, rad/s): the
+    smallest over its gain crossovers ``omega_c`` of ``angle(-L(omega_c))``, taken in
+    ``[0, 2 pi)``, over ``omega_c``; infinite without a crossover."""
+    crossovers = _crossings(lambda omegas: np.abs(loop(omegas)), low, high)
+    phases = [float(np.angle(-loop(np.array([omega]))[0])) % (2 * math.pi) for omega in crossovers]
+    return min((phase / omega for phase, omega in zip(phases, crossovers, strict=True)), default=math.inf)
 
 
 def _refined_peak(magnitude, low: float, high: float, points: int = 4000) -> float:
@@ -196,11 +240,18 @@ def frequency_figures(
         ``outer_first_crossing_rad_s`` and ``outer_last_crossing_rad_s``, the first
         and the highest -3 dB crossing of ``|T_outer|`` (rad/s; python-control's
         ``bandwidth()`` gives the first only, so both are found here on its frequency
-        response); and ``outer_bandwidth_rad_s``, the one the spec's
-        ``bandwidth_definition`` names.
+        response); ``outer_bandwidth_rad_s``, the one the spec's
+        ``bandwidth_definition`` names; the commissioning margins (docs/figures.md):
+        ``outer_max_sensitivity``, the peak of ``|1 / (1 + L_y)|`` with the loop broken at
+        the lateral reading and the inner loop closed (in series and F-PI the one loop's
+        Ms), ``inner_max_sensitivity``, the peak of ``|1 / (1 + L_i)|`` of the inner loop
+        alone (infinite when it is unstable alone, None without an inner loop), and
+        ``delay_margin_s`` (s) at the plant input, the smallest over the gain crossovers of
+        the wrapped phase margin over the crossover frequency (:func:`_delay_margin_s`).
     """
     plant = plant_parameters(spec, plant_tau_s, plant_lever_m, plant_sensor_offset_m)
     responses = _loop_responses(spec, gains, speed_kmh, plant)
+    inner_radius = inner_loop_radius(spec, gains, plant[0], plant[1])
     low, nyquist = 1e-4, math.pi / spec.controller.sample_time_s
 
     def part(index: int):
@@ -217,6 +268,11 @@ def frequency_figures(
         "outer_first_crossing_rad_s": first,
         "outer_last_crossing_rad_s": last,
         "outer_bandwidth_rad_s": last if separation else first,
+        "outer_max_sensitivity": _refined_peak(part(4), low, nyquist),
+        "inner_max_sensitivity": None
+        if inner_radius is None
+        else (_refined_peak(part(5), low, nyquist) if inner_radius < 1 else math.inf),
+        "delay_margin_s": _delay_margin_s(lambda omegas: responses(omegas)[6], low, nyquist),
     }
 
 

@@ -216,6 +216,9 @@ def _linear(spec: Spec, model: CheckModel, gains: dict[str, float], speed_kmh: f
             "outer_last_crossing_rad_s": 0.0,
             "inner_bandwidth_rad_s": math.inf if spec.controller.structure is not Structure.F_PI else None,
             "outer_bandwidth_rad_s": 0.0,
+            "outer_max_sensitivity": math.inf,
+            "inner_max_sensitivity": math.inf if spec.controller.has_inner_loop else None,
+            "delay_margin_s": 0.0,
         }
         return _Linear(radius, unstable, None)
     step = step_run(spec, gains, speed_kmh, substeps=SUBSTEPS, speed_scale=model.speed_scale, **plant)
@@ -309,6 +312,9 @@ def _checked(
         "stroke_rate_peak_mm_s": rate,
         "spectral_radius": linear.radius,
         "slowest_decay_s": decay_time_s(linear.radius, spec.controller.sample_time_s),
+        "outer_max_sensitivity": figures["outer_max_sensitivity"],
+        "inner_max_sensitivity": figures["inner_max_sensitivity"],
+        "delay_margin_s": figures["delay_margin_s"],
     }
     checks = spec_checks(spec, values)
     checks["stable"] = checks["stable"] and peaks is not None

@@ -20,7 +20,8 @@ import numpy as np
 
 from tuner.core.units import kmh_to_m_s
 from tuner.model.buffers import evaluated
-from tuner.model.loop import LoopModel, loop_model, plant_vector
+from tuner.model.loop import FREQUENCY_ROWS, LoopModel, loop_model, plant_vector
+from tuner.model.margins import delay_margin_s, inner_loop_radius
 from tuner.model.refinement import Search, first_crossing, last_crossing, peak_search, settle
 from tuner.model.scenarios import OperatingPoint, ScenarioSet, model_plant
 from tuner.model.track import STEP_BLOCK, Scenario, build_scenario
@@ -103,7 +104,12 @@ def steady_state_error_m(
 @dataclass(frozen=True)
 class SpeedFigures:
     """Figures that depend on the speed only (not on the curve); ``outer_bandwidth_rad_s``
-    is the crossing of ``|T_outer|`` the spec's ``bandwidth_definition`` names."""
+    is the crossing of ``|T_outer|`` the spec's ``bandwidth_definition`` names. The
+    commissioning margins (docs/figures.md): ``outer_max_sensitivity``, the peak of
+    ``|S_outer|`` (the loop broken at the lateral reading, an inner loop closed; with one
+    loop its Ms); ``inner_max_sensitivity``, the peak of ``|S_inner|`` (the inner loop
+    alone; infinite when it is unstable alone, None without one); ``delay_margin_s`` (s)
+    at the plant input (:func:`tuner.model.margins.delay_margin_s`; 0 when unstable)."""
 
     overshoot_pct: float
     inner_bandwidth_rad_s: float | None
@@ -115,6 +121,9 @@ class SpeedFigures:
     outer_last_crossing_rad_s: float
     peak_complementary_sensitivity: float
     slowest_decay_s: float
+    outer_max_sensitivity: float
+    inner_max_sensitivity: float | None
+    delay_margin_s: float
     step_peak: float = math.inf
 
     @property
@@ -132,7 +141,7 @@ def _frequency_grid(model: LoopModel, points: int) -> np.ndarray:
 
 
 def _frequency_responses(model: LoopModel, gains, plant, omegas: np.ndarray) -> np.ndarray:
-    """The four outputs of :attr:`LoopModel.frequency` (rows) at every one of ``omegas``."""
+    """The outputs of :attr:`LoopModel.frequency` (rows) at every one of ``omegas``."""
     blocks = np.ones(omegas.size // _FREQUENCY_BLOCK)
     mapped = evaluated(_grid_function(model, omegas.size), np.outer(gains, blocks), np.outer(plant, blocks), omegas)
     return np.vstack(mapped)
@@ -140,7 +149,7 @@ def _frequency_responses(model: LoopModel, gains, plant, omegas: np.ndarray) -> 
 
 @lru_cache(maxsize=16)
 def _grid_function(model: LoopModel, points: int) -> ca.Function:
-    """``(gains, plant, omega[1 x points]) -> four 1 x points rows`` of :attr:`LoopModel.frequency`.
+    """``(gains, plant, omega[1 x points]) -> 1 x points rows``, one per output of :attr:`LoopModel.frequency`.
 
     :data:`_FREQUENCY_BLOCK` frequencies are written into one SX function, mapped over
     the blocks, so that the map's cost per call of the function (about half of
@@ -153,7 +162,7 @@ def _grid_function(model: LoopModel, points: int) -> ca.Function:
     gains, plant, _ = model.frequency.sx_in()
     omegas = ca.SX.sym("omega", 1, _FREQUENCY_BLOCK)
     responses = [model.frequency(gains, plant, omegas[k]) for k in range(_FREQUENCY_BLOCK)]
-    rows = [ca.densify(ca.horzcat(*[response[row] for response in responses])) for row in range(4)]
+    rows = [ca.densify(ca.horzcat(*[response[row] for response in responses])) for row in range(FREQUENCY_ROWS)]
     block = ca.Function("loop_frequency_block", [gains, plant, omegas], rows)
     return block.map(points // _FREQUENCY_BLOCK)
 
@@ -198,25 +207,35 @@ def bandwidths(
 
 def _frequency_searches(model: LoopModel, gains: np.ndarray, plant: np.ndarray) -> list[Search]:
     """The searches of one speed's frequency figures on the grid: the peaks of ``|S|``,
-    ``|C S|`` and ``|T_outer|``, the first and last crossings of ``|T_outer|`` and, with
-    an inner loop, the first of ``|T_inner|``."""
+    ``|C S|``, ``|T_outer|`` and ``|S_outer|``, the first and last crossings of
+    ``|T_outer|`` and, with an inner loop, the first of ``|T_inner|`` and the peak of
+    ``|S_inner|``."""
     omegas = _frequency_grid(model, _FIGURE_FREQUENCY_POINTS)
-    sensitivity2, noise2, inner2, outer2 = _frequency_responses(model, gains, plant, omegas)
+    sensitivity2, noise2, inner2, outer2, outer_sensitivity2, inner_sensitivity2 = _frequency_responses(
+        model, gains, plant, omegas
+    )
     searches = [
         peak_search(omegas, sensitivity2, 0),
         peak_search(omegas, noise2, 1),
         peak_search(omegas, outer2, 3),
         first_crossing(omegas, outer2, 3),
         last_crossing(omegas, outer2, 3),
+        peak_search(omegas, outer_sensitivity2, 4),
     ]
     if model.has_inner_loop:
-        searches.append(first_crossing(omegas, inner2, 2))
+        searches += [first_crossing(omegas, inner2, 2), peak_search(omegas, inner_sensitivity2, 5)]
     return searches
 
 
+def _inner_sensitivity(model: LoopModel, gains: np.ndarray, plant: np.ndarray, peak2: float) -> float:
+    """The inner loop's Ms from the peak of ``|S_inner|^2``: infinite when that loop is
+    unstable alone (its ``|S_inner|`` is then no sensitivity of anything that runs)."""
+    return math.sqrt(peak2) if inner_loop_radius(model, gains, plant) < 1 else math.inf
+
+
 def speed_figures(spec: Spec, model: LoopModel, gains: np.ndarray, plant: np.ndarray) -> SpeedFigures:
-    """Overshoot, bandwidths, Ms, peak ``|T_outer|``, noise gain and the slowest decay
-    at one speed (``plant`` holds it)."""
+    """Overshoot, bandwidths, Ms, peak ``|T_outer|``, noise gain, the slowest decay and
+    the commissioning margins at one speed (``plant`` holds it)."""
     return _speeds_figures(spec, model, [(gains, plant)])[0]
 
 
@@ -251,8 +270,13 @@ def _speeds_figures(
         if radius >= 1:
             figures.append(_unstable_speed(model, radius, decay_s))
             continue
-        (_, sensitivity2), (_, noise2), (_, outer2), (first, _), (last, _) = (next(settled) for _ in range(5))
-        inner = next(settled)[0] if model.has_inner_loop else None
+        (_, sensitivity2), (_, noise2), (_, outer2), (first, _), (last, _), (_, outer_sensitivity2) = (
+            next(settled) for _ in range(6)
+        )
+        inner = inner_sensitivity = None
+        if model.has_inner_loop:
+            inner, (_, inner_sensitivity2) = next(settled)[0], next(settled)
+            inner_sensitivity = _inner_sensitivity(model, gains, plant, inner_sensitivity2)
         lateral = run_outputs(model, gains, plant, step_inputs)[0]
         figures.append(
             SpeedFigures(
@@ -266,6 +290,9 @@ def _speeds_figures(
                 outer_last_crossing_rad_s=last,
                 peak_complementary_sensitivity=math.sqrt(outer2),
                 slowest_decay_s=decay_s,
+                outer_max_sensitivity=math.sqrt(outer_sensitivity2),
+                inner_max_sensitivity=inner_sensitivity,
+                delay_margin_s=delay_margin_s(model, gains, plant, _frequency_grid(model, _FIGURE_FREQUENCY_POINTS)),
                 step_peak=float(lateral.max()),
             )
         )
@@ -285,6 +312,9 @@ def _unstable_speed(model: LoopModel, radius: float, decay_s: float) -> SpeedFig
         outer_last_crossing_rad_s=0.0,
         peak_complementary_sensitivity=math.inf,
         slowest_decay_s=decay_s,
+        outer_max_sensitivity=math.inf,
+        inner_max_sensitivity=math.inf if model.has_inner_loop else None,
+        delay_margin_s=0.0,
         step_peak=math.inf,
     )
 
@@ -317,6 +347,9 @@ def point_figures(
         "stroke_rate_peak_mm_s": rate,
         "spectral_radius": at_speed.spectral_radius,
         "slowest_decay_s": at_speed.slowest_decay_s,
+        "outer_max_sensitivity": at_speed.outer_max_sensitivity,
+        "inner_max_sensitivity": at_speed.inner_max_sensitivity,
+        "delay_margin_s": at_speed.delay_margin_s,
     }
     checks = spec_checks(spec, values)
     return PointFigures(

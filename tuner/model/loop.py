@@ -37,7 +37,7 @@ from tuner.model.track import STEP_BLOCK
 from tuner.results.controller_reference import FirstOrderBlock, discretise
 from tuner.spec.schema import Controller, Discretization, Feedforward, Structure, Topology
 
-__all__ = ["PLANT_KEYS", "OUTPUT_KEYS", "LoopModel", "plant_vector", "loop_model"]
+__all__ = ["PLANT_KEYS", "OUTPUT_KEYS", "FREQUENCY_ROWS", "LoopModel", "plant_vector", "loop_model"]
 
 PLANT_KEYS = (
     "tau_s",
@@ -50,6 +50,9 @@ PLANT_KEYS = (
     "beta_delay_s",
 )
 OUTPUT_KEYS = ("y_m", "stroke_m", "stroke_rate_m_s")
+FREQUENCY_ROWS = 6
+"""The rows of :attr:`LoopModel.frequency`: ``|S|^2``, ``|C S|^2``, ``|T_inner|^2``,
+``|T_outer|^2``, ``|S_outer|^2`` and ``|S_inner|^2``."""
 
 
 def plant_vector(tau_s: float, sensor_offset_m: float, lever_m: float, speed_m_s: float) -> np.ndarray:
@@ -307,56 +310,118 @@ class LoopModel:
         delayed = delay * lateral
         return ca.Function("plant_response", [self.plant, omega], [delayed.real, delayed.imag])
 
+    def _return_ratios(self, omega: ca.SX) -> dict[str, _Complex | None]:
+        """The loop's return ratios at ``z = exp(j omega Ts)``, the delay ``z^-d`` included:
+        ``plant_input`` (broken at the stroke), ``measurement`` (broken at the lateral
+        reading, an inner loop closed) and ``inner`` (the inner loop alone, the outer one
+        open; None without one), with the noise path's ``C`` before the plant (``C S = C / (1 + L)``)."""
+        z, delay, angle, lateral = self._plant_on_circle(omega)
+        blocks = self._blocks_built
+        outer = _response(blocks["outer"], z)
+        if not self.two_blocks:
+            controller = delay * outer
+            loop = controller * lateral
+            return {"plant_input": loop, "measurement": loop, "inner": None, "controller": controller}
+        inner = _response(blocks["inner"], z)
+        controller = delay * outer * inner
+        if not self.has_inner_loop:  # series: the one loop C1 C2 G2 G1, the same wherever it is broken
+            loop = controller * lateral
+            return {"plant_input": loop, "measurement": loop, "inner": None, "controller": controller}
+        inner_open = delay * inner * angle
+        return {
+            "plant_input": delay * inner * (outer * lateral + angle),
+            "measurement": controller * lateral / (inner_open + 1),
+            "inner": inner_open,
+            "controller": controller,
+        }
+
     @cached_property
     def frequency(self) -> ca.Function:
-        """``(gains, plant, omega_rad_s) -> |S|^2, |C S|^2, |T_inner|^2, |T_outer|^2``.
+        """``(gains, plant, omega_rad_s) -> |S|^2, |C S|^2, |T_inner|^2, |T_outer|^2,
+        |S_outer|^2, |S_inner|^2`` (:data:`FREQUENCY_ROWS` rows).
 
         On the unit circle ``z = exp(j omega Ts)``, the delay ``z^-d`` included. ``S``
         and ``C S`` break the loop at the plant input; ``C S`` is the stroke per unit
         of lateral sensor noise. In the cascade ``T_inner = C2 G2 / (1 + C2 G2)`` and
         ``T_outer`` closes the outer loop around it (docs/model.md, the loop); series
         and F-PI close one loop, so ``T_inner`` is 0 and ``T_outer`` is that loop's
-        complementary sensitivity.
+        complementary sensitivity. ``S_outer = 1 / (1 + L_y)`` breaks the loop at the
+        lateral reading with the inner loop closed and ``S_inner = 1 / (1 + L_i)`` is the
+        inner loop alone, the outer one open (docs/figures.md, the margins); with one loop
+        ``S_outer`` is its ``S`` (a single loop has one return ratio wherever it is
+        broken) and ``S_inner`` is 0.
         """
         omega = ca.SX.sym("omega")
-        z, delay, angle, lateral = self._plant_on_circle(omega)
-        blocks = self._blocks_built
-        outer = _response(blocks["outer"], z)
-        if self.has_inner_loop:
-            inner = _response(blocks["inner"], z)
-            inner_open = delay * inner * angle
-            inner_closed = inner_open / (inner_open + 1)
-            outer_open = outer * delay * inner * lateral / (inner_open + 1)
-            outer_closed = outer_open / (outer_open + 1)
-            loop = delay * inner * (outer * lateral + angle)
-            noise = delay * outer * inner / (loop + 1)
-            inner_abs2 = inner_closed.abs2()
-        elif self.two_blocks:  # series: the one loop C1 C2 G2 G1
-            inner = _response(blocks["inner"], z)
-            loop = delay * outer * inner * lateral
-            outer_closed = loop / (loop + 1)
-            noise = delay * outer * inner / (loop + 1)
-            inner_abs2 = ca.SX(0)
-        else:
-            loop = delay * outer * lateral
-            outer_closed = loop / (loop + 1)
-            noise = delay * outer / (loop + 1)
-            inner_abs2 = ca.SX(0)
+        ratios = self._return_ratios(omega)
+        loop, measurement, inner_open = ratios["plant_input"], ratios["measurement"], ratios["inner"]
         sensitivity = _Complex(1, 0) / (loop + 1)
+        noise = ratios["controller"] / (loop + 1)
+        outer_closed = measurement / (measurement + 1)
+        if inner_open is None:
+            inner_abs2 = inner_sensitivity2 = ca.SX(0)
+        else:
+            inner_abs2 = (inner_open / (inner_open + 1)).abs2()
+            inner_sensitivity2 = (_Complex(1, 0) / (inner_open + 1)).abs2()
+        outer_sensitivity = _Complex(1, 0) / (measurement + 1)
         return ca.Function(
             "loop_frequency",
             [self.gains, self.plant, omega],
-            [sensitivity.abs2(), noise.abs2(), inner_abs2, outer_closed.abs2()],
+            [
+                sensitivity.abs2(),
+                noise.abs2(),
+                inner_abs2,
+                outer_closed.abs2(),
+                outer_sensitivity.abs2(),
+                inner_sensitivity2,
+            ],
             ["gains", "plant", "omega"],
-            ["sensitivity2", "noise2", "inner2", "outer2"],
+            ["sensitivity2", "noise2", "inner2", "outer2", "outer_sensitivity2", "inner_sensitivity2"],
         )
 
     @cached_property
+    def return_ratio(self) -> ca.Function:
+        """``(gains, plant, omega_rad_s) -> (real, imaginary)`` of ``L``, the return ratio
+        at the plant input (the loop broken at the stroke, ``S = 1 / (1 + L)``), on the
+        unit circle: its gain crossovers and phases give the delay margin
+        (:mod:`tuner.model.crossovers`)."""
+        omega = ca.SX.sym("omega")
+        loop = self._return_ratios(omega)["plant_input"]
+        return ca.Function(
+            "loop_return_ratio",
+            [self.gains, self.plant, omega],
+            [loop.real, loop.imag],
+            ["gains", "plant", "omega"],
+            ["real", "imaginary"],
+        )
+
+    @cached_property
+    def inner_loop_matrix(self) -> ca.Function | None:
+        """``(gains, plant) -> A``: the state matrix of the cascade's inner loop alone, the
+        outer loop open (its reference held at 0): the sampled angle, the inner block's
+        state and the command's delay line, as :attr:`step` runs them. Its eigenvalues
+        inside the unit circle: the inner loop is stable on its own. None without an
+        inner loop."""
+        if not self.has_inner_loop:
+            return None
+        ts = self.sample_time_s
+        tau, lever = self.plant[0], self.plant[2]
+        x = ca.SX.sym("x", 3 + self.delay_samples)
+        theta, previous_output, previous_input = x[0], x[1], x[2]
+        buffer = [x[3 + i] for i in range(self.delay_samples)]
+        signal = -theta
+        command = self._blocks_built["inner"].output(previous_output, previous_input, signal)
+        applied = buffer[0] if buffer else command
+        decay = ca.exp(-ts / tau)
+        theta_next = decay * theta + (1 - decay) * applied / lever
+        x_next = ca.vertcat(theta_next, command, signal, *buffer[1:], *([command] if buffer else []))
+        return ca.Function("inner_loop_matrix", [self.gains, self.plant], [ca.densify(ca.jacobian(x_next, x))])
+
+    @cached_property
     def frequency_slopes(self) -> ca.Function:
-        """``(gains, plant, omega_rad_s) -> responses[12]``: the four outputs of
-        :attr:`frequency` (rows 0-3), their derivatives in ``omega`` (rows 4-7, per rad/s)
-        and their second derivatives (rows 8-11, per (rad/s)^2), for Newton's method on
-        the peaks and crossings of the figures.
+        """``(gains, plant, omega_rad_s) -> responses[3 n]``: the ``n`` (:data:`FREQUENCY_ROWS`)
+        outputs of :attr:`frequency` (rows 0 to n - 1), their derivatives in ``omega``
+        (rows n to 2n - 1, per rad/s) and their second derivatives (rows 2n to 3n - 1, per
+        (rad/s)^2), for Newton's method on the peaks and crossings of the figures.
         """
         gains, plant, omega = self.frequency.sx_in()
         values = ca.vertcat(*self.frequency(gains, plant, omega))

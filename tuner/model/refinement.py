@@ -20,7 +20,7 @@ import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
 from tuner.model.buffers import evaluated
-from tuner.model.loop import LoopModel
+from tuner.model.loop import FREQUENCY_ROWS, LoopModel
 
 __all__ = ["Search", "peak_search", "first_crossing", "last_crossing", "settle"]
 
@@ -113,7 +113,7 @@ def settle(
     high = np.array([search.high for search in searches])
     omega = np.array([search.start for search in searches])
     value = np.array([search.start_value for search in searches])
-    offset = np.where(peak, 4, 0)  # the row block whose zero is sought: the values or their slopes
+    offset = np.where(peak, FREQUENCY_ROWS, 0)  # the row block whose zero is sought: the values or their slopes
     target = np.where(peak, 0.0, LEVEL)
     gains, plant = (np.broadcast_to(np.reshape(m, (len(m), -1)), (len(m), len(searches))) for m in (gains, plant))
     going = low < high
@@ -126,7 +126,7 @@ def settle(
         responses = evaluated(_slopes_map(model, active.size), gains[:, active], plant[:, active], here)[0]
         columns = np.arange(active.size)
         residual = responses[offset[active] + at, columns] - target[active]
-        derivative = responses[offset[active] + 4 + at, columns]
+        derivative = responses[offset[active] + FREQUENCY_ROWS + at, columns]
         value[active] = responses[at, columns]
         with np.errstate(divide="ignore", invalid="ignore"):
             step = -residual / derivative

@@ -27,7 +27,7 @@ import numpy as np
 
 from tuner.model.buffers import evaluated
 from tuner.model.kernels import compiled_function, simulate_runs
-from tuner.model.loop import LoopModel
+from tuner.model.loop import FREQUENCY_ROWS, LoopModel
 
 __all__ = [
     "Run",
@@ -264,7 +264,8 @@ class _SamplesCallback(ca.Callback):
 class FrequencyRow:
     """One row on the unit circle: ``scale * |response|^2 + offset`` of frequency output
     ``output`` of :attr:`tuner.model.loop.LoopModel.frequency` (0 ``|S|^2``, 1 ``|C S|^2``,
-    2 ``|T_inner|^2``, 3 ``|T_outer|^2``) at operating point ``point``, at ``omega_rad_s``,
+    2 ``|T_inner|^2``, 3 ``|T_outer|^2``, 4 ``|S_outer|^2``, 5 ``|S_inner|^2``) at operating
+    point ``point``, at ``omega_rad_s``,
     or, with ``bandwidth`` (an index into the problem's log-bandwidths), at
     ``omega_rad_s`` times that bandwidth."""
 
@@ -278,7 +279,8 @@ class FrequencyRow:
 
 @lru_cache(maxsize=16)
 def frequency_derivatives(model: LoopModel) -> ca.Function:
-    """``(gains, plant, omega) -> (responses 4 x 1, d/dgains 4 x g, d/domega 4 x 1)``."""
+    """``(gains, plant, omega) -> (responses n x 1, d/dgains n x g, d/domega n x 1)``, ``n`` the
+    :data:`~tuner.model.loop.FREQUENCY_ROWS`."""
     gains = ca.SX.sym("gains", len(model.gain_keys))
     plant = ca.SX.sym("plant", model.plant.shape[0])
     omega = ca.SX.sym("omega")
@@ -347,7 +349,7 @@ class FrequencyBatch:
         responses, by_gains, by_omega = evaluated(self._mapped, gains, self.plants, omegas[None, :])
         picked = np.arange(self.size)
         responses = responses[self.outputs, picked]
-        by_gains = by_gains.reshape(4, self.size, self.gain_count)[self.outputs, picked]  # rows x g
+        by_gains = by_gains.reshape(FREQUENCY_ROWS, self.size, self.gain_count)[self.outputs, picked]  # rows x g
         by_omega = by_omega[self.outputs, picked]
         values = self.scales * responses + self.offsets
         # the non-zeros row by row: the gains' then, for a row at a bandwidth, the bandwidth's

@@ -40,15 +40,23 @@ def applied_limits(spec: Spec) -> list[str]:
         gain_margin, phase_margin = margins_of(ms)
         mark = "" if _given(limits, "max_sensitivity") else " [default: the spec sets no specs.max_sensitivity]"
         lines.append(f"Ms <= {ms:g} (gain margin >= {gain_margin:.3g}, phase margin >= {phase_margin:.3g} deg){mark}")
+    inner = [("inner-loop Ms", limits.max_inner_sensitivity, "", "specs.max_inner_sensitivity")]
+    inner = inner if spec.controller.has_inner_loop else []
     optional = (
         ("overshoot", limits.overshoot_pct, "%", "specs.overshoot_pct"),
         ("noise gain", limits.max_noise_gain, "", "specs.max_noise_gain"),
         ("peak |T_outer|", limits.max_complementary_sensitivity, "", "specs.max_complementary_sensitivity"),
+        ("outer-loop Ms", limits.max_outer_sensitivity, "", "specs.max_outer_sensitivity"),
+        *inner,
         ("stroke", spec.actuator.stroke_limit_mm, " mm", "actuator.stroke_limit_mm"),
         ("stroke rate", spec.actuator.stroke_rate_limit_mm_s, " mm/s", "actuator.stroke_rate_limit_mm_s"),
     )
     for name, value, unit, key in optional:
         lines.append(f"{name}: none ({key} not set; none assumed)" if value is None else f"{name} <= {value:g}{unit}")
+    if limits.min_delay_margin_s is None:
+        lines.append("delay margin: none (specs.min_delay_margin_s not set; none assumed)")
+    else:
+        lines.append(f"delay margin >= {1e3 * limits.min_delay_margin_s:g} ms at the plant input")
     if limits.bandwidth_ratio is not None:
         mark = "" if _given(limits, "bandwidth_definition") else " [default]"
         lines.append(

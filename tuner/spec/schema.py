@@ -240,6 +240,12 @@ class Controller(_Frozen):
         actuator model predicts for the feed-forward's stroke."""
         return self.reference_feedforward and self.feedforward is Feedforward.TWO_DEGREE_OF_FREEDOM
 
+    @property
+    def has_inner_loop(self) -> bool:
+        """An inner loop closes on the sampled angle: two PI blocks in a cascade (series and
+        F-PI close one loop)."""
+        return self.structure is not Structure.F_PI and self.topology is Topology.CASCADE
+
 
 def check_gain_keys(gains: dict[str, float], structure: Structure, where: str) -> None:
     """Raise ``ValueError`` unless ``gains`` has exactly the keys of ``structure``."""
@@ -341,6 +347,13 @@ class Specs(_Frozen):
     (:class:`BandwidthDefinition`); ``max_complementary_sensitivity`` bounds the peak
     of ``|T_outer|`` over frequency (None: not checked).
 
+    The margins a commissioning engineer checks (docs/figures.md), each optional:
+    ``max_outer_sensitivity`` bounds the outer loop's own Ms (the loop broken at the
+    lateral reading, the inner loop closed; with one loop, series or F-PI, its Ms there,
+    the same as Ms), ``max_inner_sensitivity`` the inner loop's alone (the outer loop
+    open; the cascade only), ``min_delay_margin_s`` (s) the dead time before the plant
+    the loop must stand.
+
     ``min_margin_pct`` (%): a design is ``met`` only when every limit holds with at
     least this margin, relative to the limit (:func:`tuner.spec.verdicts.spec_margins`);
     the tune designs against the limits moved in by it. ``allow_gains_on_bounds``:
@@ -369,6 +382,15 @@ class Specs(_Frozen):
     step_duration_s: ranged(0.1, 120.0, "s", "a step response settles in seconds") = 10.0
     max_complementary_sensitivity: (
         ranged(1.0, 10.0, "", "Mt, peak of abs(T_outer), is at least 1; 1.2 to 1.5 is usual") | None
+    ) = None
+    max_outer_sensitivity: (
+        ranged(1.0, 10.0, "", "an Ms is above 1; 1.2 to 2 is usual, past 10 nothing is robust", low_open=True) | None
+    ) = None
+    max_inner_sensitivity: (
+        ranged(1.0, 10.0, "", "an Ms is above 1; 1.2 to 2 is usual, past 10 nothing is robust", low_open=True) | None
+    ) = None
+    min_delay_margin_s: (
+        ranged(0.0, 10.0, "s", "a dead time of milliseconds to a second before the actuator", low_open=True) | None
     ) = None
     # 20 s: above the 10 s of tau_f's default bound, far below t2000's first 2000 s mode
     slowest_decay_s: ranged(0.01, 1000.0, "s", "closed-loop modes decay in seconds; 20 s admits tau_f of 10 s") = 20.0
@@ -427,6 +449,9 @@ GatedSpec = Literal[
     "bandwidth_ratio",
     "complementary_sensitivity",
     "slowest_decay",
+    "outer_sensitivity",
+    "inner_sensitivity",
+    "delay_margin",
 ]
 
 
@@ -538,6 +563,11 @@ class Spec(_Frozen):
             raise ValueError(
                 "specs.bandwidth_ratio: topology series closes one loop, C1 C2 G2 G1, so there is no "
                 "inner loop to separate; use topology cascade or leave the ratio out"
+            )
+        if self.specs.max_inner_sensitivity is not None and not self.controller.has_inner_loop:
+            raise ValueError(
+                "specs.max_inner_sensitivity: only a cascade (topology cascade, PII or F-PII) has an inner loop; "
+                "series and F-PI close one loop, bounded by specs.max_sensitivity or specs.max_outer_sensitivity"
             )
         noise_figures = (self.specs.lateral_target_mm, self.specs.max_noise_gain)
         if self.objective is Objective.NOISE_GAIN and noise_figures == (None, None):

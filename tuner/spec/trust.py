@@ -110,7 +110,8 @@ def required_margin(spec: Spec) -> float:
 def backed_off(spec: Spec) -> Spec:
     """The spec with every non-zero limit moved in by :func:`required_margin`: what the
     tune designs against, so that a design meeting it holds every limit of ``spec`` with
-    that margin. An upper limit ``x`` becomes ``x (1 - m)``, the ratio window ``[a, b]``
+    that margin. An upper limit ``x`` becomes ``x (1 - m)``, a lower one (the delay
+    margin's) ``x (1 + m)``, the ratio window ``[a, b]``
     ``[a (1 + m), b (1 - m)]``, which is exactly :func:`tuner.spec.verdicts.spec_margins`
     ``>= m``. A zero limit (``overshoot_pct: 0``) has no relative margin and stays."""
     fraction = required_margin(spec)
@@ -130,6 +131,11 @@ def backed_off(spec: Spec) -> Spec:
             "max_sensitivity": moved(limits.max_sensitivity),
             "max_noise_gain": moved(limits.max_noise_gain),
             "max_complementary_sensitivity": moved(limits.max_complementary_sensitivity),
+            "max_outer_sensitivity": moved(limits.max_outer_sensitivity),
+            "max_inner_sensitivity": moved(limits.max_inner_sensitivity),
+            "min_delay_margin_s": None
+            if limits.min_delay_margin_s is None
+            else limits.min_delay_margin_s * (1 + fraction),
             "slowest_decay_s": limits.slowest_decay_s * inward,
             "bandwidth_ratio": None
             if limits.bandwidth_ratio is None

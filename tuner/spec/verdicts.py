@@ -22,6 +22,7 @@ __all__ = [
     "judged_point",
     "spec_limit",
     "margin_of",
+    "LOWER_LIMITS",
     "spec_margins",
 ]
 
@@ -40,7 +41,11 @@ FIGURE_KEYS = (
     "stroke_peak_mm",
     "stroke_rate_peak_mm_s",
     "slowest_decay_s",
+    "outer_max_sensitivity",
+    "inner_max_sensitivity",
+    "delay_margin_s",
 )
+_SMALLEST_WORST = frozenset({"delay_margin_s"})  # margins: the worst is the smallest
 
 
 def decay_time_s(spectral_radius: float, sample_time_s: float) -> float:
@@ -62,7 +67,11 @@ class PointFigures:
     and ``outer_bandwidth_rad_s`` the one ``specs.bandwidth_definition`` names, which
     ``bandwidth_ratio`` divides by. ``peak_complementary_sensitivity`` is the peak of
     ``|T_outer|``, ``slowest_decay_s`` the time constant (s) of the slowest
-    closed-loop mode (:func:`decay_time_s`).
+    closed-loop mode (:func:`decay_time_s`). The commissioning margins (docs/figures.md):
+    ``outer_max_sensitivity``, the outer loop's own Ms (broken at the lateral reading,
+    the inner loop closed; with one loop the same as Ms); ``inner_max_sensitivity``, the
+    inner loop's alone (None without one); ``delay_margin_s`` (s), the dead time before
+    the plant the loop stands. A source that does not compute them leaves them None.
     """
 
     speed_kmh: float
@@ -83,6 +92,9 @@ class PointFigures:
     stroke_rate_peak_mm_s: float
     spectral_radius: float
     slowest_decay_s: float
+    outer_max_sensitivity: float | None = None
+    inner_max_sensitivity: float | None = None
+    delay_margin_s: float | None = None
     step_peak: float = math.inf
     checks: dict[str, bool] = field(default_factory=dict)
 
@@ -120,6 +132,16 @@ def spec_checks(spec: Spec, figures: dict[str, float | None]) -> dict[str, bool]
         peak = figures["peak_complementary_sensitivity"]
         checks["complementary_sensitivity"] = peak <= limits.max_complementary_sensitivity
     checks["slowest_decay"] = figures["slowest_decay_s"] <= limits.slowest_decay_s
+    for name, key, limit in (
+        ("outer_sensitivity", "outer_max_sensitivity", limits.max_outer_sensitivity),
+        ("inner_sensitivity", "inner_max_sensitivity", limits.max_inner_sensitivity),
+    ):
+        if limit is not None:
+            value = figures.get(key)
+            checks[name] = value is not None and value <= limit
+    if limits.min_delay_margin_s is not None:
+        margin = figures.get("delay_margin_s")
+        checks["delay_margin"] = margin is not None and margin >= limits.min_delay_margin_s
     if limits.max_noise_gain is not None:
         checks["noise_gain"] = figures["noise_gain"] <= limits.max_noise_gain
     if spec.actuator.stroke_limit_mm is not None:
@@ -137,13 +159,17 @@ def judged_point(spec: Spec, point: PointFigures) -> PointFigures:
 
 def spec_limit(spec: Spec, name: str) -> float | tuple[float, float] | None:
     """The limit of spec ``name`` (a margin's denominator; the window of
-    ``bandwidth_ratio``), None when the spec sets none or ``name`` has no limit."""
+    ``bandwidth_ratio``; a lower limit for the names of :data:`LOWER_LIMITS`), None when
+    the spec sets none or ``name`` has no limit."""
     limits = spec.specs
     return {
         "lateral_peak": limits.lateral_peak_mm,
         "overshoot": limits.overshoot_pct,
         "max_sensitivity": limits.max_sensitivity,
         "complementary_sensitivity": limits.max_complementary_sensitivity,
+        "outer_sensitivity": limits.max_outer_sensitivity,
+        "inner_sensitivity": limits.max_inner_sensitivity,
+        "delay_margin": limits.min_delay_margin_s,
         "slowest_decay": limits.slowest_decay_s,
         "noise_gain": limits.max_noise_gain,
         "stroke": spec.actuator.stroke_limit_mm,
@@ -154,11 +180,17 @@ def spec_limit(spec: Spec, name: str) -> float | tuple[float, float] | None:
 
 def margin_of(spec: Spec, name: str, value: float | None) -> float | None:
     """Relative margin of one figure against spec ``name``'s limit: ``(limit - value) /
-    limit``, positive when it holds; for the ratio window the nearer edge; ``-inf`` for a
-    figure that is not finite; None when the spec sets no such limit."""
+    limit``, positive when it holds, ``(value - limit) / limit`` for a lower limit
+    (:data:`LOWER_LIMITS`: ``inf`` for an infinite value, no gain crossover); for the
+    ratio window the nearer edge; ``-inf`` for a figure that is not finite (or None);
+    None when the spec sets no such limit."""
     limit = spec_limit(spec, name)
     if limit is None:
         return None
+    if name in LOWER_LIMITS:
+        if value is None or math.isnan(value):
+            return -math.inf
+        return math.inf if value == math.inf else (value - limit) / limit
     if isinstance(limit, tuple):
         low, high = limit
         finite = value is not None and math.isfinite(value)
@@ -167,11 +199,17 @@ def margin_of(spec: Spec, name: str, value: float | None) -> float | None:
     return (limit - value) / scale if value is not None and math.isfinite(value) else -math.inf
 
 
+LOWER_LIMITS = frozenset({"delay_margin"})
+"""The specs whose limit is a least value (``specs.min_delay_margin_s``)."""
+
 _MARGIN_FIGURES = {
     "lateral_peak": "lateral_peak_mm",
     "overshoot": "overshoot_pct",
     "max_sensitivity": "max_sensitivity",
     "complementary_sensitivity": "peak_complementary_sensitivity",
+    "outer_sensitivity": "outer_max_sensitivity",
+    "inner_sensitivity": "inner_max_sensitivity",
+    "delay_margin": "delay_margin_s",
     "slowest_decay": "slowest_decay_s",
     "noise_gain": "noise_gain",
     "stroke": "stroke_peak_mm",
@@ -208,14 +246,14 @@ class Evaluation:
         return max(self.points, key=lambda point: point.lateral_peak_mm)
 
     def worst(self) -> dict[str, float | None]:
-        """Per figure, its worst value over the grid (largest, or for the bandwidth
-        ratio the one farthest from the middle of the window)."""
+        """Per figure, its worst value over the grid (largest; smallest for a bandwidth
+        and the delay margin; for the bandwidth ratio both ends)."""
         result: dict[str, float | None] = {}
         for key in FIGURE_KEYS:
             values = [getattr(point, key) for point in self.points if getattr(point, key) is not None]
             if not values:
                 result[key] = None
-            elif key.endswith("_rad_s"):
+            elif key.endswith("_rad_s") or key in _SMALLEST_WORST:
                 result[key] = min(values)
             elif key == "bandwidth_ratio":
                 result["bandwidth_ratio_min"], result["bandwidth_ratio_max"] = min(values), max(values)
