@@ -57,6 +57,9 @@ _SPEED_ONLY = frozenset(
         "overshoot",
         "complementary_sensitivity",
         "slowest_decay",
+        "outer_sensitivity",
+        "inner_sensitivity",
+        "delay_margin",
     }
 )
 _FIRST_STEP = 0.25  # the first simplex's step along each dimension, a quarter of its interval

@@ -45,6 +45,9 @@ _COLUMNS = (
     ("stroke_peak_mm", "stroke mm", "stroke", True),
     ("stroke_rate_peak_mm_s", "rate mm/s", "stroke_rate", True),
     ("slowest_decay_s", "decay s", "slowest_decay", False),
+    ("outer_max_sensitivity", "Ms outer", "outer_sensitivity", False),
+    ("inner_max_sensitivity", "Ms inner", "inner_sensitivity", False),
+    ("delay_margin_s", "delay margin s", "delay_margin", False),
 )  # (figure, header, spec, shown without --wide)
 NEAR = 0.01
 """Relative margin within which a gating spec counts as at its limit: such points are tabled."""
@@ -130,6 +133,9 @@ def _limit_text(spec: Spec, name: str) -> str:
             f"{limits.max_complementary_sensitivity:g}" if limits.max_complementary_sensitivity is not None else "-"
         ),
         "slowest_decay": f"{limits.slowest_decay_s:g} s",
+        "outer_sensitivity": f"{limits.max_outer_sensitivity:g}" if limits.max_outer_sensitivity is not None else "-",
+        "inner_sensitivity": f"{limits.max_inner_sensitivity:g}" if limits.max_inner_sensitivity is not None else "-",
+        "delay_margin": f">= {limits.min_delay_margin_s:g} s" if limits.min_delay_margin_s is not None else "-",
         "stroke": f"{actuator.stroke_limit_mm:g} mm" if actuator.stroke_limit_mm is not None else "-",
         "stroke_rate": f"{actuator.stroke_rate_limit_mm_s:g} mm/s" if actuator.stroke_rate_limit_mm_s else "-",
     }

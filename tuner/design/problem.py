@@ -12,8 +12,11 @@ numbers the figures code takes the maximum of.
 * Time domain (lateral peak, stroke, stroke rate, the step's overshoot): the samples
   of each run near its peak, the *window* (:class:`Windows`), from one simulation of
   all the runs at once with their exact derivatives (:mod:`tuner.model.samples`).
-* Frequency domain (Ms, the noise gain, the peak of ``|T_outer|``): the responses on a
-  fixed frequency grid near each peak.
+* Frequency domain (Ms, the noise gain, the peak of ``|T_outer|``, the outer loop's own
+  Ms and the inner loop's alone): the responses on a fixed frequency grid near each peak.
+  The delay margin (``specs.min_delay_margin_s``) has no row: a phase at a crossover is no
+  peak on a grid. The figures code judges every answer with it, so a design that misses
+  it is not met (its verdict names it).
 * The bandwidths: the inner one is a variable tied to the first -3 dB crossing of
   ``|T_inner|`` (an equality, with guards below it). Under ``bandwidth_definition:
   separation`` the outer loop must stay below -3 dB at every grid frequency from the
@@ -57,6 +60,14 @@ _GRID_MARGIN = 2e-3  # room below each limit kept by rows on the frequency grid 
 _GRID_POINTS = 3000  # the fixed frequency grid, 1e-3 rad/s to Nyquist (0.4% apart), as the figures code's
 _WINDOW_SHARE = 0.85  # a sample this share of its run's peak or more is a row
 _NEIGHBOURS = 2  # samples either side of each row's sample that join it
+_FREQUENCY_KINDS = {  # the peaks bounded by rows, by row of the loop's frequency function
+    0: "max_sensitivity",
+    1: "noise_gain",
+    3: "max_complementary_sensitivity",
+    4: "outer_sensitivity",
+    5: "inner_sensitivity",
+}
+_HELD_AS = {"max_complementary_sensitivity": "max_sensitivity"}  # the spec whose points hold a kind's rows
 _COARSE_EVERY = 25  # every 10th sample of a run with rows is a row too, where it reaches _COARSE_SHARE of the peak
 _COARSE_SHARE = 0.5
 _NOISE_PEAKS = 2.0  # standard deviations of the noise's stroke rate kept free below the rate's limit
@@ -145,7 +156,7 @@ class ProblemData:
         self.gain_keys = self.model.gain_keys
         self.nyquist = math.pi / spec.controller.sample_time_s
         self.grid = np.logspace(-3, math.log10(self.nyquist), _GRID_POINTS)
-        self.grid_responses = frequency_values(self.model).map(self.grid.size)  # the four responses on the grid
+        self.grid_responses = frequency_values(self.model).map(self.grid.size)  # every response on the grid
         self.plants = [model_plant(spec, point.speed_kmh, point.model) for point in scenarios.points]
         self.runs: dict[tuple[int, int], np.ndarray] = {}
         for index, point in enumerate(scenarios.points):
@@ -161,11 +172,13 @@ class ProblemData:
         # the stroke rate too: the rate's rows keep _NOISE_PEAKS of its standard deviation free
         self.noise_m = 1e-3 * spec.robustness.sensor_noise_mm if spec.robustness is not None else 0.0
         self.step_limit = None if spec.specs.overshoot_pct is None else 1 + spec.specs.overshoot_pct / 100
-        squared = [
+        squared = [  # by row of the loop's frequency function
             spec.specs.max_sensitivity,
             spec.specs.max_noise_gain,
             None,
             getattr(spec.specs, "max_complementary_sensitivity", None),
+            spec.specs.max_outer_sensitivity,
+            spec.specs.max_inner_sensitivity,
         ]
         self.frequency_limits = [None if value is None else value**2 for value in squared]
         window = spec.specs.bandwidth_ratio
@@ -347,9 +360,9 @@ def measure(data: ProblemData, breakpoints: Sequence[dict[str, float]]) -> Measu
     for index in range(count):
         at_point = evaluated(data.grid_responses, gains[:, index], data.plants[index], data.grid[None, :])
         responses = [response.ravel() for response in at_point]
-        for output, kind in ((0, "max_sensitivity"), (1, "noise_gain"), (3, "max_complementary_sensitivity")):
+        for output, kind in _FREQUENCY_KINDS.items():
             limit = data.frequency_limits[output]
-            holds_name = "max_sensitivity" if kind == "max_complementary_sensitivity" else kind
+            holds_name = _HELD_AS.get(kind, kind)
             if limit is None or not data.holds(holds_name, index):
                 continue
             squared = np.nan_to_num(responses[output], nan=np.inf)
@@ -480,7 +493,7 @@ class TuningProblem:
             placed.append((role, kind, row.point, room))
 
         for (index, output), chosen in sorted(windows.frequencies.items()):
-            kind = {0: "max_sensitivity", 1: "noise_gain", 3: "max_complementary_sensitivity"}[output]
+            kind = _FREQUENCY_KINDS[output]
             for omega in sorted(chosen):
                 row = FrequencyRow(index, output, omega, 1.0 / data.frequency_limits[output])
                 on_circle(row, "row", kind, _GRID_MARGIN)

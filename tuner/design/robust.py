@@ -58,12 +58,16 @@ _SHARPNESS = 2000.0  # of the smooth maxima the ascent climbs (the figures code 
 _FREQUENCY_POINTS = 600
 _SPEED_STEP = 1e-4  # relative step of the speed scale's central difference of beta
 _RUN_SPECS = {"lateral_peak": 0, "stroke": 1, "stroke_rate": 2}
+# the peaks over frequency, by row of the loop's frequency function: figures of the speed alone
+_FREQUENCY_SPECS = {"max_sensitivity": 0, "noise_gain": 1, "outer_sensitivity": 4, "inner_sensitivity": 5}
 _FIGURE_KEYS = {
     "lateral_peak": "lateral_peak_mm",
     "stroke": "stroke_peak_mm",
     "stroke_rate": "stroke_rate_peak_mm_s",
     "max_sensitivity": "max_sensitivity",
     "noise_gain": "noise_gain",
+    "outer_sensitivity": "outer_max_sensitivity",
+    "inner_sensitivity": "inner_max_sensitivity",
 }
 
 
@@ -182,7 +186,8 @@ def _frequency_function(spec: Spec, speed_kmh: float, output: int) -> ca.Functio
 
 def _build_frequency_function(spec: Spec, speed_kmh: float, output: int) -> ca.Function:
     """``(gains, scales) -> (value, gradient)``: a sharp smooth maximum over frequency of
-    ``|S|^2`` (output 0) or ``|C S|^2`` (output 1)."""
+    row ``output`` of the loop's frequency function (0 ``|S|^2``, 1 ``|C S|^2``, 4
+    ``|S_outer|^2``, 5 ``|S_inner|^2``)."""
     model = loop_model(spec.controller)
     gains, scales = ca.SX.sym("gains", len(model.gain_keys)), ca.SX.sym("scales", _BOX_SIZE)
     omegas = np.logspace(-3, math.log10(math.pi / spec.controller.sample_time_s), _FREQUENCY_POINTS)[None, :]
@@ -223,8 +228,8 @@ def _run_inputs(spec: Spec, speed_kmh: float, curve: Curve, speed_scale: float, 
 
 def _objective(spec: Spec, kind: str, speed_kmh: float, curve: Curve | None, gains: np.ndarray):
     """``scales -> (value, gradient)`` of the smooth figure the ascent climbs."""
-    if kind in ("max_sensitivity", "noise_gain"):
-        function = _frequency_function(spec, speed_kmh, 0 if kind == "max_sensitivity" else 1)
+    if kind in _FREQUENCY_SPECS:
+        function = _frequency_function(spec, speed_kmh, _FREQUENCY_SPECS[kind])
 
         def frequency(scales: np.ndarray) -> tuple[float, np.ndarray]:
             value, gradient = function(gains, scales)
@@ -328,7 +333,7 @@ def _judge(spec: Spec, gains, kind: str, speed: float, radius: float | None, mod
     return WorstPoint(
         kind,
         speed,
-        None if kind in ("max_sensitivity", "noise_gain") else worst.radius_m,
+        None if kind in _FREQUENCY_SPECS else worst.radius_m,
         model,
         getattr(worst, _FIGURE_KEYS[kind]),
         margin,
@@ -346,7 +351,7 @@ def _tightest(spec: Spec, scenarios: ScenarioSet, evaluations) -> list[tuple[str
             for name, margin in spec_margins(spec, figures).items():
                 if name not in gated or name not in _FIGURE_KEYS:
                     continue
-                key = (speed, None if name in ("max_sensitivity", "noise_gain") else figures.radius_m)
+                key = (speed, None if name in _FREQUENCY_SPECS else figures.radius_m)
                 slot = tightest.setdefault(name, {})
                 slot[key] = min(slot.get(key, math.inf), margin)
     points = []

@@ -29,9 +29,12 @@ points implies one among all of them, and every one is kept with its neighbours)
 its interpolating spline there moves by ~0.27**20 of what thinning changes 20 points
 away: on t2000's 67 report speeds every margin and crossover equals the full grid's to
 2e-15 relative, at 0.36 of the cost (to 6e-15 with t2000's and route_example's own
-gains, and with t2000's scaled by 0.3 and 3 at 0 to 3 periods of delay). The delay margin is the phase margin over the
-gain crossover, ``PM / w_gc`` (s), the smallest over every gain crossover: the extra
-dead time before the plant that the loop stands. Plain numpy and python-control: no
+gains, and with t2000's scaled by 0.3 and 3 at 0 to 3 periods of delay).
+
+The delay margin is the phase margin over the gain crossover, ``PM / w_gc`` (s), each
+crossover's phase margin wrapped to [0, 360) deg, the smallest over every gain crossover
+(0 for an unstable loop): the extra dead time before the plant that the loop stands, as
+:func:`tuner.model.margins.delay_margin_s` defines it. Plain numpy and python-control: no
 matplotlib here.
 """
 
@@ -172,7 +175,8 @@ def loop_margins(spec: Spec, gains: dict[str, float], speed_kmh: float) -> LoopM
     gain, phase_at = min(above) if above else (math.inf, math.nan)
     phases = list(zip(np.atleast_1d(phases_all), np.atleast_1d(gain_at_all), strict=True))
     phase, gain_at = min(phases) if phases else (math.inf, math.nan)
-    delays = [math.radians(p) / w for p, w in phases if w > 0]
+    # each crossover's phase margin wrapped to [0, 360) deg: the dead time that turns L onto -1 there
+    delays = [math.radians(p % 360) / w for p, w in phases if w > 0]
     return LoopMargins(
         speed_kmh=speed_kmh,
         stable=stable,
@@ -180,7 +184,7 @@ def loop_margins(spec: Spec, gains: dict[str, float], speed_kmh: float) -> LoopM
         phase_crossover_rad_s=float(phase_at),
         phase_margin_deg=float(phase),
         gain_crossover_rad_s=float(gain_at),
-        delay_margin_s=max(0.0, min(delays)) if delays else math.inf,
+        delay_margin_s=(min(delays) if delays else math.inf) if stable else 0.0,
         stability_margin=float(np.min(stabilities)) if np.size(stabilities) else float(np.min(np.abs(1 + values))),
         sample_time_s=model.sample_time_s,
     )

@@ -195,9 +195,10 @@ def _heat_caption(cells) -> str:
     )
 
 
-def _margins_section(context: _Context, margins: dict[float, LoopMargins], only: str | None) -> PageSection:
+def _margins_section(context: _Context, cells, margins: dict[float, LoopMargins], only: str | None) -> PageSection:
     """The Bode figure and, for the whole page, the table of ``margins`` (every speed of
-    the report's grid, :func:`_grid_margins`)."""
+    the report's grid, :func:`_grid_margins`) with the commissioning margins of ``cells``
+    (the figures of the speed alone, the same on every curve)."""
     from tuner.report.plots.bode import bode_figure
 
     spec, record = context.spec, context.inputs.record
@@ -214,8 +215,9 @@ def _margins_section(context: _Context, margins: dict[float, LoopMargins], only:
     if only is not None:  # one figure redrawn: no table
         return PageSection("Stability margins at the plant input", (), (bode,) if bode else ())
     limit = spec.specs.max_sensitivity
+    at_speed = {cell.figures.speed_kmh: cell.figures for cell in cells}
     table = margins_table(
-        [margins[speed] for speed in tabled if speed in margins], limit / (limit - 1) if limit else None
+        [margins[speed] for speed in tabled if speed in margins], limit / (limit - 1) if limit else None, at_speed
     )
     smallest = [
         (
@@ -234,7 +236,9 @@ def _margins_section(context: _Context, margins: dict[float, LoopMargins], only:
     paragraphs = (
         "L = K P at the plant input, from the design model's closed-loop matrices (tuner.model.loop) opened at the "
         "applied stroke; python-control's stability_margins on its frequency response up to Nyquist. The delay "
-        "margin is the phase margin over its gain crossover: the extra dead time before the actuator the loop stands.",
+        "margin is the phase margin over its gain crossover (wrapped to [0, 360) deg, the smallest over the "
+        "crossovers): the extra dead time before the actuator the loop stands.",
+        _commissioning_text(spec, cells),
         f"Smallest over all {len(margins)} speeds of the report's grid: {summary}. The table lists the grid speeds"
         + (" and the schedule's breakpoints" if record.schedule else "")
         + (
@@ -245,6 +249,43 @@ def _margins_section(context: _Context, margins: dict[float, LoopMargins], only:
         ),
     )
     return PageSection("Stability margins at the plant input", paragraphs, (bode,) if bode else (), tables=(table,))
+
+
+def _commissioning_text(spec: Spec, cells) -> str:
+    """The margins a commissioning engineer checks, worst over the report's grid, with their limits."""
+    limits = spec.specs
+
+    def bound(value: float | None, relation: str, unit: str = "") -> str:
+        return f" (limit {relation} {value:g}{unit})" if value is not None else " (no limit)"
+
+    def worst(key: str, smallest: bool = False):
+        found = [cell.figures for cell in cells if getattr(cell.figures, key) is not None]
+        if not found:
+            return None
+        figures = (min if smallest else max)(found, key=lambda f: getattr(f, key))
+        return getattr(figures, key), figures.speed_kmh
+
+    outer, delay = worst("outer_max_sensitivity"), worst("delay_margin_s", smallest=True)
+    inner = worst("inner_max_sensitivity")
+    parts = []
+    if outer is not None:
+        name = "the outer loop's own Ms (broken at the lateral reading, the inner loop closed)"
+        if inner is None:
+            name = "the one loop's Ms at the lateral reading (series and F-PI close one loop: Ms again)"
+        parts.append(f"{name} {format_figure(outer[0])} at {speed_label(outer[1])} km/h")
+        parts[-1] += bound(limits.max_outer_sensitivity, "<=")
+    if inner is not None:
+        parts.append(
+            f"the inner loop's alone (the outer loop open) {format_figure(inner[0])} at {speed_label(inner[1])} km/h"
+            + bound(limits.max_inner_sensitivity, "<=")
+        )
+    if delay is not None:
+        limit = limits.min_delay_margin_s
+        parts.append(
+            f"the delay margin {format_figure(1e3 * delay[0])} ms at {speed_label(delay[1])} km/h"
+            + bound(None if limit is None else 1e3 * limit, ">=", " ms")
+        )
+    return "Worst over the report's grid, from the figures code: " + "; ".join(parts) + "."
 
 
 def _grid_sections(context: _Context, cells, only: str | None) -> list[PageSection]:
@@ -351,7 +392,7 @@ _PARTS = {
         section for section in [_speed_change_section(context, only)] if section is not None
     ],
     "loop": lambda context, cells, margins, only: [_loop_section(context, only)],
-    "margins": lambda context, cells, margins, only: [_margins_section(context, margins, only)],
+    "margins": lambda context, cells, margins, only: [_margins_section(context, cells, margins, only)],
     "grid": lambda context, cells, margins, only: _grid_sections(context, cells, only),
     "robustness": lambda context, cells, margins, only: [_robustness_section(context, only)],
 }

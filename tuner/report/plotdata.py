@@ -194,7 +194,7 @@ def loop_shape(spec: Spec, gains: dict[str, float], speed_kmh: float) -> LoopSha
     grid = np.logspace(math.log10(_LOWEST_PLOTTED_RAD_S), math.log10(nyquist), _SHAPE_POINTS)
     omegas = np.unique(np.concatenate([grid, np.array(special, float)]))
     responses = model.frequency_map(omegas.size)(vector, plant, omegas[None, :])
-    sensitivity2, noise2, inner2, outer2 = (np.sqrt(np.array(row, float).ravel()) for row in responses)
+    sensitivity2, noise2, inner2, outer2 = (np.sqrt(np.array(row, float).ravel()) for row in responses[:4])
     return LoopShape(
         speed_kmh=speed_kmh,
         omega_rad_s=omegas,

@@ -6,6 +6,7 @@ from __future__ import annotations
 import ctypes
 import math
 import platform
+from collections.abc import Mapping
 from importlib import metadata as packages
 from pathlib import Path
 
@@ -17,7 +18,7 @@ from tuner.report.margins import LoopMargins
 from tuner.report.plotdata import GridCell, speed_label
 from tuner.results.tables import FIGURE_SPECS
 from tuner.spec.schema import Spec, spec_sha256
-from tuner.spec.verdicts import FIGURE_KEYS
+from tuner.spec.verdicts import FIGURE_KEYS, PointFigures
 
 __all__ = ["provenance_section", "table_section", "box_search_table", "margins_table", "ipopt_version"]
 
@@ -44,6 +45,9 @@ _HEADERS = {  # the full table's column headers: the console tables' words, with
     "slowest_decay_s": "decay s",
     "spectral_radius": "spectral radius",
     "steady_state_error_mm": "steady error mm",
+    "outer_max_sensitivity": "outer-loop Ms",
+    "inner_max_sensitivity": "inner-loop Ms",
+    "delay_margin_s": "delay margin s",
 }
 
 
@@ -194,11 +198,23 @@ def _three_digits(value: float) -> str:
     return f"{value:.3g}" if math.isfinite(value) else "none"
 
 
+def _checked_cell(figures: PointFigures | None, key: str, check: str) -> object:
+    """A figure of the speed (the figures code's) for the margins table, shaded when its spec fails."""
+    if figures is None:
+        return "-"
+    text = format_figure(getattr(figures, key))
+    return (f"{text} ✗", "fail") if figures.checks.get(check) is False else text
+
+
 def margins_table(
-    margins: list[LoopMargins], gain_limit: float | None
+    margins: list[LoopMargins], gain_limit: float | None, figures: Mapping[float, PointFigures] | None = None
 ) -> tuple[str, tuple[str, ...], tuple[tuple[object, ...], ...]]:
     """Gain, phase and delay margins per speed of the loop broken at the plant input; a
-    margin below what the spec's Ms limit implies (``gain_limit``: Ms / (Ms - 1)) shaded."""
+    margin below what the spec's Ms limit implies (``gain_limit``: Ms / (Ms - 1)) shaded;
+    with ``figures`` (a point's figures per speed, km/h) the outer loop's own Ms and the
+    inner loop's alone beside them (``-`` without an inner loop), red where their spec
+    fails, and the delay margin red where ``specs.min_delay_margin_s`` fails."""
+    figures = figures or {}
     header = (
         "V km/h",
         "gain margin dB",
@@ -208,12 +224,18 @@ def margins_table(
         "delay margin ms",
         "delay margin periods",
         "Ms = 1 / min |1 + L|",
+        "outer-loop Ms",
+        "inner-loop Ms",
         "closed loop",
     )
     rows = []
     for margin in margins:
         gain_db = f"{margin.gain_margin_db:.3g}" if math.isfinite(margin.gain_margin) else "none (inf)"
         low = gain_limit is not None and margin.gain_margin < gain_limit
+        at_speed = figures.get(margin.speed_kmh)
+        short = at_speed is not None and at_speed.checks.get("delay_margin") is False
+        delay = f"{1e3 * margin.delay_margin_s:.3g}" if math.isfinite(margin.delay_margin_s) else "inf"
+        inner = at_speed if at_speed is not None and at_speed.inner_max_sensitivity is not None else None
         rows.append(
             (
                 speed_label(margin.speed_kmh),
@@ -221,11 +243,17 @@ def margins_table(
                 _three_digits(margin.phase_crossover_rad_s),
                 _three_digits(margin.phase_margin_deg),
                 _three_digits(margin.gain_crossover_rad_s),
-                f"{1e3 * margin.delay_margin_s:.3g}" if math.isfinite(margin.delay_margin_s) else "inf",
+                (f"{delay} ✗", "fail") if short else delay,
                 f"{margin.delay_margin_samples:.3g}" if math.isfinite(margin.delay_margin_s) else "inf",
                 format_figure(margin.max_sensitivity),
+                _checked_cell(at_speed, "outer_max_sensitivity", "outer_sensitivity"),
+                _checked_cell(inner, "inner_max_sensitivity", "inner_sensitivity"),
                 ("stable", "") if margin.stable else ("UNSTABLE", "fail"),
             )
         )
-    caption = "margins of the loop broken at the plant input (python-control stability_margins, design model)"
+    caption = (
+        "margins of the loop broken at the plant input (python-control stability_margins, design model); "
+        "the outer loop's own Ms (broken at the lateral reading, the inner loop closed) and the inner loop's "
+        "alone (the outer loop open), from the figures code"
+    )
     return (caption, header, tuple(rows))

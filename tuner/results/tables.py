@@ -17,6 +17,7 @@ __all__ = [
     "FIGURE_SPECS",
     "evaluation_table",
     "print_evaluation",
+    "margins_line",
     "schedule_notes",
     "schedule_table",
     "evaluation_json",
@@ -38,6 +39,9 @@ _COLUMNS = (
     ("stroke_peak_mm", "stroke mm", "stroke", True),
     ("stroke_rate_peak_mm_s", "rate mm/s", "stroke_rate", True),
     ("slowest_decay_s", "decay s", "slowest_decay", False),
+    ("outer_max_sensitivity", "Ms outer", "outer_sensitivity", False),
+    ("inner_max_sensitivity", "Ms inner", "inner_sensitivity", False),
+    ("delay_margin_s", "delay margin s", "delay_margin", False),
 )  # (figure, header, spec, shown without --wide); the ratio divides by the crossing of the spec's definition
 SHORT_NAMES = {  # the pass column's names of failing specs: the column headers' words
     "lateral_peak": "lateral",
@@ -48,6 +52,9 @@ SHORT_NAMES = {  # the pass column's names of failing specs: the column headers'
     "stroke_rate": "rate",
     "stable": "unstable",
     "slowest_decay": "decay",
+    "outer_sensitivity": "Ms outer",
+    "inner_sensitivity": "Ms inner",
+    "delay_margin": "delay margin",
 }
 """Spec names as the 80-column tables print them: the column headers' words."""
 
@@ -114,6 +121,7 @@ def print_evaluation(evaluation: Evaluation, title: str, console: Console | None
     if not wide:
         legend.append("--wide for every figure")
     console.print("; ".join(legend))
+    console.print(margins_line(evaluation))
     failures = sorted(
         {name for point in evaluation.points for name, ok in point.checks.items() if not ok} - {"lateral_target"}
     )
@@ -121,6 +129,20 @@ def print_evaluation(evaluation: Evaluation, title: str, console: Console | None
         console.print("[green]all specs hold at every grid point[/]")
     else:
         console.print(f"[bold red]specs not met:[/] {', '.join(failures)}")
+
+
+def margins_line(evaluation: Evaluation) -> str:
+    """The commissioning margins' worst values over the grid, one line: the outer loop's own
+    Ms (the one loop's at the lateral reading where there is no inner loop), the inner
+    loop's and the delay margin at the plant input (ms)."""
+    worst = evaluation.worst()
+    inner = worst.get("inner_max_sensitivity")
+    outer = format_figure(worst.get("outer_max_sensitivity"))
+    parts = [f"outer-loop Ms {outer}", f"inner-loop Ms {format_figure(inner)}"] if inner is not None else []
+    parts = parts or [f"Ms at the lateral reading {outer} (one loop)"]
+    delay = worst.get("delay_margin_s")
+    parts.append(f"delay margin {format_figure(None if delay is None else 1e3 * delay)} ms")
+    return "worst margins: " + ", ".join(parts)
 
 
 def schedule_notes(

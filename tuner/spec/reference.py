@@ -92,6 +92,18 @@ _MEANINGS = {
     "specs.max_noise_gain": "peak of abs(C S): stroke per unit of lateral sensor noise",
     "specs.step_duration_s": "length of the step response",
     "specs.max_complementary_sensitivity": "Mt, peak of abs(T_outer) over frequency; none: not checked",
+    "specs.max_outer_sensitivity": (
+        "the outer loop's own Ms: the loop broken at the lateral reading, the inner loop closed (series, F-PI: "
+        "the one loop's Ms there, equal to Ms); none: not checked"
+    ),
+    "specs.max_inner_sensitivity": (
+        "the inner loop's own Ms, the outer loop open (infinite when it is unstable alone); cascade only; "
+        "none: not checked"
+    ),
+    "specs.min_delay_margin_s": (
+        "delay margin at the plant input: the smallest over the gain crossovers of the phase margin (wrapped "
+        "to [0, 360) deg) over the crossover frequency, on the discrete loop; none: not checked"
+    ),
     "specs.min_margin_pct": (
         "a design is met only when every limit holds with this margin (relative to the limit); the tune "
         "designs against the limits moved in by it; 0: touching a limit is met"
