@@ -107,12 +107,14 @@ def test_frequency_rows_are_the_loops_response_with_their_derivatives(spec):
         FrequencyRow(1, 1, 40.0, 0.01, 0.5),
         FrequencyRow(1, 2, 0.7, -2.0, 1.0, bandwidth=0),
         FrequencyRow(0, 3, 0.2, 2.0, 0.0, bandwidth=1),
+        FrequencyRow(1, 4, 6.0, 1 / 1.4**2),  # the outer loop's own |S|^2
+        FrequencyRow(0, 5, 25.0, 1 / 1.6**2),  # the inner loop's alone
     ]
     batch = FrequencyBatch(model, plants, rows, 2, 2)
     arguments = np.concatenate([_point_log_gains(2, seed=2), np.log([30.0, 5.0])])
     values = batch.values(arguments)
     gains = np.exp(arguments[:10].reshape(2, 5))
-    omegas = [3.0, 40.0, 0.7 * 30.0, 0.2 * 5.0]
+    omegas = [3.0, 40.0, 0.7 * 30.0, 0.2 * 5.0, 6.0, 25.0]
     for value, row, omega in zip(values, rows, omegas, strict=True):
         response = float(model.frequency(gains[row.point], plants[row.point], omega)[row.output])
         assert value == pytest.approx(row.scale * response + row.offset, rel=1e-12, abs=1e-14)

@@ -193,7 +193,7 @@ def bandwidths(
     if radius >= 1:
         return (math.inf if model.has_inner_loop else None), 0.0, radius
     omegas = _frequency_grid(model, _FIGURE_FREQUENCY_POINTS)
-    _, _, inner2, outer2 = _frequency_responses(model, gains, plant, omegas)
+    _, _, inner2, outer2 = _frequency_responses(model, gains, plant, omegas)[:4]
     searches = [
         last_crossing(omegas, outer2, 3)
         if definition is BandwidthDefinition.SEPARATION
