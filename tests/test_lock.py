@@ -1,9 +1,11 @@
-"""The dependencies are locked (issue 19, "Reproducible").
+"""The dependencies are locked, and CI runs the README's test command.
 
 ``requirements.lock`` is a pip constraints file with the exact version of every
 package ``pip install '.[test]'`` needs (scripts/make_lock.py); the README's two
 commands and ``.ci/run`` install with it, and ``gains.yaml`` records the versions that
-made it under ``software:`` (the reader takes files with or without it).
+made it under ``software:`` (the reader takes files with or without it). ``.ci/run``
+runs the README's test command itself, so the command a reader copies is the one CI
+runs.
 """
 
 from __future__ import annotations
@@ -44,16 +46,29 @@ def _pip_installs(text: str) -> list[str]:
     return [line for line in text.splitlines() if "pip install" in line and not line.lstrip().startswith("#")]
 
 
+def _readme_commands() -> list[str]:
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    section = readme.split("## Set up", 1)[1].split("\n## ", 1)[0]
+    return re.findall(r"```sh\n(.*?)\n```", section, re.DOTALL)
+
+
 def test_ci_and_the_readmes_two_commands_install_with_the_lock():
     ci = _pip_installs((ROOT / ".ci" / "run").read_text(encoding="utf-8"))
     assert ci and all("-c requirements.lock" in line for line in ci), ci
-    readme = (ROOT / "README.md").read_text(encoding="utf-8")
-    section = readme.split("## The two commands", 1)[1].split("\n## ", 1)[0]
-    commands = re.findall(r"```sh\n(.*?)\n```", section, re.DOTALL)
+    commands = _readme_commands()
     assert len(commands) == 2, commands  # the main job and the test command
     for command in commands:
         installs = re.findall(r"pip install[^&]*", command)
         assert installs and all("-c requirements.lock" in install for install in installs), command
+
+
+def test_ci_runs_the_readmes_test_command_with_the_linters_and_the_type_check():
+    main_job, test_command = _readme_commands()
+    assert "tuner tune specs/t2000.yaml" in main_job
+    ci_lines = (ROOT / ".ci" / "run").read_text(encoding="utf-8").splitlines()
+    assert test_command in ci_lines, "the README's test command is not a line of .ci/run"
+    for step in ("ruff check tuner tests", "ruff format --check tuner tests", "mypy tuner", "python -m pytest"):
+        assert step in test_command, step
 
 
 def test_every_dependency_and_test_extra_is_pinned():

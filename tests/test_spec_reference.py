@@ -1,16 +1,16 @@
-"""The README's spec reference is the one the spec model renders (issue 15)."""
+"""The spec reference of docs/spec.md is the one the spec model renders."""
 
 from __future__ import annotations
 
 from conftest import ROOT
 
-from tuner.spec.reference import readme_table, reference_rows, render_table
+from tuner.spec.reference import document_table, reference_rows, render_table
 from tuner.spec.schema import Spec
 
 
-def test_readme_spec_reference_is_current() -> None:
-    readme = (ROOT / "README.md").read_text(encoding="utf-8")
-    assert readme_table(readme) == render_table(), "run: python -m tuner.spec.reference --write README.md"
+def test_the_spec_reference_is_current() -> None:
+    document = (ROOT / "docs" / "spec.md").read_text(encoding="utf-8")
+    assert document_table(document) == render_table(), "run: python -m tuner.spec.reference --write docs/spec.md"
 
 
 def test_rows_follow_the_model() -> None:
@@ -24,7 +24,7 @@ def test_rows_follow_the_model() -> None:
     # every leaf field of every section has a row
     assert {"vehicle.wheelbase_m", "track.curves[].angle_deg", "solver.seed"} <= set(rows)
     assert all(any(key.split(".")[0] == name for key in rows) for name in Spec.model_fields)
-    # issue 24: the table omitted `track`, which the tool requires (as curves or a route file)
+    # `track` is required, as curves or a route file, and has a row of its own
     assert rows["track"][1] == "yes"
     assert rows["track.curves"][1] == "yes, or `track.route_file`"
     assert rows["track.route_file"][1] == "yes, or `track.curves`"

@@ -1,8 +1,8 @@
-# Benchmark (issue 19): a 5-speed schedule without a box. specs/t2000.yaml with the
+# Benchmark: a 5-speed schedule without a box. specs/t2000.yaml with the
 # speeds 6, 9, 12, 15, 18 km/h, breakpoints every 3 km/h, and no robustness (the
 # nominal plant only).
 # The paper's test tram: VBZ Be 4/6 "Tram 2000" with an actively steered rear wheelset.
-# Source of every figure: the paper (shared/paper), section 4, unless a comment says otherwise.
+# Source of every figure: the paper, section 4, unless a comment says otherwise (docs/figures.md).
 name: bench_schedule5
 vehicle:
   wheelbase_m: 6.5        # P, section 4
@@ -19,7 +19,7 @@ actuator:
   # 0.949-0.971 over 0.01-0.3 s). `pytest tests/test_paper.py -k tau` redoes the fit.
   time_constant_s: 0.023
   # The paper gives no actuator limits. 150 mm keeps clear of the ~127 mm steady
-  # stroke L P / (2R) at R = 20 m (DESIGN.md section 4); 250 mm/s leaves room above the
+  # stroke L P / (2R) at R = 20 m (docs/figures.md); 250 mm/s leaves room above the
   # ~195 mm/s L V / R that an ideal steering needs at 18 km/h on 20 m.
   stroke_limit_mm: 150
   stroke_rate_limit_mm_s: 250
@@ -33,7 +33,7 @@ controller:
   gains: {kp1: 0.38, ki1: 0.15873, kp2: 0.5, ki2: 7.0, tau_f_s: 3.0}
 track:
   # Fig. 5 gives 37 deg at R = 18 m and 11 deg at R = 79 m; the paper's three radii
-  # are taken with 37, 20 and 11 deg as in DESIGN.md section 6.
+  # are taken with 37, 20 and 11 deg as in docs/figures.md.
   curves:
     - {radius_m: 20, angle_deg: 37}
     - {radius_m: 50, angle_deg: 20}
@@ -54,7 +54,8 @@ specs:
   # holds this window over a 3:1 speed range: the gain schedule (schedule_step_kmh)
   # is the design.
   bandwidth_ratio: [5, 10]
-  # the ratio of the earlier core's figures (first crossings); the old tree knows no such key
+  # first crossings, the paper's reading; a tree without this key reads the ratio so too,
+  # so design_core.py --compare tunes the same problem on both
   bandwidth_definition: first_crossing
   overshoot_pct: 20
   max_sensitivity: 1.8

@@ -29,7 +29,7 @@ _TEMPLATE = """\
 # Every value below is the paper's test tram ("A Feed-forward Featured Cascade PI
 # Control Strategy for Tram Active Steering", section 4) unless a comment says
 # otherwise: replace them with your tram's. `tuner analyze {path}` gives the figures of
-# controller.gains; `tuner tune {path}` tunes them. Every key: README.md, "The spec file".
+# controller.gains; `tuner tune {path}` tunes them. Every key: docs/spec.md.
 name: {name}                   # results go to results/<name>/
 vehicle:                          # required
   wheelbase_m: 6.5                # P, pivot to pivot (m), section 4

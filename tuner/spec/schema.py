@@ -516,7 +516,7 @@ def spec_reference():
     """Every field of a spec with its unit, plausible range, reason and default.
 
     A list of :class:`~tuner.spec.validation.FieldReference`, in the order of the spec
-    file; the README's spec reference is generated from it.
+    file; the spec reference of docs/spec.md is generated from it.
     """
     return field_reference(Spec)
 

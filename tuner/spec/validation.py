@@ -3,7 +3,7 @@
 :func:`ranged` makes the type of a number with a plausible range, its unit and the
 reason for the range; the spec model (:mod:`tuner.spec.schema`) declares every numeric field
 with it, so the reason sits next to the field. :func:`field_reference` reads the ranges
-back out of a model (for the README's spec reference), and
+back out of a model (for the spec reference of docs/spec.md), and
 :func:`validation_messages` turns each of pydantic's errors into one line naming the
 field (:func:`validation_message` the first alone), quoting at most
 :data:`~tuner.core.reader.QUOTE_CHARS` characters of the value and, for a misspelled
@@ -174,7 +174,7 @@ def _default(info: FieldInfo) -> object:
 def field_reference(model: type[BaseModel], prefix: str = "") -> list[FieldReference]:
     """Every field of ``model`` and its sub-models, with the plausible range of each number.
 
-    The rows the README's spec reference is generated from; sections are rows too
+    The rows the spec reference of docs/spec.md is generated from; sections are rows too
     (without a range), followed by their fields.
     """
     rows = []
