@@ -122,7 +122,9 @@ def run(command: str, directory: Path | None = None, shown: str = DOCUMENTS[0].s
 def outputs(document: Document, blocks: list[Example]) -> list[str]:
     """What each of ``blocks`` holds when run now: a command's output, a file's own text."""
     if not document.session:
-        return [run(block.command, shown=document.shown) if block.kind == "example" else block.output for block in blocks]
+        return [
+            run(block.command, shown=document.shown) if block.kind == "example" else block.output for block in blocks
+        ]
     found = []
     with tempfile.TemporaryDirectory() as scratch:
         for block in blocks:

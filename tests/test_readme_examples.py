@@ -53,7 +53,9 @@ def test_masking_hides_only_what_changes_from_run_to_run():
     other = "converged, verified: lateral_peak = 2.854 in 123.4 s, 345\nIPOPT iterations\nstage 2 of 7 (x), 1:02 of the"
     assert readme_examples.masked(one) == readme_examples.masked(other)
     assert readme_examples.masked(one) != readme_examples.masked(one.replace("2.854", "2.855"))
-    assert readme_examples.masked("stage 1 of 3 (the models), 0:19") == readme_examples.masked("stage 1 of 3 (the models), 0:00")
+    assert readme_examples.masked("stage 1 of 3 (the models), 0:19") == readme_examples.masked(
+        "stage 1 of 3 (the models), 0:00"
+    )
     assert readme_examples.masked("0.3309 │  1.54 │") == "0.3309 │ 1.54 │"  # the figures stay
 
 
