@@ -1,4 +1,4 @@
-"""The best known answer of a one-gain-set spec (issue 19): scipy's differential evolution
+"""The best known answer of a one-gain-set spec: scipy's differential evolution
 over the log-gains, polished by Nelder-Mead, every evaluation by the figures code.
 
 The problem is the tune's: minimise the worst lateral peak (mm) over the spec's grid
@@ -16,7 +16,7 @@ Nelder-Mead (adaptive) starts from differential evolution's best and from every
 ``--start`` given (``gains.yaml`` of a tune), ``--polish-evaluations`` each; with
 ``--maxiter 0`` only from those.
 
-Run with the tree whose figures code judges (the old core's, here)::
+Run with the tree whose figures code judges on ``PYTHONPATH``::
 
     PYTHONPATH=/path/to/tree python benchmarks/de_nelder_mead.py --maxiter 60 -o /tmp/best.json
 """

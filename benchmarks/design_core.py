@@ -1,4 +1,4 @@
-"""Benchmark of the design core (issue 19): whole ``tuner`` processes, timed from outside.
+"""Benchmark of the design core: whole ``tuner`` processes, timed from outside.
 
 For a code tree (``--tree``, default this repository) it runs, each as one process with
 ``PYTHONPATH`` set to the tree:

@@ -1,4 +1,4 @@
-"""Three designs of specs/t2000.yaml side by side (issue 10): the paper's gains (eq. 20),
+"""Three designs of specs/t2000.yaml side by side: the paper's gains (eq. 20),
 the nominal design (the schedule tuned on the nominal plant, ``robustness.tune:
 nominal``) and the robust one (the default, ``worst_case``). For each: the worst
 lateral peak on the nominal plant at every verified speed, the worst Ms and the worst

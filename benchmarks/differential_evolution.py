@@ -17,7 +17,7 @@ polish), in one process; the tuner runs its starts on ``solver.workers`` process
 
 Run (a few minutes on two cores)::
 
-    cd /work/main && PYTHONPATH=. /work/venv/bin/python benchmarks/differential_evolution.py
+    PYTHONPATH=. python benchmarks/differential_evolution.py
 """
 
 from __future__ import annotations

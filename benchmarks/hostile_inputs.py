@@ -9,8 +9,8 @@ come from this worktree, the ``tuner`` package from ``PYTHONPATH``.
 
 Run (about a minute on two cores)::
 
-    PYTHONPATH=/work/main /work/venv/bin/python benchmarks/hostile_inputs.py   # before issue 11
-    PYTHONPATH=. /work/venv/bin/python benchmarks/hostile_inputs.py            # this tree: 0
+    PYTHONPATH=/path/to/other/tree python benchmarks/hostile_inputs.py   # any tree of the tool
+    PYTHONPATH=. python benchmarks/hostile_inputs.py                     # this tree: 0 violations
 
 Prints the cases per property, the violations by kind, and one example of each kind.
 """

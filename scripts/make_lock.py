@@ -1,5 +1,5 @@
 """Write requirements.lock: the exact installed version of every package ``pip install
-'.[test]'`` needs (issue 19, "Reproducible").
+'.[test]'`` needs, so that an install reproduces the committed results.
 
 Walks the requirements of pyproject.toml's ``dependencies`` and ``test`` extra through
 the installed distributions' metadata (environment markers evaluated for this

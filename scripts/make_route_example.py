@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-SEED = 13  # issue 13
+SEED = 13  # the seed of the committed specs/route_example.csv
 CURVES = 100
 RADIUS_RANGE_M = (18.0, 129.0)  # Fig. 5 (b) and the abstract / section 4
 FIG5_ANGLES = ((18.0, 37.0), (79.0, 11.0))  # (R m, alpha deg), Fig. 5 (b) and (a)

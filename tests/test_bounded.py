@@ -1,4 +1,4 @@
-"""A tune is bounded and ends with a complete results directory (issue 19).
+"""A tune is bounded and ends with a complete results directory.
 
 The default path, a schedule with the box's corners, is tuned end to end on a small
 spec through the CLI; a time limit that is hit ends the run with the best verified

@@ -61,7 +61,7 @@ def _spec(samples: int = 200) -> Spec:
 
 
 def test_the_certificate_catches_gains_that_hold_at_the_corners_but_fail_inside(capsys):
-    # Avenue (a) of issue 10's brief, in the uncertainty dimensions: the worst point is
+    # In the uncertainty dimensions the worst point is
     # interior in the speed scale, on the tau x1.3 edge where Ms is largest (no gain
     # set probed had a maximum strictly inside in tau too, see the end of the module).
     # Every perturbed corner model of `tuner check` holds Ms <= 1.98 (its python-control
@@ -92,7 +92,7 @@ def test_the_certificate_catches_gains_that_hold_at_the_corners_but_fail_inside(
 
 def test_the_worst_case_search_finds_a_worst_point_that_is_no_corner():
     # tuner.design.robust's box search on the same case (design path, figures code): its worst
-    # Ms equals the largest of a 7 x 13 grid over the box within 1% (issue 10), is
+    # Ms equals the largest of a 7 x 13 grid over the box within 1%, is
     # larger than every corner's by more than 1% (the corners' largest is 1.962, the
     # grid's 2.008: see MS_LIMIT) and lies strictly inside the speed interval.
     spec = _spec()
@@ -112,9 +112,9 @@ def test_the_worst_case_search_finds_a_worst_point_that_is_no_corner():
     assert worst.margin < 0  # and it is the point that fails MS_LIMIT
 
 
-# How the case was found (issue 10's brief, avenue (a); the probe scripts are not kept).
+# How the case was found (the probe scripts are not kept).
 # Over tau x0.3-3 and speed x0.7-1.3 (and x0.1-10 in speed, 1D) the gated figures of
-# the tuned results/t2000 schedule, session 2's single set and the paper's eq. 20 gains
+# a tuned series schedule of t2000, a single gain set of it and the paper's eq. 20 gains
 # all peak at a corner; Ms and the noise gain of 500 random gain sets over tau x0.1-10
 # by speed x0.2-5 had no maximum strictly inside in both scales, 285 stable ones had
 # none inside in tau alone, and 159 by the time-domain figures (7 x 7 grid) neither.

@@ -1,4 +1,4 @@
-"""The box certificate of ``tuner check`` (issue 20): no tolerance beyond the measured
+"""The box certificate of ``tuner check``: no tolerance beyond the measured
 agreement of the two implementations, a search over the scheduled speed as well as the
 plant's scales, seeded from the design path's recorded worst points, and stability
 graded by the spectral radius of the gate's own closed loop."""
@@ -31,8 +31,8 @@ def _point(spec: str, margin: float, found_by: str = "search") -> BoxPoint:
 
 
 def test_the_certificate_tolerates_only_the_measured_agreement():
-    # before issue 20 a fixed AGREEMENT = 1e-3 passed Ms at -0.1%; now the tolerance is
-    # what was measured for that spec, and zero without a measurement
+    # a fixed tolerance of 1e-3 would pass Ms at -0.1%; the tolerance is what was
+    # measured for that spec, and zero without a measurement
     missed = (_point("max_sensitivity", -5e-4),)
     assert not Certificate(missed, 1, 0, (), "").held
     assert not Certificate(missed, 1, 0, (), "", Agreement({"max_sensitivity": 4e-4}, 9)).held
@@ -56,7 +56,7 @@ def test_the_agreement_is_measured_between_the_design_and_the_gate(tmp_path):
     agreement = measured_agreement(figures, nominal, record, spec)
     assert agreement.points == 1
     assert set(agreement.margins) >= {"lateral_peak", "stroke", "max_sensitivity", "noise_gain", "stable"}
-    # DESIGN.md section 3: the figures agree within 1%; measured, they differ by something
+    # docs/results.md: the figures agree within 1%; measured, they differ by something
     assert all(0 <= value < 0.01 for value in agreement.margins.values()), agreement
     assert agreement.margins["lateral_peak"] > 0
     assert agreement.margins["stable"] < 1e-9  # both implementations' poles (tests/test_check.py)

@@ -1,4 +1,4 @@
-"""`tuner check SPEC DIR`: the independent re-verification of a results directory (issue 5).
+"""`tuner check SPEC DIR`: the independent re-verification of a results directory.
 
 docs/results.md: check re-verifies DIR's gains independently, and that they were
 tuned from this spec; exit 0 when they hold, 1 when they fall short, 2 on bad input.
@@ -31,7 +31,7 @@ DEFAULT_SPEC = ROOT / "specs" / "t2000.yaml"
 COMMITTED_GAINS = ROOT / "results" / "t2000" / "gains.yaml"
 
 
-# The single gain set of session 2 (results/t2000 before the schedule), tuned on the
+# A single gain set of the paper's tram in the series form, tuned on the
 # spec below: the paper's tram with the ratio window relaxed to [2.5, 10], no schedule,
 # the box's corners checked with the flange specs gated. The reference numbers of these
 # tests come from tuner analyze on these gains and that spec.
@@ -39,18 +39,18 @@ SINGLE_SET = {"kp1": 3.2861, "ki1": 0.001, "kp2": 0.574815, "ki2": 16.1264, "tau
 
 
 def single_set_spec() -> str:
-    """specs/t2000.yaml as session 2 tuned it: in series, window [2.5, 10] by first crossings,
+    """specs/t2000.yaml as a single gain set in series: window [2.5, 10] by first crossings,
     no schedule, the flange specs gated over the box and no box certificate
     (tests/test_robust.py covers it)."""
     text = DEFAULT_SPEC.read_text(encoding="utf-8")
-    # session 2's form: the blocks in series, the ratio by first crossings, the default 0.5%
-    # margin (specs/t2000.yaml is now a separated cascade designed to 1.5%)
+    # the series form: the blocks in series, the ratio by first crossings, the default 0.5%
+    # margin (specs/t2000.yaml is a separated cascade designed to 1.5%)
     text = text.replace("topology: cascade", "topology: series")
     text = text.replace(
         "bandwidth_ratio: [5, 10]", "bandwidth_ratio: [2.5, 10]\n  bandwidth_definition: first_crossing"
     )
     text = re.sub(r"^  min_margin_pct: .*\n", "", text, flags=re.MULTILINE)
-    text = text.replace("stroke_rate_limit_mm_s: 300", "stroke_rate_limit_mm_s: 250")  # session 2's limit
+    text = text.replace("stroke_rate_limit_mm_s: 300", "stroke_rate_limit_mm_s: 250")  # the limit it was tuned to
     text = re.sub(r"^  schedule_step_kmh: .*\n", "", text, flags=re.MULTILINE)
     flange = "  gated_specs: [stable, lateral_peak, stroke, stroke_rate]\n  samples: 0"
     text = re.sub(r"^  gated_specs: .*$", flange, text, flags=re.MULTILINE)
@@ -110,7 +110,7 @@ def flat(text: str) -> str:
 
 @pytest.fixture(scope="module")
 def single_set_check(tmp_path_factory):
-    """``tuner check --json`` of session 2's single set on its spec (:func:`results_copy`),
+    """``tuner check --json`` of the series single set on its spec (:func:`results_copy`),
     run once for the tests that read it: the spec path, the results directory and the
     completed process."""
     directory = tmp_path_factory.mktemp("single_set")
@@ -120,20 +120,20 @@ def single_set_check(tmp_path_factory):
 
 @pytest.mark.long
 def test_committed_optimum_passes(single_set_check):
-    # Issue 5: check passes in all six models: nominal, harsh, and tau x [0.7, 1.3] x
+    # check passes in all six models: nominal, harsh, and tau x [0.7, 1.3] x
     # speed x [0.9, 1.1]. The committed schedule itself (results/t2000 with
     # specs/t2000.yaml, its dense speeds and the box certificate) is CI's own gate,
-    # `tuner check` of every spec (tests/test_gate.py); here session 2's single set on its spec.
+    # `tuner check` of every spec (tests/test_gate.py); here the series single set on its spec.
     grid_spec, grid_directory, as_json = single_set_check
     document = json.loads(as_json.stdout)
     assert [model["name"] for model in document["models"]] == ["nominal", "harsh"] + ["perturbed"] * 4
-    # Issue 20: a gated stroke rate is judged on the command before saturation. Every spec
+    # A gated stroke rate is judged on the command before saturation. Every spec
     # holds in the nominal model, and every gated one but the stroke rate in the others;
     # with 0.2 mm of noise on the nonlinear sensor the controller asks for 268 mm/s at
     # 18 km/h on R = 20 m (362 mm/s at tau x0.7, speed x1.1) where 250 mm/s is the limit.
-    # Saturated, that read as 250 mm/s and passed until then.
-    # Issue 20 too: ki1 on its lower bound leaves a closed-loop mode of thousands of
-    # seconds, which the default specs.slowest_decay_s (20 s) now fails in every model.
+    # Judged after saturation it would read as 250 mm/s and pass.
+    # ki1 on its lower bound leaves a closed-loop mode of thousands of seconds, which the
+    # default specs.slowest_decay_s (20 s) fails in every model.
     assert as_json.returncode == 1 and document["pass"] is False, as_json.stderr
     nominal = {spec for point in document["models"][0]["points"] for spec, ok in point["pass"].items() if not ok}
     assert nominal == {"slowest_decay"}, nominal
@@ -169,7 +169,7 @@ def test_perturbed_models_gate_the_flange_specs_and_report_the_rest(tmp_path, si
     reported = set()
     for model in document["models"]:
         failing = {spec for point in model["points"] for spec, ok in point["pass"].items() if not ok}
-        # issue 20: the stroke rate, gated, is judged before saturation and fails outside
+        # the stroke rate, gated, is judged before saturation and fails outside
         # the nominal model (test_committed_optimum_passes); every other gated spec holds
         if model["name"] == "perturbed":
             assert not failing & (gated - {"stroke_rate"}), (model["tau_scale"], model["speed_scale"], failing)
@@ -177,7 +177,7 @@ def test_perturbed_models_gate_the_flange_specs_and_report_the_rest(tmp_path, si
         elif model["name"] == "harsh":
             assert failing <= {"lateral_target", "stroke_rate", "slowest_decay"}, (model["name"], failing)
         else:
-            # session 2's ki1 on its bound: a 3,300 s mode, past the default 20 s decay
+            # the single set's ki1 on its bound: a 3,300 s mode, past the default 20 s decay
             assert failing <= {"lateral_target", "slowest_decay"}, (model["name"], failing)
     assert {"max_sensitivity", "bandwidth_ratio"} <= reported
     # Gating Ms under the perturbed plants too makes the same results fail.
@@ -202,7 +202,7 @@ def test_perturbed_models_gate_the_flange_specs_and_report_the_rest(tmp_path, si
     ],
 )
 def test_a_gain_moved_off_the_optimum_breaks_its_active_constraint(tmp_path, key, factor, failing):
-    # Issue 5: moving one gain 20% across an active constraint makes check fail; the
+    # Moving one gain 20% across an active constraint makes check fail; the
     # worst margin it reports is the one tuner analyze (tuner.model.evaluate) finds.
     spec_path, directory = results_copy(tmp_path, spec_text=without_robustness(), gain_factors={key: factor})
     completed = run_tuner("check", str(spec_path), str(directory), cwd=tmp_path)
@@ -235,7 +235,7 @@ def test_stale_spec_fails_naming_both_hashes(tmp_path):
 
 
 def test_hand_edited_gains_fail_with_the_spec_named(tmp_path):
-    # Issue 5: numbers edited by hand (the spec's hash still matches). ki2 x2 leaves the
+    # Numbers edited by hand (the spec's hash still matches). ki2 x2 leaves the
     # loop stable but oscillatory: tuner analyze on the committed optimum gives overshoot
     # of about 37-61% (limit 20%) and Ms 2.2-2.6 (limit 1.8) at 6-18 km/h.
     spec_path, directory = results_copy(tmp_path, spec_text=without_robustness(), gain_factors={"ki2": 2.0})
@@ -294,7 +294,7 @@ def test_nominal_model_agrees_with_the_tuner_figures():
 
 
 def test_schedule_dense_speeds_and_interpolated_gains():
-    # Issue 20: the grid and the breakpoints, the midpoints between the NLP's speeds (the
+    # The grid and the breakpoints, the midpoints between the NLP's speeds (the
     # breakpoints and schedule_between = 4 evenly spaced inside each interval: here every
     # km/h from 6 to 16, so the midpoints are 6.5 ... 15.5), and seeded random speeds over
     # the grid's range; gains linear per key between breakpoints and clamped beyond (closed form).

@@ -1,4 +1,4 @@
-"""The gate looks where the design did not (issue 20): dense speeds, figures.json at every point.
+"""The gate looks where the design did not: dense speeds, figures.json at every point.
 
 * A schedule whose interpolated gains break a spec only between the speeds at which
   the NLP holds its specs (here ``schedule_between: 0``: the breakpoints alone) fails
@@ -119,7 +119,7 @@ def test_a_schedules_figures_json_without_gains_per_point_is_a_finding(tmp_path)
     directory = _results(tmp_path, spec_path, rows)
     figures = _figures_json(spec_path, rows)
     for point in figures["points"]:
-        del point["gains"]  # as tuner tune wrote it before issue 20: one `gains`, the top speed's
+        del point["gains"]  # a figures.json without per-point gains: one `gains`, the top speed's
     (directory / "figures.json").write_text(json.dumps(figures))
     _, document, _ = _check(spec_path, directory)
     [finding] = document["findings"]

@@ -1,4 +1,4 @@
-"""The gate's limited controller is the exported controller (issue 23, tuner/check/integrate.py).
+"""The gate's limited controller is the exported controller (tuner/check/integrate.py).
 
 The harsh and corner models run the controller's own stroke and rate limits and its
 anti-windup (docs/model.md, the exported controller, steps 3, 6 and 7), written a second

@@ -1,5 +1,5 @@
-"""The plant's lever L and sensor offset D on the independent path of ``tuner check``
-(issue 10): the check's model scales them as the design model does
+"""The plant's lever L and sensor offset D on the independent path of ``tuner check``:
+the check's model scales them as the design model does
 (:func:`tuner.model.scenarios.model_plant`), the controller's feed-forward keeps the
 spec's tau and L, the corner models span all four intervals of the box, and the box
 certificate samples, searches and reports every scale.
@@ -28,8 +28,8 @@ from tuner.spec.schema import Spec
 from tuner.spec.verdicts import spec_margins
 
 ROOT = Path(__file__).resolve().parents[1]
-# A stable F-PII design of the paper's tram, as in tests/test_robust.py (session 2's
-# single-set optimum): Ms 1.80 at 18 km/h on the nominal plant.
+# A stable F-PII design of the paper's tram, as in tests/test_robust.py (a single-set
+# optimum of the series form): Ms 1.80 at 18 km/h on the nominal plant.
 GAINS = {"kp1": 3.2861, "ki1": 0.001, "kp2": 0.574815, "ki2": 16.1264, "tau_f_s": 0.886499}
 PERTURBED = PlantModel(tau_scale=0.7, lever_scale=1.2, sensor_offset_scale=0.8)  # the issue's example plant
 TIME_AGREEMENT = 0.01  # docs/model.md, the sampled-data discretisation; tests/test_independent.py's run figures
@@ -75,7 +75,7 @@ def test_the_checks_figures_on_a_scaled_plant_agree_with_the_design_model():
         assert _relative(getattr(checked.figures, key), getattr(design, key)) < agreement, key
     assert checked.figures.spectral_radius < 1 and design.spectral_radius < 1
     # The lever and the offset move the figures far beyond that agreement: at tau x0.7
-    # alone the check's Ms is 2.25 (session 2's record, tests/test_robust.py), here 1.59
+    # alone the check's Ms is 2.25 (tests/test_robust.py), here 1.59
     # (tuner.model.evaluate); the lateral peak 2.76 mm against the design model's own at tau x0.7.
     [tau_only] = check_point(spec, _check_model(PlantModel(tau_scale=0.7)), GAINS, 18.0)
     assert _relative(checked.figures.max_sensitivity, tau_only.figures.max_sensitivity) > 0.1

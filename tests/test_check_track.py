@@ -1,6 +1,6 @@
 """The gate's own ``beta(t)`` (:mod:`tuner.check.track`) against the design's (:mod:`tuner.model.track`).
 
-Two formulas of one geometry (DESIGN.md section 2): the gate's Fresnel integrals,
+Two formulas of one geometry (docs/model.md, the disturbance): the gate's Fresnel integrals,
 circle chords and regula falsi, the design's Gauss-Legendre quadrature and Newton's
 method. They must agree to 1e-9 rad on t2000's three curves, with and without
 clothoid transitions, at the speeds of its grid; this test may import both, the gate
@@ -40,7 +40,7 @@ def test_the_gates_beta_is_the_designs_on_t2000s_curves(transition_m, speed_kmh)
         design = track.beta_of_time(spec, speed_kmh, curve, times)
         gate = check_track.beta_of_time(spec, speed_kmh, curve, times)
         assert np.max(np.abs(gate - design)) < _AGREE_RAD, (curve, transition_m, speed_kmh)
-        if transition_m == 0:  # both pivots on the arc: beta is asin(P / 2R) (DESIGN.md section 2)
+        if transition_m == 0:  # both pivots on the arc: beta is asin(P / 2R) (docs/model.md, the disturbance)
             assert np.max(gate) == pytest.approx(math.asin(spec.vehicle.wheelbase_m / (2 * curve.radius_m)), rel=1e-9)
 
 

@@ -1,6 +1,6 @@
 """The exported controller is the designed one: C step function against the design model.
 
-Issue 15: ``schedule.h`` defines the controller's constants and a reference step
+``schedule.h`` defines the controller's constants and a reference step
 function. The reference here is the design model itself, ``tuner.model.loop.LoopModel.step``
 (the discrete closed loop the tuner optimises and the figures evaluate): each period
 the test puts into the model's plant states the wheelset angle ``theta`` and the
@@ -183,7 +183,7 @@ def test_c_step_function_is_the_design_model(tmp_path, structure, topology, meth
 
 @needs_cc
 def test_injected_spec_name_cannot_break_the_header(tmp_path) -> None:
-    # issue 11: spec_name was written verbatim into a C comment
+    # spec_name must not reach the C header verbatim: it would end a comment
     document = gains_document(Structure.F_PII, Topology.SERIES, Discretization.BACKWARD_EULER, 1)
     document["spec_name"] = "x */ #error injected /*"
     document["tool_version"] = "1 *) (* ??/ \\ \n#error"

@@ -6,7 +6,7 @@ habit 8: CLI tests run the real command in a subprocess on ``tmp_path``.
 
 The schedules here are synthetic, made for the test: their values are chosen to need
 every digit (1/3, 0.1, ...), to print with an exponent (3e-06; a gain is at most 1e6, the
-spec's range, which export holds it to since issue 22) and to print as integers (7.0,
+spec's range, which export holds it to) and to print as integers (7.0,
 1e6), so that a writer that rounds or writes a literal C or IEC 61131-3
 cannot read is caught. The reference of the interpolation is the closed form of
 clamped linear interpolation, written out in ``_closed_form`` below, and
@@ -155,7 +155,7 @@ def test_writes_every_format_and_they_round_trip(tmp_path: Path, structure: Stru
         "topology": "series",
         "spec_sha256": DIGEST,
         "gains_sha256": gains_digest,
-        "verdict": "met",  # issue 23: the value, not "verdict met"
+        "verdict": "met",  # the value, not "verdict met"
         "verdict_reasons": [],
         "verified": True,
         "tuned_by": "0.1.0",

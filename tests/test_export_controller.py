@@ -1,4 +1,4 @@
-"""The exported controller a vehicle can run (issue 23): limits, anti-windup, bumpless gains.
+"""The exported controller a vehicle can run: limits, anti-windup, bumpless gains.
 
 The reference is :class:`tuner.results.controller_reference.ReferenceController` (docs/model.md,
 the exported controller). Without limits it is the design model (``LoopModel.step``) to
@@ -208,7 +208,7 @@ def closed_form_constant_error(document: dict, error_m: float, speeds_kmh: list[
 
 
 def state_space_strokes(document: dict, error_m: float, speeds_kmh: list[float]) -> np.ndarray:
-    """The planted controller of before issue 23 (F-PI, backward Euler): ``x+ = x + e``,
+    """A planted controller without the velocity form (F-PI, backward Euler): ``x+ = x + e``,
     ``u = ki Ts x + (kp + ki Ts) e``, the scheduled ``ki`` multiplying the whole sum."""
     state, strokes = 0.0, []
     for speed in speeds_kmh:

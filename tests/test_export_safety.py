@@ -62,7 +62,7 @@ def test_unverified_gains_are_refused_then_exported_with_their_verdict(tmp_path,
     document = json.loads((directory / "schedule.json").read_text(encoding="utf-8"))
     assert (document["verdict"], document["verified"]) == ("not met", False)
     assert named.startswith("not met (") and "; ".join(document["verdict_reasons"]) == named[len("not met (") : -1]
-    # the CSV is the table alone (issue 23): its first line is the header
+    # the CSV is the table alone: its first line is the header
     assert (directory / "schedule.csv").read_text(encoding="utf-8").startswith("speed_kmh,")
     assert "#define TUNER_VERIFIED 0 " in (directory / "schedule.h").read_text(encoding="utf-8")
 
@@ -156,8 +156,8 @@ def _state(parent: Path) -> dict[str, object]:
     os.geteuid() == 0 and not _can_drop_to_nobody(), reason="root, and cannot switch to uid 65534 to honour permissions"
 )
 def test_a_read_only_directory_is_exit_2_with_nothing_written() -> None:
-    # issue 20: export into DIR of mode 555 (an unprivileged user, a writable parent)
-    # swapped in a new directory and left the old one beside it as .DIR.staging.*
+    # export into DIR of mode 555 (an unprivileged user, a writable parent) must neither
+    # swap in a new directory nor leave the old one beside it as .DIR.staging.*
     parent = Path(tempfile.mkdtemp(prefix="tuner-read-only-"))  # not under root's 0700 pytest directory
     try:
         parent.chmod(0o777)  # writable by nobody: only DIR's own mode may refuse
@@ -237,7 +237,7 @@ def test_check_fails_naming_a_stale_export(tmp_path) -> None:
     directory = write_gains(tmp_path / "results", Structure.F_PII, schedule=False)
     document = yaml.safe_load((directory / "gains.yaml").read_text(encoding="utf-8"))
     document["spec_sha256"] = spec_sha256(spec_path)
-    document["spec_name"] = "t2000"  # this spec's results (issue 24: another spec's name fails first)
+    document["spec_name"] = "t2000"  # this spec's results (another spec's name fails first)
     (directory / "gains.yaml").write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
     assert run_export(directory, "c") == 0
     document["gains"]["kp1"] = 0.4  # re-tuned after the export: schedule.h is stale

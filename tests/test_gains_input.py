@@ -1,4 +1,4 @@
-"""Hostile gains files (issue 11, part A): ``schedule: 5``, ``speed_kmh: .inf``, gains
+"""Hostile gains files: ``schedule: 5``, ``speed_kmh: .inf``, gains
 that are not finite positive numbers, unsorted or repeated speeds, oversize files and
 provenance text that would reach generated code all exit 2 with one line naming the
 file and the field, in ``analyze``, ``check`` and ``export`` alike (``tuner.results.gains``).

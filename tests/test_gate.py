@@ -1,4 +1,4 @@
-"""``tuner check`` is a gate that shares nothing with the tuner (issue 11).
+"""``tuner check`` is a gate that shares nothing with the tuner.
 
 Its modules load neither CasADi nor the design model; its controller is python-control's
 sampling of the continuous blocks; only a detected divergence is called unstable;
@@ -35,7 +35,7 @@ from tuner.results.gains import GainsRecord
 from tuner.spec.schema import Discretization, load_spec, spec_sha256
 
 ROOT = Path(__file__).resolve().parents[1]
-# every module of the design path (issue 20): the loop model and its figures, the NLP, the
+# every module of the design path: the loop model and its figures, the NLP, the
 # schedule, the design's track and scenarios, its robustness screen, and what they build on
 _DESIGN_MODULES = (
     "casadi",
@@ -153,7 +153,7 @@ def _crossings(root: Path) -> list[str]:
 
 
 def test_no_module_of_the_gate_imports_the_design():
-    # issue 20: the gate's whole import closure, read from the source, reaches no design module
+    # the gate's whole import closure, read from the source, reaches no design module
     # every name here is a module of the tree: a module moved (a package layout) fails this until renamed here
     missing = [name for name in (*_GATE_MODULES, *_DESIGN_MODULES) if name.startswith("tuner")]
     assert [name for name in missing if _module_file(ROOT, name) is None] == []

@@ -1,4 +1,4 @@
-"""Hostile input, one class at a time (issue 11, part A): every user file is read by one
+"""Hostile input, one class at a time: every user file is read by one
 reader that answers exit 2 with one line naming the file and the field, never a
 traceback; every numeric spec field has a plausible range with its reason; a work
 budget is checked before any work starts.
@@ -54,7 +54,7 @@ def refused_spec(tmp_path: Path, content: str | bytes, *fields: str) -> str:
 
 
 def test_non_utf8_byte_names_file_offset_and_line(tmp_path):
-    # one Latin-1 e-acute (0xE9) in the second line's comment, as issue 11 reports
+    # one Latin-1 e-acute (0xE9) in the second line's comment
     content = DEFAULT_TEXT.replace("# Source", "# Sourc\xe9", 1).encode("latin-1", errors="replace")
     offset = content.index(b"\xe9")
     line = refused_spec(tmp_path, content, "not UTF-8", "0xe9", f"offset {offset}", "line 2")
@@ -72,7 +72,7 @@ def test_byte_order_mark_is_accepted(tmp_path):
 
 @pytest.mark.parametrize("depth", [MAX_DEPTH + 1, 1000, 100_000])
 def test_flow_nesting_past_the_limit_is_refused_without_recursion_error(tmp_path, depth):
-    # issue 11: a `name:` nested 1,000 lists deep gave a RecursionError
+    # a `name:` nested 1,000 lists deep must not reach a RecursionError
     refused_spec(tmp_path, edited("name: t2000", "name: " + "[" * depth + "]" * depth), "line 3")
 
 
@@ -124,7 +124,7 @@ def test_aliases_anchors_tags_and_merges_are_refused(tmp_path, old, new, named):
 
 
 def test_duplicate_key_names_the_key_and_both_lines(tmp_path):
-    # issue 11: `lever_m: 0.78` then `lever_m: 99` was accepted as 99
+    # `lever_m: 0.78` then `lever_m: 99` must not be taken as 99
     text = edited("  lever_m: 0.78           # L, section 4", "  lever_m: 0.78\n  lever_m: 99")
     lines = text.splitlines()
     first, second = (index + 1 for index, line in enumerate(lines) if line.startswith("  lever_m:"))
@@ -294,7 +294,7 @@ def test_every_numeric_field_has_a_range_unit_and_reason():
         row = reference[path]
         assert row.low is not None and row.high is not None and row.low < row.high, path
         assert row.reason and row.unit is not None, path
-    # the default spec sits inside every range it sets (it loads); the actuator example of issue 11
+    # the default spec sits inside every range it sets (it loads); the actuator example of docs/spec.md
     tau = reference["actuator.time_constant_s"]
     assert (tau.low, tau.high, tau.unit) == (0.001, 1.0, "s") and "probably ms" in tau.reason
     assert reference["track.settle_s"].default == 8.0 and reference["vehicle.wheelbase_m"].default == "required"

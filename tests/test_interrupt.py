@@ -1,8 +1,8 @@
-"""Ctrl-C, SIGINT and a closed pipe end a command quietly (issue 24, the command line).
+"""Ctrl-C, SIGINT and a closed pipe end a command quietly.
 
-Issue 24: Ctrl-C exited 130 with two tracebacks and a CasADi warning, ``kill -INT`` to
-the main process was not honoured within 11 s, and ``tuner analyze --json | head``
-ended in a ``BrokenPipeError`` traceback. Each case here runs the real command in a
+Ctrl-C exits 130 with one line and no traceback or CasADi warning, ``kill -INT`` to
+the main process is honoured at once, and ``tuner analyze --json | head`` ends
+without a ``BrokenPipeError`` traceback. Each case here runs the real command in a
 session of its own and sends it a real signal (or closes its pipe): exit 130 and the
 single line ``tuner: interrupted`` (141 and nothing for the pipe), no traceback, and no
 process of its session left (tuner.cli.interrupt).
@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 from small_spec import write_small_spec
-from test_kill import session_members  # the one /proc walk of a session's processes
+from test_kill import session_members  # the one /proc walk of the processes in one session
 
 ROOT = Path(__file__).resolve().parents[1]
 _GIVE_UP_S = 60  # a command that ignores the signal fails the test instead of hanging it

@@ -1,6 +1,6 @@
 """SIGKILL at many instants of ``tune`` and ``export`` never loses or mixes a results directory.
 
-Issue 11: a kill at any instant leaves either the previous DIR or the new one, never
+A kill at any instant leaves either the previous DIR or the new one, never
 neither and never a mixture; stray staging directories are cleaned up by the next
 run to that target; workers end when their parent dies. Each kill here is checked
 for all three: the directory is byte-identical to the previous one or wholly the new
@@ -363,5 +363,5 @@ def _pool_workers_after_parent_killed(mode: str) -> list[int]:
 
 def test_pool_workers_end_when_their_parent_is_killed():
     assert _pool_workers_after_parent_killed("armed") == []
-    # without the initializer they outlive it (the orphans issue 11 found), so the test can fail
+    # without the initializer they outlive it (orphans), so the test can fail
     assert len(_pool_workers_after_parent_killed("plain")) == 2

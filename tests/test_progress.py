@@ -130,8 +130,8 @@ def test_progress_line_names_the_stage_and_the_budget():
 
 
 def test_check_prints_one_line_per_stage_off_a_terminal_and_none_in_json(tmp_path):
-    # `tuner check` of t2000 took 8 min 45 s on a loaded machine in session 7, silent
-    # until its report. Off a terminal it prints a line per stage (the small spec has no
+    # `tuner check` of t2000 takes minutes on a loaded machine, and a CI log must not
+    # stay silent until its report. Off a terminal it prints a line per stage (the small spec has no
     # robustness section: the models and the findings, no certificate); --json keeps
     # stdout one JSON document. The paper's eq. 20 gains, recorded as the small spec's.
     spec = write_small_spec(tmp_path / "small.yaml")

@@ -1,5 +1,5 @@
 """`tuner report DIR`: the plotted data are the figures code's numbers; the page is
-self-contained and opens in a real browser; a bad DIR exits 2, a stale spec 1 (issue 12).
+self-contained and opens in a real browser; a bad DIR exits 2, a stale spec 1.
 
 Reference numbers come from :func:`tuner.model.evaluate.evaluate` (what ``tune`` reports and
 ``check`` gates on) on the committed ``results/t2000/gains.yaml``, at the gains its
@@ -285,7 +285,7 @@ def test_report_names_the_comparison_and_the_worst_cell_and_prints_no_none(built
 
 
 def test_report_opens_in_headless_chromium(built):
-    # Issue 12: the page loads from disk in a real browser, every image decodes, the
+    # The page loads from disk in a real browser, every image decodes, the
     # console stays clean, nothing is fetched but the file and its data URIs, and the
     # screenshot is a picture (a blank page has one or two colours).
     directory, _, completed = built
@@ -303,7 +303,7 @@ def test_report_opens_in_headless_chromium(built):
 
 
 def test_report_tables_fit_a_1400_pixel_page(built):
-    # Issue 24: at a 1400 px wide window no table is wider than its box (each sits in a
+    # At a 1400 px wide window no table is wider than its box (each sits in a
     # scrolling div.wide, which would hide that from the page's own width) and the page
     # does not scroll sideways.
     directory, _, completed = built
@@ -450,7 +450,7 @@ def test_the_tunes_box_search_is_tabled():
     assert box_search_table(None) is None and box_search_table({"worst": []}) is None
 
 
-# -- margins at the plant input (issue 24) ---------------------------------------------
+# -- margins at the plant input -------------------------------------------------------
 
 
 def test_margins_agree_with_the_loops_own_frequency_response(spec, record):
@@ -552,7 +552,7 @@ def test_bode_plot_draws_the_margins_it_tables(spec, record):
     assert list(_line(figure, f"gain-margin:{name}").get_ydata()) == [0, -margins.gain_margin_db]
 
 
-# -- the check's record on the page (issue 24) ------------------------------------------
+# -- the check's record on the page ------------------------------------------------------
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""A results file cannot make the gate run out of memory (issue 22).
+"""A results file cannot make the gate run out of memory.
 
 ``tuner check`` once simulated a ``gains.yaml`` schedule at 0.001 km/h: the curve took
 days to pass and the run asked for a 1.29 GiB array. Every number that ``check``,
@@ -86,7 +86,7 @@ def _gains_document(spec_path: Path) -> dict:
 
 
 def test_the_issues_tiny_breakpoint_exits_2_with_one_line(tmp_path, capsys):
-    # breakpoints at 0.001 and 12 km/h (issue 22), in the real CLI on the default spec
+    # breakpoints at 0.001 and 12 km/h, in the real CLI on the default spec
     directory = tmp_path / "results"
     directory.mkdir()
     document = yaml.safe_load(COMMITTED_GAINS.read_text(encoding="utf-8"))

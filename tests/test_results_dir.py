@@ -1,4 +1,4 @@
-"""A results directory is exactly one run (issue 11).
+"""A results directory is exactly one run.
 
 Staging starts empty, so nothing of an older run survives a re-tune (one that turns
 infeasible included); the swap leaves no staging behind, and what killed runs left is
@@ -134,7 +134,7 @@ def no_tuning(monkeypatch):
 
 @pytest.mark.parametrize(
     ("name", "field"),
-    [("..", "name"), (".", "name"), ("x" * 300, "name")],  # issue 11's examples; 300 > NAME_MAX (255)
+    [("..", "name"), (".", "name"), ("x" * 300, "name")],  # 300 > NAME_MAX (255)
 )
 def test_a_spec_name_that_is_no_directory_name_fails_first(tmp_path, monkeypatch, capsys, no_tuning, name, field):
     monkeypatch.chdir(tmp_path)
@@ -264,7 +264,7 @@ def test_a_tune_records_its_warnings_in_gains_yaml(tmp_path, capfd, monkeypatch)
 
 
 def test_a_failing_schedule_writes_its_diagnosis(tmp_path, monkeypatch, capsys):
-    # issue 11: "A failing schedule exits 1 but deletes diagnosis.md"
+    # a failing schedule exits 1 and keeps its diagnosis.md
     def failing_schedule(spec, scenarios, record, progress):
         gains = record.gains
         rows = tuple({"speed_kmh": speed, **gains} for speed in (12.0, 14.0))

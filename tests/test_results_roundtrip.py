@@ -1,4 +1,4 @@
-"""Every file of a results directory reads back to exactly the values written (issue 19).
+"""Every file of a results directory reads back to exactly the values written.
 
 A schedule refined off the grid has breakpoints such as 8.031555123 and
 16.909090909090907 (6 + 12 x 10/11 km/h). gains.yaml once printed 10 significant digits
@@ -28,7 +28,7 @@ from tuner.report.inputs import read_report_inputs
 from tuner.results.gains import read_gains_file
 from tuner.spec.schema import GAIN_KEYS, load_spec
 
-# off the 2 km/h grid: 8 + 0.031555123 (issue 19's refinement) and 6 + 12 x 10/11 (a double, 17 digits)
+# off the 2 km/h grid: 8 + 0.031555123 (a refinement's breakpoint) and 6 + 12 x 10/11 (a double, 17 digits)
 BREAKPOINTS_KMH = (8.031555123, 12.0, 6 + 120 / 11)
 BETWEEN_KMH = 10.123456789012345
 SCALES = (1.2345678901234567, 1.0, 0.98765432109876543)  # every gain off any short decimal
@@ -84,7 +84,7 @@ def test_every_file_reads_back_the_values_written(tmp_path, monkeypatch):
     document = yaml.safe_load((directory / "gains.yaml").read_text(encoding="utf-8"))
     assert document["schedule_record"]["added_breakpoints_kmh"] == [16.909090909090907]
     assert document["schedule_record"]["smallest_margin"] == min(v.worst_margin for v in schedule.verdicts)
-    assert document["software"] == software_versions()  # what made it (issue 19)
+    assert document["software"] == software_versions()  # what made it
 
     # schedule_verification.csv, through the report's reader (which compares it with gains.yaml)
     verified = read_report_inputs(directory, spec).verified

@@ -27,8 +27,8 @@ from tuner.spec.verdicts import spec_margins
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SPEC = ROOT / "specs" / "t2000.yaml"
-# A stable F-PII design of the paper's tram (the single-set optimum of session 2,
-# results/t2000 before the schedule): Ms 1.80 at 18 km/h on the nominal plant.
+# A stable F-PII design of the paper's tram (a single-set optimum of the series
+# form, without a schedule): Ms 1.80 at 18 km/h on the nominal plant.
 GAINS = {"kp1": 3.2861, "ki1": 0.001, "kp2": 0.574815, "ki2": 16.1264, "tau_f_s": 0.886499}
 
 
@@ -116,7 +116,7 @@ def test_the_feed_forward_keeps_the_nominal_model_while_the_plant_changes(tmp_pa
 
 def test_the_certificate_samples_and_searches_the_box(tmp_path):
     # tuner check's certificate on the independent path: a design whose Ms holds on the
-    # nominal plant (1.80 <= 1.9) but not at tau x0.7 (2.25 there, session 2's record)
+    # nominal plant (1.80 <= 1.9) but not at tau x0.7 (2.25 there)
     # fails it, and the worst point found is at the box's short-tau edge.
     path = _one_point_spec(tmp_path, samples=12)
     data = yaml.safe_load(path.read_text())

@@ -41,7 +41,7 @@ def test_example_route_is_the_scripts_output():
     spec = load_spec(EXAMPLE)
     route = load_route(spec, EXAMPLE)
     drawn = module.curves()
-    assert len(route.curves) == len(drawn) == 100  # issue 13: at least 100 curves
+    assert len(route.curves) == len(drawn) == 100  # the example route: 100 curves
     for curve, row in zip(route.curves, drawn, strict=True):
         assert (curve.name, curve.radius_m, curve.angle_deg) == (row["name"], abs(row["radius_m"]), row["angle_deg"])
         assert (curve.transition_m, curve.speed_limit_kmh) == (row["transition_m"], row["speed_limit_kmh"])
@@ -163,7 +163,7 @@ def test_route_verdict_is_the_gates(spec):
     finally:
         configure(workers=None, progress=True)
     for verdict in result.verdicts:
-        # the gate also checks speeds off the grid (issue 20's dense speeds): the route's are the grid's
+        # the gate also checks speeds off the grid (its dense speeds): the route's are the grid's
         points = [
             point
             for model in gate

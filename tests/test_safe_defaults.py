@@ -1,9 +1,9 @@
-"""Safe defaults (issue 15): a newcomer's minimal spec gets a safe controller or a clear refusal.
+"""Safe defaults: a newcomer's minimal spec gets a safe controller or a clear refusal.
 
-The spec of the issue sets only ``specs.lateral_peak_mm``; here it is tuned on one
+The spec here sets only ``specs.lateral_peak_mm``; here it is tuned on one
 speed and one curve (18 km/h on R = 20 m, the paper's hardest point, section 4) to stay
-fast. Before issue 15 such a spec tuned to Ms 12.9-33.8 and was called met although
-its loop was unstable with tau 30% shorter. Now Ms <= 2.0 applies by default, every
+fast. Without safe defaults such a spec tunes to Ms 12.9-33.8 and is called met although
+its loop is unstable with tau 30% shorter. Ms <= 2.0 applies by default, every
 run says which limits it applied, and ``tune`` does not call a design met whose loop is
 unstable under tau x0.7..1.3.
 """

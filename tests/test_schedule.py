@@ -89,7 +89,7 @@ def test_the_nlp_evaluates_the_gains_the_exported_header_computes(tmp_path):
         + "  return 0;\n}\n"
     )
     binary = tmp_path / "main"
-    # unverified (no verdict recorded): the header compiles only with the define (issue 23)
+    # unverified (no verdict recorded): the header compiles only with the define
     build = [compiler, "-std=c99", "-DTUNER_ALLOW_UNVERIFIED", "-I", str(results), str(program), "-o", str(binary)]
     subprocess.run(build, check=True)
     printed = subprocess.run([str(binary)], capture_output=True, text=True, check=True).stdout.split("\n")

@@ -20,15 +20,15 @@ from tuner.model.track import beta_of_time, build_scenario
 from tuner.results.interpolation import interpolate
 from tuner.spec.verdicts import FIGURE_KEYS
 
-# open since session 5: six of these fail on the re-tuned results/t2000 (elasticities against
+# open: six of these fail on the re-tuned results/t2000 (elasticities against
 # their central differences at 6 km/h on R = 20 and 129 m and 18 km/h on R = 20 m, the
 # wheelbase elasticity's sign, the phase-set independence, figures against evaluate); the
-# session's closing note lists them. strict=False: the others pass and report XPASS.
-pytestmark = pytest.mark.xfail(reason="open since session 5: the re-tuned schedule's sensitivity tables", strict=False)
+# strict=False: the others pass and report XPASS.
+pytestmark = pytest.mark.xfail(reason="open: the re-tuned schedule's sensitivity tables", strict=False)
 
 
 GAINS_PATH = Path(__file__).resolve().parents[1] / "results" / "t2000" / "gains.yaml"
-# Tolerance of issue 14: 10% relative or 0.05 absolute, at steps of 1% and 0.3%.
+# Tolerance: 10% relative or 0.05 absolute, at steps of 1% and 0.3%.
 RELATIVE_TOLERANCE = 0.10
 ABSOLUTE_TOLERANCE = 0.05
 STEPS = (0.01, 0.003)
@@ -132,7 +132,7 @@ def _check_against_differences(spec, row, gains_at, keys):
 
 @pytest.mark.parametrize(("speed_kmh", "radius_m"), FIXED_POINTS)
 def test_fixed_gain_elasticities_match_differences(spec, document, table, speed_kmh, radius_m):
-    # Source: issue 14 acceptance; reference = central differences, at 1% and 0.3%, of
+    # Reference: central differences, at 1% and 0.3%, of
     # the figures code (run_outputs on beta_of_time, peak_frequency), independent of
     # the CasADi derivatives and of the differences in tuner.model.branches.
     row = _row(table, speed_kmh, radius_m)
@@ -144,7 +144,7 @@ def test_fixed_gain_elasticities_match_differences(spec, document, table, speed_
 
 @pytest.mark.parametrize(("speed_kmh", "radius_m"), SCHEDULED_POINTS)
 def test_scheduled_elasticities_match_differences(spec, document, scheduled_table, speed_kmh, radius_m):
-    # Source: issue 14 (speed column with the schedule's gains): the reference
+    # The speed column with the schedule's gains: the reference
     # interpolates the schedule of results/t2000/gains.yaml at the moved speed with
     # tuner.results.interpolation.interpolate, as the controller does.
     row = _row(scheduled_table, speed_kmh, radius_m)
@@ -157,8 +157,8 @@ def test_scheduled_elasticities_match_differences(spec, document, scheduled_tabl
 
 
 def test_wheelbase_elasticity_has_one_sign(table):
-    # Source: issue 14: results/t2000/sensitivity.md printed +0.645 (6 km/h, 20 m) and
-    # -0.385 (6 km/h, 50 m) from the sampled maximum; differences of the same loop are
+    # The sampled maximum's slope can read +0.645 (6 km/h, 20 m) and -0.385 (6 km/h,
+    # 50 m) between two of its jumps; differences of the same loop are
     # positive everywhere (+0.24 to +0.44 with a 1% step). Over the whole grid every
     # entry is positive or marked, and a marked one says which peak takes over.
     signs = set()
@@ -185,7 +185,7 @@ def test_scheduled_wheelbase_elasticity_sign(scheduled_table):
 
 
 def test_elasticities_do_not_depend_on_the_phase_set(spec, document, table):
-    # Source: issue 14 ("done means"): no number changes sign when the sampling phases
+    # No number changes sign when the sampling phases
     # change. Twice the phases (the entry delayed by j/8 of a period) give the same
     # slopes within the acceptance tolerance, and the same entries are marked.
     finer = sensitivity_table(spec, document["gains"], phases=2 * PHASES)
@@ -218,8 +218,8 @@ def test_gains_or_schedule(spec, document):
 
 
 def test_csv_and_markdown_writers(spec, document, table, scheduled_table):
-    # Source: issue 4 (writers): 3 speeds x 3 curves of specs/t2000.yaml = 9 rows;
-    # issue 14: non-smooth entries are empty in CSV with their reason, "n.s." in Markdown.
+    # The writers: 3 speeds x 3 curves of specs/t2000.yaml = 9 rows;
+    # non-smooth entries are empty in CSV with their reason, "n.s." in Markdown.
     document_rows = list(csv.DictReader(io.StringIO(sensitivity_csv(table))))
     assert len(document_rows) == 9
     model = loop_model(spec.controller)

@@ -1,6 +1,6 @@
-"""The bandwidth ratio as loop separation, the peak of |T_outer| and the slowest decay (issue 20).
+"""The bandwidth ratio as loop separation, the peak of |T_outer| and the slowest decay.
 
-DESIGN.md section 1: the ratio's outer bandwidth is the highest -3 dB crossing of
+docs/figures.md: the ratio's outer bandwidth is the highest -3 dB crossing of
 |T_outer| from above (Skogestad and Postlethwaite, *Multivariable Feedback Control*,
 section 2.4.5) under ``specs.bandwidth_definition: separation`` (the default), its first
 crossing under ``first_crossing`` (python-control's ``bandwidth()``, the paper's). The
@@ -38,15 +38,15 @@ ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SPEC = ROOT / "specs" / "t2000.yaml"
 COMMITTED_GAINS = ROOT / "results" / "t2000" / "gains.yaml"
 HALF_POWER = 1 / math.sqrt(2)
-RESURGING_KMH = 8.5  # issue 20: |T_outer| first crosses -3 dB at 5.5 rad/s, is above it again up to ~96 rad/s
+RESURGING_KMH = 8.5  # |T_outer| first crosses -3 dB at 5.5 rad/s, is above it again up to ~96 rad/s
 AGREEMENT = 1e-6  # relative, figures.py against linear_check.py; measured 3e-9 (first), 1e-9 (last), 1e-10 (inner)
 
 
-BEFORE = ROOT / "tests" / "data" / "t2000_before_issue_20.yaml"  # the schedule the issue measured
+BEFORE = ROOT / "tests" / "data" / "t2000_series_first_crossings.yaml"  # the schedule the issue measured
 
 
 def committed_schedule() -> list[dict[str, float]]:
-    """t2000's schedule as committed before issue 20: it holds [5, 10] by first crossings only."""
+    """A series schedule of t2000 (tests/data): it holds [5, 10] by first crossings only."""
     return yaml.safe_load(BEFORE.read_text(encoding="utf-8"))["schedule"]
 
 
@@ -97,7 +97,7 @@ def test_last_crossing_of_a_resurging_outer_loop(spec):
     gains = interpolate(committed_schedule(), RESURGING_KMH)
     separation = evaluate(spec, gains, speeds_kmh=[RESURGING_KMH]).points[0]
     paper = evaluate(with_definition(spec, "first_crossing"), gains, speeds_kmh=[RESURGING_KMH]).points[0]
-    # issue 20: first crossing 5.5 rad/s, |T_outer| above -3 dB again up to ~96 rad/s, inner ~50.8 rad/s
+    # first crossing 5.5 rad/s, |T_outer| above -3 dB again up to ~96 rad/s, inner ~50.8 rad/s
     # (measured: 5.52744, 96.3108, 50.7909)
     assert separation.outer_first_crossing_rad_s == pytest.approx(5.5274, rel=1e-4)
     assert separation.outer_last_crossing_rad_s == pytest.approx(96.311, rel=1e-4)
@@ -142,7 +142,7 @@ def test_last_crossing_is_where_a_brute_force_scan_leaves_minus_3_db(spec):
 
 
 def test_peak_complementary_sensitivity_is_checked_when_bounded(spec):
-    # issue 20: at 18 km/h |T_outer| comes back up to 1.25 at ~103 rad/s (measured 1.24847)
+    # at 18 km/h |T_outer| comes back up to 1.25 at ~103 rad/s (measured 1.24847)
     gains = interpolate(committed_schedule(), 18)
     unbounded = evaluate(spec, gains, speeds_kmh=[18]).points[0]
     assert unbounded.peak_complementary_sensitivity == pytest.approx(1.2485, rel=1e-4)
@@ -155,9 +155,9 @@ def test_peak_complementary_sensitivity_is_checked_when_bounded(spec):
 
 def separation_spec_text(**changes: str) -> str:
     """specs/t2000.yaml without its robustness section (nominal and harsh models only),
-    with ``specs`` keys added after the ratio window, in series: the schedule of issue 20
-    (tests/data/t2000_before_issue_20.yaml) that these texts check was designed with the
-    blocks in series, before specs/t2000.yaml became a cascade."""
+    with ``specs`` keys added after the ratio window, in series: the schedule
+    (tests/data/t2000_series_first_crossings.yaml) that these tests check was designed
+    with the blocks in series."""
     text = DEFAULT_SPEC.read_text(encoding="utf-8")
     text = re.sub(r"^robustness:\n(?:[ #].*\n?)*", "", text, flags=re.MULTILINE)
     assert "  topology: cascade\n" in text
@@ -193,7 +193,7 @@ def nominal_failures(output: str) -> str:
 
 
 def test_one_gain_set_whose_outer_loop_resurges_fails_check_on_the_ratio(tmp_path):
-    # Issue 20's schedule (committed before it, tests/data/t2000_before_issue_20.yaml) at
+    # The series schedule (tests/data/t2000_series_first_crossings.yaml) at
     # 8.5 km/h as one gain set, checked at 8.5 km/h only: under separation inner / last =
     # 0.527 fails [5, 10]; under first_crossing the same bytes of gains pass (9.19). The
     # decay limit is raised out of the way (170 s here), so the ratio is the only
@@ -220,11 +220,11 @@ def test_one_gain_set_whose_outer_loop_resurges_fails_check_on_the_ratio(tmp_pat
 
 @pytest.mark.long
 def test_committed_schedule_fails_check_on_the_ratio_and_the_decay(tmp_path):
-    # Issue 20: the committed results/t2000 schedule resurges past inner / 5 at every
+    # The series schedule resurges past inner / 5 at every
     # speed (inner / last crossing 0.53 to 0.78); tuner check, judging the ratio by the
     # default separation, fails it, and on the slowest decay (2212 s at 18 km/h, rho =
     # 0.999995). Robustness section removed: nominal and harsh only, for time.
-    # (the schedule as committed then: tests/data/t2000_before_issue_20.yaml)
+    # (the schedule as committed then: tests/data/t2000_series_first_crossings.yaml)
     record = yaml.safe_load(COMMITTED_GAINS.read_text(encoding="utf-8"))
     record["schedule"] = committed_schedule()
     record["gains"] = {key: value for key, value in record["schedule"][-1].items() if key != "speed_kmh"}
@@ -298,7 +298,7 @@ def test_slowest_decay_against_python_control_and_a_closed_form(spec):
 
 
 def test_committed_design_fails_the_slowest_decay(spec):
-    # issue 20: the committed schedule's largest spectral radius is 0.999995 (18 km/h):
+    # the series schedule's largest spectral radius is 0.999995 (18 km/h):
     # a 2212 s mode, an outer integrator almost gone; every speed is beyond 20 s
     schedule = committed_schedule()
     for speed in PAPER_SPEEDS_KMH:
@@ -312,11 +312,11 @@ def test_committed_design_fails_the_slowest_decay(spec):
     assert top.slowest_decay_s > 2000
 
 
-# -- gains at the bounds of the search box (issue 20) ----------------------------------
+# -- gains at the bounds of the search box ------------------------------------------
 
 
 def test_gains_at_bounds_name_the_committed_ki1(spec):
-    # issue 20: the committed schedule's ki1 sits at 1.04 times its lower bound (0.001) at
+    # the series schedule's ki1 sits at 1.04 times its lower bound (0.001) at
     # 18 km/h (measured 0.001037866); nothing else of its 7 breakpoints is within 5%
     found = gains_at_bounds(spec.gain_bounds(), committed_schedule())
     assert [(f.speed_kmh, f.gain, f.bound, f.limit) for f in found] == [(18.0, "ki1", "lower", 0.001)]

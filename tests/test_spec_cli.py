@@ -148,7 +148,7 @@ def test_bad_spec_exits_2_naming_the_field(tmp_path, change, field):
 
 
 def test_every_spec_error_is_named_at_once_each_on_its_own_line(tmp_path):
-    # Issue 24: a minimal spec took 6 runs, one error each. Five faults in one file, each
+    # Five faults in one file, each
     # named on a line of its own in one run; the unknown key explains the missing key it
     # misspells (sample_tme_s for sample_time_s), which gets no line of its own.
     data = default_data()
@@ -307,7 +307,7 @@ def test_time_limit_and_workers_reach_the_tune(monkeypatch, tmp_path):
 
 
 def test_init_writes_a_template_that_loads_and_analyzes(tmp_path):
-    # Issue 24: no template spec. `tuner init PATH` writes one with every required key
+    # `tuner init PATH` writes a template with every required key
     # (the spec reference's "yes" rows) and the paper's values (section 4: P = 6.5 m,
     # D = 0.36 m, L = 0.78 m, speeds {6, 12, 18} km/h, radii {20, 50, 129} m, 8 mm
     # allowance; eq. 20 gains), commented; it loads and `tuner analyze` runs on it.

@@ -1,4 +1,4 @@
-"""Speed changes through a curve (issue 23): ``track.speed_changes``, the design model's
+"""Speed changes through a curve: ``track.speed_changes``, the design model's
 run (:mod:`tuner.model.speed_change`) and the gate's (:mod:`tuner.check.speed_change`).
 
 The two runs share no code: the design steps the CasADi loop period by period with

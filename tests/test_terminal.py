@@ -1,4 +1,4 @@
-"""The terminal's tables fit 80 columns, and say only what is true (issue 15, terminal part).
+"""The terminal's tables fit 80 columns, and say only what is true.
 
 Rendered with rich into a string at a fixed width and inspected: no cell or header is
 cut (rich marks a cut with "…"), every cell's text is printed whole. The figures are
@@ -106,8 +106,8 @@ def test_wide_table_has_every_column_whole(evaluations):
 
 
 def test_lateral_target_legend_only_with_a_target_and_colour(spec, evaluations):
-    # Issue 15: "yellow: above the lateral target" was printed with no target and no colour.
-    # The paper's gains are above t2000's 5.5 mm target at 8 of 9 points (README).
+    # "yellow: above the lateral target" is printed only with a target and colour.
+    # The paper's gains are above t2000's 5.5 mm target at 8 of 9 points (the README's example).
     evaluation = evaluations["paper"]
     coloured = _console(80, colour=True)
     print_evaluation(evaluation, "t2000", coloured)
@@ -167,7 +167,7 @@ def test_check_output_fits(spec, evaluations, width, verbose, gains):
 def test_schedule_notes_are_true_at_every_grid_speed():
     # Each breakpoint says what its speed is: one of the grid's, or added where the dense
     # verification failed (tuner.design.schedule.refine_schedule), or neither (the schedule's
-    # step). Gains of the results/t2000 of issue 15.
+    # step). Gains of an earlier results/t2000.
     rows = (
         {"speed_kmh": 6.0, "kp1": 2.483, "ki1": 2.532, "kp2": 0.8274, "ki2": 11.9, "tau_f_s": 0.1122},
         {"speed_kmh": 8.0, "kp1": 3.534, "ki1": 0.01527, "kp2": 0.5203, "ki2": 14.58, "tau_f_s": 0.6796},
@@ -186,8 +186,8 @@ def test_schedule_notes_are_true_at_every_grid_speed():
 
 
 def test_status_line_shows_the_stage_and_the_budget_and_off_a_terminal_one_line_per_stage():
-    # Issue 24: the tune's live display counted starts (0/2, ETA -:--:--, for 33 min) and
-    # off a terminal printed nothing for an hour. The status line names the stage (k of n)
+    # A count of starts (0/2, ETA -:--:--) says nothing for half an hour, and silence off a
+    # terminal nothing for an hour. The status line names the stage (k of n)
     # and the time against the budget; off a terminal, stage() prints that line once per
     # stage and nothing else (tuner.runtime.display).
     from tuner.runtime.display import StagePlan, StatusDisplay

@@ -38,7 +38,7 @@ def _committed_figures(spec: Spec, scale: dict[str, float] | None = None):
 
 
 def test_committed_results_meet_every_spec_where_the_paper_gains_fail():
-    # Issue 3: tuned F-PII meets the 8 mm allowance everywhere; eq. 20 fails at most points.
+    # Tuned F-PII meets the 8 mm allowance everywhere; eq. 20 fails at most points.
     spec = load_spec(DEFAULT_SPEC)
     tuned_figures = _committed_figures(spec)
     paper_figures = evaluate(spec, dict(spec.controller.gains))
@@ -186,7 +186,7 @@ def test_infeasible_spec_exits_1_with_a_diagnosis(tmp_path, speeds):
     output = tmp_path / "out"
     completed = run_tuner("tune", str(path), "-o", str(output), cwd=tmp_path)
     assert completed.returncode == 1, completed.stderr
-    # issue 12: the tune ends by printing the path of its report, written in DIR
+    # the tune ends by printing the path of its report, written in DIR
     assert f"report: {output / 'report' / 'index.html'}" in completed.stdout
     assert (output / "report" / "index.html").exists() and (output / "report" / "time_worst.png").exists()
     diagnosis = (output / "diagnosis.md").read_text()
@@ -220,9 +220,9 @@ def test_infeasible_spec_exits_1_with_a_diagnosis(tmp_path, speeds):
 
 
 def test_a_results_directory_names_its_spec_and_is_not_taken_for_another_specs(tmp_path):
-    # Issue 24: `tuner check specs/cityx.yaml results/t2000` said the spec "now has" another
-    # hash, "re-run tuner tune"; `tuner tune -o DIR` silently replaced another spec's
-    # results. The small spec (tests/small_spec.py) tuned into DIR, then a spec named
+    # `tuner check specs/cityx.yaml results/t2000` must not say the spec "now has" another
+    # hash, "re-run tuner tune", and `tuner tune -o DIR` must not silently replace another
+    # spec's results. The small spec (tests/small_spec.py) tuned into DIR, then a spec named
     # "other" (the same data under another name) against DIR.
     write_small_spec(tmp_path / "small.yaml")
     other = small_spec_data()

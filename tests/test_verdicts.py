@@ -1,4 +1,4 @@
-"""Honest verdicts (issue 24): a design is `met` only when it is more than its limits
+"""Honest verdicts: a design is `met` only when it is more than its limits
 touched, and a curve the actuator cannot hold stops the tune with its physical reason.
 
 tuner.spec.trust holds the rules (gains on a bound, infinite bandwidths, a margin below

@@ -47,7 +47,7 @@ from tuner.spec.schema import Spec
 __all__ = ["BoxPoint", "Certificate", "certify_box", "search_seeds"]
 
 _EVALUATIONS_PER_DIMENSION = 8  # Nelder-Mead evaluations of each search, per dimension searched
-# specs of the speed and plant alone, the same on every curve (issue 20's two are named ahead of their margins)
+# specs of the speed and plant alone, the same on every curve
 _SPEED_ONLY = frozenset(
     {
         "max_sensitivity",

@@ -144,8 +144,9 @@ def _disagree(claimed: float, found: float) -> bool:
 
 
 def _claimed_gains(claim: dict, document: dict, record: GainsRecord) -> object:
-    """The gains a point of figures.json was computed with: its own ``gains`` (written
-    since issue 20), else the document's one ``gains`` for fixed gains; None for a
+    """The gains a point of figures.json was computed with: its own ``gains`` (what
+    ``tuner tune`` writes), else the document's one ``gains`` for fixed gains (a file
+    without per-point gains); None for a
     schedule's point without them (the document's ``gains`` is one breakpoint's)."""
     if "gains" in claim:
         return claim["gains"]

@@ -69,7 +69,7 @@ seed is in the output). Every spec is judged at each of them.
 Exit codes. 0: every gating spec (all but ``lateral_target``) holds at every point of
 every model. 1: a spec falls short somewhere (a table per model says where and by
 how much), or the results are stale. Stale results are reported as a failure, not
-as bad input (docs/results.md: a stale spec *fails* the check, issue 5), so
+as bad input (docs/results.md: a stale spec *fails* the check), so
 :func:`tuner.cli.check.run_check` catches the :class:`~tuner.core.errors.StaleResultError`
 that :func:`tuner.results.gains.verify_provenance` raises, prints its one line on
 stderr and returns 1. A missing or invalid gains file

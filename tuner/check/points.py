@@ -234,7 +234,7 @@ def _curve_run(spec: Spec, model: CheckModel, gains: dict[str, float], speed_kmh
 
 def _judged(model: CheckModel) -> frozenset[str]:
     """The controller's limits that gate ``model``: judged on the command before the limit,
-    so that a cut command fails; judged after it, a limit could never fail (issue 20). A
+    so that a cut command fails; judged after it, a limit could never fail. A
     limit only reported cuts the command as on the vehicle and is reported at the limit."""
     return frozenset(name for name in _ACTUATOR_LIMITS if name not in _NOT_GATING and model.gates(name))
 

@@ -2,7 +2,7 @@
 
 Part of ``tuner check`` (:mod:`tuner.check`), written apart from :mod:`tuner.model.track`
 so that a wrong disturbance cannot pass both the design and the gate. The geometry is
-DESIGN.md section 2's: a straight, an optional clothoid of length ``Lc`` (curvature
+that of docs/model.md (the disturbance): a straight, an optional clothoid of length ``Lc`` (curvature
 rising linearly from 0 to 1/R), a circular arc, the mirrored clothoid, a straight; arc
 length ``s = 0`` where the curve begins. Here:
 

@@ -183,7 +183,7 @@ def _use_executor(arguments: argparse.Namespace) -> None:
 
 
 def _results_in_budget(spec_path: str, directory: str, *, route: bool = False) -> None:
-    """Read DIR/gains.yaml against the spec's ranges and work budget (issue 22) before the
+    """Read DIR/gains.yaml against the spec's ranges and work budget before the
     gate's modules (python-control, seconds to import) load: bad input fails at once."""
     from tuner.results.gains import read_gains_file
     from tuner.spec.schema import load_spec

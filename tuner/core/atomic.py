@@ -23,7 +23,7 @@ that can be written, and not a directory that is not a results directory.
 Adding files to an existing results directory (:func:`update_directory`, ``tuner
 export``) never replaces the directory itself: the files are written and renamed
 inside it, so the directory keeps its inode, owner and permissions (a read-only one
-refuses the export) and nothing is left beside it (issue 20).
+refuses the export) and nothing is left beside it.
 """
 
 from __future__ import annotations

@@ -24,7 +24,7 @@ SOFTWARE = ("casadi", "numpy", "scipy", "cvxpy", "clarabel", "control")
 
 def software_versions() -> dict[str, str]:
     """The versions of python and of each of :data:`SOFTWARE` this process runs, as
-    ``gains.yaml`` records them under ``software:`` (issue 19: results carry what made them)."""
+    ``gains.yaml`` records them under ``software:`` (results carry what made them)."""
     versions = {"python": platform.python_version()}
     for name in SOFTWARE:
         try:
@@ -61,8 +61,8 @@ def gains_yaml(
     same spec: the solve time goes to :func:`run_json`. ``warnings`` are the library
     warnings the run raised (``category``, ``message``, ``source``, ``count`` each),
     recorded under ``warnings:`` when there are any. ``spec_path`` is the spec file as
-    the command was given it, recorded beside ``spec_name`` (issue 24: a results directory
-    names its spec)."""
+    the command was given it, recorded beside ``spec_name`` (a results directory names its
+    spec)."""
     schedule: Schedule | None = result.schedule
     controller = spec.controller
     met, reasons = verdict if verdict is not None else (result.status.met, [])
@@ -124,7 +124,7 @@ def gains_yaml(
         }
     # gains within 5% (in log) of a bound of the search box: the optimum may be the box's
     document["at_bounds"] = [found.as_dict() for found in tuned_at_bounds(spec, result)]
-    # what the verdict needs besides every limit holding (tuner.spec.trust, issue 24)
+    # what the verdict needs besides every limit holding (tuner.spec.trust)
     thinnest = result.smallest_margin
     document["trust"] = {
         "min_margin_pct": spec.specs.min_margin_pct,
@@ -240,7 +240,7 @@ def schedule_verification_csv(schedule: Schedule) -> str:
     """The dense verification of the schedule: one row per speed and plant model checked.
 
     Numbers in their shortest exact text, so a breakpoint reads back to the speed
-    ``gains.yaml`` holds (issue 19: 8.03156 against 8.031555)."""
+    ``gains.yaml`` holds (8.031555, not a rounded 8.03156)."""
     lines = ["speed_kmh,breakpoint,plant,lateral_peak_mm,smallest_margin,smallest_margin_spec,failing,pass"]
     for verdict in schedule.verdicts:
         lines.append(

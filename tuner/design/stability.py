@@ -34,7 +34,7 @@ __all__ = [
     "tune_verdict",
 ]
 
-DEFAULT_TAU_SCALE = (0.7, 1.3)  # actuator tau without a robustness section (issue 15)
+DEFAULT_TAU_SCALE = (0.7, 1.3)  # actuator tau without a robustness section (docs/spec.md, safe defaults)
 INTERVAL_POINTS = 15  # the tau interval: 13 inner points and its two ends
 OTHER_POINTS = 5  # each other scale of the box: 3 inner points and the ends
 # the scales of the robustness box and the plant entry each scales; fields the spec lacks are skipped

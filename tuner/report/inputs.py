@@ -67,7 +67,7 @@ class ReportInputs:
 
 def _verified_speeds(path: Path, rows: list[VerifiedSpeed], record: GainsRecord, spec: Spec) -> None:
     """Every speed the report will simulate at: in the spec's range, above the budget's
-    minimum speed, and no more of them than the spec's verification makes (issue 22)."""
+    minimum speed, and no more of them than the spec's verification makes (the work budget)."""
     slowest = minimum_speed_kmh(spec)
     for index, row in enumerate(rows):
         where = f"{path}: row {index + 2}: speed_kmh"

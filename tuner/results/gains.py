@@ -7,10 +7,10 @@ strictly increasing finite speeds, and the provenance fields that reach generate
 files (``spec_name``, ``tool_version``, ``structure``, ``topology``, ``spec_sha256``)
 of the shape ``tuner tune`` writes (and ``spec_path``, the spec file as given to it).
 Keys the tool does not read are kept in ``metadata`` untouched. A results directory
-names its spec (issue 24): :func:`another_spec` tells another spec's results apart from
+names its spec: :func:`another_spec` tells another spec's results apart from
 this spec's changed since.
 
-Held to the spec's ranges and work budget (issue 22: a breakpoint at 0.001 km/h made
+Held to the spec's ranges and work budget (a breakpoint at 0.001 km/h would have
 the gate ask for a 1.29 GiB array), before any simulation: with ``plausible``, every
 breakpoint's speed lies in the range of ``operating.speeds_kmh`` (:data:`SPEED_RANGE`)
 and a schedule has at most :data:`~tuner.spec.budget.MAX_BREAKPOINTS` breakpoints; with a
@@ -328,7 +328,7 @@ def verify_provenance(record: GainsRecord, gains_path: Path, spec_path: Path, sp
 
 def recorded_spec(gains_path: Path) -> tuple[str, str | None] | None:
     """The spec a gains file says it was tuned from: its name and its path as given to
-    ``tuner tune`` (``None`` for a file older than issue 24), or ``None`` when the file
+    ``tuner tune`` (``None`` for a file that does not record it), or ``None`` when the file
     is absent, unreadable or names no valid spec (the readers then say why)."""
     try:
         data = read_gains_document(gains_path)

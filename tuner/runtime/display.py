@@ -1,7 +1,7 @@
 """The live display of a long command: a status line with the stage (k of n) and the
 elapsed time against the command's time budget, and a bar with the ETA for each fan-out
 running under it (:mod:`tuner.runtime.executor` draws them into it). Off a terminal, one
-line per stage instead (issue 24: a CI log sat silent for an hour).
+line per stage instead, so that a CI log of a long tune is never silent for long.
 
 A terminal shows one live display at a time, so a command that shows a status line
 (``tuner tune``) shares it (:func:`shared_display`) and the executor draws into it

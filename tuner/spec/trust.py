@@ -1,4 +1,4 @@
-"""When a "met" can be trusted (issue 24): the rules the tune and the check both apply.
+"""When a "met" can be trusted: the rules the tune and the check both apply.
 
 Every limit holding is not enough for a design to be called ``met``. Three signs say
 the answer is the search's artefact rather than a controller:
@@ -43,7 +43,8 @@ __all__ = [
 
 AT_BOUND_FACTOR = 1.05
 """A gain within this factor of a bound (5% in log) sits at it: the optimum is likely
-the box's edge, not the loop's (issue 20: t2000's ki1 at 1.04 times its lower bound)."""
+the box's edge, not the loop's (a ki1 at 1.04 times its lower bound leaves a mode of
+thousands of seconds)."""
 
 
 @dataclass(frozen=True)

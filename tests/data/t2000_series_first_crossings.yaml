@@ -1,5 +1,5 @@
-source: 'results/t2000/gains.yaml as committed before issue 20 (commit 64875e9): the
-  schedule whose |T_outer| resurges past the inner bandwidth'
+source: 'results/t2000/gains.yaml of commit 64875e9: a series schedule tuned with the
+  window as first crossings, whose |T_outer| resurges past the inner bandwidth'
 schedule:
 - speed_kmh: 6.0
   kp1: 3.019603199
