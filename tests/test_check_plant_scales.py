@@ -31,7 +31,7 @@ ROOT = Path(__file__).resolve().parents[1]
 # A stable F-PII design of the paper's tram, as in tests/test_robust.py (a single-set
 # optimum of the series form): Ms 1.80 at 18 km/h on the nominal plant.
 GAINS = {"kp1": 3.2861, "ki1": 0.001, "kp2": 0.574815, "ki2": 16.1264, "tau_f_s": 0.886499}
-PERTURBED = PlantModel(tau_scale=0.7, lever_scale=1.2, sensor_offset_scale=0.8)  # the example plant
+PERTURBED = PlantModel(tau_scale=0.7, lever_scale=1.2, sensor_offset_scale=0.8)  # a plant off every nominal value
 TIME_AGREEMENT = 0.01  # docs/model.md, the sampled-data discretisation; tests/test_independent.py's run figures
 FREQUENCY_AGREEMENT = 1e-3  # tests/test_independent.py's python-control figures
 

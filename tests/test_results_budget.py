@@ -82,10 +82,10 @@ def _gains_document(spec_path: Path) -> dict:
     return document
 
 
-# -- the issue's case ------------------------------------------------------------------------
+# -- a breakpoint far below the grid ---------------------------------------------------------
 
 
-def test_the_issues_tiny_breakpoint_exits_2_with_one_line(tmp_path, capsys):
+def test_a_tiny_breakpoint_exits_2_with_one_line(tmp_path, capsys):
     # breakpoints at 0.001 and 12 km/h, in the real CLI on the default spec
     directory = tmp_path / "results"
     directory.mkdir()

@@ -42,7 +42,7 @@ RESURGING_KMH = 8.5  # |T_outer| first crosses -3 dB at 5.5 rad/s, is above it a
 AGREEMENT = 1e-6  # relative, figures.py against linear_check.py; measured 3e-9 (first), 1e-9 (last), 1e-10 (inner)
 
 
-BEFORE = ROOT / "tests" / "data" / "t2000_series_first_crossings.yaml"  # the schedule the issue measured
+BEFORE = ROOT / "tests" / "data" / "t2000_series_first_crossings.yaml"  # a series schedule read by first crossings
 
 
 def committed_schedule() -> list[dict[str, float]]:

@@ -97,7 +97,7 @@ def test_check_equal_speeds_are_its_constant_speed_run(t2000, schedule):
 def test_braking_through_t2000s_tightest_curve_agrees_between_model_and_check(t2000, schedule):
     design = model_speed_change.speed_change_figures(t2000, schedule, _BRAKING)
     gate = check_speed_change.speed_change_figures(t2000, schedule, _BRAKING, substeps=SUBSTEPS)
-    # the bar: a second, independent computation of the lateral peak within 1%
+    # the bar: a second, independent computation of the lateral peak within 1%
     assert gate.run.lateral_mm == pytest.approx(design.run.lateral_mm, rel=0.01)
     assert gate.run.stroke_mm == pytest.approx(design.run.stroke_mm, rel=0.01)
     assert gate.run.stroke_rate_mm_s == pytest.approx(design.run.stroke_rate_mm_s, rel=0.01)

@@ -84,7 +84,7 @@ def test_a_thin_margin_an_infinite_bandwidth_and_a_gain_on_a_bound_are_not_met(t
     # allowed on its bounds
     spec = _spec(tmp_path, **{"specs.min_margin_pct": None})
     assert spec.specs.min_margin_pct == 0.5
-    # the one-gain-set tram: every limit held, Ms by +0.0005% (1.8 / 1.000005)
+    # a one-gain-set tram: every limit held, Ms by +0.0005% (1.8 / 1.000005)
     thin = _figures(spec, max_sensitivity=1.8 / 1.000005)
     assert thin.passed
     thinnest = thinnest_margin(spec, [("12 km/h", thin, None)])
@@ -92,7 +92,7 @@ def test_a_thin_margin_an_infinite_bandwidth_and_a_gain_on_a_bound_are_not_met(t
     reasons = trust_reasons(spec, [PAPER_GAINS], thinnest, [])
     assert len(reasons) == 1 and "specs.min_margin_pct (0.5%)" in reasons[0] and "max_sensitivity" in reasons[0]
     assert trust_reasons(_spec(tmp_path, **{"specs.min_margin_pct": 0}), [PAPER_GAINS], thinnest, []) == []
-    # the minimal spec: kp2 = 963 (within 5% of 1000), tau_f = 0.05 s (its bound)
+    # a minimal spec: kp2 = 963 (within 5% of 1000), tau_f = 0.05 s (its bound)
     degenerate = {"kp1": 1.0, "ki1": 1.0, "kp2": 963.0, "ki2": 0.00108, "tau_f_s": 0.05}
     strict = _spec(tmp_path, **{"specs.allow_gains_on_bounds": False})
     assert [(found.gain, found.bound) for found in disallowed_at_bounds(strict, [degenerate])] == [
