@@ -19,6 +19,7 @@ from pathlib import Path
 
 from tuner import __version__
 from tuner.cli.interrupt import install, quiet_broken_pipe
+from tuner.cli.logs import show_library_logs
 from tuner.core.errors import TunerError
 from tuner.core.reader import clean
 
@@ -359,6 +360,7 @@ def main(argv: list[str] | None = None) -> int:
     """
     if argv is None:
         install()
+    show_library_logs()
     arguments = build_parser().parse_args(argv)
     try:
         _read_options(arguments)

@@ -20,9 +20,9 @@ turns into the same gains at every speed.
 from __future__ import annotations
 
 import hashlib
+import logging
 import math
 import re
-import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -49,6 +49,8 @@ __all__ = [
     "export_problems",
     "run_export",
 ]
+
+_log = logging.getLogger(__name__)
 
 FORMATS: dict[str, tuple[str, Callable[[GainSchedule], str]]] = {
     "json": ("schedule.json", schedule_json),
@@ -259,8 +261,9 @@ def run_export(directory: Path, formats: str, *, allow_unverified: bool = False)
     """Write the schedule of ``directory/gains.yaml`` in each of ``formats``; 0 written, 1 refused.
 
     Gains whose verdict is not met are refused (nothing written, exit 1) unless
-    ``allow_unverified``, which writes the verdict into every file. Prints one line per
-    file written. Raises :class:`TunerError` (exit 2 in the CLI) before writing
+    ``allow_unverified``, which writes the verdict into every file. Logs one line per
+    file written (``logging``, INFO; the refusal as an error, unverified gains as a
+    warning), which the CLI prints. Raises :class:`TunerError` (exit 2 in the CLI) before writing
     anything when the formats or the gains file are not valid, or when a file cannot
     be written.
     """
@@ -268,21 +271,22 @@ def run_export(directory: Path, formats: str, *, allow_unverified: bool = False)
     names = parse_formats(formats)
     schedule = _read(directory)
     if not schedule.verified and not allow_unverified:
-        print(
-            f"tuner: export refused: {directory / 'gains.yaml'}: verdict {_words(schedule)}; only gains that met their "
-            "spec are exported (--allow-unverified writes them with this verdict in every file)",
-            file=sys.stderr,
+        _log.error(
+            "tuner: export refused: %s: verdict %s; only gains that met their spec are exported "
+            "(--allow-unverified writes them with this verdict in every file)",
+            directory / "gains.yaml",
+            _words(schedule),
         )
         return 1
     texts = {directory / FORMATS[name][0]: FORMATS[name][1](schedule) for name in names}
     update_directory(directory, {path.name: text for path, text in texts.items()})  # all files or none
     for target in texts:
-        print(f"wrote {target}")
+        _log.info("wrote %s", target)
     if not schedule.verified:
-        print(
-            f"warning: exported unverified gains (verdict {_words(schedule)}); every file but schedule.csv says so, "
+        _log.warning(
+            "warning: exported unverified gains (verdict %s); every file but schedule.csv says so, "
             "and schedule.h does not compile unless TUNER_ALLOW_UNVERIFIED is defined",
-            file=sys.stderr,
+            _words(schedule),
         )
     return 0
 
