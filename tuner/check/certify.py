@@ -142,8 +142,9 @@ def _box_task(spec: Spec, record: GainsRecord, speed: float, *scales: float, cur
     :data:`tuner.check.gate.BOX_SCALES`, as a task of :func:`tuner.check.gate.check_points`.
     ``curve_radius`` (m): only that curve is run (a figure of the speed alone is the same
     on every curve)."""
+    assert spec.robustness is not None  # the certificate runs only on a spec with a box
     gated = frozenset(spec.robustness.gated_specs)
-    model = CheckModel("box", gated=gated, **dict(zip(BOX_SCALES, scales, strict=True)))
+    model = CheckModel("box", gated=gated, **dict(zip(BOX_SCALES, scales, strict=True)))  # type: ignore[arg-type]
     curves = [curve for curve in spec.track.curves if curve_radius is None or curve.radius_m == curve_radius]
     return spec, model, gains_at(record, speed), speed, curves
 
@@ -151,6 +152,7 @@ def _box_task(spec: Spec, record: GainsRecord, speed: float, *scales: float, cur
 def _found(spec: Spec, points: list[CheckedPoint]) -> dict[str, tuple[float, float | None]]:
     """``{spec: (margin, radius)}`` of the gated specs over one box point's curves;
     ``stable``'s margin is ``1 - spectral radius``."""
+    assert spec.robustness is not None
     gated = frozenset(spec.robustness.gated_specs)
     found: dict[str, tuple[float, float | None]] = {}
     for point in points:
@@ -176,6 +178,7 @@ def _margins(spec: Spec, record: GainsRecord, speed: float, *scales: float, curv
 
 def _gates_overshoot(spec: Spec) -> bool:
     """Whether the box gates the overshoot: else no step is simulated for its points."""
+    assert spec.robustness is not None
     return "overshoot" in spec.robustness.gated_specs
 
 
@@ -236,7 +239,7 @@ def _search_task(spec: Spec, record: GainsRecord, start: BoxPoint) -> tuple[BoxP
     margin, values = min(tried, key=lambda item: item[0])
     if not margin < start.margin:
         return start, len(tried)
-    return BoxPoint(start.spec, margin, *values, start.radius_m, "search"), len(tried)
+    return BoxPoint(start.spec, margin, *values, start.radius_m, "search"), len(tried)  # type: ignore[arg-type, call-arg]
 
 
 def _note(spec: Spec, record: GainsRecord) -> str:
@@ -256,7 +259,8 @@ def search_seeds(
     """Where each gated spec's searches start: its worst sample, its worst corner point
     in the check's perturbed models (``corners``) and the worst point the design path
     recorded in ``gains.yaml``'s ``robustness.worst``, each once."""
-    gated = set(spec.robustness.gated_specs)
+    assert spec.robustness is not None
+    gated: set[str] = set(spec.robustness.gated_specs)
     seeds = list(sampled.values())
     worst_corner: dict[str, BoxPoint] = {}
     for result in corners:
@@ -266,7 +270,7 @@ def search_seeds(
             margins["stable"] = 1 - point.figures.spectral_radius
             for name in gated & margins.keys():
                 radius = None if name in _SPEED_ONLY else point.figures.radius_m
-                candidate = BoxPoint(name, margins[name], point.figures.speed_kmh, *scales, radius, "corner")
+                candidate = BoxPoint(name, margins[name], point.figures.speed_kmh, *scales, radius, "corner")  # type: ignore[call-arg]
                 if name not in worst_corner or candidate.margin < worst_corner[name].margin:
                     worst_corner[name] = candidate
     # a corner's margin is its perturbed model's (harsh physics): the search judges the seed again in its own
@@ -283,7 +287,7 @@ def search_seeds(
         except (AttributeError, KeyError, TypeError, ValueError):
             continue  # a hand-edited record: the other seeds remain
         if name in gated:
-            seeds.append(BoxPoint(name, math.inf, speed, *scales, radius, "design"))
+            seeds.append(BoxPoint(name, math.inf, speed, *scales, radius, "design"))  # type: ignore[call-arg]
     curves = {curve.radius_m for curve in spec.track.curves}
     ranges = _ranges(spec, record)
     usable = []
@@ -312,6 +316,7 @@ def certify_box(
     (None: zero).
     """
     box = spec.robustness
+    assert box is not None  # the check certifies only a spec with a box
     ranges = _ranges(spec, record)
     rng = np.random.default_rng(box.noise_seed)
     count = box.samples
@@ -326,7 +331,7 @@ def certify_box(
         for sample, margins in zip(samples, judged, strict=True):
             for name, (margin, radius) in margins.items():
                 if name not in worst or margin < worst[name].margin:
-                    worst[name] = BoxPoint(name, margin, *sample, radius, "sample")
+                    worst[name] = BoxPoint(name, margin, *sample, radius, "sample")  # type: ignore[arg-type, call-arg]
         seeds = search_seeds(spec, record, worst, corners)
         tasks = [(spec, record, seed) for seed in seeds]
         searches = executor.starmap(_search_task, tasks, chunk_size=1, label="box searches")

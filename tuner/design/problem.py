@@ -36,6 +36,7 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -91,7 +92,7 @@ class Windows:
     def covers(self, other: Windows) -> bool:
         """Whether every row of ``other`` is a row here."""
         return all(
-            values <= mine.get(key, frozenset())
+            values <= mine.get(key, frozenset())  # type: ignore[arg-type]  # three dicts, keyed each its own way
             for theirs, mine in (
                 (other.runs, self.runs),
                 (other.frequencies, self.frequencies),
@@ -182,7 +183,9 @@ class ProblemData:
         if self.objective is Objective.LATERAL_PEAK:
             return epigraph * self.output_limits[0]
         output = 0 if self.objective is Objective.MAX_SENSITIVITY else 1
-        return math.sqrt(max(epigraph, 0.0) * self.frequency_limits[output])
+        limit = self.frequency_limits[output]
+        assert limit is not None  # the objective's figure has its limit
+        return math.sqrt(max(epigraph, 0.0) * limit)
 
     def holds(self, name: str, index: int) -> bool:
         return _holds(self.spec, name, self.scenarios, index)
@@ -240,8 +243,8 @@ def _peaks(omegas: np.ndarray, values: np.ndarray, floor: float) -> frozenset[fl
     if size == 0:
         return frozenset()
     inside = np.arange(1, size - 1)
-    maxima = inside[(values[inside] >= values[inside - 1]) & (values[inside] >= values[inside + 1])]
-    maxima = [int(i) for i in maxima if values[i] >= floor]
+    peaks = inside[(values[inside] >= values[inside - 1]) & (values[inside] >= values[inside + 1])]
+    maxima = [int(i) for i in peaks if values[i] >= floor]
     for end in (0, size - 1):
         if values[end] >= floor:
             maxima.append(end)
@@ -340,10 +343,14 @@ def measure(data: ProblemData, breakpoints: Sequence[dict[str, float]]) -> Measu
             if overshoot < _SCREEN * (data.step_limit - 1):
                 continue
             finite = math.isfinite(overshoot)
-            chosen = _window(np.nan_to_num(step - 1, nan=np.inf), _WINDOW_SHARE, coarse=True) if finite else {0}
+            chosen = (
+                _window(np.nan_to_num(step - 1, nan=np.inf), _WINDOW_SHARE, coarse=True) if finite else frozenset({0})
+            )
             run_windows[(index, -1, 0, 1)] = frozenset(chosen)
     frequency_windows: dict[tuple[int, int], frozenset[float]] = {}
-    inner, outer, separation = {}, {}, {}
+    inner: dict[int, float] = {}
+    outer: dict[int, float] = {}
+    separation: dict[int, frozenset[float]] = {}
     for index in range(count):
         at_point = evaluated(data.grid_responses, gains[:, index], data.plants[index], data.grid[None, :])
         responses = [response.ravel() for response in at_point]
@@ -362,11 +369,12 @@ def measure(data: ProblemData, breakpoints: Sequence[dict[str, float]]) -> Measu
             inner[index] = _first_crossing(data.grid, responses[2])
             outer[index] = _first_crossing(data.grid, responses[3])
             if data.separation:
+                assert spec.specs.bandwidth_ratio is not None  # a ratio point: the spec sets the window
                 low = spec.specs.bandwidth_ratio[0]
-                start = inner[index] / low
-                above = data.grid >= start
+                lowest = inner[index] / low
+                above = data.grid >= lowest
                 response = np.nan_to_num(responses[3][above], nan=np.inf)
-                ratios = _peaks(data.grid[above] / start, response, _SEPARATION_ROWS)
+                ratios = _peaks(data.grid[above] / lowest, response, _SEPARATION_ROWS)
                 separation[index] = ratios | {1.0}
     windows = Windows(run_windows, frequency_windows, separation)
     return Measured(windows, inner, outer, allowances)
@@ -416,7 +424,7 @@ class TuningProblem:
         count = self.gain_count
         spacing = np.diff(speeds)
         mean = float(np.mean(spacing))
-        total = 0
+        total: Any = 0  # a CasADi expression once a row is added
         for row in range(len(speeds) - 2):
             left, right = spacing[row], spacing[row + 1]
             weights = np.array([1 / left, -1 / left - 1 / right, 1 / right]) * mean
@@ -448,7 +456,9 @@ class TuningProblem:
             return "objective" if data.objective_row(kind, index) else "spec"
 
         # time domain: one batch for every run with a row
-        runs, picks, row_kinds = [], [], []
+        runs: list[Run] = []
+        picks: list[Pick] = []
+        row_kinds: list[tuple[str, int]] = []
         run_index: dict[tuple[int, int], int] = {}
         for (index, position, output, sign), periods in sorted(windows.runs.items()):
             if (index, position) not in run_index:
@@ -456,9 +466,11 @@ class TuningProblem:
                 run_index[(index, position)] = len(runs)
                 runs.append(Run(index, data.plants[index], inputs))
             if position < 0:
+                assert data.step_limit is not None  # an overshoot row: the spec limits it
                 scale, kind = 1.0 / data.step_limit, "overshoot"
             else:
                 limit = data.output_limits[output]
+                assert limit is not None  # a row of a limited output
                 if output == 2:  # the stroke rate, less what the sensor's noise takes of it (at most half)
                     limit -= min(self.rate_allowances_mm_s.get(index, 0.0), 0.5 * limit)
                 scale, kind = 1e3 / limit, _OUTPUT_LIMIT_KEYS[output]
@@ -479,13 +491,16 @@ class TuningProblem:
             rows.append(row)
             placed.append((role, kind, row.point, room))
 
-        for (index, output), chosen in sorted(windows.frequencies.items()):
+        for (index, output), omegas in sorted(windows.frequencies.items()):
             kind = {0: "max_sensitivity", 1: "noise_gain", 3: "max_complementary_sensitivity"}[output]
-            for omega in sorted(chosen):
-                row = FrequencyRow(index, output, omega, 1.0 / data.frequency_limits[output])
+            frequency_limit = data.frequency_limits[output]
+            assert frequency_limit is not None  # a row of a limited figure
+            for omega in sorted(omegas):
+                row = FrequencyRow(index, output, omega, 1.0 / frequency_limit)
                 on_circle(row, "row", kind, _GRID_MARGIN)
         ratio_rows = []
         for slot, index in enumerate(self.ratio_points):
+            assert spec.specs.bandwidth_ratio is not None  # a ratio point: the spec sets the window
             low, high = spec.specs.bandwidth_ratio
             inner = slot * (2 if self.first_crossing else 1)
             for fraction in _GUARD_FRACTIONS:  # |T_inner|^2 a hair above 1/2 below its crossing
@@ -500,8 +515,8 @@ class TuningProblem:
                 ratio_rows += [ratio - math.log(high), math.log(low) - ratio]
             else:
                 # |T_outer|^2 <= 1/2 at and above inner / low; >= 1/2 at inner / high
-                for ratio in sorted(windows.separation.get(index, frozenset({1.0}))):
-                    row = FrequencyRow(index, 3, ratio / low, 2.0, 0.0, inner)
+                for share in sorted(windows.separation.get(index, frozenset({1.0}))):
+                    row = FrequencyRow(index, 3, share / low, 2.0, 0.0, inner)
                     on_circle(row, "row", "bandwidth_ratio", _GRID_MARGIN)
                 on_circle(FrequencyRow(index, 3, 1.0 / high, -2.0, 1.0, inner), "guard")
         if rows:
@@ -523,8 +538,8 @@ class TuningProblem:
                 decay_points.append(index)
                 radii.append(1.0)
         if decay_points:
-            batch = DecayBatch(model, data.plants, decay_points, radii, len(self.scenarios.points), 1 - slowest)
-            self._decay_callback = batch.callback("slowest_modes")
+            decay_batch = DecayBatch(model, data.plants, decay_points, radii, len(self.scenarios.points), 1 - slowest)
+            self._decay_callback = decay_batch.callback("slowest_modes")
             values = self._decay_callback(ca.vec(columns))
             sliced(values, [("spec", _MARGIN)] * len(decay_points))
 
@@ -534,7 +549,9 @@ class TuningProblem:
 
         objective_block, spec_block = block("objective"), block("spec")
         guard_block, equality_block = block("guard"), block("equality")
-        g_rows, lower_g, upper_g = [], [], []
+        g_rows: list[Any] = []
+        lower_g: list[Any] = []
+        upper_g: list[Any] = []
         if objective_block is not None:
             values = objective_block
             g_rows.append(values - epigraph)
@@ -612,7 +629,7 @@ class TuningProblem:
         each log-gain at most ``trust_radius`` from its start: the rows are samples chosen
         where the start's peaks are, a model of the figures that holds near the start."""
         solver_options = self.spec.solver
-        options = {
+        options: dict[str, Any] = {
             "print_time": False,
             "show_eval_warnings": False,
             "ipopt": {

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import StrEnum
+from typing import Any
 
+from tuner.spec.trust import ThinnestMargin
 from tuner.spec.verdicts import Evaluation
 
 __all__ = ["Outcome", "Status", "StartRecord", "TuneResult", "ipopt_outcome"]
@@ -98,12 +100,14 @@ class TuneResult:
     solve_time_s: float
     starts: tuple[StartRecord, ...]
     highest_speeds_kmh: dict[float, tuple[float, dict[str, float]] | None] = field(default_factory=dict)
-    schedule: object | None = None  # tuner.design.schedule.Schedule
-    robustness: object | None = None  # tuner.design.robust.BoxRecord
+    # tuner.design.schedule.Schedule and tuner.design.robust.BoxRecord, or None: both modules
+    # import this one, so their types are not named here (Any, to the type checker)
+    schedule: Any = None
+    robustness: Any = None
     warnings: tuple[str, ...] = ()
     stopped: str | None = None  # the stage the time limit (solver.time_limit_s) stopped, if it did
     # why a design whose limits all hold is not met, or why none can be (tuner.spec.trust.trust_reasons,
     # tuner.design.feasibility); physical: the pre-check stopped the tune before optimising
     concerns: tuple[str, ...] = ()
     physical: bool = False
-    smallest_margin: object | None = None  # tuner.spec.trust.ThinnestMargin, against the spec's own limits
+    smallest_margin: ThinnestMargin | None = None  # against the spec's own limits

@@ -148,6 +148,7 @@ def box_bounds(spec: Spec) -> np.ndarray:
     """``6 x 2`` [min, max] of the box's tau, speed, lever, sensor-offset and measured-beta
     scales and the measured beta's lag (s), in :class:`PlantModel`'s order."""
     box = spec.robustness
+    assert box is not None  # the box search runs only on a spec with a box
     return np.array(
         [box.tau_scale, box.speed_scale, box.lever_scale, box.sensor_offset_scale, box.beta_scale, box.beta_delay_s],
         float,
@@ -204,7 +205,8 @@ def _build_run_function(spec: Spec, speed_kmh: float, steps: int, output: int) -
     model = loop_model(spec.controller)
     gains, scales = ca.MX.sym("gains", len(model.gain_keys)), ca.MX.sym("scales", _BOX_SIZE)
     inputs = ca.MX.sym("W", 3, steps)
-    outputs = model.simulator(steps)(gains, _plant_expression(spec, speed_kmh, scales), inputs)[output, :]
+    plant = _plant_expression(spec, speed_kmh, scales)
+    outputs = model.simulator(steps)(gains, plant, inputs)[output, :]  # type: ignore[call-overload]
     value = smooth_max(ca.horzcat(outputs, -outputs), 1e-3, _SHARPNESS)
     return ca.Function(
         "box_run", [gains, scales, inputs], [value, ca.gradient(value, scales), ca.gradient(value, inputs)]
@@ -231,6 +233,7 @@ def _objective(spec: Spec, kind: str, speed_kmh: float, curve: Curve | None, gai
             return float(value), np.array(gradient).ravel()
 
         return frequency
+    assert curve is not None  # a run's figure: the run through a curve
     low = float(box_bounds(spec)[1, 0])
     steps = STEP_BLOCK * math.ceil(build_scenario(spec, speed_kmh * low, curve).steps / STEP_BLOCK)
     function = _run_function(spec, speed_kmh, steps, _RUN_SPECS[kind])
@@ -338,6 +341,7 @@ def _judge(spec: Spec, gains, kind: str, speed: float, radius: float | None, mod
 def _tightest(spec: Spec, scenarios: ScenarioSet, evaluations) -> list[tuple[str, float, float | None]]:
     """Per gated spec, the :data:`_SEARCH_POINTS` (speed, curve) points of the scenario
     set with the smallest margin over its plant models."""
+    assert spec.robustness is not None
     gated = frozenset(spec.robustness.gated_specs)
     tightest: dict[str, dict[tuple[float, float | None], float]] = {}
     for index, evaluation in enumerate(evaluations):
@@ -410,6 +414,7 @@ def hold_box(
 def shrunk(spec: Spec, fraction: float) -> Spec:
     """The spec with its box's tau and speed intervals shrunk about 1 to ``fraction``."""
     box = spec.robustness
+    assert box is not None
 
     def about_one(interval):
         return tuple(1 + fraction * (edge - 1) for edge in interval)

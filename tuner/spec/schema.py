@@ -15,7 +15,7 @@ import hashlib
 import math
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Literal
 
 from pydantic import (
     BaseModel,
@@ -162,12 +162,15 @@ GAIN_KEYS: dict[Structure, tuple[str, ...]] = {
 GAIN_RANGE = Plausible(1e-6, 1e6, "", "a PI gain within six decades of the paper's 0.16 to 7")
 # tau_f_s is a time constant of the feed-forward filter, 3 s in the paper's experiment
 FILTER_RANGE = Plausible(1e-3, 1e3, "s", "the feed-forward filter's time constant, 3 s in the paper")
-Gain = ranged(
-    min(GAIN_RANGE.low, FILTER_RANGE.low),
-    max(GAIN_RANGE.high, FILTER_RANGE.high),
-    "",
-    "kp and ki within six decades of the paper's 0.16 to 7; tau_f_s from 1 ms to 1000 s",
-)
+if TYPE_CHECKING:  # to the type checker the ranged numbers are their Python types
+    Gain = float
+else:
+    Gain = ranged(
+        min(GAIN_RANGE.low, FILTER_RANGE.low),
+        max(GAIN_RANGE.high, FILTER_RANGE.high),
+        "",
+        "kp and ki within six decades of the paper's 0.16 to 7; tau_f_s from 1 ms to 1000 s",
+    )
 
 
 class _Frozen(BaseModel):
@@ -283,7 +286,13 @@ class Track(_Frozen):
     :func:`tuner.spec.route.load_route`; only ``tuner route`` takes such a spec).
     """
 
-    curves: Annotated[list[Curve], Field(min_length=1, max_length=50)] | None = None
+    if TYPE_CHECKING:
+        # Every command but `tuner route` refuses a route spec, and tuner.check.route drives
+        # copies of a route spec with their curves filled in: past the readers every spec
+        # has its curves, which is what the type checker is told.
+        curves: list[Curve]
+    else:
+        curves: Annotated[list[Curve], Field(min_length=1, max_length=50)] | None = None
     route_file: Annotated[str, Field(min_length=1, max_length=4096, strict=True)] | None = None
     transition_m: ranged(0.0, 200.0, "m", "clothoid transitions on tram track are 0 to tens of metres") = 0.0
     disturbance: Disturbance = Disturbance.EXACT
@@ -327,7 +336,10 @@ class Operating(_Frozen):
         return sorted(speeds)
 
 
-_Ratio = ranged(1.0, 1000.0, "", "inner over outer bandwidth: a cascade's inner loop is the faster one")
+if TYPE_CHECKING:
+    _Ratio = float
+else:
+    _Ratio = ranged(1.0, 1000.0, "", "inner over outer bandwidth: a cascade's inner loop is the faster one")
 
 
 class Specs(_Frozen):
@@ -395,7 +407,10 @@ class Specs(_Frozen):
         return self
 
 
-_Seed = ranged(0, 2**32 - 1, "", "numpy seeds are non-negative", integer=True)
+if TYPE_CHECKING:
+    _Seed = int
+else:
+    _Seed = ranged(0, 2**32 - 1, "", "numpy seeds are non-negative", integer=True)
 
 
 class Solver(_Frozen):
@@ -430,8 +445,12 @@ GatedSpec = Literal[
 ]
 
 
-_Scale = ranged(0.1, 10.0, "", "a tenth to ten times the nominal value")
-_Lag = ranged(0.0, 0.1, "s", "a measurement lags by a few controller periods at most")
+if TYPE_CHECKING:
+    _Scale = float
+    _Lag = float
+else:
+    _Scale = ranged(0.1, 10.0, "", "a tenth to ten times the nominal value")
+    _Lag = ranged(0.0, 0.1, "s", "a measurement lags by a few controller periods at most")
 Interval = tuple[_Scale, _Scale]
 
 

@@ -16,6 +16,7 @@ than the constant-speed run at its slower speed, which the work budget already c
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from pydantic import BaseModel, ConfigDict
 
@@ -23,8 +24,12 @@ from tuner.spec.validation import ranged
 
 __all__ = ["Peaks", "SpeedChange", "SpeedChangeFigures", "check_speed_changes", "speed_change_checks"]
 
-_Speed = ranged(0.5, 100.0, "km/h", "trams run from walking pace to 80 km/h on their own track")
-_Index = ranged(0, 49, "", "the index of a curve of track.curves, counted from 0", integer=True)
+if TYPE_CHECKING:  # to the type checker the ranged numbers are their Python types
+    _Speed = float
+    _Index = int
+else:
+    _Speed = ranged(0.5, 100.0, "km/h", "trams run from walking pace to 80 km/h on their own track")
+    _Index = ranged(0, 49, "", "the index of a curve of track.curves, counted from 0", integer=True)
 
 
 class SpeedChange(BaseModel):
