@@ -147,7 +147,7 @@ def test_committed_optimum_passes(single_set_check):
     assert worst["pass"]["stroke_rate"] is False and worst["stroke_rate_peak_mm_s"] > 260
     assert document["spec_sha256"] == hashlib.sha256(grid_spec.read_bytes()).hexdigest()
     # the nominal margins are those of tuner analyze (tuner.spec.verdicts.spec_margins) on the
-    # same gains; README: Ms = 1.8 and the ratio's lower edge are active at 18 km/h,
+    # same gains; Ms = 1.8 and the ratio's lower edge are active at 18 km/h,
     # so the margins there are near zero and must come out on the right side
     spec = load_spec(grid_spec)
     tool = evaluate(spec, read_gains_file(grid_directory / "gains.yaml", spec.controller.structure).gains)

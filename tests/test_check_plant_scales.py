@@ -167,7 +167,7 @@ def test_the_certificate_searches_the_lever_and_names_its_worst_points(lever_box
 
 
 def test_the_certificates_searches_fan_out_on_dask_with_the_same_answer(lever_box):
-    # README.md, "Running on a cluster": every fan-out runs on Dask with --scheduler, results
+    # docs/running.md, local processes and Dask: every fan-out runs on Dask with --scheduler, results
     # identical. An in-process cluster of one worker thread: the four samples are one task
     # (tuner.check.certify: one chunk per worker, its runs simulated together) and each
     # searched spec one more (both searches here move their point, so both worst points say "search").

@@ -1,4 +1,4 @@
-"""The package's layering, read from its import graph (docs/architecture in README.md).
+"""The package's layering, read from its import graph (docs/method.md, the code).
 
 Every ``import`` and ``from ... import`` in ``tuner/`` counts, wherever it sits: at
 the top of a module, inside a function (a lazy import) or under ``if TYPE_CHECKING:``.

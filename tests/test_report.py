@@ -72,7 +72,7 @@ def _line(figure, gid: str):
 
 
 def test_plotted_lateral_peak_is_the_reported_one(spec, record, claimed):
-    # The worst case of results/t2000 (18 km/h on R = 20 m, 6.995 mm in the README) and
+    # The worst case of results/t2000 (18 km/h on R = 20 m, 6.995 mm in docs/t2000.md) and
     # the other curves at 18 km/h: the peak of the drawn y(t) is tuner.model.evaluate' figure,
     # and the one tune wrote into figures.json.
     gains = gains_at_speed(record, 18.0)
@@ -88,7 +88,7 @@ def test_plotted_lateral_peak_is_the_reported_one(spec, record, claimed):
         assert np.max(np.abs(stroke)) == pytest.approx(reported[curve.radius_m].stroke_peak_mm, rel=1e-12)
         assert np.max(np.abs(stroke)) == pytest.approx(written["stroke_peak_mm"], rel=CLAIMED)
     # the paper's eq. 20 gains (the spec's controller.gains) on the same axes: their peak too,
-    # run in the form the paper analyses them (paper_form: series), where the README gives it
+    # run in the form the paper analyses them (paper_form: series), where benchmarks/README.md gives it
     paper = dict(spec.controller.gains)
     series = paper_form(spec)
     worst = spec.track.curves[0]
@@ -97,7 +97,7 @@ def test_plotted_lateral_peak_is_the_reported_one(spec, record, claimed):
     )
     paper_peak = evaluate(series, paper, [18.0]).points[0].lateral_peak_mm
     assert np.max(np.abs(_line(figure, "paper:lateral_mm").get_ydata())) == pytest.approx(paper_peak, rel=1e-12)
-    # README, "Three designs of the paper's tram" (benchmarks/designs.py): 67.145 mm
+    # benchmarks/README.md, "Three designs of t2000" (benchmarks/designs.py): 67.145 mm
     assert np.max(np.abs(_line(figure, "paper:lateral_mm").get_ydata())) == pytest.approx(67.145, abs=5e-4)
     assert paper_peak > spec.specs.lateral_peak_mm  # docs/figures.md: eq. 20 misses 8 mm at 18 km/h
     assert _line(figure, "paper:lateral_mm").get_label() == "spec's gains"  # not "eq. 20" for every spec
@@ -105,7 +105,7 @@ def test_plotted_lateral_peak_is_the_reported_one(spec, record, claimed):
 
 def test_plotted_ms_is_the_reported_one(spec, record, claimed):
     # |S| drawn at each grid speed peaks at the Ms tuner.model.evaluate reports (1.8, active at
-    # 18 km/h in the README); the bandwidth crossings sit at the reported bandwidths. Each
+    # 18 km/h in docs/t2000.md); the bandwidth crossings sit at the reported bandwidths. Each
     # is also the figure tune wrote into figures.json.
     for speed in spec.operating.speeds_kmh:
         gains = gains_at_speed(record, speed)
@@ -173,7 +173,7 @@ def test_heat_map_and_box_cells_are_the_figures_codes(spec, record, claimed):
     for label in labels:
         assert all(len(number.replace(".", "").lstrip("0")) <= 3 for number in label.split("-")), label
     assert {label.get_fontsize() for label in axis.get_yticklabels()} == {8}
-    # the worst cells are framed: the highest peak (18 km/h on R = 20 m, the README's worst
+    # the worst cells are framed: the highest peak (18 km/h on R = 20 m, docs/t2000.md's worst
     # case) on the left, the lowest margin on the right, each at its own row and column
     frames = {patch.get_gid(): patch for axis in figure.axes for patch in axis.patches}
     worst_margin = min(cells, key=lambda cell: cell.margin)
@@ -257,7 +257,7 @@ def test_report_names_the_comparison_and_the_worst_cell_and_prints_no_none(built
     assert "eq. 20 gains" not in text
     assert "spec's gains kp1 0.38, ki1 0.159, kp2 0.5, ki2 7, tau_f_s 3" in text
     # the heat map's caption names the worst cell: results/t2000's smallest margin on the
-    # page's grid is the bandwidth ratio's at 18 km/h on R = 20 m (README, "Heat maps":
+    # page's grid is the bandwidth ratio's at 18 km/h on R = 20 m (docs/t2000.md, "The report's margins":
     # +1.67% bandwidth_ratio, the ratio 5.084 near the window's lower edge)
     with (RESULTS / "schedule_verification.csv").open(encoding="utf-8", newline="") as stream:
         verified = [float(row["speed_kmh"]) for row in csv.DictReader(stream)]
@@ -482,7 +482,7 @@ def test_margins_agree_with_the_loops_own_frequency_response(spec, record):
         # the delay margin is the phase margin over the gain crossover (s)
         assert margins.delay_margin_s == pytest.approx(np.radians(margins.phase_margin_deg) / omegas[0, 0], rel=1e-12)
     # results/t2000 (the cascade) at 18 km/h, this computation (a regression pin, re-read when
-    # results/t2000 is re-tuned; README, "Stability margins": 46.5 deg, 9.9 dB): PM 46.49 deg
+    # results/t2000 is re-tuned; docs/t2000.md, "The report's margins": 46.5 deg, 9.9 dB): PM 46.49 deg
     # at 33.3 rad/s, GM 9.90 dB (3.127)
     assert margins.phase_margin_deg == pytest.approx(46.49, abs=0.01)
     assert margins.gain_margin_db == pytest.approx(9.90, abs=0.01)

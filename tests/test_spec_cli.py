@@ -333,7 +333,7 @@ def test_init_writes_a_template_that_loads_and_analyzes(tmp_path):
     analyzed = run_tuner("analyze", str(path), cwd=tmp_path)
     assert analyzed.returncode == 0, analyzed.stderr
     assert "cityx: F-PII series, gains from the spec's controller.gains" in analyzed.stdout
-    # the paper's gains on its grid: 67.15 mm at 18 km/h on 20 m, as on specs/t2000.yaml (README)
+    # the paper's gains on its grid: 67.15 mm at 18 km/h on 20 m, as on specs/t2000.yaml (benchmarks/README.md)
     assert "67.15✗" in analyzed.stdout
 
     again = run_tuner("init", str(path), cwd=tmp_path)

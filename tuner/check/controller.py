@@ -17,6 +17,8 @@ import functools
 import math
 import operator
 from collections import deque
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -36,6 +38,13 @@ class VelocityBlocks:
 
     def __init__(self, coefficients: list[tuple[float, float, float]], floats: bool):
         pole, current, previous = np.array(coefficients, float).T
+        # one run's floats, or numpy arrays of every run's (the same arithmetic)
+        self.pole: Any
+        self.current: Any
+        self.previous: Any
+        self.output: Any
+        self.input: Any
+        self._finite: Callable[[Any], Any]
         if floats:
             self.pole, self.current, self.previous = float(pole[0]), float(current[0]), float(previous[0])
             self.output = self.input = 0.0

@@ -28,7 +28,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from tuner.results.figures_file import SPEED_CHANGE_GAINS_RULE
 from tuner.results.gains import GainsRecord, same_as_written
@@ -222,7 +222,7 @@ def _figure_findings(figures_path: Path, where: str, claim: dict, figures: Point
 
 def _speed_change_key(entry: Mapping[str, object]) -> tuple[int, float, float]:
     """``(curve, entry_speed_kmh, exit_speed_kmh)`` of a speed change (figures.json's or the gate's)."""
-    return (int(entry["curve"]), float(entry["entry_speed_kmh"]), float(entry["exit_speed_kmh"]))
+    return (int(entry["curve"]), float(entry["entry_speed_kmh"]), float(entry["exit_speed_kmh"]))  # type: ignore[call-overload, arg-type]
 
 
 def _same_rows(claimed: object, rows: Sequence[Mapping[str, float]]) -> bool:
@@ -285,8 +285,11 @@ def _speed_change_figure_findings(
     figures_path: Path, where: str, claim: Mapping[str, object], gate: SpeedChangeFigures
 ) -> list[str]:
     found = gate.as_dict()
-    sides = (("", claim, found), ("entry_constant.", claim.get("entry_constant"), found["entry_constant"]))
-    sides += (("exit_constant.", claim.get("exit_constant"), found["exit_constant"]),)
+    sides: tuple[tuple[str, object, Any], ...] = (
+        ("", claim, found),
+        ("entry_constant.", claim.get("entry_constant"), found["entry_constant"]),
+        ("exit_constant.", claim.get("exit_constant"), found["exit_constant"]),
+    )
     findings = []
     for prefix, claimed_side, found_side in sides:
         for key in SPEED_CHANGE_FIGURES:
@@ -311,7 +314,7 @@ class _Claimed:
 def _margins_of(spec: Spec, figures: PointFigures | _Claimed) -> dict[str, float]:
     """The spec's margins (:func:`tuner.spec.verdicts.spec_margins`), and ``stable``'s as
     ``1 - spectral radius``."""
-    margins = spec_margins(spec, figures)
+    margins = spec_margins(spec, figures)  # type: ignore[arg-type]  # _Claimed reads as PointFigures
     margins["stable"] = 1 - figures.spectral_radius
     return margins
 

@@ -139,7 +139,7 @@ def _speeds(spec: Spec, record: GainsRecord) -> list[float]:
 def check_model(spec: Spec, model: CheckModel, record: GainsRecord) -> ModelResult:
     """Check ``record``'s gains on one model at every speed and curve, in this process,
     every run simulated together (:func:`check_points`)."""
-    tasks = [(spec, model, gains_at(record, speed), speed, None) for speed in _speeds(spec, record)]
+    tasks: list[PointTask] = [(spec, model, gains_at(record, speed), speed, None) for speed in _speeds(spec, record)]
     return ModelResult(model, tuple(point for points in check_points(tasks) for point in points))
 
 
@@ -156,7 +156,7 @@ def check_all(spec: Spec, record: GainsRecord, models: tuple[CheckModel, ...] | 
     with open_executor() as executor:  # local processes, or Dask with --scheduler (tuner.runtime.executor)
         workers = max(1, min(executor.workers, len(speeds)))
         shares = [list(range(len(speeds)))[part::workers] for part in range(workers)]
-        groups = [
+        groups: list[list[PointTask]] = [
             [(spec, model, gains_at(record, speeds[at]), speeds[at], None) for at in share for model in models]
             for share in shares
         ]

@@ -265,8 +265,11 @@ def _integrate(shape: LoopShape, runs: list[LoopRun], plant, floats: bool) -> li
                 integral = integral + sixth_step * (j1 + 2 * j2 + 2 * j3 + j4)
             done = ending.get(period)
             if done is not None:  # these runs end here: their last grid time (the rows go on for the others)
-                closing = (reading(theta, integral, beta[2 * (period + 1) * substeps]), applied)
-                closing += (lever * angle_rate(theta, target),)
+                closing = (
+                    reading(theta, integral, beta[2 * (period + 1) * substeps]),
+                    applied,
+                    lever * angle_rate(theta, target),
+                )
                 for values, last in zip(closing, final, strict=True):
                     last[done] = values if floats else values[done]
     signals = tuple(rows.reshape(nodes, -1) for rows in (lateral, strokes, rates))

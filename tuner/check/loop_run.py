@@ -33,7 +33,7 @@ class LoopShape:
         """The controller's blocks, by name: ``outer`` always, ``inner`` with two PI
         blocks, ``feedforward`` unless the structure is PII, ``model`` (the actuator
         model predicting the feed-forward stroke's angle) in the two-degree-of-freedom cascade."""
-        names = ("outer",) if self.structure is Structure.F_PI else ("outer", "inner")
+        names: tuple[str, ...] = ("outer",) if self.structure is Structure.F_PI else ("outer", "inner")
         names = names if self.structure is Structure.PII else (*names, "feedforward")
         return (*names, "model") if self.predicts_angle else names
 

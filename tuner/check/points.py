@@ -288,12 +288,13 @@ def _checked(
     """One curve's point from the figures: ``peaks`` (:func:`_peaks`) None where the loop is
     unstable or its run diverged."""
     lateral, stroke, rate = peaks[:3] if peaks is not None else (math.inf,) * 3
-    saturated, cut = frozenset(), {}
+    saturated: frozenset[str] = frozenset()
+    cut: dict[str, float] = {}
     if model.saturate and peaks is not None:
         stroke, rate, saturated, cut = _limited(spec, model, peaks)
     figures = linear.figures
     inner, outer = figures["inner_bandwidth_rad_s"], figures["outer_bandwidth_rad_s"]
-    ratio = None if inner is None else (inner / outer if outer > 0 else math.inf)  # unstable: outer is 0
+    ratio = None if inner is None else (inner / outer if outer > 0 else math.inf)  # type: ignore[operator]  # unstable: outer is 0
     values = {
         "lateral_peak_mm": lateral,
         "overshoot_pct": overshoot,
@@ -321,11 +322,12 @@ def _checked(
         angle_deg=curve.angle_deg,
         steady_state_error_mm=math.nan,  # not recomputed: no spec gates it
         checks=checks,
-        **values,
+        **values,  # type: ignore[arg-type]  # None where a figure is absent, as PointFigures takes it
     )
     margins = spec_margins(spec, point_figures)
     if rate_cut:  # how far the command asked beyond the rate limit
         limit = spec.actuator.stroke_rate_limit_mm_s
+        assert limit is not None  # a cut rate: the spec limits it
         margins["stroke_rate"] = min(margins["stroke_rate"], (limit - cut["stroke_rate"]) / limit)
     return CheckedPoint(point_figures, margins, dict(gains), saturated, model.gated, cut)
 
@@ -381,8 +383,10 @@ def check_points(tasks: list[PointTask], *, overshoot: bool = True) -> list[list
             linears[key] = _linear(spec, model, gains, speed)
         keys.append(key)
     stepped = [key for key, linear in linears.items() if linear.step is not None] if overshoot else []
-    runs: list[Run] = [linears[key].step for key in stepped]
-    run_specs = {}  # one exact-geometry copy of each spec, so that its beta samples are built once
+    runs: list[Run] = [step for key in stepped if (step := linears[key].step) is not None]
+    run_specs: dict[
+        tuple[int, bool], Spec
+    ] = {}  # one exact-geometry copy of each spec, so that its beta samples are built once
     curve_runs: list[list[int | None]] = []
     for (spec, model, gains, speed, curves), key in zip(tasks, keys, strict=True):
         run_spec = run_specs.setdefault((id(spec), model.exact_geometry), _run_spec(spec, model))

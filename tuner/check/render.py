@@ -65,7 +65,7 @@ def _cell(point: CheckedPoint, key: str, check: str | None, colour: bool, wide: 
         margin = point.margins.get(check)
         style = "bold red" if point.gating(check) else "yellow"  # yellow: reported, not gating here
         finite = margin is not None and math.isfinite(margin)
-        text = f"{text}✗ {_percent(margin)}" if wide and finite else f"{text}✗"
+        text = f"{text}✗ {_percent(margin)}" if wide and finite and margin is not None else f"{text}✗"
         text += " (cut)" if check in point.cut and check not in point.saturated else ""
         return f"[{style}]{text}[/]"
     if check in point.saturated:
@@ -190,7 +190,7 @@ def _near_table(result: ModelResult, spec: Spec, rows: list) -> Table:
         ("limit", "right"),
         ("margin", "right"),
     ):
-        table.add_column(header, justify=justify)
+        table.add_column(header, justify=justify)  # type: ignore[arg-type]  # rich's justify literals
     for speeds, name, radii, value, margin, note in rows[:_MOST_ROWS]:
         where = "all" if len(radii) == curves and curves > 1 else " ".join(format_figure(r) for r in radii)
         text = "at limit" if note == "saturated" else _percent(margin) + (" cut" if note == "cut" else "")

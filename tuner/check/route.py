@@ -79,8 +79,8 @@ def _route_chunk(
     spec = spec_from_data(data)
     points: list[CheckedPoint] = []
     for (model_index, speed, transition), group in itertools.groupby(items, key=lambda i: (i[0], i[1], i[5])):
-        group = list(group)
-        curves = [Curve(radius_m=item[3], angle_deg=item[4]) for item in group]
+        members = list(group)
+        curves = [Curve(radius_m=item[3], angle_deg=item[4]) for item in members]
         gains = gains_at(record, speed)
         points.extend(check_points(_curve_spec(spec, curves, transition), models[model_index], gains, speed))
     return points

@@ -27,6 +27,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any, cast
 
 import control
 import numpy as np
@@ -258,7 +259,13 @@ class Run:
         else:
             periods = math.ceil(run_duration_s(spec, actual_kmh, self.curve) / sample_time)
             half_times = np.arange(2 * periods * substeps + 1) * (sample_time / (2 * substeps))
-            key = ("beta", id(spec), id(self.curve), actual_kmh, substeps)  # the runs keep their specs alive
+            key: tuple[object, ...] = (
+                "beta",
+                id(spec),
+                id(self.curve),
+                actual_kmh,
+                substeps,
+            )  # the runs keep their specs alive
             if key not in memo:
                 memo[key] = beta_of_time(spec, actual_kmh, self.curve, half_times)
             beta = memo[key]
@@ -321,7 +328,7 @@ def simulate_runs(runs: Sequence[Run]) -> list[Simulation]:
             simulations = integrate_runs(shape, [runs[index].loop_run(memo) for index in batch])
             for index, simulation in zip(batch, simulations, strict=True):
                 results[index] = simulation
-    return results
+    return cast("list[Simulation]", results)  # every run is in one of the groups
 
 
 def simulate_run(
@@ -439,7 +446,7 @@ def step_run(
     )
 
 
-def simulate_step(spec: Spec, gains: dict[str, float], speed_kmh: float, **options: object) -> Simulation:
+def simulate_step(spec: Spec, gains: dict[str, float], speed_kmh: float, **options: Any) -> Simulation:
     """Response to a step of ``reference_m`` (m, default 1) in ``r`` with ``beta = 0``
     (:func:`step_run`'s options).
 

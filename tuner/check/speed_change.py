@@ -75,7 +75,7 @@ class _ScheduledController:
         shaped = 0.0
         if self.structure is not Structure.PII:
             if self.topology is Topology.CASCADE and not self.predicts:
-                numerator = (-1.0,)
+                numerator: tuple[float, ...] = (-1.0,)
             else:  # eq. 17 with the spec's actuator model
                 lever, tau = self.spec.vehicle.lever_m, self.spec.actuator.time_constant_s
                 numerator = (-lever * tau, -lever)

@@ -69,7 +69,7 @@ def _analyze(arguments: argparse.Namespace) -> int:
 
     _curves_spec(arguments.spec, "analyze")
     spec = load_spec(arguments.spec)
-    schedule = ()
+    schedule: tuple[dict[str, float], ...] = ()
     if arguments.gains is not None:
         record = read_gains_file(arguments.gains, spec.controller.structure, plausible=True)
         gains, schedule = record.gains, record.schedule
@@ -87,7 +87,7 @@ def _analyze(arguments: argparse.Namespace) -> int:
     limits = applied_limits(spec)
     speed_changes = evaluate_speed_changes(spec, gains, schedule)  # the schedule's gains at each speed, if any
     if arguments.json:
-        extra = {
+        extra: dict[str, object] = {
             "gains": gains,
             "limits": limits,
             "robust_stability": {"stable": screen.stable, "line": screen.describe()},

@@ -175,7 +175,7 @@ def clean_stale(target: Path) -> list[Path]:
     removed; those of live processes are kept.
     """
     target = Path(target)
-    dead = {kind: [] for kind in (_STAGING, _RETIRED)}
+    dead: dict[str, list[Path]] = {kind: [] for kind in (_STAGING, _RETIRED)}
     for path in leftovers(target):
         for kind in dead:
             pid = _owner(path.name, target.name, kind)

@@ -43,7 +43,10 @@ MAX_NODES = 200_000  # mappings, lists and scalars in one file
 QUOTE_CHARS = 80  # characters of a value an error message quotes
 
 
-class _Loader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):
+_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml's parser when present
+
+
+class _Loader(_SAFE_LOADER):  # type: ignore[misc,valid-type]  # a base chosen at import
     """PyYAML's safe loader (libyaml's parser when present), plus YAML 1.2's floats."""
 
 

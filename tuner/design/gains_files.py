@@ -7,6 +7,7 @@ import math
 import platform
 from collections.abc import Mapping, Sequence
 from importlib import metadata
+from typing import Any
 
 import yaml
 
@@ -66,7 +67,7 @@ def gains_yaml(
     schedule: Schedule | None = result.schedule
     controller = spec.controller
     met, reasons = verdict if verdict is not None else (result.status.met, [])
-    document = {
+    document: dict[str, Any] = {
         "gains": {key: _number(value) for key, value in result.gains.items()},
         "spec_sha256": digest,
         "spec_name": spec.name,
@@ -220,8 +221,8 @@ def diagnosis_markdown(
                 ]
     if result.highest_speeds_kmh:
         lines += ["", "Highest speed at which every spec can be met, per curve:", ""]
-        for radius, found in result.highest_speeds_kmh.items():
-            lines.append(f"- R = {radius:g} m: " + ("none found" if found is None else f"{found[0]:g} km/h"))
+        for radius, highest in result.highest_speeds_kmh.items():
+            lines.append(f"- R = {radius:g} m: " + ("none found" if highest is None else f"{highest[0]:g} km/h"))
     return "\n".join(lines) + "\n"
 
 

@@ -128,6 +128,7 @@ def _factor(spec: Spec, coefficients: np.ndarray) -> dict[str, float]:
 def _ratio_miss(spec: Spec, gains: dict[str, float]) -> float:
     """How far (in log) the ratio at the lowest and highest speeds lies outside the
     window, then from its centre; unstable splits rank last."""
+    assert spec.specs.bandwidth_ratio is not None  # ranked by the ratio: the spec sets its window
     low, high = (math.log(edge) for edge in spec.specs.bandwidth_ratio)
     model = loop_model(spec.controller)
     vector = gain_vector(model, gains)

@@ -37,7 +37,7 @@ from tuner.runtime.deadline import deadline, expired, time_budget
 from tuner.runtime.preload import imports_meanwhile
 from tuner.spec.schema import Spec
 from tuner.spec.trust import ThinnestMargin, backed_off, infinite_bandwidths, thinnest_margin, trust_reasons
-from tuner.spec.verdicts import Evaluation, judged_point
+from tuner.spec.verdicts import Evaluation, PointFigures, judged_point
 
 __all__ = [
     "tune",
@@ -102,7 +102,8 @@ def breakpoint_chain(
             tried += [r for r, _ in run_starts(spec, alone, [other], progress, restarts=False)]
         passed = [record for record in tried if record.passed]
         if passed and neighbour is not None:
-            best = min(passed, key=lambda record: _log_distance(record.gains, neighbour))
+            near = neighbour
+            best = min(passed, key=lambda record: _log_distance(record.gains, near))
         else:
             best = tried[best_record(tried)]
         records += [replace(record, name=f"{speed:g} km/h alone from {record.name}") for record in tried]
@@ -150,7 +151,9 @@ def judged_result(spec: Spec, result: TuneResult) -> TuneResult:
     evaluation = Evaluation(tuple(judged_point(spec, point) for point in result.evaluation.points))
     schedule = None if result.schedule is None else result.schedule.judged(spec)
     box = None if result.robustness is None else result.robustness.judged(spec)
-    labelled = [(f"{p.speed_kmh:g} km/h on R = {p.radius_m:g} m", p, None) for p in evaluation.points]
+    labelled: list[tuple[str, PointFigures, frozenset[str] | None]] = [
+        (f"{p.speed_kmh:g} km/h on R = {p.radius_m:g} m", p, None) for p in evaluation.points
+    ]
     infinite = [(f"{p.speed_kmh:g} km/h", p) for p in evaluation.points]
     if schedule is not None:
         for verdict in schedule.verdicts:
@@ -222,7 +225,7 @@ def _tune(spec: Spec, progress: Callable[[str], None]) -> TuneResult:
             records += [record for record, _ in outcomes]
             chosen, judged = outcomes[best_record(records)]
             single = chosen
-        if not scheduled and not chosen.passed:
+        if not scheduled and chosen is not None and not chosen.passed:
             # once more from the least-violating answer: a start nearer the answer
             begin("the one gain set from its least-violating answer")
             outcomes += run_starts(spec, grid, [("least-violating", chosen.breakpoints)], progress)
@@ -240,6 +243,7 @@ def _tune(spec: Spec, progress: Callable[[str], None]) -> TuneResult:
             outcomes = run_starts(spec, scenarios, starts, progress, restarts=False)
             records += [record for record, _ in outcomes]
             chosen, judged = outcomes[best_record([record for record, _ in outcomes])]
+        assert chosen is not None  # the one gain set or the schedule was tuned
         if spec.robustness is not None and spec.robustness.tune == "worst_case":
             begin("the box search")
             scenarios, chosen, box, extra = hold_box(spec, scenarios, chosen, progress, judged)

@@ -148,7 +148,7 @@ def _one_sided(branch: Branch, gains: np.ndarray, keys: tuple[str, ...], slopes)
     for key in PLANT_PARAMETER_KEYS:
         result[key] = (branch.d_log[key],) * 2
     if slopes is not None:
-        result[SCHEDULED_SPEED_KEY] = tuple(
+        result[SCHEDULED_SPEED_KEY] = tuple(  # type: ignore[assignment]  # up and down: two slopes
             branch.d_log["speed_kmh"] + float(branch.d_gains @ slope) / branch.value for slope in slopes
         )
     return result
@@ -198,6 +198,7 @@ def _elasticities(
                 if abs(change) < abs(nearest):
                     nearest, rival = change, index
         if abs(nearest) <= SMOOTH_RANGE:
+            assert rival is not None  # a finite change was found at a rival
             side = 0 if nearest > 0 else 1
             notes.append(
                 f"the maximum moves from the {where} at {lead.where:.3g} {unit} (e = {mine[key][side]:+.3f}) "
@@ -266,7 +267,7 @@ def sensitivity_table(
     offsets = np.arange(phases) / phases
     rows = []
     for speed in spec.operating.speeds_kmh:
-        used = dict(gains) if schedule is None else interpolate(schedule, speed)
+        used = interpolate(schedule, speed) if schedule is not None else dict(gains or {})
         check_gain_keys(used, spec.controller.structure, "schedule" if gains is None else "gains")
         vector = gain_vector(model, used)
         used = {key: float(value) for key, value in zip(model.gain_keys, vector, strict=True)}

@@ -94,6 +94,7 @@ def speed_alone(
             return True, record.gains, record.violation
         if best is None or record.violation < best[2]:
             best = (False, record.gains, record.violation)
+    assert best is not None  # starts holds at least the design's own gains
     return best
 
 

@@ -154,7 +154,7 @@ def _windows(peaks: list[int], size: int) -> list[tuple[int, int]]:
     return windows
 
 
-def _phase_runs(spec, model, gains, speed_kmh, wheelbase_m, scenario, steps, phases) -> np.ndarray:
+def _phase_runs(spec, model, gains, speed_kmh, wheelbase_m, scenario, steps, phases) -> tuple[np.ndarray, np.ndarray]:
     """``|y|`` (m), ``(phases, steps)``, of the runs at a speed and wheelbase whose entry is
     delayed by ``phases[j] Ts``, and their inputs ``W`` ``(phases, 3, steps)``."""
     ts = scenario.sample_time_s

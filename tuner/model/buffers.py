@@ -40,10 +40,10 @@ def evaluated(function: ca.Function, *arguments) -> list[np.ndarray]:
         for index, (argument, shape) in enumerate(zip(arguments, layout.input_shapes, strict=True))
     ]
     for index, values in enumerate(inputs):
-        buffer.set_arg(index, memoryview(values))
+        buffer.set_arg(index, memoryview(values))  # type: ignore[call-arg, arg-type]  # CasADi's stubs: size is optional
     outputs = [np.zeros(size) for size in layout.output_sizes]
     for index, values in enumerate(outputs):
-        buffer.set_res(index, memoryview(values))
+        buffer.set_res(index, memoryview(values))  # type: ignore[call-arg, arg-type]
     evaluate()
     if buffer.ret() != 0:
         raise RuntimeError(f"{function.name()}: evaluation failed (status {buffer.ret()})")

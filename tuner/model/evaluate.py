@@ -325,7 +325,7 @@ def point_figures(
         angle_deg=curve.angle_deg,
         checks=checks,
         step_peak=at_speed.step_peak,
-        **values,
+        **values,  # type: ignore[arg-type]  # None where a figure is absent, as PointFigures takes it
     )
 
 

@@ -171,7 +171,7 @@ def compiled_function(function: ca.Function) -> ca.Function:
         generator.add(function)
         generator.generate(scratch + os.sep)
         code = Path(scratch, name).read_bytes()
-        key = hashlib.sha256(code + " ".join((compiler, *_FLAGS, ca.__version__)).encode()).hexdigest()[:24]
+        key = hashlib.sha256(code + " ".join((compiler, *_FLAGS, ca.__version__)).encode()).hexdigest()[:24]  # type: ignore[attr-defined]
         library = cache_directory() / f"{function.name()}-{key}.so"
         if not library.exists():
             partial = library.with_suffix(f".{os.getpid()}.tmp")

@@ -171,7 +171,7 @@ class LoopModel:
         theta, lateral_integral, beta_previous = x[0], x[1], x[2]
         blocks = self._blocks()
         position = 3
-        states = {}  # each block's previous output and previous input
+        states: dict[str, tuple[ca.SX, ca.SX]] = {}  # each block's previous output and previous input
         for name in ("outer", "inner", "feedforward", "model"):
             if name in blocks:
                 states[name] = (x[position], x[position + 1])

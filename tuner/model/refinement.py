@@ -137,13 +137,13 @@ def settle(
         omega[active] = np.where(on_bound, here, np.clip(here + np.where(usable, step, 0.0), low[active], high[active]))
         going[active] = ~settled & usable
         failed[active] = ~settled & ~usable
-    for index in np.nonzero(going | failed)[0]:
+    for index in np.nonzero(going | failed)[0].tolist():
         omega[index], value[index] = _bracketed(model, searches[index], gains[:, index], plant[:, index])
     found = []
-    for search, at, height in zip(searches, omega.tolist(), value.tolist(), strict=True):
+    for search, settled_at, height in zip(searches, omega.tolist(), value.tolist(), strict=True):
         if search.peak and not height >= search.start_value:
-            at, height = search.start, search.start_value
-        found.append((at, height))
+            settled_at, height = search.start, search.start_value
+        found.append((settled_at, height))
     return found
 
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -137,13 +138,13 @@ class RunBatch:
         if self._cache is not None and self._cache[0] == key and (self._cache[2] is not None or not derivatives):
             return self._cache[1], self._cache[2]
         outputs = self._simulate(np.asarray(log_gains, float), derivatives)
-        values, jacobian = [], []
+        picked, jacobian = [], []
         for slot, output, periods, scale in self.picks:
             samples = outputs[slot, periods, output] * scale  # periods x columns
-            values.append(samples[:, 0])
+            picked.append(samples[:, 0])
             if derivatives:
                 jacobian.append(samples[:, 1:].ravel())
-        values = np.concatenate(values) if values else np.zeros(0)
+        values = np.concatenate(picked) if picked else np.zeros(0)
         nonzeros = (np.concatenate(jacobian) if jacobian else np.zeros(0)) if derivatives else None
         self._cache = (key, values, nonzeros)
         return values, nonzeros
@@ -171,7 +172,9 @@ class RunBatch:
 
     def jacobian(self, log_gains: np.ndarray) -> np.ndarray:
         """Non-zeros of the samples' Jacobian by the log-gains, in :attr:`jacobian_sparsity`."""
-        return self._evaluate(log_gains, True)[1][self._jacobian_layout()[1]]
+        nonzeros = self._evaluate(log_gains, True)[1]
+        assert nonzeros is not None  # evaluated with the derivatives
+        return nonzeros[self._jacobian_layout()[1]]
 
     def callback(self, name: str) -> ca.Function:
         """The batch as a CasADi function of the points' log-gains with its exact Jacobian."""
@@ -190,7 +193,8 @@ def _write(buffer, values: np.ndarray) -> None:
 
 
 class _SamplesJacobian(ca.Callback):
-    def __init__(self, name: str, batch: RunBatch, options: dict):
+    # batch: a RunBatch, FrequencyBatch or DecayBatch (each has what the callbacks read)
+    def __init__(self, name: str, batch: Any, options: dict):
         ca.Callback.__init__(self)
         self.batch = batch
         self.construct(name, options)
@@ -217,10 +221,10 @@ class _SamplesJacobian(ca.Callback):
 
 
 class _SamplesCallback(ca.Callback):
-    def __init__(self, name: str, batch: RunBatch):
+    def __init__(self, name: str, batch: Any):
         ca.Callback.__init__(self)
         self.batch = batch
-        self._jacobian = None
+        self._jacobian: ca.Callback | None = None
         self.construct(name, {"enable_fd": False})
 
     def get_n_in(self) -> int:
@@ -435,8 +439,8 @@ class DecayBatch:
             else:  # np.linalg.eig refuses a batch with one non-finite matrix: those stay nan
                 eigenvalues = np.full((count, n), np.nan, dtype=complex)
                 vectors = np.full((count, n, n), np.nan, dtype=complex)
-                for i in np.nonzero(np.all(np.isfinite(a), axis=(1, 2)))[0]:
-                    eigenvalues[i], vectors[i] = np.linalg.eig(a[i])
+                for finite in np.nonzero(np.all(np.isfinite(a), axis=(1, 2)))[0]:
+                    eigenvalues[finite], vectors[finite] = np.linalg.eig(a[finite])
             tops = np.argmax(np.abs(np.nan_to_num(eigenvalues, nan=-np.inf)), axis=1)
             for i in range(count):
                 k = int(tops[i])

@@ -67,9 +67,9 @@ def speed_change_outputs(
     # converting its arguments to and from DM costs some thirty times the step itself
     buffer, step = model.step.buffer()
     for index, argument in enumerate((state, inputs, gains, plant)):
-        buffer.set_arg(index, memoryview(argument))
+        buffer.set_arg(index, memoryview(argument))  # type: ignore[call-arg, arg-type]  # CasADi's stubs: size is optional
     for index, result in enumerate((following, out)):
-        buffer.set_res(index, memoryview(result))
+        buffer.set_res(index, memoryview(result))  # type: ignore[call-arg, arg-type]
     outputs = np.empty((3, scenario.steps))
     for period in range(scenario.steps):
         gains[:] = gain_vector(model, interpolate(schedule, float(scenario.speed_kmh[period])))

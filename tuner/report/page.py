@@ -147,7 +147,7 @@ def _speed_change_section(context: _Context, only: str | None) -> PageSection | 
         "acceleration in time until it leaves, the exit speed after (docs/model.md, speed changes through a "
         "curve). tuner analyze and tuner check evaluate them and check gates them; the tune does not hold them.",
     )
-    notes = ()
+    notes: tuple[str, ...] = ()
     if not gate:
         notes = (
             "The check's record (check.json) holds no speed changes for these gains: no gate's figures. Run "

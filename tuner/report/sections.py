@@ -85,7 +85,7 @@ def _text(value: object) -> str:
 def provenance_section(spec: Spec, spec_path: Path, inputs: ReportInputs, command: str) -> PageSection:
     """Where the gains came from and how every figure on the page is redrawn."""
     metadata = inputs.record.metadata
-    solver = metadata.get("solver") if isinstance(metadata.get("solver"), dict) else {}
+    solver: dict = metadata.get("solver") if isinstance(metadata.get("solver"), dict) else {}  # type: ignore[assignment]
     rows = [
         ("spec", str(spec_path)),
         ("spec sha256 (recorded in gains.yaml)", inputs.record.spec_sha256 or "-"),

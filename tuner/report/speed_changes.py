@@ -88,8 +88,8 @@ def gate_speed_changes(check: Mapping[str, object] | None) -> dict[tuple[int, fl
         where = [_number(entry.get(key)) for key in ("curve", "entry_speed_kmh", "exit_speed_kmh")]
         if None in numbers.values() or None in where:
             continue
-        found[(int(where[0]), where[1], where[2])] = numbers
-    return found
+        found[(int(where[0]), where[1], where[2])] = numbers  # type: ignore[arg-type]  # no None: checked above
+    return found  # type: ignore[return-value]
 
 
 def speed_change_history(spec: Spec, record: GainsRecord, figures: SpeedChangeFigures) -> SpeedChangeHistory:

@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import Any
 
 from tuner.results.controller_law import ControllerDesign
 from tuner.spec.schema import Discretization, Structure, Topology
@@ -48,9 +49,10 @@ class FirstOrderBlock:
         ``c0``: the gain of the previous period's input.
     """
 
-    pole: object
-    current_gain: object
-    previous_gain: object
+    # floats, or CasADi expressions of the gains where the design model builds its loop
+    pole: Any
+    current_gain: Any
+    previous_gain: Any
 
     def output(self, previous_output, previous_input, signal):
         """``out_k = -p out_{k-1} + c1 in_k + c0 in_{k-1}``: this period's output."""
@@ -165,7 +167,7 @@ class ReferenceController:
             design.predicts_angle,
         )
         blocks = {
-            name: discretise(*values, design.sample_time_s, design.discretization)
+            name: discretise(*values, design.sample_time_s, design.discretization)  # type: ignore[call-arg]
             for name, values in coefficients.items()
         }
         error = 0.0 - y_m

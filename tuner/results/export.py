@@ -98,7 +98,9 @@ def parse_formats(formats: str) -> tuple[str, ...]:
 
 def _structure(path: Path) -> Structure:
     """The ``structure:`` of a gains file, read before the gains it decides."""
-    return read_gains_file(path).structure
+    structure = read_gains_file(path).structure
+    assert structure is not None  # read without a structure, the file must name its own
+    return structure
 
 
 def _text(value: object) -> str | None:
@@ -115,7 +117,7 @@ def gains_verdict(record: GainsRecord) -> tuple[bool, tuple[str, ...]]:
     verdict = record.metadata.get("verdict")
     reasons = record.metadata.get("verdict_reasons")
     if isinstance(verdict, dict):  # {status, reasons}
-        verdict, reasons = verdict.get("status"), verdict.get("reasons")
+        verdict, reasons = verdict.get("status"), verdict.get("reasons")  # type: ignore[union-attr]
     if isinstance(verdict, str):
         reasons = [str(reason) for reason in reasons] if isinstance(reasons, list) else []
         if verdict != "met" and verdict.replace("_", " ") != "not met":

@@ -29,6 +29,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated
 
+from pydantic import BaseModel
+
 from tuner.core.errors import GainsError, StaleResultError
 from tuner.core.reader import clean, quote, read_yaml
 from tuner.spec.budget import MAX_BREAKPOINTS, MAX_RUN_SAMPLES, minimum_speed_kmh
@@ -62,7 +64,7 @@ _TEXT_FIELDS = {
 }
 
 
-def field_range(model: type, name: str) -> Plausible:
+def field_range(model: type[BaseModel], name: str) -> Plausible:
     """The plausible range of the spec model's numeric field ``name`` (of a list's items too)."""
     info = model.model_fields[name]
     found = plausible_of(Annotated[info.annotation, *info.metadata]) if info.metadata else plausible_of(info.annotation)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping, Sequence
+from typing import cast
 
 from rich.console import Console
 from rich.table import Table
@@ -164,7 +165,7 @@ def evaluation_json(
     """
     document = evaluation.as_dict()
     if point_gains is not None:
-        for point, gains in zip(document["points"], point_gains, strict=True):
+        for point, gains in zip(cast("list[dict[str, object]]", document["points"]), point_gains, strict=True):
             point["gains"] = dict(gains)
     if extra:
         document.update(extra)

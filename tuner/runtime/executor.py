@@ -244,8 +244,8 @@ class _Progress:
     def __init__(self, label: str, total: int, enabled: bool):
         self._label, self._total, self._done = label, total, 0
         self._start = time.monotonic()
-        self._bar = None
-        self._task = None
+        self._bar: Any = None  # a rich Progress (or the command's shared display) once shown
+        self._task: Any = None
         self._shared = False
         self._enabled = enabled and not _in_task()
 
@@ -309,8 +309,8 @@ class Executor:
     def __init__(self, settings: ExecutorSettings | None = None):
         self.settings = settings or current_settings()
         self._target = None if _in_task() else self.settings.dask_target()  # a task never fans out again
-        self._client = None
-        self._pool = None
+        self._client: Any = None  # a distributed.Client while connected
+        self._pool: Any = None
         self._local_pool: ProcessPoolExecutor | None = None
 
     # lifecycle
@@ -323,6 +323,7 @@ class Executor:
         self.close()
 
     def _connect(self) -> None:
+        assert self._target is not None  # called only with a Dask target
         kind, where = self._target
         if kind == "scheduler_file" and not Path(where).is_file():
             raise TunerError(f"--scheduler-file {where}: no such file")
@@ -493,15 +494,15 @@ class Executor:
                 done, pending = wait(pending, timeout=_POLL_S, return_when=FIRST_COMPLETED)
                 for future in done:
                     index = futures[future]
-                    answers[index] = future.result()
-                    self._checked(answers[index].value, chunks[index])
+                    answer = answers[index] = future.result()
+                    self._checked(answer.value, chunks[index])
                     progress.advance(len(chunks[index]))
                 progress.refresh()
         except BaseException:
             for future in pending:
                 future.cancel()
             raise
-        return [_replay(answer) for answer in answers]  # the warnings in the chunks' order
+        return [_replay(answer) for answer in answers if answer is not None]  # the warnings in the chunks' order
 
 
 _SHARED: list[Executor] = []  # the executors opened with share=True, innermost last

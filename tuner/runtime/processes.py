@@ -32,7 +32,7 @@ from dataclasses import dataclass
 try:
     import fcntl
 except ImportError:  # not POSIX: the log is written by this process alone
-    fcntl = None
+    fcntl = None  # type: ignore[assignment]
 
 __all__ = ["end_with_parent", "RecordedWarning", "recorded_warnings"]
 

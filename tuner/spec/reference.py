@@ -183,8 +183,9 @@ def _range(field: FieldInfo) -> str:
         if isinstance(constraint, annotated_types.MinLen) and constraint.min_length > 0:
             what = "character" if field.annotation is str else "item"
             bounds.append(f"at least {constraint.min_length} {what}{'s' if constraint.min_length > 1 else ''}")
-        if getattr(constraint, "pattern", None):
-            bounds.append(f"matching `{constraint.pattern}`")
+        pattern = getattr(constraint, "pattern", None)
+        if pattern:
+            bounds.append(f"matching `{pattern}`")
     return ", ".join(dict.fromkeys(bounds))
 
 
@@ -217,7 +218,7 @@ def _required(key: str, needed: bool, parent_needed: bool) -> str:
 
 def reference_rows(model: type[BaseModel] = Spec, prefix: str = "", required: bool = True) -> list[tuple[str, ...]]:
     """``(key, required, default, range, unit, meaning)`` of every key of ``model``, depth first."""
-    rows = []
+    rows: list[tuple[str, ...]] = []
     for name, field in model.model_fields.items():
         key = f"{prefix}{name}"
         section = _model_of(field.annotation)

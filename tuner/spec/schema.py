@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+from collections.abc import Mapping
 from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Literal
@@ -244,7 +245,7 @@ class Controller(_Frozen):
         return self.reference_feedforward and self.feedforward is Feedforward.TWO_DEGREE_OF_FREEDOM
 
 
-def check_gain_keys(gains: dict[str, float], structure: Structure, where: str) -> None:
+def check_gain_keys(gains: Mapping[str, object], structure: Structure, where: str) -> None:
     """Raise ``ValueError`` unless ``gains`` has exactly the keys of ``structure``."""
     expected = GAIN_KEYS[structure]
     missing = [k for k in expected if k not in gains]

@@ -16,6 +16,7 @@ import difflib
 import math
 import re
 import types
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Annotated, Any, Union, get_args, get_origin
 
@@ -81,9 +82,9 @@ def ranged(low: float, high: float, unit: str, reason: str, *, low_open: bool = 
     extra = {"unit": unit, "range": [low, high], "low_open": low_open, "reason": reason}
     bounds: dict[str, float] = {"gt" if low_open else "ge": low, "le": high}
     if integer:
-        field = Field(strict=True, json_schema_extra=extra, **bounds)
+        field = Field(strict=True, json_schema_extra=extra, **bounds)  # type: ignore[call-overload]
         return Annotated[int, field, plausible]
-    field = Field(strict=True, allow_inf_nan=False, json_schema_extra=extra, **bounds)
+    field = Field(strict=True, allow_inf_nan=False, json_schema_extra=extra, **bounds)  # type: ignore[call-overload]
     return Annotated[float, field, plausible]
 
 
@@ -164,7 +165,7 @@ class FieldReference:
 
 def _default(info: FieldInfo) -> object:
     if info.default_factory is not None:
-        return info.default_factory()
+        return info.default_factory()  # type: ignore[call-arg]  # the spec's factories take no data
     if info.default is PydanticUndefined:
         return "required"
     value = info.default
@@ -252,7 +253,7 @@ def _unknown_key(root: type[BaseModel], location: tuple[object, ...], field: str
     return f"{field}: unknown key; expected one of {', '.join(keys)}" if keys else f"{field}: unknown key"
 
 
-def _error_message(root: type[BaseModel], item: dict[str, Any]) -> tuple[str, tuple[object, ...]]:
+def _error_message(root: type[BaseModel], item: Mapping[str, Any]) -> tuple[str, tuple[object, ...]]:
     """The one line of one pydantic error, and its location (the model's wrappers left out)."""
     location = tuple(
         part

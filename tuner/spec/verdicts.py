@@ -102,7 +102,7 @@ def spec_checks(spec: Spec, figures: dict[str, float | None]) -> dict[str, bool]
     """Which of the spec's requirements the figures meet (only those the spec sets)."""
     limits = spec.specs
     checks = {
-        "stable": figures["spectral_radius"] < 1,
+        "stable": figures["spectral_radius"] < 1,  # type: ignore[operator]  # always computed
         "lateral_peak": figures["lateral_peak_mm"] <= limits.lateral_peak_mm,
     }
     if limits.lateral_target_mm is not None:
@@ -162,7 +162,7 @@ def margin_of(spec: Spec, name: str, value: float | None) -> float | None:
     if isinstance(limit, tuple):
         low, high = limit
         finite = value is not None and math.isfinite(value)
-        return min((value - low) / low, (high - value) / high) if finite else -math.inf
+        return min((value - low) / low, (high - value) / high) if finite and value is not None else -math.inf
     scale = limit if limit > 0 else 1.0
     return (limit - value) / scale if value is not None and math.isfinite(value) else -math.inf
 

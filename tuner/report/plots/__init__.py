@@ -8,6 +8,7 @@ Only the modules of this package import matplotlib; each takes the series of
 from __future__ import annotations
 
 import io
+from typing import Any
 
 import numpy as np
 from matplotlib import rc_context
@@ -63,8 +64,9 @@ class _InView(Locator):
 
     def __call__(self):
         locations = np.asarray(self._locator(), float)
-        transform = self.axis.get_transform()
-        low, high = sorted(transform.transform(np.asarray(self.axis.get_view_interval(), float)))
+        axis: Any = self.axis  # the Axis this locator sits on (matplotlib's stubs allow None and dummies)
+        transform = axis.get_transform()
+        low, high = sorted(transform.transform(np.asarray(axis.get_view_interval(), float)))
         on_scale = transform.transform(locations)
         slack = (high - low) * 1e-10
         return locations[(on_scale >= low - slack) & (on_scale <= high + slack)]
