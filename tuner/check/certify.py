@@ -244,7 +244,13 @@ def _search_task(spec: Spec, record: GainsRecord, start: BoxPoint) -> tuple[BoxP
 
 def _note(spec: Spec, record: GainsRecord) -> str:
     """What the certificate covered, in words: the dimensions searched and those held."""
-    words = ["scheduled speed", *(name.removesuffix("_scale").replace("_", " ") + " scale" for name in BOX_SCALES)]
+    words = [
+        "scheduled speed",
+        *(
+            name.removesuffix("_scale").replace("_", " ") + " scale" if name.endswith("_scale") else "beta lag"
+            for name in BOX_SCALES
+        ),
+    ]
     ranges = _ranges(spec, record)
     searched = [word for word, (low, high) in zip(words, ranges, strict=True) if low < high]
     held = [f"{word} {low:g}" for word, (low, high) in zip(words, ranges, strict=True) if low == high]
