@@ -7,23 +7,28 @@ vehicle:
   lever_m: 0.78           # L, section 4
   gauge_m: 1.0            # Zurich's metre gauge; only the nonlinear sensor (eq. 1) uses it
 actuator:
-  # tau is not in the paper. Fitted to its inner bandwidth for the eq. 20 gains at
-  # 6 km/h (7.36 rad/s) on the loop the tool reports: sampled at Ts = 10 ms with one
-  # period of delay, in this spec's cascade. Two values give 7.36 rad/s: tau = 0.00607 s
-  # and tau = 0.342 s (the inner bandwidth peaks at 10.5 rad/s near 0.1 s). The slow one
-  # makes the paper's own PII and F-PII in series (eqs. 12-19) unstable at 6 km/h with
-  # the eq. 20 gains (spectral radius 1.0026), which Fig. 10 contradicts; the fast one
-  # keeps them inside the 8 mm of Fig. 10 (3.13 and 3.51 mm on R = 129 m), so it is
-  # taken. The outer bandwidth then is 0.949 rad/s against the paper's 0.98 (0.975 at
-  # the slow root). `pytest tests/test_paper.py -k tau` redoes the fit.
-  time_constant_s: 0.00607
+  # tau is not in the paper; it is fitted to its inner bandwidth for the eq. 20 gains at
+  # 6 km/h, 7.36 rad/s. The paper computes that figure with the dead time neglected
+  # (section 4), on the continuous loop; there two values give it, tau = 0.023 s and
+  # tau = 0.31 s. On the loop the tool reports (sampled at Ts = 10 ms, one period of
+  # delay, this spec's cascade) two others do: tau = 0.00607 s and tau = 0.342 s; at
+  # 0.023 s that loop's inner bandwidth is 8.16 rad/s, the delay's share. Both slow
+  # roots make the paper's own PII in series (eq. 15) unstable at 6 km/h, which Fig. 10
+  # contradicts. The sampled fast root, 6 ms, is shorter than the period: a held
+  # command that ramps at the steering's L V / R then drives the actuator, just after
+  # each sample, at (Ts / tau) / (1 - exp(-Ts / tau)) = 2.0 times that ramp, about
+  # 400 mm/s at 18 km/h on R = 20 m, above the 300 mm/s limit below whatever the gains
+  # (402 mm/s with this spec's schedule). So the continuous fit of the loop the paper
+  # analysed is taken:
+  # tau = 0.023 s, with the outer bandwidth 0.950 rad/s against the paper's 0.98.
+  # `pytest tests/test_paper.py -k tau` redoes both fits.
+  time_constant_s: 0.023
   # The paper gives no actuator limits. 150 mm keeps clear of the ~127 mm steady
   # stroke L P / (2R) at R = 20 m (docs/figures.md). 300 mm/s leaves room above the
   # ~195 mm/s L V / R that an ideal steering needs at 18 km/h on 20 m and for what the
   # lateral sensor's noise (robustness.sensor_noise_mm) adds: at 0.2 mm it drives about
   # 20 mm/s of stroke rate (standard deviation) at the tuned gains, and the check's harsh
-  # model judges the command before the rate saturates. (250 mm/s, the earlier value,
-  # left no room for the noise: the earlier design commanded 266 mm/s there.)
+  # model judges the command before the rate saturates.
   stroke_limit_mm: 150
   stroke_rate_limit_mm_s: 300
 controller:
@@ -32,8 +37,12 @@ controller:
   # measures (angle encoders at every wheelset, section 2.2), as the paper's controller
   # does (abstract; Fig. 7 and 9: an inner loop on the wheel angle, an outer one on the
   # lateral deviation). The paper's analysis multiplies the blocks in series (eqs.
-  # 12-19); only the cascade lets the two loops be separated (specs below).
+  # 12-19), which closes one loop; only the cascade has two loops to separate (specs
+  # below). Its feed-forward has two degrees of freedom (docs/model.md): eq. 17 at the
+  # stroke, and the angle the actuator model predicts for that stroke on the inner
+  # loop's reference, so the inner PI does not fight it.
   topology: cascade
+  feedforward: two_degree_of_freedom
   sample_time_s: 0.01
   delay_samples: 1
   discretization: backward_euler
@@ -73,10 +82,7 @@ specs:
   # holds this window over a 3:1 speed range: the gain schedule (schedule_step_kmh)
   # is the design. The ratio is read as loop separation (the tool's default
   # bandwidth_definition, separation): the outer bandwidth is the highest -3 dB
-  # crossing of |T_outer|, so above inner / 5 the outer loop stays below -3 dB. With the
-  # blocks in series no design found held that together with the allowance, Ms and the
-  # overshoot at 18 km/h (differential evolution over the gains at 18 km/h alone: best
-  # smallest margin -18%; the NLP from four starts: infeasible); the cascade holds it.
+  # crossing of |T_outer|, so above inner / 5 the outer loop stays below -3 dB.
   bandwidth_ratio: [5, 10]
   overshoot_pct: 20
   max_sensitivity: 1.8

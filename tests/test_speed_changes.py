@@ -1,4 +1,4 @@
-"""Speed changes through a curve (issue 23): ``track.speed_changes``, the design model's
+"""Speed changes through a curve: ``track.speed_changes``, the design model's
 run (:mod:`tuner.model.speed_change`) and the gate's (:mod:`tuner.check.speed_change`).
 
 The two runs share no code: the design steps the CasADi loop period by period with
@@ -97,7 +97,7 @@ def test_check_equal_speeds_are_its_constant_speed_run(t2000, schedule):
 def test_braking_through_t2000s_tightest_curve_agrees_between_model_and_check(t2000, schedule):
     design = model_speed_change.speed_change_figures(t2000, schedule, _BRAKING)
     gate = check_speed_change.speed_change_figures(t2000, schedule, _BRAKING, substeps=SUBSTEPS)
-    # the issue's bar: a second, independent computation of the lateral peak within 1%
+    # the bar: a second, independent computation of the lateral peak within 1%
     assert gate.run.lateral_mm == pytest.approx(design.run.lateral_mm, rel=0.01)
     assert gate.run.stroke_mm == pytest.approx(design.run.stroke_mm, rel=0.01)
     assert gate.run.stroke_rate_mm_s == pytest.approx(design.run.stroke_rate_mm_s, rel=0.01)
