@@ -230,7 +230,8 @@ def _frequency_searches(model: LoopModel, gains: np.ndarray, plant: np.ndarray) 
 def _inner_sensitivity(model: LoopModel, gains: np.ndarray, plant: np.ndarray, peak2: float) -> float:
     """The inner loop's Ms from the peak of ``|S_inner|^2``: infinite when that loop is
     unstable alone (its ``|S_inner|`` is then no sensitivity of anything that runs)."""
-    return math.sqrt(peak2) if inner_loop_radius(model, gains, plant) < 1 else math.inf
+    radius = inner_loop_radius(model, gains, plant)
+    return math.sqrt(peak2) if radius is not None and radius < 1 else math.inf
 
 
 def speed_figures(spec: Spec, model: LoopModel, gains: np.ndarray, plant: np.ndarray) -> SpeedFigures:

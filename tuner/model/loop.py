@@ -28,6 +28,7 @@ largest value over the period since the first-order actuator relaxes monotonical
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import cached_property, lru_cache
 
 import casadi as ca
@@ -112,6 +113,16 @@ class _Complex:
 
 def _lift(value: _Complex | float) -> _Complex:
     return value if isinstance(value, _Complex) else _Complex(value, 0)
+
+
+@dataclass(frozen=True)
+class _ReturnRatios:
+    """The loop's return ratios on the unit circle (:meth:`LoopModel._return_ratios`)."""
+
+    plant_input: _Complex  # broken at the stroke
+    measurement: _Complex  # broken at the lateral reading, an inner loop closed
+    inner: _Complex | None  # the inner loop alone, the outer one open; None without one
+    controller: _Complex  # z^-d C, the noise path before the plant
 
 
 class LoopModel:
@@ -310,7 +321,7 @@ class LoopModel:
         delayed = delay * lateral
         return ca.Function("plant_response", [self.plant, omega], [delayed.real, delayed.imag])
 
-    def _return_ratios(self, omega: ca.SX) -> dict[str, _Complex | None]:
+    def _return_ratios(self, omega: ca.SX) -> _ReturnRatios:
         """The loop's return ratios at ``z = exp(j omega Ts)``, the delay ``z^-d`` included:
         ``plant_input`` (broken at the stroke), ``measurement`` (broken at the lateral
         reading, an inner loop closed) and ``inner`` (the inner loop alone, the outer one
@@ -321,19 +332,16 @@ class LoopModel:
         if not self.two_blocks:
             controller = delay * outer
             loop = controller * lateral
-            return {"plant_input": loop, "measurement": loop, "inner": None, "controller": controller}
+            return _ReturnRatios(loop, loop, None, controller)
         inner = _response(blocks["inner"], z)
         controller = delay * outer * inner
         if not self.has_inner_loop:  # series: the one loop C1 C2 G2 G1, the same wherever it is broken
             loop = controller * lateral
-            return {"plant_input": loop, "measurement": loop, "inner": None, "controller": controller}
+            return _ReturnRatios(loop, loop, None, controller)
         inner_open = delay * inner * angle
-        return {
-            "plant_input": delay * inner * (outer * lateral + angle),
-            "measurement": controller * lateral / (inner_open + 1),
-            "inner": inner_open,
-            "controller": controller,
-        }
+        return _ReturnRatios(
+            delay * inner * (outer * lateral + angle), controller * lateral / (inner_open + 1), inner_open, controller
+        )
 
     @cached_property
     def frequency(self) -> ca.Function:
@@ -353,9 +361,9 @@ class LoopModel:
         """
         omega = ca.SX.sym("omega")
         ratios = self._return_ratios(omega)
-        loop, measurement, inner_open = ratios["plant_input"], ratios["measurement"], ratios["inner"]
+        loop, measurement, inner_open = ratios.plant_input, ratios.measurement, ratios.inner
         sensitivity = _Complex(1, 0) / (loop + 1)
-        noise = ratios["controller"] / (loop + 1)
+        noise = ratios.controller / (loop + 1)
         outer_closed = measurement / (measurement + 1)
         if inner_open is None:
             inner_abs2 = inner_sensitivity2 = ca.SX(0)
@@ -383,9 +391,9 @@ class LoopModel:
         """``(gains, plant, omega_rad_s) -> (real, imaginary)`` of ``L``, the return ratio
         at the plant input (the loop broken at the stroke, ``S = 1 / (1 + L)``), on the
         unit circle: its gain crossovers and phases give the delay margin
-        (:mod:`tuner.model.crossovers`)."""
+        (:mod:`tuner.model.margins`)."""
         omega = ca.SX.sym("omega")
-        loop = self._return_ratios(omega)["plant_input"]
+        loop = self._return_ratios(omega).plant_input
         return ca.Function(
             "loop_return_ratio",
             [self.gains, self.plant, omega],

@@ -187,7 +187,7 @@ def margin_of(spec: Spec, name: str, value: float | None) -> float | None:
     limit = spec_limit(spec, name)
     if limit is None:
         return None
-    if name in LOWER_LIMITS:
+    if name in LOWER_LIMITS and not isinstance(limit, tuple):
         if value is None or math.isnan(value):
             return -math.inf
         return math.inf if value == math.inf else (value - limit) / limit
