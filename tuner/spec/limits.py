@@ -29,6 +29,25 @@ def _given(section, key: str) -> bool:
     return key in section.model_fields_set
 
 
+def _commissioning_limits(spec: Spec) -> str:
+    """The limits on the margins a commissioning engineer checks, in one line: those set,
+    then those not set (the inner loop's only where there is one)."""
+    limits = spec.specs
+    margins = [
+        ("outer-loop Ms", "<=", limits.max_outer_sensitivity, "", "specs.max_outer_sensitivity"),
+        ("inner-loop Ms", "<=", limits.max_inner_sensitivity, "", "specs.max_inner_sensitivity"),
+        ("delay margin", ">=", limits.min_delay_margin_s, " s", "specs.min_delay_margin_s"),
+    ]
+    if not spec.controller.has_inner_loop:
+        margins.pop(1)
+    applied = [f"{name} {relation} {value:g}{unit}" for name, relation, value, unit, _ in margins if value is not None]
+    unset = [(name, key) for name, _, value, _, key in margins if value is None]
+    if unset:
+        names, keys = ", ".join(name for name, _ in unset), ", ".join(key for _, key in unset)
+        applied.append(f"{names}: none ({keys} not set; none assumed)")
+    return "; ".join(applied)
+
+
 def applied_limits(spec: Spec) -> list[str]:
     """One line per limit the run applies or does not, ``[default]`` where the spec is silent."""
     limits = spec.specs
@@ -40,23 +59,16 @@ def applied_limits(spec: Spec) -> list[str]:
         gain_margin, phase_margin = margins_of(ms)
         mark = "" if _given(limits, "max_sensitivity") else " [default: the spec sets no specs.max_sensitivity]"
         lines.append(f"Ms <= {ms:g} (gain margin >= {gain_margin:.3g}, phase margin >= {phase_margin:.3g} deg){mark}")
-    inner = [("inner-loop Ms", limits.max_inner_sensitivity, "", "specs.max_inner_sensitivity")]
-    inner = inner if spec.controller.has_inner_loop else []
     optional = (
         ("overshoot", limits.overshoot_pct, "%", "specs.overshoot_pct"),
         ("noise gain", limits.max_noise_gain, "", "specs.max_noise_gain"),
         ("peak |T_outer|", limits.max_complementary_sensitivity, "", "specs.max_complementary_sensitivity"),
-        ("outer-loop Ms", limits.max_outer_sensitivity, "", "specs.max_outer_sensitivity"),
-        *inner,
         ("stroke", spec.actuator.stroke_limit_mm, " mm", "actuator.stroke_limit_mm"),
         ("stroke rate", spec.actuator.stroke_rate_limit_mm_s, " mm/s", "actuator.stroke_rate_limit_mm_s"),
     )
     for name, value, unit, key in optional:
         lines.append(f"{name}: none ({key} not set; none assumed)" if value is None else f"{name} <= {value:g}{unit}")
-    if limits.min_delay_margin_s is None:
-        lines.append("delay margin: none (specs.min_delay_margin_s not set; none assumed)")
-    else:
-        lines.append(f"delay margin >= {1e3 * limits.min_delay_margin_s:g} ms at the plant input")
+    lines.append(_commissioning_limits(spec))
     if limits.bandwidth_ratio is not None:
         mark = "" if _given(limits, "bandwidth_definition") else " [default]"
         lines.append(
