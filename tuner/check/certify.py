@@ -8,9 +8,15 @@ Every gated spec is judged at each sample by the check's own model
 (:func:`tuner.check.gate.check_points`: RK4 on the continuous plant, python-control for the
 frequency figures and the closed-loop poles; the step response only when the box gates
 the overshoot, no other figure reads it), the plant's tau, lever L and sensor
-offset D scaled and the controller's feed-forward on the spec's tau and L. Stability
-is graded by the spectral radius of the closed loop the check assembles: its margin
-is ``1 - radius``.
+offset D scaled and the controller's feed-forward on the spec's tau and L, with the
+physics of the check's perturbed models: the nonlinear sensor of eq. 1 on the exact
+geometry, the sensor's noise with its seed and the controller's stroke and rate limits
+with their anti-windup, judged as those models are (a gated stroke before the limit, a
+rate cut failing a gated stroke rate). So the certificate and the box's corners judge
+the same plant: a corner that fails cannot sit beside a certificate that holds it.
+Stability is graded by the spectral radius of the closed loop the check assembles: its
+margin is ``1 - radius``; with ``stable`` gated, ``slowest_decay`` is held over the box
+too (``robustness.held_specs``).
 
 Sampling cannot find a worst case (MathWorks says as much of ``usample``), so every
 gated spec is searched: a bounded Nelder-Mead (scipy) over the scheduled speed and
@@ -39,7 +45,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from tuner.check.findings import Agreement
-from tuner.check.gate import BOX_NOMINAL, BOX_SCALES, CheckedPoint, CheckModel, ModelResult, check_points, gains_at
+from tuner.check.gate import BOX_NOMINAL, BOX_SCALES, CheckedPoint, ModelResult, check_models, check_points, gains_at
 from tuner.results.gains import GainsRecord
 from tuner.runtime.executor import open_executor
 from tuner.spec.schema import Spec
@@ -142,8 +148,9 @@ def _box_task(spec: Spec, record: GainsRecord, speed: float, *scales: float, cur
     :data:`tuner.check.gate.BOX_SCALES`, as a task of :func:`tuner.check.gate.check_points`.
     ``curve_radius`` (m): only that curve is run (a figure of the speed alone is the same
     on every curve)."""
-    gated = frozenset(spec.robustness.gated_specs)
-    model = CheckModel("box", gated=gated, **dict(zip(BOX_SCALES, scales, strict=True)))
+    gated = frozenset(spec.robustness.held_specs)
+    harsh = check_models(spec)[1]  # the perturbed models' physics: the sensor of eq. 1, the noise, the limits
+    model = replace(harsh, name="box", gated=gated, **dict(zip(BOX_SCALES, scales, strict=True)))
     curves = [curve for curve in spec.track.curves if curve_radius is None or curve.radius_m == curve_radius]
     return spec, model, gains_at(record, speed), speed, curves
 
@@ -151,7 +158,7 @@ def _box_task(spec: Spec, record: GainsRecord, speed: float, *scales: float, cur
 def _found(spec: Spec, points: list[CheckedPoint]) -> dict[str, tuple[float, float | None]]:
     """``{spec: (margin, radius)}`` of the gated specs over one box point's curves;
     ``stable``'s margin is ``1 - spectral radius``."""
-    gated = frozenset(spec.robustness.gated_specs)
+    gated = frozenset(spec.robustness.held_specs)
     found: dict[str, tuple[float, float | None]] = {}
     for point in points:
         names = [name for name in gated if name in point.margins] + ["stable"] * ("stable" in gated)
@@ -256,7 +263,7 @@ def search_seeds(
     """Where each gated spec's searches start: its worst sample, its worst corner point
     in the check's perturbed models (``corners``) and the worst point the design path
     recorded in ``gains.yaml``'s ``robustness.worst``, each once."""
-    gated = set(spec.robustness.gated_specs)
+    gated = set(spec.robustness.held_specs)
     seeds = list(sampled.values())
     worst_corner: dict[str, BoxPoint] = {}
     for result in corners:

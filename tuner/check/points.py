@@ -121,7 +121,7 @@ def check_models(spec: Spec) -> tuple[CheckModel, ...]:
     models = [CheckModel("nominal"), harsh]
     if robustness is not None:
         ends = [sorted(set(getattr(robustness, name))) for name in BOX_SCALES]  # a point interval once
-        gated = frozenset(robustness.gated_specs)
+        gated = frozenset(robustness.held_specs)
         for scales in itertools.product(*ends):
             models.append(replace(harsh, name="perturbed", gated=gated, **dict(zip(BOX_SCALES, scales, strict=True))))
     return tuple(models)

@@ -53,6 +53,7 @@ _STAGE_OF = (
     ("robustness: ", "the box search"),
     ("searching the highest feasible speed", "the highest feasible speeds"),
     ("diagnosis: ", "the diagnosis"),
+    ("the gate's models", "the gate's models"),
 )
 
 
@@ -69,6 +70,7 @@ def tune_stages(spec: Spec) -> list[str | tuple[str, ...]]:
         stages.append("the box search")
     if scheduled:
         stages.append("the schedule's verification")
+    stages.append("the gate's models")
     return [*stages, "the verdict", ("the sensitivities", "the diagnosis"), "the report"]
 
 
@@ -106,6 +108,10 @@ def _summary(console: Console, spec: Spec, result: TuneResult) -> None:
         )
     if result.robustness is not None:
         console.print(result.robustness.summary())
+    if result.gate is not None:
+        console.print(
+            result.gate.summary(), style=None if result.gate.passed else "bold red", markup=False, highlight=False
+        )
     if not result.status.met:
         for radius, found in result.highest_speeds_kmh.items():
             text = "none found" if found is None else f"{found[0]:g} km/h"

@@ -137,6 +137,8 @@ def gains_yaml(
     }
     if result.robustness is not None:
         document["robustness"] = result.robustness.as_dict()
+    if result.gate is not None:  # the gate's models as the tune verified them (tuner.design.gate_models)
+        document["gate_models"] = result.gate.as_dict()
     if result.highest_speeds_kmh:
         document["highest_feasible_speed"] = [
             {

@@ -11,6 +11,9 @@
    the nominal schedule, for a schedule), then a worst-case search over the box adds
    the worst plant found and re-solves, until none violates a gated spec
    (:mod:`tuner.design.robust`).
+4. The gate's models (:mod:`tuner.design.gate_models`): the harsh model and the box's
+   corners under the nonlinear sensor, the sensor's noise and the exported controller's
+   limits, at the verification speeds; a design ``tuner check`` would fail is not met.
 
 The answer counts only as the figures code evaluates it. When no design meets the
 specs, :func:`diagnose` says per speed whether that speed alone can.
@@ -25,6 +28,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import replace
 
 from tuner.design.feasibility import CurveNeed, physical_shortfalls
+from tuner.design.gate_models import verify_gate_models
 from tuner.design.initial import convex_initial_design, convex_solver
 from tuner.design.result import Outcome, StartRecord, Status, TuneResult, ipopt_outcome
 from tuner.design.schedule import Schedule, refine_schedule, schedule_rows, verify_schedule
@@ -41,6 +45,7 @@ from tuner.spec.verdicts import Evaluation, judged_point
 
 __all__ = [
     "tune",
+    "with_gate_models",
     "judged_result",
     "breakpoint_chain",
     "grid_evaluation",
@@ -138,7 +143,19 @@ def tune(spec: Spec, progress: Callable[[str], None] | None = None, preload: Seq
             executor.start()  # the workers exist before the imports begin
         with imports_meanwhile(preload):
             result = _tune(design, progress or (lambda message: None))
+            result = with_gate_models(spec, result, progress)
     return judged_result(spec, result)
+
+
+def with_gate_models(spec: Spec, result: TuneResult, progress: Callable[[str], None] | None = None) -> TuneResult:
+    """``result`` with the gate's models verified (:func:`tuner.design.gate_models.verify_gate_models`)
+    against ``spec``'s own limits, which the exported controller clamps at: its schedule's
+    rows, or its one gain set."""
+    if result.schedule is not None:
+        rows = result.schedule.rows
+    else:
+        rows = ({"speed_kmh": float(max(spec.operating.speeds_kmh)), **result.gains},)
+    return replace(result, gate=verify_gate_models(spec, rows, progress))
 
 
 def judged_result(spec: Spec, result: TuneResult) -> TuneResult:
@@ -165,6 +182,8 @@ def judged_result(spec: Spec, result: TuneResult) -> TuneResult:
                 thinnest = ThinnestMargin(point.margin, point.spec, where)
     rows = schedule.rows if schedule is not None else (result.gains,)
     concerns = tuple(trust_reasons(spec, rows, thinnest, infinite_bandwidths(infinite)))
+    if result.gate is not None:  # a design the gate would fail is not met: which model, spec and where
+        concerns += tuple(result.gate.failures())
     return replace(
         result, evaluation=evaluation, schedule=schedule, robustness=box, concerns=concerns, smallest_margin=thinnest
     )

@@ -12,6 +12,16 @@ numbers the figures code takes the maximum of.
 * Time domain (lateral peak, stroke, stroke rate, the step's overshoot): the samples
   of each run near its peak, the *window* (:class:`Windows`), from one simulation of
   all the runs at once with their exact derivatives (:mod:`tuner.model.samples`).
+* What the exported controller's limits would cut, under the gate's sensor noise: with
+  ``robustness.sensor_noise_mm`` each curve's run is driven a second time with the
+  spec's noise realisation (:func:`tuner.model.harsh.sensor_noise_m`, the one the gate
+  draws) on the reading, on the exact geometry, and its lateral peak, stroke (the
+  command before the stroke limit) and stroke rate are rows as the clean run's are; on
+  these runs (the clean ones without noise) the command's change per period over
+  ``Ts`` is held below the rate limit, so that the rate limit never cuts it. The loop
+  is linear, so the noise's share is exact for that realisation; the limits then never
+  bind and the harsh model differs from these runs by the nonlinear sensor alone
+  (docs/model.md, the gate's models in the tune).
 * Frequency domain (Ms, the noise gain, the peak of ``|T_outer|``): the responses on a
   fixed frequency grid near each peak.
 * The bandwidths: the inner one is a variable tied to the first -3 dB crossing of
@@ -42,14 +52,15 @@ import numpy as np
 
 from tuner.model.buffers import evaluated
 from tuner.model.evaluate import scenario_inputs
+from tuner.model.harsh import sensor_noise_m
 from tuner.model.loop import LoopModel, loop_model
 from tuner.model.samples import DecayBatch, FrequencyBatch, FrequencyRow, Pick, Run, RunBatch, frequency_values
 from tuner.model.scenarios import ScenarioSet, gated_specs, model_plant
 from tuner.model.track import STEP_BLOCK, build_scenario
 from tuner.results.interpolation import interpolate
-from tuner.spec.schema import Objective, Spec
+from tuner.spec.schema import Disturbance, Objective, Spec
 
-__all__ = ["PENALTY", "Windows", "Solution", "Measured", "ProblemData", "TuningProblem", "measure"]
+__all__ = ["PENALTY", "Windows", "Solution", "Measured", "ProblemData", "TuningProblem", "harsh_margin", "measure"]
 
 PENALTY = 100.0  # weight of the normalised violation against the normalised objective
 _MARGIN = 1e-5  # room below each limit kept by the exact rows (time samples)
@@ -59,12 +70,12 @@ _WINDOW_SHARE = 0.85  # a sample this share of its run's peak or more is a row
 _NEIGHBOURS = 2  # samples either side of each row's sample that join it
 _COARSE_EVERY = 25  # every 10th sample of a run with rows is a row too, where it reaches _COARSE_SHARE of the peak
 _COARSE_SHARE = 0.5
-_NOISE_PEAKS = 2.0  # standard deviations of the noise's stroke rate kept free below the rate's limit
 _SCREEN = 0.6  # a figure below this share of its limit (and of the worst objective) gets no rows
 _GUARD_FRACTIONS = np.exp(np.linspace(math.log(0.01), math.log(0.99), 60))  # below a crossing, 8% apart
 _GUARD_ROOM = 2e-3  # |T|^2 stays this much (relative) above 1/2 below a crossing
 _SEPARATION_ROWS = 0.1  # |T_outer|^2 at or above this (-10 dB) above the inner bandwidth over the ratio: rows
-_OUTPUT_LIMIT_KEYS = ("lateral_peak", "stroke", "stroke_rate")
+_OUTPUT_LIMIT_KEYS = ("lateral_peak", "stroke", "stroke_rate", "stroke_rate")  # the last: the command's change
+_COMMAND_CHANGE = 3  # the output index of the command's change per period over Ts (rows on the harsh runs)
 
 
 @dataclass(frozen=True)
@@ -142,15 +153,28 @@ class ProblemData:
         for index, point in enumerate(scenarios.points):
             for position, curve in enumerate(scenarios.curves):
                 self.runs[(index, position)] = scenario_inputs(build_scenario(spec, point.true_speed_kmh, curve))
+        # the harsh runs: each curve's again under the gate's noise on the exact geometry (the
+        # run's position offset by the number of curves), or the clean runs themselves without noise
+        count = len(scenarios.curves)
+        noisy = spec.robustness is not None and spec.robustness.sensor_noise_mm > 0
+        self.harsh_positions = tuple(range(count, 2 * count) if noisy else range(count))
+        if noisy:
+            exact = spec
+            if spec.track.disturbance is not Disturbance.EXACT:
+                track = spec.track.model_copy(update={"disturbance": Disturbance.EXACT})
+                exact = spec.model_copy(update={"track": track})
+            for index, point in enumerate(scenarios.points):
+                for position, curve in enumerate(scenarios.curves):
+                    inputs = scenario_inputs(build_scenario(exact, point.true_speed_kmh, curve))
+                    inputs[0] = -sensor_noise_m(spec, inputs.shape[1])  # e = -(y + n): the noise as a reference
+                    self.runs[(index, count + position)] = inputs
         steps = STEP_BLOCK * math.ceil(spec.specs.step_duration_s / spec.controller.sample_time_s / STEP_BLOCK)
         self.step_inputs = np.vstack([np.ones(steps), np.zeros(steps), np.zeros(steps)])
         lateral = spec.specs.lateral_peak_mm
         if self.objective is not Objective.LATERAL_PEAK and spec.specs.lateral_target_mm is not None:
             lateral = spec.specs.lateral_target_mm
-        self.output_limits = (lateral, spec.actuator.stroke_limit_mm, spec.actuator.stroke_rate_limit_mm_s)
-        # the lateral sensor's noise (robustness.sensor_noise_mm, standard deviation) drives
-        # the stroke rate too: the rate's rows keep _NOISE_PEAKS of its standard deviation free
-        self.noise_m = 1e-3 * spec.robustness.sensor_noise_mm if spec.robustness is not None else 0.0
+        rate = spec.actuator.stroke_rate_limit_mm_s
+        self.output_limits = (lateral, spec.actuator.stroke_limit_mm, rate, rate)
         self.step_limit = None if spec.specs.overshoot_pct is None else 1 + spec.specs.overshoot_pct / 100
         squared = [
             spec.specs.max_sensitivity,
@@ -178,9 +202,20 @@ class ProblemData:
     def holds(self, name: str, index: int) -> bool:
         return _holds(self.spec, name, self.scenarios, index)
 
-    def objective_row(self, kind: str, index: int) -> bool:
-        """Whether a row of figure ``kind`` at point ``index`` bounds the objective."""
-        return self.scenarios.points[index].model.nominal and kind == self.objective.value
+    def objective_row(self, kind: str, index: int, position: int = 0) -> bool:
+        """Whether a row of figure ``kind`` at point ``index`` bounds the objective (the
+        clean runs' rows at the nominal plant; a noisy run's rows are limits)."""
+        clean = position < len(self.scenarios.curves)
+        return clean and self.scenarios.points[index].model.nominal and kind == self.objective.value
+
+    def limit(self, output: int, position: int) -> float | None:
+        """The limit of a run's output (mm, mm/s): a noisy run's lateral reading is held to
+        the allowance; the command's change only on the harsh runs."""
+        if output == _COMMAND_CHANGE and position not in self.harsh_positions:
+            return None
+        if output == 0 and position >= len(self.scenarios.curves):
+            return self.spec.specs.lateral_peak_mm
+        return self.output_limits[output]
 
     def point_gains(self, breakpoints: Sequence[dict[str, float]]) -> np.ndarray:
         """``g x P``: the gains the controller runs at each point."""
@@ -198,7 +233,6 @@ class Measured:
     windows: Windows
     inner_bandwidths: dict[int, float]
     outer_bandwidths: dict[int, float]
-    rate_allowances_mm_s: dict[int, float] = field(default_factory=dict)
 
 
 def _window(values: np.ndarray, share: float, coarse: bool = False) -> frozenset[int]:
@@ -285,20 +319,24 @@ def measure(data: ProblemData, breakpoints: Sequence[dict[str, float]]) -> Measu
     windows = Windows()
     run_windows: dict[tuple[int, int, int, int], frozenset[int]] = {}
     objective_peaks = []
-    for r, (index, _) in enumerate(keys):
-        if data.objective_row("lateral_peak", index):
+    for r, (index, position) in enumerate(keys):
+        if data.objective_row("lateral_peak", index, position):
             lateral = outputs[3 * r]
             objective_peaks.append(float(np.max(np.abs(lateral))) * 1e3)
     worst_objective = max(objective_peaks) if objective_peaks else math.inf
+    sample_time = spec.controller.sample_time_s
     for r, (index, position) in enumerate(keys):
         for output, kind in enumerate(_OUTPUT_LIMIT_KEYS):
-            limit = data.output_limits[output]
+            limit = data.limit(output, position)
             if limit is None or not data.holds(kind, index):
                 continue
-            signal = outputs[3 * r + output] * 1e3
+            if output == _COMMAND_CHANGE:  # the command's change per period over Ts (mm/s)
+                signal = np.diff(outputs[3 * r + 1], prepend=0.0) * 1e3 / sample_time
+            else:
+                signal = outputs[3 * r + output] * 1e3
             magnitude = np.abs(signal)
             peak = float(np.max(magnitude)) if np.all(np.isfinite(magnitude)) else math.inf
-            objective = data.objective_row(kind, index)
+            objective = data.objective_row(kind, index, position)
             near = peak >= _SCREEN * limit or (objective and peak >= _SCREEN * worst_objective)
             if not near:
                 continue
@@ -312,16 +350,6 @@ def measure(data: ProblemData, breakpoints: Sequence[dict[str, float]]) -> Measu
                 if periods:
                     run_windows[(index, position, output, sign)] = periods
     step_offset = 3 * len(keys)
-    # the noise's share of the stroke rate: the sensor's noise enters as the reference does,
-    # so the rate's response to it is the step response's rate, differenced (an impulse
-    # response), and its standard deviation the noise's times that response's 2-norm
-    allowances = {}
-    if data.noise_m > 0:
-        for index in range(count):
-            rate = outputs[step_offset + 3 * index + 2]
-            impulse = np.diff(rate, prepend=0.0)
-            norm = float(np.sqrt(np.sum(impulse**2))) if np.all(np.isfinite(impulse)) else 0.0
-            allowances[index] = _NOISE_PEAKS * data.noise_m * norm * 1e3
     if data.step_limit is not None:
         for index in range(count):
             if not data.holds("overshoot", index):
@@ -360,15 +388,46 @@ def measure(data: ProblemData, breakpoints: Sequence[dict[str, float]]) -> Measu
                 ratios = _peaks(data.grid[above] / start, response, _SEPARATION_ROWS)
                 separation[index] = ratios | {1.0}
     windows = Windows(run_windows, frequency_windows, separation)
-    return Measured(windows, inner, outer, allowances)
+    return Measured(windows, inner, outer)
+
+
+def harsh_margin(data: ProblemData, breakpoints: Sequence[dict[str, float]]) -> float:
+    """The smallest relative margin of the harsh runs' rows at ``breakpoints`` (the module's
+    docstring): a noisy run's lateral peak, stroke and stroke rate, and the command's
+    change per period over ``Ts`` against the rate limit, each where the point holds it
+    (``inf`` when no such row exists). What the figures code does not judge of an answer."""
+    count = len(data.scenarios.curves)
+    keys = [key for key in sorted(data.runs) if key[1] in data.harsh_positions]
+    runs = [Run(key[0], data.plants[key[0]], data.runs[key]) for key in keys]
+    picks = [Pick(r, o, np.arange(run.inputs.shape[1]), 1.0) for r, run in enumerate(runs) for o in range(3)]
+    if not picks:
+        return math.inf
+    batch = RunBatch(data.model, runs, picks, len(data.scenarios.points))
+    flat = np.log(np.maximum(data.point_gains(breakpoints), 1e-300)).T.ravel()
+    with np.errstate(all="ignore"):
+        values = batch.values(flat)
+    margins, start = [math.inf], 0
+    ts = data.spec.controller.sample_time_s
+    for r, (index, position) in enumerate(keys):
+        signals = []
+        for pick in picks[3 * r : 3 * r + 3]:
+            signals.append(values[start : start + pick.periods.size] * 1e3)
+            start += pick.periods.size
+        signals.append(np.diff(signals[1], prepend=0.0) / ts)
+        for output, kind in enumerate(_OUTPUT_LIMIT_KEYS):
+            limit = data.limit(output, position)
+            if limit is None or not data.holds(kind, index) or (position < count and output != _COMMAND_CHANGE):
+                continue  # a clean run's own figures are the figures code's
+            peak = float(np.max(np.abs(signals[output])))
+            margins.append((limit - peak) / limit if math.isfinite(peak) else -math.inf)
+    return min(margins)
 
 
 class TuningProblem:
     """The NLP of one spec over a scenario set with the rows of ``windows``."""
 
-    def __init__(self, data: ProblemData, windows: Windows, rate_allowances_mm_s: dict[int, float] | None = None):
+    def __init__(self, data: ProblemData, windows: Windows):
         self.data, self.windows = data, windows
-        self.rate_allowances_mm_s = rate_allowances_mm_s or {}
         spec, scenarios = data.spec, data.scenarios
         self.spec, self.scenarios = spec, scenarios
         self.gain_count = len(data.gain_keys)
@@ -435,8 +494,8 @@ class TuningProblem:
                     if role == "spec":
                         spec_room.extend(placed[i][1] for i in chosen)
 
-        def role_of(kind: str, index: int) -> str:
-            return "objective" if data.objective_row(kind, index) else "spec"
+        def role_of(kind: str, index: int, position: int = 0) -> str:
+            return "objective" if data.objective_row(kind, index, position) else "spec"
 
         # time domain: one batch for every run with a row
         runs, picks, row_kinds = [], [], []
@@ -446,22 +505,22 @@ class TuningProblem:
                 inputs = data.step_inputs if position < 0 else data.runs[(index, position)]
                 run_index[(index, position)] = len(runs)
                 runs.append(Run(index, data.plants[index], inputs))
+            change = output == _COMMAND_CHANGE  # the stroke's change a period, over Ts
             if position < 0:
                 scale, kind = 1.0 / data.step_limit, "overshoot"
             else:
-                limit = data.output_limits[output]
-                if output == 2:  # the stroke rate, less what the sensor's noise takes of it (at most half)
-                    limit -= min(self.rate_allowances_mm_s.get(index, 0.0), 0.5 * limit)
+                limit = data.limit(output, position)
                 scale, kind = 1e3 / limit, _OUTPUT_LIMIT_KEYS[output]
+                scale /= spec.controller.sample_time_s if change else 1.0
             chosen = np.array(sorted(periods), dtype=int)
-            picks.append(Pick(run_index[(index, position)], output, chosen, sign * scale))
-            row_kinds += [(kind, index)] * chosen.size
+            picks.append(Pick(run_index[(index, position)], 1 if change else output, chosen, sign * scale, change))
+            row_kinds += [(kind, index, max(position, 0))] * chosen.size
         self._batch = None
         if picks:
             self._batch = RunBatch(model, runs, picks, len(self.scenarios.points))
             self._callback = self._batch.callback("run_samples")
             samples = self._callback(ca.vec(columns))
-            sliced(samples, [(role_of(kind, index), _MARGIN) for kind, index in row_kinds])
+            sliced(samples, [(role_of(kind, index, position), _MARGIN) for kind, index, position in row_kinds])
         # frequency domain: every row in one batch, on the grid or relative to a bandwidth
         rows: list[FrequencyRow] = []
         placed: list[tuple[str, str, int, float]] = []  # (role, kind, point, room) per row

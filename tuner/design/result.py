@@ -107,3 +107,4 @@ class TuneResult:
     concerns: tuple[str, ...] = ()
     physical: bool = False
     smallest_margin: object | None = None  # tuner.spec.trust.ThinnestMargin, against the spec's own limits
+    gate: object | None = None  # tuner.design.gate_models.GateVerification: the gate's models, verified

@@ -338,7 +338,7 @@ def _judge(spec: Spec, gains, kind: str, speed: float, radius: float | None, mod
 def _tightest(spec: Spec, scenarios: ScenarioSet, evaluations) -> list[tuple[str, float, float | None]]:
     """Per gated spec, the :data:`_SEARCH_POINTS` (speed, curve) points of the scenario
     set with the smallest margin over its plant models."""
-    gated = frozenset(spec.robustness.gated_specs)
+    gated = frozenset(spec.robustness.held_specs)
     tightest: dict[str, dict[tuple[float, float | None], float]] = {}
     for index, evaluation in enumerate(evaluations):
         speed = scenarios.points[index].speed_kmh

@@ -25,7 +25,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from tuner.design.initial import convex_initial_design
-from tuner.design.problem import ProblemData, TuningProblem, Windows, measure
+from tuner.design.problem import ProblemData, TuningProblem, Windows, harsh_margin, measure
 from tuner.design.result import StartRecord
 from tuner.model.evaluate import design_plant, evaluate_set, gain_vector, spectral_radius
 from tuner.model.loop import loop_model
@@ -152,7 +152,7 @@ def run_start(
         if remaining <= 0:
             status = "Maximum_WallTime_Exceeded"
             break
-        problem = TuningProblem(data, windows, measured.rate_allowances_mm_s)
+        problem = TuningProblem(data, windows)
         start = problem.start_vector(current.breakpoints, measured)
         if variables is not None and variables.size == start.size:
             start[: problem.variable_count + problem.bandwidth_count] = variables[
@@ -198,7 +198,8 @@ class _Judged:
 
     def __init__(self, spec: Spec, scenarios: ScenarioSet, data: ProblemData, breakpoints, evaluations):
         self.breakpoints, self.evaluations = tuple(breakpoints), evaluations
-        self.margin = _restricted_margin(spec, scenarios, evaluations)
+        # the figures' margins, and those of the rows the figures code does not judge (the harsh runs')
+        self.margin = min(_restricted_margin(spec, scenarios, evaluations), harsh_margin(data, breakpoints))
         self.value = objective_value(spec, evaluations, data.objective, scenarios)
 
     def rank(self) -> tuple[int, float]:

@@ -34,6 +34,7 @@ __all__ = [
     "scenario_inputs",
     "run_outputs",
     "speed_figures",
+    "speeds_figures",
     "steady_state_error_m",
     "evaluate",
     "peak_frequency",
@@ -218,6 +219,17 @@ def speed_figures(spec: Spec, model: LoopModel, gains: np.ndarray, plant: np.nda
     """Overshoot, bandwidths, Ms, peak ``|T_outer|``, noise gain and the slowest decay
     at one speed (``plant`` holds it)."""
     return _speeds_figures(spec, model, [(gains, plant)])[0]
+
+
+def speeds_figures(spec: Spec, operating: Sequence[tuple[dict[str, float], OperatingPoint]]) -> list[SpeedFigures]:
+    """:func:`speed_figures` of every ``(gains, point)`` of ``operating`` (scheduled speed and
+    plant model), their peaks and crossings refined together: the figures of the speed
+    alone that :func:`evaluate_points` gives every curve."""
+    model = loop_model(spec.controller)
+    speeds = [
+        (gain_vector(model, gains), model_plant(spec, point.speed_kmh, point.model)) for gains, point in operating
+    ]
+    return _speeds_figures(spec, model, speeds)
 
 
 def _speeds_figures(

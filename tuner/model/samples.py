@@ -56,12 +56,15 @@ class Run:
 class Pick:
     """Samples of one run's output asked for: ``run`` indexes the batch's runs,
     ``output`` the loop's outputs (0 lateral reading, 1 stroke, 2 stroke rate),
-    ``periods`` the sample indices; each sample is returned times ``scale``."""
+    ``periods`` the sample indices; each sample is returned times ``scale``. With
+    ``change``, each sample less the one a period before it (the loop at rest before
+    the first): the stroke command's change per period."""
 
     run: int
     output: int
     periods: np.ndarray
     scale: float
+    change: bool = False
 
 
 @lru_cache(maxsize=16)
@@ -99,8 +102,10 @@ class RunBatch:
             width = min(self.length, runs[run].inputs.shape[1])
             inputs[slot, :width] = runs[run].inputs[:, :width].T
         self.inputs = inputs
-        self.picks = [(position[p.run], p.output, p.periods.astype(int), p.scale) for p in picks if p.periods.size]
-        self.size = sum(periods.size for _, _, periods, _ in self.picks)
+        self.picks = [
+            (position[p.run], p.output, p.periods.astype(int), p.scale, p.change) for p in picks if p.periods.size
+        ]
+        self.size = sum(pick[2].size for pick in self.picks)
         self._sparsity: tuple[ca.Sparsity, np.ndarray] | None = None
         self._cache: tuple[bytes, np.ndarray, np.ndarray | None] | None = None
         self._linearised = linearised(model).map(max(len(used), 1))
@@ -138,8 +143,12 @@ class RunBatch:
             return self._cache[1], self._cache[2]
         outputs = self._simulate(np.asarray(log_gains, float), derivatives)
         values, jacobian = [], []
-        for slot, output, periods, scale in self.picks:
-            samples = outputs[slot, periods, output] * scale  # periods x columns
+        for slot, output, periods, scale, change in self.picks:
+            samples = outputs[slot, periods, output]  # periods x columns
+            if change:  # less the sample a period before (zero before the first: the loop at rest)
+                before = outputs[slot, np.maximum(periods - 1, 0), output]
+                samples = samples - np.where((periods > 0)[:, None], before, 0.0)
+            samples = samples * scale
             values.append(samples[:, 0])
             if derivatives:
                 jacobian.append(samples[:, 1:].ravel())
@@ -155,8 +164,8 @@ class RunBatch:
 
     def _jacobian_layout(self) -> tuple[ca.Sparsity, np.ndarray]:
         if self._sparsity is None:
-            counts = np.array([periods.size for _, _, periods, _ in self.picks], dtype=int)
-            points = np.repeat(self.points[[slot for slot, _, _, _ in self.picks]], counts)
+            counts = np.array([pick[2].size for pick in self.picks], dtype=int)
+            points = np.repeat(self.points[[pick[0] for pick in self.picks]], counts)
             rows = np.repeat(np.arange(self.size), self.gain_count)
             columns = (points[:, None] * self.gain_count + np.arange(self.gain_count)[None, :]).ravel()
             width = self.gain_count * self.point_count

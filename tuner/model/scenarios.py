@@ -151,7 +151,7 @@ def gated_specs(spec: Spec, model: PlantModel) -> frozenset[str] | None:
     ``robustness.gated_specs`` under a perturbed one."""
     if model.nominal or spec.robustness is None:
         return None
-    return frozenset(spec.robustness.gated_specs)
+    return frozenset(spec.robustness.held_specs)
 
 
 @dataclass(frozen=True)

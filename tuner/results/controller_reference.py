@@ -19,7 +19,11 @@ evaluates this very realisation.
 period, with the stroke and stroke-rate limits and the anti-windup of docs/model.md
 (the exported controller); ``tuner_step`` in ``schedule.h`` and ``FB_TunerController``
 in ``schedule.st`` (:mod:`tuner.results.controller_code`) write out the same
-operations in the same order, so they agree with it to rounding.
+operations in the same order, so they agree with it to rounding. It runs on Python
+numbers or, one run per element, on numpy arrays (the gains, the samples and every
+state arrays of one length): each decision of the limits and the anti-windup is then
+taken element by element, the same arithmetic (:mod:`tuner.model.harsh` steps many
+runs at once so).
 """
 
 from __future__ import annotations
@@ -28,10 +32,20 @@ import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
+import numpy as np
+
 from tuner.results.controller_law import ControllerDesign
 from tuner.spec.schema import Discretization, Structure, Topology
 
 __all__ = ["FirstOrderBlock", "discretise", "ReferenceController"]
+
+
+def _where(condition, if_true, if_false):
+    """``if_true`` where ``condition`` holds, else ``if_false``: as ``if`` on a Python
+    truth value, element by element on a numpy array of them."""
+    if isinstance(condition, np.ndarray):
+        return np.where(condition, if_true, if_false)
+    return if_true if condition else if_false
 
 
 @dataclass(frozen=True)
@@ -139,6 +153,7 @@ class ReferenceController:
         self.inputs = dict.fromkeys(names, 0.0)  # each block's previous input
         self.command_m = 0.0  # the previous limited command, m
         self.cut = 0  # +1 / -1: the previous command was cut from above / below, 0: not cut
+        self.asked_m = 0.0  # the last command before the limits, m
         self.delayed_m = [0.0] * design.delay_samples  # commands not yet applied, oldest first
         # the two-degree-of-freedom cascade: the actuator model's previous angle and the
         # feed-forward stroke it last took, and the strokes not yet applied, oldest first
@@ -173,9 +188,9 @@ class ReferenceController:
         two_blocks = "inner" in blocks
         # conditional integration of the first block: no move further into the limit the
         # previous command was cut at (the command rises with the first block's output)
-        held = (self.cut > 0 and outer > self.outputs["outer"]) or (self.cut < 0 and outer < self.outputs["outer"])
-        if two_blocks and self.anti_windup and self.first_block_hold and held:
-            outer = self.outputs["outer"]
+        held = ((self.cut > 0) & (outer > self.outputs["outer"])) | ((self.cut < 0) & (outer < self.outputs["outer"]))
+        if two_blocks and self.anti_windup and self.first_block_hold:
+            outer = _where(held, self.outputs["outer"], outer)
         self.outputs["outer"], self.inputs["outer"] = outer, error
         shift = self._run("feedforward", blocks["feedforward"], beta_rad) if "feedforward" in blocks else 0.0
         if not two_blocks:
@@ -194,9 +209,10 @@ class ReferenceController:
             if "feedforward" in blocks:
                 command = command + shift
         limited, cut = self._limited(command)
-        if cut and self.anti_windup:
+        if self.anti_windup:
             # tracking: the last block's output becomes the one that gives the limited command
-            self.outputs[last] = limited - shift if design.stroke_feedforward else limited
+            tracked = limited - shift if design.stroke_feedforward else limited
+            self.outputs[last] = _where(cut != 0, tracked, self.outputs[last])
         self.command_m, self.cut = limited, cut
         if not design.delay_samples:
             return limited
@@ -219,17 +235,17 @@ class ReferenceController:
 
     def _limited(self, command: float) -> tuple[float, int]:
         """The command within the stroke limit and within one period's rate step of the
-        previous limited command, and which side cut it (+1 above, -1 below, 0 none)."""
+        previous limited command, and which side cut it (+1 above, -1 below, 0 none).
+        The command before the limits stays in :attr:`asked_m`."""
         design = self.design
+        self.asked_m = command
         upper, lower = math.inf, -math.inf
         if design.stroke_limit_m is not None:
             upper, lower = design.stroke_limit_m, -design.stroke_limit_m
         if design.stroke_rate_limit_m_s is not None:
             step = design.stroke_rate_limit_m_s * design.sample_time_s
-            upper = min(upper, self.command_m + step)
-            lower = max(lower, self.command_m - step)
-        if command > upper:
-            return upper, 1
-        if command < lower:
-            return lower, -1
-        return command, 0
+            rising, falling = self.command_m + step, self.command_m - step
+            upper = _where(rising < upper, rising, upper)
+            lower = _where(falling > lower, falling, lower)
+        above, below = command > upper, command < lower
+        return _where(above, upper, _where(below, lower, command)), _where(above, 1, _where(below, -1, 0))

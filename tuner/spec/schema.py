@@ -464,6 +464,15 @@ class Robustness(_Frozen):
         "noise_gain",
     )
 
+    @property
+    def held_specs(self) -> tuple[str, ...]:
+        """The specs held over the whole box: ``gated_specs``, and with ``stable`` among them
+        ``slowest_decay`` too, so that "stable over the box" means every mode decays within
+        ``specs.slowest_decay_s`` at every plant of it, not a spectral radius a hair below 1
+        (docs/model.md, the gate's models in the tune)."""
+        extra = ("slowest_decay",) if "stable" in self.gated_specs and "slowest_decay" not in self.gated_specs else ()
+        return (*self.gated_specs, *extra)
+
     @field_validator("tau_scale", "speed_scale", "lever_scale", "sensor_offset_scale", "beta_scale", "beta_delay_s")
     @classmethod
     def _interval(cls, interval: tuple[float, float]) -> tuple[float, float]:
