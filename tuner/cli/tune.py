@@ -198,6 +198,8 @@ def run_tune(
     if schedule is not None:
         print_schedule(console, schedule, spec.operating.speeds_kmh)
     console.print(screen.describe(), style=None if screen.stable else "bold red", markup=False, highlight=False)
+    if screen.warning() is not None:
+        console.print(screen.warning(), style="yellow", markup=False, highlight=False)
     if speed_changes:
         passed = all(row.passed for row in speed_changes)
         line = worst_speed_change_line(speed_changes)
@@ -206,7 +208,9 @@ def run_tune(
         console.print("[bold red]not met:[/] " + "; ".join(reasons), highlight=False)
     warnings = [warning.as_dict() for warning in caught]
     files = {
-        "gains.yaml": gains_yaml(spec, digest, result, __version__, (met, reasons), warnings, str(spec_path)),
+        "gains.yaml": gains_yaml(
+            spec, digest, result, __version__, (met, reasons), warnings, str(spec_path), stability=screen
+        ),
         "run.json": run_json(result, __version__),
     }
     if schedule is not None:

@@ -13,6 +13,7 @@ import yaml
 from tuner.design.pipeline import SpeedDiagnosis, gains_text
 from tuner.design.result import TuneResult
 from tuner.design.schedule import Schedule, tuned_at_bounds
+from tuner.design.stability import StabilityScreen
 from tuner.spec.schema import Spec
 from tuner.spec.verdicts import spec_margins
 
@@ -52,6 +53,8 @@ def gains_yaml(
     verdict: tuple[bool, list[str]] | None = None,
     warnings: Sequence[Mapping[str, object]] = (),
     spec_path: str | None = None,
+    *,
+    stability: StabilityScreen | None = None,
 ) -> str:
     """``gains.yaml`` of docs/results.md, with the solver's record, the schedule, the
     robustness box's record, the verdict (met or not, and why not), the versions of
@@ -62,7 +65,8 @@ def gains_yaml(
     warnings the run raised (``category``, ``message``, ``source``, ``count`` each),
     recorded under ``warnings:`` when there are any. ``spec_path`` is the spec file as
     the command was given it, recorded beside ``spec_name`` (issue 24: a results directory
-    names its spec)."""
+    names its spec). ``stability``: the robust stability screen, recorded with the
+    design's smallest stability margin."""
     schedule: Schedule | None = result.schedule
     controller = spec.controller
     met, reasons = verdict if verdict is not None else (result.status.met, [])
@@ -139,6 +143,17 @@ def gains_yaml(
         document["robustness"] = result.robustness.as_dict()
     if result.gate is not None:  # the gate's models as the tune verified them (tuner.design.gate_models)
         document["gate_models"] = result.gate.as_dict()
+    if stability is not None:  # the smallest stability margin over the box (tuner.design.stability)
+        document["stability"] = {
+            "decays_within_limit": stability.stable,
+            "largest_spectral_radius": _number(stability.radius),
+            "smallest_margin": _number(stability.margin),
+            "slowest_decay_s": _number(stability.decay_s),
+            "slowest_decay_limit_s": stability.decay_limit_s,
+            "at_speed_kmh": stability.speed_kmh,
+            "at_scales": dict(stability.scales),
+            "warning": stability.warning(),
+        }
     if result.highest_speeds_kmh:
         document["highest_feasible_speed"] = [
             {
