@@ -27,7 +27,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from tuner.model.evaluate import SpeedFigures, speeds_figures
 from tuner.model.harsh import HarshFigures, HarshRun, harsh_figures
@@ -192,17 +192,35 @@ def verify_gate_models(
     if progress is not None:
         progress(f"the gate's models: {len(models)} models at {len(speeds)} speeds")
     with tune_executor(spec) as executor:
-        points = executor.map_chunks(
-            functools.partial(_verified, spec, tuple(rows), models), speeds, label="the gate's models"
+        # one share of the speeds per worker, long and short runs alike in each: a batch of
+        # harsh runs costs mostly per period, so few large batches are fastest
+        workers = max(1, min(executor.workers, len(speeds)))
+        shares = [speeds[part::workers] for part in range(workers)]
+        answers = executor.map_chunks(
+            functools.partial(_verified_shares, spec, tuple(rows), models), shares, 1, label="the gate's models"
         )
-    return GateVerification(models, tuple(speeds), tuple(point for found in points for point in found))
+    found = {}
+    for share, answer in zip(shares, answers, strict=True):
+        found.update(zip(share, answer, strict=True))
+    return GateVerification(models, tuple(speeds), tuple(point for speed in speeds for point in found[speed]))
+
+
+def _verified_shares(spec: Spec, rows, models: tuple[GateModel, ...], shares: list[list[float]]):
+    """:func:`_verified` of each share of speeds (a task of :func:`verify_gate_models`)."""
+    return [_verified(spec, rows, models, speeds) for speeds in shares]
+
+
+def _loop_plant(plant: PlantModel) -> PlantModel:
+    """The plant as the small-signal figures see it: the measured beta's scale and lag act
+    on the feed-forward alone, outside the loop, so they change no loop figure."""
+    return replace(plant, beta_scale=1.0, beta_delay_s=0.0)
 
 
 def _verified(spec: Spec, rows, models: tuple[GateModel, ...], speeds: list[float]) -> list[list[GatePoint]]:
     """Every model at each of ``speeds``: the small-signal figures of its plant, every
-    curve's run under its physics, judged (a task of :func:`verify_gate_models`)."""
+    curve's run under its physics, judged."""
     gains = {speed: interpolate(rows, speed) for speed in speeds}
-    plants = sorted({model.plant for model in models})
+    plants = sorted({_loop_plant(model.plant) for model in models})
     operating = [(gains[speed], OperatingPoint(speed, plant)) for speed in speeds for plant in plants]
     where = [(point.speed_kmh, point.model) for _, point in operating]
     small = dict(zip(where, speeds_figures(spec, operating), strict=True))
@@ -221,7 +239,7 @@ def _verified(spec: Spec, rows, models: tuple[GateModel, ...], speeds: list[floa
         for model in models:
             for curve in curves:
                 run = next(figures[model.harsh])
-                found.append(_judged(spec, model, speed, curve, small[(speed, model.plant)], run))
+                found.append(_judged(spec, model, speed, curve, small[(speed, _loop_plant(model.plant))], run))
         answers.append(found)
     return answers
 

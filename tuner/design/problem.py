@@ -67,6 +67,7 @@ _MARGIN = 1e-5  # room below each limit kept by the exact rows (time samples)
 _GRID_MARGIN = 2e-3  # room below each limit kept by rows on the frequency grid (a peak can fall between)
 _GRID_POINTS = 3000  # the fixed frequency grid, 1e-3 rad/s to Nyquist (0.4% apart), as the figures code's
 _WINDOW_SHARE = 0.85  # a sample this share of its run's peak or more is a row
+_NOISY_SHARE = 0.98  # on a noisy run, the local maxima this share of its peak or more
 _NEIGHBOURS = 2  # samples either side of each row's sample that join it
 _COARSE_EVERY = 25  # every 10th sample of a run with rows is a row too, where it reaches _COARSE_SHARE of the peak
 _COARSE_SHARE = 0.5
@@ -235,9 +236,9 @@ class Measured:
     outer_bandwidths: dict[int, float]
 
 
-def _window(values: np.ndarray, share: float, coarse: bool = False) -> frozenset[int]:
+def _window(values: np.ndarray, share: float, coarse: bool = False, neighbours: int = _NEIGHBOURS) -> frozenset[int]:
     """Indices of every local maximum of ``values`` that reaches ``share`` of their
-    largest, with :data:`_NEIGHBOURS` either side; with ``coarse``, also every
+    largest, with ``neighbours`` either side; with ``coarse``, also every
     :data:`_COARSE_EVERY`-th index where they reach :data:`_COARSE_SHARE` of it (a peak
     that moves in time during the solve meets rows)."""
     top = float(np.max(values))
@@ -247,7 +248,7 @@ def _window(values: np.ndarray, share: float, coarse: bool = False) -> frozenset
     maxima = inside[(values[inside] >= values[inside - 1]) & (values[inside] >= values[inside + 1])]
     near = np.concatenate([maxima, [int(np.argmax(values))]])
     near = near[values[near] >= share * top]
-    spread = (near[:, None] + np.arange(-_NEIGHBOURS, _NEIGHBOURS + 1)[None, :]).ravel()
+    spread = (near[:, None] + np.arange(-neighbours, neighbours + 1)[None, :]).ravel()
     chosen = {int(i) for i in spread if 0 <= i < values.size}
     if coarse:
         every = np.arange(0, values.size, _COARSE_EVERY)
@@ -343,6 +344,9 @@ def measure(data: ProblemData, breakpoints: Sequence[dict[str, float]]) -> Measu
             if not math.isfinite(peak):
                 magnitude = np.nan_to_num(magnitude, nan=np.inf)
                 chosen = frozenset(int(i) for i in np.nonzero(~np.isfinite(magnitude))[0][:1]) or frozenset({0})
+            elif position >= len(data.scenarios.curves):  # a noisy run: its top spikes (every local maximum
+                # of a noisy plateau is near its peak, and the smooth runs' window would take them all)
+                chosen = _window(magnitude, _NOISY_SHARE, neighbours=0)
             else:
                 chosen = _window(magnitude, _WINDOW_SHARE, coarse=True)
             for sign in (1, -1):

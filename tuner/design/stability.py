@@ -109,7 +109,9 @@ class StabilityScreen:
             f"slowest mode {self.decay_s:.3g} s) {self._where()}"
         )
         if self.stable:
-            return head + f"stable, every mode decays within {self.decay_limit_s:g} s (specs.slowest_decay_s); " + margin
+            return (
+                head + f"stable, every mode decays within {self.decay_limit_s:g} s (specs.slowest_decay_s); " + margin
+            )
         if self.radius < 1.0:
             slow = f"TOO SLOW, a mode decays slower than {self.decay_limit_s:g} s (specs.slowest_decay_s): "
             return head + slow + margin
