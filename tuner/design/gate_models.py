@@ -17,9 +17,10 @@ The speeds are the schedule's verification speeds (every breakpoint and
 ``operating.schedule_verify`` speeds inside each interval), or for one gain set the
 grid's speeds and as many inside each interval between them; with one gain set the
 nominal model is verified at them too (the NLP holds it at the grid's speeds only).
-A model fails where a gated spec's margin falls below :data:`HARSH_MARGIN` (the two
-implementations' measured disagreement, well inside it): a design the gate would fail
-is not met, and the concern names the model, the spec and where.
+A model fails where a deciding spec fails, or where a harsh run's lateral peak, stroke
+or stroke rate holds by less than :data:`HARSH_MARGIN` (the two implementations'
+measured disagreement is well inside it): a design the gate would fail is not met, and
+the concern names the model, the spec and where.
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ and the gate's runs of the harsh model differ by at most 0.008% on t2000 (latera
 and stroke, tests/test_harsh.py), so a design held to 0.1% here holds in the gate."""
 _NOT_GATING = frozenset({"lateral_target"})
 _LIMITS = ("stroke", "stroke_rate")
+_TIME_DOMAIN = ("lateral_peak", *_LIMITS)  # the figures of the harsh runs themselves
 
 
 @dataclass(frozen=True)
@@ -92,9 +94,12 @@ class GatePoint:
 
     @property
     def failing(self) -> list[str]:
-        """The specs deciding the model that fail here, or hold by less than :data:`HARSH_MARGIN`."""
+        """The specs deciding the model that fail here, and under the harsh physics the
+        time-domain ones that hold by less than :data:`HARSH_MARGIN` (the small-signal
+        figures and the nominal model's runs are the design model's own)."""
         names = {name for name, ok in self.figures.checks.items() if not ok and self.model.gates(name)}
-        names |= {name for name, margin in self.margins.items() if margin < HARSH_MARGIN}
+        if self.model.harsh:
+            names |= {name for name in _TIME_DOMAIN if self.margins.get(name, math.inf) < HARSH_MARGIN}
         return sorted(names)
 
     def where(self) -> str:
