@@ -23,7 +23,7 @@ that can be written, and not a directory that is not a results directory.
 Adding files to an existing results directory (:func:`update_directory`, ``tuner
 export``) never replaces the directory itself: the files are written and renamed
 inside it, so the directory keeps its inode, owner and permissions (a read-only one
-refuses the export) and nothing is left beside it (issue 20).
+refuses the export) and nothing is left beside it.
 """
 
 from __future__ import annotations
@@ -175,7 +175,7 @@ def clean_stale(target: Path) -> list[Path]:
     removed; those of live processes are kept.
     """
     target = Path(target)
-    dead = {kind: [] for kind in (_STAGING, _RETIRED)}
+    dead: dict[str, list[Path]] = {kind: [] for kind in (_STAGING, _RETIRED)}
     for path in leftovers(target):
         for kind in dead:
             pid = _owner(path.name, target.name, kind)

@@ -7,6 +7,7 @@ import math
 import platform
 from collections.abc import Mapping, Sequence
 from importlib import metadata
+from typing import Any
 
 import yaml
 
@@ -25,7 +26,7 @@ SOFTWARE = ("casadi", "numpy", "scipy", "cvxpy", "clarabel", "control")
 
 def software_versions() -> dict[str, str]:
     """The versions of python and of each of :data:`SOFTWARE` this process runs, as
-    ``gains.yaml`` records them under ``software:`` (issue 19: results carry what made them)."""
+    ``gains.yaml`` records them under ``software:`` (results carry what made them)."""
     versions = {"python": platform.python_version()}
     for name in SOFTWARE:
         try:
@@ -64,13 +65,13 @@ def gains_yaml(
     same spec: the solve time goes to :func:`run_json`. ``warnings`` are the library
     warnings the run raised (``category``, ``message``, ``source``, ``count`` each),
     recorded under ``warnings:`` when there are any. ``spec_path`` is the spec file as
-    the command was given it, recorded beside ``spec_name`` (issue 24: a results directory
-    names its spec). ``stability``: the robust stability screen, recorded with the
-    design's smallest stability margin."""
+    the command was given it, recorded beside ``spec_name`` (a results directory names its
+    spec). ``stability``: the robust stability screen, recorded with the design's smallest
+    stability margin."""
     schedule: Schedule | None = result.schedule
     controller = spec.controller
     met, reasons = verdict if verdict is not None else (result.status.met, [])
-    document = {
+    document: dict[str, Any] = {
         "gains": {key: _number(value) for key, value in result.gains.items()},
         "spec_sha256": digest,
         "spec_name": spec.name,
@@ -129,7 +130,7 @@ def gains_yaml(
         }
     # gains within 5% (in log) of a bound of the search box: the optimum may be the box's
     document["at_bounds"] = [found.as_dict() for found in tuned_at_bounds(spec, result)]
-    # what the verdict needs besides every limit holding (tuner.spec.trust, issue 24)
+    # what the verdict needs besides every limit holding (tuner.spec.trust)
     thinnest = result.smallest_margin
     document["trust"] = {
         "min_margin_pct": spec.specs.min_margin_pct,
@@ -237,8 +238,8 @@ def diagnosis_markdown(
                 ]
     if result.highest_speeds_kmh:
         lines += ["", "Highest speed at which every spec can be met, per curve:", ""]
-        for radius, found in result.highest_speeds_kmh.items():
-            lines.append(f"- R = {radius:g} m: " + ("none found" if found is None else f"{found[0]:g} km/h"))
+        for radius, highest in result.highest_speeds_kmh.items():
+            lines.append(f"- R = {radius:g} m: " + ("none found" if highest is None else f"{highest[0]:g} km/h"))
     return "\n".join(lines) + "\n"
 
 
@@ -258,7 +259,7 @@ def schedule_verification_csv(schedule: Schedule) -> str:
     """The dense verification of the schedule: one row per speed and plant model checked.
 
     Numbers in their shortest exact text, so a breakpoint reads back to the speed
-    ``gains.yaml`` holds (issue 19: 8.03156 against 8.031555)."""
+    ``gains.yaml`` holds (8.031555, not a rounded 8.03156)."""
     lines = ["speed_kmh,breakpoint,plant,lateral_peak_mm,smallest_margin,smallest_margin_spec,failing,pass"]
     for verdict in schedule.verdicts:
         lines.append(

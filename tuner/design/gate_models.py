@@ -29,6 +29,7 @@ import functools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 from tuner.model.evaluate import SpeedFigures, speeds_figures
 from tuner.model.harsh import HarshFigures, HarshRun, harsh_figures
@@ -204,7 +205,7 @@ def verify_gate_models(
         answers = executor.map_chunks(
             functools.partial(_verified_shares, spec, tuple(rows), models), shares, 1, label="the gate's models"
         )
-    found = {}
+    found: dict[float, list[GatePoint]] = {}
     for share, answer in zip(shares, answers, strict=True):
         found.update(zip(share, answer, strict=True))
     return GateVerification(models, tuple(speeds), tuple(point for speed in speeds for point in found[speed]))
@@ -260,15 +261,16 @@ def _judged(spec: Spec, model: GateModel, speed: float, curve, at_speed: SpeedFi
         cut["stroke_rate"] = run.rate_cut_mm_s
     judged = {name for name in _LIMITS if model.gates(name)}
     saturated = frozenset(cut) - judged
+    stroke_limit, rate_limit = actuator.stroke_limit_mm, actuator.stroke_rate_limit_mm_s  # set where a limit cut
     if "stroke" in judged:
         stroke = run.command_peak_mm
-    elif "stroke" in saturated:
-        stroke = actuator.stroke_limit_mm
-    if "stroke_rate" in saturated:
-        rate = actuator.stroke_rate_limit_mm_s
+    elif "stroke" in saturated and stroke_limit is not None:
+        stroke = stroke_limit
+    if "stroke_rate" in saturated and rate_limit is not None:
+        rate = rate_limit
     stable = at_speed.spectral_radius < 1 and not run.diverged
     lateral = run.lateral_peak_mm if stable else math.inf
-    values = {
+    values: dict[str, Any] = {  # None where a figure is absent, as PointFigures takes it
         "lateral_peak_mm": lateral,
         "overshoot_pct": at_speed.overshoot_pct,
         "inner_bandwidth_rad_s": at_speed.inner_bandwidth_rad_s,
@@ -298,7 +300,6 @@ def _judged(spec: Spec, model: GateModel, speed: float, curve, at_speed: SpeedFi
         **values,
     )
     margins = {name: margin for name, margin in spec_margins(spec, figures).items() if model.gates(name)}
-    if rate_cut:
-        limit = actuator.stroke_rate_limit_mm_s
-        margins["stroke_rate"] = min(margins["stroke_rate"], (limit - cut["stroke_rate"]) / limit)
+    if rate_cut and rate_limit is not None:
+        margins["stroke_rate"] = min(margins["stroke_rate"], (rate_limit - cut["stroke_rate"]) / rate_limit)
     return GatePoint(model, figures, margins, cut, saturated)

@@ -32,6 +32,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any, cast
 
 import numpy as np
 
@@ -152,7 +153,8 @@ def _simulated(spec, runs, beta, steps, noise, nonlinear, limits) -> list[HarshF
     keys = spec.controller.gain_keys
     gains = {key: _column(runs, lambda run, key=key: float(run.gains[key])) for key in keys}
     design = controller_design(spec, limits)
-    controller = ReferenceController(design, lambda speed_kmh: gains)
+    # the exported controller on arrays of runs (its annotations say floats: one run each)
+    controller: Any = ReferenceController(design, cast(Any, lambda speed_kmh: gains))
     stroke_limit = math.inf if design.stroke_limit_m is None else design.stroke_limit_m
     rate_step = math.inf if design.stroke_rate_limit_m_s is None else design.stroke_rate_limit_m_s * ts
     count = len(runs)

@@ -7,10 +7,10 @@ strictly increasing finite speeds, and the provenance fields that reach generate
 files (``spec_name``, ``tool_version``, ``structure``, ``topology``, ``spec_sha256``)
 of the shape ``tuner tune`` writes (and ``spec_path``, the spec file as given to it).
 Keys the tool does not read are kept in ``metadata`` untouched. A results directory
-names its spec (issue 24): :func:`another_spec` tells another spec's results apart from
+names its spec: :func:`another_spec` tells another spec's results apart from
 this spec's changed since.
 
-Held to the spec's ranges and work budget (issue 22: a breakpoint at 0.001 km/h made
+Held to the spec's ranges and work budget (a breakpoint at 0.001 km/h would have
 the gate ask for a 1.29 GiB array), before any simulation: with ``plausible``, every
 breakpoint's speed lies in the range of ``operating.speeds_kmh`` (:data:`SPEED_RANGE`)
 and a schedule has at most :data:`~tuner.spec.budget.MAX_BREAKPOINTS` breakpoints; with a
@@ -28,6 +28,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated
+
+from pydantic import BaseModel
 
 from tuner.core.errors import GainsError, StaleResultError
 from tuner.core.reader import clean, quote, read_yaml
@@ -62,7 +64,7 @@ _TEXT_FIELDS = {
 }
 
 
-def field_range(model: type, name: str) -> Plausible:
+def field_range(model: type[BaseModel], name: str) -> Plausible:
     """The plausible range of the spec model's numeric field ``name`` (of a list's items too)."""
     info = model.model_fields[name]
     found = plausible_of(Annotated[info.annotation, *info.metadata]) if info.metadata else plausible_of(info.annotation)
@@ -328,7 +330,7 @@ def verify_provenance(record: GainsRecord, gains_path: Path, spec_path: Path, sp
 
 def recorded_spec(gains_path: Path) -> tuple[str, str | None] | None:
     """The spec a gains file says it was tuned from: its name and its path as given to
-    ``tuner tune`` (``None`` for a file older than issue 24), or ``None`` when the file
+    ``tuner tune`` (``None`` for a file that does not record it), or ``None`` when the file
     is absent, unreadable or names no valid spec (the readers then say why)."""
     try:
         data = read_gains_document(gains_path)
