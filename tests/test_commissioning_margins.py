@@ -106,11 +106,11 @@ def test_each_figure_is_python_controls_in_the_design_model_and_the_gate(spec, n
         assert getattr(designed, key) == pytest.approx(expected[key], rel=AGREEMENT), key
         assert gated[key] == pytest.approx(expected[key], rel=AGREEMENT), key
         assert getattr(designed, key) == pytest.approx(gated[key], rel=AGREEMENT), key
-    # the numbers as measured (reported in the note): eq. 20 at 6 km/h 1.2137, 2.2767,
-    # 127.85 ms; the tuned set at 18 km/h 1.4782, 1.6660, 25.994 ms
+    # the numbers as measured on specs/t2000.yaml (tau = 0.023 s): eq. 20 at 6 km/h 1.0522,
+    # 1.3634, 126.41 ms; the tuned set at 18 km/h 1.2343, 1.3824, 24.397 ms
     measured = {
-        ("eq. 20", 6.0): (1.21368, 2.27667, 0.127848),
-        ("tuned", 18.0): (1.47816, 1.66604, 0.0259936),
+        ("eq. 20", 6.0): (1.05219, 1.36337, 0.126414),
+        ("tuned", 18.0): (1.23426, 1.38241, 0.0243971),
     }.get((name, speed_kmh))
     if measured is not None:
         assert [getattr(designed, key) for key in FIGURES] == pytest.approx(measured, rel=1e-5)
@@ -119,7 +119,7 @@ def test_each_figure_is_python_controls_in_the_design_model_and_the_gate(spec, n
 def test_the_delay_margin_is_the_dead_time_the_loop_stands(spec):
     # One more period of computational delay is exactly Ts more dead time before the plant
     # (z^-1 is exp(-j omega Ts) on the unit circle): the delay margin falls by Ts each time,
-    # and the loop turns unstable once the added periods pass it (25.99 ms, 2.6 periods:
+    # and the loop turns unstable once the added periods pass it (24.40 ms, 2.44 periods:
     # stable with 2 more, unstable with 3).
     ts = spec.controller.sample_time_s
     nominal = evaluate(spec, TUNED, speeds_kmh=[18]).points[0].delay_margin_s
@@ -133,7 +133,7 @@ def test_the_delay_margin_is_the_dead_time_the_loop_stands(spec):
             assert point.delay_margin_s == pytest.approx(nominal - (delay - 1) * ts, rel=1e-9)
         else:
             assert point.delay_margin_s == 0.0 and point.checks["stable"] is False
-    assert nominal / ts == pytest.approx(2.599, abs=1e-3)
+    assert nominal / ts == pytest.approx(2.4397, abs=1e-3)
     assert radii[2] < 1 and radii[3] < 1 < radii[4]
 
 
@@ -159,8 +159,8 @@ def test_series_reports_its_one_loop_and_refuses_an_inner_limit(spec, tmp_path):
         load_spec(path)
 
 
-LIMITS = {"max_outer_sensitivity": 1.4, "max_inner_sensitivity": 1.5, "min_delay_margin_s": 0.05}
-"""Each below what the tuned set reaches at 18 km/h (1.478, 1.666 and 26.0 ms): all three fail."""
+LIMITS = {"max_outer_sensitivity": 1.2, "max_inner_sensitivity": 1.3, "min_delay_margin_s": 0.05}
+"""Each below what the tuned set reaches at 18 km/h (1.234, 1.382 and 24.4 ms): all three fail."""
 
 
 def _limited_spec(directory: Path, limits: dict[str, float]) -> Path:
@@ -184,7 +184,7 @@ def test_a_failing_limit_fails_analyze_and_check(tmp_path):
     assert unlimited.returncode == 0, unlimited.stderr
     for point in json.loads(unlimited.stdout)["points"]:  # reported, not judged, without a limit
         assert {"outer_sensitivity", "inner_sensitivity", "delay_margin"}.isdisjoint(point["pass"])
-        assert point["outer_max_sensitivity"] == pytest.approx(1.47816, rel=1e-5)
+        assert point["outer_max_sensitivity"] == pytest.approx(1.23426, rel=1e-5)
     spec_path = _limited_spec(tmp_path / "limited", LIMITS)
     analyzed = run_tuner("analyze", str(spec_path), "--json", cwd=tmp_path)
     assert analyzed.returncode == 0, analyzed.stderr  # analyze reports; it always exits 0
@@ -194,15 +194,15 @@ def test_a_failing_limit_fails_analyze_and_check(tmp_path):
         assert point["pass"]["outer_sensitivity"] is False
         assert point["pass"]["inner_sensitivity"] is False
         assert point["pass"]["delay_margin"] is False
-        assert point["delay_margin_s"] == pytest.approx(0.0259936, rel=1e-5)
-    assert document["worst"]["delay_margin_s"] == pytest.approx(0.0259936, rel=1e-5)
+        assert point["delay_margin_s"] == pytest.approx(0.0243971, rel=1e-5)
+    assert document["worst"]["delay_margin_s"] == pytest.approx(0.0243971, rel=1e-5)
     printed = run_tuner("analyze", str(spec_path), cwd=tmp_path)
     assert printed.returncode == 0
     flat = " ".join(printed.stdout.split())
-    assert "delay margin >= 50 ms" in flat and "outer-loop Ms <= 1.4" in flat and "inner-loop Ms <= 1.5" in flat
+    assert "delay margin >= 50 ms" in flat and "outer-loop Ms <= 1.2" in flat and "inner-loop Ms <= 1.3" in flat
     failing = flat.split("specs not met:")[1]
     assert all(name in failing for name in ("delay_margin", "inner_sensitivity", "outer_sensitivity"))
-    assert "worst margins: outer-loop Ms 1.478, inner-loop Ms 1.666, delay margin 25.99 ms" in flat
+    assert "worst margins: outer-loop Ms 1.234, inner-loop Ms 1.382, delay margin 24.4 ms" in flat
 
     record = yaml.safe_load(COMMITTED_GAINS.read_text(encoding="utf-8"))
     for key in ("schedule", "schedule_record"):
@@ -218,7 +218,7 @@ def test_a_failing_limit_fails_analyze_and_check(tmp_path):
     for point in nominal["points"]:
         assert point["pass"]["delay_margin"] is False and point["margins"]["delay_margin"] < 0
         assert point["pass"]["outer_sensitivity"] is False and point["pass"]["inner_sensitivity"] is False
-        assert point["delay_margin_s"] == pytest.approx(0.0259936, rel=1e-5)
+        assert point["delay_margin_s"] == pytest.approx(0.0243971, rel=1e-5)
 
 
 def test_the_tune_holds_the_loops_own_ms_by_rows(tmp_path):

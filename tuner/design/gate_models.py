@@ -285,6 +285,9 @@ def _judged(spec: Spec, model: GateModel, speed: float, curve, at_speed: SpeedFi
         "stroke_rate_peak_mm_s": rate if stable else math.inf,
         "spectral_radius": at_speed.spectral_radius,
         "slowest_decay_s": at_speed.slowest_decay_s,
+        "outer_max_sensitivity": at_speed.outer_max_sensitivity,
+        "inner_max_sensitivity": at_speed.inner_max_sensitivity,
+        "delay_margin_s": at_speed.delay_margin_s,
     }
     checks = spec_checks(spec, values)
     checks["stable"] = checks["stable"] and stable
