@@ -106,11 +106,11 @@ def test_each_figure_is_python_controls_in_the_design_model_and_the_gate(spec, n
         assert getattr(designed, key) == pytest.approx(expected[key], rel=AGREEMENT), key
         assert gated[key] == pytest.approx(expected[key], rel=AGREEMENT), key
         assert getattr(designed, key) == pytest.approx(gated[key], rel=AGREEMENT), key
-    # the numbers as measured (reported in the note): eq. 20 at 6 km/h 1.0522, 1.3634,
-    # 126.41 ms; the tuned set at 18 km/h 1.2343, 1.3824, 24.397 ms
+    # the numbers as measured on specs/t2000.yaml (tau = 0.023 s): eq. 20 at 6 km/h 1.0522,
+    # 1.3634, 126.41 ms; the tuned set at 18 km/h 1.2343, 1.3824, 24.397 ms
     measured = {
-        ("eq. 20", 6.0): (1.052194, 1.363369, 0.1264141),
-        ("tuned", 18.0): (1.234257, 1.382408, 0.0243971),
+        ("eq. 20", 6.0): (1.05219, 1.36337, 0.126414),
+        ("tuned", 18.0): (1.23426, 1.38241, 0.0243971),
     }.get((name, speed_kmh))
     if measured is not None:
         assert [getattr(designed, key) for key in FIGURES] == pytest.approx(measured, rel=1e-5)
@@ -133,7 +133,7 @@ def test_the_delay_margin_is_the_dead_time_the_loop_stands(spec):
             assert point.delay_margin_s == pytest.approx(nominal - (delay - 1) * ts, rel=1e-9)
         else:
             assert point.delay_margin_s == 0.0 and point.checks["stable"] is False
-    assert nominal / ts == pytest.approx(2.440, abs=1e-3)
+    assert nominal / ts == pytest.approx(2.4397, abs=1e-3)
     assert radii[2] < 1 and radii[3] < 1 < radii[4]
 
 
@@ -184,7 +184,7 @@ def test_a_failing_limit_fails_analyze_and_check(tmp_path):
     assert unlimited.returncode == 0, unlimited.stderr
     for point in json.loads(unlimited.stdout)["points"]:  # reported, not judged, without a limit
         assert {"outer_sensitivity", "inner_sensitivity", "delay_margin"}.isdisjoint(point["pass"])
-        assert point["outer_max_sensitivity"] == pytest.approx(1.234257, rel=1e-5)
+        assert point["outer_max_sensitivity"] == pytest.approx(1.23426, rel=1e-5)
     spec_path = _limited_spec(tmp_path / "limited", LIMITS)
     analyzed = run_tuner("analyze", str(spec_path), "--json", cwd=tmp_path)
     assert analyzed.returncode == 0, analyzed.stderr  # analyze reports; it always exits 0

@@ -111,3 +111,4 @@ class TuneResult:
     concerns: tuple[str, ...] = ()
     physical: bool = False
     smallest_margin: ThinnestMargin | None = None  # against the spec's own limits
+    gate: Any = None  # tuner.design.gate_models.GateVerification: the gate's models, verified
