@@ -1,10 +1,10 @@
 gains:
-  kp1: 1.298317427298009
-  ki1: 2.5181674427259826
-  kp2: 0.25398891510578964
-  ki2: 18.840511061679635
-  tau_f_s: 0.05000000000000001
-spec_sha256: c260001d5658affd4a67ab4008a07ced24beaba50a5419f63aa36c7a769b0ecf
+  kp1: 1.3028612386933793
+  ki1: 2.47766219844652
+  kp2: 0.2537238013344482
+  ki2: 18.819631671509736
+  tau_f_s: 0.05000000333160042
+spec_sha256: 8e971ed3f528c5a99ca73200c69e4dcbd22c221026ab19c763779763c8776038
 spec_name: t2000
 spec_path: specs/t2000.yaml
 tool_version: 0.1.0
@@ -26,6 +26,7 @@ controller:
   sample_time_s: 0.01
   delay_samples: 1
   discretization: backward_euler
+  feedforward: two_degree_of_freedom
   tau_ff_s: 0.023
   lever_ff_m: 0.78
   stroke_limit_mm: 150.0
@@ -34,137 +35,152 @@ solver:
   name: ipopt (casadi)
   status: converged
   verified: true
-  time_limit_s: 300.0
+  time_limit_s: 1500.0
   stopped_before: null
-  iterations: 462
+  iterations: 1266
   objective: lateral_peak
-  objective_value: 6.995161402211854
+  objective_value: 4.9553233444820055
   starts:
   - name: 18 km/h alone from convex
     breakpoints: 1
     passed: true
-    objective_value: 6.995159527144237
+    objective_value: 4.955313456233206
     ipopt_status: Solve_Succeeded
-    iterations: 154
+    iterations: 102
   - name: 16 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 5.564360410999194
+    objective_value: 3.9137742060436302
     ipopt_status: Solve_Succeeded
-    iterations: 80
+    iterations: 18
   - name: 14 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 4.41985869992768
+    objective_value: 3.055024787156631
     ipopt_status: Solve_Succeeded
-    iterations: 36
+    iterations: 17
   - name: 12 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 3.4117102873845306
+    objective_value: 2.3089499710495405
     ipopt_status: Solve_Succeeded
-    iterations: 19
+    iterations: 18
   - name: 10 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 2.5365724996544112
+    objective_value: 1.6723204755821341
     ipopt_status: Solve_Succeeded
-    iterations: 59
+    iterations: 123
   - name: 8 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 1.7905997274661456
+    objective_value: 1.141701546402037
     ipopt_status: Solve_Succeeded
-    iterations: 63
+    iterations: 58
   - name: 6 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 1.1686848624653248
+    objective_value: 0.7129430359293544
     ipopt_status: Solve_Succeeded
-    iterations: 26
+    iterations: 120
   - name: breakpoints
     breakpoints: 7
     passed: true
-    objective_value: 6.995161402211854
+    objective_value: 4.9553233444820055
     ipopt_status: Solved_To_Acceptable_Level
-    iterations: 25
+    iterations: 810
 schedule:
 - speed_kmh: 6.0
-  kp1: 1.489345925512645
-  ki1: 1.061201264767464
-  kp2: 0.20665613023066962
-  ki2: 13.659577349376205
-  tau_f_s: 0.05898995897187445
+  kp1: 2.9050299919812277
+  ki1: 1.7025608302924276
+  kp2: 0.16717044588071164
+  ki2: 13.123017146463434
+  tau_f_s: 0.05110453921256376
 - speed_kmh: 8.0
-  kp1: 1.457805158088543
-  ki1: 1.1996017662907317
-  kp2: 0.2160210700783916
-  ki2: 14.297370767538366
-  tau_f_s: 0.056103719985978344
+  kp1: 2.393668520774342
+  ki1: 1.8275319365730633
+  kp2: 0.18325321147192014
+  ki2: 14.316114355353264
+  tau_f_s: 0.05088835255968965
 - speed_kmh: 10.0
-  kp1: 1.4221116003974352
-  ki1: 1.356134935042622
-  kp2: 0.22571892762624565
-  ki2: 15.039897800773405
-  tau_f_s: 0.05364990307709386
+  kp1: 2.0223332843612045
+  ki1: 1.9538062671808176
+  kp2: 0.2005135048568998
+  ki2: 15.382815007170741
+  tau_f_s: 0.05031745117989468
 - speed_kmh: 12.0
-  kp1: 1.3877612649559945
-  ki1: 1.5467487188722613
-  kp2: 0.23487710297557854
-  ki2: 15.942822721166594
-  tau_f_s: 0.05175692503565111
+  kp1: 1.7412463271497018
+  ki1: 2.0537449660000044
+  kp2: 0.2165379263533056
+  ki2: 16.254345339004537
+  tau_f_s: 0.050213081525015496
 - speed_kmh: 14.0
-  kp1: 1.3556358534946398
-  ki1: 1.7904129192970502
-  kp2: 0.24287081841329086
-  ki2: 16.95729058526447
-  tau_f_s: 0.05064941161814097
+  kp1: 1.5214968521405954
+  ki1: 2.164252855102724
+  kp2: 0.2308568809574652
+  ki2: 17.038673970648272
+  tau_f_s: 0.0500736738292505
 - speed_kmh: 16.0
-  kp1: 1.3257148976289188
-  ki1: 2.1119725925526076
-  kp2: 0.24903341761667996
-  ki2: 17.936301018812795
-  tau_f_s: 0.05012956633522791
+  kp1: 1.3717956403359208
+  ki1: 2.3007555075349475
+  kp2: 0.2434029578221279
+  ki2: 17.868965857163328
+  tau_f_s: 0.05004057353009978
 - speed_kmh: 18.0
-  kp1: 1.298317427298009
-  ki1: 2.5181674427259826
-  kp2: 0.25398891510578964
-  ki2: 18.840511061679635
-  tau_f_s: 0.05000000000000001
+  kp1: 1.3028612386933793
+  ki1: 2.47766219844652
+  kp2: 0.2537238013344482
+  ki2: 18.819631671509736
+  tau_f_s: 0.05000000333160042
 schedule_record:
   design_speeds_between_breakpoints: 4
   verified_speeds: 67
-  verified_plant_models: 5
+  verified_plant_models: 17
   passed: true
   added_breakpoints_kmh: []
-  worst_lateral_peak_mm: 6.995161402211854
-  smallest_margin: 0.015009837837792861
+  worst_lateral_peak_mm: 4.9553233444820055
+  smallest_margin: 0.015985868642498388
 at_bounds:
+- speed_kmh: 6.0
+  gain: tau_f_s
+  bound: lower
+  value: 0.05110453921
+  limit: 0.05
+- speed_kmh: 8.0
+  gain: tau_f_s
+  bound: lower
+  value: 0.05088835256
+  limit: 0.05
+- speed_kmh: 10.0
+  gain: tau_f_s
+  bound: lower
+  value: 0.05031745118
+  limit: 0.05
 - speed_kmh: 12.0
   gain: tau_f_s
   bound: lower
-  value: 0.05175692504
+  value: 0.05021308153
   limit: 0.05
 - speed_kmh: 14.0
   gain: tau_f_s
   bound: lower
-  value: 0.05064941162
+  value: 0.05007367383
   limit: 0.05
 - speed_kmh: 16.0
   gain: tau_f_s
   bound: lower
-  value: 0.05012956634
+  value: 0.05004057353
   limit: 0.05
 - speed_kmh: 18.0
   gain: tau_f_s
   bound: lower
-  value: 0.05
+  value: 0.05000000333
   limit: 0.05
 trust:
   min_margin_pct: 1.5
-  smallest_margin_pct: 1.500983783779286
-  smallest_margin_spec: lateral_peak
-  smallest_margin_at: 18 km/h, tau x1.3, speed x1.1
+  smallest_margin_pct: 1.5985868642498389
+  smallest_margin_spec: max_sensitivity
+  smallest_margin_at: 18 km/h, tau x0.7, speed x1.1, beta x0.98
   allow_gains_on_bounds:
   - tau_f_s
   concerns: []
@@ -177,29 +193,99 @@ robustness:
     speed_scale: 0.9
     lever_scale: 1.0
     sensor_offset_scale: 1.0
+    beta_scale: 0.98
+    beta_delay_s: 0.0
+  - tau_scale: 0.7
+    speed_scale: 0.9
+    lever_scale: 1.0
+    sensor_offset_scale: 1.0
+    beta_scale: 0.98
+    beta_delay_s: 0.01
+  - tau_scale: 0.7
+    speed_scale: 0.9
+    lever_scale: 1.0
+    sensor_offset_scale: 1.0
+    beta_scale: 1.02
+    beta_delay_s: 0.0
+  - tau_scale: 0.7
+    speed_scale: 0.9
+    lever_scale: 1.0
+    sensor_offset_scale: 1.0
+    beta_scale: 1.02
+    beta_delay_s: 0.01
   - tau_scale: 0.7
     speed_scale: 1.1
     lever_scale: 1.0
     sensor_offset_scale: 1.0
+    beta_scale: 0.98
+    beta_delay_s: 0.0
+  - tau_scale: 0.7
+    speed_scale: 1.1
+    lever_scale: 1.0
+    sensor_offset_scale: 1.0
+    beta_scale: 0.98
+    beta_delay_s: 0.01
+  - tau_scale: 0.7
+    speed_scale: 1.1
+    lever_scale: 1.0
+    sensor_offset_scale: 1.0
+    beta_scale: 1.02
+    beta_delay_s: 0.0
+  - tau_scale: 0.7
+    speed_scale: 1.1
+    lever_scale: 1.0
+    sensor_offset_scale: 1.0
+    beta_scale: 1.02
+    beta_delay_s: 0.01
   - tau_scale: 1.3
     speed_scale: 0.9
     lever_scale: 1.0
     sensor_offset_scale: 1.0
+    beta_scale: 0.98
+    beta_delay_s: 0.0
+  - tau_scale: 1.3
+    speed_scale: 0.9
+    lever_scale: 1.0
+    sensor_offset_scale: 1.0
+    beta_scale: 0.98
+    beta_delay_s: 0.01
+  - tau_scale: 1.3
+    speed_scale: 0.9
+    lever_scale: 1.0
+    sensor_offset_scale: 1.0
+    beta_scale: 1.02
+    beta_delay_s: 0.0
+  - tau_scale: 1.3
+    speed_scale: 0.9
+    lever_scale: 1.0
+    sensor_offset_scale: 1.0
+    beta_scale: 1.02
+    beta_delay_s: 0.01
   - tau_scale: 1.3
     speed_scale: 1.1
     lever_scale: 1.0
     sensor_offset_scale: 1.0
+    beta_scale: 0.98
+    beta_delay_s: 0.0
+  - tau_scale: 1.3
+    speed_scale: 1.1
+    lever_scale: 1.0
+    sensor_offset_scale: 1.0
+    beta_scale: 0.98
+    beta_delay_s: 0.01
+  - tau_scale: 1.3
+    speed_scale: 1.1
+    lever_scale: 1.0
+    sensor_offset_scale: 1.0
+    beta_scale: 1.02
+    beta_delay_s: 0.0
+  - tau_scale: 1.3
+    speed_scale: 1.1
+    lever_scale: 1.0
+    sensor_offset_scale: 1.0
+    beta_scale: 1.02
+    beta_delay_s: 0.01
   worst:
-  - spec: lateral_peak
-    speed_kmh: 18.0
-    radius_m: 20.0
-    plant:
-      tau_scale: 1.3
-      speed_scale: 1.1
-      lever_scale: 1.0
-      sensor_offset_scale: 1.0
-    value: 7.879921297297657
-    margin: 0.015009837837792861
   - spec: max_sensitivity
     speed_kmh: 18.0
     radius_m: null
@@ -208,25 +294,83 @@ robustness:
       speed_scale: 1.1
       lever_scale: 1.0
       sensor_offset_scale: 1.0
-    value: 1.7712261121986925
-    margin: 0.01598549322294862
+      beta_scale: 1.02
+      beta_delay_s: 0.01
+    value: 1.771225436443503
+    margin: 0.015985868642498388
+  - spec: lateral_peak
+    speed_kmh: 18.0
+    radius_m: 20.0
+    plant:
+      tau_scale: 1.3
+      speed_scale: 1.1
+      lever_scale: 1.0
+      sensor_offset_scale: 1.0
+      beta_scale: 0.98
+      beta_delay_s: 0.01
+    value: 7.7754016297208945
+    margin: 0.02807479628488818
   - spec: stroke
     speed_kmh: 18.0
     radius_m: 20.0
     plant:
       tau_scale: 1.3
-      speed_scale: 1.097408727735786
+      speed_scale: 1.1
       lever_scale: 1.0
       sensor_offset_scale: 1.0
-    value: 139.24664119577577
-    margin: 0.07168905869482822
+      beta_scale: 1.02
+      beta_delay_s: 0.01
+    value: 138.68193429259296
+    margin: 0.07545377138271363
   - spec: noise_gain
-    speed_kmh: 18.0
+    speed_kmh: 6.0
     radius_m: null
     plant:
       tau_scale: 1.3
       speed_scale: 1.1
       lever_scale: 1.0
       sensor_offset_scale: 1.0
-    value: 1.375530538770116
-    margin: 0.9312234730614943
+      beta_scale: 1.02
+      beta_delay_s: 0.01
+    value: 1.9639053448029646
+    margin: 0.9018047327598518
+gate_models:
+  passed: true
+  models:
+  - harsh
+  - perturbed (tau x0.7, speed x0.9, beta x0.98)
+  - perturbed (tau x0.7, speed x0.9, beta x0.98, beta delay 10 ms)
+  - perturbed (tau x0.7, speed x0.9, beta x1.02)
+  - perturbed (tau x0.7, speed x0.9, beta x1.02, beta delay 10 ms)
+  - perturbed (tau x0.7, speed x1.1, beta x0.98)
+  - perturbed (tau x0.7, speed x1.1, beta x0.98, beta delay 10 ms)
+  - perturbed (tau x0.7, speed x1.1, beta x1.02)
+  - perturbed (tau x0.7, speed x1.1, beta x1.02, beta delay 10 ms)
+  - perturbed (tau x1.3, speed x0.9, beta x0.98)
+  - perturbed (tau x1.3, speed x0.9, beta x0.98, beta delay 10 ms)
+  - perturbed (tau x1.3, speed x0.9, beta x1.02)
+  - perturbed (tau x1.3, speed x0.9, beta x1.02, beta delay 10 ms)
+  - perturbed (tau x1.3, speed x1.1, beta x0.98)
+  - perturbed (tau x1.3, speed x1.1, beta x0.98, beta delay 10 ms)
+  - perturbed (tau x1.3, speed x1.1, beta x1.02)
+  - perturbed (tau x1.3, speed x1.1, beta x1.02, beta delay 10 ms)
+  speeds: 67
+  points: 3417
+  smallest_margin_pct: 1.5014772784634478
+  smallest_margin_spec: lateral_peak
+  smallest_margin_at: 18 km/h on R = 20 m, perturbed (tau x1.3, speed x1.1, beta x0.98,
+    beta delay 10 ms)
+  failures: []
+stability:
+  decays_within_limit: true
+  largest_spectral_radius: 0.9932186887304306
+  smallest_margin: 0.006781311269569379
+  slowest_decay_s: 1.4696353839497744
+  slowest_decay_limit_s: 20.0
+  at_speed_kmh: 6.0
+  at_scales:
+    tau_scale: 0.7
+    sensor_offset_scale: 1.0
+    lever_scale: 1.0
+    speed_scale: 1.1
+  warning: null

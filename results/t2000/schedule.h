@@ -1,7 +1,7 @@
 /* schedule.h: gain schedule of the tram active-steering controller, written by `tuner export`.
  * spec: t2000
- * spec_sha256: c260001d5658affd4a67ab4008a07ced24beaba50a5419f63aa36c7a769b0ecf
- * gains_sha256: cfdae81108b45660d0d1a2bcb2d6652c9d0217351f765baf00e74046aea70325
+ * spec_sha256: 8e971ed3f528c5a99ca73200c69e4dcbd22c221026ab19c763779763c8776038
+ * gains_sha256: 818adc16fe0cf1c75c07a1711147d8cd37f8e1738d27791f514ec8bd26ddec36
  * verdict: met
  * tuned by tuner 0.1.0, exported by tuner 0.1.0
  * structure: F-PII, topology: cascade
@@ -10,8 +10,8 @@
 #ifndef TUNER_SCHEDULE_H
 #define TUNER_SCHEDULE_H
 
-#define TUNER_GAINS_SHA256 "cfdae81108b45660d0d1a2bcb2d6652c9d0217351f765baf00e74046aea70325" /* of the gains.yaml exported */
-#define TUNER_SPEC_SHA256 "c260001d5658affd4a67ab4008a07ced24beaba50a5419f63aa36c7a769b0ecf" /* of the spec tuned */
+#define TUNER_GAINS_SHA256 "818adc16fe0cf1c75c07a1711147d8cd37f8e1738d27791f514ec8bd26ddec36" /* of the gains.yaml exported */
+#define TUNER_SPEC_SHA256 "8e971ed3f528c5a99ca73200c69e4dcbd22c221026ab19c763779763c8776038" /* of the spec tuned */
 #define TUNER_VERIFIED 1 /* 0: exported with --allow-unverified */
 
 /* the number type: double unless TUNER_REAL is defined (-DTUNER_REAL=float for single precision;
@@ -35,6 +35,8 @@ typedef TUNER_REAL tuner_real_t;
 #define TUNER_HAS_FEEDFORWARD 1 /* 1: beta through the feed-forward filter */
 #define TUNER_TAU_FF_S 0.023 /* actuator time constant inside the feed-forward, s */
 #define TUNER_LEVER_FF_M 0.78000000000000003 /* actuator lever inside the feed-forward, m */
+#define TUNER_PREDICTS_ANGLE 1 /* 1: two-degree-of-freedom cascade, eq. 17 at the stroke and its predicted angle on the inner reference */
+#define TUNER_MODEL_DECAY 0.64740539208391101 /* exp(-Ts / tau_ff): the actuator model's angle decay per period */
 #define TUNER_REFERENCE_M 0.0 /* lateral reference r, m: the error is e = r - y */
 #define TUNER_HAS_STROKE_LIMIT 1 /* 1: the command is held within the stroke limit */
 #define TUNER_STROKE_LIMIT_M 0.14999999999999999 /* largest stroke command, m (actuator.stroke_limit_mm) */
@@ -50,11 +52,11 @@ typedef TUNER_REAL tuner_real_t;
 
 /* breakpoints, km/h, strictly increasing */
 static const tuner_real_t tuner_speed_kmh[TUNER_SCHEDULE_POINTS] = {TUNER_R(6.0), TUNER_R(8.0), TUNER_R(10.0), TUNER_R(12.0), TUNER_R(14.0), TUNER_R(16.0), TUNER_R(18.0)};
-static const tuner_real_t tuner_kp1[TUNER_SCHEDULE_POINTS] = {TUNER_R(1.4893459255126451), TUNER_R(1.4578051580885429), TUNER_R(1.4221116003974352), TUNER_R(1.3877612649559945), TUNER_R(1.3556358534946398), TUNER_R(1.3257148976289188), TUNER_R(1.2983174272980089)};
-static const tuner_real_t tuner_ki1[TUNER_SCHEDULE_POINTS] = {TUNER_R(1.061201264767464), TUNER_R(1.1996017662907317), TUNER_R(1.3561349350426219), TUNER_R(1.5467487188722613), TUNER_R(1.7904129192970502), TUNER_R(2.1119725925526076), TUNER_R(2.5181674427259826)};
-static const tuner_real_t tuner_kp2[TUNER_SCHEDULE_POINTS] = {TUNER_R(0.20665613023066962), TUNER_R(0.21602107007839161), TUNER_R(0.22571892762624565), TUNER_R(0.23487710297557854), TUNER_R(0.24287081841329086), TUNER_R(0.24903341761667996), TUNER_R(0.25398891510578964)};
-static const tuner_real_t tuner_ki2[TUNER_SCHEDULE_POINTS] = {TUNER_R(13.659577349376205), TUNER_R(14.297370767538366), TUNER_R(15.039897800773405), TUNER_R(15.942822721166594), TUNER_R(16.95729058526447), TUNER_R(17.936301018812795), TUNER_R(18.840511061679635)};
-static const tuner_real_t tuner_tau_f_s[TUNER_SCHEDULE_POINTS] = {TUNER_R(0.058989958971874451), TUNER_R(0.056103719985978344), TUNER_R(0.053649903077093858), TUNER_R(0.051756925035651109), TUNER_R(0.050649411618140967), TUNER_R(0.050129566335227908), TUNER_R(0.05000000000000001)};
+static const tuner_real_t tuner_kp1[TUNER_SCHEDULE_POINTS] = {TUNER_R(2.9050299919812277), TUNER_R(2.3936685207743418), TUNER_R(2.0223332843612045), TUNER_R(1.7412463271497018), TUNER_R(1.5214968521405954), TUNER_R(1.3717956403359208), TUNER_R(1.3028612386933793)};
+static const tuner_real_t tuner_ki1[TUNER_SCHEDULE_POINTS] = {TUNER_R(1.7025608302924276), TUNER_R(1.8275319365730633), TUNER_R(1.9538062671808176), TUNER_R(2.0537449660000044), TUNER_R(2.164252855102724), TUNER_R(2.3007555075349475), TUNER_R(2.4776621984465201)};
+static const tuner_real_t tuner_kp2[TUNER_SCHEDULE_POINTS] = {TUNER_R(0.16717044588071164), TUNER_R(0.18325321147192014), TUNER_R(0.20051350485689981), TUNER_R(0.2165379263533056), TUNER_R(0.2308568809574652), TUNER_R(0.2434029578221279), TUNER_R(0.25372380133444822)};
+static const tuner_real_t tuner_ki2[TUNER_SCHEDULE_POINTS] = {TUNER_R(13.123017146463434), TUNER_R(14.316114355353264), TUNER_R(15.382815007170741), TUNER_R(16.254345339004537), TUNER_R(17.038673970648272), TUNER_R(17.868965857163328), TUNER_R(18.819631671509736)};
+static const tuner_real_t tuner_tau_f_s[TUNER_SCHEDULE_POINTS] = {TUNER_R(0.051104539212563763), TUNER_R(0.050888352559689647), TUNER_R(0.050317451179894682), TUNER_R(0.050213081525015496), TUNER_R(0.050073673829250501), TUNER_R(0.050040573530099781), TUNER_R(0.050000003331600422)};
 
 typedef struct {
     tuner_real_t kp1;
@@ -121,6 +123,9 @@ typedef struct {
     tuner_real_t inner_previous_in; /* the inner block's previous input */
     tuner_real_t feedforward_previous_out; /* the feedforward block's previous output */
     tuner_real_t feedforward_previous_in; /* the feedforward block's previous input */
+    tuner_real_t model_previous_out; /* the actuator model's previous angle, rad */
+    tuner_real_t model_previous_in; /* the feed-forward stroke the model last took, m */
+    tuner_real_t stroke_delayed_0; /* a feed-forward stroke 1 periods old, m */
     tuner_real_t command_m; /* the previous limited command, m */
     int cut; /* +1 / -1: the previous command was cut from above / below; 0: not cut */
     tuner_real_t delayed_m[TUNER_DELAY_SAMPLES + 1]; /* commands not yet applied, oldest first, m */
@@ -136,6 +141,9 @@ static inline void tuner_init(tuner_state_t *state)
     state->inner_previous_in = TUNER_R(0.0);
     state->feedforward_previous_out = TUNER_R(0.0);
     state->feedforward_previous_in = TUNER_R(0.0);
+    state->model_previous_out = TUNER_R(0.0);
+    state->model_previous_in = TUNER_R(0.0);
+    state->stroke_delayed_0 = TUNER_R(0.0);
     state->command_m = TUNER_R(0.0);
     state->cut = 0;
     for (i = 0; i <= TUNER_DELAY_SAMPLES; ++i) {
@@ -155,13 +163,14 @@ static inline tuner_real_t tuner_step(tuner_state_t *state, tuner_real_t y_m, tu
     const tuner_gains_t g = tuner_gains_at(speed_kmh);
     const tuner_block_t outer = tuner_block(g.kp1, g.ki1, TUNER_R(1.0), TUNER_R(0.0));
     const tuner_block_t inner = tuner_block(g.kp2, g.ki2, TUNER_R(1.0), TUNER_R(0.0));
-    const tuner_block_t feedforward = tuner_block(TUNER_R(0.0), -TUNER_R(1.0), g.tau_f_s, TUNER_R(1.0));
+    const tuner_block_t feedforward = tuner_block(-(TUNER_R(TUNER_LEVER_FF_M) * TUNER_R(TUNER_TAU_FF_S)), -TUNER_R(TUNER_LEVER_FF_M), g.tau_f_s, TUNER_R(1.0));
     tuner_real_t error;
     tuner_real_t outer_value;
     tuner_real_t command;
     tuner_real_t limited;
     tuner_real_t shift;
     tuner_real_t inner_signal;
+    tuner_real_t predicted;
     tuner_real_t upper;
     tuner_real_t lower;
     tuner_real_t rate_step;
@@ -178,10 +187,15 @@ static inline tuner_real_t tuner_step(tuner_state_t *state, tuner_real_t y_m, tu
     shift = -feedforward.pole * state->feedforward_previous_out + feedforward.current_gain * beta_rad + feedforward.previous_gain * state->feedforward_previous_in;
     state->feedforward_previous_out = shift;
     state->feedforward_previous_in = beta_rad;
-    inner_signal = outer_value + shift - theta_rad;
+    predicted = TUNER_R(TUNER_MODEL_DECAY) * state->model_previous_out + (TUNER_R(1.0) - TUNER_R(TUNER_MODEL_DECAY)) / TUNER_R(TUNER_LEVER_FF_M) * state->model_previous_in;
+    state->model_previous_out = predicted;
+    state->model_previous_in = state->stroke_delayed_0;
+    state->stroke_delayed_0 = shift;
+    inner_signal = outer_value + predicted - theta_rad;
     command = -inner.pole * state->inner_previous_out + inner.current_gain * inner_signal + inner.previous_gain * state->inner_previous_in;
     state->inner_previous_out = command;
     state->inner_previous_in = inner_signal;
+    command = command + shift;
     upper = TUNER_R(TUNER_STROKE_LIMIT_M);
     lower = -TUNER_R(TUNER_STROKE_LIMIT_M);
     rate_step = TUNER_R(TUNER_STROKE_RATE_LIMIT_M_S) * TUNER_R(TUNER_SAMPLE_TIME_S);
@@ -202,7 +216,7 @@ static inline tuner_real_t tuner_step(tuner_state_t *state, tuner_real_t y_m, tu
         cut = -1;
     }
     if (cut != 0) {
-        state->inner_previous_out = limited;
+        state->inner_previous_out = limited - shift;
     }
     state->command_m = limited;
     state->cut = cut;

@@ -1,7 +1,7 @@
 (* schedule.st: gain schedule of the tram active-steering controller, written by `tuner export`.
    spec: t2000
-   spec_sha256: c260001d5658affd4a67ab4008a07ced24beaba50a5419f63aa36c7a769b0ecf
-   gains_sha256: cfdae81108b45660d0d1a2bcb2d6652c9d0217351f765baf00e74046aea70325
+   spec_sha256: 8e971ed3f528c5a99ca73200c69e4dcbd22c221026ab19c763779763c8776038
+   gains_sha256: 818adc16fe0cf1c75c07a1711147d8cd37f8e1738d27791f514ec8bd26ddec36
    verdict: met
    tuned by tuner 0.1.0, exported by tuner 0.1.0
    structure: F-PII, topology: cascade
@@ -33,11 +33,11 @@ END_VAR
 VAR CONSTANT
     (* breakpoints, km/h, strictly increasing *)
     speed_kmh_table : ARRAY[0..6] OF LREAL := [6.0, 8.0, 10.0, 12.0, 14.0, 16.0, 18.0];
-    kp1_table : ARRAY[0..6] OF LREAL := [1.4893459255126451, 1.4578051580885429, 1.4221116003974352, 1.3877612649559945, 1.3556358534946398, 1.3257148976289188, 1.2983174272980089];
-    ki1_table : ARRAY[0..6] OF LREAL := [1.061201264767464, 1.1996017662907317, 1.3561349350426219, 1.5467487188722613, 1.7904129192970502, 2.1119725925526076, 2.5181674427259826];
-    kp2_table : ARRAY[0..6] OF LREAL := [0.20665613023066962, 0.21602107007839161, 0.22571892762624565, 0.23487710297557854, 0.24287081841329086, 0.24903341761667996, 0.25398891510578964];
-    ki2_table : ARRAY[0..6] OF LREAL := [13.659577349376205, 14.297370767538366, 15.039897800773405, 15.942822721166594, 16.95729058526447, 17.936301018812795, 18.840511061679635];
-    tau_f_s_table : ARRAY[0..6] OF LREAL := [0.058989958971874451, 0.056103719985978344, 0.053649903077093858, 0.051756925035651109, 0.050649411618140967, 0.050129566335227908, 0.05000000000000001];
+    kp1_table : ARRAY[0..6] OF LREAL := [2.9050299919812277, 2.3936685207743418, 2.0223332843612045, 1.7412463271497018, 1.5214968521405954, 1.3717956403359208, 1.3028612386933793];
+    ki1_table : ARRAY[0..6] OF LREAL := [1.7025608302924276, 1.8275319365730633, 1.9538062671808176, 2.0537449660000044, 2.164252855102724, 2.3007555075349475, 2.4776621984465201];
+    kp2_table : ARRAY[0..6] OF LREAL := [0.16717044588071164, 0.18325321147192014, 0.20051350485689981, 0.2165379263533056, 0.2308568809574652, 0.2434029578221279, 0.25372380133444822];
+    ki2_table : ARRAY[0..6] OF LREAL := [13.123017146463434, 14.316114355353264, 15.382815007170741, 16.254345339004537, 17.038673970648272, 17.868965857163328, 18.819631671509736];
+    tau_f_s_table : ARRAY[0..6] OF LREAL := [0.051104539212563763, 0.050888352559689647, 0.050317451179894682, 0.050213081525015496, 0.050073673829250501, 0.050040573530099781, 0.050000003331600422];
 END_VAR
 VAR
     i : INT;
@@ -98,6 +98,8 @@ VAR CONSTANT
     TUNER_HAS_FEEDFORWARD : INT := 1; (* 1: beta through the feed-forward filter *)
     TUNER_TAU_FF_S : LREAL := 0.023; (* actuator time constant inside the feed-forward, s *)
     TUNER_LEVER_FF_M : LREAL := 0.78000000000000003; (* actuator lever inside the feed-forward, m *)
+    TUNER_PREDICTS_ANGLE : INT := 1; (* 1: two-degree-of-freedom cascade, eq. 17 at the stroke and its predicted angle on the inner reference *)
+    TUNER_MODEL_DECAY : LREAL := 0.64740539208391101; (* exp(-Ts / tau_ff): the actuator model's angle decay per period *)
     TUNER_REFERENCE_M : LREAL := 0.0; (* lateral reference r, m: the error is e = r - y *)
     TUNER_HAS_STROKE_LIMIT : INT := 1; (* 1: the command is held within the stroke limit *)
     TUNER_STROKE_LIMIT_M : LREAL := 0.14999999999999999; (* largest stroke command, m (actuator.stroke_limit_mm) *)
@@ -117,6 +119,9 @@ VAR
     inner_previous_in : LREAL; (* the inner block's previous input *)
     feedforward_previous_out : LREAL; (* the feedforward block's previous output *)
     feedforward_previous_in : LREAL; (* the feedforward block's previous input *)
+    model_previous_out : LREAL; (* the actuator model's previous angle, rad *)
+    model_previous_in : LREAL; (* the feed-forward stroke the model last took, m *)
+    stroke_delayed_0 : LREAL; (* a feed-forward stroke 1 periods old, m *)
     command_m : LREAL; (* the previous limited command, m *)
     cut : INT; (* +1 / -1: the previous command was cut from above / below; 0: not cut *)
     delayed_m : ARRAY[0..1] OF LREAL; (* commands not yet applied, oldest first *)
@@ -143,6 +148,7 @@ VAR
     limited : LREAL;
     shift : LREAL;
     inner_signal : LREAL;
+    predicted : LREAL;
     upper : LREAL;
     lower : LREAL;
     rate_step : LREAL;
@@ -157,6 +163,9 @@ IF reset THEN
     inner_previous_in := 0.0;
     feedforward_previous_out := 0.0;
     feedforward_previous_in := 0.0;
+    model_previous_out := 0.0;
+    model_previous_in := 0.0;
+    stroke_delayed_0 := 0.0;
     command_m := 0.0;
     cut := 0;
     FOR i := 0 TO 1 DO
@@ -186,8 +195,8 @@ m0 := -a1;
 inner_pole := m0 / m1;
 inner_current_gain := n1 / m1;
 inner_previous_gain := n0 / m1;
-b1 := 0.0;
-b0 := -1.0;
+b1 := -(TUNER_LEVER_FF_M * TUNER_TAU_FF_S);
+b0 := -TUNER_LEVER_FF_M;
 a1 := schedule.tau_f_s;
 a0 := 1.0;
 n1 := b1 + b0 * TUNER_SAMPLE_TIME_S;
@@ -207,10 +216,15 @@ outer_previous_in := error;
 shift := -feedforward_pole * feedforward_previous_out + feedforward_current_gain * beta_rad + feedforward_previous_gain * feedforward_previous_in;
 feedforward_previous_out := shift;
 feedforward_previous_in := beta_rad;
-inner_signal := outer_value + shift - theta_rad;
+predicted := TUNER_MODEL_DECAY * model_previous_out + (1.0 - TUNER_MODEL_DECAY) / TUNER_LEVER_FF_M * model_previous_in;
+model_previous_out := predicted;
+model_previous_in := stroke_delayed_0;
+stroke_delayed_0 := shift;
+inner_signal := outer_value + predicted - theta_rad;
 command := -inner_pole * inner_previous_out + inner_current_gain * inner_signal + inner_previous_gain * inner_previous_in;
 inner_previous_out := command;
 inner_previous_in := inner_signal;
+command := command + shift;
 upper := TUNER_STROKE_LIMIT_M;
 lower := -TUNER_STROKE_LIMIT_M;
 rate_step := TUNER_STROKE_RATE_LIMIT_M_S * TUNER_SAMPLE_TIME_S;
@@ -231,7 +245,7 @@ IF command < lower THEN
     cut := -1;
 END_IF;
 IF cut <> 0 THEN
-    inner_previous_out := limited;
+    inner_previous_out := limited - shift;
 END_IF;
 command_m := limited;
 cut := cut;
