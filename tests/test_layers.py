@@ -36,11 +36,13 @@ ALLOWED: dict[str, frozenset[str]] = {
     "design": frozenset({"core", "spec", "results", "runtime", "model", "design"}),
     "check": frozenset({"core", "spec", "results", "runtime", "check"}),
     "report": frozenset({"core", "spec", "results", "runtime", "model", "report"}),
-    "cli": frozenset({"core", "spec", "results", "runtime", "model", "design", "check", "report", "cli"}),
+    "api": frozenset({"core", "spec", "results", "runtime", "model", "design", "check", "report", "api"}),
+    # the command line draws what the API returns: never a stage's internals
+    "cli": frozenset({"core", "spec", "results", "runtime", "api", "cli"}),
 }
-# modules of the top package itself: tuner/__init__.py (the version) is below every
-# stage, tuner/__main__.py is the command line
-TOP_STAGES = {"": "core", "__main__": "cli"}
+# modules of the top package itself: tuner/__init__.py is the API's face (tuner.tune,
+# tuner.check, ...: re-exported on first use), tuner/__main__.py is the command line
+TOP_STAGES = {"": "api", "__main__": "cli"}
 # the check's own model must share nothing with the design's
 CHECK_NEVER_REACHES = ("model", "design")
 

@@ -3,7 +3,7 @@
 One package per stage; the data flows one way::
 
     spec -> model -> design -> results -> check | report
-                                          (cli wires them)
+                                (the api wires them; the cli draws)
 
 ``spec``
     the spec file, parsed once into validated objects, and its rules
@@ -19,8 +19,11 @@ One package per stage; the data flows one way::
     the HTML report drawn from a results directory
 ``core``, ``runtime``
     below every stage: errors, file reading and writing; the executor and the display
+``api``
+    the Python API (``tuner.tune``, ``tuner.check``, ...): the one place that wires the
+    stages together and decides the verdicts
 ``cli``
-    argument parsing and the commands; the only place that wires stages together
+    argument parsing; each command calls the API and draws what it returns
 
 What each stage may import (nothing else, lazily or under ``TYPE_CHECKING`` neither;
 tests/test_layers.py holds the rule)::
@@ -33,12 +36,35 @@ tests/test_layers.py holds the rule)::
     design    core, spec, results, runtime, model
     check     core, spec, results, runtime          (never model or design)
     report    core, spec, results, runtime, model   (never design)
-    cli       every stage
+    api       every stage (the top package ``tuner`` itself is its face)
+    cli       core, spec, results, runtime, api     (never model, design, check or report)
 
 ``results`` sits low although it comes late in the flow: the design writes its files
 and the check and the report read them, so the three share its format without
 importing each other.
 """
 
-__version__ = "0.1.0"
-__all__ = ["__version__"]
+from tuner.core.version import __version__
+
+__all__ = [
+    "__version__",
+    "Analysis",
+    "CheckOutcome",
+    "Design",
+    "ExportOutcome",
+    "Progress",
+    "analyze",
+    "check",
+    "export",
+    "load_spec",
+    "tune",
+]
+
+
+def __getattr__(name: str):
+    """The API's names, imported on first use: ``import tuner`` itself loads no numerics."""
+    if name in __all__:
+        from tuner import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module 'tuner' has no attribute {name!r}")

@@ -12,8 +12,9 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from tuner import __version__
 from tuner.core.console import format_figure, json_safe, print_table, wide_console
+from tuner.core.version import __version__
+from tuner.results.check_file import CHECK_RECORD
 from tuner.results.tables import FIGURE_SPECS, SHORT_NAMES
 
 if TYPE_CHECKING:
@@ -48,8 +49,6 @@ _COLUMNS = (
 )  # (figure, header, spec, shown without --wide)
 NEAR = 0.01
 """Relative margin within which a gating spec counts as at its limit: such points are tabled."""
-CHECK_RECORD = "check.json"
-"""The file ``tuner check`` stores its verdicts and certificate in, in the results directory."""
 _MOST_ROWS = 12  # rows of the near-limit table; the rest are counted
 _TIGHTEST = 3  # specs named in a model's verdict line
 _FIGURE_OF = {check: key for key, check in FIGURE_SPECS.items()} | {"stable": "spectral_radius"}

@@ -17,10 +17,10 @@ import sys
 import typing
 from pathlib import Path
 
-from tuner import __version__
 from tuner.cli.interrupt import install, quiet_broken_pipe
 from tuner.core.errors import TunerError
 from tuner.core.reader import clean
+from tuner.core.version import __version__
 
 __all__ = ["EPILOG", "main", "build_parser"]
 
@@ -55,56 +55,37 @@ _WIDE = "every column, however wide (default: the tables fit 80 columns)"
 
 
 def _analyze(arguments: argparse.Namespace) -> int:
-    from tuner.design.pipeline import grid_evaluation
-    from tuner.design.stability import robust_stability
-    from tuner.model.evaluate import evaluate
-    from tuner.model.speed_change import evaluate_speed_changes
-    from tuner.results.gains import read_gains_file
-    from tuner.results.interpolation import breakpoint_gains
+    from tuner.api import analyze
     from tuner.results.speed_change_table import print_speed_changes
     from tuner.results.tables import evaluation_json, print_evaluation
-    from tuner.spec.limits import applied_limits
-    from tuner.spec.schema import load_spec
 
     _curves_spec(arguments.spec, "analyze")
-    spec = load_spec(arguments.spec)
-    schedule = ()
-    if arguments.gains is not None:
-        record = read_gains_file(arguments.gains, spec.controller.structure, plausible=True)
-        gains, schedule = record.gains, record.schedule
-        source = str(arguments.gains)
-    elif spec.controller.gains is not None:
-        gains = dict(spec.controller.gains)
-        source = "the spec's controller.gains"
-    else:
-        raise TunerError("controller.gains: missing; give gains in the spec or pass --gains FILE")
-    if schedule:  # each grid speed with the gains the controller runs there, as tune and check judge it
-        evaluation = grid_evaluation(spec, [row["speed_kmh"] for row in schedule], breakpoint_gains(schedule))
-    else:
-        evaluation = evaluate(spec, gains)
-    screen = robust_stability(spec, gains, schedule or None)
-    limits = applied_limits(spec)
-    speed_changes = evaluate_speed_changes(spec, gains, schedule)  # the schedule's gains at each speed, if any
+    analysis = analyze(arguments.spec, arguments.gains)
+    spec, gains, schedule = analysis.spec, analysis.gains, analysis.schedule
     if arguments.json:
         extra = {
             "gains": gains,
-            "limits": limits,
-            "robust_stability": {"stable": screen.stable, "line": screen.describe()},
-            "speed_changes": [figures.as_dict() for figures in speed_changes],
+            "limits": list(analysis.limits),
+            "robust_stability": {"stable": analysis.stability.stable, "line": analysis.stability.describe()},
+            "speed_changes": [figures.as_dict() for figures in analysis.speed_changes],
         }
-        print(evaluation_json(evaluation, extra))
+        print(evaluation_json(analysis.figures, extra))
+        return 0
+    print("limits applied: " + "; ".join(analysis.limits))
+    gain_text = ", ".join(f"{key} = {value:.6g}" for key, value in gains.items())
+    controller = f"{spec.controller.structure.value} {spec.controller.topology.value}"
+    if schedule:
+        title = (
+            f"{spec.name}: {controller}, the schedule of {analysis.source} ({len(schedule)} breakpoints, interpolated)"
+        )
     else:
-        print("limits applied: " + "; ".join(limits))
-        gain_text = ", ".join(f"{key} = {value:.6g}" for key, value in gains.items())
-        controller = f"{spec.controller.structure.value} {spec.controller.topology.value}"
-        if schedule:
-            title = f"{spec.name}: {controller}, the schedule of {source} ({len(schedule)} breakpoints, interpolated)"
-        else:
-            title = f"{spec.name}: {controller}, gains from {source}: {gain_text}"
-        print_evaluation(evaluation, title, wide=arguments.wide)
-        print(screen.describe())
-        gains_used = f"the schedule of {source}" if schedule else f"gains from {source}"
-        print_speed_changes(speed_changes, f"speed changes (design model, {gains_used})", wide=arguments.wide)
+        title = f"{spec.name}: {controller}, gains from {analysis.source}: {gain_text}"
+    print_evaluation(analysis.figures, title, wide=arguments.wide)
+    print(analysis.stability.describe())
+    gains_used = f"the schedule of {analysis.source}" if schedule else f"gains from {analysis.source}"
+    print_speed_changes(
+        list(analysis.speed_changes), f"speed changes (design model, {gains_used})", wide=arguments.wide
+    )
     return 0
 
 
@@ -146,17 +127,11 @@ def _read_options(arguments: argparse.Namespace) -> None:
 
 def _solver_options(arguments: argparse.Namespace):
     """The spec with ``--time-limit`` and ``--workers`` (read by :func:`_read_options`) in
-    its ``solver`` section; the spec file's own when neither is given."""
-    from tuner.spec.schema import Spec, load_spec
+    its ``solver`` section; the spec file's own when neither is given. The fields the
+    file leaves out stay unset, so the limits it applies are still marked as defaults."""
+    from tuner.api.specs import load_spec, with_solver
 
-    given = {"time_limit_s": arguments.time_limit, "workers": arguments.workers}
-    changes = {key: value for key, value in given.items() if value is not None}
-    spec = load_spec(arguments.spec)
-    if not changes:
-        return spec
-    data = spec.model_dump(mode="json")
-    data["solver"].update(changes)
-    return Spec.model_validate(data)
+    return with_solver(load_spec(arguments.spec), time_limit_s=arguments.time_limit, workers=arguments.workers)
 
 
 def _curves_spec(path: str, command: str) -> None:
@@ -238,7 +213,7 @@ def _init(arguments: argparse.Namespace) -> int:
 
 
 def _export(arguments: argparse.Namespace) -> int:
-    from tuner.results.export import run_export
+    from tuner.cli.export import run_export
 
     return run_export(Path(arguments.directory), arguments.format, allow_unverified=arguments.allow_unverified)
 

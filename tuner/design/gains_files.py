@@ -180,31 +180,44 @@ def diagnosis_markdown(
         "",
         _answer_line(kind, result),
         "",
-        "| speed km/h | radius m | spec | margin |",
-        "|---:|---:|---|---:|",
     ]
+    failing = []
     for point in result.evaluation.points:
         for name, margin in spec_margins(spec, point).items():
             if margin < 0:
-                lines.append(f"| {point.speed_kmh:g} | {point.radius_m:g} | {name} | {100 * margin:.2f} % |")
+                failing.append(f"| {point.speed_kmh:g} | {point.radius_m:g} | {name} | {100 * margin:.2f} % |")
     if result.schedule is not None:
         for verdict in result.schedule.verdicts:
             if not verdict.passed:
-                lines.append(
+                failing.append(
                     f"| {verdict.speed_kmh:.4g} ({verdict.model.label()}) | all | {', '.join(verdict.failing)} "
                     f"| {100 * verdict.worst_margin:.2f} % |"
                 )
+    if failing:
+        lines += ["| speed km/h | radius m | spec | margin |", "|---:|---:|---|---:|", *failing]
+    else:
+        lines.append(
+            "Every limit holds at every point evaluated"
+            + (" (the grid and the schedule's verified speeds)" if result.schedule is not None else " (the grid)")
+            + ": the reasons above are why the design is not met."
+        )
     if result.robustness is not None and not result.robustness.held:
         lines += ["", "Robustness box: " + result.robustness.summary()]
     if speeds:
         lines += ["", "Each speed alone (every curve, one gain set):", ""]
         lines += ["| speed km/h | alone | gains | least violation |", "|---:|---|---|---:|"]
         for found in speeds:
-            gains = gains_text(found.gains)  # every digit: the gains proof_holds verified
-            verdict = "feasible" if found.feasible else "infeasible"
-            violation = "" if found.feasible else f"{100 * found.violation:.2f} %"
-            lines.append(f"| {found.speed_kmh:g} | {verdict} | {gains} | {violation} |")
-        if all(found.feasible for found in speeds):
+            tried = found.ended != "not tried"
+            gains = gains_text(found.gains) if tried else ""  # every digit: the gains proof_holds verified
+            violation = "" if found.feasible or not tried else f"{100 * found.violation:.2f} %"
+            lines.append(f"| {found.speed_kmh:g} | {found.describe()} | {gains} | {violation} |")
+        if any(found.ended != "ran" for found in speeds):
+            lines += [
+                "",
+                "The time limit stopped this diagnosis: a speed not tried, or infeasible so far, may be "
+                "feasible. A longer `solver.time_limit_s` (or `--time-limit`) finishes it.",
+            ]
+        elif all(found.feasible for found in speeds):
             if result.schedule is None:
                 lines += [
                     "",
@@ -221,6 +234,8 @@ def diagnosis_markdown(
         lines += ["", "Highest speed at which every spec can be met, per curve:", ""]
         for radius, found in result.highest_speeds_kmh.items():
             lines.append(f"- R = {radius:g} m: " + ("none found" if found is None else f"{found[0]:g} km/h"))
+    elif stopped and result.schedule is None and not result.physical:
+        lines += ["", "Highest speed at which every spec can be met, per curve: not searched (time limit)."]
     return "\n".join(lines) + "\n"
 
 

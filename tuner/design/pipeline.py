@@ -24,6 +24,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 
+from tuner.core.progress import ProgressCallback, saying
 from tuner.design.feasibility import CurveNeed, physical_shortfalls
 from tuner.design.initial import convex_initial_design, convex_solver
 from tuner.design.result import Outcome, StartRecord, Status, TuneResult, ipopt_outcome
@@ -40,6 +41,7 @@ from tuner.spec.trust import ThinnestMargin, backed_off, infinite_bandwidths, th
 from tuner.spec.verdicts import Evaluation, judged_point
 
 __all__ = [
+    "STAGES",
     "tune",
     "judged_result",
     "breakpoint_chain",
@@ -50,6 +52,19 @@ __all__ = [
     "proof_holds",
     "diagnose",
 ]
+
+
+STAGES = {
+    "single": "the one gain set",
+    "breakpoints": "the breakpoints alone",
+    "schedule": "the schedule",
+    "box": "the box search",
+    "verification": "the schedule's verification",
+    "highest": "the highest feasible speeds",
+    "diagnosis": "the diagnosis",
+}
+"""The stages of :func:`tune` and :func:`diagnose` as their :class:`~tuner.core.progress.Progress`
+events name them, by key."""
 
 
 def design_models(spec: Spec) -> list:
@@ -71,7 +86,7 @@ def grid_evaluation(spec: Spec, breakpoints_kmh: Sequence[float], gains: Sequenc
 
 
 def breakpoint_chain(
-    spec: Spec, scenarios: ScenarioSet, start: dict[str, float] | None, progress: Callable[[str], None]
+    spec: Spec, scenarios: ScenarioSet, start: dict[str, float] | None, progress: Callable[..., None]
 ) -> tuple[tuple[dict[str, float], ...], list[StartRecord]]:
     """A start for the schedule: each breakpoint tuned alone (every curve and plant model
     of the set at that one speed), from the highest speed down.
@@ -88,10 +103,11 @@ def breakpoint_chain(
     if spec.controller.gains is not None:
         others.append(("spec", (dict(spec.controller.gains),)))
     neighbour, found, records = None, {}, []
-    for speed in sorted(scenarios.breakpoints_kmh, reverse=True):
+    speeds = sorted(scenarios.breakpoints_kmh, reverse=True)
+    for index, speed in enumerate(speeds):
         if expired():
             raise _StoppedError
-        progress(f"schedule: the breakpoint at {speed:g} km/h alone")
+        progress(f"schedule: the breakpoint at {speed:g} km/h alone", index / len(speeds))
         alone = ScenarioSet.of_spec(spec, [speed]).with_models(scenarios.models()[1:], [speed])
         tried: list[StartRecord] = []
         if neighbour is not None:
@@ -114,7 +130,7 @@ def _log_distance(gains: dict[str, float], other: dict[str, float]) -> float:
     return math.fsum(math.log(gains[key] / other[key]) ** 2 for key in gains)
 
 
-def tune(spec: Spec, progress: Callable[[str], None] | None = None, preload: Sequence[str] = ()) -> TuneResult:
+def tune(spec: Spec, progress: ProgressCallback | None = None, preload: Sequence[str] = ()) -> TuneResult:
     """Design the spec's controller (stages in the module's docstring), verified by the
     figures, within ``solver.time_limit_s``. Every fan-out of the run shares one executor
     (:func:`tuner.design.starts.tune_executor`): local processes, or the Dask cluster the
@@ -127,7 +143,8 @@ def tune(spec: Spec, progress: Callable[[str], None] | None = None, preload: Seq
     judged against the spec's own, and ``concerns`` says why a design whose limits all
     hold is still not met (:func:`tuner.spec.trust.trust_reasons`). ``preload``: modules
     the caller needs after the tune, imported while it runs
-    (:func:`tuner.runtime.preload.imports_meanwhile`)."""
+    (:func:`tuner.runtime.preload.imports_meanwhile`). ``progress``: the run's
+    :class:`~tuner.core.progress.Progress` events, each naming one of :data:`STAGES`."""
     shortfalls = physical_shortfalls(spec)
     if shortfalls:
         return _impossible(spec, shortfalls)
@@ -137,7 +154,7 @@ def tune(spec: Spec, progress: Callable[[str], None] | None = None, preload: Seq
         if preload:
             executor.start()  # the workers exist before the imports begin
         with imports_meanwhile(preload):
-            result = _tune(design, progress or (lambda message: None))
+            result = _tune(design, progress)
     return judged_result(spec, result)
 
 
@@ -192,7 +209,7 @@ class _StoppedError(Exception):
     """The time limit came before a stage: the run ends with what it has."""
 
 
-def _tune(spec: Spec, progress: Callable[[str], None]) -> TuneResult:
+def _tune(spec: Spec, events: ProgressCallback | None) -> TuneResult:
     from tuner.design.robust import hold_box
 
     clock = time.perf_counter()
@@ -200,10 +217,11 @@ def _tune(spec: Spec, progress: Callable[[str], None]) -> TuneResult:
     scheduled = spec.operating.schedule_step_kmh is not None
     records: list[StartRecord] = []
     stage = "the one gain set over the grid"
+    progress = saying(events, STAGES["single"])
 
-    def begin(name: str) -> None:
-        nonlocal stage
-        stage = name
+    def begin(name: str, key: str) -> None:
+        nonlocal stage, progress
+        stage, progress = name, saying(events, STAGES[key])
         if expired():
             raise _StoppedError
 
@@ -217,43 +235,43 @@ def _tune(spec: Spec, progress: Callable[[str], None]) -> TuneResult:
     stopped = None
     try:
         if not scheduled:
-            begin("the one gain set over the grid")
+            begin("the one gain set over the grid", "single")
             outcomes = run_starts(spec, grid, spec_starts(spec), progress)
             records += [record for record, _ in outcomes]
             chosen, judged = outcomes[best_record(records)]
             single = chosen
         if not scheduled and not chosen.passed:
             # once more from the least-violating answer: a start nearer the answer
-            begin("the one gain set from its least-violating answer")
+            begin("the one gain set from its least-violating answer", "single")
             outcomes += run_starts(spec, grid, [("least-violating", chosen.breakpoints)], progress)
             records = [record for record, _ in outcomes]
             chosen, judged = outcomes[best_record(records)]
             single = chosen
         if scheduled:
-            begin("the breakpoint chain")
+            begin("the breakpoint chain", "breakpoints")
             scenarios = ScenarioSet.schedule_of_spec(spec).with_models(models[1:])
             chain, chained = breakpoint_chain(spec, scenarios, None, progress)
             records += chained
             starts = [("breakpoints", chain)]
-            begin("the schedule")
+            begin("the schedule", "schedule")
             progress(f"schedule: {len(scenarios.breakpoints_kmh)} breakpoints as NLP variables, with the box's corners")
             outcomes = run_starts(spec, scenarios, starts, progress, restarts=False)
             records += [record for record, _ in outcomes]
             chosen, judged = outcomes[best_record([record for record, _ in outcomes])]
         if spec.robustness is not None and spec.robustness.tune == "worst_case":
-            begin("the box search")
+            begin("the box search", "box")
             scenarios, chosen, box, extra = hold_box(spec, scenarios, chosen, progress, judged)
             records += extra
         if scheduled:
-            begin("the schedule's verification")
+            begin("the schedule's verification", "verification")
             scenarios, chosen, schedule, extra = refine_schedule(spec, scenarios, chosen, progress)
             records += extra
             if box is not None and schedule.added_kmh and set(schedule.added_kmh) <= set(scenarios.breakpoints_kmh):
-                begin("the box search on the refined schedule")
+                begin("the box search on the refined schedule", "box")
                 scenarios, chosen, box, extra = hold_box(spec, scenarios, chosen, progress)
                 records += extra
                 if extra:
-                    begin("the schedule's verification after the box search")
+                    begin("the schedule's verification after the box search", "verification")
                     scenarios, chosen, schedule, extra = refine_schedule(spec, scenarios, chosen, progress)
                     records += extra
     except _StoppedError:
@@ -296,7 +314,7 @@ def _tune(spec: Spec, progress: Callable[[str], None]) -> TuneResult:
     gains = chosen.gains if schedule is None else interpolate(schedule.rows, max(spec.operating.speeds_kmh))
     highest = {}
     if not verified and not scheduled and stopped is None:
-        highest = highest_speeds(spec, chosen.gains, progress)
+        highest = highest_speeds(spec, chosen.gains, saying(events, STAGES["highest"]))
     return TuneResult(
         gains=gains,
         evaluation=evaluation,
@@ -314,10 +332,23 @@ def _tune(spec: Spec, progress: Callable[[str], None]) -> TuneResult:
 
 
 class SpeedDiagnosis:
-    """Whether one speed alone can meet every spec, with the proving (or least-violating) gains."""
+    """Whether one speed alone can meet every spec, with the proving (or least-violating) gains.
 
-    def __init__(self, speed_kmh: float, feasible: bool, gains: dict[str, float], violation: float):
+    ``ended``: ``"ran"`` when its runs ended on their own; ``"cut"`` when the time limit
+    stopped one (an infeasible answer is then the best found, not a proof);
+    ``"not tried"`` when the limit had run out before it began."""
+
+    def __init__(self, speed_kmh: float, feasible: bool, gains: dict[str, float], violation: float, ended: str = "ran"):
         self.speed_kmh, self.feasible, self.gains, self.violation = speed_kmh, feasible, gains, violation
+        self.ended = ended
+
+    def describe(self) -> str:
+        """``feasible``, ``infeasible``, ``not tried (time limit)`` or ``infeasible so far (time limit)``."""
+        if self.feasible:
+            return "feasible"
+        return {"not tried": "not tried (time limit)", "cut": "infeasible so far (time limit)"}.get(
+            self.ended, "infeasible"
+        )
 
 
 def gains_text(gains: dict[str, float]) -> str:
@@ -338,14 +369,15 @@ def proof_holds(spec: Spec, speed_kmh: float, gains: dict[str, float]) -> bool:
     return not trust_reasons(spec, [gains], thinnest_margin(spec, labelled), infinite)
 
 
-def diagnose(spec: Spec, result: TuneResult, progress: Callable[[str], None] | None = None) -> list[SpeedDiagnosis]:
+def diagnose(spec: Spec, result: TuneResult, progress: ProgressCallback | None = None) -> list[SpeedDiagnosis]:
     """Per speed (see :func:`_diagnose`), on the tune's executor; nothing after the
-    physical pre-check stopped the tune (its reasons are the diagnosis)."""
+    physical pre-check stopped the tune (its reasons are the diagnosis). ``progress``:
+    :class:`~tuner.core.progress.Progress` events of the stage ``STAGES["diagnosis"]``."""
     if result.physical:
         return []
     design = backed_off(spec)
     with time_budget(spec.solver.time_limit_s), tune_executor(design):
-        found = _diagnose(design, result, progress)
+        found = _diagnose(design, result, saying(progress, STAGES["diagnosis"]))
     for speed in found:  # the proof as printed, verified again against the spec's own limits
         if speed.feasible:
             text = gains_text(speed.gains)
@@ -355,11 +387,10 @@ def diagnose(spec: Spec, result: TuneResult, progress: Callable[[str], None] | N
     return found
 
 
-def _diagnose(spec: Spec, result: TuneResult, progress: Callable[[str], None] | None = None) -> list[SpeedDiagnosis]:
+def _diagnose(spec: Spec, result: TuneResult, progress: Callable[..., None]) -> list[SpeedDiagnosis]:
     """Per speed (the schedule's breakpoints, else the grid's): whether that speed alone
     can meet every spec, from the design's gains there, the spec's gains and the
     convex design; the least violation otherwise."""
-    progress = progress or (lambda message: None)
     rows = result.schedule.rows if result.schedule is not None else schedule_rows([0.0], [result.gains])
     speeds = [row["speed_kmh"] for row in rows] if result.schedule is not None else spec.operating.speeds_kmh
     tasks = []
@@ -368,10 +399,12 @@ def _diagnose(spec: Spec, result: TuneResult, progress: Callable[[str], None] | 
         if spec.controller.gains is not None:
             starts.append(dict(spec.controller.gains))
         tasks.append((spec, speed, starts, deadline()))
+    if expired():  # the tune used the whole budget: nothing is tried, each speed says so
+        return [SpeedDiagnosis(speed, False, interpolate(rows, speed), math.inf, "not tried") for speed in speeds]
     progress(f"diagnosis: can each of {len(speeds)} speeds alone meet every spec?")
     with tune_executor(spec) as executor:
         answers = executor.starmap(speed_alone, tasks, chunk_size=1, label="diagnosis")
     return [
-        SpeedDiagnosis(speed, feasible, gains, violation if math.isfinite(violation) else math.inf)
-        for speed, (feasible, gains, violation) in zip(speeds, answers, strict=True)
+        SpeedDiagnosis(speed, feasible, gains, violation if math.isfinite(violation) else math.inf, ended)
+        for speed, (feasible, gains, violation, ended) in zip(speeds, answers, strict=True)
     ]

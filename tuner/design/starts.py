@@ -81,20 +81,25 @@ def highest_speeds(
 
 def speed_alone(
     spec: Spec, speed_kmh: float, starts: Sequence[dict[str, float]], until: float | None = None
-) -> tuple[bool, dict[str, float], float]:
+) -> tuple[bool, dict[str, float], float, str]:
     """Whether one speed alone (every curve) can meet every spec: ``(feasible, gains,
-    violation)``, the proving gains or the least-violating ones found from ``starts``
-    (never worse than the best start itself), no IPOPT run past ``until``."""
+    violation, ended)``, the proving gains or the least-violating ones found from
+    ``starts`` (never worse than the best start itself), no IPOPT run past ``until``.
+    ``ended``: ``"ran"`` when the runs ended on their own, ``"cut"`` when the time limit
+    stopped one, ``"not tried"`` when it had run out before any iteration."""
     scenarios = ScenarioSet.of_spec(spec, [speed_kmh])
     problems = StartProblems(spec, scenarios)
     best: tuple[bool, dict[str, float], float] | None = None
+    ended = "ran"
     for index, gains in enumerate(starts):
         record, _ = run_start(spec, problems, f"speed-{index}", (gains,), until)
         if record.passed:
-            return True, record.gains, record.violation
+            return True, record.gains, record.violation, "ran"
+        if record.ipopt_status == "Maximum_WallTime_Exceeded":
+            ended = "not tried" if record.iterations == 0 and ended != "cut" else "cut"
         if best is None or record.violation < best[2]:
             best = (False, record.gains, record.violation)
-    return best
+    return (*best, ended)
 
 
 _PROCESS_PROBLEMS: dict[str, StartProblems] = {}  # a worker's problem data, by the spec's and the set's content

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from tuner.core.errors import GainsError
+from tuner.results.check_file import CHECK_RECORD
 from tuner.results.gains import (
     LEGACY_YAML_DIGITS,
     SPEED_RANGE,
@@ -34,7 +35,6 @@ __all__ = [
     "monte_carlo_margins",
 ]
 
-CHECK_RECORD = "check.json"  # what tuner check stores (tuner.check.render.CHECK_RECORD; report may not import check)
 
 # how schedule_verification.csv printed its numbers before every number was written to
 # read back exactly (repr): a file of that format still compares as written

@@ -9,8 +9,8 @@ import platform
 from importlib import metadata as packages
 from pathlib import Path
 
-from tuner import __version__
 from tuner.core.console import format_figure
+from tuner.core.version import __version__
 from tuner.report.html import PageSection
 from tuner.report.inputs import ReportInputs
 from tuner.report.margins import LoopMargins

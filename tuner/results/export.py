@@ -3,8 +3,9 @@
 Reads ``DIR/gains.yaml`` (its ``structure:`` picks the gain keys, its ``controller:``
 the sampling, discretisation, topology and feed-forward model, every number held to
 the spec's range of its field, the breakpoints to the range of a spec's speeds and
-the work budget's count), refuses gains whose verdict is not met (exit 1) unless
-``--allow-unverified``, builds every requested file's text first, so bad input writes
+the work budget's count), refuses gains that are not verified (exit 1: their tune did
+not meet the spec, or ``DIR/check.json`` does not say that ``tuner check`` passed these
+very gains) unless ``--allow-unverified``, builds every requested file's text first, so bad input writes
 nothing, then writes them inside DIR and renames each into place once all are written
 (:func:`tuner.core.atomic.update_directory`; DIR itself is never replaced, so a
 read-only DIR refuses): ``schedule.json``, ``schedule.csv``, ``schedule.h``,
@@ -22,13 +23,14 @@ from __future__ import annotations
 import hashlib
 import math
 import re
-import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from tuner.core.atomic import update_directory
 from tuner.core.errors import GainsError, TunerError
 from tuner.core.reader import quote
+from tuner.results.check_file import CheckStatus, check_status
 from tuner.results.controller_code import ControllerDesign
 from tuner.results.gains import GainsRecord, field_range, held_to_range, read_gains_file
 from tuner.results.schedule_files import (
@@ -47,7 +49,8 @@ __all__ = [
     "gains_verdict",
     "controller_design",
     "export_problems",
-    "run_export",
+    "ExportOutcome",
+    "export_schedule",
 ]
 
 FORMATS: dict[str, tuple[str, Callable[[GainSchedule], str]]] = {
@@ -186,11 +189,15 @@ def gain_schedule(
     *,
     design: ControllerDesign | None = None,
     gains_sha256: str | None = None,
+    check: str = "passed",
 ) -> GainSchedule:
-    """The schedule of a gains record; fixed gains become one breakpoint at 0 km/h."""
+    """The schedule of a gains record; fixed gains become one breakpoint at 0 km/h.
+
+    ``check``: what ``check.json`` says of these gains (:class:`CheckStatus` ``state``);
+    the schedule is verified when the tune met its spec and the check passed."""
     rows = record.schedule or ({"speed_kmh": 0.0, **record.gains},)
     keys = GAIN_KEYS[structure]
-    verified, reasons = gains_verdict(record)
+    met, reasons = gains_verdict(record)
     return GainSchedule(
         structure=structure,
         breakpoints_kmh=tuple(row["speed_kmh"] for row in rows),
@@ -200,34 +207,41 @@ def gain_schedule(
         spec_name=_text(record.metadata.get("spec_name")),
         topology=_text(record.metadata.get("topology")),
         gains_sha256=gains_sha256,
-        verified=verified,
+        verified=met and check == "passed",
         verdict_reasons=reasons,
+        check=check,
         design=design,
     )
 
 
-def _read(directory: Path) -> GainSchedule:
-    """The schedule of ``directory/gains.yaml`` with its design, digest and verdict."""
+def _read(directory: Path, check: str) -> tuple[GainSchedule, bool]:
+    """The schedule of ``directory/gains.yaml`` with its design, digest and verdict, the
+    check's state ``check``; and whether its tune met the spec."""
     path = directory / "gains.yaml"
     structure = _structure(path)
     record = read_gains_file(path, structure, plausible=True)  # the spec's ranges and breakpoint budget
     design = controller_design(record, structure, path)
     digest = hashlib.sha256(path.read_bytes()).hexdigest()
-    return gain_schedule(record, structure, design=design, gains_sha256=digest)
+    schedule = gain_schedule(record, structure, design=design, gains_sha256=digest, check=check)
+    return schedule, gains_verdict(record)[0]
+
+
+_RECORDED_CHECK = re.compile(r'(?:tuner check: |"check": ")(passed|failed|not checked)')
 
 
 def export_problems(directory: Path) -> list[str]:
     """One line for each export in ``directory`` that does not match its ``gains.yaml``.
 
     An export matches when it records the sha256 of the current ``gains.yaml`` bytes
-    and its text is what ``tuner export`` writes from that file today; ``schedule.csv``,
-    which records no metadata, matches when its text is.
+    and its text is what ``tuner export`` writes from that file today with the check's
+    state the export recorded (a check run since does not make an export stale);
+    ``schedule.csv``, which records no metadata, matches when its text is.
     """
     directory = Path(directory)
     path = directory / "gains.yaml"
     digest = hashlib.sha256(path.read_bytes()).hexdigest()
     problems = []
-    schedule: GainSchedule | TunerError | None = None
+    made: dict[str, GainSchedule | TunerError] = {}
     for filename, writer in FORMATS.values():
         target = directory / filename
         if not target.is_file():
@@ -243,11 +257,14 @@ def export_problems(directory: Path) -> list[str]:
                 f"{digest[:12]}...; re-run tuner export {directory}"
             )
             continue
-        if schedule is None:
+        recorded = _RECORDED_CHECK.search(text)
+        check = recorded.group(1) if recorded is not None else "passed"
+        if check not in made:
             try:
-                schedule = _read(directory)
+                made[check] = _read(directory, check)[0]
             except TunerError as error:
-                schedule = error
+                made[check] = error
+        schedule = made[check]
         if isinstance(schedule, TunerError):
             problems.append(f"{target}: cannot be re-made from {path} ({schedule})")
         elif writer(schedule) != text:
@@ -255,39 +272,56 @@ def export_problems(directory: Path) -> list[str]:
     return problems
 
 
-def run_export(directory: Path, formats: str, *, allow_unverified: bool = False) -> int:
-    """Write the schedule of ``directory/gains.yaml`` in each of ``formats``; 0 written, 1 refused.
+@dataclass(frozen=True)
+class ExportOutcome:
+    """What :func:`export_schedule` did.
 
-    Gains whose verdict is not met are refused (nothing written, exit 1) unless
-    ``allow_unverified``, which writes the verdict into every file. Prints one line per
-    file written. Raises :class:`TunerError` (exit 2 in the CLI) before writing
-    anything when the formats or the gains file are not valid, or when a file cannot
-    be written.
+    ``written``: the files written (none when refused); ``verified``: whether the gains
+    are verified (tune met and ``tuner check`` passed them); ``refused``: why nothing was
+    written, or None; ``verdict``: the verdict in words, for a message; ``check``: the
+    check's state and its reason (:class:`CheckStatus`).
+    """
+
+    written: tuple[Path, ...]
+    verified: bool
+    refused: str | None
+    verdict: str
+    check: CheckStatus
+
+
+def export_schedule(directory: Path, formats: str | Sequence[str], *, allow_unverified: bool = False) -> ExportOutcome:
+    """Write the schedule of ``directory/gains.yaml`` in each of ``formats``.
+
+    Only verified gains are exported: those whose tune met its spec and that
+    ``directory/check.json`` says ``tuner check`` passed (a record of other gains, or
+    none, is "not checked"). Others are refused (nothing written) unless
+    ``allow_unverified``, which writes them with the verdict and the check's state in
+    every file but the CSV. Prints nothing.
+
+    Raises
+    ------
+    TunerError
+        The formats, the gains file or check.json is not valid, or a file cannot be
+        written; raised before anything is written.
     """
     directory = Path(directory)
-    names = parse_formats(formats)
-    schedule = _read(directory)
+    names = parse_formats(formats if isinstance(formats, str) else ",".join(formats))
+    schedule, met = _read(directory, "not checked")  # gains.yaml first: its faults are the first to name
+    status = check_status(directory)
+    schedule = replace(schedule, check=status.state, verified=met and status.passed)
+    verdict = f"verdict met, {status.reason}" if met else f"verdict {_words(schedule)}"
     if not schedule.verified and not allow_unverified:
-        print(
-            f"tuner: export refused: {directory / 'gains.yaml'}: verdict {_words(schedule)}; only gains that met their "
-            "spec are exported (--allow-unverified writes them with this verdict in every file)",
-            file=sys.stderr,
+        refused = (
+            f"{directory / 'gains.yaml'}: {verdict}; only gains whose tune met the spec and that tuner check "
+            "passed are exported (--allow-unverified writes them, marked not verified in every file)"
         )
-        return 1
+        return ExportOutcome((), False, refused, verdict, status)
     texts = {directory / FORMATS[name][0]: FORMATS[name][1](schedule) for name in names}
     update_directory(directory, {path.name: text for path, text in texts.items()})  # all files or none
-    for target in texts:
-        print(f"wrote {target}")
-    if not schedule.verified:
-        print(
-            f"warning: exported unverified gains (verdict {_words(schedule)}); every file but schedule.csv says so, "
-            "and schedule.h does not compile unless TUNER_ALLOW_UNVERIFIED is defined",
-            file=sys.stderr,
-        )
-    return 0
+    return ExportOutcome(tuple(texts), schedule.verified, None, verdict, status)
 
 
 def _words(schedule: GainSchedule) -> str:
-    """The verdict as gains.yaml spells it (``met``, ``not_met``) with its reasons, for a message."""
+    """A tune's verdict that is not met, as gains.yaml spells it, with its reasons, for a message."""
     reasons = "; ".join(schedule.verdict_reasons)
-    return schedule.verdict.replace(" ", "_") + (f" ({reasons})" if reasons else "")
+    return "not_met" + (f" ({reasons})" if reasons else "")

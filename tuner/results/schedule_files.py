@@ -95,8 +95,12 @@ class GainSchedule:
     gains_sha256
         sha256 of the ``gains.yaml`` bytes the schedule was read from.
     verified, verdict_reasons
-        Whether the gains met their spec, and why not (the verdict's reasons); an
-        unverified export says so in every file but the CSV.
+        Whether the gains are verified (their tune met the spec and ``tuner check``
+        passed these very gains), and why not; an unverified export says so in every
+        file but the CSV.
+    check
+        What ``DIR/check.json`` says of the gains: ``passed``, ``failed`` or ``not
+        checked`` (:func:`tuner.results.check_file.check_status`).
     design
         The controller besides its gains; without it the C and ST files hold the
         schedule only.
@@ -112,6 +116,7 @@ class GainSchedule:
     gains_sha256: str | None = None
     verified: bool = True
     verdict_reasons: tuple[str, ...] = ()
+    check: str = "passed"
     design: ControllerDesign | None = None
 
     def __post_init__(self) -> None:
@@ -154,7 +159,7 @@ def _literal(value: float) -> str:
 
 
 def _provenance(schedule: GainSchedule) -> list[str]:
-    from tuner import __version__
+    from tuner.core.version import __version__
 
     if schedule.points == 1:
         points = "1 breakpoint (fixed gains: the same at every speed)"
@@ -166,6 +171,7 @@ def _provenance(schedule: GainSchedule) -> list[str]:
         f"spec_sha256: {_digest(schedule.spec_sha256)}",
         f"gains_sha256: {_digest(schedule.gains_sha256)}",
         f"verdict: {_verdict(schedule)}",
+        f"tuner check: {schedule.check}",
         *([] if schedule.verified else ["NOT VERIFIED: exported with --allow-unverified"]),
         f"tuned by tuner {safe_text(schedule.tool_version)}, exported by tuner {safe_text(__version__)}",
         f"structure: {schedule.structure.value}, topology: {topology}",
@@ -185,7 +191,7 @@ def _verdict(schedule: GainSchedule) -> str:
 
 def schedule_json(schedule: GainSchedule) -> str:
     """``schedule.json``: provenance, breakpoints (km/h) and one list of values per gain key."""
-    from tuner import __version__
+    from tuner.core.version import __version__
 
     document: dict[str, object] = {
         "spec_name": schedule.spec_name,
@@ -196,6 +202,7 @@ def schedule_json(schedule: GainSchedule) -> str:
         "verdict": schedule.verdict,
         "verdict_reasons": list(schedule.verdict_reasons),
         "verified": schedule.verified,
+        "check": schedule.check,
         "tuned_by": schedule.tool_version,
         "exported_by": __version__,
         "breakpoints_kmh": list(schedule.breakpoints_kmh),
@@ -275,7 +282,8 @@ def _c_constants(schedule: GainSchedule) -> list[str]:
     if not schedule.verified:
         lines += [
             "#ifndef TUNER_ALLOW_UNVERIFIED",
-            '#error "schedule.h holds gains that did not meet their spec (exported with --allow-unverified); '
+            '#error "schedule.h holds gains not verified (their tune did not meet the spec, or tuner check did not '
+            "pass them; exported with --allow-unverified); "
             'define TUNER_ALLOW_UNVERIFIED to build it anyway"',
             "#endif",
         ]

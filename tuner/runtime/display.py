@@ -1,7 +1,8 @@
 """The live display of a long command: a status line with the stage (k of n) and the
 elapsed time against the command's time budget, and a bar with the ETA for each fan-out
 running under it (:mod:`tuner.runtime.executor` draws them into it). Off a terminal, one
-line per stage instead (issue 24: a CI log sat silent for an hour).
+line per stage instead, and one more whenever :data:`HEARTBEAT_S` pass without one (a
+CI log is never silent for long).
 
 A terminal shows one live display at a time, so a command that shows a status line
 (``tuner tune``) shares it (:func:`shared_display`) and the executor draws into it
@@ -11,6 +12,7 @@ stage lines are plain lines on the command's console.
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -28,6 +30,7 @@ from rich.spinner import Spinner
 
 __all__ = [
     "StagePlan",
+    "HEARTBEAT_S",
     "StatusDisplay",
     "status_display",
     "bar_columns",
@@ -49,6 +52,9 @@ def bar_columns(indent: str = "") -> tuple:
         TimeRemainingColumn(),
     )
 
+
+HEARTBEAT_S = 30.0
+"""Off a terminal, the longest a stage goes without a progress line (s)."""
 
 _DISPLAY: list = []  # the rich Progress a command shows, when it has one (see shared_display)
 
@@ -143,28 +149,72 @@ class StatusDisplay(Progress):
         The command's time limit (s), shown as ``elapsed of budget``.
     """
 
-    def __init__(self, console: Console, message: str, stages: StagePlan | None = None, budget_s: float | None = None):
+    def __init__(
+        self,
+        console: Console,
+        message: str,
+        stages: StagePlan | None = None,
+        budget_s: float | None = None,
+        heartbeat_s: float = HEARTBEAT_S,
+    ):
         self._spinner = Spinner("dots", message)
         self._message, self._plan, self._budget_s = message, stages, budget_s
+        self._fraction: float | None = None
         self._started = time.monotonic()
         self._lines = not console.is_terminal
+        self._heartbeat_s = heartbeat_s
+        self._last_line = self._started
+        self._lock = threading.Lock()
+        self._stopped = threading.Event()
+        self._beat: threading.Thread | None = None
         # off a terminal nothing is drawn (rich would still end the display with a newline)
         super().__init__(*bar_columns("  "), console=console, transient=True, disable=not console.is_terminal)
+
+    def start(self) -> None:
+        super().start()
+        if self._lines and self._beat is None:
+            self._beat = threading.Thread(target=self._heartbeat, name="tuner-heartbeat", daemon=True)
+            self._beat.start()
+
+    def stop(self) -> None:
+        self._stopped.set()
+        if self._beat is not None:
+            self._beat.join()
+            self._beat = None
+        super().stop()
+
+    def _heartbeat(self) -> None:
+        """Off a terminal: the stage line with the message, whenever ``heartbeat_s`` passed
+        without a line, so a log is never silent for long within a stage."""
+        while not self._stopped.wait(min(1.0, self._heartbeat_s / 4)):
+            with self._lock:
+                if time.monotonic() - self._last_line >= self._heartbeat_s:
+                    self._print_line(f"{self._where()}: {self._message}")
+
+    def _print_line(self, text: str) -> None:
+        self.console.print(text, markup=False, highlight=False)
+        self._last_line = time.monotonic()
 
     def elapsed_s(self) -> float:
         """Seconds since the display started."""
         return time.monotonic() - self._started
 
     def _where(self) -> str:
-        return progress_line(self._plan, self.elapsed_s(), self._budget_s)
+        where = progress_line(self._plan, self.elapsed_s(), self._budget_s)
+        return where if self._fraction is None else f"{where}, {100 * self._fraction:.0f}% of the stage"
 
-    def stage(self, name: str, message: str | None = None) -> None:
-        """Enter stage ``name`` of the plan (and show ``message``); off a terminal, print
-        the stage's line when it is a new one."""
-        if self._plan is not None and self._plan.enter(name) and self._lines:
-            self.console.print(f"{self._where()}", markup=False, highlight=False)
-        if message is not None:
-            self.show(message)
+    def stage(self, name: str, message: str | None = None, fraction: float | None = None) -> None:
+        """Enter stage ``name`` of the plan (and show ``message``, and ``fraction``, how
+        much of the stage is done, 0 to 1, when known); off a terminal, print the stage's
+        line when it is a new one."""
+        with self._lock:
+            entered = self._plan is not None and self._plan.enter(name)
+            if entered or fraction is not None:
+                self._fraction = fraction
+            if entered and self._lines:
+                self._print_line(self._where())
+            if message is not None:
+                self.show(message)
 
     def current_stage(self) -> str | None:
         """The stage running, if the plan has entered one."""
@@ -183,8 +233,12 @@ class StatusDisplay(Progress):
 
 @contextmanager
 def status_display(
-    console: Console, message: str, stages: StagePlan | None = None, budget_s: float | None = None
+    console: Console,
+    message: str,
+    stages: StagePlan | None = None,
+    budget_s: float | None = None,
+    heartbeat_s: float = HEARTBEAT_S,
 ) -> Iterator[StatusDisplay]:
     """:class:`StatusDisplay` running on ``console``, the executor's fan-outs drawn in it."""
-    with StatusDisplay(console, message, stages, budget_s) as display, shared_display(display):
+    with StatusDisplay(console, message, stages, budget_s, heartbeat_s) as display, shared_display(display):
         yield display

@@ -1,0 +1,97 @@
+"""``tuner.analyze``: the figures of given gains at every grid point, with no tuning."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from tuner.api.specs import SpecLike, spec_of
+from tuner.core.errors import TunerError
+from tuner.design.pipeline import grid_evaluation
+from tuner.design.stability import StabilityScreen, robust_stability
+from tuner.model.evaluate import evaluate
+from tuner.model.speed_change import evaluate_speed_changes
+from tuner.results.gains import read_gains_file
+from tuner.results.interpolation import breakpoint_gains
+from tuner.spec.limits import applied_limits
+from tuner.spec.schema import Spec
+from tuner.spec.verdicts import Evaluation
+
+__all__ = ["Analysis", "analyze"]
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """The figures of one gain set, or of a schedule, as :func:`analyze` returns them.
+
+    ``figures``: every grid point (nominal plant, the gains the controller runs there);
+    ``passed``: every spec holds at every point; ``stability``: the robust stability
+    screen; ``speed_changes``: each ``track.speed_changes`` run; ``limits``: the limits
+    applied, defaults marked; ``source``: where the gains came from, in words.
+    """
+
+    spec: Spec
+    gains: dict[str, float]
+    schedule: tuple[dict[str, float], ...]
+    source: str
+    figures: Evaluation
+    stability: StabilityScreen
+    speed_changes: tuple
+    limits: tuple[str, ...]
+
+    @property
+    def passed(self) -> bool:
+        return self.figures.passed
+
+
+def analyze(spec: SpecLike, gains: dict[str, float] | str | os.PathLike | None = None) -> Analysis:
+    """The figures of ``gains`` on ``spec``'s grid.
+
+    Parameters
+    ----------
+    spec : Spec or path
+        The spec (or its file's path).
+    gains : dict or path, optional
+        A gain set (the keys of the spec's structure), or a ``gains.yaml`` (its schedule
+        when it holds one); default the spec's ``controller.gains``.
+
+    Raises
+    ------
+    TunerError
+        No gains to analyse, or the gains or the spec are not valid.
+    """
+    spec, _ = spec_of(spec)
+    if spec.track.route_file is not None:
+        raise TunerError("track.route_file: analyze takes a spec with track.curves; check a route with tuner route")
+    schedule: tuple[dict[str, float], ...] = ()
+    if isinstance(gains, (str, os.PathLike)):
+        record = read_gains_file(Path(gains), spec.controller.structure, plausible=True)
+        values, schedule, source = dict(record.gains), tuple(record.schedule), str(gains)
+    elif gains is not None:
+        values, source = {key: float(value) for key, value in gains.items()}, "the gains given"
+        missing = sorted(set(spec.controller.gain_keys) - set(values))
+        extra = sorted(set(values) - set(spec.controller.gain_keys))
+        if missing or extra:
+            keys = ", ".join(spec.controller.gain_keys)
+            raise TunerError(
+                f"gains: expected the keys {keys} of {spec.controller.structure.value}, got {', '.join(values) or 'none'}"
+            )
+    elif spec.controller.gains is not None:
+        values, source = dict(spec.controller.gains), "the spec's controller.gains"
+    else:
+        raise TunerError("controller.gains: missing; give gains in the spec or pass --gains FILE")
+    if schedule:  # each grid speed with the gains the controller runs there, as tune and check judge it
+        figures = grid_evaluation(spec, [row["speed_kmh"] for row in schedule], breakpoint_gains(schedule))
+    else:
+        figures = evaluate(spec, values)
+    return Analysis(
+        spec=spec,
+        gains=values,
+        schedule=schedule,
+        source=source,
+        figures=figures,
+        stability=robust_stability(spec, values, schedule or None),
+        speed_changes=tuple(evaluate_speed_changes(spec, values, schedule)),
+        limits=tuple(applied_limits(spec)),
+    )

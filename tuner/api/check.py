@@ -1,0 +1,220 @@
+"""``tuner.check``: the independent check of a results directory, and its verdict.
+
+The verdict is decided here, once, for the command line and for Python alike: the
+check ``passed`` when every model of the check (:func:`tuner.check.gate.check_all`)
+holds every spec at every point, every ``track.speed_changes`` run holds, the
+robustness box's certificate (when the spec samples the box) holds, and no finding
+about the directory stands (:mod:`tuner.check.findings`: gains outside the spec's
+bounds, figures in figures.json the check does not reproduce, exported files that do
+not match gains.yaml). A directory tuned from another spec, or from this spec before
+it changed, is ``stale``: not checked, and not passed. The outcome is stored as
+``DIR/check.json``, which ``tuner export`` and ``tuner report`` read.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from tuner.api.specs import SpecLike, require_source, spec_of
+from tuner.check.certify import Certificate, certify_box
+from tuner.check.findings import (
+    bounds_findings,
+    claims_findings,
+    measured_agreement,
+    speed_change_findings,
+    trust_findings,
+)
+from tuner.check.gate import SUBSTEPS, ModelResult, check_all, speeds_checked
+from tuner.check.render import CHECK_RECORD, check_json, check_record, print_certificate, print_check
+from tuner.check.speed_change import check_speed_changes
+from tuner.core.atomic import write_atomic
+from tuner.core.errors import OutputError, StaleResultError
+from tuner.core.progress import Progress, ProgressCallback, quiet
+from tuner.results.export import export_problems
+from tuner.results.gains import read_gains_file, require_this_spec, verify_provenance
+from tuner.results.speed_change_table import print_speed_changes
+from tuner.spec.limits import applied_limits
+from tuner.spec.schema import Spec, spec_sha256
+
+__all__ = ["CheckOutcome", "check", "check_document", "check_stages", "render_check"]
+
+MODELS, SPEED_CHANGES, FINDINGS, CERTIFICATE = "the models", "the speed changes", "the findings", "the certificate"
+
+
+def check_stages(spec: Spec) -> list[str]:
+    """The stages :func:`check` reports for ``spec``, in order."""
+    changes = [SPEED_CHANGES] if spec.track.speed_changes else []
+    certifies = spec.robustness is not None and spec.robustness.samples > 0
+    return [MODELS, *changes, FINDINGS, *([CERTIFICATE] if certifies else [])]
+
+
+@dataclass(frozen=True)
+class CheckOutcome:
+    """What :func:`check` found.
+
+    Attributes
+    ----------
+    passed : bool
+        The verdict (the module's docstring says exactly when).
+    stale : str, optional
+        Why the directory was not checked at all (another spec's results, or this spec
+        changed since the tune); None when it was.
+    models : tuple of ModelResult
+        Per model of the check, every point's figures and verdict.
+    findings : tuple of str
+        Every finding about the directory beyond the models (each fails the check).
+    exports : tuple of str
+        The exported files that do not match gains.yaml (also among the findings).
+    certificate : Certificate, optional
+        The robustness box's certificate, when the spec samples the box.
+    speed_changes : tuple
+        The check's run of each ``track.speed_changes`` entry.
+    record_error : str, optional
+        Why ``check.json`` could not be stored (a read-only directory); None when it was.
+    """
+
+    spec: Spec
+    directory: Path
+    passed: bool
+    stale: str | None = None
+    models: tuple[ModelResult, ...] = ()
+    findings: tuple[str, ...] = ()
+    exports: tuple[str, ...] = ()
+    certificate: Certificate | None = None
+    speed_changes: tuple = ()
+    spec_sha256: str = ""
+    header: str = ""
+    scheduled: bool = False
+    document: dict | None = None
+    record_error: str | None = None
+
+    @property
+    def verdict(self) -> str:
+        """``passed``, ``failed`` or ``stale`` (not checked: another spec's, or an older one's)."""
+        return "stale" if self.stale is not None else "passed" if self.passed else "failed"
+
+
+def check(spec: SpecLike, results_dir: str | Path, progress: ProgressCallback | None = None) -> CheckOutcome:
+    """Check the gains in ``results_dir`` independently against ``spec``; store ``check.json``.
+
+    Parameters
+    ----------
+    spec : Spec or path
+        The spec the directory was tuned from; its file is needed (a path, or a spec
+        from :func:`tuner.load_spec`): the check verifies that the gains were tuned
+        from these very bytes.
+    results_dir : path
+        The results directory (``gains.yaml`` and what ``tuner tune`` wrote beside it).
+    progress : callable, optional
+        Called with a :class:`~tuner.core.progress.Progress` event as each of
+        :func:`check_stages` begins.
+
+    Returns
+    -------
+    CheckOutcome
+        The verdict and everything it rests on.
+
+    Raises
+    ------
+    TunerError
+        The spec or ``gains.yaml`` is missing or invalid.
+    """
+    spec, path = spec_of(spec)
+    path = require_source(spec, path, "the check")
+    directory = Path(results_dir)
+    report = progress or quiet
+    gains_path = directory / "gains.yaml"
+    try:
+        require_this_spec(gains_path, spec.name, path)  # another spec's results: not read against this one
+        record = read_gains_file(gains_path, spec.controller.structure, spec=spec)  # ranges and budget
+        digest = verify_provenance(record, gains_path, path)
+    except StaleResultError as stale:
+        return CheckOutcome(spec, directory, passed=False, stale=str(stale), spec_sha256=spec_sha256(path))
+    exports = export_problems(directory)  # the files that go to the controller match gains.yaml
+    findings = [f"{gains_path}: {finding}" for finding in bounds_findings(spec, record)]
+    report(Progress(MODELS, "every model of the check at every point"))
+    results = check_all(spec, record)
+    if spec.track.speed_changes:
+        report(Progress(SPEED_CHANGES, "the speed changes through a curve"))
+    speed_changes = check_speed_changes(spec, record, substeps=SUBSTEPS)  # track.speed_changes, gating
+    report(Progress(FINDINGS, "figures.json against the check's own figures"))
+    nominal = next(result for result in results if result.model.name == "nominal")
+    findings += claims_findings(directory / "figures.json", nominal, record)
+    findings += speed_change_findings(directory / "figures.json", speed_changes, record)
+    agreement = measured_agreement(directory / "figures.json", nominal, record, spec)
+    findings += trust_findings(spec, record, nominal, agreement)
+    findings += exports
+    certificate = None
+    if spec.robustness is not None and spec.robustness.samples > 0:
+        report(Progress(CERTIFICATE, "the robustness box's certificate"))
+        corners = tuple(result for result in results if result.model.name == "perturbed")
+        certificate = certify_box(spec, record, corners=corners, agreement=agreement)
+    passed = all(result.passed for result in results) and not findings
+    passed = passed and (certificate is None or certificate.held)
+    passed = passed and all(row.passed for row in speed_changes)
+    speeds = speeds_checked(spec, record)
+    source = f"schedule of {len(record.schedule)} breakpoints" if record.schedule else "gains"
+    header = (
+        f"{spec.name}: independent check of {gains_path} ({source}, tuned from this spec: sha256 {digest[:12]}...), "
+        f"{speeds.describe()} x {len(spec.track.curves)} curves, RK4 {SUBSTEPS} substeps a period, python-control"
+    )
+    extra = {"gains_file": str(gains_path), "substeps": SUBSTEPS, "findings": findings}
+    extra["speeds"] = speeds.as_dict()
+    extra.update({"limits": applied_limits(spec), "export_problems": exports})
+    extra["speed_changes"] = [row.as_dict() for row in speed_changes]
+    if certificate is not None:
+        extra["robustness"] = certificate.as_dict()
+    document = json.loads(check_json(results, digest, extra))
+    document["pass"] = passed
+    stored = check_record(
+        results,
+        header=header,
+        spec_sha256=digest,
+        gains_sha256=hashlib.sha256(gains_path.read_bytes()).hexdigest(),
+        passed=passed,
+        findings=findings,
+        certificate=certificate,
+        speed_changes=speed_changes,
+    )
+    record_error = None
+    try:  # the report and the export read it (docs/results.md); a read-only DIR still gets the verdict
+        write_atomic(directory / CHECK_RECORD, stored)
+    except OutputError as error:
+        record_error = str(error)
+    return CheckOutcome(
+        spec,
+        directory,
+        passed=passed,
+        models=tuple(results),
+        findings=tuple(findings),
+        exports=tuple(exports),
+        certificate=certificate,
+        speed_changes=tuple(speed_changes),
+        spec_sha256=digest,
+        header=header,
+        scheduled=bool(record.schedule),
+        document=document,
+        record_error=record_error,
+    )
+
+
+def render_check(outcome: CheckOutcome, *, verbose: bool = False, wide: bool = False) -> None:
+    """The check's tables and verdict lines on stdout, as ``tuner check`` prints them."""
+    print_check(list(outcome.models), outcome.header, outcome.scheduled, outcome.spec, verbose=verbose, wide=wide)
+    if outcome.certificate is not None:
+        print_certificate(outcome.certificate)
+    print_speed_changes(
+        list(outcome.speed_changes),
+        f"speed changes (independent check, RK4 {SUBSTEPS} substeps a period, nominal plant)",
+        wide=wide,
+    )
+
+
+def check_document(outcome: CheckOutcome) -> dict:
+    """The ``--json`` document of a check (docs/results.md)."""
+    if outcome.stale is not None:
+        return {"models": [], "pass": False, "spec_sha256": outcome.spec_sha256, "stale": outcome.stale}
+    return dict(outcome.document or {})
