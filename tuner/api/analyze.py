@@ -73,10 +73,8 @@ def analyze(spec: SpecLike, gains: dict[str, float] | str | os.PathLike | None =
         missing = sorted(set(spec.controller.gain_keys) - set(values))
         extra = sorted(set(values) - set(spec.controller.gain_keys))
         if missing or extra:
-            keys = ", ".join(spec.controller.gain_keys)
-            raise TunerError(
-                f"gains: expected the keys {keys} of {spec.controller.structure.value}, got {', '.join(values) or 'none'}"
-            )
+            keys, given = ", ".join(spec.controller.gain_keys), ", ".join(values) or "no key"
+            raise TunerError(f"gains: expected the keys {keys} of {spec.controller.structure.value}, got {given}")
     elif spec.controller.gains is not None:
         values, source = dict(spec.controller.gains), "the spec's controller.gains"
     else:
