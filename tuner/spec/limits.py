@@ -50,11 +50,18 @@ def applied_limits(spec: Spec) -> list[str]:
     for name, value, unit, key in optional:
         lines.append(f"{name}: none ({key} not set; none assumed)" if value is None else f"{name} <= {value:g}{unit}")
     if limits.bandwidth_ratio is not None:
-        mark = "" if _given(limits, "bandwidth_definition") else " [default]"
-        lines.append(
-            f"bandwidth ratio in [{limits.bandwidth_ratio[0]:g}, {limits.bandwidth_ratio[1]:g}], "
-            f"outer bandwidth by {limits.bandwidth_definition.value}{mark}"
-        )
+        definition = f"outer bandwidth by {limits.bandwidth_definition.value}"
+        definition += "" if _given(limits, "bandwidth_definition") else " [default]"
+        low, high = limits.bandwidth_ratio
+        if _given(limits, "bandwidth_ratio"):
+            lines.append(f"bandwidth ratio in [{low:g}, {high:g}], {definition}")
+        else:
+            lines.append(
+                f"bandwidth ratio >= {low:g} [default: the spec of a cascade sets no specs.bandwidth_ratio; "
+                f"bandwidth_ratio: off turns it off], {definition}"
+            )
+    elif spec.controller.topology.value == "cascade":
+        lines.append("bandwidth ratio: none (specs.bandwidth_ratio: off in the spec)")
     mark = "" if _given(limits, "slowest_decay_s") else " [default: the spec sets no specs.slowest_decay_s]"
     lines.append(f"slowest closed-loop decay <= {limits.slowest_decay_s:g} s{mark}")
     robustness = spec.robustness

@@ -82,7 +82,11 @@ _MEANINGS = {
     "operating.schedule_verify": "speeds inside each interval where the figures code verifies the tuned schedule",
     "specs.lateral_peak_mm": "hard lateral allowance",
     "specs.lateral_target_mm": "design target: reported (yellow), not gating",
-    "specs.bandwidth_ratio": "`[low, high]` window of inner/outer bandwidth, at every speed",
+    "specs.bandwidth_ratio": (
+        "`[low, high]` window of inner/outer bandwidth, at every speed; cascade only. A cascade without it is "
+        "held to at least 5 (`[5, 1000]`, the lower edge of the paper's 5-10: the loops stay apart); "
+        "`off` (or null) holds it to none"
+    ),
     "specs.bandwidth_definition": (
         "outer bandwidth of the ratio: `separation`, the highest -3 dB crossing of abs(T_outer) "
         "(the textbook T-bandwidth), or `first_crossing`, its first (the paper's); inner: first crossing"

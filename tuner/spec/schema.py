@@ -48,6 +48,7 @@ __all__ = [
     "Disturbance",
     "Objective",
     "BandwidthDefinition",
+    "DEFAULT_BANDWIDTH_RATIO",
     "GAIN_KEYS",
     "Vehicle",
     "Actuator",
@@ -329,6 +330,15 @@ class Operating(_Frozen):
 
 _Ratio = ranged(1.0, 1000.0, "", "inner over outer bandwidth: a cascade's inner loop is the faster one")
 
+DEFAULT_BANDWIDTH_RATIO = (5.0, 1000.0)
+"""The inner/outer bandwidth window a cascade is held to when its spec sets no
+``specs.bandwidth_ratio``: at least 5, the lower edge of the paper's window (section 4:
+5 to 10). Below it the outer loop is not slow enough for the inner one to look like a
+unit gain to it, and nothing keeps a two-loop design a cascade (a spec with no window
+tunes to an outer loop faster than its inner one). Its upper edge is the top of the
+field's range: the paper's 10 bounds how fast the inner loop runs, which the stroke rate
+and noise gain limits hold directly where the spec sets them."""
+
 
 class Specs(_Frozen):
     """The requirements checked at every grid point.
@@ -337,6 +347,9 @@ class Specs(_Frozen):
     target, reported but not gating. Each other limit is optional, but for two with
     defaults: ``max_sensitivity`` (2.0) and ``slowest_decay_s``.
 
+    ``bandwidth_ratio``: the window of inner over outer bandwidth; a cascade whose spec
+    leaves it out is held to :data:`DEFAULT_BANDWIDTH_RATIO` (at least 5), and
+    ``bandwidth_ratio: off`` (or null) holds it to none.
     ``bandwidth_definition`` says which crossing of ``|T_outer|`` the ratio takes
     (:class:`BandwidthDefinition`); ``max_complementary_sensitivity`` bounds the peak
     of ``|T_outer|`` over frequency (None: not checked).
@@ -377,6 +390,11 @@ class Specs(_Frozen):
     min_margin_pct: ranged(0.0, 20.0, "%", "a margin of a few percent of a limit at most; 0.5 by default") = 0.5
     # the gains that may end on a bound of the search box (true: every gain)
     allow_gains_on_bounds: StrictBool | tuple[StrictStr, ...] = False
+
+    @field_validator("bandwidth_ratio", mode="before")
+    @classmethod
+    def _off(cls, window: object) -> object:
+        return None if window is False or window == "off" else window  # YAML reads `off` as false
 
     @field_validator("bandwidth_ratio")
     @classmethod
@@ -534,6 +552,11 @@ class Spec(_Frozen):
                 f"robustness.beta_delay_s: the measured beta's lag is modelled up to one controller period "
                 f"({self.controller.sample_time_s:g} s), got {self.robustness.beta_delay_s[1]:g} s"
             )
+        if "bandwidth_ratio" not in self.specs.model_fields_set and self.controller.topology is Topology.CASCADE:
+            # a cascade is held apart by default; the field stays unset, so it is printed as a default
+            values = {**dict(self.specs), "bandwidth_ratio": DEFAULT_BANDWIDTH_RATIO}
+            specs = Specs.model_construct(_fields_set=set(self.specs.model_fields_set), **values)
+            object.__setattr__(self, "specs", specs)
         if self.specs.bandwidth_ratio is not None and self.controller.topology is Topology.SERIES:
             raise ValueError(
                 "specs.bandwidth_ratio: topology series closes one loop, C1 C2 G2 G1, so there is no "
