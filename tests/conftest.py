@@ -53,6 +53,26 @@ def run_main(*arguments: str) -> tuple[int, str, str]:
     return code, out.getvalue(), err.getvalue()
 
 
+def record_passed_check(directory: Path) -> Path:
+    """Store in ``directory`` the ``check.json`` that ``tuner check`` stores when it passes
+    the ``gains.yaml`` there (one model, no finding), so that ``tuner export`` takes the
+    gains as verified. For the tests of what export writes; the tests of the check run it."""
+    import hashlib
+    import json
+
+    gains = (directory / "gains.yaml").read_bytes()
+    document = {
+        "tool": "tuner check",
+        "gains_sha256": hashlib.sha256(gains).hexdigest(),
+        "pass": True,
+        "models": [{"name": "nominal", "label": "nominal", "pass": True}],
+        "findings": [],
+    }
+    path = directory / "check.json"
+    path.write_text(json.dumps(document), encoding="utf-8")
+    return path
+
+
 def refused(arguments: list[str], *fields: str) -> str:
     """Run the CLI; assert exit 2 with one stderr line naming each of ``fields``; return it."""
     code, out, err = run_main(*arguments)

@@ -24,10 +24,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from conftest import record_passed_check
 
+from tuner.cli.export import run_export
 from tuner.core.errors import GainsError
 from tuner.model.loop import loop_model
-from tuner.results.export import run_export
 from tuner.results.interpolation import interpolate
 from tuner.results.schedule_files import safe_text
 from tuner.spec.schema import GAIN_KEYS, Controller, Discretization, Feedforward, Structure, Topology
@@ -172,6 +173,7 @@ def compiled_strokes(directory: Path, cascade: bool, readings: np.ndarray) -> np
 def test_c_step_function_is_the_design_model(tmp_path, structure, topology, method, delay, capsys) -> None:
     document = gains_document(structure, topology, method, delay)
     (tmp_path / "gains.yaml").write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
+    record_passed_check(tmp_path)
     assert run_export(tmp_path, "c") == 0
     header = (tmp_path / "schedule.h").read_text(encoding="utf-8")
     assert f"#define TUNER_DELAY_SAMPLES {delay} " in header
@@ -196,6 +198,7 @@ def test_injected_spec_name_cannot_break_the_header(tmp_path) -> None:
     document["spec_name"] = "x */ #error injected /*"
     document["tool_version"] = "1 *) (* ??/ \\ \n#error"
     (tmp_path / "gains.yaml").write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
+    record_passed_check(tmp_path)
     # the gains reader refuses such a name before anything is written (tuner.results.gains) ...
     with pytest.raises(GainsError, match="spec_name"):
         run_export(tmp_path, "c,st")
@@ -205,6 +208,7 @@ def test_injected_spec_name_cannot_break_the_header(tmp_path) -> None:
     assert safe_text("1 *) (* ??/ \\ \n#error") == "1_______________error"
     document["spec_name"], document["tool_version"] = "t2000", "0.1.0"
     (tmp_path / "gains.yaml").write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
+    record_passed_check(tmp_path)
     assert run_export(tmp_path, "c,st") == 0
     expected, readings = design_model_strokes(document)
     actual = compiled_strokes(tmp_path, False, readings)  # compiles warning-free, and still runs right
@@ -214,6 +218,7 @@ def test_injected_spec_name_cannot_break_the_header(tmp_path) -> None:
 def test_header_names_the_controller_constants(tmp_path) -> None:
     document = gains_document(Structure.F_PII, Topology.CASCADE, Discretization.TUSTIN, 1)
     (tmp_path / "gains.yaml").write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
+    record_passed_check(tmp_path)
     assert run_export(tmp_path, "c,st,json") == 0
     header = (tmp_path / "schedule.h").read_text(encoding="utf-8")
     defines = dict(re.findall(r"^#define (TUNER_\w+) (\S+)", header, flags=re.MULTILINE))
@@ -314,6 +319,7 @@ class StructuredTextBlock:
 def test_structured_text_controller_is_the_design_model(tmp_path, structure, topology, method, delay) -> None:
     document = gains_document(structure, topology, method, delay)
     (tmp_path / "gains.yaml").write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
+    record_passed_check(tmp_path)
     assert run_export(tmp_path, "st") == 0
     controller = StructuredTextBlock((tmp_path / "schedule.st").read_text(encoding="utf-8"), "FB_TunerController")
     expected, readings = design_model_strokes(document)

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import run_tuner
+from conftest import record_passed_check, run_tuner
 
 import tuner
 from tuner.results.interpolation import interpolate
@@ -98,6 +98,7 @@ def write_gains(directory: Path, structure: Structure | str | None, schedule: bo
         document["schedule"] = rows
     directory.mkdir(parents=True, exist_ok=True)
     (directory / "gains.yaml").write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
+    record_passed_check(directory)
     return directory
 
 
@@ -158,6 +159,7 @@ def test_writes_every_format_and_they_round_trip(tmp_path: Path, structure: Stru
         "verdict": "met",  # issue 23: the value, not "verdict met"
         "verdict_reasons": [],
         "verified": True,
+        "check": "passed",  # check.json passed these gains
         "tuned_by": "0.1.0",
         "exported_by": tuner.__version__,
         "breakpoints_kmh": list(SPEEDS_KMH),
@@ -345,4 +347,5 @@ def test_bad_schedule_row_is_rejected(tmp_path: Path) -> None:
     document = yaml.safe_load((directory / "gains.yaml").read_text(encoding="utf-8"))
     del document["schedule"][2]["ki2"]
     (directory / "gains.yaml").write_text(yaml.safe_dump(document), encoding="utf-8")
+    record_passed_check(directory)
     assert_rejected(run_tuner("export", str(directory)), directory, "schedule[2].ki2")

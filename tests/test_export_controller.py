@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from conftest import record_passed_check
 from test_controller_export import (
     COMBINATIONS,
     COMPILER,
@@ -32,9 +33,10 @@ from test_controller_export import (
     signals,
 )
 
+from tuner.cli.export import run_export
 from tuner.results.controller_code import FLOAT_ERROR_RELATIVE
 from tuner.results.controller_reference import ReferenceController
-from tuner.results.export import controller_design, run_export
+from tuner.results.export import controller_design
 from tuner.results.gains import GainsRecord
 from tuner.results.interpolation import interpolate
 from tuner.spec.schema import Discretization, Structure, Topology
@@ -61,6 +63,7 @@ int main(void)
 def write_document(directory: Path, document: dict) -> Path:
     directory.mkdir(parents=True, exist_ok=True)
     (directory / "gains.yaml").write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
+    record_passed_check(directory)
     return directory
 
 

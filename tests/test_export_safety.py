@@ -18,12 +18,13 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import ROOT, SPEC_PATH, run_tuner
+from conftest import ROOT, SPEC_PATH, record_passed_check, run_tuner
 from test_export import OUTPUTS, write_gains
 
+from tuner.cli.export import run_export
 from tuner.core.atomic import stage_directory, write_atomic
 from tuner.core.errors import TunerError
-from tuner.results.export import export_problems, run_export
+from tuner.results.export import export_problems
 from tuner.spec.schema import Structure, spec_sha256
 
 
@@ -34,6 +35,7 @@ def set_verdict(directory: Path, changes: dict) -> None:
     document.pop("verdict")
     document.update(changes)
     path.write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
+    record_passed_check(directory)  # the gate passed them: the verdict alone decides
 
 
 @pytest.mark.parametrize(
@@ -81,7 +83,7 @@ def test_a_directory_in_the_way_leaves_nothing_half_written(tmp_path) -> None:
     assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1
     assert "schedule.csv" in result.stderr
     assert not (directory / "schedule.json").exists()
-    assert sorted(path.name for path in directory.iterdir()) == ["gains.yaml", "schedule.csv"]
+    assert sorted(path.name for path in directory.iterdir()) == ["check.json", "gains.yaml", "schedule.csv"]
 
 
 def test_a_failing_write_leaves_the_previous_files(tmp_path, monkeypatch) -> None:
@@ -95,6 +97,7 @@ def test_a_failing_write_leaves_the_previous_files(tmp_path, monkeypatch) -> Non
     document["gains"]["kp1"] = 9.5  # new gains: every file would change
     document["schedule"][0]["kp1"] = 9.5
     (directory / "gains.yaml").write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
+    record_passed_check(directory)
     writes = []
     real_write = Path.write_bytes
 
@@ -109,7 +112,7 @@ def test_a_failing_write_leaves_the_previous_files(tmp_path, monkeypatch) -> Non
         run_export(directory, "json,csv,c,st")
     monkeypatch.undo()
     assert {name: (directory / name).read_bytes() for name in OUTPUTS} == before
-    assert sorted(path.name for path in directory.iterdir()) == sorted(["gains.yaml", *OUTPUTS])  # no leftovers
+    assert sorted(path.name for path in directory.iterdir()) == sorted(["check.json", "gains.yaml", *OUTPUTS])
     assert [path.name for path in directory.parent.iterdir()] == ["results"]  # no staging left beside it
 
 
@@ -119,7 +122,7 @@ NOBODY = 65534  # uid and gid of nobody / nogroup
 # export needs, then drops to nobody before it runs the command.
 _AS_NOBODY = f"""
 import os, sys
-import tuner.cli, tuner.results.export
+import tuner.cli, tuner.cli.export
 os.setgroups([]); os.setgid({NOBODY}); os.setuid({NOBODY})
 sys.exit(tuner.cli.main(sys.argv[1:]))
 """
@@ -193,6 +196,7 @@ def test_written_files_and_directories_honour_the_umask(tmp_path, umask, file_mo
     try:
         with stage_directory(tmp_path / "fresh") as staging:
             (staging / "gains.yaml").write_text("gains: {}\n", encoding="utf-8")
+            record_passed_check(staging)
         write_atomic(tmp_path / "fresh" / "more.txt", "x\n")
     finally:
         os.umask(previous)
@@ -219,6 +223,7 @@ def test_export_problems_find_stale_and_edited_exports(tmp_path) -> None:
     assert problems[1] == (
         f"{directory / 'schedule.csv'}: differs from what tuner export writes from {gains}; re-run tuner export"
     )
+    record_passed_check(directory)  # the new gains checked: export takes them
     assert run_export(directory, "json,csv,c,st") == 0
     assert export_problems(directory) == []
 
@@ -239,9 +244,11 @@ def test_check_fails_naming_a_stale_export(tmp_path) -> None:
     document["spec_sha256"] = spec_sha256(spec_path)
     document["spec_name"] = "t2000"  # this spec's results (issue 24: another spec's name fails first)
     (directory / "gains.yaml").write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
+    record_passed_check(directory)
     assert run_export(directory, "c") == 0
     document["gains"]["kp1"] = 0.4  # re-tuned after the export: schedule.h is stale
     (directory / "gains.yaml").write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
+    record_passed_check(directory)
     result = run_tuner("check", str(spec_path), str(directory), timeout=300)
     assert result.returncode == 1
     assert f"tuner: check failed: {directory / 'schedule.h'}: made from a gains.yaml of sha256" in result.stderr

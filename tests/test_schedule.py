@@ -17,6 +17,7 @@ from conftest import paper_form
 
 import tuner.design.schedule
 from tuner.check.gate import check_models, check_point, gains_at
+from tuner.cli.export import run_export
 from tuner.design.pipeline import breakpoint_chain
 from tuner.design.problem import ProblemData, TuningProblem, Windows
 from tuner.design.result import StartRecord
@@ -24,7 +25,6 @@ from tuner.design.schedule import refine_schedule, schedule_rows, verify_schedul
 from tuner.design.starts import run_starts
 from tuner.model.evaluate import evaluate_point
 from tuner.model.scenarios import OperatingPoint, ScenarioSet, breakpoint_speeds
-from tuner.results.export import run_export
 from tuner.results.gains import read_gains_file
 from tuner.results.interpolation import interpolate
 from tuner.spec.schema import load_spec

@@ -53,10 +53,14 @@ __all__ = [
     "Design",
     "ExportOutcome",
     "Progress",
+    "ReportOutcome",
+    "RouteOutcome",
     "analyze",
     "check",
     "export",
     "load_spec",
+    "report",
+    "route",
     "tune",
 ]
 

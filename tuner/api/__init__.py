@@ -9,8 +9,9 @@
     outcome = tuner.check(spec, "results/tram")     # CheckOutcome: passed, models, findings
     exported = tuner.export("results/tram")         # ExportOutcome: written, or refused and why
 
-``tuner tune``, ``tuner check``, ``tuner analyze`` and ``tuner export`` parse their
-arguments, call these functions and draw what they return; the verdicts ("met",
+``tuner tune``, ``tuner check``, ``tuner analyze``, ``tuner export``, ``tuner report``
+and ``tuner route`` parse their arguments, call these functions (each from its module
+here, so a command loads only what it needs) and draw what they return; the verdicts ("met",
 "passed", verified or not) are decided here and nowhere else. Progress comes as
 :class:`~tuner.core.progress.Progress` events (stage, fraction, message) to the
 ``progress`` callback. docs/api.md has a runnable example of each.
@@ -18,11 +19,12 @@ arguments, call these functions and draw what they return; the verdicts ("met",
 May import: every stage.
 """
 
-from tuner.api.analyze import Analysis, analyze
-from tuner.api.check import CheckOutcome, check, check_stages
-from tuner.api.export import ExportOutcome, export
+from tuner.api.analysis import Analysis, analyze
+from tuner.api.checking import CheckOutcome, check, check_stages
+from tuner.api.exporting import ExportOutcome, export
+from tuner.api.reporting import ReportOutcome, RouteOutcome, report, route
 from tuner.api.specs import load_spec
-from tuner.api.tune import Design, tune, tune_stages
+from tuner.api.tuning import Design, tune, tune_stages
 from tuner.core.progress import Progress
 
 __all__ = [
@@ -31,11 +33,15 @@ __all__ = [
     "Design",
     "ExportOutcome",
     "Progress",
+    "ReportOutcome",
+    "RouteOutcome",
     "analyze",
     "check",
     "check_stages",
     "export",
     "load_spec",
+    "report",
+    "route",
     "tune",
     "tune_stages",
 ]

@@ -55,7 +55,7 @@ _WIDE = "every column, however wide (default: the tables fit 80 columns)"
 
 
 def _analyze(arguments: argparse.Namespace) -> int:
-    from tuner.api import analyze
+    from tuner.api.analysis import analyze
     from tuner.results.speed_change_table import print_speed_changes
     from tuner.results.tables import evaluation_json, print_evaluation
 

@@ -1,7 +1,7 @@
-"""``tuner check SPEC DIR [--json] [--verbose] [--wide]``: call :func:`tuner.api.check`
+"""``tuner check SPEC DIR [--json] [--verbose] [--wide]``: call :func:`tuner.api.checking`
 and draw its outcome.
 
-The verdict is the API's (:mod:`tuner.api.check`); this module prints the limits, a
+The verdict is the API's (:mod:`tuner.api.checking`); this module prints the limits, a
 line per stage off a terminal, the check's tables, and one ``tuner: check failed:``
 line on stderr for each finding about DIR.
 """
@@ -14,9 +14,9 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from tuner.api import Progress, check, check_stages
-from tuner.api.check import check_document, render_check
+from tuner.api.checking import check, check_document, check_stages, render_check
 from tuner.api.specs import load_spec
+from tuner.core.progress import Progress
 from tuner.runtime.display import StagePlan, progress_line
 from tuner.spec.limits import applied_limits
 

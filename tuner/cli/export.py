@@ -1,4 +1,4 @@
-"""``tuner export DIR [--format ...] [--allow-unverified]``: call :func:`tuner.api.export`
+"""``tuner export DIR [--format ...] [--allow-unverified]``: call :func:`tuner.api.exporting`
 and say what it wrote, or why it refused."""
 
 from __future__ import annotations
@@ -6,7 +6,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from tuner.api import export
+from tuner.api.exporting import export
 
 __all__ = ["run_export"]
 

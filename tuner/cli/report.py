@@ -1,4 +1,4 @@
-"""``tuner report DIR [--spec SPEC] [--figure NAME]``: call :func:`tuner.api.report.report`
+"""``tuner report DIR [--spec SPEC] [--figure NAME]``: call :func:`tuner.api.reporting.report`
 and say where the page is."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from tuner.api.report import report
+from tuner.api.reporting import report
 
 __all__ = ["run_report"]
 

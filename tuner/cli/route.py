@@ -1,10 +1,10 @@
-"""``tuner route SPEC DIR [--json]``: call :func:`tuner.api.report.route` and draw its outcome."""
+"""``tuner route SPEC DIR [--json]``: call :func:`tuner.api.reporting.route` and draw its outcome."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from tuner.api.report import render_route, route, route_document
+from tuner.api.reporting import render_route, route, route_document
 
 __all__ = ["run_route"]
 

@@ -1,4 +1,4 @@
-"""``tuner tune``: call :func:`tuner.api.tune` with a progress display, then draw the design.
+"""``tuner tune``: call :func:`tuner.api.tuning` with a progress display, then draw the design.
 
 The verdict and the files are the API's; this module draws its progress events and,
 once it returns, a screenful: the grid's table, the solver's summary, the schedule, the
@@ -11,11 +11,11 @@ from pathlib import Path
 
 from rich.console import Console
 
-from tuner.api import Design, Progress, tune, tune_stages
-from tuner.api.tune import warning_notes
+from tuner.api.tuning import Design, tune, tune_stages, warning_notes
 from tuner.core.atomic import results_directory
 from tuner.core.console import format_figure, wide_console
 from tuner.core.errors import OutputError
+from tuner.core.progress import Progress
 from tuner.results.gains import another_spec
 from tuner.results.speed_change_table import worst_speed_change_line
 from tuner.results.tables import print_evaluation, schedule_notes, schedule_table
@@ -112,7 +112,7 @@ def run_tune(
 
     ``spec``: the spec of ``spec_path`` as the command line changed it (``--time-limit``,
     ``--workers``); default the file's. The output path is checked before tuning (exit
-    2 through the CLI); the results directory is :func:`tuner.api.tune`'s.
+    2 through the CLI); the results directory is :func:`tuner.api.tuning`'s.
     """
     from tuner.api.specs import load_spec
 

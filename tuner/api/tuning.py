@@ -197,7 +197,7 @@ def warning_notes(warnings: tuple[RecordedWarning, ...]) -> list[str]:
         else:
             others += warning.count
     if others:
-        notes.append(f"{others} other library warnings while tuning, recorded in gains.yaml (warnings:)")
+        notes.append(f"{others} library warnings while tuning, recorded in gains.yaml (warnings:)")
     return notes
 
 
