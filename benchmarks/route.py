@@ -31,8 +31,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from tuner.check.route import CHUNK_POINTS, check_route, route_speeds
-from tuner.check.route_render import route_json
+from tuner.gate.route import CHUNK_POINTS, check_route, route_speeds
+from tuner.gate.route_render import route_json
 from tuner.results.gains import read_gains_file
 from tuner.runtime.executor import ExecutorSettings, configure, default_chunk_size, open_executor
 from tuner.spec.route import Route, load_route

@@ -1,4 +1,4 @@
-"""A physical worst case inside the plant's uncertainty box (tuner.design.robust, tuner.check.certify):
+"""A physical worst case inside the plant's uncertainty box (tuner.design.robust, tuner.gate.certify):
 gains whose Ms holds at every corner of the box but not between them.
 
 The case (found by probing, see the module's last comment): an F-PII series loop with
@@ -23,10 +23,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from tuner.check.certify import certify_box
-from tuner.check.gate import check_models, check_point
-from tuner.check.render import print_certificate
 from tuner.design.robust import worst_case
+from tuner.gate.certify import certify_box
+from tuner.gate.gate import check_models, check_point
+from tuner.gate.render import print_certificate
 from tuner.model.evaluate import evaluate_point
 from tuner.model.scenarios import OperatingPoint, PlantModel
 from tuner.results.gains import GainsRecord
@@ -36,7 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 GAINS = {"kp1": 1.0, "ki1": 3.4, "kp2": 0.7, "ki2": 3.0, "tau_f_s": 1.0}
 SPEED_KMH = 6.0  # the paper's speed (section 4)
 # Ms of GAINS at 6 km/h by the figures code (probe of this module's case, a 13 x 25
-# grid over the box; tuner.check.gate's python-control figures agree to 5 digits): 1.9508 at
+# grid over the box; tuner.gate.gate's python-control figures agree to 5 digits): 1.9508 at
 # (tau x1.3, speed x0.7), 1.9620 at (x1.3, x1.3), 1.8001 and 1.7720 at tau x0.7; the
 # largest, 2.0078, at (x1.3, x0.975). The limit lies between the two: every corner
 # holds it by 0.9% or more, the worst point misses it by 1.4%.

@@ -11,11 +11,11 @@ from pathlib import Path
 import pytest
 from small_spec import small_spec_data, write_small_spec
 
-import tuner.check.certify as certify
-from tuner.check.certify import BoxPoint, Certificate, search_seeds
-from tuner.check.findings import Agreement, measured_agreement
-from tuner.check.gate import CheckModel, check_model
-from tuner.check.linear import closed_loop_radius
+import tuner.gate.certify as certify
+from tuner.gate.certify import BoxPoint, Certificate, search_seeds
+from tuner.gate.findings import Agreement, measured_agreement
+from tuner.gate.gate import CheckModel, check_model
+from tuner.gate.linear import closed_loop_radius
 from tuner.model.evaluate import evaluate
 from tuner.results.gains import GainsRecord, read_gains_file
 from tuner.results.tables import evaluation_json

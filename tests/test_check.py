@@ -19,8 +19,8 @@ import pytest
 import yaml
 from conftest import run_tuner
 
-from tuner.check.gate import check_models, check_point, gains_at
-from tuner.check.schedule import RANDOM_SPEEDS, check_speeds
+from tuner.gate.gate import check_models, check_point, gains_at
+from tuner.gate.schedule import RANDOM_SPEEDS, check_speeds
 from tuner.model.evaluate import evaluate
 from tuner.results.gains import GainsRecord, read_gains_file
 from tuner.spec.schema import load_spec
@@ -266,7 +266,7 @@ def relative(value: float, reference: float) -> float:
 def test_nominal_model_agrees_with_the_tuner_figures():
     # docs/model.md, the sampled-data discretisation: the tool's figures (tuner.model.evaluate on the CasADi loop) agree
     # within 1% with a fine-step continuous simulation of the same sampled-data loop;
-    # here the nominal model of tuner.check.gate at every grid point of the committed optimum.
+    # here the nominal model of tuner.gate.gate at every grid point of the committed optimum.
     spec = load_spec(DEFAULT_SPEC)
     record = replace(read_gains_file(COMMITTED_GAINS, spec.controller.structure), schedule=())  # the grid only
     nominal = check_models(spec)[0]

@@ -1,6 +1,6 @@
-"""The gate's runs simulated together are the runs simulated alone (tuner/check/integrate.py).
+"""The gate's runs simulated together are the runs simulated alone (tuner/gate/integrate.py).
 
-:func:`tuner.check.simulate.simulate_runs` steps every run of a batch at once, one array
+:func:`tuner.gate.simulate.simulate_runs` steps every run of a batch at once, one array
 element per run. Batching must not couple runs: each run of a mixed batch (other gains,
 plants, speeds, curves, lengths, sensors, limits, noise, a divergence and a step) must
 give what it gives alone, and the batch must give what the scalar loop it replaced gave.
@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 from small_spec import small_spec_data, write_small_spec
 
-import tuner.check.points
-from tuner.check.gate import CheckModel, check_point, check_points
-from tuner.check.integrate import BATCH_FROM
-from tuner.check.simulate import Run, Simulation, simulate_run, simulate_runs, step_overshoot_pct, step_run
+import tuner.gate.points
+from tuner.gate.gate import CheckModel, check_point, check_points
+from tuner.gate.integrate import BATCH_FROM
+from tuner.gate.simulate import Run, Simulation, simulate_run, simulate_runs, step_overshoot_pct, step_run
 from tuner.spec.schema import load_spec
 
 # tests/test_gate.py's gains, tuned by `tuner tune` on tests/small_spec.py's spec
@@ -70,14 +70,14 @@ def test_a_mixed_batch_gives_each_run_as_alone(specs):
         step_run(two, _PAPER, 15.0, substeps=4),
         Run(small, _GAINS, 12.0, small.track.curves[0], substeps=3),  # another loop shape: its own batch
     ]
-    # the runs of one shape step on arrays together; alone, a run steps on floats (tuner.check.integrate)
+    # the runs of one shape step on arrays together; alone, a run steps on floats (tuner.gate.integrate)
     assert sum(run.substeps == 4 for run in runs) >= BATCH_FROM
     batched = simulate_runs(runs)
     alone = [simulate_runs([run])[0] for run in runs]
     lengths = {simulation.y_m.size for simulation in alone}
     assert len(lengths) >= 8  # runs of different lengths share the batch
     assert [simulation.diverged for simulation in alone] == [False, False, False, True] + [False] * 8
-    # the controller's limits cut these runs' commands (tuner.check.integrate); the others run free
+    # the controller's limits cut these runs' commands (tuner.gate.integrate); the others run free
     assert alone[1].rate_cut_mm_s > 40 and not alone[1].stroke_cut
     assert alone[2].stroke_cut and alone[2].command_peak_mm > 30
     assert alone[2].stroke_peak_mm == pytest.approx(30, rel=1e-12)
@@ -93,7 +93,7 @@ def test_a_mixed_batch_gives_each_run_as_alone(specs):
 def test_the_batch_gives_the_scalar_loop_s_numbers(specs):
     small = specs[0]
     curve = small.track.curves[0]
-    # reference values: the scalar fixed-step RK4 loop this batch replaced (tuner/check/simulate.py at
+    # reference values: the scalar fixed-step RK4 loop this batch replaced (tuner/gate/simulate.py at
     # commit f93252b, `_run`), run on tests/small_spec.py's spec with these gains and options
     linear = simulate_run(small, _GAINS, 12.0, curve, substeps=4)
     assert linear.y_m.size == 3797
@@ -145,7 +145,7 @@ def test_points_checked_together_are_the_points_checked_alone(specs, monkeypatch
         batches.append(len(runs))
         return simulate_runs(runs)
 
-    monkeypatch.setattr(tuner.check.points, "simulate_runs", recorded)
+    monkeypatch.setattr(tuner.gate.points, "simulate_runs", recorded)
     together = check_points(tasks)
     assert batches[0] >= BATCH_FROM  # every stable point's step and curves: one batch, on arrays
     for task, points in zip(tasks, together, strict=True):

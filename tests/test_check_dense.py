@@ -3,7 +3,7 @@
 * A schedule whose interpolated gains break a spec only between the speeds at which
   the NLP holds its specs (here ``schedule_between: 0``: the breakpoints alone) fails
   ``tuner check``: the gate checks the midpoints between those speeds and seeded
-  random speeds as well (:mod:`tuner.check.schedule`).
+  random speeds as well (:mod:`tuner.gate.schedule`).
 * figures.json records the gains of each point, and the gate compares it at every
   point with the gains that point runs, so a figure tampered at the low speed fails.
 
@@ -19,7 +19,7 @@ import yaml
 from conftest import run_tuner
 from small_spec import TUNED_GAINS, small_spec_data, write_small_spec
 
-from tuner.check.schedule import SPEED_SEED
+from tuner.gate.schedule import SPEED_SEED
 from tuner.model.evaluate import evaluate
 from tuner.results.interpolation import interpolate
 from tuner.results.tables import evaluation_json

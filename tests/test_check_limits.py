@@ -1,4 +1,4 @@
-"""The gate's limited controller is the exported controller (issue 23, tuner/check/integrate.py).
+"""The gate's limited controller is the exported controller (issue 23, tuner/gate/integrate.py).
 
 The harsh and corner models run the controller's own stroke and rate limits and its
 anti-windup (docs/model.md, the exported controller, steps 3, 6 and 7), written a second
@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 from small_spec import small_spec_data, write_small_spec
 
-from tuner.check.controller import Controller
-from tuner.check.integrate import _ArrayPlant, _FloatPlant
-from tuner.check.simulate import Run, simulate_run
+from tuner.gate.controller import Controller
+from tuner.gate.integrate import _ArrayPlant, _FloatPlant
+from tuner.gate.simulate import Run, simulate_run
 from tuner.results.controller_law import ControllerDesign
 from tuner.results.controller_reference import ReferenceController
 from tuner.spec.schema import Discretization, Structure, load_spec

@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 import yaml
 
-from tuner.check.certify import certify_box
-from tuner.check.gate import BOX_SCALES, CheckModel, check_models, check_point
-from tuner.check.render import print_certificate
-from tuner.check.simulate import simulate_run
+from tuner.gate.certify import certify_box
+from tuner.gate.gate import BOX_SCALES, CheckModel, check_models, check_point
+from tuner.gate.render import print_certificate
+from tuner.gate.simulate import simulate_run
 from tuner.model.evaluate import evaluate_point, gain_vector, run_outputs, scenario_inputs
 from tuner.model.loop import loop_model
 from tuner.model.scenarios import OperatingPoint, PlantModel, box_corners, model_plant
@@ -169,7 +169,7 @@ def test_the_certificate_searches_the_lever_and_names_its_worst_points(lever_box
 def test_the_certificates_searches_fan_out_on_dask_with_the_same_answer(lever_box):
     # README.md, "Running on a cluster": every fan-out runs on Dask with --scheduler, results
     # identical. An in-process cluster of one worker thread: the four samples are one task
-    # (tuner.check.certify: one chunk per worker, its runs simulated together) and each
+    # (tuner.gate.certify: one chunk per worker, its runs simulated together) and each
     # searched spec one more (both searches here move their point, so both worst points say "search").
     import distributed
 

@@ -1,7 +1,7 @@
 """A gated stroke or stroke rate is judged on the command before the limit (issues 20 and 23).
 
 The harsh and corner models run the exported controller's own limits and anti-windup
-(tuner/check/integrate.py); the actuator clips nothing. A limit that gates the model is
+(tuner/gate/integrate.py); the actuator clips nothing. A limit that gates the model is
 judged before the limit: the stroke figure is the command's peak before the limits, and a
 command the rate limit cut fails the stroke rate, whatever the actuator's rate; a limit
 that is only reported is reported at the limit, as the vehicle would saturate there. A run
@@ -14,8 +14,8 @@ from dataclasses import replace
 
 from small_spec import small_spec_data, write_small_spec
 
-from tuner.check.gate import SUBSTEPS, CheckModel, check_model
-from tuner.check.simulate import simulate_run
+from tuner.gate.gate import SUBSTEPS, CheckModel, check_model
+from tuner.gate.simulate import simulate_run
 from tuner.results.gains import GainsRecord
 from tuner.spec.schema import load_spec
 

@@ -1,4 +1,4 @@
-"""The gate's own ``beta(t)`` (:mod:`tuner.check.track`) against the design's (:mod:`tuner.model.track`).
+"""The gate's own ``beta(t)`` (:mod:`tuner.gate.track`) against the design's (:mod:`tuner.model.track`).
 
 Two formulas of one geometry (DESIGN.md section 2): the gate's Fresnel integrals,
 circle chords and regula falsi, the design's Gauss-Legendre quadrature and Newton's
@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tuner.check import track as check_track
+from tuner.gate import track as check_track
 from tuner.model import track
 from tuner.spec.schema import Disturbance, load_spec
 

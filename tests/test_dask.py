@@ -103,7 +103,7 @@ def test_check_through_scheduler_and_environment(cluster, tmp_path, monkeypatch)
     local = run_tuner(*arguments, timeout=300)
     before = _executed(cluster.address)
     remote = run_tuner(*arguments, "--scheduler", cluster.address, timeout=300)
-    # one task: at one speed, every model's runs are simulated together (tuner.check.gate.check_all
+    # one task: at one speed, every model's runs are simulated together (tuner.gate.gate.check_all
     # hands each worker every model at its share of the speeds, and there is one speed to share)
     assert _executed(cluster.address) - before == 1
     assert local.returncode in (0, 1), local.stderr

@@ -26,11 +26,11 @@ import yaml
 from conftest import run_tuner
 from small_spec import TUNED_GAINS, small_spec_data, write_small_spec
 
-import tuner.check.gate
-import tuner.check.points
-from tuner.check.gate import CheckModel, check_model
-from tuner.check.simulate import DiscreteBlock, sampled_block, simulate_run
+import tuner.gate.gate
+import tuner.gate.points
 from tuner.cli.app import main
+from tuner.gate.gate import CheckModel, check_model
+from tuner.gate.simulate import DiscreteBlock, sampled_block, simulate_run
 from tuner.results.gains import GainsRecord
 from tuner.spec.schema import Discretization, load_spec, spec_sha256
 
@@ -60,16 +60,16 @@ _DESIGN_MODULES = (
 )
 # the gate's own modules: tuner check and everything it is made of
 _GATE_MODULES = (
-    "tuner.check.gate",
-    "tuner.check.certify",
-    "tuner.check.findings",
-    "tuner.check.render",
-    "tuner.check.schedule",
-    "tuner.check.track",
-    "tuner.check.linear",
-    "tuner.check.points",
-    "tuner.check.simulate",
-    "tuner.check.integrate",
+    "tuner.gate.gate",
+    "tuner.gate.certify",
+    "tuner.gate.findings",
+    "tuner.gate.render",
+    "tuner.gate.schedule",
+    "tuner.gate.track",
+    "tuner.gate.linear",
+    "tuner.gate.points",
+    "tuner.gate.simulate",
+    "tuner.gate.integrate",
 )
 _SMALL_TUNED = TUNED_GAINS  # tests/small_spec.py: the check passes them
 
@@ -158,7 +158,7 @@ def test_no_module_of_the_gate_imports_the_design():
     missing = [name for name in (*_GATE_MODULES, *_DESIGN_MODULES) if name.startswith("tuner")]
     assert [name for name in missing if _module_file(ROOT, name) is None] == []
     reached = import_closure(ROOT, _GATE_MODULES)
-    assert {"tuner.check.track", "tuner.check.schedule", "tuner.check.simulate", "tuner.spec.schema"} <= set(reached)
+    assert {"tuner.gate.track", "tuner.gate.schedule", "tuner.gate.simulate", "tuner.spec.schema"} <= set(reached)
     assert _crossings(ROOT) == []
 
 
@@ -187,7 +187,7 @@ def test_importing_the_gate_loads_neither_casadi_nor_the_design_model():
     completed = _python(f"import json, sys, {', '.join(_GATE_MODULES)}; print(json.dumps(sorted(sys.modules)))")
     assert completed.returncode == 0, completed.stderr
     loaded = set(json.loads(completed.stdout))
-    assert "tuner.check.gate" in loaded
+    assert "tuner.gate.gate" in loaded
     assert loaded.isdisjoint(_DESIGN_MODULES), loaded & set(_DESIGN_MODULES)
 
 
@@ -275,7 +275,7 @@ def test_other_errors_propagate_instead_of_reading_as_unstable(tmp_path, monkeyp
     def broken(*arguments, **options):
         raise ValueError("a programming error in the simulation")
 
-    monkeypatch.setattr(tuner.check.points, "simulate_runs", broken)
+    monkeypatch.setattr(tuner.gate.points, "simulate_runs", broken)
     with pytest.raises(ValueError, match="programming error"):
         check_model(spec, CheckModel("nominal"), GainsRecord(dict(_SMALL_TUNED)))
 

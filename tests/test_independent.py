@@ -1,9 +1,9 @@
-"""The tool's figures against the independent implementation in ``tuner/check/simulate.py``.
+"""The tool's figures against the independent implementation in ``tuner/gate/simulate.py``.
 
 docs/model.md, the sampled-data discretisation: the figures the tool reports (``tuner.model.evaluate``, built on the
 CasADi loop of ``tuner.model.loop`` with an exact discretisation and a first-order hold on
 ``beta``) must agree within 1% with a fine-step continuous simulation of the same
-sampled-data loop. ``tuner.check.simulate`` integrates the plant by Runge-Kutta with
+sampled-data loop. ``tuner.gate.simulate`` integrates the plant by Runge-Kutta with
 ``beta`` at its own times and runs its own difference equations, and computes the
 frequency figures with python-control.
 """
@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 from conftest import paper_form, variant
 
-from tuner.check.linear import continuous_bandwidths, frequency_figures
-from tuner.check.simulate import simulate_run, simulate_step, step_overshoot_pct
 from tuner.core.units import kmh_to_m_s
+from tuner.gate.linear import continuous_bandwidths, frequency_figures
+from tuner.gate.simulate import simulate_run, simulate_step, step_overshoot_pct
 from tuner.model.evaluate import evaluate, gain_vector, run_outputs, scenario_inputs, speed_figures
 from tuner.model.loop import loop_model
 from tuner.model.track import build_scenario
@@ -105,7 +105,7 @@ def test_run_figures_agree_for_other_controllers(spec, controller):
 def test_plant_and_speed_options_agree_with_the_tool_loop(spec):
     # The CasADi loop takes the plant's tau and the feed-forward's tau separately
     # (tuner.model.loop.PLANT_KEYS), so a mismatched actuator and a faster tram can be
-    # fed to it directly and compared with the options of tuner.check.simulate.
+    # fed to it directly and compared with the options of tuner.gate.simulate.
     gains, curve = AGGRESSIVE_GAINS, curve_of(spec, 20.0)
     model = loop_model(spec.controller)
     tau, lever, offset = spec.actuator.time_constant_s, spec.vehicle.lever_m, spec.vehicle.sensor_offset_m

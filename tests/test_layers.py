@@ -6,14 +6,14 @@ Relative imports are resolved against the importing module's package. The graph 
 one node per module (a package is its ``__init__``); ``from tuner.a import b`` is an
 edge to ``tuner.a.b`` when that is a module, else to ``tuner.a``.
 
-The rules (the stages' order ``spec -> model -> design -> results -> check | report``
+The rules (the stages' order ``spec -> model -> design -> results -> gate | report``
 is the data's; ``results/`` holds the results directory's format, so it sits low, as
 cvxpy's solution type does, and producer and consumers share it without importing
 each other):
 
 - no cycle, lazy or type-only imports included;
 - each stage imports only the stages in :data:`ALLOWED`: nothing upward;
-- ``check/`` never reaches ``model/`` or ``design/``, not even through another module.
+- ``gate/`` (the independent check) never reaches ``model/`` or ``design/``, not even through another module.
 
 Each test also runs the checker on a small planted package, so the checker is seen
 to catch what it is meant to catch.
@@ -34,20 +34,20 @@ ALLOWED: dict[str, frozenset[str]] = {
     "runtime": frozenset({"core", "spec", "runtime"}),
     "model": frozenset({"core", "spec", "results", "model"}),
     "design": frozenset({"core", "spec", "results", "runtime", "model", "design"}),
-    "check": frozenset({"core", "spec", "results", "runtime", "check"}),
+    "gate": frozenset({"core", "spec", "results", "runtime", "gate"}),
     "report": frozenset({"core", "spec", "results", "runtime", "model", "report"}),
-    "api": frozenset({"core", "spec", "results", "runtime", "model", "design", "check", "report", "api"}),
+    "api": frozenset({"core", "spec", "results", "runtime", "model", "design", "gate", "report", "api"}),
     # the command line draws what the API returns: never a stage's internals
     "cli": frozenset({"core", "spec", "results", "runtime", "api", "cli"}),
 }
 # modules of the top package itself: tuner/__init__.py is the API's face (tuner.tune,
-# tuner.check, ...: re-exported on first use), tuner/__main__.py is the command line
+# tuner.gate, ...: re-exported on first use), tuner/__main__.py is the command line
 TOP_STAGES = {"": "api", "__main__": "cli"}
 # the check's own model must share nothing with the design's
 CHECK_NEVER_REACHES = ("model", "design")
 
 # No crossing is left: the independent simulation takes the disturbance beta(t) from
-# the check's own track geometry (tuner.check.track), not the design model's. A crossing
+# the check's own track geometry (tuner.gate.track), not the design model's. A crossing
 # added here must say why, and the test below fails once it is gone.
 KNOWN_VIOLATIONS: frozenset[tuple[str, str]] = frozenset()
 
@@ -172,11 +172,11 @@ def reached(graph: dict[str, set[str]], start: str) -> set[str]:
 
 
 def check_reaches(graph: dict[str, set[str]], ignored: frozenset[tuple[str, str]] = frozenset()) -> dict[str, set[str]]:
-    """Each module of ``check/`` -> the ``model/`` and ``design/`` modules it loads."""
+    """Each module of ``gate/`` -> the ``model/`` and ``design/`` modules it loads."""
     pruned = {module: {t for t in targets if (module, t) not in ignored} for module, targets in graph.items()}
     answer = {}
     for module in graph:
-        if stage_of(module) == "check":
+        if stage_of(module) == "gate":
             bad = {target for target in reached(pruned, module) if stage_of(target) in CHECK_NEVER_REACHES}
             if bad:
                 answer[module] = bad
@@ -233,9 +233,9 @@ def test_the_checker_catches_a_planted_cycle_and_upward_imports(tmp_path):
             ),
             "design/__init__.py": "",
             "design/solve.py": "from tuner.results.gains import *\n",
-            "check/__init__.py": "",
-            "check/gate.py": "from . import simulate\nimport tuner.results.gains\n",
-            "check/simulate.py": "from tuner.core.errors import lazy\n",
+            "gate/__init__.py": "",
+            "gate/gate.py": "from . import simulate\nimport tuner.results.gains\n",
+            "gate/simulate.py": "from tuner.core.errors import lazy\n",
             "report/__init__.py": "",
             "report/page.py": "from tuner.model import loop\n",
             "model/__init__.py": "",
@@ -243,7 +243,7 @@ def test_the_checker_catches_a_planted_cycle_and_upward_imports(tmp_path):
         },
     )
     graph = import_graph(package)
-    assert graph["tuner.check.gate"] == {"tuner.check.simulate", "tuner.results.gains"}
+    assert graph["tuner.gate.gate"] == {"tuner.gate.simulate", "tuner.results.gains"}
     assert graph["tuner.spec.schema"] == {"tuner.core.errors"}
     assert cycles(graph) == [
         ["tuner.core.errors", "tuner.spec.schema"],
@@ -256,7 +256,7 @@ def test_the_checker_catches_a_planted_cycle_and_upward_imports(tmp_path):
     }
     # the check imports nothing forbidden itself, but reaches the design through results
     assert check_reaches(graph) == {
-        "tuner.check.gate": {"tuner.design.solve"},
+        "tuner.gate.gate": {"tuner.design.solve"},
     }
 
 
@@ -265,12 +265,12 @@ def test_the_checker_catches_a_direct_import_of_the_design_from_the_check(tmp_pa
         tmp_path,
         {
             "__init__.py": "",
-            "check/__init__.py": "",
-            "check/gate.py": "def figures():\n    import tuner.model.evaluate\n",
+            "gate/__init__.py": "",
+            "gate/gate.py": "def figures():\n    import tuner.model.evaluate\n",
             "model/__init__.py": "",
             "model/evaluate.py": "",
         },
     )
     graph = import_graph(package)
-    assert layer_violations(graph) == {("tuner.check.gate", "tuner.model.evaluate")}
-    assert check_reaches(graph) == {"tuner.check.gate": {"tuner.model.evaluate"}}
+    assert layer_violations(graph) == {("tuner.gate.gate", "tuner.model.evaluate")}
+    assert check_reaches(graph) == {"tuner.gate.gate": {"tuner.model.evaluate"}}

@@ -18,9 +18,9 @@ import pytest
 from conftest import paper_form, variant
 from scipy.optimize import brentq
 
-from tuner.check.linear import continuous_bandwidths
-from tuner.check.simulate import simulate_run
 from tuner.core.units import kmh_to_m_s
+from tuner.gate.linear import continuous_bandwidths
+from tuner.gate.simulate import simulate_run
 from tuner.model.evaluate import (
     design_plant,
     evaluate,
@@ -99,7 +99,7 @@ def series_pii_poles(tau_s: float, spec: Spec, speed_kmh: float) -> np.ndarray:
 def test_tau_reproduces_the_paper_inner_bandwidth(spec):
     tau, lever = spec.actuator.time_constant_s, spec.vehicle.lever_m
     assert tau == 0.023  # specs/t2000.yaml
-    # measured: 7.3596 rad/s (python-control and tuner.check.simulate alike), 0.006% from 7.36
+    # measured: 7.3596 rad/s (python-control and tuner.gate.simulate alike), 0.006% from 7.36
     ours = inner_bandwidth_rad_s(tau, lever)
     assert relative(ours, PAPER_INNER_BANDWIDTH_RAD_S) < 0.005
     tool = continuous_bandwidths(spec, spec.controller.gains, PAPER_SPEED_KMH)["inner_bandwidth_rad_s"]

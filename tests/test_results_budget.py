@@ -30,7 +30,7 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from small_spec import small_spec_data
 
-import tuner.check.simulate
+import tuner.gate.simulate
 import tuner.model.track
 import tuner.runtime.executor
 from tuner.spec.budget import MAX_BREAKPOINTS, MAX_RUN_SAMPLES, minimum_speed_kmh
@@ -224,9 +224,9 @@ def test_hostile_schedules_are_refused_or_run_within_the_budget(tmp_path, monkey
 
         return intercepted
 
-    # The design side's runs and the gate's own (tuner.check keeps its own track arithmetic).
+    # The design side's runs and the gate's own (tuner.gate keeps its own track arithmetic).
     monkeypatch.setattr(tuner.model.track, "_duration_s", first_run(tuner.model.track._duration_s))
-    monkeypatch.setattr(tuner.check.simulate, "run_duration_s", first_run(tuner.check.simulate.run_duration_s))
+    monkeypatch.setattr(tuner.gate.simulate, "run_duration_s", first_run(tuner.gate.simulate.run_duration_s))
 
     @settings(
         max_examples=12,

@@ -1,4 +1,4 @@
-"""The plant's uncertainty box (tuner.design.robust, tuner.check.certify): the worst-case search
+"""The plant's uncertainty box (tuner.design.robust, tuner.gate.certify): the worst-case search
 against brute force, the controller's nominal model under a perturbed plant, the
 search's ascent to an interior maximum, the certificate of `tuner check`, and an
 infeasible box."""
@@ -14,8 +14,8 @@ import pytest
 import yaml
 from conftest import run_tuner
 
-from tuner.check.certify import certify_box
 from tuner.design.robust import TOLERANCE, _ascend, shrunk, worst_case
+from tuner.gate.certify import certify_box
 from tuner.model.evaluate import evaluate_point, gain_vector, run_outputs, scenario_inputs
 from tuner.model.loop import loop_model
 from tuner.model.scenarios import OperatingPoint, PlantModel, model_plant

@@ -10,9 +10,9 @@ import pytest
 import yaml
 from conftest import ROOT, run_tuner
 
-from tuner.check.gate import check_all, check_models
-from tuner.check.route import check_route, route_speeds
 from tuner.core.errors import SpecError
+from tuner.gate.gate import check_all, check_models
+from tuner.gate.route import check_route, route_speeds
 from tuner.results.gains import GainsRecord, read_gains_file
 from tuner.runtime.executor import ExecutorSettings, configure, open_executor, worker_cached
 from tuner.spec.route import MAX_ROUTE_CURVES, Route, RouteCurve, load_route

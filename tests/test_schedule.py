@@ -16,13 +16,13 @@ import yaml
 from conftest import paper_form
 
 import tuner.design.schedule
-from tuner.check.gate import check_models, check_point, gains_at
 from tuner.cli.export import run_export
 from tuner.design.pipeline import breakpoint_chain
 from tuner.design.problem import ProblemData, TuningProblem, Windows
 from tuner.design.result import StartRecord
 from tuner.design.schedule import refine_schedule, schedule_rows, verify_schedule
 from tuner.design.starts import run_starts
+from tuner.gate.gate import check_models, check_point, gains_at
 from tuner.model.evaluate import evaluate_point
 from tuner.model.scenarios import OperatingPoint, ScenarioSet, breakpoint_speeds
 from tuner.results.gains import read_gains_file
@@ -151,7 +151,7 @@ def test_committed_schedule_meets_every_spec_between_breakpoints():
     assert abs(worst - record["schedule_record"]["worst_lateral_peak_mm"]) < 1e-6
     middle = 0.5 * (rows[0]["speed_kmh"] + rows[1]["speed_kmh"])
     assert all(p.passed for p in evaluate_point(spec, interpolate(rows, middle), OperatingPoint(middle)).points)
-    # The figures code above wrote the schedule; the independent check (tuner.check: RK4
+    # The figures code above wrote the schedule; the independent check (tuner.gate: RK4
     # on the continuous plant, python-control, its own interpolation of the schedule)
     # shares none of it. Its nominal model holds every gating spec at the middle of every
     # interval, a speed neither the tune's verification nor tuner check's dense grid visits.

@@ -7,7 +7,7 @@ crossing under ``first_crossing`` (python-control's ``bandwidth()``, the paper's
 reference numbers come from the committed ``results/t2000`` schedule, whose |T_outer|
 dips below -3 dB and comes back above it, and from the paper's eq. 20 gains; each is
 computed twice, by the design path (:mod:`tuner.model.evaluate`, CasADi) and the independent
-one (:mod:`tuner.check.linear`, python-control), and checked by a third means where
+one (:mod:`tuner.gate.linear`, python-control), and checked by a third means where
 there is one (a brute-force scan, a closed form).
 """
 
@@ -25,9 +25,9 @@ import yaml
 from conftest import run_tuner, variant, write_spec_variant
 from small_spec import small_spec_data, write_small_spec
 
-from tuner.check.linear import closed_loop_radius, continuous_bandwidths, frequency_figures
 from tuner.core.errors import SpecError
 from tuner.design.schedule import gains_at_bounds
+from tuner.gate.linear import closed_loop_radius, continuous_bandwidths, frequency_figures
 from tuner.model.evaluate import design_plant, evaluate, gain_vector
 from tuner.model.loop import loop_model
 from tuner.results.interpolation import interpolate
@@ -275,7 +275,7 @@ def test_paper_gains_under_both_definitions(spec):
 
 def control_decay_s(spec: Spec, gains: dict[str, float], speed_kmh: float) -> float:
     """``-Ts / ln(rho)`` with ``rho`` the largest modulus of numpy's eigenvalues of the
-    closed loop python-control assembles (:func:`tuner.check.linear.closed_loop_radius`)."""
+    closed loop python-control assembles (:func:`tuner.gate.linear.closed_loop_radius`)."""
     radius = closed_loop_radius(spec, gains, speed_kmh, spec.actuator.time_constant_s)
     return -spec.controller.sample_time_s / math.log(radius)
 

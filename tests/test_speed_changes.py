@@ -1,5 +1,5 @@
 """Speed changes through a curve (issue 23): ``track.speed_changes``, the design model's
-run (:mod:`tuner.model.speed_change`) and the gate's (:mod:`tuner.check.speed_change`).
+run (:mod:`tuner.model.speed_change`) and the gate's (:mod:`tuner.gate.speed_change`).
 
 The two runs share no code: the design steps the CasADi loop period by period with
 the plant discretised exactly at each period's speed, the gate integrates the
@@ -21,11 +21,11 @@ import pytest
 import yaml
 from conftest import ROOT, refused, variant, write_spec_variant
 
-from tuner.check import speed_change as check_speed_change
-from tuner.check import track as check_track
-from tuner.check.gate import SUBSTEPS
-from tuner.check.simulate import simulate_run
-from tuner.check.track import SpeedChangePath
+from tuner.gate import speed_change as check_speed_change
+from tuner.gate import track as check_track
+from tuner.gate.gate import SUBSTEPS
+from tuner.gate.simulate import simulate_run
+from tuner.gate.track import SpeedChangePath
 from tuner.model import speed_change as model_speed_change
 from tuner.model import track as model_track
 from tuner.model.evaluate import gain_vector, run_outputs, scenario_inputs
@@ -177,12 +177,12 @@ def test_a_route_spec_takes_no_speed_changes(tmp_path):
 
 def test_the_gates_speed_change_loads_neither_casadi_nor_the_design_model():
     # the gate's run is a second implementation (tests/test_gate.py holds the rest of the gate so)
-    code = "import json, sys, tuner.check.speed_change; print(json.dumps(sorted(sys.modules)))"
+    code = "import json, sys, tuner.gate.speed_change; print(json.dumps(sorted(sys.modules)))"
     environment = dict(os.environ, PYTHONPATH=str(ROOT))
     completed = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=environment)
     assert completed.returncode == 0, completed.stderr
     loaded = set(json.loads(completed.stdout))
-    assert "tuner.check.speed_change" in loaded
+    assert "tuner.gate.speed_change" in loaded
     assert not {name for name in loaded if name == "casadi" or name.startswith(("tuner.model", "tuner.design"))}
 
 

@@ -24,8 +24,8 @@ from conftest import run_main, run_tuner
 from headless import INSTALL, chromium_path, open_page
 from small_spec import small_spec_data, write_small_spec
 
-from tuner.check import speed_change as check_speed_change
-from tuner.check.findings import CLAIM_TOLERANCE
+from tuner.gate import speed_change as check_speed_change
+from tuner.gate.findings import CLAIM_TOLERANCE
 from tuner.report.plots.speed_change import speed_change_figure
 from tuner.report.speed_changes import design_speed_changes, speed_change_history
 from tuner.results.figures_file import SPEED_CHANGE_GAINS_RULE

@@ -18,9 +18,9 @@ from conftest import ROOT, paper_form, variant
 from rich.console import Console
 from rich.text import Text
 
-from tuner.check.gate import CheckedPoint, CheckModel, ModelResult
-from tuner.check.render import print_check
 from tuner.design.pipeline import grid_evaluation
+from tuner.gate.gate import CheckedPoint, CheckModel, ModelResult
+from tuner.gate.render import print_check
 from tuner.model.evaluate import evaluate
 from tuner.results.gains import read_gains_file
 from tuner.results.tables import evaluation_table, print_evaluation, schedule_notes, schedule_table

@@ -11,10 +11,10 @@ import yaml
 from conftest import run_tuner, write_spec_variant
 from small_spec import small_spec_data, write_small_spec
 
-from tuner.check.gate import check_models, check_point, gains_at
 from tuner.design.pipeline import grid_evaluation, tune
 from tuner.design.schedule import verify_schedule
 from tuner.design.solve import objective_value
+from tuner.gate.gate import check_models, check_point, gains_at
 from tuner.model.evaluate import evaluate
 from tuner.model.scenarios import box_corners
 from tuner.results.gains import read_gains_file
@@ -44,7 +44,7 @@ def test_committed_results_meet_every_spec_where_the_paper_gains_fail():
     paper_figures = evaluate(spec, dict(spec.controller.gains))
     assert tuned_figures.passed
     assert all(point.lateral_peak_mm <= 8.0 for point in tuned_figures.points)
-    # The figures code above wrote the committed files; the independent check (tuner.check:
+    # The figures code above wrote the committed files; the independent check (tuner.gate:
     # RK4 on the continuous plant, python-control, its own interpolation of the schedule)
     # shares none of it. Its nominal model holds every gating spec at every grid point too.
     record = read_gains_file(ROOT / "results" / "t2000" / "gains.yaml", spec.controller.structure)

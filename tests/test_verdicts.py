@@ -3,7 +3,7 @@ touched, and a curve the actuator cannot hold stops the tune with its physical r
 
 tuner.spec.trust holds the rules (gains on a bound, infinite bandwidths, a margin below
 specs.min_margin_pct), tuner.design.pipeline applies them to the tune's figures and
-tuner.check.findings to the independent check's; tuner.design.feasibility is the
+tuner.gate.findings to the independent check's; tuner.design.feasibility is the
 physical pre-check."""
 
 from __future__ import annotations
@@ -18,11 +18,11 @@ import yaml
 from conftest import run_tuner, write_spec_variant
 from small_spec import small_spec_data, write_small_spec
 
-from tuner.check.findings import Agreement, trust_findings
-from tuner.check.gate import CheckModel, check_model
 from tuner.core.errors import SpecError
 from tuner.design.feasibility import curve_need, physical_shortfalls
 from tuner.design.pipeline import gains_text, tune
+from tuner.gate.findings import Agreement, trust_findings
+from tuner.gate.gate import CheckModel, check_model
 from tuner.model.evaluate import design_plant, gain_vector, run_outputs, scenario_inputs
 from tuner.model.loop import loop_model
 from tuner.model.track import build_scenario

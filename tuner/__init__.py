@@ -2,7 +2,7 @@
 
 One package per stage; the data flows one way::
 
-    spec -> model -> design -> results -> check | report
+    spec -> model -> design -> results -> gate | report
                                 (the api wires them; the cli draws)
 
 ``spec``
@@ -13,14 +13,14 @@ One package per stage; the data flows one way::
     the gains, tuned by IPOPT on that model (starts, schedule, robustness box)
 ``results``
     what a results directory holds: readers, provenance, the schedule interpolation, exports
-``check``
-    the independent gate: a second implementation of the loop (RK4, python-control)
+``gate``
+    the independent check (``tuner check``): a second implementation of the loop (RK4, python-control)
 ``report``
     the HTML report drawn from a results directory
 ``core``, ``runtime``
     below every stage: errors, file reading and writing; the executor and the display
 ``api``
-    the Python API (``tuner.tune``, ``tuner.check``, ...): the one place that wires the
+    the Python API (``tuner.tune``, ``tuner.gate``, ...): the one place that wires the
     stages together and decides the verdicts
 ``cli``
     argument parsing; each command calls the API and draws what it returns
@@ -34,13 +34,13 @@ tests/test_layers.py holds the rule)::
     runtime   core, spec
     model     core, spec, results
     design    core, spec, results, runtime, model
-    check     core, spec, results, runtime          (never model or design)
+    gate      core, spec, results, runtime          (never model or design)
     report    core, spec, results, runtime, model   (never design)
     api       every stage (the top package ``tuner`` itself is its face)
-    cli       core, spec, results, runtime, api     (never model, design, check or report)
+    cli       core, spec, results, runtime, api     (never model, design, gate or report)
 
 ``results`` sits low although it comes late in the flow: the design writes its files
-and the check and the report read them, so the three share its format without
+and the gate and the report read them, so the three share its format without
 importing each other.
 """
 
@@ -53,20 +53,20 @@ __all__ = [
     "Design",
     "ExportOutcome",
     "Progress",
-    "ReportOutcome",
     "RouteOutcome",
     "analyze",
     "check",
     "export",
     "load_spec",
-    "report",
     "route",
     "tune",
 ]
 
 
 def __getattr__(name: str):
-    """The API's names, imported on first use: ``import tuner`` itself loads no numerics."""
+    """The API's names, imported on first use: ``import tuner`` itself loads no numerics.
+    (``tuner.report`` is the report stage's package; the report function is
+    ``tuner.api.report``.)"""
     if name in __all__:
         from tuner import api
 

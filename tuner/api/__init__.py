@@ -6,7 +6,7 @@
 
     spec = tuner.load_spec("tram.yaml")
     design = tuner.tune(spec, out="results/tram")   # Design: gains, verdict, figures, reasons
-    outcome = tuner.check(spec, "results/tram")     # CheckOutcome: passed, models, findings
+    outcome = tuner.gate(spec, "results/tram")     # CheckOutcome: passed, models, findings
     exported = tuner.export("results/tram")         # ExportOutcome: written, or refused and why
 
 ``tuner tune``, ``tuner check``, ``tuner analyze``, ``tuner export``, ``tuner report``

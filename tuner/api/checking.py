@@ -1,10 +1,10 @@
-"""``tuner.check``: the independent check of a results directory, and its verdict.
+"""``tuner.gate``: the independent check of a results directory, and its verdict.
 
 The verdict is decided here, once, for the command line and for Python alike: the
-check ``passed`` when every model of the check (:func:`tuner.check.gate.check_all`)
+check ``passed`` when every model of the check (:func:`tuner.gate.gate.check_all`)
 holds every spec at every point, every ``track.speed_changes`` run holds, the
 robustness box's certificate (when the spec samples the box) holds, and no finding
-about the directory stands (:mod:`tuner.check.findings`: gains outside the spec's
+about the directory stands (:mod:`tuner.gate.findings`: gains outside the spec's
 bounds, figures in figures.json the check does not reproduce, exported files that do
 not match gains.yaml). A directory tuned from another spec, or from this spec before
 it changed, is ``stale``: not checked, and not passed. The outcome is stored as
@@ -19,20 +19,20 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from tuner.api.specs import SpecLike, require_source, spec_of
-from tuner.check.certify import Certificate, certify_box
-from tuner.check.findings import (
+from tuner.core.atomic import write_atomic
+from tuner.core.errors import OutputError, StaleResultError
+from tuner.core.progress import Progress, ProgressCallback, quiet
+from tuner.gate.certify import Certificate, certify_box
+from tuner.gate.findings import (
     bounds_findings,
     claims_findings,
     measured_agreement,
     speed_change_findings,
     trust_findings,
 )
-from tuner.check.gate import SUBSTEPS, ModelResult, check_all, speeds_checked
-from tuner.check.render import CHECK_RECORD, check_json, check_record, print_certificate, print_check
-from tuner.check.speed_change import check_speed_changes
-from tuner.core.atomic import write_atomic
-from tuner.core.errors import OutputError, StaleResultError
-from tuner.core.progress import Progress, ProgressCallback, quiet
+from tuner.gate.gate import SUBSTEPS, ModelResult, check_all, speeds_checked
+from tuner.gate.render import CHECK_RECORD, check_json, check_record, print_certificate, print_check
+from tuner.gate.speed_change import check_speed_changes
 from tuner.results.export import export_problems
 from tuner.results.gains import read_gains_file, require_this_spec, verify_provenance
 from tuner.results.speed_change_table import print_speed_changes

@@ -8,11 +8,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from tuner.api.specs import SpecLike, require_source, spec_of
-from tuner.check.route import check_route
-from tuner.check.route_files import route_csv
-from tuner.check.route_render import print_route, route_json
 from tuner.core.atomic import write_atomic
 from tuner.core.errors import GainsError, StaleResultError, TunerError
+from tuner.gate.route import check_route
+from tuner.gate.route_files import route_csv
+from tuner.gate.route_render import print_route, route_json
 from tuner.report.inputs import read_report_inputs, require_results
 from tuner.report.page import write_report
 from tuner.results.gains import read_gains_document, read_gains_file, require_this_spec, verify_provenance

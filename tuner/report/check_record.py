@@ -1,6 +1,6 @@
 """The page's section on ``tuner check``: the record it stored in ``DIR/check.json``.
 
-The check is the independent gate (:mod:`tuner.check`, which the report may not
+The check is the independent gate (:mod:`tuner.gate`, which the report may not
 import): the page shows what it concluded, as it stored it, per model its verdict line
 and the robustness box's certificate (the worst point of each gated spec), tied to the
 gains on the page by their sha256 (:func:`tuner.report.inputs.read_report_inputs`).

@@ -4,7 +4,7 @@ The numbers are the design model's (:mod:`tuner.model.speed_change`, the same ru
 ``tuner analyze`` and ``tuner tune`` report, the gains read from the schedule at the
 speed measured every period); beside them the gate's peaks as ``tuner check`` stored
 them in ``check.json`` (``speed_changes``), when it holds them for these gains. The
-report may not import the gate (:mod:`tuner.check`): it reads only what it stored.
+report may not import the gate (:mod:`tuner.gate`): it reads only what it stored.
 Plain numpy: no matplotlib here (the plot is :mod:`tuner.report.plots.speed_change`).
 """
 

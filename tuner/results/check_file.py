@@ -1,6 +1,6 @@
 """``DIR/check.json``: the record ``tuner check`` stores, and what it says of the gains beside it.
 
-``tuner check`` writes it (:func:`tuner.check.render.check_record`); ``tuner export``
+``tuner check`` writes it (:func:`tuner.gate.render.check_record`); ``tuner export``
 and ``tuner report`` read it here. It judges one ``gains.yaml``: the sha256 of that
 file's bytes is in it (``gains_sha256``), so a record of other bytes (the directory
 tuned again since) says nothing about the gains there now.

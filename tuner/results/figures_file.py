@@ -3,8 +3,8 @@ and its points; and its entries of the spec's speed changes.
 
 ``tuner tune`` writes it (:func:`tuner.results.tables.evaluation_json`, with
 :func:`speed_change_entries` under ``speed_changes``); the check compares its claims with
-the independent model (:func:`tuner.check.findings.claims_findings`,
-:func:`tuner.check.findings.speed_change_findings`), and the report requires its gains
+the independent model (:func:`tuner.gate.findings.claims_findings`,
+:func:`tuner.gate.findings.speed_change_findings`), and the report requires its gains
 to be those of ``gains.yaml`` (:func:`tuner.report.inputs.read_report_inputs`). One
 reader, one tolerance.
 """

@@ -3,7 +3,7 @@
 One row per speed change: its curve and profile, the peaks of its run (lateral, stroke,
 stroke rate), the lateral peaks of the constant-speed runs at its entry and exit speeds,
 and whether the run meets the spec's limits. The figures are the design model's
-(:mod:`tuner.model.speed_change`) or the gate's (:mod:`tuner.check.speed_change`);
+(:mod:`tuner.model.speed_change`) or the gate's (:mod:`tuner.gate.speed_change`);
 this module only prints them. :func:`worst_speed_change_line` is the one line
 ``tuner tune`` prints of them.
 """

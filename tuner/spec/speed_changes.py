@@ -97,7 +97,7 @@ class SpeedChangeFigures:
     (each with the gains the schedule gives at that speed), and which spec the speed
     change's run meets (:func:`speed_change_checks`). The design model
     (:mod:`tuner.model.speed_change`) and the independent check
-    (:mod:`tuner.check.speed_change`) each fill it with their own numbers."""
+    (:mod:`tuner.gate.speed_change`) each fill it with their own numbers."""
 
     change: SpeedChange
     radius_m: float

@@ -15,7 +15,7 @@ the answer is the search's artefact rather than a controller:
 
 Pure Python, like :mod:`tuner.spec.verdicts`: the design (:mod:`tuner.design.pipeline`)
 applies these rules to its verified figures and the independent check
-(:mod:`tuner.check.findings`) to its own, neither importing the other. The design
+(:mod:`tuner.gate.findings`) to its own, neither importing the other. The design
 meets the margin by tuning against :func:`backed_off` limits.
 """
 

@@ -1,7 +1,7 @@
 """The verdict on a set of figures: which spec holds, by what margin, the worst case.
 
 Pure Python: the design model (:mod:`tuner.model.evaluate`) and the independent check
-(:mod:`tuner.check.gate`) both compare their own figures with the spec's limits here, and
+(:mod:`tuner.gate.gate`) both compare their own figures with the spec's limits here, and
 importing this module loads neither CasADi nor the loop model. Nothing here computes
 a figure.
 """

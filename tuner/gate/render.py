@@ -18,8 +18,8 @@ from tuner.results.check_file import CHECK_RECORD
 from tuner.results.tables import FIGURE_SPECS, SHORT_NAMES
 
 if TYPE_CHECKING:
-    from tuner.check.certify import Certificate
-    from tuner.check.gate import CheckedPoint, ModelResult
+    from tuner.gate.certify import Certificate
+    from tuner.gate.gate import CheckedPoint, ModelResult
     from tuner.spec.schema import Spec
     from tuner.spec.speed_changes import SpeedChangeFigures
 

@@ -8,7 +8,7 @@ import math
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from tuner.check.route import RouteResult
+    from tuner.gate.route import RouteResult
 
 __all__ = ["MARGIN_SPECS", "route_csv"]
 

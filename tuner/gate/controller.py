@@ -3,10 +3,10 @@
 Written from docs/model.md (the exported controller, "One period" steps 2 to 8) a second
 time, sharing no code with :mod:`tuner.results.controller_reference`: each block is a
 first-order difference equation in the velocity form, its coefficients sampled by
-python-control (:func:`tuner.check.simulate.difference_equation`); the stroke and rate
+python-control (:func:`tuner.gate.simulate.difference_equation`); the stroke and rate
 limits cut the command, the block that makes the command tracks the limited command and
 a two-block structure's first block integrates conditionally.
-:mod:`tuner.check.integrate` steps it with the plant, one numpy element per run (the
+:mod:`tuner.gate.integrate` steps it with the plant, one numpy element per run (the
 limits through masks) or one run on Python floats; tests/test_check_limits.py holds it
 to :class:`tuner.results.controller_reference.ReferenceController`.
 """
@@ -20,7 +20,7 @@ from collections import deque
 
 import numpy as np
 
-from tuner.check.loop_run import LoopRun, LoopShape
+from tuner.gate.loop_run import LoopRun, LoopShape
 from tuner.spec.schema import Structure, Topology
 
 __all__ = ["Controller", "VelocityBlocks"]

@@ -1,9 +1,9 @@
-"""What one batch of the gate's runs shares, and the numbers of one run (tuner/check/integrate.py).
+"""What one batch of the gate's runs shares, and the numbers of one run (tuner/gate/integrate.py).
 
 :class:`LoopShape` is what every run of a batch has in common (how the blocks connect, the
 delay, the substeps); :class:`LoopRun` is everything else, in SI units. Both are read by
-:mod:`tuner.check.controller` (the blocks and limits) and :mod:`tuner.check.integrate`
-(the plant and the stepping), and built by :mod:`tuner.check.simulate`.
+:mod:`tuner.gate.controller` (the blocks and limits) and :mod:`tuner.gate.integrate`
+(the plant and the stepping), and built by :mod:`tuner.gate.simulate`.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The gate's own run of a speed change through a curve (docs/model.md, speed changes).
 
-Part of ``tuner check`` (:mod:`tuner.check`), sharing nothing with the design model's
+Part of ``tuner check`` (:mod:`tuner.gate`), sharing nothing with the design model's
 :mod:`tuner.model.speed_change`. The continuous plant
 
     dtheta/dt = (u / L - theta) / tau,    dI/dt = V(t) (theta + beta(t)),    y = D (theta + beta) + I
@@ -8,9 +8,9 @@ Part of ``tuner check`` (:mod:`tuner.check`), sharing nothing with the design mo
 is integrated by classical fourth-order Runge-Kutta, ``substeps`` steps a controller
 period, with the speed ``V`` and ``beta`` taken at the integrator's own times (the
 start, the middle twice and the end of each step) from the gate's own path
-(:class:`tuner.check.track.SpeedChangePath`) and track (:func:`tuner.check.track.beta_of_distance`).
+(:class:`tuner.gate.track.SpeedChangePath`) and track (:func:`tuner.gate.track.beta_of_distance`).
 Every period the controller reads the gains at the speed measured at the sample
-instant from the schedule (:func:`tuner.check.schedule.scheduled_gains`), samples each
+instant from the schedule (:func:`tuner.gate.schedule.scheduled_gains`), samples each
 continuous block with python-control (:func:`control.sample_system`, the spec's method)
 and runs it as the difference equation of the discrete transfer function, its state
 the previous input and output (direct form I), so a change of the gains moves no
@@ -24,16 +24,16 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from tuner.check.schedule import scheduled_gains
-from tuner.check.simulate import angle_model, difference_equation, require_gains, simulate_run
-from tuner.check.track import SpeedChangePath, beta_of_distance
+from tuner.gate.schedule import scheduled_gains
+from tuner.gate.simulate import angle_model, difference_equation, require_gains, simulate_run
+from tuner.gate.track import SpeedChangePath, beta_of_distance
 from tuner.results.gains import GainsRecord
 from tuner.spec.schema import Spec, SpeedChange, Structure, Topology
 from tuner.spec.speed_changes import Peaks, SpeedChangeFigures, speed_change_checks
 
 __all__ = ["simulate_speed_change", "speed_change_figures", "check_speed_changes"]
 
-_DIVERGED_M = 1.0  # a reading or command beyond 1 m is a loop that has diverged (as tuner.check.gate)
+_DIVERGED_M = 1.0  # a reading or command beyond 1 m is a loop that has diverged (as tuner.gate.gate)
 
 
 class _Block:
@@ -168,7 +168,7 @@ def speed_change_figures(
     spec: Spec, rows: Sequence[Mapping[str, float]], change: SpeedChange, *, substeps: int = 20
 ) -> SpeedChangeFigures:
     """The gate's peaks of one speed change, of the constant-speed runs at its entry and
-    exit speeds (:func:`tuner.check.simulate.simulate_run`, the schedule's gains at each),
+    exit speeds (:func:`tuner.gate.simulate.simulate_run`, the schedule's gains at each),
     and which of the spec's run limits the speed change meets."""
     curve = spec.track.curves[change.curve]
     run = simulate_speed_change(spec, rows, change, substeps=substeps)

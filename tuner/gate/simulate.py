@@ -6,7 +6,7 @@ as plain difference equations (direct form I, one section per block), and the
 continuous plant is integrated between samples by fixed-step fourth-order
 Runge-Kutta using ``beta`` at the integrator's own times, with no hold on it. Runs are
 simulated in batches (:func:`simulate_runs`): every run of one loop shape steps at
-once in :mod:`tuner.check.integrate`, each with its own coefficients, plant, inputs and
+once in :mod:`tuner.gate.integrate`, each with its own coefficients, plant, inputs and
 limits, and gives what it gives alone (tests/test_check_batch.py). In the
 frequency domain, python-control samples the plant (zero-order hold) and the
 controller blocks; their responses on the unit circle are combined here.
@@ -31,9 +31,9 @@ from functools import lru_cache
 import control
 import numpy as np
 
-from tuner.check.integrate import DIVERGENCE_M, LoopRun, LoopShape, Simulation, integrate_runs
-from tuner.check.track import beta_of_time, kmh_to_m_s, run_duration_s
 from tuner.core.errors import GainsError
+from tuner.gate.integrate import DIVERGENCE_M, LoopRun, LoopShape, Simulation, integrate_runs
+from tuner.gate.track import beta_of_time, kmh_to_m_s, run_duration_s
 from tuner.spec.schema import GAIN_KEYS, Curve, Discretization, Spec, Structure, Topology
 
 __all__ = [
@@ -61,7 +61,7 @@ CONTROL_METHODS = {Discretization.BACKWARD_EULER: "backward_diff", Discretizatio
 BATCH_MOST = 256
 """Most runs integrated at once: a batch holds its signals and ``beta`` for every run
 (about 1 MB a run for specs/t2000.yaml's longest, 5 substeps), and beyond a few hundred
-runs a larger batch saves little (tuner.check.integrate: 512 runs 4.6 ms each, 256 runs
+runs a larger batch saves little (tuner.gate.integrate: 512 runs 4.6 ms each, 256 runs
 6.5 ms). ``tuner check specs/t2000.yaml results/t2000``: 41 s of CPU and 361 MB at most
 in one process at 256, 39 s and 589 MB at 512."""
 
@@ -72,7 +72,7 @@ class DiscreteBlock:
     ``x[k+1] = A x[k] + B u[k]``, ``y[k] = C x[k] + D u[k]``, with the matrices of a
     python-control state-space system (kept as Python floats: the blocks are tiny).
     :func:`simulate_runs` takes these matrices and runs the same sums, in the same
-    order, on arrays of runs (:mod:`tuner.check.integrate`); :meth:`update` runs one.
+    order, on arrays of runs (:mod:`tuner.gate.integrate`); :meth:`update` runs one.
     """
 
     def __init__(self, system: control.StateSpace):
@@ -241,7 +241,7 @@ class Run:
         )
 
     def loop_run(self, memo: dict | None = None) -> LoopRun:
-        """The run's numbers (SI units) for :func:`tuner.check.integrate.integrate_runs`.
+        """The run's numbers (SI units) for :func:`tuner.gate.integrate.integrate_runs`.
 
         ``memo`` (a dict, empty at first) lends the ``beta`` samples and controller
         blocks already built for another run of the same spec, curve, actual speed and
@@ -298,7 +298,7 @@ class Run:
 
 def simulate_runs(runs: Sequence[Run]) -> list[Simulation]:
     """Every run of ``runs``, those of one loop shape (structure, topology, delay,
-    substeps) integrated together by :func:`tuner.check.integrate.integrate_runs`, at
+    substeps) integrated together by :func:`tuner.gate.integrate.integrate_runs`, at
     most :data:`BATCH_MOST` at once.
 
     Each result is the one the run gives alone: a batch shares array operations, never

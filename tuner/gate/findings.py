@@ -17,7 +17,7 @@ adds a function here for each thing in DIR it verifies:
   well inside the allowance); this finds it.
 * :func:`speed_change_findings`: a speed change's figure that ``DIR/figures.json``
   reports (its run's and the constant-speed runs' lateral, stroke and stroke-rate
-  peaks) and that the gate's own run of it (:mod:`tuner.check.speed_change`) does not
+  peaks) and that the gate's own run of it (:mod:`tuner.gate.speed_change`) does not
   reproduce within the same 1%, or that was read from other gains or by another rule.
 """
 
@@ -38,7 +38,7 @@ from tuner.spec.trust import infinite_bandwidths, thinnest_margin, trust_reasons
 from tuner.spec.verdicts import PointFigures, spec_margins
 
 if TYPE_CHECKING:
-    from tuner.check.gate import ModelResult
+    from tuner.gate.gate import ModelResult
 
 __all__ = [
     "CLAIMED_FIGURES",
@@ -69,7 +69,7 @@ _FLOOR = 1e-6  # absolute, in each figure's unit: below this two values are both
 class Agreement:
     """How far the design's and the gate's margins lie apart (dimensionless, per spec;
     ``stable``'s in spectral radius), measured at ``points`` points of figures.json.
-    The certificate tolerates no more than this (:mod:`tuner.check.certify`)."""
+    The certificate tolerates no more than this (:mod:`tuner.gate.certify`)."""
 
     margins: dict[str, float]
     points: int

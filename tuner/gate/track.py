@@ -1,6 +1,6 @@
 """The gate's own disturbance ``beta(t)``: the track geometry worked out a second way.
 
-Part of ``tuner check`` (:mod:`tuner.check`), written apart from :mod:`tuner.model.track`
+Part of ``tuner check`` (:mod:`tuner.gate`), written apart from :mod:`tuner.model.track`
 so that a wrong disturbance cannot pass both the design and the gate. The geometry is
 DESIGN.md section 2's: a straight, an optional clothoid of length ``Lc`` (curvature
 rising linearly from 0 to 1/R), a circular arc, the mirrored clothoid, a straight; arc

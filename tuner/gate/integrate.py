@@ -1,12 +1,12 @@
 """The independent check's time-domain loop, many runs at once (docs/model.md).
 
-:mod:`tuner.check.simulate` turns each requested run into the numbers of a
+:mod:`tuner.gate.simulate` turns each requested run into the numbers of a
 :class:`LoopRun`; :func:`integrate_runs` steps every run of a batch together, one
 numpy array element per run, period by period. A run's arithmetic is the scalar
 loop's, operation for operation: the controller's blocks as difference equations
 (direct form I, each block's coefficients from python-control), with a limited run's
 stroke and rate limits and anti-windup as docs/model.md specifies the exported
-controller (steps 3, 6 and 7 of "One period"; :mod:`tuner.check.controller`), the delay
+controller (steps 3, 6 and 7 of "One period"; :mod:`tuner.gate.controller`), the delay
 line, then ``substeps``
 classical fourth-order Runge-Kutta steps of the continuous plant
 
@@ -33,8 +33,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tuner.check.controller import Controller
-from tuner.check.loop_run import LoopRun, LoopShape
+from tuner.gate.controller import Controller
+from tuner.gate.loop_run import LoopRun, LoopShape
 
 __all__ = ["BATCH_FROM", "DIVERGENCE_M", "LoopRun", "LoopShape", "Simulation", "integrate_runs"]
 

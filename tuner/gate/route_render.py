@@ -13,7 +13,7 @@ from tuner.core.console import format_figure, json_safe, wide_console
 if TYPE_CHECKING:
     from pathlib import Path
 
-    from tuner.check.route import CurveVerdict, RouteResult
+    from tuner.gate.route import CurveVerdict, RouteResult
     from tuner.results.gains import GainsRecord
     from tuner.spec.schema import Spec
 

@@ -1,6 +1,6 @@
 """The linear figures of the independent model: stability, Ms, noise gain, bandwidths.
 
-Part of the gate (:mod:`tuner.check.gate`), separate from :mod:`tuner.model.loop`: python-control
+Part of the gate (:mod:`tuner.gate.gate`), separate from :mod:`tuner.model.loop`: python-control
 samples the plant (zero-order hold) and the controller blocks (backward differences
 or Tustin, as the spec says); the loop is assembled here from their responses on
 the unit circle, or in state space for the closed-loop eigenvalues.
@@ -13,8 +13,8 @@ import math
 import control
 import numpy as np
 
-from tuner.check.simulate import CONTROL_METHODS, plant_parameters, require_gains
-from tuner.check.track import kmh_to_m_s
+from tuner.gate.simulate import CONTROL_METHODS, plant_parameters, require_gains
+from tuner.gate.track import kmh_to_m_s
 from tuner.spec.schema import BandwidthDefinition, Spec, Structure, Topology
 
 __all__ = ["closed_loop_radius", "continuous_bandwidths", "frequency_figures"]
@@ -182,7 +182,7 @@ def frequency_figures(
     ``z^-d``. The loop is broken at the plant input. The feed-forward is outside
     the loop, so none of these figures depends on its tau or L.
 
-    Parameters are those of :func:`tuner.check.simulate.simulate_run` (the plant's tau,
+    Parameters are those of :func:`tuner.gate.simulate.simulate_run` (the plant's tau,
     lever and sensor offset), ``speed_kmh`` the actual speed.
 
     Returns

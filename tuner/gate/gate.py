@@ -2,14 +2,14 @@
 
 The gains in ``DIR/gains.yaml`` are judged against the spec by a second
 implementation of the loop that shares no code with :mod:`tuner.model.loop` and no CasADi:
-time-domain figures and overshoot from :func:`tuner.check.simulate.simulate_runs`
+time-domain figures and overshoot from :func:`tuner.gate.simulate.simulate_runs`
 (continuous plant, fixed-step Runge-Kutta, controller as difference equations; the
-runs of many points at once, :mod:`tuner.check.integrate`), frequency figures from
-:func:`tuner.check.linear.frequency_figures` (python-control), stability from the
-eigenvalues of the closed loop assembled with python-control (:mod:`tuner.check.linear`);
-the points are judged in :mod:`tuner.check.points`. The controller's
+runs of many points at once, :mod:`tuner.gate.integrate`), frequency figures from
+:func:`tuner.gate.linear.frequency_figures` (python-control), stability from the
+eigenvalues of the closed loop assembled with python-control (:mod:`tuner.gate.linear`);
+the points are judged in :mod:`tuner.gate.points`. The controller's
 blocks are the continuous PI blocks and feed-forward filter sampled by python-control
-(:func:`tuner.check.simulate.sampled_block`), not the design model's mapping. Only the
+(:func:`tuner.gate.simulate.sampled_block`), not the design model's mapping. Only the
 pass/fail rules and margins are shared with ``tuner analyze``:
 :func:`tuner.spec.verdicts.spec_checks` and :func:`tuner.spec.verdicts.spec_margins`, which
 compare numbers with the spec's limits and compute nothing else. Importing this
@@ -23,7 +23,7 @@ propagates as the error it is.
 
 Gains outside the spec's ``bounds`` fail the check, each named on its own line, and
 so does a figure of ``DIR/figures.json`` that the nominal model does not reproduce
-within 1% (:mod:`tuner.check.findings`).
+within 1% (:mod:`tuner.gate.findings`).
 
 Models, each checked at every grid point and reported separately:
 
@@ -60,8 +60,8 @@ marked saturated. A run that no limit cut has exactly the unlimited run's figure
 
 With a non-empty ``schedule:`` in ``gains.yaml``, the gains at a speed are the
 schedule's, linearly interpolated per key between breakpoints and clamped beyond
-them, as the exported controller does (:mod:`tuner.check.schedule`). The speeds
-checked are not the design's (:func:`tuner.check.schedule.check_speeds`): the grid's
+them, as the exported controller does (:mod:`tuner.gate.schedule`). The speeds
+checked are not the design's (:func:`tuner.gate.schedule.check_speeds`): the grid's
 and the breakpoints, the midpoint between each two consecutive speeds at which the
 schedule NLP holds its specs, and seeded random speeds over the operating range (the
 seed is in the output). Every spec is judged at each of them.
@@ -81,8 +81,8 @@ from __future__ import annotations
 
 import itertools
 
-from tuner.check.linear import closed_loop_radius
-from tuner.check.points import (
+from tuner.gate.linear import closed_loop_radius
+from tuner.gate.points import (
     BOX_NOMINAL,
     BOX_SCALES,
     SUBSTEPS,
@@ -94,7 +94,7 @@ from tuner.check.points import (
     check_point,
     check_points,
 )
-from tuner.check.schedule import CheckSpeeds, check_speeds, scheduled_gains
+from tuner.gate.schedule import CheckSpeeds, check_speeds, scheduled_gains
 from tuner.results.gains import GainsRecord
 from tuner.runtime.executor import open_executor
 from tuner.spec.schema import Spec
@@ -119,7 +119,7 @@ __all__ = [
 
 def gains_at(record: GainsRecord, speed_kmh: float) -> dict[str, float]:
     """The gains at a speed (km/h): the schedule's, interpolated and clamped as the
-    exported controller does (:func:`tuner.check.schedule.scheduled_gains`), else ``gains:``."""
+    exported controller does (:func:`tuner.gate.schedule.scheduled_gains`), else ``gains:``."""
     if not record.schedule:
         return dict(record.gains)
     gains = scheduled_gains(record.schedule, speed_kmh)
@@ -127,7 +127,7 @@ def gains_at(record: GainsRecord, speed_kmh: float) -> dict[str, float]:
 
 
 def speeds_checked(spec: Spec, record: GainsRecord) -> CheckSpeeds:
-    """The speeds the gate checks ``record`` at (:func:`tuner.check.schedule.check_speeds`):
+    """The speeds the gate checks ``record`` at (:func:`tuner.gate.schedule.check_speeds`):
     the grid, the breakpoints, midpoints between the design's speeds and seeded random ones."""
     return check_speeds(spec, [row["speed_kmh"] for row in record.schedule])
 

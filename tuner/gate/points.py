@@ -1,9 +1,9 @@
-"""The gate's models and its evaluation of points (:mod:`tuner.check.gate`, docs/results.md).
+"""The gate's models and its evaluation of points (:mod:`tuner.gate.gate`, docs/results.md).
 
 :func:`check_points` judges a list of points, each one design speed of one model
 (:class:`CheckModel`) at its gains, on every curve: the small-signal figures from
-:mod:`tuner.check.linear` (python-control) and the time-domain figures from the runs of
-:func:`tuner.check.simulate.simulate_runs`, every curve's run and every stable point's
+:mod:`tuner.gate.linear` (python-control) and the time-domain figures from the runs of
+:func:`tuner.gate.simulate.simulate_runs`, every curve's run and every stable point's
 step simulated together. The pass/fail rules and margins are
 :func:`tuner.spec.verdicts.spec_checks` and :func:`tuner.spec.verdicts.spec_margins`.
 """
@@ -14,8 +14,8 @@ import itertools
 import math
 from dataclasses import dataclass, field, replace
 
-from tuner.check.linear import closed_loop_radius, frequency_figures
-from tuner.check.simulate import BATCH_MOST, Run, Simulation, overshoot_pct, simulate_runs, step_run
+from tuner.gate.linear import closed_loop_radius, frequency_figures
+from tuner.gate.simulate import BATCH_MOST, Run, Simulation, overshoot_pct, simulate_runs, step_run
 from tuner.spec.schema import Curve, Disturbance, Spec, Structure
 from tuner.spec.verdicts import PointFigures, decay_time_s, spec_checks, spec_margins
 
@@ -84,7 +84,7 @@ class CheckModel:
 
     def plant_options(self, spec: Spec) -> dict[str, float]:
         """The plant's tau (s), lever and sensor offset (m) as the keyword options of
-        :func:`tuner.check.simulate.simulate_run` and :mod:`tuner.check.linear`, which keep
+        :func:`tuner.gate.simulate.simulate_run` and :mod:`tuner.gate.linear`, which keep
         the spec's tau and L in the controller's feed-forward."""
         return {
             "plant_tau_s": spec.actuator.time_constant_s * self.tau_scale,
@@ -349,7 +349,7 @@ def _peaks(run: Simulation) -> tuple[float, float, float, float, bool, float] | 
 def _simulated(runs: list[Run], steps: int) -> list:
     """The figures of each run, the first ``steps`` of them step responses (their
     overshoot, %) and the others curves (:func:`_peaks`). The runs are simulated in
-    batches of at most :data:`tuner.check.simulate.BATCH_MOST`, long and short ones
+    batches of at most :data:`tuner.gate.simulate.BATCH_MOST`, long and short ones
     mixed, and each batch's signals are let go once read: only the figures are kept."""
     figures: list = [None] * len(runs)
     batches = math.ceil(len(runs) / BATCH_MOST)
@@ -363,14 +363,14 @@ def _simulated(runs: list[Run], steps: int) -> list:
 def check_points(tasks: list[PointTask], *, overshoot: bool = True) -> list[list[CheckedPoint]]:
     """Every curve of every point of ``tasks``, the time-domain runs of all of them (each
     curve's and each stable point's step) simulated together by
-    :func:`tuner.check.simulate.simulate_runs`; one list per task, in order. The figures
+    :func:`tuner.gate.simulate.simulate_runs`; one list per task, in order. The figures
     are those each point gives alone: a batch shares array operations, never values.
 
     Points of one plant, actual speed and gains (the nominal and harsh models at one
     speed) share their small-signal figures and step run, computed once. With
     ``overshoot`` False no step is simulated and a stable point's overshoot is NaN (its
     check fails, its margin is ``-inf``): for a caller that reads no overshoot (the box
-    certificate of :mod:`tuner.check.certify`, unless the box gates it).
+    certificate of :mod:`tuner.gate.certify`, unless the box gates it).
     """
     linears: dict[tuple, _Linear] = {}
     keys = []
