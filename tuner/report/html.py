@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import base64
 import html
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 __all__ = ["PageFigure", "PageSection", "report_html"]
@@ -25,6 +26,8 @@ th { background: #f0f0f0; } td.text, th.text { text-align: left; }
 td.fail { background: #f4a582; font-weight: bold; } td.near { background: #fee08b; }
 p.note { background: #f7f7f7; border-left: 3px solid #999; padding: 0.4rem 0.8rem; }
 .verdict-pass { color: #1a7a1a; font-weight: bold; } .verdict-fail { color: #b2182b; font-weight: bold; }
+table.summary { font-size: 1rem; margin: 0.5rem 0 1rem; } table.summary th, table.summary td { text-align: left; }
+table.summary tr.verdict-fail td { background: #fde0dc; }
 """
 
 
@@ -75,8 +78,23 @@ def _figure(figure: PageFigure) -> str:
     )
 
 
-def report_html(title: str, verdict: str, passed: bool, sections: list[PageSection]) -> str:
-    """The whole page: a title, the verdict, then each section in order."""
+def _summary(rows: Sequence) -> str:
+    """The opening summary (:class:`tuner.report.summary.SummaryRow` each): one row per
+    verdict, green where it is good news and red where it is not."""
+    lines = ['<table id="summary" class="summary">']
+    for row in rows:
+        css = "verdict-pass" if row.good else "verdict-fail"
+        text = html.escape(row.text)
+        if row.link is not None:
+            target, shown = row.link
+            text += f' <a href="{html.escape(target)}">{html.escape(shown)}</a>'
+        lines.append(f'<tr class="{css}"><th>{html.escape(row.label)}</th><td>{text}</td></tr>')
+    return "\n".join([*lines, "</table>"])
+
+
+def report_html(title: str, verdict: str, passed: bool, sections: list[PageSection], summary: Sequence = ()) -> str:
+    """The whole page: a title, the summary of the verdicts, the grid's verdict, then each
+    section in order."""
     css = "verdict-pass" if passed else "verdict-fail"
     parts = [
         "<!DOCTYPE html>",
@@ -84,6 +102,7 @@ def report_html(title: str, verdict: str, passed: bool, sections: list[PageSecti
         '<meta name="viewport" content="width=device-width, initial-scale=1">',
         f"<title>{html.escape(title)}</title><style>{_STYLE}</style></head><body>",
         f"<h1>{html.escape(title)}</h1>",
+        *([_summary(summary)] if summary else []),
         f'<p class="{css}">{html.escape(verdict)}</p>',
     ]
     for number, section in enumerate(sections, start=1):

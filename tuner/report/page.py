@@ -45,6 +45,7 @@ from tuner.report.speed_changes import (
     speed_change_history,
     speed_change_table,
 )
+from tuner.report.summary import summary_rows
 from tuner.results.interpolation import gains_at_speed
 from tuner.runtime.executor import open_executor
 from tuner.spec.schema import Spec
@@ -441,7 +442,8 @@ def write_report(
         if passed
         else "specs NOT met somewhere on the report's grid: see the table and the red cells"
     )
-    page = report_html(f"{spec.name}: tuning report", verdict, passed, sections)
+    summary = summary_rows(directory, inputs, cells, shown_as=context.shown_as)
+    page = report_html(f"{spec.name}: tuning report", verdict, passed, sections, summary)
     with stage_directory(target) as staging:
         for stale in staging.iterdir():
             if stale.is_file():

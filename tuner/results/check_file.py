@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import hashlib
 import json
+import shlex
 from dataclasses import dataclass
 from pathlib import Path
 
 from tuner.core.errors import GainsError
+from tuner.results.gains import read_gains_document
 
-__all__ = ["CHECK_RECORD", "CheckStatus", "check_status"]
+__all__ = ["CHECK_RECORD", "CheckStatus", "check_command", "check_status"]
 
 CHECK_RECORD = "check.json"
 """The file ``tuner check`` stores its verdicts and certificate in, in the results directory."""
@@ -39,8 +41,21 @@ class CheckStatus:
         return self.state == "passed"
 
 
-def check_status(directory: Path) -> CheckStatus:
-    """Read ``directory/check.json`` against ``directory/gains.yaml``.
+def check_command(directory: Path, shown_as: Path | None = None) -> str:
+    """``tuner check SPEC DIR`` for ``directory``, with the spec file its ``gains.yaml``
+    records (``spec_path:``) in place of SPEC when it records one."""
+    try:
+        document = read_gains_document(Path(directory) / "gains.yaml")
+    except GainsError:
+        document = None
+    spec_path = document.get("spec_path") if isinstance(document, dict) else None
+    spec = spec_path if isinstance(spec_path, str) and spec_path else "SPEC"
+    return shlex.join(["tuner", "check", spec, str(shown_as or directory)])
+
+
+def check_status(directory: Path, *, shown_as: Path | None = None) -> CheckStatus:
+    """Read ``directory/check.json`` against ``directory/gains.yaml``; ``shown_as``: how
+    the reason names the directory (default ``directory``).
 
     Raises
     ------
@@ -48,10 +63,11 @@ def check_status(directory: Path) -> CheckStatus:
         ``check.json`` exists but is not readable JSON of ``tuner check``.
     """
     directory = Path(directory)
+    shown = Path(shown_as or directory)
     path = directory / CHECK_RECORD
-    remedy = f"run tuner check SPEC {directory}"
+    remedy = f"run {check_command(directory, shown)}"
     if not path.exists():
-        return CheckStatus("not checked", f"not checked: no {CHECK_RECORD} in {directory}; {remedy}")
+        return CheckStatus("not checked", f"not checked: no {CHECK_RECORD} in {shown}; {remedy}")
     try:
         document = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError) as error:
@@ -63,7 +79,7 @@ def check_status(directory: Path) -> CheckStatus:
     if recorded != digest:
         return CheckStatus(
             "not checked",
-            f"not checked: {path} judged other gains (gains sha256 {recorded[:12]}..., these are "
+            f"not checked: {shown / CHECK_RECORD} judged other gains (gains sha256 {recorded[:12]}..., these are "
             f"{digest[:12]}...); {remedy}",
         )
     if document.get("pass") is not True:
