@@ -23,6 +23,33 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     items.sort(key=lambda item: item.get_closest_marker("long") is None)
 
 
+def _checkout_status() -> str | None:
+    """``git status --porcelain`` of the checkout (untracked files included), or None
+    outside a git checkout."""
+    try:
+        completed = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=all"],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    return completed.stdout if completed.returncode == 0 else None
+
+
+@pytest.fixture(scope="session", autouse=True)
+def checkout_untouched():
+    """The suite never writes into the checkout: its ``git status`` after the tests is the
+    one before them (every test works on copies under tmp_path)."""
+    before = _checkout_status()
+    yield
+    after = _checkout_status()
+    if before is not None and after is not None:
+        assert after == before, f"the tests changed the checkout:\n{after}"
+
+
 def run_tuner(*arguments: str, cwd: Path | None = None, timeout: float = 900) -> subprocess.CompletedProcess[str]:
     """``python -m tuner ARGUMENTS`` in a subprocess, with the repository on the path."""
     environment = dict(os.environ, PYTHONPATH=str(ROOT))

@@ -407,16 +407,19 @@ def _committed_specs() -> list[Path]:
 
 @pytest.mark.long
 @pytest.mark.parametrize("spec_path", _committed_specs(), ids=lambda path: path.stem)
-def test_every_committed_results_directory_passes_the_gate(spec_path):
+def test_every_committed_results_directory_passes_the_gate(spec_path, tmp_path):
     # CI's gate: `tuner check SPEC results/NAME` of every spec, exit 0 (the dense speeds,
-    # every model, the box certificate), in a subprocess as a user runs it.
-    # From the checkout's root with relative paths, as the README runs it: the check.json it
+    # every model, the box certificate), in a subprocess as a user runs it, on a copy of
+    # the checkout's specs and results (the check stores check.json in DIR).
+    # With relative paths from the copy's root, as the README runs it: the check.json it
     # stores names results/NAME/gains.yaml, so the committed one comes out the same bytes
     name = yaml.safe_load(spec_path.read_text(encoding="utf-8"))["name"]
-    directory = ROOT / "results" / name
+    shutil.copytree(ROOT / "specs", tmp_path / "specs")
+    directory = tmp_path / "results" / name
+    shutil.copytree(ROOT / "results" / name, directory)
     committed = (directory / "check.json").read_bytes() if (directory / "check.json").exists() else None
     spec_argument = str(spec_path.relative_to(ROOT))
-    completed = run_tuner("check", spec_argument, f"results/{name}", cwd=ROOT, timeout=1200)
+    completed = run_tuner("check", spec_argument, f"results/{name}", cwd=tmp_path, timeout=1200)
     assert completed.returncode == 0, completed.stdout[-3000:] + completed.stderr
     if committed is not None:  # the committed record is the one this check stores
         assert (directory / "check.json").read_bytes() == committed

@@ -332,13 +332,15 @@ def test_init_writes_a_template_that_loads_and_analyzes(tmp_path):
     assert "track" in data and "section 4" in text and "(mm)" in text and "(m)" in text  # cited, with units
     analyzed = run_tuner("analyze", str(path), cwd=tmp_path)
     assert analyzed.returncode == 0, analyzed.stderr
-    assert "cityx: F-PII series, gains from the spec's controller.gains" in analyzed.stdout
-    # the paper's gains on its grid: 67.15 mm at 18 km/h on 20 m, as on specs/t2000.yaml (README)
-    assert "67.15✗" in analyzed.stdout
+    # the template is the cascade the README recommends
+    assert "cityx: F-PII cascade, gains from the spec's controller.gains" in analyzed.stdout
+    # eq. 20's gains were designed for the blocks in series: in the cascade they miss the
+    # allowance by far (285.3 mm at 18 km/h on R = 20 m, tuner analyze of this template)
+    assert "285.3✗" in analyzed.stdout
 
     again = run_tuner("init", str(path), cwd=tmp_path)
     assert again.returncode == 2 and again.stdout == ""
-    assert again.stderr.splitlines() == [f"tuner: error: PATH: {path} exists; pass --force to replace it"]
+    assert again.stderr.splitlines() == [f"tuner: error: {path}: exists; pass --force to replace it"]
     path.write_text("name: mine\n", encoding="utf-8")
     forced = run_tuner("init", str(path), "--force", cwd=tmp_path)
     assert forced.returncode == 0 and path.read_text(encoding="utf-8") == text

@@ -42,7 +42,8 @@ actuator:                         # required
   stroke_rate_limit_mm_s: 300     # optional: the stroke rate limit (mm/s), checked as a spec
 controller:                       # required
   structure: F-PII                # PII, F-PI or F-PII (section 4)
-  topology: series                # series, u = C2(C1(e)), or cascade
+  topology: cascade               # cascade: the inner loop closes on the wheelset angle
+  #                               # (the paper's Fig. 7; the tram measures it); or series, u = C2(C1(e))
   sample_time_s: 0.01             # Ts, the controller period (s)
   delay_samples: 1                # computational delay (periods)
   discretization: backward_euler  # of the PI blocks and the feed-forward filter
@@ -66,9 +67,14 @@ specs:                            # required
   max_sensitivity: 1.8            # optional: Ms at the plant input (default 2)
   overshoot_pct: 20               # optional: overshoot of the step response (%)
   max_noise_gain: 20              # optional: peak of |C S|, stroke per unit of sensor noise
-  # bandwidth_ratio: [5, 10]      # optional: inner / outer bandwidth window, section 4 (one gain
-  #                               # set cannot hold it from 6 to 18 km/h: tune a schedule for it)
+  # bandwidth_ratio: [5, 10]      # optional: inner / outer bandwidth window, section 4; without
+  #                               # it a cascade is held to >= 5 (`off` turns that off). One gain
+  #                               # set cannot hold [5, 10] from 6 to 18 km/h: tune a schedule for it
   # bandwidth_definition: first_crossing  # the paper's reading of the outer bandwidth
+  # the feed-forward filter sits outside the feedback loop: a faster one only anticipates
+  # the curve better, so the tune takes the shortest tau_f the bounds allow, a design
+  # limit rather than an edge of the search (specs/t2000.yaml says the same)
+  allow_gains_on_bounds: [tau_f_s]
 objective: lateral_peak           # what `tuner tune` minimises; the specs are its constraints
 solver:                           # optional
   starts: 2                       # IPOPT runs from different starts
@@ -102,9 +108,9 @@ def run_init(path: Path | None, *, force: bool = False) -> int:
     path = Path(path) if path is not None else DEFAULT_PATH
     shown = clean(str(path), 200)
     if os.path.isdir(path):
-        raise OutputError(f"PATH: {shown} is a directory; give the spec file's path")
+        raise OutputError(f"{shown}: is a directory; give the spec file's path")
     if os.path.lexists(path) and not force:
-        raise OutputError(f"PATH: {shown} exists; pass --force to replace it")
+        raise OutputError(f"{shown}: exists; pass --force to replace it")
     write_atomic(path, template(path))
     print(f"wrote {shown}: edit it for your tram, then: tuner analyze {shown}")
     return 0

@@ -3,13 +3,14 @@ formatting, and JSON that survives infinite figures."""
 
 from __future__ import annotations
 
+import errno
 import math
 
 from rich.console import Console
 from rich.measure import Measurement
 from rich.table import Table
 
-__all__ = ["format_figure", "print_table", "wide_console", "json_safe"]
+__all__ = ["PipeConsole", "format_figure", "print_table", "wide_console", "json_safe"]
 
 
 def format_figure(value: float | None) -> str:
@@ -37,10 +38,21 @@ def print_table(console: Console, table: Table, wide: bool) -> None:
         console.width = width
 
 
+class PipeConsole(Console):
+    """rich's console, except where the reader closes stdout: rich's own answer is
+    ``SystemExit(1)``, the exit code of a spec not met; this raises ``BrokenPipeError``,
+    which the command line turns into exit 141 (:mod:`tuner.cli.interrupt`)."""
+
+    def on_broken_pipe(self) -> None:
+        self.quiet = True  # nothing more goes to the closed pipe
+        raise BrokenPipeError(errno.EPIPE, "stdout closed by its reader")
+
+
 def wide_console() -> Console:
     """The console of the tables: the terminal's width, or 80 columns when not a terminal
-    (``COLUMNS`` overrides either); ``--wide`` tables take what they need."""
-    return Console()
+    (``COLUMNS`` overrides either); ``--wide`` tables take what they need. A closed
+    stdout raises ``BrokenPipeError`` (:class:`PipeConsole`)."""
+    return PipeConsole()
 
 
 def json_safe(value: object) -> object:

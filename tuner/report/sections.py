@@ -15,7 +15,7 @@ from tuner.report.html import PageSection
 from tuner.report.inputs import ReportInputs
 from tuner.report.margins import LoopMargins
 from tuner.report.plotdata import GridCell, speed_label
-from tuner.results.tables import FIGURE_SPECS
+from tuner.results.tables import FIGURE_SPECS, shown_figure
 from tuner.spec.schema import Spec, spec_sha256
 from tuner.spec.verdicts import FIGURE_KEYS
 
@@ -124,8 +124,7 @@ def provenance_section(spec: Spec, spec_path: Path, inputs: ReportInputs, comman
 
 
 def _figure_cell(cell: GridCell, key: str) -> object:
-    value = getattr(cell.figures, key)
-    text = format_figure(value)
+    text = shown_figure(key, getattr(cell.figures, key))
     check = FIGURE_SPECS.get(key)
     if check is not None and cell.figures.checks.get(check) is False:
         return (f"{text} ✗", "fail")

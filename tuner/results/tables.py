@@ -15,6 +15,8 @@ from tuner.spec.verdicts import Evaluation, PointFigures
 __all__ = [
     "SHORT_NAMES",
     "FIGURE_SPECS",
+    "ZERO_TO_ROUNDING",
+    "shown_figure",
     "evaluation_table",
     "print_evaluation",
     "schedule_notes",
@@ -56,11 +58,22 @@ FIGURE_SPECS = {key: check for key, _, check, _ in _COLUMNS if check is not None
 """The spec each figure is checked against, by figure key (``lateral_peak_mm``: ``lateral_peak``)."""
 
 
+ZERO_TO_ROUNDING = {"steady_state_error_mm": 1e-6}
+"""Below these magnitudes a figure is printed as 0: the loop's integrators make its
+steady-state error exactly zero, and what is left (1e-9 to 1e-7 mm) is the rounding of
+the linear solves; 1e-6 mm (a nanometre) is a thousand times below any sensor."""
+
+
+def shown_figure(key: str, value: float | None) -> str:
+    """A figure as every table prints it (:func:`~tuner.core.console.format_figure`), 0
+    where it is zero to rounding (:data:`ZERO_TO_ROUNDING`)."""
+    if value is not None and key in ZERO_TO_ROUNDING and abs(value) < ZERO_TO_ROUNDING[key]:
+        value = 0.0
+    return format_figure(value)
+
+
 def _cell(point: PointFigures, key: str, check: str | None, colour: bool) -> str:
-    value = getattr(point, key)
-    if key == "steady_state_error_mm" and value is not None and abs(value) < 1e-6:
-        value = 0.0  # rounding of the linear solves; the loop's own final value is zero
-    text = format_figure(value)
+    text = shown_figure(key, getattr(point, key))
     if check is not None and point.checks.get(check) is False:
         return f"[bold red]{text}✗[/]"
     if key == "lateral_peak_mm" and point.checks.get("lateral_target") is False:

@@ -189,7 +189,10 @@ class StatusDisplay(Progress):
         while not self._stopped.wait(min(1.0, self._heartbeat_s / 4)):
             with self._lock:
                 if time.monotonic() - self._last_line >= self._heartbeat_s:
-                    self._print_line(f"{self._where()}: {self._message}")
+                    try:
+                        self._print_line(f"{self._where()}: {self._message}")
+                    except (BrokenPipeError, OSError):  # the reader left: the command's next line says so
+                        return
 
     def _print_line(self, text: str) -> None:
         self.console.print(text, markup=False, highlight=False)
