@@ -334,7 +334,16 @@ def main(argv: list[str] | None = None) -> int:
     """
     if argv is None:
         install()
-    arguments = build_parser().parse_args(argv)
+    try:
+        arguments = build_parser().parse_args(argv)  # --help and --version print here
+    except BrokenPipeError:
+        return quiet_broken_pipe()
+    except SystemExit as leaving:
+        try:
+            sys.stdout.flush()
+        except BrokenPipeError:
+            return quiet_broken_pipe()
+        raise leaving from None
     try:
         _read_options(arguments)
         code = arguments.handler(arguments)

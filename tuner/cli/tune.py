@@ -25,7 +25,7 @@ from tuner.spec.schema import Spec
 
 __all__ = ["run_tune", "FAILURES_SHOWN"]
 
-FAILURES_SHOWN = 5
+FAILURES_SHOWN = 3
 """The failures a design not met prints, the worst first; the rest are counted (DIR's files hold them)."""
 
 
@@ -34,17 +34,21 @@ def _plain(console: Console, text: str, style: str | None = None) -> None:
 
 
 def _summary(console: Console, design: Design) -> None:
+    """The solver's line; for a met design its gains, the gains at a bound and the
+    smallest margin (a design not met shows its worst failures instead, and its gains
+    are in gains.yaml)."""
     spec, result = design.spec, design.result
-    gains = ", ".join(f"{key} = {value:.6g}" for key, value in result.gains.items())
     console.print(
         f"{result.status.value}: {spec.objective.value} = {format_figure(result.objective)} "
         f"in {result.solve_time_s:.2f} s, {result.iterations} IPOPT iterations over {len(result.starts)} runs"
     )
-    console.print(f"gains{' at the highest grid speed' if result.schedule is not None else ''}: {gains}")
+    if design.met:
+        gains = ", ".join(f"{key} = {value:.6g}" for key, value in result.gains.items())
+        console.print(f"gains{' at the highest grid speed' if result.schedule is not None else ''}: {gains}")
     if design.at_bounds:
         names = "; ".join(found.describe() for found in design.at_bounds)
         _plain(console, f"gains at a bound of the search box (within 5%): {names}")
-    if design.smallest_margin is not None:
+    if design.smallest_margin is not None and (design.met or not design.failures()):
         _plain(
             console,
             f"smallest margin {design.smallest_margin.describe()}; specs.min_margin_pct {spec.specs.min_margin_pct:g}%",
@@ -58,16 +62,23 @@ def _summary(console: Console, design: Design) -> None:
 
 
 def _schedule(console: Console, design: Design) -> None:
-    """The breakpoints' gains with a note on each, and the dense verification's worst figures."""
+    """A met schedule: the breakpoints' gains with a note on each, and the dense
+    verification's worst figures; one not met: one line (the rows are in gains.yaml)."""
     schedule, grid_kmh = design.result.schedule, design.spec.operating.speeds_kmh
-    console.print(schedule_table(schedule.rows, schedule_notes(schedule.rows, grid_kmh, schedule.added_kmh)))
     nominal = [verdict for verdict in schedule.verdicts if verdict.model.nominal]
+    models = len({verdict.model for verdict in schedule.verdicts})
+    verified = f"verified at {len(nominal)} speeds x {models} plant model{'s' if models > 1 else ''}"
+    if not design.met:
+        low, high = schedule.rows[0]["speed_kmh"], schedule.rows[-1]["speed_kmh"]
+        holds = "every spec holds" if schedule.passed else "specs not met"
+        _plain(console, f"schedule: {len(schedule.rows)} breakpoints, {low:.4g}-{high:.4g} km/h, {verified}: {holds}")
+        return
+    console.print(schedule_table(schedule.rows, schedule_notes(schedule.rows, grid_kmh, schedule.added_kmh)))
     worst = max(nominal, key=lambda verdict: verdict.lateral_peak_mm)
     tightest = min(schedule.verdicts, key=lambda verdict: verdict.worst_margin)
     verdict = "[green]every spec holds[/]" if schedule.passed else "[bold red]specs not met[/]"
-    models = len({verdict.model for verdict in schedule.verdicts})
     console.print(
-        f"schedule verified at {len(nominal)} speeds x {models} plant model{'s' if models > 1 else ''}: {verdict}; "
+        f"schedule {verified}: {verdict}; "
         f"worst lateral peak {format_figure(worst.lateral_peak_mm)} mm at {format_figure(worst.speed_kmh)} km/h; "
         f"smallest margin {100 * tightest.worst_margin:.3g}% ({tightest.worst_spec} at "
         f"{format_figure(tightest.speed_kmh)} km/h, {tightest.model.label()})"
@@ -75,10 +86,12 @@ def _schedule(console: Console, design: Design) -> None:
 
 
 def _failures(console: Console, design: Design) -> None:
-    """The worst :data:`FAILURES_SHOWN` failures and how many more, with the files that hold them all."""
+    """The worst :data:`FAILURES_SHOWN` failures, one short line each, and how many more,
+    with the files that hold them all."""
     failures = design.failures()
     for failure in failures[:FAILURES_SHOWN]:
-        _plain(console, f"  {failure.describe()}", "bold red")
+        names = ", ".join(failure.specs[:2]) + (f" +{len(failure.specs) - 2}" if len(failure.specs) > 2 else "")
+        _plain(console, f"  {100 * failure.margin:+.3g}% at {failure.where}: {names}", "bold red")
     if len(failures) > FAILURES_SHOWN:
         files = "diagnosis.md" + (", schedule_verification.csv" if design.result.schedule is not None else "")
         _plain(console, f"  and {len(failures) - FAILURES_SHOWN} more failing points ({files})")
@@ -93,7 +106,8 @@ def _draw(console: Console, design: Design, wide: bool) -> None:
         _schedule(console, design)
     if not design.met:
         _failures(console, design)
-    _plain(console, design.stability.describe(), None if design.stability.stable else "bold red")
+    if design.met or not design.stability.stable:  # a stable screen is no reason a design is not met
+        _plain(console, design.stability.describe(), None if design.stability.stable else "bold red")
     if design.speed_changes:
         passed = all(row.passed for row in design.speed_changes)
         _plain(console, worst_speed_change_line(list(design.speed_changes)), None if passed else "bold red")

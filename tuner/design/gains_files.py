@@ -175,7 +175,7 @@ def diagnosis_markdown(
         *(f"- {reason}" for reason in reasons),
         *(
             [f"- time limit: the tune's {spec.solver.time_limit_s:g} s (solver.time_limit_s) ran out before {stopped}"]
-            if stopped
+            if stopped and not any(reason.startswith("time limit") for reason in reasons)
             else []
         ),
         "",
