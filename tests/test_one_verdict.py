@@ -239,7 +239,7 @@ def test_a_closed_pipe_is_exit_141_for_every_command(failed_check, tmp_path):
     assert piped.stderr == "" and not (tmp_path / "tuned").exists()  # nothing written
     for arguments in (
         ("init", "template.yaml"),
-        ("analyze", str(spec_copy)),
+        ("analyze", str(spec_copy), "--gains", str(copy / "gains.yaml")),
         ("check", str(spec_copy), str(copy)),
         ("report", str(copy), "--spec", str(spec_copy)),
         ("export", str(copy), "--allow-unverified"),

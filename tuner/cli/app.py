@@ -225,6 +225,12 @@ class _Parser(argparse.ArgumentParser):
         _print_error(f"{message} (see {self.prog} --help)")
         raise SystemExit(2)
 
+    def _print_message(self, message: str, file: typing.IO[str] | None = None) -> None:
+        """As argparse's, but a closed stdout (``tuner --help | head``) is not ignored:
+        the ``BrokenPipeError`` reaches :func:`main`, which ends with 141."""
+        if message:
+            (file or sys.stderr).write(message)
+
 
 def _print_error(message: str) -> None:
     """``tuner: error: MESSAGE`` on one line of stderr, whatever the message holds."""
