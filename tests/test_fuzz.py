@@ -184,17 +184,17 @@ def workdir(tmp_path: Path) -> Iterator[Path]:
 
 @contextlib.contextmanager
 def solver_refused() -> Iterator[None]:
-    import tuner.cli.tune
+    import tuner.api.tuning
 
     def reached(*_arguments, **_options):
         raise SolverReached
 
-    original = tuner.cli.tune.tune
-    tuner.cli.tune.tune = reached
+    original = tuner.api.tuning.design_tune
+    tuner.api.tuning.design_tune = reached
     try:
         yield
     finally:
-        tuner.cli.tune.tune = original
+        tuner.api.tuning.design_tune = original
 
 
 def _results_directory(directory: Path, gains: bytes) -> Path:

@@ -362,12 +362,12 @@ def test_grid_point_budget_names_the_longer_list(tmp_path):
 
 
 def test_tune_refuses_before_any_solving(tmp_path, monkeypatch):
-    import tuner.cli.tune
+    import tuner.api.tuning
 
     def solving(*_arguments, **_options):
         raise AssertionError("the solver was reached")
 
-    monkeypatch.setattr(tuner.cli.tune, "tune", solving)
+    monkeypatch.setattr(tuner.api.tuning, "design_tune", solving)
     monkeypatch.chdir(tmp_path)
     cases = [
         ("  sample_time_s: 0.01", "  sample_time_s: 1e-308", "controller.sample_time_s"),
@@ -390,12 +390,12 @@ def test_usage_error_is_one_line():
 
 
 def test_programming_error_is_not_swallowed(tmp_path, monkeypatch):
-    import tuner.model.evaluate
+    import tuner.api.analysis
 
     def broken(*_arguments, **_options):
         raise ZeroDivisionError("a bug, not bad input")
 
-    monkeypatch.setattr(tuner.model.evaluate, "evaluate", broken)
+    monkeypatch.setattr(tuner.api.analysis, "evaluate", broken)  # the evaluator analyze calls
     with pytest.raises(ZeroDivisionError):
         run_main("analyze", str(DEFAULT_SPEC))
 

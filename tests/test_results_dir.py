@@ -19,9 +19,10 @@ from pathlib import Path
 
 import pytest
 import yaml
+from conftest import record_passed_check
 from small_spec import small_spec_data, write_small_spec
 
-import tuner.cli.tune
+import tuner.api.tuning
 import tuner.core.atomic as atomic
 import tuner.design.pipeline
 from tuner.cli.app import main
@@ -129,7 +130,7 @@ def no_tuning(monkeypatch):
     def refuse(*arguments, **options):
         raise AssertionError("tuned before the output path was checked")
 
-    monkeypatch.setattr(tuner.cli.tune, "tune", refuse)
+    monkeypatch.setattr(tuner.api.tuning, "design_tune", refuse)
 
 
 @pytest.mark.parametrize(
@@ -169,9 +170,11 @@ def test_a_retune_leaves_nothing_of_an_older_run_even_when_infeasible(tmp_path, 
     spec_path = write_small_spec(tmp_path / "spec.yaml")
     directory = tmp_path / "results"
     assert main(["tune", str(spec_path), "-o", str(directory)]) == 0
+    assert main(["check", str(spec_path), str(directory)]) == 0  # check.json: the export takes the gains
     assert main(["export", str(directory)]) == 0
     (directory / "schedule_verification.csv").write_text("an older run's schedule\n")  # as a scheduled run left it
     assert _written(directory) == {
+        "check.json",
         "gains.yaml",
         "report",
         "figures.json",
@@ -202,6 +205,7 @@ def test_an_os_error_on_output_is_exit_2_and_changes_nothing(tmp_path, capsys, m
     spec_path = write_small_spec(tmp_path / "spec.yaml")
     directory = tmp_path / "results"
     assert main(["tune", str(spec_path), "-o", str(directory)]) == 0
+    record_passed_check(directory)  # the export takes the gains
     before = _tree(directory)
     # export: a directory where schedule.csv goes
     (directory / "schedule.csv").unlink(missing_ok=True)
@@ -244,13 +248,13 @@ def test_warnings_here_and_in_forked_workers_are_recorded_not_printed(capfd):
 
 
 def test_a_tune_records_its_warnings_in_gains_yaml(tmp_path, capfd, monkeypatch):
-    real_tune = tuner.cli.tune.tune
+    real_tune = tuner.api.tuning.design_tune
 
     def tune_with_a_warning(spec, progress=None, **options):
         warnings.warn("Solution may be inaccurate. Try another solver.", UserWarning, stacklevel=1)
         return real_tune(spec, progress=progress, **options)
 
-    monkeypatch.setattr(tuner.cli.tune, "tune", tune_with_a_warning)
+    monkeypatch.setattr(tuner.api.tuning, "design_tune", tune_with_a_warning)
     spec_path = write_small_spec(tmp_path / "spec.yaml")
     assert main(["tune", str(spec_path), "-o", str(tmp_path / "results")]) == 0
     printed = capfd.readouterr()
