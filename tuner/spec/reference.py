@@ -21,7 +21,7 @@ import annotated_types
 from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 
-from tuner.spec.schema import Spec
+from tuner.spec.schema import DEFAULT_BANDWIDTH_RATIO, Spec
 
 __all__ = ["START", "END", "reference_rows", "render_table", "readme_table", "main"]
 
@@ -84,7 +84,7 @@ _MEANINGS = {
     "specs.lateral_target_mm": "design target: reported (yellow), not gating",
     "specs.bandwidth_ratio": (
         "`[low, high]` window of inner/outer bandwidth, at every speed; cascade only. A cascade without it is "
-        "held to at least 5 (`[5, 1000]`, the lower edge of the paper's 5-10: the loops stay apart); "
+        "held to at least 5 (the lower edge of the paper's 5-10: the loops stay apart); "
         "`off` (or null) holds it to none"
     ),
     "specs.bandwidth_definition": (
@@ -208,6 +208,12 @@ def _default(field: FieldInfo) -> str:
     return f"`{value:g}`" if isinstance(value, float) else f"`{value}`"
 
 
+# defaults that depend on another key, which the field's own default cannot say
+_DEFAULTS = {
+    "specs.bandwidth_ratio": "cascade: `[{:g}, {:g}]`; series: none".format(*DEFAULT_BANDWIDTH_RATIO),
+}
+
+
 # keys of which the spec needs one or the other (tuner.spec.schema.Track's validator)
 _ONE_OF = {"track.curves": "track.route_file", "track.route_file": "track.curves"}
 
@@ -232,7 +238,8 @@ def reference_rows(model: type[BaseModel] = Spec, prefix: str = "", required: bo
         needed = required and field.is_required()
         if section is None or key in _MEANINGS:
             requirement = _required(key, needed, required)
-            rows.append((f"`{key}`", requirement, _default(field), _range(field), _unit(key), meaning))
+            default = _DEFAULTS.get(key) or _default(field)
+            rows.append((f"`{key}`", requirement, default, _range(field), _unit(key), meaning))
         if section is not None:
             # the items of a required one-of list need their own required keys
             inner_needed = needed or (key in _ONE_OF and required)
