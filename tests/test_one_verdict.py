@@ -246,3 +246,15 @@ def test_a_closed_pipe_is_exit_141_for_every_command(failed_check, tmp_path):
         ("--help",),
     ):
         assert _closed_pipe(*arguments, cwd=tmp_path) == 141, arguments
+
+
+def test_the_init_template_is_the_cascade_and_tunes_to_met(tmp_path):
+    written = run_tuner("init", "tram.yaml", cwd=tmp_path)
+    assert written.returncode == 0 and written.stdout.startswith("wrote tram.yaml: "), written.stderr
+    again = run_tuner("init", "tram.yaml", cwd=tmp_path)  # the message names the file, not a placeholder
+    assert again.stderr == "tuner: error: tram.yaml: exists; pass --force to replace it\n"
+    spec = load_spec(tmp_path / "tram.yaml")
+    assert (spec.controller.structure.value, spec.controller.topology.value) == ("F-PII", "cascade")
+    tuned = run_tuner("tune", "tram.yaml", cwd=tmp_path)
+    assert tuned.returncode == 0, tuned.stdout[-3000:] + tuned.stderr
+    assert tuned.stdout.splitlines()[-3] == "met: every spec holds"
