@@ -10,14 +10,20 @@ from pathlib import Path
 from tuner.api.specs import SpecLike, require_source, spec_of
 from tuner.core.atomic import write_atomic
 from tuner.core.errors import GainsError, StaleResultError, TunerError
-from tuner.gate.route import check_route
+from tuner.gate.route import RouteResult, check_route
 from tuner.gate.route_files import route_csv
 from tuner.gate.route_render import print_route, route_json
 from tuner.report.inputs import read_report_inputs, require_results
 from tuner.report.page import write_report
-from tuner.results.gains import read_gains_document, read_gains_file, require_this_spec, verify_provenance
+from tuner.results.gains import (
+    GainsRecord,
+    read_gains_document,
+    read_gains_file,
+    require_this_spec,
+    verify_provenance,
+)
 from tuner.spec.route import load_route, run_lengths_m
-from tuner.spec.schema import spec_sha256
+from tuner.spec.schema import Spec, spec_sha256
 
 __all__ = ["ReportOutcome", "RouteOutcome", "report", "route", "render_route", "route_document"]
 
@@ -73,11 +79,11 @@ class RouteOutcome:
     the ``provenance`` of the gains and the ``written`` route.csv."""
 
     passed: bool
-    result: object
+    result: RouteResult
     provenance: dict
     written: Path
-    spec: object
-    record: object
+    spec: Spec
+    record: GainsRecord
 
 
 def route(spec: SpecLike, results_dir: str | os.PathLike) -> RouteOutcome:

@@ -46,7 +46,7 @@ def load_spec(path: str | os.PathLike) -> Spec:
         The file is missing or unreadable, or a field is not valid; one line per field
         at fault, each naming the file and the field.
     """
-    return _remember(schema.load_spec(path), Path(path))
+    return _remember(schema.load_spec(Path(path)), Path(path))
 
 
 def source_of(spec: Spec) -> Path | None:

@@ -55,7 +55,7 @@ def tune_stages(spec: Spec) -> list[str | tuple[str, ...]]:
     """The stages :func:`tune` reports for ``spec``, in order (the names of its
     :class:`~tuner.core.progress.Progress` events): the one gain set, or the breakpoints
     alone and the schedule; the box search with a worst-case robustness box; the
-    schedule's verification; the verdict; the sensitivities of a met design or the
+    schedule's verification; the gate's models; the verdict; the sensitivities of a met design or the
     diagnosis of one that is not (one entry, either name); the report."""
     scheduled = spec.operating.schedule_step_kmh is not None
     stages: list[str | tuple[str, ...]] = (
@@ -65,7 +65,7 @@ def tune_stages(spec: Spec) -> list[str | tuple[str, ...]]:
         stages.append(STAGES["box"])
     if scheduled:
         stages.append(STAGES["verification"])
-    return [*stages, VERDICT, (SENSITIVITIES, DIAGNOSIS), REPORT]
+    return [*stages, STAGES["gate"], VERDICT, (SENSITIVITIES, DIAGNOSIS), REPORT]
 
 
 @dataclass(frozen=True)
@@ -124,7 +124,7 @@ class Design:
     speed_changes: tuple = ()
     at_bounds: tuple = ()
     diagnosis: tuple[SpeedDiagnosis, ...] = ()
-    sensitivities: object | None = None
+    sensitivities: list | None = None
     warnings: tuple[RecordedWarning, ...] = ()
     directory: Path | None = None
     report: Path | None = None
@@ -215,16 +215,17 @@ def _verdict(spec: Spec, result: TuneResult, screen: StabilityScreen) -> tuple[b
     return met, reasons
 
 
-def _prepare(spec: Spec, path: Path | None, out: str | Path | None, force: bool) -> Path | None:
-    """The results directory to write, checked before the tune (nothing written yet)."""
+def _prepare(spec: Spec, path: Path | None, out: str | Path | None, force: bool) -> tuple[Path, Path] | None:
+    """The results directory to write and the spec's file, checked before the tune
+    (nothing written yet); None without ``out``."""
     if out is None:
         return None
-    require_source(spec, path, "writing a results directory")
+    source = require_source(spec, path, "writing a results directory")
     directory = check_output_directory(Path(out))
-    other = another_spec(directory / "gains.yaml", spec.name, path)
+    other = another_spec(directory / "gains.yaml", spec.name, source)
     if other is not None and not force:
         raise OutputError(f"-o: {out} holds {other}; pass --force to replace them")
-    return directory
+    return directory, source
 
 
 def tune(
@@ -270,10 +271,10 @@ def tune(
     """
     spec, path = spec_of(spec)
     spec = with_solver(spec, time_limit_s=time_limit, workers=workers)
-    directory = _prepare(spec, path, out, force)
+    target = _prepare(spec, path, out, force)
     report = progress or quiet
     with time_budget(spec.solver.time_limit_s), recorded_warnings() as caught:
-        result = design_tune(spec, progress=report, preload=_REPORT_MODULES if directory is not None else ())
+        result = design_tune(spec, progress=report, preload=_REPORT_MODULES if target is not None else ())
         schedule = result.schedule
         report(Progress(VERDICT, "the robust stability screen"))
         screen = robust_stability(spec, result.gains, schedule.rows if schedule is not None else None)
@@ -301,9 +302,9 @@ def tune(
         sensitivities=table,
         warnings=tuple(caught),
     )
-    if directory is None:
+    if target is None:
         return design
-    return _write(design, path, directory, rows, report)
+    return _write(design, target[1], target[0], rows, report)
 
 
 def _files(design: Design, spec_path: Path, rows: list[dict[str, float]]) -> dict[str, str]:
@@ -313,7 +314,9 @@ def _files(design: Design, spec_path: Path, rows: list[dict[str, float]]) -> dic
     digest = spec_sha256(spec_path)
     verdict = (design.met, list(design.reasons))
     files = {
-        "gains.yaml": gains_yaml(spec, digest, result, __version__, verdict, warnings, str(spec_path)),
+        "gains.yaml": gains_yaml(
+            spec, digest, result, __version__, verdict, warnings, str(spec_path), stability=design.stability
+        ),
         "run.json": run_json(result, __version__),
     }
     if result.schedule is not None:

@@ -18,6 +18,7 @@ import typing
 from pathlib import Path
 
 from tuner.cli.interrupt import install, quiet_broken_pipe
+from tuner.cli.logs import show_library_logs
 from tuner.core.errors import TunerError
 from tuner.core.reader import clean
 from tuner.core.version import __version__
@@ -60,10 +61,12 @@ def _analyze(arguments: argparse.Namespace) -> int:
     from tuner.results.tables import evaluation_json, print_evaluation
 
     _curves_spec(arguments.spec, "analyze")
+    if arguments.elasticity is not None:
+        return _elasticity(arguments)
     analysis = analyze(arguments.spec, arguments.gains)
     spec, gains, schedule = analysis.spec, analysis.gains, analysis.schedule
     if arguments.json:
-        extra = {
+        extra: dict[str, object] = {
             "gains": gains,
             "limits": list(analysis.limits),
             "robust_stability": {"stable": analysis.stability.stable, "line": analysis.stability.describe()},
@@ -86,6 +89,21 @@ def _analyze(arguments: argparse.Namespace) -> int:
     print_speed_changes(
         list(analysis.speed_changes), f"speed changes (design model, {gains_used})", wide=arguments.wide
     )
+    return 0
+
+
+def _elasticity(arguments: argparse.Namespace) -> int:
+    """``analyze --elasticity KEY``: the figures the sensitivity tables differentiate, at the
+    parameter 1% lower, nominal and 1% higher, and their central and one-sided elasticities."""
+    import json
+
+    from tuner.api.analysis import elasticities
+
+    found = elasticities(arguments.spec, arguments.elasticity, arguments.gains)
+    if arguments.json:
+        print(json.dumps(found.document(), indent=2))
+    else:
+        print(found.text(), end="")
     return 0
 
 
@@ -158,7 +176,7 @@ def _use_executor(arguments: argparse.Namespace) -> None:
 
 
 def _results_in_budget(spec_path: str, directory: str, *, route: bool = False) -> None:
-    """Read DIR/gains.yaml against the spec's ranges and work budget (issue 22) before the
+    """Read DIR/gains.yaml against the spec's ranges and work budget before the
     gate's modules (python-control, seconds to import) load: bad input fails at once."""
     from tuner.results.gains import read_gains_file
     from tuner.spec.schema import load_spec
@@ -225,7 +243,7 @@ class _Parser(argparse.ArgumentParser):
         _print_error(f"{message} (see {self.prog} --help)")
         raise SystemExit(2)
 
-    def _print_message(self, message: str, file: typing.IO[str] | None = None) -> None:
+    def _print_message(self, message: str, file: typing.Any = None) -> None:
         """As argparse's, but a closed stdout (``tuner --help | head``) is not ignored:
         the ``BrokenPipeError`` reaches :func:`main`, which ends with 141."""
         if message:
@@ -275,6 +293,13 @@ def build_parser() -> argparse.ArgumentParser:
     analyze.add_argument("--gains", type=Path, help="gains file (gains.yaml); default: the spec's controller.gains")
     analyze.add_argument("--json", action="store_true", help="print one JSON document instead of the table")
     analyze.add_argument("--wide", action="store_true", help=_WIDE)
+    analyze.add_argument(
+        "--elasticity",
+        metavar="KEY",
+        help="instead of the figures: the lateral peak (phase mean) and Ms at KEY 1%% lower, nominal and 1%% "
+        "higher, and their elasticities, as sensitivity.csv tabulates them (KEY: a gain, tau_s, "
+        "sensor_offset_m, lever_m, wheelbase_m, speed_kmh, speed_kmh_scheduled)",
+    )
     analyze.set_defaults(handler=_analyze)
 
     tune = commands.add_parser("tune", help="tune the gains; writes DIR (default results/<name>/)")
@@ -340,6 +365,7 @@ def main(argv: list[str] | None = None) -> int:
     """
     if argv is None:
         install()
+    show_library_logs()
     try:
         arguments = build_parser().parse_args(argv)  # --help and --version print here
     except BrokenPipeError:

@@ -22,7 +22,7 @@ def run_report(directory: Path, spec_path: Path | None, figure: str | None = Non
     """
     started = time.perf_counter()
     outcome = report(directory, spec_path, figure)
-    if outcome.stale is not None:
+    if outcome.page is None:
         print(f"tuner: report failed: {outcome.stale} (no report written)", file=sys.stderr)
         return 1
     size = outcome.page.stat().st_size

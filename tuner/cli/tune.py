@@ -55,6 +55,8 @@ def _summary(console: Console, design: Design) -> None:
         )
     if result.robustness is not None:
         console.print(result.robustness.summary())
+    if result.gate is not None:
+        _plain(console, result.gate.summary(), None if result.gate.passed else "bold red")
     if not design.met:
         for radius, found in result.highest_speeds_kmh.items():
             text = "none found" if found is None else f"{found[0]:g} km/h"
@@ -108,6 +110,9 @@ def _draw(console: Console, design: Design, wide: bool) -> None:
         _failures(console, design)
     if design.met or not design.stability.stable:  # a stable screen is no reason a design is not met
         _plain(console, design.stability.describe(), None if design.stability.stable else "bold red")
+    warning = design.stability.warning()
+    if warning is not None:
+        _plain(console, warning, "yellow")
     if design.speed_changes:
         passed = all(row.passed for row in design.speed_changes)
         _plain(console, worst_speed_change_line(list(design.speed_changes)), None if passed else "bold red")

@@ -11,6 +11,9 @@
    the nominal schedule, for a schedule), then a worst-case search over the box adds
    the worst plant found and re-solves, until none violates a gated spec
    (:mod:`tuner.design.robust`).
+4. The gate's models (:mod:`tuner.design.gate_models`): the harsh model and the box's
+   corners under the nonlinear sensor, the sensor's noise and the exported controller's
+   limits, at the verification speeds; a design ``tuner check`` would fail is not met.
 
 The answer counts only as the figures code evaluates it. When no design meets the
 specs, :func:`diagnose` says per speed whether that speed alone can.
@@ -26,6 +29,7 @@ from dataclasses import replace
 
 from tuner.core.progress import ProgressCallback, saying
 from tuner.design.feasibility import CurveNeed, physical_shortfalls
+from tuner.design.gate_models import verify_gate_models
 from tuner.design.initial import convex_initial_design, convex_solver
 from tuner.design.result import Outcome, StartRecord, Status, TuneResult, ipopt_outcome
 from tuner.design.schedule import Schedule, refine_schedule, schedule_rows, verify_schedule
@@ -38,11 +42,12 @@ from tuner.runtime.deadline import deadline, expired, time_budget
 from tuner.runtime.preload import imports_meanwhile
 from tuner.spec.schema import Spec
 from tuner.spec.trust import ThinnestMargin, backed_off, infinite_bandwidths, thinnest_margin, trust_reasons
-from tuner.spec.verdicts import Evaluation, judged_point
+from tuner.spec.verdicts import Evaluation, PointFigures, judged_point
 
 __all__ = [
     "STAGES",
     "tune",
+    "with_gate_models",
     "judged_result",
     "breakpoint_chain",
     "grid_evaluation",
@@ -61,6 +66,7 @@ STAGES = {
     "box": "the box search",
     "verification": "the schedule's verification",
     "highest": "the highest feasible speeds",
+    "gate": "the gate's models",
     "diagnosis": "the diagnosis",
 }
 """The stages of :func:`tune` and :func:`diagnose` as their :class:`~tuner.core.progress.Progress`
@@ -118,7 +124,8 @@ def breakpoint_chain(
             tried += [r for r, _ in run_starts(spec, alone, [other], progress, restarts=False)]
         passed = [record for record in tried if record.passed]
         if passed and neighbour is not None:
-            best = min(passed, key=lambda record: _log_distance(record.gains, neighbour))
+            near = neighbour
+            best = min(passed, key=lambda record: _log_distance(record.gains, near))
         else:
             best = tried[best_record(tried)]
         records += [replace(record, name=f"{speed:g} km/h alone from {record.name}") for record in tried]
@@ -155,7 +162,19 @@ def tune(spec: Spec, progress: ProgressCallback | None = None, preload: Sequence
             executor.start()  # the workers exist before the imports begin
         with imports_meanwhile(preload):
             result = _tune(design, progress)
+            result = with_gate_models(spec, result, saying(progress, STAGES["gate"]))
     return judged_result(spec, result)
+
+
+def with_gate_models(spec: Spec, result: TuneResult, progress: Callable[[str], None] | None = None) -> TuneResult:
+    """``result`` with the gate's models verified (:func:`tuner.design.gate_models.verify_gate_models`)
+    against ``spec``'s own limits, which the exported controller clamps at: its schedule's
+    rows, or its one gain set."""
+    if result.schedule is not None:
+        rows = result.schedule.rows
+    else:
+        rows = ({"speed_kmh": float(max(spec.operating.speeds_kmh)), **result.gains},)
+    return replace(result, gate=verify_gate_models(spec, rows, progress))
 
 
 def judged_result(spec: Spec, result: TuneResult) -> TuneResult:
@@ -167,7 +186,9 @@ def judged_result(spec: Spec, result: TuneResult) -> TuneResult:
     evaluation = Evaluation(tuple(judged_point(spec, point) for point in result.evaluation.points))
     schedule = None if result.schedule is None else result.schedule.judged(spec)
     box = None if result.robustness is None else result.robustness.judged(spec)
-    labelled = [(f"{p.speed_kmh:g} km/h on R = {p.radius_m:g} m", p, None) for p in evaluation.points]
+    labelled: list[tuple[str, PointFigures, frozenset[str] | None]] = [
+        (f"{p.speed_kmh:g} km/h on R = {p.radius_m:g} m", p, None) for p in evaluation.points
+    ]
     infinite = [(f"{p.speed_kmh:g} km/h", p) for p in evaluation.points]
     if schedule is not None:
         for verdict in schedule.verdicts:
@@ -182,6 +203,8 @@ def judged_result(spec: Spec, result: TuneResult) -> TuneResult:
                 thinnest = ThinnestMargin(point.margin, point.spec, where)
     rows = schedule.rows if schedule is not None else (result.gains,)
     concerns = tuple(trust_reasons(spec, rows, thinnest, infinite_bandwidths(infinite)))
+    if result.gate is not None:  # a design the gate would fail is not met: which model, spec and where
+        concerns += tuple(result.gate.failures())
     return replace(
         result, evaluation=evaluation, schedule=schedule, robustness=box, concerns=concerns, smallest_margin=thinnest
     )
@@ -240,7 +263,7 @@ def _tune(spec: Spec, events: ProgressCallback | None) -> TuneResult:
             records += [record for record, _ in outcomes]
             chosen, judged = outcomes[best_record(records)]
             single = chosen
-        if not scheduled and not chosen.passed:
+        if not scheduled and chosen is not None and not chosen.passed:
             # once more from the least-violating answer: a start nearer the answer
             begin("the one gain set from its least-violating answer", "single")
             outcomes += run_starts(spec, grid, [("least-violating", chosen.breakpoints)], progress)
@@ -258,6 +281,7 @@ def _tune(spec: Spec, events: ProgressCallback | None) -> TuneResult:
             outcomes = run_starts(spec, scenarios, starts, progress, restarts=False)
             records += [record for record, _ in outcomes]
             chosen, judged = outcomes[best_record([record for record, _ in outcomes])]
+        assert chosen is not None  # the one gain set or the schedule was tuned
         if spec.robustness is not None and spec.robustness.tune == "worst_case":
             begin("the box search", "box")
             scenarios, chosen, box, extra = hold_box(spec, scenarios, chosen, progress, judged)

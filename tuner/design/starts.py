@@ -99,6 +99,7 @@ def speed_alone(
             ended = "not tried" if record.iterations == 0 and ended != "cut" else "cut"
         if best is None or record.violation < best[2]:
             best = (False, record.gains, record.violation)
+    assert best is not None  # starts holds at least the design's own gains
     return (*best, ended)
 
 

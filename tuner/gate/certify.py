@@ -8,9 +8,15 @@ Every gated spec is judged at each sample by the check's own model
 (:func:`tuner.gate.gate.check_points`: RK4 on the continuous plant, python-control for the
 frequency figures and the closed-loop poles; the step response only when the box gates
 the overshoot, no other figure reads it), the plant's tau, lever L and sensor
-offset D scaled and the controller's feed-forward on the spec's tau and L. Stability
-is graded by the spectral radius of the closed loop the check assembles: its margin
-is ``1 - radius``.
+offset D scaled and the controller's feed-forward on the spec's tau and L, with the
+physics of the check's perturbed models: the nonlinear sensor of eq. 1 on the exact
+geometry, the sensor's noise with its seed and the controller's stroke and rate limits
+with their anti-windup, judged as those models are (a gated stroke before the limit, a
+rate cut failing a gated stroke rate). So the certificate and the box's corners judge
+the same plant: a corner that fails cannot sit beside a certificate that holds it.
+Stability is graded by the spectral radius of the closed loop the check assembles: its
+margin is ``1 - radius``; with ``stable`` gated, ``slowest_decay`` is held over the box
+too (``robustness.held_specs``).
 
 Sampling cannot find a worst case (MathWorks says as much of ``usample``), so every
 gated spec is searched: a bounded Nelder-Mead (scipy) over the scheduled speed and
@@ -39,7 +45,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from tuner.gate.findings import Agreement
-from tuner.gate.gate import BOX_NOMINAL, BOX_SCALES, CheckedPoint, CheckModel, ModelResult, check_points, gains_at
+from tuner.gate.gate import BOX_NOMINAL, BOX_SCALES, CheckedPoint, ModelResult, check_models, check_points, gains_at
 from tuner.results.gains import GainsRecord
 from tuner.runtime.executor import open_executor
 from tuner.spec.schema import Spec
@@ -47,7 +53,7 @@ from tuner.spec.schema import Spec
 __all__ = ["BoxPoint", "Certificate", "certify_box", "search_seeds"]
 
 _EVALUATIONS_PER_DIMENSION = 8  # Nelder-Mead evaluations of each search, per dimension searched
-# specs of the speed and plant alone, the same on every curve (issue 20's two are named ahead of their margins)
+# specs of the speed and plant alone, the same on every curve
 _SPEED_ONLY = frozenset(
     {
         "max_sensitivity",
@@ -57,6 +63,9 @@ _SPEED_ONLY = frozenset(
         "overshoot",
         "complementary_sensitivity",
         "slowest_decay",
+        "outer_sensitivity",
+        "inner_sensitivity",
+        "delay_margin",
     }
 )
 _FIRST_STEP = 0.25  # the first simplex's step along each dimension, a quarter of its interval
@@ -142,8 +151,10 @@ def _box_task(spec: Spec, record: GainsRecord, speed: float, *scales: float, cur
     :data:`tuner.gate.gate.BOX_SCALES`, as a task of :func:`tuner.gate.gate.check_points`.
     ``curve_radius`` (m): only that curve is run (a figure of the speed alone is the same
     on every curve)."""
-    gated = frozenset(spec.robustness.gated_specs)
-    model = CheckModel("box", gated=gated, **dict(zip(BOX_SCALES, scales, strict=True)))
+    assert spec.robustness is not None  # the certificate runs only on a spec with a box
+    gated = frozenset(spec.robustness.held_specs)
+    harsh = check_models(spec)[1]  # the perturbed models' physics: the sensor of eq. 1, the noise, the limits
+    model = replace(harsh, name="box", gated=gated, **dict(zip(BOX_SCALES, scales, strict=True)))  # type: ignore[arg-type]
     curves = [curve for curve in spec.track.curves if curve_radius is None or curve.radius_m == curve_radius]
     return spec, model, gains_at(record, speed), speed, curves
 
@@ -151,7 +162,8 @@ def _box_task(spec: Spec, record: GainsRecord, speed: float, *scales: float, cur
 def _found(spec: Spec, points: list[CheckedPoint]) -> dict[str, tuple[float, float | None]]:
     """``{spec: (margin, radius)}`` of the gated specs over one box point's curves;
     ``stable``'s margin is ``1 - spectral radius``."""
-    gated = frozenset(spec.robustness.gated_specs)
+    assert spec.robustness is not None
+    gated = frozenset(spec.robustness.held_specs)
     found: dict[str, tuple[float, float | None]] = {}
     for point in points:
         names = [name for name in gated if name in point.margins] + ["stable"] * ("stable" in gated)
@@ -176,6 +188,7 @@ def _margins(spec: Spec, record: GainsRecord, speed: float, *scales: float, curv
 
 def _gates_overshoot(spec: Spec) -> bool:
     """Whether the box gates the overshoot: else no step is simulated for its points."""
+    assert spec.robustness is not None
     return "overshoot" in spec.robustness.gated_specs
 
 
@@ -236,12 +249,18 @@ def _search_task(spec: Spec, record: GainsRecord, start: BoxPoint) -> tuple[BoxP
     margin, values = min(tried, key=lambda item: item[0])
     if not margin < start.margin:
         return start, len(tried)
-    return BoxPoint(start.spec, margin, *values, start.radius_m, "search"), len(tried)
+    return BoxPoint(start.spec, margin, *values, start.radius_m, "search"), len(tried)  # type: ignore[arg-type, call-arg]
 
 
 def _note(spec: Spec, record: GainsRecord) -> str:
     """What the certificate covered, in words: the dimensions searched and those held."""
-    words = ["scheduled speed", *(name.removesuffix("_scale").replace("_", " ") + " scale" for name in BOX_SCALES)]
+    words = [
+        "scheduled speed",
+        *(
+            name.removesuffix("_scale").replace("_", " ") + " scale" if name.endswith("_scale") else "beta lag"
+            for name in BOX_SCALES
+        ),
+    ]
     ranges = _ranges(spec, record)
     searched = [word for word, (low, high) in zip(words, ranges, strict=True) if low < high]
     held = [f"{word} {low:g}" for word, (low, high) in zip(words, ranges, strict=True) if low == high]
@@ -256,7 +275,8 @@ def search_seeds(
     """Where each gated spec's searches start: its worst sample, its worst corner point
     in the check's perturbed models (``corners``) and the worst point the design path
     recorded in ``gains.yaml``'s ``robustness.worst``, each once."""
-    gated = set(spec.robustness.gated_specs)
+    assert spec.robustness is not None
+    gated: set[str] = set(spec.robustness.held_specs)
     seeds = list(sampled.values())
     worst_corner: dict[str, BoxPoint] = {}
     for result in corners:
@@ -266,7 +286,7 @@ def search_seeds(
             margins["stable"] = 1 - point.figures.spectral_radius
             for name in gated & margins.keys():
                 radius = None if name in _SPEED_ONLY else point.figures.radius_m
-                candidate = BoxPoint(name, margins[name], point.figures.speed_kmh, *scales, radius, "corner")
+                candidate = BoxPoint(name, margins[name], point.figures.speed_kmh, *scales, radius, "corner")  # type: ignore[call-arg]
                 if name not in worst_corner or candidate.margin < worst_corner[name].margin:
                     worst_corner[name] = candidate
     # a corner's margin is its perturbed model's (harsh physics): the search judges the seed again in its own
@@ -283,7 +303,7 @@ def search_seeds(
         except (AttributeError, KeyError, TypeError, ValueError):
             continue  # a hand-edited record: the other seeds remain
         if name in gated:
-            seeds.append(BoxPoint(name, math.inf, speed, *scales, radius, "design"))
+            seeds.append(BoxPoint(name, math.inf, speed, *scales, radius, "design"))  # type: ignore[call-arg]
     curves = {curve.radius_m for curve in spec.track.curves}
     ranges = _ranges(spec, record)
     usable = []
@@ -312,6 +332,7 @@ def certify_box(
     (None: zero).
     """
     box = spec.robustness
+    assert box is not None  # the check certifies only a spec with a box
     ranges = _ranges(spec, record)
     rng = np.random.default_rng(box.noise_seed)
     count = box.samples
@@ -326,7 +347,7 @@ def certify_box(
         for sample, margins in zip(samples, judged, strict=True):
             for name, (margin, radius) in margins.items():
                 if name not in worst or margin < worst[name].margin:
-                    worst[name] = BoxPoint(name, margin, *sample, radius, "sample")
+                    worst[name] = BoxPoint(name, margin, *sample, radius, "sample")  # type: ignore[arg-type, call-arg]
         seeds = search_seeds(spec, record, worst, corners)
         tasks = [(spec, record, seed) for seed in seeds]
         searches = executor.starmap(_search_task, tasks, chunk_size=1, label="box searches")

@@ -46,6 +46,9 @@ _COLUMNS = (
     ("stroke_peak_mm", "stroke mm", "stroke", True),
     ("stroke_rate_peak_mm_s", "rate mm/s", "stroke_rate", True),
     ("slowest_decay_s", "decay s", "slowest_decay", False),
+    ("outer_max_sensitivity", "Ms outer", "outer_sensitivity", False),
+    ("inner_max_sensitivity", "Ms inner", "inner_sensitivity", False),
+    ("delay_margin_s", "delay margin s", "delay_margin", False),
 )  # (figure, header, spec, shown without --wide)
 NEAR = 0.01
 """Relative margin within which a gating spec counts as at its limit: such points are tabled."""
@@ -64,7 +67,7 @@ def _cell(point: CheckedPoint, key: str, check: str | None, colour: bool, wide: 
         margin = point.margins.get(check)
         style = "bold red" if point.gating(check) else "yellow"  # yellow: reported, not gating here
         finite = margin is not None and math.isfinite(margin)
-        text = f"{text}✗ {_percent(margin)}" if wide and finite else f"{text}✗"
+        text = f"{text}✗ {_percent(margin)}" if wide and finite and margin is not None else f"{text}✗"
         text += " (cut)" if check in point.cut and check not in point.saturated else ""
         return f"[{style}]{text}[/]"
     if check in point.saturated:
@@ -129,6 +132,9 @@ def _limit_text(spec: Spec, name: str) -> str:
             f"{limits.max_complementary_sensitivity:g}" if limits.max_complementary_sensitivity is not None else "-"
         ),
         "slowest_decay": f"{limits.slowest_decay_s:g} s",
+        "outer_sensitivity": f"{limits.max_outer_sensitivity:g}" if limits.max_outer_sensitivity is not None else "-",
+        "inner_sensitivity": f"{limits.max_inner_sensitivity:g}" if limits.max_inner_sensitivity is not None else "-",
+        "delay_margin": f">= {limits.min_delay_margin_s:g} s" if limits.min_delay_margin_s is not None else "-",
         "stroke": f"{actuator.stroke_limit_mm:g} mm" if actuator.stroke_limit_mm is not None else "-",
         "stroke_rate": f"{actuator.stroke_rate_limit_mm_s:g} mm/s" if actuator.stroke_rate_limit_mm_s else "-",
     }
@@ -189,7 +195,7 @@ def _near_table(result: ModelResult, spec: Spec, rows: list) -> Table:
         ("limit", "right"),
         ("margin", "right"),
     ):
-        table.add_column(header, justify=justify)
+        table.add_column(header, justify=justify)  # type: ignore[arg-type]  # rich's justify literals
     for speeds, name, radii, value, margin, note in rows[:_MOST_ROWS]:
         where = "all" if len(radii) == curves and curves > 1 else " ".join(format_figure(r) for r in radii)
         text = "at limit" if note == "saturated" else _percent(margin) + (" cut" if note == "cut" else "")

@@ -27,6 +27,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any, cast
 
 import control
 import numpy as np
@@ -258,7 +259,13 @@ class Run:
         else:
             periods = math.ceil(run_duration_s(spec, actual_kmh, self.curve) / sample_time)
             half_times = np.arange(2 * periods * substeps + 1) * (sample_time / (2 * substeps))
-            key = ("beta", id(spec), id(self.curve), actual_kmh, substeps)  # the runs keep their specs alive
+            key: tuple[object, ...] = (
+                "beta",
+                id(spec),
+                id(self.curve),
+                actual_kmh,
+                substeps,
+            )  # the runs keep their specs alive
             if key not in memo:
                 memo[key] = beta_of_time(spec, actual_kmh, self.curve, half_times)
             beta = memo[key]
@@ -321,7 +328,7 @@ def simulate_runs(runs: Sequence[Run]) -> list[Simulation]:
             simulations = integrate_runs(shape, [runs[index].loop_run(memo) for index in batch])
             for index, simulation in zip(batch, simulations, strict=True):
                 results[index] = simulation
-    return results
+    return cast("list[Simulation]", results)  # every run is in one of the groups
 
 
 def simulate_run(
@@ -340,6 +347,8 @@ def simulate_run(
     sensor_noise_mm: float = 0.0,
     seed: int | None = None,
     divergence_m: float = DIVERGENCE_M,
+    beta_scale: float = 1.0,
+    beta_delay_s: float = 0.0,
 ) -> Simulation:
     """The loop driven through one curve by the track's ``beta``, ``r = 0``: a batch of
     one run of :func:`simulate_runs`.
@@ -379,6 +388,9 @@ def simulate_run(
         Seed of :func:`numpy.random.default_rng` for the noise.
     divergence_m : float
         The run stops, marked diverged, when the reading or the command exceeds it (m).
+    beta_scale, beta_delay_s : float
+        The controller's measured ``beta`` is the track's at each sample instant less
+        ``beta_delay_s`` (s), times ``beta_scale``.
 
     Returns
     -------
@@ -400,6 +412,8 @@ def simulate_run(
         sensor_noise_mm=sensor_noise_mm,
         seed=seed,
         divergence_m=divergence_m,
+        beta_scale=beta_scale,
+        beta_delay_s=beta_delay_s,
     )
     return simulate_runs([run])[0]
 
@@ -432,7 +446,7 @@ def step_run(
     )
 
 
-def simulate_step(spec: Spec, gains: dict[str, float], speed_kmh: float, **options: object) -> Simulation:
+def simulate_step(spec: Spec, gains: dict[str, float], speed_kmh: float, **options: Any) -> Simulation:
     """Response to a step of ``reference_m`` (m, default 1) in ``r`` with ``beta = 0``
     (:func:`step_run`'s options).
 

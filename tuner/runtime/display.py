@@ -2,7 +2,7 @@
 elapsed time against the command's time budget, and a bar with the ETA for each fan-out
 running under it (:mod:`tuner.runtime.executor` draws them into it). Off a terminal, one
 line per stage instead, and one more whenever :data:`HEARTBEAT_S` pass without one (a
-CI log is never silent for long).
+CI log of a long tune is never silent for long).
 
 A terminal shows one live display at a time, so a command that shows a status line
 (``tuner tune``) shares it (:func:`shared_display`) and the executor draws into it
@@ -164,7 +164,7 @@ class StatusDisplay(Progress):
         self._lines = not console.is_terminal
         self._heartbeat_s = heartbeat_s
         self._last_line = self._started
-        self._lock = threading.Lock()
+        self._line_lock = threading.Lock()  # rich.progress.Progress has a _lock of its own
         self._stopped = threading.Event()
         self._beat: threading.Thread | None = None
         # off a terminal nothing is drawn (rich would still end the display with a newline)
@@ -187,7 +187,7 @@ class StatusDisplay(Progress):
         """Off a terminal: the stage line with the message, whenever ``heartbeat_s`` passed
         without a line, so a log is never silent for long within a stage."""
         while not self._stopped.wait(min(1.0, self._heartbeat_s / 4)):
-            with self._lock:
+            with self._line_lock:
                 if time.monotonic() - self._last_line >= self._heartbeat_s:
                     try:
                         self._print_line(f"{self._where()}: {self._message}")
@@ -210,7 +210,7 @@ class StatusDisplay(Progress):
         """Enter stage ``name`` of the plan (and show ``message``, and ``fraction``, how
         much of the stage is done, 0 to 1, when known); off a terminal, print the stage's
         line when it is a new one."""
-        with self._lock:
+        with self._line_lock:
             entered = self._plan is not None and self._plan.enter(name)
             if entered or fraction is not None:
                 self._fraction = fraction

@@ -13,9 +13,10 @@ from __future__ import annotations
 
 import hashlib
 import math
+from collections.abc import Mapping
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Literal
 
 from pydantic import (
     BaseModel,
@@ -163,12 +164,15 @@ GAIN_KEYS: dict[Structure, tuple[str, ...]] = {
 GAIN_RANGE = Plausible(1e-6, 1e6, "", "a PI gain within six decades of the paper's 0.16 to 7")
 # tau_f_s is a time constant of the feed-forward filter, 3 s in the paper's experiment
 FILTER_RANGE = Plausible(1e-3, 1e3, "s", "the feed-forward filter's time constant, 3 s in the paper")
-Gain = ranged(
-    min(GAIN_RANGE.low, FILTER_RANGE.low),
-    max(GAIN_RANGE.high, FILTER_RANGE.high),
-    "",
-    "kp and ki within six decades of the paper's 0.16 to 7; tau_f_s from 1 ms to 1000 s",
-)
+if TYPE_CHECKING:  # to the type checker the ranged numbers are their Python types
+    Gain = float
+else:
+    Gain = ranged(
+        min(GAIN_RANGE.low, FILTER_RANGE.low),
+        max(GAIN_RANGE.high, FILTER_RANGE.high),
+        "",
+        "kp and ki within six decades of the paper's 0.16 to 7; tau_f_s from 1 ms to 1000 s",
+    )
 
 
 class _Frozen(BaseModel):
@@ -241,8 +245,14 @@ class Controller(_Frozen):
         actuator model predicts for the feed-forward's stroke."""
         return self.reference_feedforward and self.feedforward is Feedforward.TWO_DEGREE_OF_FREEDOM
 
+    @property
+    def has_inner_loop(self) -> bool:
+        """An inner loop closes on the sampled angle: two PI blocks in a cascade (series and
+        F-PI close one loop)."""
+        return self.structure is not Structure.F_PI and self.topology is Topology.CASCADE
 
-def check_gain_keys(gains: dict[str, float], structure: Structure, where: str) -> None:
+
+def check_gain_keys(gains: Mapping[str, object], structure: Structure, where: str) -> None:
     """Raise ``ValueError`` unless ``gains`` has exactly the keys of ``structure``."""
     expected = GAIN_KEYS[structure]
     missing = [k for k in expected if k not in gains]
@@ -284,7 +294,13 @@ class Track(_Frozen):
     :func:`tuner.spec.route.load_route`; only ``tuner route`` takes such a spec).
     """
 
-    curves: Annotated[list[Curve], Field(min_length=1, max_length=50)] | None = None
+    if TYPE_CHECKING:
+        # Every command but `tuner route` refuses a route spec, and tuner.gate.route drives
+        # copies of a route spec with their curves filled in: past the readers every spec
+        # has its curves, which is what the type checker is told.
+        curves: list[Curve]
+    else:
+        curves: Annotated[list[Curve], Field(min_length=1, max_length=50)] | None = None
     route_file: Annotated[str, Field(min_length=1, max_length=4096, strict=True)] | None = None
     transition_m: ranged(0.0, 200.0, "m", "clothoid transitions on tram track are 0 to tens of metres") = 0.0
     disturbance: Disturbance = Disturbance.EXACT
@@ -328,7 +344,10 @@ class Operating(_Frozen):
         return sorted(speeds)
 
 
-_Ratio = ranged(1.0, 1000.0, "", "inner over outer bandwidth: a cascade's inner loop is the faster one")
+if TYPE_CHECKING:
+    _Ratio = float
+else:
+    _Ratio = ranged(1.0, 1000.0, "", "inner over outer bandwidth: a cascade's inner loop is the faster one")
 
 DEFAULT_BANDWIDTH_RATIO = (5.0, 1000.0)
 """The inner/outer bandwidth window a cascade is held to when its spec sets no
@@ -353,6 +372,13 @@ class Specs(_Frozen):
     ``bandwidth_definition`` says which crossing of ``|T_outer|`` the ratio takes
     (:class:`BandwidthDefinition`); ``max_complementary_sensitivity`` bounds the peak
     of ``|T_outer|`` over frequency (None: not checked).
+
+    The margins a commissioning engineer checks (docs/figures.md), each optional:
+    ``max_outer_sensitivity`` bounds the outer loop's own Ms (the loop broken at the
+    lateral reading, the inner loop closed; with one loop, series or F-PI, its Ms there,
+    the same as Ms), ``max_inner_sensitivity`` the inner loop's alone (the outer loop
+    open; the cascade only), ``min_delay_margin_s`` (s) the dead time before the plant
+    the loop must stand.
 
     ``min_margin_pct`` (%): a design is ``met`` only when every limit holds with at
     least this margin, relative to the limit (:func:`tuner.spec.verdicts.spec_margins`);
@@ -382,6 +408,15 @@ class Specs(_Frozen):
     step_duration_s: ranged(0.1, 120.0, "s", "a step response settles in seconds") = 10.0
     max_complementary_sensitivity: (
         ranged(1.0, 10.0, "", "Mt, peak of abs(T_outer), is at least 1; 1.2 to 1.5 is usual") | None
+    ) = None
+    max_outer_sensitivity: (
+        ranged(1.0, 10.0, "", "an Ms is above 1; 1.2 to 2 is usual, past 10 nothing is robust", low_open=True) | None
+    ) = None
+    max_inner_sensitivity: (
+        ranged(1.0, 10.0, "", "an Ms is above 1; 1.2 to 2 is usual, past 10 nothing is robust", low_open=True) | None
+    ) = None
+    min_delay_margin_s: (
+        ranged(0.0, 10.0, "s", "a dead time of milliseconds to a second before the actuator", low_open=True) | None
     ) = None
     # 20 s: above the 10 s of tau_f's default bound, far below t2000's first 2000 s mode
     slowest_decay_s: ranged(0.01, 1000.0, "s", "closed-loop modes decay in seconds; 20 s admits tau_f of 10 s") = 20.0
@@ -413,7 +448,10 @@ class Specs(_Frozen):
         return self
 
 
-_Seed = ranged(0, 2**32 - 1, "", "numpy seeds are non-negative", integer=True)
+if TYPE_CHECKING:
+    _Seed = int
+else:
+    _Seed = ranged(0, 2**32 - 1, "", "numpy seeds are non-negative", integer=True)
 
 
 class Solver(_Frozen):
@@ -445,11 +483,18 @@ GatedSpec = Literal[
     "bandwidth_ratio",
     "complementary_sensitivity",
     "slowest_decay",
+    "outer_sensitivity",
+    "inner_sensitivity",
+    "delay_margin",
 ]
 
 
-_Scale = ranged(0.1, 10.0, "", "a tenth to ten times the nominal value")
-_Lag = ranged(0.0, 0.1, "s", "a measurement lags by a few controller periods at most")
+if TYPE_CHECKING:
+    _Scale = float
+    _Lag = float
+else:
+    _Scale = ranged(0.1, 10.0, "", "a tenth to ten times the nominal value")
+    _Lag = ranged(0.0, 0.1, "s", "a measurement lags by a few controller periods at most")
 Interval = tuple[_Scale, _Scale]
 
 
@@ -481,6 +526,15 @@ class Robustness(_Frozen):
         "max_sensitivity",
         "noise_gain",
     )
+
+    @property
+    def held_specs(self) -> tuple[str, ...]:
+        """The specs held over the whole box: ``gated_specs``, and with ``stable`` among them
+        ``slowest_decay`` too, so that "stable over the box" means every mode decays within
+        ``specs.slowest_decay_s`` at every plant of it, not a spectral radius a hair below 1
+        (docs/model.md, the gate's models in the tune)."""
+        extra = ("slowest_decay",) if "stable" in self.gated_specs and "slowest_decay" not in self.gated_specs else ()
+        return (*self.gated_specs, *extra)
 
     @field_validator("tau_scale", "speed_scale", "lever_scale", "sensor_offset_scale", "beta_scale", "beta_delay_s")
     @classmethod
@@ -562,6 +616,11 @@ class Spec(_Frozen):
                 "specs.bandwidth_ratio: topology series closes one loop, C1 C2 G2 G1, so there is no "
                 "inner loop to separate; use topology cascade or leave the ratio out"
             )
+        if self.specs.max_inner_sensitivity is not None and not self.controller.has_inner_loop:
+            raise ValueError(
+                "specs.max_inner_sensitivity: only a cascade (topology cascade, PII or F-PII) has an inner loop; "
+                "series and F-PI close one loop, bounded by specs.max_sensitivity or specs.max_outer_sensitivity"
+            )
         noise_figures = (self.specs.lateral_target_mm, self.specs.max_noise_gain)
         if self.objective is Objective.NOISE_GAIN and noise_figures == (None, None):
             raise ValueError(
@@ -587,7 +646,7 @@ def spec_reference():
     """Every field of a spec with its unit, plausible range, reason and default.
 
     A list of :class:`~tuner.spec.validation.FieldReference`, in the order of the spec
-    file; the README's spec reference is generated from it.
+    file; the spec reference of docs/spec.md is generated from it.
     """
     return field_reference(Spec)
 

@@ -1,4 +1,4 @@
-"""When a "met" can be trusted (issue 24): the rules the tune and the check both apply.
+"""When a "met" can be trusted: the rules the tune and the check both apply.
 
 Every limit holding is not enough for a design to be called ``met``. Three signs say
 the answer is the search's artefact rather than a controller:
@@ -43,7 +43,8 @@ __all__ = [
 
 AT_BOUND_FACTOR = 1.05
 """A gain within this factor of a bound (5% in log) sits at it: the optimum is likely
-the box's edge, not the loop's (issue 20: t2000's ki1 at 1.04 times its lower bound)."""
+the box's edge, not the loop's (a ki1 at 1.04 times its lower bound leaves a mode of
+thousands of seconds)."""
 
 
 @dataclass(frozen=True)
@@ -110,7 +111,8 @@ def required_margin(spec: Spec) -> float:
 def backed_off(spec: Spec) -> Spec:
     """The spec with every non-zero limit moved in by :func:`required_margin`: what the
     tune designs against, so that a design meeting it holds every limit of ``spec`` with
-    that margin. An upper limit ``x`` becomes ``x (1 - m)``, the ratio window ``[a, b]``
+    that margin. An upper limit ``x`` becomes ``x (1 - m)``, a lower one (the delay
+    margin's) ``x (1 + m)``, the ratio window ``[a, b]``
     ``[a (1 + m), b (1 - m)]``, which is exactly :func:`tuner.spec.verdicts.spec_margins`
     ``>= m``. A zero limit (``overshoot_pct: 0``) has no relative margin and stays."""
     fraction = required_margin(spec)
@@ -130,6 +132,11 @@ def backed_off(spec: Spec) -> Spec:
             "max_sensitivity": moved(limits.max_sensitivity),
             "max_noise_gain": moved(limits.max_noise_gain),
             "max_complementary_sensitivity": moved(limits.max_complementary_sensitivity),
+            "max_outer_sensitivity": moved(limits.max_outer_sensitivity),
+            "max_inner_sensitivity": moved(limits.max_inner_sensitivity),
+            "min_delay_margin_s": None
+            if limits.min_delay_margin_s is None
+            else limits.min_delay_margin_s * (1 + fraction),
             "slowest_decay_s": limits.slowest_decay_s * inward,
             "bandwidth_ratio": None
             if limits.bandwidth_ratio is None
