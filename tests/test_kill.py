@@ -26,6 +26,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from conftest import record_passed_check
 from small_spec import write_small_spec
 
 from tuner.core.atomic import clean_stale, leftovers
@@ -235,6 +236,7 @@ def test_kills_of_tune_leave_the_previous_or_the_new_directory(tmp_path):
     spec = write_small_spec(tmp_path / "small.yaml", workers=2, starts=2)
     target = tmp_path / "results" / "small"
     tune_s = _run("tune", str(spec), "-o", str(target))
+    record_passed_check(target)  # the export takes the gains
     tuned = _snapshot(target)
     _run("export", str(target))
     exported = _snapshot(target)
@@ -290,6 +292,7 @@ def test_kills_of_export_leave_every_file_whole_and_the_next_export_completes(tm
     spec = write_small_spec(tmp_path / "small.yaml")
     target = tmp_path / "results" / "small"
     _run("tune", str(spec), "-o", str(target))
+    record_passed_check(target)  # the export takes the gains
     tuned = _snapshot(target)
     export_s = _run("export", str(target))
     exported = _snapshot(target)
