@@ -2,7 +2,7 @@
 alone and the delay margin at the plant input (docs/figures.md, the margins).
 
 Each figure is computed three times: by the design model (:mod:`tuner.model.evaluate`,
-CasADi on the unit circle), by the gate (:mod:`tuner.check.linear`, python-control's
+CasADi on the unit circle), by the gate (:mod:`tuner.gate.linear`, python-control's
 blocks evaluated point by point) and here, from python-control's own transfer-function
 algebra (``feedback`` and products of the sampled blocks), refined with scipy. The
 gains: the paper's eq. 20 (specs/t2000.yaml's controller.gains) and a tuned-looking set
@@ -24,8 +24,8 @@ from conftest import run_tuner, variant
 from scipy.optimize import brentq, minimize_scalar
 from small_spec import small_spec_data, write_small_spec
 
-from tuner.check.linear import frequency_figures
 from tuner.core.errors import SpecError
+from tuner.gate.linear import frequency_figures
 from tuner.model.evaluate import design_plant, evaluate, gain_vector, spectral_radius
 from tuner.model.loop import loop_model
 from tuner.spec.schema import Spec, load_spec

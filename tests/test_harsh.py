@@ -4,7 +4,7 @@ Three anchors: with the linear sensor, no noise and no limits the runs are the d
 model's own (:func:`tuner.model.evaluate.run_outputs`, the one loop of tuner/model/loop.py);
 the exported controller run element by element on arrays is the same controller run on
 floats, one run at a time; and the harsh runs agree with the independent gate's harsh and
-perturbed models (tuner/check, RK4 on the continuous plant), noise realisation included.
+perturbed models (tuner/gate, RK4 on the continuous plant), noise realisation included.
 """
 
 from __future__ import annotations
@@ -16,8 +16,8 @@ import pytest
 from conftest import ROOT
 from small_spec import small_spec_data, write_small_spec
 
-from tuner.check.gate import check_models, check_point, gains_at
-from tuner.check.simulate import Run as CheckRun
+from tuner.gate.gate import check_models, check_point, gains_at
+from tuner.gate.simulate import Run as CheckRun
 from tuner.model.evaluate import gain_vector, run_outputs, scenario_inputs
 from tuner.model.harsh import HarshRun, controller_design, harsh_figures, sensor_noise_m
 from tuner.model.loop import loop_model

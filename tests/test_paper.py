@@ -18,9 +18,9 @@ import pytest
 from conftest import paper_form, variant
 from scipy.optimize import brentq
 
-from tuner.check.linear import closed_loop_radius
-from tuner.check.simulate import simulate_run
 from tuner.core.units import kmh_to_m_s
+from tuner.gate.linear import closed_loop_radius
+from tuner.gate.simulate import simulate_run
 from tuner.model.evaluate import (
     design_plant,
     evaluate,
