@@ -3,6 +3,7 @@
  * spec_sha256: 8e971ed3f528c5a99ca73200c69e4dcbd22c221026ab19c763779763c8776038
  * gains_sha256: 818adc16fe0cf1c75c07a1711147d8cd37f8e1738d27791f514ec8bd26ddec36
  * verdict: met
+ * tuner check: passed
  * tuned by tuner 0.1.0, exported by tuner 0.1.0
  * structure: F-PII, topology: cascade
  * 7 breakpoints (km/h), interpolation: linear, clamped at the ends

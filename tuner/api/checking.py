@@ -152,9 +152,11 @@ def check(spec: SpecLike, results_dir: str | Path, progress: ProgressCallback | 
         report(Progress(CERTIFICATE, "the robustness box's certificate"))
         corners = tuple(result for result in results if result.model.name == "perturbed")
         certificate = certify_box(spec, record, corners=corners, agreement=agreement)
-    passed = all(result.passed for result in results) and not findings
-    passed = passed and (certificate is None or certificate.held)
-    passed = passed and all(row.passed for row in speed_changes)
+    # the gains' own verdict: every finding but a stale export, which tuner export re-makes
+    gains_passed = all(result.passed for result in results) and len(findings) == len(exports)
+    gains_passed = gains_passed and (certificate is None or certificate.held)
+    gains_passed = gains_passed and all(row.passed for row in speed_changes)
+    passed = gains_passed and not exports
     speeds = speeds_checked(spec, record)
     source = f"schedule of {len(record.schedule)} breakpoints" if record.schedule else "gains"
     header = (
@@ -178,6 +180,7 @@ def check(spec: SpecLike, results_dir: str | Path, progress: ProgressCallback | 
         findings=findings,
         certificate=certificate,
         speed_changes=speed_changes,
+        gains_passed=gains_passed,
     )
     record_error = None
     try:  # the report and the export read it (docs/results.md); a read-only DIR still gets the verdict

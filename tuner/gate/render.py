@@ -375,6 +375,7 @@ def check_record(
     findings: list[str],
     certificate: Certificate | None,
     speed_changes: Sequence[SpeedChangeFigures] = (),
+    gains_passed: bool | None = None,
 ) -> str:
     """The document ``tuner check`` stores as ``DIR/check.json`` (docs/results.md): what it
     printed in brief, each model's verdict line and the box certificate, and with
@@ -388,6 +389,8 @@ def check_record(
         "gains_sha256": gains_sha256,
         "header": header,
         "pass": passed,
+        # the gains hold everywhere, and what failed is only exports that tuner export re-makes
+        "gains_pass": passed if gains_passed is None else gains_passed,
         "models": [
             {
                 "name": result.model.name,

@@ -82,6 +82,13 @@ def check_status(directory: Path, *, shown_as: Path | None = None) -> CheckStatu
             f"not checked: {shown / CHECK_RECORD} judged other gains (gains sha256 {recorded[:12]}..., these are "
             f"{digest[:12]}...); {remedy}",
         )
+    if document.get("pass") is not True and document.get("gains_pass") is True:
+        return CheckStatus(
+            "passed",
+            "tuner check passed these gains (its only findings are exports that no longer match gains.yaml, "
+            "which tuner export writes again)",
+            document,
+        )
     if document.get("pass") is not True:
         count = len(document.get("findings") or [])
         failing = [model for model in document["models"] if isinstance(model, dict) and model.get("pass") is not True]
