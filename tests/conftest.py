@@ -23,6 +23,33 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     items.sort(key=lambda item: item.get_closest_marker("long") is None)
 
 
+def _checkout_status() -> str | None:
+    """``git status --porcelain`` of the checkout (untracked files included), or None
+    outside a git checkout."""
+    try:
+        completed = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=all"],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    return completed.stdout if completed.returncode == 0 else None
+
+
+@pytest.fixture(scope="session", autouse=True)
+def checkout_untouched():
+    """The suite never writes into the checkout: its ``git status`` after the tests is the
+    one before them (every test works on copies under tmp_path)."""
+    before = _checkout_status()
+    yield
+    after = _checkout_status()
+    if before is not None and after is not None:
+        assert after == before, f"the tests changed the checkout:\n{after}"
+
+
 def run_tuner(*arguments: str, cwd: Path | None = None, timeout: float = 900) -> subprocess.CompletedProcess[str]:
     """``python -m tuner ARGUMENTS`` in a subprocess, with the repository on the path."""
     environment = dict(os.environ, PYTHONPATH=str(ROOT))
@@ -51,6 +78,26 @@ def run_main(*arguments: str) -> tuple[int, str, str]:
         except SystemExit as exit_:
             code = exit_.code if isinstance(exit_.code, int) else 2
     return code, out.getvalue(), err.getvalue()
+
+
+def record_passed_check(directory: Path) -> Path:
+    """Store in ``directory`` the ``check.json`` that ``tuner check`` stores when it passes
+    the ``gains.yaml`` there (one model, no finding), so that ``tuner export`` takes the
+    gains as verified. For the tests of what export writes; the tests of the check run it."""
+    import hashlib
+    import json
+
+    gains = (directory / "gains.yaml").read_bytes()
+    document = {
+        "tool": "tuner check",
+        "gains_sha256": hashlib.sha256(gains).hexdigest(),
+        "pass": True,
+        "models": [{"name": "nominal", "label": "nominal", "pass": True}],
+        "findings": [],
+    }
+    path = directory / "check.json"
+    path.write_text(json.dumps(document), encoding="utf-8")
+    return path
 
 
 def refused(arguments: list[str], *fields: str) -> str:

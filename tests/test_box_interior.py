@@ -1,4 +1,4 @@
-"""A physical worst case inside the plant's uncertainty box (tuner.design.robust, tuner.check.certify):
+"""A physical worst case inside the plant's uncertainty box (tuner.design.robust, tuner.gate.certify):
 gains whose Ms holds at every corner of the box but not between them.
 
 The case (found by probing, see the module's last comment): an F-PII series loop with
@@ -23,10 +23,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from tuner.check.certify import certify_box
-from tuner.check.gate import check_models, check_point
-from tuner.check.render import print_certificate
 from tuner.design.robust import worst_case
+from tuner.gate.certify import certify_box
+from tuner.gate.gate import check_models, check_point
+from tuner.gate.render import print_certificate
 from tuner.model.evaluate import evaluate_point
 from tuner.model.scenarios import OperatingPoint, PlantModel
 from tuner.results.gains import GainsRecord
@@ -36,7 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 GAINS = {"kp1": 1.0, "ki1": 3.4, "kp2": 0.7, "ki2": 3.0, "tau_f_s": 1.0}
 SPEED_KMH = 6.0  # the paper's speed (section 4)
 # Ms of GAINS at 6 km/h by the figures code (probe of this module's case, a 13 x 25
-# grid over the box; tuner.check.gate's python-control figures agree to 5 digits): 1.9508 at
+# grid over the box; tuner.gate.gate's python-control figures agree to 5 digits): 1.9508 at
 # (tau x1.3, speed x0.7), 1.9620 at (x1.3, x1.3), 1.8001 and 1.7720 at tau x0.7; the
 # largest, 2.0078, at (x1.3, x0.975). The limit lies between the two: every corner
 # holds it by 0.9% or more, the worst point misses it by 1.4%.
@@ -64,7 +64,7 @@ def _spec(samples: int = 200) -> Spec:
 
 
 def test_the_certificate_catches_gains_that_hold_at_the_corners_but_fail_inside(capsys):
-    # Avenue (a) of issue 10's brief, in the uncertainty dimensions: the worst point is
+    # In the uncertainty dimensions the worst point is
     # interior in the speed scale, on the tau x1.3 edge where Ms is largest (no gain
     # set probed had a maximum strictly inside in tau too, see the end of the module).
     # Every perturbed corner model of `tuner check` holds Ms <= 1.98 (its python-control
@@ -95,7 +95,7 @@ def test_the_certificate_catches_gains_that_hold_at_the_corners_but_fail_inside(
 
 def test_the_worst_case_search_finds_a_worst_point_that_is_no_corner():
     # tuner.design.robust's box search on the same case (design path, figures code): its worst
-    # Ms equals the largest of a 7 x 13 grid over the box within 1% (issue 10), is
+    # Ms equals the largest of a 7 x 13 grid over the box within 1%, is
     # larger than every corner's by more than 1% (the corners' largest is 1.962, the
     # grid's 2.008: see MS_LIMIT) and lies strictly inside the speed interval.
     spec = _spec()
@@ -115,9 +115,9 @@ def test_the_worst_case_search_finds_a_worst_point_that_is_no_corner():
     assert worst.margin < 0  # and it is the point that fails MS_LIMIT
 
 
-# How the case was found (issue 10's brief, avenue (a); the probe scripts are not kept).
+# How the case was found (the probe scripts are not kept).
 # Over tau x0.3-3 and speed x0.7-1.3 (and x0.1-10 in speed, 1D) the gated figures of
-# the tuned results/t2000 schedule, session 2's single set and the paper's eq. 20 gains
+# a tuned series schedule of t2000, a single gain set of it and the paper's eq. 20 gains
 # all peak at a corner; Ms and the noise gain of 500 random gain sets over tau x0.1-10
 # by speed x0.2-5 had no maximum strictly inside in both scales, 285 stable ones had
 # none inside in tau alone, and 159 by the time-domain figures (7 x 7 grid) neither.

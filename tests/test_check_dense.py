@@ -1,9 +1,9 @@
-"""The gate looks where the design did not (issue 20): dense speeds, figures.json at every point.
+"""The gate looks where the design did not: dense speeds, figures.json at every point.
 
 * A schedule whose interpolated gains break a spec only between the speeds at which
   the NLP holds its specs (here ``schedule_between: 0``: the breakpoints alone) fails
   ``tuner check``: the gate checks the midpoints between those speeds and seeded
-  random speeds as well (:mod:`tuner.check.schedule`).
+  random speeds as well (:mod:`tuner.gate.schedule`).
 * figures.json records the gains of each point, and the gate compares it at every
   point with the gains that point runs, so a figure tampered at the low speed fails.
 
@@ -19,7 +19,7 @@ import yaml
 from conftest import run_tuner
 from small_spec import TUNED_GAINS, small_spec_data, write_small_spec
 
-from tuner.check.schedule import SPEED_SEED
+from tuner.gate.schedule import SPEED_SEED
 from tuner.model.evaluate import evaluate
 from tuner.results.interpolation import interpolate
 from tuner.results.tables import evaluation_json
@@ -118,7 +118,7 @@ def test_a_schedules_figures_json_without_gains_per_point_is_a_finding(tmp_path)
     directory = _results(tmp_path, spec_path, rows)
     figures = _figures_json(spec_path, rows)
     for point in figures["points"]:
-        del point["gains"]  # as tuner tune wrote it before issue 20: one `gains`, the top speed's
+        del point["gains"]  # a figures.json without per-point gains: one `gains`, the top speed's
     (directory / "figures.json").write_text(json.dumps(figures))
     _, document, _ = _check(spec_path, directory)
     [finding] = document["findings"]

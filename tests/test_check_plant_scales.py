@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 import yaml
 
-from tuner.check.certify import certify_box
-from tuner.check.gate import BOX_SCALES, CheckModel, check_models, check_point
-from tuner.check.render import print_certificate
-from tuner.check.simulate import simulate_run
+from tuner.gate.certify import certify_box
+from tuner.gate.gate import BOX_SCALES, CheckModel, check_models, check_point
+from tuner.gate.render import print_certificate
+from tuner.gate.simulate import simulate_run
 from tuner.model.evaluate import evaluate_point, gain_vector, run_outputs, scenario_inputs
 from tuner.model.loop import loop_model
 from tuner.model.scenarios import OperatingPoint, PlantModel, box_corners, model_plant
@@ -29,9 +29,9 @@ from tuner.spec.verdicts import spec_margins
 
 ROOT = Path(__file__).resolve().parents[1]
 # A stable F-PII design of the paper's tram, as in tests/test_robust.py (a single-set
-# series optimum): Ms 1.80 at 18 km/h on the nominal plant.
+# optimum of the series form): Ms 1.80 at 18 km/h on the nominal plant.
 GAINS = {"kp1": 3.2861, "ki1": 0.001, "kp2": 0.574815, "ki2": 16.1264, "tau_f_s": 0.886499}
-PERTURBED = PlantModel(tau_scale=0.7, lever_scale=1.2, sensor_offset_scale=0.8)  # tau, lever and offset all off nominal
+PERTURBED = PlantModel(tau_scale=0.7, lever_scale=1.2, sensor_offset_scale=0.8)  # a plant off every nominal value
 TIME_AGREEMENT = 0.01  # docs/model.md, the sampled-data discretisation; tests/test_independent.py's run figures
 FREQUENCY_AGREEMENT = 1e-3  # tests/test_independent.py's python-control figures
 
@@ -143,11 +143,12 @@ def lever_box():
 
 
 def test_the_certificate_searches_the_lever_and_names_its_worst_points(lever_box, capsys):
-    # On the check's model at 18 km/h on R = 20 m (measured: Ms 2.198 at lever x0.8,
-    # 1.800 at x1, 1.602 at x1.2; stroke 107.5, 134.6, 161.6 mm) Ms is worst at the
-    # short lever (a larger loop gain) and the stroke at the long one (the nominal
-    # feed-forward's u / L falls short): both fail, each at its own end of the
-    # interval, and the search must reach it from its worst sample.
+    # On the check's perturbed models at 18 km/h on R = 20 m (measured: Ms 2.198 at
+    # lever x0.8, 1.800 at x1, 1.602 at x1.2; stroke 108.1, 135.1, 153.0 mm, with eq. 1's
+    # sensor, the noise and the limits) Ms is worst at the short lever (a larger loop
+    # gain) and the stroke at the long one (the nominal feed-forward's u / L falls short):
+    # both fail, each at its own end of the interval, and the search must reach it from
+    # its worst sample.
     spec, certificate = lever_box
     assert not certificate.held and certificate.samples == 4
     worst = {point.spec: point for point in certificate.worst}
@@ -155,16 +156,22 @@ def test_the_certificate_searches_the_lever_and_names_its_worst_points(lever_box
         point = worst[name]
         assert point.lever_scale == pytest.approx(end, abs=0.01), point
         assert (point.tau_scale, point.speed_scale, point.sensor_offset_scale) == (1, 1, 1)
-        # its margin is the design model's at that end of the box (tuner.model.evaluate, the
-        # spec's margins): the worst case within the two models' agreement
-        [design] = evaluate_point(spec, GAINS, OperatingPoint(18.0, PlantModel(lever_scale=end))).points
-        assert point.margin == pytest.approx(spec_margins(spec, design)[name], abs=1e-3), name
+        # its margin is the perturbed model's at that end of the box (the certificate
+        # searches that model's physics), so the search reached the end
+        [corner] = [model for model in check_models(spec) if model.name == "perturbed" and model.lever_scale == end]
+        [checked] = check_point(spec, corner, GAINS, 18.0)
+        assert point.margin == pytest.approx(checked.margins[name], abs=1e-3), name
+    # and Ms, a small-signal figure whatever the sensor and the limits, is the design
+    # model's at the short lever (tuner.model.evaluate, the spec's margins) within the two
+    # models' agreement
+    [design] = evaluate_point(spec, GAINS, OperatingPoint(18.0, PlantModel(lever_scale=0.8))).points
+    assert worst["max_sensitivity"].margin == pytest.approx(spec_margins(spec, design)["max_sensitivity"], abs=1e-3)
     document = json.loads(json.dumps(certificate.as_dict()))
     assert {entry["spec"]: entry["lever_scale"] for entry in document["worst"]} == {
         name: point.lever_scale for name, point in worst.items()
     }
     assert "lever scale over the whole box" in certificate.note and "nominal value" not in certificate.note
-    assert certificate.note.endswith("beta scale 1, beta delay 0 s")  # the held intervals, the lag in s
+    assert certificate.note.endswith("beta scale 1, beta lag 0")  # the held intervals, the lag by name
     print_certificate(certificate)
     printed = capsys.readouterr().out
     ms_line = next(line for line in printed.splitlines() if line.strip().startswith("max_sensitivity:"))
@@ -174,9 +181,9 @@ def test_the_certificate_searches_the_lever_and_names_its_worst_points(lever_box
 
 
 def test_the_certificates_searches_fan_out_on_dask_with_the_same_answer(lever_box):
-    # README.md, "Running on a cluster": every fan-out runs on Dask with --scheduler, results
+    # docs/running.md, local processes and Dask: every fan-out runs on Dask with --scheduler, results
     # identical. An in-process cluster of one worker thread: the four samples are one task
-    # (tuner.check.certify: one chunk per worker, its runs simulated together) and each
+    # (tuner.gate.certify: one chunk per worker, its runs simulated together) and each
     # searched spec one more (both searches here move their point, so both worst points say "search").
     import distributed
 

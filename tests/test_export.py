@@ -6,7 +6,7 @@ habit 8: CLI tests run the real command in a subprocess on ``tmp_path``.
 
 The schedules here are synthetic, made for the test: their values are chosen to need
 every digit (1/3, 0.1, ...), to print with an exponent (3e-06; a gain is at most 1e6, the
-spec's range, which export holds it to since issue 22) and to print as integers (7.0,
+spec's range, which export holds it to) and to print as integers (7.0,
 1e6), so that a writer that rounds or writes a literal C or IEC 61131-3
 cannot read is caught. The reference of the interpolation is the closed form of
 clamped linear interpolation, written out in ``_closed_form`` below, and
@@ -26,7 +26,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import run_tuner
+from conftest import record_passed_check, run_tuner
 
 import tuner
 from tuner.results.interpolation import interpolate
@@ -98,6 +98,7 @@ def write_gains(directory: Path, structure: Structure | str | None, schedule: bo
         document["schedule"] = rows
     directory.mkdir(parents=True, exist_ok=True)
     (directory / "gains.yaml").write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
+    record_passed_check(directory)
     return directory
 
 
@@ -155,9 +156,10 @@ def test_writes_every_format_and_they_round_trip(tmp_path: Path, structure: Stru
         "topology": "series",
         "spec_sha256": DIGEST,
         "gains_sha256": gains_digest,
-        "verdict": "met",  # issue 23: the value, not "verdict met"
+        "verdict": "met",  # the value, not "verdict met"
         "verdict_reasons": [],
         "verified": True,
+        "check": "passed",  # check.json passed these gains
         "tuned_by": "0.1.0",
         "exported_by": tuner.__version__,
         "breakpoints_kmh": list(SPEEDS_KMH),
@@ -345,4 +347,5 @@ def test_bad_schedule_row_is_rejected(tmp_path: Path) -> None:
     document = yaml.safe_load((directory / "gains.yaml").read_text(encoding="utf-8"))
     del document["schedule"][2]["ki2"]
     (directory / "gains.yaml").write_text(yaml.safe_dump(document), encoding="utf-8")
+    record_passed_check(directory)
     assert_rejected(run_tuner("export", str(directory)), directory, "schedule[2].ki2")

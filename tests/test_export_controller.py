@@ -1,4 +1,4 @@
-"""The exported controller a vehicle can run (issue 23): limits, anti-windup, bumpless gains.
+"""The exported controller a vehicle can run: limits, anti-windup, bumpless gains.
 
 The reference is :class:`tuner.results.controller_reference.ReferenceController` (docs/model.md,
 the exported controller). Without limits it is the design model (``LoopModel.step``) to
@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from conftest import record_passed_check
 from test_controller_export import (
     COMBINATIONS,
     COMPILER,
@@ -32,9 +33,10 @@ from test_controller_export import (
     signals,
 )
 
+from tuner.cli.export import run_export
 from tuner.results.controller_code import FLOAT_ERROR_RELATIVE
 from tuner.results.controller_reference import ReferenceController
-from tuner.results.export import controller_design, run_export
+from tuner.results.export import controller_design
 from tuner.results.gains import GainsRecord
 from tuner.results.interpolation import interpolate
 from tuner.spec.schema import Discretization, Structure, Topology
@@ -61,6 +63,7 @@ int main(void)
 def write_document(directory: Path, document: dict) -> Path:
     directory.mkdir(parents=True, exist_ok=True)
     (directory / "gains.yaml").write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
+    record_passed_check(directory)
     return directory
 
 
@@ -219,7 +222,7 @@ def closed_form_constant_error(document: dict, error_m: float, speeds_kmh: list[
 
 
 def state_space_strokes(document: dict, error_m: float, speeds_kmh: list[float]) -> np.ndarray:
-    """The planted controller of before issue 23 (F-PI, backward Euler): ``x+ = x + e``,
+    """A planted controller without the velocity form (F-PI, backward Euler): ``x+ = x + e``,
     ``u = ki Ts x + (kp + ki Ts) e``, the scheduled ``ki`` multiplying the whole sum."""
     state, strokes = 0.0, []
     for speed in speeds_kmh:

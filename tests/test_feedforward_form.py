@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 from small_spec import small_spec_data, write_small_spec
 
-from tuner.check.simulate import simulate_run
+from tuner.gate.simulate import simulate_run
 from tuner.model.evaluate import evaluate, evaluate_point
 from tuner.model.scenarios import NOMINAL, OperatingPoint, PlantModel
 from tuner.spec.schema import Feedforward, Spec, load_spec

@@ -1,6 +1,6 @@
 """SIGKILL at many instants of ``tune`` and ``export`` never loses or mixes a results directory.
 
-Issue 11: a kill at any instant leaves either the previous DIR or the new one, never
+A kill at any instant leaves either the previous DIR or the new one, never
 neither and never a mixture; stray staging directories are cleaned up by the next
 run to that target; workers end when their parent dies. Each kill here is checked
 for all three: the directory is byte-identical to the previous one or wholly the new
@@ -26,6 +26,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from conftest import record_passed_check
 from small_spec import write_small_spec
 
 from tuner.core.atomic import clean_stale, leftovers
@@ -235,6 +236,7 @@ def test_kills_of_tune_leave_the_previous_or_the_new_directory(tmp_path):
     spec = write_small_spec(tmp_path / "small.yaml", workers=2, starts=2)
     target = tmp_path / "results" / "small"
     tune_s = _run("tune", str(spec), "-o", str(target))
+    record_passed_check(target)  # the export takes the gains
     tuned = _snapshot(target)
     _run("export", str(target))
     exported = _snapshot(target)
@@ -290,6 +292,7 @@ def test_kills_of_export_leave_every_file_whole_and_the_next_export_completes(tm
     spec = write_small_spec(tmp_path / "small.yaml")
     target = tmp_path / "results" / "small"
     _run("tune", str(spec), "-o", str(target))
+    record_passed_check(target)  # the export takes the gains
     tuned = _snapshot(target)
     export_s = _run("export", str(target))
     exported = _snapshot(target)
@@ -363,5 +366,5 @@ def _pool_workers_after_parent_killed(mode: str) -> list[int]:
 
 def test_pool_workers_end_when_their_parent_is_killed():
     assert _pool_workers_after_parent_killed("armed") == []
-    # without the initializer they outlive it (the orphans issue 11 found), so the test can fail
+    # without the initializer they outlive it (orphans), so the test can fail
     assert len(_pool_workers_after_parent_killed("plain")) == 2

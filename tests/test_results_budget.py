@@ -1,4 +1,4 @@
-"""A results file cannot make the gate run out of memory (issue 22).
+"""A results file cannot make the gate run out of memory.
 
 ``tuner check`` once simulated a ``gains.yaml`` schedule at 0.001 km/h: the curve took
 days to pass and the run asked for a 1.29 GiB array. Every number that ``check``,
@@ -30,7 +30,7 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from small_spec import small_spec_data
 
-import tuner.check.simulate
+import tuner.gate.simulate
 import tuner.model.track
 import tuner.runtime.executor
 from tuner.spec.budget import MAX_BREAKPOINTS, MAX_RUN_SAMPLES, minimum_speed_kmh
@@ -82,11 +82,11 @@ def _gains_document(spec_path: Path) -> dict:
     return document
 
 
-# -- the issue's case ------------------------------------------------------------------------
+# -- a breakpoint far below the grid ---------------------------------------------------------
 
 
-def test_the_issues_tiny_breakpoint_exits_2_with_one_line(tmp_path, capsys):
-    # breakpoints at 0.001 and 12 km/h (issue 22), in the real CLI on the default spec
+def test_a_tiny_breakpoint_exits_2_with_one_line(tmp_path, capsys):
+    # breakpoints at 0.001 and 12 km/h, in the real CLI on the default spec
     directory = tmp_path / "results"
     directory.mkdir()
     document = yaml.safe_load(COMMITTED_GAINS.read_text(encoding="utf-8"))
@@ -224,9 +224,9 @@ def test_hostile_schedules_are_refused_or_run_within_the_budget(tmp_path, monkey
 
         return intercepted
 
-    # The design side's runs and the gate's own (tuner.check keeps its own track arithmetic).
+    # The design side's runs and the gate's own (tuner.gate keeps its own track arithmetic).
     monkeypatch.setattr(tuner.model.track, "_duration_s", first_run(tuner.model.track._duration_s))
-    monkeypatch.setattr(tuner.check.simulate, "run_duration_s", first_run(tuner.check.simulate.run_duration_s))
+    monkeypatch.setattr(tuner.gate.simulate, "run_duration_s", first_run(tuner.gate.simulate.run_duration_s))
 
     @settings(
         max_examples=12,

@@ -1,4 +1,4 @@
-"""The plant's uncertainty box (tuner.design.robust, tuner.check.certify): the worst-case search
+"""The plant's uncertainty box (tuner.design.robust, tuner.gate.certify): the worst-case search
 against brute force, the controller's nominal model under a perturbed plant, the
 search's ascent to an interior maximum, the certificate of `tuner check`, and an
 infeasible box."""
@@ -14,8 +14,8 @@ import pytest
 import yaml
 from conftest import run_tuner
 
-from tuner.check.certify import certify_box
 from tuner.design.robust import TOLERANCE, _ascend, shrunk, worst_case
+from tuner.gate.certify import certify_box
 from tuner.model.evaluate import evaluate_point, gain_vector, run_outputs, scenario_inputs
 from tuner.model.loop import loop_model
 from tuner.model.scenarios import OperatingPoint, PlantModel, model_plant
@@ -27,8 +27,8 @@ from tuner.spec.verdicts import spec_margins
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SPEC = ROOT / "specs" / "t2000.yaml"
-# A stable F-PII design of the paper's tram (the single-set optimum of session 2,
-# results/t2000 before the schedule): Ms 1.80 at 18 km/h on the nominal plant.
+# A stable F-PII design of the paper's tram (a single-set optimum of the series
+# form, without a schedule): Ms 1.80 at 18 km/h on the nominal plant.
 GAINS = {"kp1": 3.2861, "ki1": 0.001, "kp2": 0.574815, "ki2": 16.1264, "tau_f_s": 0.886499}
 
 
@@ -118,9 +118,13 @@ def test_the_feed_forward_keeps_the_nominal_model_while_the_plant_changes(tmp_pa
 
 def test_the_certificate_samples_and_searches_the_box(tmp_path):
     # tuner check's certificate on the independent path: a design whose Ms holds on the
-    # nominal plant (1.80 <= 1.9) but not at tau x0.7 (2.25 there, session 2's record)
+    # nominal plant (1.80 <= 1.9) but not at tau x0.7 (2.25 there)
     # fails it, and the worst point found is at the box's short-tau edge.
-    path = _one_point_spec(tmp_path, samples=12)
+    # GAINS' ki1 on its lower bound leaves a mode of about 3,300 s (tests/test_check.py),
+    # past the decay that `stable` over the box holds (specs.slowest_decay_s, at most
+    # 1000 s): the box here gates t2000's other specs, Ms among them
+    gated = ["lateral_peak", "stroke", "max_sensitivity", "noise_gain"]
+    path = _one_point_spec(tmp_path, samples=12, gated_specs=gated)
     data = yaml.safe_load(path.read_text())
     data["specs"]["max_sensitivity"] = 1.9
     path.write_text(yaml.safe_dump(data, sort_keys=False))
@@ -131,7 +135,7 @@ def test_the_certificate_samples_and_searches_the_box(tmp_path):
     worst = next(point for point in certificate.worst if point.spec == "max_sensitivity")
     assert worst.margin < 0 and worst.tau_scale < 0.8
     # the same design on a box whose tau stays within 10% of nominal holds
-    narrow = load_spec(_one_point_spec(tmp_path, samples=12, tau_scale=[0.95, 1.05]))
+    narrow = load_spec(_one_point_spec(tmp_path, samples=12, tau_scale=[0.95, 1.05], gated_specs=gated))
     narrow = narrow.model_copy(update={"specs": spec.specs})
     assert certify_box(narrow, GainsRecord(dict(GAINS))).held
 

@@ -11,10 +11,10 @@ import yaml
 from conftest import run_tuner, write_spec_variant
 from small_spec import small_spec_data, write_small_spec
 
-from tuner.check.gate import check_models, check_point, gains_at
 from tuner.design.pipeline import grid_evaluation, tune
 from tuner.design.schedule import verify_schedule
 from tuner.design.solve import objective_value
+from tuner.gate.gate import check_models, check_point, gains_at
 from tuner.model.evaluate import evaluate
 from tuner.model.scenarios import box_corners
 from tuner.results.gains import read_gains_file
@@ -38,13 +38,13 @@ def _committed_figures(spec: Spec, scale: dict[str, float] | None = None):
 
 
 def test_committed_results_meet_every_spec_where_the_paper_gains_fail():
-    # Issue 3: tuned F-PII meets the 8 mm allowance everywhere; eq. 20 fails at most points.
+    # Tuned F-PII meets the 8 mm allowance everywhere; eq. 20 fails at most points.
     spec = load_spec(DEFAULT_SPEC)
     tuned_figures = _committed_figures(spec)
     paper_figures = evaluate(spec, dict(spec.controller.gains))
     assert tuned_figures.passed
     assert all(point.lateral_peak_mm <= 8.0 for point in tuned_figures.points)
-    # The figures code above wrote the committed files; the independent check (tuner.check:
+    # The figures code above wrote the committed files; the independent check (tuner.gate:
     # RK4 on the continuous plant, python-control, its own interpolation of the schedule)
     # shares none of it. Its nominal model holds every gating spec at every grid point too.
     record = read_gains_file(ROOT / "results" / "t2000" / "gains.yaml", spec.controller.structure)
@@ -188,7 +188,7 @@ def test_infeasible_spec_exits_1_with_a_diagnosis(tmp_path, speeds):
     output = tmp_path / "out"
     completed = run_tuner("tune", str(path), "-o", str(output), cwd=tmp_path)
     assert completed.returncode == 1, completed.stderr
-    # issue 12: the tune ends by printing the path of its report, written in DIR
+    # the tune ends by printing the path of its report, written in DIR
     assert f"report: {output / 'report' / 'index.html'}" in completed.stdout
     assert (output / "report" / "index.html").exists() and (output / "report" / "time_worst.png").exists()
     diagnosis = (output / "diagnosis.md").read_text()
@@ -222,9 +222,9 @@ def test_infeasible_spec_exits_1_with_a_diagnosis(tmp_path, speeds):
 
 
 def test_a_results_directory_names_its_spec_and_is_not_taken_for_another_specs(tmp_path):
-    # Issue 24: `tuner check specs/cityx.yaml results/t2000` said the spec "now has" another
-    # hash, "re-run tuner tune"; `tuner tune -o DIR` silently replaced another spec's
-    # results. The small spec (tests/small_spec.py) tuned into DIR, then a spec named
+    # `tuner check specs/cityx.yaml results/t2000` must not say the spec "now has" another
+    # hash, "re-run tuner tune", and `tuner tune -o DIR` must not silently replace another
+    # spec's results. The small spec (tests/small_spec.py) tuned into DIR, then a spec named
     # "other" (the same data under another name) against DIR.
     write_small_spec(tmp_path / "small.yaml")
     other = small_spec_data()

@@ -266,7 +266,8 @@ def figure_differences(
         raise ValueError(f"key: expected one of {', '.join(keys)}, got {key!r}")
     figures, rows = ParameterMoves(spec, model, gains_at, phases), []
     for speed in spec.operating.speeds_kmh:
-        sides = tuple(figures.moved(speed, key, factor) for factor in (1 - step, 1.0, 1 + step))
+        lower, middle, upper = (figures.moved(speed, key, factor) for factor in (1 - step, 1.0, 1 + step))
+        sides = (lower, middle, upper)
         for index, curve in enumerate(spec.track.curves):
             rows.append(
                 DifferenceRow(
@@ -274,7 +275,7 @@ def figure_differences(
                     curve.radius_m,
                     key,
                     {figure: _difference(sides, figure, index, step) for figure in SENSITIVITY_FIGURES},
-                    tuple(_printed(moved, index) for moved in sides),
+                    (_printed(lower, index), _printed(middle, index), _printed(upper, index)),
                 )
             )
     return rows

@@ -7,12 +7,14 @@ import math
 import platform
 from collections.abc import Mapping, Sequence
 from importlib import metadata
+from typing import Any
 
 import yaml
 
 from tuner.design.pipeline import SpeedDiagnosis, gains_text
 from tuner.design.result import TuneResult
 from tuner.design.schedule import Schedule, tuned_at_bounds
+from tuner.design.stability import StabilityScreen
 from tuner.spec.schema import Spec
 from tuner.spec.verdicts import spec_margins
 
@@ -24,7 +26,7 @@ SOFTWARE = ("casadi", "numpy", "scipy", "cvxpy", "clarabel", "control")
 
 def software_versions() -> dict[str, str]:
     """The versions of python and of each of :data:`SOFTWARE` this process runs, as
-    ``gains.yaml`` records them under ``software:`` (issue 19: results carry what made them)."""
+    ``gains.yaml`` records them under ``software:`` (results carry what made them)."""
     versions = {"python": platform.python_version()}
     for name in SOFTWARE:
         try:
@@ -52,6 +54,8 @@ def gains_yaml(
     verdict: tuple[bool, list[str]] | None = None,
     warnings: Sequence[Mapping[str, object]] = (),
     spec_path: str | None = None,
+    *,
+    stability: StabilityScreen | None = None,
 ) -> str:
     """``gains.yaml`` of docs/results.md, with the solver's record, the schedule, the
     robustness box's record, the verdict (met or not, and why not), the versions of
@@ -61,12 +65,13 @@ def gains_yaml(
     same spec: the solve time goes to :func:`run_json`. ``warnings`` are the library
     warnings the run raised (``category``, ``message``, ``source``, ``count`` each),
     recorded under ``warnings:`` when there are any. ``spec_path`` is the spec file as
-    the command was given it, recorded beside ``spec_name`` (issue 24: a results directory
-    names its spec)."""
+    the command was given it, recorded beside ``spec_name`` (a results directory names its
+    spec). ``stability``: the robust stability screen, recorded with the design's smallest
+    stability margin."""
     schedule: Schedule | None = result.schedule
     controller = spec.controller
     met, reasons = verdict if verdict is not None else (result.status.met, [])
-    document = {
+    document: dict[str, Any] = {
         "gains": {key: _number(value) for key, value in result.gains.items()},
         "spec_sha256": digest,
         "spec_name": spec.name,
@@ -125,7 +130,7 @@ def gains_yaml(
         }
     # gains within 5% (in log) of a bound of the search box: the optimum may be the box's
     document["at_bounds"] = [found.as_dict() for found in tuned_at_bounds(spec, result)]
-    # what the verdict needs besides every limit holding (tuner.spec.trust, issue 24)
+    # what the verdict needs besides every limit holding (tuner.spec.trust)
     thinnest = result.smallest_margin
     document["trust"] = {
         "min_margin_pct": spec.specs.min_margin_pct,
@@ -137,6 +142,19 @@ def gains_yaml(
     }
     if result.robustness is not None:
         document["robustness"] = result.robustness.as_dict()
+    if result.gate is not None:  # the gate's models as the tune verified them (tuner.design.gate_models)
+        document["gate_models"] = result.gate.as_dict()
+    if stability is not None:  # the smallest stability margin over the box (tuner.design.stability)
+        document["stability"] = {
+            "decays_within_limit": stability.stable,
+            "largest_spectral_radius": _number(stability.radius),
+            "smallest_margin": _number(stability.margin),
+            "slowest_decay_s": _number(stability.decay_s),
+            "slowest_decay_limit_s": stability.decay_limit_s,
+            "at_speed_kmh": stability.speed_kmh,
+            "at_scales": dict(stability.scales),
+            "warning": stability.warning(),
+        }
     if result.highest_speeds_kmh:
         document["highest_feasible_speed"] = [
             {
@@ -175,37 +193,50 @@ def diagnosis_markdown(
         *(f"- {reason}" for reason in reasons),
         *(
             [f"- time limit: the tune's {spec.solver.time_limit_s:g} s (solver.time_limit_s) ran out before {stopped}"]
-            if stopped
+            if stopped and not any(reason.startswith("time limit") for reason in reasons)
             else []
         ),
         "",
         _answer_line(kind, result),
         "",
-        "| speed km/h | radius m | spec | margin |",
-        "|---:|---:|---|---:|",
     ]
+    failing = []
     for point in result.evaluation.points:
         for name, margin in spec_margins(spec, point).items():
             if margin < 0:
-                lines.append(f"| {point.speed_kmh:g} | {point.radius_m:g} | {name} | {100 * margin:.2f} % |")
+                failing.append(f"| {point.speed_kmh:g} | {point.radius_m:g} | {name} | {100 * margin:.2f} % |")
     if result.schedule is not None:
         for verdict in result.schedule.verdicts:
             if not verdict.passed:
-                lines.append(
+                failing.append(
                     f"| {verdict.speed_kmh:.4g} ({verdict.model.label()}) | all | {', '.join(verdict.failing)} "
                     f"| {100 * verdict.worst_margin:.2f} % |"
                 )
+    if failing:
+        lines += ["| speed km/h | radius m | spec | margin |", "|---:|---:|---|---:|", *failing]
+    else:
+        lines.append(
+            "Every limit holds at every point evaluated"
+            + (" (the grid and the schedule's verified speeds)" if result.schedule is not None else " (the grid)")
+            + ": the reasons above are why the design is not met."
+        )
     if result.robustness is not None and not result.robustness.held:
         lines += ["", "Robustness box: " + result.robustness.summary()]
     if speeds:
         lines += ["", "Each speed alone (every curve, one gain set):", ""]
         lines += ["| speed km/h | alone | gains | least violation |", "|---:|---|---|---:|"]
         for found in speeds:
-            gains = gains_text(found.gains)  # every digit: the gains proof_holds verified
-            verdict = "feasible" if found.feasible else "infeasible"
-            violation = "" if found.feasible else f"{100 * found.violation:.2f} %"
-            lines.append(f"| {found.speed_kmh:g} | {verdict} | {gains} | {violation} |")
-        if all(found.feasible for found in speeds):
+            tried = found.ended != "not tried"
+            gains = gains_text(found.gains) if tried else ""  # every digit: the gains proof_holds verified
+            violation = "" if found.feasible or not tried else f"{100 * found.violation:.2f} %"
+            lines.append(f"| {found.speed_kmh:g} | {found.describe()} | {gains} | {violation} |")
+        if any(found.ended != "ran" for found in speeds):
+            lines += [
+                "",
+                "The time limit stopped this diagnosis: a speed not tried, or infeasible so far, may be "
+                "feasible. A longer `solver.time_limit_s` (or `--time-limit`) finishes it.",
+            ]
+        elif all(found.feasible for found in speeds):
             if result.schedule is None:
                 lines += [
                     "",
@@ -220,8 +251,10 @@ def diagnosis_markdown(
                 ]
     if result.highest_speeds_kmh:
         lines += ["", "Highest speed at which every spec can be met, per curve:", ""]
-        for radius, found in result.highest_speeds_kmh.items():
-            lines.append(f"- R = {radius:g} m: " + ("none found" if found is None else f"{found[0]:g} km/h"))
+        for radius, highest in result.highest_speeds_kmh.items():
+            lines.append(f"- R = {radius:g} m: " + ("none found" if highest is None else f"{highest[0]:g} km/h"))
+    elif stopped and result.schedule is None and not result.physical:
+        lines += ["", "Highest speed at which every spec can be met, per curve: not searched (time limit)."]
     return "\n".join(lines) + "\n"
 
 
@@ -241,7 +274,7 @@ def schedule_verification_csv(schedule: Schedule) -> str:
     """The dense verification of the schedule: one row per speed and plant model checked.
 
     Numbers in their shortest exact text, so a breakpoint reads back to the speed
-    ``gains.yaml`` holds (issue 19: 8.03156 against 8.031555)."""
+    ``gains.yaml`` holds (8.031555, not a rounded 8.03156)."""
     lines = ["speed_kmh,breakpoint,plant,lateral_peak_mm,smallest_margin,smallest_margin_spec,failing,pass"]
     for verdict in schedule.verdicts:
         lines.append(

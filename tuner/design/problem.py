@@ -12,8 +12,21 @@ numbers the figures code takes the maximum of.
 * Time domain (lateral peak, stroke, stroke rate, the step's overshoot): the samples
   of each run near its peak, the *window* (:class:`Windows`), from one simulation of
   all the runs at once with their exact derivatives (:mod:`tuner.model.samples`).
-* Frequency domain (Ms, the noise gain, the peak of ``|T_outer|``): the responses on a
-  fixed frequency grid near each peak.
+* What the exported controller's limits would cut, under the gate's sensor noise: with
+  ``robustness.sensor_noise_mm`` each curve's run is driven a second time with the
+  spec's noise realisation (:func:`tuner.model.harsh.sensor_noise_m`, the one the gate
+  draws) on the reading, on the exact geometry, and its lateral peak, stroke (the
+  command before the stroke limit) and stroke rate are rows as the clean run's are; on
+  these runs (the clean ones without noise) the command's change per period over
+  ``Ts`` is held below the rate limit, so that the rate limit never cuts it. The loop
+  is linear, so the noise's share is exact for that realisation; the limits then never
+  bind and the harsh model differs from these runs by the nonlinear sensor alone
+  (docs/model.md, the gate's models in the tune).
+* Frequency domain (Ms, the noise gain, the peak of ``|T_outer|``, the outer loop's own
+  Ms and the inner loop's alone): the responses on a fixed frequency grid near each peak.
+  The delay margin (``specs.min_delay_margin_s``) has no row: a phase at a crossover is no
+  peak on a grid. The figures code judges every answer with it, so a design that misses
+  it is not met (its verdict names it).
 * The bandwidths: the inner one is a variable tied to the first -3 dB crossing of
   ``|T_inner|`` (an equality, with guards below it). Under ``bandwidth_definition:
   separation`` the outer loop must stay below -3 dB at every grid frequency from the
@@ -36,35 +49,46 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from tuner.model.buffers import evaluated
 from tuner.model.evaluate import scenario_inputs
+from tuner.model.harsh import sensor_noise_m
 from tuner.model.loop import LoopModel, loop_model
 from tuner.model.samples import DecayBatch, FrequencyBatch, FrequencyRow, Pick, Run, RunBatch, frequency_values
 from tuner.model.scenarios import OperatingPoint, ScenarioSet, gated_specs, model_plant
 from tuner.model.track import STEP_BLOCK, build_scenario
 from tuner.results.interpolation import interpolate
-from tuner.spec.schema import Objective, Spec
+from tuner.spec.schema import Disturbance, Objective, Spec
 
-__all__ = ["PENALTY", "Windows", "Solution", "Measured", "ProblemData", "TuningProblem", "measure"]
+__all__ = ["PENALTY", "Windows", "Solution", "Measured", "ProblemData", "TuningProblem", "harsh_margin", "measure"]
 
 PENALTY = 100.0  # weight of the normalised violation against the normalised objective
 _MARGIN = 1e-5  # room below each limit kept by the exact rows (time samples)
 _GRID_MARGIN = 2e-3  # room below each limit kept by rows on the frequency grid (a peak can fall between)
 _GRID_POINTS = 3000  # the fixed frequency grid, 1e-3 rad/s to Nyquist (0.4% apart), as the figures code's
 _WINDOW_SHARE = 0.85  # a sample this share of its run's peak or more is a row
+_NOISY_SHARE = 0.98  # on a noisy run, the local maxima this share of its peak or more
 _NEIGHBOURS = 2  # samples either side of each row's sample that join it
+_FREQUENCY_KINDS = {  # the peaks bounded by rows, by row of the loop's frequency function
+    0: "max_sensitivity",
+    1: "noise_gain",
+    3: "max_complementary_sensitivity",
+    4: "outer_sensitivity",
+    5: "inner_sensitivity",
+}
+_HELD_AS = {"max_complementary_sensitivity": "max_sensitivity"}  # the spec whose points hold a kind's rows
 _COARSE_EVERY = 25  # every 10th sample of a run with rows is a row too, where it reaches _COARSE_SHARE of the peak
 _COARSE_SHARE = 0.5
-_NOISE_PEAKS = 2.0  # standard deviations of the noise's stroke rate kept free below the rate's limit
 _SCREEN = 0.6  # a figure below this share of its limit (and of the worst objective) gets no rows
 _GUARD_FRACTIONS = np.exp(np.linspace(math.log(0.01), math.log(0.99), 60))  # below a crossing, 8% apart
 _GUARD_ROOM = 2e-3  # |T|^2 stays this much (relative) above 1/2 below a crossing
 _SEPARATION_ROWS = 0.1  # |T_outer|^2 at or above this (-10 dB) above the inner bandwidth over the ratio: rows
-_OUTPUT_LIMIT_KEYS = ("lateral_peak", "stroke", "stroke_rate")
+_OUTPUT_LIMIT_KEYS = ("lateral_peak", "stroke", "stroke_rate", "stroke_rate")  # the last: the command's change
+_COMMAND_CHANGE = 3  # the output index of the command's change per period over Ts (rows on the harsh runs)
 
 
 @dataclass(frozen=True)
@@ -91,7 +115,7 @@ class Windows:
     def covers(self, other: Windows) -> bool:
         """Whether every row of ``other`` is a row here."""
         return all(
-            values <= mine.get(key, frozenset())
+            values <= mine.get(key, frozenset())  # type: ignore[arg-type]  # three dicts, keyed each its own way
             for theirs, mine in (
                 (other.runs, self.runs),
                 (other.frequencies, self.frequencies),
@@ -145,27 +169,42 @@ class ProblemData:
         self.gain_keys = self.model.gain_keys
         self.nyquist = math.pi / spec.controller.sample_time_s
         self.grid = np.logspace(-3, math.log10(self.nyquist), _GRID_POINTS)
-        self.grid_responses = frequency_values(self.model).map(self.grid.size)  # the four responses on the grid
+        self.grid_responses = frequency_values(self.model).map(self.grid.size)  # every response on the grid
         self.plants = [model_plant(spec, point.speed_kmh, point.model) for point in scenarios.points]
         self.runs: dict[tuple[int, int], np.ndarray] = {}
         for index, point in enumerate(scenarios.points):
             for position, curve in enumerate(scenarios.curves):
                 self.runs[(index, position)] = scenario_inputs(build_scenario(spec, point.true_speed_kmh, curve))
+        # the harsh runs: each curve's again under the gate's noise on the exact geometry (the
+        # run's position offset by the number of curves), or the clean runs themselves without noise
+        count = len(scenarios.curves)
+        noisy = spec.robustness is not None and spec.robustness.sensor_noise_mm > 0
+        self.harsh_positions = tuple(range(count, 2 * count) if noisy else range(count))
+        if noisy:
+            exact = spec
+            if spec.track.disturbance is not Disturbance.EXACT:
+                track = spec.track.model_copy(update={"disturbance": Disturbance.EXACT})
+                exact = spec.model_copy(update={"track": track})
+            for index, point in enumerate(scenarios.points):
+                for position, curve in enumerate(scenarios.curves):
+                    inputs = scenario_inputs(build_scenario(exact, point.true_speed_kmh, curve))
+                    inputs[0] = -sensor_noise_m(spec, inputs.shape[1])  # e = -(y + n): the noise as a reference
+                    self.runs[(index, count + position)] = inputs
         steps = STEP_BLOCK * math.ceil(spec.specs.step_duration_s / spec.controller.sample_time_s / STEP_BLOCK)
         self.step_inputs = np.vstack([np.ones(steps), np.zeros(steps), np.zeros(steps)])
         lateral = spec.specs.lateral_peak_mm
         if self.objective is not Objective.LATERAL_PEAK and spec.specs.lateral_target_mm is not None:
             lateral = spec.specs.lateral_target_mm
-        self.output_limits = (lateral, spec.actuator.stroke_limit_mm, spec.actuator.stroke_rate_limit_mm_s)
-        # the lateral sensor's noise (robustness.sensor_noise_mm, standard deviation) drives
-        # the stroke rate too: the rate's rows keep _NOISE_PEAKS of its standard deviation free
-        self.noise_m = 1e-3 * spec.robustness.sensor_noise_mm if spec.robustness is not None else 0.0
+        rate = spec.actuator.stroke_rate_limit_mm_s
+        self.output_limits = (lateral, spec.actuator.stroke_limit_mm, rate, rate)
         self.step_limit = None if spec.specs.overshoot_pct is None else 1 + spec.specs.overshoot_pct / 100
-        squared = [
+        squared = [  # by row of the loop's frequency function
             spec.specs.max_sensitivity,
             spec.specs.max_noise_gain,
             None,
             getattr(spec.specs, "max_complementary_sensitivity", None),
+            spec.specs.max_outer_sensitivity,
+            spec.specs.max_inner_sensitivity,
         ]
         self.frequency_limits = [None if value is None else value**2 for value in squared]
         window = spec.specs.bandwidth_ratio
@@ -182,14 +221,27 @@ class ProblemData:
         if self.objective is Objective.LATERAL_PEAK:
             return epigraph * self.output_limits[0]
         output = 0 if self.objective is Objective.MAX_SENSITIVITY else 1
-        return math.sqrt(max(epigraph, 0.0) * self.frequency_limits[output])
+        limit = self.frequency_limits[output]
+        assert limit is not None  # the objective's figure has its limit
+        return math.sqrt(max(epigraph, 0.0) * limit)
 
     def holds(self, name: str, index: int) -> bool:
         return _holds(self.spec, name, self.scenarios, index)
 
-    def objective_row(self, kind: str, index: int) -> bool:
-        """Whether a row of figure ``kind`` at point ``index`` bounds the objective."""
-        return self.scenarios.points[index].model.nominal and kind == self.objective.value
+    def objective_row(self, kind: str, index: int, position: int = 0) -> bool:
+        """Whether a row of figure ``kind`` at point ``index`` bounds the objective (the
+        clean runs' rows at the nominal plant; a noisy run's rows are limits)."""
+        clean = position < len(self.scenarios.curves)
+        return clean and self.scenarios.points[index].model.nominal and kind == self.objective.value
+
+    def limit(self, output: int, position: int) -> float | None:
+        """The limit of a run's output (mm, mm/s): a noisy run's lateral reading is held to
+        the allowance; the command's change only on the harsh runs."""
+        if output == _COMMAND_CHANGE and position not in self.harsh_positions:
+            return None
+        if output == 0 and position >= len(self.scenarios.curves):
+            return self.spec.specs.lateral_peak_mm
+        return self.output_limits[output]
 
     def point_gains(self, breakpoints: Sequence[dict[str, float]]) -> np.ndarray:
         """``g x P``: the gains the controller runs at each point."""
@@ -207,12 +259,11 @@ class Measured:
     windows: Windows
     inner_bandwidths: dict[int, float]
     outer_bandwidths: dict[int, float]
-    rate_allowances_mm_s: dict[int, float] = field(default_factory=dict)
 
 
-def _window(values: np.ndarray, share: float, coarse: bool = False) -> frozenset[int]:
+def _window(values: np.ndarray, share: float, coarse: bool = False, neighbours: int = _NEIGHBOURS) -> frozenset[int]:
     """Indices of every local maximum of ``values`` that reaches ``share`` of their
-    largest, with :data:`_NEIGHBOURS` either side; with ``coarse``, also every
+    largest, with ``neighbours`` either side; with ``coarse``, also every
     :data:`_COARSE_EVERY`-th index where they reach :data:`_COARSE_SHARE` of it (a peak
     that moves in time during the solve meets rows)."""
     top = float(np.max(values))
@@ -222,7 +273,7 @@ def _window(values: np.ndarray, share: float, coarse: bool = False) -> frozenset
     maxima = inside[(values[inside] >= values[inside - 1]) & (values[inside] >= values[inside + 1])]
     near = np.concatenate([maxima, [int(np.argmax(values))]])
     near = near[values[near] >= share * top]
-    spread = (near[:, None] + np.arange(-_NEIGHBOURS, _NEIGHBOURS + 1)[None, :]).ravel()
+    spread = (near[:, None] + np.arange(-neighbours, neighbours + 1)[None, :]).ravel()
     chosen = {int(i) for i in spread if 0 <= i < values.size}
     if coarse:
         every = np.arange(0, values.size, _COARSE_EVERY)
@@ -240,8 +291,8 @@ def _peaks(omegas: np.ndarray, values: np.ndarray, floor: float) -> frozenset[fl
     if size == 0:
         return frozenset()
     inside = np.arange(1, size - 1)
-    maxima = inside[(values[inside] >= values[inside - 1]) & (values[inside] >= values[inside + 1])]
-    maxima = [int(i) for i in maxima if values[i] >= floor]
+    peaks = inside[(values[inside] >= values[inside - 1]) & (values[inside] >= values[inside + 1])]
+    maxima = [int(i) for i in peaks if values[i] >= floor]
     for end in (0, size - 1):
         if values[end] >= floor:
             maxima.append(end)
@@ -294,26 +345,33 @@ def measure(data: ProblemData, breakpoints: Sequence[dict[str, float]]) -> Measu
     windows = Windows()
     run_windows: dict[tuple[int, int, int, int], frozenset[int]] = {}
     objective_peaks = []
-    for r, (index, _) in enumerate(keys):
-        if data.objective_row("lateral_peak", index):
+    for r, (index, position) in enumerate(keys):
+        if data.objective_row("lateral_peak", index, position):
             lateral = outputs[3 * r]
             objective_peaks.append(float(np.max(np.abs(lateral))) * 1e3)
     worst_objective = max(objective_peaks) if objective_peaks else math.inf
+    sample_time = spec.controller.sample_time_s
     for r, (index, position) in enumerate(keys):
         for output, kind in enumerate(_OUTPUT_LIMIT_KEYS):
-            limit = data.output_limits[output]
+            limit = data.limit(output, position)
             if limit is None or not data.holds(kind, index):
                 continue
-            signal = outputs[3 * r + output] * 1e3
+            if output == _COMMAND_CHANGE:  # the command's change per period over Ts (mm/s)
+                signal = np.diff(outputs[3 * r + 1], prepend=0.0) * 1e3 / sample_time
+            else:
+                signal = outputs[3 * r + output] * 1e3
             magnitude = np.abs(signal)
             peak = float(np.max(magnitude)) if np.all(np.isfinite(magnitude)) else math.inf
-            objective = data.objective_row(kind, index)
+            objective = data.objective_row(kind, index, position)
             near = peak >= _SCREEN * limit or (objective and peak >= _SCREEN * worst_objective)
             if not near:
                 continue
             if not math.isfinite(peak):
                 magnitude = np.nan_to_num(magnitude, nan=np.inf)
                 chosen = frozenset(int(i) for i in np.nonzero(~np.isfinite(magnitude))[0][:1]) or frozenset({0})
+            elif position >= len(data.scenarios.curves):  # a noisy run: its top spikes (every local maximum
+                # of a noisy plateau is near its peak, and the smooth runs' window would take them all)
+                chosen = _window(magnitude, _NOISY_SHARE, neighbours=0)
             else:
                 chosen = _window(magnitude, _WINDOW_SHARE, coarse=True)
             for sign in (1, -1):
@@ -321,16 +379,6 @@ def measure(data: ProblemData, breakpoints: Sequence[dict[str, float]]) -> Measu
                 if periods:
                     run_windows[(index, position, output, sign)] = periods
     step_offset = 3 * len(keys)
-    # the noise's share of the stroke rate: the sensor's noise enters as the reference does,
-    # so the rate's response to it is the step response's rate, differenced (an impulse
-    # response), and its standard deviation the noise's times that response's 2-norm
-    allowances = {}
-    if data.noise_m > 0:
-        for index in range(count):
-            rate = outputs[step_offset + 3 * index + 2]
-            impulse = np.diff(rate, prepend=0.0)
-            norm = float(np.sqrt(np.sum(impulse**2))) if np.all(np.isfinite(impulse)) else 0.0
-            allowances[index] = _NOISE_PEAKS * data.noise_m * norm * 1e3
     if data.step_limit is not None:
         for index in range(count):
             if not data.holds("overshoot", index):
@@ -340,16 +388,20 @@ def measure(data: ProblemData, breakpoints: Sequence[dict[str, float]]) -> Measu
             if overshoot < _SCREEN * (data.step_limit - 1):
                 continue
             finite = math.isfinite(overshoot)
-            chosen = _window(np.nan_to_num(step - 1, nan=np.inf), _WINDOW_SHARE, coarse=True) if finite else {0}
+            chosen = (
+                _window(np.nan_to_num(step - 1, nan=np.inf), _WINDOW_SHARE, coarse=True) if finite else frozenset({0})
+            )
             run_windows[(index, -1, 0, 1)] = frozenset(chosen)
     frequency_windows: dict[tuple[int, int], frozenset[float]] = {}
-    inner, outer, separation = {}, {}, {}
+    inner: dict[int, float] = {}
+    outer: dict[int, float] = {}
+    separation: dict[int, frozenset[float]] = {}
     for index in range(count):
         at_point = evaluated(data.grid_responses, gains[:, index], data.plants[index], data.grid[None, :])
         responses = [response.ravel() for response in at_point]
-        for output, kind in ((0, "max_sensitivity"), (1, "noise_gain"), (3, "max_complementary_sensitivity")):
+        for output, kind in _FREQUENCY_KINDS.items():
             limit = data.frequency_limits[output]
-            holds_name = "max_sensitivity" if kind == "max_complementary_sensitivity" else kind
+            holds_name = _HELD_AS.get(kind, kind)
             if limit is None or not data.holds(holds_name, index):
                 continue
             squared = np.nan_to_num(responses[output], nan=np.inf)
@@ -362,22 +414,54 @@ def measure(data: ProblemData, breakpoints: Sequence[dict[str, float]]) -> Measu
             inner[index] = _first_crossing(data.grid, responses[2])
             outer[index] = _first_crossing(data.grid, responses[3])
             if data.separation:
+                assert spec.specs.bandwidth_ratio is not None  # a ratio point: the spec sets the window
                 low = spec.specs.bandwidth_ratio[0]
-                start = inner[index] / low
-                above = data.grid >= start
+                lowest = inner[index] / low
+                above = data.grid >= lowest
                 response = np.nan_to_num(responses[3][above], nan=np.inf)
-                ratios = _peaks(data.grid[above] / start, response, _SEPARATION_ROWS)
+                ratios = _peaks(data.grid[above] / lowest, response, _SEPARATION_ROWS)
                 separation[index] = ratios | {1.0}
     windows = Windows(run_windows, frequency_windows, separation)
-    return Measured(windows, inner, outer, allowances)
+    return Measured(windows, inner, outer)
+
+
+def harsh_margin(data: ProblemData, breakpoints: Sequence[dict[str, float]]) -> float:
+    """The smallest relative margin of the harsh runs' rows at ``breakpoints`` (the module's
+    docstring): a noisy run's lateral peak, stroke and stroke rate, and the command's
+    change per period over ``Ts`` against the rate limit, each where the point holds it
+    (``inf`` when no such row exists). What the figures code does not judge of an answer."""
+    count = len(data.scenarios.curves)
+    keys = [key for key in sorted(data.runs) if key[1] in data.harsh_positions]
+    runs = [Run(key[0], data.plants[key[0]], data.runs[key]) for key in keys]
+    picks = [Pick(r, o, np.arange(run.inputs.shape[1]), 1.0) for r, run in enumerate(runs) for o in range(3)]
+    if not picks:
+        return math.inf
+    batch = RunBatch(data.model, runs, picks, len(data.scenarios.points))
+    flat = np.log(np.maximum(data.point_gains(breakpoints), 1e-300)).T.ravel()
+    with np.errstate(all="ignore"):
+        values = batch.values(flat)
+    margins, start = [math.inf], 0
+    ts = data.spec.controller.sample_time_s
+    for r, (index, position) in enumerate(keys):
+        signals = []
+        for pick in picks[3 * r : 3 * r + 3]:
+            signals.append(values[start : start + pick.periods.size] * 1e3)
+            start += pick.periods.size
+        signals.append(np.diff(signals[1], prepend=0.0) / ts)
+        for output, kind in enumerate(_OUTPUT_LIMIT_KEYS):
+            limit = data.limit(output, position)
+            if limit is None or not data.holds(kind, index) or (position < count and output != _COMMAND_CHANGE):
+                continue  # a clean run's own figures are the figures code's
+            peak = float(np.max(np.abs(signals[output])))
+            margins.append((limit - peak) / limit if math.isfinite(peak) else -math.inf)
+    return min(margins)
 
 
 class TuningProblem:
     """The NLP of one spec over a scenario set with the rows of ``windows``."""
 
-    def __init__(self, data: ProblemData, windows: Windows, rate_allowances_mm_s: dict[int, float] | None = None):
+    def __init__(self, data: ProblemData, windows: Windows):
         self.data, self.windows = data, windows
-        self.rate_allowances_mm_s = rate_allowances_mm_s or {}
         spec, scenarios = data.spec, data.scenarios
         self.spec, self.scenarios = spec, scenarios
         self.gain_count = len(data.gain_keys)
@@ -416,7 +500,7 @@ class TuningProblem:
         count = self.gain_count
         spacing = np.diff(speeds)
         mean = float(np.mean(spacing))
-        total = 0
+        total: Any = 0  # a CasADi expression once a row is added
         for row in range(len(speeds) - 2):
             left, right = spacing[row], spacing[row + 1]
             weights = np.array([1 / left, -1 / left - 1 / right, 1 / right]) * mean
@@ -444,33 +528,37 @@ class TuningProblem:
                     if role == "spec":
                         spec_room.extend(placed[i][1] for i in chosen)
 
-        def role_of(kind: str, index: int) -> str:
-            return "objective" if data.objective_row(kind, index) else "spec"
+        def role_of(kind: str, index: int, position: int = 0) -> str:
+            return "objective" if data.objective_row(kind, index, position) else "spec"
 
         # time domain: one batch for every run with a row
-        runs, picks, row_kinds = [], [], []
+        runs: list[Run] = []
+        picks: list[Pick] = []
+        row_kinds: list[tuple[str, int, int]] = []  # the kind, the point and the run's position
         run_index: dict[tuple[int, int], int] = {}
         for (index, position, output, sign), periods in sorted(windows.runs.items()):
             if (index, position) not in run_index:
                 inputs = data.step_inputs if position < 0 else data.runs[(index, position)]
                 run_index[(index, position)] = len(runs)
                 runs.append(Run(index, data.plants[index], inputs))
+            change = output == _COMMAND_CHANGE  # the stroke's change a period, over Ts
             if position < 0:
+                assert data.step_limit is not None  # an overshoot row: the spec limits it
                 scale, kind = 1.0 / data.step_limit, "overshoot"
             else:
-                limit = data.output_limits[output]
-                if output == 2:  # the stroke rate, less what the sensor's noise takes of it (at most half)
-                    limit -= min(self.rate_allowances_mm_s.get(index, 0.0), 0.5 * limit)
+                limit = data.limit(output, position)
+                assert limit is not None  # a row of a limited output
                 scale, kind = 1e3 / limit, _OUTPUT_LIMIT_KEYS[output]
+                scale /= spec.controller.sample_time_s if change else 1.0
             chosen = np.array(sorted(periods), dtype=int)
-            picks.append(Pick(run_index[(index, position)], output, chosen, sign * scale))
-            row_kinds += [(kind, index)] * chosen.size
+            picks.append(Pick(run_index[(index, position)], 1 if change else output, chosen, sign * scale, change))
+            row_kinds += [(kind, index, max(position, 0))] * chosen.size
         self._batch = None
         if picks:
             self._batch = RunBatch(model, runs, picks, len(self.scenarios.points))
             self._callback = self._batch.callback("run_samples")
             samples = self._callback(ca.vec(columns))
-            sliced(samples, [(role_of(kind, index), _MARGIN) for kind, index in row_kinds])
+            sliced(samples, [(role_of(kind, index, position), _MARGIN) for kind, index, position in row_kinds])
         # frequency domain: every row in one batch, on the grid or relative to a bandwidth
         rows: list[FrequencyRow] = []
         placed: list[tuple[str, str, int, float]] = []  # (role, kind, point, room) per row
@@ -479,13 +567,16 @@ class TuningProblem:
             rows.append(row)
             placed.append((role, kind, row.point, room))
 
-        for (index, output), chosen in sorted(windows.frequencies.items()):
-            kind = {0: "max_sensitivity", 1: "noise_gain", 3: "max_complementary_sensitivity"}[output]
-            for omega in sorted(chosen):
-                row = FrequencyRow(index, output, omega, 1.0 / data.frequency_limits[output])
+        for (index, output), omegas in sorted(windows.frequencies.items()):
+            kind = _FREQUENCY_KINDS[output]
+            frequency_limit = data.frequency_limits[output]
+            assert frequency_limit is not None  # a row of a limited figure
+            for omega in sorted(omegas):
+                row = FrequencyRow(index, output, omega, 1.0 / frequency_limit)
                 on_circle(row, "row", kind, _GRID_MARGIN)
         ratio_rows = []
         for slot, index in enumerate(self.ratio_points):
+            assert spec.specs.bandwidth_ratio is not None  # a ratio point: the spec sets the window
             low, high = spec.specs.bandwidth_ratio
             inner = slot * (2 if self.first_crossing else 1)
             for fraction in _GUARD_FRACTIONS:  # |T_inner|^2 a hair above 1/2 below its crossing
@@ -500,8 +591,8 @@ class TuningProblem:
                 ratio_rows += [ratio - math.log(high), math.log(low) - ratio]
             else:
                 # |T_outer|^2 <= 1/2 at and above inner / low; >= 1/2 at inner / high
-                for ratio in sorted(windows.separation.get(index, frozenset({1.0}))):
-                    row = FrequencyRow(index, 3, ratio / low, 2.0, 0.0, inner)
+                for share in sorted(windows.separation.get(index, frozenset({1.0}))):
+                    row = FrequencyRow(index, 3, share / low, 2.0, 0.0, inner)
                     on_circle(row, "row", "bandwidth_ratio", _GRID_MARGIN)
                 on_circle(FrequencyRow(index, 3, 1.0 / high, -2.0, 1.0, inner), "guard")
         if rows:
@@ -523,8 +614,8 @@ class TuningProblem:
                 decay_points.append(index)
                 radii.append(1.0)
         if decay_points:
-            batch = DecayBatch(model, data.plants, decay_points, radii, len(self.scenarios.points), 1 - slowest)
-            self._decay_callback = batch.callback("slowest_modes")
+            decay_batch = DecayBatch(model, data.plants, decay_points, radii, len(self.scenarios.points), 1 - slowest)
+            self._decay_callback = decay_batch.callback("slowest_modes")
             values = self._decay_callback(ca.vec(columns))
             sliced(values, [("spec", _MARGIN)] * len(decay_points))
 
@@ -534,7 +625,9 @@ class TuningProblem:
 
         objective_block, spec_block = block("objective"), block("spec")
         guard_block, equality_block = block("guard"), block("equality")
-        g_rows, lower_g, upper_g = [], [], []
+        g_rows: list[Any] = []
+        lower_g: list[Any] = []
+        upper_g: list[Any] = []
         if objective_block is not None:
             values = objective_block
             g_rows.append(values - epigraph)
@@ -612,7 +705,7 @@ class TuningProblem:
         each log-gain at most ``trust_radius`` from its start: the rows are samples chosen
         where the start's peaks are, a model of the figures that holds near the start."""
         solver_options = self.spec.solver
-        options = {
+        options: dict[str, Any] = {
             "print_time": False,
             "show_eval_warnings": False,
             "ipopt": {

@@ -140,6 +140,8 @@ def _moved_peak(
     shifted = None
     for sign, moved in sides.items():
         if figure == "max_sensitivity":
+            # the sides are checked above; the nominal run's loop is the table's own
+            assert nominal.sensitivity is not None and moved.sensitivity is not None
             here, there = nominal.sensitivity.frequency_rad_s, moved.sensitivity.frequency_rad_s
             if sensitivity_valley(model, nominal.gains, nominal.plant, here, there):
                 return (

@@ -264,7 +264,7 @@ def differences_json(rows: list[DifferenceRow]) -> dict:
     Not JSON-safe yet: infinities stay floats (:func:`tuner.core.console.json_safe`)."""
     points = []
     for row in rows:
-        entry = {"speed_kmh": row.speed_kmh, "radius_m": row.radius_m}
+        entry: dict[str, object] = {"speed_kmh": row.speed_kmh, "radius_m": row.radius_m}
         for figure, difference in row.differences.items():
             entry[_DIFFERENCE_NAMES[figure]] = _difference_numbers(difference)
         printed = Difference(*row.printed_lateral_mm, step=row.differences["lateral_peak_mm"].step)

@@ -21,13 +21,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from tuner.model.buffers import evaluated
 from tuner.model.kernels import compiled_function, simulate_runs
-from tuner.model.loop import LoopModel
+from tuner.model.loop import FREQUENCY_ROWS, LoopModel
 
 __all__ = [
     "Run",
@@ -56,12 +57,15 @@ class Run:
 class Pick:
     """Samples of one run's output asked for: ``run`` indexes the batch's runs,
     ``output`` the loop's outputs (0 lateral reading, 1 stroke, 2 stroke rate),
-    ``periods`` the sample indices; each sample is returned times ``scale``."""
+    ``periods`` the sample indices; each sample is returned times ``scale``. With
+    ``change``, each sample less the one a period before it (the loop at rest before
+    the first): the stroke command's change per period."""
 
     run: int
     output: int
     periods: np.ndarray
     scale: float
+    change: bool = False
 
 
 @lru_cache(maxsize=16)
@@ -99,8 +103,10 @@ class RunBatch:
             width = min(self.length, runs[run].inputs.shape[1])
             inputs[slot, :width] = runs[run].inputs[:, :width].T
         self.inputs = inputs
-        self.picks = [(position[p.run], p.output, p.periods.astype(int), p.scale) for p in picks if p.periods.size]
-        self.size = sum(periods.size for _, _, periods, _ in self.picks)
+        self.picks = [
+            (position[p.run], p.output, p.periods.astype(int), p.scale, p.change) for p in picks if p.periods.size
+        ]
+        self.size = sum(pick[2].size for pick in self.picks)
         self._sparsity: tuple[ca.Sparsity, np.ndarray] | None = None
         self._cache: tuple[bytes, np.ndarray, np.ndarray | None] | None = None
         self._linearised = linearised(model).map(max(len(used), 1))
@@ -137,13 +143,17 @@ class RunBatch:
         if self._cache is not None and self._cache[0] == key and (self._cache[2] is not None or not derivatives):
             return self._cache[1], self._cache[2]
         outputs = self._simulate(np.asarray(log_gains, float), derivatives)
-        values, jacobian = [], []
-        for slot, output, periods, scale in self.picks:
-            samples = outputs[slot, periods, output] * scale  # periods x columns
-            values.append(samples[:, 0])
+        picked, jacobian = [], []
+        for slot, output, periods, scale, change in self.picks:
+            samples = outputs[slot, periods, output]  # periods x columns
+            if change:  # less the sample a period before (zero before the first: the loop at rest)
+                before = outputs[slot, np.maximum(periods - 1, 0), output]
+                samples = samples - np.where((periods > 0)[:, None], before, 0.0)
+            samples = samples * scale
+            picked.append(samples[:, 0])
             if derivatives:
                 jacobian.append(samples[:, 1:].ravel())
-        values = np.concatenate(values) if values else np.zeros(0)
+        values = np.concatenate(picked) if picked else np.zeros(0)
         nonzeros = (np.concatenate(jacobian) if jacobian else np.zeros(0)) if derivatives else None
         self._cache = (key, values, nonzeros)
         return values, nonzeros
@@ -155,8 +165,8 @@ class RunBatch:
 
     def _jacobian_layout(self) -> tuple[ca.Sparsity, np.ndarray]:
         if self._sparsity is None:
-            counts = np.array([periods.size for _, _, periods, _ in self.picks], dtype=int)
-            points = np.repeat(self.points[[slot for slot, _, _, _ in self.picks]], counts)
+            counts = np.array([pick[2].size for pick in self.picks], dtype=int)
+            points = np.repeat(self.points[[pick[0] for pick in self.picks]], counts)
             rows = np.repeat(np.arange(self.size), self.gain_count)
             columns = (points[:, None] * self.gain_count + np.arange(self.gain_count)[None, :]).ravel()
             width = self.gain_count * self.point_count
@@ -171,7 +181,9 @@ class RunBatch:
 
     def jacobian(self, log_gains: np.ndarray) -> np.ndarray:
         """Non-zeros of the samples' Jacobian by the log-gains, in :attr:`jacobian_sparsity`."""
-        return self._evaluate(log_gains, True)[1][self._jacobian_layout()[1]]
+        nonzeros = self._evaluate(log_gains, True)[1]
+        assert nonzeros is not None  # evaluated with the derivatives
+        return nonzeros[self._jacobian_layout()[1]]
 
     def callback(self, name: str) -> ca.Function:
         """The batch as a CasADi function of the points' log-gains with its exact Jacobian."""
@@ -190,7 +202,8 @@ def _write(buffer, values: np.ndarray) -> None:
 
 
 class _SamplesJacobian(ca.Callback):
-    def __init__(self, name: str, batch: RunBatch, options: dict):
+    # batch: a RunBatch, FrequencyBatch or DecayBatch (each has what the callbacks read)
+    def __init__(self, name: str, batch: Any, options: dict):
         ca.Callback.__init__(self)
         self.batch = batch
         self.construct(name, options)
@@ -217,10 +230,10 @@ class _SamplesJacobian(ca.Callback):
 
 
 class _SamplesCallback(ca.Callback):
-    def __init__(self, name: str, batch: RunBatch):
+    def __init__(self, name: str, batch: Any):
         ca.Callback.__init__(self)
         self.batch = batch
-        self._jacobian = None
+        self._jacobian: ca.Callback | None = None
         self.construct(name, {"enable_fd": False})
 
     def get_n_in(self) -> int:
@@ -264,7 +277,8 @@ class _SamplesCallback(ca.Callback):
 class FrequencyRow:
     """One row on the unit circle: ``scale * |response|^2 + offset`` of frequency output
     ``output`` of :attr:`tuner.model.loop.LoopModel.frequency` (0 ``|S|^2``, 1 ``|C S|^2``,
-    2 ``|T_inner|^2``, 3 ``|T_outer|^2``) at operating point ``point``, at ``omega_rad_s``,
+    2 ``|T_inner|^2``, 3 ``|T_outer|^2``, 4 ``|S_outer|^2``, 5 ``|S_inner|^2``) at operating
+    point ``point``, at ``omega_rad_s``,
     or, with ``bandwidth`` (an index into the problem's log-bandwidths), at
     ``omega_rad_s`` times that bandwidth."""
 
@@ -278,7 +292,8 @@ class FrequencyRow:
 
 @lru_cache(maxsize=16)
 def frequency_derivatives(model: LoopModel) -> ca.Function:
-    """``(gains, plant, omega) -> (responses 4 x 1, d/dgains 4 x g, d/domega 4 x 1)``."""
+    """``(gains, plant, omega) -> (responses n x 1, d/dgains n x g, d/domega n x 1)``, ``n`` the
+    :data:`~tuner.model.loop.FREQUENCY_ROWS`."""
     gains = ca.SX.sym("gains", len(model.gain_keys))
     plant = ca.SX.sym("plant", model.plant.shape[0])
     omega = ca.SX.sym("omega")
@@ -347,7 +362,7 @@ class FrequencyBatch:
         responses, by_gains, by_omega = evaluated(self._mapped, gains, self.plants, omegas[None, :])
         picked = np.arange(self.size)
         responses = responses[self.outputs, picked]
-        by_gains = by_gains.reshape(4, self.size, self.gain_count)[self.outputs, picked]  # rows x g
+        by_gains = by_gains.reshape(FREQUENCY_ROWS, self.size, self.gain_count)[self.outputs, picked]  # rows x g
         by_omega = by_omega[self.outputs, picked]
         values = self.scales * responses + self.offsets
         # the non-zeros row by row: the gains' then, for a row at a bandwidth, the bandwidth's
@@ -435,8 +450,8 @@ class DecayBatch:
             else:  # np.linalg.eig refuses a batch with one non-finite matrix: those stay nan
                 eigenvalues = np.full((count, n), np.nan, dtype=complex)
                 vectors = np.full((count, n, n), np.nan, dtype=complex)
-                for i in np.nonzero(np.all(np.isfinite(a), axis=(1, 2)))[0]:
-                    eigenvalues[i], vectors[i] = np.linalg.eig(a[i])
+                for finite in np.nonzero(np.all(np.isfinite(a), axis=(1, 2)))[0]:
+                    eigenvalues[finite], vectors[finite] = np.linalg.eig(a[finite])
             tops = np.argmax(np.abs(np.nan_to_num(eigenvalues, nan=-np.inf)), axis=1)
             for i in range(count):
                 k = int(tops[i])

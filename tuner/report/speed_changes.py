@@ -4,7 +4,7 @@ The numbers are the design model's (:mod:`tuner.model.speed_change`, the same ru
 ``tuner analyze`` and ``tuner tune`` report, the gains read from the schedule at the
 speed measured every period); beside them the gate's peaks as ``tuner check`` stored
 them in ``check.json`` (``speed_changes``), when it holds them for these gains. The
-report may not import the gate (:mod:`tuner.check`): it reads only what it stored.
+report may not import the gate (:mod:`tuner.gate`): it reads only what it stored.
 Plain numpy: no matplotlib here (the plot is :mod:`tuner.report.plots.speed_change`).
 """
 
@@ -88,8 +88,8 @@ def gate_speed_changes(check: Mapping[str, object] | None) -> dict[tuple[int, fl
         where = [_number(entry.get(key)) for key in ("curve", "entry_speed_kmh", "exit_speed_kmh")]
         if None in numbers.values() or None in where:
             continue
-        found[(int(where[0]), where[1], where[2])] = numbers
-    return found
+        found[(int(where[0]), where[1], where[2])] = numbers  # type: ignore[arg-type]  # no None: checked above
+    return found  # type: ignore[return-value]
 
 
 def speed_change_history(spec: Spec, record: GainsRecord, figures: SpeedChangeFigures) -> SpeedChangeHistory:

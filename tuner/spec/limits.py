@@ -29,6 +29,25 @@ def _given(section, key: str) -> bool:
     return key in section.model_fields_set
 
 
+def _commissioning_limits(spec: Spec) -> str:
+    """The limits on the margins a commissioning engineer checks, in one line: those set,
+    then those not set (the inner loop's only where there is one)."""
+    limits = spec.specs
+    margins = [
+        ("outer-loop Ms", "<=", limits.max_outer_sensitivity, "", "specs.max_outer_sensitivity"),
+        ("inner-loop Ms", "<=", limits.max_inner_sensitivity, "", "specs.max_inner_sensitivity"),
+        ("delay margin", ">=", limits.min_delay_margin_s, " s", "specs.min_delay_margin_s"),
+    ]
+    if not spec.controller.has_inner_loop:
+        margins.pop(1)
+    applied = [f"{name} {relation} {value:g}{unit}" for name, relation, value, unit, _ in margins if value is not None]
+    unset = [(name, key) for name, _, value, _, key in margins if value is None]
+    if unset:
+        names, keys = ", ".join(name for name, _ in unset), ", ".join(key for _, key in unset)
+        applied.append(f"{names}: none ({keys} not set; none assumed)")
+    return "; ".join(applied)
+
+
 def applied_limits(spec: Spec) -> list[str]:
     """One line per limit the run applies or does not, ``[default]`` where the spec is silent."""
     limits = spec.specs
@@ -49,12 +68,20 @@ def applied_limits(spec: Spec) -> list[str]:
     )
     for name, value, unit, key in optional:
         lines.append(f"{name}: none ({key} not set; none assumed)" if value is None else f"{name} <= {value:g}{unit}")
+    lines.append(_commissioning_limits(spec))
     if limits.bandwidth_ratio is not None:
-        mark = "" if _given(limits, "bandwidth_definition") else " [default]"
-        lines.append(
-            f"bandwidth ratio in [{limits.bandwidth_ratio[0]:g}, {limits.bandwidth_ratio[1]:g}], "
-            f"outer bandwidth by {limits.bandwidth_definition.value}{mark}"
-        )
+        definition = f"outer bandwidth by {limits.bandwidth_definition.value}"
+        definition += "" if _given(limits, "bandwidth_definition") else " [default]"
+        low, high = limits.bandwidth_ratio
+        if _given(limits, "bandwidth_ratio"):
+            lines.append(f"bandwidth ratio in [{low:g}, {high:g}], {definition}")
+        else:
+            lines.append(
+                f"bandwidth ratio >= {low:g} [default: the spec of a cascade sets no specs.bandwidth_ratio; "
+                f"bandwidth_ratio: off turns it off], {definition}"
+            )
+    elif spec.controller.topology.value == "cascade":
+        lines.append("bandwidth ratio: none (specs.bandwidth_ratio: off in the spec)")
     mark = "" if _given(limits, "slowest_decay_s") else " [default: the spec sets no specs.slowest_decay_s]"
     lines.append(f"slowest closed-loop decay <= {limits.slowest_decay_s:g} s{mark}")
     robustness = spec.robustness

@@ -13,9 +13,10 @@ from __future__ import annotations
 
 import hashlib
 import math
+from collections.abc import Mapping
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Literal
 
 from pydantic import (
     BaseModel,
@@ -48,6 +49,7 @@ __all__ = [
     "Disturbance",
     "Objective",
     "BandwidthDefinition",
+    "DEFAULT_BANDWIDTH_RATIO",
     "GAIN_KEYS",
     "Vehicle",
     "Actuator",
@@ -162,12 +164,15 @@ GAIN_KEYS: dict[Structure, tuple[str, ...]] = {
 GAIN_RANGE = Plausible(1e-6, 1e6, "", "a PI gain within six decades of the paper's 0.16 to 7")
 # tau_f_s is a time constant of the feed-forward filter, 3 s in the paper's experiment
 FILTER_RANGE = Plausible(1e-3, 1e3, "s", "the feed-forward filter's time constant, 3 s in the paper")
-Gain = ranged(
-    min(GAIN_RANGE.low, FILTER_RANGE.low),
-    max(GAIN_RANGE.high, FILTER_RANGE.high),
-    "",
-    "kp and ki within six decades of the paper's 0.16 to 7; tau_f_s from 1 ms to 1000 s",
-)
+if TYPE_CHECKING:  # to the type checker the ranged numbers are their Python types
+    Gain = float
+else:
+    Gain = ranged(
+        min(GAIN_RANGE.low, FILTER_RANGE.low),
+        max(GAIN_RANGE.high, FILTER_RANGE.high),
+        "",
+        "kp and ki within six decades of the paper's 0.16 to 7; tau_f_s from 1 ms to 1000 s",
+    )
 
 
 class _Frozen(BaseModel):
@@ -240,8 +245,14 @@ class Controller(_Frozen):
         actuator model predicts for the feed-forward's stroke."""
         return self.reference_feedforward and self.feedforward is Feedforward.TWO_DEGREE_OF_FREEDOM
 
+    @property
+    def has_inner_loop(self) -> bool:
+        """An inner loop closes on the sampled angle: two PI blocks in a cascade (series and
+        F-PI close one loop)."""
+        return self.structure is not Structure.F_PI and self.topology is Topology.CASCADE
 
-def check_gain_keys(gains: dict[str, float], structure: Structure, where: str) -> None:
+
+def check_gain_keys(gains: Mapping[str, object], structure: Structure, where: str) -> None:
     """Raise ``ValueError`` unless ``gains`` has exactly the keys of ``structure``."""
     expected = GAIN_KEYS[structure]
     missing = [k for k in expected if k not in gains]
@@ -283,7 +294,13 @@ class Track(_Frozen):
     :func:`tuner.spec.route.load_route`; only ``tuner route`` takes such a spec).
     """
 
-    curves: Annotated[list[Curve], Field(min_length=1, max_length=50)] | None = None
+    if TYPE_CHECKING:
+        # Every command but `tuner route` refuses a route spec, and tuner.gate.route drives
+        # copies of a route spec with their curves filled in: past the readers every spec
+        # has its curves, which is what the type checker is told.
+        curves: list[Curve]
+    else:
+        curves: Annotated[list[Curve], Field(min_length=1, max_length=50)] | None = None
     route_file: Annotated[str, Field(min_length=1, max_length=4096, strict=True)] | None = None
     transition_m: ranged(0.0, 200.0, "m", "clothoid transitions on tram track are 0 to tens of metres") = 0.0
     disturbance: Disturbance = Disturbance.EXACT
@@ -327,7 +344,19 @@ class Operating(_Frozen):
         return sorted(speeds)
 
 
-_Ratio = ranged(1.0, 1000.0, "", "inner over outer bandwidth: a cascade's inner loop is the faster one")
+if TYPE_CHECKING:
+    _Ratio = float
+else:
+    _Ratio = ranged(1.0, 1000.0, "", "inner over outer bandwidth: a cascade's inner loop is the faster one")
+
+DEFAULT_BANDWIDTH_RATIO = (5.0, 1000.0)
+"""The inner/outer bandwidth window a cascade is held to when its spec sets no
+``specs.bandwidth_ratio``: at least 5, the lower edge of the paper's window (section 4:
+5 to 10). Below it the outer loop is not slow enough for the inner one to look like a
+unit gain to it, and nothing keeps a two-loop design a cascade (a spec with no window
+tunes to an outer loop faster than its inner one). Its upper edge is the top of the
+field's range: the paper's 10 bounds how fast the inner loop runs, which the stroke rate
+and noise gain limits hold directly where the spec sets them."""
 
 
 class Specs(_Frozen):
@@ -337,9 +366,19 @@ class Specs(_Frozen):
     target, reported but not gating. Each other limit is optional, but for two with
     defaults: ``max_sensitivity`` (2.0) and ``slowest_decay_s``.
 
+    ``bandwidth_ratio``: the window of inner over outer bandwidth; a cascade whose spec
+    leaves it out is held to :data:`DEFAULT_BANDWIDTH_RATIO` (at least 5), and
+    ``bandwidth_ratio: off`` (or null) holds it to none.
     ``bandwidth_definition`` says which crossing of ``|T_outer|`` the ratio takes
     (:class:`BandwidthDefinition`); ``max_complementary_sensitivity`` bounds the peak
     of ``|T_outer|`` over frequency (None: not checked).
+
+    The margins a commissioning engineer checks (docs/figures.md), each optional:
+    ``max_outer_sensitivity`` bounds the outer loop's own Ms (the loop broken at the
+    lateral reading, the inner loop closed; with one loop, series or F-PI, its Ms there,
+    the same as Ms), ``max_inner_sensitivity`` the inner loop's alone (the outer loop
+    open; the cascade only), ``min_delay_margin_s`` (s) the dead time before the plant
+    the loop must stand.
 
     ``min_margin_pct`` (%): a design is ``met`` only when every limit holds with at
     least this margin, relative to the limit (:func:`tuner.spec.verdicts.spec_margins`);
@@ -370,6 +409,15 @@ class Specs(_Frozen):
     max_complementary_sensitivity: (
         ranged(1.0, 10.0, "", "Mt, peak of abs(T_outer), is at least 1; 1.2 to 1.5 is usual") | None
     ) = None
+    max_outer_sensitivity: (
+        ranged(1.0, 10.0, "", "an Ms is above 1; 1.2 to 2 is usual, past 10 nothing is robust", low_open=True) | None
+    ) = None
+    max_inner_sensitivity: (
+        ranged(1.0, 10.0, "", "an Ms is above 1; 1.2 to 2 is usual, past 10 nothing is robust", low_open=True) | None
+    ) = None
+    min_delay_margin_s: (
+        ranged(0.0, 10.0, "s", "a dead time of milliseconds to a second before the actuator", low_open=True) | None
+    ) = None
     # 20 s: above the 10 s of tau_f's default bound, far below t2000's first 2000 s mode
     slowest_decay_s: ranged(0.01, 1000.0, "s", "closed-loop modes decay in seconds; 20 s admits tau_f of 10 s") = 20.0
     # 0.5% of each limit: 20 times the largest disagreement of the design's and the
@@ -377,6 +425,11 @@ class Specs(_Frozen):
     min_margin_pct: ranged(0.0, 20.0, "%", "a margin of a few percent of a limit at most; 0.5 by default") = 0.5
     # the gains that may end on a bound of the search box (true: every gain)
     allow_gains_on_bounds: StrictBool | tuple[StrictStr, ...] = False
+
+    @field_validator("bandwidth_ratio", mode="before")
+    @classmethod
+    def _off(cls, window: object) -> object:
+        return None if window is False or window == "off" else window  # YAML reads `off` as false
 
     @field_validator("bandwidth_ratio")
     @classmethod
@@ -395,7 +448,10 @@ class Specs(_Frozen):
         return self
 
 
-_Seed = ranged(0, 2**32 - 1, "", "numpy seeds are non-negative", integer=True)
+if TYPE_CHECKING:
+    _Seed = int
+else:
+    _Seed = ranged(0, 2**32 - 1, "", "numpy seeds are non-negative", integer=True)
 
 
 class Solver(_Frozen):
@@ -427,11 +483,18 @@ GatedSpec = Literal[
     "bandwidth_ratio",
     "complementary_sensitivity",
     "slowest_decay",
+    "outer_sensitivity",
+    "inner_sensitivity",
+    "delay_margin",
 ]
 
 
-_Scale = ranged(0.1, 10.0, "", "a tenth to ten times the nominal value")
-_Lag = ranged(0.0, 0.1, "s", "a measurement lags by a few controller periods at most")
+if TYPE_CHECKING:
+    _Scale = float
+    _Lag = float
+else:
+    _Scale = ranged(0.1, 10.0, "", "a tenth to ten times the nominal value")
+    _Lag = ranged(0.0, 0.1, "s", "a measurement lags by a few controller periods at most")
 Interval = tuple[_Scale, _Scale]
 
 
@@ -463,6 +526,15 @@ class Robustness(_Frozen):
         "max_sensitivity",
         "noise_gain",
     )
+
+    @property
+    def held_specs(self) -> tuple[str, ...]:
+        """The specs held over the whole box: ``gated_specs``, and with ``stable`` among them
+        ``slowest_decay`` too, so that "stable over the box" means every mode decays within
+        ``specs.slowest_decay_s`` at every plant of it, not a spectral radius a hair below 1
+        (docs/model.md, the gate's models in the tune)."""
+        extra = ("slowest_decay",) if "stable" in self.gated_specs and "slowest_decay" not in self.gated_specs else ()
+        return (*self.gated_specs, *extra)
 
     @field_validator("tau_scale", "speed_scale", "lever_scale", "sensor_offset_scale", "beta_scale", "beta_delay_s")
     @classmethod
@@ -534,10 +606,20 @@ class Spec(_Frozen):
                 f"robustness.beta_delay_s: the measured beta's lag is modelled up to one controller period "
                 f"({self.controller.sample_time_s:g} s), got {self.robustness.beta_delay_s[1]:g} s"
             )
+        if "bandwidth_ratio" not in self.specs.model_fields_set and self.controller.topology is Topology.CASCADE:
+            # a cascade is held apart by default; the field stays unset, so it is printed as a default
+            values = {**dict(self.specs), "bandwidth_ratio": DEFAULT_BANDWIDTH_RATIO}
+            specs = Specs.model_construct(_fields_set=set(self.specs.model_fields_set), **values)
+            object.__setattr__(self, "specs", specs)
         if self.specs.bandwidth_ratio is not None and self.controller.topology is Topology.SERIES:
             raise ValueError(
                 "specs.bandwidth_ratio: topology series closes one loop, C1 C2 G2 G1, so there is no "
                 "inner loop to separate; use topology cascade or leave the ratio out"
+            )
+        if self.specs.max_inner_sensitivity is not None and not self.controller.has_inner_loop:
+            raise ValueError(
+                "specs.max_inner_sensitivity: only a cascade (topology cascade, PII or F-PII) has an inner loop; "
+                "series and F-PI close one loop, bounded by specs.max_sensitivity or specs.max_outer_sensitivity"
             )
         noise_figures = (self.specs.lateral_target_mm, self.specs.max_noise_gain)
         if self.objective is Objective.NOISE_GAIN and noise_figures == (None, None):
@@ -564,7 +646,7 @@ def spec_reference():
     """Every field of a spec with its unit, plausible range, reason and default.
 
     A list of :class:`~tuner.spec.validation.FieldReference`, in the order of the spec
-    file; the README's spec reference is generated from it.
+    file; the spec reference of docs/spec.md is generated from it.
     """
     return field_reference(Spec)
 

@@ -5,12 +5,18 @@ searched on the independent path.
 scale, lever scale, sensor-offset scale) over the schedule's (or the grid's) speed
 range and the box; an interval of zero width is not drawn, its one value is taken.
 Every gated spec is judged at each sample by the check's own model
-(:func:`tuner.check.gate.check_points`: RK4 on the continuous plant, python-control for the
+(:func:`tuner.gate.gate.check_points`: RK4 on the continuous plant, python-control for the
 frequency figures and the closed-loop poles; the step response only when the box gates
 the overshoot, no other figure reads it), the plant's tau, lever L and sensor
-offset D scaled and the controller's feed-forward on the spec's tau and L. Stability
-is graded by the spectral radius of the closed loop the check assembles: its margin
-is ``1 - radius``.
+offset D scaled and the controller's feed-forward on the spec's tau and L, with the
+physics of the check's perturbed models: the nonlinear sensor of eq. 1 on the exact
+geometry, the sensor's noise with its seed and the controller's stroke and rate limits
+with their anti-windup, judged as those models are (a gated stroke before the limit, a
+rate cut failing a gated stroke rate). So the certificate and the box's corners judge
+the same plant: a corner that fails cannot sit beside a certificate that holds it.
+Stability is graded by the spectral radius of the closed loop the check assembles: its
+margin is ``1 - radius``; with ``stable`` gated, ``slowest_decay`` is held over the box
+too (``robustness.held_specs``).
 
 Sampling cannot find a worst case (MathWorks says as much of ``usample``), so every
 gated spec is searched: a bounded Nelder-Mead (scipy) over the scheduled speed and
@@ -22,7 +28,7 @@ only the curve its seed names (none for a figure of the speed alone).
 Every point tried must hold every gated spec, with no tolerance beyond the two
 implementations' agreement: the largest difference of that spec's margin between the
 design's figures (figures.json) and the check's nominal model at the same points
-(:func:`tuner.check.findings.measured_agreement`), stated in the output; zero when
+(:func:`tuner.gate.findings.measured_agreement`), stated in the output; zero when
 nothing could be compared.
 
 The samples (one chunk per worker, whose runs are simulated together) and the
@@ -38,8 +44,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.optimize import minimize
 
-from tuner.check.findings import Agreement
-from tuner.check.gate import BOX_NOMINAL, BOX_SCALES, CheckedPoint, CheckModel, ModelResult, check_points, gains_at
+from tuner.gate.findings import Agreement
+from tuner.gate.gate import BOX_NOMINAL, BOX_SCALES, CheckedPoint, ModelResult, check_models, check_points, gains_at
 from tuner.results.gains import GainsRecord
 from tuner.runtime.executor import open_executor
 from tuner.spec.schema import Spec
@@ -47,7 +53,7 @@ from tuner.spec.schema import Spec
 __all__ = ["BoxPoint", "Certificate", "certify_box", "search_seeds"]
 
 _EVALUATIONS_PER_DIMENSION = 8  # Nelder-Mead evaluations of each search, per dimension searched
-# specs of the speed and plant alone, the same on every curve (issue 20's two are named ahead of their margins)
+# specs of the speed and plant alone, the same on every curve
 _SPEED_ONLY = frozenset(
     {
         "max_sensitivity",
@@ -57,6 +63,9 @@ _SPEED_ONLY = frozenset(
         "overshoot",
         "complementary_sensitivity",
         "slowest_decay",
+        "outer_sensitivity",
+        "inner_sensitivity",
+        "delay_margin",
     }
 )
 _FIRST_STEP = 0.25  # the first simplex's step along each dimension, a quarter of its interval
@@ -82,7 +91,7 @@ class BoxPoint:
 
     @property
     def scales(self) -> tuple[float, ...]:
-        """The box's dimensions at this point, in :data:`tuner.check.gate.BOX_SCALES` order."""
+        """The box's dimensions at this point, in :data:`tuner.gate.gate.BOX_SCALES` order."""
         return tuple(getattr(self, name) for name in BOX_SCALES)
 
     def as_dict(self) -> dict[str, object]:
@@ -139,11 +148,13 @@ class Certificate:
 
 def _box_task(spec: Spec, record: GainsRecord, speed: float, *scales: float, curve_radius: float | None = None):
     """The check's point at one box point: scheduled speed (km/h) and the dimensions of
-    :data:`tuner.check.gate.BOX_SCALES`, as a task of :func:`tuner.check.gate.check_points`.
+    :data:`tuner.gate.gate.BOX_SCALES`, as a task of :func:`tuner.gate.gate.check_points`.
     ``curve_radius`` (m): only that curve is run (a figure of the speed alone is the same
     on every curve)."""
-    gated = frozenset(spec.robustness.gated_specs)
-    model = CheckModel("box", gated=gated, **dict(zip(BOX_SCALES, scales, strict=True)))
+    assert spec.robustness is not None  # the certificate runs only on a spec with a box
+    gated = frozenset(spec.robustness.held_specs)
+    harsh = check_models(spec)[1]  # the perturbed models' physics: the sensor of eq. 1, the noise, the limits
+    model = replace(harsh, name="box", gated=gated, **dict(zip(BOX_SCALES, scales, strict=True)))  # type: ignore[arg-type]
     curves = [curve for curve in spec.track.curves if curve_radius is None or curve.radius_m == curve_radius]
     return spec, model, gains_at(record, speed), speed, curves
 
@@ -151,7 +162,8 @@ def _box_task(spec: Spec, record: GainsRecord, speed: float, *scales: float, cur
 def _found(spec: Spec, points: list[CheckedPoint]) -> dict[str, tuple[float, float | None]]:
     """``{spec: (margin, radius)}`` of the gated specs over one box point's curves;
     ``stable``'s margin is ``1 - spectral radius``."""
-    gated = frozenset(spec.robustness.gated_specs)
+    assert spec.robustness is not None
+    gated = frozenset(spec.robustness.held_specs)
     found: dict[str, tuple[float, float | None]] = {}
     for point in points:
         names = [name for name in gated if name in point.margins] + ["stable"] * ("stable" in gated)
@@ -176,12 +188,13 @@ def _margins(spec: Spec, record: GainsRecord, speed: float, *scales: float, curv
 
 def _gates_overshoot(spec: Spec) -> bool:
     """Whether the box gates the overshoot: else no step is simulated for its points."""
+    assert spec.robustness is not None
     return "overshoot" in spec.robustness.gated_specs
 
 
 def _sample_chunk(items: list[tuple[Spec, GainsRecord, tuple[float, ...]]]) -> list[dict]:
     """:func:`_margins` of every sample of a chunk, their runs simulated together
-    (:func:`tuner.check.gate.check_points`: the same figures as one by one)."""
+    (:func:`tuner.gate.gate.check_points`: the same figures as one by one)."""
     tasks = [_box_task(spec, record, *sample) for spec, record, sample in items]
     points = check_points(tasks, overshoot=any(_gates_overshoot(spec) for spec, _, _ in items))
     return [_found(spec, found) for (spec, _, _), found in zip(items, points, strict=True)]
@@ -236,25 +249,21 @@ def _search_task(spec: Spec, record: GainsRecord, start: BoxPoint) -> tuple[BoxP
     margin, values = min(tried, key=lambda item: item[0])
     if not margin < start.margin:
         return start, len(tried)
-    return BoxPoint(start.spec, margin, *values, start.radius_m, "search"), len(tried)
+    return BoxPoint(start.spec, margin, *values, start.radius_m, "search"), len(tried)  # type: ignore[arg-type, call-arg]
 
 
 def _note(spec: Spec, record: GainsRecord) -> str:
     """What the certificate covered, in words: the dimensions searched and those held."""
-    # a scale by its name (tau scale), the measured beta's lag (beta_delay_s) with its unit
-    scale = [name.endswith("_scale") for name in BOX_SCALES]
-    words = ["scheduled speed"] + [
-        name.removesuffix("_scale").replace("_", " ") + " scale"
-        if is_scale
-        else name.removesuffix("_s").replace("_", " ")
-        for name, is_scale in zip(BOX_SCALES, scale, strict=True)
+    words = [
+        "scheduled speed",
+        *(
+            name.removesuffix("_scale").replace("_", " ") + " scale" if name.endswith("_scale") else "beta lag"
+            for name in BOX_SCALES
+        ),
     ]
-    units = [""] + ["" if is_scale else " s" for is_scale in scale]
     ranges = _ranges(spec, record)
     searched = [word for word, (low, high) in zip(words, ranges, strict=True) if low < high]
-    held = [
-        f"{word} {low:g}{unit}" for word, unit, (low, high) in zip(words, units, ranges, strict=True) if low == high
-    ]
+    held = [f"{word} {low:g}" for word, (low, high) in zip(words, ranges, strict=True) if low == high]
     text = f"{', '.join(searched[:-1])} and {searched[-1]}" if len(searched) > 1 else "".join(searched)
     covered = f"{text} over the whole box" if searched else "a box of one plant"
     return covered + (f"; point intervals: {', '.join(held)}" if held else "")
@@ -266,7 +275,8 @@ def search_seeds(
     """Where each gated spec's searches start: its worst sample, its worst corner point
     in the check's perturbed models (``corners``) and the worst point the design path
     recorded in ``gains.yaml``'s ``robustness.worst``, each once."""
-    gated = set(spec.robustness.gated_specs)
+    assert spec.robustness is not None
+    gated: set[str] = set(spec.robustness.held_specs)
     seeds = list(sampled.values())
     worst_corner: dict[str, BoxPoint] = {}
     for result in corners:
@@ -276,7 +286,7 @@ def search_seeds(
             margins["stable"] = 1 - point.figures.spectral_radius
             for name in gated & margins.keys():
                 radius = None if name in _SPEED_ONLY else point.figures.radius_m
-                candidate = BoxPoint(name, margins[name], point.figures.speed_kmh, *scales, radius, "corner")
+                candidate = BoxPoint(name, margins[name], point.figures.speed_kmh, *scales, radius, "corner")  # type: ignore[call-arg]
                 if name not in worst_corner or candidate.margin < worst_corner[name].margin:
                     worst_corner[name] = candidate
     # a corner's margin is its perturbed model's (harsh physics): the search judges the seed again in its own
@@ -293,7 +303,7 @@ def search_seeds(
         except (AttributeError, KeyError, TypeError, ValueError):
             continue  # a hand-edited record: the other seeds remain
         if name in gated:
-            seeds.append(BoxPoint(name, math.inf, speed, *scales, radius, "design"))
+            seeds.append(BoxPoint(name, math.inf, speed, *scales, radius, "design"))  # type: ignore[call-arg]
     curves = {curve.radius_m for curve in spec.track.curves}
     ranges = _ranges(spec, record)
     usable = []
@@ -322,6 +332,7 @@ def certify_box(
     (None: zero).
     """
     box = spec.robustness
+    assert box is not None  # the check certifies only a spec with a box
     ranges = _ranges(spec, record)
     rng = np.random.default_rng(box.noise_seed)
     count = box.samples
@@ -336,7 +347,7 @@ def certify_box(
         for sample, margins in zip(samples, judged, strict=True):
             for name, (margin, radius) in margins.items():
                 if name not in worst or margin < worst[name].margin:
-                    worst[name] = BoxPoint(name, margin, *sample, radius, "sample")
+                    worst[name] = BoxPoint(name, margin, *sample, radius, "sample")  # type: ignore[arg-type, call-arg]
         seeds = search_seeds(spec, record, worst, corners)
         tasks = [(spec, record, seed) for seed in seeds]
         searches = executor.starmap(_search_task, tasks, chunk_size=1, label="box searches")

@@ -1,9 +1,9 @@
-"""What one batch of the gate's runs shares, and the numbers of one run (tuner/check/integrate.py).
+"""What one batch of the gate's runs shares, and the numbers of one run (tuner/gate/integrate.py).
 
 :class:`LoopShape` is what every run of a batch has in common (how the blocks connect, the
 delay, the substeps); :class:`LoopRun` is everything else, in SI units. Both are read by
-:mod:`tuner.check.controller` (the blocks and limits) and :mod:`tuner.check.integrate`
-(the plant and the stepping), and built by :mod:`tuner.check.simulate`.
+:mod:`tuner.gate.controller` (the blocks and limits) and :mod:`tuner.gate.integrate`
+(the plant and the stepping), and built by :mod:`tuner.gate.simulate`.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ class LoopShape:
         """The controller's blocks, by name: ``outer`` always, ``inner`` with two PI
         blocks, ``feedforward`` unless the structure is PII, ``model`` (the actuator
         model predicting the feed-forward stroke's angle) in the two-degree-of-freedom cascade."""
-        names = ("outer",) if self.structure is Structure.F_PI else ("outer", "inner")
+        names: tuple[str, ...] = ("outer",) if self.structure is Structure.F_PI else ("outer", "inner")
         names = names if self.structure is Structure.PII else (*names, "feedforward")
         return (*names, "model") if self.predicts_angle else names
 

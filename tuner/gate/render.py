@@ -12,13 +12,14 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from tuner import __version__
 from tuner.core.console import format_figure, json_safe, print_table, wide_console
+from tuner.core.version import __version__
+from tuner.results.check_file import CHECK_RECORD
 from tuner.results.tables import FIGURE_SPECS, SHORT_NAMES
 
 if TYPE_CHECKING:
-    from tuner.check.certify import Certificate
-    from tuner.check.gate import CheckedPoint, ModelResult
+    from tuner.gate.certify import Certificate
+    from tuner.gate.gate import CheckedPoint, ModelResult
     from tuner.spec.schema import Spec
     from tuner.spec.speed_changes import SpeedChangeFigures
 
@@ -45,11 +46,12 @@ _COLUMNS = (
     ("stroke_peak_mm", "stroke mm", "stroke", True),
     ("stroke_rate_peak_mm_s", "rate mm/s", "stroke_rate", True),
     ("slowest_decay_s", "decay s", "slowest_decay", False),
+    ("outer_max_sensitivity", "Ms outer", "outer_sensitivity", False),
+    ("inner_max_sensitivity", "Ms inner", "inner_sensitivity", False),
+    ("delay_margin_s", "delay margin s", "delay_margin", False),
 )  # (figure, header, spec, shown without --wide)
 NEAR = 0.01
 """Relative margin within which a gating spec counts as at its limit: such points are tabled."""
-CHECK_RECORD = "check.json"
-"""The file ``tuner check`` stores its verdicts and certificate in, in the results directory."""
 _MOST_ROWS = 12  # rows of the near-limit table; the rest are counted
 _TIGHTEST = 3  # specs named in a model's verdict line
 _FIGURE_OF = {check: key for key, check in FIGURE_SPECS.items()} | {"stable": "spectral_radius"}
@@ -65,7 +67,7 @@ def _cell(point: CheckedPoint, key: str, check: str | None, colour: bool, wide: 
         margin = point.margins.get(check)
         style = "bold red" if point.gating(check) else "yellow"  # yellow: reported, not gating here
         finite = margin is not None and math.isfinite(margin)
-        text = f"{text}✗ {_percent(margin)}" if wide and finite else f"{text}✗"
+        text = f"{text}✗ {_percent(margin)}" if wide and finite and margin is not None else f"{text}✗"
         text += " (cut)" if check in point.cut and check not in point.saturated else ""
         return f"[{style}]{text}[/]"
     if check in point.saturated:
@@ -130,6 +132,9 @@ def _limit_text(spec: Spec, name: str) -> str:
             f"{limits.max_complementary_sensitivity:g}" if limits.max_complementary_sensitivity is not None else "-"
         ),
         "slowest_decay": f"{limits.slowest_decay_s:g} s",
+        "outer_sensitivity": f"{limits.max_outer_sensitivity:g}" if limits.max_outer_sensitivity is not None else "-",
+        "inner_sensitivity": f"{limits.max_inner_sensitivity:g}" if limits.max_inner_sensitivity is not None else "-",
+        "delay_margin": f">= {limits.min_delay_margin_s:g} s" if limits.min_delay_margin_s is not None else "-",
         "stroke": f"{actuator.stroke_limit_mm:g} mm" if actuator.stroke_limit_mm is not None else "-",
         "stroke_rate": f"{actuator.stroke_rate_limit_mm_s:g} mm/s" if actuator.stroke_rate_limit_mm_s else "-",
     }
@@ -190,7 +195,7 @@ def _near_table(result: ModelResult, spec: Spec, rows: list) -> Table:
         ("limit", "right"),
         ("margin", "right"),
     ):
-        table.add_column(header, justify=justify)
+        table.add_column(header, justify=justify)  # type: ignore[arg-type]  # rich's justify literals
     for speeds, name, radii, value, margin, note in rows[:_MOST_ROWS]:
         where = "all" if len(radii) == curves and curves > 1 else " ".join(format_figure(r) for r in radii)
         text = "at limit" if note == "saturated" else _percent(margin) + (" cut" if note == "cut" else "")
@@ -370,6 +375,7 @@ def check_record(
     findings: list[str],
     certificate: Certificate | None,
     speed_changes: Sequence[SpeedChangeFigures] = (),
+    gains_passed: bool | None = None,
 ) -> str:
     """The document ``tuner check`` stores as ``DIR/check.json`` (docs/results.md): what it
     printed in brief, each model's verdict line and the box certificate, and with
@@ -383,6 +389,8 @@ def check_record(
         "gains_sha256": gains_sha256,
         "header": header,
         "pass": passed,
+        # the gains hold everywhere, and what failed is only exports that tuner export re-makes
+        "gains_pass": passed if gains_passed is None else gains_passed,
         "models": [
             {
                 "name": result.model.name,

@@ -17,7 +17,7 @@ adds a function here for each thing in DIR it verifies:
   well inside the allowance); this finds it.
 * :func:`speed_change_findings`: a speed change's figure that ``DIR/figures.json``
   reports (its run's and the constant-speed runs' lateral, stroke and stroke-rate
-  peaks) and that the gate's own run of it (:mod:`tuner.check.speed_change`) does not
+  peaks) and that the gate's own run of it (:mod:`tuner.gate.speed_change`) does not
   reproduce within the same 1%, or that was read from other gains or by another rule.
 """
 
@@ -28,7 +28,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from tuner.results.figures_file import SPEED_CHANGE_GAINS_RULE
 from tuner.results.gains import GainsRecord, same_as_written
@@ -38,7 +38,7 @@ from tuner.spec.trust import infinite_bandwidths, thinnest_margin, trust_reasons
 from tuner.spec.verdicts import PointFigures, spec_margins
 
 if TYPE_CHECKING:
-    from tuner.check.gate import ModelResult
+    from tuner.gate.gate import ModelResult
 
 __all__ = [
     "CLAIMED_FIGURES",
@@ -69,7 +69,7 @@ _FLOOR = 1e-6  # absolute, in each figure's unit: below this two values are both
 class Agreement:
     """How far the design's and the gate's margins lie apart (dimensionless, per spec;
     ``stable``'s in spectral radius), measured at ``points`` points of figures.json.
-    The certificate tolerates no more than this (:mod:`tuner.check.certify`)."""
+    The certificate tolerates no more than this (:mod:`tuner.gate.certify`)."""
 
     margins: dict[str, float]
     points: int
@@ -144,8 +144,9 @@ def _disagree(claimed: float, found: float) -> bool:
 
 
 def _claimed_gains(claim: dict, document: dict, record: GainsRecord) -> object:
-    """The gains a point of figures.json was computed with: its own ``gains`` (written
-    since issue 20), else the document's one ``gains`` for fixed gains; None for a
+    """The gains a point of figures.json was computed with: its own ``gains`` (what
+    ``tuner tune`` writes), else the document's one ``gains`` for fixed gains (a file
+    without per-point gains); None for a
     schedule's point without them (the document's ``gains`` is one breakpoint's)."""
     if "gains" in claim:
         return claim["gains"]
@@ -221,7 +222,7 @@ def _figure_findings(figures_path: Path, where: str, claim: dict, figures: Point
 
 def _speed_change_key(entry: Mapping[str, object]) -> tuple[int, float, float]:
     """``(curve, entry_speed_kmh, exit_speed_kmh)`` of a speed change (figures.json's or the gate's)."""
-    return (int(entry["curve"]), float(entry["entry_speed_kmh"]), float(entry["exit_speed_kmh"]))
+    return (int(entry["curve"]), float(entry["entry_speed_kmh"]), float(entry["exit_speed_kmh"]))  # type: ignore[call-overload, arg-type]
 
 
 def _same_rows(claimed: object, rows: Sequence[Mapping[str, float]]) -> bool:
@@ -284,8 +285,11 @@ def _speed_change_figure_findings(
     figures_path: Path, where: str, claim: Mapping[str, object], gate: SpeedChangeFigures
 ) -> list[str]:
     found = gate.as_dict()
-    sides = (("", claim, found), ("entry_constant.", claim.get("entry_constant"), found["entry_constant"]))
-    sides += (("exit_constant.", claim.get("exit_constant"), found["exit_constant"]),)
+    sides: tuple[tuple[str, object, Any], ...] = (
+        ("", claim, found),
+        ("entry_constant.", claim.get("entry_constant"), found["entry_constant"]),
+        ("exit_constant.", claim.get("exit_constant"), found["exit_constant"]),
+    )
     findings = []
     for prefix, claimed_side, found_side in sides:
         for key in SPEED_CHANGE_FIGURES:
@@ -310,7 +314,7 @@ class _Claimed:
 def _margins_of(spec: Spec, figures: PointFigures | _Claimed) -> dict[str, float]:
     """The spec's margins (:func:`tuner.spec.verdicts.spec_margins`), and ``stable``'s as
     ``1 - spectral radius``."""
-    margins = spec_margins(spec, figures)
+    margins = spec_margins(spec, figures)  # type: ignore[arg-type]  # _Claimed reads as PointFigures
     margins["stable"] = 1 - figures.spectral_radius
     return margins
 

@@ -3,10 +3,10 @@
 Written from docs/model.md (the exported controller, "One period" steps 2 to 8) a second
 time, sharing no code with :mod:`tuner.results.controller_reference`: each block is a
 first-order difference equation in the velocity form, its coefficients sampled by
-python-control (:func:`tuner.check.simulate.difference_equation`); the stroke and rate
+python-control (:func:`tuner.gate.simulate.difference_equation`); the stroke and rate
 limits cut the command, the block that makes the command tracks the limited command and
 a two-block structure's first block integrates conditionally.
-:mod:`tuner.check.integrate` steps it with the plant, one numpy element per run (the
+:mod:`tuner.gate.integrate` steps it with the plant, one numpy element per run (the
 limits through masks) or one run on Python floats; tests/test_check_limits.py holds it
 to :class:`tuner.results.controller_reference.ReferenceController`.
 """
@@ -17,10 +17,12 @@ import functools
 import math
 import operator
 from collections import deque
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
-from tuner.check.loop_run import LoopRun, LoopShape
+from tuner.gate.loop_run import LoopRun, LoopShape
 from tuner.spec.schema import Structure, Topology
 
 __all__ = ["Controller", "VelocityBlocks"]
@@ -36,6 +38,13 @@ class VelocityBlocks:
 
     def __init__(self, coefficients: list[tuple[float, float, float]], floats: bool):
         pole, current, previous = np.array(coefficients, float).T
+        # one run's floats, or numpy arrays of every run's (the same arithmetic)
+        self.pole: Any
+        self.current: Any
+        self.previous: Any
+        self.output: Any
+        self.input: Any
+        self._finite: Callable[[Any], Any]
         if floats:
             self.pole, self.current, self.previous = float(pole[0]), float(current[0]), float(previous[0])
             self.output = self.input = 0.0
