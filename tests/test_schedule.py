@@ -120,7 +120,7 @@ def test_a_failure_between_breakpoints_is_caught_and_designed_away(tmp_path):
     assert len(scenarios.points) == 7  # the three breakpoints and two speeds inside each interval
     # Design each breakpoint alone (a schedule of one breakpoint at one speed), as a
     # per-speed tuning does, and join the answers.
-    alone, records = breakpoint_chain(spec, scenarios, dict(spec.controller.gains), lambda _: None)
+    alone, records = breakpoint_chain(spec, scenarios, dict(spec.controller.gains), lambda *_: None)
     assert all(any(r.passed for r in records if r.name.startswith(f"{s:g} km/h")) for s in (6, 12, 18))
     joined = schedule_rows(scenarios.breakpoints_kmh, alone)
     between = verify_schedule(spec, joined, per_interval=10)
