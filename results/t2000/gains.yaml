@@ -1,10 +1,10 @@
 gains:
-  kp1: 1.3028612386933793
-  ki1: 2.47766219844652
-  kp2: 0.2537238013344482
-  ki2: 18.819631671509736
-  tau_f_s: 0.05000000333160042
-spec_sha256: 8e971ed3f528c5a99ca73200c69e4dcbd22c221026ab19c763779763c8776038
+  kp1: 1.3412436005123385
+  ki1: 2.471632604560076
+  kp2: 0.2537833907232195
+  ki2: 18.92629667617834
+  tau_f_s: 0.05000000000000001
+spec_sha256: a1c614261869de98c50a71415e495bb03977eba53be550ee5c5a6aa5f5d7762a
 spec_name: t2000
 spec_path: specs/t2000.yaml
 tool_version: 0.1.0
@@ -35,150 +35,150 @@ solver:
   name: ipopt (casadi)
   status: converged
   verified: true
-  time_limit_s: 1500.0
+  time_limit_s: 300.0
   stopped_before: null
-  iterations: 1266
+  iterations: 484
   objective: lateral_peak
-  objective_value: 4.9553233444820055
+  objective_value: 4.784340586471779
   starts:
   - name: 18 km/h alone from convex
     breakpoints: 1
     passed: true
-    objective_value: 4.955313456233206
+    objective_value: 4.784338626904379
     ipopt_status: Solve_Succeeded
-    iterations: 102
+    iterations: 142
   - name: 16 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 3.9137742060436302
+    objective_value: 3.829063823179442
     ipopt_status: Solve_Succeeded
-    iterations: 18
+    iterations: 78
   - name: 14 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 3.055024787156631
+    objective_value: 2.991814207094086
     ipopt_status: Solve_Succeeded
-    iterations: 17
+    iterations: 20
   - name: 12 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 2.3089499710495405
+    objective_value: 2.263407829479782
     ipopt_status: Solve_Succeeded
-    iterations: 18
+    iterations: 22
   - name: 10 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 1.6723204755821341
+    objective_value: 1.6412180689676719
     ipopt_status: Solve_Succeeded
-    iterations: 123
+    iterations: 82
   - name: 8 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 1.141701546402037
+    objective_value: 1.1221461150516587
     ipopt_status: Solve_Succeeded
     iterations: 58
   - name: 6 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 0.7129430359293544
+    objective_value: 0.7021673410176371
     ipopt_status: Solve_Succeeded
-    iterations: 120
+    iterations: 48
   - name: breakpoints
     breakpoints: 7
     passed: true
-    objective_value: 4.9553233444820055
+    objective_value: 4.784340586471779
     ipopt_status: Solved_To_Acceptable_Level
-    iterations: 810
+    iterations: 34
 schedule:
 - speed_kmh: 6.0
-  kp1: 2.9050299919812277
-  ki1: 1.7025608302924276
-  kp2: 0.16717044588071164
-  ki2: 13.123017146463434
-  tau_f_s: 0.05110453921256376
+  kp1: 1.6865206735477976
+  ki1: 1.3425085891021717
+  kp2: 0.1669745030363425
+  ki2: 12.927317299778919
+  tau_f_s: 0.051963778364287026
 - speed_kmh: 8.0
-  kp1: 2.393668520774342
-  ki1: 1.8275319365730633
-  kp2: 0.18325321147192014
-  ki2: 14.316114355353264
-  tau_f_s: 0.05088835255968965
+  kp1: 1.6000211581143637
+  ki1: 1.4747149736128922
+  kp2: 0.179530896050451
+  ki2: 13.75495009288949
+  tau_f_s: 0.05150960338982318
 - speed_kmh: 10.0
-  kp1: 2.0223332843612045
-  ki1: 1.9538062671808176
-  kp2: 0.2005135048568998
-  ki2: 15.382815007170741
-  tau_f_s: 0.05031745117989468
+  kp1: 1.5279946758996072
+  ki1: 1.6260047884840998
+  kp2: 0.19300900842870905
+  ki2: 14.63812325409014
+  tau_f_s: 0.05103024393073035
 - speed_kmh: 12.0
-  kp1: 1.7412463271497018
-  ki1: 2.0537449660000044
-  kp2: 0.2165379263533056
-  ki2: 16.254345339004537
-  tau_f_s: 0.050213081525015496
+  kp1: 1.4589889488121157
+  ki1: 1.789511566314754
+  kp2: 0.20762341567567155
+  ki2: 15.568870245270762
+  tau_f_s: 0.05071068317218527
 - speed_kmh: 14.0
-  kp1: 1.5214968521405954
-  ki1: 2.164252855102724
-  kp2: 0.2308568809574652
-  ki2: 17.038673970648272
-  tau_f_s: 0.0500736738292505
+  kp1: 1.4108590967902326
+  ki1: 1.9909568002504716
+  kp2: 0.22171310850355258
+  ki2: 16.577583665015634
+  tau_f_s: 0.05022393684503813
 - speed_kmh: 16.0
-  kp1: 1.3717956403359208
-  ki1: 2.3007555075349475
-  kp2: 0.2434029578221279
-  ki2: 17.868965857163328
-  tau_f_s: 0.05004057353009978
+  kp1: 1.3739027910242823
+  ki1: 2.2148232317483894
+  kp2: 0.2379948840178794
+  ki2: 17.682838782789382
+  tau_f_s: 0.050104408237208124
 - speed_kmh: 18.0
-  kp1: 1.3028612386933793
-  ki1: 2.47766219844652
-  kp2: 0.2537238013344482
-  ki2: 18.819631671509736
-  tau_f_s: 0.05000000333160042
+  kp1: 1.3412436005123385
+  ki1: 2.471632604560076
+  kp2: 0.2537833907232195
+  ki2: 18.92629667617834
+  tau_f_s: 0.05000000000000001
 schedule_record:
   design_speeds_between_breakpoints: 4
   verified_speeds: 67
   verified_plant_models: 17
   passed: true
   added_breakpoints_kmh: []
-  worst_lateral_peak_mm: 4.9553233444820055
-  smallest_margin: 0.015985868642498388
+  worst_lateral_peak_mm: 4.784340586471779
+  smallest_margin: 0.005995602788025911
 at_bounds:
 - speed_kmh: 6.0
   gain: tau_f_s
   bound: lower
-  value: 0.05110453921
+  value: 0.05196377836
   limit: 0.05
 - speed_kmh: 8.0
   gain: tau_f_s
   bound: lower
-  value: 0.05088835256
+  value: 0.05150960339
   limit: 0.05
 - speed_kmh: 10.0
   gain: tau_f_s
   bound: lower
-  value: 0.05031745118
+  value: 0.05103024393
   limit: 0.05
 - speed_kmh: 12.0
   gain: tau_f_s
   bound: lower
-  value: 0.05021308153
+  value: 0.05071068317
   limit: 0.05
 - speed_kmh: 14.0
   gain: tau_f_s
   bound: lower
-  value: 0.05007367383
+  value: 0.05022393685
   limit: 0.05
 - speed_kmh: 16.0
   gain: tau_f_s
   bound: lower
-  value: 0.05004057353
+  value: 0.05010440824
   limit: 0.05
 - speed_kmh: 18.0
   gain: tau_f_s
   bound: lower
-  value: 0.05000000333
+  value: 0.05
   limit: 0.05
 trust:
-  min_margin_pct: 1.5
-  smallest_margin_pct: 1.5985868642498389
+  min_margin_pct: 0.5
+  smallest_margin_pct: 0.5995602788025911
   smallest_margin_spec: max_sensitivity
   smallest_margin_at: 18 km/h, tau x0.7, speed x1.1, beta x0.98
   allow_gains_on_bounds:
@@ -290,14 +290,14 @@ robustness:
     speed_kmh: 18.0
     radius_m: null
     plant:
-      tau_scale: 0.7
+      tau_scale: 1.3
       speed_scale: 1.1
       lever_scale: 1.0
       sensor_offset_scale: 1.0
       beta_scale: 1.02
       beta_delay_s: 0.01
-    value: 1.771225436443503
-    margin: 0.015985868642498388
+    value: 1.7892075601678943
+    margin: 0.005995799906725422
   - spec: lateral_peak
     speed_kmh: 18.0
     radius_m: 20.0
@@ -308,8 +308,8 @@ robustness:
       sensor_offset_scale: 1.0
       beta_scale: 0.98
       beta_delay_s: 0.01
-    value: 7.7754016297208945
-    margin: 0.02807479628488818
+    value: 7.713149908226233
+    margin: 0.03585626147172083
   - spec: stroke
     speed_kmh: 18.0
     radius_m: 20.0
@@ -320,10 +320,10 @@ robustness:
       sensor_offset_scale: 1.0
       beta_scale: 1.02
       beta_delay_s: 0.01
-    value: 138.68193429259296
-    margin: 0.07545377138271363
+    value: 138.63868229050036
+    margin: 0.07574211806333096
   - spec: noise_gain
-    speed_kmh: 6.0
+    speed_kmh: 18.0
     radius_m: null
     plant:
       tau_scale: 1.3
@@ -332,8 +332,8 @@ robustness:
       sensor_offset_scale: 1.0
       beta_scale: 1.02
       beta_delay_s: 0.01
-    value: 1.9639053448029646
-    margin: 0.9018047327598518
+    value: 1.430755042992088
+    margin: 0.9284622478503956
 gate_models:
   passed: true
   models:
@@ -356,21 +356,21 @@ gate_models:
   - perturbed (tau x1.3, speed x1.1, beta x1.02, beta delay 10 ms)
   speeds: 67
   points: 3417
-  smallest_margin_pct: 1.5014772784634478
-  smallest_margin_spec: lateral_peak
-  smallest_margin_at: 18 km/h on R = 20 m, perturbed (tau x1.3, speed x1.1, beta x0.98,
-    beta delay 10 ms)
+  smallest_margin_pct: 0.5995602788025911
+  smallest_margin_spec: max_sensitivity
+  smallest_margin_at: 18 km/h on R = 129 m, perturbed (tau x0.7, speed x1.1, beta
+    x0.98)
   failures: []
 stability:
   decays_within_limit: true
-  largest_spectral_radius: 0.9932186887304306
-  smallest_margin: 0.006781311269569379
-  slowest_decay_s: 1.4696353839497744
+  largest_spectral_radius: 0.9901963813712407
+  smallest_margin: 0.009803618628759336
+  slowest_decay_s: 1.0150233088590013
   slowest_decay_limit_s: 20.0
   at_speed_kmh: 6.0
   at_scales:
-    tau_scale: 0.7
+    tau_scale: 1.3
     sensor_offset_scale: 1.0
     lever_scale: 1.0
-    speed_scale: 1.1
+    speed_scale: 0.9
   warning: null
