@@ -34,21 +34,20 @@ ENVIRONMENT = dict(os.environ, PYTHONPATH=str(ROOT))
 
 @pytest.fixture(scope="module")
 def failed_check(tmp_path_factory):
-    """The small spec with a wide robustness box it is tuned without (``tune: nominal``):
-    the tune meets its spec on the nominal plant, and ``tuner check``'s perturbed models
-    over the box fall short (Ms above 1.8 at the box's corners)."""
+    """The small spec tuned (met), its schedule exported with ``--allow-unverified`` (not
+    yet checked), ``schedule.h`` then edited by hand, and ``tuner check`` run: the gains
+    hold in every model, but the check fails on the export that no longer matches
+    ``gains.yaml`` (a finding about the directory)."""
     base = tmp_path_factory.mktemp("failed_check")
-    data = small_spec_data()
-    data["robustness"] = {
-        "tau_scale": [0.5, 2.0],
-        "speed_scale": [1.0, 1.0],
-        "tune": "nominal",
-        "samples": 4,
-        "gated_specs": ["stable", "lateral_peak", "max_sensitivity"],
-    }
-    spec_path = write_small_spec(base / "boxed.yaml", data)
+    spec_path = write_small_spec(base / "small.yaml")
     directory = base / "out"
     tuned = run_tuner("tune", str(spec_path), "-o", str(directory), cwd=base)
+    exported = run_tuner("export", str(directory), "--allow-unverified", cwd=base)
+    assert exported.returncode == 0, exported.stderr
+    header = directory / "schedule.h"
+    header.write_text(
+        header.read_text(encoding="utf-8").replace("#define TUNER_SCHEDULE_POINTS 1", "#define TUNER_SCHEDULE_POINTS 2")
+    )
     checked = run_tuner("check", str(spec_path), str(directory), cwd=base)
     return base, spec_path, directory, tuned, checked
 
@@ -60,20 +59,22 @@ def _copy(directory, target):
 
 def test_export_refuses_after_a_failed_check(failed_check, tmp_path):
     _, _, directory, tuned, checked = failed_check
-    assert tuned.returncode == 0, tuned.stdout[-2000:] + tuned.stderr  # met on the nominal plant
+    assert tuned.returncode == 0, tuned.stdout[-2000:] + tuned.stderr
     assert checked.returncode == 1, checked.stdout[-2000:] + checked.stderr
+    assert f"tuner: check failed: {directory / 'schedule.h'}: differs from what tuner export writes" in checked.stderr
     record = json.loads((directory / "check.json").read_text(encoding="utf-8"))
-    assert record["pass"] is False
+    assert record["pass"] is False and all(model["pass"] for model in record["models"])
     copy = _copy(directory, tmp_path / "out")
     refused = run_tuner("export", str(copy))
     assert refused.returncode == 1 and refused.stdout == ""
-    assert "tuner: export refused:" in refused.stderr and "tuner check failed" in refused.stderr
+    assert "tuner: export refused:" in refused.stderr and "tuner check failed (1 finding(s)" in refused.stderr
     assert "--allow-unverified" in refused.stderr
-    assert not any((copy / name).exists() for name in ("schedule.json", "schedule.h", "schedule.st", "schedule.csv"))
+    before = {path.name: path.read_bytes() for path in copy.iterdir()}
+    assert {name: (copy / name).read_bytes() for name in before} == before  # nothing written
     allowed = run_tuner("export", str(copy), "--allow-unverified")
     assert allowed.returncode == 0, allowed.stderr
     document = json.loads((copy / "schedule.json").read_text(encoding="utf-8"))
-    assert (document["verdict"], document["verified"], document["check"]) == ("not met", False, "failed")
+    assert (document["verified"], document["check"]) == (False, "failed")
     header = (copy / "schedule.h").read_text(encoding="utf-8")
     assert "#define TUNER_VERIFIED 0 " in header and "tuner check: failed" in header
     assert "NOT VERIFIED" in (copy / "schedule.st").read_text(encoding="utf-8")
@@ -95,7 +96,7 @@ def test_export_refuses_gains_the_check_did_not_judge(failed_check, tmp_path):
     (copy / "check.json").unlink()
     absent = run_tuner("export", str(copy))
     assert absent.returncode == 1 and "not checked: no check.json in" in absent.stderr
-    assert f"run tuner check {directory.parent / 'boxed.yaml'} {copy}" in absent.stderr  # the spec gains.yaml names
+    assert f"run tuner check {directory.parent / 'small.yaml'} {copy}" in absent.stderr  # the spec gains.yaml names
     allowed = run_tuner("export", str(copy), "--allow-unverified", "--format", "json")
     assert allowed.returncode == 0, allowed.stderr
     document = json.loads((copy / "schedule.json").read_text(encoding="utf-8"))
@@ -171,7 +172,7 @@ def test_a_failed_scheduled_tune_prints_a_screenful_and_names_its_diagnosis(tmp_
     # limit stops the tune before the diagnosis can try any speed.
     data = small_spec_data()
     data["name"] = "tight"
-    data["operating"] = {"speeds_kmh": [6, 12, 18], "schedule_step_kmh": 6}
+    data["operating"] = {"speeds_kmh": [6, 18], "schedule_step_kmh": 6}
     data["specs"]["lateral_peak_mm"] = 0.65
     spec_path = write_small_spec(tmp_path / "tight.yaml", data)
     tuned = run_tuner("tune", str(spec_path), "-o", "out", "--time-limit", "15", cwd=tmp_path)
@@ -179,7 +180,10 @@ def test_a_failed_scheduled_tune_prints_a_screenful_and_names_its_diagnosis(tmp_
     lines = tuned.stdout.splitlines()
     assert len(lines) <= 40, tuned.stdout
     assert lines[-1] == f"diagnosis: {tmp_path / 'out' / 'diagnosis.md'}"
-    assert any(line.startswith("not met: time limit: the 15 s") for line in lines), tuned.stdout
+    assert any(line.startswith("  - time limit: the 15 s") for line in lines), tuned.stdout
+    assert any(
+        line.startswith("not met for ") and "reasons (all in diagnosis.md); the first 3:" in line for line in lines
+    )
     assert any("more failing points (diagnosis.md, schedule_verification.csv)" in line for line in lines)
     diagnosis = (tmp_path / "out" / "diagnosis.md").read_text(encoding="utf-8")
     assert "time limit" in diagnosis
@@ -230,9 +234,9 @@ def _closed_pipe(*arguments: str, cwd) -> int:
 def test_a_closed_pipe_is_exit_141_for_every_command(failed_check, tmp_path):
     _, spec_path, directory, _, _ = failed_check
     copy = _copy(directory, tmp_path / "out")
-    spec_copy = shutil.copy(spec_path, tmp_path / "boxed.yaml")
+    spec_copy = shutil.copy(spec_path, tmp_path / "small.yaml")
     # `tuner tune ... | head -1`, as a user types it: the reader takes the limits line and leaves
-    shell = f"{sys.executable} -m tuner tune boxed.yaml -o tuned | head -1; exit ${{PIPESTATUS[0]}}"
+    shell = f"{sys.executable} -m tuner tune small.yaml -o tuned | head -1; exit ${{PIPESTATUS[0]}}"
     piped = subprocess.run(["bash", "-c", shell], cwd=tmp_path, env=ENVIRONMENT, capture_output=True, text=True)
     assert piped.returncode == 141, piped.stderr
     assert piped.stdout.startswith("limits applied:") and len(piped.stdout.splitlines()) == 1

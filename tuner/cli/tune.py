@@ -23,10 +23,14 @@ from tuner.runtime.display import StagePlan, status_display
 from tuner.spec.limits import applied_limits
 from tuner.spec.schema import Spec
 
-__all__ = ["run_tune", "FAILURES_SHOWN"]
+__all__ = ["run_tune", "FAILURES_SHOWN", "REASONS_SHOWN"]
 
 FAILURES_SHOWN = 3
 """The failures a design not met prints, the worst first; the rest are counted (DIR's files hold them)."""
+# the reasons tuner.design.stability.tune_verdict gives for failing points, which the failures list shows
+_POINT_REASONS = ("the specs are not met at every grid point", "the schedule's verification between breakpoints failed")
+REASONS_SHOWN = 3
+"""The reasons a design is not met that the screen shows, a line each; diagnosis.md holds them all."""
 
 
 def _plain(console: Console, text: str, style: str | None = None) -> None:
@@ -55,7 +59,7 @@ def _summary(console: Console, design: Design) -> None:
         )
     if result.robustness is not None:
         console.print(result.robustness.summary())
-    if result.gate is not None:
+    if result.gate is not None and design.met:  # a design not met names the gate's failures among its reasons
         _plain(console, result.gate.summary(), None if result.gate.passed else "bold red")
     if not design.met:
         for radius, found in result.highest_speeds_kmh.items():
@@ -69,11 +73,11 @@ def _schedule(console: Console, design: Design) -> None:
     schedule, grid_kmh = design.result.schedule, design.spec.operating.speeds_kmh
     nominal = [verdict for verdict in schedule.verdicts if verdict.model.nominal]
     models = len({verdict.model for verdict in schedule.verdicts})
-    verified = f"verified at {len(nominal)} speeds x {models} plant model{'s' if models > 1 else ''}"
+    verified = f"verified at {len(nominal)} speeds" + (f" x {models} plant models" if models > 1 else "")
     if not design.met:
         low, high = schedule.rows[0]["speed_kmh"], schedule.rows[-1]["speed_kmh"]
         holds = "every spec holds" if schedule.passed else "specs not met"
-        _plain(console, f"schedule: {len(schedule.rows)} breakpoints, {low:.4g}-{high:.4g} km/h, {verified}: {holds}")
+        _plain(console, f"schedule: {len(schedule.rows)} breakpoints, {low:.4g}-{high:.4g} km/h; {verified}: {holds}")
         return
     console.print(schedule_table(schedule.rows, schedule_notes(schedule.rows, grid_kmh, schedule.added_kmh)))
     worst = max(nominal, key=lambda verdict: verdict.lateral_peak_mm)
@@ -108,11 +112,11 @@ def _draw(console: Console, design: Design, wide: bool) -> None:
         _schedule(console, design)
     if not design.met:
         _failures(console, design)
-    if design.met or not design.stability.stable:  # a stable screen is no reason a design is not met
-        _plain(console, design.stability.describe(), None if design.stability.stable else "bold red")
-    warning = design.stability.warning()
-    if warning is not None:
-        _plain(console, warning, "yellow")
+    if design.met:  # a design not met names an unstable screen among its reasons
+        _plain(console, design.stability.describe())
+        warning = design.stability.warning()
+        if warning is not None:
+            _plain(console, warning, "yellow")
     if design.speed_changes:
         passed = all(row.passed for row in design.speed_changes)
         _plain(console, worst_speed_change_line(list(design.speed_changes)), None if passed else "bold red")
@@ -121,7 +125,25 @@ def _draw(console: Console, design: Design, wide: bool) -> None:
     if design.met:
         console.print("[green]met:[/] every spec holds", highlight=False)
     else:
-        console.print("[bold red]not met:[/] " + "; ".join(design.reasons), highlight=False)
+        _reasons(console, design)
+
+
+def _reasons(console: Console, design: Design) -> None:
+    """Why a design is not met: one reason when there is one, else how many and the first
+    :data:`REASONS_SHOWN` in a line each (cut to the console's width); diagnosis.md holds
+    them all."""
+    reasons = list(design.reasons)
+    if len(reasons) == 1:
+        console.print("[bold red]not met:[/] " + reasons[0], highlight=False)
+        return
+    shown = f"the first {REASONS_SHOWN}" if len(reasons) > REASONS_SHOWN else "they are"
+    console.print(f"[bold red]not met[/] for {len(reasons)} reasons (all in diagnosis.md); {shown}:", highlight=False)
+    points = [reason for reason in reasons if reason in _POINT_REASONS]
+    if points and design.failures():  # the failing points are drawn above: one line says so
+        reasons = [reason for reason in reasons if reason not in _POINT_REASONS]
+        reasons.insert(min(1, len(reasons)), "the failing points above: " + "; ".join(points))
+    for reason in reasons[:REASONS_SHOWN]:
+        console.print(f"  - {reason}", markup=False, highlight=False, overflow="ellipsis", no_wrap=True)
 
 
 def run_tune(
@@ -152,7 +174,7 @@ def run_tune(
 
         design = tune(spec, out=directory, progress=draw, force=force)
     _draw(console, design, wide)
-    console.print(f"wrote {design.directory}/")
+    console.print(f"wrote {design.directory}/", soft_wrap=True, highlight=False)
     console.print(f"report: {design.report}", soft_wrap=True, highlight=False)
     if design.diagnosis_path is not None:
         console.print(f"diagnosis: {design.diagnosis_path}", soft_wrap=True, highlight=False)
