@@ -68,24 +68,25 @@ def test_a_tune_shows_its_fan_outs_with_their_eta_on_a_terminal_only(tmp_path):
     screen = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", screen)  # the terminal's colours and cursor moves
     # the bar of the starts: its name, done of total (the total grows as restarts join), the ETA
     assert re.search(r"starts\s.*\b\d+/\d+\b.*ETA", screen), screen[-2000:]
-    # the status line above it: the stage of tune_stages (the small spec: the one gain set,
-    # the verdict, the sensitivities, the report), the time against solver.time_limit_s's
-    # default of 300 s, and the design's message
-    assert re.search(r"stage 1 of 4 \(the one gain set\), \d:\d\d of the 5:00 budget: 6 starts", screen), screen[-2000:]
+    # the status line above it: the stage of tuner.api.tune_stages (the small spec: the one
+    # gain set, the gate's models, the verdict, the sensitivities, the report), the time
+    # against solver.time_limit_s's default of 300 s, and the design's message
+    assert re.search(r"stage 1 of 5 \(the one gain set\), \d:\d\d of the 5:00 budget: 6 starts", screen), screen[-2000:]
     piped = run_tuner("tune", str(spec), "-o", str(tmp_path / "piped"))
     assert piped.returncode == 0, piped.stderr
     assert "ETA" not in piped.stdout + piped.stderr
     stages = re.findall(r"^stage (\d) of (\d) \(([^)]*)\), \d:\d\d of the 5:00 budget$", piped.stdout, re.MULTILINE)
     assert stages == [
-        ("1", "4", "the one gain set"),
-        ("2", "4", "the verdict"),
-        ("3", "4", "the sensitivities"),
-        ("4", "4", "the report"),
+        ("1", "5", "the one gain set"),
+        ("2", "5", "the gate's models"),
+        ("3", "5", "the verdict"),
+        ("4", "5", "the sensitivities"),
+        ("5", "5", "the report"),
     ], piped.stdout
 
 
 def test_stage_plan_counts_k_of_n_and_never_goes_back():
-    # tuner.runtime.display.StagePlan: t2000's plan (tuner.cli.tune.tune_stages: a schedule
+    # tuner.runtime.display.StagePlan: t2000's plan (tuner.api.tune_stages: a schedule
     # with a worst-case box), entered as tuner.design.pipeline runs it when the refined
     # schedule needs the box search again.
     plan = StagePlan(
