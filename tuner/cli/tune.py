@@ -12,7 +12,7 @@ from pathlib import Path
 from rich.console import Console
 
 from tuner.api.tuning import Design, tune, tune_stages, warning_notes
-from tuner.core.atomic import results_directory
+from tuner.core.atomic import check_output_directory, results_directory
 from tuner.core.console import format_figure, wide_console
 from tuner.core.errors import OutputError
 from tuner.core.progress import Progress
@@ -158,12 +158,13 @@ def run_tune(
     from tuner.api.specs import load_spec
 
     spec = spec if spec is not None else load_spec(spec_path)
-    directory = output
-    if output is None:
-        directory = results_directory(spec.name)
-        other = another_spec(directory / "gains.yaml", spec.name, spec_path)
-        if other is not None and not force:
-            raise OutputError(f"name: {directory} holds {other}; pass --force to replace them")
+    # the output path before anything is printed (bad input: one line on stderr, nothing on stdout)
+    field, directory = ("-o", check_output_directory(output)) if output is not None else ("name", None)
+    directory = directory or results_directory(spec.name)
+    other = another_spec(directory / "gains.yaml", spec.name, spec_path)
+    if other is not None and not force:
+        shown = output if output is not None else directory
+        raise OutputError(f"{field}: {shown} holds {other}; pass --force to replace them")
     console = wide_console()
     _plain(console, "limits applied: " + "; ".join(applied_limits(spec)))
     plan = StagePlan(tune_stages(spec))
