@@ -127,9 +127,9 @@ def test_the_report_opens_with_the_failed_check(failed_check):
 
 
 def test_a_cascade_without_a_window_is_held_apart(tmp_path):
-    # The issue's minimal spec: F-PII, nothing but the lateral allowance. Left alone, its
-    # tune put the outer loop 28 times faster than the inner one (8.53 against 236
-    # rad/s); as a cascade it is held to inner / outer >= 5 by default.
+    # A minimal spec: F-PII in a cascade, nothing but the lateral allowance. Without a
+    # window nothing would keep the outer loop slower than the inner one; a cascade is
+    # held to inner / outer >= 5 by default, and says so.
     text = """\
 name: minimal
 vehicle: {wheelbase_m: 6.5, sensor_offset_m: 0.36, lever_m: 0.78}
