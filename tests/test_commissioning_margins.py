@@ -160,7 +160,7 @@ def test_series_reports_its_one_loop_and_refuses_an_inner_limit(spec, tmp_path):
 
 
 LIMITS = {"max_outer_sensitivity": 1.2, "max_inner_sensitivity": 1.3, "min_delay_margin_s": 0.05}
-"""Each below what the tuned set reaches at 18 km/h (1.234, 1.382 and 24.4 ms): all three fail."""
+"""Each beyond what the tuned set reaches at 18 km/h (1.234, 1.382 and 24.4 ms): all three fail."""
 
 
 def _limited_spec(directory: Path, limits: dict[str, float]) -> Path:
@@ -199,7 +199,7 @@ def test_a_failing_limit_fails_analyze_and_check(tmp_path):
     printed = run_tuner("analyze", str(spec_path), cwd=tmp_path)
     assert printed.returncode == 0
     flat = " ".join(printed.stdout.split())
-    assert "delay margin >= 50 ms" in flat and "outer-loop Ms <= 1.2" in flat and "inner-loop Ms <= 1.3" in flat
+    assert "delay margin >= 0.05 s" in flat and "outer-loop Ms <= 1.2" in flat and "inner-loop Ms <= 1.3" in flat
     failing = flat.split("specs not met:")[1]
     assert all(name in failing for name in ("delay_margin", "inner_sensitivity", "outer_sensitivity"))
     assert "worst margins: outer-loop Ms 1.234, inner-loop Ms 1.382, delay margin 24.4 ms" in flat
