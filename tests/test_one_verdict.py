@@ -34,20 +34,17 @@ ENVIRONMENT = dict(os.environ, PYTHONPATH=str(ROOT))
 
 @pytest.fixture(scope="module")
 def failed_check(tmp_path_factory):
-    """The small spec tuned (met), its schedule exported with ``--allow-unverified`` (not
-    yet checked), ``schedule.h`` then edited by hand, and ``tuner check`` run: the gains
-    hold in every model, but the check fails on the export that no longer matches
-    ``gains.yaml`` (a finding about the directory)."""
+    """The small spec tuned (met), then its ``figures.json`` edited by hand (the lateral
+    peak it claims halved), then ``tuner check`` run: the gains hold in every model, but
+    the check does not reproduce what the directory claims (a finding about the gains'
+    own figures), so it fails them."""
     base = tmp_path_factory.mktemp("failed_check")
     spec_path = write_small_spec(base / "small.yaml")
     directory = base / "out"
     tuned = run_tuner("tune", str(spec_path), "-o", str(directory), cwd=base)
-    exported = run_tuner("export", str(directory), "--allow-unverified", cwd=base)
-    assert exported.returncode == 0, exported.stderr
-    header = directory / "schedule.h"
-    header.write_text(
-        header.read_text(encoding="utf-8").replace("#define TUNER_SCHEDULE_POINTS 1", "#define TUNER_SCHEDULE_POINTS 2")
-    )
+    figures = json.loads((directory / "figures.json").read_text(encoding="utf-8"))
+    figures["points"][0]["lateral_peak_mm"] /= 2
+    (directory / "figures.json").write_text(json.dumps(figures, indent=2) + "\n", encoding="utf-8")
     checked = run_tuner("check", str(spec_path), str(directory), cwd=base)
     return base, spec_path, directory, tuned, checked
 
@@ -61,7 +58,7 @@ def test_export_refuses_after_a_failed_check(failed_check, tmp_path):
     _, _, directory, tuned, checked = failed_check
     assert tuned.returncode == 0, tuned.stdout[-2000:] + tuned.stderr
     assert checked.returncode == 1, checked.stdout[-2000:] + checked.stderr
-    assert f"tuner: check failed: {directory / 'schedule.h'}: differs from what tuner export writes" in checked.stderr
+    assert "tuner: check failed:" in checked.stderr and "figures.json" in checked.stderr
     record = json.loads((directory / "check.json").read_text(encoding="utf-8"))
     assert record["pass"] is False and all(model["pass"] for model in record["models"])
     copy = _copy(directory, tmp_path / "out")
