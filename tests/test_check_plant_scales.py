@@ -1,7 +1,7 @@
 """The plant's lever L and sensor offset D on the independent path of ``tuner check``:
 the check's model scales them as the design model does
 (:func:`tuner.model.scenarios.model_plant`), the controller's feed-forward keeps the
-spec's tau and L, the corner models span all four intervals of the box, and the box
+spec's tau and L, the corner models span all six intervals of the box, and the box
 certificate samples, searches and reports every scale.
 """
 
@@ -37,16 +37,17 @@ FREQUENCY_AGREEMENT = 1e-3  # tests/test_independent.py's python-control figures
 
 
 def _spec(**robustness) -> Spec:
-    """specs/t2000.yaml at 18 km/h on its R = 20 m curve alone, in series with the ratio
-    window of tests/test_robust.py, with ``robustness`` changed."""
+    """specs/t2000.yaml at 18 km/h on its R = 20 m curve alone, in series (one loop, no
+    bandwidth ratio) as tests/test_robust.py, with ``robustness`` changed."""
     data = yaml.safe_load((ROOT / "specs" / "t2000.yaml").read_text())
     data["name"] = "scales"
     data["operating"] = {"speeds_kmh": [18]}
     data["track"]["curves"] = [{"radius_m": 20, "angle_deg": 37}]
     data["track"].pop("speed_changes", None)  # they run through 6-18 km/h; this spec holds 18 only
-    # GAINS are a series design read by first crossings (specs/t2000.yaml is now a cascade)
+    # GAINS are a series design read by first crossings (specs/t2000.yaml is a cascade)
     data["controller"]["topology"] = "series"
-    data["specs"].update(bandwidth_ratio=[2.5, 10], bandwidth_definition="first_crossing")
+    data["specs"].pop("bandwidth_ratio", None)
+    data["specs"]["bandwidth_definition"] = "first_crossing"
     data["robustness"].update(robustness)
     return Spec.model_validate(data)
 
@@ -109,15 +110,18 @@ def test_the_feed_forward_keeps_the_nominal_tau_and_lever():
 @pytest.mark.parametrize(
     ("box", "corners"),
     [
-        # t2000's box (lever and offset at their default [1, 1]): 2 x 2 = 4, as before
-        ({}, 4),
-        # a point speed interval counted once: 2 x 1 x 2 x 1
-        ({"speed_scale": [1.1, 1.1], "lever_scale": [0.9, 1.1]}, 4),
-        # all four intervals of width: 2^4
-        ({"lever_scale": [0.9, 1.1], "sensor_offset_scale": [0.8, 1.2]}, 16),
+        # t2000's box (lever and offset at their default [1, 1]): tau, speed, the measured
+        # beta's scale and lag, 2^4
+        ({}, 16),
+        # the measured beta exact: tau and speed, 2 x 2
+        ({"beta_scale": [1, 1], "beta_delay_s": [0, 0]}, 4),
+        # a point speed interval counted once: 2 x 1 x 2 x 1 x 2 x 2
+        ({"speed_scale": [1.1, 1.1], "lever_scale": [0.9, 1.1]}, 16),
+        # all six intervals of width: 2^6
+        ({"lever_scale": [0.9, 1.1], "sensor_offset_scale": [0.8, 1.2]}, 64),
     ],
 )
-def test_the_perturbed_models_are_the_corners_of_all_four_intervals(box, corners):
+def test_the_perturbed_models_are_the_corners_of_all_six_intervals(box, corners):
     spec = _spec(**box)
     perturbed = [model for model in check_models(spec) if model.name == "perturbed"]
     assert len(perturbed) == corners
@@ -133,16 +137,18 @@ def lever_box():
     """A box of the lever alone, x0.8-1.2, Ms and the stroke gated, four samples; and
     its certificate, on local processes."""
     box = {"tau_scale": [1, 1], "speed_scale": [1, 1], "lever_scale": [0.8, 1.2]}
+    box.update(beta_scale=[1, 1], beta_delay_s=[0, 0])  # the measured beta exact
     spec = _spec(**box, gated_specs=["max_sensitivity", "stroke"], samples=4)
     return spec, certify_box(spec, GainsRecord(dict(GAINS)))
 
 
 def test_the_certificate_searches_the_lever_and_names_its_worst_points(lever_box, capsys):
-    # On the check's model at 18 km/h on R = 20 m (measured: Ms 2.198 at lever x0.8,
-    # 1.800 at x1, 1.602 at x1.2; stroke 107.5, 134.6, 161.6 mm) Ms is worst at the
-    # short lever (a larger loop gain) and the stroke at the long one (the nominal
-    # feed-forward's u / L falls short): both fail, each at its own end of the
-    # interval, and the search must reach it from its worst sample.
+    # On the check's perturbed models at 18 km/h on R = 20 m (measured: Ms 2.198 at
+    # lever x0.8, 1.800 at x1, 1.602 at x1.2; stroke 108.1, 135.1, 153.0 mm, with eq. 1's
+    # sensor, the noise and the limits) Ms is worst at the short lever (a larger loop
+    # gain) and the stroke at the long one (the nominal feed-forward's u / L falls short):
+    # both fail, each at its own end of the interval, and the search must reach it from
+    # its worst sample.
     spec, certificate = lever_box
     assert not certificate.held and certificate.samples == 4
     worst = {point.spec: point for point in certificate.worst}
@@ -150,19 +156,27 @@ def test_the_certificate_searches_the_lever_and_names_its_worst_points(lever_box
         point = worst[name]
         assert point.lever_scale == pytest.approx(end, abs=0.01), point
         assert (point.tau_scale, point.speed_scale, point.sensor_offset_scale) == (1, 1, 1)
-        # its margin is the design model's at that end of the box (tuner.model.evaluate, the
-        # spec's margins): the worst case within the two models' agreement
-        [design] = evaluate_point(spec, GAINS, OperatingPoint(18.0, PlantModel(lever_scale=end))).points
-        assert point.margin == pytest.approx(spec_margins(spec, design)[name], abs=1e-3), name
+        # its margin is the perturbed model's at that end of the box (the certificate
+        # searches that model's physics), so the search reached the end
+        [corner] = [model for model in check_models(spec) if model.name == "perturbed" and model.lever_scale == end]
+        [checked] = check_point(spec, corner, GAINS, 18.0)
+        assert point.margin == pytest.approx(checked.margins[name], abs=1e-3), name
+    # and Ms, a small-signal figure whatever the sensor and the limits, is the design
+    # model's at the short lever (tuner.model.evaluate, the spec's margins) within the two
+    # models' agreement
+    [design] = evaluate_point(spec, GAINS, OperatingPoint(18.0, PlantModel(lever_scale=0.8))).points
+    assert worst["max_sensitivity"].margin == pytest.approx(spec_margins(spec, design)["max_sensitivity"], abs=1e-3)
     document = json.loads(json.dumps(certificate.as_dict()))
     assert {entry["spec"]: entry["lever_scale"] for entry in document["worst"]} == {
         name: point.lever_scale for name, point in worst.items()
     }
     assert "lever scale over the whole box" in certificate.note and "nominal value" not in certificate.note
+    assert certificate.note.endswith("beta scale 1, beta lag 0")  # the held intervals, the lag by name
     print_certificate(certificate)
     printed = capsys.readouterr().out
     ms_line = next(line for line in printed.splitlines() if line.strip().startswith("max_sensitivity:"))
-    assert f"lever x{worst['max_sensitivity'].lever_scale:.4g}" in ms_line and "sensor offset x1 " in ms_line
+    assert f"lever x{worst['max_sensitivity'].lever_scale:.4g}," in ms_line and "sensor offset x1," in ms_line
+    assert "beta x1, beta delay 0 ms " in ms_line  # every scale of the box printed
     assert math.isfinite(worst["stroke"].margin) and worst["stroke"].radius_m == 20.0
 
 
