@@ -72,7 +72,7 @@ def _line(figure, gid: str):
 
 
 def test_plotted_lateral_peak_is_the_reported_one(spec, record, claimed):
-    # The worst case of results/t2000 (18 km/h on R = 20 m, 6.995 mm in docs/t2000.md) and
+    # The worst case of results/t2000 (18 km/h on R = 20 m, 4.784 mm in docs/t2000.md) and
     # the other curves at 18 km/h: the peak of the drawn y(t) is tuner.model.evaluate' figure,
     # and the one tune wrote into figures.json.
     gains = gains_at_speed(record, 18.0)

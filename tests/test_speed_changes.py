@@ -103,17 +103,17 @@ def test_braking_through_t2000s_tightest_curve_agrees_between_model_and_check(t2
     assert gate.run.stroke_rate_mm_s == pytest.approx(design.run.stroke_rate_mm_s, rel=0.01)
     for side in (design, gate):
         # braking leaves the curve slower than it entered: the peak lies between the
-        # constant-speed runs' (measured on results/t2000, the cascade: 5.402 mm against
-        # 6.995 at 18 and 2.622 at 6 km/h; specs/t2000.yaml's comment gives the 5.402)
+        # constant-speed runs' (measured on results/t2000, the cascade: 3.584 mm against
+        # 4.784 at 18 and 1.404 at 6 km/h; docs/model.md's table)
         assert side.exit.lateral_mm < side.run.lateral_mm < side.entry.lateral_mm
         assert side.passed and side.checks["lateral_peak"]
     # the constant-speed runs at entry and exit are the schedule's own figures
-    assert design.entry.lateral_mm == pytest.approx(6.995161402211865, rel=1e-9)  # results/t2000 objective_value
+    assert design.entry.lateral_mm == pytest.approx(4.784340586471779, rel=1e-9)  # results/t2000 objective_value
 
 
 def test_accelerating_into_t2000s_fastest_speed_agrees_and_exceeds_the_constant_runs(t2000, schedule):
     accelerating = SpeedChange(curve=0, entry_speed_kmh=12, exit_speed_kmh=18)
-    # The series schedule t2000 had before it became a cascade (tests/data): there the
+    # A series schedule of t2000 (tests/data): there the
     # accelerating run is above both constant-speed runs, so constant-speed figures alone
     # do not certify a speed change. Measured: 2.884 mm against 2.864 at a constant
     # 18 km/h, on both sides (docs/model.md, specs/t2000.yaml's comment).
@@ -126,13 +126,13 @@ def test_accelerating_into_t2000s_fastest_speed_agrees_and_exceeds_the_constant_
         assert side.run.lateral_mm > max(side.entry.lateral_mm, side.exit.lateral_mm)
     assert design.run.lateral_mm == pytest.approx(2.884, abs=5e-4)
     # results/t2000 (the cascade): the two sides agree too, and the run stays just under
-    # the constant 18 km/h run (specs/t2000.yaml's comment: 6.9946 against 6.9952 mm; the
-    # gate 6.9940)
+    # the constant 18 km/h run (docs/model.md's table: 4.7839 against 4.7843 mm; the
+    # gate 4.7832)
     design = model_speed_change.speed_change_figures(t2000, schedule, accelerating)
     gate = check_speed_change.speed_change_figures(t2000, schedule, accelerating, substeps=SUBSTEPS)
     assert gate.run.lateral_mm == pytest.approx(design.run.lateral_mm, rel=0.01)
-    assert (round(design.run.lateral_mm, 4), round(design.exit.lateral_mm, 4)) == (6.9946, 6.9952)
-    assert round(gate.run.lateral_mm, 4) == 6.9940
+    assert (round(design.run.lateral_mm, 4), round(design.exit.lateral_mm, 4)) == (4.7839, 4.7843)
+    assert round(gate.run.lateral_mm, 4) == 4.7832
 
 
 def test_a_planted_speed_error_is_told_apart(t2000, schedule, monkeypatch):
