@@ -95,8 +95,10 @@ def _reference_commands(spec, gains, drive: np.ndarray, **options) -> np.ndarray
         feedforward=control.feedforward,
         tau_ff_s=actuator.time_constant_s,
         lever_ff_m=spec.vehicle.lever_m,
-        stroke_limit_m=actuator.stroke_limit_mm / 1e3,
-        stroke_rate_limit_m_s=actuator.stroke_rate_limit_mm_s / 1e3,
+        stroke_limit_m=None if actuator.stroke_limit_mm is None else actuator.stroke_limit_mm / 1e3,
+        stroke_rate_limit_m_s=None
+        if actuator.stroke_rate_limit_mm_s is None
+        else actuator.stroke_rate_limit_mm_s / 1e3,
     )
     controller = ReferenceController(design, lambda speed_kmh: gains, **options)
     commands = []  # the gate's controller gives the limited command before the delay line: command_m
@@ -195,21 +197,6 @@ def test_the_gates_cascade_feedforward_is_the_exported_reference_without_limits(
     gains, drive = _gains("F-PII"), _drive()
     run = Run(spec, gains, 12.0, spec.track.curves[0], substeps=2)
     gate = _gate_commands([run], drive, floats=True)[0][:, 0]
-    control = spec.controller
-    design = ControllerDesign(
-        structure=control.structure,
-        topology=control.topology,
-        sample_time_s=control.sample_time_s,
-        delay_samples=control.delay_samples,
-        discretization=control.discretization,
-        tau_ff_s=spec.actuator.time_constant_s,
-        lever_ff_m=spec.vehicle.lever_m,
-        feedforward=control.feedforward,
-    )
-    controller = ReferenceController(design, lambda speed_kmh: gains)
-    expected = []
-    for error, beta, theta in drive:
-        controller.step(-error, beta, 12.0, theta)
-        expected.append(controller.command_m)
+    expected = _reference_commands(spec, gains, drive)
     assert float(np.max(np.abs(gate))) > 1e-3
-    assert float(np.max(np.abs(gate - np.array(expected)))) <= 1e-12 * float(np.max(np.abs(gate)))
+    assert float(np.max(np.abs(gate - expected))) <= 1e-12 * float(np.max(np.abs(gate)))
