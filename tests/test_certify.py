@@ -73,11 +73,11 @@ def _t2000_seeds():
 
 def test_the_searches_start_from_the_design_paths_recorded_worst_points():
     spec, seeds = _t2000_seeds()
-    # results/t2000/gains.yaml, robustness.worst: Ms 1.771 at 18 km/h, tau x0.7, speed x1.1
+    # results/t2000/gains.yaml, robustness.worst: Ms 1.789 at 18 km/h, tau x1.3, speed x1.1
     design = [seed for seed in seeds if seed.found_by == "design"]
     assert {seed.spec for seed in design} == {"max_sensitivity", "stroke", "lateral_peak", "noise_gain"}
     ms = next(seed for seed in design if seed.spec == "max_sensitivity")
-    assert (ms.speed_kmh, ms.tau_scale, ms.speed_scale, ms.radius_m) == (18.0, 0.7, 1.1, None)
+    assert (ms.speed_kmh, ms.tau_scale, ms.speed_scale, ms.radius_m) == (18.0, 1.3, 1.1, None)
     assert {seed.spec for seed in seeds if seed.found_by == "sample"} == set(spec.robustness.gated_specs)
 
 

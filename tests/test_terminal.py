@@ -115,19 +115,19 @@ def test_lateral_target_legend_only_with_a_target_and_colour(spec, evaluations):
     plain = _console(80)
     print_evaluation(evaluation, "t2000", plain)
     assert "yellow" not in _flat(plain) and "*: above the lateral target" in _flat(plain)
-    # The committed cascade runs above t2000's 5.5 mm target (6.995 mm at worst, `tuner
-    # analyze specs/t2000.yaml --gains results/t2000/gains.yaml`), so the legend is there ...
+    # The committed cascade runs inside t2000's 5.5 mm target (4.784 mm at worst, `tuner
+    # analyze specs/t2000.yaml --gains results/t2000/gains.yaml`): no legend for it ...
     record = read_gains_file(GAINS, spec.controller.structure)
     tuned = evaluations["tuned"]
-    assert max(point.lateral_peak_mm for point in tuned.points) > 5.5
-    above = _console(80, colour=True)
-    print_evaluation(tuned, "t2000", above)
-    assert "yellow: above the lateral target" in _flat(above)
-    # ... and with a 7.5 mm target (above that worst peak, below the 8 mm allowance) the same
-    # gains are inside it everywhere: no legend for them
+    assert max(point.lateral_peak_mm for point in tuned.points) < 5.5
     inside = _console(80, colour=True)
-    print_evaluation(_scheduled(variant(spec, specs={"lateral_target_mm": 7.5}), record), "t2000", inside)
+    print_evaluation(tuned, "t2000", inside)
     assert "lateral target" not in _flat(inside)
+    # ... and with a 4.5 mm target (below that worst peak) the same gains run above it
+    # at their worst point: the legend is there
+    above = _console(80, colour=True)
+    print_evaluation(_scheduled(variant(spec, specs={"lateral_target_mm": 4.5}), record), "t2000", above)
+    assert "yellow: above the lateral target" in _flat(above)
     untargeted = variant(spec, specs={"lateral_target_mm": None})
     without = _console(80, colour=True)
     print_evaluation(_scheduled(untargeted, record), "t2000", without)
