@@ -258,14 +258,14 @@ def test_report_names_the_comparison_and_the_worst_cell_and_prints_no_none(built
     assert "spec's gains kp1 0.38, ki1 0.159, kp2 0.5, ki2 7, tau_f_s 3" in text
     # the heat map's caption names the worst cell: results/t2000's smallest margin on the
     # page's grid is the bandwidth ratio's at 18 km/h on R = 20 m (docs/t2000.md, "The report's margins":
-    # +1.67% bandwidth_ratio, the ratio 5.084 near the window's lower edge)
+    # +0.68% bandwidth_ratio, the ratio 5.034 near the window's lower edge)
     with (RESULTS / "schedule_verification.csv").open(encoding="utf-8", newline="") as stream:
         verified = [float(row["speed_kmh"]) for row in csv.DictReader(stream)]
     cells = grid_cells(spec, record, report_speeds(spec, record, verified))
     worst = min(cells, key=lambda cell: cell.margin)
     assert (worst.figures.speed_kmh, worst.figures.radius_m, worst.margin_spec) == (18.0, 20.0, "bandwidth_ratio")
-    assert f"{100 * worst.margin:+.3g}" == "+1.67"
-    assert "Framed: the worst cell, +1.67% (bandwidth_ratio) at 18 km/h on R = 20 m" in text
+    assert f"{100 * worst.margin:+.3g}" == "+0.68"
+    assert "Framed: the worst cell, +0.68% (bandwidth_ratio) at 18 km/h on R = 20 m" in text
     # no None anywhere (the box search's speed-only rows had "R m: None")
     assert "None" not in text and "every curve" in text
     # provenance: the versions of CasADi, IPOPT (its library's file name in CasADi's
