@@ -55,7 +55,10 @@ def test_lateral_only_spec_is_tuned_with_ms_at_most_2_and_says_so(tmp_path: Path
     assert all(point["max_sensitivity"] <= 2.0 * (1 + 1e-6) for point in figures["points"])
     assert result.returncode in (0, 1), result.stderr
     stable = "robust stability (default tau x0.7..1.3, no robustness section, 15 plants): stable" in output
-    assert (result.returncode == 0) == (stable and figures["status"] == "converged, verified"), output
+    # met means verified (docs/results.md): a verified answer at IPOPT's iteration limit is
+    # met too (this series spec's C1 C2 is one loop, so its gains have a flat direction)
+    verified = figures["status"].endswith(", verified")
+    assert (result.returncode == 0) == (stable and verified), output
 
 
 def test_a_design_unstable_at_a_shorter_tau_is_not_met(tmp_path: Path) -> None:
