@@ -166,8 +166,8 @@ def test_no_module_of_the_gate_imports_the_design():
     ("module", "line"),
     [
         ("spec/schema.py", "from tuner.model.track import build_scenario\n"),  # deep in the closure, at the top
-        ("check/findings.py", "def _late():\n    from tuner.model import scenarios\n"),  # deferred, package form
-        ("check/track.py", "from ..design import result\n"),  # relative
+        ("gate/findings.py", "def _late():\n    from tuner.model import scenarios\n"),  # deferred, package form
+        ("gate/track.py", "from ..design import result\n"),  # relative
         ("results/tables.py", "if False:\n    import casadi.tools\n"),
     ],
 )

@@ -482,10 +482,9 @@ def test_margins_agree_with_the_loops_own_frequency_response(spec, record):
         # the delay margin is the phase margin over the gain crossover (s)
         assert margins.delay_margin_s == pytest.approx(np.radians(margins.phase_margin_deg) / omegas[0, 0], rel=1e-12)
     # results/t2000 (the cascade) at 18 km/h, this computation (a regression pin, re-read when
-    # results/t2000 is re-tuned; docs/t2000.md, "The report's margins": 46.5 deg, 9.9 dB): PM 46.49 deg
-    # at 33.3 rad/s, GM 9.90 dB (3.127)
-    assert margins.phase_margin_deg == pytest.approx(46.49, abs=0.01)
-    assert margins.gain_margin_db == pytest.approx(9.90, abs=0.01)
+    # results/t2000 is re-tuned; docs/t2000.md, "The report's margins": 46 deg, 9.78 dB): PM 45.97 deg
+    assert margins.phase_margin_deg == pytest.approx(45.97, abs=0.01)
+    assert margins.gain_margin_db == pytest.approx(9.78, abs=0.01)
 
 
 def test_one_more_period_of_delay_takes_one_period_off_the_delay_margin(spec, record):
@@ -597,7 +596,8 @@ def test_check_stores_what_it_printed_for_these_gains(checked):
     assert summary and set(summary) <= set(check.stdout.splitlines()) and summary[-1].startswith("robustness box:")
     robustness = document["robustness"]
     assert robustness["held"] is True and robustness["samples"] == 6 and len(robustness["sample_margins"]) == 6
-    assert {point["spec"] for point in robustness["worst"]} == {"stable", "lateral_peak"}
+    # gating stable holds the slowest decay over the box too (robustness.held_specs)
+    assert {point["spec"] for point in robustness["worst"]} == {"stable", "slowest_decay", "lateral_peak"}
 
 
 def test_report_shows_the_checks_record_and_its_samples(checked):

@@ -44,6 +44,8 @@ and the gate and the report read them, so the three share its format without
 importing each other.
 """
 
+import importlib
+
 from tuner.core.version import __version__
 
 __all__ = [
@@ -68,7 +70,7 @@ def __getattr__(name: str):
     (``tuner.report`` is the report stage's package; the report function is
     ``tuner.api.report``.)"""
     if name in __all__:
-        from tuner import api
-
-        return getattr(api, name)
+        # by name, not an import statement: importing any stage's module runs this file,
+        # and the API (every stage) loads only when one of its names is asked for
+        return getattr(importlib.import_module("tuner.api"), name)
     raise AttributeError(f"module 'tuner' has no attribute {name!r}")

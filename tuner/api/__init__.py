@@ -6,7 +6,7 @@
 
     spec = tuner.load_spec("tram.yaml")
     design = tuner.tune(spec, out="results/tram")   # Design: gains, verdict, figures, reasons
-    outcome = tuner.gate(spec, "results/tram")     # CheckOutcome: passed, models, findings
+    outcome = tuner.check(spec, "results/tram")    # CheckOutcome: passed, models, findings
     exported = tuner.export("results/tram")         # ExportOutcome: written, or refused and why
 
 ``tuner tune``, ``tuner check``, ``tuner analyze``, ``tuner export``, ``tuner report``
@@ -19,13 +19,28 @@ here, so a command loads only what it needs) and draw what they return; the verd
 May import: every stage.
 """
 
-from tuner.api.analysis import Analysis, analyze
-from tuner.api.checking import CheckOutcome, check, check_stages
-from tuner.api.exporting import ExportOutcome, export
-from tuner.api.reporting import ReportOutcome, RouteOutcome, report, route
-from tuner.api.specs import load_spec
-from tuner.api.tuning import Design, tune, tune_stages
-from tuner.core.progress import Progress
+import importlib
+
+# each name's module: a command imports its own module (``tuner.api.checking`` loads the
+# gate and never the design), and this package loads a module when one of its names is
+# first asked for, so importing it, or ``tuner``, loads no stage
+_MODULE_OF = {
+    "Analysis": "analysis",
+    "analyze": "analysis",
+    "CheckOutcome": "checking",
+    "check": "checking",
+    "check_stages": "checking",
+    "ExportOutcome": "exporting",
+    "export": "exporting",
+    "ReportOutcome": "reporting",
+    "RouteOutcome": "reporting",
+    "report": "reporting",
+    "route": "reporting",
+    "load_spec": "specs",
+    "Design": "tuning",
+    "tune": "tuning",
+    "tune_stages": "tuning",
+}
 
 __all__ = [
     "Analysis",
@@ -45,3 +60,12 @@ __all__ = [
     "tune",
     "tune_stages",
 ]
+
+
+def __getattr__(name: str):
+    """The API's names, each imported from its module on first use."""
+    if name == "Progress":
+        return importlib.import_module("tuner.core.progress").Progress
+    if name in _MODULE_OF:
+        return getattr(importlib.import_module(f"tuner.api.{_MODULE_OF[name]}"), name)
+    raise AttributeError(f"module 'tuner.api' has no attribute {name!r}")
