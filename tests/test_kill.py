@@ -236,11 +236,11 @@ def test_kills_of_tune_leave_the_previous_or_the_new_directory(tmp_path):
     spec = write_small_spec(tmp_path / "small.yaml", workers=2, starts=2)
     target = tmp_path / "results" / "small"
     tune_s = _run("tune", str(spec), "-o", str(target))
+    tuned = _snapshot(target)  # what a tune writes: no check record, no export
     record_passed_check(target)  # the export takes the gains
-    tuned = _snapshot(target)
     _run("export", str(target))
     exported = _snapshot(target)
-    assert set(exported) - set(tuned) == {"schedule.json", "schedule.csv", "schedule.h", "schedule.st"}
+    assert set(exported) - set(tuned) == {"check.json", "schedule.json", "schedule.csv", "schedule.h", "schedule.st"}
 
     # tune over an exported directory: the new one holds no export, the old one does
     outcomes = _kill_everywhere(["tune", str(spec), "-o", str(target)], target, exported, tuned, tune_s)
