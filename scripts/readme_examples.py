@@ -91,7 +91,14 @@ def masked(text: str) -> str:
     space (a longer time moves where rich wraps a line)."""
     for pattern, shown in VOLATILE:
         text = pattern.sub(shown, text)
-    return " ".join(text.split())
+    flat = " ".join(text.split())
+    # a long stage prints a progress line every 30 s: how many depends on the machine's speed
+    flat = _HEARTBEAT.sub("", flat)
+    return _REPEATED_STAGE.sub(r"\1", flat)
+
+
+_HEARTBEAT = re.compile(r", \d+% of the stage(: .*?\((local|dask)[^)]*\))?")
+_REPEATED_STAGE = re.compile(r"(stage \d+ of \d+ \([^)]*\), <m:ss> of the <m:ss> budget)(?: \1)+")
 
 
 def run(command: str, directory: Path | None = None, shown: str = DOCUMENTS[0].shown) -> str:
