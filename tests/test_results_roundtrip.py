@@ -15,18 +15,22 @@ from __future__ import annotations
 import csv
 import json
 import re
+from pathlib import Path
 
 import yaml
 from small_spec import small_spec_data, write_small_spec
 
 import tuner.design.pipeline
 from tuner.cli import main
+from tuner.core.numbers import document_value
 from tuner.design.gains_files import software_versions
 from tuner.design.schedule import Schedule, SpeedVerdict
 from tuner.model.scenarios import NOMINAL
 from tuner.report.inputs import read_report_inputs
-from tuner.results.gains import read_gains_file
-from tuner.spec.schema import GAIN_KEYS, load_spec
+from tuner.results.gains import GainsRecord, gains_yaml, read_gains_file
+from tuner.spec.schema import GAIN_KEYS, Structure, load_spec
+
+ROOT = Path(__file__).resolve().parents[1]
 
 # off the 2 km/h grid: 8 + 0.031555123 (a refinement's breakpoint) and 6 + 12 x 10/11 (a double, 17 digits)
 BREAKPOINTS_KMH = (8.031555123, 12.0, 6 + 120 / 11)
@@ -115,3 +119,35 @@ def test_every_file_reads_back_the_values_written(tmp_path, monkeypatch):
     for key in keys:
         values = [row[key] for row in schedule.rows]
         assert _numbers(header, f"tuner_{key}") == _numbers(text, f"{key}_table") == values, key
+
+
+def test_gains_yaml_is_one_schema_written_and_read_back(tmp_path):
+    """The writer and the reader of gains.yaml share :class:`GainsRecord`: a record
+    written reads back to itself, its floats as the file holds them (an infinity as
+    "inf"), and t2000's file, read and written again, is the same bytes."""
+    schedule = tuple(
+        {"speed_kmh": speed, "kp1": 1.2345678901234567 * scale, "ki1": 0.1 * scale, "kp2": 3.0, "ki2": 1e-17}
+        for speed, scale in zip(BREAKPOINTS_KMH, SCALES, strict=True)
+    )
+    metadata = {
+        "spec_name": "roundtrip",
+        "tool_version": "0.1.0",
+        "topology": "cascade",
+        "solver": {"objective_value": float("inf"), "starts": [{"objective_value": 0.1 + 0.2}]},
+        "stability": {"slowest_decay_limit_s": float("-inf"), "at_scales": {"tau_s": 0.98765432109876543}},
+    }
+    gains = {key: value for key, value in schedule[0].items() if key != "speed_kmh"}
+    record = GainsRecord(gains, "a" * 64, schedule, metadata, Structure.PII)
+    path = tmp_path / "gains.yaml"
+    path.write_text(gains_yaml(record), encoding="utf-8")
+    read = read_gains_file(path, Structure.PII)
+    assert read.gains == record.gains and read.schedule == record.schedule and read.structure is Structure.PII
+    assert read.spec_sha256 == record.spec_sha256
+    assert read.metadata == document_value(metadata)  # the infinities as the file spells them
+    assert read.metadata["solver"]["objective_value"] == "inf" and read.metadata["solver"]["starts"][0] == {
+        "objective_value": 0.30000000000000004
+    }
+    assert gains_yaml(read) == path.read_text(encoding="utf-8")
+
+    t2000 = ROOT / "results" / "t2000" / "gains.yaml"  # read only: written again to a string
+    assert gains_yaml(read_gains_file(t2000)) == t2000.read_text(encoding="utf-8")

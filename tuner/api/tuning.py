@@ -19,7 +19,7 @@ from tuner.core.atomic import check_output_directory, stage_directory
 from tuner.core.errors import OutputError
 from tuner.core.progress import Progress, ProgressCallback, quiet
 from tuner.core.version import __version__
-from tuner.design.gains_files import diagnosis_markdown, gains_yaml, run_json, schedule_verification_csv
+from tuner.design.gains_files import diagnosis_markdown, gains_record, run_json, schedule_verification_csv
 from tuner.design.pipeline import STAGES, SpeedDiagnosis, diagnose
 from tuner.design.pipeline import tune as design_tune
 from tuner.design.result import TuneResult
@@ -29,7 +29,7 @@ from tuner.design.sensitivity_files import sensitivity_csv, sensitivity_markdown
 from tuner.design.stability import StabilityScreen, robust_stability, tune_verdict
 from tuner.model.speed_change import evaluate_speed_changes
 from tuner.results.figures_file import speed_change_entries
-from tuner.results.gains import another_spec
+from tuner.results.gains import another_spec, gains_yaml
 from tuner.results.interpolation import interpolate
 from tuner.results.tables import evaluation_json
 from tuner.runtime.deadline import time_budget
@@ -315,7 +315,9 @@ def _files(design: Design, spec_path: Path, rows: list[dict[str, float]]) -> dic
     verdict = (design.met, list(design.reasons))
     files = {
         "gains.yaml": gains_yaml(
-            spec, digest, result, __version__, verdict, warnings, str(spec_path), stability=design.stability
+            gains_record(
+                spec, digest, result, __version__, verdict, warnings, str(spec_path), stability=design.stability
+            )
         ),
         "run.json": run_json(result, __version__),
     }

@@ -1,24 +1,31 @@
-"""Writers of ``gains.yaml`` (gains with provenance) and ``diagnosis.md`` (infeasible runs)."""
+"""What a tune writes: the record of ``gains.yaml`` (gains with provenance, written by
+:func:`tuner.results.gains.gains_yaml`), ``run.json``, ``diagnosis.md`` (infeasible
+runs) and ``schedule_verification.csv``."""
 
 from __future__ import annotations
 
 import json
-import math
 import platform
 from collections.abc import Mapping, Sequence
 from importlib import metadata
-from typing import Any
 
-import yaml
-
+from tuner.core.numbers import cell_number
 from tuner.design.pipeline import SpeedDiagnosis, gains_text
 from tuner.design.result import TuneResult
 from tuner.design.schedule import Schedule, tuned_at_bounds
 from tuner.design.stability import StabilityScreen
+from tuner.results.gains import GainsRecord
 from tuner.spec.schema import Spec
 from tuner.spec.verdicts import spec_margins
 
-__all__ = ["SOFTWARE", "software_versions", "gains_yaml", "run_json", "diagnosis_markdown", "schedule_verification_csv"]
+__all__ = [
+    "SOFTWARE",
+    "software_versions",
+    "gains_record",
+    "run_json",
+    "diagnosis_markdown",
+    "schedule_verification_csv",
+]
 
 SOFTWARE = ("casadi", "numpy", "scipy", "cvxpy", "clarabel", "control")
 """The packages whose versions decide the numbers of a tune (requirements.lock pins them all)."""
@@ -36,17 +43,7 @@ def software_versions() -> dict[str, str]:
     return versions
 
 
-def _number(value: float) -> float | str:
-    """Every digit: YAML prints a float's shortest repr, which reads back to the same double."""
-    return float(value) if math.isfinite(value) else ("inf" if value > 0 else "-inf")
-
-
-def _csv_number(value: float) -> str:
-    """The shortest text that reads back (``float(text)``) to exactly ``value``."""
-    return repr(float(value))
-
-
-def gains_yaml(
+def gains_record(
     spec: Spec,
     digest: str,
     result: TuneResult,
@@ -56,117 +53,143 @@ def gains_yaml(
     spec_path: str | None = None,
     *,
     stability: StabilityScreen | None = None,
-) -> str:
-    """``gains.yaml`` of docs/results.md, with the solver's record, the schedule, the
-    robustness box's record, the verdict (met or not, and why not), the versions of
-    python and the numerical packages that made it (``software:``) and the controller
-    ``export`` needs besides the gains. ``met`` only when the figures code verified every
-    spec at every verified speed and plant. Nothing in it changes from run to run of the
-    same spec: the solve time goes to :func:`run_json`. ``warnings`` are the library
-    warnings the run raised (``category``, ``message``, ``source``, ``count`` each),
-    recorded under ``warnings:`` when there are any. ``spec_path`` is the spec file as
-    the command was given it, recorded beside ``spec_name`` (a results directory names its
-    spec). ``stability``: the robust stability screen, recorded with the design's smallest
-    stability margin."""
-    schedule: Schedule | None = result.schedule
-    controller = spec.controller
+) -> GainsRecord:
+    """The record :func:`tuner.results.gains.gains_yaml` writes as ``gains.yaml``
+    (docs/results.md): the gains and the schedule, with the solver's record, the
+    schedule's and the robustness box's records, the verdict (met or not, and why not),
+    the versions of python and the numerical packages that made it (``software:``) and
+    the controller ``export`` needs besides the gains. ``met`` only when the figures code
+    verified every spec at every verified speed and plant. Nothing in it changes from
+    run to run of the same spec: the solve time goes to :func:`run_json`. ``warnings``
+    are the library warnings the run raised (``category``, ``message``, ``source``,
+    ``count`` each), recorded under ``warnings:`` when there are any. ``spec_path`` is the
+    spec file as the command was given it, recorded beside ``spec_name`` (a results
+    directory names its spec). ``stability``: the robust stability screen, recorded with
+    the design's smallest stability margin."""
     met, reasons = verdict if verdict is not None else (result.status.met, [])
-    document: dict[str, Any] = {
-        "gains": {key: _number(value) for key, value in result.gains.items()},
-        "spec_sha256": digest,
+    entries: dict[str, object] = {
         "spec_name": spec.name,
         **({"spec_path": spec_path} if spec_path is not None else {}),
         "tool_version": version,
         "software": software_versions(),
-        "structure": spec.controller.structure.value,
         "topology": spec.controller.topology.value,
         "verdict": "met" if met else "not_met",
         "verdict_reasons": list(reasons),
-        "controller": {
-            "structure": controller.structure.value,
-            "topology": controller.topology.value,
-            "sample_time_s": controller.sample_time_s,
-            "delay_samples": controller.delay_samples,
-            "discretization": controller.discretization.value,
-            "feedforward": controller.feedforward.value,
-            "tau_ff_s": spec.actuator.time_constant_s,  # the feed-forward's actuator model: the nominal one
-            "lever_ff_m": spec.vehicle.lever_m,
-            "stroke_limit_mm": spec.actuator.stroke_limit_mm,  # the exported controller's limits (null: none)
-            "stroke_rate_limit_mm_s": spec.actuator.stroke_rate_limit_mm_s,
-        },
-        "solver": {
-            "name": "ipopt (casadi)",
-            "status": result.status.outcome.value,
-            "verified": result.status.verified,
-            "time_limit_s": spec.solver.time_limit_s,
-            "stopped_before": result.stopped,
-            "iterations": result.iterations,
-            "objective": spec.objective.value,
-            "objective_value": _number(result.objective),
-            "starts": [
-                {
-                    "name": start.name,
-                    "breakpoints": len(start.breakpoints),
-                    "passed": start.passed,
-                    "objective_value": _number(start.objective),
-                    "ipopt_status": start.ipopt_status,
-                    "iterations": start.iterations,
-                }
-                for start in result.starts
-            ],
-        },
+        "controller": _controller_entry(spec),
+        "solver": _solver_entry(spec, result),
     }
-    if schedule is not None:
-        document["schedule"] = [{key: _number(value) for key, value in row.items()} for row in schedule.rows]
-        nominal = [v for v in schedule.verdicts if v.model.nominal]
-        document["schedule_record"] = {
-            "design_speeds_between_breakpoints": schedule.design_between,
-            "verified_speeds": len(nominal),
-            "verified_plant_models": len({v.model for v in schedule.verdicts}),
-            "passed": schedule.passed,
-            "added_breakpoints_kmh": [float(speed) for speed in schedule.added_kmh],
-            "worst_lateral_peak_mm": _number(max(v.lateral_peak_mm for v in nominal)),
-            "smallest_margin": _number(min(v.worst_margin for v in schedule.verdicts)),
-        }
+    if result.schedule is not None:
+        entries["schedule_record"] = _schedule_entry(result.schedule)
     # gains within 5% (in log) of a bound of the search box: the optimum may be the box's
-    document["at_bounds"] = [found.as_dict() for found in tuned_at_bounds(spec, result)]
-    # what the verdict needs besides every limit holding (tuner.spec.trust)
+    entries["at_bounds"] = [found.as_dict() for found in tuned_at_bounds(spec, result)]
+    entries["trust"] = _trust_entry(spec, result)
+    if result.robustness is not None:
+        entries["robustness"] = result.robustness.as_dict()
+    if result.gate is not None:  # the gate's models as the tune verified them (tuner.design.gate_models)
+        entries["gate_models"] = result.gate.as_dict()
+    if stability is not None:  # the smallest stability margin over the box (tuner.design.stability)
+        entries["stability"] = _stability_entry(stability)
+    if result.highest_speeds_kmh:
+        entries["highest_feasible_speed"] = _highest_speeds_entry(result)
+    if warnings:
+        entries["warnings"] = [dict(warning) for warning in warnings]
+    schedule = tuple(dict(row) for row in result.schedule.rows) if result.schedule is not None else ()
+    return GainsRecord(dict(result.gains), digest, schedule, entries, spec.controller.structure)
+
+
+def _controller_entry(spec: Spec) -> dict[str, object]:
+    """``controller:``, what ``tuner export`` needs besides the gains."""
+    controller = spec.controller
+    return {
+        "structure": controller.structure.value,
+        "topology": controller.topology.value,
+        "sample_time_s": controller.sample_time_s,
+        "delay_samples": controller.delay_samples,
+        "discretization": controller.discretization.value,
+        "feedforward": controller.feedforward.value,
+        "tau_ff_s": spec.actuator.time_constant_s,  # the feed-forward's actuator model: the nominal one
+        "lever_ff_m": spec.vehicle.lever_m,
+        "stroke_limit_mm": spec.actuator.stroke_limit_mm,  # the exported controller's limits (null: none)
+        "stroke_rate_limit_mm_s": spec.actuator.stroke_rate_limit_mm_s,
+    }
+
+
+def _solver_entry(spec: Spec, result: TuneResult) -> dict[str, object]:
+    """``solver:``, the solver's record and each start's."""
+    return {
+        "name": "ipopt (casadi)",
+        "status": result.status.outcome.value,
+        "verified": result.status.verified,
+        "time_limit_s": spec.solver.time_limit_s,
+        "stopped_before": result.stopped,
+        "iterations": result.iterations,
+        "objective": spec.objective.value,
+        "objective_value": float(result.objective),
+        "starts": [
+            {
+                "name": start.name,
+                "breakpoints": len(start.breakpoints),
+                "passed": start.passed,
+                "objective_value": float(start.objective),
+                "ipopt_status": start.ipopt_status,
+                "iterations": start.iterations,
+            }
+            for start in result.starts
+        ],
+    }
+
+
+def _schedule_entry(schedule: Schedule) -> dict[str, object]:
+    """``schedule_record:``, how the schedule was verified."""
+    nominal = [v for v in schedule.verdicts if v.model.nominal]
+    return {
+        "design_speeds_between_breakpoints": schedule.design_between,
+        "verified_speeds": len(nominal),
+        "verified_plant_models": len({v.model for v in schedule.verdicts}),
+        "passed": schedule.passed,
+        "added_breakpoints_kmh": [float(speed) for speed in schedule.added_kmh],
+        "worst_lateral_peak_mm": float(max(v.lateral_peak_mm for v in nominal)),
+        "smallest_margin": float(min(v.worst_margin for v in schedule.verdicts)),
+    }
+
+
+def _trust_entry(spec: Spec, result: TuneResult) -> dict[str, object]:
+    """``trust:``, what the verdict needs besides every limit holding (tuner.spec.trust)."""
     thinnest = result.smallest_margin
-    document["trust"] = {
+    return {
         "min_margin_pct": spec.specs.min_margin_pct,
-        "smallest_margin_pct": None if thinnest is None else _number(100 * thinnest.margin),
+        "smallest_margin_pct": None if thinnest is None else float(100 * thinnest.margin),
         "smallest_margin_spec": None if thinnest is None else thinnest.spec,
         "smallest_margin_at": None if thinnest is None else thinnest.where,
         "allow_gains_on_bounds": _allowed(spec),
         "concerns": list(result.concerns),
     }
-    if result.robustness is not None:
-        document["robustness"] = result.robustness.as_dict()
-    if result.gate is not None:  # the gate's models as the tune verified them (tuner.design.gate_models)
-        document["gate_models"] = result.gate.as_dict()
-    if stability is not None:  # the smallest stability margin over the box (tuner.design.stability)
-        document["stability"] = {
-            "decays_within_limit": stability.stable,
-            "largest_spectral_radius": _number(stability.radius),
-            "smallest_margin": _number(stability.margin),
-            "slowest_decay_s": _number(stability.decay_s),
-            "slowest_decay_limit_s": stability.decay_limit_s,
-            "at_speed_kmh": stability.speed_kmh,
-            "at_scales": dict(stability.scales),
-            "warning": stability.warning(),
+
+
+def _stability_entry(stability: StabilityScreen) -> dict[str, object]:
+    """``stability:``, the smallest stability margin over the robustness box."""
+    return {
+        "decays_within_limit": stability.stable,
+        "largest_spectral_radius": float(stability.radius),
+        "smallest_margin": float(stability.margin),
+        "slowest_decay_s": float(stability.decay_s),
+        "slowest_decay_limit_s": stability.decay_limit_s,
+        "at_speed_kmh": stability.speed_kmh,
+        "at_scales": dict(stability.scales),
+        "warning": stability.warning(),
+    }
+
+
+def _highest_speeds_entry(result: TuneResult) -> list[dict[str, object]]:
+    """``highest_feasible_speed:``, per curve the highest speed found feasible and its gains."""
+    return [
+        {
+            "radius_m": float(radius),
+            "speed_kmh": None if found is None else float(found[0]),
+            "gains": None if found is None else dict(found[1]),
         }
-    if result.highest_speeds_kmh:
-        document["highest_feasible_speed"] = [
-            {
-                "radius_m": float(radius),
-                "speed_kmh": None if found is None else float(found[0]),
-                "gains": None if found is None else {key: _number(value) for key, value in found[1].items()},
-            }
-            for radius, found in result.highest_speeds_kmh.items()
-        ]
-    if warnings:
-        document["warnings"] = [dict(warning) for warning in warnings]
-    return yaml.safe_dump(document, sort_keys=False)
+        for radius, found in result.highest_speeds_kmh.items()
+    ]
 
 
 def _allowed(spec: Spec) -> bool | list[str]:
@@ -278,8 +301,8 @@ def schedule_verification_csv(schedule: Schedule) -> str:
     lines = ["speed_kmh,breakpoint,plant,lateral_peak_mm,smallest_margin,smallest_margin_spec,failing,pass"]
     for verdict in schedule.verdicts:
         lines.append(
-            f"{_csv_number(verdict.speed_kmh)},{int(verdict.breakpoint)},{verdict.model.label().replace(',', ';')},"
-            f"{_csv_number(verdict.lateral_peak_mm)},{_csv_number(verdict.worst_margin)},{verdict.worst_spec},"
+            f"{cell_number(verdict.speed_kmh)},{int(verdict.breakpoint)},{verdict.model.label().replace(',', ';')},"
+            f"{cell_number(verdict.lateral_peak_mm)},{cell_number(verdict.worst_margin)},{verdict.worst_spec},"
             f"{' '.join(verdict.failing)},{int(verdict.passed)}"
         )
     return "\n".join(lines) + "\n"

@@ -13,6 +13,7 @@ import csv
 import io
 import math
 
+from tuner.core.numbers import cell_number
 from tuner.design.differences import (
     ABSOLUTE_TOLERANCE,
     RELATIVE_TOLERANCE,
@@ -40,11 +41,6 @@ def _keys(rows: list[PointSensitivity]) -> tuple[str, ...]:
     if not rows:
         raise ValueError("rows: expected at least one grid point, got none")
     return tuple(rows[0].lateral_peak)
-
-
-def _number(value: float | None) -> str:
-    """Full precision for CSV (reads back to the same double); empty when absent."""
-    return "" if value is None else repr(float(value))
 
 
 def sensitivity_csv(rows: list[PointSensitivity]) -> str:
@@ -76,19 +72,19 @@ def sensitivity_csv(rows: list[PointSensitivity]) -> str:
     for row in rows:
         figures = row.figures
         elasticities = [
-            _number(row.elasticities(figure)[key]) if row.smooth(figure, key) else ""
+            cell_number(row.elasticities(figure)[key]) if row.smooth(figure, key) else ""
             for figure in SENSITIVITY_FIGURES
             for key in keys
         ]
         notes = [f"{figure}:{key}: {why}" for figure, found in row.non_smooth.items() for key, why in found.items()]
         writer.writerow(
             [
-                _number(row.speed_kmh),
-                _number(row.radius_m),
-                *(_number(getattr(figures, key)) for key in FIGURE_KEYS),
-                _number(row.lateral_peak_phase_mean_mm),
-                _number(row.peak_time_s),
-                _number(row.peak_frequency_rad_s),
+                cell_number(row.speed_kmh),
+                cell_number(row.radius_m),
+                *(cell_number(getattr(figures, key)) for key in FIGURE_KEYS),
+                cell_number(row.lateral_peak_phase_mean_mm),
+                cell_number(row.peak_time_s),
+                cell_number(row.peak_frequency_rad_s),
                 *elasticities,
                 " | ".join(notes),
             ]

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from tuner.core.numbers import read_number
 from tuner.results.figures_file import SPEED_CHANGE_GAINS_RULE
 from tuner.results.gains import GainsRecord, same_as_written
 from tuner.spec.schema import Spec
@@ -117,21 +118,11 @@ def trust_findings(spec: Spec, record: GainsRecord, nominal: ModelResult, agreem
     return [f"not met although every limit holds: {reason}" for reason in reasons]
 
 
-def _number(value: object) -> float | None:
-    if isinstance(value, bool):
-        return None
-    if isinstance(value, (int, float)):
-        return float(value)
-    if value in ("inf", "-inf"):
-        return float(value)
-    return None
-
-
 def _same_gains(claimed: object, used: dict[str, float]) -> bool:
     if not isinstance(claimed, dict) or set(claimed) != set(used):
         return False
     for key, value in used.items():
-        number = _number(claimed[key])
+        number = read_number(claimed[key])
         if number is None or not same_as_written(number, value):  # as gains.yaml wrote it
             return False
     return True
@@ -215,7 +206,7 @@ def _compared(figures_path: Path, label: str, claimed: float | None, found: floa
 def _figure_findings(figures_path: Path, where: str, claim: dict, figures: PointFigures) -> list[str]:
     findings = []
     for key in CLAIMED_FIGURES:
-        claimed, found = _number(claim.get(key)), float(getattr(figures, key))
+        claimed, found = read_number(claim.get(key)), float(getattr(figures, key))
         findings += _compared(figures_path, f"{key} at {where}", claimed, found, "the independent nominal model")
     return findings
 
@@ -293,7 +284,7 @@ def _speed_change_figure_findings(
     findings = []
     for prefix, claimed_side, found_side in sides:
         for key in SPEED_CHANGE_FIGURES:
-            claimed = _number(claimed_side.get(key)) if isinstance(claimed_side, dict) else None
+            claimed = read_number(claimed_side.get(key)) if isinstance(claimed_side, dict) else None
             label = f"{prefix}{key} of {where}"
             findings += _compared(figures_path, label, claimed, float(found_side[key]), "the gate's run")
     return findings
@@ -307,7 +298,7 @@ class _Claimed:
         self._claim = claim
 
     def __getattr__(self, name: str) -> float:
-        value = _number(self._claim.get(name))
+        value = read_number(self._claim.get(name))
         return math.nan if value is None else value
 
 

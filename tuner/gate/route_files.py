@@ -7,6 +7,8 @@ import io
 import math
 from typing import TYPE_CHECKING
 
+from tuner.core.numbers import cell_number
+
 if TYPE_CHECKING:
     from tuner.gate.route import RouteResult
 
@@ -23,13 +25,6 @@ MARGIN_SPECS = (
     "bandwidth_ratio",
 )
 """Specs with a ``margin_<spec>`` column, in this order (empty where the spec is not set)."""
-
-
-def _number(value: float) -> str:
-    """Full precision (reads back to the same double); ``inf`` / ``-inf`` spelled out."""
-    if math.isinf(value):
-        return "inf" if value > 0 else "-inf"
-    return "" if math.isnan(value) else repr(float(value))
 
 
 def route_csv(result: RouteResult) -> str:
@@ -71,19 +66,19 @@ def route_csv(result: RouteResult) -> str:
             [
                 curve.name,
                 curve.line,
-                _number(curve.radius_m),
-                _number(curve.angle_deg),
-                _number(curve.transition_m),
-                _number(curve.speed_limit_kmh),
-                ";".join(_number(speed) for speed in verdict.speeds_kmh),
+                cell_number(curve.radius_m),
+                cell_number(curve.angle_deg),
+                cell_number(curve.transition_m),
+                cell_number(curve.speed_limit_kmh),
+                ";".join(cell_number(speed) for speed in verdict.speeds_kmh),
                 verdict.points,
                 "yes" if verdict.passed else "no",
-                _number(verdict.worst_margin),
+                cell_number(verdict.worst_margin),
                 verdict.worst_spec,
                 verdict.worst_model,
-                _number(verdict.worst_speed_kmh),
+                cell_number(verdict.worst_speed_kmh),
                 "yes" if verdict.saturated else "no",
-                *(_number(verdict.margins.get(name, math.nan)) for name in MARGIN_SPECS),
+                *(cell_number(verdict.margins.get(name, math.nan)) for name in MARGIN_SPECS),
             ]
         )
     return buffer.getvalue()

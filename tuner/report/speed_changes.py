@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tuner.core.console import format_figure
+from tuner.core.numbers import read_number
 from tuner.model.speed_change import speed_change_figures, speed_change_outputs
 from tuner.model.track import build_speed_change
 from tuner.results.gains import GainsRecord
@@ -64,15 +65,6 @@ def _key(change: SpeedChange) -> tuple[int, float, float]:
     return (change.curve, float(change.entry_speed_kmh), float(change.exit_speed_kmh))
 
 
-def _number(value: object) -> float | None:
-    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
-        return None
-    try:
-        return float(value)  # "inf" as json_safe writes an infinite peak
-    except ValueError:
-        return None
-
-
 def gate_speed_changes(check: Mapping[str, object] | None) -> dict[tuple[int, float, float], dict[str, float]]:
     """The gate's peaks per speed change ``(curve, entry km/h, exit km/h)`` as ``check.json``
     stored them: ``lateral_peak_mm``, ``stroke_peak_mm``, ``stroke_rate_peak_mm_s``
@@ -84,8 +76,8 @@ def gate_speed_changes(check: Mapping[str, object] | None) -> dict[tuple[int, fl
         if not isinstance(entry, dict):
             continue
         keys = ("lateral_peak_mm", "stroke_peak_mm", "stroke_rate_peak_mm_s")
-        numbers = {key: _number(entry.get(key)) for key in keys}
-        where = [_number(entry.get(key)) for key in ("curve", "entry_speed_kmh", "exit_speed_kmh")]
+        numbers = {key: read_number(entry.get(key)) for key in keys}
+        where = [read_number(entry.get(key)) for key in ("curve", "entry_speed_kmh", "exit_speed_kmh")]
         if None in numbers.values() or None in where:
             continue
         found[(int(where[0]), where[1], where[2])] = numbers  # type: ignore[arg-type]  # no None: checked above

@@ -18,13 +18,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from tuner.core.errors import GainsError
+from tuner.core.numbers import read_number
 from tuner.spec.speed_changes import SpeedChangeFigures
 
 __all__ = [
     "GAINS_AGREE",
     "SPEED_CHANGE_GAINS_RULE",
     "FiguresDocument",
-    "figure_number",
     "read_figures_document",
     "disagreeing_gain",
     "speed_change_entries",
@@ -46,17 +46,6 @@ class FiguresDocument:
 
     gains: dict[str, object]
     points: dict[tuple[float, float], dict[str, object]]
-
-
-def figure_number(value: object) -> float | None:
-    """A figure of the document as a float (``"inf"`` and ``"-inf"`` included), else None."""
-    if isinstance(value, bool):
-        return None
-    if isinstance(value, (int, float)):
-        return float(value)
-    if value in ("inf", "-inf"):
-        return float(value)
-    return None
 
 
 def read_figures_document(path: Path) -> FiguresDocument | None:
@@ -89,7 +78,7 @@ def disagreeing_gain(recorded: Mapping[str, object], used: Mapping[str, float]) 
     for key in sorted(set(recorded) | set(used)):
         if key not in used or key not in recorded:
             return key
-        number = figure_number(recorded[key])
+        number = read_number(recorded[key])
         if number is None or not math.isclose(number, used[key], rel_tol=GAINS_AGREE):
             return key
     return None

@@ -1,4 +1,11 @@
-"""The gains file ``DIR/gains.yaml``: reading it back, with its provenance.
+"""The gains file ``DIR/gains.yaml``: its one schema (:class:`GainsRecord`), written
+(:func:`gains_yaml`) and read back with its provenance (:func:`read_gains_file`).
+
+The design fills a :class:`GainsRecord` with plain data (tuner.design.gains_files) and
+:func:`gains_yaml` writes it, every float through the one codec
+(:mod:`tuner.core.numbers`), in the order of :data:`GAINS_FILE_KEYS`; the reader
+returns the same record, so ``read_gains_file(write(record))`` is ``record`` with its
+floats as the file holds them (:func:`tuner.core.numbers.document_value`).
 
 Read through :func:`tuner.core.reader.read_yaml` (size, encoding, plain YAML), then
 validated here: every gain finite and positive (and, for the commands that compute
@@ -22,16 +29,17 @@ results directory to a spec field's range.
 
 from __future__ import annotations
 
-import math
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated
 
+import yaml
 from pydantic import BaseModel
 
 from tuner.core.errors import GainsError, StaleResultError
+from tuner.core.numbers import document_value, required_number
 from tuner.core.reader import clean, quote, read_yaml
 from tuner.spec.budget import MAX_BREAKPOINTS, MAX_RUN_SAMPLES, minimum_speed_kmh
 from tuner.spec.schema import GAIN_KEYS, Operating, Spec, Structure, Topology, check_gain_values, spec_sha256
@@ -39,6 +47,8 @@ from tuner.spec.validation import Plausible, nearest, plausible_of
 
 __all__ = [
     "GainsRecord",
+    "GAINS_FILE_KEYS",
+    "gains_yaml",
     "MAX_SCHEDULE_ROWS",
     "SPEED_RANGE",
     "field_range",
@@ -113,25 +123,63 @@ def same_as_written(value: float, written: float, digits: int = LEGACY_YAML_DIGI
 
 @dataclass(frozen=True)
 class GainsRecord:
-    """What a gains file holds: the gains, the spec's hash, and the schedule if any."""
+    """What a gains file holds: the gains, the spec's hash, the schedule if any, the
+    file's own ``structure:`` if it has one, and every other top-level entry
+    (provenance, verdict, the solver's record, ...: :data:`GAINS_FILE_KEYS`) as plain
+    data in ``metadata``."""
 
     gains: dict[str, float]
     spec_sha256: str | None = None
     schedule: tuple[dict[str, float], ...] = ()
     metadata: dict[str, object] = field(default_factory=dict)
-    structure: Structure | None = None  # the file's own ``structure:``, if it has one
+    structure: Structure | None = None
 
 
-def _number(value: object, where: str, expected: str = "a positive number") -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise GainsError(f"{where}: expected {expected}, got {quote(value)}")
-    try:
-        number = float(value)
-    except OverflowError:  # an integer past the largest double
-        raise GainsError(f"{where}: expected {expected}, got {quote(value)}") from None
-    if not math.isfinite(number) or number <= 0:
-        raise GainsError(f"{where}: expected {expected}, got {quote(value)}")
-    return number
+GAINS_FILE_KEYS = (
+    "gains",
+    "spec_sha256",
+    "spec_name",
+    "spec_path",
+    "tool_version",
+    "software",
+    "structure",
+    "topology",
+    "verdict",
+    "verdict_reasons",
+    "controller",
+    "solver",
+    "schedule",
+    "schedule_record",
+    "at_bounds",
+    "trust",
+    "robustness",
+    "gate_models",
+    "stability",
+    "highest_feasible_speed",
+    "warnings",
+)
+"""The top-level entries of ``gains.yaml`` in the order they are written (docs/results.md);
+an entry of ``metadata`` not named here follows them, in its own order."""
+
+
+def gains_yaml(record: GainsRecord) -> str:
+    """``gains.yaml`` of ``record``: its entries in the order of :data:`GAINS_FILE_KEYS`
+    (an absent ``spec_sha256``, ``structure`` or ``schedule`` left out), every float
+    written to read back to the same double (:func:`tuner.core.numbers.document_value`)."""
+    entries: dict[str, object] = {key: value for key, value in record.metadata.items() if key not in _OWN_KEYS}
+    entries["gains"] = dict(record.gains)
+    if record.spec_sha256 is not None:
+        entries["spec_sha256"] = record.spec_sha256
+    if record.structure is not None:
+        entries["structure"] = record.structure.value
+    if record.schedule:
+        entries["schedule"] = [dict(row) for row in record.schedule]
+    known = [key for key in GAINS_FILE_KEYS if key in entries]
+    ordered = {key: entries[key] for key in [*known, *(key for key in entries if key not in GAINS_FILE_KEYS)]}
+    return yaml.safe_dump(document_value(ordered), sort_keys=False)
+
+
+_OWN_KEYS = ("gains", "spec_sha256", "schedule", "structure")  # the record's own fields, not its metadata
 
 
 def _positive_gains(entry: object, structure: Structure, where: str) -> dict[str, float]:
@@ -147,7 +195,7 @@ def _positive_gains(entry: object, structure: Structure, where: str) -> dict[str
     for key in expected:
         if key not in entry:
             raise GainsError(f"{where}.{key}: missing gain for {structure.value}")
-        gains[key] = _number(entry[key], f"{where}.{key}")
+        gains[key] = required_number(entry[key], f"{where}.{key}", GainsError, "a positive number", positive=True)
     return gains
 
 
@@ -189,7 +237,9 @@ def _schedule(
         entry = _positive_gains(row, structure, where)
         if plausible:
             _plausible(entry, where)
-        speed = _number(row.get("speed_kmh"), f"{where}.speed_kmh", "a positive, finite speed (km/h)")
+        speed = required_number(
+            row.get("speed_kmh"), f"{where}.speed_kmh", GainsError, "a positive, finite speed (km/h)", positive=True
+        )
         if plausible:
             held_to_range(speed, SPEED_RANGE, f"{where}.speed_kmh")
         if slowest is not None and speed < slowest[0]:
@@ -298,7 +348,7 @@ def read_gains_file(
         _plausible(gains, f"{name}: gains")
     slowest = _slowest(spec, run_lengths_m) if spec is not None else None
     schedule = _schedule(data.get("schedule"), structure, name, plausible, slowest)
-    metadata = {key: value for key, value in data.items() if key not in ("gains", "spec_sha256", "schedule")}
+    metadata = {key: value for key, value in data.items() if key not in _OWN_KEYS}
     return GainsRecord(gains, data.get("spec_sha256"), schedule, metadata, own)
 
 

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from tuner.core.errors import SpecError
+from tuner.core.numbers import read_cell
 from tuner.spec.schema import Curve, Disturbance, Spec
 
 __all__ = [
@@ -116,11 +117,9 @@ def _header(path: Path, line: int, fields: list[str]) -> list[str]:
 
 
 def _number(path: Path, line: int, column: str, text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not math.isfinite(value):
+    """A cell the user typed: refused with the route file's own line and column."""
+    value = read_cell(text)
+    if value is None or not math.isfinite(value):
         raise SpecError(f"{path}: line {line}, column {column}: expected a finite number, got {text!r}")
     return value
 
