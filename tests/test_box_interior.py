@@ -25,7 +25,7 @@ import yaml
 
 from tuner.design.robust import worst_case
 from tuner.gate.certify import certify_box
-from tuner.gate.gate import check_models, check_point
+from tuner.gate.points import check_models, check_point
 from tuner.gate.render import print_certificate
 from tuner.model.evaluate import evaluate_point
 from tuner.model.scenarios import OperatingPoint, PlantModel

@@ -14,8 +14,9 @@ from small_spec import small_spec_data, write_small_spec
 import tuner.gate.certify as certify
 from tuner.gate.certify import BoxPoint, Certificate, search_seeds
 from tuner.gate.findings import Agreement, measured_agreement
-from tuner.gate.gate import CheckModel, check_model
+from tuner.gate.gate import check_model
 from tuner.gate.linear import closed_loop_radius
+from tuner.gate.points import CheckModel
 from tuner.model.evaluate import evaluate
 from tuner.results.gains import GainsRecord, read_gains_file
 from tuner.results.tables import evaluation_json

@@ -20,7 +20,8 @@ import yaml
 from conftest import run_tuner
 from small_spec import small_spec_data
 
-from tuner.gate.gate import check_models, check_point, gains_at
+from tuner.gate.gate import gains_at
+from tuner.gate.points import check_models, check_point
 from tuner.gate.schedule import RANDOM_SPEEDS, check_speeds
 from tuner.model.evaluate import evaluate
 from tuner.results.gains import GainsRecord, read_gains_file

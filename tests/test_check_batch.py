@@ -16,8 +16,8 @@ import pytest
 from small_spec import small_spec_data, write_small_spec
 
 import tuner.gate.points
-from tuner.gate.gate import CheckModel, check_point, check_points
 from tuner.gate.integrate import BATCH_FROM
+from tuner.gate.points import CheckModel, check_point, check_points
 from tuner.gate.simulate import Run, Simulation, simulate_run, simulate_runs, step_overshoot_pct, step_run
 from tuner.spec.schema import load_spec
 

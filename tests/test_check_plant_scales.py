@@ -16,7 +16,7 @@ import pytest
 import yaml
 
 from tuner.gate.certify import certify_box
-from tuner.gate.gate import BOX_SCALES, CheckModel, check_models, check_point
+from tuner.gate.points import BOX_SCALES, CheckModel, check_models, check_point
 from tuner.gate.render import print_certificate
 from tuner.gate.simulate import simulate_run
 from tuner.model.evaluate import evaluate_point, gain_vector, run_outputs, scenario_inputs

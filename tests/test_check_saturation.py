@@ -14,7 +14,8 @@ from dataclasses import replace
 
 from small_spec import small_spec_data, write_small_spec
 
-from tuner.gate.gate import SUBSTEPS, CheckModel, check_model
+from tuner.gate.gate import check_model
+from tuner.gate.points import SUBSTEPS, CheckModel
 from tuner.gate.simulate import simulate_run
 from tuner.results.gains import GainsRecord
 from tuner.spec.schema import load_spec

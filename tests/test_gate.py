@@ -29,7 +29,8 @@ from small_spec import TUNED_GAINS, small_spec_data, write_small_spec
 import tuner.gate.gate
 import tuner.gate.points
 from tuner.cli.app import main
-from tuner.gate.gate import CheckModel, check_model
+from tuner.gate.gate import check_model
+from tuner.gate.points import CheckModel
 from tuner.gate.simulate import DiscreteBlock, sampled_block, simulate_run
 from tuner.results.gains import GainsRecord
 from tuner.spec.schema import Discretization, load_spec, spec_sha256

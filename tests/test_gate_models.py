@@ -21,7 +21,7 @@ from small_spec import small_spec_data, write_small_spec
 from test_harsh import LINEAR_DESIGN, noisy_spec_data
 
 from tuner.design.gate_models import GateModel, verify_gate_models
-from tuner.gate.gate import check_models, check_point
+from tuner.gate.points import check_models, check_point
 from tuner.model.scenarios import PlantModel
 from tuner.spec.schema import load_spec
 

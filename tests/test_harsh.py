@@ -16,7 +16,8 @@ import pytest
 from conftest import ROOT
 from small_spec import small_spec_data, write_small_spec
 
-from tuner.gate.gate import check_models, check_point, gains_at
+from tuner.gate.gate import gains_at
+from tuner.gate.points import check_models, check_point
 from tuner.gate.simulate import Run as CheckRun
 from tuner.model.evaluate import gain_vector, run_outputs, scenario_inputs
 from tuner.model.harsh import HarshRun, controller_design, harsh_figures, sensor_noise_m

@@ -11,7 +11,8 @@ import yaml
 from conftest import ROOT, run_tuner
 
 from tuner.core.errors import SpecError
-from tuner.gate.gate import check_all, check_models
+from tuner.gate.gate import check_all
+from tuner.gate.points import check_models
 from tuner.gate.route import check_route, route_speeds
 from tuner.results.gains import GainsRecord, read_gains_file
 from tuner.runtime.executor import ExecutorSettings, configure, open_executor, worker_cached

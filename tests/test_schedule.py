@@ -22,7 +22,8 @@ from tuner.design.problem import ProblemData, TuningProblem, Windows
 from tuner.design.result import StartRecord
 from tuner.design.schedule import refine_schedule, schedule_rows, verify_schedule
 from tuner.design.starts import run_starts
-from tuner.gate.gate import check_models, check_point, gains_at
+from tuner.gate.gate import gains_at
+from tuner.gate.points import check_models, check_point
 from tuner.model.evaluate import evaluate_point
 from tuner.model.scenarios import OperatingPoint, ScenarioSet, breakpoint_speeds
 from tuner.results.gains import read_gains_file

@@ -23,7 +23,7 @@ from conftest import ROOT, refused, variant, write_spec_variant
 
 from tuner.gate import speed_change as check_speed_change
 from tuner.gate import track as check_track
-from tuner.gate.gate import SUBSTEPS
+from tuner.gate.points import SUBSTEPS
 from tuner.gate.simulate import simulate_run
 from tuner.gate.track import SpeedChangePath
 from tuner.model import speed_change as model_speed_change

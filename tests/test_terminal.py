@@ -19,7 +19,7 @@ from rich.console import Console
 from rich.text import Text
 
 from tuner.design.pipeline import grid_evaluation
-from tuner.gate.gate import CheckedPoint, CheckModel, ModelResult
+from tuner.gate.points import CheckedPoint, CheckModel, ModelResult
 from tuner.gate.render import print_check
 from tuner.model.evaluate import evaluate
 from tuner.results.gains import read_gains_file

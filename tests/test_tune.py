@@ -14,7 +14,8 @@ from small_spec import small_spec_data, write_small_spec
 from tuner.design.pipeline import grid_evaluation, tune
 from tuner.design.schedule import verify_schedule
 from tuner.design.solve import objective_value
-from tuner.gate.gate import check_models, check_point, gains_at
+from tuner.gate.gate import gains_at
+from tuner.gate.points import check_models, check_point
 from tuner.model.evaluate import evaluate
 from tuner.model.scenarios import box_corners
 from tuner.results.gains import read_gains_file

@@ -22,7 +22,8 @@ from tuner.core.errors import SpecError
 from tuner.design.feasibility import curve_need, physical_shortfalls
 from tuner.design.pipeline import gains_text, tune
 from tuner.gate.findings import Agreement, trust_findings
-from tuner.gate.gate import CheckModel, check_model
+from tuner.gate.gate import check_model
+from tuner.gate.points import CheckModel
 from tuner.model.evaluate import design_plant, gain_vector, run_outputs, scenario_inputs
 from tuner.model.loop import loop_model
 from tuner.model.track import build_scenario

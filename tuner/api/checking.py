@@ -30,11 +30,13 @@ from tuner.gate.findings import (
     speed_change_findings,
     trust_findings,
 )
-from tuner.gate.gate import SUBSTEPS, ModelResult, check_all, speeds_checked
+from tuner.gate.gate import check_all, speeds_checked
+from tuner.gate.points import SUBSTEPS, ModelResult
 from tuner.gate.render import CHECK_RECORD, check_json, check_record, print_certificate, print_check
+from tuner.gate.schedule import CheckSpeeds
 from tuner.gate.speed_change import check_speed_changes
 from tuner.results.export import export_problems
-from tuner.results.gains import read_gains_file, require_this_spec, verify_provenance
+from tuner.results.gains import GainsRecord, read_gains_file, require_this_spec, verify_provenance
 from tuner.results.speed_change_table import print_speed_changes
 from tuner.spec.limits import applied_limits
 from tuner.spec.schema import Spec, spec_sha256
@@ -133,6 +135,64 @@ def check(spec: SpecLike, results_dir: str | Path, progress: ProgressCallback | 
         digest = verify_provenance(record, gains_path, path)
     except StaleResultError as stale:
         return CheckOutcome(spec, directory, passed=False, stale=str(stale), spec_sha256=spec_sha256(path))
+    runs = _run(spec, directory, record, report)
+    # the gains' own verdict: every finding but a stale export, which tuner export re-makes
+    gains_passed = all(result.passed for result in runs.models) and len(runs.findings) == len(runs.exports)
+    gains_passed = gains_passed and (runs.certificate is None or runs.certificate.held)
+    gains_passed = gains_passed and all(row.passed for row in runs.speed_changes)
+    passed = gains_passed and not runs.exports
+    speeds = speeds_checked(spec, record)
+    header = _header(spec, record, speeds, gains_path, digest)
+    document = json.loads(check_json(list(runs.models), digest, _extra(spec, speeds, gains_path, runs)))
+    document["pass"] = passed
+    stored = check_record(
+        list(runs.models),
+        header=header,
+        spec_sha256=digest,
+        gains_sha256=hashlib.sha256(gains_path.read_bytes()).hexdigest(),
+        passed=passed,
+        findings=list(runs.findings),
+        certificate=runs.certificate,
+        speed_changes=runs.speed_changes,
+        gains_passed=gains_passed,
+    )
+    record_error = None
+    try:  # the report and the export read it (docs/results.md); a read-only DIR still gets the verdict
+        write_atomic(directory / CHECK_RECORD, stored)
+    except OutputError as error:
+        record_error = str(error)
+    return CheckOutcome(
+        spec,
+        directory,
+        passed=passed,
+        models=runs.models,
+        findings=runs.findings,
+        exports=runs.exports,
+        certificate=runs.certificate,
+        speed_changes=runs.speed_changes,
+        spec_sha256=digest,
+        header=header,
+        scheduled=bool(record.schedule),
+        document=document,
+        record_error=record_error,
+    )
+
+
+@dataclass(frozen=True)
+class _Runs:
+    """What the check ran and found, before its verdict."""
+
+    models: tuple[ModelResult, ...]
+    speed_changes: tuple
+    findings: tuple[str, ...]
+    exports: tuple[str, ...]
+    certificate: Certificate | None
+
+
+def _run(spec: Spec, directory: Path, record: GainsRecord, report: ProgressCallback) -> _Runs:
+    """Every model, the speed changes, the findings about the directory and the box's
+    certificate, each stage announced to ``report`` as it begins."""
+    gains_path = directory / "gains.yaml"
     exports = export_problems(directory)  # the files that go to the controller match gains.yaml
     findings = [f"{gains_path}: {finding}" for finding in bounds_findings(spec, record)]
     report(Progress(MODELS, "every model of the check at every point"))
@@ -152,56 +212,27 @@ def check(spec: SpecLike, results_dir: str | Path, progress: ProgressCallback | 
         report(Progress(CERTIFICATE, "the robustness box's certificate"))
         corners = tuple(result for result in results if result.model.name == "perturbed")
         certificate = certify_box(spec, record, corners=corners, agreement=agreement)
-    # the gains' own verdict: every finding but a stale export, which tuner export re-makes
-    gains_passed = all(result.passed for result in results) and len(findings) == len(exports)
-    gains_passed = gains_passed and (certificate is None or certificate.held)
-    gains_passed = gains_passed and all(row.passed for row in speed_changes)
-    passed = gains_passed and not exports
-    speeds = speeds_checked(spec, record)
+    return _Runs(tuple(results), tuple(speed_changes), tuple(findings), tuple(exports), certificate)
+
+
+def _header(spec: Spec, record: GainsRecord, speeds: CheckSpeeds, gains_path: Path, digest: str) -> str:
+    """The check's first line: what was checked, against which spec, how."""
     source = f"schedule of {len(record.schedule)} breakpoints" if record.schedule else "gains"
-    header = (
+    return (
         f"{spec.name}: independent check of {gains_path} ({source}, tuned from this spec: sha256 {digest[:12]}...), "
         f"{speeds.describe()} x {len(spec.track.curves)} curves, RK4 {SUBSTEPS} substeps a period, python-control"
     )
-    extra = {"gains_file": str(gains_path), "substeps": SUBSTEPS, "findings": findings}
+
+
+def _extra(spec: Spec, speeds: CheckSpeeds, gains_path: Path, runs: _Runs) -> dict[str, object]:
+    """The ``--json`` document's entries beside the models' (docs/results.md)."""
+    extra: dict[str, object] = {"gains_file": str(gains_path), "substeps": SUBSTEPS, "findings": list(runs.findings)}
     extra["speeds"] = speeds.as_dict()
-    extra.update({"limits": applied_limits(spec), "export_problems": exports})
-    extra["speed_changes"] = [row.as_dict() for row in speed_changes]
-    if certificate is not None:
-        extra["robustness"] = certificate.as_dict()
-    document = json.loads(check_json(results, digest, extra))
-    document["pass"] = passed
-    stored = check_record(
-        results,
-        header=header,
-        spec_sha256=digest,
-        gains_sha256=hashlib.sha256(gains_path.read_bytes()).hexdigest(),
-        passed=passed,
-        findings=findings,
-        certificate=certificate,
-        speed_changes=speed_changes,
-        gains_passed=gains_passed,
-    )
-    record_error = None
-    try:  # the report and the export read it (docs/results.md); a read-only DIR still gets the verdict
-        write_atomic(directory / CHECK_RECORD, stored)
-    except OutputError as error:
-        record_error = str(error)
-    return CheckOutcome(
-        spec,
-        directory,
-        passed=passed,
-        models=tuple(results),
-        findings=tuple(findings),
-        exports=tuple(exports),
-        certificate=certificate,
-        speed_changes=tuple(speed_changes),
-        spec_sha256=digest,
-        header=header,
-        scheduled=bool(record.schedule),
-        document=document,
-        record_error=record_error,
-    )
+    extra.update({"limits": applied_limits(spec), "export_problems": list(runs.exports)})
+    extra["speed_changes"] = [row.as_dict() for row in runs.speed_changes]
+    if runs.certificate is not None:
+        extra["robustness"] = runs.certificate.as_dict()
+    return extra
 
 
 def render_check(outcome: CheckOutcome, *, verbose: bool = False, wide: bool = False) -> None:

@@ -5,7 +5,7 @@ searched on the independent path.
 scale, lever scale, sensor-offset scale) over the schedule's (or the grid's) speed
 range and the box; an interval of zero width is not drawn, its one value is taken.
 Every gated spec is judged at each sample by the check's own model
-(:func:`tuner.gate.gate.check_points`: RK4 on the continuous plant, python-control for the
+(:func:`tuner.gate.points.check_points`: RK4 on the continuous plant, python-control for the
 frequency figures and the closed-loop poles; the step response only when the box gates
 the overshoot, no other figure reads it), the plant's tau, lever L and sensor
 offset D scaled and the controller's feed-forward on the spec's tau and L, with the
@@ -45,7 +45,8 @@ import numpy as np
 from scipy.optimize import minimize
 
 from tuner.gate.findings import Agreement
-from tuner.gate.gate import BOX_NOMINAL, BOX_SCALES, CheckedPoint, ModelResult, check_models, check_points, gains_at
+from tuner.gate.gate import gains_at
+from tuner.gate.points import BOX_NOMINAL, BOX_SCALES, CheckedPoint, ModelResult, check_models, check_points
 from tuner.results.gains import GainsRecord
 from tuner.runtime.executor import open_executor
 from tuner.spec.schema import Spec
@@ -91,7 +92,7 @@ class BoxPoint:
 
     @property
     def scales(self) -> tuple[float, ...]:
-        """The box's dimensions at this point, in :data:`tuner.gate.gate.BOX_SCALES` order."""
+        """The box's dimensions at this point, in :data:`tuner.gate.points.BOX_SCALES` order."""
         return tuple(getattr(self, name) for name in BOX_SCALES)
 
     def as_dict(self) -> dict[str, object]:
@@ -148,7 +149,7 @@ class Certificate:
 
 def _box_task(spec: Spec, record: GainsRecord, speed: float, *scales: float, curve_radius: float | None = None):
     """The check's point at one box point: scheduled speed (km/h) and the dimensions of
-    :data:`tuner.gate.gate.BOX_SCALES`, as a task of :func:`tuner.gate.gate.check_points`.
+    :data:`tuner.gate.points.BOX_SCALES`, as a task of :func:`tuner.gate.points.check_points`.
     ``curve_radius`` (m): only that curve is run (a figure of the speed alone is the same
     on every curve)."""
     assert spec.robustness is not None  # the certificate runs only on a spec with a box
@@ -194,7 +195,7 @@ def _gates_overshoot(spec: Spec) -> bool:
 
 def _sample_chunk(items: list[tuple[Spec, GainsRecord, tuple[float, ...]]]) -> list[dict]:
     """:func:`_margins` of every sample of a chunk, their runs simulated together
-    (:func:`tuner.gate.gate.check_points`: the same figures as one by one)."""
+    (:func:`tuner.gate.points.check_points`: the same figures as one by one)."""
     tasks = [_box_task(spec, record, *sample) for spec, record, sample in items]
     points = check_points(tasks, overshoot=any(_gates_overshoot(spec) for spec, _, _ in items))
     return [_found(spec, found) for (spec, _, _), found in zip(items, points, strict=True)]

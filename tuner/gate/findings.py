@@ -39,7 +39,7 @@ from tuner.spec.trust import infinite_bandwidths, thinnest_margin, trust_reasons
 from tuner.spec.verdicts import PointFigures, spec_margins
 
 if TYPE_CHECKING:
-    from tuner.gate.gate import ModelResult
+    from tuner.gate.points import ModelResult
 
 __all__ = [
     "CLAIMED_FIGURES",

@@ -81,17 +81,12 @@ from __future__ import annotations
 
 import itertools
 
-from tuner.gate.linear import closed_loop_radius
 from tuner.gate.points import (
-    BOX_NOMINAL,
-    BOX_SCALES,
-    SUBSTEPS,
     CheckedPoint,
     CheckModel,
     ModelResult,
     PointTask,
     check_models,
-    check_point,
     check_points,
 )
 from tuner.gate.schedule import CheckSpeeds, check_speeds, scheduled_gains
@@ -99,22 +94,7 @@ from tuner.results.gains import GainsRecord
 from tuner.runtime.executor import open_executor
 from tuner.spec.schema import Spec
 
-__all__ = [
-    "BOX_NOMINAL",
-    "BOX_SCALES",
-    "SUBSTEPS",
-    "CheckModel",
-    "CheckedPoint",
-    "ModelResult",
-    "check_models",
-    "closed_loop_radius",
-    "speeds_checked",
-    "gains_at",
-    "check_model",
-    "check_point",
-    "check_points",
-    "check_all",
-]
+__all__ = ["gains_at", "speeds_checked", "check_model", "check_all"]
 
 
 def gains_at(record: GainsRecord, speed_kmh: float) -> dict[str, float]:

@@ -19,7 +19,7 @@ from tuner.results.tables import FIGURE_SPECS, SHORT_NAMES
 
 if TYPE_CHECKING:
     from tuner.gate.certify import Certificate
-    from tuner.gate.gate import CheckedPoint, ModelResult
+    from tuner.gate.points import CheckedPoint, ModelResult
     from tuner.spec.schema import Spec
     from tuner.spec.speed_changes import SpeedChangeFigures
 

@@ -1,7 +1,7 @@
 """``tuner route SPEC DIR``: the independent check of ``DIR``'s gains on every curve of a route.
 
 Each curve of the spec's route file (:mod:`tuner.spec.route`) is checked on every model
-of the gate (:func:`tuner.gate.gate.check_models`) at the speeds the gains were made
+of the gate (:func:`tuner.gate.points.check_models`) at the speeds the gains were made
 for that it may run at: the spec's grid and the schedule's breakpoints up to the
 curve's speed limit, and the limit itself. Every point is judged by the gate's own
 per-point evaluation, called through :func:`check_points` alone, so a curve's verdict
@@ -25,7 +25,8 @@ import itertools
 import math
 from dataclasses import dataclass
 
-from tuner.gate.gate import CheckedPoint, CheckModel, check_models, gains_at
+from tuner.gate.gate import gains_at
+from tuner.gate.points import CheckedPoint, CheckModel, check_models
 from tuner.results.gains import GainsRecord
 from tuner.runtime.executor import default_chunk_size, open_executor, spec_data, spec_from_data
 from tuner.spec.route import Route, RouteCurve
@@ -48,10 +49,10 @@ about 2 s of work; fewer when the route is small, so that every worker gets seve
 def check_points(spec: Spec, model: CheckModel, gains: dict[str, float], speed_kmh: float) -> list[CheckedPoint]:
     """The gate's evaluation of every curve of ``spec.track.curves`` at one speed (km/h) of one model.
 
-    The one call into the independent check's internals (``tuner.gate.gate.check_point``);
+    The one call into the independent check's internals (``tuner.gate.points.check_point``);
     re-point it here if they move.
     """
-    from tuner.gate.gate import check_point
+    from tuner.gate.points import check_point
 
     return check_point(spec, model, gains, speed_kmh)
 
@@ -168,7 +169,7 @@ def check_route(
     record : GainsRecord
         The gains, with their schedule if any.
     models : tuple of CheckModel, optional
-        Default: the gate's, :func:`tuner.gate.gate.check_models`.
+        Default: the gate's, :func:`tuner.gate.points.check_models`.
     """
     models = check_models(spec) if models is None else models
     speeds = [route_speeds(spec, record, curve.speed_limit_kmh) for curve in route.curves]
