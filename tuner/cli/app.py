@@ -272,6 +272,9 @@ def _scheduler_options(parser: argparse.ArgumentParser) -> None:
     where.add_argument("--scheduler-file", metavar="FILE", type=Path, help="run on the Dask scheduler of this file")
 
 
+_Commands: typing.TypeAlias = "argparse._SubParsersAction[argparse.ArgumentParser]"  # the subcommands' parser
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``tuner`` command."""
     parser = _Parser(
@@ -282,12 +285,25 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"tuner {__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
+    _add_init(commands)
+    _add_analyze(commands)
+    _add_tune(commands)
+    _add_gates(commands)
+    _add_report(commands)
+    _add_export(commands)
+    return parser
 
+
+def _add_init(commands: _Commands) -> None:
+    """``tuner init``: the template spec."""
     init = commands.add_parser("init", help="write a commented template spec (the paper's tram) to edit")
     init.add_argument("path", nargs="?", type=Path, default=None, help="the spec file to write (default: tram.yaml)")
     init.add_argument("--force", action="store_true", help="replace PATH when it exists")
     init.set_defaults(handler=_init)
 
+
+def _add_analyze(commands: _Commands) -> None:
+    """``tuner analyze``: the figures of given gains."""
     analyze = commands.add_parser("analyze", help="figures of given gains at every speed x curve")
     analyze.add_argument("spec", help="spec file (YAML)")
     analyze.add_argument("--gains", type=Path, help="gains file (gains.yaml); default: the spec's controller.gains")
@@ -302,6 +318,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     analyze.set_defaults(handler=_analyze)
 
+
+def _add_tune(commands: _Commands) -> None:
+    """``tuner tune``: the design."""
     tune = commands.add_parser("tune", help="tune the gains; writes DIR (default results/<name>/)")
     tune.add_argument("spec", help="spec file (YAML)")
     tune.add_argument("-o", "--output", type=Path, default=None, help="results directory")
@@ -315,6 +334,9 @@ def build_parser() -> argparse.ArgumentParser:
     _scheduler_options(tune)
     tune.set_defaults(handler=_tune)
 
+
+def _add_gates(commands: _Commands) -> None:
+    """``tuner check`` and ``tuner route``: the independent check, of a directory or of a route."""
     for name, help_text, spec_help, directory_help, handler in (
         ("check", "re-verify a results directory independently", "spec file (YAML)", "", _check),
         (
@@ -337,12 +359,18 @@ def build_parser() -> argparse.ArgumentParser:
             gate.add_argument("--wide", action="store_true", help=_WIDE)
         gate.set_defaults(handler=handler)
 
+
+def _add_report(commands: _Commands) -> None:
+    """``tuner report``: the HTML report."""
     report = commands.add_parser("report", help="write DIR/report/index.html: the tuning report with its figures")
     report.add_argument("directory", help="results directory holding gains.yaml")
     report.add_argument("--spec", type=Path, default=None, help="spec file (default: specs/<spec_name>.yaml)")
     report.add_argument("--figure", default=None, help="redraw only this figure's PNG (its name on the page)")
     report.set_defaults(handler=_report)
 
+
+def _add_export(commands: _Commands) -> None:
+    """``tuner export``: the controller's files."""
     export = commands.add_parser("export", help="write the gain schedule for the controller")
     export.add_argument("directory", help="results directory holding gains.yaml")
     export.add_argument("--format", default="json,csv,c,st", help="comma-separated: json, csv, c, st")
@@ -352,7 +380,6 @@ def build_parser() -> argparse.ArgumentParser:
         help="export gains whose verdict is not met, with that verdict written into every file",
     )
     export.set_defaults(handler=_export)
-    return parser
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -209,7 +209,49 @@ class Run:
     """One run for :func:`simulate_runs`: the loop driven through ``curve`` by the track's
     ``beta`` with ``r = reference_m``, or, with no curve, a step of ``reference_m`` (m)
     in ``r`` with ``beta = 0`` lasting ``spec.specs.step_duration_s`` rounded up to whole
-    periods. The other fields are the options of :func:`simulate_run`."""
+    periods.
+
+    Attributes
+    ----------
+    spec : Spec
+        Vehicle, actuator, controller and track.
+    gains : dict
+        The structure's gains (:data:`tuner.spec.schema.GAIN_KEYS`).
+    speed_kmh : float
+        Speed the controller is designed for (km/h).
+    curve : Curve, optional
+        The curve driven; None: a step in ``r``.
+    reference_m : float
+        The reference ``r`` (m).
+    substeps : int
+        Runge-Kutta steps per controller period.
+    plant_tau_s : float, optional
+        The actuator's actual time constant (s); the feed-forward keeps the spec's.
+    plant_lever_m : float, optional
+        The plant's actual lever L (m): in the actuator (eq. 7) and the stroke rate
+        ``L dtheta/dt``; the feed-forward (eq. 17) keeps the spec's.
+    plant_sensor_offset_m : float, optional
+        The plant's actual sensor offset D (m), in eq. 2 (or eq. 1).
+    speed_scale : float
+        The tram drives at ``speed_kmh * speed_scale``: the kinematics and ``beta``
+        (and the run's length) follow the actual speed.
+    nonlinear_sensor : bool
+        Use the paper's eq. 1 with the gauge instead of the linear eq. 2.
+    saturate : bool
+        Run the exported controller's limits on the command: the spec's stroke limit and
+        its stroke-rate limit as a command-rate limit (``R Ts`` a period), with the
+        anti-windup of docs/model.md (the exported controller). The actuator itself
+        follows the limited command without clipping.
+    sensor_noise_mm : float
+        Standard deviation (mm) of white Gaussian noise on each sampled reading.
+    seed : int, optional
+        Seed of :func:`numpy.random.default_rng` for the noise.
+    divergence_m : float
+        The run stops, marked diverged, when the reading or the command exceeds it (m).
+    beta_scale, beta_delay_s : float
+        The controller's measured ``beta`` is the track's at each sample instant less
+        ``beta_delay_s`` (s), times ``beta_scale``.
+    """
 
     spec: Spec
     gains: dict[str, float]
@@ -351,46 +393,8 @@ def simulate_run(
     beta_delay_s: float = 0.0,
 ) -> Simulation:
     """The loop driven through one curve by the track's ``beta``, ``r = 0``: a batch of
-    one run of :func:`simulate_runs`.
-
-    Parameters
-    ----------
-    spec : Spec
-        Vehicle, actuator, controller and track.
-    gains : dict
-        The structure's gains (:data:`tuner.spec.schema.GAIN_KEYS`).
-    speed_kmh : float
-        Speed the controller is designed for (km/h).
-    curve : Curve
-        The curve driven.
-    substeps : int
-        Runge-Kutta steps per controller period.
-    plant_tau_s : float, optional
-        The actuator's actual time constant (s); the feed-forward keeps the spec's.
-    plant_lever_m : float, optional
-        The plant's actual lever L (m): in the actuator (eq. 7) and the stroke rate
-        ``L dtheta/dt``; the feed-forward (eq. 17) keeps the spec's.
-    plant_sensor_offset_m : float, optional
-        The plant's actual sensor offset D (m), in eq. 2 (or eq. 1).
-    speed_scale : float
-        The tram drives at ``speed_kmh * speed_scale``: the kinematics and ``beta``
-        (and the run's length) follow the actual speed.
-    nonlinear_sensor : bool
-        Use the paper's eq. 1 with the gauge instead of the linear eq. 2.
-    saturate : bool
-        Run the exported controller's limits on the command: the spec's stroke limit and
-        its stroke-rate limit as a command-rate limit (``R Ts`` a period), with the
-        anti-windup of docs/model.md (the exported controller). The actuator itself
-        follows the limited command without clipping.
-    sensor_noise_mm : float
-        Standard deviation (mm) of white Gaussian noise on each sampled reading.
-    seed : int, optional
-        Seed of :func:`numpy.random.default_rng` for the noise.
-    divergence_m : float
-        The run stops, marked diverged, when the reading or the command exceeds it (m).
-    beta_scale, beta_delay_s : float
-        The controller's measured ``beta`` is the track's at each sample instant less
-        ``beta_delay_s`` (s), times ``beta_scale``.
+    one run of :func:`simulate_runs`. The parameters are the fields of :class:`Run`
+    (units and meaning there).
 
     Returns
     -------

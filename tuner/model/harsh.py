@@ -200,20 +200,30 @@ def _simulated(spec, runs, beta, steps, noise, nonlinear, limits) -> list[HarshF
             target = applied / lever
             integral_next = integral + speed * (hold * theta + (ts - hold) * target + ts * (now + following) / 2)
             if nonlinear:
-                correction = 0.0
-                for node, weight, fall in nodes:
-                    inside = target + (theta - target) * fall + now + node * (following - now)
-                    correction = correction + weight * (inside - np.sin(inside))
-                integral_next = integral_next - speed * ts * correction
+                integral_next = integral_next - speed * ts * _sine_correction(nodes, theta, target, now, following)
             theta = decay * theta + (1 - decay) * target
             integral = integral_next
             previous_beta = now
             if not alive.any():
                 break
-    if not limits:
-        command = stroke
+    return _figures(alive, lateral, stroke, rate, command if limits else stroke, stroke_cut, rate_cut)
+
+
+def _sine_correction(nodes, theta, target, now: np.ndarray, following: np.ndarray) -> np.ndarray:
+    """The period's integral of ``x - sin(x)`` of the sensor's angle over the quadrature
+    ``nodes`` (node, weight, the angle's decay to it): what the nonlinear sensor of eq. 1
+    takes off the linear integral, per unit of speed and period."""
+    correction = np.zeros_like(theta)
+    for node, weight, fall in nodes:
+        inside = target + (theta - target) * fall + now + node * (following - now)
+        correction = correction + weight * (inside - np.sin(inside))
+    return correction
+
+
+def _figures(alive, lateral, stroke, rate, command, stroke_cut, rate_cut) -> list[HarshFigures]:
+    """Each run's figures from its peaks (m, m/s); a run that diverged has infinite peaks."""
     figures = []
-    for index in range(count):
+    for index in range(len(alive)):
         if not alive[index]:
             figures.append(HarshFigures(math.inf, math.inf, math.inf, math.inf, False, 0.0, diverged=True))
             continue
@@ -222,7 +232,7 @@ def _simulated(spec, runs, beta, steps, noise, nonlinear, limits) -> list[HarshF
                 lateral_peak_mm=1e3 * float(lateral[index]),
                 stroke_peak_mm=1e3 * float(stroke[index]),
                 stroke_rate_peak_mm_s=1e3 * float(rate[index]),
-                command_peak_mm=1e3 * float(command[index]) if limits else 1e3 * float(stroke[index]),
+                command_peak_mm=1e3 * float(command[index]),
                 stroke_cut=bool(stroke_cut[index]),
                 rate_cut_mm_s=1e3 * float(rate_cut[index]),
             )

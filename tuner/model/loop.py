@@ -224,15 +224,9 @@ class LoopModel:
         applied = buffer[0] if buffer else command
         next_buffer = [*buffer[1:], command] if buffer else []
 
-        decay = ca.exp(-ts / tau)
-        theta_next = decay * theta + (1 - decay) * applied / lever
-        integral_next = (
-            lateral_integral
-            + tau * (1 - decay) * theta
-            + (ts - tau * (1 - decay)) * applied / lever
-            + ts * (beta_now + beta_next) / 2
+        theta_next, integral_next, rate = _plant_period(
+            ts, tau, lever, theta, lateral_integral, applied, beta_now, beta_next
         )
-        rate = (applied - lever * theta) / tau
         x_next = ca.vertcat(
             theta_next,
             integral_next,
@@ -241,7 +235,11 @@ class LoopModel:
             *next_buffer,
             *next_stroke_buffer,
         )
-        outputs = ca.vertcat(y, applied, rate)
+        self._functions(x, w, x_next, ca.vertcat(y, applied, rate))
+        self._blocks_built = blocks
+
+    def _functions(self, x: ca.SX, w: ca.SX, x_next: ca.SX, outputs: ca.SX) -> None:
+        """The one period as ``step`` and its Jacobians as ``matrices`` (A, B, C, D)."""
         self.step = ca.Function(
             "loop_step",
             [x, w, self.gains, self.plant],
@@ -256,7 +254,6 @@ class LoopModel:
             ["gains", "plant"],
             ["A", "B", "C", "D"],
         )
-        self._blocks_built = blocks
 
     @cached_property
     def block_step(self) -> ca.Function:
@@ -467,3 +464,18 @@ def _cached_model(structure, topology, sample_time_s, delay_samples, discretizat
             feedforward=feedforward,
         )
     )
+
+
+def _plant_period(ts: float, tau, lever, theta, lateral_integral, applied, beta_now, beta_next) -> tuple:
+    """The plant over one period under the held stroke ``applied`` (m): the angle exact
+    (eq. 7's first-order lag), the lateral integral of the angle and of ``beta`` (linear
+    between its samples ``beta_now`` and ``beta_next``), and the stroke rate ``(u - L theta) / tau``."""
+    decay = ca.exp(-ts / tau)
+    theta_next = decay * theta + (1 - decay) * applied / lever
+    integral_next = (
+        lateral_integral
+        + tau * (1 - decay) * theta
+        + (ts - tau * (1 - decay)) * applied / lever
+        + ts * (beta_now + beta_next) / 2
+    )
+    return theta_next, integral_next, (applied - lever * theta) / tau
