@@ -272,7 +272,7 @@ def _scheduler_options(parser: argparse.ArgumentParser) -> None:
     where.add_argument("--scheduler-file", metavar="FILE", type=Path, help="run on the Dask scheduler of this file")
 
 
-_Commands: typing.TypeAlias = "argparse._SubParsersAction[argparse.ArgumentParser]"  # the subcommands' parser
+_Commands: typing.TypeAlias = "argparse._SubParsersAction[_Parser]"  # the subcommands' parser
 
 
 def build_parser() -> argparse.ArgumentParser:

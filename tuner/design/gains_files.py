@@ -223,6 +223,17 @@ def diagnosis_markdown(
         _answer_line(kind, result),
         "",
     ]
+    lines += _failing_lines(spec, result)
+    if result.robustness is not None and not result.robustness.held:
+        lines += ["", "Robustness box: " + result.robustness.summary()]
+    if speeds:
+        lines += _speed_lines(result, speeds)
+    lines += _highest_speed_lines(result)
+    return "\n".join(lines) + "\n"
+
+
+def _failing_lines(spec: Spec, result: TuneResult) -> list[str]:
+    """The table of every spec that fails, where and by how much; or why none does."""
     failing = []
     for point in result.evaluation.points:
         for name, margin in spec_margins(spec, point).items():
@@ -236,49 +247,55 @@ def diagnosis_markdown(
                     f"| {100 * verdict.worst_margin:.2f} % |"
                 )
     if failing:
-        lines += ["| speed km/h | radius m | spec | margin |", "|---:|---:|---|---:|", *failing]
-    else:
-        lines.append(
-            "Every limit holds at every point evaluated"
-            + (" (the grid and the schedule's verified speeds)" if result.schedule is not None else " (the grid)")
-            + ": the reasons above are why the design is not met."
-        )
-    if result.robustness is not None and not result.robustness.held:
-        lines += ["", "Robustness box: " + result.robustness.summary()]
-    if speeds:
-        lines += ["", "Each speed alone (every curve, one gain set):", ""]
-        lines += ["| speed km/h | alone | gains | least violation |", "|---:|---|---|---:|"]
-        for found in speeds:
-            tried = found.ended != "not tried"
-            gains = gains_text(found.gains) if tried else ""  # every digit: the gains proof_holds verified
-            violation = "" if found.feasible or not tried else f"{100 * found.violation:.2f} %"
-            lines.append(f"| {found.speed_kmh:g} | {found.describe()} | {gains} | {violation} |")
-        if any(found.ended != "ran" for found in speeds):
+        return ["| speed km/h | radius m | spec | margin |", "|---:|---:|---|---:|", *failing]
+    return [
+        "Every limit holds at every point evaluated"
+        + (" (the grid and the schedule's verified speeds)" if result.schedule is not None else " (the grid)")
+        + ": the reasons above are why the design is not met."
+    ]
+
+
+def _speed_lines(result: TuneResult, speeds: Sequence[SpeedDiagnosis]) -> list[str]:
+    """Each speed alone: whether one gain set meets every spec there, and the remedy."""
+    lines = ["", "Each speed alone (every curve, one gain set):", ""]
+    lines += ["| speed km/h | alone | gains | least violation |", "|---:|---|---|---:|"]
+    for found in speeds:
+        tried = found.ended != "not tried"
+        gains = gains_text(found.gains) if tried else ""  # every digit: the gains proof_holds verified
+        violation = "" if found.feasible or not tried else f"{100 * found.violation:.2f} %"
+        lines.append(f"| {found.speed_kmh:g} | {found.describe()} | {gains} | {violation} |")
+    if any(found.ended != "ran" for found in speeds):
+        lines += [
+            "",
+            "The time limit stopped this diagnosis: a speed not tried, or infeasible so far, may be "
+            "feasible. A longer `solver.time_limit_s` (or `--time-limit`) finishes it.",
+        ]
+    elif all(found.feasible for found in speeds):
+        if result.schedule is None:
             lines += [
                 "",
-                "The time limit stopped this diagnosis: a speed not tried, or infeasible so far, may be "
-                "feasible. A longer `solver.time_limit_s` (or `--time-limit`) finishes it.",
+                "Every speed alone meets every spec, but one gain set cannot hold them all: "
+                "set `operating.schedule_step_kmh` to design a gain schedule over speed.",
             ]
-        elif all(found.feasible for found in speeds):
-            if result.schedule is None:
-                lines += [
-                    "",
-                    "Every speed alone meets every spec, but one gain set cannot hold them all: "
-                    "set `operating.schedule_step_kmh` to design a gain schedule over speed.",
-                ]
-            else:
-                lines += [
-                    "",
-                    "Every breakpoint alone meets every spec; the schedule fails between them: "
-                    "a smaller `operating.schedule_step_kmh` gives it more breakpoints.",
-                ]
+        else:
+            lines += [
+                "",
+                "Every breakpoint alone meets every spec; the schedule fails between them: "
+                "a smaller `operating.schedule_step_kmh` gives it more breakpoints.",
+            ]
+    return lines
+
+
+def _highest_speed_lines(result: TuneResult) -> list[str]:
+    """The highest speed at which every spec can be met, per curve (when it was searched)."""
     if result.highest_speeds_kmh:
-        lines += ["", "Highest speed at which every spec can be met, per curve:", ""]
+        lines = ["", "Highest speed at which every spec can be met, per curve:", ""]
         for radius, highest in result.highest_speeds_kmh.items():
             lines.append(f"- R = {radius:g} m: " + ("none found" if highest is None else f"{highest[0]:g} km/h"))
-    elif stopped and result.schedule is None and not result.physical:
-        lines += ["", "Highest speed at which every spec can be met, per curve: not searched (time limit)."]
-    return "\n".join(lines) + "\n"
+        return lines
+    if result.stopped and result.schedule is None and not result.physical:
+        return ["", "Highest speed at which every spec can be met, per curve: not searched (time limit)."]
+    return []
 
 
 def _answer_line(kind: str, result: TuneResult) -> str:

@@ -15,7 +15,8 @@ from rich.text import Text
 from tuner.core.console import format_figure, json_safe, print_table, wide_console
 from tuner.core.version import __version__
 from tuner.results.check_file import CHECK_RECORD
-from tuner.results.tables import FIGURE_SPECS, SHORT_NAMES
+from tuner.spec.figures import FIGURES, GATING, LATERAL_TARGET, SHORT_NAMES, STABLE, figure_of_spec
+from tuner.spec.verdicts import spec_limit
 
 if TYPE_CHECKING:
     from tuner.gate.certify import Certificate
@@ -33,28 +34,13 @@ __all__ = [
     "print_check",
 ]
 
-_COLUMNS = (
-    ("lateral_peak_mm", "lateral mm", "lateral_peak", True),
-    ("overshoot_pct", "overshoot %", "overshoot", False),
-    ("inner_bandwidth_rad_s", "inner", None, False),
-    ("outer_first_crossing_rad_s", "outer 1st", None, False),
-    ("outer_last_crossing_rad_s", "outer last", None, False),
-    ("bandwidth_ratio", "ratio", "bandwidth_ratio", False),
-    ("max_sensitivity", "Ms", "max_sensitivity", True),
-    ("peak_complementary_sensitivity", "Mt", "complementary_sensitivity", False),
-    ("noise_gain", "noise", "noise_gain", False),
-    ("stroke_peak_mm", "stroke mm", "stroke", True),
-    ("stroke_rate_peak_mm_s", "rate mm/s", "stroke_rate", True),
-    ("slowest_decay_s", "decay s", "slowest_decay", False),
-    ("outer_max_sensitivity", "Ms outer", "outer_sensitivity", False),
-    ("inner_max_sensitivity", "Ms inner", "inner_sensitivity", False),
-    ("delay_margin_s", "delay margin s", "delay_margin", False),
-)  # (figure, header, spec, shown without --wide)
+_COLUMNS = tuple(
+    (figure.key, figure.label, figure.gated, figure.narrow) for figure in FIGURES if figure.column and figure.checked
+)  # (figure, header, spec, shown without --wide), from the one table
 NEAR = 0.01
 """Relative margin within which a gating spec counts as at its limit: such points are tabled."""
 _MOST_ROWS = 12  # rows of the near-limit table; the rest are counted
 _TIGHTEST = 3  # specs named in a model's verdict line
-_FIGURE_OF = {check: key for key, check in FIGURE_SPECS.items()} | {"stable": "spectral_radius"}
 
 
 def _percent(margin: float) -> str:
@@ -72,13 +58,13 @@ def _cell(point: CheckedPoint, key: str, check: str | None, colour: bool, wide: 
         return f"[{style}]{text}[/]"
     if check in point.saturated:
         return f"[yellow]{text}[/]" if colour else f"{text} (sat.)"
-    if key == "lateral_peak_mm" and point.figures.checks.get("lateral_target") is False:
+    if key == "lateral_peak_mm" and point.figures.checks.get(LATERAL_TARGET) is False:
         return f"[yellow]{text}[/]" if colour else f"{text} (>target)"
     return text
 
 
 def _margin_cell(point: CheckedPoint, wide: bool) -> str:
-    if point.figures.checks.get("stable") is False:
+    if point.figures.checks.get(STABLE) is False:
         return "[bold red]unstable[/]"
     smallest = point.smallest_margin
     if smallest is None:
@@ -120,25 +106,17 @@ def _where(point: CheckedPoint) -> str:
 
 
 def _limit_text(spec: Spec, name: str) -> str:
-    limits, actuator = spec.specs, spec.actuator
-    texts = {
-        "stable": "radius < 1",
-        "lateral_peak": f"{limits.lateral_peak_mm:g} mm",
-        "overshoot": f"{limits.overshoot_pct:g} %" if limits.overshoot_pct is not None else "-",
-        "bandwidth_ratio": "{:g}-{:g}".format(*limits.bandwidth_ratio) if limits.bandwidth_ratio else "-",
-        "max_sensitivity": f"{limits.max_sensitivity:g}" if limits.max_sensitivity is not None else "-",
-        "noise_gain": f"{limits.max_noise_gain:g}" if limits.max_noise_gain is not None else "-",
-        "complementary_sensitivity": (
-            f"{limits.max_complementary_sensitivity:g}" if limits.max_complementary_sensitivity is not None else "-"
-        ),
-        "slowest_decay": f"{limits.slowest_decay_s:g} s",
-        "outer_sensitivity": f"{limits.max_outer_sensitivity:g}" if limits.max_outer_sensitivity is not None else "-",
-        "inner_sensitivity": f"{limits.max_inner_sensitivity:g}" if limits.max_inner_sensitivity is not None else "-",
-        "delay_margin": f">= {limits.min_delay_margin_s:g} s" if limits.min_delay_margin_s is not None else "-",
-        "stroke": f"{actuator.stroke_limit_mm:g} mm" if actuator.stroke_limit_mm is not None else "-",
-        "stroke_rate": f"{actuator.stroke_rate_limit_mm_s:g} mm/s" if actuator.stroke_rate_limit_mm_s else "-",
-    }
-    return texts.get(name, "-")
+    """Spec ``name``'s limit with its unit (``8 mm``, ``5-10``, ``>= 0.05 s``); ``-`` when not set."""
+    if name == STABLE:
+        return "radius < 1"
+    limit = spec_limit(spec, name)
+    if limit is None:
+        return "-"
+    if isinstance(limit, tuple):
+        return "{:g}-{:g}".format(*limit)
+    figure = GATING[name]
+    text = f"{limit:g} {figure.unit}".rstrip()
+    return f">= {text}" if figure.lower else text
 
 
 def _note(point: CheckedPoint, name: str) -> str:
@@ -158,7 +136,7 @@ def _near_rows(result: ModelResult) -> list[tuple[str, str, tuple[float, ...], s
             margin = point.margins.get(name, -math.inf)
             if not point.gating(name) or (point.figures.checks.get(name, True) and margin >= NEAR):
                 continue
-            value = getattr(point.figures, _FIGURE_OF.get(name, "spectral_radius"))
+            value = getattr(point.figures, figure_of_spec(name))
             key = (point.figures.speed_kmh, name, value, margin, _note(point, name))
             by_speed.setdefault(key, []).append(point.figures.radius_m)
     speeds = sorted({point.figures.speed_kmh for point in result.points})
@@ -232,13 +210,13 @@ def _model_verdict(result: ModelResult) -> str:
             return f"[green]{label}: every gating spec holds at {len(result.points)} points[/]{note}"
         return f"[green]{label}: every gating spec holds at {len(result.points)} points[/]{_tightest(result)}{note}"
     failing = [point for point in result.points if not point.passed]
-    unstable = [point for point in failing if "stable" in point.failing]
+    unstable = [point for point in failing if STABLE in point.failing]
     worst = []
     if unstable:
         point = max(unstable, key=lambda p: p.figures.spectral_radius)
         radius = format_figure(point.figures.spectral_radius)
         worst.append(f"stable (spectral radius up to {radius} at {_where(point)})")
-    stable = [point for point in failing if "stable" not in point.failing]
+    stable = [point for point in failing if STABLE not in point.failing]
     for name in sorted({name for point in stable for name in point.failing}):
         hits = [point for point in stable if name in point.failing]
         point = min(hits, key=lambda p: p.margins.get(name, -math.inf))
@@ -337,7 +315,7 @@ def certificate_lines(certificate: Certificate) -> list[str]:
     ]
     for point in certificate.worst:
         where = f"{point.speed_kmh:.4g} km/h" + (f" on R = {point.radius_m:g} m" if point.radius_m else "")
-        tolerance = "none" if point.spec == "stable" else f"{100 * certificate.tolerance(point.spec):.3g}%"
+        tolerance = "none" if point.spec == STABLE else f"{100 * certificate.tolerance(point.spec):.3g}%"
         lines.append(
             f"  {point.spec}: {100 * point.margin:+.3g}% at {where}, tau x{point.tau_scale:.4g}, "
             f"speed x{point.speed_scale:.4g}, lever x{point.lever_scale:.4g}, "

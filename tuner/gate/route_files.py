@@ -8,23 +8,16 @@ import math
 from typing import TYPE_CHECKING
 
 from tuner.core.numbers import cell_number
+from tuner.spec.figures import GATED_SPECS
 
 if TYPE_CHECKING:
     from tuner.gate.route import RouteResult
 
 __all__ = ["MARGIN_SPECS", "route_csv"]
 
-MARGIN_SPECS = (
-    "stable",
-    "lateral_peak",
-    "stroke",
-    "stroke_rate",
-    "overshoot",
-    "max_sensitivity",
-    "noise_gain",
-    "bandwidth_ratio",
-)
-"""Specs with a ``margin_<spec>`` column, in this order (empty where the spec is not set)."""
+MARGIN_SPECS = GATED_SPECS
+"""Specs with a ``margin_<spec>`` column: every gating spec of the one table of figures
+(:data:`tuner.spec.figures.GATED_SPECS`), in its order (empty where the spec is not set)."""
 
 
 def route_csv(result: RouteResult) -> str:

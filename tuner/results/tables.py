@@ -11,10 +11,10 @@ from rich.console import Console
 from rich.table import Table
 
 from tuner.core.console import format_figure, json_safe, print_table, wide_console
+from tuner.spec.figures import FIGURES, LATERAL_TARGET, SHORT_NAMES
 from tuner.spec.verdicts import Evaluation, PointFigures
 
 __all__ = [
-    "SHORT_NAMES",
     "FIGURE_SPECS",
     "ZERO_TO_ROUNDING",
     "shown_figure",
@@ -29,38 +29,8 @@ __all__ = [
 _COLUMNS = (
     ("speed_kmh", "V km/h", None, True),
     ("radius_m", "R m", None, True),
-    ("lateral_peak_mm", "lateral mm", "lateral_peak", True),
-    ("overshoot_pct", "overshoot %", "overshoot", False),
-    ("inner_bandwidth_rad_s", "inner rad/s", None, False),
-    ("outer_first_crossing_rad_s", "outer 1st", None, False),
-    ("outer_last_crossing_rad_s", "outer last", None, False),
-    ("bandwidth_ratio", "ratio", "bandwidth_ratio", False),
-    ("max_sensitivity", "Ms", "max_sensitivity", True),
-    ("peak_complementary_sensitivity", "Mt", "complementary_sensitivity", False),
-    ("noise_gain", "noise", "noise_gain", False),
-    ("steady_state_error_mm", "e_ss mm", None, False),
-    ("stroke_peak_mm", "stroke mm", "stroke", True),
-    ("stroke_rate_peak_mm_s", "rate mm/s", "stroke_rate", True),
-    ("slowest_decay_s", "decay s", "slowest_decay", False),
-    ("outer_max_sensitivity", "Ms outer", "outer_sensitivity", False),
-    ("inner_max_sensitivity", "Ms inner", "inner_sensitivity", False),
-    ("delay_margin_s", "delay margin s", "delay_margin", False),
-)  # (figure, header, spec, shown without --wide); the ratio divides by the crossing of the spec's definition
-SHORT_NAMES = {  # the pass column's names of failing specs: the column headers' words
-    "lateral_peak": "lateral",
-    "bandwidth_ratio": "ratio",
-    "max_sensitivity": "Ms",
-    "complementary_sensitivity": "Mt",
-    "noise_gain": "noise",
-    "stroke_rate": "rate",
-    "stable": "unstable",
-    "slowest_decay": "decay",
-    "outer_sensitivity": "Ms outer",
-    "inner_sensitivity": "Ms inner",
-    "delay_margin": "delay margin",
-}
-"""Spec names as the 80-column tables print them: the column headers' words."""
-
+    *((figure.key, figure.label, figure.gated, figure.narrow) for figure in FIGURES if figure.column),
+)  # (figure, header, spec, shown without --wide), from the one table (tuner.spec.figures)
 
 FIGURE_SPECS = {key: check for key, _, check, _ in _COLUMNS if check is not None}
 """The spec each figure is checked against, by figure key (``lateral_peak_mm``: ``lateral_peak``)."""
@@ -84,7 +54,7 @@ def _cell(point: PointFigures, key: str, check: str | None, colour: bool) -> str
     text = shown_figure(key, getattr(point, key))
     if check is not None and point.checks.get(check) is False:
         return f"[bold red]{text}✗[/]"
-    if key == "lateral_peak_mm" and point.checks.get("lateral_target") is False:
+    if key == "lateral_peak_mm" and point.checks.get(LATERAL_TARGET) is False:
         return f"[yellow]{text}[/]" if colour else f"{text}*"
     return text
 
@@ -96,7 +66,7 @@ def _verdict_cell(point: PointFigures, shown: set[str]) -> str:
     hidden = [
         SHORT_NAMES.get(name, name)
         for name, ok in point.checks.items()
-        if not ok and name != "lateral_target" and name not in shown
+        if not ok and name != LATERAL_TARGET and name not in shown
     ]
     return f"[bold red]no: {', '.join(hidden)}[/]" if hidden else "[bold red]no[/]"
 
@@ -130,14 +100,14 @@ def print_evaluation(evaluation: Evaluation, title: str, console: Console | None
         f"worst case (▶): {format_figure(worst.lateral_peak_mm)} mm at {format_figure(worst.speed_kmh)} km/h "
         f"on R = {format_figure(worst.radius_m)} m"
     ]
-    if any(not point.checks.get("lateral_target", True) for point in evaluation.points):
+    if any(not point.checks.get(LATERAL_TARGET, True) for point in evaluation.points):
         legend.append("yellow: above the lateral target" if colour else "*: above the lateral target")
     if not wide:
         legend.append("--wide for every figure")
     console.print("; ".join(legend))
     console.print(margins_line(evaluation))
     failures = sorted(
-        {name for point in evaluation.points for name, ok in point.checks.items() if not ok} - {"lateral_target"}
+        {name for point in evaluation.points for name, ok in point.checks.items() if not ok} - {LATERAL_TARGET}
     )
     if evaluation.passed:
         console.print("[green]all specs hold at every grid point[/]")

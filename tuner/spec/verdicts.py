@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field, replace
 
+from tuner.spec.figures import FIGURE_OF, FIGURES, LATERAL_TARGET, STABLE, Figure
 from tuner.spec.schema import Spec
 
 __all__ = [
@@ -26,25 +27,8 @@ __all__ = [
     "spec_margins",
 ]
 
-FIGURE_KEYS = (
-    "lateral_peak_mm",
-    "overshoot_pct",
-    "inner_bandwidth_rad_s",
-    "outer_first_crossing_rad_s",
-    "outer_last_crossing_rad_s",
-    "outer_bandwidth_rad_s",
-    "bandwidth_ratio",
-    "max_sensitivity",
-    "peak_complementary_sensitivity",
-    "noise_gain",
-    "steady_state_error_mm",
-    "stroke_peak_mm",
-    "stroke_rate_peak_mm_s",
-    "slowest_decay_s",
-    "outer_max_sensitivity",
-    "inner_max_sensitivity",
-    "delay_margin_s",
-)
+FIGURE_KEYS = tuple(figure.key for figure in FIGURES)
+"""Every figure of a :class:`PointFigures`, in the table's order (:data:`tuner.spec.figures.FIGURES`)."""
 _SMALLEST_WORST = frozenset({"delay_margin_s"})  # margins: the worst is the smallest
 
 
@@ -101,7 +85,7 @@ class PointFigures:
     @property
     def passed(self) -> bool:
         """All gating specs hold (the lateral target is reported, not gating)."""
-        return all(ok for name, ok in self.checks.items() if name != "lateral_target")
+        return all(ok for name, ok in self.checks.items() if name != LATERAL_TARGET)
 
     def as_dict(self) -> dict[str, object]:
         data = asdict(self)
@@ -111,44 +95,37 @@ class PointFigures:
 
 
 def spec_checks(spec: Spec, figures: dict[str, float | None]) -> dict[str, bool]:
-    """Which of the spec's requirements the figures meet (only those the spec sets)."""
-    limits = spec.specs
-    checks = {
-        "stable": figures["spectral_radius"] < 1,  # type: ignore[operator]  # always computed
-        "lateral_peak": figures["lateral_peak_mm"] <= limits.lateral_peak_mm,
-    }
-    if limits.lateral_target_mm is not None:
-        checks["lateral_target"] = figures["lateral_peak_mm"] <= limits.lateral_target_mm
-    if limits.bandwidth_ratio is not None:
-        ratio = figures["bandwidth_ratio"]
-        checks["bandwidth_ratio"] = (
-            ratio is not None and limits.bandwidth_ratio[0] <= ratio <= limits.bandwidth_ratio[1]
-        )
-    if limits.overshoot_pct is not None:
-        checks["overshoot"] = figures["overshoot_pct"] <= limits.overshoot_pct
-    if limits.max_sensitivity is not None:
-        checks["max_sensitivity"] = figures["max_sensitivity"] <= limits.max_sensitivity
-    if limits.max_complementary_sensitivity is not None:
-        peak = figures["peak_complementary_sensitivity"]
-        checks["complementary_sensitivity"] = peak <= limits.max_complementary_sensitivity
-    checks["slowest_decay"] = figures["slowest_decay_s"] <= limits.slowest_decay_s
-    for name, key, limit in (
-        ("outer_sensitivity", "outer_max_sensitivity", limits.max_outer_sensitivity),
-        ("inner_sensitivity", "inner_max_sensitivity", limits.max_inner_sensitivity),
-    ):
-        if limit is not None:
-            value = figures.get(key)
-            checks[name] = value is not None and value <= limit
-    if limits.min_delay_margin_s is not None:
-        margin = figures.get("delay_margin_s")
-        checks["delay_margin"] = margin is not None and margin >= limits.min_delay_margin_s
-    if limits.max_noise_gain is not None:
-        checks["noise_gain"] = figures["noise_gain"] <= limits.max_noise_gain
-    if spec.actuator.stroke_limit_mm is not None:
-        checks["stroke"] = figures["stroke_peak_mm"] <= spec.actuator.stroke_limit_mm
-    if spec.actuator.stroke_rate_limit_mm_s is not None:
-        checks["stroke_rate"] = figures["stroke_rate_peak_mm_s"] <= spec.actuator.stroke_rate_limit_mm_s
+    """Which of the spec's requirements the figures meet (only those the spec sets):
+    ``stable`` (the spectral radius below 1), then every figure of
+    :data:`~tuner.spec.figures.FIGURES` whose limit the spec sets, at most its limit (at
+    least, for a lower limit; inside the window of ``bandwidth_ratio``; a figure that is
+    absent fails), with ``lateral_target`` beside the lateral peak."""
+    checks = {STABLE: figures["spectral_radius"] < 1}  # type: ignore[operator]  # always computed
+    for figure in FIGURES:
+        limit = _limit(spec, figure)
+        if figure.gated is None or limit is None:
+            continue
+        value = figures.get(figure.key)
+        checks[figure.gated] = _holds(value, limit, figure.lower)
+        if figure.gated == "lateral_peak" and spec.specs.lateral_target_mm is not None:
+            checks[LATERAL_TARGET] = _holds(value, spec.specs.lateral_target_mm, False)
     return checks
+
+
+def _limit(spec: Spec, figure: Figure) -> float | tuple[float, float] | None:
+    """The value of the figure's limit field in ``spec`` (None: not set, or no limit)."""
+    if figure.limit is None:
+        return None
+    section, name = figure.limit.split(".")
+    return getattr(getattr(spec, section), name)
+
+
+def _holds(value: float | None, limit: float | tuple[float, float], lower: bool) -> bool:
+    if value is None:
+        return False
+    if isinstance(limit, tuple):
+        return limit[0] <= value <= limit[1]
+    return value >= limit if lower else value <= limit
 
 
 def judged_point(spec: Spec, point: PointFigures) -> PointFigures:
@@ -161,21 +138,11 @@ def spec_limit(spec: Spec, name: str) -> float | tuple[float, float] | None:
     """The limit of spec ``name`` (a margin's denominator; the window of
     ``bandwidth_ratio``; a lower limit for the names of :data:`LOWER_LIMITS`), None when
     the spec sets none or ``name`` has no limit."""
-    limits = spec.specs
-    return {
-        "lateral_peak": limits.lateral_peak_mm,
-        "overshoot": limits.overshoot_pct,
-        "max_sensitivity": limits.max_sensitivity,
-        "complementary_sensitivity": limits.max_complementary_sensitivity,
-        "outer_sensitivity": limits.max_outer_sensitivity,
-        "inner_sensitivity": limits.max_inner_sensitivity,
-        "delay_margin": limits.min_delay_margin_s,
-        "slowest_decay": limits.slowest_decay_s,
-        "noise_gain": limits.max_noise_gain,
-        "stroke": spec.actuator.stroke_limit_mm,
-        "stroke_rate": spec.actuator.stroke_rate_limit_mm_s,
-        "bandwidth_ratio": limits.bandwidth_ratio,
-    }.get(name)
+    key = FIGURE_OF.get(name)
+    return None if key is None else _limit(spec, _BY_KEY[key])
+
+
+_BY_KEY = {figure.key: figure for figure in FIGURES}
 
 
 def margin_of(spec: Spec, name: str, value: float | None) -> float | None:
@@ -199,23 +166,8 @@ def margin_of(spec: Spec, name: str, value: float | None) -> float | None:
     return (limit - value) / scale if value is not None and math.isfinite(value) else -math.inf
 
 
-LOWER_LIMITS = frozenset({"delay_margin"})
+LOWER_LIMITS = frozenset(figure.gated for figure in FIGURES if figure.lower and figure.gated is not None)
 """The specs whose limit is a least value (``specs.min_delay_margin_s``)."""
-
-_MARGIN_FIGURES = {
-    "lateral_peak": "lateral_peak_mm",
-    "overshoot": "overshoot_pct",
-    "max_sensitivity": "max_sensitivity",
-    "complementary_sensitivity": "peak_complementary_sensitivity",
-    "outer_sensitivity": "outer_max_sensitivity",
-    "inner_sensitivity": "inner_max_sensitivity",
-    "delay_margin": "delay_margin_s",
-    "slowest_decay": "slowest_decay_s",
-    "noise_gain": "noise_gain",
-    "stroke": "stroke_peak_mm",
-    "stroke_rate": "stroke_rate_peak_mm_s",
-    "bandwidth_ratio": "bandwidth_ratio",
-}
 
 
 def spec_margins(spec: Spec, point: PointFigures) -> dict[str, float]:
@@ -223,7 +175,7 @@ def spec_margins(spec: Spec, point: PointFigures) -> dict[str, float]:
     ``(limit - value) / limit``, positive when the spec holds; for the ratio window the
     nearer edge."""
     margins = {}
-    for name, figure in _MARGIN_FIGURES.items():
+    for name, figure in FIGURE_OF.items():
         margin = margin_of(spec, name, getattr(point, figure))
         if margin is not None:
             margins[name] = margin

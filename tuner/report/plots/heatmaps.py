@@ -11,7 +11,7 @@ from matplotlib.patches import Rectangle
 
 from tuner.report.plotdata import GridCell, HeatGrid, cell_peak_mm, heat_grid
 from tuner.report.plots import new_figure
-from tuner.results.tables import SHORT_NAMES
+from tuner.spec.figures import SHORT_NAMES
 from tuner.spec.schema import Spec
 
 __all__ = ["heatmap_figure"]
