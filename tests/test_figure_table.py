@@ -19,7 +19,7 @@ import pytest
 from conftest import write_spec_variant
 
 from tuner.gate.render import _COLUMNS as CHECK_COLUMNS
-from tuner.gate.route_files import MARGIN_SPECS
+from tuner.results.route_file import MARGIN_SPECS
 from tuner.results.tables import _COLUMNS as TABLE_COLUMNS
 from tuner.results.tables import FIGURE_SPECS
 from tuner.spec.figures import FIGURES, GATED_SPECS, GATING, LATERAL_TARGET, STABLE

@@ -15,6 +15,7 @@ from __future__ import annotations
 import csv
 import json
 import re
+from dataclasses import replace
 from pathlib import Path
 
 import yaml
@@ -27,7 +28,9 @@ from tuner.design.gains_files import software_versions
 from tuner.design.schedule import Schedule, SpeedVerdict
 from tuner.model.scenarios import NOMINAL
 from tuner.report.inputs import read_report_inputs
+from tuner.results.check_file import CheckRecord, check_record_json, read_check_record
 from tuner.results.gains import GainsRecord, gains_yaml, read_gains_file
+from tuner.results.route_file import RouteRow, read_route_csv, route_csv
 from tuner.spec.schema import GAIN_KEYS, Structure, load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -151,3 +154,86 @@ def test_gains_yaml_is_one_schema_written_and_read_back(tmp_path):
 
     t2000 = ROOT / "results" / "t2000" / "gains.yaml"  # read only: written again to a string
     assert gains_yaml(read_gains_file(t2000)) == t2000.read_text(encoding="utf-8")
+
+
+def test_check_json_is_one_schema_written_and_read_back(tmp_path):
+    """check.json's writer and reader share :class:`CheckRecord`: a record reads back to
+    itself (an infinite margin as the file spells it), and t2000's record, read and
+    written again, is the same bytes."""
+    record = CheckRecord(
+        spec_sha256="a" * 64,
+        gains_sha256="b" * 64,
+        header="roundtrip: independent check",
+        passed=False,
+        gains_passed=True,
+        models=({"name": "nominal", "points": 9, "failing_points": 0, "pass": True, "verdict": "holds"},),
+        findings=("schedule.json: does not match gains.yaml",),
+        robustness={"held": True, "worst": [{"spec": "stable", "margin": float("-inf")}], "note": "x"},
+        robustness_summary=("robustness box: 1 seeded samples",),
+        speed_changes=({"curve": 0, "lateral_peak_mm": 0.1 + 0.2},),
+    )
+    path = tmp_path / "check.json"
+    path.write_text(check_record_json(record), encoding="utf-8")
+    read = read_check_record(path)
+    assert read == replace(
+        record, robustness={"held": True, "worst": [{"spec": "stable", "margin": "-inf"}], "note": "x"}
+    )
+    assert read.speed_changes[0]["lateral_peak_mm"] == 0.30000000000000004
+    assert check_record_json(read) == path.read_text(encoding="utf-8")
+    t2000 = ROOT / "results" / "t2000" / "check.json"  # read only: written again to a string
+    assert check_record_json(read_check_record(t2000)) == t2000.read_text(encoding="utf-8")
+
+
+def test_route_csv_is_one_schema_written_and_read_back(tmp_path):
+    """route.csv's writer and reader share :class:`RouteRow`: every number reads back to
+    the double written (infinities included; an absent margin stays absent), and a
+    route.csv with fewer margin columns (the gating specs of an older table) still reads."""
+    rows = [
+        RouteRow(
+            "left 1",
+            2,
+            20.123456789012345,
+            37.0,
+            1e-17,
+            15.0,
+            (6.0, 8.031555123),
+            12,
+            True,
+            0.012345678901234567,
+            "lateral_peak",
+            "nominal",
+            8.031555123,
+            False,
+            {"stable": 0.5, "lateral_peak": 0.012345678901234567},
+        ),
+        RouteRow(
+            "",
+            3,
+            25.0,
+            90.0,
+            0.0,
+            20.0,
+            (20.0,),
+            4,
+            False,
+            float("-inf"),
+            "stable",
+            "perturbed",
+            20.0,
+            True,
+            {"stable": float("-inf"), "stroke": float("inf")},
+        ),
+    ]
+    path = tmp_path / "route.csv"
+    path.write_text(route_csv(rows), encoding="utf-8")
+    assert read_route_csv(path) == rows
+    assert route_csv(read_route_csv(path)) == path.read_text(encoding="utf-8")
+    lines = path.read_text(encoding="utf-8").splitlines()
+    kept = [
+        index
+        for index, name in enumerate(lines[0].split(","))
+        if name not in ("margin_delay_margin", "margin_slowest_decay")
+    ]
+    older = tmp_path / "older.csv"
+    older.write_text("\n".join(",".join(line.split(",")[i] for i in kept) for line in lines) + "\n", encoding="utf-8")
+    assert read_route_csv(older) == rows  # neither row had those margins

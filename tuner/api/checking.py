@@ -35,6 +35,7 @@ from tuner.gate.points import SUBSTEPS, ModelResult
 from tuner.gate.render import CHECK_RECORD, check_json, check_record, print_certificate, print_check
 from tuner.gate.schedule import CheckSpeeds
 from tuner.gate.speed_change import check_speed_changes
+from tuner.results.check_file import check_record_json
 from tuner.results.export import export_problems
 from tuner.results.gains import GainsRecord, read_gains_file, require_this_spec, verify_provenance
 from tuner.results.speed_change_table import print_speed_changes
@@ -158,7 +159,7 @@ def check(spec: SpecLike, results_dir: str | Path, progress: ProgressCallback | 
     )
     record_error = None
     try:  # the report and the export read it (docs/results.md); a read-only DIR still gets the verdict
-        write_atomic(directory / CHECK_RECORD, stored)
+        write_atomic(directory / CHECK_RECORD, check_record_json(stored))
     except OutputError as error:
         record_error = str(error)
     return CheckOutcome(

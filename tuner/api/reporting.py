@@ -11,7 +11,6 @@ from tuner.api.specs import SpecLike, require_source, spec_of
 from tuner.core.atomic import write_atomic
 from tuner.core.errors import GainsError, StaleResultError, TunerError
 from tuner.gate.route import RouteResult, check_route
-from tuner.gate.route_files import route_csv
 from tuner.gate.route_render import print_route, route_json
 from tuner.report.inputs import read_report_inputs, require_results
 from tuner.report.page import write_report
@@ -22,6 +21,7 @@ from tuner.results.gains import (
     require_this_spec,
     verify_provenance,
 )
+from tuner.results.route_file import route_csv
 from tuner.spec.route import load_route, run_lengths_m
 from tuner.spec.schema import Spec, spec_sha256
 
@@ -112,7 +112,7 @@ def route(spec: SpecLike, results_dir: str | os.PathLike) -> RouteOutcome:
     provenance["tuned_from_this_spec"] = provenance["spec_sha256"] == record.spec_sha256
     result = check_route(spec, line, record)
     written = Path(results_dir) / "route.csv"
-    write_atomic(written, route_csv(result))
+    write_atomic(written, route_csv(result.rows()))
     return RouteOutcome(result.passed, result, provenance, written, spec, record)
 
 

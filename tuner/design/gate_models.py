@@ -29,9 +29,8 @@ import functools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any
 
-from tuner.model.evaluate import SpeedFigures, speeds_figures
+from tuner.model.evaluate import SpeedFigures, point_values, speeds_figures
 from tuner.model.harsh import HarshFigures, HarshRun, harsh_figures
 from tuner.model.scenarios import NOMINAL, OperatingPoint, PlantModel, between_speeds, box_corners
 from tuner.results.interpolation import interpolate
@@ -270,25 +269,9 @@ def _judged(spec: Spec, model: GateModel, speed: float, curve, at_speed: SpeedFi
         rate = rate_limit
     stable = at_speed.spectral_radius < 1 and not run.diverged
     lateral = run.lateral_peak_mm if stable else math.inf
-    values: dict[str, Any] = {  # None where a figure is absent, as PointFigures takes it
-        "lateral_peak_mm": lateral,
-        "overshoot_pct": at_speed.overshoot_pct,
-        "inner_bandwidth_rad_s": at_speed.inner_bandwidth_rad_s,
-        "outer_first_crossing_rad_s": at_speed.outer_first_crossing_rad_s,
-        "outer_last_crossing_rad_s": at_speed.outer_last_crossing_rad_s,
-        "outer_bandwidth_rad_s": at_speed.outer_bandwidth_rad_s,
-        "bandwidth_ratio": at_speed.bandwidth_ratio,
-        "max_sensitivity": at_speed.max_sensitivity,
-        "peak_complementary_sensitivity": at_speed.peak_complementary_sensitivity,
-        "noise_gain": at_speed.noise_gain,
-        "stroke_peak_mm": stroke if stable else math.inf,
-        "stroke_rate_peak_mm_s": rate if stable else math.inf,
-        "spectral_radius": at_speed.spectral_radius,
-        "slowest_decay_s": at_speed.slowest_decay_s,
-        "outer_max_sensitivity": at_speed.outer_max_sensitivity,
-        "inner_max_sensitivity": at_speed.inner_max_sensitivity,
-        "delay_margin_s": at_speed.delay_margin_s,
-    }
+    infinite = math.inf  # an unstable loop's peaks
+    # the check does not recompute the steady-state error: no spec gates it
+    values = point_values(at_speed, lateral, stroke if stable else infinite, rate if stable else infinite, math.nan)
     checks = spec_checks(spec, values)
     checks["stable"] = checks["stable"] and stable
     rate_cut = "stroke_rate" in cut and "stroke_rate" not in saturated
@@ -298,7 +281,6 @@ def _judged(spec: Spec, model: GateModel, speed: float, curve, at_speed: SpeedFi
         speed_kmh=speed,
         radius_m=curve.radius_m,
         angle_deg=curve.angle_deg,
-        steady_state_error_mm=math.nan,
         checks=checks,
         **values,
     )

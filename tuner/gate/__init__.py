@@ -9,7 +9,7 @@ python-control (:mod:`~tuner.gate.linear`), every model and grid point
 (:mod:`~tuner.gate.gate`), the robustness certificate (:mod:`~tuner.gate.certify`),
 what is wrong with the directory itself (:mod:`~tuner.gate.findings`), the rendering
 (:mod:`~tuner.gate.render`), and a route's curves (:mod:`~tuner.gate.route`, rendered by
-:mod:`~tuner.gate.route_render`, written by :mod:`~tuner.gate.route_files`).
+:mod:`~tuner.gate.route_render`, written as :mod:`tuner.results.route_file` holds it).
 
 May import: core, spec, results, runtime; never model or design (tests/test_layers.py).
 """

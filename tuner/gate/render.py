@@ -14,7 +14,7 @@ from rich.text import Text
 
 from tuner.core.console import format_figure, json_safe, print_table, wide_console
 from tuner.core.version import __version__
-from tuner.results.check_file import CHECK_RECORD
+from tuner.results.check_file import CHECK_RECORD, CheckRecord
 from tuner.spec.figures import FIGURES, GATING, LATERAL_TARGET, SHORT_NAMES, STABLE, figure_of_spec
 from tuner.spec.verdicts import spec_limit
 
@@ -354,37 +354,35 @@ def check_record(
     certificate: Certificate | None,
     speed_changes: Sequence[SpeedChangeFigures] = (),
     gains_passed: bool | None = None,
-) -> str:
-    """The document ``tuner check`` stores as ``DIR/check.json`` (docs/results.md): what it
+) -> CheckRecord:
+    """The record ``tuner check`` stores as ``DIR/check.json``
+    (:func:`tuner.results.check_file.check_record_json`, docs/results.md): what it
     printed in brief, each model's verdict line and the box certificate, and with
-    ``speed_changes`` (the gate's runs of ``track.speed_changes``) their figures under
-    ``speed_changes``, tied to the gains it judged by the sha256 of the spec and of
-    ``gains.yaml``'s bytes. A spec without speed changes stores no such key."""
-    document = {
-        "tool": "tuner check",
-        "tool_version": __version__,
-        "spec_sha256": spec_sha256,
-        "gains_sha256": gains_sha256,
-        "header": header,
-        "pass": passed,
+    ``speed_changes`` (the gate's runs of ``track.speed_changes``) their figures, tied to
+    the gains it judged by the sha256 of the spec and of ``gains.yaml``'s bytes."""
+    models = tuple(
+        {
+            "name": result.model.name,
+            "label": result.model.label,
+            "description": result.model.description,
+            "points": len(result.points),
+            "failing_points": sum(not point.passed for point in result.points),
+            "pass": result.passed,
+            "verdict": Text.from_markup(_model_verdict(result)).plain,
+        }
+        for result in results
+    )
+    return CheckRecord(
+        spec_sha256=spec_sha256,
+        gains_sha256=gains_sha256,
+        header=header,
+        passed=passed,
         # the gains hold everywhere, and what failed is only exports that tuner export re-makes
-        "gains_pass": passed if gains_passed is None else gains_passed,
-        "models": [
-            {
-                "name": result.model.name,
-                "label": result.model.label,
-                "description": result.model.description,
-                "points": len(result.points),
-                "failing_points": sum(not point.passed for point in result.points),
-                "pass": result.passed,
-                "verdict": Text.from_markup(_model_verdict(result)).plain,
-            }
-            for result in results
-        ],
-        "findings": findings,
-        "robustness": None if certificate is None else certificate.as_dict(),
-        "robustness_summary": [] if certificate is None else certificate_lines(certificate),
-    }
-    if speed_changes:
-        document["speed_changes"] = [row.as_dict() for row in speed_changes]
-    return json.dumps(json_safe(document), indent=2) + "\n"
+        gains_passed=passed if gains_passed is None else gains_passed,
+        models=models,
+        findings=tuple(findings),
+        robustness=None if certificate is None else certificate.as_dict(),
+        robustness_summary=() if certificate is None else tuple(certificate_lines(certificate)),
+        speed_changes=tuple(row.as_dict() for row in speed_changes),
+        tool_version=__version__,
+    )

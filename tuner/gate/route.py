@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from tuner.gate.gate import gains_at
 from tuner.gate.points import CheckedPoint, CheckModel, check_models
 from tuner.results.gains import GainsRecord
+from tuner.results.route_file import RouteRow
 from tuner.runtime.executor import default_chunk_size, open_executor, spec_data, spec_from_data
 from tuner.spec.route import Route, RouteCurve
 from tuner.spec.schema import Curve, Spec
@@ -131,6 +132,29 @@ class RouteResult:
     def points(self) -> int:
         """Simulated runs in all."""
         return sum(verdict.points for verdict in self.verdicts)
+
+    def rows(self) -> list[RouteRow]:
+        """Every curve's verdict as ``route.csv`` holds it (:func:`tuner.results.route_file.route_csv`)."""
+        return [
+            RouteRow(
+                name=verdict.curve.name,
+                line=verdict.curve.line,
+                radius_m=verdict.curve.radius_m,
+                angle_deg=verdict.curve.angle_deg,
+                transition_m=verdict.curve.transition_m,
+                speed_limit_kmh=verdict.curve.speed_limit_kmh,
+                speeds_kmh=tuple(verdict.speeds_kmh),
+                points=verdict.points,
+                passed=verdict.passed,
+                worst_margin=verdict.worst_margin,
+                worst_spec=verdict.worst_spec,
+                worst_model=verdict.worst_model,
+                worst_speed_kmh=verdict.worst_speed_kmh,
+                saturated=verdict.saturated,
+                margins=dict(verdict.margins),
+            )
+            for verdict in self.verdicts
+        ]
 
     def tightest(self, count: int = 10) -> list[CurveVerdict]:
         """The ``count`` curves of smallest margin (ties: smaller curve margin, then file order)."""

@@ -14,6 +14,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from functools import lru_cache
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -27,7 +28,7 @@ from tuner.model.scenarios import OperatingPoint, ScenarioSet, model_plant
 from tuner.model.track import STEP_BLOCK, Scenario, build_scenario
 from tuner.results.interpolation import interpolate
 from tuner.spec.schema import BandwidthDefinition, Curve, Spec
-from tuner.spec.verdicts import Evaluation, PointFigures, decay_time_s, spec_checks
+from tuner.spec.verdicts import FIGURE_KEYS, Evaluation, PointFigures, decay_time_s, spec_checks
 
 __all__ = [
     "SpeedFigures",
@@ -42,6 +43,8 @@ __all__ = [
     "spectral_radius",
     "bandwidths",
     "design_plant",
+    "RUN_FIGURES",
+    "point_values",
     "point_figures",
     "evaluate_point",
     "evaluate_points",
@@ -332,6 +335,31 @@ def _unstable_speed(model: LoopModel, radius: float, decay_s: float) -> SpeedFig
     )
 
 
+RUN_FIGURES = ("lateral_peak_mm", "stroke_peak_mm", "stroke_rate_peak_mm_s", "steady_state_error_mm")
+"""The figures of a point's run through its curve; every other figure is its speed's."""
+
+
+def point_values(
+    at_speed: SpeedFigures,
+    lateral_peak_mm: float,
+    stroke_peak_mm: float,
+    stroke_rate_peak_mm_s: float,
+    steady_mm: float,
+) -> dict[str, Any]:
+    """Every figure of a point (:data:`tuner.spec.verdicts.FIGURE_KEYS`) and its spectral
+    radius, by key: the speed's (``at_speed``) and the run's peaks (mm, mm/s) and
+    steady-state error (mm), as :class:`~tuner.spec.verdicts.PointFigures` and
+    :func:`~tuner.spec.verdicts.spec_checks` take them (None where a figure is absent)."""
+    values: dict[str, Any] = {key: getattr(at_speed, key) for key in FIGURE_KEYS if key not in RUN_FIGURES}
+    return values | {
+        "lateral_peak_mm": lateral_peak_mm,
+        "stroke_peak_mm": stroke_peak_mm,
+        "stroke_rate_peak_mm_s": stroke_rate_peak_mm_s,
+        "steady_state_error_mm": steady_mm,
+        "spectral_radius": at_speed.spectral_radius,
+    }
+
+
 def point_figures(
     spec: Spec, model: LoopModel, gains: np.ndarray, plant: np.ndarray, scenario: Scenario, at_speed: SpeedFigures
 ) -> PointFigures:
@@ -344,26 +372,7 @@ def point_figures(
         outputs = run_outputs(model, gains, plant, scenario_inputs(scenario))
         peak, stroke, rate = (1e3 * float(np.max(np.abs(row))) for row in outputs)
         steady = 1e3 * steady_state_error_m(model, gains, plant, spec.vehicle.wheelbase_m, curve.radius_m)
-    values = {
-        "lateral_peak_mm": peak,
-        "overshoot_pct": at_speed.overshoot_pct,
-        "inner_bandwidth_rad_s": at_speed.inner_bandwidth_rad_s,
-        "outer_first_crossing_rad_s": at_speed.outer_first_crossing_rad_s,
-        "outer_last_crossing_rad_s": at_speed.outer_last_crossing_rad_s,
-        "outer_bandwidth_rad_s": at_speed.outer_bandwidth_rad_s,
-        "bandwidth_ratio": at_speed.bandwidth_ratio,
-        "max_sensitivity": at_speed.max_sensitivity,
-        "peak_complementary_sensitivity": at_speed.peak_complementary_sensitivity,
-        "noise_gain": at_speed.noise_gain,
-        "steady_state_error_mm": steady,
-        "stroke_peak_mm": stroke,
-        "stroke_rate_peak_mm_s": rate,
-        "spectral_radius": at_speed.spectral_radius,
-        "slowest_decay_s": at_speed.slowest_decay_s,
-        "outer_max_sensitivity": at_speed.outer_max_sensitivity,
-        "inner_max_sensitivity": at_speed.inner_max_sensitivity,
-        "delay_margin_s": at_speed.delay_margin_s,
-    }
+    values = point_values(at_speed, peak, stroke, rate, steady)
     checks = spec_checks(spec, values)
     return PointFigures(
         speed_kmh=scenario.speed_kmh,

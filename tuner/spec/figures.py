@@ -7,7 +7,7 @@ Everything that names a figure is derived from :data:`FIGURES`: the figures of a
 :func:`~tuner.spec.verdicts.spec_margins`), the console tables of ``tuner analyze`` /
 ``tuner tune`` (:mod:`tuner.results.tables`) and of ``tuner check``
 (:mod:`tuner.gate.render`), and the margin columns of ``route.csv``
-(:mod:`tuner.gate.route_files`). A new figure, or a figure's new limit, is one row
+(:mod:`tuner.results.route_file`). A new figure, or a figure's new limit, is one row
 here. Docs: docs/figures.md.
 """
 
