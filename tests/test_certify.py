@@ -18,8 +18,8 @@ from tuner.gate.gate import check_model
 from tuner.gate.linear import closed_loop_radius
 from tuner.gate.points import CheckModel
 from tuner.model.evaluate import evaluate
+from tuner.results.figures_file import evaluation_json
 from tuner.results.gains import GainsRecord, read_gains_file
-from tuner.results.tables import evaluation_json
 from tuner.spec.schema import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -21,8 +21,8 @@ from small_spec import TUNED_GAINS, small_spec_data, write_small_spec
 
 from tuner.gate.schedule import SPEED_SEED
 from tuner.model.evaluate import evaluate
+from tuner.results.figures_file import evaluation_json
 from tuner.results.interpolation import interpolate
-from tuner.results.tables import evaluation_json
 from tuner.spec.schema import load_spec, spec_sha256
 from tuner.spec.verdicts import Evaluation
 

@@ -31,6 +31,7 @@ from tuner.report.inputs import read_report_inputs
 from tuner.results.check_file import CheckRecord, check_record_json, read_check_record
 from tuner.results.gains import GainsRecord, gains_yaml, read_gains_file
 from tuner.results.route_file import RouteRow, read_route_csv, route_csv
+from tuner.spec.route import RouteCurve
 from tuner.spec.schema import GAIN_KEYS, Structure, load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -190,12 +191,7 @@ def test_route_csv_is_one_schema_written_and_read_back(tmp_path):
     route.csv with fewer margin columns (the gating specs of an older table) still reads."""
     rows = [
         RouteRow(
-            "left 1",
-            2,
-            20.123456789012345,
-            37.0,
-            1e-17,
-            15.0,
+            RouteCurve("left 1", 2, 20.123456789012345, 37.0, 1e-17, 15.0),
             (6.0, 8.031555123),
             12,
             True,
@@ -207,12 +203,7 @@ def test_route_csv_is_one_schema_written_and_read_back(tmp_path):
             {"stable": 0.5, "lateral_peak": 0.012345678901234567},
         ),
         RouteRow(
-            "",
-            3,
-            25.0,
-            90.0,
-            0.0,
-            20.0,
+            RouteCurve("", 3, 25.0, 90.0, 0.0, 20.0),
             (20.0,),
             4,
             False,

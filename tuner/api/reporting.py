@@ -112,7 +112,7 @@ def route(spec: SpecLike, results_dir: str | os.PathLike) -> RouteOutcome:
     provenance["tuned_from_this_spec"] = provenance["spec_sha256"] == record.spec_sha256
     result = check_route(spec, line, record)
     written = Path(results_dir) / "route.csv"
-    write_atomic(written, route_csv(result.rows()))
+    write_atomic(written, route_csv(result.verdicts))
     return RouteOutcome(result.passed, result, provenance, written, spec, record)
 
 

@@ -28,10 +28,9 @@ from tuner.design.sensitivity import sensitivity_table
 from tuner.design.sensitivity_files import sensitivity_csv, sensitivity_markdown
 from tuner.design.stability import StabilityScreen, robust_stability, tune_verdict
 from tuner.model.speed_change import evaluate_speed_changes
-from tuner.results.figures_file import speed_change_entries
+from tuner.results.figures_file import evaluation_json, speed_change_entries
 from tuner.results.gains import another_spec, gains_yaml
 from tuner.results.interpolation import interpolate
-from tuner.results.tables import evaluation_json
 from tuner.runtime.deadline import time_budget
 from tuner.runtime.processes import RecordedWarning, recorded_warnings
 from tuner.spec.schema import Spec, spec_sha256

@@ -57,8 +57,9 @@ _WIDE = "every column, however wide (default: the tables fit 80 columns)"
 
 def _analyze(arguments: argparse.Namespace) -> int:
     from tuner.api.analysis import analyze
+    from tuner.results.figures_file import evaluation_json
     from tuner.results.speed_change_table import print_speed_changes
-    from tuner.results.tables import evaluation_json, print_evaluation
+    from tuner.results.tables import print_evaluation
 
     _curves_spec(arguments.spec, "analyze")
     if arguments.elasticity is not None:

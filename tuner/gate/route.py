@@ -89,24 +89,11 @@ def _route_chunk(
 
 
 @dataclass(frozen=True)
-class CurveVerdict:
-    """One curve's verdict over every model and speed it was checked at.
+class CurveVerdict(RouteRow):
+    """One curve's verdict over every model and speed it was checked at: its row of
+    ``route.csv`` (:class:`tuner.results.route_file.RouteRow`), and the specs that failed."""
 
-    ``worst_margin`` is the smallest relative margin of a gating spec (negative:
-    falls short, ``-inf``: unstable); ``margins`` the smallest of each spec.
-    """
-
-    curve: RouteCurve
-    speeds_kmh: tuple[float, ...]
-    points: int
-    passed: bool
-    worst_margin: float
-    worst_spec: str
-    worst_model: str
-    worst_speed_kmh: float
-    saturated: bool
-    margins: dict[str, float]
-    failing: tuple[str, ...]
+    failing: tuple[str, ...] = ()
 
     @property
     def curve_margin(self) -> float:
@@ -132,29 +119,6 @@ class RouteResult:
     def points(self) -> int:
         """Simulated runs in all."""
         return sum(verdict.points for verdict in self.verdicts)
-
-    def rows(self) -> list[RouteRow]:
-        """Every curve's verdict as ``route.csv`` holds it (:func:`tuner.results.route_file.route_csv`)."""
-        return [
-            RouteRow(
-                name=verdict.curve.name,
-                line=verdict.curve.line,
-                radius_m=verdict.curve.radius_m,
-                angle_deg=verdict.curve.angle_deg,
-                transition_m=verdict.curve.transition_m,
-                speed_limit_kmh=verdict.curve.speed_limit_kmh,
-                speeds_kmh=tuple(verdict.speeds_kmh),
-                points=verdict.points,
-                passed=verdict.passed,
-                worst_margin=verdict.worst_margin,
-                worst_spec=verdict.worst_spec,
-                worst_model=verdict.worst_model,
-                worst_speed_kmh=verdict.worst_speed_kmh,
-                saturated=verdict.saturated,
-                margins=dict(verdict.margins),
-            )
-            for verdict in self.verdicts
-        ]
 
     def tightest(self, count: int = 10) -> list[CurveVerdict]:
         """The ``count`` curves of smallest margin (ties: smaller curve margin, then file order)."""

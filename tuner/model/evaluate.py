@@ -380,7 +380,7 @@ def point_figures(
         angle_deg=curve.angle_deg,
         checks=checks,
         step_peak=at_speed.step_peak,
-        **values,  # type: ignore[arg-type]  # None where a figure is absent, as PointFigures takes it
+        **values,  # None where a figure is absent, as PointFigures takes it
     )
 
 

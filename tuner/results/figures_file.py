@@ -1,8 +1,9 @@
-"""The figures document ``DIR/figures.json`` read back: the gains it was computed for
-and its points; and its entries of the spec's speed changes.
+"""The figures document ``DIR/figures.json``: written (:func:`evaluation_json`), read back
+(:func:`read_figures_document`: the gains it was computed for and its points), and its
+entries of the spec's speed changes.
 
-``tuner tune`` writes it (:func:`tuner.results.tables.evaluation_json`, with
-:func:`speed_change_entries` under ``speed_changes``); the check compares its claims with
+``tuner tune`` writes it (:func:`evaluation_json`, with :func:`speed_change_entries`
+under ``speed_changes``); the check compares its claims with
 the independent model (:func:`tuner.gate.findings.claims_findings`,
 :func:`tuner.gate.findings.speed_change_findings`), and the report requires its gains
 to be those of ``gains.yaml`` (:func:`tuner.report.inputs.read_report_inputs`). One
@@ -16,15 +17,19 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
+from tuner.core.console import json_safe
 from tuner.core.errors import GainsError
 from tuner.core.numbers import read_number
 from tuner.spec.speed_changes import SpeedChangeFigures
+from tuner.spec.verdicts import Evaluation
 
 __all__ = [
     "GAINS_AGREE",
     "SPEED_CHANGE_GAINS_RULE",
     "FiguresDocument",
+    "evaluation_json",
     "read_figures_document",
     "disagreeing_gain",
     "speed_change_entries",
@@ -97,3 +102,23 @@ def speed_change_entries(
         {**entry.as_dict(), "gains_rule": SPEED_CHANGE_GAINS_RULE, "schedule": [dict(row) for row in schedule]}
         for entry in figures
     ]
+
+
+def evaluation_json(
+    evaluation: Evaluation,
+    extra: dict[str, object] | None = None,
+    point_gains: Sequence[Mapping[str, float]] | None = None,
+) -> str:
+    """The JSON document of docs/results.md (infinite figures as the string 'inf').
+
+    ``point_gains``, one gain set per point of ``evaluation``: each point's ``gains``,
+    those it was computed with (a schedule's at that speed), which ``tuner check``
+    compares its figures at.
+    """
+    document = evaluation.as_dict()
+    if point_gains is not None:
+        for point, gains in zip(cast("list[dict[str, object]]", document["points"]), point_gains, strict=True):
+            point["gains"] = dict(gains)
+    if extra:
+        document.update(extra)
+    return json.dumps(json_safe(document), indent=2)

@@ -1,7 +1,8 @@
 """``DIR/route.csv``: one row per curve of a route (:class:`RouteRow`), its worst margin
 and where, written (:func:`route_csv`) and read back (:func:`read_route_csv`).
 
-``tuner route`` fills the rows with plain data (:meth:`tuner.gate.route.RouteResult.rows`);
+``tuner route`` writes its verdicts (:class:`tuner.gate.route.CurveVerdict`, a row with
+the specs that failed besides);
 every number goes through the one codec (:mod:`tuner.core.numbers`), so it reads back to
 the double written.
 """
@@ -18,6 +19,7 @@ from pathlib import Path
 from tuner.core.errors import GainsError
 from tuner.core.numbers import cell_number, read_cell
 from tuner.spec.figures import GATED_SPECS
+from tuner.spec.route import RouteCurve
 
 __all__ = ["MARGIN_SPECS", "ROUTE_COLUMNS", "RouteRow", "route_csv", "read_route_csv"]
 
@@ -51,10 +53,9 @@ class RouteRow:
 
     Attributes
     ----------
-    name, line
-        The curve's name and its line in the route file.
-    radius_m, angle_deg, transition_m, speed_limit_kmh
-        Its geometry (m, unsigned; deg; m) and speed limit (km/h).
+    curve
+        The curve as the route file gives it (name, line, geometry in m and deg, speed
+        limit in km/h).
     speeds_kmh
         The speeds it was checked at (km/h).
     points
@@ -62,20 +63,15 @@ class RouteRow:
     passed
         Every gating spec holds on it.
     worst_margin, worst_spec, worst_model, worst_speed_kmh, saturated
-        The smallest relative margin of a gating spec over every model and speed, and
-        where (NaN speed: no gating spec); ``saturated``: that spec's figure sat at the
-        actuator's limit.
+        The smallest relative margin of a gating spec over every model and speed
+        (negative: falls short, ``-inf``: unstable), and where (NaN speed: no gating
+        spec); ``saturated``: that spec's figure sat at the actuator's limit.
     margins
         The smallest margin of each gating spec the spec sets (``stable``: ``-inf`` where
         the loop was unstable).
     """
 
-    name: str
-    line: int
-    radius_m: float
-    angle_deg: float
-    transition_m: float
-    speed_limit_kmh: float
+    curve: RouteCurve
     speeds_kmh: tuple[float, ...]
     points: int
     passed: bool
@@ -94,14 +90,15 @@ def route_csv(rows: Sequence[RouteRow]) -> str:
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(ROUTE_COLUMNS)
     for row in rows:
+        curve = row.curve
         writer.writerow(
             [
-                row.name,
-                row.line,
-                cell_number(row.radius_m),
-                cell_number(row.angle_deg),
-                cell_number(row.transition_m),
-                cell_number(row.speed_limit_kmh),
+                curve.name,
+                curve.line,
+                cell_number(curve.radius_m),
+                cell_number(curve.angle_deg),
+                cell_number(curve.transition_m),
+                cell_number(curve.speed_limit_kmh),
                 ";".join(cell_number(speed) for speed in row.speeds_kmh),
                 row.points,
                 "yes" if row.passed else "no",
@@ -152,13 +149,16 @@ def _row(path: str | Path, line: int, cells: dict[str, str]) -> RouteRow:
 
     speeds = [text for text in (cells["speeds_kmh"] or "").split(";") if text]
     margins = {name: number(f"margin_{name}") for name in MARGIN_SPECS if (cells.get(f"margin_{name}") or "") != ""}
+    curve = RouteCurve(
+        cells["name"],
+        count("line"),
+        number("radius_m"),
+        number("angle_deg"),
+        number("transition_m"),
+        number("speed_limit_kmh"),
+    )
     return RouteRow(
-        name=cells["name"],
-        line=count("line"),
-        radius_m=number("radius_m"),
-        angle_deg=number("angle_deg"),
-        transition_m=number("transition_m"),
-        speed_limit_kmh=number("speed_limit_kmh"),
+        curve=curve,
         speeds_kmh=tuple(_listed(path, line, "speeds_kmh", text) for text in speeds),
         points=count("points"),
         passed=cells["pass"] == "yes",

@@ -1,16 +1,15 @@
-"""Human-readable tables of an evaluation (rich), and its JSON document, ``figures.json``."""
+"""Human-readable tables of an evaluation (rich); its JSON document, ``figures.json``, is
+:mod:`tuner.results.figures_file`'s."""
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping, Sequence
-from typing import cast
 
 from rich.console import Console
 from rich.table import Table
 
-from tuner.core.console import format_figure, json_safe, print_table, wide_console
+from tuner.core.console import format_figure, print_table, wide_console
 from tuner.spec.figures import FIGURES, LATERAL_TARGET, SHORT_NAMES
 from tuner.spec.verdicts import Evaluation, PointFigures
 
@@ -23,7 +22,6 @@ __all__ = [
     "margins_line",
     "schedule_notes",
     "schedule_table",
-    "evaluation_json",
 ]
 
 _COLUMNS = (
@@ -155,23 +153,3 @@ def schedule_table(rows: Sequence[Mapping[str, float]], notes: Sequence[str]) ->
     for row, note in zip(rows, notes, strict=True):
         table.add_row(format_figure(row["speed_kmh"]), *(f"{row[key]:.5g}" for key in keys), note)
     return table
-
-
-def evaluation_json(
-    evaluation: Evaluation,
-    extra: dict[str, object] | None = None,
-    point_gains: Sequence[Mapping[str, float]] | None = None,
-) -> str:
-    """The JSON document of docs/results.md (infinite figures as the string 'inf').
-
-    ``point_gains``, one gain set per point of ``evaluation``: each point's ``gains``,
-    those it was computed with (a schedule's at that speed), which ``tuner check``
-    compares its figures at.
-    """
-    document = evaluation.as_dict()
-    if point_gains is not None:
-        for point, gains in zip(cast("list[dict[str, object]]", document["points"]), point_gains, strict=True):
-            point["gains"] = dict(gains)
-    if extra:
-        document.update(extra)
-    return json.dumps(json_safe(document), indent=2)
