@@ -19,10 +19,11 @@ import pytest
 from conftest import write_spec_variant
 
 from tuner.gate.render import _COLUMNS as CHECK_COLUMNS
+from tuner.results.figures_file import read_figures_document
 from tuner.results.route_file import MARGIN_SPECS
 from tuner.results.tables import _COLUMNS as TABLE_COLUMNS
 from tuner.results.tables import FIGURE_SPECS
-from tuner.spec.figures import FIGURES, GATED_SPECS, GATING, LATERAL_TARGET, STABLE
+from tuner.spec.figures import FIGURES, FORMER_NAMES, GATED_SPECS, GATING, LATERAL_TARGET, STABLE, current_names
 from tuner.spec.schema import Actuator, GatedSpec, Specs, load_spec
 from tuner.spec.verdicts import FIGURE_KEYS, LOWER_LIMITS, PointFigures, spec_checks, spec_limit, spec_margins
 
@@ -106,3 +107,31 @@ def test_a_figure_at_its_limit_holds_and_one_past_it_fails(spec):
     assert unstable.checks[STABLE] is False and not unstable.passed
     above_target = _point(spec)  # the lateral peak at the allowance, above the target: reported, not gating
     assert above_target.checks[LATERAL_TARGET] is False and above_target.passed
+
+
+def test_a_former_name_reads_as_the_figure_s_one_name(tmp_path):
+    """Mt has one name, its limit's (``max_complementary_sensitivity``), as figure and as
+    spec. A file written under a former name still reads: t2000's figures.json holds the
+    figure as ``peak_complementary_sensitivity`` (read only here), a spec may list
+    ``complementary_sensitivity`` among its gated specs."""
+    assert FORMER_NAMES == {
+        "peak_complementary_sensitivity": "max_complementary_sensitivity",
+        "complementary_sensitivity": "max_complementary_sensitivity",
+    }
+    assert GATING["max_complementary_sensitivity"].key == "max_complementary_sensitivity"
+    figures_path = ROOT / "results" / "t2000" / "figures.json"
+    assert '"peak_complementary_sensitivity"' in figures_path.read_text(encoding="utf-8")
+    document = read_figures_document(figures_path)
+    assert document is not None
+    for point in document.points.values():
+        assert "peak_complementary_sensitivity" not in point
+        assert (
+            point["max_complementary_sensitivity"] > 1
+        )  # |T_outer| peaks above 1 on t2000 (figures.json's own number)
+    older = load_spec(
+        write_spec_variant(tmp_path / "older.yaml", {"robustness.gated_specs": ["stable", "complementary_sensitivity"]})
+    )
+    assert older.robustness is not None
+    assert older.robustness.gated_specs == ("stable", "max_complementary_sensitivity")
+    point = current_names({"peak_complementary_sensitivity": 1.25, "pass": {"complementary_sensitivity": False}})
+    assert point == {"max_complementary_sensitivity": 1.25, "pass": {"max_complementary_sensitivity": False}}

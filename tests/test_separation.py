@@ -116,7 +116,7 @@ def test_last_crossing_of_a_resurging_outer_loop(spec):
         for key in ("inner_bandwidth_rad_s", "outer_first_crossing_rad_s", "outer_last_crossing_rad_s"):
             assert ours[key] == pytest.approx(getattr(point, key), rel=AGREEMENT), key
         assert ours["outer_bandwidth_rad_s"] == pytest.approx(point.outer_bandwidth_rad_s, rel=AGREEMENT)
-        assert ours["peak_complementary_sensitivity"] == pytest.approx(point.peak_complementary_sensitivity, rel=1e-6)
+        assert ours["max_complementary_sensitivity"] == pytest.approx(point.max_complementary_sensitivity, rel=1e-6)
 
 
 def test_last_crossing_is_where_a_brute_force_scan_leaves_minus_3_db(spec):
@@ -141,16 +141,18 @@ def test_last_crossing_is_where_a_brute_force_scan_leaves_minus_3_db(spec):
     assert last == pytest.approx(point.outer_last_crossing_rad_s, abs=step)
 
 
-def test_peak_complementary_sensitivity_is_checked_when_bounded(spec):
+def test_max_complementary_sensitivity_is_checked_when_bounded(spec):
     # at 18 km/h |T_outer| comes back up to 1.25 at ~103 rad/s (measured 1.24847)
     gains = interpolate(committed_schedule(), 18)
     unbounded = evaluate(spec, gains, speeds_kmh=[18]).points[0]
-    assert unbounded.peak_complementary_sensitivity == pytest.approx(1.2485, rel=1e-4)
-    assert "complementary_sensitivity" not in unbounded.checks
+    assert unbounded.max_complementary_sensitivity == pytest.approx(1.2485, rel=1e-4)
+    assert "max_complementary_sensitivity" not in unbounded.checks
     bounded = variant(spec, specs={"max_complementary_sensitivity": 1.2})
     point = evaluate(bounded, gains, speeds_kmh=[18]).points[0]
-    assert point.checks["complementary_sensitivity"] is False
-    assert spec_margins(bounded, point)["complementary_sensitivity"] == pytest.approx((1.2 - 1.24847) / 1.2, rel=1e-3)
+    assert point.checks["max_complementary_sensitivity"] is False
+    assert spec_margins(bounded, point)["max_complementary_sensitivity"] == pytest.approx(
+        (1.2 - 1.24847) / 1.2, rel=1e-3
+    )
 
 
 def separation_spec_text(**changes: str) -> str:

@@ -51,7 +51,7 @@ def _figures(spec, **values) -> PointFigures:
         "outer_bandwidth_rad_s": 4.0,
         "bandwidth_ratio": 7.5,
         "max_sensitivity": 1.5,
-        "peak_complementary_sensitivity": 1.2,
+        "max_complementary_sensitivity": 1.2,
         "noise_gain": 10.0,
         "steady_state_error_mm": 0.0,
         "stroke_peak_mm": 130.0,

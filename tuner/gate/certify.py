@@ -49,6 +49,7 @@ from tuner.gate.gate import gains_at
 from tuner.gate.points import BOX_NOMINAL, BOX_SCALES, CheckedPoint, ModelResult, check_models, check_points
 from tuner.results.gains import GainsRecord
 from tuner.runtime.executor import open_executor
+from tuner.spec.figures import current_name
 from tuner.spec.schema import Spec
 
 __all__ = ["BoxPoint", "Certificate", "certify_box", "search_seeds"]
@@ -62,7 +63,7 @@ _SPEED_ONLY = frozenset(
         "bandwidth_ratio",
         "stable",
         "overshoot",
-        "complementary_sensitivity",
+        "max_complementary_sensitivity",
         "slowest_decay",
         "outer_sensitivity",
         "inner_sensitivity",
@@ -298,7 +299,7 @@ def search_seeds(
         try:
             plant = entry.get("plant") or {}
             scales = [float(plant.get(name, BOX_NOMINAL[name])) for name in BOX_SCALES]
-            name, speed = str(entry["spec"]), float(entry["speed_kmh"])
+            name, speed = current_name(str(entry["spec"])), float(entry["speed_kmh"])
             radius = entry.get("radius_m")
             radius = None if radius is None or name in _SPEED_ONLY else float(radius)
         except (AttributeError, KeyError, TypeError, ValueError):

@@ -23,7 +23,6 @@ adds a function here for each thing in DIR it verifies:
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -31,7 +30,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from tuner.core.numbers import read_number
-from tuner.results.figures_file import SPEED_CHANGE_GAINS_RULE
+from tuner.results.figures_file import SPEED_CHANGE_GAINS_RULE, load_figures_json
 from tuner.results.gains import GainsRecord, same_as_written
 from tuner.spec.schema import Spec
 from tuner.spec.speed_changes import SpeedChangeFigures
@@ -159,7 +158,7 @@ def claims_findings(figures_path: Path, nominal: ModelResult, record: GainsRecor
     if not figures_path.exists():
         return []
     try:
-        document = json.loads(figures_path.read_text(encoding="utf-8"))
+        document: Any = load_figures_json(figures_path)
         claims = [(float(p["speed_kmh"]), float(p["radius_m"]), p) for p in document["points"]]
     except (OSError, ValueError, TypeError, KeyError, AttributeError):
         return [f"{figures_path}: not the figures document tuner tune writes"]
@@ -240,7 +239,7 @@ def speed_change_findings(figures_path: Path, gate: Sequence[SpeedChangeFigures]
     if not figures_path.exists():
         return []
     try:
-        document = json.loads(figures_path.read_text(encoding="utf-8"))
+        document: Any = load_figures_json(figures_path)
     except (OSError, ValueError):
         return []  # claims_findings names the file
     recorded = document.get("speed_changes") if isinstance(document, dict) else None
@@ -318,7 +317,7 @@ def measured_agreement(figures_path: Path, nominal: ModelResult, record: GainsRe
     if not figures_path.exists():
         return Agreement({}, 0)
     try:
-        document = json.loads(figures_path.read_text(encoding="utf-8"))
+        document: Any = load_figures_json(figures_path)
         claims = [(float(p["speed_kmh"]), float(p["radius_m"]), p) for p in document["points"]]
     except (OSError, ValueError, TypeError, KeyError, AttributeError):
         return Agreement({}, 0)

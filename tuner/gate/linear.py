@@ -232,7 +232,7 @@ def frequency_figures(
     Returns
     -------
     dict
-        ``max_sensitivity``, ``noise_gain`` and ``peak_complementary_sensitivity``
+        ``max_sensitivity``, ``noise_gain`` and ``max_complementary_sensitivity``
         (peaks over ``0 < omega <= pi/Ts`` of ``|S|``, ``|C S|`` and ``|T_outer|``; the
         noise gain in m of stroke per m of reading; in series and F-PI ``T_outer`` is the
         one loop's ``L / (1 + L)``); ``inner_bandwidth_rad_s`` (None without an inner
@@ -263,7 +263,7 @@ def frequency_figures(
     return {
         "max_sensitivity": _refined_peak(part(0), low, nyquist),
         "noise_gain": _refined_peak(part(1), low, nyquist),
-        "peak_complementary_sensitivity": _refined_peak(part(3), low, nyquist),
+        "max_complementary_sensitivity": _refined_peak(part(3), low, nyquist),
         "inner_bandwidth_rad_s": _first_drop(part(2), low, nyquist) if has_inner else None,
         "outer_first_crossing_rad_s": first,
         "outer_last_crossing_rad_s": last,

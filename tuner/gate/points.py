@@ -211,7 +211,7 @@ def _linear(spec: Spec, model: CheckModel, gains: dict[str, float], speed_kmh: f
         unstable = {
             "max_sensitivity": math.inf,
             "noise_gain": math.inf,
-            "peak_complementary_sensitivity": math.inf,
+            "max_complementary_sensitivity": math.inf,
             "outer_first_crossing_rad_s": 0.0,
             "outer_last_crossing_rad_s": 0.0,
             "inner_bandwidth_rad_s": math.inf if spec.controller.structure is not Structure.F_PI else None,
@@ -307,7 +307,7 @@ def _checked(
         "outer_bandwidth_rad_s": outer,
         "bandwidth_ratio": ratio,
         "max_sensitivity": figures["max_sensitivity"],
-        "peak_complementary_sensitivity": figures["peak_complementary_sensitivity"],
+        "max_complementary_sensitivity": figures["max_complementary_sensitivity"],
         "noise_gain": figures["noise_gain"],
         "stroke_peak_mm": stroke,
         "stroke_rate_peak_mm_s": rate,

@@ -123,7 +123,7 @@ class SpeedFigures:
     spectral_radius: float
     outer_first_crossing_rad_s: float
     outer_last_crossing_rad_s: float
-    peak_complementary_sensitivity: float
+    max_complementary_sensitivity: float
     slowest_decay_s: float
     outer_max_sensitivity: float
     inner_max_sensitivity: float | None
@@ -304,7 +304,7 @@ def _speeds_figures(
                 spectral_radius=radius,
                 outer_first_crossing_rad_s=first,
                 outer_last_crossing_rad_s=last,
-                peak_complementary_sensitivity=math.sqrt(outer2),
+                max_complementary_sensitivity=math.sqrt(outer2),
                 slowest_decay_s=decay_s,
                 outer_max_sensitivity=math.sqrt(outer_sensitivity2),
                 inner_max_sensitivity=inner_sensitivity,
@@ -326,7 +326,7 @@ def _unstable_speed(model: LoopModel, radius: float, decay_s: float) -> SpeedFig
         spectral_radius=radius,
         outer_first_crossing_rad_s=0.0,
         outer_last_crossing_rad_s=0.0,
-        peak_complementary_sensitivity=math.inf,
+        max_complementary_sensitivity=math.inf,
         slowest_decay_s=decay_s,
         outer_max_sensitivity=math.inf,
         inner_max_sensitivity=math.inf if model.has_inner_loop else None,

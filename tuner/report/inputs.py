@@ -13,7 +13,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from tuner.core.errors import GainsError
-from tuner.results.check_file import CHECK_RECORD
+from tuner.results.check_file import CHECK_RECORD, read_check_record
+from tuner.results.figures_file import load_figures_json
 from tuner.results.gains import (
     LEGACY_YAML_DIGITS,
     SPEED_RANGE,
@@ -121,7 +122,7 @@ def _figures_gains(path: Path, record: GainsRecord) -> None:
     if not path.exists():
         return
     try:
-        recorded = json.loads(path.read_text(encoding="utf-8")).get("gains")
+        recorded = load_figures_json(path).get("gains")  # type: ignore[attr-defined]  # not a dict: AttributeError
     except (OSError, ValueError, AttributeError) as error:
         raise GainsError(f"{path}: unreadable ({error})") from None
     if not isinstance(recorded, dict):
@@ -189,16 +190,14 @@ def _check_record(directory: Path, record: GainsRecord) -> tuple[dict | None, st
     path = directory / CHECK_RECORD
     if not path.exists():
         return None, ""
-    document = _json_document(path)
-    if not isinstance(document, dict) or not isinstance(document.get("models"), list):
-        raise GainsError(f"{path}: not the record of tuner check (expected an object with models)")
+    stored = read_check_record(path)
     gains_sha256 = hashlib.sha256((directory / "gains.yaml").read_bytes()).hexdigest()
-    if document.get("spec_sha256") != record.spec_sha256 or document.get("gains_sha256") != gains_sha256:
+    if stored.spec_sha256 != str(record.spec_sha256) or stored.gains_sha256 != gains_sha256:
         return None, (
-            f"{path.name} judged other gains (gains sha256 {str(document.get('gains_sha256'))[:12]}..., "
+            f"{path.name} judged other gains (gains sha256 {stored.gains_sha256[:12]}..., "
             f"these are {gains_sha256[:12]}...): re-run tuner check to show its verdict here."
         )
-    return document, ""
+    return stored.as_dict(), ""
 
 
 def require_results(directory: Path) -> None:

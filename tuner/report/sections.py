@@ -38,7 +38,7 @@ _HEADERS = {  # the full table's column headers: the console tables' words, with
     "outer_bandwidth_rad_s": "outer rad/s",
     "bandwidth_ratio": "ratio",
     "max_sensitivity": "Ms",
-    "peak_complementary_sensitivity": "Mt",
+    "max_complementary_sensitivity": "Mt",
     "noise_gain": "noise",
     "stroke_peak_mm": "stroke mm",
     "stroke_rate_peak_mm_s": "rate mm/s",

@@ -17,11 +17,12 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import cast
+from typing import Any, cast
 
 from tuner.core.console import json_safe
 from tuner.core.errors import GainsError
 from tuner.core.numbers import read_number
+from tuner.spec.figures import current_names
 from tuner.spec.speed_changes import SpeedChangeFigures
 from tuner.spec.verdicts import Evaluation
 
@@ -29,6 +30,7 @@ __all__ = [
     "GAINS_AGREE",
     "SPEED_CHANGE_GAINS_RULE",
     "FiguresDocument",
+    "load_figures_json",
     "evaluation_json",
     "read_figures_document",
     "disagreeing_gain",
@@ -53,6 +55,25 @@ class FiguresDocument:
     points: dict[tuple[float, float], dict[str, object]]
 
 
+def load_figures_json(path: Path) -> object:
+    """``path`` parsed, each point's figures and checks (and the ``worst`` figures) by the
+    names they have now: a file that holds a former name (:data:`tuner.spec.figures.FORMER_NAMES`,
+    ``peak_complementary_sensitivity``) reads as one written today.
+
+    Raises
+    ------
+    OSError, ValueError
+        The file is unreadable, or not JSON.
+    """
+    document = json.loads(Path(path).read_text(encoding="utf-8"))
+    if isinstance(document, dict):
+        if isinstance(document.get("points"), list):
+            document["points"] = [current_names(p) if isinstance(p, dict) else p for p in document["points"]]
+        if isinstance(document.get("worst"), dict):
+            document["worst"] = current_names(document["worst"])
+    return document
+
+
 def read_figures_document(path: Path) -> FiguresDocument | None:
     """``path`` read back, or None when there is no such file.
 
@@ -66,7 +87,7 @@ def read_figures_document(path: Path) -> FiguresDocument | None:
     if not path.exists():
         return None
     try:
-        document = json.loads(path.read_text(encoding="utf-8"))
+        document: Any = load_figures_json(path)
         points = {(float(p["speed_kmh"]), float(p["radius_m"])): p for p in document["points"]}
         gains = document["gains"]
     except (OSError, ValueError, TypeError, KeyError) as error:

@@ -24,6 +24,9 @@ __all__ = [
     "GATING",
     "FIGURE_OF",
     "SHORT_NAMES",
+    "FORMER_NAMES",
+    "current_name",
+    "current_names",
     "figure_of_spec",
 ]
 
@@ -82,11 +85,11 @@ FIGURES: tuple[Figure, ...] = (
     Figure("bandwidth_ratio", "ratio", "", "specs.bandwidth_ratio", "bandwidth_ratio", "ratio"),
     Figure("max_sensitivity", "Ms", "", "specs.max_sensitivity", "max_sensitivity", "Ms", narrow=True),
     Figure(
-        "peak_complementary_sensitivity",
+        "max_complementary_sensitivity",
         "Mt",
         "",
         "specs.max_complementary_sensitivity",
-        "complementary_sensitivity",
+        "max_complementary_sensitivity",
         "Mt",
     ),
     Figure("noise_gain", "noise", "", "specs.max_noise_gain", "noise_gain", "noise"),
@@ -131,6 +134,33 @@ SHORT_NAMES: dict[str, str] = {STABLE: "unstable"} | {
     figure.gated: figure.short for figure in FIGURES if figure.gated is not None and figure.short != figure.gated
 }
 """Spec names as the 80-column tables print them: the column headers' words."""
+
+
+FORMER_NAMES: dict[str, str] = {
+    "peak_complementary_sensitivity": "max_complementary_sensitivity",  # the figure's key
+    "complementary_sensitivity": "max_complementary_sensitivity",  # the spec's name in checks and gated_specs
+}
+"""Names an older figures.json, gains.yaml or spec gives a figure or a spec, by the name
+it has now (one name per figure: the spec's). Every reader takes either
+(:func:`current_name`, :func:`current_names`)."""
+
+
+def current_name(name: str) -> str:
+    """``name`` as the table names it now (a former name of :data:`FORMER_NAMES` replaced)."""
+    return FORMER_NAMES.get(name, name)
+
+
+def current_names(entry: dict) -> dict:
+    """A point's mapping of figure (or spec) names with each former name replaced by its
+    current one, the nested ``pass`` mapping of checks included; a name already present
+    in its current form wins."""
+    renamed = {key: value for key, value in entry.items() if key not in FORMER_NAMES}
+    for key, value in entry.items():
+        if key in FORMER_NAMES:
+            renamed.setdefault(FORMER_NAMES[key], value)
+    if isinstance(renamed.get("pass"), dict):
+        renamed["pass"] = current_names(renamed["pass"])
+    return renamed
 
 
 def figure_of_spec(name: str) -> str:

@@ -39,6 +39,7 @@ from tuner.spec.budget import (
     MAX_STEP_SAMPLES,
     check_work_budget,
 )
+from tuner.spec.figures import current_name
 from tuner.spec.speed_changes import SpeedChange, check_speed_changes
 from tuner.spec.validation import Plausible, field_reference, ranged, validation_message, validation_messages
 
@@ -481,7 +482,7 @@ GatedSpec = Literal[
     "max_sensitivity",
     "noise_gain",
     "bandwidth_ratio",
-    "complementary_sensitivity",
+    "max_complementary_sensitivity",
     "slowest_decay",
     "outer_sensitivity",
     "inner_sensitivity",
@@ -535,6 +536,14 @@ class Robustness(_Frozen):
         (docs/model.md, the gate's models in the tune)."""
         extra = ("slowest_decay",) if "stable" in self.gated_specs and "slowest_decay" not in self.gated_specs else ()
         return (*self.gated_specs, *extra)
+
+    @field_validator("gated_specs", mode="before")
+    @classmethod
+    def _current_names(cls, names: object) -> object:
+        """A spec's former name (``complementary_sensitivity``) read as its name now."""
+        if isinstance(names, (list, tuple)):
+            return [current_name(name) if isinstance(name, str) else name for name in names]
+        return names
 
     @field_validator("tau_scale", "speed_scale", "lever_scale", "sensor_offset_scale", "beta_scale", "beta_delay_s")
     @classmethod

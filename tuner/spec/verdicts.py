@@ -49,7 +49,7 @@ class PointFigures:
     The bandwidths are -3 dB crossings (rad/s): the inner one the first of
     ``|T_inner|``; of ``|T_outer|`` both the first and the last (highest, from above),
     and ``outer_bandwidth_rad_s`` the one ``specs.bandwidth_definition`` names, which
-    ``bandwidth_ratio`` divides by. ``peak_complementary_sensitivity`` is the peak of
+    ``bandwidth_ratio`` divides by. ``max_complementary_sensitivity`` is the peak of
     ``|T_outer|``, ``slowest_decay_s`` the time constant (s) of the slowest
     closed-loop mode (:func:`decay_time_s`). The commissioning margins (docs/figures.md):
     ``outer_max_sensitivity``, the outer loop's own Ms (broken at the lateral reading,
@@ -69,7 +69,7 @@ class PointFigures:
     outer_bandwidth_rad_s: float
     bandwidth_ratio: float | None
     max_sensitivity: float
-    peak_complementary_sensitivity: float
+    max_complementary_sensitivity: float
     noise_gain: float
     steady_state_error_mm: float
     stroke_peak_mm: float
