@@ -23,7 +23,15 @@ from tuner.results.figures_file import read_figures_document
 from tuner.results.route_file import MARGIN_SPECS
 from tuner.results.tables import _COLUMNS as TABLE_COLUMNS
 from tuner.results.tables import FIGURE_SPECS
-from tuner.spec.figures import FIGURES, FORMER_NAMES, GATED_SPECS, GATING, LATERAL_TARGET, STABLE, current_names
+from tuner.spec.figures import (
+    FIGURES,
+    FORMER_NAMES,
+    GATED_SPECS,
+    GATING,
+    LATERAL_TARGET,
+    STABLE,
+    current_names,
+)
 from tuner.spec.schema import Actuator, GatedSpec, Specs, load_spec
 from tuner.spec.verdicts import FIGURE_KEYS, LOWER_LIMITS, PointFigures, spec_checks, spec_limit, spec_margins
 

@@ -49,27 +49,12 @@ from tuner.gate.gate import gains_at
 from tuner.gate.points import BOX_NOMINAL, BOX_SCALES, CheckedPoint, ModelResult, check_models, check_points
 from tuner.results.gains import GainsRecord
 from tuner.runtime.executor import open_executor
-from tuner.spec.figures import current_name
+from tuner.spec.figures import SPEED_ONLY, current_name
 from tuner.spec.schema import Spec
 
 __all__ = ["BoxPoint", "Certificate", "certify_box", "search_seeds"]
 
 _EVALUATIONS_PER_DIMENSION = 8  # Nelder-Mead evaluations of each search, per dimension searched
-# specs of the speed and plant alone, the same on every curve
-_SPEED_ONLY = frozenset(
-    {
-        "max_sensitivity",
-        "noise_gain",
-        "bandwidth_ratio",
-        "stable",
-        "overshoot",
-        "max_complementary_sensitivity",
-        "slowest_decay",
-        "outer_sensitivity",
-        "inner_sensitivity",
-        "delay_margin",
-    }
-)
 _FIRST_STEP = 0.25  # the first simplex's step along each dimension, a quarter of its interval
 
 
@@ -175,7 +160,7 @@ def _found(spec: Spec, points: list[CheckedPoint]) -> dict[str, tuple[float, flo
                 margin = radius_margin if point.figures.checks["stable"] else min(radius_margin, 0.0)
             else:
                 margin = point.margins[name]
-            radius = None if name in _SPEED_ONLY else point.figures.radius_m
+            radius = None if name in SPEED_ONLY else point.figures.radius_m
             if name not in found or margin < found[name][0]:
                 found[name] = (margin, radius)
     return found
@@ -287,7 +272,7 @@ def search_seeds(
             margins = dict(point.margins)
             margins["stable"] = 1 - point.figures.spectral_radius
             for name in gated & margins.keys():
-                radius = None if name in _SPEED_ONLY else point.figures.radius_m
+                radius = None if name in SPEED_ONLY else point.figures.radius_m
                 candidate = BoxPoint(name, margins[name], point.figures.speed_kmh, *scales, radius, "corner")  # type: ignore[call-arg]
                 if name not in worst_corner or candidate.margin < worst_corner[name].margin:
                     worst_corner[name] = candidate
@@ -301,7 +286,7 @@ def search_seeds(
             scales = [float(plant.get(name, BOX_NOMINAL[name])) for name in BOX_SCALES]
             name, speed = current_name(str(entry["spec"])), float(entry["speed_kmh"])
             radius = entry.get("radius_m")
-            radius = None if radius is None or name in _SPEED_ONLY else float(radius)
+            radius = None if radius is None or name in SPEED_ONLY else float(radius)
         except (AttributeError, KeyError, TypeError, ValueError):
             continue  # a hand-edited record: the other seeds remain
         if name in gated:

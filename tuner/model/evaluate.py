@@ -27,6 +27,7 @@ from tuner.model.refinement import Search, first_crossing, last_crossing, peak_s
 from tuner.model.scenarios import OperatingPoint, ScenarioSet, model_plant
 from tuner.model.track import STEP_BLOCK, Scenario, build_scenario
 from tuner.results.interpolation import interpolate
+from tuner.spec.figures import FIGURES
 from tuner.spec.schema import BandwidthDefinition, Curve, Spec
 from tuner.spec.verdicts import FIGURE_KEYS, Evaluation, PointFigures, decay_time_s, spec_checks
 
@@ -335,7 +336,7 @@ def _unstable_speed(model: LoopModel, radius: float, decay_s: float) -> SpeedFig
     )
 
 
-RUN_FIGURES = ("lateral_peak_mm", "stroke_peak_mm", "stroke_rate_peak_mm_s", "steady_state_error_mm")
+RUN_FIGURES = tuple(figure.key for figure in FIGURES if figure.run)
 """The figures of a point's run through its curve; every other figure is its speed's."""
 
 

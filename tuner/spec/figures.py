@@ -24,6 +24,7 @@ __all__ = [
     "GATING",
     "FIGURE_OF",
     "SHORT_NAMES",
+    "SPEED_ONLY",
     "FORMER_NAMES",
     "current_name",
     "current_names",
@@ -60,6 +61,9 @@ class Figure:
         Shown in the console tables at all.
     checked : bool
         The independent check computes it too (``tuner check`` tables it).
+    run : bool
+        A figure of the run through the curve (a peak of its time response); the others
+        are of the speed and the plant alone, the same on every curve.
     """
 
     key: str
@@ -72,10 +76,13 @@ class Figure:
     lower: bool = False
     column: bool = True
     checked: bool = True
+    run: bool = False
 
 
 FIGURES: tuple[Figure, ...] = (
-    Figure("lateral_peak_mm", "lateral mm", "mm", "specs.lateral_peak_mm", "lateral_peak", "lateral", narrow=True),
+    Figure(
+        "lateral_peak_mm", "lateral mm", "mm", "specs.lateral_peak_mm", "lateral_peak", "lateral", narrow=True, run=True
+    ),
     Figure("overshoot_pct", "overshoot %", "%", "specs.overshoot_pct", "overshoot", "overshoot"),
     Figure("inner_bandwidth_rad_s", "inner rad/s", "rad/s"),
     Figure("outer_first_crossing_rad_s", "outer 1st", "rad/s"),
@@ -93,8 +100,8 @@ FIGURES: tuple[Figure, ...] = (
         "Mt",
     ),
     Figure("noise_gain", "noise", "", "specs.max_noise_gain", "noise_gain", "noise"),
-    Figure("steady_state_error_mm", "e_ss mm", "mm", checked=False),  # no spec gates it
-    Figure("stroke_peak_mm", "stroke mm", "mm", "actuator.stroke_limit_mm", "stroke", "stroke", narrow=True),
+    Figure("steady_state_error_mm", "e_ss mm", "mm", checked=False, run=True),  # no spec gates it
+    Figure("stroke_peak_mm", "stroke mm", "mm", "actuator.stroke_limit_mm", "stroke", "stroke", narrow=True, run=True),
     Figure(
         "stroke_rate_peak_mm_s",
         "rate mm/s",
@@ -103,6 +110,7 @@ FIGURES: tuple[Figure, ...] = (
         "stroke_rate",
         "rate",
         narrow=True,
+        run=True,
     ),
     Figure("slowest_decay_s", "decay s", "s", "specs.slowest_decay_s", "slowest_decay", "decay"),
     Figure("outer_max_sensitivity", "Ms outer", "", "specs.max_outer_sensitivity", "outer_sensitivity", "Ms outer"),
@@ -129,6 +137,9 @@ GATING: dict[str, Figure] = {figure.gated: figure for figure in FIGURES if figur
 
 FIGURE_OF: dict[str, str] = {name: figure.key for name, figure in GATING.items()}
 """The figure each gating spec judges, by spec name (``lateral_peak``: ``lateral_peak_mm``)."""
+
+SPEED_ONLY: frozenset[str] = frozenset({STABLE} | {name for name, figure in GATING.items() if not figure.run})
+"""The gating specs of the speed and the plant alone, the same on every curve."""
 
 SHORT_NAMES: dict[str, str] = {STABLE: "unstable"} | {
     figure.gated: figure.short for figure in FIGURES if figure.gated is not None and figure.short != figure.gated
