@@ -31,8 +31,10 @@ from tuner.report.inputs import read_report_inputs
 from tuner.results.check_file import CheckRecord, check_record_json, read_check_record
 from tuner.results.gains import GainsRecord, gains_yaml, read_gains_file
 from tuner.results.route_file import RouteRow, read_route_csv, route_csv
+from tuner.results.sensitivity_file import SensitivityRow, read_sensitivity_csv, sensitivity_csv
 from tuner.spec.route import RouteCurve
 from tuner.spec.schema import GAIN_KEYS, Structure, load_spec
+from tuner.spec.verdicts import FIGURE_KEYS, PointFigures
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -228,3 +230,36 @@ def test_route_csv_is_one_schema_written_and_read_back(tmp_path):
     older = tmp_path / "older.csv"
     older.write_text("\n".join(",".join(line.split(",")[i] for i in kept) for line in lines) + "\n", encoding="utf-8")
     assert read_route_csv(older) == rows  # neither row had those margins
+
+
+def test_sensitivity_csv_reads_back_every_number_written(tmp_path):
+    """sensitivity.csv's reader gives each number its writer wrote, to the last bit: the
+    figures (an infinite one and an absent one included), the elasticities (empty where
+    not a slope) and the reasons; t2000's table (its figure under a former name) reads too."""
+    figures = dict.fromkeys(FIGURE_KEYS, 0.1 + 0.2)
+    figures |= {"max_complementary_sensitivity": float("inf"), "inner_max_sensitivity": None, "spectral_radius": 0.5}
+    point = PointFigures(speed_kmh=8.031555123, radius_m=20.0, angle_deg=37.0, **figures)
+    keys = ("kp1", "tau_s")
+    row = SensitivityRow(
+        point,
+        gains={"kp1": 1.2345678901234567},
+        lateral_peak={"kp1": -0.12345678901234568, "tau_s": 1e-17},
+        max_sensitivity={"kp1": 2.5, "tau_s": float("nan")},
+        peak_time_s=3.1,
+        peak_frequency_rad_s=6 + 120 / 11,
+        lateral_peak_phase_mean_mm=0.7123456789012345,
+        non_smooth={"max_sensitivity": {"tau_s": "the loop is unstable when tau_s is 1% higher"}},
+    )
+    path = tmp_path / "sensitivity.csv"
+    path.write_text(sensitivity_csv([row]), encoding="utf-8")
+    (read,) = read_sensitivity_csv(path)
+    assert read["speed_kmh"] == 8.031555123 and read["max_sensitivity_frequency_rad_s"] == 6 + 120 / 11
+    assert read["lateral_peak_mm"] == 0.30000000000000004 and read["max_complementary_sensitivity"] == float("inf")
+    assert read["inner_max_sensitivity"] is None  # absent: an empty cell
+    assert read["lateral_peak_mm:kp1"] == -0.12345678901234568 and read["lateral_peak_mm:tau_s"] == 1e-17
+    assert read["max_sensitivity:kp1"] == 2.5 and read["max_sensitivity:tau_s"] is None  # not a slope
+    assert read["non_smooth"] == "max_sensitivity:tau_s: the loop is unstable when tau_s is 1% higher"
+    assert read["lateral_peak_phase_mean_mm"] == 0.7123456789012345 and set(keys) < {k.split(":")[-1] for k in read}
+
+    t2000 = read_sensitivity_csv(ROOT / "results" / "t2000" / "sensitivity.csv")  # read only
+    assert t2000 and all(isinstance(entry["max_complementary_sensitivity"], float) for entry in t2000)

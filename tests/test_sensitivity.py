@@ -27,14 +27,15 @@ import pytest
 import yaml
 from conftest import refused, run_main, run_tuner
 
-from tuner.design.differences import SCHEDULED_SPEED_KEY, figure_differences, parameter_keys
+from tuner.design.differences import figure_differences, parameter_keys
 from tuner.design.sensitivity import sensitivity_table
-from tuner.design.sensitivity_files import sensitivity_csv, sensitivity_markdown
+from tuner.design.sensitivity_files import METHOD
 from tuner.model.evaluate import evaluate, evaluate_points, gain_vector, run_outputs, scenario_inputs
 from tuner.model.loop import loop_model
 from tuner.model.scenarios import OperatingPoint, PlantModel, model_plant
 from tuner.model.track import beta_of_time, build_scenario
 from tuner.results.interpolation import interpolate
+from tuner.results.sensitivity_file import SCHEDULED_SPEED_KEY, sensitivity_csv, sensitivity_markdown
 from tuner.spec.schema import load_spec
 from tuner.spec.verdicts import FIGURE_KEYS
 
@@ -334,7 +335,7 @@ def test_csv_and_markdown_writers(series):
                     assert csv_row[f"{figure}:{key}"] == ""
                     assert f"{figure}:{key}: {row.non_smooth[figure][key]}" in csv_row["non_smooth"]
 
-    markdown = sensitivity_markdown(table, series.spec)
+    markdown = sensitivity_markdown(table, series.spec, METHOD)
     marked = [line for line in markdown.splitlines() if "▶" in line and line.startswith("|")]
     assert any(line.startswith("| **▶ 20") and "| **25**" in line for line in marked)
     assert "--elasticity KEY" in markdown and "4 sampling phases" in markdown and "feed-forward" in markdown
@@ -345,7 +346,7 @@ def test_csv_and_markdown_writers(series):
 def test_markdown_names_its_gains(case):
     # Source: the writers' contract: a schedule's table has the scheduled-speed column and
     # says its gains are interpolated; a gain set's lists its gains.
-    markdown = sensitivity_markdown(case.table, case.spec)
+    markdown = sensitivity_markdown(case.table, case.spec, METHOD)
     if case.schedule is not None:
         assert SCHEDULED_SPEED_KEY in markdown and "interpolated at each row's speed" in markdown
     else:

@@ -25,12 +25,13 @@ from tuner.design.pipeline import tune as design_tune
 from tuner.design.result import TuneResult
 from tuner.design.schedule import tuned_at_bounds
 from tuner.design.sensitivity import sensitivity_table
-from tuner.design.sensitivity_files import sensitivity_csv, sensitivity_markdown
+from tuner.design.sensitivity_files import METHOD
 from tuner.design.stability import StabilityScreen, robust_stability, tune_verdict
 from tuner.model.speed_change import evaluate_speed_changes
 from tuner.results.figures_file import evaluation_json, speed_change_entries
 from tuner.results.gains import another_spec, gains_yaml
 from tuner.results.interpolation import interpolate
+from tuner.results.sensitivity_file import sensitivity_csv, sensitivity_markdown
 from tuner.runtime.deadline import time_budget
 from tuner.runtime.processes import RecordedWarning, recorded_warnings
 from tuner.spec.schema import Spec, spec_sha256
@@ -324,7 +325,7 @@ def _files(design: Design, spec_path: Path, rows: list[dict[str, float]]) -> dic
         files["schedule_verification.csv"] = schedule_verification_csv(result.schedule)
     if design.sensitivities is not None:
         files["sensitivity.csv"] = sensitivity_csv(design.sensitivities)
-        files["sensitivity.md"] = sensitivity_markdown(design.sensitivities, spec)
+        files["sensitivity.md"] = sensitivity_markdown(design.sensitivities, spec, METHOD)
     extra = {"gains": result.gains, "status": result.status.value, "objective": result.objective}
     extra["speed_changes"] = speed_change_entries(list(design.speed_changes), rows)  # tuner check compares
     point_gains = [

@@ -9,8 +9,9 @@ one pipeline (:mod:`~tuner.design.pipeline`): a convex first design
 robustness box (:mod:`~tuner.design.robust`), the stability screen
 (:mod:`~tuner.design.stability`) and the sensitivities (:mod:`~tuner.design.sensitivity`, of
 what :mod:`~tuner.design.differences` defines);
-and the writers of what the design puts in the results directory
-(:mod:`~tuner.design.gains_files`, :mod:`~tuner.design.sensitivity_files`).
+and what the design puts in the results directory (:mod:`~tuner.design.gains_files`: the
+record of gains.yaml, which :mod:`tuner.results.gains` writes; :mod:`~tuner.design.sensitivity_files`:
+``tuner analyze --elasticity`` and the sensitivity tables' method).
 
 May import: core, spec, results, runtime, model.
 """

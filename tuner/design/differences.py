@@ -32,14 +32,13 @@ from tuner.model.loop import LoopModel, loop_model
 from tuner.model.peaks import PHASES, LateralPeak, SensitivityPeak, lateral_peak, phase_inputs, sensitivity_peak
 from tuner.model.scenarios import PlantModel, model_plant
 from tuner.results.interpolation import interpolate
+from tuner.results.sensitivity_file import SCHEDULED_SPEED_KEY, SENSITIVITY_FIGURES
 from tuner.spec.schema import Spec, check_gain_keys
 
 __all__ = [
     "ABSOLUTE_TOLERANCE",
     "PLANT_PARAMETER_KEYS",
     "RELATIVE_TOLERANCE",
-    "SCHEDULED_SPEED_KEY",
-    "SENSITIVITY_FIGURES",
     "STEP",
     "Difference",
     "DifferenceRow",
@@ -54,12 +53,6 @@ __all__ = [
 
 PLANT_PARAMETER_KEYS = ("tau_s", "sensor_offset_m", "lever_m", "wheelbase_m", "speed_kmh")
 """Physical parameters the figures are differentiated by, after the gains."""
-
-SCHEDULED_SPEED_KEY = "speed_kmh_scheduled"
-"""The speed with the schedule's gains following it (only with a schedule)."""
-
-SENSITIVITY_FIGURES = ("lateral_peak_mm", "max_sensitivity")
-"""The figures whose elasticities are tabulated (the lateral peak as its phase mean)."""
 
 STEP = 0.01
 """Relative step of the differences (1%): the range over which a printed slope holds."""

@@ -26,8 +26,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tuner.design.differences import (
-    SCHEDULED_SPEED_KEY,
-    SENSITIVITY_FIGURES,
     STEP,
     Difference,
     Moved,
@@ -39,8 +37,11 @@ from tuner.design.differences import (
 from tuner.model.evaluate import evaluate
 from tuner.model.loop import PLANT_KEYS, LoopModel, loop_model
 from tuner.model.peaks import PHASES, lateral_peak_gradient, sensitivity_gradient, sensitivity_valley, top_peak
+from tuner.results.sensitivity_file import (
+    SCHEDULED_SPEED_KEY,
+    SensitivityRow,
+)
 from tuner.spec.schema import Spec
-from tuner.spec.verdicts import PointFigures
 
 __all__ = ["SLOPE_SHARE", "PointSensitivity", "is_slope", "sensitivity_table"]
 
@@ -52,66 +53,19 @@ _SPEED_ENTRY = PLANT_KEYS.index("speed_m_s")
 
 
 @dataclass(frozen=True)
-class PointSensitivity:
-    """The figures at one grid point and the elasticities of two of them.
+class PointSensitivity(SensitivityRow):
+    """The figures at one grid point and the elasticities of two of them: a row of the
+    sensitivity tables (:class:`tuner.results.sensitivity_file.SensitivityRow`, whose
+    attributes say what each holds), with the differences its entries were judged by.
 
     Parameters
     ----------
-    figures
-        Every figure of docs/figures.md at the point (:func:`tuner.model.evaluate.evaluate`).
-    gains
-        The gains the point was evaluated with (the schedule's at this speed, if any).
-    lateral_peak
-        Elasticity (dimensionless) of the lateral peak's phase mean with respect to each
-        key of :func:`parameter_keys`; NaN where the loop is unstable. Where the entry
-        is in ``non_smooth`` it is not a slope over +-:data:`STEP`.
-    max_sensitivity
-        The same for Ms (``max_sensitivity``); 0 for the wheelbase.
-    peak_time_s
-        Time (s from the run's start) of the sample where ``|y|`` peaks (phase 0).
-    peak_frequency_rad_s
-        Frequency (rad/s) where ``|S|`` peaks.
-    lateral_peak_phase_mean_mm
-        The lateral peak (mm) averaged over the sampling phases: the figure whose
-        elasticities ``lateral_peak`` holds.
-    non_smooth
-        Per figure, the keys whose elasticity is not a slope, each with its reason.
     differences
         Per figure and key the :class:`Difference` over +-:data:`STEP` the entry was
         judged by (its one-sided values are the ``non_smooth`` reasons' numbers).
     """
 
-    figures: PointFigures
-    gains: dict[str, float] = field(default_factory=dict)
-    lateral_peak: dict[str, float] = field(default_factory=dict)
-    max_sensitivity: dict[str, float] = field(default_factory=dict)
-    peak_time_s: float = math.nan
-    peak_frequency_rad_s: float = math.nan
-    lateral_peak_phase_mean_mm: float = math.nan
-    non_smooth: dict[str, dict[str, str]] = field(default_factory=dict)
     differences: dict[str, dict[str, Difference]] = field(default_factory=dict)
-
-    @property
-    def speed_kmh(self) -> float:
-        """Speed of the point (km/h)."""
-        return self.figures.speed_kmh
-
-    @property
-    def radius_m(self) -> float:
-        """Curve radius of the point (m)."""
-        return self.figures.radius_m
-
-    def elasticities(self, figure: str) -> dict[str, float]:
-        """The elasticities of ``figure``, one of :data:`SENSITIVITY_FIGURES`."""
-        if figure == "lateral_peak_mm":
-            return self.lateral_peak
-        if figure == "max_sensitivity":
-            return self.max_sensitivity
-        raise ValueError(f"figure: expected one of {', '.join(SENSITIVITY_FIGURES)}, got {figure!r}")
-
-    def smooth(self, figure: str, key: str) -> bool:
-        """Whether the elasticity of ``figure`` to ``key`` is a slope (not marked non-smooth)."""
-        return key not in self.non_smooth.get(figure, {})
 
 
 def _exact(model: LoopModel, moved: Moved, value: float, d_gains: np.ndarray, d_plant: np.ndarray, keys) -> dict:
