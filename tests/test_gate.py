@@ -169,7 +169,7 @@ def test_no_module_of_the_gate_imports_the_design():
         ("spec/schema.py", "from tuner.model.track import build_scenario\n"),  # deep in the closure, at the top
         ("gate/findings.py", "def _late():\n    from tuner.model import scenarios\n"),  # deferred, package form
         ("gate/track.py", "from ..design import result\n"),  # relative
-        ("results/tables.py", "if False:\n    import casadi.tools\n"),
+        ("results/figures_file.py", "if False:\n    import casadi.tools\n"),
     ],
 )
 def test_a_planted_design_import_is_found(tmp_path, module, line):

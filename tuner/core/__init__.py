@@ -5,7 +5,8 @@ Takes nothing from the rest of the package. Gives the error hierarchy
 bounded reading of a user's file (:mod:`~tuner.core.reader`: size, encoding, plain YAML,
 quoting of what is echoed back), atomic writing and staging of a results directory
 (:mod:`~tuner.core.atomic`), the console helpers of every command's output
-(:mod:`~tuner.core.console`) and unit conversions (:mod:`~tuner.core.units`).
+(:mod:`~tuner.core.console`), the one codec of the numbers in a results file
+(:mod:`~tuner.core.numbers`) and unit conversions (:mod:`~tuner.core.units`).
 
 May import: nothing of tuner but the top package's version.
 """
