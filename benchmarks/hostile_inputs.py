@@ -1,4 +1,4 @@
-"""Count the hostile cases of ``tests/test_fuzz.py`` that break the input contract.
+"""Count the hostile cases of ``tests/spec/test_fuzz.py`` that break the input contract.
 
 Runs exactly the cases the fuzz suite runs (the same hypothesis properties, fixed
 ``max_examples``, ``derandomize=True``), but judges each one in a forked child with a
@@ -27,10 +27,9 @@ import tempfile
 import time
 from pathlib import Path
 
-TESTS = Path(__file__).resolve().parents[1] / "tests"
-sys.path.insert(0, str(TESTS))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the checkout: its tests package
 
-import test_fuzz  # noqa: E402  (after the tests directory is on the path)
+from tests.spec import test_fuzz  # after the checkout is on the path
 
 MEMORY_ROOM_BYTES = 2 << 30  # a child may map 2 GiB more than the parent has; past that, allocations fail
 CHILD_LIMIT_S = 90  # past the suite's own 60 s limit: a child this slow has hung in C code

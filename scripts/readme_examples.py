@@ -12,7 +12,7 @@ output::
 This script runs each command as a user would (``python -m tuner ...`` at 80 columns,
 off a terminal) and either rewrites the blocks with what the commands print
 (``--write``) or exits 1 when one differs from what the command prints now
-(``--check``, the default; ``tests/test_readme_examples.py`` does the same).
+(``--check``, the default; ``tests/project/test_readme_examples.py`` does the same).
 
 - README.md's examples run each alone, in a scratch copy of ``specs/``, so that one
   that writes leaves the repository's ``results/`` alone.
@@ -22,7 +22,8 @@ off a terminal) and either rewrites the blocks with what the commands print
   would.
 
 Parts that differ from run to run are masked before the comparison (:data:`VOLATILE`):
-the solve time, the clocks of the stage lines. ``--only PATH`` runs one document
+the solve time, the clocks of the stage lines; the heartbeat lines a long stage prints
+(their number depends on the machine's speed) are dropped on both sides. ``--only PATH`` runs one document
 (``README.md`` or ``docs/tutorial.md``).
 """
 
@@ -87,18 +88,22 @@ def examples(text: str) -> list[Example]:
 
 
 def masked(text: str) -> str:
-    """``text`` with its :data:`VOLATILE` parts masked and its whitespace runs made one
-    space (a longer time moves where rich wraps a line)."""
+    """``text`` without its heartbeat lines, with its :data:`VOLATILE` parts masked and its
+    whitespace runs made one space (a longer time moves where rich wraps a line).
+
+    Off a terminal a long stage prints its line again with the status message every 30 s
+    (``tuner.runtime.display.HEARTBEAT_S``): how many depends on the machine's speed, so
+    every such line goes, on both sides; the line each stage prints when it starts stays.
+    A progress line is always one line of the output (the display does not wrap it)."""
     for pattern, shown in VOLATILE:
         text = pattern.sub(shown, text)
-    flat = " ".join(text.split())
-    # a long stage prints a progress line every 30 s: how many depends on the machine's speed
-    flat = _HEARTBEAT.sub("", flat)
-    return _REPEATED_STAGE.sub(r"\1", flat)
+    kept = [line for line in text.splitlines() if not _HEARTBEAT.match(line)]
+    return " ".join(" ".join(kept).split())
 
 
-_HEARTBEAT = re.compile(r", \d+% of the stage(: .*?\((local|dask)[^)]*\))?")
-_REPEATED_STAGE = re.compile(r"(stage \d+ of \d+ \([^)]*\), <m:ss> of the <m:ss> budget)(?: \1)+")
+# a stage's line with the status message after it: "stage 2 of 8 (the schedule), <m:ss> of
+# the <m:ss> budget[, 40% of the stage]: <message>" (the stage's own first line has no message)
+_HEARTBEAT = re.compile(r"stage \d+ of \d+ \(.*?\), <m:ss>( of the <m:ss> budget)?(, \d+% of the stage)?:( |$)")
 
 
 def run(command: str, directory: Path | None = None, shown: str = DOCUMENTS[0].shown) -> str:

@@ -1,13 +1,19 @@
-"""Shared fixtures: the default spec, the suite's order, and the checkout left untouched.
+"""Shared fixtures: the default spec, the small spec tuned once, the suite's order, and the
+checkout left untouched.
 The helpers the tests import are in :mod:`tests.helpers`."""
 
 from __future__ import annotations
 
+import fcntl
+import json
+import shutil
 import subprocess
+from pathlib import Path
 
 import pytest
 
-from tests.helpers import ROOT, SPEC_PATH
+from tests.helpers import ROOT, SPEC_PATH, run_tuner
+from tests.helpers.small_spec import write_small_spec
 from tuner.spec.schema import Spec, load_spec
 
 
@@ -48,3 +54,34 @@ def checkout_untouched():
 def spec() -> Spec:
     """The default spec, specs/t2000.yaml (the paper's test tram)."""
     return load_spec(SPEC_PATH)
+
+
+@pytest.fixture(scope="session")
+def small_tuned_once(tmp_path_factory) -> Path:
+    """``tuner tune small.yaml -o out`` of the small spec (tests/helpers/small_spec.py), run
+    once for the whole suite: a directory holding ``small.yaml``, ``out/`` (the results) and
+    ``tune.json`` (the command's exit code, stdout and stderr). pytest-xdist's processes
+    share it (the first to arrive tunes, under a file lock, the others wait and read it).
+    Tests take copies (:func:`small_tuned`), never this directory itself."""
+    shared = tmp_path_factory.getbasetemp().parent / "small_tuned"
+    shared.mkdir(exist_ok=True)
+    with (shared / ".lock").open("w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not (shared / "tune.json").exists():
+            write_small_spec(shared / "small.yaml")
+            tuned = run_tuner("tune", "small.yaml", "-o", "out", cwd=shared)
+            record = {"returncode": tuned.returncode, "stdout": tuned.stdout, "stderr": tuned.stderr}
+            (shared / "tune.json").write_text(json.dumps(record), encoding="utf-8")
+    return shared
+
+
+@pytest.fixture
+def small_tuned(small_tuned_once, tmp_path) -> subprocess.CompletedProcess[str]:
+    """A copy in ``tmp_path`` of the small spec tuned once (``small.yaml`` and ``out/``, the
+    path ``gains.yaml`` records relative to ``tmp_path``, as ``tuner tune small.yaml -o out``
+    run there records it), and what the tune printed."""
+    shutil.copy2(small_tuned_once / "small.yaml", tmp_path / "small.yaml")
+    shutil.copytree(small_tuned_once / "out", tmp_path / "out", symlinks=True)
+    record = json.loads((small_tuned_once / "tune.json").read_text(encoding="utf-8"))
+    arguments = ["tune", "small.yaml", "-o", "out"]
+    return subprocess.CompletedProcess(arguments, record["returncode"], record["stdout"], record["stderr"])

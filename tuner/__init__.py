@@ -26,7 +26,7 @@ One package per stage; the data flows one way::
     argument parsing; each command calls the API and draws what it returns
 
 What each stage may import (nothing else, lazily or under ``TYPE_CHECKING`` neither;
-tests/test_layers.py holds the rule)::
+tests/project/test_layers.py holds the rule)::
 
     core      -
     spec      core

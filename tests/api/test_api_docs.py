@@ -1,7 +1,7 @@
 """docs/api.md's examples run as written, and give the verdict the command line gives.
 
 Every ``python`` block of docs/api.md runs, in order and in one namespace, in a
-directory whose ``tram.yaml`` is the small spec (tests/small_spec.py); then ``tuner
+directory whose ``tram.yaml`` is the small spec (tests/helpers/small_spec.py); then ``tuner
 tune`` of the same spec, in a subprocess, must reach the verdict the example's
 ``design`` holds, and the export must follow the two verdicts.
 """

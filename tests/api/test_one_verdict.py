@@ -33,15 +33,17 @@ ENVIRONMENT = dict(os.environ, PYTHONPATH=str(ROOT))
 
 
 @pytest.fixture(scope="module")
-def failed_check(tmp_path_factory):
+def failed_check(tmp_path_factory, small_tuned_once):
     """The small spec tuned (met), then its ``figures.json`` edited by hand (the lateral
     peak it claims halved), then ``tuner check`` run: the gains hold in every model, but
     the check does not reproduce what the directory claims (a finding about the gains'
     own figures), so it fails them."""
     base = tmp_path_factory.mktemp("failed_check")
-    spec_path = write_small_spec(base / "small.yaml")
-    directory = base / "out"
-    tuned = run_tuner("tune", str(spec_path), "-o", str(directory), cwd=base)
+    spec_path, directory = base / "small.yaml", base / "out"
+    shutil.copy2(small_tuned_once / "small.yaml", spec_path)
+    shutil.copytree(small_tuned_once / "out", directory)
+    record = json.loads((small_tuned_once / "tune.json").read_text(encoding="utf-8"))
+    tuned = subprocess.CompletedProcess(["tune"], record["returncode"], record["stdout"], record["stderr"])
     figures = json.loads((directory / "figures.json").read_text(encoding="utf-8"))
     figures["points"][0]["lateral_peak_mm"] /= 2
     (directory / "figures.json").write_text(json.dumps(figures, indent=2) + "\n", encoding="utf-8")
@@ -196,7 +198,8 @@ def test_off_a_terminal_a_long_stage_prints_a_line_every_heartbeat(tmp_path):
 
     log = tmp_path / "log.txt"
     with log.open("w", encoding="utf-8") as stream:
-        console = PipeConsole(file=stream, force_terminal=False, width=120)
+        # narrower than a line: a progress line is still one line of the log
+        console = PipeConsole(file=stream, force_terminal=False, width=40)
         plan = StagePlan(["the one gain set", "the verdict"])
         with status_display(console, "tuning", plan, 300.0, heartbeat_s=0.5) as status:
             status.stage("the one gain set", "2 starts over 9 operating points")
@@ -207,6 +210,7 @@ def test_off_a_terminal_a_long_stage_prints_a_line_every_heartbeat(tmp_path):
     assert lines[0].startswith("stage 1 of 2 (the one gain set), 0:00 of the 5:00 budget")
     assert 3 <= len(beats) <= 5, lines
     assert lines[-1].startswith("stage 2 of 2 (the verdict)")
+    assert all(line.startswith("stage ") for line in lines), lines
 
 
 def _closed_pipe(*arguments: str, cwd) -> int:

@@ -59,7 +59,7 @@ def _assert_interrupted(process: subprocess.Popen) -> None:
 
 @pytest.mark.parametrize("target", ["main process", "process group"])
 def test_sigint_during_a_tune_stops_it_and_its_workers_with_one_line(tmp_path, target):
-    # The small spec (tests/small_spec.py) with 6 starts on 2 pool processes: SIGINT once
+    # The small spec (tests/helpers/small_spec.py) with 6 starts on 2 pool processes: SIGINT once
     # both workers run IPOPT. "main process": kill -INT PID; "process group": what Ctrl-C
     # on a terminal sends, the workers receiving it too.
     spec = write_small_spec(tmp_path / "small.yaml", starts=6, workers=2, bound_restarts=True)

@@ -5,7 +5,7 @@ the spec's sensor noise with its seed and the exported controller's limits with 
 anti-windup. The tune designs what those limits would cut (the NLP's rows on the noisy
 runs and on the command's change per period, tuner/design/problem.py) and verifies the
 gate's models with the design's own code before it calls a design met. Each test runs
-the real commands on small specs (tests/small_spec.py): one or two speeds, one curve,
+the real commands on small specs (tests/helpers/small_spec.py): one or two speeds, one curve,
 one gain set.
 """
 

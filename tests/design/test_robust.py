@@ -120,7 +120,7 @@ def test_the_certificate_samples_and_searches_the_box(tmp_path):
     # tuner check's certificate on the independent path: a design whose Ms holds on the
     # nominal plant (1.80 <= 1.9) but not at tau x0.7 (2.25 there)
     # fails it, and the worst point found is at the box's short-tau edge.
-    # GAINS' ki1 on its lower bound leaves a mode of about 3,300 s (tests/test_check.py),
+    # GAINS' ki1 on its lower bound leaves a mode of about 3,300 s (tests/gate/test_check.py),
     # past the decay that `stable` over the box holds (specs.slowest_decay_s, at most
     # 1000 s): the box here gates t2000's other specs, Ms among them
     gated = ["lateral_peak", "stroke", "max_sensitivity", "noise_gain"]

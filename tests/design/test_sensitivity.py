@@ -8,7 +8,7 @@ Three designs, none re-tuned here:
 - series: tests/data/sensitivity/fpii.yaml, the template of ``tuner init`` at 8, 14 and
   20 km/h on R = 25, 60 and 150 m (one gain set, F-PII in series), with the gains its
   ``tuner tune`` wrote (tests/data/sensitivity/fpii_gains.yaml, verbatim);
-- short schedule: tests/data/sensitivity/short_schedule.yaml, tests/small_spec.py at 10
+- short schedule: tests/data/sensitivity/short_schedule.yaml, tests/helpers/small_spec.py at 10
   and 14 km/h with ``schedule_step_kmh: 2`` on R = 25 and 50 m, with the schedule its
   ``tuner tune`` wrote (tests/data/sensitivity/short_schedule_gains.yaml, verbatim).
 """

@@ -151,7 +151,7 @@ def test_known_answer_single_point_matches_brute_force(tmp_path):
 def test_the_answer_does_not_depend_on_which_process_finishes_first(tmp_path):
     # tuner.design.starts: the starts and their restarts are the same runs, with the same
     # answers, on two processes as on one (where nothing runs concurrently). The small
-    # spec (tests/small_spec.py) with four starts and their restarts off the bounds.
+    # spec (tests/helpers/small_spec.py) with four starts and their restarts off the bounds.
     data = small_spec_data(starts=4, workers=2, bound_restarts=True)
     # kp1 and kp2 held to 1 or less, so an answer ends on a bound and its restarts run
     # too: the series loop is C1 C2 G2 G1, whose gain at high frequency is kp1 kp2 (one
@@ -224,16 +224,15 @@ def test_infeasible_spec_exits_1_with_a_diagnosis(tmp_path, speeds):
     assert record["solver"]["objective_value"] > 1.2
 
 
-def test_a_results_directory_names_its_spec_and_is_not_taken_for_another_specs(tmp_path):
+def test_a_results_directory_names_its_spec_and_is_not_taken_for_another_specs(tmp_path, small_tuned):
     # `tuner check specs/cityx.yaml results/t2000` must not say the spec "now has" another
     # hash, "re-run tuner tune", and `tuner tune -o DIR` must not silently replace another
-    # spec's results. The small spec (tests/small_spec.py) tuned into DIR, then a spec named
+    # spec's results. The small spec (tests/helpers/small_spec.py) tuned into DIR, then a spec named
     # "other" (the same data under another name) against DIR.
-    write_small_spec(tmp_path / "small.yaml")
     other = small_spec_data()
     other["name"] = "other"
     write_small_spec(tmp_path / "other.yaml", other)
-    tuned = run_tuner("tune", "small.yaml", "-o", "out", cwd=tmp_path)
+    tuned = small_tuned  # `tuner tune small.yaml -o out` in tmp_path
     assert tuned.returncode == 0, tuned.stderr
     record = yaml.safe_load((tmp_path / "out" / "gains.yaml").read_text())
     assert (record["spec_name"], record["spec_path"]) == ("small", "small.yaml")  # the path as given
@@ -270,7 +269,7 @@ def test_a_results_directory_names_its_spec_and_is_not_taken_for_another_specs(t
 
 
 def test_time_limit_flag_bounds_the_tune_in_place_of_the_specs(tmp_path):
-    # --time-limit 1 over the small spec's 300 s default (tests/small_spec.py), with eight
+    # --time-limit 1 over the small spec's 300 s default (tests/helpers/small_spec.py), with eight
     # starts on one worker (two of them take about a second): the budget runs out during
     # the starts, so the tune ends with the best design so far, names the stage it stopped
     # before and exits 1 (docs/results.md: a time limit is not met).

@@ -209,7 +209,7 @@ def test_the_check_applies_the_same_rules_to_its_own_figures(tmp_path):
 
 
 def test_the_tune_designs_with_the_margin_it_is_judged_by(tmp_path):
-    # The small spec (tests/small_spec.py): tuned with the default 0.5% its smallest
+    # The small spec (tests/helpers/small_spec.py): tuned with the default 0.5% its smallest
     # margin is at least that, on the spec's own limits; with 0 the optimiser ends on a
     # limit (the active one, well inside 0.5%).
     margins = {}

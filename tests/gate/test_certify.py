@@ -23,7 +23,7 @@ from tuner.results.tables import evaluation_json
 from tuner.spec.schema import load_spec
 
 ROOT = Path(__file__).resolve().parents[2]
-# tests/test_gate.py's gains, tuned by `tuner tune` on tests/small_spec.py's spec
+# tests/gate/test_gate.py's gains, tuned by `tuner tune` on tests/helpers/small_spec.py's spec
 _GAINS = {"kp1": 2.922938798, "ki1": 9.885332843, "kp2": 0.693481796, "ki2": 14.85922887, "tau_f_s": 0.05}
 
 
@@ -60,7 +60,7 @@ def test_the_agreement_is_measured_between_the_design_and_the_gate(tmp_path):
     # docs/results.md: the figures agree within 1%; measured, they differ by something
     assert all(0 <= value < 0.01 for value in agreement.margins.values()), agreement
     assert agreement.margins["lateral_peak"] > 0
-    assert agreement.margins["stable"] < 1e-9  # both implementations' poles (tests/test_check.py)
+    assert agreement.margins["stable"] < 1e-9  # both implementations' poles (tests/gate/test_check.py)
     # nothing to compare: nothing tolerated
     assert measured_agreement(tmp_path / "missing.json", nominal, record, spec) == Agreement({}, 0)
 

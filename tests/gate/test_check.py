@@ -37,7 +37,7 @@ COMMITTED_GAINS = T2000_GAINS  # frozen (tests/data/README.md)
 # :func:`single_set_spec`; the reference numbers of these tests come from tuner analyze
 # on these gains and that spec.
 SINGLE_SET = {"kp1": 3.2861, "ki1": 0.001, "kp2": 0.574815, "ki2": 16.1264, "tau_f_s": 0.886499}
-# `tuner tune` of tests/small_spec.py's spec in cascade (12 km/h on R = 50 m, the ratio
+# `tuner tune` of tests/helpers/small_spec.py's spec in cascade (12 km/h on R = 50 m, the ratio
 # window [2.5, 10] by first crossings), to 9 digits: the ratio's lower edge is active
 # (+0.501%, the tune's smallest margin)
 SMALL_CASCADE = {"kp1": 1.61706148, "ki1": 17.2668829, "kp2": 0.298663138, "ki2": 17.9229651, "tau_f_s": 1.29777383}
@@ -46,7 +46,7 @@ SMALL_CASCADE = {"kp1": 1.61706148, "ki1": 17.2668829, "kp2": 0.298663138, "ki2"
 def single_set_spec() -> str:
     """specs/t2000.yaml in the form :data:`SINGLE_SET` was tuned on: in series (one loop,
     so no bandwidth ratio), its bandwidth by first crossings, no schedule, the flange
-    specs gated over the box and no box certificate (tests/test_robust.py covers it)."""
+    specs gated over the box and no box certificate (tests/design/test_robust.py covers it)."""
     text = DEFAULT_SPEC.read_text(encoding="utf-8")
     # the blocks in series, the default 0.5% margin (specs/t2000.yaml is a separated
     # cascade designed to 1.5%)
@@ -129,7 +129,7 @@ def test_committed_optimum_passes(single_set_check):
     # speed x [0.9, 1.1] x the measured beta's scale [0.98, 1.02] x its lag [0, 10 ms].
     # The committed schedule itself (results/t2000 with specs/t2000.yaml, its dense speeds
     # and the box certificate) is CI's own gate, `tuner check` of every spec
-    # (tests/test_gate.py); here the single set on its spec.
+    # (tests/gate/test_gate.py); here the single set on its spec.
     grid_spec, grid_directory, as_json = single_set_check
     document = json.loads(as_json.stdout)
     assert [model["name"] for model in document["models"]] == ["nominal", "harsh"] + ["perturbed"] * 16

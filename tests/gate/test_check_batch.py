@@ -21,7 +21,7 @@ from tuner.gate.integrate import BATCH_FROM
 from tuner.gate.simulate import Run, Simulation, simulate_run, simulate_runs, step_overshoot_pct, step_run
 from tuner.spec.schema import load_spec
 
-# tests/test_gate.py's gains, tuned by `tuner tune` on tests/small_spec.py's spec
+# tests/gate/test_gate.py's gains, tuned by `tuner tune` on tests/helpers/small_spec.py's spec
 _GAINS = {"kp1": 2.922938798, "ki1": 9.885332843, "kp2": 0.693481796, "ki2": 14.85922887, "tau_f_s": 0.05}
 _UNSTABLE = {"kp1": 500.0, "ki1": 500.0, "kp2": 500.0, "ki2": 500.0, "tau_f_s": 1.0}  # far past any margin
 _PAPER = {"kp1": 0.38, "ki1": 0.15873, "kp2": 0.5, "ki2": 7.0, "tau_f_s": 3.0}  # the paper's eq. 20, tau_f = 3 s
@@ -94,7 +94,7 @@ def test_the_batch_gives_the_scalar_loop_s_numbers(specs):
     small = specs[0]
     curve = small.track.curves[0]
     # reference values: the scalar fixed-step RK4 loop this batch replaced (tuner/gate/simulate.py at
-    # commit f93252b, `_run`), run on tests/small_spec.py's spec with these gains and options
+    # commit f93252b, `_run`), run on tests/helpers/small_spec.py's spec with these gains and options
     linear = simulate_run(small, _GAINS, 12.0, curve, substeps=4)
     assert linear.y_m.size == 3797
     assert linear.lateral_peak_mm == pytest.approx(0.6740343536194994, rel=1e-12)

@@ -26,7 +26,7 @@ from tuner.results.tables import evaluation_json
 from tuner.spec.schema import load_spec, spec_sha256
 from tuner.spec.verdicts import Evaluation
 
-_BASE = TUNED_GAINS  # tests/small_spec.py's spec, tuned at 12 km/h
+_BASE = TUNED_GAINS  # tests/helpers/small_spec.py's spec, tuned at 12 km/h
 
 
 def _shifted_schedule(shift: float) -> list[dict[str, float]]:

@@ -24,7 +24,7 @@ from tuner.results.controller_law import ControllerDesign
 from tuner.results.controller_reference import ReferenceController
 from tuner.spec.schema import Discretization, Structure, load_spec
 
-# tests/test_gate.py's gains (F-PII and PII), tuned by `tuner tune` on tests/small_spec.py's spec;
+# tests/gate/test_gate.py's gains (F-PII and PII), tuned by `tuner tune` on tests/helpers/small_spec.py's spec;
 # F-PI's: its kp1, ki1 and tau_f_s
 _GAINS = {"kp1": 2.922938798, "ki1": 9.885332843, "kp2": 0.693481796, "ki2": 14.85922887, "tau_f_s": 0.05}
 _STRUCTURES = [
@@ -149,7 +149,7 @@ def test_limited_runs_on_arrays_are_the_runs_on_floats(tmp_path, structure, topo
 
 def test_a_run_no_limit_cuts_is_the_unlimited_run(tmp_path):
     # the small spec's 150 mm and 250 mm/s are far above the ~53 mm and ~65 mm/s these gains ask for
-    spec = _spec(tmp_path, "F-PII", "series", "backward_euler", limits=(150.0, 250.0))  # tests/small_spec.py's
+    spec = _spec(tmp_path, "F-PII", "series", "backward_euler", limits=(150.0, 250.0))  # tests/helpers/small_spec.py's
     options = {"substeps": 4, "nonlinear_sensor": True, "sensor_noise_mm": 0.2, "seed": 3}
     free = simulate_run(spec, _GAINS, 12.0, spec.track.curves[0], **options)
     limited = simulate_run(spec, _GAINS, 12.0, spec.track.curves[0], saturate=True, **options)

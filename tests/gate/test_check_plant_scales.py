@@ -28,17 +28,17 @@ from tuner.spec.schema import Spec
 from tuner.spec.verdicts import spec_margins
 
 ROOT = Path(__file__).resolve().parents[2]
-# A stable F-PII design of the paper's tram, as in tests/test_robust.py (a single-set
+# A stable F-PII design of the paper's tram, as in tests/design/test_robust.py (a single-set
 # optimum of the series form): Ms 1.80 at 18 km/h on the nominal plant.
 GAINS = {"kp1": 3.2861, "ki1": 0.001, "kp2": 0.574815, "ki2": 16.1264, "tau_f_s": 0.886499}
 PERTURBED = PlantModel(tau_scale=0.7, lever_scale=1.2, sensor_offset_scale=0.8)  # a plant off every nominal value
-TIME_AGREEMENT = 0.01  # docs/model.md, the sampled-data discretisation; tests/test_independent.py's run figures
-FREQUENCY_AGREEMENT = 1e-3  # tests/test_independent.py's python-control figures
+TIME_AGREEMENT = 0.01  # docs/model.md, the sampled-data discretisation; tests/gate/test_independent.py's run figures
+FREQUENCY_AGREEMENT = 1e-3  # tests/gate/test_independent.py's python-control figures
 
 
 def _spec(**robustness) -> Spec:
     """specs/t2000.yaml at 18 km/h on its R = 20 m curve alone, in series (one loop, no
-    bandwidth ratio) as tests/test_robust.py, with ``robustness`` changed."""
+    bandwidth ratio) as tests/design/test_robust.py, with ``robustness`` changed."""
     data = yaml.safe_load((ROOT / "specs" / "t2000.yaml").read_text())
     data["name"] = "scales"
     data["operating"] = {"speeds_kmh": [18]}
@@ -76,7 +76,7 @@ def test_the_checks_figures_on_a_scaled_plant_agree_with_the_design_model():
         assert _relative(getattr(checked.figures, key), getattr(design, key)) < agreement, key
     assert checked.figures.spectral_radius < 1 and design.spectral_radius < 1
     # The lever and the offset move the figures far beyond that agreement: at tau x0.7
-    # alone the check's Ms is 2.25 (tests/test_robust.py), here 1.59
+    # alone the check's Ms is 2.25 (tests/design/test_robust.py), here 1.59
     # (tuner.model.evaluate); the lateral peak 2.76 mm against the design model's own at tau x0.7.
     [tau_only] = check_point(spec, _check_model(PlantModel(tau_scale=0.7)), GAINS, 18.0)
     assert _relative(checked.figures.max_sensitivity, tau_only.figures.max_sensitivity) > 0.1

@@ -18,7 +18,7 @@ from tuner.gate.simulate import simulate_run
 from tuner.results.gains import GainsRecord
 from tuner.spec.schema import load_spec
 
-# tests/test_gate.py's gains, tuned by `tuner tune` on tests/small_spec.py's spec
+# tests/gate/test_gate.py's gains, tuned by `tuner tune` on tests/helpers/small_spec.py's spec
 _GAINS = {"kp1": 2.922938798, "ki1": 9.885332843, "kp2": 0.693481796, "ki2": 14.85922887, "tau_f_s": 0.05}
 _HARSH = CheckModel("harsh", nonlinear_sensor=True, exact_geometry=True, saturate=True)
 _NOISE = {"sensor_noise_mm": 0.2, "seed": 1}  # specs/t2000.yaml's robustness.sensor_noise_mm

@@ -4,7 +4,7 @@ Two formulas of one geometry (docs/model.md, the disturbance): the gate's Fresne
 circle chords and regula falsi, the design's Gauss-Legendre quadrature and Newton's
 method. They must agree to 1e-9 rad on t2000's three curves, with and without
 clothoid transitions, at the speeds of its grid; this test may import both, the gate
-may not (tests/test_gate.py).
+may not (tests/gate/test_gate.py).
 """
 
 from __future__ import annotations

@@ -71,7 +71,7 @@ _GATE_MODULES = (
     "tuner.gate.simulate",
     "tuner.gate.integrate",
 )
-_SMALL_TUNED = TUNED_GAINS  # tests/small_spec.py: the check passes them
+_SMALL_TUNED = TUNED_GAINS  # tests/helpers/small_spec.py: the check passes them
 
 
 def _python(code: str, *arguments: str) -> subprocess.CompletedProcess[str]:
@@ -397,7 +397,7 @@ def test_the_right_design_model_agrees_with_the_gate(tmp_path, capsys):
 
 def _committed_specs() -> list[Path]:
     """Every spec in specs/ with its own results directory (a route spec is checked by
-    ``tuner route``, tests/test_dask.py and tests/test_route.py)."""
+    ``tuner route``, tests/runtime/test_dask.py and tests/gate/test_route.py)."""
     chosen = []
     for path in sorted((ROOT / "specs").glob("*.yaml")):
         if not yaml.safe_load(path.read_text(encoding="utf-8"))["track"].get("route_file"):

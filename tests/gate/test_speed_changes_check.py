@@ -3,7 +3,7 @@
 in figures.json and the check compares its own runs with them (within its 1%) and fails
 on a speed change over the spec's limits; the report tables them and plots the worst.
 
-The small spec (tests/small_spec.py) at 10 and 14 km/h on its one curve (R = 50 m,
+The small spec (tests/helpers/small_spec.py) at 10 and 14 km/h on its one curve (R = 50 m,
 20 deg), braking from 14 to 10 km/h through it and accelerating from 10 to 14 km/h;
 tuned once for the module.
 """
@@ -216,7 +216,7 @@ def test_report_tables_the_speed_changes_and_plots_the_worst(tuned, tmp_path):
             " / ".join(f"{entry[key]:.4g}" for key in ("lateral_peak_mm", "stroke_peak_mm", "stroke_rate_peak_mm_s"))
             in text
         )
-        # the lateral margin to the 8 mm allowance (tests/small_spec.py)
+        # the lateral margin to the 8 mm allowance (tests/helpers/small_spec.py)
         assert f"{100 * (8 - claimed['lateral_peak_mm']) / 8:+.3g}%" in text
     assert (copy / "report" / "speed_change_worst.png").exists() and "--figure speed_change_worst" in html
     if chromium_path() is None:

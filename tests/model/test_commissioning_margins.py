@@ -222,7 +222,7 @@ def test_a_failing_limit_fails_analyze_and_check(tmp_path):
 
 
 def test_the_tune_holds_the_loops_own_ms_by_rows(tmp_path):
-    # The small spec (tests/small_spec.py) in cascade, tuned without these limits, ends
+    # The small spec (tests/helpers/small_spec.py) in cascade, tuned without these limits, ends
     # at an outer-loop Ms of 1.314 and an inner-loop Ms of 1.363 (measured); with 1.25
     # and 1.3 the NLP's rows on |S_outer|^2 and |S_inner|^2 hold both, the outer at its
     # limit less specs.min_margin_pct, and the figures code and the gate agree.

@@ -268,7 +268,7 @@ def test_paper_gains_under_both_definitions(spec):
         )
     speed, points, continuous = rows[0]
     # paper section 4, eq. 20 at 6 km/h: 7.36 rad/s inner, 0.98 outer, first crossings of
-    # the continuous loop; ours 7.3596 and 0.9498 (3.1% low: tests/test_independent.py)
+    # the continuous loop; ours 7.3596 and 0.9498 (3.1% low: tests/gate/test_independent.py)
     assert continuous["inner_bandwidth_rad_s"] == pytest.approx(7.36, rel=0.005)
     assert continuous["outer_first_crossing_rad_s"] == pytest.approx(0.98, rel=0.04)
     # the discrete loop (Ts = 10 ms, one period of delay), measured: ratio 8.579 at 6,
@@ -341,7 +341,7 @@ def test_gains_at_bounds_reach_five_percent_in_log():
 
 
 def test_tune_names_gains_at_their_bounds_in_the_summary_and_gains_yaml(tmp_path):
-    # the small spec (tests/small_spec.py) with kp2 boxed in [0.5, 0.51]: whatever the
+    # the small spec (tests/helpers/small_spec.py) with kp2 boxed in [0.5, 0.51]: whatever the
     # tune makes of it, kp2 lies within 5% of both its bounds
     data = small_spec_data()
     data["bounds"] = {

@@ -176,7 +176,7 @@ def test_a_route_spec_takes_no_speed_changes(tmp_path):
 
 
 def test_the_gates_speed_change_loads_neither_casadi_nor_the_design_model():
-    # the gate's run is a second implementation (tests/test_gate.py holds the rest of the gate so)
+    # the gate's run is a second implementation (tests/gate/test_gate.py holds the rest of the gate so)
     code = "import json, sys, tuner.gate.speed_change; print(json.dumps(sorted(sys.modules)))"
     environment = dict(os.environ, PYTHONPATH=str(ROOT))
     completed = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=environment)

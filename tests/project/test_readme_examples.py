@@ -59,6 +59,26 @@ def test_masking_hides_only_what_changes_from_run_to_run():
     assert readme_examples.masked("0.3309 │  1.54 │") == "0.3309 │ 1.54 │"  # the figures stay
 
 
+def test_the_heartbeat_lines_go_on_both_sides_and_the_stage_lines_stay():
+    # a long stage's heartbeats (one every 30 s, so as many as the machine is slow) go,
+    # wherever they fall; the line each stage prints when it starts stays and counts
+    first = "stage 1 of 3 (the breakpoints alone), 0:01 of the 5:00 budget, 0% of the stage\n"
+    second = "stage 2 of 3 (the schedule), 0:05 of the 5:00 budget\n"
+    quiet = first + second + "converged\n"
+    beats = (
+        first
+        + "stage 1 of 3 (the breakpoints alone), 0:31 of the 5:00 budget, 40% of the stage: 7 breakpoints (local)\n"
+        + "stage 1 of 3 (the breakpoints alone), 1:01 of the 5:00 budget, 80% of the stage: 7 breakpoints (local)\n"
+        + second
+        + "stage 2 of 3 (the schedule), 1:35 of the 5:00 budget: the schedule's NLP\n"
+        + "converged\n"
+    )
+    masked = readme_examples.masked
+    assert masked(beats) == masked(quiet)
+    assert masked(quiet) != masked(quiet.replace("(the schedule)", "(the box search)"))  # a stage line counts
+    assert masked(quiet) != masked(quiet.replace("converged", "did not converge"))
+
+
 def test_the_readme_example_is_what_the_command_prints():
     assert readme_examples.stale(README) == [], "README.md is stale: python scripts/readme_examples.py --write"
 

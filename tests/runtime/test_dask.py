@@ -119,7 +119,7 @@ def test_check_through_scheduler_and_environment(cluster, tmp_path, monkeypatch)
 def test_tune_on_dask_matches_local_processes(cluster, tmp_path, monkeypatch):
     """``tuner tune --scheduler``: the starts, their restarts (submitted while other
     starts run) and the box search run on the cluster, and gains.yaml comes out the
-    same, to the bit, as on local processes (tests/small_spec.py with an uncertain tau:
+    same, to the bit, as on local processes (tests/helpers/small_spec.py with an uncertain tau:
     about 8 s locally)."""
     changes = {
         "solver": {"starts": 2, "workers": 2, "bound_restarts": True},

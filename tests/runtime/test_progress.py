@@ -59,7 +59,7 @@ def _on_a_terminal(*arguments: str) -> tuple[int, str]:
 
 @pytest.mark.long
 def test_a_tune_shows_its_fan_outs_with_their_eta_on_a_terminal_only(tmp_path):
-    # The small spec (tests/small_spec.py) with 6 starts on two processes and their
+    # The small spec (tests/helpers/small_spec.py) with 6 starts on two processes and their
     # restarts: each start is a few IPOPT runs of a second or more, so the starts'
     # fan-out lasts several seconds, well past the bar's 1 s threshold, and its bar is drawn.
     spec = write_small_spec(tmp_path / "small.yaml", starts=6, workers=2, bound_restarts=True)

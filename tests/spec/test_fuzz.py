@@ -6,7 +6,7 @@ traceback); it never raises, never hangs, and never writes outside its output
 directory (nothing at all on exit 2). ``tune`` is only given cases that must be
 refused before any solving, and its solver is replaced by one that fails the case.
 
-Cases (``tests/hostile.py``) start from ``specs/t2000.yaml`` and
+Cases (``tests/helpers/hostile.py``) start from ``specs/t2000.yaml`` and
 ``results/t2000/gains.yaml`` and change one to three things: a value, a key, the
 structure or the bytes.
 Most run ``tuner.cli.app.main`` in this process; :func:`test_hostile_files_in_a_real_process`

@@ -43,7 +43,7 @@ __all__ = ["HARSH_MARGIN", "GateModel", "GatePoint", "GateVerification", "gate_m
 HARSH_MARGIN = 1e-3
 """The margin (0.1% of each limit) a met design keeps in the gate's models: the design's
 and the gate's runs of the harsh model differ by at most 0.008% on t2000 (lateral peak
-and stroke, tests/test_harsh.py), so a design held to 0.1% here holds in the gate."""
+and stroke, tests/model/test_harsh.py), so a design held to 0.1% here holds in the gate."""
 _NOT_GATING = frozenset({"lateral_target"})
 _LIMITS = ("stroke", "stroke_rate")
 _TIME_DOMAIN = ("lateral_peak", *_LIMITS)  # the figures of the harsh runs themselves

@@ -11,5 +11,5 @@ what is wrong with the directory itself (:mod:`~tuner.gate.findings`), the rende
 (:mod:`~tuner.gate.render`), and a route's curves (:mod:`~tuner.gate.route`, rendered by
 :mod:`~tuner.gate.route_render`, written by :mod:`~tuner.gate.route_files`).
 
-May import: core, spec, results, runtime; never model or design (tests/test_layers.py).
+May import: core, spec, results, runtime; never model or design (tests/project/test_layers.py).
 """

@@ -7,7 +7,7 @@ python-control (:func:`tuner.gate.simulate.difference_equation`); the stroke and
 limits cut the command, the block that makes the command tracks the limited command and
 a two-block structure's first block integrates conditionally.
 :mod:`tuner.gate.integrate` steps it with the plant, one numpy element per run (the
-limits through masks) or one run on Python floats; tests/test_check_limits.py holds it
+limits through masks) or one run on Python floats; tests/gate/test_check_limits.py holds it
 to :class:`tuner.results.controller_reference.ReferenceController`.
 """
 

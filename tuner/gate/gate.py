@@ -14,7 +14,7 @@ pass/fail rules and margins are shared with ``tuner analyze``:
 :func:`tuner.spec.verdicts.spec_checks` and :func:`tuner.spec.verdicts.spec_margins`, which
 compare numbers with the spec's limits and compute nothing else. Importing this
 module loads neither CasADi nor :mod:`tuner.model.loop`, :mod:`tuner.model.evaluate` or
-:mod:`tuner.design.problem` (tests/test_gate.py asserts it).
+:mod:`tuner.design.problem` (tests/gate/test_gate.py asserts it).
 
 A run is reported unstable only when instability is detected: a closed-loop
 eigenvalue on or outside the unit circle, or a simulation stopped because its

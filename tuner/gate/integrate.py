@@ -88,7 +88,7 @@ class Simulation:
 
 BATCH_FROM = 10
 """Runs of one shape from which a batch steps on numpy arrays; fewer step one by one on
-Python floats, the same arithmetic (tests/test_check_batch.py compares the two). A numpy
+Python floats, the same arithmetic (tests/gate/test_check_batch.py compares the two). A numpy
 call costs about a microsecond whatever its length: measured on specs/t2000.yaml's 50 m
 curve at 12 km/h, 5 substeps, one run takes 0.47 s on arrays and 0.067 s on floats,
 8 runs 0.67 s against 0.56 s, 32 runs 0.70 s against 2.1 s."""

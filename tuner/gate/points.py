@@ -34,7 +34,7 @@ __all__ = [
 
 SUBSTEPS = 5
 """Runge-Kutta steps per controller period (2 ms at 10 ms, a tenth of the actuator's tau);
-tests/test_independent.py: 5 and 20 agree to 1e-5, the gate's cost is proportional."""
+tests/gate/test_independent.py: 5 and 20 agree to 1e-5, the gate's cost is proportional."""
 _BLOWN_UP_M = 1.0  # a lateral reading or stroke beyond 1 m is a loop that has diverged
 _NOT_GATING = frozenset({"lateral_target"})
 _ACTUATOR_LIMITS = ("stroke", "stroke_rate")  # the specs the controller's limits would hold by cutting the command

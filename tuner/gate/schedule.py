@@ -1,7 +1,7 @@
 """The gate's own reading of a gain schedule: the gains at a speed, and the speeds checked.
 
 Part of ``tuner check`` (:mod:`tuner.gate`), written apart from the design's
-:mod:`tuner.model.scenarios` (tests/test_gate.py bans that import).
+:mod:`tuner.model.scenarios` (tests/gate/test_gate.py bans that import).
 
 :func:`scheduled_gains` is the exported controller's interpolation (``tuner_gains_at``
 of ``schedule.h``), written again: linear between breakpoints, clamped to the first and

@@ -7,7 +7,7 @@ continuous plant is integrated between samples by fixed-step fourth-order
 Runge-Kutta using ``beta`` at the integrator's own times, with no hold on it. Runs are
 simulated in batches (:func:`simulate_runs`): every run of one loop shape steps at
 once in :mod:`tuner.gate.integrate`, each with its own coefficients, plant, inputs and
-limits, and gives what it gives alone (tests/test_check_batch.py). In the
+limits, and gives what it gives alone (tests/gate/test_check_batch.py). In the
 frequency domain, python-control samples the plant (zero-order hold) and the
 controller blocks; their responses on the unit circle are combined here.
 

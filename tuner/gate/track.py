@@ -19,7 +19,7 @@ length ``s = 0`` where the curve begins. Here:
 * ``beta`` is the chord's angle less the heading at the rear pivot.
 
 The paper's quadratic disturbances (eqs. 4-6 and 8) are written out again here too.
-tests/test_check_track.py holds this ``beta`` to :mod:`tuner.model.track`'s within 1e-9 rad.
+tests/gate/test_check_track.py holds this ``beta`` to :mod:`tuner.model.track`'s within 1e-9 rad.
 """
 
 from __future__ import annotations

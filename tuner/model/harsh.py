@@ -23,7 +23,7 @@ design's own code, so that the tune can verify what the gate will judge:
   model's (:mod:`tuner.model.loop`: linear between the last two samples).
 
 With the linear sensor, no noise and no limits the runs are the design model's own
-(:func:`tuner.model.evaluate.run_outputs`) to rounding (tests/test_harsh.py). Every run of
+(:func:`tuner.model.evaluate.run_outputs`) to rounding (tests/model/test_harsh.py). Every run of
 a call is stepped at once; each is its own (its gains, plant, speed, ``beta``, length).
 """
 

@@ -69,7 +69,7 @@ def _FirstOrder(pole, state_gain, feedthrough) -> FirstOrderBlock:  # noqa: N802
 
 def _discretise(b1, b0, a1, a0, sample_time_s: float, method: Discretization) -> FirstOrderBlock:
     """``(b1 s + b0) / (a1 s + a0)`` by backward Euler or Tustin (s in 1/s); a module
-    function so that a test can plant a wrong rule (tests/test_gate.py)."""
+    function so that a test can plant a wrong rule (tests/gate/test_gate.py)."""
     return discretise(b1, b0, a1, a0, sample_time_s, method)
 
 

@@ -38,7 +38,7 @@ SIGNALS = (
 )
 
 # the float build's largest stroke difference from the double design model, as a fraction
-# of the largest stroke: measured by tests/test_export_controller.py's float test over its
+# of the largest stroke: measured by tests/results/test_controller_export.py's float test over its
 # 7 s open-loop drive (every combination, and results/t2000's schedule; worst 5.3e-6),
 # and stated in every header. Open loop, the integrators sum the rounding, so a longer
 # drive without feedback grows it; in the closed loop the feedback corrects it.

@@ -195,7 +195,9 @@ class StatusDisplay(Progress):
                         return
 
     def _print_line(self, text: str) -> None:
-        self.console.print(text, markup=False, highlight=False)
+        # one line of the log whatever its width: a reader (or a comparison) takes a
+        # progress line as a whole line
+        self.console.print(text, markup=False, highlight=False, soft_wrap=True)
         self._last_line = time.monotonic()
 
     def elapsed_s(self) -> float:

@@ -80,7 +80,7 @@ __all__ = [
 
 # Strict finite numbers without a range, for fields still to get one; every field of a
 # spec should say its plausible range with ranged(low, high, unit, reason) instead
-# (tests/test_input.py checks that each number of the default spec has one).
+# (tests/spec/test_input.py checks that each number of the default spec has one).
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False, strict=True)]
 NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False, strict=True)]
 
