@@ -125,7 +125,8 @@ def test_the_steady_stroke_and_rate_are_the_papers_and_the_design_models(tmp_pat
         assert need.stroke_mm == pytest.approx(1e3 * lever * math.asin(wheelbase / (2 * radius)), rel=1e-9)
         # eq. 4's slope V^2 t / (P R) at t = P / V: V / R (the exact geometry's, sampled at Ts / 10: to 0.2%)
         assert need.rate_mm_s == pytest.approx(1e3 * lever * speed / 3.6 / radius, rel=2e-3)
-        assert need.lateral_floor_mm == 0.0  # 150 mm and 300 mm/s hold t2000's curves
+        # 150 mm and 300 mm/s hold t2000's curves: the bound is the dead time's share alone
+        assert need.lateral_floor_mm == need.dead_time_mm < 0.02
     # The design model itself in a long curve (R = 50 m, 150 deg: 125 m of arc): with
     # the paper's gains at 6 km/h (stable) the stroke settles to L asin(P / 2R).
     curve = Curve(radius_m=50, angle_deg=150)

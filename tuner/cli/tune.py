@@ -112,6 +112,8 @@ def _draw(console: Console, design: Design, wide: bool) -> None:
         _schedule(console, design)
     if not design.met:
         _failures(console, design)
+    if design.result.infeasibility is not None:  # which proof (or local answer) stopped the tune early
+        _plain(console, "infeasible: " + design.result.infeasibility.summary(), "bold red")
     if design.met:  # a design not met names an unstable screen among its reasons
         _plain(console, design.stability.describe())
         warning = design.stability.warning()

@@ -197,6 +197,7 @@ def diagnosis_markdown(
             else []
         ),
         "",
+        *([*result.infeasibility.markdown(spec), ""] if result.infeasibility is not None else []),
         _answer_line(kind, result),
         "",
     ]
@@ -262,9 +263,9 @@ def _answer_line(kind: str, result: TuneResult) -> str:
     gains = ", ".join(f"{k} = {v:.6g}" for k, v in result.gains.items())
     if result.physical:
         return (
-            "The tune stopped before optimising: the actuator's stroke and rate limits cannot hold these curves "
-            "within the lateral allowance for any gains (tuner/design/feasibility.py). The figures below are of "
-            f"the spec's gains (else the convex first design): {gains}"
+            "The tune stopped before optimising: the lower bound above exceeds the lateral allowance, so no gains "
+            "can meet it (tuner/design/feasibility.py). The figures below are of the spec's gains (else the "
+            f"convex first design): {gains}"
         )
     where = " at the highest grid speed" if result.schedule is not None else ""
     return f"Least-violating {kind} (never worse than the spec's own gains or any start): {gains}{where}"

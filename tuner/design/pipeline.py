@@ -28,7 +28,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import replace
 
 from tuner.core.progress import ProgressCallback, saying
-from tuner.design.feasibility import CurveNeed, physical_shortfalls
+from tuner.design.feasibility import EVERY_START, Infeasibility, StartTrials, bound_infeasibility
 from tuner.design.gate_models import verify_gate_models
 from tuner.design.initial import convex_initial_design, convex_solver
 from tuner.design.result import Outcome, StartRecord, Status, TuneResult, ipopt_outcome
@@ -143,18 +143,20 @@ def tune(spec: Spec, progress: ProgressCallback | None = None, preload: Sequence
     (:func:`tuner.design.starts.tune_executor`): local processes, or the Dask cluster the
     executor is configured with.
 
-    Before optimising, :func:`tuner.design.feasibility.physical_shortfalls`: a curve the
-    actuator's limits cannot hold for any gains ends the tune at once (``infeasible``,
-    the reasons in ``concerns``). The stages design against the spec's limits moved in
+    Before optimising, :func:`tuner.design.feasibility.bound_infeasibility`: a grid
+    point whose lower bound on the lateral peak exceeds the allowance ends the tune at
+    once (``infeasible``, the proof in ``infeasibility``, the reasons in ``concerns``).
+    A tune whose problems fail from every start (:func:`_every_start_failed`) skips the
+    stages that cannot change that, the gate's models among them. The stages design against the spec's limits moved in
     by ``specs.min_margin_pct`` (:func:`tuner.spec.trust.backed_off`); the result is
     judged against the spec's own, and ``concerns`` says why a design whose limits all
     hold is still not met (:func:`tuner.spec.trust.trust_reasons`). ``preload``: modules
     the caller needs after the tune, imported while it runs
     (:func:`tuner.runtime.preload.imports_meanwhile`). ``progress``: the run's
     :class:`~tuner.core.progress.Progress` events, each naming one of :data:`STAGES`."""
-    shortfalls = physical_shortfalls(spec)
-    if shortfalls:
-        return _impossible(spec, shortfalls)
+    proved = bound_infeasibility(spec)
+    if proved is not None:
+        return _impossible(spec, proved)
     design = backed_off(spec)
     convex_solver()  # before the workers start: the convex design runs in them
     with time_budget(spec.solver.time_limit_s), tune_executor(design) as executor:
@@ -162,7 +164,8 @@ def tune(spec: Spec, progress: ProgressCallback | None = None, preload: Sequence
             executor.start()  # the workers exist before the imports begin
         with imports_meanwhile(preload):
             result = _tune(design, progress)
-            result = with_gate_models(spec, result, saying(progress, STAGES["gate"]))
+            if result.infeasibility is None:
+                result = with_gate_models(spec, result, saying(progress, STAGES["gate"]))
     return judged_result(spec, result)
 
 
@@ -205,14 +208,16 @@ def judged_result(spec: Spec, result: TuneResult) -> TuneResult:
     concerns = tuple(trust_reasons(spec, rows, thinnest, infinite_bandwidths(infinite)))
     if result.gate is not None:  # a design the gate would fail is not met: which model, spec and where
         concerns += tuple(result.gate.failures())
+    if result.infeasibility is not None:  # every start failed: the tune stopped early, and says so first
+        concerns = (result.infeasibility.summary(), *concerns)
     return replace(
         result, evaluation=evaluation, schedule=schedule, robustness=box, concerns=concerns, smallest_margin=thinnest
     )
 
 
-def _impossible(spec: Spec, shortfalls: Sequence[CurveNeed]) -> TuneResult:
-    """The result of a tune the pre-check stopped: the spec's gains (else the convex
-    design) evaluated, ``infeasible``, the physical reasons as its concerns."""
+def _impossible(spec: Spec, proved: Infeasibility) -> TuneResult:
+    """The result of a tune the bound stopped: the spec's gains (else the convex design)
+    evaluated, ``infeasible``, the bound's reasons as its concerns."""
     gains = dict(spec.controller.gains) if spec.controller.gains is not None else convex_initial_design(spec)
     return TuneResult(
         gains=gains,
@@ -223,13 +228,53 @@ def _impossible(spec: Spec, shortfalls: Sequence[CurveNeed]) -> TuneResult:
         iterations=0,
         solve_time_s=0.0,
         starts=(),
-        concerns=tuple(f"physically impossible: {need.describe(spec)}" for need in shortfalls),
+        concerns=tuple(f"physically impossible: {need.describe(spec)}" for need in proved.needs),
         physical=True,
+        infeasibility=proved,
     )
 
 
 class _StoppedError(Exception):
     """The time limit came before a stage: the run ends with what it has."""
+
+
+class _InfeasibleError(Exception):
+    """Every start failed where no later stage can do better: the run ends with what it has."""
+
+
+def _trials(where: str, records: Sequence[StartRecord], speed_kmh: float | None = None) -> StartTrials:
+    best = records[best_record(records)]
+    return StartTrials(
+        where,
+        tuple(record.name for record in records),
+        tuple(record.ipopt_status for record in records),
+        tuple(record.violation for record in records),
+        dict(best.gains),
+        speed_kmh,
+    )
+
+
+def _every_start_failed(groups: Sequence[tuple[str, float | None, Sequence[StartRecord]]]) -> Infeasibility | None:
+    """The :data:`~tuner.design.feasibility.EVERY_START` infeasibility of the problems
+    (``where``, speed, their starts' records) none of whose starts was verified, or None
+    when each has a verified start. A start the time limit cut short proves nothing: a
+    problem with one counts as not failed."""
+    failed = [
+        _trials(where, records, speed)
+        for where, speed, records in groups
+        if records
+        and not any(record.passed for record in records)
+        and not any(record.ipopt_status == "Maximum_WallTime_Exceeded" for record in records)
+    ]
+    return Infeasibility(EVERY_START, trials=tuple(failed)) if failed else None
+
+
+def _alone(speeds_kmh: Sequence[float], records: Sequence[StartRecord]) -> list[tuple[str, float, list[StartRecord]]]:
+    """The breakpoint chain's records by breakpoint (:func:`breakpoint_chain` names them)."""
+    return [
+        (f"{speed:g} km/h alone", speed, [r for r in records if r.name.startswith(f"{speed:g} km/h alone from ")])
+        for speed in speeds_kmh
+    ]
 
 
 def _tune(spec: Spec, events: ProgressCallback | None) -> TuneResult:
@@ -256,6 +301,7 @@ def _tune(spec: Spec, events: ProgressCallback | None) -> TuneResult:
     schedule: Schedule | None = None
     box = None
     stopped = None
+    infeasibility: Infeasibility | None = None
     try:
         if not scheduled:
             begin("the one gain set over the grid", "single")
@@ -270,11 +316,23 @@ def _tune(spec: Spec, events: ProgressCallback | None) -> TuneResult:
             records = [record for record, _ in outcomes]
             chosen, judged = outcomes[best_record(records)]
             single = chosen
+        if not scheduled and chosen is not None and not chosen.passed:
+            infeasibility = _every_start_failed([("the grid", None, records)])
+            if infeasibility is not None:  # the highest feasible speeds and the gate's models are not searched
+                progress(infeasibility.summary())
+                raise _InfeasibleError
         if scheduled:
             begin("the breakpoint chain", "breakpoints")
             scenarios = ScenarioSet.schedule_of_spec(spec).with_models(models[1:])
             chain, chained = breakpoint_chain(spec, scenarios, None, progress)
             records += chained
+            infeasibility = _every_start_failed(_alone(scenarios.breakpoints_kmh, chained))
+            if infeasibility is not None:  # a breakpoint alone cannot: neither can the schedule there
+                progress(infeasibility.summary())
+                chosen = StartRecord(
+                    "the breakpoints alone", chain, math.inf, max(r.violation for r in chained), False, 0, "not run"
+                )
+                raise _InfeasibleError
             starts = [("breakpoints", chain)]
             begin("the schedule", "schedule")
             progress(f"schedule: {len(scenarios.breakpoints_kmh)} breakpoints as NLP variables, with the box's corners")
@@ -301,6 +359,8 @@ def _tune(spec: Spec, events: ProgressCallback | None) -> TuneResult:
     except _StoppedError:
         stopped = stage
         progress(f"time limit ({spec.solver.time_limit_s:g} s) reached before {stage}")
+    except _InfeasibleError:
+        pass
     cut_short = any(record.ipopt_status == "Maximum_WallTime_Exceeded" for record in records)
     cut_short |= schedule is not None and not schedule.passed and expired()  # refinement stopped by the budget
     if stopped is None and cut_short:
@@ -333,11 +393,13 @@ def _tune(spec: Spec, events: ProgressCallback | None) -> TuneResult:
     verified = chosen.passed and (schedule is None or schedule.passed) and (box is None or box.held)
     if stopped is not None:
         outcome, verified = Outcome.TIME_LIMIT, False
+    elif infeasibility is not None:
+        outcome, verified = Outcome.INFEASIBLE, False
     else:
         outcome = ipopt_outcome(chosen.ipopt_status) if chosen.ipopt_status != "not run" else Outcome.FAILED
     gains = chosen.gains if schedule is None else interpolate(schedule.rows, max(spec.operating.speeds_kmh))
     highest = {}
-    if not verified and not scheduled and stopped is None:
+    if not verified and not scheduled and stopped is None and infeasibility is None:
         highest = highest_speeds(spec, chosen.gains, saying(events, STAGES["highest"]))
     return TuneResult(
         gains=gains,
@@ -352,6 +414,7 @@ def _tune(spec: Spec, events: ProgressCallback | None) -> TuneResult:
         schedule=schedule,
         robustness=box,
         stopped=stopped,
+        infeasibility=infeasibility,
     )
 
 
@@ -399,9 +462,11 @@ def diagnose(spec: Spec, result: TuneResult, progress: ProgressCallback | None =
     :class:`~tuner.core.progress.Progress` events of the stage ``STAGES["diagnosis"]``."""
     if result.physical:
         return []
-    design = backed_off(spec)
-    with time_budget(spec.solver.time_limit_s), tune_executor(design):
-        found = _diagnose(design, result, saying(progress, STAGES["diagnosis"]))
+    found = _alone_answers(result)
+    if found is None:
+        design = backed_off(spec)
+        with time_budget(spec.solver.time_limit_s), tune_executor(design):
+            found = _diagnose(design, result, saying(progress, STAGES["diagnosis"]))
     for speed in found:  # the proof as printed, verified again against the spec's own limits
         if speed.feasible:
             text = gains_text(speed.gains)
@@ -409,6 +474,31 @@ def diagnose(spec: Spec, result: TuneResult, progress: ProgressCallback | None =
             if not proof_holds(spec, speed.speed_kmh, printed):
                 speed.feasible, speed.violation = False, max(speed.violation, 0.0)
     return found
+
+
+def _alone_answers(result: TuneResult) -> list[SpeedDiagnosis] | None:
+    """Per breakpoint, the breakpoint chain's own answer when the tune stopped after it
+    (every start of a breakpoint failed): the chain tuned each breakpoint alone from the
+    starts :func:`_diagnose` would try again. None for any other result."""
+    infeasibility = result.infeasibility
+    if infeasibility is None or infeasibility.kind != EVERY_START or result.schedule is None:
+        return None
+    failed = {trial.speed_kmh: trial for trial in infeasibility.trials}
+    answers = []
+    for row, gains in zip(result.schedule.rows, _chain_gains(result), strict=True):
+        speed = row["speed_kmh"]
+        trial = failed.get(speed)
+        if trial is not None:
+            answers.append(SpeedDiagnosis(speed, False, trial.gains, trial.least_violation))
+        else:
+            records = [r for r in result.starts if r.name.startswith(f"{speed:g} km/h alone from ") and r.passed]
+            violation = min((r.violation for r in records), default=0.0)
+            answers.append(SpeedDiagnosis(speed, bool(records), gains, violation))
+    return answers
+
+
+def _chain_gains(result: TuneResult) -> list[dict[str, float]]:
+    return [{key: row[key] for key in result.gains} for row in result.schedule.rows]
 
 
 def _diagnose(spec: Spec, result: TuneResult, progress: Callable[..., None]) -> list[SpeedDiagnosis]:

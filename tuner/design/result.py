@@ -110,5 +110,8 @@ class TuneResult:
     # tuner.design.feasibility); physical: the pre-check stopped the tune before optimising
     concerns: tuple[str, ...] = ()
     physical: bool = False
+    # tuner.design.feasibility.Infeasibility: which proof (the bound) or local answer (every start)
+    # stopped the tune early, with its numbers; None when the tune ran its stages
+    infeasibility: Any = None
     smallest_margin: ThinnestMargin | None = None  # against the spec's own limits
     gate: Any = None  # tuner.design.gate_models.GateVerification: the gate's models, verified
