@@ -458,7 +458,8 @@ def proof_holds(spec: Spec, speed_kmh: float, gains: dict[str, float]) -> bool:
 
 def diagnose(spec: Spec, result: TuneResult, progress: ProgressCallback | None = None) -> list[SpeedDiagnosis]:
     """Per speed (see :func:`_diagnose`), on the tune's executor; nothing after the
-    physical pre-check stopped the tune (its reasons are the diagnosis). ``progress``:
+    lower bound stopped the tune (its reasons are the diagnosis); after an early stop on the
+    breakpoints alone, their own answers (:func:`_alone_answers`). ``progress``:
     :class:`~tuner.core.progress.Progress` events of the stage ``STAGES["diagnosis"]``."""
     if result.physical:
         return []
@@ -503,14 +504,16 @@ def _chain_gains(result: TuneResult) -> list[dict[str, float]]:
 
 def _diagnose(spec: Spec, result: TuneResult, progress: Callable[..., None]) -> list[SpeedDiagnosis]:
     """Per speed (the schedule's breakpoints, else the grid's): whether that speed alone
-    can meet every spec, from the design's gains there, the spec's gains and the
-    convex design; the least violation otherwise."""
+    can meet every spec, from the design's gains there and the spec's gains (the
+    design's alone when the grid failed from every start, the spec's gains among them);
+    the least violation otherwise."""
     rows = result.schedule.rows if result.schedule is not None else schedule_rows([0.0], [result.gains])
     speeds = [row["speed_kmh"] for row in rows] if result.schedule is not None else spec.operating.speeds_kmh
     tasks = []
     for speed in speeds:
         starts = [interpolate(rows, speed)]
-        if spec.controller.gains is not None:
+        if spec.controller.gains is not None and result.infeasibility is None:
+            # a grid that failed from every start (the spec's gains among them) is tried once a speed
             starts.append(dict(spec.controller.gains))
         tasks.append((spec, speed, starts, deadline()))
     if expired():  # the tune used the whole budget: nothing is tried, each speed says so
