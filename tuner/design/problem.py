@@ -57,7 +57,7 @@ import numpy as np
 from tuner.model.buffers import evaluated
 from tuner.model.evaluate import scenario_inputs
 from tuner.model.harsh import sensor_noise_m
-from tuner.model.loop import LoopModel, loop_model
+from tuner.model.loop import LoopModel, Output, Response, loop_model
 from tuner.model.samples import DecayBatch, FrequencyBatch, FrequencyRow, Pick, Run, RunBatch, frequency_values
 from tuner.model.scenarios import OperatingPoint, ScenarioSet, gated_specs, model_plant
 from tuner.model.track import STEP_BLOCK, build_scenario
@@ -74,11 +74,11 @@ _WINDOW_SHARE = 0.85  # a sample this share of its run's peak or more is a row
 _NOISY_SHARE = 0.98  # on a noisy run, the local maxima this share of its peak or more
 _NEIGHBOURS = 2  # samples either side of each row's sample that join it
 _FREQUENCY_KINDS = {  # the peaks bounded by rows, by row of the loop's frequency function
-    0: "max_sensitivity",
-    1: "noise_gain",
-    3: "max_complementary_sensitivity",
-    4: "outer_sensitivity",
-    5: "inner_sensitivity",
+    Response.SENSITIVITY: "max_sensitivity",
+    Response.NOISE_GAIN: "noise_gain",
+    Response.T_OUTER: "max_complementary_sensitivity",
+    Response.OUTER_SENSITIVITY: "outer_sensitivity",
+    Response.INNER_SENSITIVITY: "inner_sensitivity",
 }
 _HELD_AS = {"max_complementary_sensitivity": "max_sensitivity"}  # the spec whose points hold a kind's rows
 _COARSE_EVERY = 25  # every 10th sample of a run with rows is a row too, where it reaches _COARSE_SHARE of the peak
@@ -87,8 +87,9 @@ _SCREEN = 0.6  # a figure below this share of its limit (and of the worst object
 _GUARD_FRACTIONS = np.exp(np.linspace(math.log(0.01), math.log(0.99), 60))  # below a crossing, 8% apart
 _GUARD_ROOM = 2e-3  # |T|^2 stays this much (relative) above 1/2 below a crossing
 _SEPARATION_ROWS = 0.1  # |T_outer|^2 at or above this (-10 dB) above the inner bandwidth over the ratio: rows
-_OUTPUT_LIMIT_KEYS = ("lateral_peak", "stroke", "stroke_rate", "stroke_rate")  # the last: the command's change
-_COMMAND_CHANGE = 3  # the output index of the command's change per period over Ts (rows on the harsh runs)
+_COMMAND_CHANGE = len(Output)  # after a run's outputs: the command's change per period over Ts (harsh runs' rows)
+_OUTPUT_LIMIT_KEYS = ("lateral_peak", "stroke", "stroke_rate", "stroke_rate")  # by Output, then _COMMAND_CHANGE
+_STEP = -1  # the position of a point's step response among its runs' keys
 
 
 @dataclass(frozen=True)
@@ -323,48 +324,57 @@ def _first_crossing(grid: np.ndarray, squared: np.ndarray) -> float:
     return float(math.exp(low + a / (a - b) * (high - low)))
 
 
-def measure(data: ProblemData, breakpoints: Sequence[dict[str, float]]) -> Measured:
-    """Simulate every run and step response and sweep every point's frequency responses
-    at ``breakpoints``, and choose the rows: each figure near its limit (or near the
-    worst objective) gets the samples near its peak."""
-    spec, scenarios, model = data.spec, data.scenarios, data.model
-    gains = data.point_gains(breakpoints)
-    count = len(scenarios.points)
-    keys = sorted(data.runs)
+def _run_signals(
+    data: ProblemData, gains: np.ndarray, keys: list[tuple[int, int]], steps: bool = True
+) -> list[list[np.ndarray]]:
+    """The runs ``keys`` (point, position) of ``data`` simulated at the points' ``gains``:
+    per run its outputs (:class:`~tuner.model.loop.Output`), in the keys' order, followed
+    with ``steps`` by each point's step response."""
+    count = len(data.scenarios.points)
     runs = [Run(index, data.plants[index], data.runs[(index, position)]) for index, position in keys]
-    runs += [Run(index, data.plants[index], data.step_inputs) for index in range(count)]
-    picks = [Pick(r, o, np.arange(run.inputs.shape[1]), 1.0) for r, run in enumerate(runs) for o in range(3)]
-    batch = RunBatch(model, runs, picks, count)
+    if steps:
+        runs += [Run(index, data.plants[index], data.step_inputs) for index in range(count)]
+    if not runs:
+        return []
+    picks = [Pick(r, o, np.arange(run.inputs.shape[1]), 1.0) for r, run in enumerate(runs) for o in range(len(Output))]
+    batch = RunBatch(data.model, runs, picks, count)
     flat = np.log(np.maximum(gains, 1e-300)).T.ravel()
     with np.errstate(all="ignore"):
         values = batch.values(flat)
-    outputs, start = [], 0
+    signals: list[list[np.ndarray]] = [[] for _ in runs]
+    start = 0
     for pick in picks:
-        outputs.append(values[start : start + pick.periods.size])
+        signals[pick.run].append(values[start : start + pick.periods.size])
         start += pick.periods.size
-    windows = Windows()
-    run_windows: dict[tuple[int, int, int, int], frozenset[int]] = {}
-    objective_peaks = []
-    for r, (index, position) in enumerate(keys):
-        if data.objective_row("lateral_peak", index, position):
-            lateral = outputs[3 * r]
-            objective_peaks.append(float(np.max(np.abs(lateral))) * 1e3)
+    return signals
+
+
+def _run_windows(
+    data: ProblemData, keys: list[tuple[int, int]], signals: list[list[np.ndarray]]
+) -> dict[tuple[int, int, int, int], frozenset[int]]:
+    """The time-domain rows: per run, output and sign, the samples near each figure's
+    peak where the figure is near its limit (or near the worst objective)."""
+    windows: dict[tuple[int, int, int, int], frozenset[int]] = {}
+    objective_peaks = [
+        float(np.max(np.abs(signals[r][Output.LATERAL]))) * 1e3
+        for r, (index, position) in enumerate(keys)
+        if data.objective_row("lateral_peak", index, position)
+    ]
     worst_objective = max(objective_peaks) if objective_peaks else math.inf
-    sample_time = spec.controller.sample_time_s
+    sample_time = data.spec.controller.sample_time_s
     for r, (index, position) in enumerate(keys):
         for output, kind in enumerate(_OUTPUT_LIMIT_KEYS):
             limit = data.limit(output, position)
             if limit is None or not data.holds(kind, index):
                 continue
             if output == _COMMAND_CHANGE:  # the command's change per period over Ts (mm/s)
-                signal = np.diff(outputs[3 * r + 1], prepend=0.0) * 1e3 / sample_time
+                signal = np.diff(signals[r][Output.STROKE], prepend=0.0) * 1e3 / sample_time
             else:
-                signal = outputs[3 * r + output] * 1e3
+                signal = signals[r][output] * 1e3
             magnitude = np.abs(signal)
             peak = float(np.max(magnitude)) if np.all(np.isfinite(magnitude)) else math.inf
             objective = data.objective_row(kind, index, position)
-            near = peak >= _SCREEN * limit or (objective and peak >= _SCREEN * worst_objective)
-            if not near:
+            if not (peak >= _SCREEN * limit or (objective and peak >= _SCREEN * worst_objective)):
                 continue
             if not math.isfinite(peak):
                 magnitude = np.nan_to_num(magnitude, nan=np.inf)
@@ -377,13 +387,12 @@ def measure(data: ProblemData, breakpoints: Sequence[dict[str, float]]) -> Measu
             for sign in (1, -1):
                 periods = frozenset(i for i in chosen if sign * signal[i] >= 0 or not math.isfinite(signal[i]))
                 if periods:
-                    run_windows[(index, position, output, sign)] = periods
-    step_offset = 3 * len(keys)
+                    windows[(index, position, output, sign)] = periods
     if data.step_limit is not None:
-        for index in range(count):
+        for index in range(len(data.scenarios.points)):
             if not data.holds("overshoot", index):
                 continue
-            step = outputs[step_offset + 3 * index]
+            step = signals[len(keys) + index][Output.LATERAL]
             overshoot = float(np.max(step)) - 1 if np.all(np.isfinite(step)) else math.inf
             if overshoot < _SCREEN * (data.step_limit - 1):
                 continue
@@ -391,38 +400,53 @@ def measure(data: ProblemData, breakpoints: Sequence[dict[str, float]]) -> Measu
             chosen = (
                 _window(np.nan_to_num(step - 1, nan=np.inf), _WINDOW_SHARE, coarse=True) if finite else frozenset({0})
             )
-            run_windows[(index, -1, 0, 1)] = frozenset(chosen)
-    frequency_windows: dict[tuple[int, int], frozenset[float]] = {}
+            windows[(index, _STEP, int(Output.LATERAL), 1)] = frozenset(chosen)
+    return windows
+
+
+def _frequency_windows(data: ProblemData, gains: np.ndarray) -> tuple[dict, dict[int, float], dict[int, float], dict]:
+    """The frequency-domain rows at the points' ``gains``: per point and figure the grid's
+    frequencies near its peak, the inner and outer bandwidths (first crossings) of the
+    ratio points and, under ``separation``, the separation rows' frequencies."""
+    spec = data.spec
+    windows: dict[tuple[int, int], frozenset[float]] = {}
     inner: dict[int, float] = {}
     outer: dict[int, float] = {}
     separation: dict[int, frozenset[float]] = {}
-    for index in range(count):
+    for index in range(len(data.scenarios.points)):
         at_point = evaluated(data.grid_responses, gains[:, index], data.plants[index], data.grid[None, :])
         responses = [response.ravel() for response in at_point]
         for output, kind in _FREQUENCY_KINDS.items():
             limit = data.frequency_limits[output]
-            holds_name = _HELD_AS.get(kind, kind)
-            if limit is None or not data.holds(holds_name, index):
+            if limit is None or not data.holds(_HELD_AS.get(kind, kind), index):
                 continue
             squared = np.nan_to_num(responses[output], nan=np.inf)
             peak = float(np.max(squared))
-            objective = data.objective_row(kind, index)
-            if peak < (_SCREEN * math.sqrt(limit)) ** 2 and not objective:
+            if peak < (_SCREEN * math.sqrt(limit)) ** 2 and not data.objective_row(kind, index):
                 continue
-            frequency_windows[(index, output)] = _peaks(data.grid, squared, _WINDOW_SHARE * peak)
-        if index in data.ratio_points:
-            inner[index] = _first_crossing(data.grid, responses[2])
-            outer[index] = _first_crossing(data.grid, responses[3])
-            if data.separation:
-                assert spec.specs.bandwidth_ratio is not None  # a ratio point: the spec sets the window
-                low = spec.specs.bandwidth_ratio[0]
-                lowest = inner[index] / low
-                above = data.grid >= lowest
-                response = np.nan_to_num(responses[3][above], nan=np.inf)
-                ratios = _peaks(data.grid[above] / lowest, response, _SEPARATION_ROWS)
-                separation[index] = ratios | {1.0}
-    windows = Windows(run_windows, frequency_windows, separation)
-    return Measured(windows, inner, outer)
+            windows[(index, output)] = _peaks(data.grid, squared, _WINDOW_SHARE * peak)
+        if index not in data.ratio_points:
+            continue
+        inner[index] = _first_crossing(data.grid, responses[Response.T_INNER])
+        outer[index] = _first_crossing(data.grid, responses[Response.T_OUTER])
+        if data.separation:
+            assert spec.specs.bandwidth_ratio is not None  # a ratio point: the spec sets the window
+            lowest = inner[index] / spec.specs.bandwidth_ratio[0]
+            above = data.grid >= lowest
+            response = np.nan_to_num(responses[Response.T_OUTER][above], nan=np.inf)
+            separation[index] = _peaks(data.grid[above] / lowest, response, _SEPARATION_ROWS) | {1.0}
+    return windows, inner, outer, separation
+
+
+def measure(data: ProblemData, breakpoints: Sequence[dict[str, float]]) -> Measured:
+    """Simulate every run and step response and sweep every point's frequency responses
+    at ``breakpoints``, and choose the rows: each figure near its limit (or near the
+    worst objective) gets the samples near its peak."""
+    gains = data.point_gains(breakpoints)
+    keys = sorted(data.runs)
+    signals = _run_signals(data, gains, keys)
+    frequencies, inner, outer, separation = _frequency_windows(data, gains)
+    return Measured(Windows(_run_windows(data, keys, signals), frequencies, separation), inner, outer)
 
 
 def harsh_margin(data: ProblemData, breakpoints: Sequence[dict[str, float]]) -> float:
@@ -432,29 +456,74 @@ def harsh_margin(data: ProblemData, breakpoints: Sequence[dict[str, float]]) -> 
     (``inf`` when no such row exists). What the figures code does not judge of an answer."""
     count = len(data.scenarios.curves)
     keys = [key for key in sorted(data.runs) if key[1] in data.harsh_positions]
-    runs = [Run(key[0], data.plants[key[0]], data.runs[key]) for key in keys]
-    picks = [Pick(r, o, np.arange(run.inputs.shape[1]), 1.0) for r, run in enumerate(runs) for o in range(3)]
-    if not picks:
-        return math.inf
-    batch = RunBatch(data.model, runs, picks, len(data.scenarios.points))
-    flat = np.log(np.maximum(data.point_gains(breakpoints), 1e-300)).T.ravel()
-    with np.errstate(all="ignore"):
-        values = batch.values(flat)
-    margins, start = [math.inf], 0
+    signals = _run_signals(data, data.point_gains(breakpoints), keys, steps=False)
+    margins = [math.inf]
     ts = data.spec.controller.sample_time_s
-    for r, (index, position) in enumerate(keys):
-        signals = []
-        for pick in picks[3 * r : 3 * r + 3]:
-            signals.append(values[start : start + pick.periods.size] * 1e3)
-            start += pick.periods.size
-        signals.append(np.diff(signals[1], prepend=0.0) / ts)
+    for (index, position), outputs in zip(keys, signals, strict=True):
+        run = [output * 1e3 for output in outputs]
+        run.append(np.diff(run[Output.STROKE], prepend=0.0) / ts)  # _COMMAND_CHANGE
         for output, kind in enumerate(_OUTPUT_LIMIT_KEYS):
             limit = data.limit(output, position)
             if limit is None or not data.holds(kind, index) or (position < count and output != _COMMAND_CHANGE):
                 continue  # a clean run's own figures are the figures code's
-            peak = float(np.max(np.abs(signals[output])))
+            peak = float(np.max(np.abs(run[output])))
             margins.append((limit - peak) / limit if math.isfinite(peak) else -math.inf)
     return min(margins)
+
+
+class _Rows:
+    """The NLP's rows by role (``objective``, ``spec``, ``guard``, ``equality``). Each
+    source (a callback's output) is sliced once per role: a row per element would make the
+    graph, and its Jacobian's construction, grow with the number of rows."""
+
+    def __init__(self) -> None:
+        self.roles: dict[str, list[tuple[Any, list[int]]]] = {"objective": [], "spec": [], "guard": [], "equality": []}
+        self.spec_room: list[float] = []  # per spec row, the room kept below its limit
+
+    def add(self, source, placed: Sequence[tuple[str, float]]) -> None:
+        """Rows of ``source``: ``placed[i]`` is element i's role and room."""
+        for role in self.roles:
+            chosen = [i for i, (r, _) in enumerate(placed) if r == role]
+            if chosen:
+                self.roles[role].append((source, chosen))
+                if role == "spec":
+                    self.spec_room.extend(placed[i][1] for i in chosen)
+
+    def block(self, role: str):
+        """The rows of ``role`` stacked (None without any)."""
+        parts = [source[chosen] for source, chosen in self.roles[role]]
+        return ca.vertcat(*parts) if parts else None
+
+
+class _Constraints:
+    """The NLP's constraint vector ``g`` with its bounds, a block at a time."""
+
+    def __init__(self) -> None:
+        self.rows: list[Any] = []
+        self.lower: list[np.ndarray] = []
+        self.upper: list[np.ndarray] = []
+
+    def _add(self, values, lower, upper) -> None:
+        size = values.shape[0]
+        self.rows.append(values)
+        self.lower.append(np.broadcast_to(np.asarray(lower, float), (size,)))
+        self.upper.append(np.broadcast_to(np.asarray(upper, float), (size,)))
+
+    def at_most(self, values, upper, less=0) -> None:
+        """``values - less <= upper`` (elementwise; nothing when ``values`` is None)."""
+        if values is not None:
+            self._add(values - less, -np.inf, upper)
+
+    def at_least(self, values, lower) -> None:
+        """``values >= lower`` (nothing when ``values`` is None)."""
+        if values is not None:
+            self._add(values, lower, np.inf)
+
+    def stacked(self) -> tuple[Any, np.ndarray, np.ndarray]:
+        """``g``, its lower and its upper bounds."""
+        if not self.rows:
+            return ca.MX(0, 1), np.zeros(0), np.zeros(0)
+        return ca.vertcat(*self.rows), np.concatenate(self.lower), np.concatenate(self.upper)
 
 
 class TuningProblem:
@@ -509,164 +578,130 @@ class TuningProblem:
         return total
 
     def _build(self) -> None:
-        data, spec, model, windows = self.data, self.spec, self.data.model, self.windows
         log_gains = ca.MX.sym("log_gains", self.variable_count)
         log_bandwidths = ca.MX.sym("log_bandwidths", self.bandwidth_count)
         epigraph, violation = ca.MX.sym("objective"), ca.MX.sym("violation")
         columns = self.point_log_gains(log_gains)
-        # each source (a callback's output) is sliced once per role: a row per element would
-        # make the graph, and its Jacobian's construction, grow with the number of rows
-        roles: dict[str, list[tuple[ca.MX, list[int]]]] = {"objective": [], "spec": [], "guard": [], "equality": []}
-        spec_room: list[float] = []
+        rows = _Rows()
+        self._time_rows(columns, rows)
+        ratio_rows = self._frequency_rows(columns, log_bandwidths, rows)
+        self._decay_rows(columns, rows)
+        objective_block = rows.block("objective")
+        constraints = _Constraints()
+        if objective_block is not None:
+            constraints.at_most(objective_block - epigraph, 0.0)
+            # the objective's own limit: the epigraph at most 1 (less the room) unless violated
+            constraints.at_most(epigraph - violation, 1 - _MARGIN)
+        constraints.at_most(rows.block("spec"), 1 - np.array(rows.spec_room), less=violation)
+        constraints.at_most(ca.vertcat(*ratio_rows) if ratio_rows else None, -_MARGIN, less=violation)
+        constraints.at_most(rows.block("guard"), 0.0, less=violation)
+        equality = rows.block("equality")  # |value| <= violation
+        constraints.at_most(equality, 0.0, less=violation)
+        constraints.at_least(None if equality is None else equality + violation, 0.0)
+        self.objective_row_count = 0 if objective_block is None else objective_block.shape[0]
+        self.row_count = self.objective_row_count + len(rows.spec_room) + len(ratio_rows)
+        smoothing = self.spec.operating.schedule_smoothing * self.roughness(log_gains)
+        objective = (epigraph if objective_block is not None else 0) + PENALTY * violation + smoothing
+        variables = ca.vertcat(log_gains, log_bandwidths, epigraph, violation)
+        g, self._lbg, self._ubg = constraints.stacked()
+        self._function = ca.Function("tune_rows", [variables], [objective, g])
+        self._nlp = {"x": variables, "f": objective, "g": g}
 
-        def sliced(source, placed: list[tuple[str, float]]) -> None:
-            """Rows of ``source``: ``placed[i]`` is element i's role and room."""
-            for role in roles:
-                chosen = [i for i, (r, _) in enumerate(placed) if r == role]
-                if chosen:
-                    roles[role].append((source, chosen))
-                    if role == "spec":
-                        spec_room.extend(placed[i][1] for i in chosen)
+    def _role(self, kind: str, index: int, position: int = 0) -> str:
+        return "objective" if self.data.objective_row(kind, index, position) else "spec"
 
-        def role_of(kind: str, index: int, position: int = 0) -> str:
-            return "objective" if data.objective_row(kind, index, position) else "spec"
-
-        # time domain: one batch for every run with a row
+    def _time_rows(self, columns, rows: _Rows) -> None:
+        """The time domain's rows (the windows' samples of each run), in one batch."""
+        data, windows = self.data, self.windows
         runs: list[Run] = []
         picks: list[Pick] = []
         row_kinds: list[tuple[str, int, int]] = []  # the kind, the point and the run's position
         run_index: dict[tuple[int, int], int] = {}
         for (index, position, output, sign), periods in sorted(windows.runs.items()):
             if (index, position) not in run_index:
-                inputs = data.step_inputs if position < 0 else data.runs[(index, position)]
+                inputs = data.step_inputs if position == _STEP else data.runs[(index, position)]
                 run_index[(index, position)] = len(runs)
                 runs.append(Run(index, data.plants[index], inputs))
             change = output == _COMMAND_CHANGE  # the stroke's change a period, over Ts
-            if position < 0:
+            if position == _STEP:
                 assert data.step_limit is not None  # an overshoot row: the spec limits it
                 scale, kind = 1.0 / data.step_limit, "overshoot"
             else:
                 limit = data.limit(output, position)
                 assert limit is not None  # a row of a limited output
                 scale, kind = 1e3 / limit, _OUTPUT_LIMIT_KEYS[output]
-                scale /= spec.controller.sample_time_s if change else 1.0
+                scale /= self.spec.controller.sample_time_s if change else 1.0
             chosen = np.array(sorted(periods), dtype=int)
-            picks.append(Pick(run_index[(index, position)], 1 if change else output, chosen, sign * scale, change))
+            picked = Output.STROKE if change else output
+            picks.append(Pick(run_index[(index, position)], picked, chosen, sign * scale, change))
             row_kinds += [(kind, index, max(position, 0))] * chosen.size
         self._batch = None
         if picks:
-            self._batch = RunBatch(model, runs, picks, len(self.scenarios.points))
+            self._batch = RunBatch(data.model, runs, picks, len(self.scenarios.points))
             self._callback = self._batch.callback("run_samples")
             samples = self._callback(ca.vec(columns))
-            sliced(samples, [(role_of(kind, index, position), _MARGIN) for kind, index, position in row_kinds])
-        # frequency domain: every row in one batch, on the grid or relative to a bandwidth
-        rows: list[FrequencyRow] = []
-        placed: list[tuple[str, str, int, float]] = []  # (role, kind, point, room) per row
+            rows.add(samples, [(self._role(kind, index, position), _MARGIN) for kind, index, position in row_kinds])
 
-        def on_circle(row: FrequencyRow, role: str, kind: str = "", room: float = 0.0) -> None:
-            rows.append(row)
-            placed.append((role, kind, row.point, room))
+    def _frequency_rows(self, columns, log_bandwidths, rows: _Rows) -> list:
+        """The frequency domain's rows, on the grid or relative to a bandwidth, in one
+        batch; returns the ratio's rows of ``first_crossing`` (on the log-bandwidths)."""
+        data, spec = self.data, self.spec
+        frequency_rows: list[FrequencyRow] = []
+        placed: list[tuple[str, float]] = []  # (role, room) per row
 
-        for (index, output), omegas in sorted(windows.frequencies.items()):
-            kind = _FREQUENCY_KINDS[output]
+        def on_circle(row: FrequencyRow, role: str, room: float = 0.0) -> None:
+            frequency_rows.append(row)
+            placed.append((role, room))
+
+        for (index, output), omegas in sorted(self.windows.frequencies.items()):
             frequency_limit = data.frequency_limits[output]
             assert frequency_limit is not None  # a row of a limited figure
+            role = self._role(_FREQUENCY_KINDS[Response(output)], index)
             for omega in sorted(omegas):
-                row = FrequencyRow(index, output, omega, 1.0 / frequency_limit)
-                on_circle(row, "row", kind, _GRID_MARGIN)
+                on_circle(FrequencyRow(index, output, omega, 1.0 / frequency_limit), role, _GRID_MARGIN)
         ratio_rows = []
         for slot, index in enumerate(self.ratio_points):
             assert spec.specs.bandwidth_ratio is not None  # a ratio point: the spec sets the window
             low, high = spec.specs.bandwidth_ratio
             inner = slot * (2 if self.first_crossing else 1)
-            for fraction in _GUARD_FRACTIONS:  # |T_inner|^2 a hair above 1/2 below its crossing
-                on_circle(FrequencyRow(index, 2, float(fraction), -2.0, 1 + _GUARD_ROOM, inner), "guard")
-            on_circle(FrequencyRow(index, 2, 1.0, 2.0, -1.0, inner), "equality")  # |T_inner|^2 = 1/2
+            crossings = [(Response.T_INNER, inner)] + ([(Response.T_OUTER, inner + 1)] if self.first_crossing else [])
+            for response, bandwidth in crossings:
+                for fraction in _GUARD_FRACTIONS:  # |T|^2 a hair above 1/2 below its crossing
+                    on_circle(FrequencyRow(index, response, float(fraction), -2.0, 1 + _GUARD_ROOM, bandwidth), "guard")
+                on_circle(FrequencyRow(index, response, 1.0, 2.0, -1.0, bandwidth), "equality")  # |T|^2 = 1/2
             if self.first_crossing:
-                outer = inner + 1
-                for fraction in _GUARD_FRACTIONS:
-                    on_circle(FrequencyRow(index, 3, float(fraction), -2.0, 1 + _GUARD_ROOM, outer), "guard")
-                on_circle(FrequencyRow(index, 3, 1.0, 2.0, -1.0, outer), "equality")
-                ratio = log_bandwidths[inner] - log_bandwidths[outer]
+                ratio = log_bandwidths[inner] - log_bandwidths[inner + 1]
                 ratio_rows += [ratio - math.log(high), math.log(low) - ratio]
             else:
                 # |T_outer|^2 <= 1/2 at and above inner / low; >= 1/2 at inner / high
-                for share in sorted(windows.separation.get(index, frozenset({1.0}))):
-                    row = FrequencyRow(index, 3, share / low, 2.0, 0.0, inner)
-                    on_circle(row, "row", "bandwidth_ratio", _GRID_MARGIN)
-                on_circle(FrequencyRow(index, 3, 1.0 / high, -2.0, 1.0, inner), "guard")
-        if rows:
-            batch = FrequencyBatch(model, data.plants, rows, len(self.scenarios.points), self.bandwidth_count)
+                role = self._role("bandwidth_ratio", index)
+                for share in sorted(self.windows.separation.get(index, frozenset({1.0}))):
+                    on_circle(FrequencyRow(index, Response.T_OUTER, share / low, 2.0, 0.0, inner), role, _GRID_MARGIN)
+                on_circle(FrequencyRow(index, Response.T_OUTER, 1.0 / high, -2.0, 1.0, inner), "guard")
+        if frequency_rows:
+            count = len(self.scenarios.points)
+            batch = FrequencyBatch(data.model, data.plants, frequency_rows, count, self.bandwidth_count)
             self._frequency_callback = batch.callback("frequency_rows")
-            values = self._frequency_callback(ca.vertcat(ca.vec(columns), log_bandwidths))
-            sliced(
-                values,
-                [(role_of(kind, index) if role == "row" else role, room) for role, kind, index, room in placed],
-            )
-        # the slowest mode: within the spec's decay where it holds, inside the unit circle where stability does
+            rows.add(self._frequency_callback(ca.vertcat(ca.vec(columns), log_bandwidths)), placed)
+        return ratio_rows
+
+    def _decay_rows(self, columns, rows: _Rows) -> None:
+        """The slowest mode: within the spec's decay where it holds, inside the unit circle
+        where stability does."""
         decay_points, radii = [], []
-        slowest = math.exp(-spec.controller.sample_time_s / spec.specs.slowest_decay_s)
+        slowest = math.exp(-self.spec.controller.sample_time_s / self.spec.specs.slowest_decay_s)
         for index in range(len(self.scenarios.points)):
-            if data.holds("slowest_decay", index):
+            if self.data.holds("slowest_decay", index):
                 decay_points.append(index)
                 radii.append(slowest)
-            elif data.holds("stable", index):
+            elif self.data.holds("stable", index):
                 decay_points.append(index)
                 radii.append(1.0)
         if decay_points:
-            decay_batch = DecayBatch(model, data.plants, decay_points, radii, len(self.scenarios.points), 1 - slowest)
+            count = len(self.scenarios.points)
+            decay_batch = DecayBatch(self.data.model, self.data.plants, decay_points, radii, count, 1 - slowest)
             self._decay_callback = decay_batch.callback("slowest_modes")
-            values = self._decay_callback(ca.vec(columns))
-            sliced(values, [("spec", _MARGIN)] * len(decay_points))
-
-        def block(role: str):
-            parts = [source[chosen] for source, chosen in roles[role]]
-            return ca.vertcat(*parts) if parts else None
-
-        objective_block, spec_block = block("objective"), block("spec")
-        guard_block, equality_block = block("guard"), block("equality")
-        g_rows: list[Any] = []
-        lower_g: list[Any] = []
-        upper_g: list[Any] = []
-        if objective_block is not None:
-            values = objective_block
-            g_rows.append(values - epigraph)
-            lower_g.append(np.full(values.shape[0], -np.inf))
-            upper_g.append(np.zeros(values.shape[0]))
-            # the objective's own limit: the epigraph at most 1 (less the room) unless violated
-            g_rows.append(epigraph - violation)
-            lower_g.append([-np.inf])
-            upper_g.append([1 - _MARGIN])
-        if spec_block is not None:
-            values = spec_block
-            g_rows.append(values - violation)
-            lower_g.append(np.full(values.shape[0], -np.inf))
-            upper_g.append(1 - np.array(spec_room))
-        if ratio_rows:
-            values = ca.vertcat(*ratio_rows)
-            g_rows.append(values - violation)
-            lower_g.append(np.full(values.shape[0], -np.inf))
-            upper_g.append(np.full(values.shape[0], -_MARGIN))
-        if guard_block is not None:
-            values = guard_block
-            g_rows.append(values - violation)
-            lower_g.append(np.full(values.shape[0], -np.inf))
-            upper_g.append(np.zeros(values.shape[0]))
-        if equality_block is not None:
-            values = equality_block
-            g_rows += [values - violation, values + violation]
-            lower_g += [np.full(values.shape[0], -np.inf), np.zeros(values.shape[0])]
-            upper_g += [np.zeros(values.shape[0]), np.full(values.shape[0], np.inf)]
-        self.objective_row_count = 0 if objective_block is None else objective_block.shape[0]
-        self.row_count = self.objective_row_count + len(spec_room) + len(ratio_rows)
-        smoothing = spec.operating.schedule_smoothing * self.roughness(log_gains)
-        objective = (epigraph if objective_block is not None else 0) + PENALTY * violation + smoothing
-        variables = ca.vertcat(log_gains, log_bandwidths, epigraph, violation)
-        constraints = ca.vertcat(*g_rows) if g_rows else ca.MX(0, 1)
-        self._lbg = np.concatenate([np.ravel(v) for v in lower_g]) if g_rows else np.zeros(0)
-        self._ubg = np.concatenate([np.ravel(v) for v in upper_g]) if g_rows else np.zeros(0)
-        self._function = ca.Function("tune_rows", [variables], [objective, constraints])
-        self._nlp = {"x": variables, "f": objective, "g": constraints}
+            rows.add(self._decay_callback(ca.vec(columns)), [("spec", _MARGIN)] * len(decay_points))
 
     # -- solving ----------------------------------------------------------------
     def start_vector(self, breakpoints: Sequence[dict[str, float]], measured: Measured) -> np.ndarray:

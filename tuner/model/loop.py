@@ -29,6 +29,7 @@ largest value over the period since the first-order actuator relaxes monotonical
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import IntEnum
 from functools import cached_property, lru_cache
 
 import casadi as ca
@@ -38,7 +39,16 @@ from tuner.model.track import STEP_BLOCK
 from tuner.results.controller_reference import FirstOrderBlock, discretise
 from tuner.spec.schema import Controller, Discretization, Feedforward, Structure, Topology
 
-__all__ = ["PLANT_KEYS", "OUTPUT_KEYS", "FREQUENCY_ROWS", "LoopModel", "plant_vector", "loop_model"]
+__all__ = [
+    "PLANT_KEYS",
+    "OUTPUT_KEYS",
+    "FREQUENCY_ROWS",
+    "Output",
+    "Response",
+    "LoopModel",
+    "plant_vector",
+    "loop_model",
+]
 
 PLANT_KEYS = (
     "tau_s",
@@ -54,6 +64,25 @@ OUTPUT_KEYS = ("y_m", "stroke_m", "stroke_rate_m_s")
 FREQUENCY_ROWS = 6
 """The rows of :attr:`LoopModel.frequency`: ``|S|^2``, ``|C S|^2``, ``|T_inner|^2``,
 ``|T_outer|^2``, ``|S_outer|^2`` and ``|S_inner|^2``."""
+
+
+class Output(IntEnum):
+    """The rows of a run's outputs (:data:`OUTPUT_KEYS`), by name."""
+
+    LATERAL = 0
+    STROKE = 1
+    STROKE_RATE = 2
+
+
+class Response(IntEnum):
+    """The rows of :attr:`LoopModel.frequency` (:data:`FREQUENCY_ROWS`), by name."""
+
+    SENSITIVITY = 0
+    NOISE_GAIN = 1
+    T_INNER = 2
+    T_OUTER = 3
+    OUTER_SENSITIVITY = 4
+    INNER_SENSITIVITY = 5
 
 
 def plant_vector(tau_s: float, sensor_offset_m: float, lever_m: float, speed_m_s: float) -> np.ndarray:
