@@ -6,7 +6,8 @@ For a code tree (``--tree``, default this repository) it runs, each as one proce
 - ``tuner analyze specs/t2000.yaml``, ``--unit-runs`` times (default 3); the median wall
   time is the unit, so a tune's wall time reads in analyze units as well as seconds;
 - ``tuner tune SPEC -o TMPDIR`` for each benchmark spec (``specs/t2000.yaml`` and
-  ``benchmarks/specs/*.yaml``), each under ``timeout --signal=KILL`` (``--timeout``,
+  the benchmark specs in ``benchmarks/specs/``; the feasibility specs only when ``--specs`` names
+  them), each under ``timeout --signal=KILL`` (``--timeout``,
   default 600 s) and ``/usr/bin/time`` (wall s, user + system CPU s of the process and
   every child it waited for, peak RSS of the largest single process).
 
@@ -45,7 +46,7 @@ from pathlib import Path
 
 import yaml
 
-__all__ = ["Run", "SPECS", "analyze_unit", "main", "run_tune", "table"]
+__all__ = ["FEASIBILITY", "Run", "SPECS", "analyze_unit", "main", "run_tune", "table"]
 
 REPOSITORY = Path(__file__).resolve().parents[1]
 # name -> spec file; the order of the table
@@ -54,6 +55,12 @@ SPECS = {
     "one_gain_set": REPOSITORY / "benchmarks" / "specs" / "one_gain_set.yaml",
     "schedule5": REPOSITORY / "benchmarks" / "specs" / "schedule5.yaml",
     "lever_box": REPOSITORY / "benchmarks" / "specs" / "lever_box.yaml",
+}
+# the time to say "not feasible": each spec at 0.3 mm against the same spec at 8 mm (run with --specs)
+FEASIBILITY = {
+    f"feasibility_{kind}_{allowance}": REPOSITORY / "benchmarks" / "specs" / f"feasibility_{kind}_{allowance}.yaml"
+    for kind in ("one", "schedule")
+    for allowance in ("8mm", "0_3mm")
 }
 TIME_FORMAT = "wall=%e user=%U sys=%S maxrss_kb=%M"
 KILLED = -signal.SIGKILL  # what subprocess reports for a process ended by SIGKILL
@@ -176,7 +183,8 @@ def run_tune(name: str, tree: Path, timeout_s: float, work: Path) -> Run:
     results = work / f"{name}-{_tag(tree)}"
     shutil.rmtree(results, ignore_errors=True)
     log = work / f"{name}-{_tag(tree)}.log"
-    run = _run(f"tune {name}", tree, [*_tuner(), "tune", str(SPECS[name]), "-o", str(results)], timeout_s, log)
+    spec = {**SPECS, **FEASIBILITY}[name]
+    run = _run(f"tune {name}", tree, [*_tuner(), "tune", str(spec), "-o", str(results)], timeout_s, log)
     if run.killed:
         return run
     peak, verdict = _worst_lateral(results, log)
@@ -216,7 +224,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--tree", type=Path, default=REPOSITORY, help="code tree to measure (default: this repo)")
     parser.add_argument("--compare", type=Path, metavar="OLD_TREE", help="also run this tree, interleaved")
     parser.add_argument("--timeout", type=float, default=600.0, help="seconds before a tune is killed (600)")
-    parser.add_argument("--specs", nargs="+", choices=list(SPECS), default=list(SPECS), help="benchmark specs")
+    parser.add_argument(
+        "--specs", nargs="+", choices=[*SPECS, *FEASIBILITY], default=list(SPECS), help="benchmark specs"
+    )
     parser.add_argument("--unit-runs", type=int, default=3, help="analyze runs of the unit (median, 3)")
     parser.add_argument("--keep", type=Path, help="keep the logs and results directories here")
     options = parser.parse_args(argv)
