@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import ROOT, run_tuner, write_spec_variant
 
+from tests.helpers import ROOT, run_tuner, write_spec_variant
 from tuner.core.units import kmh_to_m_s
 from tuner.design.feasibility import BOUND, EVERY_START, bound_infeasibility, lateral_lower_bound_m
 from tuner.design.pipeline import _alone, _every_start_failed
