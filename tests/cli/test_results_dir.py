@@ -166,10 +166,9 @@ def test_unusable_output_paths_fail_first(tmp_path, capsys, no_tuning):
 # -- a results directory holds exactly one run ---------------------------------------------------
 
 
-def test_a_retune_leaves_nothing_of_an_older_run_even_when_infeasible(tmp_path, capsys):
-    spec_path = write_small_spec(tmp_path / "spec.yaml")
-    directory = tmp_path / "results"
-    assert main(["tune", str(spec_path), "-o", str(directory)]) == 0
+def test_a_retune_leaves_nothing_of_an_older_run_even_when_infeasible(tmp_path, capsys, small_tuned):
+    assert small_tuned.returncode == 0, small_tuned.stderr  # the small spec tuned (conftest: small_tuned)
+    spec_path, directory = tmp_path / "small.yaml", tmp_path / "out"
     assert main(["check", str(spec_path), str(directory)]) == 0  # check.json: the export takes the gains
     assert main(["export", str(directory)]) == 0
     (directory / "schedule_verification.csv").write_text("an older run's schedule\n")  # as a scheduled run left it
@@ -201,10 +200,9 @@ def test_a_retune_leaves_nothing_of_an_older_run_even_when_infeasible(tmp_path, 
     assert _written(directory) == {"gains.yaml", "report", "figures.json", "sensitivity.csv", "sensitivity.md"}
 
 
-def test_an_os_error_on_output_is_exit_2_and_changes_nothing(tmp_path, capsys, monkeypatch):
-    spec_path = write_small_spec(tmp_path / "spec.yaml")
-    directory = tmp_path / "results"
-    assert main(["tune", str(spec_path), "-o", str(directory)]) == 0
+def test_an_os_error_on_output_is_exit_2_and_changes_nothing(tmp_path, capsys, monkeypatch, small_tuned):
+    assert small_tuned.returncode == 0, small_tuned.stderr  # the small spec tuned (conftest: small_tuned)
+    spec_path, directory = tmp_path / "small.yaml", tmp_path / "out"
     record_passed_check(directory)  # the export takes the gains
     before = _tree(directory)
     # export: a directory where schedule.csv goes

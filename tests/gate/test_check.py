@@ -28,8 +28,8 @@ from tuner.spec.schema import load_spec
 from tuner.spec.verdicts import spec_margins
 
 ROOT = Path(__file__).resolve().parents[2]
-DEFAULT_SPEC = ROOT / "specs" / "t2000.yaml"
-COMMITTED_GAINS = T2000_GAINS  # frozen (tests/data/README.md)
+# specs/t2000.yaml and its results, frozen (tests/data/README.md): the copies here start from them
+DEFAULT_SPEC, COMMITTED_GAINS = T2000_SPEC, T2000_GAINS
 
 
 # A single gain set of the paper's tram in series (no schedule), tuned with the box's

@@ -305,11 +305,15 @@ def test_gains_outside_the_bounds_fail_the_check_naming_the_gain(tmp_path, capsy
     ("structure", "topology", "discretization"),
     list(itertools.product(["PII", "F-PI", "F-PII"], ["series", "cascade"], ["backward_euler", "tustin"])),
 )
-def test_every_controller_tunes_and_passes_the_check(tmp_path, capsys, structure, topology, discretization):
-    data = small_spec_data(structure, topology, discretization)
-    spec_path = write_small_spec(tmp_path / "spec.yaml", data)
-    directory = tmp_path / "results"
-    code = main(["tune", str(spec_path), "-o", str(directory)])
+def test_every_controller_tunes_and_passes_the_check(request, tmp_path, capsys, structure, topology, discretization):
+    if (structure, topology, discretization) == ("F-PII", "series", "backward_euler"):
+        # the small spec itself: the suite's one tune of it (conftest: small_tuned)
+        spec_path, directory = tmp_path / "small.yaml", tmp_path / "out"
+        code = request.getfixturevalue("small_tuned").returncode
+    else:
+        spec_path = write_small_spec(tmp_path / "spec.yaml", small_spec_data(structure, topology, discretization))
+        directory = tmp_path / "results"
+        code = main(["tune", str(spec_path), "-o", str(directory)])
     if structure == "F-PI" and topology == "cascade":
         # docs/model.md, the loop: the cascade closes an inner loop; F-PI has none, so the spec is refused
         assert code == 2

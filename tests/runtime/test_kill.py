@@ -274,10 +274,9 @@ sys.exit(main(sys.argv[1:]))
 """
 
 
-def test_kills_of_export_leave_every_file_whole_and_the_next_export_completes(tmp_path):
-    spec = write_small_spec(tmp_path / "small.yaml")
-    target = tmp_path / "results" / "small"
-    _run("tune", str(spec), "-o", str(target))
+def test_kills_of_export_leave_every_file_whole_and_the_next_export_completes(tmp_path, small_tuned):
+    assert small_tuned.returncode == 0, small_tuned.stderr
+    target = tmp_path / "out"  # the small spec tuned (conftest: small_tuned)
     record_passed_check(target)  # the export takes the gains
     tuned = _snapshot(target)
     export_s = _run("export", str(target))
