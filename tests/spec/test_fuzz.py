@@ -276,7 +276,9 @@ def hostile_gains_analyze(tmp_path: Path, case: tuple[bytes, tuple]) -> None:
     with workdir(tmp_path) as directory:
         gains = directory / "gains.yaml"
         gains.write_bytes(content)
-        judge(["analyze", str(DEFAULT_SPEC), "--gains", str(gains)], directory, [gains], None, recipe)
+        spec = directory / "spec.yaml"  # one speed on one curve: a file analyze accepts is evaluated in moments
+        spec.write_bytes(MINI_SPEC_BYTES)
+        judge(["analyze", str(spec), "--gains", str(gains)], directory, [gains], None, recipe)
 
 
 @_settings(EXAMPLES["gains-export"])
