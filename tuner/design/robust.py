@@ -8,7 +8,8 @@ The design starts with the nominal plant and the box's corners among its plant m
    maximises the spec's figure over its limit, from the best of the corners and from
    the centre. The gradient with respect to the plant's scales comes from CasADi's
    derivatives of the loop; the speed scale also moves ``beta`` (the tram runs the
-   curve faster), whose derivative is a central difference of the track's samples.
+   curve faster), whose derivative comes from the centerline's tangents and curvature
+   (:func:`tuner.model.track.speed_derivative`).
 2. **Judge.** The figures code evaluates the worst point found exactly.
 3. **Add and re-solve.** Every point that violates a gated spec by more than
    :data:`TOLERANCE` (relative) joins the scenario set as a plant model, and the NLP
@@ -35,7 +36,7 @@ from tuner.design.starts import run_starts
 from tuner.model.evaluate import evaluate_point, evaluate_set, scenario_inputs
 from tuner.model.loop import loop_model
 from tuner.model.scenarios import NOMINAL, OperatingPoint, PlantModel, ScenarioSet
-from tuner.model.track import STEP_BLOCK, build_scenario
+from tuner.model.track import STEP_BLOCK, build_scenario, speed_derivative
 from tuner.results.interpolation import breakpoint_gains, interpolate
 from tuner.spec.schema import Curve, Spec
 from tuner.spec.verdicts import Evaluation, margin_of, spec_margins
@@ -56,7 +57,6 @@ _ROUNDS = 4
 _SEARCH_POINTS = 3  # the tightest (speed, curve) points of each spec searched per round
 _SHARPNESS = 2000.0  # of the smooth maxima the ascent climbs (the figures code judges the answer)
 _FREQUENCY_POINTS = 600
-_SPEED_STEP = 1e-4  # relative step of the speed scale's central difference of beta
 _RUN_SPECS = {"lateral_peak": 0, "stroke": 1, "stroke_rate": 2}
 # the peaks over frequency, by row of the loop's frequency function: figures of the speed alone
 _FREQUENCY_SPECS = {"max_sensitivity": 0, "noise_gain": 1, "outer_sensitivity": 4, "inner_sensitivity": 5}
@@ -218,14 +218,22 @@ def _build_run_function(spec: Spec, speed_kmh: float, steps: int, output: int) -
     )
 
 
-def _run_inputs(spec: Spec, speed_kmh: float, curve: Curve, speed_scale: float, steps: int) -> np.ndarray:
-    inputs = scenario_inputs(build_scenario(spec, speed_kmh * speed_scale, curve))
-    padded = np.zeros((3, steps))
+def _run_inputs(
+    spec: Spec, speed_kmh: float, curve: Curve, speed_scale: float, steps: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The loop's ``W`` input (``3 x steps``) of the run at ``speed_kmh * speed_scale`` and its
+    derivative by ``speed_scale``: ``speed_kmh`` times ``d beta / d speed``
+    (:func:`tuner.model.track.speed_derivative`)."""
+    scenario, slope = speed_derivative(spec, speed_kmh * speed_scale, curve)
+    inputs = scenario_inputs(scenario)
+    by_scale = speed_kmh * np.vstack([np.zeros(scenario.steps), slope[:-1], slope[1:]])
+    padded, moved = np.zeros((3, steps)), np.zeros((3, steps))
     width = min(steps, inputs.shape[1])
-    padded[:, :width] = inputs[:, :width]
+    padded[:, :width], moved[:, :width] = inputs[:, :width], by_scale[:, :width]
     if width < steps:  # a faster run ends sooner: beta holds its last value
         padded[1:, width:] = inputs[1:, width - 1 : width]
-    return padded
+        moved[1:, width:] = by_scale[1:, width - 1 : width]
+    return padded, moved
 
 
 def _objective(spec: Spec, kind: str, speed_kmh: float, curve: Curve | None, gains: np.ndarray):
@@ -244,13 +252,8 @@ def _objective(spec: Spec, kind: str, speed_kmh: float, curve: Curve | None, gai
     function = _run_function(spec, speed_kmh, steps, _RUN_SPECS[kind])
 
     def run(scales: np.ndarray) -> tuple[float, np.ndarray]:
-        inputs = _run_inputs(spec, speed_kmh, curve, scales[1], steps)
+        inputs, moved = _run_inputs(spec, speed_kmh, curve, scales[1], steps)
         value, gradient, by_inputs = function(gains, scales, inputs)
-        step = _SPEED_STEP * scales[1]
-        moved = (
-            _run_inputs(spec, speed_kmh, curve, scales[1] + step, steps)
-            - _run_inputs(spec, speed_kmh, curve, scales[1] - step, steps)
-        ) / (2 * step)
         gradient = np.array(gradient).ravel()
         gradient[1] += float(np.sum(np.array(by_inputs) * moved))
         return float(value), gradient

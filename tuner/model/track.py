@@ -9,6 +9,13 @@ rear pivot. Arc length ``s = 0`` is where the curve (its first transition) begin
 Besides the exact geometry, the paper's quadratic approximation (eqs. 4-6) and the
 unbounded quadratic of eq. 8 are offered. All functions are plain numpy: ``beta``
 does not depend on the gains, so the loop takes it as sampled data.
+
+Every mode is a function of the front pivot's arc length alone, ``beta(t) = f(V (t -
+lead))``, so a run at another speed samples the same ``f`` on a stretched time axis and
+``d beta_k / dV = f'(V (t_k - lead)) (t_k - lead)``. :func:`beta_slope` gives ``f'``:
+for the exact geometry from the tangents at both pivots and the curvature at the rear
+one (:meth:`Centerline.curvature`), for the quadratic modes in closed form;
+:func:`speed_derivative` samples ``d beta / dV`` over a run.
 """
 
 from __future__ import annotations
@@ -29,8 +36,10 @@ __all__ = [
     "beta_quadratic",
     "beta_quadratic_unbounded",
     "beta_of_time",
+    "beta_slope",
     "run_duration_s",
     "build_scenario",
+    "speed_derivative",
     "STEP_BLOCK",
     "SpeedProfile",
     "SpeedChangeScenario",
@@ -82,6 +91,27 @@ class Centerline:
             in_exit = (s > end_arc) & (s <= self.length_m)
             psi = np.where(in_exit, alpha - (self.length_m - s) ** 2 / (2 * r * lc), psi)
         return np.where(s > self.length_m, alpha, psi)
+
+    def curvature(self, s_m: np.ndarray) -> np.ndarray:
+        """Curvature (1/m) at arc length ``s_m`` (m): the derivative of :meth:`heading`.
+
+        0 on the straights, rising linearly to ``1/R`` over the entry clothoid, ``1/R``
+        on the arc, falling back over the exit clothoid. At a knot, where it jumps when
+        the transitions are 0, the value of the piece the knot ends is taken (as
+        :meth:`heading` takes it)."""
+        s = np.asarray(s_m, dtype=float)
+        r, lc = self.radius_m, self.transition_m
+        end_arc = lc + self.arc_m
+        kappa = np.where((s > lc) & (s <= end_arc), 1 / r, 0.0)
+        if lc > 0:
+            kappa = np.where((s > 0) & (s <= lc), s / (r * lc), kappa)
+            kappa = np.where((s > end_arc) & (s <= self.length_m), (self.length_m - s) / (r * lc), kappa)
+        return kappa
+
+    def tangent(self, s_m: np.ndarray) -> np.ndarray:
+        """Unit tangents at arc lengths ``s_m`` (m), shape ``(2, n)``."""
+        psi = self.heading(np.atleast_1d(np.asarray(s_m, dtype=float)))
+        return np.stack([np.cos(psi), np.sin(psi)])
 
     def position(self, s_m: np.ndarray) -> np.ndarray:
         """Points (m) at arc lengths ``s_m``, shape ``(2, n)``; origin at the curve start.
@@ -139,6 +169,12 @@ def beta_exact(centerline: Centerline, s_front_m: np.ndarray, wheelbase_m: float
     on the arc exactly.
     """
     s_front = np.atleast_1d(np.asarray(s_front_m, dtype=float))
+    s_rear, chord = _rear_pivot(centerline, s_front, wheelbase_m)
+    return np.arctan2(chord[1], chord[0]) - centerline.heading(s_rear)
+
+
+def _rear_pivot(centerline: Centerline, s_front: np.ndarray, wheelbase_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """The rear pivot's arc length (m) and the chord from it to the front pivot (m, ``2 x n``)."""
     front = centerline.position(s_front)
     s_rear = s_front - wheelbase_m
     for _ in range(30):
@@ -150,8 +186,50 @@ def beta_exact(centerline: Centerline, s_front_m: np.ndarray, wheelbase_m: float
         s_rear = s_rear - step
         if np.max(np.abs(step)) < 1e-13 * max(1.0, wheelbase_m):
             break
-    chord = front - centerline.position(s_rear)
-    return np.arctan2(chord[1], chord[0]) - centerline.heading(s_rear)
+    return s_rear, front - centerline.position(s_rear)
+
+
+def _beta_exact_slope(centerline: Centerline, s_front_m: np.ndarray, wheelbase_m: float) -> np.ndarray:
+    """``d beta / d s_front`` (rad/m) of :func:`beta_exact`.
+
+    With the chord ``c = p(s_f) - p(s_r)`` held at length ``P``, ``c . dc = 0`` gives the
+    rear pivot's motion ``ds_r = (c . t_f) / (c . t_r) ds_f`` (``t`` the unit tangents);
+    the chord turns by ``(c x t_f - (c x t_r) ds_r) / |c|^2`` and the rear tangent by
+    the curvature there times ``ds_r``."""
+    s_front = np.atleast_1d(np.asarray(s_front_m, dtype=float))
+    s_rear, chord = _rear_pivot(centerline, s_front, wheelbase_m)
+    front, rear = centerline.tangent(s_front), centerline.tangent(s_rear)
+    rear_rate = (chord[0] * front[0] + chord[1] * front[1]) / (chord[0] * rear[0] + chord[1] * rear[1])
+    cross_front = chord[0] * front[1] - chord[1] * front[0]
+    cross_rear = chord[0] * rear[1] - chord[1] * rear[0]
+    turn = (cross_front - cross_rear * rear_rate) / np.sum(chord**2, axis=0)
+    return turn - centerline.curvature(s_rear) * rear_rate
+
+
+def _entry_slope(s_m: np.ndarray, radius_m: float, wheelbase_m: float, bounded: bool) -> np.ndarray:
+    """``d/ds`` (rad/m) of the quadratic entry ``s^2 / (2 P R)``, held at ``P`` when ``bounded``."""
+    s = np.maximum(np.asarray(s_m, float), 0.0)
+    inside = s <= wheelbase_m if bounded else np.ones_like(s, dtype=bool)
+    return np.where(inside, s / (wheelbase_m * radius_m), 0.0)
+
+
+def beta_slope(
+    centerline: Centerline, disturbance: Disturbance, s_front_m: np.ndarray, wheelbase_m: float
+) -> np.ndarray:
+    """``d beta / d s_front`` (rad/m) with the front pivot at arc lengths ``s_front_m`` (m).
+
+    The exact geometry as :func:`_beta_exact_slope` says; the quadratic modes are eqs.
+    4-6 and 8 in distance (:func:`beta_of_distance`), differentiated in closed form.
+    At a knot, where the exact slope jumps (transitions of 0) and the quadratic one
+    at the end of its entry, the value of the piece the knot ends is taken."""
+    s = np.atleast_1d(np.asarray(s_front_m, dtype=float))
+    radius = centerline.radius_m
+    if disturbance is Disturbance.QUADRATIC_UNBOUNDED:
+        return _entry_slope(s, radius, wheelbase_m, bounded=False)
+    if disturbance is Disturbance.QUADRATIC:
+        arc = radius * centerline.angle_rad
+        return _entry_slope(s, radius, wheelbase_m, True) - _entry_slope(s - arc, radius, wheelbase_m, True)
+    return _beta_exact_slope(centerline, s, wheelbase_m)
 
 
 def _quadratic_entry(tau_s: np.ndarray, speed_m_s: float, radius_m: float, wheelbase_m: float) -> np.ndarray:
@@ -268,6 +346,20 @@ def _sampled_run(sample_time_s, lead_s, settle_s, transition_m, disturbance, whe
     beta = _beta(times, lead_s, transition_m, disturbance, wheelbase_m, speed_kmh, curve)
     beta.setflags(write=False)  # shared between callers
     return Scenario(speed_kmh, curve, sample_time_s, beta)
+
+
+def speed_derivative(spec: Spec, speed_kmh: float, curve: Curve) -> tuple[Scenario, np.ndarray]:
+    """The run of :func:`build_scenario` at ``speed_kmh`` and ``d beta_k / d speed`` (rad per
+    km/h) at each of its samples: ``f'(V (t_k - lead)) (t_k - lead)`` (the module's
+    docstring), with ``f'`` of :func:`beta_slope`. The number of samples is held: the
+    run's length moves with the speed in whole blocks, after the rear pivot has left the
+    curve, where ``beta`` no longer moves."""
+    scenario = build_scenario(spec, speed_kmh, curve)
+    track = spec.track
+    centerline = Centerline(curve.radius_m, math.radians(curve.angle_deg), track.transition_m)
+    since_entry = np.arange(scenario.beta_rad.size) * scenario.sample_time_s - track.lead_s
+    slope = beta_slope(centerline, track.disturbance, kmh_to_m_s(speed_kmh) * since_entry, spec.vehicle.wheelbase_m)
+    return scenario, slope * since_entry * kmh_to_m_s(1.0)
 
 
 # -- a speed change through a curve (track.speed_changes) --------------------------------
