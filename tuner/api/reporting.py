@@ -3,6 +3,7 @@ line's curves through the independent check."""
 
 from __future__ import annotations
 
+import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -53,7 +54,9 @@ def report(results_dir: str | os.PathLike, spec: SpecLike | None = None, figure:
     ``spec``: the spec tuned (default ``specs/<spec_name>.yaml`` of gains.yaml);
     ``figure``: redraw only this figure's PNG. The page opens with the verdicts: the
     tune's, the check's as ``check.json`` records it for these gains (or "not checked"),
-    the tightest margin and the schedule's range.
+    the tightest margin and the schedule's range. The parts a tune's time limit deferred
+    (``run.json``'s ``deferred``: the sensitivities, the report) are written too, and
+    ``run.json`` then lists none.
 
     Raises
     ------
@@ -66,11 +69,38 @@ def report(results_dir: str | os.PathLike, spec: SpecLike | None = None, figure:
     path = require_source(spec, path, "the report")
     try:
         require_this_spec(directory / "gains.yaml", spec.name, path)
-        record = read_report_inputs(directory, spec).record
+        inputs = read_report_inputs(directory, spec)
+        record = inputs.record
         verify_provenance(record, directory / "gains.yaml", path)
     except StaleResultError as stale:
         return ReportOutcome(None, str(stale))
-    return ReportOutcome(write_report(directory, spec, path, figure=figure))
+    deferred = inputs.run.get("deferred") or []
+    parts = {entry.get("part") for entry in deferred if isinstance(entry, dict)}
+    if "the sensitivities" in parts and figure is None:
+        _write_sensitivities(directory, spec, record)
+    page = write_report(directory, spec, path, figure=figure)
+    if deferred and figure is None:  # every deferred part is written now
+        _undefer(directory / "run.json")
+    return ReportOutcome(page)
+
+
+def _write_sensitivities(directory: Path, spec: Spec, record: GainsRecord) -> None:
+    """The sensitivity files a tune deferred (its time limit ran out), from the gains file."""
+    from tuner.design.sensitivity import sensitivity_table
+    from tuner.design.sensitivity_files import sensitivity_csv, sensitivity_markdown
+
+    if record.schedule:
+        table = sensitivity_table(spec, schedule=[dict(row) for row in record.schedule])
+    else:
+        table = sensitivity_table(spec, dict(record.gains))
+    write_atomic(directory / "sensitivity.csv", sensitivity_csv(table))
+    write_atomic(directory / "sensitivity.md", sensitivity_markdown(table, spec))
+
+
+def _undefer(path: Path) -> None:
+    document = json.loads(path.read_text(encoding="utf-8"))
+    document.pop("deferred", None)
+    write_atomic(path, json.dumps(document, indent=2) + "\n")
 
 
 @dataclass(frozen=True)

@@ -6,16 +6,26 @@ the margin ``specs.min_margin_pct`` asks, its schedule (if any) holds at every
 verified speed and plant, the robust stability screen finds every plant stable, no
 concern of :func:`tuner.spec.trust.trust_reasons` stands and the time limit did not
 stop the run. Each reason it is not met is one line of :attr:`Design.reasons`.
+
+The time limit (``solver.time_limit_s``, ``time_limit``) bounds the whole call: the
+design's searches end early enough to leave :func:`verdict_reserve_s` for the work the
+verdict needs (the schedule's and the gate's verification, the stability screen, the
+files), which always runs to its end. The parts the verdict does not need, the
+sensitivities and the report, run with what is left of the budget
+(:func:`tuner.runtime.deadline.call_within`); when it runs out first they are deferred:
+:attr:`Design.deferred` and ``run.json`` say which, and ``tuner report DIR`` writes them.
 """
 
 from __future__ import annotations
 
+import functools
 import math
+import shlex
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 from tuner.api.specs import SpecLike, require_source, spec_of, with_solver
-from tuner.core.atomic import check_output_directory, stage_directory
+from tuner.core.atomic import check_output_directory, clean_stale, stage_directory
 from tuner.core.errors import OutputError
 from tuner.core.progress import Progress, ProgressCallback, quiet
 from tuner.core.version import __version__
@@ -32,12 +42,21 @@ from tuner.results.figures_file import speed_change_entries
 from tuner.results.gains import another_spec
 from tuner.results.interpolation import interpolate
 from tuner.results.tables import evaluation_json
-from tuner.runtime.deadline import time_budget
+from tuner.runtime.deadline import call_within, command_remaining_s, reserve, time_budget
 from tuner.runtime.processes import RecordedWarning, recorded_warnings
 from tuner.spec.schema import Spec, spec_sha256
 from tuner.spec.verdicts import Evaluation, spec_margins
 
-__all__ = ["Design", "Failure", "tune", "tune_stages", "warning_notes"]
+__all__ = [
+    "Deferred",
+    "Design",
+    "Failure",
+    "design_sensitivities",
+    "tune",
+    "tune_stages",
+    "verdict_reserve_s",
+    "warning_notes",
+]
 
 # the report's modules (python-control, matplotlib), needed only at the end: imported on a
 # thread while the design runs (tuner.runtime.preload), not before it
@@ -85,6 +104,18 @@ class Failure:
 
 
 @dataclass(frozen=True)
+class Deferred:
+    """A part of the tune the time limit left for later: ``part`` (``"the sensitivities"``
+    or ``"the report"``) and ``command``, what produces it afterwards."""
+
+    part: str
+    command: str
+
+    def as_dict(self) -> dict[str, str]:
+        return {"part": self.part, "command": self.command}
+
+
+@dataclass(frozen=True)
 class Design:
     """A tuned design and its verdict, as :func:`tune` returns it.
 
@@ -114,6 +145,8 @@ class Design:
         Its ``report/index.html``.
     files : tuple of str
         The names of the files written in ``directory`` besides the report.
+    deferred : tuple of Deferred
+        The parts the time limit left for later, and the command that produces each.
     """
 
     spec: Spec
@@ -129,6 +162,7 @@ class Design:
     directory: Path | None = None
     report: Path | None = None
     files: tuple[str, ...] = ()
+    deferred: tuple[Deferred, ...] = ()
 
     @property
     def verdict(self) -> str:
@@ -274,7 +308,8 @@ def tune(
     target = _prepare(spec, path, out, force)
     report = progress or quiet
     with time_budget(spec.solver.time_limit_s), recorded_warnings() as caught:
-        result = design_tune(spec, progress=report, preload=_REPORT_MODULES if target is not None else ())
+        with reserve(verdict_reserve_s(spec)):
+            result = design_tune(spec, progress=report, preload=_REPORT_MODULES if target is not None else ())
         schedule = result.schedule
         report(Progress(VERDICT, "the robust stability screen"))
         screen = robust_stability(spec, result.gains, schedule.rows if schedule is not None else None)
@@ -283,28 +318,93 @@ def tune(
         if spec.track.speed_changes:
             report(Progress(VERDICT, "the speed changes through a curve (design model)"))
         speed_changes = evaluate_speed_changes(spec, result.gains, rows)  # not held by the NLP: evaluated, recorded
-        table, speeds = None, []
+        table, speeds, deferred = None, [], []
         if met:
             report(Progress(SENSITIVITIES, "d(figure)/d(parameter) at every grid point"))
-            table = sensitivity_table(spec, schedule=schedule.rows) if schedule is not None else None
-            table = table if table is not None else sensitivity_table(spec, result.gains)
+            done, table = call_within(command_remaining_s() - _FILES_S, design_sensitivities, spec, result)
+            if not done:
+                deferred.append(Deferred(SENSITIVITIES, _later_command(spec, path, target)))
         elif not (result.status.met and math.isfinite(result.objective)):
-            speeds = diagnose(spec, result, progress=report)
-    design = Design(
-        spec=spec,
-        result=result,
-        met=met,
-        reasons=tuple(reasons),
-        stability=screen,
-        speed_changes=tuple(speed_changes),
-        at_bounds=tuple(tuned_at_bounds(spec, result)),
-        diagnosis=tuple(speeds),
-        sensitivities=table,
-        warnings=tuple(caught),
+            with reserve(_FILES_S):
+                speeds = diagnose(spec, result, progress=report)
+        design = Design(
+            spec=spec,
+            result=result,
+            met=met,
+            reasons=tuple(reasons),
+            stability=screen,
+            speed_changes=tuple(speed_changes),
+            at_bounds=tuple(tuned_at_bounds(spec, result)),
+            diagnosis=tuple(speeds),
+            sensitivities=table,
+            warnings=tuple(caught),
+            deferred=tuple(deferred),
+        )
+        if target is None:
+            return design
+        return _write(design, target[1], target[0], rows, report)
+
+
+_FILES_S = 1.0  # the seconds the tune keeps for writing its files once the verdict is known
+
+
+def verdict_reserve_s(spec: Spec) -> float:
+    """The seconds of the budget the design's searches leave to the work the verdict
+    needs after them: the last verification of the schedule, the gate's models, the
+    stability screen and the files (the parts the verdict does not need run with what
+    is left, or are deferred).
+
+    The verification's cost is its count of runs, each through every curve: the
+    verification speeds times the plant models (the design's, and the gate's harsh one
+    and the box's corners), at :data:`_RUN_S` each, over ``solver.workers`` processes. The
+    reserve is that, but at most :data:`_MOST_RESERVED` of the budget, so the searches
+    always get a share; past it the verification runs to its end beyond the budget."""
+    from tuner.design.gate_models import gate_models, verification_speeds
+    from tuner.design.pipeline import design_models
+    from tuner.model.scenarios import ScenarioSet
+
+    breakpoints = (
+        ScenarioSet.schedule_of_spec(spec).breakpoints_kmh
+        if spec.operating.schedule_step_kmh is not None
+        else [max(spec.operating.speeds_kmh)]
     )
+    speeds = len(verification_speeds(spec, breakpoints))
+    models = (len(design_models(spec)) if len(breakpoints) > 1 else 0) + len(gate_models(spec, len(breakpoints) == 1))
+    runs = speeds * models * len(spec.track.curves)
+    seconds = _FILES_S + runs * _RUN_S * _run_length_s(spec) / max(1, spec.solver.workers)
+    return min(seconds, _MOST_RESERVED * spec.solver.time_limit_s)
+
+
+# seconds of verification per second of simulated run, per run (a plant model at a speed
+# through a curve): t2000's schedule (67 speeds x 17 models x 3 curves, runs of 21-28 s)
+# verified in 40 s and its gate's models in 24 s on one process of a 2-core machine at
+# load 10, 0.49 and 0.30 ms; the larger, so a quiet machine keeps a wide margin
+_RUN_S = 5e-4
+_MOST_RESERVED = 0.5
+
+
+def _run_length_s(spec: Spec) -> float:
+    """The longest run of the grid (s of simulated time): the slowest speed through the longest curve."""
+    from tuner.model.track import run_duration_s
+
+    slowest = min(spec.operating.speeds_kmh)
+    return max(run_duration_s(spec, slowest, curve) for curve in spec.track.curves)
+
+
+def design_sensitivities(spec: Spec, result: TuneResult) -> list:
+    """The sensitivity table of a tuned design (``sensitivity.csv``): at every grid point,
+    with the schedule's gains there or the one gain set."""
+    schedule = result.schedule
+    table = sensitivity_table(spec, schedule=schedule.rows) if schedule is not None else None
+    return table if table is not None else sensitivity_table(spec, result.gains)
+
+
+def _later_command(spec: Spec, path: Path | None, target: tuple[Path, Path] | None) -> str:
+    """What produces a deferred part afterwards: ``tuner report DIR --spec SPEC`` for a
+    results directory, else :func:`design_sensitivities` in Python."""
     if target is None:
-        return design
-    return _write(design, target[1], target[0], rows, report)
+        return "tuner.api.tuning.design_sensitivities(design.spec, design.result)"
+    return shlex.join(["tuner", "report", str(target[0]), "--spec", str(target[1])])
 
 
 def _files(design: Design, spec_path: Path, rows: list[dict[str, float]]) -> dict[str, str]:
@@ -317,7 +417,7 @@ def _files(design: Design, spec_path: Path, rows: list[dict[str, float]]) -> dic
         "gains.yaml": gains_yaml(
             spec, digest, result, __version__, verdict, warnings, str(spec_path), stability=design.stability
         ),
-        "run.json": run_json(result, __version__),
+        "run.json": run_json(result, __version__, [part.as_dict() for part in design.deferred]),
     }
     if result.schedule is not None:
         files["schedule_verification.csv"] = schedule_verification_csv(result.schedule)
@@ -340,11 +440,19 @@ def _write(
     design: Design, spec_path: Path, directory: Path, rows: list[dict[str, float]], report: ProgressCallback
 ) -> Design:
     files = _files(design, spec_path, rows)
+    deferred = list(design.deferred)
     with stage_directory(directory) as staging:
         for name, text in files.items():
             (staging / name).write_text(text, encoding="utf-8")
         report(Progress(REPORT, "writing the report"))
         from tuner.report.page import write_report  # imported while the tune ran (_REPORT_MODULES)
 
-        page = write_report(staging, design.spec, spec_path, shown_as=directory)
-    return replace(design, directory=directory, report=directory / page.relative_to(staging), files=tuple(files))
+        written = functools.partial(write_report, shown_as=directory)
+        done, page = call_within(command_remaining_s(), written, staging, design.spec, spec_path)
+        if not done:  # what the stopped report left beside its folder goes; run.json says what to run
+            clean_stale(staging / "report")
+            deferred.append(Deferred(REPORT, _later_command(design.spec, spec_path, (directory, spec_path))))
+            files["run.json"] = run_json(design.result, __version__, [part.as_dict() for part in deferred])
+            (staging / "run.json").write_text(files["run.json"], encoding="utf-8")
+    shown = None if page is None else directory / page.relative_to(staging)
+    return replace(design, directory=directory, report=shown, files=tuple(files), deferred=tuple(deferred))

@@ -176,7 +176,13 @@ def run_tune(
         design = tune(spec, out=directory, progress=draw, force=force)
     _draw(console, design, wide)
     console.print(f"wrote {design.directory}/", soft_wrap=True, highlight=False)
-    console.print(f"report: {design.report}", soft_wrap=True, highlight=False)
+    if design.report is not None:
+        console.print(f"report: {design.report}", soft_wrap=True, highlight=False)
+    if design.deferred:  # one line: what the time limit left for later, and the command that writes it
+        parts = " and ".join(part.part for part in design.deferred)
+        commands = sorted({part.command for part in design.deferred})
+        line = f"deferred (time limit): {parts}; {' and '.join(commands)} writes them (run.json: deferred)"
+        console.print(line, soft_wrap=True, markup=False, highlight=False)
     if design.diagnosis_path is not None:
         console.print(f"diagnosis: {design.diagnosis_path}", soft_wrap=True, highlight=False)
     return 0 if design.met else 1

@@ -174,9 +174,13 @@ def _allowed(spec: Spec) -> bool | list[str]:
     return allowed if isinstance(allowed, bool) else list(allowed)
 
 
-def run_json(result: TuneResult, version: str) -> str:
-    """``run.json``: what differs from run to run (the solve time, s); not meant to be tracked."""
-    return json.dumps({"tool_version": version, "solve_time_s": round(result.solve_time_s, 3)}, indent=2) + "\n"
+def run_json(result: TuneResult, version: str, deferred: Sequence[dict[str, str]] = ()) -> str:
+    """``run.json``: what differs from run to run (the solve time, s; the parts the time
+    limit deferred, each with the command that produces it); not meant to be tracked."""
+    record: dict[str, object] = {"tool_version": version, "solve_time_s": round(result.solve_time_s, 3)}
+    if deferred:
+        record["deferred"] = list(deferred)
+    return json.dumps(record, indent=2) + "\n"
 
 
 def diagnosis_markdown(
