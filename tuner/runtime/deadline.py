@@ -128,7 +128,9 @@ def call_within(seconds: float, function: Callable[..., Any], *arguments: Any) -
         return True, function(*arguments)
     context = multiprocessing.get_context("fork")
     receiver, sender = context.Pipe(duplex=False)
-    process = context.Process(target=_child, args=(function, arguments, sender), daemon=True)
+    # not a daemon: the child may start processes of its own (the sensitivities' executor); it is
+    # joined below, killed first when the time ran out
+    process = context.Process(target=_child, args=(function, arguments, sender), daemon=False)
     process.start()
     sender.close()
     try:
