@@ -197,9 +197,13 @@ def _allowed(spec: Spec) -> bool | list[str]:
     return allowed if isinstance(allowed, bool) else list(allowed)
 
 
-def run_json(result: TuneResult, version: str) -> str:
-    """``run.json``: what differs from run to run (the solve time, s); not meant to be tracked."""
-    return json.dumps({"tool_version": version, "solve_time_s": round(result.solve_time_s, 3)}, indent=2) + "\n"
+def run_json(result: TuneResult, version: str, deferred: Sequence[dict[str, str]] = ()) -> str:
+    """``run.json``: what differs from run to run (the solve time, s; the parts the time
+    limit deferred, each with the command that produces it); not meant to be tracked."""
+    record: dict[str, object] = {"tool_version": version, "solve_time_s": round(result.solve_time_s, 3)}
+    if deferred:
+        record["deferred"] = list(deferred)
+    return json.dumps(record, indent=2) + "\n"
 
 
 def diagnosis_markdown(
@@ -220,6 +224,7 @@ def diagnosis_markdown(
             else []
         ),
         "",
+        *([*result.infeasibility.markdown(spec), ""] if result.infeasibility is not None else []),
         _answer_line(kind, result),
         "",
     ]
@@ -302,9 +307,9 @@ def _answer_line(kind: str, result: TuneResult) -> str:
     gains = ", ".join(f"{k} = {v:.6g}" for k, v in result.gains.items())
     if result.physical:
         return (
-            "The tune stopped before optimising: the actuator's stroke and rate limits cannot hold these curves "
-            "within the lateral allowance for any gains (tuner/design/feasibility.py). The figures below are of "
-            f"the spec's gains (else the convex first design): {gains}"
+            "The tune stopped before optimising: the lower bound above exceeds the lateral allowance, so no gains "
+            "can meet it (tuner/design/feasibility.py). The figures below are of the spec's gains (else the "
+            f"convex first design): {gains}"
         )
     where = " at the highest grid speed" if result.schedule is not None else ""
     return f"Least-violating {kind} (never worse than the spec's own gains or any start): {gains}{where}"

@@ -29,6 +29,7 @@ largest value over the period since the first-order actuator relaxes monotonical
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import IntEnum
 from functools import cached_property, lru_cache
 
 import casadi as ca
@@ -38,7 +39,16 @@ from tuner.model.track import STEP_BLOCK
 from tuner.results.controller_reference import FirstOrderBlock, discretise
 from tuner.spec.schema import Controller, Discretization, Feedforward, Structure, Topology
 
-__all__ = ["PLANT_KEYS", "OUTPUT_KEYS", "FREQUENCY_ROWS", "LoopModel", "plant_vector", "loop_model"]
+__all__ = [
+    "PLANT_KEYS",
+    "OUTPUT_KEYS",
+    "FREQUENCY_ROWS",
+    "Output",
+    "Response",
+    "LoopModel",
+    "plant_vector",
+    "loop_model",
+]
 
 PLANT_KEYS = (
     "tau_s",
@@ -56,6 +66,25 @@ FREQUENCY_ROWS = 6
 ``|T_outer|^2``, ``|S_outer|^2`` and ``|S_inner|^2``."""
 
 
+class Output(IntEnum):
+    """The rows of a run's outputs (:data:`OUTPUT_KEYS`), by name."""
+
+    LATERAL = 0
+    STROKE = 1
+    STROKE_RATE = 2
+
+
+class Response(IntEnum):
+    """The rows of :attr:`LoopModel.frequency` (:data:`FREQUENCY_ROWS`), by name."""
+
+    SENSITIVITY = 0
+    NOISE_GAIN = 1
+    T_INNER = 2
+    T_OUTER = 3
+    OUTER_SENSITIVITY = 4
+    INNER_SENSITIVITY = 5
+
+
 def plant_vector(tau_s: float, sensor_offset_m: float, lever_m: float, speed_m_s: float) -> np.ndarray:
     """The ``plant`` input of the loop functions, with the feed-forward's model exact."""
     return np.array([tau_s, sensor_offset_m, lever_m, speed_m_s, tau_s, lever_m, 1.0, 0.0])
@@ -69,7 +98,7 @@ def _FirstOrder(pole, state_gain, feedthrough) -> FirstOrderBlock:  # noqa: N802
 
 def _discretise(b1, b0, a1, a0, sample_time_s: float, method: Discretization) -> FirstOrderBlock:
     """``(b1 s + b0) / (a1 s + a0)`` by backward Euler or Tustin (s in 1/s); a module
-    function so that a test can plant a wrong rule (tests/test_gate.py)."""
+    function so that a test can plant a wrong rule (tests/gate/test_gate.py)."""
     return discretise(b1, b0, a1, a0, sample_time_s, method)
 
 
