@@ -17,6 +17,7 @@ from tuner.report.inputs import ReportInputs
 from tuner.report.margins import LoopMargins
 from tuner.report.plotdata import GridCell, speed_label
 from tuner.results.tables import FIGURE_SPECS, shown_figure
+from tuner.spec.figures import FIGURES, LATERAL_TARGET
 from tuner.spec.schema import Spec, spec_sha256
 from tuner.spec.verdicts import FIGURE_KEYS, PointFigures
 
@@ -29,25 +30,11 @@ _REPORT_SOFTWARE = (
     ("python-control", "control"),
     ("matplotlib", "matplotlib"),
 )
-_HEADERS = {  # the full table's column headers: the console tables' words, with units
-    "lateral_peak_mm": "lateral mm",
-    "overshoot_pct": "overshoot %",
-    "inner_bandwidth_rad_s": "inner rad/s",
-    "outer_first_crossing_rad_s": "outer 1st rad/s",
-    "outer_last_crossing_rad_s": "outer last rad/s",
-    "outer_bandwidth_rad_s": "outer rad/s",
-    "bandwidth_ratio": "ratio",
-    "max_sensitivity": "Ms",
-    "max_complementary_sensitivity": "Mt",
-    "noise_gain": "noise",
-    "stroke_peak_mm": "stroke mm",
-    "stroke_rate_peak_mm_s": "rate mm/s",
-    "slowest_decay_s": "decay s",
-    "spectral_radius": "spectral radius",
-    "steady_state_error_mm": "steady error mm",
-    "outer_max_sensitivity": "outer-loop Ms",
-    "inner_max_sensitivity": "inner-loop Ms",
-    "delay_margin_s": "delay margin s",
+_HEADERS = {  # the full table's column headers: the console tables' labels, each with its unit
+    figure.key: figure.label
+    if not figure.unit or figure.label.endswith(figure.unit)
+    else f"{figure.label} {figure.unit}"
+    for figure in FIGURES
 }
 
 
@@ -132,7 +119,7 @@ def _figure_cell(cell: GridCell, key: str) -> object:
     check = FIGURE_SPECS.get(key)
     if check is not None and cell.figures.checks.get(check) is False:
         return (f"{text} ✗", "fail")
-    if key == "lateral_peak_mm" and cell.figures.checks.get("lateral_target") is False:
+    if key == "lateral_peak_mm" and cell.figures.checks.get(LATERAL_TARGET) is False:
         return (text, "near")
     return text
 
