@@ -1,8 +1,6 @@
 # Benchmark: the one-gain-set grid tune. specs/t2000.yaml without
-# operating.schedule_step_kmh and without robustness (nominal plant), and with the
-# window relaxed to [2.5, 10]: with [5, 10] no single gain set holds the window over
-# 6-18 km/h (the outer bandwidth grows with V, the inner one does not), so the tune
-# could only fail and there would be no best answer to compare with.
+# operating.schedule_step_kmh and without robustness (nominal plant), in the series
+# form the paper analyses, which closes one loop and so holds no bandwidth window.
 # The paper's test tram: VBZ Be 4/6 "Tram 2000" with an actively steered rear wheelset.
 # Source of every figure: the paper, section 4, unless a comment says otherwise (docs/figures.md).
 name: bench_one_gain_set
@@ -49,14 +47,8 @@ operating:
 specs:
   lateral_peak_mm: 8.0      # lateral allowance, section 4
   lateral_target_mm: 5.5    # design target, section 4
-  # inner / outer bandwidth, 5 to 10 as the paper states it (section 4), held at every
-  # speed the controller runs at. The outer bandwidth grows with V (eq. 20: 0.95 ->
-  # 2.38 rad/s from 6 to 18 km/h) and the inner one does not, so no single gain set
-  # holds this window over a 3:1 speed range: the gain schedule (schedule_step_kmh)
-  # is the design.
-  bandwidth_ratio: [2.5, 10]
-  # first crossings, the paper's reading; a tree without this key reads the ratio so too,
-  # so design_core.py --compare tunes the same problem on both
+  # series closes one loop (C1 C2 G2 G1), so there is no inner / outer bandwidth ratio to
+  # hold (docs/figures.md); its one loop's bandwidth is read as the first crossing
   bandwidth_definition: first_crossing
   overshoot_pct: 20
   max_sensitivity: 1.8

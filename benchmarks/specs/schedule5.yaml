@@ -48,14 +48,8 @@ operating:
 specs:
   lateral_peak_mm: 8.0      # lateral allowance, section 4
   lateral_target_mm: 5.5    # design target, section 4
-  # inner / outer bandwidth, 5 to 10 as the paper states it (section 4), held at every
-  # speed the controller runs at. The outer bandwidth grows with V (eq. 20: 0.95 ->
-  # 2.38 rad/s from 6 to 18 km/h) and the inner one does not, so no single gain set
-  # holds this window over a 3:1 speed range: the gain schedule (schedule_step_kmh)
-  # is the design.
-  bandwidth_ratio: [5, 10]
-  # first crossings, the paper's reading; a tree without this key reads the ratio so too,
-  # so design_core.py --compare tunes the same problem on both
+  # series closes one loop (C1 C2 G2 G1), so there is no inner / outer bandwidth ratio to
+  # hold (docs/figures.md); its one loop's bandwidth is read as the first crossing
   bandwidth_definition: first_crossing
   overshoot_pct: 20
   max_sensitivity: 1.8
