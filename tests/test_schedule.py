@@ -277,3 +277,74 @@ def test_no_re_solve_starts_once_the_time_budget_has_run_out(tmp_path, monkeypat
     assert tried == [] and extra == []
     assert final is scenarios and kept is record
     assert schedule.breakpoints_kmh == [6.0, 18.0] and not schedule.passed
+
+
+def test_the_refinement_stops_when_a_re_solve_leaves_the_same_failure(tmp_path, monkeypatch):
+    # The shifted ends fail Ms between them (above). A re-solve that returns its start
+    # (the schedule as it was, the added breakpoint on its straight line) leaves the same
+    # plant failing the same spec by the same margin: the refinement stops after that one
+    # re-solve and says why, rather than adding breakpoints until its rounds or the
+    # budget run out. The schedule it verified last is the answer, not met.
+    spec, scenarios, record = _ends_case(tmp_path)
+    tried = []
+
+    def same_re_solve(spec, refined, starts, progress, *, restarts=True):
+        tried.append(refined.breakpoints_kmh)
+        return [(replace(record, name="refined", breakpoints=starts[0][1]), [])]
+
+    monkeypatch.setattr(tuner.design.schedule, "run_starts", same_re_solve)
+    _, _, schedule, extra = refine_schedule(spec, scenarios, record, lambda _: None)
+    assert len(tried) == 1 and len(extra) == 1
+    assert len(schedule.rows) == 3 and len(schedule.added_kmh) == 1
+    assert not schedule.passed
+    assert schedule.stopped is not None and "max_sensitivity" in schedule.stopped
+    assert "still fails on the nominal plant" in schedule.stopped
+
+
+def _verdict(speed: float, model, margin: float, breakpoint: bool = False):
+    failing = ("lateral_peak",) if margin < 0 else ()
+    return tuner.design.schedule.SpeedVerdict(speed, breakpoint, model, {}, 1.0, margin, "lateral_peak", failing)
+
+
+def test_an_added_breakpoint_holds_the_models_near_binding_in_its_interval():
+    # Margins by hand: between 6 and 8 km/h corner a binds (-1%) and corner b is 5% from
+    # its limit; corner c holds by 40% there and binds only in the next interval.
+    from tuner.model.scenarios import PlantModel
+
+    a, b, c = PlantModel(tau_scale=0.7), PlantModel(tau_scale=1.3), PlantModel(speed_scale=1.1)
+    nominal = OperatingPoint(6.0).model
+    verdicts = [
+        _verdict(6.0, a, 0.2, True),
+        _verdict(7.0, a, -0.01),
+        _verdict(7.0, b, 0.05),
+        _verdict(7.0, c, 0.4),
+        _verdict(7.0, nominal, -0.5),
+        _verdict(9.0, c, -0.3),
+    ]
+    near = tuner.design.schedule._near_binding(verdicts, [6.0, 8.0, 10.0], 7.0)
+    assert near == sorted([a, b])  # the nominal plant is held at every breakpoint anyway
+
+
+def test_a_re_solved_set_keeps_its_points_and_holds_no_model_at_a_new_breakpoint():
+    from tuner.model.scenarios import PlantModel
+
+    spec = load_spec(SPEC)
+    corner = PlantModel(tau_scale=0.7)
+    scenarios = ScenarioSet.schedule_of_spec(spec).with_breakpoints([6.0, 18.0], 2).with_models([corner])
+    refined = tuner.design.schedule._with_breakpoints(scenarios, [6.0, 12.0, 18.0], 2)
+    assert refined.breakpoints_kmh == (6.0, 12.0, 18.0)
+    perturbed = {point for point in refined.points if not point.model.nominal}
+    assert perturbed == {OperatingPoint(6.0, corner), OperatingPoint(18.0, corner)}
+    # the nominal plant at every breakpoint and 2 speeds inside each interval
+    assert len([point for point in refined.points if point.model.nominal]) == 3 + 2 * 2
+
+
+def test_a_failure_kept_after_a_re_solve_is_no_progress_only_with_most_of_its_violation():
+    from tuner.model.scenarios import PlantModel
+
+    corner = PlantModel(tau_scale=0.7)
+    before = _verdict(7.0, corner, -0.04)
+    no_progress = tuner.design.schedule._no_progress
+    assert no_progress(before, _verdict(16.0, corner, -0.035))  # 87% of the violation left
+    assert not no_progress(before, _verdict(7.0, corner, -0.02))  # halved: the re-solve helps
+    assert not no_progress(before, _verdict(7.0, PlantModel(tau_scale=1.3), -0.04))  # another plant

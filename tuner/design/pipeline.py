@@ -206,6 +206,8 @@ def judged_result(spec: Spec, result: TuneResult) -> TuneResult:
                 thinnest = ThinnestMargin(point.margin, point.spec, where)
     rows = schedule.rows if schedule is not None else (result.gains,)
     concerns = tuple(trust_reasons(spec, rows, thinnest, infinite_bandwidths(infinite)))
+    if schedule is not None and schedule.stopped is not None:  # why the refinement gave up
+        concerns += (schedule.stopped,)
     if result.gate is not None:  # a design the gate would fail is not met: which model, spec and where
         concerns += tuple(result.gate.failures())
     if result.infeasibility is not None:  # every start failed: the tune stopped early, and says so first
@@ -350,7 +352,9 @@ def _tune(spec: Spec, events: ProgressCallback | None) -> TuneResult:
             records += extra
             if box is not None and schedule.added_kmh and set(schedule.added_kmh) <= set(scenarios.breakpoints_kmh):
                 begin("the box search on the refined schedule", "box")
-                scenarios, chosen, box, extra = hold_box(spec, scenarios, chosen, progress)
+                # a refinement that stopped cannot hold the schedule: the box is searched, not re-solved
+                resolve = schedule.stopped is None
+                scenarios, chosen, box, extra = hold_box(spec, scenarios, chosen, progress, resolve=resolve)
                 records += extra
                 if extra:
                     begin("the schedule's verification after the box search", "verification")

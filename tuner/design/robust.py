@@ -24,7 +24,8 @@ why the search follows gradients.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+import time
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass, replace
 
 import casadi as ca
@@ -38,6 +39,7 @@ from tuner.model.loop import loop_model
 from tuner.model.scenarios import NOMINAL, OperatingPoint, PlantModel, ScenarioSet
 from tuner.model.track import STEP_BLOCK, build_scenario, speed_derivative
 from tuner.results.interpolation import breakpoint_gains, interpolate
+from tuner.runtime.deadline import expired, remaining_s
 from tuner.spec.schema import Curve, Spec
 from tuner.spec.verdicts import Evaluation, margin_of, spec_margins
 
@@ -374,11 +376,13 @@ def hold_box(
     chosen: StartRecord,
     progress: Callable[[str], None],
     evaluations: Sequence[Evaluation] | None = None,
+    resolve: bool = True,
 ) -> tuple[ScenarioSet, StartRecord, BoxRecord, list[StartRecord]]:
     """Search the box for each gated spec's worst point, add the violating ones to the
     scenario set's plant models and re-solve from the current answer, until none
     violates a gated spec by more than :data:`TOLERANCE`. ``evaluations``: the figures
-    of ``chosen`` over ``scenarios`` as its start judged them (None: evaluated here)."""
+    of ``chosen`` over ``scenarios`` as its start judged them (None: evaluated here).
+    ``resolve`` False: one search, judging ``chosen`` as it is (no re-solve)."""
     extra: list[StartRecord] = []
     worst: list[WorstPoint] = []
     corners = [model for model in _corner_models(spec) if not model.nominal]
@@ -400,7 +404,7 @@ def hold_box(
         worst = worst_case(spec, rows, _tightest(spec, scenarios, evaluations))
         violating = [point for point in worst if point.margin < -TOLERANCE]
         new = {OperatingPoint(point.speed_kmh, point.model) for point in violating} - set(scenarios.points)
-        if not violating or not new:
+        if not violating or not new or not resolve:
             break
         # the worst plant joins where it was found, and at every breakpoint
         refined = scenarios.with_points(sorted(new, key=lambda p: (p.speed_kmh, p.model)))
@@ -412,10 +416,11 @@ def hold_box(
             break
         scenarios, chosen, evaluations = refined, candidate, judged
     record = BoxRecord(tuple(m for m in scenarios.models() if not m.nominal), tuple(worst), rounds)
-    if not record.held:
+    if not record.held and not expired():
         rows = [{"speed_kmh": s, **g} for s, g in zip(scenarios.breakpoints_kmh, chosen.breakpoints, strict=True)]
         progress("robustness: the box cannot be held; shrinking it to the largest the design holds")
-        record = replace(record, largest_held=largest_held_box(spec, scenarios, rows))
+        failed = {point.spec for point in worst if point.margin < -TOLERANCE}
+        record = replace(record, largest_held=largest_held_box(spec, scenarios, rows, failed=failed))
     return scenarios, chosen, record, extra
 
 
@@ -431,18 +436,29 @@ def shrunk(spec: Spec, fraction: float) -> Spec:
     return spec.model_copy(update={"robustness": smaller})
 
 
-def largest_held_box(spec: Spec, scenarios: ScenarioSet, rows, steps: int = 5) -> float:
+def largest_held_box(
+    spec: Spec, scenarios: ScenarioSet, rows, steps: int = 5, failed: Collection[str] | None = None
+) -> float:
     """The largest fraction (to 1/2**steps) of the box's tau and speed intervals, shrunk
     about 1, over which the worst-case search finds the design holding every gated spec
     of ``spec`` (in a tune, the design spec: the limits moved in by
-    ``specs.min_margin_pct``, so the box reported is held with that margin)."""
+    ``specs.min_margin_pct``, so the box reported is held with that margin).
+
+    ``failed``: the gated specs the search over the whole box found failing (None:
+    every gated spec); only these are searched, since a shrunk box lies inside the
+    whole one. A bisection step starts only while the time budget leaves at least what
+    the last step took, so a short budget gives a coarser fraction, never a larger one."""
     evaluations = evaluate_set(spec, scenarios, breakpoint_gains(rows))
-    points = _tightest(spec, scenarios, evaluations)
-    low, high = 0.0, 1.0
+    points = [point for point in _tightest(spec, scenarios, evaluations) if failed is None or point[0] in failed]
+    low, high, took = 0.0, 1.0, 0.0
     for _ in range(steps):
+        if remaining_s() < took:
+            break
+        began = time.perf_counter()
         middle = (low + high) / 2
         if all(point.margin >= -TOLERANCE for point in worst_case(shrunk(spec, middle), rows, points)):
             low = middle
         else:
             high = middle
+        took = time.perf_counter() - began
     return low

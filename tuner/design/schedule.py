@@ -13,6 +13,7 @@ whatever still fails is reported, never hidden.
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
@@ -85,6 +86,7 @@ class Schedule:
     verdicts: tuple[SpeedVerdict, ...]
     added_kmh: tuple[float, ...]
     design_between: int
+    stopped: str | None = None  # why the refinement stopped before every speed held, when it did
 
     @property
     def passed(self) -> bool:
@@ -167,18 +169,46 @@ def refine_schedule(
     """Verify the designed schedule densely; where a speed fails, add a breakpoint at
     the worst failing speed of its interval, re-solve from the schedule as it was, and
     verify again. Returns the final set, its answer, the schedule and every re-solve.
+
+    An added breakpoint holds the nominal plant and only the plant models near binding
+    in its interval (:func:`_near_binding`); the dense verification still judges every
+    model, and a model that then fails at a breakpoint where it is not held joins there
+    before the next re-solve. The refinement stops, and says why
+    (:attr:`Schedule.stopped`), when a re-solve leaves the same plant model failing the
+    same spec by a similar margin (:func:`_no_progress`): more breakpoints do not hold it.
     Once the time budget has run out no re-solve starts: the schedule last verified is
     the answer (each verification of the whole schedule is the most that runs past it)."""
     added: list[float] = []
     extra: list[StartRecord] = []
     per_interval = spec.operating.schedule_verify
     models = scenarios.models()
+    before: SpeedVerdict | None = None  # the worst failure the last re-solve started from
+    stopped = None
     for round_index in range(_ROUNDS + 1):
         rows = schedule_rows(scenarios.breakpoints_kmh, record.breakpoints)
         progress(f"schedule: verifying {len(rows)} breakpoints at {per_interval} speeds between each pair")
         verdicts = verify_schedule(spec, rows, models, per_interval)
+        worst_failure = min((v for v in verdicts if not v.passed), key=lambda v: v.worst_margin, default=None)
+        if before is not None and worst_failure is not None and _no_progress(before, worst_failure):
+            stopped = (
+                f"the schedule's refinement stopped: after a re-solve {worst_failure.worst_spec} still fails on the "
+                f"{worst_failure.model.label()} plant by {100 * worst_failure.worst_margin:+.3g}% "
+                f"(at {worst_failure.speed_kmh:.4g} km/h; {100 * before.worst_margin:+.3g}% before it), "
+                "so more breakpoints do not hold it"
+            )
+            progress(stopped)
+            break
         failing = [v for v in verdicts if not v.passed and not v.breakpoint]
-        if not failing or round_index == _ROUNDS or len(added) >= _MOST_ADDED or expired():
+        held = set(scenarios.points)
+        joining = sorted(
+            {
+                OperatingPoint(v.speed_kmh, v.model)
+                for v in verdicts
+                if not v.passed and v.breakpoint and OperatingPoint(v.speed_kmh, v.model) not in held
+            },
+            key=lambda point: (point.speed_kmh, point.model),
+        )
+        if (not failing and not joining) or round_index == _ROUNDS or len(added) >= _MOST_ADDED or expired():
             break
         worst: dict[int, SpeedVerdict] = {}
         breakpoints = list(scenarios.breakpoints_kmh)
@@ -188,14 +218,59 @@ def refine_schedule(
                 worst[interval] = verdict
         new = sorted(v.speed_kmh for v in worst.values())[: _MOST_ADDED - len(added)]
         start = {speed: interpolate(rows, speed) for speed in [*breakpoints, *new]}
-        refined = scenarios.with_breakpoints([*breakpoints, *new], spec.operating.schedule_between)
+        near = [OperatingPoint(speed, model) for speed in new for model in _near_binding(verdicts, breakpoints, speed)]
+        refined = _with_breakpoints(scenarios, [*breakpoints, *new], spec.operating.schedule_between)
+        refined = refined.with_points([*near, *joining])
         gains = tuple(start[speed] for speed in refined.breakpoints_kmh)
-        progress(f"schedule: breakpoints added at {', '.join(f'{s:.4g}' for s in new)} km/h; re-solving")
+        if new:
+            where = ", ".join(f"{s:.4g}" for s in new)
+            progress(f"schedule: breakpoints added at {where} km/h with {len(near)} plant models near binding")
+        if joining:
+            progress(f"schedule: {len(joining)} plant models failing at breakpoints join there")
+        progress(f"schedule: re-solving over {len(refined.points)} operating points")
         candidate = run_starts(spec, refined, [("refined", gains)], progress, restarts=False)[0][0]
         extra.append(candidate)
         if not candidate.passed and record.passed:
             break  # the re-solve lost the spec: keep the schedule as verified, and report
         added += new  # only breakpoints the schedule keeps
-        scenarios, record = refined, candidate
-    schedule = Schedule(rows, tuple(verdicts), tuple(sorted(added)), spec.operating.schedule_between)
+        scenarios, record, before = refined, candidate, worst_failure
+    schedule = Schedule(rows, tuple(verdicts), tuple(sorted(added)), spec.operating.schedule_between, stopped)
     return scenarios, record, schedule, extra
+
+
+_NEAR_BINDING = 0.1  # relative margin under which a plant model is held at an added breakpoint
+_SIMILAR = 0.75  # a failure that kept more than this share of its violation after a re-solve made no progress
+
+
+def _near_binding(verdicts: Sequence[SpeedVerdict], breakpoints: Sequence[float], speed_kmh: float) -> list[PlantModel]:
+    """The perturbed plant models whose worst margin over the verified speeds of the
+    interval around ``speed_kmh`` (its two breakpoints included) is under
+    :data:`_NEAR_BINDING`: those an added breakpoint there holds."""
+    low = max((s for s in breakpoints if s <= speed_kmh), default=speed_kmh)
+    high = min((s for s in breakpoints if s >= speed_kmh), default=speed_kmh)
+    margins: dict[PlantModel, float] = {}
+    for verdict in verdicts:
+        if not verdict.model.nominal and low <= verdict.speed_kmh <= high:
+            margins[verdict.model] = min(margins.get(verdict.model, math.inf), verdict.worst_margin)
+    return sorted(model for model, margin in margins.items() if margin < _NEAR_BINDING)
+
+
+def _no_progress(before: SpeedVerdict, after: SpeedVerdict) -> bool:
+    """Whether the worst failure after a re-solve is the one it started from: the same
+    plant model failing the same spec, with more than :data:`_SIMILAR` of its violation left."""
+    return (
+        after.model == before.model
+        and after.worst_spec == before.worst_spec
+        and before.worst_margin < 0
+        and after.worst_margin <= _SIMILAR * before.worst_margin
+    )
+
+
+def _with_breakpoints(scenarios: ScenarioSet, breakpoints_kmh: Sequence[float], between: int) -> ScenarioSet:
+    """The set at new breakpoints (:meth:`ScenarioSet.with_breakpoints`) keeping its
+    perturbed points, without adding its plant models at the new breakpoints."""
+    nominal = ScenarioSet(
+        scenarios.breakpoints_kmh, tuple(p for p in scenarios.points if p.model.nominal), scenarios.curves
+    )
+    perturbed = [point for point in scenarios.points if not point.model.nominal]
+    return nominal.with_breakpoints(breakpoints_kmh, between).with_points(perturbed)
