@@ -6,8 +6,9 @@ interval, with the gains the controller interpolates there. Verification is
 independent of those design points: the figures code judges the interpolated gains
 at every breakpoint and ``operating.schedule_verify`` (at least 10) speeds inside each
 interval, on the nominal plant and every plant model of the design. Where a speed
-fails, a breakpoint is added there and the schedule re-solved from where it was;
-whatever still fails is reported, never hidden.
+fails, a breakpoint is added there, holding the plant models near binding in its
+interval, and the schedule re-solved from where it was; a re-solve that leaves the
+same failure ends the refinement. Whatever still fails is reported, never hidden.
 """
 
 from __future__ import annotations
