@@ -343,8 +343,13 @@ def test_a_failure_kept_after_a_re_solve_is_no_progress_only_with_most_of_its_vi
     from tuner.model.scenarios import PlantModel
 
     corner = PlantModel(tau_scale=0.7)
+    # a re-solved set with breakpoints at 6, 7 and 8 km/h holding the corner at 7 only
+    scenarios = ScenarioSet((6.0, 7.0, 8.0), (OperatingPoint(7.0, corner),), ())
     before = _verdict(7.0, corner, -0.04)
     no_progress = tuner.design.schedule._no_progress
-    assert no_progress(before, _verdict(16.0, corner, -0.035))  # 87% of the violation left
-    assert not no_progress(before, _verdict(7.0, corner, -0.02))  # halved: the re-solve helps
-    assert not no_progress(before, _verdict(7.0, PlantModel(tau_scale=1.3), -0.04))  # another plant
+    assert no_progress(before, _verdict(7.0, corner, -0.035), scenarios)  # 87% of the violation left
+    assert no_progress(before, _verdict(7.0, corner, -0.035, breakpoint=True), scenarios)  # held there
+    assert not no_progress(before, _verdict(7.0, corner, -0.02), scenarios)  # halved: the re-solve helps
+    assert not no_progress(before, _verdict(7.0, PlantModel(tau_scale=1.3), -0.04), scenarios)  # another plant
+    assert not no_progress(before, _verdict(7.5, corner, -0.04), scenarios)  # elsewhere: a breakpoint may help
+    assert not no_progress(before, _verdict(8.0, corner, -0.04, breakpoint=True), scenarios)  # not held at 8

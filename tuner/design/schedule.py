@@ -190,7 +190,7 @@ def refine_schedule(
         progress(f"schedule: verifying {len(rows)} breakpoints at {per_interval} speeds between each pair")
         verdicts = verify_schedule(spec, rows, models, per_interval)
         worst_failure = min((v for v in verdicts if not v.passed), key=lambda v: v.worst_margin, default=None)
-        if before is not None and worst_failure is not None and _no_progress(before, worst_failure):
+        if before is not None and worst_failure is not None and _no_progress(before, worst_failure, scenarios):
             stopped = (
                 f"the schedule's refinement stopped: after a re-solve {worst_failure.worst_spec} still fails on the "
                 f"{worst_failure.model.label()} plant by {100 * worst_failure.worst_margin:+.3g}% "
@@ -256,14 +256,18 @@ def _near_binding(verdicts: Sequence[SpeedVerdict], breakpoints: Sequence[float]
     return sorted(model for model, margin in margins.items() if margin < _NEAR_BINDING)
 
 
-def _no_progress(before: SpeedVerdict, after: SpeedVerdict) -> bool:
+def _no_progress(before: SpeedVerdict, after: SpeedVerdict, scenarios: ScenarioSet) -> bool:
     """Whether the worst failure after a re-solve is the one it started from: the same
-    plant model failing the same spec, with more than :data:`_SIMILAR` of its violation left."""
+    plant model failing the same spec, with more than :data:`_SIMILAR` of its violation
+    left, at the same speed or at a breakpoint where ``scenarios`` (the re-solved set)
+    holds that model, so that a breakpoint added there changes nothing."""
+    held = after.breakpoint and OperatingPoint(after.speed_kmh, after.model) in set(scenarios.points)
     return (
         after.model == before.model
         and after.worst_spec == before.worst_spec
         and before.worst_margin < 0
         and after.worst_margin <= _SIMILAR * before.worst_margin
+        and (held or math.isclose(after.speed_kmh, before.speed_kmh))
     )
 
 
