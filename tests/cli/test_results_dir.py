@@ -266,7 +266,7 @@ def test_a_tune_records_its_warnings_in_gains_yaml(tmp_path, capfd, monkeypatch)
 
 
 def test_a_failing_schedule_writes_its_diagnosis(tmp_path, monkeypatch, capsys):
-    # a failing schedule exits 1 and keeps its diagnosis.md
+    # a failing schedule exits 1 and keeps its diagnosis.md, with the reason its refinement stopped
     def failing_schedule(spec, scenarios, record, progress):
         gains = record.gains
         rows = tuple({"speed_kmh": speed, **gains} for speed in (12.0, 14.0))
@@ -275,7 +275,9 @@ def test_a_failing_schedule_writes_its_diagnosis(tmp_path, monkeypatch, capsys):
             SpeedVerdict(13.0, False, NOMINAL, dict(gains), 9.1, -0.14, "lateral_peak", ("lateral_peak",)),
             SpeedVerdict(14.0, True, NOMINAL, dict(gains), 0.8, 0.02, "max_sensitivity", ()),
         )
-        return scenarios, record, Schedule(rows=rows, verdicts=verdicts, added_kmh=(), design_between=4), []
+        stopped = "the schedule's refinement stopped: after a re-solve lateral_peak still fails"
+        schedule = Schedule(rows=rows, verdicts=verdicts, added_kmh=(), design_between=4, stopped=stopped)
+        return scenarios, record, schedule, []
 
     monkeypatch.setattr(tuner.design.pipeline, "refine_schedule", failing_schedule)
     data = small_spec_data()
@@ -285,4 +287,5 @@ def test_a_failing_schedule_writes_its_diagnosis(tmp_path, monkeypatch, capsys):
     assert main(["tune", str(spec_path), "-o", str(directory)]) == 1
     diagnosis = (directory / "diagnosis.md").read_text()
     assert "| 13 (nominal) | all | lateral_peak | -14.00 % |" in diagnosis
+    assert "the schedule's refinement stopped: after a re-solve lateral_peak still fails" in diagnosis  # why
     assert "schedule_verification.csv" in _written(directory)
