@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -186,3 +187,41 @@ def test_an_infeasible_box_exits_1_with_its_diagnosis(tmp_path):
 
     assert corners_hold(fraction)
     assert not corners_hold(fraction + 1 / 32)
+
+
+def test_a_box_search_without_re_solve_judges_the_answer_as_it_is(tmp_path, monkeypatch):
+    # hold_box with resolve=False (the tune's box search on a schedule whose refinement
+    # stopped): one search, no re-solve, and the largest box held searched for the
+    # failing spec only (a shrunk box lies inside the whole one). The search is a stand-in
+    # finding Ms violated at an interior plant and the lateral peak held, so no ascent runs.
+    import tuner.design.robust as robust
+    from tuner.design.result import StartRecord
+    from tuner.model.scenarios import NOMINAL, ScenarioSet, box_corners
+
+    gated = ["stable", "lateral_peak", "max_sensitivity"]
+    spec = backed_off(load_spec(_one_point_spec(tmp_path, gated_specs=gated)))
+    scenarios = ScenarioSet.of_spec(spec).with_models(box_corners(spec))
+    chosen = StartRecord("schedule", (dict(GAINS),), 1.0, 0.0, True, 0, "Solve_Succeeded")
+    searched, solved = [], []
+
+    def search(spec, rows, points):
+        searched.append({kind for kind, _, _ in points})
+        return [
+            robust.WorstPoint("max_sensitivity", 18.0, None, PlantModel(tau_scale=0.85), 1.9, -0.05),
+            robust.WorstPoint("lateral_peak", 18.0, 20.0, NOMINAL, 2.0, 0.5),
+        ]
+
+    def re_solve(spec, refined, starts, progress, *, restarts=True):
+        solved.append(refined)
+        return [(replace(chosen, name="robust"), [])]
+
+    monkeypatch.setattr(robust, "worst_case", search)
+    monkeypatch.setattr(robust, "run_starts", re_solve)
+    final, kept, record, extra = robust.hold_box(spec, scenarios, chosen, lambda _: None, resolve=False)
+    assert solved == [] and extra == [] and final is scenarios and kept is chosen
+    assert record.rounds == 1 and not record.held and record.largest_held == 0.0
+    assert searched[0] == {"lateral_peak", "max_sensitivity"}  # the search over the whole box
+    assert len(searched) == 6 and all(kinds == {"max_sensitivity"} for kinds in searched[1:])  # 5 bisection steps
+    searched.clear()
+    robust.hold_box(spec, scenarios, chosen, lambda _: None)
+    assert len(solved) == 1  # with re-solves, the violating plant joins and the NLP runs again
