@@ -225,3 +225,12 @@ def test_a_box_search_without_re_solve_judges_the_answer_as_it_is(tmp_path, monk
     searched.clear()
     robust.hold_box(spec, scenarios, chosen, lambda _: None)
     assert len(solved) == 1  # with re-solves, the violating plant joins and the NLP runs again
+
+
+def test_a_box_not_held_says_when_its_largest_held_box_was_not_searched():
+    import tuner.design.robust as robust
+
+    worst = (robust.WorstPoint("max_sensitivity", 18.0, None, PlantModel(tau_scale=0.85), 1.9, -0.05),)
+    record = robust.BoxRecord((PlantModel(tau_scale=0.85),), worst, 1)
+    assert "not searched: the time limit had run out" in record.summary()
+    assert "holds 50% of it" in replace(record, largest_held=0.5).summary()

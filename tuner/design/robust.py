@@ -104,6 +104,7 @@ class BoxRecord:
     worst: tuple[WorstPoint, ...]
     rounds: int
     largest_held: float | None = None  # when not held: the largest shrink of the box about 1 the design holds
+    # (None when held, or when the time limit had run out before it was searched)
 
     @property
     def held(self) -> bool:
@@ -127,6 +128,8 @@ class BoxRecord:
         verdict = "every gated spec holds over the box" if self.held else "a gated spec fails in the box"
         if self.largest_held is not None:
             verdict += f" (the design holds {100 * self.largest_held:.3g}% of it, shrunk about 1)"
+        elif not self.held:  # hold_box searches for it only while the time budget lasts
+            verdict += " (the largest box it holds not searched: the time limit had run out)"
         return (
             f"{text}{verdict}; smallest margin {100 * tightest.margin:+.3g}% "
             f"({tightest.spec} at {where}, {tightest.model.label()})"
