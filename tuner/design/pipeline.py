@@ -322,6 +322,11 @@ def _tune(spec: Spec, events: ProgressCallback | None) -> TuneResult:
             infeasibility = _every_start_failed([("the grid", None, records)])
             if infeasibility is not None:  # the highest feasible speeds and the gate's models are not searched
                 progress(infeasibility.summary())
+                if spec.robustness is not None and spec.robustness.tune == "worst_case":
+                    # the box searched once, not re-solved: the diagnosis names its worst plant
+                    begin("the box search", "box")
+                    scenarios, chosen, box, extra = hold_box(spec, grid, chosen, progress, judged, resolve=False)
+                    records += extra
                 raise _InfeasibleError
         if scheduled:
             begin("the breakpoint chain", "breakpoints")
