@@ -25,6 +25,7 @@ import math
 import re
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, wait
 from dataclasses import replace
 
 from tuner.core.progress import ProgressCallback, saying
@@ -34,7 +35,14 @@ from tuner.design.initial import convex_initial_design, convex_solver
 from tuner.design.result import Outcome, StartRecord, Status, TuneResult, ipopt_outcome
 from tuner.design.schedule import Schedule, refine_schedule, schedule_rows, verify_schedule
 from tuner.design.solve import spec_starts
-from tuner.design.starts import best_record, highest_speeds, run_starts, speed_alone, tune_executor
+from tuner.design.starts import (
+    best_record,
+    breakpoint_alone,
+    highest_speeds,
+    run_starts,
+    speed_alone,
+    tune_executor,
+)
 from tuner.model.evaluate import evaluate_set
 from tuner.model.scenarios import NOMINAL, OperatingPoint, ScenarioSet, box_corners, gated_specs
 from tuner.results.interpolation import interpolate
@@ -50,6 +58,7 @@ __all__ = [
     "with_gate_models",
     "judged_result",
     "breakpoint_chain",
+    "chain_sources",
     "grid_evaluation",
     "design_models",
     "SpeedDiagnosis",
@@ -95,42 +104,85 @@ def breakpoint_chain(
     spec: Spec, scenarios: ScenarioSet, start: dict[str, float] | None, progress: Callable[..., None]
 ) -> tuple[tuple[dict[str, float], ...], list[StartRecord]]:
     """A start for the schedule: each breakpoint tuned alone (every curve and plant model
-    of the set at that one speed), from the highest speed down.
+    of the set at that one speed), side by side on the tune's executor.
 
-    The highest starts from ``start`` (the convex design when None) and the spec's gains, and keeps
-    the best verified answer. Each lower one starts from the answer above it, so
-    neighbours share a basin (the interpolation between two basins can leave every
-    spec); where that fails, the other starts are tried one at a time until one is
-    verified (a poor start, such as the paper's untuned gains, can cost IPOPT its whole
-    iteration limit), and the verified answer nearest in log-gains to the neighbour is
-    kept (else the least violating)."""
+    Two chains meet in the middle (:func:`chain_sources`): their roots, the highest
+    and the lowest breakpoint, start from ``start`` (the convex design when None) and
+    the spec's gains. Each other breakpoint starts from its neighbour's answer on the
+    side of its root, so neighbours share a basin (the interpolation between two basins
+    can leave every spec), and runs as soon as that answer is in, beside the other chain. Where a
+    start fails, the other starts are tried one at a time until one is verified
+    (:func:`tuner.design.starts.breakpoint_alone`), and the verified answer nearest in
+    log-gains to the neighbour is kept (else the least violating). Every breakpoint's
+    starts depend only on its source's answer, so the answer is the same whatever the
+    order the tasks end in and the number of processes."""
     others: list[tuple[str, tuple | None]] = [] if start is None else [("grid-answer", (start,))]
     others.append(("convex", None))
     if spec.controller.gains is not None:
         others.append(("spec", (dict(spec.controller.gains),)))
-    neighbour, found, records = None, {}, []
     speeds = sorted(scenarios.breakpoints_kmh, reverse=True)
-    for index, speed in enumerate(speeds):
+    sources = chain_sources(speeds)
+    found: dict[float, dict[str, float]] = {}
+    futures: dict[float, Future] = {}
+    with tune_executor(spec) as executor:
+
+        def submit(speed: float) -> None:
+            alone = ScenarioSet.of_spec(spec, [speed]).with_models(scenarios.models()[1:], [speed])
+            source = sources[speed]
+            starts = others if source is None else [("neighbour", (found[source],)), *others]
+            futures[speed] = executor.submit(breakpoint_alone, spec, alone, starts, deadline())
+
         if expired():
             raise _StoppedError
-        progress(f"schedule: the breakpoint at {speed:g} km/h alone", index / len(speeds))
-        alone = ScenarioSet.of_spec(spec, [speed]).with_models(scenarios.models()[1:], [speed])
-        tried: list[StartRecord] = []
-        if neighbour is not None:
-            tried = [r for r, _ in run_starts(spec, alone, [("neighbour", (neighbour,))], progress, restarts=False)]
-        for other in others:  # one at a time: the first verified answer ends the search
-            if tried and any(record.passed for record in tried):
-                break
-            tried += [r for r, _ in run_starts(spec, alone, [other], progress, restarts=False)]
-        passed = [record for record in tried if record.passed]
-        if passed and neighbour is not None:
-            near = neighbour
-            best = min(passed, key=lambda record: _log_distance(record.gains, near))
-        else:
-            best = tried[best_record(tried)]
-        records += [replace(record, name=f"{speed:g} km/h alone from {record.name}") for record in tried]
-        neighbour = found[speed] = best.gains
+        progress(f"schedule: {len(speeds)} breakpoints alone ({executor.description})", 0.0)
+        for speed in speeds:
+            if sources[speed] is None:
+                submit(speed)
+        pending = {futures[speed]: speed for speed in futures}
+        while pending:
+            done, _ = wait(list(pending), timeout=0.2, return_when=FIRST_COMPLETED)
+            for future in done:
+                speed = pending.pop(future)
+                tried: list[StartRecord] = executor.value(future)
+                passed = [record for record in tried if record.passed]
+                source = sources[speed]
+                if passed and source is not None:
+                    near = found[source]
+                    best = min(passed, key=lambda record: _log_distance(record.gains, near))
+                else:
+                    best = tried[best_record(tried)]
+                found[speed] = best.gains
+                progress(f"schedule: the breakpoint at {speed:g} km/h alone", len(found) / len(speeds))
+                for following in speeds:
+                    if sources[following] == speed and not expired():
+                        submit(following)
+                        pending[futures[following]] = following
+        if len(found) < len(speeds):  # the time limit came before a breakpoint's source was in
+            raise _StoppedError
+        tried_by_speed = executor.collect([futures[speed] for speed in speeds])  # the warnings, in order
+    records = [
+        replace(record, name=f"{speed:g} km/h alone from {record.name}")
+        for speed, tried in zip(speeds, tried_by_speed, strict=True)
+        for record in tried
+    ]
     return tuple(found[speed] for speed in scenarios.breakpoints_kmh), records
+
+
+def chain_sources(speeds_kmh: Sequence[float]) -> dict[float, float | None]:
+    """Where each breakpoint of the chain starts: two chains meet in the middle, one down
+    from the highest breakpoint and one up from the lowest (the upper one takes the middle
+    breakpoint of an odd count). None for the two roots, else the neighbour on the side
+    of its chain's root. The two run side by side, each a neighbour's start after the
+    other as one chain from the top runs, and in half the length."""
+    speeds = sorted(speeds_kmh)
+    middle = len(speeds) // 2
+    sources: dict[float, float | None] = {}
+    for index, speed in enumerate(speeds):
+        if index == len(speeds) - 1 or (index == 0 and len(speeds) > 1):
+            sources[speed] = None
+        else:
+            sources[speed] = speeds[index + 1] if index >= middle else speeds[index - 1]
+    return sources
 
 
 def _log_distance(gains: dict[str, float], other: dict[str, float]) -> float:

@@ -64,9 +64,22 @@ from tuner.model.track import STEP_BLOCK, build_scenario
 from tuner.results.interpolation import interpolate
 from tuner.spec.schema import Disturbance, Objective, Spec
 
-__all__ = ["PENALTY", "Windows", "Solution", "Measured", "ProblemData", "TuningProblem", "harsh_margin", "measure"]
+__all__ = [
+    "PENALTY",
+    "FIDELITY",
+    "Windows",
+    "Solution",
+    "Measured",
+    "ProblemData",
+    "TuningProblem",
+    "harsh_margin",
+    "measure",
+]
 
 PENALTY = 100.0  # weight of the normalised violation against the normalised objective
+FIDELITY = 1e-3  # weight of a schedule's squared log-gain distance from its start (its breakpoints tuned
+# alone): below the speed that sets the worst case the objective leaves the gains free, and this makes the
+# answer unique, the gains staying near each breakpoint's own best where the worst case does not need them
 _MARGIN = 1e-5  # room below each limit kept by the exact rows (time samples)
 _GRID_MARGIN = 2e-3  # room below each limit kept by rows on the frequency grid (a peak can fall between)
 _GRID_POINTS = 3000  # the fixed frequency grid, 1e-3 rad/s to Nyquist (0.4% apart), as the figures code's
@@ -458,10 +471,13 @@ def harsh_margin(data: ProblemData, breakpoints: Sequence[dict[str, float]]) -> 
 
 
 class TuningProblem:
-    """The NLP of one spec over a scenario set with the rows of ``windows``."""
+    """The NLP of one spec over a scenario set with the rows of ``windows``; with more than
+    one breakpoint and an ``anchor`` (the start's breakpoints), the objective adds
+    :data:`FIDELITY` times the squared log-gain distance from it (:meth:`distance`)."""
 
-    def __init__(self, data: ProblemData, windows: Windows):
+    def __init__(self, data: ProblemData, windows: Windows, anchor: Sequence[dict[str, float]] | None = None):
         self.data, self.windows = data, windows
+        self.anchor = None if anchor is None else tuple(anchor)
         spec, scenarios = data.spec, data.scenarios
         self.spec, self.scenarios = spec, scenarios
         self.gain_count = len(data.gain_keys)
@@ -507,6 +523,14 @@ class TuningProblem:
             second = sum(weights[j] * log_gains[(row + j) * count : (row + j + 1) * count] for j in range(3))
             total = total + ca.sumsqr(second)
         return total
+
+    def distance(self, log_gains):
+        """The squared distance of the breakpoints' log-gains from the anchor's (0 without
+        one, or with one breakpoint: one gain set has no free breakpoints)."""
+        if self.anchor is None or self.breakpoint_count < 2:
+            return 0
+        anchor = np.log([gains[key] for gains in self.anchor for key in self.data.gain_keys])
+        return ca.sumsqr(log_gains - np.clip(anchor, self.log_lower, self.log_upper))
 
     def _build(self) -> None:
         data, spec, model, windows = self.data, self.spec, self.data.model, self.windows
@@ -660,6 +684,7 @@ class TuningProblem:
         self.objective_row_count = 0 if objective_block is None else objective_block.shape[0]
         self.row_count = self.objective_row_count + len(spec_room) + len(ratio_rows)
         smoothing = spec.operating.schedule_smoothing * self.roughness(log_gains)
+        smoothing += FIDELITY * self.distance(log_gains)
         objective = (epigraph if objective_block is not None else 0) + PENALTY * violation + smoothing
         variables = ca.vertcat(log_gains, log_bandwidths, epigraph, violation)
         constraints = ca.vertcat(*g_rows) if g_rows else ca.MX(0, 1)

@@ -152,7 +152,7 @@ def run_start(
         if remaining <= 0:
             status = "Maximum_WallTime_Exceeded"
             break
-        problem = TuningProblem(data, windows)
+        problem = TuningProblem(data, windows, anchor=breakpoints)
         start = problem.start_vector(current.breakpoints, measured)
         if variables is not None and variables.size == start.size:
             start[: problem.variable_count + problem.bandwidth_count] = variables[

@@ -25,7 +25,7 @@ from tuner.runtime.executor import Executor, active_executor, current_settings, 
 from tuner.spec.schema import Curve, Spec
 from tuner.spec.verdicts import Evaluation
 
-__all__ = ["tune_executor", "run_starts", "best_record", "highest_speeds", "speed_alone"]
+__all__ = ["tune_executor", "run_starts", "best_record", "highest_speeds", "speed_alone", "breakpoint_alone"]
 
 
 def _feasible_at(
@@ -124,6 +124,23 @@ def _start_in_process(
     """One start in a worker process, reusing that process's problem data across its
     starts; no IPOPT run past ``until``."""
     return run_start(spec, _problems_of(spec, scenarios), *start, until)
+
+
+def breakpoint_alone(
+    spec: Spec, scenarios: ScenarioSet, starts: Sequence[tuple[str, Breakpoints | None]], until: float | None
+) -> list[StartRecord]:
+    """One breakpoint tuned alone (a task: ``scenarios`` holds that one speed): its
+    ``starts`` one at a time, until one is verified; every record, in the order run. A
+    poor start (such as the paper's untuned gains) can cost IPOPT its whole iteration
+    limit, so a start runs only when those before it failed. No IPOPT run past ``until``."""
+    problems = _problems_of(spec, scenarios)
+    records = []
+    for start in starts:
+        record, _ = run_start(spec, problems, *start, until)
+        records.append(record)
+        if record.passed:
+            break
+    return records
 
 
 def _bound_restarts(spec: Spec, breakpoints: Breakpoints) -> list[tuple[str, Breakpoints]]:
