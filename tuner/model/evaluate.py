@@ -51,6 +51,8 @@ __all__ = [
 _LOWEST_FREQUENCY_RAD_S = 1e-3
 _FIGURE_FREQUENCY_POINTS = 3000
 _FREQUENCY_BLOCK = 25  # frequencies a grid evaluation takes at once (3000 = 120 blocks)
+_BETA_ENTRIES = [6, 7]  # the plant vector's beta_scale and beta_delay_s (tuner.model.loop): the feed-forward's only
+_NEUTRAL_BETA = [1.0, 0.0]
 
 
 def gain_vector(model: LoopModel, gains: dict[str, float]) -> np.ndarray:
@@ -416,10 +418,18 @@ def _points_figures(
     speeds = [
         (gain_vector(model, gains), model_plant(spec, point.speed_kmh, point.model)) for gains, point in operating
     ]
+    # the speed's figures once per gains and loop: points that differ by the measured beta's
+    # scale and lag alone (outside the loop, in the feed-forward) share them
+    distinct: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+    keys = []
+    for vector, plant in speeds:
+        loop_plant = plant.copy()
+        loop_plant[_BETA_ENTRIES] = _NEUTRAL_BETA
+        keys.append(vector.tobytes() + loop_plant.tobytes())
+        distinct.setdefault(keys[-1], (vector, loop_plant))
+    found = dict(zip(distinct, _speeds_figures(spec, model, list(distinct.values())), strict=True))
     evaluations = []
-    for (_, point), (vector, plant), at_speed in zip(
-        operating, speeds, _speeds_figures(spec, model, speeds), strict=True
-    ):
+    for (_, point), (vector, plant), at_speed in zip(operating, speeds, (found[key] for key in keys), strict=True):
         points = []
         for curve in curves:
             scenario = build_scenario(spec, point.true_speed_kmh, curve)
