@@ -13,6 +13,7 @@ traceback.
 from __future__ import annotations
 
 import argparse
+import gc
 import sys
 import typing
 from pathlib import Path
@@ -387,6 +388,11 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except BrokenPipeError:
         return quiet_broken_pipe()
+    finally:
+        if argv is None:
+            # the program ends here, its files written and closed: the interpreter's shutdown
+            # need not walk the whole heap once more for cycles (a tune's: about a second)
+            gc.freeze()
 
 
 if __name__ == "__main__":
