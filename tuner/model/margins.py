@@ -37,10 +37,22 @@ __all__ = ["delay_margin_s", "inner_loop_radius"]
 _CROSSOVER_TOLERANCE = 1e-13  # brentq's tolerance on a crossover, relative to its frequency
 
 
+_BLOCK = 25  # frequencies written into one function of the grid's map (3000 = 120 blocks)
+
+
 @lru_cache(maxsize=16)
 def _grid_function(model: LoopModel, points: int) -> ca.Function:
-    """:attr:`LoopModel.return_ratio` mapped over ``points`` frequencies."""
-    return model.return_ratio.map(points)
+    """:attr:`LoopModel.return_ratio` mapped over ``points`` frequencies: :data:`_BLOCK`
+    of them written into one SX function, mapped over the blocks, so that the map's cost
+    per call of the function (more than the evaluation's own here) is paid once a block:
+    the same operations on the same numbers (as ``tuner.model.evaluate``'s grid)."""
+    if points % _BLOCK:
+        return model.return_ratio.map(points)
+    gains, plant, _ = model.return_ratio.sx_in()
+    omegas = ca.SX.sym("omega", 1, _BLOCK)
+    responses = [model.return_ratio(gains, plant, omegas[k]) for k in range(_BLOCK)]
+    rows = [ca.densify(ca.horzcat(*[response[part] for response in responses])) for part in range(2)]
+    return ca.Function("loop_return_ratio_block", [gains, plant, omegas], rows).map(points // _BLOCK)
 
 
 def _crossover(model: LoopModel, gains: np.ndarray, plant: np.ndarray, low: float, high: float) -> float:
