@@ -159,13 +159,53 @@ def breakpoint_chain(
                         pending[futures[following]] = following
         if len(found) < len(speeds):  # the time limit came before a breakpoint's source was in
             raise _StoppedError
-        tried_by_speed = executor.collect([futures[speed] for speed in speeds])  # the warnings, in order
+        tried_by_speed = dict(zip(speeds, executor.collect([futures[speed] for speed in speeds]), strict=True))
+        retries = _neighbour_starts(speeds, sources, tried_by_speed, found)
+        if retries and not expired():
+            # a breakpoint no start verified, once more from each verified neighbour it did not start
+            # from (a chain's root starts from neither): side by side, each from answers already in
+            progress(f"schedule: {len(retries)} breakpoints again from their verified neighbours")
+            alone = [ScenarioSet.of_spec(spec, [s]).with_models(scenarios.models()[1:], [s]) for s in retries]
+            submitted = [
+                executor.submit(breakpoint_alone, spec, problem, starts, deadline())
+                for problem, starts in zip(alone, retries.values(), strict=True)
+            ]
+            for speed, tried in zip(retries, executor.collect(submitted), strict=True):
+                tried_by_speed[speed] = [*tried_by_speed[speed], *tried]
+                passed = [record for record in tried if record.passed]
+                if passed:
+                    found[speed] = passed[0].gains
     records = [
         replace(record, name=f"{speed:g} km/h alone from {record.name}")
-        for speed, tried in zip(speeds, tried_by_speed, strict=True)
-        for record in tried
+        for speed in speeds
+        for record in tried_by_speed[speed]
     ]
     return tuple(found[speed] for speed in scenarios.breakpoints_kmh), records
+
+
+def _neighbour_starts(
+    speeds: Sequence[float],
+    sources: dict[float, float | None],
+    tried: dict[float, list[StartRecord]],
+    found: dict[float, dict[str, float]],
+) -> dict[float, list[tuple[str, tuple]]]:
+    """Per breakpoint of the chain that no start verified: the answers of its verified
+    neighbours (the breakpoints next to it) that it did not start from."""
+    ordered = sorted(speeds)
+    verified = {speed for speed in speeds if any(record.passed for record in tried[speed])}
+    starts = {}
+    for position, speed in enumerate(ordered):
+        if speed in verified:
+            continue
+        neighbours = ordered[max(position - 1, 0) : position] + ordered[position + 1 : position + 2]
+        chosen = [
+            (f"neighbour at {other:g} km/h", (found[other],))
+            for other in neighbours
+            if other in verified and other != sources[speed]
+        ]
+        if chosen:
+            starts[speed] = chosen
+    return starts
 
 
 def chain_sources(speeds_kmh: Sequence[float]) -> dict[float, float | None]:
