@@ -27,6 +27,7 @@ import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, wait
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 from tuner.core.progress import ProgressCallback, saying
 from tuner.design.feasibility import EVERY_START, Infeasibility, StartTrials, bound_infeasibility
@@ -51,6 +52,9 @@ from tuner.runtime.preload import imports_meanwhile
 from tuner.spec.schema import Spec
 from tuner.spec.trust import ThinnestMargin, backed_off, infinite_bandwidths, thinnest_margin, trust_reasons
 from tuner.spec.verdicts import Evaluation, PointFigures, judged_point
+
+if TYPE_CHECKING:  # scipy's optimiser loads with the box search, when a spec has a box
+    from tuner.design.robust import BoxRecord
 
 __all__ = [
     "STAGES",
@@ -160,27 +164,48 @@ def breakpoint_chain(
         if len(found) < len(speeds):  # the time limit came before a breakpoint's source was in
             raise _StoppedError
         tried_by_speed = dict(zip(speeds, executor.collect([futures[speed] for speed in speeds]), strict=True))
-        retries = _neighbour_starts(speeds, sources, tried_by_speed, found)
-        if retries and not expired():
-            # a breakpoint no start verified, once more from each verified neighbour it did not start
-            # from (a chain's root starts from neither): side by side, each from answers already in
-            progress(f"schedule: {len(retries)} breakpoints again from their verified neighbours")
-            alone = [ScenarioSet.of_spec(spec, [s]).with_models(scenarios.models()[1:], [s]) for s in retries]
-            submitted = [
-                executor.submit(breakpoint_alone, spec, problem, starts, deadline())
-                for problem, starts in zip(alone, retries.values(), strict=True)
-            ]
-            for speed, tried in zip(retries, executor.collect(submitted), strict=True):
-                tried_by_speed[speed] = [*tried_by_speed[speed], *tried]
-                passed = [record for record in tried if record.passed]
-                if passed:
-                    found[speed] = passed[0].gains
+        _from_neighbours(
+            spec,
+            scenarios,
+            executor,
+            _neighbour_starts(speeds, sources, tried_by_speed, found),
+            tried_by_speed,
+            found,
+            progress,
+        )
     records = [
         replace(record, name=f"{speed:g} km/h alone from {record.name}")
         for speed in speeds
         for record in tried_by_speed[speed]
     ]
     return tuple(found[speed] for speed in scenarios.breakpoints_kmh), records
+
+
+def _from_neighbours(
+    spec: Spec,
+    scenarios: ScenarioSet,
+    executor,
+    retries: dict[float, list[tuple[str, tuple]]],
+    tried: dict[float, list[StartRecord]],
+    found: dict[float, dict[str, float]],
+    progress: Callable[..., None],
+) -> None:
+    """A breakpoint no start verified, once more from each verified neighbour it did not
+    start from (a chain's root starts from neither): side by side on ``executor``, each
+    from answers already in. Adds the records to ``tried`` and a verified answer to ``found``."""
+    if not retries or expired():
+        return
+    progress(f"schedule: {len(retries)} breakpoints again from their verified neighbours")
+    alone = [ScenarioSet.of_spec(spec, [s]).with_models(scenarios.models()[1:], [s]) for s in retries]
+    submitted = [
+        executor.submit(breakpoint_alone, spec, problem, starts, deadline())
+        for problem, starts in zip(alone, retries.values(), strict=True)
+    ]
+    for speed, records in zip(retries, executor.collect(submitted), strict=True):
+        tried[speed] = [*tried[speed], *records]
+        passed = [record for record in records if record.passed]
+        if passed:
+            found[speed] = passed[0].gains
 
 
 def _neighbour_starts(
@@ -372,151 +397,224 @@ def _alone(speeds_kmh: Sequence[float], records: Sequence[StartRecord]) -> list[
 
 
 def _tune(spec: Spec, events: ProgressCallback | None) -> TuneResult:
-    from tuner.design.robust import hold_box
+    run = _Tuning(spec, events)
+    try:
+        if run.scheduled:
+            run.breakpoints_and_schedule()
+        else:
+            run.one_gain_set()
+        run.box_search()
+        if run.scheduled:
+            run.verification()
+    except _StoppedError:
+        run.stopped = run.stage
+        run.progress(f"time limit ({spec.solver.time_limit_s:g} s) reached before {run.stage}")
+    except _InfeasibleError:
+        pass
+    return run.result()
 
-    clock = time.perf_counter()
-    models = design_models(spec)
-    scheduled = spec.operating.schedule_step_kmh is not None
-    records: list[StartRecord] = []
-    stage = "the one gain set over the grid"
-    progress = saying(events, STAGES["single"])
 
-    def begin(name: str, key: str) -> None:
-        nonlocal stage, progress
-        stage, progress = name, saying(events, STAGES[key])
+class _Tuning:
+    """The state :func:`_tune` carries from stage to stage: the scenario set, the answer
+    chosen so far and its figures, every start's record, the schedule and the box, and
+    why the run stopped early (the time limit, or every start failed)."""
+
+    def __init__(self, spec: Spec, events: ProgressCallback | None):
+        self.spec, self.events = spec, events
+        self.clock = time.perf_counter()
+        self.models = design_models(spec)
+        self.scheduled = spec.operating.schedule_step_kmh is not None
+        self.records: list[StartRecord] = []
+        self.stage = "the one gain set over the grid"
+        self.progress = saying(events, STAGES["single"])
+        grid = ScenarioSet.of_spec(spec)
+        if not self.scheduled:  # with a schedule, the one gain set is a start: the nominal plant serves
+            grid = grid.with_models(self.models[1:], grid.speeds_kmh())
+        self.scenarios = grid
+        self.chosen: StartRecord | None = None
+        self.single: StartRecord | None = None
+        self.judged: Sequence[Evaluation] | None = None  # the figures of chosen, as its start judged them
+        self.schedule: Schedule | None = None
+        self.box: BoxRecord | None = None
+        self.stopped: str | None = None
+        self.infeasibility: Infeasibility | None = None
+
+    def begin(self, name: str, key: str) -> None:
+        """Enter a stage (its name for the time limit's message, its progress key)."""
+        self.stage, self.progress = name, saying(self.events, STAGES[key])
         if expired():
             raise _StoppedError
 
-    grid = ScenarioSet.of_spec(spec)
-    if not scheduled:  # with a schedule, the one gain set is a start: the nominal plant serves
-        grid = grid.with_models(models[1:], grid.speeds_kmh())
-    scenarios, chosen, single = grid, None, None
-    judged = None  # the figures of chosen over scenarios, as its start judged them
-    schedule: Schedule | None = None
-    box = None
-    stopped = None
-    infeasibility: Infeasibility | None = None
-    try:
-        if not scheduled:
-            begin("the one gain set over the grid", "single")
-            outcomes = run_starts(spec, grid, spec_starts(spec), progress)
-            records += [record for record, _ in outcomes]
-            chosen, judged = outcomes[best_record(records)]
-            single = chosen
-        if not scheduled and chosen is not None and not chosen.passed:
+    def one_gain_set(self) -> None:
+        """Stage 1 without a schedule: the starts over the grid (with the box's corners),
+        once more from the least-violating answer; an early stop when every start failed."""
+        spec, grid = self.spec, self.scenarios
+        self.begin("the one gain set over the grid", "single")
+        outcomes = run_starts(spec, grid, spec_starts(spec), self.progress)
+        self._choose(outcomes)
+        if self.chosen is not None and not self.chosen.passed:
             # once more from the least-violating answer: a start nearer the answer
-            begin("the one gain set from its least-violating answer", "single")
-            outcomes += run_starts(spec, grid, [("least-violating", chosen.breakpoints)], progress)
-            records = [record for record, _ in outcomes]
-            chosen, judged = outcomes[best_record(records)]
-            single = chosen
-        if not scheduled and chosen is not None and not chosen.passed:
-            infeasibility = _every_start_failed([("the grid", None, records)])
-            if infeasibility is not None:  # the highest feasible speeds and the gate's models are not searched
-                progress(infeasibility.summary())
-                if spec.robustness is not None and spec.robustness.tune == "worst_case":
-                    # the box searched once, not re-solved: the diagnosis names its worst plant
-                    begin("the box search", "box")
-                    scenarios, chosen, box, extra = hold_box(spec, grid, chosen, progress, judged, resolve=False)
-                    records += extra
-                raise _InfeasibleError
-        if scheduled:
-            begin("the breakpoint chain", "breakpoints")
-            scenarios = ScenarioSet.schedule_of_spec(spec).with_models(models[1:])
-            chain, chained = breakpoint_chain(spec, scenarios, None, progress)
-            records += chained
-            infeasibility = _every_start_failed(_alone(scenarios.breakpoints_kmh, chained))
-            if infeasibility is not None:  # a breakpoint alone cannot: neither can the schedule there
-                progress(infeasibility.summary())
-                chosen = StartRecord(
-                    "the breakpoints alone", chain, math.inf, max(r.violation for r in chained), False, 0, "not run"
-                )
-                raise _InfeasibleError
-            starts = [("breakpoints", chain)]
-            begin("the schedule", "schedule")
-            progress(f"schedule: {len(scenarios.breakpoints_kmh)} breakpoints as NLP variables, with the box's corners")
-            outcomes = run_starts(spec, scenarios, starts, progress, restarts=False)
-            records += [record for record, _ in outcomes]
-            chosen, judged = outcomes[best_record([record for record, _ in outcomes])]
-        assert chosen is not None  # the one gain set or the schedule was tuned
+            self.begin("the one gain set from its least-violating answer", "single")
+            outcomes += run_starts(spec, grid, [("least-violating", self.chosen.breakpoints)], self.progress)
+            self._choose(outcomes)
+        if self.chosen is None or self.chosen.passed:
+            return
+        self.infeasibility = _every_start_failed([("the grid", None, self.records)])
+        if self.infeasibility is None:
+            return
+        self.progress(
+            self.infeasibility.summary()
+        )  # the highest feasible speeds and the gate's models are not searched
         if spec.robustness is not None and spec.robustness.tune == "worst_case":
-            begin("the box search", "box")
-            scenarios, chosen, box, extra = hold_box(spec, scenarios, chosen, progress, judged)
-            records += extra
-        if scheduled:
-            begin("the schedule's verification", "verification")
-            scenarios, chosen, schedule, extra = refine_schedule(spec, scenarios, chosen, progress)
-            records += extra
-            if box is not None and schedule.added_kmh and set(schedule.added_kmh) <= set(scenarios.breakpoints_kmh):
-                begin("the box search on the refined schedule", "box")
-                # a refinement that stopped cannot hold the schedule: the box is searched, not re-solved
-                resolve = schedule.stopped is None
-                scenarios, chosen, box, extra = hold_box(spec, scenarios, chosen, progress, resolve=resolve)
-                records += extra
-                if extra:
-                    begin("the schedule's verification after the box search", "verification")
-                    scenarios, chosen, schedule, extra = refine_schedule(spec, scenarios, chosen, progress)
-                    records += extra
-    except _StoppedError:
-        stopped = stage
-        progress(f"time limit ({spec.solver.time_limit_s:g} s) reached before {stage}")
-    except _InfeasibleError:
-        pass
-    cut_short = any(record.ipopt_status == "Maximum_WallTime_Exceeded" for record in records)
-    cut_short |= schedule is not None and not schedule.passed and expired()  # refinement stopped by the budget
-    if stopped is None and cut_short:
-        # every stage began in time, but the budget cut a start short: the search asked for
-        # did not run to its end, so the answer is the best so far and the limit is named
-        stopped = f"the end of {stage}"
-        progress(f"time limit ({spec.solver.time_limit_s:g} s) reached before {stopped}")
-    if chosen is None:  # stopped before any start ended: the spec's gains, or the convex design
-        gains = dict(spec.controller.gains) if spec.controller.gains is not None else convex_initial_design(spec)
-        chosen = StartRecord("no start ended", (gains,), math.inf, math.inf, False, 0, "not run")
-        scenarios = ScenarioSet.of_spec(spec)
-    if len(chosen.breakpoints) != len(scenarios.breakpoints_kmh):
-        scenarios = ScenarioSet((scenarios.breakpoints_kmh[-1],), scenarios.points, scenarios.curves)
-    if scheduled and schedule is None and len(chosen.breakpoints) == len(scenarios.breakpoints_kmh):
-        rows = schedule_rows(scenarios.breakpoints_kmh, chosen.breakpoints)
-        verdicts = verify_schedule(spec, rows, scenarios.models(), spec.operating.schedule_verify)
-        schedule = Schedule(rows, tuple(verdicts), (), spec.operating.schedule_between)
-    if schedule is not None and single is not None and single.passed and single.objective < chosen.objective:
-        # the one gain set as a constant schedule, when it holds at every verified speed
-        # and plant, is the better schedule: the schedule contains it
-        speeds = ScenarioSet.schedule_of_spec(spec).breakpoints_kmh
-        rows = schedule_rows(speeds, [single.gains] * len(speeds))
-        verdicts = verify_schedule(spec, rows, scenarios.models(), spec.operating.schedule_verify)
-        if all(verdict.passed for verdict in verdicts):
+            from tuner.design.robust import hold_box
+
+            # the box searched once, not re-solved: the diagnosis names its worst plant
+            self.begin("the box search", "box")
+            self.scenarios, self.chosen, self.box, extra = hold_box(
+                spec, grid, self.chosen, self.progress, self.judged, resolve=False
+            )
+            self.records += extra
+        raise _InfeasibleError
+
+    def _choose(self, outcomes) -> None:
+        self.records = [record for record, _ in outcomes]
+        self.chosen, self.judged = outcomes[best_record(self.records)]
+        self.single = self.chosen
+
+    def breakpoints_and_schedule(self) -> None:
+        """Stages 1 and 2 with a schedule: each breakpoint alone (an early stop when one
+        fails from every start), then the schedule NLP from their answers."""
+        spec = self.spec
+        self.begin("the breakpoint chain", "breakpoints")
+        self.scenarios = ScenarioSet.schedule_of_spec(spec).with_models(self.models[1:])
+        breakpoints = self.scenarios.breakpoints_kmh
+        chain, chained = breakpoint_chain(spec, self.scenarios, None, self.progress)
+        self.records += chained
+        self.infeasibility = _every_start_failed(_alone(breakpoints, chained))
+        if self.infeasibility is not None:  # a breakpoint alone cannot: neither can the schedule there
+            self.progress(self.infeasibility.summary())
+            violation = max(r.violation for r in chained)
+            self.chosen = StartRecord("the breakpoints alone", chain, math.inf, violation, False, 0, "not run")
+            raise _InfeasibleError
+        self.begin("the schedule", "schedule")
+        self.progress(f"schedule: {len(breakpoints)} breakpoints as NLP variables, with the box's corners")
+        outcomes = run_starts(spec, self.scenarios, [("breakpoints", chain)], self.progress, restarts=False)
+        self.records += [record for record, _ in outcomes]
+        self.chosen, self.judged = outcomes[best_record([record for record, _ in outcomes])]
+
+    def box_search(self, name: str = "the box search", resolve: bool = True) -> None:
+        """Stage 3 with a worst-case box: the worst plants join the set until none
+        violates a gated spec (``resolve`` False: searched once, not re-solved)."""
+        if self.spec.robustness is None or self.spec.robustness.tune != "worst_case":
+            return
+        from tuner.design.robust import hold_box
+
+        assert self.chosen is not None  # the one gain set or the schedule was tuned
+        self.begin(name, "box")
+        judged = self.judged if resolve else None
+        self.scenarios, self.chosen, self.box, extra = hold_box(
+            self.spec, self.scenarios, self.chosen, self.progress, judged, resolve=resolve
+        )
+        self.records += extra
+        self.judged = None
+
+    def verification(self) -> None:
+        """The schedule verified densely and refined; after breakpoints were added, the
+        box searched again on the refined schedule and, if that re-solved, verified again."""
+        self._refine("the schedule's verification")
+        schedule = self.schedule
+        assert schedule is not None  # just refined
+        if (
+            self.box is None
+            or not schedule.added_kmh
+            or not set(schedule.added_kmh) <= set(self.scenarios.breakpoints_kmh)
+        ):
+            return
+        before = len(self.records)
+        # a refinement that stopped cannot hold the schedule: the box is searched, not re-solved
+        self.box_search("the box search on the refined schedule", resolve=schedule.stopped is None)
+        if len(self.records) > before:
+            self._refine("the schedule's verification after the box search")
+
+    def _refine(self, name: str) -> None:
+        assert self.chosen is not None  # the schedule was tuned
+        self.begin(name, "verification")
+        self.scenarios, self.chosen, self.schedule, extra = refine_schedule(
+            self.spec, self.scenarios, self.chosen, self.progress
+        )
+        self.records += extra
+
+    def _settle(self) -> StartRecord:
+        """The answer once the stages ended (or stopped): a start the time limit cut short
+        names the limit; with no start ended, the spec's gains (else the convex design);
+        a schedule always verified; the one gain set as a constant schedule when better."""
+        spec, records, schedule = self.spec, self.records, self.schedule
+        cut_short = any(record.ipopt_status == "Maximum_WallTime_Exceeded" for record in records)
+        cut_short |= schedule is not None and not schedule.passed and expired()  # refinement stopped by the budget
+        if self.stopped is None and cut_short:
+            # every stage began in time, but the budget cut a start short: the search asked for
+            # did not run to its end, so the answer is the best so far and the limit is named
+            self.stopped = f"the end of {self.stage}"
+            self.progress(f"time limit ({spec.solver.time_limit_s:g} s) reached before {self.stopped}")
+        chosen = self.chosen
+        if chosen is None:  # stopped before any start ended: the spec's gains, or the convex design
+            gains = dict(spec.controller.gains) if spec.controller.gains is not None else convex_initial_design(spec)
+            chosen = StartRecord("no start ended", (gains,), math.inf, math.inf, False, 0, "not run")
+            self.scenarios = ScenarioSet.of_spec(spec)
+        scenarios = self.scenarios
+        if len(chosen.breakpoints) != len(scenarios.breakpoints_kmh):
+            scenarios = ScenarioSet((scenarios.breakpoints_kmh[-1],), scenarios.points, scenarios.curves)
+        if self.scheduled and schedule is None and len(chosen.breakpoints) == len(scenarios.breakpoints_kmh):
+            rows = schedule_rows(scenarios.breakpoints_kmh, chosen.breakpoints)
+            verdicts = verify_schedule(spec, rows, scenarios.models(), spec.operating.schedule_verify)
             schedule = Schedule(rows, tuple(verdicts), (), spec.operating.schedule_between)
-            constant = tuple(dict(single.gains) for _ in rows)
-            chosen = replace(single, name="grid-answer as a schedule", breakpoints=constant)
-            scenarios = ScenarioSet(speeds, scenarios.points, scenarios.curves)
-    evaluation = grid_evaluation(spec, scenarios.breakpoints_kmh, chosen.breakpoints)
-    verified = chosen.passed and (schedule is None or schedule.passed) and (box is None or box.held)
-    if stopped is not None:
-        outcome, verified = Outcome.TIME_LIMIT, False
-    elif infeasibility is not None:
-        outcome, verified = Outcome.INFEASIBLE, False
-    else:
-        outcome = ipopt_outcome(chosen.ipopt_status) if chosen.ipopt_status != "not run" else Outcome.FAILED
-    gains = chosen.gains if schedule is None else interpolate(schedule.rows, max(spec.operating.speeds_kmh))
-    highest = {}
-    if not verified and not scheduled and stopped is None and infeasibility is None:
-        highest = highest_speeds(spec, chosen.gains, saying(events, STAGES["highest"]))
-    return TuneResult(
-        gains=gains,
-        evaluation=evaluation,
-        status=Status(outcome, verified),
-        objective=chosen.objective,
-        violation=chosen.violation,
-        iterations=sum(record.iterations for record in records),
-        solve_time_s=time.perf_counter() - clock,
-        starts=tuple(records),
-        highest_speeds_kmh=highest,
-        schedule=schedule,
-        robustness=box,
-        stopped=stopped,
-        infeasibility=infeasibility,
-    )
+        single = self.single
+        if schedule is not None and single is not None and single.passed and single.objective < chosen.objective:
+            # the one gain set as a constant schedule, when it holds at every verified speed
+            # and plant, is the better schedule: the schedule contains it
+            speeds = ScenarioSet.schedule_of_spec(spec).breakpoints_kmh
+            rows = schedule_rows(speeds, [single.gains] * len(speeds))
+            verdicts = verify_schedule(spec, rows, scenarios.models(), spec.operating.schedule_verify)
+            if all(verdict.passed for verdict in verdicts):
+                schedule = Schedule(rows, tuple(verdicts), (), spec.operating.schedule_between)
+                constant = tuple(dict(single.gains) for _ in rows)
+                chosen = replace(single, name="grid-answer as a schedule", breakpoints=constant)
+                scenarios = ScenarioSet(speeds, scenarios.points, scenarios.curves)
+        self.scenarios, self.schedule = scenarios, schedule
+        return chosen
+
+    def result(self) -> TuneResult:
+        """The tune's answer, its outcome and figures."""
+        spec = self.spec
+        chosen = self._settle()
+        schedule, box = self.schedule, self.box
+        evaluation = grid_evaluation(spec, self.scenarios.breakpoints_kmh, chosen.breakpoints)
+        verified = chosen.passed and (schedule is None or schedule.passed) and (box is None or box.held)
+        if self.stopped is not None:
+            outcome, verified = Outcome.TIME_LIMIT, False
+        elif self.infeasibility is not None:
+            outcome, verified = Outcome.INFEASIBLE, False
+        else:
+            outcome = ipopt_outcome(chosen.ipopt_status) if chosen.ipopt_status != "not run" else Outcome.FAILED
+        gains = chosen.gains if schedule is None else interpolate(schedule.rows, max(spec.operating.speeds_kmh))
+        highest = {}
+        if not verified and not self.scheduled and self.stopped is None and self.infeasibility is None:
+            highest = highest_speeds(spec, chosen.gains, saying(self.events, STAGES["highest"]))
+        return TuneResult(
+            gains=gains,
+            evaluation=evaluation,
+            status=Status(outcome, verified),
+            objective=chosen.objective,
+            violation=chosen.violation,
+            iterations=sum(record.iterations for record in self.records),
+            solve_time_s=time.perf_counter() - self.clock,
+            starts=tuple(self.records),
+            highest_speeds_kmh=highest,
+            schedule=schedule,
+            robustness=box,
+            stopped=self.stopped,
+            infeasibility=self.infeasibility,
+        )
 
 
 class SpeedDiagnosis:
