@@ -23,7 +23,8 @@ from tests.helpers.small_spec import small_spec_data, write_small_spec
 from tuner.api import tuning
 from tuner.api.reporting import report
 from tuner.api.specs import load_spec
-from tuner.design.sensitivity_files import sensitivity_csv, sensitivity_markdown
+from tuner.design.sensitivity_files import METHOD
+from tuner.results.sensitivity_file import sensitivity_csv, sensitivity_markdown
 from tuner.runtime.deadline import (
     call_within,
     command_remaining_s,
@@ -111,7 +112,7 @@ def test_a_met_tune_with_no_time_left_defers_its_sensitivities_and_the_report(tm
     assert report(out, spec_path).page == out / "report" / "index.html"
     table = tuning.design_sensitivities(design.spec, design.result)
     assert (out / "sensitivity.csv").read_text() == sensitivity_csv(table)
-    assert (out / "sensitivity.md").read_text() == sensitivity_markdown(table, design.spec)
+    assert (out / "sensitivity.md").read_text() == sensitivity_markdown(table, design.spec, METHOD)
     assert "deferred" not in json.loads((out / "run.json").read_text())
 
 
