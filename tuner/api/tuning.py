@@ -307,42 +307,55 @@ def tune(
     spec = with_solver(spec, time_limit_s=time_limit, workers=workers)
     target = _prepare(spec, path, out, force)
     report = progress or quiet
-    with time_budget(spec.solver.time_limit_s), recorded_warnings() as caught:
-        with reserve(verdict_reserve_s(spec)):
-            result = design_tune(spec, progress=report, preload=_REPORT_MODULES if target is not None else ())
-        schedule = result.schedule
-        report(Progress(VERDICT, "the robust stability screen"))
-        screen = robust_stability(spec, result.gains, schedule.rows if schedule is not None else None)
-        met, reasons = _verdict(spec, result, screen)
-        rows = list(schedule.rows) if schedule is not None else [{"speed_kmh": 0.0, **result.gains}]
-        if spec.track.speed_changes:
-            report(Progress(VERDICT, "the speed changes through a curve (design model)"))
-        speed_changes = evaluate_speed_changes(spec, result.gains, rows)  # not held by the NLP: evaluated, recorded
-        table, speeds, deferred = None, [], []
-        if met:
-            report(Progress(SENSITIVITIES, "d(figure)/d(parameter) at every grid point"))
-            done, table = call_within(command_remaining_s() - _FILES_S, design_sensitivities, spec, result)
-            if not done:
-                deferred.append(Deferred(SENSITIVITIES, _later_command(spec, path, target)))
-        elif not (result.status.met and math.isfinite(result.objective)):
-            with reserve(_FILES_S):
-                speeds = diagnose(spec, result, progress=report)
-        design = Design(
-            spec=spec,
-            result=result,
-            met=met,
-            reasons=tuple(reasons),
-            stability=screen,
-            speed_changes=tuple(speed_changes),
-            at_bounds=tuple(tuned_at_bounds(spec, result)),
-            diagnosis=tuple(speeds),
-            sensitivities=table,
-            warnings=tuple(caught),
-            deferred=tuple(deferred),
-        )
+    with time_budget(spec.solver.time_limit_s):
+        with recorded_warnings() as caught:  # filled when the block ends
+            with reserve(verdict_reserve_s(spec)):
+                result = design_tune(spec, progress=report, preload=_REPORT_MODULES if target is not None else ())
+            design = _judged(spec, result, _later_command(spec, path, target), report)
+        design = replace(design, warnings=tuple(caught))
         if target is None:
             return design
-        return _write(design, target[1], target[0], rows, report)
+        return _write(design, target[1], target[0], report)
+
+
+def _judged(spec: Spec, result: TuneResult, later: str, report: ProgressCallback) -> Design:
+    """The verdict of the design stage's ``result``: the robust stability screen, the
+    speed changes (recorded), and the sensitivities of a met design (deferred, with the
+    command ``later``, when the time left is too short) or the diagnosis of one not met."""
+    schedule = result.schedule
+    report(Progress(VERDICT, "the robust stability screen"))
+    screen = robust_stability(spec, result.gains, schedule.rows if schedule is not None else None)
+    met, reasons = _verdict(spec, result, screen)
+    if spec.track.speed_changes:
+        report(Progress(VERDICT, "the speed changes through a curve (design model)"))
+    speed_changes = evaluate_speed_changes(spec, result.gains, _rows(result))  # not held by the NLP: recorded
+    table, speeds, deferred = None, [], []
+    if met:
+        report(Progress(SENSITIVITIES, "d(figure)/d(parameter) at every grid point"))
+        done, table = call_within(command_remaining_s() - _FILES_S, design_sensitivities, spec, result)
+        if not done:
+            deferred.append(Deferred(SENSITIVITIES, later))
+    elif not (result.status.met and math.isfinite(result.objective)):
+        with reserve(_FILES_S):
+            speeds = diagnose(spec, result, progress=report)
+    return Design(
+        spec=spec,
+        result=result,
+        met=met,
+        reasons=tuple(reasons),
+        stability=screen,
+        speed_changes=tuple(speed_changes),
+        at_bounds=tuple(tuned_at_bounds(spec, result)),
+        diagnosis=tuple(speeds),
+        sensitivities=table,
+        deferred=tuple(deferred),
+    )
+
+
+def _rows(result: TuneResult) -> list[dict[str, float]]:
+    """The schedule's rows, or the one gain set as a row of speed 0."""
+    schedule = result.schedule
+    return list(schedule.rows) if schedule is not None else [{"speed_kmh": 0.0, **result.gains}]
 
 
 _FILES_S = 1.0  # the seconds the tune keeps for writing its files once the verdict is known
@@ -407,9 +420,10 @@ def _later_command(spec: Spec, path: Path | None, target: tuple[Path, Path] | No
     return shlex.join(["tuner", "report", str(target[0]), "--spec", str(target[1])])
 
 
-def _files(design: Design, spec_path: Path, rows: list[dict[str, float]]) -> dict[str, str]:
+def _files(design: Design, spec_path: Path) -> dict[str, str]:
     """Every file of the results directory but the report, by name."""
     spec, result = design.spec, design.result
+    rows = _rows(result)
     warnings = [warning.as_dict() for warning in design.warnings]
     digest = spec_sha256(spec_path)
     verdict = (design.met, list(design.reasons))
@@ -438,10 +452,8 @@ def _files(design: Design, spec_path: Path, rows: list[dict[str, float]]) -> dic
     return files
 
 
-def _write(
-    design: Design, spec_path: Path, directory: Path, rows: list[dict[str, float]], report: ProgressCallback
-) -> Design:
-    files = _files(design, spec_path, rows)
+def _write(design: Design, spec_path: Path, directory: Path, report: ProgressCallback) -> Design:
+    files = _files(design, spec_path)
     deferred = list(design.deferred)
     with stage_directory(directory) as staging:
         for name, text in files.items():
