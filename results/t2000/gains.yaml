@@ -1,8 +1,8 @@
 gains:
-  kp1: 1.3412436005123385
-  ki1: 2.471632604560076
-  kp2: 0.2537833907232195
-  ki2: 18.92629667617834
+  kp1: 1.3412436858364158
+  ki1: 2.4716327438050376
+  kp2: 0.2537833766023674
+  ki2: 18.926297400409656
   tau_f_s: 0.05000000000000001
 spec_sha256: a1c614261869de98c50a71415e495bb03977eba53be550ee5c5a6aa5f5d7762a
 spec_name: t2000
@@ -37,9 +37,9 @@ solver:
   verified: true
   time_limit_s: 300.0
   stopped_before: null
-  iterations: 484
+  iterations: 506
   objective: lateral_peak
-  objective_value: 4.784340586471779
+  objective_value: 4.784340285550207
   starts:
   - name: 18 km/h alone from convex
     breakpoints: 1
@@ -68,69 +68,69 @@ solver:
   - name: 10 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 1.6412180689676719
+    objective_value: 1.6412206692171696
     ipopt_status: Solve_Succeeded
-    iterations: 82
+    iterations: 81
   - name: 8 km/h alone from neighbour
     breakpoints: 1
     passed: true
-    objective_value: 1.1221461150516587
+    objective_value: 1.1219890163958843
     ipopt_status: Solve_Succeeded
-    iterations: 58
-  - name: 6 km/h alone from neighbour
+    iterations: 53
+  - name: 6 km/h alone from convex
     breakpoints: 1
     passed: true
-    objective_value: 0.7021673410176371
+    objective_value: 0.7021675315039169
     ipopt_status: Solve_Succeeded
-    iterations: 48
+    iterations: 93
   - name: breakpoints
     breakpoints: 7
     passed: true
-    objective_value: 4.784340586471779
+    objective_value: 4.784340285550207
     ipopt_status: Solved_To_Acceptable_Level
-    iterations: 34
+    iterations: 17
 schedule:
 - speed_kmh: 6.0
-  kp1: 1.6865206735477976
-  ki1: 1.3425085891021717
-  kp2: 0.1669745030363425
-  ki2: 12.927317299778919
-  tau_f_s: 0.051963778364287026
+  kp1: 3.103391628359917
+  ki1: 1.8327076923695493
+  kp2: 0.16193679582036463
+  ki2: 13.680474006614753
+  tau_f_s: 0.05006112841674069
 - speed_kmh: 8.0
-  kp1: 1.6000211581143637
-  ki1: 1.4747149736128922
-  kp2: 0.179530896050451
-  ki2: 13.75495009288949
-  tau_f_s: 0.05150960338982318
+  kp1: 2.591913071910815
+  ki1: 1.9990042919975668
+  kp2: 0.1803316536914512
+  ki2: 14.816047291687685
+  tau_f_s: 0.05004377134431193
 - speed_kmh: 10.0
-  kp1: 1.5279946758996072
-  ki1: 1.6260047884840998
-  kp2: 0.19300900842870905
-  ki2: 14.63812325409014
-  tau_f_s: 0.05103024393073035
+  kp1: 2.1938416633665714
+  ki1: 2.148195835015891
+  kp2: 0.1985795145850122
+  ki2: 15.85711240824162
+  tau_f_s: 0.05008297439683668
 - speed_kmh: 12.0
-  kp1: 1.4589889488121157
-  ki1: 1.789511566314754
-  kp2: 0.20762341567567155
-  ki2: 15.568870245270762
-  tau_f_s: 0.05071068317218527
+  kp1: 1.8904152577396764
+  ki1: 2.2636934123061088
+  kp2: 0.21533357224755276
+  ki2: 16.74815291487035
+  tau_f_s: 0.05006900262667386
 - speed_kmh: 14.0
-  kp1: 1.4108590967902326
-  ki1: 1.9909568002504716
-  kp2: 0.22171310850355258
-  ki2: 16.577583665015634
-  tau_f_s: 0.05022393684503813
+  kp1: 1.6553406011526641
+  ki1: 2.3476148766436955
+  kp2: 0.23016666680256354
+  ki2: 17.525647611383224
+  tau_f_s: 0.05007240361542311
 - speed_kmh: 16.0
-  kp1: 1.3739027910242823
-  ki1: 2.2148232317483894
-  kp2: 0.2379948840178794
-  ki2: 17.682838782789382
-  tau_f_s: 0.050104408237208124
+  kp1: 1.4764791578676792
+  ki1: 2.413794330972078
+  kp2: 0.24269178879594516
+  ki2: 18.26328238206999
+  tau_f_s: 0.050040756814938664
 - speed_kmh: 18.0
-  kp1: 1.3412436005123385
-  ki1: 2.471632604560076
-  kp2: 0.2537833907232195
-  ki2: 18.92629667617834
+  kp1: 1.3412436858364158
+  ki1: 2.4716327438050376
+  kp2: 0.2537833766023674
+  ki2: 18.926297400409656
   tau_f_s: 0.05000000000000001
 schedule_record:
   design_speeds_between_breakpoints: 4
@@ -138,38 +138,38 @@ schedule_record:
   verified_plant_models: 17
   passed: true
   added_breakpoints_kmh: []
-  worst_lateral_peak_mm: 4.784340586471779
-  smallest_margin: 0.005995602788025911
+  worst_lateral_peak_mm: 4.784340285550207
+  smallest_margin: 0.00599557662713542
 at_bounds:
 - speed_kmh: 6.0
   gain: tau_f_s
   bound: lower
-  value: 0.05196377836
+  value: 0.05006112842
   limit: 0.05
 - speed_kmh: 8.0
   gain: tau_f_s
   bound: lower
-  value: 0.05150960339
+  value: 0.05004377134
   limit: 0.05
 - speed_kmh: 10.0
   gain: tau_f_s
   bound: lower
-  value: 0.05103024393
+  value: 0.0500829744
   limit: 0.05
 - speed_kmh: 12.0
   gain: tau_f_s
   bound: lower
-  value: 0.05071068317
+  value: 0.05006900263
   limit: 0.05
 - speed_kmh: 14.0
   gain: tau_f_s
   bound: lower
-  value: 0.05022393685
+  value: 0.05007240362
   limit: 0.05
 - speed_kmh: 16.0
   gain: tau_f_s
   bound: lower
-  value: 0.05010440824
+  value: 0.05004075681
   limit: 0.05
 - speed_kmh: 18.0
   gain: tau_f_s
@@ -178,7 +178,7 @@ at_bounds:
   limit: 0.05
 trust:
   min_margin_pct: 0.5
-  smallest_margin_pct: 0.5995602788025911
+  smallest_margin_pct: 0.5995576627135419
   smallest_margin_spec: max_sensitivity
   smallest_margin_at: 18 km/h, tau x0.7, speed x1.1, beta x0.98
   allow_gains_on_bounds:
@@ -296,8 +296,8 @@ robustness:
       sensor_offset_scale: 1.0
       beta_scale: 1.02
       beta_delay_s: 0.01
-    value: 1.7892075601678943
-    margin: 0.005995799906725422
+    value: 1.7892076589805577
+    margin: 0.005995745010801319
   - spec: lateral_peak
     speed_kmh: 18.0
     radius_m: 20.0
@@ -308,8 +308,8 @@ robustness:
       sensor_offset_scale: 1.0
       beta_scale: 0.98
       beta_delay_s: 0.01
-    value: 7.713149908226233
-    margin: 0.03585626147172083
+    value: 7.7131494424146805
+    margin: 0.03585631969816494
   - spec: stroke
     speed_kmh: 18.0
     radius_m: 20.0
@@ -320,10 +320,10 @@ robustness:
       sensor_offset_scale: 1.0
       beta_scale: 1.02
       beta_delay_s: 0.01
-    value: 138.63868229050036
-    margin: 0.07574211806333096
+    value: 138.63868223859106
+    margin: 0.07574211840939293
   - spec: noise_gain
-    speed_kmh: 18.0
+    speed_kmh: 6.0
     radius_m: null
     plant:
       tau_scale: 1.3
@@ -332,8 +332,8 @@ robustness:
       sensor_offset_scale: 1.0
       beta_scale: 1.02
       beta_delay_s: 0.01
-    value: 1.430755042992088
-    margin: 0.9284622478503956
+    value: 2.2178237902720777
+    margin: 0.8891088104863961
 gate_models:
   passed: true
   models:
@@ -356,21 +356,21 @@ gate_models:
   - perturbed (tau x1.3, speed x1.1, beta x1.02, beta delay 10 ms)
   speeds: 67
   points: 3417
-  smallest_margin_pct: 0.5995602788025911
+  smallest_margin_pct: 0.5995576627135419
   smallest_margin_spec: max_sensitivity
   smallest_margin_at: 18 km/h on R = 129 m, perturbed (tau x0.7, speed x1.1, beta
     x0.98)
   failures: []
 stability:
   decays_within_limit: true
-  largest_spectral_radius: 0.9901963813712407
-  smallest_margin: 0.009803618628759336
-  slowest_decay_s: 1.0150233088590013
+  largest_spectral_radius: 0.993239885440601
+  smallest_margin: 0.006760114559398955
+  slowest_decay_s: 1.4742592196824893
   slowest_decay_limit_s: 20.0
   at_speed_kmh: 6.0
   at_scales:
-    tau_scale: 1.3
+    tau_scale: 0.7
     sensor_offset_scale: 1.0
     lever_scale: 1.0
-    speed_scale: 0.9
+    speed_scale: 1.1
   warning: null
