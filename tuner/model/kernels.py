@@ -33,11 +33,12 @@ __all__ = ["cache_directory", "compiled", "compiled_function", "simulate_runs"]
 _FLAGS = ("-O2", "-fPIC", "-shared")
 
 _SOURCE = r"""
-/* Per run r, from x = 0: out[r, k] = [y; dy/dg_1; ...] with y = C x + D w and
+/* Per run r, from x = 0: out[r, slot[k]] = [y; dy/dg_1; ...] with y = C x + D w and
    dy_j = C dx_j + dC_j x + dD_j w; then x = A x + B w, dx_j = A dx_j + dA_j x + dB_j w.
    Row-major doubles: a runs x n x n, b runs x n x 3, c runs x 3 x n, d runs x 3 x 3,
-   da runs x g x n x n (and so on), w runs x steps x 3, out runs x steps x 3 x (1 + g).
-   Periods from horizon[r] on are left as they are. */
+   da runs x g x n x n (and so on), w runs x steps x 3, out runs x kept x 3 x (1 + g).
+   A period k with slot[k] < 0 is stepped and not stored (its outputs are not computed);
+   periods from horizon[r] on are left as they are. */
 #include <stdlib.h>
 #include <string.h>
 
@@ -55,7 +56,7 @@ static void affine(long rows, long n, const double *m, const double *v, const do
     }
 }
 
-int tuner_runs(long runs, long steps, long n, long g, const long *horizon,
+int tuner_runs(long runs, long steps, long kept, long n, long g, const long *horizon, const long *slot,
                const double *a, const double *b, const double *c, const double *d,
                const double *da, const double *db, const double *dc, const double *dd,
                const double *w, double *out)
@@ -70,23 +71,27 @@ int tuner_runs(long runs, long steps, long n, long g, const long *horizon,
         memset(x, 0, sizeof(double) * (size_t)(n * (1 + g)));
         for (long k = 0; k < horizon[r] && k < steps; ++k) {
             const double *wk = w + (r * steps + k) * 3;
-            double *o = out + (r * steps + k) * width;
-            double y[3];
-            affine(3, n, cr, x, dr, wk, y);
-            for (long i = 0; i < 3; ++i)
-                o[i * (1 + g)] = y[i];
+            double *o = slot[k] >= 0 ? out + (r * kept + slot[k]) * width : NULL;
+            if (o) {
+                double y[3];
+                affine(3, n, cr, x, dr, wk, y);
+                for (long i = 0; i < 3; ++i)
+                    o[i * (1 + g)] = y[i];
+            }
             affine(n, n, ar, x, br, wk, next);
             for (long j = 0; j < g; ++j) {
                 const double *dx = x + n * (1 + j);
                 const double *daj = da + (r * g + j) * n * n, *dbj = db + (r * g + j) * n * 3;
                 const double *dcj = dc + (r * g + j) * 3 * n, *ddj = dd + (r * g + j) * 9;
-                double part[3];
-                affine(3, n, dcj, x, ddj, wk, part);
-                for (long i = 0; i < 3; ++i) {
-                    double sum = part[i];
-                    for (long l = 0; l < n; ++l)
-                        sum += cr[i * n + l] * dx[l];
-                    o[i * (1 + g) + 1 + j] = sum;
+                if (o) {
+                    double part[3];
+                    affine(3, n, dcj, x, ddj, wk, part);
+                    for (long i = 0; i < 3; ++i) {
+                        double sum = part[i];
+                        for (long l = 0; l < n; ++l)
+                            sum += cr[i * n + l] * dx[l];
+                        o[i * (1 + g) + 1 + j] = sum;
+                    }
                 }
                 double *dnext = next + n * (1 + j);
                 affine(n, n, daj, x, dbj, wk, scratch);
@@ -153,7 +158,8 @@ def compiled() -> ctypes.CDLL | None:
     pointer = np.ctypeslib.ndpointer
     doubles = pointer(np.float64, flags="C_CONTIGUOUS")
     kernel.tuner_runs.restype = ctypes.c_int
-    kernel.tuner_runs.argtypes = [ctypes.c_long] * 4 + [pointer(np.int64, flags="C_CONTIGUOUS")] + [doubles] * 10
+    longs = pointer(np.int64, flags="C_CONTIGUOUS")
+    kernel.tuner_runs.argtypes = [ctypes.c_long] * 5 + [longs, longs] + [doubles] * 10
     return kernel
 
 
@@ -198,13 +204,21 @@ def simulate_runs(
     derivatives: tuple[np.ndarray, ...] | None,
     inputs: np.ndarray,
     horizon: np.ndarray,
+    kept: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Outputs ``R x T x 3 x (1 + g)`` of every run from rest: ``[y, dy/dg_1, ...]`` per
+    """Outputs ``R x K x 3 x (1 + g)`` of every run from rest: ``[y, dy/dg_1, ...]`` per
     output, ``y = C x + D w``, ``x+ = A x + B w``, and the forward sensitivities by
     ``derivatives`` ``(dA, dB, dC, dD)``, each ``R x g x rows x cols`` (None: values only).
-    ``matrices`` are ``(A, B, C, D)``, ``R x rows x cols``; ``inputs`` ``R x T x 3``."""
+    ``matrices`` are ``(A, B, C, D)``, ``R x rows x cols``; ``inputs`` ``R x T x 3``.
+
+    ``kept``: the periods whose outputs are returned, increasing (``K`` of them; all ``T``
+    by default). The runs step through every period all the same; the outputs of the
+    others are neither computed nor stored, so the memory is that of the periods asked."""
     a, b, c, d = (np.ascontiguousarray(m, dtype=np.float64) for m in matrices)
     runs, steps, _ = inputs.shape
+    kept = np.arange(steps) if kept is None else np.asarray(kept, dtype=np.int64)
+    slot = np.full(steps, -1, dtype=np.int64)
+    slot[kept] = np.arange(kept.size)
     n = a.shape[1]
     g = 0 if derivatives is None else derivatives[0].shape[1]
     if derivatives is None:
@@ -212,15 +226,15 @@ def simulate_runs(
     da, db, dc, dd = (np.ascontiguousarray(m, dtype=np.float64) for m in derivatives)
     w = np.ascontiguousarray(inputs, dtype=np.float64)
     horizon = np.ascontiguousarray(np.minimum(horizon, steps), dtype=np.int64)
-    out = np.zeros((runs, steps, 3, 1 + g))
+    out = np.zeros((runs, kept.size, 3, 1 + g))
     kernel = compiled()
     if kernel is None:
-        return _simulate_in_numpy(a, b, c, d, da, db, dc, dd, w, horizon, out)
+        return _simulate_in_numpy(a, b, c, d, da, db, dc, dd, w, horizon, slot, out)
     arrays = (a, b, c, d, da, db, dc, dd, w, out)
 
     def part(first: int, last: int) -> int:  # runs first..last-1; ctypes lets go of the GIL meanwhile
         pieces = [np.ascontiguousarray(array[first:last]) for array in arrays]
-        status = kernel.tuner_runs(last - first, steps, n, g, horizon[first:last].copy(), *pieces)
+        status = kernel.tuner_runs(last - first, steps, kept.size, n, g, horizon[first:last].copy(), slot, *pieces)
         out[first:last] = pieces[-1]
         return status
 
@@ -231,7 +245,7 @@ def simulate_runs(
     else:
         statuses = [part(0, runs)]
     if any(statuses):
-        return _simulate_in_numpy(a, b, c, d, da, db, dc, dd, w, horizon, out)
+        return _simulate_in_numpy(a, b, c, d, da, db, dc, dd, w, horizon, slot, out)
     return out
 
 
@@ -256,13 +270,13 @@ def _threads() -> int:
     return max(1, min(4, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1))
 
 
-def _simulate_in_numpy(a, b, c, d, da, db, dc, dd, w, horizon, out) -> np.ndarray:
+def _simulate_in_numpy(a, b, c, d, da, db, dc, dd, w, horizon, slot, out) -> np.ndarray:
     """:func:`simulate_runs` period by period in numpy, every run still going at once."""
     runs, steps = w.shape[:2]
     n, g = a.shape[1], da.shape[1]
     order = np.argsort(-horizon, kind="stable")  # the runs still going are a prefix
     a, b, c, d, da, db, dc, dd, w = (m[order] for m in (a, b, c, d, da, db, dc, dd, w))
-    going = np.searchsorted(-horizon[order], -np.arange(steps), side="right")
+    going = np.searchsorted(-horizon[order], -np.arange(steps), side="left")  # runs with horizon > k
     x = np.zeros((runs, n, 1 + g))
     sorted_out = np.zeros_like(out)
     for k in range(steps):
@@ -270,12 +284,17 @@ def _simulate_in_numpy(a, b, c, d, da, db, dc, dd, w, horizon, out) -> np.ndarra
         if m == 0:
             break
         now, wk = x[:m, :, :1], w[:m, k, :, None]
-        sorted_out[:m, k] = c[:m] @ x[:m]
-        sorted_out[:m, k, :, :1] += d[:m] @ wk
+        s = int(slot[k])
+        if s >= 0:
+            sorted_out[:m, s] = c[:m] @ x[:m]
+            sorted_out[:m, s, :, :1] += d[:m] @ wk
         following = a[:m] @ x[:m]
         following[:, :, :1] += b[:m] @ wk
         if g:
-            sorted_out[:m, k, :, 1:] += ((dc[:m] @ now[:, None]) + (dd[:m] @ wk[:, None]))[..., 0].transpose(0, 2, 1)
+            if s >= 0:
+                sorted_out[:m, s, :, 1:] += ((dc[:m] @ now[:, None]) + (dd[:m] @ wk[:, None]))[..., 0].transpose(
+                    0, 2, 1
+                )
             following[:, :, 1:] += ((da[:m] @ now[:, None]) + (db[:m] @ wk[:, None]))[..., 0].transpose(0, 2, 1)
         x[:m] = following
     out[order] = sorted_out

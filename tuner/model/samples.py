@@ -103,9 +103,22 @@ class RunBatch:
             width = min(self.length, runs[run].inputs.shape[1])
             inputs[slot, :width] = runs[run].inputs[:, :width].T
         self.inputs = inputs
-        self.picks = [
-            (position[p.run], p.output, p.periods.astype(int), p.scale, p.change) for p in picks if p.periods.size
-        ]
+        asked = [p for p in picks if p.periods.size]
+        # the periods whose outputs are kept (asked, and the one before each asked change): the
+        # runs step through every period, only these are stored (a window of each run, not all)
+        wanted = np.zeros(self.length, dtype=bool)
+        for p in asked:
+            wanted[p.periods] = True
+            if p.change:
+                wanted[np.maximum(p.periods - 1, 0)] = True
+        self.kept = None if wanted.all() else np.flatnonzero(wanted)  # None: every period
+        slot = np.cumsum(wanted) - 1  # period -> its place among the kept
+        self.picks = []
+        for p in asked:
+            periods = np.asarray(p.periods, dtype=np.int64)
+            at = periods if self.kept is None else slot[periods]
+            before = slot[np.maximum(periods - 1, 0)] if p.change else at
+            self.picks.append((position[p.run], p.output, periods, at, before, p.scale, p.change))
         self.size = sum(pick[2].size for pick in self.picks)
         self._sparsity: tuple[ca.Sparsity, np.ndarray] | None = None
         self._cache: tuple[bytes, np.ndarray, np.ndarray | None] | None = None
@@ -134,27 +147,30 @@ class RunBatch:
         return a, b, c, d, (da, db, dc, dd)
 
     def _simulate(self, log_gains: np.ndarray, derivatives: bool) -> np.ndarray:
-        """Outputs ``R x T x 3 x c`` (``c`` = 1, or 1 + the gains with their derivatives)."""
+        """Outputs ``R x K x 3 x c`` at the :attr:`kept` periods (every period when None;
+        ``c`` = 1, or 1 + the gains with their derivatives)."""
         a, b, c, d, partials = self._matrices(log_gains, derivatives)
-        return simulate_runs((a, b, c, d), partials, self.inputs, self.horizons)
+        return simulate_runs((a, b, c, d), partials, self.inputs, self.horizons, self.kept)
 
     def _evaluate(self, log_gains: np.ndarray, derivatives: bool) -> tuple[np.ndarray, np.ndarray | None]:
         key = np.asarray(log_gains, float).tobytes()
         if self._cache is not None and self._cache[0] == key and (self._cache[2] is not None or not derivatives):
             return self._cache[1], self._cache[2]
         outputs = self._simulate(np.asarray(log_gains, float), derivatives)
-        picked, jacobian = [], []
-        for slot, output, periods, scale, change in self.picks:
-            samples = outputs[slot, periods, output]  # periods x columns
+        # written in place, pick after pick: no list of copies joined at the end
+        values = np.empty(self.size)
+        nonzeros = np.empty(self.size * self.gain_count) if derivatives else None
+        start = 0
+        for slot, output, periods, at, before, scale, change in self.picks:
+            samples = outputs[slot, at, output]  # periods x columns
             if change:  # less the sample a period before (zero before the first: the loop at rest)
-                before = outputs[slot, np.maximum(periods - 1, 0), output]
-                samples = samples - np.where((periods > 0)[:, None], before, 0.0)
-            samples = samples * scale
-            picked.append(samples[:, 0])
-            if derivatives:
-                jacobian.append(samples[:, 1:].ravel())
-        values = np.concatenate(picked) if picked else np.zeros(0)
-        nonzeros = (np.concatenate(jacobian) if jacobian else np.zeros(0)) if derivatives else None
+                samples = samples - np.where((periods > 0)[:, None], outputs[slot, before, output], 0.0)
+            samples *= scale
+            end = start + periods.size
+            values[start:end] = samples[:, 0]
+            if nonzeros is not None:
+                nonzeros[start * self.gain_count : end * self.gain_count] = samples[:, 1:].ravel()
+            start = end
         self._cache = (key, values, nonzeros)
         return values, nonzeros
 
