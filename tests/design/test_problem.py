@@ -166,3 +166,20 @@ def test_a_start_past_its_deadline_runs_no_solve(tmp_path):
     record, _ = run_start(spec, problems, "spec", ({"kp1": 1.0, "ki1": 0.1, "kp2": 0.5, "ki2": 7, "tau_f_s": 1},), 0.0)
     assert record.iterations == 0
     assert record.ipopt_status == "Maximum_WallTime_Exceeded"
+
+
+def test_runs_simulated_in_shares_give_the_same_numbers(runs, monkeypatch):
+    # a batch whose outputs exceed a share is simulated a share of its runs at a time: bit for bit
+    from tuner.model import samples
+
+    model, all_runs, picks = runs
+    log_gains = _point_log_gains(2, seed=2)
+    whole = RunBatch(model, all_runs, picks, 2)
+    expected = whole.values(log_gains), whole.jacobian(log_gains)
+    monkeypatch.setattr(samples, "_SHARE_BYTES", 1)  # one run a share
+    monkeypatch.setattr(samples, "_INPUTS_HELD", 1)  # its inputs laid out at each evaluation
+    shared = RunBatch(model, all_runs, picks, 2)
+    assert shared.inputs is None
+    assert len(shared._shares(True)) == len(shared.order) > 1
+    assert np.array_equal(shared.values(log_gains), expected[0])
+    assert np.array_equal(shared.jacobian(log_gains), expected[1])

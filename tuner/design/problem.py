@@ -349,7 +349,8 @@ def _run_signals(
         runs += [Run(index, data.plants[index], data.step_inputs) for index in range(count)]
     if not runs:
         return []
-    picks = [Pick(r, o, np.arange(run.inputs.shape[1]), 1.0) for r, run in enumerate(runs) for o in range(len(Output))]
+    every = {length: np.arange(length) for length in {run.inputs.shape[1] for run in runs}}  # shared by the picks
+    picks = [Pick(r, o, every[run.inputs.shape[1]], 1.0) for r, run in enumerate(runs) for o in range(len(Output))]
     batch = RunBatch(data.model, runs, picks, count)
     flat = np.log(np.maximum(gains, 1e-300)).T.ravel()
     with np.errstate(all="ignore"):

@@ -79,6 +79,10 @@ def linearised(model: LoopModel) -> ca.Function:
     return ca.Function("loop_linearised", [gains, plant], [*matrices, *derivatives])
 
 
+_SHARE_BYTES = 16 << 20  # a batch's runs are simulated in shares of at most this much output
+_INPUTS_HELD = 32 << 20  # a batch holds its runs' inputs laid out for the kernel up to this size
+
+
 class RunBatch:
     """Every run of a problem, simulated in one sweep (see the module's docstring)."""
 
@@ -98,11 +102,11 @@ class RunBatch:
         self.length = int(self.horizons[0]) if used else 0
         self.points = np.array([runs[run].point for run in used], dtype=int)
         self.plants = np.column_stack([runs[run].plant for run in used]) if used else np.zeros((6, 0))
-        inputs = np.zeros((len(used), self.length, 3))
-        for slot, run in enumerate(used):
-            width = min(self.length, runs[run].inputs.shape[1])
-            inputs[slot, :width] = runs[run].inputs[:, :width].T
-        self.inputs = inputs
+        self._run_inputs = [runs[run].inputs for run in used]
+        # the runs' inputs as the kernel reads them (R x T x 3): held when small, else laid out
+        # a share at a time at each evaluation (a long batch is evaluated once or twice)
+        held = len(used) * self.length * 3 * 8 <= _INPUTS_HELD
+        self.inputs = self._inputs(0, len(used)) if held else None
         asked = [p for p in picks if p.periods.size]
         # the periods whose outputs are kept (asked, and the one before each asked change): the
         # runs step through every period, only these are stored (a window of each run, not all)
@@ -120,6 +124,9 @@ class RunBatch:
             before = slot[np.maximum(periods - 1, 0)] if p.change else at
             self.picks.append((position[p.run], p.output, periods, at, before, p.scale, p.change))
         self.size = sum(pick[2].size for pick in self.picks)
+        offsets = np.cumsum([0] + [pick[2].size for pick in self.picks])
+        # the picks by run, each with where its samples go: the runs are simulated a share at a time
+        self._by_run = sorted((pick[0], int(offsets[i]), pick) for i, pick in enumerate(self.picks))
         self._sparsity: tuple[ca.Sparsity, np.ndarray] | None = None
         self._cache: tuple[bytes, np.ndarray, np.ndarray | None] | None = None
         self._linearised = linearised(model).map(max(len(used), 1))
@@ -146,31 +153,55 @@ class RunBatch:
         dc, dd = by_log_gain(values[6], 3, n), by_log_gain(values[7], 3, 3)
         return a, b, c, d, (da, db, dc, dd)
 
-    def _simulate(self, log_gains: np.ndarray, derivatives: bool) -> np.ndarray:
-        """Outputs ``R x K x 3 x c`` at the :attr:`kept` periods (every period when None;
-        ``c`` = 1, or 1 + the gains with their derivatives)."""
-        a, b, c, d, partials = self._matrices(log_gains, derivatives)
-        return simulate_runs((a, b, c, d), partials, self.inputs, self.horizons, self.kept)
+    def _inputs(self, first: int, last: int) -> np.ndarray:
+        """The inputs of the runs at batch positions ``[first, last)``, ``R x T x 3``."""
+        inputs = np.zeros((last - first, self.length, 3))
+        for slot, run_inputs in enumerate(self._run_inputs[first:last]):
+            width = min(self.length, run_inputs.shape[1])
+            inputs[slot, :width] = run_inputs[:, :width].T
+        return inputs
+
+    def _shares(self, derivatives: bool) -> list[tuple[int, int]]:
+        """The runs' batch positions ``[first, last)`` simulated together: as many as keep
+        their outputs within :data:`_SHARE_BYTES` (a long batch's outputs need not all be
+        held at once; each run's numbers are the same either way)."""
+        kept = self.length if self.kept is None else self.kept.size
+        per_run = max(1, kept * 3 * (1 + (self.gain_count if derivatives else 0)) * 8)
+        step = max(1, _SHARE_BYTES // per_run)
+        count = len(self.order)
+        return [(first, min(first + step, count)) for first in range(0, count, step)]
 
     def _evaluate(self, log_gains: np.ndarray, derivatives: bool) -> tuple[np.ndarray, np.ndarray | None]:
         key = np.asarray(log_gains, float).tobytes()
         if self._cache is not None and self._cache[0] == key and (self._cache[2] is not None or not derivatives):
             return self._cache[1], self._cache[2]
-        outputs = self._simulate(np.asarray(log_gains, float), derivatives)
+        a, b, c, d, partials = self._matrices(np.asarray(log_gains, float), derivatives)
+        g = self.gain_count
         # written in place, pick after pick: no list of copies joined at the end
         values = np.empty(self.size)
-        nonzeros = np.empty(self.size * self.gain_count) if derivatives else None
-        start = 0
-        for slot, output, periods, at, before, scale, change in self.picks:
-            samples = outputs[slot, at, output]  # periods x columns
-            if change:  # less the sample a period before (zero before the first: the loop at rest)
-                samples = samples - np.where((periods > 0)[:, None], outputs[slot, before, output], 0.0)
-            samples *= scale
-            end = start + periods.size
-            values[start:end] = samples[:, 0]
-            if nonzeros is not None:
-                nonzeros[start * self.gain_count : end * self.gain_count] = samples[:, 1:].ravel()
-            start = end
+        nonzeros = np.empty(self.size * g) if derivatives else None
+        picks = iter(self._by_run)
+        pending = next(picks, None)
+        for first, last in self._shares(derivatives):
+            # outputs R x K x 3 x c at the kept periods (c = 1, or 1 + the gains with their derivatives)
+            outputs = simulate_runs(
+                tuple(m[first:last] for m in (a, b, c, d)),
+                None if partials is None else tuple(m[first:last] for m in partials),
+                self.inputs[first:last] if self.inputs is not None else self._inputs(first, last),
+                self.horizons[first:last],
+                self.kept,
+            )
+            while pending is not None and pending[0] < last:
+                _, start, (slot, output, periods, at, before, scale, change) = pending
+                samples = outputs[slot - first, at, output]  # periods x columns
+                if change:  # less the sample a period before (zero before the first: the loop at rest)
+                    samples = samples - np.where((periods > 0)[:, None], outputs[slot - first, before, output], 0.0)
+                samples *= scale
+                end = start + periods.size
+                values[start:end] = samples[:, 0]
+                if nonzeros is not None:
+                    nonzeros[start * g : end * g] = samples[:, 1:].ravel()
+                pending = next(picks, None)
         self._cache = (key, values, nonzeros)
         return values, nonzeros
 
