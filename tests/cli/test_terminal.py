@@ -19,7 +19,7 @@ from rich.text import Text
 
 from tests.helpers import T2000_GAINS, T2000_SPEC, paper_form, variant
 from tuner.design.pipeline import grid_evaluation
-from tuner.gate.gate import CheckedPoint, CheckModel, ModelResult
+from tuner.gate.points import CheckedPoint, CheckModel, ModelResult
 from tuner.gate.render import print_check
 from tuner.model.evaluate import evaluate
 from tuner.results.gains import read_gains_file

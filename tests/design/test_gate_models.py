@@ -20,7 +20,7 @@ import yaml
 from tests.helpers import run_tuner
 from tests.helpers.small_spec import LINEAR_DESIGN, noisy_spec_data, small_spec_data, write_small_spec
 from tuner.design.gate_models import GateModel, verify_gate_models
-from tuner.gate.gate import check_models, check_point
+from tuner.gate.points import check_models, check_point
 from tuner.model.scenarios import PlantModel
 from tuner.spec.schema import load_spec
 

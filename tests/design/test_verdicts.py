@@ -22,7 +22,8 @@ from tuner.core.errors import SpecError
 from tuner.design.feasibility import curve_need, physical_shortfalls
 from tuner.design.pipeline import gains_text, tune
 from tuner.gate.findings import Agreement, trust_findings
-from tuner.gate.gate import CheckModel, check_model
+from tuner.gate.gate import check_model
+from tuner.gate.points import CheckModel
 from tuner.model.evaluate import design_plant, gain_vector, run_outputs, scenario_inputs
 from tuner.model.loop import loop_model
 from tuner.model.track import build_scenario
@@ -50,7 +51,7 @@ def _figures(spec, **values) -> PointFigures:
         "outer_bandwidth_rad_s": 4.0,
         "bandwidth_ratio": 7.5,
         "max_sensitivity": 1.5,
-        "peak_complementary_sensitivity": 1.2,
+        "max_complementary_sensitivity": 1.2,
         "noise_gain": 10.0,
         "steady_state_error_mm": 0.0,
         "stroke_peak_mm": 130.0,

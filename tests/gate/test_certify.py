@@ -15,11 +15,12 @@ from tests.helpers import T2000_GAINS, T2000_SPEC
 from tests.helpers.small_spec import small_spec_data, write_small_spec
 from tuner.gate.certify import BoxPoint, Certificate, search_seeds
 from tuner.gate.findings import Agreement, measured_agreement
-from tuner.gate.gate import CheckModel, check_model
+from tuner.gate.gate import check_model
 from tuner.gate.linear import closed_loop_radius
+from tuner.gate.points import CheckModel
 from tuner.model.evaluate import evaluate
+from tuner.results.figures_file import evaluation_json
 from tuner.results.gains import GainsRecord, read_gains_file
-from tuner.results.tables import evaluation_json
 from tuner.spec.schema import load_spec
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -29,7 +29,8 @@ import tuner.gate.points
 from tests.helpers import run_tuner
 from tests.helpers.small_spec import TUNED_GAINS, small_spec_data, write_small_spec
 from tuner.cli.app import main
-from tuner.gate.gate import CheckModel, check_model
+from tuner.gate.gate import check_model
+from tuner.gate.points import CheckModel
 from tuner.gate.simulate import DiscreteBlock, sampled_block, simulate_run
 from tuner.results.gains import GainsRecord
 from tuner.spec.schema import Discretization, load_spec, spec_sha256
@@ -168,7 +169,7 @@ def test_no_module_of_the_gate_imports_the_design():
         ("spec/schema.py", "from tuner.model.track import build_scenario\n"),  # deep in the closure, at the top
         ("gate/findings.py", "def _late():\n    from tuner.model import scenarios\n"),  # deferred, package form
         ("gate/track.py", "from ..design import result\n"),  # relative
-        ("results/tables.py", "if False:\n    import casadi.tools\n"),
+        ("results/figures_file.py", "if False:\n    import casadi.tools\n"),
     ],
 )
 def test_a_planted_design_import_is_found(tmp_path, module, line):

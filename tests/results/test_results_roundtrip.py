@@ -15,18 +15,30 @@ from __future__ import annotations
 import csv
 import json
 import re
+from dataclasses import replace
+from pathlib import Path
 
 import yaml
 
 import tuner.design.pipeline
+from tests.helpers import T2000_RESULTS
 from tests.helpers.small_spec import small_spec_data, write_small_spec
 from tuner.cli import main
+from tuner.core.numbers import document_value
 from tuner.design.gains_files import software_versions
 from tuner.design.schedule import Schedule, SpeedVerdict
 from tuner.model.scenarios import NOMINAL
 from tuner.report.inputs import read_report_inputs
-from tuner.results.gains import read_gains_file
-from tuner.spec.schema import GAIN_KEYS, load_spec
+from tuner.results.check_file import CheckRecord, check_record_json, read_check_record
+from tuner.results.gains import GainsRecord, gains_yaml, read_gains_file
+from tuner.results.route_file import RouteRow, read_route_csv, route_csv
+from tuner.results.sensitivity_file import SensitivityRow, read_sensitivity_csv, sensitivity_csv
+from tuner.spec.route import RouteCurve
+from tuner.spec.schema import GAIN_KEYS, Structure, load_spec
+from tuner.spec.verdicts import FIGURE_KEYS, PointFigures
+
+ROOT = Path(__file__).resolve().parents[2]
+T2000_DIRECTORIES = (ROOT / "results" / "t2000", T2000_RESULTS)  # the live results and the frozen fixture: read only
 
 # off the 2 km/h grid: 8 + 0.031555123 (a refinement's breakpoint) and 6 + 12 x 10/11 (a double, 17 digits)
 BREAKPOINTS_KMH = (8.031555123, 12.0, 6 + 120 / 11)
@@ -115,3 +127,144 @@ def test_every_file_reads_back_the_values_written(tmp_path, monkeypatch):
     for key in keys:
         values = [row[key] for row in schedule.rows]
         assert _numbers(header, f"tuner_{key}") == _numbers(text, f"{key}_table") == values, key
+
+
+def test_gains_yaml_is_one_schema_written_and_read_back(tmp_path):
+    """The writer and the reader of gains.yaml share :class:`GainsRecord`: a record
+    written reads back to itself, its floats as the file holds them (an infinity as
+    "inf"), and t2000's file, read and written again, is the same bytes."""
+    schedule = tuple(
+        {"speed_kmh": speed, "kp1": 1.2345678901234567 * scale, "ki1": 0.1 * scale, "kp2": 3.0, "ki2": 1e-17}
+        for speed, scale in zip(BREAKPOINTS_KMH, SCALES, strict=True)
+    )
+    metadata = {
+        "spec_name": "roundtrip",
+        "tool_version": "0.1.0",
+        "topology": "cascade",
+        "solver": {"objective_value": float("inf"), "starts": [{"objective_value": 0.1 + 0.2}]},
+        "stability": {"slowest_decay_limit_s": float("-inf"), "at_scales": {"tau_s": 0.98765432109876543}},
+    }
+    gains = {key: value for key, value in schedule[0].items() if key != "speed_kmh"}
+    record = GainsRecord(gains, "a" * 64, schedule, metadata, Structure.PII)
+    path = tmp_path / "gains.yaml"
+    path.write_text(gains_yaml(record), encoding="utf-8")
+    read = read_gains_file(path, Structure.PII)
+    assert read.gains == record.gains and read.schedule == record.schedule and read.structure is Structure.PII
+    assert read.spec_sha256 == record.spec_sha256
+    assert read.metadata == document_value(metadata)  # the infinities as the file spells them
+    assert read.metadata["solver"]["objective_value"] == "inf" and read.metadata["solver"]["starts"][0] == {
+        "objective_value": 0.30000000000000004
+    }
+    assert gains_yaml(read) == path.read_text(encoding="utf-8")
+
+    for directory in T2000_DIRECTORIES:  # written again to a string only
+        t2000 = directory / "gains.yaml"
+        assert gains_yaml(read_gains_file(t2000)) == t2000.read_text(encoding="utf-8"), directory
+
+
+def test_check_json_is_one_schema_written_and_read_back(tmp_path):
+    """check.json's writer and reader share :class:`CheckRecord`: a record reads back to
+    itself (an infinite margin as the file spells it), and t2000's record, read and
+    written again, is the same bytes."""
+    record = CheckRecord(
+        spec_sha256="a" * 64,
+        gains_sha256="b" * 64,
+        header="roundtrip: independent check",
+        passed=False,
+        gains_passed=True,
+        models=({"name": "nominal", "points": 9, "failing_points": 0, "pass": True, "verdict": "holds"},),
+        findings=("schedule.json: does not match gains.yaml",),
+        robustness={"held": True, "worst": [{"spec": "stable", "margin": float("-inf")}], "note": "x"},
+        robustness_summary=("robustness box: 1 seeded samples",),
+        speed_changes=({"curve": 0, "lateral_peak_mm": 0.1 + 0.2},),
+    )
+    path = tmp_path / "check.json"
+    path.write_text(check_record_json(record), encoding="utf-8")
+    read = read_check_record(path)
+    assert read == replace(
+        record, robustness={"held": True, "worst": [{"spec": "stable", "margin": "-inf"}], "note": "x"}
+    )
+    assert read.speed_changes[0]["lateral_peak_mm"] == 0.30000000000000004
+    assert check_record_json(read) == path.read_text(encoding="utf-8")
+    for directory in T2000_DIRECTORIES:  # written again to a string only
+        t2000 = directory / "check.json"
+        assert check_record_json(read_check_record(t2000)) == t2000.read_text(encoding="utf-8"), directory
+
+
+def test_route_csv_is_one_schema_written_and_read_back(tmp_path):
+    """route.csv's writer and reader share :class:`RouteRow`: every number reads back to
+    the double written (infinities included; an absent margin stays absent), and a
+    route.csv with fewer margin columns (the gating specs of an older table) still reads."""
+    rows = [
+        RouteRow(
+            RouteCurve("left 1", 2, 20.123456789012345, 37.0, 1e-17, 15.0),
+            (6.0, 8.031555123),
+            12,
+            True,
+            0.012345678901234567,
+            "lateral_peak",
+            "nominal",
+            8.031555123,
+            False,
+            {"stable": 0.5, "lateral_peak": 0.012345678901234567},
+        ),
+        RouteRow(
+            RouteCurve("", 3, 25.0, 90.0, 0.0, 20.0),
+            (20.0,),
+            4,
+            False,
+            float("-inf"),
+            "stable",
+            "perturbed",
+            20.0,
+            True,
+            {"stable": float("-inf"), "stroke": float("inf")},
+        ),
+    ]
+    path = tmp_path / "route.csv"
+    path.write_text(route_csv(rows), encoding="utf-8")
+    assert read_route_csv(path) == rows
+    assert route_csv(read_route_csv(path)) == path.read_text(encoding="utf-8")
+    lines = path.read_text(encoding="utf-8").splitlines()
+    kept = [
+        index
+        for index, name in enumerate(lines[0].split(","))
+        if name not in ("margin_delay_margin", "margin_slowest_decay")
+    ]
+    older = tmp_path / "older.csv"
+    older.write_text("\n".join(",".join(line.split(",")[i] for i in kept) for line in lines) + "\n", encoding="utf-8")
+    assert read_route_csv(older) == rows  # neither row had those margins
+
+
+def test_sensitivity_csv_reads_back_every_number_written(tmp_path):
+    """sensitivity.csv's reader gives each number its writer wrote, to the last bit: the
+    figures (an infinite one and an absent one included), the elasticities (empty where
+    not a slope) and the reasons; t2000's table (its figure under a former name) reads too."""
+    figures = dict.fromkeys(FIGURE_KEYS, 0.1 + 0.2)
+    figures |= {"max_complementary_sensitivity": float("inf"), "inner_max_sensitivity": None, "spectral_radius": 0.5}
+    point = PointFigures(speed_kmh=8.031555123, radius_m=20.0, angle_deg=37.0, **figures)
+    keys = ("kp1", "tau_s")
+    row = SensitivityRow(
+        point,
+        gains={"kp1": 1.2345678901234567},
+        lateral_peak={"kp1": -0.12345678901234568, "tau_s": 1e-17},
+        max_sensitivity={"kp1": 2.5, "tau_s": float("nan")},
+        peak_time_s=3.1,
+        peak_frequency_rad_s=6 + 120 / 11,
+        lateral_peak_phase_mean_mm=0.7123456789012345,
+        non_smooth={"max_sensitivity": {"tau_s": "the loop is unstable when tau_s is 1% higher"}},
+    )
+    path = tmp_path / "sensitivity.csv"
+    path.write_text(sensitivity_csv([row]), encoding="utf-8")
+    (read,) = read_sensitivity_csv(path)
+    assert read["speed_kmh"] == 8.031555123 and read["max_sensitivity_frequency_rad_s"] == 6 + 120 / 11
+    assert read["lateral_peak_mm"] == 0.30000000000000004 and read["max_complementary_sensitivity"] == float("inf")
+    assert read["inner_max_sensitivity"] is None  # absent: an empty cell
+    assert read["lateral_peak_mm:kp1"] == -0.12345678901234568 and read["lateral_peak_mm:tau_s"] == 1e-17
+    assert read["max_sensitivity:kp1"] == 2.5 and read["max_sensitivity:tau_s"] is None  # not a slope
+    assert read["non_smooth"] == "max_sensitivity:tau_s: the loop is unstable when tau_s is 1% higher"
+    assert read["lateral_peak_phase_mean_mm"] == 0.7123456789012345 and set(keys) < {k.split(":")[-1] for k in read}
+
+    for directory in T2000_DIRECTORIES:
+        t2000 = read_sensitivity_csv(directory / "sensitivity.csv")
+        assert t2000 and all(isinstance(entry["max_complementary_sensitivity"], float) for entry in t2000)

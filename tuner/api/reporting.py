@@ -12,7 +12,6 @@ from tuner.api.specs import SpecLike, require_source, spec_of
 from tuner.core.atomic import write_atomic
 from tuner.core.errors import GainsError, StaleResultError, TunerError
 from tuner.gate.route import RouteResult, check_route
-from tuner.gate.route_files import route_csv
 from tuner.gate.route_render import print_route, route_json
 from tuner.report.inputs import read_report_inputs, require_results
 from tuner.report.page import write_report
@@ -23,6 +22,8 @@ from tuner.results.gains import (
     require_this_spec,
     verify_provenance,
 )
+from tuner.results.route_file import route_csv
+from tuner.results.sensitivity_file import sensitivity_csv, sensitivity_markdown
 from tuner.spec.route import load_route, run_lengths_m
 from tuner.spec.schema import Spec, spec_sha256
 
@@ -87,14 +88,14 @@ def report(results_dir: str | os.PathLike, spec: SpecLike | None = None, figure:
 def _write_sensitivities(directory: Path, spec: Spec, record: GainsRecord) -> None:
     """The sensitivity files a tune deferred (its time limit ran out), from the gains file."""
     from tuner.design.sensitivity import sensitivity_table
-    from tuner.design.sensitivity_files import sensitivity_csv, sensitivity_markdown
+    from tuner.design.sensitivity_files import METHOD
 
     if record.schedule:
         table = sensitivity_table(spec, schedule=[dict(row) for row in record.schedule])
     else:
         table = sensitivity_table(spec, dict(record.gains))
     write_atomic(directory / "sensitivity.csv", sensitivity_csv(table))
-    write_atomic(directory / "sensitivity.md", sensitivity_markdown(table, spec))
+    write_atomic(directory / "sensitivity.md", sensitivity_markdown(table, spec, METHOD))
 
 
 def _undefer(path: Path) -> None:
@@ -142,7 +143,7 @@ def route(spec: SpecLike, results_dir: str | os.PathLike) -> RouteOutcome:
     provenance["tuned_from_this_spec"] = provenance["spec_sha256"] == record.spec_sha256
     result = check_route(spec, line, record)
     written = Path(results_dir) / "route.csv"
-    write_atomic(written, route_csv(result))
+    write_atomic(written, route_csv(result.verdicts))
     return RouteOutcome(result.passed, result, provenance, written, spec, record)
 
 

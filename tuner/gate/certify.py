@@ -5,7 +5,7 @@ searched on the independent path.
 scale, lever scale, sensor-offset scale) over the schedule's (or the grid's) speed
 range and the box; an interval of zero width is not drawn, its one value is taken.
 Every gated spec is judged at each sample by the check's own model
-(:func:`tuner.gate.gate.check_points`: RK4 on the continuous plant, python-control for the
+(:func:`tuner.gate.points.check_points`: RK4 on the continuous plant, python-control for the
 frequency figures and the closed-loop poles; the step response only when the box gates
 the overshoot, no other figure reads it), the plant's tau, lever L and sensor
 offset D scaled and the controller's feed-forward on the spec's tau and L, with the
@@ -45,29 +45,16 @@ import numpy as np
 from scipy.optimize import minimize
 
 from tuner.gate.findings import Agreement
-from tuner.gate.gate import BOX_NOMINAL, BOX_SCALES, CheckedPoint, ModelResult, check_models, check_points, gains_at
+from tuner.gate.gate import gains_at
+from tuner.gate.points import BOX_NOMINAL, BOX_SCALES, CheckedPoint, ModelResult, check_models, check_points
 from tuner.results.gains import GainsRecord
 from tuner.runtime.executor import open_executor
+from tuner.spec.figures import SPEED_ONLY, current_name
 from tuner.spec.schema import Spec
 
 __all__ = ["BoxPoint", "Certificate", "certify_box", "search_seeds"]
 
 _EVALUATIONS_PER_DIMENSION = 8  # Nelder-Mead evaluations of each search, per dimension searched
-# specs of the speed and plant alone, the same on every curve
-_SPEED_ONLY = frozenset(
-    {
-        "max_sensitivity",
-        "noise_gain",
-        "bandwidth_ratio",
-        "stable",
-        "overshoot",
-        "complementary_sensitivity",
-        "slowest_decay",
-        "outer_sensitivity",
-        "inner_sensitivity",
-        "delay_margin",
-    }
-)
 _FIRST_STEP = 0.25  # the first simplex's step along each dimension, a quarter of its interval
 
 
@@ -91,7 +78,7 @@ class BoxPoint:
 
     @property
     def scales(self) -> tuple[float, ...]:
-        """The box's dimensions at this point, in :data:`tuner.gate.gate.BOX_SCALES` order."""
+        """The box's dimensions at this point, in :data:`tuner.gate.points.BOX_SCALES` order."""
         return tuple(getattr(self, name) for name in BOX_SCALES)
 
     def as_dict(self) -> dict[str, object]:
@@ -148,7 +135,7 @@ class Certificate:
 
 def _box_task(spec: Spec, record: GainsRecord, speed: float, *scales: float, curve_radius: float | None = None):
     """The check's point at one box point: scheduled speed (km/h) and the dimensions of
-    :data:`tuner.gate.gate.BOX_SCALES`, as a task of :func:`tuner.gate.gate.check_points`.
+    :data:`tuner.gate.points.BOX_SCALES`, as a task of :func:`tuner.gate.points.check_points`.
     ``curve_radius`` (m): only that curve is run (a figure of the speed alone is the same
     on every curve)."""
     assert spec.robustness is not None  # the certificate runs only on a spec with a box
@@ -173,7 +160,7 @@ def _found(spec: Spec, points: list[CheckedPoint]) -> dict[str, tuple[float, flo
                 margin = radius_margin if point.figures.checks["stable"] else min(radius_margin, 0.0)
             else:
                 margin = point.margins[name]
-            radius = None if name in _SPEED_ONLY else point.figures.radius_m
+            radius = None if name in SPEED_ONLY else point.figures.radius_m
             if name not in found or margin < found[name][0]:
                 found[name] = (margin, radius)
     return found
@@ -194,7 +181,7 @@ def _gates_overshoot(spec: Spec) -> bool:
 
 def _sample_chunk(items: list[tuple[Spec, GainsRecord, tuple[float, ...]]]) -> list[dict]:
     """:func:`_margins` of every sample of a chunk, their runs simulated together
-    (:func:`tuner.gate.gate.check_points`: the same figures as one by one)."""
+    (:func:`tuner.gate.points.check_points`: the same figures as one by one)."""
     tasks = [_box_task(spec, record, *sample) for spec, record, sample in items]
     points = check_points(tasks, overshoot=any(_gates_overshoot(spec) for spec, _, _ in items))
     return [_found(spec, found) for (spec, _, _), found in zip(items, points, strict=True)]
@@ -285,7 +272,7 @@ def search_seeds(
             margins = dict(point.margins)
             margins["stable"] = 1 - point.figures.spectral_radius
             for name in gated & margins.keys():
-                radius = None if name in _SPEED_ONLY else point.figures.radius_m
+                radius = None if name in SPEED_ONLY else point.figures.radius_m
                 candidate = BoxPoint(name, margins[name], point.figures.speed_kmh, *scales, radius, "corner")  # type: ignore[call-arg]
                 if name not in worst_corner or candidate.margin < worst_corner[name].margin:
                     worst_corner[name] = candidate
@@ -297,9 +284,9 @@ def search_seeds(
         try:
             plant = entry.get("plant") or {}
             scales = [float(plant.get(name, BOX_NOMINAL[name])) for name in BOX_SCALES]
-            name, speed = str(entry["spec"]), float(entry["speed_kmh"])
+            name, speed = current_name(str(entry["spec"])), float(entry["speed_kmh"])
             radius = entry.get("radius_m")
-            radius = None if radius is None or name in _SPEED_ONLY else float(radius)
+            radius = None if radius is None or name in SPEED_ONLY else float(radius)
         except (AttributeError, KeyError, TypeError, ValueError):
             continue  # a hand-edited record: the other seeds remain
         if name in gated:

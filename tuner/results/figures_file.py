@@ -1,8 +1,9 @@
-"""The figures document ``DIR/figures.json`` read back: the gains it was computed for
-and its points; and its entries of the spec's speed changes.
+"""The figures document ``DIR/figures.json``: written (:func:`evaluation_json`), read back
+(:func:`read_figures_document`: the gains it was computed for and its points), and its
+entries of the spec's speed changes.
 
-``tuner tune`` writes it (:func:`tuner.results.tables.evaluation_json`, with
-:func:`speed_change_entries` under ``speed_changes``); the check compares its claims with
+``tuner tune`` writes it (:func:`evaluation_json`, with :func:`speed_change_entries`
+under ``speed_changes``); the check compares its claims with
 the independent model (:func:`tuner.gate.findings.claims_findings`,
 :func:`tuner.gate.findings.speed_change_findings`), and the report requires its gains
 to be those of ``gains.yaml`` (:func:`tuner.report.inputs.read_report_inputs`). One
@@ -16,15 +17,21 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, cast
 
+from tuner.core.console import json_safe
 from tuner.core.errors import GainsError
+from tuner.core.numbers import read_number
+from tuner.spec.figures import current_names
 from tuner.spec.speed_changes import SpeedChangeFigures
+from tuner.spec.verdicts import Evaluation
 
 __all__ = [
     "GAINS_AGREE",
     "SPEED_CHANGE_GAINS_RULE",
     "FiguresDocument",
-    "figure_number",
+    "load_figures_json",
+    "evaluation_json",
     "read_figures_document",
     "disagreeing_gain",
     "speed_change_entries",
@@ -48,15 +55,23 @@ class FiguresDocument:
     points: dict[tuple[float, float], dict[str, object]]
 
 
-def figure_number(value: object) -> float | None:
-    """A figure of the document as a float (``"inf"`` and ``"-inf"`` included), else None."""
-    if isinstance(value, bool):
-        return None
-    if isinstance(value, (int, float)):
-        return float(value)
-    if value in ("inf", "-inf"):
-        return float(value)
-    return None
+def load_figures_json(path: Path) -> object:
+    """``path`` parsed, each point's figures and checks (and the ``worst`` figures) by the
+    names they have now: a file that holds a former name (:data:`tuner.spec.figures.FORMER_NAMES`,
+    ``peak_complementary_sensitivity``) reads as one written today.
+
+    Raises
+    ------
+    OSError, ValueError
+        The file is unreadable, or not JSON.
+    """
+    document = json.loads(Path(path).read_text(encoding="utf-8"))
+    if isinstance(document, dict):
+        if isinstance(document.get("points"), list):
+            document["points"] = [current_names(p) if isinstance(p, dict) else p for p in document["points"]]
+        if isinstance(document.get("worst"), dict):
+            document["worst"] = current_names(document["worst"])
+    return document
 
 
 def read_figures_document(path: Path) -> FiguresDocument | None:
@@ -72,7 +87,7 @@ def read_figures_document(path: Path) -> FiguresDocument | None:
     if not path.exists():
         return None
     try:
-        document = json.loads(path.read_text(encoding="utf-8"))
+        document: Any = load_figures_json(path)
         points = {(float(p["speed_kmh"]), float(p["radius_m"])): p for p in document["points"]}
         gains = document["gains"]
     except (OSError, ValueError, TypeError, KeyError) as error:
@@ -89,7 +104,7 @@ def disagreeing_gain(recorded: Mapping[str, object], used: Mapping[str, float]) 
     for key in sorted(set(recorded) | set(used)):
         if key not in used or key not in recorded:
             return key
-        number = figure_number(recorded[key])
+        number = read_number(recorded[key])
         if number is None or not math.isclose(number, used[key], rel_tol=GAINS_AGREE):
             return key
     return None
@@ -108,3 +123,23 @@ def speed_change_entries(
         {**entry.as_dict(), "gains_rule": SPEED_CHANGE_GAINS_RULE, "schedule": [dict(row) for row in schedule]}
         for entry in figures
     ]
+
+
+def evaluation_json(
+    evaluation: Evaluation,
+    extra: dict[str, object] | None = None,
+    point_gains: Sequence[Mapping[str, float]] | None = None,
+) -> str:
+    """The JSON document of docs/results.md (infinite figures as the string 'inf').
+
+    ``point_gains``, one gain set per point of ``evaluation``: each point's ``gains``,
+    those it was computed with (a schedule's at that speed), which ``tuner check``
+    compares its figures at.
+    """
+    document = evaluation.as_dict()
+    if point_gains is not None:
+        for point, gains in zip(cast("list[dict[str, object]]", document["points"]), point_gains, strict=True):
+            point["gains"] = dict(gains)
+    if extra:
+        document.update(extra)
+    return json.dumps(json_safe(document), indent=2)
