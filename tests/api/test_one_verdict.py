@@ -95,7 +95,8 @@ def test_export_refuses_gains_the_check_did_not_judge(failed_check, tmp_path):
     (copy / "check.json").unlink()
     absent = run_tuner("export", str(copy))
     assert absent.returncode == 1 and "not checked: no check.json in" in absent.stderr
-    assert f"run tuner check {directory.parent / 'small.yaml'} {copy}" in absent.stderr  # the spec gains.yaml names
+    recorded = yaml.safe_load((copy / "gains.yaml").read_text(encoding="utf-8"))["spec_path"]
+    assert f"run tuner check {recorded} {copy}" in absent.stderr  # the spec gains.yaml names
     allowed = run_tuner("export", str(copy), "--allow-unverified", "--format", "json")
     assert allowed.returncode == 0, allowed.stderr
     document = json.loads((copy / "schedule.json").read_text(encoding="utf-8"))
@@ -167,30 +168,29 @@ solver: {starts: 1, workers: 1}
 
 def test_a_failed_scheduled_tune_prints_a_screenful_and_names_its_diagnosis(tmp_path):
     # A schedule over 6-18 km/h with a lateral allowance (0.65 mm) that 18 km/h cannot
-    # hold and a 15 s budget: the verification fails at dozens of speeds, and the time
-    # limit stops the tune before the diagnosis can try any speed.
+    # hold: the breakpoint at 18 km/h fails alone from every start, the tune stops there,
+    # and what it prints is a screenful ending with the diagnosis's path.
     data = small_spec_data()
     data["name"] = "tight"
     data["operating"] = {"speeds_kmh": [6, 18], "schedule_step_kmh": 6}
     data["specs"]["lateral_peak_mm"] = 0.65
     spec_path = write_small_spec(tmp_path / "tight.yaml", data)
-    tuned = run_tuner("tune", str(spec_path), "-o", "out", "--time-limit", "15", cwd=tmp_path)
+    tuned = run_tuner("tune", str(spec_path), "-o", "out", "--time-limit", "60", cwd=tmp_path)
     assert tuned.returncode == 1, tuned.stdout + tuned.stderr
     lines = tuned.stdout.splitlines()
     assert len(lines) <= 40, tuned.stdout
     assert lines[-1] == f"diagnosis: {tmp_path / 'out' / 'diagnosis.md'}"
-    assert any(line.startswith("  - time limit: the 15 s") for line in lines), tuned.stdout
+    assert any(line.startswith("  - infeasible from every start (18 km/h alone") for line in lines), tuned.stdout
     assert any(
         line.startswith("not met for ") and "reasons (all in diagnosis.md); the first 3:" in line for line in lines
     )
     assert any("more failing points (diagnosis.md, schedule_verification.csv)" in line for line in lines)
     diagnosis = (tmp_path / "out" / "diagnosis.md").read_text(encoding="utf-8")
-    assert "time limit" in diagnosis
+    assert "**Not a proof: infeasible from every start.**" in diagnosis
     speeds_table = diagnosis.split("Each speed alone")[1]
-    assert "| 6 | not tried (time limit) |" in speeds_table or "| 6 | feasible |" in speeds_table
     rows = [line for line in speeds_table.splitlines() if line.startswith("| ") and "km/h" not in line]
     assert rows and all(" | " in row for row in rows)  # a row per speed, not an empty header
-    assert "The time limit stopped this diagnosis" in diagnosis
+    assert any(row.startswith("| 18 |") and row.split("|")[2].strip() == "infeasible" for row in rows), speeds_table
 
 
 def test_off_a_terminal_a_long_stage_prints_a_line_every_heartbeat(tmp_path):

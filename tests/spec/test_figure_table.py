@@ -119,15 +119,16 @@ def test_a_figure_at_its_limit_holds_and_one_past_it_fails(spec):
 
 def test_a_former_name_reads_as_the_figure_s_one_name(tmp_path):
     """Mt has one name, its limit's (``max_complementary_sensitivity``), as figure and as
-    spec. A file written under a former name still reads: t2000's figures.json holds the
-    figure as ``peak_complementary_sensitivity`` (read only here), a spec may list
+    spec. A file written under a former name still reads: the frozen copy of t2000's
+    figures.json (tests/data/t2000) holds the figure as ``peak_complementary_sensitivity``
+    (read only here), a spec may list
     ``complementary_sensitivity`` among its gated specs."""
     assert FORMER_NAMES == {
         "peak_complementary_sensitivity": "max_complementary_sensitivity",
         "complementary_sensitivity": "max_complementary_sensitivity",
     }
     assert GATING["max_complementary_sensitivity"].key == "max_complementary_sensitivity"
-    figures_path = ROOT / "results" / "t2000" / "figures.json"
+    figures_path = ROOT / "tests" / "data" / "t2000" / "results" / "figures.json"
     assert '"peak_complementary_sensitivity"' in figures_path.read_text(encoding="utf-8")
     document = read_figures_document(figures_path)
     assert document is not None

@@ -598,7 +598,9 @@ class _Tuning:
             outcome = ipopt_outcome(chosen.ipopt_status) if chosen.ipopt_status != "not run" else Outcome.FAILED
         gains = chosen.gains if schedule is None else interpolate(schedule.rows, max(spec.operating.speeds_kmh))
         highest = {}
-        if not verified and not self.scheduled and self.stopped is None and self.infeasibility is None:
+        # a spec the bound proves impossible has no speed to search; a grid no start met does
+        searched = self.infeasibility is None or self.infeasibility.kind == EVERY_START
+        if not verified and not self.scheduled and self.stopped is None and searched:
             highest = highest_speeds(spec, chosen.gains, saying(self.events, STAGES["highest"]))
         return TuneResult(
             gains=gains,
