@@ -54,6 +54,9 @@ specs:
   overshoot_pct: 20
   max_sensitivity: 1.8
   max_noise_gain: 20
+  # The feed-forward's filter may end on its lower bound (as in specs/t2000.yaml): it sits
+  # outside the feedback loop, so its bound is a design limit, not an edge of the search.
+  allow_gains_on_bounds: [tau_f_s]
 bounds:
   kp1: [0.001, 1000]
   ki1: [0.001, 1000]

@@ -105,7 +105,11 @@ def grid_evaluation(spec: Spec, breakpoints_kmh: Sequence[float], gains: Sequenc
 
 
 def breakpoint_chain(
-    spec: Spec, scenarios: ScenarioSet, start: dict[str, float] | None, progress: Callable[..., None]
+    spec: Spec,
+    scenarios: ScenarioSet,
+    start: dict[str, float] | None,
+    progress: Callable[..., None],
+    single: bool = False,
 ) -> tuple[tuple[dict[str, float], ...], list[StartRecord]]:
     """A start for the schedule: each breakpoint tuned alone (every curve and plant model
     of the set at that one speed), side by side on the tune's executor.
@@ -119,13 +123,14 @@ def breakpoint_chain(
     (:func:`tuner.design.starts.breakpoint_alone`), and the verified answer nearest in
     log-gains to the neighbour is kept (else the least violating). Every breakpoint's
     starts depend only on its source's answer, so the answer is the same whatever the
-    order the tasks end in and the number of processes."""
+    order the tasks end in and the number of processes. ``single``: one chain down from
+    the highest breakpoint instead (:func:`chain_sources`)."""
     others: list[tuple[str, tuple | None]] = [] if start is None else [("grid-answer", (start,))]
     others.append(("convex", None))
     if spec.controller.gains is not None:
         others.append(("spec", (dict(spec.controller.gains),)))
     speeds = sorted(scenarios.breakpoints_kmh, reverse=True)
-    sources = chain_sources(speeds)
+    sources = chain_sources(speeds, single)
     found: dict[float, dict[str, float]] = {}
     futures: dict[float, Future] = {}
     with tune_executor(spec) as executor:
@@ -233,13 +238,15 @@ def _neighbour_starts(
     return starts
 
 
-def chain_sources(speeds_kmh: Sequence[float]) -> dict[float, float | None]:
+def chain_sources(speeds_kmh: Sequence[float], single: bool = False) -> dict[float, float | None]:
     """Where each breakpoint of the chain starts: two chains meet in the middle, one down
     from the highest breakpoint and one up from the lowest (the upper one takes the middle
     breakpoint of an odd count). None for the two roots, else the neighbour on the side
     of its chain's root. The two run side by side, each a neighbour's start after the
     other as one chain from the top runs, and in half the length."""
     speeds = sorted(speeds_kmh)
+    if single:  # one chain down from the highest: every neighbour in one basin, one after another
+        return {speed: speeds[index + 1] if index + 1 < len(speeds) else None for index, speed in enumerate(speeds)}
     middle = len(speeds) // 2
     sources: dict[float, float | None] = {}
     for index, speed in enumerate(speeds):
@@ -499,6 +506,15 @@ class _Tuning:
         self.begin("the schedule", "schedule")
         self.progress(f"schedule: {len(breakpoints)} breakpoints as NLP variables, with the box's corners")
         outcomes = run_starts(spec, self.scenarios, [("breakpoints", chain)], self.progress, restarts=False)
+        if not outcomes[0][0].passed and len(breakpoints) > 2:
+            # the two chains met in different basins, and the schedule between them leaves the
+            # specs: once more from one chain down from the highest breakpoint, every neighbour
+            # started from the one above it
+            self.begin("the breakpoint chain from the highest breakpoint", "breakpoints")
+            chain, chained = breakpoint_chain(spec, self.scenarios, None, self.progress, single=True)
+            self.records += chained
+            self.begin("the schedule from the one chain", "schedule")
+            outcomes += run_starts(spec, self.scenarios, [("one chain", chain)], self.progress, restarts=False)
         self.records += [record for record, _ in outcomes]
         self.chosen, self.judged = outcomes[best_record([record for record, _ in outcomes])]
 
