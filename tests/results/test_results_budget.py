@@ -105,7 +105,7 @@ def test_a_tiny_breakpoint_exits_2_with_one_line(tmp_path, capsys):
     )
     assert sorted(tmp_path.rglob("*")) == before
     with capsys.disabled():  # measured, not asserted: the machine's load decides it
-        print(f"\na breakpoint below the budget: tuner check exit 2 in {elapsed:.2f} s (a new interpreter, imports included)")
+        print(f"\nbelow the budget: tuner check exit 2 in {elapsed:.2f} s (a new interpreter, imports included)")
 
 
 def test_a_breakpoint_below_the_budgets_minimum_speed_names_the_budget(tmp_path):
