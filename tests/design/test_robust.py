@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import yaml
 
-from tests.helpers import run_tuner
+from tests.helpers import one_point_series, run_tuner
 from tuner.design.robust import TOLERANCE, _ascend, shrunk, worst_case
 from tuner.gate.certify import certify_box
 from tuner.model.evaluate import evaluate_point, gain_vector, run_outputs, scenario_inputs
@@ -26,25 +26,14 @@ from tuner.spec.schema import load_spec
 from tuner.spec.trust import backed_off
 from tuner.spec.verdicts import spec_margins
 
-ROOT = Path(__file__).resolve().parents[2]
-DEFAULT_SPEC = ROOT / "specs" / "t2000.yaml"
 # A stable F-PII design of the paper's tram (a single-set optimum of the series
 # form, without a schedule): Ms 1.80 at 18 km/h on the nominal plant.
 GAINS = {"kp1": 3.2861, "ki1": 0.001, "kp2": 0.574815, "ki2": 16.1264, "tau_f_s": 0.886499}
 
 
 def _one_point_spec(tmp_path: Path, **robustness) -> Path:
-    data = yaml.safe_load(DEFAULT_SPEC.read_text())
-    data["name"] = "box"
-    data["operating"] = {"speeds_kmh": [18]}
-    data["track"]["curves"] = [{"radius_m": 20, "angle_deg": 37}]
-    data["track"].pop("speed_changes", None)  # they run through 6-18 km/h; this spec holds 18 only
-    # GAINS are a series design read by first crossings (specs/t2000.yaml is a cascade);
-    # series closes one loop, so no bandwidth ratio
-    data["controller"]["topology"] = "series"
-    data["specs"].pop("bandwidth_ratio", None)
-    data["specs"]["bandwidth_definition"] = "first_crossing"
-    data["robustness"].update(robustness)
+    # GAINS are a series design read by first crossings (specs/t2000.yaml is a cascade)
+    data = one_point_series("box", **robustness)
     path = tmp_path / "box.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path

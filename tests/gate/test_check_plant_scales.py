@@ -9,12 +9,11 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
+from tests.helpers import one_point_series
 from tuner.gate.certify import certify_box
 from tuner.gate.points import BOX_SCALES, CheckModel, check_models, check_point
 from tuner.gate.render import print_certificate
@@ -27,7 +26,6 @@ from tuner.results.gains import GainsRecord
 from tuner.spec.schema import Spec
 from tuner.spec.verdicts import spec_margins
 
-ROOT = Path(__file__).resolve().parents[2]
 # A stable F-PII design of the paper's tram, as in tests/design/test_robust.py (a single-set
 # optimum of the series form): Ms 1.80 at 18 km/h on the nominal plant.
 GAINS = {"kp1": 3.2861, "ki1": 0.001, "kp2": 0.574815, "ki2": 16.1264, "tau_f_s": 0.886499}
@@ -39,16 +37,7 @@ FREQUENCY_AGREEMENT = 1e-3  # tests/gate/test_independent.py's python-control fi
 def _spec(**robustness) -> Spec:
     """specs/t2000.yaml at 18 km/h on its R = 20 m curve alone, in series (one loop, no
     bandwidth ratio) as tests/design/test_robust.py, with ``robustness`` changed."""
-    data = yaml.safe_load((ROOT / "specs" / "t2000.yaml").read_text())
-    data["name"] = "scales"
-    data["operating"] = {"speeds_kmh": [18]}
-    data["track"]["curves"] = [{"radius_m": 20, "angle_deg": 37}]
-    data["track"].pop("speed_changes", None)  # they run through 6-18 km/h; this spec holds 18 only
-    # GAINS are a series design read by first crossings (specs/t2000.yaml is a cascade)
-    data["controller"]["topology"] = "series"
-    data["specs"].pop("bandwidth_ratio", None)
-    data["specs"]["bandwidth_definition"] = "first_crossing"
-    data["robustness"].update(robustness)
+    data = one_point_series("scales", **robustness)  # GAINS: a series design, read by first crossings
     return Spec.model_validate(data)
 
 

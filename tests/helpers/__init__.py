@@ -20,6 +20,7 @@ __all__ = [
     "T2000_GAINS",
     "T2000_RESULTS",
     "T2000_SPEC",
+    "one_point_series",
     "paper_form",
     "record_passed_check",
     "refused",
@@ -151,3 +152,21 @@ def write_spec_variant(path: Path, changes: dict, data: dict | None = None) -> P
             node[leaf] = value
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path
+
+
+def one_point_series(name: str, **robustness) -> dict:
+    """specs/t2000.yaml at 18 km/h on its R = 20 m curve alone, in series (one loop, so no
+    bandwidth ratio; the bandwidth read as the first crossing), named ``name``, with
+    ``robustness`` changed: the data of a spec, to write or validate."""
+    import yaml
+
+    data = yaml.safe_load(SPEC_PATH.read_text(encoding="utf-8"))
+    data["name"] = name
+    data["operating"] = {"speeds_kmh": [18]}
+    data["track"]["curves"] = [{"radius_m": 20, "angle_deg": 37}]
+    data["track"].pop("speed_changes", None)  # they run through 6-18 km/h; this spec holds 18 only
+    data["controller"]["topology"] = "series"
+    data["specs"].pop("bandwidth_ratio", None)
+    data["specs"]["bandwidth_definition"] = "first_crossing"
+    data["robustness"].update(robustness)
+    return data
