@@ -64,7 +64,7 @@ def small_tuned_once(tmp_path_factory) -> Path:
     ``tune.json`` (the command's exit code, stdout and stderr). pytest-xdist's processes
     share it (the first to arrive tunes, under a file lock, the others wait and read it).
     Tests take copies (:func:`small_tuned`), never this directory itself."""
-    # under pytest-xdist each process's base directory sits in the session's own one
+    # under pytest-xdist each process's base directory sits inside the run's common one
     session = tmp_path_factory.getbasetemp()
     shared = (session.parent if os.environ.get("PYTEST_XDIST_WORKER") else session) / "small_tuned"
     shared.mkdir(exist_ok=True)
